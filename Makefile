@@ -1,0 +1,50 @@
+# The two README commands live here:  `make demo`  and  `make test`.
+# Both install missing Debian packages first (needs root or sudo), then build with CMake + Ninja.
+SHELL      := /bin/bash
+BUILD      ?= build
+BUILD_TYPE ?= RelWithDebInfo
+JOBS       ?= $(shell nproc)
+CMAKE_ARGS ?=
+CTEST_ARGS ?=
+
+.PHONY: all deps configure build demo test test-asan bench clean
+
+all: build
+
+# Install whatever packages.txt lists and dpkg does not have. Idempotent and quiet when nothing is missing.
+deps:
+	@missing=$$(grep -vE '^\s*(#|$$)' packages.txt | while read -r p; do \
+	    dpkg-query -W -f='$${Status}\n' "$$p" 2>/dev/null | grep -q 'install ok installed' || echo "$$p"; done); \
+	if [ -n "$$missing" ]; then \
+	  echo "mvhsi: installing missing Debian packages:" $$missing; \
+	  if [ "$$(id -u)" -eq 0 ]; then SUDO=; elif command -v sudo >/dev/null; then SUDO=sudo; \
+	  else echo "mvhsi: run as root (or install sudo) to install:" $$missing >&2; exit 1; fi; \
+	  export DEBIAN_FRONTEND=noninteractive; \
+	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq --no-install-recommends $$missing >/dev/null \
+	    || { echo "mvhsi: apt-get install failed" >&2; exit 1; }; \
+	fi
+
+configure: deps
+	@cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) $(CMAKE_ARGS) >/dev/null
+
+build: configure
+	@cmake --build $(BUILD) -j $(JOBS)
+
+# Start mvhsid on the simulated rig, run one capture with mvhsictl, process it, print where the results are.
+demo: build
+	@tools/demo.sh $(BUILD)
+
+# Build and run the whole test suite through ctest (unit, integration, daemon end-to-end).
+test: build
+	@cd $(BUILD) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
+
+# The same suite under AddressSanitizer + UndefinedBehaviorSanitizer, in its own build tree.
+test-asan:
+	@$(MAKE) --no-print-directory test BUILD=build-asan BUILD_TYPE=Debug CMAKE_ARGS="-DMVHSI_SANITIZE=ON $(CMAKE_ARGS)"
+
+# Google Benchmark programs (speed goals are ratios against a baseline measured in the same run).
+bench: build
+	@tools/run-benchmarks.sh $(BUILD)
+
+clean:
+	rm -rf $(BUILD) build-asan

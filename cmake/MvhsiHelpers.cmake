@@ -1,0 +1,26 @@
+# mvhsi_add_gtest(NAME SOURCES <files…> LIBS <targets…> [LABELS <labels…>] [TIMEOUT <s>])
+# One GoogleTest executable; each TEST becomes its own ctest entry (discovered when ctest runs, so building
+# never executes test binaries). Default label "unit"; use "integration" for multi-process tests.
+function(mvhsi_add_gtest name)
+  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  if(NOT T_LABELS)
+    set(T_LABELS unit)
+  endif()
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 120)
+  endif()
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gmock GTest::gtest_main mvhsi_build_flags)
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+    PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT}
+               ENVIRONMENT "MVHSI_SOURCE_DIR=${PROJECT_SOURCE_DIR};MVHSI_BUILD_DIR=${PROJECT_BINARY_DIR}")
+endfunction()
+
+# mvhsi_add_benchmark(NAME SOURCES <files…> LIBS <targets…>): a Google Benchmark program under bench/.
+function(mvhsi_add_benchmark name)
+  cmake_parse_arguments(B "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${B_SOURCES})
+  target_link_libraries(${name} PRIVATE ${B_LIBS} benchmark::benchmark mvhsi_build_flags)
+  set_property(GLOBAL APPEND PROPERTY MVHSI_BENCHMARKS ${name})
+endfunction()

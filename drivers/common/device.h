@@ -1,0 +1,56 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <string>
+#include <string_view>
+
+#include "core/base/status.h"
+#include "drivers/common/property.h"
+
+namespace mvhsi::drivers {
+
+enum class DeviceKind { StillCamera, FrameCamera, TunableFilter, LightSource, Trigger };
+
+// Lifecycle shared by every device: Closed --open()--> Ready <--> Busy; any --(fault)--> Error or
+// Disconnected; close() from any state returns to Closed. A call that needs Ready/Busy in another state
+// returns FailedPrecondition naming the state.
+enum class DeviceState { Closed, Ready, Busy, Error, Disconnected };
+
+std::string_view toString(DeviceKind kind);
+std::string_view toString(DeviceState state);
+
+struct DeviceInfo {
+  std::string id;        // role name from the rig config: "dslr", "ccd", "lctf", "ol490", "lamp", "trigger"
+  DeviceKind kind = DeviceKind::FrameCamera;
+  std::string backend;   // "sim", "aravis", "varispec", "gphoto2", "gpiod", …
+  std::string model;     // "Hamamatsu C4742-80-12AG (simulated)"
+  std::string serial;
+  std::string firmware;
+};
+
+// Base of every device interface. Errors follow docs/conventions.md: the message starts with the device id
+// and backend ("ccd (sim): …") and names the cause; codes: Unavailable = disconnected/not answering,
+// DeadlineExceeded = timeout, OutOfRange = setting outside the device's range, InvalidArgument = malformed
+// setting, FailedPrecondition = wrong state, DataLoss = corrupt frame/transfer, Aborted = cancelled.
+class Device {
+ public:
+  virtual ~Device() = default;
+  Device(const Device&) = delete;
+  Device& operator=(const Device&) = delete;
+
+  virtual const DeviceInfo& info() const = 0;
+  virtual DeviceState state() const = 0;
+
+  // Connects and initialises; idempotent when already Ready. After Error/Disconnected, open() retries.
+  virtual Status open() = 0;
+  // Leaves the hardware safe (light off, acquisition stopped) and releases it. Never throws.
+  virtual void close() noexcept = 0;
+
+  virtual PropertySet& properties() = 0;
+  virtual const PropertySet& properties() const = 0;
+
+ protected:
+  Device() = default;
+};
+
+}  // namespace mvhsi::drivers

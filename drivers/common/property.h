@@ -1,0 +1,61 @@
+// SPDX-License-Identifier: Apache-2.0
+// Typed device properties: every device publishes a PropertySet the daemon can list and set through one
+// generic RPC (mvhsi.v1.Devices/SetProperty), so a new device needs no new RPC.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "core/base/status.h"
+
+namespace mvhsi::drivers {
+
+using PropertyValue = std::variant<bool, int64_t, double, std::string>;
+
+enum class PropertyType { Bool, Int, Double, String };
+
+struct PropertyDescriptor {
+  std::string name;         // snake_case, e.g. "exposure_s", "wavelength_nm"
+  PropertyType type = PropertyType::Double;
+  std::string unit;         // SI-ish unit string: "s", "nm", "dB", "" for dimensionless
+  std::string description;  // one line, shown by `mvhsictl devices`
+  bool read_only = false;
+  std::optional<double> min;                 // numeric limits, inclusive
+  std::optional<double> max;
+  std::vector<std::string> allowed_values;   // for enumerations (String properties); empty = any
+};
+
+std::string toString(const PropertyValue& value);
+std::string_view toString(PropertyType type);
+
+// A registry of properties, each with a getter and (unless read-only) a setter. Set validates type,
+// limits and allowed values before calling the setter, so backends only see valid values.
+class PropertySet {
+ public:
+  using Getter = std::function<PropertyValue()>;
+  using Setter = std::function<Status(const PropertyValue&)>;
+
+  void add(PropertyDescriptor descriptor, Getter getter, Setter setter = {});
+
+  std::vector<PropertyDescriptor> list() const;
+  const PropertyDescriptor* find(std::string_view name) const;
+  StatusOr<PropertyValue> get(std::string_view name) const;
+  // InvalidArgument (wrong type, unknown enum value), OutOfRange (outside min/max), NotFound (no such
+  // property), FailedPrecondition (read-only). Int values are accepted for Double properties.
+  Status set(std::string_view name, const PropertyValue& value);
+
+ private:
+  struct Entry {
+    PropertyDescriptor descriptor;
+    Getter getter;
+    Setter setter;
+  };
+  std::vector<Entry> entries_;  // in registration order, which is the order clients show them
+};
+
+}  // namespace mvhsi::drivers

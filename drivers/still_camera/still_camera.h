@@ -1,0 +1,54 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <chrono>
+#include <map>
+#include <optional>
+#include <stop_token>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "drivers/common/device.h"
+
+namespace mvhsi::drivers {
+
+// Exposure settings of a still (DSLR) camera. Real cameras support discrete stops: configure() snaps to the
+// nearest supported value and returns what is actually used.
+struct StillSettings {
+  int iso = 200;                // ISO speed, 100..6400 typical
+  double shutter_s = 1.0 / 60;  // exposure time, seconds
+  double aperture_f = 8.0;      // f-number
+  bool raw = false;             // also return the raw Bayer mosaic
+};
+
+struct StillImage {
+  cv::Mat rgb;                  // full resolution, CV_8UC3 or CV_16UC3, channels in OpenCV (B,G,R) order
+  int bit_depth = 8;            // significant bits per channel in `rgb`
+  std::optional<cv::Mat> raw;   // CV_16UC1 Bayer mosaic when settings.raw
+  std::string bayer_pattern;    // "RGGB", … when raw is set
+  StillSettings settings;       // settings the camera actually used
+  std::chrono::system_clock::time_point captured_at;
+  std::map<std::string, std::string> metadata;  // EXIF-like: lens, focal length, camera serial, …
+};
+
+// The multiview camera (paper: Pentax K-x, 4288×2848, 18 mm lens, shot through the mirror tube).
+class StillCamera : public Device {
+ public:
+  // Full-resolution image size in pixels (4288×2848 for the K-x).
+  virtual cv::Size imageSize() const = 0;
+
+  // OutOfRange if a value lies outside what the camera supports at all; otherwise snaps to the nearest stop.
+  virtual StatusOr<StillSettings> configure(const StillSettings& settings) = 0;
+  virtual StillSettings settings() const = 0;
+
+  // Takes one picture and downloads it. Blocks for about shutter + transfer time. Aborted if `cancel` is
+  // requested before the shutter opens; once open, the picture is finished and returned.
+  virtual StatusOr<StillImage> capture(std::stop_token cancel = {}) = 0;
+
+  // A downscaled live-view frame (CV_8UC3, longest side ≤ max_side) for positioning the subject.
+  // Unimplemented for cameras without live view.
+  virtual StatusOr<cv::Mat> liveViewFrame(int max_side = 640) = 0;
+};
+
+}  // namespace mvhsi::drivers
