@@ -1,0 +1,7 @@
+# The Prahl table is embedded at build time so no program depends on finding a data file at run time.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/hemoglobin_extinction_prahl.csv MVHSI_PRAHL_CSV)
+configure_file(extinction_data.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/extinction_data.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/hemoglobin_extinction_prahl.csv)
+
+add_library(mvhsi_spectral extinction.cpp ${CMAKE_CURRENT_BINARY_DIR}/extinction_data.cpp)
+target_link_libraries(mvhsi_spectral PUBLIC mvhsi_base)

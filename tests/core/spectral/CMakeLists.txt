@@ -1,0 +1,1 @@
+mvhsi_add_gtest(test_core_spectral SOURCES extinction_test.cpp LIBS mvhsi_spectral)
