@@ -20,14 +20,17 @@ using PropertyValue = std::variant<bool, int64_t, double, std::string>;
 enum class PropertyType { Bool, Int, Double, String };
 
 struct PropertyDescriptor {
-  std::string name;         // snake_case, e.g. "exposure_s", "wavelength_nm"
+  std::string name{};       // snake_case, e.g. "exposure_s", "wavelength_nm"
   PropertyType type = PropertyType::Double;
-  std::string unit;         // SI-ish unit string: "s", "nm", "dB", "" for dimensionless
-  std::string description;  // one line, shown by `mvhsictl devices`
+  std::string unit{};       // SI-ish unit string: "s", "nm", "dB", "" for dimensionless
+  std::string description{};  // one line, shown by `mvhsictl devices`
   bool read_only = false;
-  std::optional<double> min;                 // numeric limits, inclusive
-  std::optional<double> max;
-  std::vector<std::string> allowed_values;   // for enumerations (String properties); empty = any
+  std::optional<double> min{};               // numeric limits, inclusive
+  std::optional<double> max{};
+  std::vector<std::string> allowed_values{};  // for enumerations (String properties); empty = any
+  // May be set while the device is in use by a capture (e.g. the simulators' fault-injection knobs). Other
+  // properties are refused during a capture with FailedPrecondition, so a sweep runs with fixed settings.
+  bool settable_while_busy = false;
 };
 
 std::string toString(const PropertyValue& value);
@@ -44,10 +47,15 @@ class PropertySet {
 
   std::vector<PropertyDescriptor> list() const;
   const PropertyDescriptor* find(std::string_view name) const;
+  // NotFound for an unknown property (the message lists the known ones).
   StatusOr<PropertyValue> get(std::string_view name) const;
   // InvalidArgument (wrong type, unknown enum value), OutOfRange (outside min/max), NotFound (no such
   // property), FailedPrecondition (read-only). Int values are accepted for Double properties.
   Status set(std::string_view name, const PropertyValue& value);
+  // Parses `text` as the property's type ("true", "12", "0.25", "lctf") and sets it: what the CLI sends.
+  Status setFromString(std::string_view name, std::string_view text);
+  // Prefix for error messages ("ccd (sim)"), set by the device that owns the set.
+  void setOwner(std::string owner) { owner_ = std::move(owner); }
 
  private:
   struct Entry {
@@ -56,6 +64,10 @@ class PropertySet {
     Setter setter;
   };
   std::vector<Entry> entries_;  // in registration order, which is the order clients show them
+  std::string owner_ = "device";
 };
+
+// Parses text into a value of `type`; InvalidArgument naming the text otherwise.
+StatusOr<PropertyValue> parsePropertyValue(PropertyType type, std::string_view text);
 
 }  // namespace mvhsi::drivers

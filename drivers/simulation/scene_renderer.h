@@ -72,11 +72,21 @@ class SceneRenderer {
 class SimWorld {
  public:
   SimWorld(std::unique_ptr<SceneRenderer> renderer, const Clock& clock, uint64_t seed);
+  // The clock is only read (now(), for scene time and edge timestamps); sleeping is the devices' business.
 
   // Light sources report what they emit (empty spectrum when off); the path's illumination is the sum.
+  // With `effective_at` in the future the previous emission stays in effect until then (switching time).
   void setEmission(const std::string& source_id, const Spectrum& emitted);
-  // The tunable filter reports its state; std::nullopt = no filter in the path.
+  void setEmission(const std::string& source_id, const Spectrum& emitted, Clock::TimePoint effective_at);
+  // The tunable filter reports its state; std::nullopt = no filter in the path. With `effective_at` in the
+  // future the previous passband stays in effect until then (settle time): a camera exposing before the
+  // filter settled records the old band, as on the real rig.
   void setFilter(std::optional<Passband> filter);
+  void setFilter(std::optional<Passband> filter, Clock::TimePoint effective_at);
+  // Whether the filter is mounted in front of the spectral camera (OL490 mode removes it). Default true.
+  // opticalPath() reports the filter only while it is mounted.
+  void setFilterMounted(bool mounted);
+  bool filterMounted() const;
   OpticalPath opticalPath() const;
 
   void setTarget(Target target);
@@ -89,16 +99,44 @@ class SimWorld {
   // Deterministic sequence of noise seeds (one per rendered frame).
   uint64_t nextSeed();
 
+  // Render through the renderer, one call at a time (renderers need not be thread-safe; the DSLR live view
+  // and a CCD frame may be requested from different threads).
+  StatusOr<cv::Mat> renderStill(const StillRequest& request);
+  StatusOr<cv::Mat> renderSpectral(const SpectralRequest& request);
+
+  // A bus of digital edges between simulated devices: the simulated Trigger's output lines and a camera's
+  // "exposure active" output publish edges here; a camera in hardware-trigger mode and the Trigger's input
+  // lines consume them. Each line keeps a count of rising edges; a consumer remembers the count it has seen.
+  void raiseEdge(const std::string& line, bool rising);
+  uint64_t risingEdges(const std::string& line) const;
+  // Timestamp (rig clock) of the n-th rising edge on `line` (n from 1); std::nullopt if not yet raised.
+  std::optional<Clock::TimePoint> risingEdgeTime(const std::string& line, uint64_t n) const;
+
   SceneRenderer& renderer() { return *renderer_; }
   const Clock& clock() const { return clock_; }
 
  private:
   mutable std::mutex mutex_;
+  std::mutex render_mutex_;
   std::unique_ptr<SceneRenderer> renderer_;
   const Clock& clock_;
   uint64_t seed_;
-  std::map<std::string, Spectrum> emissions_;
-  std::optional<Passband> filter_;
+  template <typename T>
+  struct Timed {  // a value that changes to `next` at `at`
+    T current{};
+    T next{};
+    Clock::TimePoint at{};
+    const T& value(Clock::TimePoint now) const { return now >= at ? next : current; }
+    void set(const T& v, Clock::TimePoint now, Clock::TimePoint effective_at) {
+      current = value(now);
+      next = v;
+      at = effective_at;
+    }
+  };
+  std::map<std::string, Timed<Spectrum>> emissions_;
+  Timed<std::optional<Passband>> filter_;
+  bool filter_mounted_ = true;
+  std::map<std::string, std::vector<Clock::TimePoint>> rising_edges_;
   Target target_ = Target::Scene;
   Clock::TimePoint scene_loaded_at_;
 };

@@ -1,0 +1,38 @@
+# Device interfaces, their simulated backends and the rig factory. One library per device kind
+# (mvhsi_drivers_<kind>: interface helpers + backends), mvhsi_drivers_simulation (SimWorld, renderers, fault
+# injection) and mvhsi_drivers_rig (YAML rig config → devices). Real backends join their kind's library,
+# each behind its pkg-config switch (ARAVIS_FOUND, GPHOTO2_FOUND, GPIODCXX_FOUND, LIBV4L2_FOUND).
+
+add_library(mvhsi_drivers_common
+  common/device.cpp common/device_core.cpp common/property.cpp common/spectrum.cpp)
+target_link_libraries(mvhsi_drivers_common PUBLIC mvhsi_base mvhsi_build_flags fmt::fmt)
+
+add_library(mvhsi_drivers_simulation
+  simulation/sim_world.cpp simulation/synthetic_renderer.cpp simulation/renderer_registry.cpp
+  simulation/fault_injector.cpp)
+target_link_libraries(mvhsi_drivers_simulation PUBLIC mvhsi_drivers_common opencv_core opencv_imgproc)
+
+add_library(mvhsi_drivers_still_camera still_camera/sim_still_camera.cpp)
+target_link_libraries(mvhsi_drivers_still_camera PUBLIC mvhsi_drivers_simulation)
+
+add_library(mvhsi_drivers_frame_camera frame_camera/frame_camera.cpp frame_camera/sim_frame_camera.cpp)
+target_link_libraries(mvhsi_drivers_frame_camera PUBLIC mvhsi_drivers_simulation)
+
+add_library(mvhsi_drivers_tunable_filter tunable_filter/sim_tunable_filter.cpp)
+target_link_libraries(mvhsi_drivers_tunable_filter PUBLIC mvhsi_drivers_simulation)
+
+add_library(mvhsi_drivers_light_source light_source/sim_light_source.cpp light_source/sim_lamp.cpp)
+target_link_libraries(mvhsi_drivers_light_source PUBLIC mvhsi_drivers_simulation)
+
+add_library(mvhsi_drivers_trigger trigger/sim_trigger.cpp)
+target_link_libraries(mvhsi_drivers_trigger PUBLIC mvhsi_drivers_simulation)
+
+add_library(mvhsi_drivers_rig rig/param_reader.cpp rig/rig.cpp rig/sim_backends.cpp rig/builtin_renderers.cpp)
+target_link_libraries(mvhsi_drivers_rig PUBLIC
+  mvhsi_drivers_still_camera mvhsi_drivers_frame_camera mvhsi_drivers_tunable_filter mvhsi_drivers_light_source
+  mvhsi_drivers_trigger yaml-cpp)
+# The physically based renderer (sim/, target mvhsi_sim_rig_renderer) is optional until it lands: evaluated at
+# generate time, so the order in which sim/ and drivers/ are added does not matter.
+set(_rig_renderer_exists "$<TARGET_EXISTS:mvhsi_sim_rig_renderer>")
+target_compile_definitions(mvhsi_drivers_rig PRIVATE MVHSI_HAVE_RIG_RENDERER=${_rig_renderer_exists})
+target_link_libraries(mvhsi_drivers_rig PUBLIC "$<${_rig_renderer_exists}:mvhsi_sim_rig_renderer>")

@@ -1,0 +1,30 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "drivers/common/device_core.h"
+
+namespace mvhsi::drivers {
+
+DeviceCore::DeviceCore(DeviceInfo info)
+    : info_(std::move(info)), who_(fmt::format("{} ({})", info_.id, info_.backend)) {
+  properties_.setOwner(who_);
+}
+
+Status DeviceCore::error(absl::StatusCode code, std::string_view message) const {
+  return Status(code, fmt::format("{}: {}", who_, message));
+}
+
+Status DeviceCore::requireOpen() const {
+  switch (state()) {
+    case DeviceState::Ready:
+    case DeviceState::Busy: return OkStatus();
+    case DeviceState::Closed:
+      return error(absl::StatusCode::kFailedPrecondition, "device is closed (open it first)");
+    case DeviceState::Error:
+      return error(absl::StatusCode::kFailedPrecondition, "device is in the error state (reopen it)");
+    case DeviceState::Disconnected:
+      return error(absl::StatusCode::kUnavailable,
+                   "device is disconnected (check its cable and power, then reopen it)");
+  }
+  return error(absl::StatusCode::kInternal, "unknown device state");
+}
+
+}  // namespace mvhsi::drivers

@@ -1,0 +1,168 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "drivers/common/property.h"
+
+#include <charconv>
+#include <cmath>
+
+#include <fmt/format.h>
+
+namespace mvhsi::drivers {
+
+std::string toString(const PropertyValue& value) {
+  return std::visit(
+      [](const auto& v) -> std::string {
+        using T = std::decay_t<decltype(v)>;
+        if constexpr (std::is_same_v<T, bool>) {
+          return v ? "true" : "false";
+        } else if constexpr (std::is_same_v<T, std::string>) {
+          return v;
+        } else {
+          return fmt::format("{}", v);
+        }
+      },
+      value);
+}
+
+std::string_view toString(PropertyType type) {
+  switch (type) {
+    case PropertyType::Bool: return "bool";
+    case PropertyType::Int: return "int";
+    case PropertyType::Double: return "double";
+    case PropertyType::String: return "string";
+  }
+  return "?";
+}
+
+StatusOr<PropertyValue> parsePropertyValue(PropertyType type, std::string_view text) {
+  switch (type) {
+    case PropertyType::Bool:
+      if (text == "true" || text == "1" || text == "on" || text == "yes") return PropertyValue(true);
+      if (text == "false" || text == "0" || text == "off" || text == "no") return PropertyValue(false);
+      return absl::InvalidArgumentError(fmt::format("'{}' is not a boolean (use true or false)", text));
+    case PropertyType::Int: {
+      int64_t v = 0;
+      auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+      if (ec != std::errc() || ptr != text.data() + text.size())
+        return absl::InvalidArgumentError(fmt::format("'{}' is not an integer", text));
+      return PropertyValue(v);
+    }
+    case PropertyType::Double: {
+      // std::from_chars for double is in g++ 12's libstdc++.
+      double v = 0;
+      auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+      if (ec != std::errc() || ptr != text.data() + text.size() || !std::isfinite(v))
+        return absl::InvalidArgumentError(fmt::format("'{}' is not a number", text));
+      return PropertyValue(v);
+    }
+    case PropertyType::String: return PropertyValue(std::string(text));
+  }
+  return absl::InternalError("unknown property type");
+}
+
+void PropertySet::add(PropertyDescriptor descriptor, Getter getter, Setter setter) {
+  if (!setter) descriptor.read_only = true;
+  for (auto& e : entries_) {
+    if (e.descriptor.name == descriptor.name) {  // re-registration replaces (backends may refine a default)
+      e = Entry{std::move(descriptor), std::move(getter), std::move(setter)};
+      return;
+    }
+  }
+  entries_.push_back(Entry{std::move(descriptor), std::move(getter), std::move(setter)});
+}
+
+std::vector<PropertyDescriptor> PropertySet::list() const {
+  std::vector<PropertyDescriptor> out;
+  out.reserve(entries_.size());
+  for (const auto& e : entries_) out.push_back(e.descriptor);
+  return out;
+}
+
+const PropertyDescriptor* PropertySet::find(std::string_view name) const {
+  for (const auto& e : entries_)
+    if (e.descriptor.name == name) return &e.descriptor;
+  return nullptr;
+}
+
+namespace {
+std::string knownNames(const std::vector<PropertyDescriptor>& list) {
+  std::string out;
+  for (const auto& d : list) out += (out.empty() ? "" : ", ") + d.name;
+  return out;
+}
+}  // namespace
+
+StatusOr<PropertyValue> PropertySet::get(std::string_view name) const {
+  for (const auto& e : entries_)
+    if (e.descriptor.name == name) return e.getter();
+  return absl::NotFoundError(
+      fmt::format("{}: no property '{}' (known: {})", owner_, name, knownNames(list())));
+}
+
+Status PropertySet::set(std::string_view name, const PropertyValue& value) {
+  Entry* entry = nullptr;
+  for (auto& e : entries_)
+    if (e.descriptor.name == name) entry = &e;
+  if (!entry)
+    return absl::NotFoundError(
+        fmt::format("{}: no property '{}' (known: {})", owner_, name, knownNames(list())));
+  const PropertyDescriptor& d = entry->descriptor;
+  if (d.read_only || !entry->setter)
+    return absl::FailedPreconditionError(fmt::format("{}: property '{}' is read-only", owner_, name));
+
+  PropertyValue v = value;
+  switch (d.type) {
+    case PropertyType::Bool:
+      if (!std::holds_alternative<bool>(v))
+        return absl::InvalidArgumentError(
+            fmt::format("{}: property '{}' takes a bool, got '{}'", owner_, name, toString(v)));
+      break;
+    case PropertyType::Int:
+      if (!std::holds_alternative<int64_t>(v))
+        return absl::InvalidArgumentError(
+            fmt::format("{}: property '{}' takes an integer, got '{}'", owner_, name, toString(v)));
+      break;
+    case PropertyType::Double:
+      if (std::holds_alternative<int64_t>(v)) v = static_cast<double>(std::get<int64_t>(v));
+      if (!std::holds_alternative<double>(v) || !std::isfinite(std::get<double>(v)))
+        return absl::InvalidArgumentError(
+            fmt::format("{}: property '{}' takes a number, got '{}'", owner_, name, toString(value)));
+      break;
+    case PropertyType::String:
+      if (!std::holds_alternative<std::string>(v))
+        return absl::InvalidArgumentError(
+            fmt::format("{}: property '{}' takes a string, got '{}'", owner_, name, toString(v)));
+      if (!d.allowed_values.empty()) {
+        bool ok = false;
+        for (const auto& a : d.allowed_values) ok = ok || a == std::get<std::string>(v);
+        if (!ok) {
+          std::string allowed;
+          for (const auto& a : d.allowed_values) allowed += (allowed.empty() ? "" : "|") + a;
+          return absl::InvalidArgumentError(fmt::format("{}: property '{}' must be one of {}, got '{}'",
+                                                        owner_, name, allowed, std::get<std::string>(v)));
+        }
+      }
+      break;
+  }
+  if (d.type == PropertyType::Int || d.type == PropertyType::Double) {
+    const double x = d.type == PropertyType::Int ? double(std::get<int64_t>(v)) : std::get<double>(v);
+    if ((d.min && x < *d.min) || (d.max && x > *d.max)) {
+      return absl::OutOfRangeError(fmt::format("{}: property '{}' must be within [{}, {}]{}, got {}", owner_,
+                                               name, d.min ? fmt::format("{}", *d.min) : "-inf",
+                                               d.max ? fmt::format("{}", *d.max) : "inf",
+                                               d.unit.empty() ? "" : " " + d.unit, toString(v)));
+    }
+  }
+  return entry->setter(v);
+}
+
+Status PropertySet::setFromString(std::string_view name, std::string_view text) {
+  const PropertyDescriptor* d = find(name);
+  if (!d)
+    return absl::NotFoundError(
+        fmt::format("{}: no property '{}' (known: {})", owner_, name, knownNames(list())));
+  auto parsed = parsePropertyValue(d->type, text);
+  if (!parsed.ok()) return annotate(parsed.status(), fmt::format("{}: property '{}'", owner_, name));
+  return set(name, *parsed);
+}
+
+}  // namespace mvhsi::drivers

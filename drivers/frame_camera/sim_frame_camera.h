@@ -1,0 +1,92 @@
+// SPDX-License-Identifier: Apache-2.0
+// Simulated cooled CCD (default: Hamamatsu C4742-80-12AG, 1344×1024, 12 bit). Frames come from the rig's
+// SimWorld renderer with the optical path at the start of the exposure. Timing: a frame is ready
+// exposure + readout after its trigger (readout scales with the rows read); free-run frames follow each
+// other every max(exposure, readout); hardware-trigger frames start at rising edges of trigger_input_line on
+// the SimWorld edge bus. Faults (sim_fault*): timeout, disconnect, bad_frame, counted per frame.
+#pragma once
+
+#include <deque>
+#include <memory>
+#include <mutex>
+
+#include "drivers/common/device_core.h"
+#include "drivers/frame_camera/frame_camera.h"
+#include "drivers/simulation/fault_injector.h"
+#include "drivers/simulation/scene_renderer.h"
+
+namespace mvhsi::drivers {
+
+struct SimFrameCameraConfig {
+  std::string id = "ccd";
+  std::string model = "Hamamatsu C4742-80-12AG (simulated)";
+  std::string serial = "SIM-CCD-0001";
+  cv::Size sensor{1344, 1024};
+  int native_bit_depth = 12;        // 12 or 16: the deepest frames the sensor gives
+  double min_exposure_s = 1e-5;
+  double max_exposure_s = 10.0;
+  double max_gain = 10.0;
+  double readout_ms = 110.0;        // full-frame readout + transfer (C4742-80: ~9 fps)
+  double sensor_temperature_c = -30.0;
+  std::string trigger_input_line = "ccd_trigger";           // hardware trigger input (edge bus)
+  std::string exposure_output_line = "ccd_exposure_active";  // rising edge at every exposure start
+  bool zero_latency = false;        // no waiting at all (exposure and readout take no time)
+  FrameSettings initial;            // settings at open()
+  simulation::Fault fault = simulation::Fault::None;  // armed at construction
+  int64_t fault_after = 0;
+  bool fault_repeat = false;
+};
+
+class SimFrameCamera final : public FrameCamera {
+ public:
+  SimFrameCamera(SimFrameCameraConfig config, simulation::SimWorld& world, Clock& clock);
+  ~SimFrameCamera() override;
+
+  const DeviceInfo& info() const override { return core_.info(); }
+  DeviceState state() const override { return core_.state(); }
+  Status open() override;
+  void close() noexcept override;
+  PropertySet& properties() override { return core_.properties(); }
+  const PropertySet& properties() const override { return core_.properties(); }
+
+  cv::Size sensorSize() const override { return config_.sensor; }
+  StatusOr<FrameSettings> configure(const FrameSettings& settings) override;
+  FrameSettings settings() const override;
+  Status startAcquisition(int buffer_count = 4) override;
+  Status trigger() override;
+  StatusOr<Frame> waitFrame(std::chrono::nanoseconds timeout, std::stop_token cancel = {}) override;
+  Status stopAcquisition() override;
+
+  simulation::FaultInjector& faults() { return faults_; }
+
+ private:
+  StatusOr<FrameSettings> validate(const FrameSettings& settings) const;
+  Clock::Duration readoutTime(const FrameSettings& s) const;
+  void registerProperties();
+  Status setSetting(const std::function<void(FrameSettings&)>& change);
+
+  SimFrameCameraConfig config_;
+  simulation::SimWorld& world_;
+  Clock& clock_;
+  DeviceCore core_;
+  simulation::FaultInjector faults_{true};
+
+  mutable std::mutex mutex_;
+  FrameSettings settings_;
+  bool acquiring_ = false;
+  uint64_t next_index_ = 0;
+  struct Exposure {  // what the sensor saw when an exposure started
+    Clock::TimePoint start{};
+    Clock::WallTime wall_start{};
+    simulation::OpticalPath path;
+    simulation::Target target = simulation::Target::Scene;
+    double scene_time_s = 0;
+  };
+  Exposure beginExposure(Clock::TimePoint start);
+  std::deque<Exposure> pending_triggers_;  // software-triggered exposures not yet read out
+  Clock::TimePoint acquisition_start_{};
+  int buffer_count_ = 4;
+  uint64_t edges_seen_ = 0;
+};
+
+}  // namespace mvhsi::drivers

@@ -1,0 +1,75 @@
+// SPDX-License-Identifier: Apache-2.0
+// Simulated DSLR (default: Pentax K-x, 4288×2848) shooting through the mirror tube. Settings snap to the
+// camera's stops (ISO full stops 100–6400, shutter and aperture in 1/3 stops). capture() takes
+// shutter lag + shutter + transfer; the picture comes from the rig's SimWorld renderer. Faults (sim_fault*):
+// timeout, disconnect, bad_frame (a corrupt download), counted per capture.
+#pragma once
+
+#include <mutex>
+
+#include "drivers/common/device_core.h"
+#include "drivers/simulation/fault_injector.h"
+#include "drivers/simulation/scene_renderer.h"
+#include "drivers/still_camera/still_camera.h"
+
+namespace mvhsi::drivers {
+
+struct SimStillCameraConfig {
+  std::string id = "dslr";
+  std::string model = "Pentax K-x (simulated)";
+  std::string serial = "SIM-DSLR-0001";
+  cv::Size image_size{4288, 2848};
+  int bit_depth = 8;              // 8 or 16 bits per channel in the RGB image
+  double shutter_lag_ms = 80.0;   // from the capture command to the shutter opening
+  double transfer_ms = 1200.0;    // download of a full-resolution image over USB 2.0
+  double live_view_ms = 100.0;    // one live-view frame (~10 fps)
+  double timeout_ms = 5000.0;     // how long a simulated timeout takes to be noticed
+  std::string bayer_pattern = "RGGB";
+  bool zero_latency = false;
+  StillSettings initial;
+  simulation::Fault fault = simulation::Fault::None;
+  int64_t fault_after = 0;
+  bool fault_repeat = false;
+};
+
+class SimStillCamera final : public StillCamera {
+ public:
+  SimStillCamera(SimStillCameraConfig config, simulation::SimWorld& world, Clock& clock);
+  ~SimStillCamera() override;
+
+  const DeviceInfo& info() const override { return core_.info(); }
+  DeviceState state() const override { return core_.state(); }
+  Status open() override;
+  void close() noexcept override;
+  PropertySet& properties() override { return core_.properties(); }
+  const PropertySet& properties() const override { return core_.properties(); }
+
+  cv::Size imageSize() const override { return config_.image_size; }
+  StatusOr<StillSettings> configure(const StillSettings& settings) override;
+  StillSettings settings() const override;
+  StatusOr<StillImage> capture(std::stop_token cancel = {}) override;
+  StatusOr<cv::Mat> liveViewFrame(int max_side = 640) override;
+
+  simulation::FaultInjector& faults() { return faults_; }
+
+  // Supported ranges (what configure() rejects with OutOfRange outside of).
+  static constexpr int kMinIso = 100, kMaxIso = 6400;
+  static constexpr double kMinShutterS = 1.0 / 6000, kMaxShutterS = 30.0;
+  static constexpr double kMinAperture = 3.5, kMaxAperture = 22.0;
+
+ private:
+  StatusOr<StillSettings> snap(const StillSettings& settings) const;
+  void registerProperties();
+  Status setSetting(const std::function<void(StillSettings&)>& change);
+
+  SimStillCameraConfig config_;
+  simulation::SimWorld& world_;
+  Clock& clock_;
+  DeviceCore core_;
+  simulation::FaultInjector faults_{true};
+  mutable std::mutex mutex_;
+  StillSettings settings_;
+  uint64_t shots_ = 0;
+};
+
+}  // namespace mvhsi::drivers

@@ -1,0 +1,141 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "drivers/trigger/sim_trigger.h"
+
+#include "drivers/simulation/sim_support.h"
+
+namespace mvhsi::drivers {
+
+using simulation::Fault;
+using Code = absl::StatusCode;
+
+SimTrigger::SimTrigger(SimTriggerConfig config, simulation::SimWorld& world, Clock& clock)
+    : config_(std::move(config)),
+      world_(world),
+      clock_(clock),
+      core_(DeviceInfo{.id = config_.id,
+                       .kind = DeviceKind::Trigger,
+                       .backend = "sim",
+                       .model = config_.model,
+                       .serial = config_.serial,
+                       .firmware = "sim-1"}) {
+  faults_.arm(config_.fault, config_.fault_after, config_.fault_repeat);
+  PropertySet& p = core_.properties();
+  for (const TriggerLine& l : config_.lines) {
+    const std::string name = l.name;
+    if (l.direction == LineDirection::Output) {
+      p.add({.name = "line_" + name, .type = PropertyType::Bool,
+             .description = "output line " + name + " (logical level)"},
+            [this, name] {
+              std::lock_guard lock(mutex_);
+              auto it = active_.find(name);
+              return PropertyValue(it != active_.end() && it->second);
+            },
+            [this, name](const PropertyValue& v) { return setLine(name, std::get<bool>(v)); });
+    } else {
+      p.add({.name = "edges_" + name, .type = PropertyType::Int,
+             .description = "rising edges seen on input line " + name},
+            [this, name] { return PropertyValue(int64_t(world_.risingEdges(name))); });
+    }
+  }
+  faults_.registerProperties(p);
+}
+
+SimTrigger::~SimTrigger() { close(); }
+
+Status SimTrigger::open() {
+  if (core_.state() == DeviceState::Ready || core_.state() == DeviceState::Busy) return OkStatus();
+  std::lock_guard lock(mutex_);
+  active_.clear();
+  seen_.clear();
+  for (const TriggerLine& l : config_.lines)
+    if (l.direction == LineDirection::Input) seen_[l.name] = world_.risingEdges(l.name);
+  core_.setState(DeviceState::Ready);
+  return OkStatus();
+}
+
+void SimTrigger::close() noexcept {
+  std::lock_guard lock(mutex_);
+  active_.clear();  // released lines fall back to inactive
+  core_.setState(DeviceState::Closed);
+}
+
+StatusOr<const TriggerLine*> SimTrigger::find(std::string_view line, LineDirection direction) const {
+  for (const TriggerLine& l : config_.lines) {
+    if (l.name != line) continue;
+    if (l.direction != direction)
+      return core_.errorf(Code::kFailedPrecondition, "line '{}' is an {} line", line,
+                          l.direction == LineDirection::Output ? "output" : "input");
+    return &l;
+  }
+  std::string known;
+  for (const TriggerLine& l : config_.lines) known += (known.empty() ? "" : ", ") + l.name;
+  return core_.errorf(Code::kNotFound, "no line '{}' (configured: {})", line, known);
+}
+
+Status SimTrigger::faultCheck(std::string_view what) {
+  if (faults_.next() == Fault::Disconnect) {
+    core_.setState(DeviceState::Disconnected);
+    return core_.errorf(Code::kUnavailable, "gpiochip vanished during {} (simulated disconnect)", what);
+  }
+  return OkStatus();
+}
+
+Status SimTrigger::drive(const TriggerLine& line, bool active) {
+  bool was;
+  {
+    std::lock_guard lock(mutex_);
+    was = active_[line.name];
+    active_[line.name] = active;
+  }
+  // The electrical level is inverted for active-low lines; listeners on the bus see logical edges.
+  if (active != was) world_.raiseEdge(line.name, active);
+  return OkStatus();
+}
+
+Status SimTrigger::setLine(std::string_view line, bool active) {
+  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_ASSIGN_OR_RETURN(const TriggerLine* l, find(line, LineDirection::Output));
+  MVHSI_RETURN_IF_ERROR(faultCheck("setLine"));
+  return drive(*l, active);
+}
+
+Status SimTrigger::pulse(std::string_view line, std::chrono::nanoseconds width) {
+  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_ASSIGN_OR_RETURN(const TriggerLine* l, find(line, LineDirection::Output));
+  if (width <= std::chrono::nanoseconds::zero())
+    return core_.errorf(Code::kInvalidArgument, "pulse width must be positive, got {} ns", width.count());
+  MVHSI_RETURN_IF_ERROR(faultCheck("pulse"));
+  MVHSI_RETURN_IF_ERROR(drive(*l, true));
+  if (!config_.zero_latency) clock_.sleepFor(width);
+  return drive(*l, false);
+}
+
+StatusOr<std::optional<EdgeEvent>> SimTrigger::waitEdge(std::string_view line, std::chrono::nanoseconds timeout,
+                                                        std::stop_token cancel) {
+  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_ASSIGN_OR_RETURN(const TriggerLine* l, find(line, LineDirection::Input));
+  const Fault fault = faults_.next();
+  if (fault == Fault::Disconnect) {
+    core_.setState(DeviceState::Disconnected);
+    return core_.error(Code::kUnavailable, "gpiochip vanished while waiting for an edge (simulated disconnect)");
+  }
+  const Clock::TimePoint deadline = clock_.now() + timeout;
+  for (;;) {
+    if (fault != Fault::Timeout) {  // a timeout fault hides every edge until the deadline
+      std::lock_guard lock(mutex_);
+      uint64_t& seen = seen_[l->name];
+      if (world_.risingEdges(l->name) > seen) {
+        ++seen;
+        const auto t = world_.risingEdgeTime(l->name, seen);
+        return std::optional<EdgeEvent>(EdgeEvent{
+            .line = l->name, .edge = Edge::Rising, .timestamp = t ? t->time_since_epoch() : std::chrono::nanoseconds{}});
+      }
+    }
+    if (clock_.now() >= deadline) return std::optional<EdgeEvent>();
+    MVHSI_RETURN_IF_ERROR(simulation::waitUntilOrAbort(
+        clock_, std::min(deadline, clock_.now() + std::chrono::milliseconds(1)), cancel, core_,
+        "waiting for an edge"));
+  }
+}
+
+}  // namespace mvhsi::drivers

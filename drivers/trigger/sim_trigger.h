@@ -1,0 +1,69 @@
+// SPDX-License-Identifier: Apache-2.0
+// Simulated GPIO trigger lines on the SimWorld edge bus: an output line's rising edge is seen by every
+// simulated device listening on that name (e.g. the CCD's hardware trigger input "ccd_trigger"); an input
+// line reports the edges other simulated devices raise (e.g. the CCD's "ccd_exposure_active").
+// Faults (sim_fault*), counted per pulse/setLine/waitEdge: timeout (waitEdge sees no edge), disconnect.
+#pragma once
+
+#include <map>
+#include <mutex>
+
+#include "drivers/common/device_core.h"
+#include "drivers/simulation/fault_injector.h"
+#include "drivers/simulation/scene_renderer.h"
+#include "drivers/trigger/trigger.h"
+
+namespace mvhsi::drivers {
+
+struct SimTriggerConfig {
+  std::string id = "trigger";
+  std::string model = "GPIO header (simulated gpiochip0)";
+  std::string serial = "SIM-GPIO-0001";
+  std::vector<TriggerLine> lines = {
+      {"dslr_shutter", LineDirection::Output, false},
+      {"ccd_trigger", LineDirection::Output, false},
+      {"lctf_sync", LineDirection::Output, true},  // VariSpec TTL sync is falling-edge: active low
+      {"ccd_exposure_active", LineDirection::Input, false},
+  };
+  bool zero_latency = false;
+  simulation::Fault fault = simulation::Fault::None;
+  int64_t fault_after = 0;
+  bool fault_repeat = false;
+};
+
+class SimTrigger final : public Trigger {
+ public:
+  SimTrigger(SimTriggerConfig config, simulation::SimWorld& world, Clock& clock);
+  ~SimTrigger() override;
+
+  const DeviceInfo& info() const override { return core_.info(); }
+  DeviceState state() const override { return core_.state(); }
+  Status open() override;
+  void close() noexcept override;
+  PropertySet& properties() override { return core_.properties(); }
+  const PropertySet& properties() const override { return core_.properties(); }
+
+  std::vector<TriggerLine> lines() const override { return config_.lines; }
+  Status setLine(std::string_view line, bool active) override;
+  Status pulse(std::string_view line, std::chrono::nanoseconds width) override;
+  StatusOr<std::optional<EdgeEvent>> waitEdge(std::string_view line, std::chrono::nanoseconds timeout,
+                                              std::stop_token cancel = {}) override;
+
+  simulation::FaultInjector& faults() { return faults_; }
+
+ private:
+  StatusOr<const TriggerLine*> find(std::string_view line, LineDirection direction) const;
+  Status faultCheck(std::string_view what);
+  Status drive(const TriggerLine& line, bool active);
+
+  SimTriggerConfig config_;
+  simulation::SimWorld& world_;
+  Clock& clock_;
+  DeviceCore core_;
+  simulation::FaultInjector faults_{false};
+  mutable std::mutex mutex_;
+  std::map<std::string, bool, std::less<>> active_;       // output lines' logical level
+  std::map<std::string, uint64_t, std::less<>> seen_;     // input lines: rising edges already reported
+};
+
+}  // namespace mvhsi::drivers

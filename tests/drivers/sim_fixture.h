@@ -1,0 +1,24 @@
+// SPDX-License-Identifier: Apache-2.0
+// A simulated world on a VirtualClock with the synthetic renderer: device timing runs in zero wall time
+// and every wait is recorded.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include "core/base/clock.h"
+#include "drivers/simulation/scene_renderer.h"
+#include "drivers/simulation/synthetic_renderer.h"
+
+namespace mvhsi::drivers::testing {
+
+class SimFixture : public ::testing::Test {
+ protected:
+  SimFixture() : world_(std::make_unique<simulation::SyntheticRenderer>(), clock_, 7) {}
+
+  double elapsedS() const { return std::chrono::duration<double>(clock_.elapsed()).count(); }
+
+  VirtualClock clock_;
+  simulation::SimWorld world_;
+};
+
+}  // namespace mvhsi::drivers::testing
