@@ -1,0 +1,118 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "daemon/config/daemon_config.h"
+
+#include "drivers/rig/param_reader.h"
+
+namespace mvhsi::daemon {
+
+using drivers::ParamReader;
+
+std::string_view toString(SpectralMode mode) { return mode == SpectralMode::Lctf ? "lctf" : "ol490"; }
+
+StatusOr<SpectralMode> parseSpectralMode(std::string_view text) {
+  if (text == "lctf") return SpectralMode::Lctf;
+  if (text == "ol490") return SpectralMode::Ol490;
+  return absl::InvalidArgumentError(fmt::format("unknown mode '{}' (use lctf or ol490)", text));
+}
+
+std::vector<std::string> daemonSections() { return {"sequencer", "storage", "processing", "preview", "server"}; }
+
+namespace {
+
+Status readNumberList(ParamReader& p, const std::string& key, std::vector<double>& out, double lo, double hi) {
+  const YAML::Node n = p.raw(key);
+  if (!n || n.IsNull()) return OkStatus();
+  if (!n.IsSequence() || n.size() == 0) {
+    p.fail(key, "must be a non-empty list of numbers");
+    return p.status();
+  }
+  std::vector<double> v;
+  for (const auto& e : n) {
+    double x = 0;
+    try {
+      x = e.as<double>();
+    } catch (const YAML::Exception&) {
+      p.fail(key, fmt::format("must be a list of numbers, got '{}'", e.IsScalar() ? e.Scalar() : "…"));
+      return p.status();
+    }
+    if (x < lo || x > hi) {
+      p.fail(key, fmt::format("values must lie in [{}, {}], got {}", lo, hi, x));
+      return p.status();
+    }
+    v.push_back(x);
+  }
+  out = v;
+  return OkStatus();
+}
+
+}  // namespace
+
+StatusOr<DaemonConfig> parseDaemonConfig(const YAML::Node& root, const std::string& file) {
+  DaemonConfig c;
+  ParamReader top(root, file, "");
+  {
+    ParamReader p = top.child("sequencer");
+    SequencerConfig& s = c.sequencer;
+    MVHSI_RETURN_IF_ERROR(readNumberList(p, "wavelengths_nm", s.wavelengths_nm, 200, 2500));
+    s.exposure_min_s = p.number("exposure_min_s", s.exposure_min_s, 1e-6, 3600);
+    s.exposure_max_s = p.number("exposure_max_s", s.exposure_max_s, 1e-6, 3600);
+    if (s.exposure_max_s < s.exposure_min_s)
+      p.fail("exposure_max_s", fmt::format("must be ≥ exposure_min_s ({}), got {}", s.exposure_min_s, s.exposure_max_s));
+    s.exposure_s = p.number("exposure_s", s.exposure_s, s.exposure_min_s, s.exposure_max_s);
+    const std::string mode = p.text("mode", "lctf", {"lctf", "ol490"});
+    s.mode = mode == "ol490" ? SpectralMode::Ol490 : SpectralMode::Lctf;
+    s.ol490_bandwidth_nm = p.number("ol490_bandwidth_nm", s.ol490_bandwidth_nm, 0.1, 100);
+    s.white_exposure_scale = p.number("white_exposure_scale", s.white_exposure_scale, 0.001, 10);
+    s.max_wavelengths = int(p.integer("max_wavelengths", s.max_wavelengths, 1, 1000));
+    s.frame_retries = int(p.integer("frame_retries", s.frame_retries, 0, 10));
+    s.frame_timeout_margin_s = p.number("frame_timeout_margin_s", s.frame_timeout_margin_s, 0.01, 600);
+    s.settle_timeout_s = p.number("settle_timeout_s", s.settle_timeout_s, 0.001, 600);
+    s.dslr_raw = p.flag("dslr_raw", s.dslr_raw);
+    MVHSI_RETURN_IF_ERROR(p.finish());
+  }
+  {
+    ParamReader p = top.child("storage");
+    c.storage.reserve_mb = p.number("reserve_mb", c.storage.reserve_mb, 0, 1e7);
+    MVHSI_RETURN_IF_ERROR(p.finish());
+  }
+  {
+    ParamReader p = top.child("processing");
+    ProcessingConfig& pc = c.processing;
+    pc.enabled = p.flag("enabled", pc.enabled);
+    if (p.has("command")) {
+      const YAML::Node n = p.raw("command");
+      if (!n.IsSequence() || n.size() == 0) {
+        p.fail("command", "must be a non-empty list: [program, arg, …] with {capture_dir} and {out_dir} placeholders");
+      } else {
+        pc.command.clear();
+        for (const auto& e : n) {
+          if (!e.IsScalar()) {
+            p.fail("command", "every element must be a single string");
+            break;
+          }
+          pc.command.push_back(e.Scalar());
+        }
+      }
+    }
+    pc.timeout_s = p.number("timeout_s", pc.timeout_s, 0.1, 7 * 24 * 3600.0);
+    pc.nice = int(p.integer("nice", pc.nice, 0, 19));
+    pc.kill_grace_s = p.number("kill_grace_s", pc.kill_grace_s, 0, 600);
+    MVHSI_RETURN_IF_ERROR(p.finish());
+  }
+  {
+    ParamReader p = top.child("preview");
+    c.preview.max_fps = p.number("max_fps", c.preview.max_fps, 0.1, 30);
+    c.preview.max_side = int(p.integer("max_side", c.preview.max_side, 16, 4096));
+    c.preview.ccd_exposure_s = p.number("ccd_exposure_s", c.preview.ccd_exposure_s, 1e-5, 10);
+    c.preview.jpeg_quality = int(p.integer("jpeg_quality", c.preview.jpeg_quality, 10, 100));
+    MVHSI_RETURN_IF_ERROR(p.finish());
+  }
+  {
+    ParamReader p = top.child("server");
+    c.listen = p.text("listen", "");
+    MVHSI_RETURN_IF_ERROR(p.finish());
+  }
+  return c;
+}
+
+}  // namespace mvhsi::daemon

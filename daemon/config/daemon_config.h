@@ -1,0 +1,69 @@
+// SPDX-License-Identifier: Apache-2.0
+// mvhsid's configuration: one YAML file (default daemon/config/sim-rig.yaml, installed as /etc/mvhsi/rig.yaml)
+// with the rig (rig:, simulation:, devices: — drivers/rig/rig.h) and the daemon's own sections below.
+// Every key is optional; docs/daemon.md is the reference. Errors name file, line, key and value.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <yaml-cpp/yaml.h>
+
+#include "core/base/status.h"
+
+namespace mvhsi::daemon {
+
+enum class SpectralMode { Lctf, Ol490 };
+std::string_view toString(SpectralMode mode);
+StatusOr<SpectralMode> parseSpectralMode(std::string_view text);
+
+struct SequencerConfig {
+  std::vector<double> wavelengths_nm = {520, 540, 560, 580, 600};  // default band list
+  double exposure_s = 0.2;          // default CCD exposure per band
+  double exposure_min_s = 0.05;     // allowed per-band exposure range (paper: 0.05–1 s)
+  double exposure_max_s = 1.0;
+  SpectralMode mode = SpectralMode::Lctf;
+  double ol490_bandwidth_nm = 2.0;  // FWHM of the OL490 band in ol490 mode
+  double white_exposure_scale = 0.25;  // white-reference exposure = band exposure × this, unless given
+  int max_wavelengths = 64;
+  int frame_retries = 1;            // retries of a frame that timed out or arrived corrupt
+  double frame_timeout_margin_s = 5.0;  // frame timeout = exposure + this
+  double settle_timeout_s = 2.0;    // filter/light source must settle within this
+  bool dslr_raw = false;            // also store the DSLR's raw mosaic
+};
+
+struct StorageConfig {
+  double reserve_mb = 200;  // free space kept in reserve beyond what a capture needs
+};
+
+struct ProcessingConfig {
+  bool enabled = true;
+  // argv; placeholders {capture_dir}, {out_dir}, {capture_id}, {data_root}
+  std::vector<std::string> command = {"mvhsi", "fuse", "{capture_dir}", "--out", "{out_dir}", "--progress", "json"};
+  double timeout_s = 600;
+  int nice = 10;
+  double kill_grace_s = 5;  // SIGTERM → SIGKILL delay on timeout/shutdown
+};
+
+struct PreviewConfig {
+  double max_fps = 5;
+  int max_side = 640;
+  double ccd_exposure_s = 0.05;  // CCD live preview exposure
+  int jpeg_quality = 80;
+};
+
+struct DaemonConfig {
+  SequencerConfig sequencer;
+  StorageConfig storage;
+  ProcessingConfig processing;
+  PreviewConfig preview;
+  std::string listen;  // server.listen ("" = command-line default)
+};
+
+// The daemon's top-level sections (for buildRig's unknown-key check).
+std::vector<std::string> daemonSections();
+
+StatusOr<DaemonConfig> parseDaemonConfig(const YAML::Node& root, const std::string& file);
+
+}  // namespace mvhsi::daemon

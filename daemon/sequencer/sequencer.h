@@ -1,0 +1,157 @@
+// SPDX-License-Identifier: Apache-2.0
+// The capture sequence (paper §2.3): one DSLR shot through the mirror tube, then per wavelength tune the LCTF
+// (lctf mode, broadband lamp on) or set the OL490 band (ol490 mode, filter out of the path), wait for it to
+// settle, expose the CCD; then white-reference frames (white tile under the tube) and dark frames (all light
+// off) when requested, or white/dark taken from an earlier reference capture. After every finished step the
+// frame is on disk (atomic TIFF) and the manifest is rewritten, so a crash loses at most the running step.
+//
+// plan() validates a request without touching the capture store (errors are InvalidArgument, OutOfRange,
+// FailedPrecondition, Unavailable, ResourceExhausted with what to fix); run() executes a plan and always
+// leaves a manifest with a final state: complete, aborted (abort/SIGTERM) or failed (device error, disk full).
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <stop_token>
+#include <string>
+#include <vector>
+
+#include <spdlog/logger.h>
+
+#include "core/base/clock.h"
+#include "daemon/config/daemon_config.h"
+#include "daemon/storage/capture_store.h"
+#include "daemon/storage/catalogue.h"
+#include "drivers/frame_camera/frame_camera.h"
+#include "drivers/light_source/light_source.h"
+#include "drivers/simulation/scene_renderer.h"
+#include "drivers/still_camera/still_camera.h"
+#include "drivers/tunable_filter/tunable_filter.h"
+
+namespace mvhsi::daemon {
+
+struct CaptureRequest {
+  std::string kind = "subject";          // "subject" (DSLR + bands) | "reference" (white and/or dark only)
+  std::vector<double> wavelengths_nm;    // empty: sequencer.wavelengths_nm
+  std::vector<double> exposures_s;       // empty: sequencer.exposure_s; one value: all bands; else one per band
+  std::vector<double> white_exposures_s; // empty: exposure × sequencer.white_exposure_scale
+  std::optional<SpectralMode> mode;      // empty: sequencer.mode
+  std::string subject_id, session_id, notes;
+  bool white = false, dark = false;      // take white-reference / dark frames in this capture
+  std::string references_from;           // or use those of this earlier reference capture
+  std::optional<bool> dslr_raw;          // empty: sequencer.dslr_raw
+};
+
+enum class StepKind { Dslr, Band, White, Dark };
+std::string_view toString(StepKind kind);
+
+struct CaptureStep {
+  StepKind kind = StepKind::Band;
+  int band = -1;  // index into the band list (-1 for the DSLR)
+  double wavelength_nm = 0;
+  double exposure_s = 0;
+  std::string file;  // relative path in the capture directory
+};
+
+struct CapturePlan {
+  std::string id;
+  std::string kind;
+  SpectralMode mode = SpectralMode::Lctf;
+  std::vector<double> wavelengths_nm, exposures_s, white_exposures_s;
+  double fwhm_nm = 0;  // passband used: LCTF FWHM or OL490 band width
+  bool dslr_raw = false;
+  CaptureRequest request;
+  std::vector<CaptureStep> steps;
+  uint64_t estimated_bytes = 0;
+  std::optional<Manifest> reference;  // the referenced capture's manifest
+};
+
+struct ProgressEvent {
+  enum class Type { Started, StepStarted, StepFinished, Retrying, Finished };
+  Type type = Type::Started;
+  std::string capture_id;
+  int step = 0;         // index of the step this event is about (0-based)
+  int total_steps = 0;
+  StepKind step_kind = StepKind::Band;
+  double wavelength_nm = 0;
+  double exposure_s = 0;
+  std::string message;
+  std::optional<FileEntry> file;  // StepFinished: the file written
+  std::string state, error;       // Finished: final state and why
+  Clock::WallTime time;
+};
+
+using ProgressCallback = std::function<void(const ProgressEvent&)>;
+
+// The devices a capture uses (null = not configured) and the rig hooks.
+struct RigDevices {
+  drivers::StillCamera* dslr = nullptr;
+  drivers::FrameCamera* ccd = nullptr;
+  drivers::TunableFilter* lctf = nullptr;
+  drivers::LightSource* ol490 = nullptr;
+  drivers::LightSource* lamp = nullptr;
+  // Puts the white tile (or the scene) under the tube. Simulated rigs do it themselves; on a real rig it is
+  // empty and white frames must come from a separate reference capture with the tile placed by hand.
+  std::function<Status(drivers::simulation::Target)> place_target;
+  // Scene name and time for the manifest (simulated rigs).
+  std::function<std::optional<std::pair<std::string, double>>()> scene;
+  std::string rig_name, config_sha256;
+};
+
+// Stops a running capture: abort() cancels the running step (its partial data is dropped); stopAfterStep()
+// lets the running step finish and stops before the next one (SIGTERM). Either ends the capture "aborted".
+class CaptureControl {
+ public:
+  void abort(const std::string& reason);
+  void stopAfterStep(const std::string& reason);
+  std::stop_token token() const { return abort_.get_token(); }
+  bool stopRequested() const { return stop_.load() || abort_.stop_requested(); }
+  std::string reason() const;
+
+ private:
+  std::stop_source abort_;
+  std::atomic<bool> stop_{false};
+  mutable std::mutex mutex_;
+  std::string reason_;
+};
+
+struct CaptureResult {
+  std::string id;
+  std::string state;  // complete | aborted | failed
+  std::string error;
+  Manifest manifest;
+};
+
+class Sequencer {
+ public:
+  Sequencer(RigDevices devices, CaptureStore& store, Catalogue* catalogue, SequencerConfig config,
+            uint64_t reserve_bytes, Clock& clock, std::shared_ptr<spdlog::logger> logger);
+
+  StatusOr<CapturePlan> plan(const CaptureRequest& request);
+  // Runs `plan`; the capture directory exists once the Started event was sent.
+  CaptureResult run(const CapturePlan& plan, CaptureControl& control, const ProgressCallback& progress);
+
+ private:
+  struct Run;
+  Status prepareOptics(Run& r);
+  Status runStep(Run& r, const CaptureStep& step);
+  Status lightsOff(Run& r);
+  void restore(Run& r) noexcept;
+  Status tune(Run& r, double nm);
+  StatusOr<drivers::Frame> exposeCcd(Run& r, const CaptureStep& step, double exposure_s);
+  template <typename F>
+  auto withRetries(Run& r, const CaptureStep& step, F&& f) -> decltype(f());
+
+  RigDevices devices_;
+  CaptureStore& store_;
+  Catalogue* catalogue_;
+  SequencerConfig config_;
+  uint64_t reserve_bytes_;
+  Clock& clock_;
+  std::shared_ptr<spdlog::logger> log_;
+};
+
+}  // namespace mvhsi::daemon

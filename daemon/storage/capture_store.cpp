@@ -1,0 +1,144 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "daemon/storage/capture_store.h"
+
+#include <sys/stat.h>
+#include <sys/statvfs.h>
+
+#include <algorithm>
+#include <cstring>
+#include <random>
+
+#include "core/base/atomic_file.h"
+#include "core/base/sha256.h"
+
+namespace mvhsi::daemon {
+
+namespace fs = std::filesystem;
+
+std::string makeCaptureId(Clock::WallTime start) {
+  const std::string iso = formatUtc(start);  // 2026-12-14T17:11:20.123Z
+  std::string compact;
+  for (char c : iso.substr(0, 19))
+    if (c != '-' && c != ':') compact += c;
+  std::random_device rd;
+  return fmt::format("{}Z-{:06x}", compact, rd() & 0xFFFFFF);
+}
+
+bool isValidCaptureId(const std::string& id) {
+  // YYYYMMDDTHHMMSSZ-xxxxxx
+  if (id.size() != 23 || id[8] != 'T' || id[15] != 'Z' || id[16] != '-') return false;
+  for (int i = 0; i < 23; ++i) {
+    if (i == 8 || i == 15 || i == 16) continue;
+    const char c = id[i];
+    if (i < 15 ? !(c >= '0' && c <= '9') : !((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return false;
+  }
+  return true;
+}
+
+CaptureStore::CaptureStore(fs::path root, StorageHooks hooks) : root_(std::move(root)), hooks_(std::move(hooks)) {}
+
+Status CaptureStore::init() {
+  std::error_code ec;
+  fs::create_directories(capturesDir(), ec);
+  if (ec)
+    return absl::PermissionDeniedError(fmt::format("data root {}: cannot create {} ({}); check --data and its permissions",
+                                                   root_.string(), capturesDir().string(), ec.message()));
+  return OkStatus();
+}
+
+StatusOr<uint64_t> CaptureStore::freeBytes() const {
+  if (hooks_.free_bytes) return hooks_.free_bytes(root_);
+  struct statvfs st {};
+  if (::statvfs(root_.c_str(), &st) != 0)
+    return absl::InternalError(fmt::format("data root {}: statvfs failed: {}", root_.string(), std::strerror(errno)));
+  return uint64_t(st.f_bavail) * uint64_t(st.f_frsize);
+}
+
+Status CaptureStore::checkFreeSpace(uint64_t needed, uint64_t reserve) const {
+  MVHSI_ASSIGN_OR_RETURN(uint64_t free, freeBytes());
+  if (free < needed + reserve) {
+    auto mb = [](uint64_t b) { return double(b) / (1024.0 * 1024.0); };
+    return absl::ResourceExhaustedError(fmt::format(
+        "data root {}: {:.1f} MiB free, but this capture needs {:.1f} MiB plus the {:.0f} MiB reserve; free disk "
+        "space (delete or move old captures) or start mvhsid with --data on a larger volume",
+        root_.string(), mb(free), mb(needed), mb(reserve)));
+  }
+  return OkStatus();
+}
+
+Status CaptureStore::createCapture(const std::string& id) {
+  const fs::path dir = captureDir(id);
+  std::error_code ec;
+  if (fs::exists(dir, ec)) return absl::AlreadyExistsError(fmt::format("capture directory {} already exists", dir.string()));
+  if (!fs::create_directory(dir, ec) || ec)
+    return absl::PermissionDeniedError(fmt::format("cannot create capture directory {}: {}", dir.string(), ec.message()));
+  return fsyncDirectory(capturesDir());
+}
+
+Status CaptureStore::writeFile(const fs::path& path, std::string_view bytes) {
+  if (hooks_.before_write) MVHSI_RETURN_IF_ERROR(hooks_.before_write(path, bytes.size()));
+  std::error_code ec;
+  if (!fs::exists(path.parent_path(), ec)) {
+    fs::create_directories(path.parent_path(), ec);
+    if (ec)
+      return absl::PermissionDeniedError(fmt::format("cannot create {}: {}", path.parent_path().string(), ec.message()));
+    MVHSI_RETURN_IF_ERROR(fsyncDirectory(path.parent_path().parent_path()));
+  }
+  return writeFileAtomic(path, bytes);
+}
+
+StatusOr<FileEntry> CaptureStore::writeTiff(const std::string& id, const std::string& rel, const cv::Mat& image,
+                                            const std::string& role, const TiffInfo& info) {
+  MVHSI_ASSIGN_OR_RETURN(std::string bytes, encodeTiff(image, info));
+  const fs::path path = captureDir(id) / rel;
+  Status st = writeFile(path, bytes);
+  if (!st.ok()) return annotate(st, fmt::format("capture {}: writing {}", id, rel));
+  ::chmod(path.c_str(), 0444);  // raw data is never modified after it is written
+  FileEntry e;
+  e.path = rel;
+  e.sha256 = sha256Hex(bytes);
+  e.bytes = bytes.size();
+  e.role = role;
+  return e;
+}
+
+Status CaptureStore::writeManifest(const Manifest& manifest) {
+  Status st = writeFile(captureDir(manifest.capture_id) / "manifest.json", manifest.dump());
+  return annotate(st, fmt::format("capture {}: writing manifest.json", manifest.capture_id));
+}
+
+StatusOr<Manifest> CaptureStore::readManifest(const std::string& id) const {
+  auto text = readFile(captureDir(id) / "manifest.json");
+  if (!text.ok()) return text.status();
+  auto m = Manifest::parse(*text);
+  if (!m.ok()) return annotate(m.status(), fmt::format("capture {}", id));
+  return m;
+}
+
+std::vector<std::string> CaptureStore::listCaptures() const {
+  std::vector<std::string> ids;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(capturesDir(), ec)) {
+    const std::string name = e.path().filename().string();
+    if (e.is_directory() && isValidCaptureId(name)) ids.push_back(name);
+  }
+  std::sort(ids.begin(), ids.end());
+  return ids;
+}
+
+Status CaptureStore::deleteCapture(const std::string& id) {
+  if (!isValidCaptureId(id)) return absl::InvalidArgumentError(fmt::format("'{}' is not a capture id", id));
+  const fs::path dir = captureDir(id);
+  const fs::path doomed = capturesDir() / (".deleting-" + id);
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) return absl::NotFoundError(fmt::format("no capture {} under {}", id, capturesDir().string()));
+  fs::rename(dir, doomed, ec);
+  if (ec) return absl::PermissionDeniedError(fmt::format("cannot remove capture {}: {}", id, ec.message()));
+  MVHSI_RETURN_IF_ERROR(fsyncDirectory(capturesDir()));
+  fs::remove_all(doomed, ec);  // a leftover .deleting-* is finished at the next start-up
+  if (ec) return absl::InternalError(fmt::format("capture {} is gone but {} could not be removed: {}", id,
+                                                 doomed.string(), ec.message()));
+  return OkStatus();
+}
+
+}  // namespace mvhsi::daemon

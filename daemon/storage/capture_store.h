@@ -1,0 +1,70 @@
+// SPDX-License-Identifier: Apache-2.0
+// The capture directories under a data root (docs/capture-format.md, docs/storage.md). Every file goes
+// through writeFileAtomic (temp → fsync → rename → directory fsync): a file that exists is complete. Frames
+// are made read-only once written, so a processing step cannot alter raw data by accident.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "core/base/clock.h"
+#include "core/base/status.h"
+#include "daemon/storage/manifest.h"
+#include "daemon/storage/tiff_io.h"
+
+namespace mvhsi::daemon {
+
+// Seams for tests and fault injection: a full disk, a crash mid-write.
+struct StorageHooks {
+  // Called before every file write with the final path and size. A non-OK status is returned instead of
+  // writing (e.g. ResourceExhausted to simulate a full disk).
+  std::function<Status(const std::filesystem::path& path, uint64_t bytes)> before_write;
+  // Free bytes on the volume of `path`; default statvfs (f_bavail × f_frsize).
+  std::function<StatusOr<uint64_t>(const std::filesystem::path& path)> free_bytes;
+};
+
+// "20261214T171120Z-3f9a0c": UTC start time plus 6 random hex digits.
+std::string makeCaptureId(Clock::WallTime start);
+bool isValidCaptureId(const std::string& id);
+
+class CaptureStore {
+ public:
+  explicit CaptureStore(std::filesystem::path root, StorageHooks hooks = {});
+
+  // Creates <root>/captures; PermissionDenied/… naming the path when it cannot.
+  Status init();
+
+  const std::filesystem::path& root() const { return root_; }
+  std::filesystem::path capturesDir() const { return root_ / "captures"; }
+  std::filesystem::path captureDir(const std::string& id) const { return capturesDir() / id; }
+  std::filesystem::path cataloguePath() const { return root_ / "catalogue.sqlite"; }
+
+  StatusOr<uint64_t> freeBytes() const;
+  // ResourceExhausted when free space < needed + reserve, with both figures and what to do.
+  Status checkFreeSpace(uint64_t needed_bytes, uint64_t reserve_bytes) const;
+
+  // Creates the capture directory; AlreadyExists if it does.
+  Status createCapture(const std::string& id);
+  // Encodes, writes atomically, checksums and write-protects one frame; `rel` is relative to the capture dir.
+  StatusOr<FileEntry> writeTiff(const std::string& id, const std::string& rel, const cv::Mat& image,
+                                const std::string& role, const TiffInfo& info);
+  // Any file, atomically (used by writeTiff and for manifests).
+  Status writeFile(const std::filesystem::path& path, std::string_view bytes);
+  Status writeManifest(const Manifest& manifest);
+  StatusOr<Manifest> readManifest(const std::string& id) const;
+
+  // Capture ids (directory names that are valid ids), sorted.
+  std::vector<std::string> listCaptures() const;
+  // Removes a capture: renames it to .deleting-<id> (atomic: it is gone at once), then deletes the files.
+  Status deleteCapture(const std::string& id);
+
+ private:
+  std::filesystem::path root_;
+  StorageHooks hooks_;
+};
+
+}  // namespace mvhsi::daemon

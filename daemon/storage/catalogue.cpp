@@ -1,0 +1,225 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "daemon/storage/catalogue.h"
+
+#include <sqlite3.h>
+
+namespace mvhsi::daemon {
+namespace {
+
+struct StmtDeleter {
+  void operator()(sqlite3_stmt* s) const { sqlite3_finalize(s); }
+};
+using Stmt = std::unique_ptr<sqlite3_stmt, StmtDeleter>;
+
+constexpr const char* kColumns =
+    "id, state, kind, mode, subject_id, session_id, notes, started_at, finished_at, error, references_from, files, "
+    "bytes, steps_done, steps_total, processing_state, processing_error, processing_finished_at";
+
+std::string text(sqlite3_stmt* s, int col) {
+  const unsigned char* t = sqlite3_column_text(s, col);
+  return t ? reinterpret_cast<const char*>(t) : "";
+}
+
+CatalogueEntry readRow(sqlite3_stmt* s) {
+  CatalogueEntry e;
+  int c = 0;
+  e.id = text(s, c++);
+  e.state = text(s, c++);
+  e.kind = text(s, c++);
+  e.mode = text(s, c++);
+  e.subject_id = text(s, c++);
+  e.session_id = text(s, c++);
+  e.notes = text(s, c++);
+  e.started_at = text(s, c++);
+  e.finished_at = text(s, c++);
+  e.error = text(s, c++);
+  e.references_from = text(s, c++);
+  e.files = sqlite3_column_int(s, c++);
+  e.bytes = uint64_t(sqlite3_column_int64(s, c++));
+  e.steps_done = sqlite3_column_int(s, c++);
+  e.steps_total = sqlite3_column_int(s, c++);
+  e.processing_state = text(s, c++);
+  e.processing_error = text(s, c++);
+  e.processing_finished_at = text(s, c++);
+  return e;
+}
+
+}  // namespace
+
+CatalogueEntry CatalogueEntry::fromManifest(const Manifest& m) {
+  CatalogueEntry e;
+  e.id = m.capture_id;
+  e.state = m.state;
+  e.kind = m.kind;
+  e.mode = m.mode;
+  e.subject_id = m.subject_id;
+  e.session_id = m.session_id;
+  e.notes = m.notes;
+  e.started_at = m.started_at;
+  e.finished_at = m.finished_at;
+  e.error = m.error;
+  e.references_from = m.references_from;
+  e.files = int(m.files.size());
+  for (const auto& f : m.files) e.bytes += f.bytes;
+  e.steps_done = m.steps_done;
+  e.steps_total = m.steps_total;
+  return e;
+}
+
+Catalogue::Catalogue(sqlite3* db, std::filesystem::path path) : db_(db), path_(std::move(path)) {}
+
+Catalogue::~Catalogue() { sqlite3_close(db_); }
+
+Status Catalogue::exec(const char* sql) {
+  char* err = nullptr;
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+    std::string msg = err ? err : "unknown error";
+    sqlite3_free(err);
+    return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), msg));
+  }
+  return OkStatus();
+}
+
+StatusOr<std::unique_ptr<Catalogue>> Catalogue::open(const std::filesystem::path& path) {
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
+                      nullptr) != SQLITE_OK) {
+    std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
+    sqlite3_close(db);
+    return absl::PermissionDeniedError(
+        fmt::format("catalogue {}: cannot open ({}); check the data root's permissions", path.string(), msg));
+  }
+  std::unique_ptr<Catalogue> c(new Catalogue(db, path));
+  sqlite3_busy_timeout(db, 5000);
+  MVHSI_RETURN_IF_ERROR(c->exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL;"));
+  MVHSI_RETURN_IF_ERROR(c->exec(
+      "CREATE TABLE IF NOT EXISTS captures ("
+      " id TEXT PRIMARY KEY, state TEXT NOT NULL, kind TEXT, mode TEXT, subject_id TEXT, session_id TEXT,"
+      " notes TEXT, started_at TEXT, finished_at TEXT, error TEXT, references_from TEXT, files INTEGER,"
+      " bytes INTEGER, steps_done INTEGER, steps_total INTEGER, processing_state TEXT DEFAULT '',"
+      " processing_error TEXT DEFAULT '', processing_finished_at TEXT DEFAULT '');"
+      "CREATE INDEX IF NOT EXISTS captures_subject ON captures(subject_id);"
+      "CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT);"
+      "INSERT OR IGNORE INTO meta VALUES ('schema', 'mvhsi.catalogue/1');"));
+  return c;
+}
+
+Status Catalogue::upsert(const CatalogueEntry& e, bool with_processing) {
+  std::lock_guard lock(mutex_);
+  const std::string sql = fmt::format(
+      "INSERT INTO captures ({}) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?) ON CONFLICT(id) DO UPDATE SET "
+      "state=excluded.state, kind=excluded.kind, mode=excluded.mode, subject_id=excluded.subject_id, "
+      "session_id=excluded.session_id, notes=excluded.notes, started_at=excluded.started_at, "
+      "finished_at=excluded.finished_at, error=excluded.error, references_from=excluded.references_from, "
+      "files=excluded.files, bytes=excluded.bytes, steps_done=excluded.steps_done, steps_total=excluded.steps_total{}",
+      kColumns,
+      with_processing ? ", processing_state=excluded.processing_state, processing_error=excluded.processing_error, "
+                        "processing_finished_at=excluded.processing_finished_at"
+                      : "");
+  sqlite3_stmt* raw = nullptr;
+  if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &raw, nullptr) != SQLITE_OK)
+    return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
+  Stmt s(raw);
+  int i = 1;
+  for (const std::string* v : {&e.id, &e.state, &e.kind, &e.mode, &e.subject_id, &e.session_id, &e.notes,
+                               &e.started_at, &e.finished_at, &e.error, &e.references_from})
+    sqlite3_bind_text(s.get(), i++, v->c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int(s.get(), i++, e.files);
+  sqlite3_bind_int64(s.get(), i++, int64_t(e.bytes));
+  sqlite3_bind_int(s.get(), i++, e.steps_done);
+  sqlite3_bind_int(s.get(), i++, e.steps_total);
+  for (const std::string* v : {&e.processing_state, &e.processing_error, &e.processing_finished_at})
+    sqlite3_bind_text(s.get(), i++, v->c_str(), -1, SQLITE_TRANSIENT);
+  if (sqlite3_step(s.get()) != SQLITE_DONE)
+    return absl::InternalError(fmt::format("catalogue {}: cannot record capture {}: {}", path_.string(), e.id,
+                                           sqlite3_errmsg(db_)));
+  return OkStatus();
+}
+
+StatusOr<std::optional<CatalogueEntry>> Catalogue::get(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  const std::string sql = fmt::format("SELECT {} FROM captures WHERE id = ?", kColumns);
+  sqlite3_stmt* raw = nullptr;
+  if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &raw, nullptr) != SQLITE_OK)
+    return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
+  Stmt s(raw);
+  sqlite3_bind_text(s.get(), 1, id.c_str(), -1, SQLITE_TRANSIENT);
+  const int rc = sqlite3_step(s.get());
+  if (rc == SQLITE_ROW) return std::optional<CatalogueEntry>(readRow(s.get()));
+  if (rc == SQLITE_DONE) return std::optional<CatalogueEntry>();
+  return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
+}
+
+StatusOr<std::vector<CatalogueEntry>> Catalogue::list(const CatalogueQuery& q) {
+  std::lock_guard lock(mutex_);
+  std::string sql = fmt::format("SELECT {} FROM captures WHERE (?1 = '' OR subject_id = ?1) AND (?2 = '' OR state = ?2) "
+                                "AND (?3 = '' OR kind = ?3) ORDER BY id DESC",
+                                kColumns);
+  if (q.limit > 0) sql += fmt::format(" LIMIT {}", q.limit);
+  sqlite3_stmt* raw = nullptr;
+  if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &raw, nullptr) != SQLITE_OK)
+    return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
+  Stmt s(raw);
+  sqlite3_bind_text(s.get(), 1, q.subject_id.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(s.get(), 2, q.state.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(s.get(), 3, q.kind.c_str(), -1, SQLITE_TRANSIENT);
+  std::vector<CatalogueEntry> out;
+  int rc;
+  while ((rc = sqlite3_step(s.get())) == SQLITE_ROW) out.push_back(readRow(s.get()));
+  if (rc != SQLITE_DONE) return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
+  return out;
+}
+
+StatusOr<std::vector<std::string>> Catalogue::ids() {
+  MVHSI_ASSIGN_OR_RETURN(auto rows, list());
+  std::vector<std::string> out;
+  for (const auto& r : rows) out.push_back(r.id);
+  return out;
+}
+
+Status Catalogue::remove(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  sqlite3_stmt* raw = nullptr;
+  if (sqlite3_prepare_v2(db_, "DELETE FROM captures WHERE id = ?", -1, &raw, nullptr) != SQLITE_OK)
+    return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
+  Stmt s(raw);
+  sqlite3_bind_text(s.get(), 1, id.c_str(), -1, SQLITE_TRANSIENT);
+  if (sqlite3_step(s.get()) != SQLITE_DONE)
+    return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
+  return OkStatus();
+}
+
+Status Catalogue::setProcessing(const std::string& id, const std::string& state, const std::string& error,
+                                const std::string& finished_at) {
+  std::lock_guard lock(mutex_);
+  sqlite3_stmt* raw = nullptr;
+  if (sqlite3_prepare_v2(db_,
+                         "UPDATE captures SET processing_state = ?, processing_error = ?, processing_finished_at = ? "
+                         "WHERE id = ?",
+                         -1, &raw, nullptr) != SQLITE_OK)
+    return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
+  Stmt s(raw);
+  sqlite3_bind_text(s.get(), 1, state.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(s.get(), 2, error.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(s.get(), 3, finished_at.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(s.get(), 4, id.c_str(), -1, SQLITE_TRANSIENT);
+  if (sqlite3_step(s.get()) != SQLITE_DONE)
+    return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
+  if (sqlite3_changes(db_) == 0) return absl::NotFoundError(fmt::format("catalogue: no capture {}", id));
+  return OkStatus();
+}
+
+StatusOr<std::vector<std::string>> Catalogue::referencing(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  sqlite3_stmt* raw = nullptr;
+  if (sqlite3_prepare_v2(db_, "SELECT id FROM captures WHERE references_from = ? ORDER BY id", -1, &raw, nullptr) !=
+      SQLITE_OK)
+    return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
+  Stmt s(raw);
+  sqlite3_bind_text(s.get(), 1, id.c_str(), -1, SQLITE_TRANSIENT);
+  std::vector<std::string> out;
+  while (sqlite3_step(s.get()) == SQLITE_ROW) out.push_back(text(s.get(), 0));
+  return out;
+}
+
+}  // namespace mvhsi::daemon

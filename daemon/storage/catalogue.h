@@ -1,0 +1,72 @@
+// SPDX-License-Identifier: Apache-2.0
+// SQLite index of the captures under a data root (<root>/catalogue.sqlite). The capture directories and their
+// manifests are the truth; the catalogue is rebuilt from them by reconcile() at every start-up, so losing it
+// loses nothing but processing history. WAL journal, synchronous=FULL.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/base/status.h"
+#include "daemon/storage/manifest.h"
+
+struct sqlite3;
+
+namespace mvhsi::daemon {
+
+struct CatalogueEntry {
+  std::string id;
+  std::string state;  // manifest state
+  std::string kind, mode, subject_id, session_id, notes;
+  std::string started_at, finished_at, error;
+  std::string references_from;
+  int files = 0;
+  uint64_t bytes = 0;
+  int steps_done = 0, steps_total = 0;
+  // Post-capture processing: "" (none) | "queued" | "running" | "complete" | "failed" | "interrupted" | "skipped"
+  std::string processing_state;
+  std::string processing_error;
+  std::string processing_finished_at;
+
+  static CatalogueEntry fromManifest(const Manifest& m);
+};
+
+struct CatalogueQuery {
+  std::string subject_id;  // "" = any
+  std::string state;       // "" = any
+  std::string kind;        // "" = any
+  int limit = 0;           // 0 = no limit; newest first
+};
+
+class Catalogue {
+ public:
+  // Opens (creating if needed) the database; Internal/PermissionDenied naming the file otherwise.
+  static StatusOr<std::unique_ptr<Catalogue>> open(const std::filesystem::path& path);
+  ~Catalogue();
+  Catalogue(const Catalogue&) = delete;
+  Catalogue& operator=(const Catalogue&) = delete;
+
+  // Inserts or replaces the row; processing columns are kept unless `with_processing`.
+  Status upsert(const CatalogueEntry& entry, bool with_processing = false);
+  StatusOr<std::optional<CatalogueEntry>> get(const std::string& id);
+  StatusOr<std::vector<CatalogueEntry>> list(const CatalogueQuery& query = {});
+  StatusOr<std::vector<std::string>> ids();
+  Status remove(const std::string& id);
+  Status setProcessing(const std::string& id, const std::string& state, const std::string& error,
+                       const std::string& finished_at);
+  // Captures whose references_from is `id` (they need its white/dark frames).
+  StatusOr<std::vector<std::string>> referencing(const std::string& id);
+
+ private:
+  Catalogue(sqlite3* db, std::filesystem::path path);
+  Status exec(const char* sql);
+  std::mutex mutex_;
+  sqlite3* db_;
+  std::filesystem::path path_;
+};
+
+}  // namespace mvhsi::daemon

@@ -1,0 +1,62 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "daemon/config/daemon_config.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "drivers/rig/rig.h"
+
+namespace mvhsi::daemon {
+namespace {
+
+using ::testing::HasSubstr;
+
+StatusOr<DaemonConfig> parse(const std::string& yaml) {
+  auto root = drivers::parseYaml(yaml, "rig.yaml");
+  if (!root.ok()) return root.status();
+  return parseDaemonConfig(*root, "rig.yaml");
+}
+
+TEST(DaemonConfigTest, DefaultsMatchThePaper) {
+  auto c = parse("devices: {}\n");
+  ASSERT_TRUE(c.ok());
+  EXPECT_EQ(c->sequencer.wavelengths_nm.size(), 5u);
+  EXPECT_DOUBLE_EQ(c->sequencer.exposure_min_s, 0.05);
+  EXPECT_DOUBLE_EQ(c->sequencer.exposure_max_s, 1.0);
+  EXPECT_EQ(c->sequencer.mode, SpectralMode::Lctf);
+  EXPECT_EQ(c->processing.command.front(), "mvhsi");
+}
+
+TEST(DaemonConfigTest, SectionsAreRead) {
+  auto c = parse(R"(
+sequencer: {wavelengths_nm: [500, 550], exposure_s: 0.5, mode: ol490, frame_retries: 2}
+storage: {reserve_mb: 10}
+processing: {enabled: false, command: [/bin/echo, "{capture_dir}"], timeout_s: 5, nice: 3}
+preview: {max_fps: 2}
+server: {listen: "127.0.0.1:6000"}
+)");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->sequencer.wavelengths_nm, (std::vector<double>{500, 550}));
+  EXPECT_EQ(c->sequencer.mode, SpectralMode::Ol490);
+  EXPECT_EQ(c->sequencer.frame_retries, 2);
+  EXPECT_DOUBLE_EQ(c->storage.reserve_mb, 10);
+  EXPECT_FALSE(c->processing.enabled);
+  EXPECT_EQ(c->processing.command, (std::vector<std::string>{"/bin/echo", "{capture_dir}"}));
+  EXPECT_EQ(c->processing.nice, 3);
+  EXPECT_EQ(c->listen, "127.0.0.1:6000");
+}
+
+TEST(DaemonConfigTest, BadValuesNameTheKey) {
+  EXPECT_THAT(messageOf(parse("sequencer: {exposure_s: 5}\n").status()),
+              HasSubstr("rig.yaml:1: sequencer.exposure_s must be ≤ 1, got 5"));
+  EXPECT_THAT(messageOf(parse("sequencer: {mode: led}\n").status()), HasSubstr("sequencer.mode must be one of lctf, ol490"));
+  EXPECT_THAT(messageOf(parse("sequencer: {wavelengths_nm: [500, green]}\n").status()),
+              HasSubstr("sequencer.wavelengths_nm must be a list of numbers, got 'green'"));
+  EXPECT_THAT(messageOf(parse("sequencer: {wavelengths_nm: 500}\n").status()), HasSubstr("non-empty list"));
+  EXPECT_THAT(messageOf(parse("processing: {command: []}\n").status()), HasSubstr("processing.command must be a non-empty list"));
+  EXPECT_THAT(messageOf(parse("processing: {nice: 40}\n").status()), HasSubstr("processing.nice must be ≤ 19, got 40"));
+  EXPECT_THAT(messageOf(parse("storage: {reserve: 10}\n").status()), HasSubstr("unknown key 'storage.reserve'"));
+}
+
+}  // namespace
+}  // namespace mvhsi::daemon

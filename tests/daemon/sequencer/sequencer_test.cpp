@@ -1,0 +1,508 @@
+// SPDX-License-Identifier: Apache-2.0
+// The capture sequencer on the simulated rig, on a VirtualClock: device call order, settle/exposure timing,
+// both spectral modes, references, abort, SIGTERM-style stop, vanishing devices, full disk, crash + recovery.
+#include "daemon/sequencer/sequencer.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <spdlog/sinks/null_sink.h>
+
+#include <fstream>
+
+#include "core/base/atomic_file.h"
+#include "core/base/sha256.h"
+#include "daemon/storage/reconcile.h"
+#include "drivers/rig/rig.h"
+#include "drivers/simulation/synthetic_renderer.h"
+#include "tests/daemon/sequencer/recording_devices.h"
+#include "tests/daemon/temp_dir.h"
+
+namespace mvhsi::daemon {
+namespace {
+
+using ::testing::Contains;
+using ::testing::ElementsAre;
+using ::testing::HasSubstr;
+using ::testing::Not;
+namespace fs = std::filesystem;
+
+// Small frames, same code paths: the CCD marker has 400 nm / 336 px = 1.19 nm per column, decoded to ±2 columns.
+constexpr double kMarkerTolNm = 2 * 400.0 / 336;
+
+constexpr const char* kRig = R"(
+rig: {name: test-rig}
+simulation: {renderer: synthetic, seed: 5}
+devices:
+  dslr: {backend: sim, width: 429, height: 285}
+  ccd: {backend: sim, width: 336, height: 256}
+  lctf: {backend: sim}
+  lamp: {backend: sim}
+  ol490: {backend: sim}
+)";
+
+std::shared_ptr<spdlog::logger> quietLogger() {
+  return std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::null_sink_mt>());
+}
+
+class SequencerTest : public testing::TempDirTest {
+ protected:
+  void SetUp() override {
+    TempDirTest::SetUp();
+    auto root = drivers::parseYaml(kRig, "test-rig.yaml");
+    ASSERT_TRUE(root.ok());
+    drivers::RigOptions o;
+    o.clock = &clock_;
+    auto rig = drivers::buildRig(*root, "test-rig.yaml", ".", o);
+    ASSERT_TRUE(rig.ok()) << rig.status();
+    rig_ = std::move(*rig);
+    ASSERT_TRUE(rig_->openAll().ok());
+    log_ = std::make_unique<testing::CallLog>(clock_);
+    lctf_ = std::make_unique<testing::RecordingFilter>(rig_->lctf(), *log_);
+    lamp_ = std::make_unique<testing::RecordingLight>(rig_->lamp(), "lamp", *log_);
+    ol490_ = std::make_unique<testing::RecordingLight>(rig_->ol490(), "ol490", *log_);
+    ccd_ = std::make_unique<testing::RecordingCamera>(rig_->ccd(), *log_);
+    dslr_ = std::make_unique<testing::RecordingStill>(rig_->dslr(), *log_);
+    makeSequencer();
+  }
+
+  RigDevices devices() {
+    RigDevices d;
+    d.dslr = dslr_.get();
+    d.ccd = ccd_.get();
+    d.lctf = lctf_.get();
+    d.lamp = lamp_.get();
+    d.ol490 = ol490_.get();
+    auto* world = rig_->world();
+    d.place_target = [this, world](drivers::simulation::Target t) {
+      log_->record(t == drivers::simulation::Target::WhiteReference ? "target(white)" : "target(scene)",
+                   [&] { return 0; });
+      world->setTarget(t);
+      return OkStatus();
+    };
+    d.scene = [world] { return std::optional(std::make_pair(world->renderer().sceneName(), world->sceneTimeS())); };
+    d.rig_name = rig_->name();
+    d.config_sha256 = rig_->configSha256();
+    return d;
+  }
+  void makeSequencer() {
+    store_ = std::make_unique<CaptureStore>(dir_, hooks_);
+    ASSERT_TRUE(store_->init().ok());
+    auto c = Catalogue::open(store_->cataloguePath());
+    ASSERT_TRUE(c.ok());
+    catalogue_ = std::move(*c);
+    sequencer_ = std::make_unique<Sequencer>(devices(), *store_, catalogue_.get(), config_, 0, clock_, quietLogger());
+  }
+
+  CaptureResult capture(const CaptureRequest& req, std::function<void(const ProgressEvent&)> on_event = {}) {
+    auto plan = sequencer_->plan(req);
+    EXPECT_TRUE(plan.ok()) << plan.status();
+    if (!plan.ok()) return {};
+    return sequencer_->run(*plan, control_, [&](const ProgressEvent& ev) {
+      events_.push_back(ev);
+      if (on_event) on_event(ev);
+    });
+  }
+  Status planError(const CaptureRequest& req) { return sequencer_->plan(req).status(); }
+
+  fs::path file(const CaptureResult& r, const std::string& rel) { return store_->captureDir(r.id) / rel; }
+  double marker(const CaptureResult& r, const std::string& rel) {
+    auto img = readTiff(file(r, rel));
+    EXPECT_TRUE(img.ok()) << img.status();
+    return img.ok() ? drivers::simulation::SyntheticRenderer::markerWavelengthNm(*img) : 0;
+  }
+  // Every file the manifest lists exists with its checksum, and nothing else (besides the manifest) is on disk.
+  void expectFilesMatchManifest(const CaptureResult& r) {
+    auto m = store_->readManifest(r.id);
+    ASSERT_TRUE(m.ok());
+    std::set<std::string> listed;
+    for (const auto& f : m->files) {
+      listed.insert(f.path);
+      EXPECT_EQ(*sha256File(file(r, f.path)), f.sha256) << f.path;
+    }
+    for (auto& e : fs::recursive_directory_iterator(store_->captureDir(r.id))) {
+      if (!e.is_regular_file()) continue;
+      const std::string rel = fs::relative(e.path(), store_->captureDir(r.id)).string();
+      if (rel != "manifest.json") {
+        EXPECT_TRUE(listed.count(rel)) << "unlisted file " << rel;
+      }
+    }
+  }
+
+  VirtualClock clock_;
+  std::unique_ptr<drivers::Rig> rig_;
+  std::unique_ptr<testing::CallLog> log_;
+  std::unique_ptr<testing::RecordingFilter> lctf_;
+  std::unique_ptr<testing::RecordingLight> lamp_, ol490_;
+  std::unique_ptr<testing::RecordingCamera> ccd_;
+  std::unique_ptr<testing::RecordingStill> dslr_;
+  StorageHooks hooks_;
+  SequencerConfig config_;
+  std::unique_ptr<CaptureStore> store_;
+  std::unique_ptr<Catalogue> catalogue_;
+  std::unique_ptr<Sequencer> sequencer_;
+  CaptureControl control_;
+  std::vector<ProgressEvent> events_;
+};
+
+TEST_F(SequencerTest, LctfCaptureCallsDevicesInOrderAndEveryFrameLandsInItsFile) {
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 560, 600};
+  req.exposures_s = {0.1, 0.2, 0.3};
+  req.subject_id = "P-0042";
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  EXPECT_THAT(log_->names({"lamp.setOutput", "ol490.setOutput", "dslr.", "lctf.", "ccd.configure", "ccd.trigger"}),
+              ElementsAre("ol490.setOutput(off)", "lamp.setOutput(on)", "dslr.capture",  //
+                          "lctf.setWavelength(520)", "lctf.waitSettled", "ccd.configure(0.1)", "ccd.trigger",
+                          "lctf.setWavelength(560)", "lctf.waitSettled", "ccd.configure(0.2)", "ccd.trigger",
+                          "lctf.setWavelength(600)", "lctf.waitSettled", "ccd.configure(0.3)", "ccd.trigger",
+                          "lamp.setOutput(off)"));  // restored: the lamp was off before the capture
+  ASSERT_EQ(r.manifest.bands.size(), 3u);
+  for (const BandEntry& b : r.manifest.bands) {
+    EXPECT_NEAR(marker(r, b.file), b.wavelength_nm, kMarkerTolNm) << b.file;
+    EXPECT_DOUBLE_EQ(b.fwhm_nm, 7.0);
+  }
+  EXPECT_EQ(r.manifest.bands[1].file, "spectral/band_01_560nm.tiff");
+  EXPECT_DOUBLE_EQ(r.manifest.bands[2].exposure_s, 0.3);
+  EXPECT_EQ(r.manifest.bands[0].bit_depth, 12);
+  ASSERT_TRUE(r.manifest.dslr.has_value());
+  EXPECT_EQ(r.manifest.dslr->width, 429);
+  EXPECT_EQ(r.manifest.files.size(), 4u);
+  EXPECT_EQ(r.manifest.subject_id, "P-0042");
+  EXPECT_EQ(r.manifest.devices.count("ccd"), 1u);
+  EXPECT_EQ(r.manifest.devices.count("ol490"), 0u);  // not used in lctf mode
+  expectFilesMatchManifest(r);
+  auto row = catalogue_->get(r.id);
+  EXPECT_EQ((*row)->state, state::kComplete);
+  EXPECT_EQ((*row)->subject_id, "P-0042");
+}
+
+TEST_F(SequencerTest, EachExposureStartsAfterTheFilterSettledAndLastsItsExposurePlusReadout) {
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 560};
+  req.exposures_s = {0.1, 0.25};
+  ASSERT_EQ(capture(req).state, state::kComplete);
+  const auto calls = log_->calls();
+  int band = 0;
+  for (size_t i = 0; i < calls.size(); ++i) {
+    if (calls[i].what.rfind("lctf.setWavelength", 0) != 0) continue;
+    const testing::Call& tune = calls[i];
+    const testing::Call& settle = calls[i + 1];
+    ASSERT_EQ(settle.what, "lctf.waitSettled");
+    // Serial command 5 ms, then the 50 ms settle, measured on the rig clock.
+    EXPECT_DOUBLE_EQ(settle.end_ms - tune.start_ms, 55.0);
+    auto trig = std::find_if(calls.begin() + i, calls.end(), [](const testing::Call& c) { return c.what == "ccd.trigger"; });
+    auto wait = std::find_if(trig, calls.end(), [](const testing::Call& c) { return c.what == "ccd.waitFrame"; });
+    ASSERT_NE(wait, calls.end());
+    EXPECT_GE(trig->start_ms, settle.end_ms);
+    // Exposure + 110 ms full-frame readout.
+    EXPECT_DOUBLE_EQ(wait->end_ms - trig->start_ms, req.exposures_s[band] * 1000 + 110.0);
+    ++band;
+  }
+  EXPECT_EQ(band, 2);
+  // The lamp warmed up (300 ms) before the DSLR shot.
+  const auto on = std::find_if(calls.begin(), calls.end(), [](const testing::Call& c) { return c.what == "lamp.waitSettled"; });
+  const auto shot = std::find_if(calls.begin(), calls.end(), [](const testing::Call& c) { return c.what == "dslr.capture"; });
+  EXPECT_GE(shot->start_ms, on->end_ms);
+  EXPECT_DOUBLE_EQ(on->end_ms - on->start_ms, 300.0);
+}
+
+TEST_F(SequencerTest, Ol490ModeSetsBandsWithTheFilterOutOfThePath) {
+  CaptureRequest req;
+  req.mode = SpectralMode::Ol490;
+  req.wavelengths_nm = {450, 540, 660};
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  const auto names = log_->names({"ol490.", "lctf.", "lamp."});
+  EXPECT_THAT(names, Contains("ol490.setBand(450,2)"));
+  EXPECT_THAT(names, Contains("ol490.setBand(660,2)"));
+  for (const auto& n : names) EXPECT_EQ(n.rfind("lctf.", 0), std::string::npos) << n;
+  EXPECT_FALSE(rig_->world()->filterMounted());
+  for (const BandEntry& b : r.manifest.bands) {
+    EXPECT_NEAR(marker(r, b.file), b.wavelength_nm, kMarkerTolNm) << b.file;
+    EXPECT_DOUBLE_EQ(b.fwhm_nm, 2.0);
+  }
+  EXPECT_EQ(r.manifest.mode, "ol490");
+  EXPECT_EQ(r.manifest.devices.count("lctf"), 0u);
+  expectFilesMatchManifest(r);
+}
+
+TEST_F(SequencerTest, WhiteAndDarkFramesInTheSameCapture) {
+  CaptureRequest req;
+  req.wavelengths_nm = {540, 580};
+  req.exposures_s = {0.2};
+  req.white = req.dark = true;
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  EXPECT_EQ(r.manifest.files.size(), 1u + 2 + 2 + 2);
+  const auto names = log_->names({"target", "lamp.setOutput", "ccd.configure"});
+  // Whites with the tile under the tube at 1/4 of the exposure; darks with the light off at the full exposure.
+  EXPECT_THAT(names, ElementsAre("lamp.setOutput(on)", "ccd.configure(0.2)", "ccd.configure(0.2)", "target(white)",
+                                 "ccd.configure(0.05)", "ccd.configure(0.05)", "lamp.setOutput(off)",
+                                 "ccd.configure(0.2)", "ccd.configure(0.2)", "target(scene)"));
+  EXPECT_FALSE(*rig_->lamp()->outputOn());  // off before the capture, off after the darks: nothing to restore
+  const BandEntry& b = r.manifest.bands[0];
+  EXPECT_EQ(b.white, "reference/white_00_540nm.tiff");
+  EXPECT_DOUBLE_EQ(b.white_exposure_s, 0.05);
+  EXPECT_EQ(b.dark, "reference/dark_00_540nm.tiff");
+  EXPECT_DOUBLE_EQ(b.dark_exposure_s, 0.2);
+  auto white = readTiff(file(r, b.white));
+  auto dark = readTiff(file(r, b.dark));
+  auto band = readTiff(file(r, b.file));
+  ASSERT_TRUE(white.ok() && dark.ok() && band.ok());
+  using drivers::simulation::SyntheticRenderer;
+  // Dark: only the bias and 0.2 s of dark current (read noise averages out over 86 kpx).
+  EXPECT_NEAR(cv::mean(*dark)[0], SyntheticRenderer::kOffsetDn12 + SyntheticRenderer::kDarkDnPerS12 * 0.2, 0.5);
+  // White at 1/4 of the exposure on a 0.99 tile vs. the scene's mean 0.45 (+ marker): 0.99/4 / 0.46 ≈ 0.54.
+  const double off = SyntheticRenderer::kOffsetDn12;
+  EXPECT_NEAR((cv::mean(*white)[0] - off) / (cv::mean(*band)[0] - off), 0.99 / 4 / 0.4585, 0.02);
+  EXPECT_EQ(rig_->world()->target(), drivers::simulation::Target::Scene);
+}
+
+TEST_F(SequencerTest, ReferenceCaptureThenSubjectCaptureUsingIt) {
+  CaptureRequest ref;
+  ref.kind = "reference";
+  ref.wavelengths_nm = {520, 560};
+  const CaptureResult rr = capture(ref);
+  ASSERT_EQ(rr.state, state::kComplete) << rr.error;
+  EXPECT_EQ(rr.manifest.kind, "reference");
+  EXPECT_FALSE(rr.manifest.dslr.has_value());
+  EXPECT_EQ(rr.manifest.files.size(), 4u);  // white + dark per band, no DSLR, no bands
+  EXPECT_TRUE(rr.manifest.bands[0].file.empty());
+
+  CaptureRequest subj;
+  subj.wavelengths_nm = {560};
+  subj.references_from = rr.id;
+  const CaptureResult sr = capture(subj);
+  ASSERT_EQ(sr.state, state::kComplete) << sr.error;
+  EXPECT_EQ(sr.manifest.references_from, rr.id);
+  EXPECT_EQ(sr.manifest.bands[0].white, rr.manifest.bands[1].white);  // 560 nm is the reference's band 1
+  EXPECT_EQ(sr.manifest.bands[0].dark, rr.manifest.bands[1].dark);
+  EXPECT_EQ(sr.manifest.files.size(), 2u);  // its own DSLR shot and band only
+
+  CaptureRequest missing;
+  missing.wavelengths_nm = {600};
+  missing.references_from = rr.id;
+  Status st = planError(missing);
+  EXPECT_EQ(st.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(messageOf(st), HasSubstr("no white frame at 600 nm (it has 520, 560)"));
+  CaptureRequest other_mode = subj;
+  other_mode.mode = SpectralMode::Ol490;
+  EXPECT_THAT(messageOf(planError(other_mode)), HasSubstr("taken in lctf mode"));
+}
+
+TEST_F(SequencerTest, AbortDuringAnExposureDropsThatFrameAndKeepsTheFinishedOnes) {
+  int triggers = 0;
+  log_->before = [&](const std::string& what) {
+    if (what == "ccd.waitFrame" && ++triggers == 3) control_.abort("aborted by the operator");
+  };
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 540, 560, 580, 600};
+  const CaptureResult r = capture(req);
+  EXPECT_EQ(r.state, state::kAborted);
+  EXPECT_THAT(r.error, HasSubstr("aborted by the operator"));
+  // DSLR + the two bands that finished before the third exposure was cut short.
+  EXPECT_EQ(r.manifest.files.size(), 3u);
+  EXPECT_EQ(r.manifest.steps_done, 3);
+  EXPECT_FALSE(fs::exists(file(r, "spectral/band_02_560nm.tiff")));
+  expectFilesMatchManifest(r);
+  auto on_disk = store_->readManifest(r.id);
+  EXPECT_EQ(on_disk->state, state::kAborted);
+  EXPECT_FALSE(*rig_->lamp()->outputOn());  // lights restored to their state before the capture
+  EXPECT_EQ(events_.back().type, ProgressEvent::Type::Finished);
+  EXPECT_EQ(events_.back().state, state::kAborted);
+}
+
+TEST_F(SequencerTest, StopAfterStepLetsTheRunningStepFinish) {
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 540, 560};
+  const CaptureResult r = capture(req, [&](const ProgressEvent& ev) {
+    if (ev.type == ProgressEvent::Type::StepStarted && ev.step == 2) control_.stopAfterStep("daemon stopping (SIGTERM)");
+  });
+  EXPECT_EQ(r.state, state::kAborted);
+  EXPECT_THAT(r.error, HasSubstr("SIGTERM"));
+  EXPECT_EQ(r.manifest.steps_done, 3);  // DSLR, band 0 and band 1 (running when the stop came) are kept
+  EXPECT_TRUE(fs::exists(file(r, "spectral/band_01_540nm.tiff")));
+  expectFilesMatchManifest(r);
+}
+
+TEST_F(SequencerTest, CameraVanishingMidSweepFailsTheCaptureButKeepsFinishedFrames) {
+  ASSERT_TRUE(rig_->ccd()->properties().set("sim_fault_after", int64_t{2}).ok());
+  ASSERT_TRUE(rig_->ccd()->properties().set("sim_fault", std::string("disconnect")).ok());
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 540, 560, 580};
+  const CaptureResult r = capture(req);
+  EXPECT_EQ(r.state, state::kFailed);
+  EXPECT_THAT(r.error, HasSubstr("step 3 (band 560 nm)"));
+  EXPECT_THAT(r.error, HasSubstr("ccd (sim): camera vanished"));
+  EXPECT_EQ(r.manifest.files.size(), 3u);
+  expectFilesMatchManifest(r);
+  EXPECT_EQ((*catalogue_->get(r.id))->state, state::kFailed);
+  // The next plan reconnects the replugged camera.
+  EXPECT_TRUE(sequencer_->plan(req).ok());
+  EXPECT_EQ(rig_->ccd()->state(), drivers::DeviceState::Ready);
+}
+
+TEST_F(SequencerTest, CorruptFrameIsRetriedOnce) {
+  ASSERT_TRUE(rig_->ccd()->properties().set("sim_fault_after", int64_t{1}).ok());
+  ASSERT_TRUE(rig_->ccd()->properties().set("sim_fault", std::string("bad_frame")).ok());
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 540};
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  const bool retried = std::any_of(events_.begin(), events_.end(), [](const ProgressEvent& e) {
+    return e.type == ProgressEvent::Type::Retrying && e.message.find("corrupt") != std::string::npos;
+  });
+  EXPECT_TRUE(retried);
+  EXPECT_NEAR(marker(r, r.manifest.bands[1].file), 540, kMarkerTolNm);
+}
+
+TEST_F(SequencerTest, DiskFullMidCaptureFailsClearlyAndLosesNothingWritten) {
+  int tiffs = 0;
+  hooks_.before_write = [&](const fs::path& p, uint64_t) -> Status {
+    if (p.extension() == ".tiff" && ++tiffs > 3)
+      return absl::ResourceExhaustedError(fmt::format("{}: No space left on device (free disk space on the data volume)", p.string()));
+    return OkStatus();
+  };
+  makeSequencer();
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 540, 560, 580};
+  const CaptureResult r = capture(req);
+  EXPECT_EQ(r.state, state::kFailed);
+  EXPECT_THAT(r.error, HasSubstr("No space left on device"));
+  EXPECT_THAT(r.error, HasSubstr("free disk space"));
+  EXPECT_EQ(r.manifest.files.size(), 3u);
+  expectFilesMatchManifest(r);
+}
+
+TEST_F(SequencerTest, RefusesToStartWithoutEnoughFreeSpace) {
+  hooks_.free_bytes = [](const fs::path&) -> StatusOr<uint64_t> { return uint64_t(1) << 20; };
+  makeSequencer();
+  Status st = planError(CaptureRequest{});
+  EXPECT_EQ(st.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_THAT(messageOf(st), HasSubstr("1.0 MiB free"));
+  EXPECT_TRUE(store_->listCaptures().empty());  // nothing was created
+}
+
+TEST_F(SequencerTest, PlanRejectsBadRequestsWithWhatToFix) {
+  CaptureRequest r;
+  r.wavelengths_nm = {380};
+  EXPECT_EQ(planError(r).code(), absl::StatusCode::kOutOfRange);
+  EXPECT_THAT(messageOf(planError(r)), HasSubstr("outside the LCTF's range [400, 720] nm"));
+  r.mode = SpectralMode::Ol490;
+  EXPECT_TRUE(planError(r).ok());  // the OL490 reaches 380 nm
+  r = {};
+  r.exposures_s = {2.0};
+  EXPECT_THAT(messageOf(planError(r)), HasSubstr("exposure 2 s for 520 nm is outside the allowed 0.05–1 s"));
+  r.exposures_s = {0.1, 0.2};
+  EXPECT_THAT(messageOf(planError(r)), HasSubstr("2 exposure values for 5 wavelengths"));
+  r = {};
+  r.wavelengths_nm = {540, 540};
+  EXPECT_THAT(messageOf(planError(r)), HasSubstr("540 nm is listed twice"));
+  r = {};
+  r.white = true;
+  r.references_from = "20260101T000000Z-000000";
+  EXPECT_EQ(planError(r).code(), absl::StatusCode::kInvalidArgument);
+  r.white = false;
+  EXPECT_EQ(planError(r).code(), absl::StatusCode::kNotFound);
+  r = {};
+  r.kind = "calibration";
+  EXPECT_EQ(planError(r).code(), absl::StatusCode::kInvalidArgument);
+  RigDevices no_lctf = devices();
+  no_lctf.lctf = nullptr;
+  Sequencer s(no_lctf, *store_, nullptr, config_, 0, clock_, quietLogger());
+  EXPECT_THAT(messageOf(s.plan(CaptureRequest{}).status()), HasSubstr("no 'lctf' device"));
+  RigDevices manual = devices();
+  manual.place_target = nullptr;
+  Sequencer m(manual, *store_, nullptr, config_, 0, clock_, quietLogger());
+  CaptureRequest w;
+  w.white = true;
+  EXPECT_THAT(messageOf(m.plan(w).status()), HasSubstr("separate reference capture"));
+}
+
+TEST_F(SequencerTest, ProgressReportsEveryStepWithItsFileAndChecksum) {
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 540};
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, state::kComplete);
+  std::vector<std::string> kinds;
+  for (const auto& e : events_) {
+    EXPECT_EQ(e.capture_id, r.id);
+    EXPECT_EQ(e.total_steps, 3);
+    if (e.type == ProgressEvent::Type::StepFinished) {
+      ASSERT_TRUE(e.file.has_value());
+      EXPECT_EQ(*sha256File(file(r, e.file->path)), e.file->sha256);
+      kinds.push_back(std::string(toString(e.step_kind)));
+    }
+  }
+  EXPECT_THAT(kinds, ElementsAre("dslr", "band", "band"));
+  EXPECT_EQ(events_.front().type, ProgressEvent::Type::Started);
+  EXPECT_EQ(events_.back().state, state::kComplete);
+}
+
+// A real crash: the capture runs in a child process that dies (_exit) in the middle of writing the third
+// CCD frame, leaving a torn temporary. After "restart" (reconcile in the parent) the capture is incomplete,
+// no partial file is presented as complete, and every finished frame is intact.
+TEST_F(SequencerTest, CrashMidWriteLeavesNoPartialFileAndRecoveryKeepsFinishedFrames) {
+  catalogue_.reset();  // an SQLite connection must not cross fork()
+  sequencer_.reset();
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    int tiffs = 0;
+    StorageHooks crash;
+    crash.before_write = [&](const fs::path& p, uint64_t bytes) -> Status {
+      if (p.extension() == ".tiff" && ++tiffs == 4) {  // DSLR, band 0, band 1 written; die in band 2
+        std::ofstream(p.parent_path() / ("." + p.filename().string() + ".tmp-Xy12Zw"))
+            << std::string(bytes / 2, 'x');
+        ::_exit(42);
+      }
+      return OkStatus();
+    };
+    CaptureStore store(dir_, crash);
+    auto cat = Catalogue::open(store.cataloguePath());
+    Sequencer seq(devices(), store, cat->get(), config_, 0, clock_, quietLogger());
+    CaptureRequest req;
+    req.wavelengths_nm = {520, 540, 560, 580};
+    auto plan = seq.plan(req);
+    if (!plan.ok()) ::_exit(1);
+    CaptureControl control;
+    seq.run(*plan, control, [](const ProgressEvent&) {});
+    ::_exit(0);  // not reached: the hook kills the child
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 42);
+
+  CaptureStore store(dir_);
+  auto ids = store.listCaptures();
+  ASSERT_EQ(ids.size(), 1u);
+  auto before = store.readManifest(ids[0]);
+  ASSERT_TRUE(before.ok());
+  EXPECT_EQ(before->state, state::kInProgress);  // what the crash left
+  auto cat = Catalogue::open(store.cataloguePath());
+  ASSERT_TRUE(cat.ok());
+  EXPECT_EQ((*(*cat)->get(ids[0]))->state, state::kInProgress);
+  auto report = reconcile(store, **cat, "2026-01-01T00:00:00.000Z");
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->temporaries_removed, 1);
+  auto m = store.readManifest(ids[0]);
+  EXPECT_EQ(m->state, state::kIncomplete);
+  EXPECT_EQ(m->steps_done, 3);
+  ASSERT_EQ(m->files.size(), 3u);
+  for (const auto& f : m->files) {
+    EXPECT_FALSE(f.corrupt);
+    EXPECT_EQ(*sha256File(store.captureDir(ids[0]) / f.path), f.sha256);
+  }
+  EXPECT_FALSE(fs::exists(store.captureDir(ids[0]) / "spectral/band_02_560nm.tiff"));
+  EXPECT_TRUE(m->recovered_files.empty());
+  EXPECT_EQ((*(*cat)->get(ids[0]))->state, state::kIncomplete);
+}
+
+}  // namespace
+}  // namespace mvhsi::daemon
