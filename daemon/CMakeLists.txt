@@ -8,3 +8,17 @@ add_library(mvhsi_daemon_core
 target_link_libraries(mvhsi_daemon_core PUBLIC
   mvhsi_base mvhsi_drivers_rig spdlog::spdlog nlohmann_json::nlohmann_json TIFF::TIFF SQLite::SQLite3
   opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)
+target_sources(mvhsi_daemon_core PRIVATE
+  devices/device_manager.cpp processing/processing_runner.cpp preview/preview_hub.cpp
+  controller/event_hub.cpp controller/capture_controller.cpp)
+
+add_library(mvhsi_daemon_grpc server/daemon_server.cpp)
+target_link_libraries(mvhsi_daemon_grpc PUBLIC mvhsi_daemon_core mvhsi_proto gRPC::grpc++ gRPC::grpc++_reflection)
+
+add_executable(mvhsid main.cpp)
+target_link_libraries(mvhsid PRIVATE mvhsi_daemon_grpc CLI11::CLI11 PkgConfig::SYSTEMD mvhsi_build_flags)
+target_compile_definitions(mvhsid PRIVATE
+  MVHSI_SOURCE_SIM_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/config/sim-rig.yaml"
+  MVHSI_INSTALLED_SIM_CONFIG="${CMAKE_INSTALL_PREFIX}/share/mvhsi/sim-rig.yaml")
+install(TARGETS mvhsid RUNTIME DESTINATION bin)
+install(FILES config/sim-rig.yaml DESTINATION share/mvhsi)

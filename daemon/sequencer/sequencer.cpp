@@ -403,6 +403,7 @@ Status Sequencer::runStep(Run& r, const CaptureStep& step) {
     MVHSI_RETURN_IF_ERROR(devices_.dslr->configure(s).status());
     MVHSI_ASSIGN_OR_RETURN(drivers::StillImage img,
                            withRetries(r, step, [&] { return devices_.dslr->capture(r.control.token()); }));
+    if (frame_observer_) frame_observer_(id, step, img.rgb);
     meta["iso"] = img.settings.iso;
     meta["shutter_s"] = img.settings.shutter_s;
     meta["aperture_f"] = img.settings.aperture_f;
@@ -443,6 +444,7 @@ Status Sequencer::runStep(Run& r, const CaptureStep& step) {
     MVHSI_RETURN_IF_ERROR(tune(r, step.wavelength_nm));
   }
   MVHSI_ASSIGN_OR_RETURN(drivers::Frame frame, exposeCcd(r, step, step.exposure_s));
+  if (frame_observer_) frame_observer_(id, step, frame.pixels);
   meta["captured_at"] = formatUtc(frame.timestamp);
   meta["bit_depth"] = frame.bit_depth;
   meta["frame_index"] = frame.index;

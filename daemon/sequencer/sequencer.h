@@ -131,6 +131,9 @@ class Sequencer {
             uint64_t reserve_bytes, Clock& clock, std::shared_ptr<spdlog::logger> logger);
 
   StatusOr<CapturePlan> plan(const CaptureRequest& request);
+  // Called with every frame right after it was taken (before it is written): the live preview shows them.
+  using FrameObserver = std::function<void(const std::string& capture_id, const CaptureStep& step, const cv::Mat& image)>;
+  void setFrameObserver(FrameObserver observer) { frame_observer_ = std::move(observer); }
   // Runs `plan`; the capture directory exists once the Started event was sent.
   CaptureResult run(const CapturePlan& plan, CaptureControl& control, const ProgressCallback& progress);
 
@@ -152,6 +155,7 @@ class Sequencer {
   uint64_t reserve_bytes_;
   Clock& clock_;
   std::shared_ptr<spdlog::logger> log_;
+  FrameObserver frame_observer_;
 };
 
 }  // namespace mvhsi::daemon

@@ -1,0 +1,2 @@
+# Programs that talk to mvhsid over the public API only (mvhsi_proto).
+add_subdirectory(mvhsictl)

@@ -1,0 +1,343 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "daemon/controller/capture_controller.h"
+
+#include <filesystem>
+
+namespace mvhsi::daemon {
+
+namespace fs = std::filesystem;
+using Type = DaemonEvent::Type;
+
+namespace {
+
+absl::StatusCode codeForState(const std::string& state, const std::string& error) {
+  if (state == state::kComplete) return absl::StatusCode::kOk;
+  if (state == state::kAborted) return absl::StatusCode::kAborted;
+  // A failed capture: the error text carries the device/disk cause; map the common ones.
+  if (error.find("No space") != std::string::npos || error.find("free disk") != std::string::npos)
+    return absl::StatusCode::kResourceExhausted;
+  if (error.find("vanished") != std::string::npos || error.find("disconnect") != std::string::npos ||
+      error.find("not answer") != std::string::npos)
+    return absl::StatusCode::kUnavailable;
+  if (error.find("timed out") != std::string::npos || error.find("did not arrive") != std::string::npos)
+    return absl::StatusCode::kDeadlineExceeded;
+  if (error.find("corrupt") != std::string::npos) return absl::StatusCode::kDataLoss;
+  return absl::StatusCode::kInternal;
+}
+
+}  // namespace
+
+CaptureController::CaptureController(DeviceManager& devices, CaptureStore& store, Catalogue& catalogue,
+                                     const DaemonConfig& config, Clock& clock, std::shared_ptr<spdlog::logger> logger,
+                                     PreviewHub* preview)
+    : devices_(devices),
+      store_(store),
+      catalogue_(catalogue),
+      config_(config),
+      clock_(clock),
+      log_(logger),
+      preview_(preview),
+      sequencer_(devices.rigDevices(), store, &catalogue, config.sequencer,
+                 uint64_t(config.storage.reserve_mb * 1024 * 1024), clock, logger),
+      runner_(config.processing, logger) {
+  if (preview_) {
+    sequencer_.setFrameObserver([this](const std::string& id, const CaptureStep& step, const cv::Mat& image) {
+      preview_->publishCaptureFrame(id, step.kind == StepKind::Dslr, step.wavelength_nm, image);
+    });
+  }
+  auto rows = catalogue_.list();
+  if (rows.ok()) {
+    status_.captures = int(rows->size());
+    // Captures that were waiting for processing when the daemon stopped are not restarted automatically:
+    // reconciliation marked them interrupted; ProcessCapture reruns them.
+  }
+  processing_thread_ = std::jthread([this](std::stop_token st) { processingThread(st); });
+}
+
+CaptureController::~CaptureController() { shutdown("daemon stopping"); }
+
+bool CaptureController::running() const {
+  std::lock_guard lock(mutex_);
+  return capture_running_;
+}
+
+StatusOr<std::string> CaptureController::start(const CaptureRequest& request, bool skip_processing,
+                                                EventHub::Callback subscriber, uint64_t* token) {
+  {
+    std::lock_guard lock(mutex_);
+    if (stopping_) return absl::UnavailableError("the daemon is shutting down; retry when it is back");
+    if (capture_running_ || starting_)
+      return absl::FailedPreconditionError(fmt::format(
+          "capture {} is running; wait for it to finish or abort it (mvhsictl abort)",
+          status_.capture_id.empty() ? "(starting)" : status_.capture_id));
+    starting_ = true;
+  }
+  // Planning and waiting for the cameras happen outside the lock, so status requests never wait for them.
+  devices_.acquisition().acquire();  // a preview frame in flight finishes first (≤ one exposure)
+  devices_.setCaptureActive(true);
+  auto plan = sequencer_.plan(request);
+  std::lock_guard lock(mutex_);
+  starting_ = false;
+  if (!plan.ok() || stopping_) {
+    devices_.setCaptureActive(false);
+    devices_.acquisition().release();
+    if (!plan.ok()) return plan.status();
+    return absl::UnavailableError("the daemon is shutting down; retry when it is back");
+  }
+  if (capture_thread_.joinable()) capture_thread_.join();  // the previous capture's finished thread
+  control_ = std::make_unique<CaptureControl>();
+  capture_running_ = true;
+  status_.state = "capturing";
+  status_.capture_id = plan->id;
+  status_.step = 0;
+  status_.total_steps = int(plan->steps.size());
+  status_.step_message = "starting";
+  if (subscriber) *token = events_.subscribe(plan->id, std::move(subscriber));
+  const std::string id = plan->id;
+  capture_thread_ = std::thread([this, p = std::move(*plan), skip_processing]() mutable {
+    captureThread(std::move(p), skip_processing);
+  });
+  return id;
+}
+
+void CaptureController::onProgress(const ProgressEvent& ev) {
+  DaemonEvent e;
+  switch (ev.type) {
+    case ProgressEvent::Type::Started: e.type = Type::Started; break;
+    case ProgressEvent::Type::StepStarted: e.type = Type::StepStarted; break;
+    case ProgressEvent::Type::StepFinished: e.type = Type::StepFinished; break;
+    case ProgressEvent::Type::Retrying: e.type = Type::Retrying; break;
+    case ProgressEvent::Type::Finished: return;  // published by captureThread with the processing decision
+  }
+  e.capture_id = ev.capture_id;
+  e.step = ev.step;
+  e.total_steps = ev.total_steps;
+  e.step_kind = std::string(toString(ev.step_kind));
+  e.wavelength_nm = ev.wavelength_nm;
+  e.exposure_s = ev.exposure_s;
+  e.message = ev.message;
+  e.file = ev.file;
+  e.time = formatUtc(ev.time);
+  e.fraction = ev.total_steps > 0 ? double(ev.step + (ev.type == ProgressEvent::Type::StepFinished ? 1 : 0)) /
+                                        ev.total_steps
+                                  : 0;
+  {
+    std::lock_guard lock(mutex_);
+    status_.step = ev.step;
+    status_.step_message = ev.message;
+  }
+  events_.publish(e);
+}
+
+bool CaptureController::wantsProcessing(const Manifest& m) const {
+  return config_.processing.enabled && m.state == state::kComplete && m.kind == "subject";
+}
+
+void CaptureController::publishFinal(const CaptureResult& r, bool processing_follows) {
+  DaemonEvent e;
+  e.type = Type::CaptureFinished;
+  e.capture_id = r.id;
+  e.state = r.state;
+  e.error = r.error;
+  e.step = r.manifest.steps_done;
+  e.total_steps = r.manifest.steps_total;
+  e.fraction = r.manifest.steps_total > 0 ? double(r.manifest.steps_done) / r.manifest.steps_total : 0;
+  e.time = formatUtc(clock_.wallNow());
+  e.message = r.state == state::kComplete ? "capture complete" : fmt::format("capture {}: {}", r.state, r.error);
+  e.code = codeForState(r.state, r.error);
+  e.processing_follows = processing_follows;
+  events_.publish(e);
+}
+
+void CaptureController::captureThread(CapturePlan plan, bool skip_processing) {
+  CaptureControl* control;
+  {
+    std::lock_guard lock(mutex_);
+    control = control_.get();
+  }
+  CaptureResult r = sequencer_.run(plan, *control, [this](const ProgressEvent& ev) { onProgress(ev); });
+  devices_.setCaptureActive(false);
+  devices_.acquisition().release();
+  bool process = !skip_processing && wantsProcessing(r.manifest);
+  {
+    std::lock_guard lock(mutex_);
+    if (stopping_) process = false;
+    status_.last_capture_id = r.id;
+    status_.last_capture_state = r.state;
+    status_.last_error = r.error;
+    status_.captures += 1;
+    status_.capture_id.clear();
+    status_.step = status_.total_steps = 0;
+    status_.step_message.clear();
+    if (!stopping_) status_.state = "idle";
+  }
+  if (r.state == state::kComplete && r.manifest.kind == "subject") {
+    const std::string pstate = process ? "queued" : "skipped";
+    Status st = catalogue_.setProcessing(r.id, pstate, skip_processing ? "not requested" : "", "");
+    if (!st.ok()) log_->warn("capture {}: {}", r.id, messageOf(st));
+  }
+  publishFinal(r, process);
+  std::lock_guard lock(mutex_);
+  if (process) {
+    processing_queue_.push_back(r.id);
+    status_.processing_queued = int(processing_queue_.size());
+  }
+  capture_running_ = false;
+  cv_.notify_all();
+}
+
+Status CaptureController::process(const std::string& id, EventHub::Callback subscriber, uint64_t* token) {
+  auto m = store_.readManifest(id);
+  if (!m.ok()) {
+    if (m.status().code() == absl::StatusCode::kNotFound) return absl::NotFoundError(fmt::format("no capture {}", id));
+    return m.status();
+  }
+  if (m->state != state::kComplete || m->kind != "subject")
+    return absl::FailedPreconditionError(fmt::format(
+        "capture {} is a {} capture in state {}: only complete subject captures are processed", id, m->kind, m->state));
+  std::lock_guard lock(mutex_);
+  if (stopping_) return absl::UnavailableError("the daemon is shutting down");
+  if (processing_now_ == id || std::find(processing_queue_.begin(), processing_queue_.end(), id) != processing_queue_.end())
+    return absl::FailedPreconditionError(fmt::format("capture {} is already being processed", id));
+  MVHSI_RETURN_IF_ERROR(catalogue_.setProcessing(id, "queued", "", ""));
+  if (subscriber) *token = events_.subscribe(id, std::move(subscriber));
+  processing_queue_.push_back(id);
+  status_.processing_queued = int(processing_queue_.size());
+  cv_.notify_all();
+  return OkStatus();
+}
+
+void CaptureController::processingThread(std::stop_token stop) {
+  for (;;) {
+    std::string id;
+    {
+      std::unique_lock lock(mutex_);
+      cv_.wait(lock, stop, [&] { return !processing_queue_.empty(); });
+      if (stop.stop_requested()) {
+        for (const auto& queued : processing_queue_)
+          (void)catalogue_.setProcessing(queued, "interrupted", "the daemon stopped before processing started",
+                                         formatUtc(clock_.wallNow()));
+        return;
+      }
+      id = processing_queue_.front();
+      processing_queue_.pop_front();
+      processing_now_ = id;
+      status_.processing_capture_id = id;
+      status_.processing_stage = "starting";
+      status_.processing_fraction = 0;
+      status_.processing_queued = int(processing_queue_.size());
+    }
+    auto m = store_.readManifest(id);
+    ProcessingOutcome outcome;
+    if (!m.ok()) {
+      outcome.state = "failed";
+      outcome.error = messageOf(m.status());
+    } else {
+      (void)catalogue_.setProcessing(id, "running", "", "");
+      DaemonEvent started;
+      started.type = Type::ProcessingStarted;
+      started.capture_id = id;
+      started.time = formatUtc(clock_.wallNow());
+      started.message = "processing started";
+      events_.publish(started);
+      ProcessingJob job{id, store_.captureDir(id), store_.root(), m->files};
+      outcome = runner_.run(
+          job,
+          [&](const ProcessingProgress& p) {
+            DaemonEvent e;
+            e.type = Type::ProcessingProgress;
+            e.capture_id = id;
+            e.stage = p.stage;
+            e.fraction = std::max(0.0, p.fraction);
+            e.message = p.message;
+            e.time = formatUtc(clock_.wallNow());
+            {
+              std::lock_guard lock(mutex_);
+              if (!p.stage.empty()) status_.processing_stage = p.stage;
+              if (p.fraction >= 0) status_.processing_fraction = p.fraction;
+            }
+            events_.publish(e);
+          },
+          stop);
+    }
+    (void)catalogue_.setProcessing(id, outcome.state, outcome.error, formatUtc(clock_.wallNow()));
+    DaemonEvent done;
+    done.type = Type::ProcessingFinished;
+    done.capture_id = id;
+    done.state = outcome.state;
+    done.error = outcome.error;
+    done.fraction = 1.0;
+    done.time = formatUtc(clock_.wallNow());
+    done.message = outcome.state == "complete" ? fmt::format("processing complete ({:.1f} s)", outcome.duration_s)
+                                               : "processing " + outcome.state + ": " + outcome.error;
+    done.code = outcome.state == "complete"      ? absl::StatusCode::kOk
+                : outcome.state == "interrupted" ? absl::StatusCode::kAborted
+                                                 : absl::StatusCode::kInternal;
+    events_.publish(done);
+    std::lock_guard lock(mutex_);
+    processing_now_.clear();
+    status_.processing_capture_id.clear();
+    status_.processing_stage.clear();
+    status_.processing_fraction = 0;
+    if (outcome.state != "complete") status_.last_error = "processing " + id + ": " + outcome.error;
+  }
+}
+
+StatusOr<std::string> CaptureController::abort(const std::string& id, const std::string& reason) {
+  std::lock_guard lock(mutex_);
+  if (!capture_running_) return absl::FailedPreconditionError("no capture is running");
+  if (!id.empty() && id != status_.capture_id)
+    return absl::NotFoundError(fmt::format("capture {} is not running (running: {})", id, status_.capture_id));
+  control_->abort(reason.empty() ? "aborted by the operator" : "aborted by the operator: " + reason);
+  return status_.capture_id;
+}
+
+Status CaptureController::deleteCapture(const std::string& id, bool force) {
+  {
+    std::lock_guard lock(mutex_);
+    if (capture_running_ && status_.capture_id == id)
+      return absl::FailedPreconditionError(fmt::format("capture {} is running; abort it first", id));
+    if (processing_now_ == id || std::find(processing_queue_.begin(), processing_queue_.end(), id) != processing_queue_.end())
+      return absl::FailedPreconditionError(fmt::format("capture {} is being processed; wait for it", id));
+  }
+  if (!force) {
+    MVHSI_ASSIGN_OR_RETURN(auto users, catalogue_.referencing(id));
+    if (!users.empty())
+      return absl::FailedPreconditionError(fmt::format(
+          "capture {} holds the white/dark references of {} capture(s) (e.g. {}); delete those first or use --force",
+          id, users.size(), users.front()));
+  }
+  MVHSI_RETURN_IF_ERROR(store_.deleteCapture(id));
+  MVHSI_RETURN_IF_ERROR(catalogue_.remove(id));
+  std::lock_guard lock(mutex_);
+  status_.captures = std::max(0, status_.captures - 1);
+  log_->info("capture {}: deleted", id);
+  return OkStatus();
+}
+
+void CaptureController::shutdown(const std::string& reason) {
+  {
+    std::lock_guard lock(mutex_);
+    if (!stopping_) {
+      stopping_ = true;
+      status_.state = "stopping";
+    }
+    if (capture_running_ && control_) control_->stopAfterStep(reason);
+  }
+  processing_thread_.request_stop();
+  cv_.notify_all();
+  if (capture_thread_.joinable()) capture_thread_.join();
+  if (processing_thread_.joinable()) processing_thread_.join();
+}
+
+void CaptureController::abortNow(const std::string& reason) {
+  std::lock_guard lock(mutex_);
+  if (capture_running_ && control_) control_->abort(reason);
+}
+
+StatusSnapshot CaptureController::status() const {
+  std::lock_guard lock(mutex_);
+  return status_;
+}
+
+}  // namespace mvhsi::daemon

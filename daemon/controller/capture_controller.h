@@ -1,0 +1,98 @@
+// SPDX-License-Identifier: Apache-2.0
+// Runs captures (one at a time, on their own thread) and their post-capture processing (a queue, one job at
+// a time, overlapping the next capture), publishes their events, keeps the catalogue and the daemon status
+// current, and stops cleanly: stopAfterStep() lets the running step finish (SIGTERM), abort() cuts it short.
+#pragma once
+
+#include <condition_variable>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include <spdlog/logger.h>
+
+#include "core/base/clock.h"
+#include "daemon/config/daemon_config.h"
+#include "daemon/controller/event_hub.h"
+#include "daemon/devices/device_manager.h"
+#include "daemon/preview/preview_hub.h"
+#include "daemon/processing/processing_runner.h"
+#include "daemon/sequencer/sequencer.h"
+#include "daemon/storage/capture_store.h"
+#include "daemon/storage/catalogue.h"
+
+namespace mvhsi::daemon {
+
+struct StatusSnapshot {
+  std::string state = "idle";  // idle | capturing | stopping
+  std::string capture_id;
+  int step = 0, total_steps = 0;
+  std::string step_message;
+  std::string processing_capture_id, processing_stage;
+  double processing_fraction = 0;
+  int processing_queued = 0;
+  std::string last_capture_id, last_capture_state, last_error;
+  int captures = 0;
+};
+
+class CaptureController {
+ public:
+  CaptureController(DeviceManager& devices, CaptureStore& store, Catalogue& catalogue, const DaemonConfig& config,
+                    Clock& clock, std::shared_ptr<spdlog::logger> logger, PreviewHub* preview = nullptr);
+  ~CaptureController();
+
+  // Validates (errors come back here, before any capture exists), then starts the capture on its thread.
+  // `subscriber` (optional) is registered before the first event is published; its token is returned in
+  // *token. FailedPrecondition while another capture runs or the daemon stops.
+  StatusOr<std::string> start(const CaptureRequest& request, bool skip_processing, EventHub::Callback subscriber,
+                              uint64_t* token);
+  // Aborts the running capture (id empty or equal to it). NotFound/FailedPrecondition otherwise.
+  StatusOr<std::string> abort(const std::string& id, const std::string& reason);
+  // Queues processing of a finished capture (ProcessCapture RPC); subscriber as for start().
+  Status process(const std::string& id, EventHub::Callback subscriber, uint64_t* token);
+  // FailedPrecondition while it is running or processing, or while other captures reference it (unless force).
+  Status deleteCapture(const std::string& id, bool force);
+
+  // SIGTERM: finish the running step, then stop; processing is interrupted. Blocks until both threads ended.
+  void shutdown(const std::string& reason);
+  // Second signal: cut the running step short too.
+  void abortNow(const std::string& reason);
+
+  StatusSnapshot status() const;
+  EventHub& events() { return events_; }
+  bool running() const;
+
+ private:
+  void captureThread(CapturePlan plan, bool skip_processing);
+  void processingThread(std::stop_token stop);
+  void onProgress(const ProgressEvent& ev);
+  void publishFinal(const CaptureResult& r, bool processing_follows);
+  bool wantsProcessing(const Manifest& m) const;
+
+  DeviceManager& devices_;
+  CaptureStore& store_;
+  Catalogue& catalogue_;
+  DaemonConfig config_;
+  Clock& clock_;
+  std::shared_ptr<spdlog::logger> log_;
+  PreviewHub* preview_;
+  Sequencer sequencer_;
+  ProcessingRunner runner_;
+  EventHub events_;
+
+  mutable std::mutex mutex_;
+  std::condition_variable_any cv_;
+  StatusSnapshot status_;
+  bool stopping_ = false;
+  std::unique_ptr<CaptureControl> control_;  // of the running capture
+  std::thread capture_thread_;
+  bool capture_running_ = false;
+  bool starting_ = false;  // a start() is planning (outside the lock)
+  std::deque<std::string> processing_queue_;
+  std::string processing_now_;
+  std::jthread processing_thread_;
+};
+
+}  // namespace mvhsi::daemon

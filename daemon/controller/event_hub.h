@@ -1,0 +1,64 @@
+// SPDX-License-Identifier: Apache-2.0
+// Capture and processing events, fanned out to any number of subscribers (gRPC streams). A subscriber to a
+// capture first receives the events already published for it (so a stream opened late, or WatchCapture,
+// misses nothing), then live ones. Callbacks run under the hub's lock: they must only queue, never block.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "daemon/storage/manifest.h"
+
+namespace mvhsi::daemon {
+
+struct DaemonEvent {
+  enum class Type {
+    Started, StepStarted, StepFinished, Retrying, CaptureFinished,
+    ProcessingStarted, ProcessingProgress, ProcessingFinished
+  };
+  Type type = Type::Started;
+  std::string capture_id;
+  int step = 0, total_steps = 0;
+  std::string step_kind;
+  double wavelength_nm = 0, exposure_s = 0;
+  std::string message;
+  std::optional<FileEntry> file;
+  std::string state, error;
+  double fraction = 0;
+  std::string time;
+  std::string stage;
+  absl::StatusCode code = absl::StatusCode::kOk;  // *Finished: how a stream that ends here ends
+  bool processing_follows = false;                // CaptureFinished: processing events will follow
+};
+
+class EventHub {
+ public:
+  using Callback = std::function<void(const DaemonEvent&)>;
+
+  // Replays the history of `capture_id`, then delivers live events for it. Returns a token for unsubscribe.
+  uint64_t subscribe(const std::string& capture_id, Callback callback);
+  void unsubscribe(uint64_t token);
+  void publish(const DaemonEvent& event);
+  bool hasHistory(const std::string& capture_id) const;
+
+ private:
+  static constexpr size_t kCapturesKept = 32;
+  mutable std::mutex mutex_;
+  std::map<std::string, std::vector<DaemonEvent>> history_;
+  std::deque<std::string> order_;
+  struct Sub {
+    std::string capture_id;
+    Callback callback;
+  };
+  std::map<uint64_t, Sub> subs_;
+  uint64_t next_ = 1;
+};
+
+}  // namespace mvhsi::daemon

@@ -1,0 +1,206 @@
+// SPDX-License-Identifier: Apache-2.0
+// mvhsid: the acquisition daemon. `mvhsid --config FILE --listen ADDR --data DIR` (docs/daemon.md).
+// Signals: SIGTERM/SIGINT finish the running capture step, record the capture as aborted and exit 0; a second
+// one cuts the step short. SIGHUP is logged (restart to apply a changed config). systemd: Type=notify
+// (READY/STOPPING/STATUS), WATCHDOG pings while the status loop runs, journald logging.
+#include <signal.h>
+#include <systemd/sd-daemon.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/sinks/systemd_sink.h>
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <thread>
+
+#include "core/base/atomic_file.h"
+#include "core/base/clock.h"
+#include "daemon/config/daemon_config.h"
+#include "daemon/controller/capture_controller.h"
+#include "daemon/devices/device_manager.h"
+#include "daemon/preview/preview_hub.h"
+#include "daemon/server/daemon_server.h"
+#include "daemon/storage/capture_store.h"
+#include "daemon/storage/catalogue.h"
+#include "daemon/storage/reconcile.h"
+#include "drivers/rig/rig.h"
+#include "mvhsi/version.h"
+
+namespace fs = std::filesystem;
+using namespace mvhsi;
+using namespace mvhsi::daemon;
+
+namespace {
+
+// Under systemd (stderr connected to the journal) log to journald with priorities; else the console.
+std::shared_ptr<spdlog::logger> makeLogger(const std::string& level) {
+  std::shared_ptr<spdlog::logger> log;
+  if (std::getenv("JOURNAL_STREAM") || std::getenv("INVOCATION_ID")) {
+    log = std::make_shared<spdlog::logger>("mvhsid", std::make_shared<spdlog::sinks::systemd_sink_mt>("mvhsid"));
+    log->set_pattern("%v");
+  } else {
+    log = std::make_shared<spdlog::logger>("mvhsid", std::make_shared<spdlog::sinks::stderr_color_sink_mt>());
+    log->set_pattern("%Y-%m-%d %H:%M:%S.%e %^%l%$ %v");
+  }
+  log->set_level(spdlog::level::from_str(level));
+  log->flush_on(spdlog::level::info);
+  return log;
+}
+
+fs::path defaultConfig() {
+  if (fs::exists("/etc/mvhsi/rig.yaml")) return "/etc/mvhsi/rig.yaml";
+  for (const char* p : {MVHSI_INSTALLED_SIM_CONFIG, MVHSI_SOURCE_SIM_CONFIG})
+    if (fs::exists(p)) return p;
+  return "/etc/mvhsi/rig.yaml";
+}
+
+fs::path defaultData() {
+  if (const char* d = std::getenv("STATE_DIRECTORY")) return d;  // systemd StateDirectory=
+  return "/var/lib/mvhsi";
+}
+
+int fail(const std::shared_ptr<spdlog::logger>& log, const Status& st) {
+  log->critical("{}", messageOf(st));
+  sd_notifyf(0, "STATUS=failed: %s", messageOf(st).c_str());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"mvhsid: the mvhsi acquisition daemon (gRPC API mvhsi.v1, docs/daemon.md)"};
+  std::string config_path = defaultConfig().string();
+  std::string listen = "127.0.0.1:50051";
+  std::string data = defaultData().string();
+  std::string log_level = "info";
+  std::string port_file;
+  bool zero_latency = false, no_processing = false;
+  app.set_version_flag("--version", std::string("mvhsid ") + kVersion + " (" + kGitRevision + ")");
+  app.add_option("--config", config_path, "Rig + daemon config (YAML)")->capture_default_str();
+  auto* listen_opt = app.add_option("--listen", listen, "host:port to serve on (port 0: any free port)")->capture_default_str();
+  app.add_option("--data", data, "Data root: captures/ and catalogue.sqlite")->capture_default_str();
+  app.add_option("--log-level", log_level, "trace|debug|info|warn|error")->capture_default_str();
+  app.add_option("--port-file", port_file, "Write the bound port here once serving (for scripts)");
+  app.add_flag("--zero-latency", zero_latency, "Simulated devices never wait (tests, benchmarks)");
+  app.add_flag("--no-processing", no_processing, "Do not run post-capture processing");
+  CLI11_PARSE(app, argc, argv);
+
+  auto log = makeLogger(log_level);
+  log->info("mvhsid {} ({}) starting: config {}, data {}", kVersion, kGitRevision, config_path, data);
+
+  // Signals go to the signal loop below only: block them before any thread exists.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  ::signal(SIGPIPE, SIG_IGN);
+
+  std::string config_text;
+  auto root = drivers::loadYamlFile(config_path, &config_text);
+  if (!root.ok())
+    return fail(log, annotate(root.status(), "pass --config FILE (the simulated rig: daemon/config/sim-rig.yaml)"));
+  const std::string config_name = fs::path(config_path).filename().string();
+  auto config = parseDaemonConfig(*root, config_name);
+  if (!config.ok()) return fail(log, config.status());
+  if (no_processing) config->processing.enabled = false;
+  if (!listen_opt->count() && !config->listen.empty()) listen = config->listen;
+
+  SteadyClock clock;
+  drivers::RigOptions rig_options;
+  rig_options.clock = &clock;
+  rig_options.force_zero_latency = zero_latency;
+  rig_options.config_text = config_text;
+  for (const auto& s : daemonSections()) rig_options.other_top_level_keys.insert(s);
+  auto rig = drivers::buildRig(*root, config_name, fs::path(config_path).parent_path(), rig_options);
+  if (!rig.ok()) return fail(log, rig.status());
+  log->info("rig '{}': {} ({})", (*rig)->name(),
+            [&] {
+              std::string r;
+              for (const auto& role : (*rig)->roles()) r += (r.empty() ? "" : ", ") + role;
+              return r;
+            }(),
+            (*rig)->simulated() ? "simulated, renderer " + (*rig)->rendererName() : "hardware");
+
+  CaptureStore store(fs::absolute(data).lexically_normal());
+  if (Status st = store.init(); !st.ok()) return fail(log, st);
+  auto catalogue = Catalogue::open(store.cataloguePath());
+  if (!catalogue.ok()) return fail(log, catalogue.status());
+  auto report = reconcile(store, **catalogue, formatUtc(clock.wallNow()));
+  if (!report.ok()) return fail(log, annotate(report.status(), "reconciling the catalogue"));
+  log->info("catalogue: {} captures; {} interrupted capture(s) marked incomplete, {} temporaries removed, {} "
+            "recovered file(s)",
+            report->captures, report->interrupted.size(), report->temporaries_removed, report->recovered_files);
+  for (const auto& id : report->interrupted) log->warn("capture {} was interrupted and is now incomplete", id);
+  for (const auto& f : report->corrupt_files) log->error("damaged file after a crash: {}", f);
+  for (const auto& u : report->unreadable) log->error("unreadable capture: {}", u);
+
+  DeviceManager devices(std::move(*rig));
+  if (Status st = devices.openAll(); !st.ok())
+    log->warn("some devices did not open (captures needing them will fail until they answer): {}", messageOf(st));
+  PreviewHub preview(devices, config->preview, clock, log);
+  CaptureController controller(devices, store, **catalogue, *config, clock, log, &preview);
+  DaemonServer server(devices, store, **catalogue, controller, preview,
+                      ServerInfo{listen, fs::absolute(config_path).string(), config->preview}, log);
+  if (Status st = server.start(); !st.ok()) return fail(log, st);
+  log->info("serving mvhsi.v1 on {}:{} (health, reflection on)", listen.substr(0, listen.rfind(':')), server.port());
+  if (!port_file.empty()) {
+    if (Status st = writeFileAtomic(port_file, std::to_string(server.port()) + "\n"); !st.ok()) return fail(log, st);
+  }
+  sd_notifyf(0, "READY=1\nSTATUS=serving on port %d\nMAINPID=%lu", server.port(), (unsigned long)getpid());
+
+  // Watchdog: ping at half the interval while the status loop is alive (a deadlocked daemon stops pinging
+  // and systemd restarts it).
+  std::jthread watchdog;
+  uint64_t watchdog_usec = 0;
+  if (sd_watchdog_enabled(0, &watchdog_usec) > 0 && watchdog_usec > 0) {
+    watchdog = std::jthread([&server, watchdog_usec](std::stop_token st) {
+      const auto period = std::chrono::microseconds(watchdog_usec / 2);
+      while (!st.stop_requested()) {
+        if (server.heartbeatAgeS() < double(watchdog_usec) / 2e6) sd_notify(0, "WATCHDOG=1");
+        std::mutex m;
+        std::condition_variable_any cv;
+        std::unique_lock lock(m);
+        cv.wait_for(lock, st, period, [] { return false; });
+      }
+    });
+  }
+
+  // Signal loop.
+  std::atomic<bool> done{false};
+  std::jthread stopper;
+  for (;;) {
+    siginfo_t info{};
+    timespec tick{0, 200 * 1000 * 1000};
+    const int sig = sigtimedwait(&signals, &info, &tick);
+    if (done.load()) break;
+    if (sig < 0) continue;
+    if (sig == SIGHUP) {
+      log->warn("SIGHUP: configuration reload is not supported; restart mvhsid to apply a changed {}", config_name);
+      continue;
+    }
+    if (stopper.joinable()) {
+      log->warn("second stop signal: aborting the running step");
+      controller.abortNow("aborted: daemon stopped (second signal)");
+      continue;
+    }
+    log->info("{}: finishing the running step, then stopping", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+    sd_notify(0, "STOPPING=1\nSTATUS=stopping");
+    stopper = std::jthread([&] {
+      controller.shutdown(std::string("daemon stopping (") + (sig == SIGTERM ? "SIGTERM" : "SIGINT") + ")");
+      server.shutdown(std::chrono::milliseconds(2000));
+      preview.stop();
+      done.store(true);
+    });
+  }
+  if (stopper.joinable()) stopper.join();
+  watchdog.request_stop();
+  log->info("mvhsid stopped");
+  return 0;
+}

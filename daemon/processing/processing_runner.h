@@ -1,0 +1,73 @@
+// SPDX-License-Identifier: Apache-2.0
+// Runs the post-capture processing command (default `mvhsi fuse <capture_dir> --out <out_dir> --progress json`)
+// as a supervised child: its own process group, niced, stdin from /dev/null, a timeout (SIGTERM, then SIGKILL
+// after kill_grace_s), cancellable (daemon shutdown). It writes into <capture>/processed.partial, renamed to
+// <capture>/processed only when it exits 0 — so a failed or crashed run never leaves a partial processed/
+// (it becomes processed.failed/ for inspection) and never touches the raw capture: the raw frames are
+// read-only and their checksums are verified after the run.
+//
+// Progress protocol: each stdout line that is a JSON object is progress:
+//   {"stage": "reconstruct", "fraction": 0.4, "message": "matching view 2 of 4"}   (all fields optional;
+// "progress" is accepted for "fraction"). Other stdout lines and all of stderr go to processing.log.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <stop_token>
+#include <string>
+#include <vector>
+
+#include <spdlog/logger.h>
+
+#include "core/base/clock.h"
+#include "daemon/config/daemon_config.h"
+#include "daemon/storage/manifest.h"
+
+namespace mvhsi::daemon {
+
+struct ProcessingJob {
+  std::string capture_id;
+  std::filesystem::path capture_dir;
+  std::filesystem::path data_root;
+  std::vector<FileEntry> raw_files;  // verified unchanged after the run
+};
+
+struct ProcessingProgress {
+  std::string stage;
+  double fraction = -1;  // < 0: unknown
+  std::string message;
+};
+
+struct ProcessingOutcome {
+  std::string state;   // "complete" | "failed" | "interrupted"
+  std::string error;   // what went wrong, with the log's last lines
+  int exit_code = -1;  // when it exited
+  int signal = 0;      // when it was killed
+  double duration_s = 0;
+  std::filesystem::path results_dir;  // processed/ (complete) or processed.failed/
+};
+
+class ProcessingRunner {
+ public:
+  ProcessingRunner(ProcessingConfig config, std::shared_ptr<spdlog::logger> logger);
+
+  // Blocks until the command ends, times out, or `cancel` is requested.
+  ProcessingOutcome run(const ProcessingJob& job, const std::function<void(const ProcessingProgress&)>& progress,
+                        std::stop_token cancel = {});
+
+  // argv with placeholders replaced ({capture_dir}, {out_dir}, {capture_id}, {data_root}).
+  std::vector<std::string> expand(const ProcessingJob& job, const std::filesystem::path& out_dir) const;
+  // Absolute path of the program: as given if it has a '/', else from PATH, else beside this executable and
+  // in the build tree's tools/mvhsi/. NotFound naming what was searched.
+  static StatusOr<std::filesystem::path> resolveProgram(const std::string& program);
+
+ private:
+  ProcessingConfig config_;
+  std::shared_ptr<spdlog::logger> log_;
+};
+
+// Parses one stdout line; std::nullopt when it is not a JSON object.
+std::optional<ProcessingProgress> parseProgressLine(const std::string& line);
+
+}  // namespace mvhsi::daemon

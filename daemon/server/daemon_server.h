@@ -1,0 +1,51 @@
+// SPDX-License-Identifier: Apache-2.0
+// The gRPC server of mvhsid: the mvhsi.v1 services (Devices, Captures, Daemon, Preview, Scenes), the standard
+// grpc.health.v1 health service and server reflection. Streams use the callback API. absl::Status codes map
+// one to one onto gRPC codes; messages say what to fix.
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include <grpcpp/grpcpp.h>
+#include <spdlog/logger.h>
+
+#include "daemon/controller/capture_controller.h"
+#include "daemon/devices/device_manager.h"
+#include "daemon/preview/preview_hub.h"
+#include "daemon/storage/capture_store.h"
+#include "daemon/storage/catalogue.h"
+
+namespace mvhsi::daemon {
+
+struct ServerInfo {
+  std::string listen;       // as requested ("127.0.0.1:50051", port 0 = any free port)
+  std::string config_file;
+  PreviewConfig preview;
+};
+
+class DaemonServer {
+ public:
+  DaemonServer(DeviceManager& devices, CaptureStore& store, Catalogue& catalogue, CaptureController& controller,
+               PreviewHub& preview, ServerInfo info, std::shared_ptr<spdlog::logger> logger);
+  ~DaemonServer();
+
+  // Binds and starts serving. FailedPrecondition/Unavailable with the address when it cannot bind.
+  Status start();
+  int port() const { return port_; }  // the bound port
+  // Marks the health service NOT_SERVING, cancels streams and stops within `grace`.
+  void shutdown(std::chrono::milliseconds grace);
+  // Seconds since the status broadcaster last ran (the systemd watchdog checks it).
+  double heartbeatAgeS() const;
+
+ private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+  int port_ = 0;
+};
+
+grpc::Status toGrpc(const Status& status);
+
+}  // namespace mvhsi::daemon
