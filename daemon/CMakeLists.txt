@@ -22,3 +22,4 @@ target_compile_definitions(mvhsid PRIVATE
   MVHSI_INSTALLED_SIM_CONFIG="${CMAKE_INSTALL_PREFIX}/share/mvhsi/sim-rig.yaml")
 install(TARGETS mvhsid RUNTIME DESTINATION bin)
 install(FILES config/sim-rig.yaml DESTINATION share/mvhsi)
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/mvhsi.sysusers.conf DESTINATION lib/sysusers.d RENAME mvhsi.conf)

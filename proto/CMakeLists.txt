@@ -29,6 +29,21 @@ foreach(name ${MVHSI_PROTOS})
   endif()
 endforeach()
 
+# Standard gRPC protocols mvhsid serves with gRPC's own implementations: Python stubs only (tests, scripts).
+# (Under grpc_std/, not grpc/: a Python package named grpc would clash with grpcio itself.)
+foreach(rel grpc_std/health grpc_std/reflection)
+  if(MVHSI_GRPC_PYTHON_PLUGIN)
+    add_custom_command(
+      OUTPUT ${py_out}/${rel}_pb2.py ${py_out}/${rel}_pb2_grpc.py
+      COMMAND protobuf::protoc --proto_path=${CMAKE_CURRENT_SOURCE_DIR} --python_out=${py_out}
+              --grpc_python_out=${py_out} --plugin=protoc-gen-grpc_python=${MVHSI_GRPC_PYTHON_PLUGIN}
+              ${CMAKE_CURRENT_SOURCE_DIR}/${rel}.proto
+      DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${rel}.proto
+      COMMENT "protoc (Python) ${rel}.proto")
+    list(APPEND py_files ${py_out}/${rel}_pb2.py ${py_out}/${rel}_pb2_grpc.py)
+  endif()
+endforeach()
+
 add_library(mvhsi_proto ${proto_srcs})
 target_include_directories(mvhsi_proto PUBLIC ${proto_out})
 target_link_libraries(mvhsi_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)

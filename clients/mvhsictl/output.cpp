@@ -116,11 +116,17 @@ void Progress::update(const v1::CaptureEvent& e) {
   using T = v1::CaptureEvent;
   std::string what;
   if (e.type() == T::PROCESSING_STARTED || e.type() == T::PROCESSING_PROGRESS || e.type() == T::PROCESSING_FINISHED)
-    what = "processing " + (e.stage().empty() ? std::string() : e.stage() + " ") + e.message();
+    what = e.type() == T::PROCESSING_PROGRESS ? "processing " + e.stage() + " " + e.message() : e.message();
   else
     what = e.message();
+  const bool processing =
+      e.type() == T::PROCESSING_STARTED || e.type() == T::PROCESSING_PROGRESS || e.type() == T::PROCESSING_FINISHED;
   if (!tty_) {
-    if (e.type() != T::PROCESSING_PROGRESS || !e.message().empty())
+    if (processing)
+      std::cerr << fmt::format("[processing{}] {}\n",
+                               e.type() == T::PROCESSING_PROGRESS ? fmt::format(" {:3.0f}%", 100 * e.fraction()) : "",
+                               e.stage().empty() ? e.message() : e.stage() + (e.message().empty() ? "" : ": " + e.message()));
+    else
       std::cerr << fmt::format("[{}/{}] {}\n", std::min(e.step() + 1, e.total_steps()), e.total_steps(), what);
     return;
   }

@@ -378,8 +378,10 @@ class PreviewStream final : public grpc::ServerWriteReactor<pb::PreviewFrame> {
   }
   void send(std::shared_ptr<const PreviewImage> img) {  // mutex_ held
     std::vector<uchar> buf;
+    // The hub downscales to preview.max_side; a client may ask for less.
+    const cv::Mat pixels = PreviewHub::toPreview(img->bgr8, 8, max_side_);
     try {
-      cv::imencode(png_ ? ".png" : ".jpg", img->bgr8, buf,
+      cv::imencode(png_ ? ".png" : ".jpg", pixels, buf,
                    png_ ? std::vector<int>{} : std::vector<int>{cv::IMWRITE_JPEG_QUALITY, quality_});
     } catch (const cv::Exception& e) {
       end(grpc::Status(grpc::StatusCode::INTERNAL, std::string("preview encoding failed: ") + e.what()));
@@ -388,8 +390,8 @@ class PreviewStream final : public grpc::ServerWriteReactor<pb::PreviewFrame> {
     frame_.Clear();
     frame_.set_image(std::string(buf.begin(), buf.end()));
     frame_.set_format(png_ ? "png" : "jpeg");
-    frame_.set_width(img->bgr8.cols);
-    frame_.set_height(img->bgr8.rows);
+    frame_.set_width(pixels.cols);
+    frame_.set_height(pixels.rows);
     frame_.set_source(img->source == PreviewSourceKind::Dslr ? "dslr" : "ccd");
     frame_.set_index(img->index);
     frame_.set_time(img->time);

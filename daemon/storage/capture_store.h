@@ -22,9 +22,9 @@ namespace mvhsi::daemon {
 struct StorageHooks {
   // Called before every file write with the final path and size. A non-OK status is returned instead of
   // writing (e.g. ResourceExhausted to simulate a full disk).
-  std::function<Status(const std::filesystem::path& path, uint64_t bytes)> before_write;
+  std::function<Status(const std::filesystem::path& path, uint64_t bytes)> before_write{};
   // Free bytes on the volume of `path`; default statvfs (f_bavail × f_frsize).
-  std::function<StatusOr<uint64_t>(const std::filesystem::path& path)> free_bytes;
+  std::function<StatusOr<uint64_t>(const std::filesystem::path& path)> free_bytes{};
 };
 
 // "20261214T171120Z-3f9a0c": UTC start time plus 6 random hex digits.

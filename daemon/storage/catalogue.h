@@ -36,9 +36,9 @@ struct CatalogueEntry {
 };
 
 struct CatalogueQuery {
-  std::string subject_id;  // "" = any
-  std::string state;       // "" = any
-  std::string kind;        // "" = any
+  std::string subject_id{};  // "" = any
+  std::string state{};       // "" = any
+  std::string kind{};        // "" = any
   int limit = 0;           // 0 = no limit; newest first
 };
 

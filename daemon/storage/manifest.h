@@ -28,23 +28,23 @@ inline constexpr const char* kFailed = "failed";
 }  // namespace state
 
 struct FileEntry {
-  std::string path;    // relative to the capture directory
-  std::string sha256;  // hex
+  std::string path{};    // relative to the capture directory
+  std::string sha256{};  // hex
   uint64_t bytes = 0;
-  std::string role;    // "dslr" | "dslr_raw" | "band" | "white" | "dark"
+  std::string role{};    // "dslr" | "dslr_raw" | "band" | "white" | "dark"
   bool corrupt = false;  // set by reconciliation when the file is missing or its checksum differs
 };
 
 struct DslrEntry {
-  std::string file;
-  std::string raw_file;  // "" unless a raw mosaic was recorded
-  std::string bayer_pattern;
+  std::string file{};
+  std::string raw_file{};  // "" unless a raw mosaic was recorded
+  std::string bayer_pattern{};
   int iso = 0;
   double shutter_s = 0;
   double aperture_f = 0;
   int bit_depth = 8;
   int width = 0, height = 0;
-  std::string captured_at;
+  std::string captured_at{};
 };
 
 struct BandEntry {

@@ -1,5 +1,11 @@
 # Daemon internals without gRPC: storage, catalogue, reconciliation, sequencer, config.
 mvhsi_add_gtest(test_daemon
   SOURCES storage/tiff_io_test.cpp storage/storage_test.cpp sequencer/sequencer_test.cpp
-          config/daemon_config_test.cpp
+          config/daemon_config_test.cpp processing/processing_runner_test.cpp
   LIBS mvhsi_daemon_core)
+target_compile_definitions(test_daemon PRIVATE MVHSI_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# systemd/mvhsid.service passes `systemd-analyze verify` (skipped where systemd-analyze is missing).
+add_test(NAME systemd_unit_verify
+  COMMAND ${PROJECT_SOURCE_DIR}/systemd/verify_unit.sh ${PROJECT_SOURCE_DIR}/systemd/mvhsid.service $<TARGET_FILE:mvhsid>)
+set_tests_properties(systemd_unit_verify PROPERTIES LABELS unit SKIP_RETURN_CODE 77 TIMEOUT 60)

@@ -1,0 +1,38 @@
+#!/bin/sh
+# SPDX-License-Identifier: Apache-2.0
+# Stand-in for `mvhsi fuse CAPTURE_DIR --out OUT_DIR --progress json` in tests of the processing runner.
+# usage: fake_processor.sh MODE CAPTURE_DIR OUT_DIR
+#   ok      JSON-lines progress on stdout, a result file + results.json in OUT_DIR, exit 0
+#   fail    a message on stderr, exit 3
+#   crash   dies of SIGSEGV
+#   hang    leaves a grandchild behind (its pid in OUT_DIR/child.pid) and never exits
+#   tamper  tries to modify a raw frame of the capture, then exits 0
+set -u
+mode=$1 capture=$2 out=$3
+case "$mode" in
+  ok)
+    echo '{"stage": "reconstruct", "fraction": 0.25, "message": "matching views"}'
+    echo "plain log line on stdout"
+    echo '{"stage": "oximetry", "fraction": 0.75}'
+    ls "$capture/spectral" > "$out/bands.txt"
+    echo '{"files": [{"path": "bands.txt"}]}' > "$out/results.json"
+    echo '{"stage": "done", "fraction": 1.0}'
+    exit 0 ;;
+  fail)
+    echo '{"stage": "reconstruct", "fraction": 0.1}'
+    echo "fuse: calibration file missing" >&2
+    exit 3 ;;
+  crash)
+    kill -SEGV $$ ;;
+  hang)
+    sleep 60 &
+    echo $! > "$out/child.pid"
+    echo '{"stage": "waiting", "fraction": 0.5}'
+    sleep 60 ;;
+  tamper)
+    f=$(ls "$capture"/spectral/*.tiff | head -n 1)
+    chmod u+w "$f" && printf 'X' | dd of="$f" bs=1 seek=100 conv=notrunc 2>/dev/null
+    exit 0 ;;
+esac
+echo "unknown mode $mode" >&2
+exit 2

@@ -1,0 +1,139 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "daemon/processing/processing_runner.h"
+
+#include <signal.h>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <spdlog/sinks/null_sink.h>
+
+#include <fstream>
+#include <thread>
+
+#include "core/base/atomic_file.h"
+#include "daemon/storage/capture_store.h"
+#include "tests/daemon/temp_dir.h"
+
+namespace mvhsi::daemon {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+fs::path script() {
+  const char* src = std::getenv("MVHSI_SOURCE_DIR");
+  return fs::path(src ? src : MVHSI_TEST_SOURCE_DIR) / "tests/daemon/processing/fake_processor.sh";
+}
+
+class ProcessingRunnerTest : public testing::TempDirTest {
+ protected:
+  void SetUp() override {
+    TempDirTest::SetUp();
+    store_ = std::make_unique<CaptureStore>(dir_);
+    ASSERT_TRUE(store_->init().ok());
+    ASSERT_TRUE(store_->createCapture(kId).ok());
+    auto f = store_->writeTiff(kId, "spectral/band_00_520nm.tiff", cv::Mat(16, 16, CV_16UC1, cv::Scalar(9)), "band", {});
+    ASSERT_TRUE(f.ok());
+    job_ = ProcessingJob{kId, store_->captureDir(kId), dir_, {*f}};
+  }
+  ProcessingOutcome run(const std::string& mode, double timeout_s = 20) {
+    ProcessingConfig c;
+    c.command = {script().string(), mode, "{capture_dir}", "{out_dir}"};
+    c.timeout_s = timeout_s;
+    c.kill_grace_s = 0.2;
+    ProcessingRunner runner(c, std::make_shared<spdlog::logger>("t", std::make_shared<spdlog::sinks::null_sink_mt>()));
+    return runner.run(job_, [&](const ProcessingProgress& p) { progress_.push_back(p); }, stop_.get_token());
+  }
+  fs::path dir(const char* name) { return store_->captureDir(kId) / name; }
+
+  const std::string kId = "20260101T120000Z-00000a";
+  std::unique_ptr<CaptureStore> store_;
+  ProcessingJob job_;
+  std::vector<ProcessingProgress> progress_;
+  std::stop_source stop_;
+};
+
+TEST_F(ProcessingRunnerTest, SuccessfulRunBecomesProcessedAndItsProgressIsReported) {
+  const ProcessingOutcome o = run("ok");
+  EXPECT_EQ(o.state, "complete") << o.error;
+  EXPECT_EQ(o.exit_code, 0);
+  ASSERT_EQ(progress_.size(), 3u);
+  EXPECT_EQ(progress_[0].stage, "reconstruct");
+  EXPECT_DOUBLE_EQ(progress_[0].fraction, 0.25);
+  EXPECT_EQ(progress_[0].message, "matching views");
+  EXPECT_DOUBLE_EQ(progress_[2].fraction, 1.0);
+  EXPECT_EQ(*readFile(dir("processed") / "bands.txt"), "band_00_520nm.tiff\n");
+  EXPECT_TRUE(fs::exists(dir("processed") / "processing.log"));
+  EXPECT_THAT(*readFile(dir("processed") / "processing.log"), HasSubstr("plain log line on stdout"));
+  EXPECT_FALSE(fs::exists(dir("processed.partial")));
+}
+
+TEST_F(ProcessingRunnerTest, FailureLeavesNoProcessedDirectoryAndQuotesTheOutput) {
+  const ProcessingOutcome o = run("fail");
+  EXPECT_EQ(o.state, "failed");
+  EXPECT_EQ(o.exit_code, 3);
+  EXPECT_THAT(o.error, HasSubstr("exited with status 3"));
+  EXPECT_THAT(o.error, HasSubstr("fuse: calibration file missing"));
+  EXPECT_FALSE(fs::exists(dir("processed")));
+  EXPECT_TRUE(fs::exists(dir("processed.failed") / "processing.log"));
+}
+
+TEST_F(ProcessingRunnerTest, CrashIsReportedWithItsSignal) {
+  const ProcessingOutcome o = run("crash");
+  EXPECT_EQ(o.state, "failed");
+  EXPECT_EQ(o.signal, SIGSEGV);
+  EXPECT_THAT(o.error, HasSubstr("killed by signal 11"));
+  EXPECT_FALSE(fs::exists(dir("processed")));
+}
+
+TEST_F(ProcessingRunnerTest, TimeoutKillsTheWholeProcessGroup) {
+  const ProcessingOutcome o = run("hang", 0.5);
+  EXPECT_EQ(o.state, "failed");
+  EXPECT_THAT(o.error, HasSubstr("timed out after"));
+  auto pid_text = readFile(dir("processed.failed") / "child.pid");
+  ASSERT_TRUE(pid_text.ok());
+  const pid_t child = std::stoi(*pid_text);
+  // The grandchild (`sleep 60 &`) went down with its group: nothing is left running. SIGKILL is delivered
+  // asynchronously and the orphan may linger as a zombie until init reaps it, so wait for that state.
+  auto running = [&] {
+    std::ifstream stat("/proc/" + std::to_string(child) + "/stat");
+    std::string line;
+    if (!std::getline(stat, line)) return false;
+    const auto close = line.rfind(')');
+    return close != std::string::npos && close + 2 < line.size() && line[close + 2] != 'Z' && line[close + 2] != 'X';
+  };
+  for (int i = 0; i < 100 && running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_FALSE(running());
+}
+
+TEST_F(ProcessingRunnerTest, DaemonShutdownInterruptsProcessing) {
+  stop_.request_stop();
+  const ProcessingOutcome o = run("hang");
+  EXPECT_EQ(o.state, "interrupted");
+  EXPECT_THAT(o.error, HasSubstr("shutting down"));
+}
+
+TEST_F(ProcessingRunnerTest, AlteringARawFrameFailsTheRun) {
+  const ProcessingOutcome o = run("tamper");
+  EXPECT_EQ(o.state, "failed");
+  EXPECT_THAT(o.error, HasSubstr("altered the raw file spectral/band_00_520nm.tiff"));
+  EXPECT_FALSE(fs::exists(dir("processed")));
+}
+
+TEST_F(ProcessingRunnerTest, MissingProgramSaysWhatWasSearched) {
+  auto p = ProcessingRunner::resolveProgram("mvhsi-no-such-tool");
+  EXPECT_EQ(p.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(messageOf(p.status()), HasSubstr("set processing.command"));
+  EXPECT_TRUE(ProcessingRunner::resolveProgram("sh").ok());
+}
+
+TEST(ProgressLineTest, OnlyJsonObjectsAreProgress) {
+  EXPECT_FALSE(parseProgressLine("reconstructing").has_value());
+  EXPECT_FALSE(parseProgressLine("{not json").has_value());
+  auto p = parseProgressLine(R"({"progress": 1.7, "stage": "x"})");
+  ASSERT_TRUE(p.has_value());
+  EXPECT_DOUBLE_EQ(p->fraction, 1.0);  // clamped
+}
+
+}  // namespace
+}  // namespace mvhsi::daemon

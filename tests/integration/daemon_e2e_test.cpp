@@ -1,0 +1,283 @@
+// SPDX-License-Identifier: Apache-2.0
+// End to end: the real mvhsid process on a loopback port with the simulated rig, driven by the real mvhsictl.
+// Captures with verified checksums, processing, kill -9 mid-capture and restart, SIGTERM, errors.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "core/base/atomic_file.h"
+#include "core/base/sha256.h"
+#include "tests/integration/processes.h"
+
+namespace mvhsi::testing {
+namespace {
+
+using ::testing::HasSubstr;
+using nlohmann::json;
+
+// Small simulated frames and short device delays keep each test to a few seconds; exposures are real.
+std::string rigConfig(double exposure_s, const std::string& processing_mode) {
+  return fmt::format(R"(
+rig: {{name: integration-rig}}
+simulation: {{renderer: synthetic, seed: 3}}
+devices:
+  dslr: {{backend: sim, width: 1072, height: 712, transfer_ms: 100, shutter_lag_ms: 20}}
+  ccd: {{backend: sim, width: 672, height: 512, readout_ms: 30}}
+  lctf: {{backend: sim, settle_ms: 20}}
+  lamp: {{backend: sim, switching_ms: 20}}
+  ol490: {{backend: sim, switching_ms: 20}}
+  trigger: {{backend: sim}}
+sequencer: {{wavelengths_nm: [520, 540, 560, 580, 600], exposure_s: {}}}
+storage: {{reserve_mb: 1}}
+processing: {{command: ["{}", "{}", "{{capture_dir}}", "{{out_dir}}"], timeout_s: 20}}
+)",
+                     exposure_s, MVHSI_TEST_SOURCE_DIR "/tests/daemon/processing/fake_processor.sh", processing_mode);
+}
+
+class DaemonE2eTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() / ("mvhsi-e2e-" + std::string(info->name()) + "-" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    data_ = dir_ / "data";
+  }
+  void TearDown() override {
+    daemon_.reset();
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+
+  void startDaemon(const std::string& config) {
+    ASSERT_TRUE(writeFileAtomic(dir_ / "rig.yaml", config).ok());
+    fs::remove(dir_ / "port");
+    daemon_ = std::make_unique<Process>(
+        std::vector<std::string>{MVHSID_PATH, "--config", (dir_ / "rig.yaml").string(), "--listen", "127.0.0.1:0",
+                                 "--data", data_.string(), "--port-file", (dir_ / "port").string()},
+        dir_ / "mvhsid.out", dir_ / "mvhsid.err");
+    ASSERT_TRUE(waitFor([&] { return fs::exists(dir_ / "port") || !daemon_->running(); }, std::chrono::seconds(20)))
+        << daemon_->err();
+    ASSERT_TRUE(daemon_->running()) << daemon_->err();
+    server_ = "127.0.0.1:" + std::to_string(std::stoi(*readFile(dir_ / "port")));
+  }
+  std::vector<std::string> ctl(std::vector<std::string> args) {
+    args.insert(args.begin(), {MVHSICTL_PATH, "--server", server_, "--timeout", "20"});
+    return args;
+  }
+  Result mvhsictl(std::vector<std::string> args) { return run(ctl(std::move(args)), dir_); }
+  json showJson(const std::string& id) {
+    Result r = mvhsictl({"--json", "show", id});
+    EXPECT_EQ(r.code, 0) << r.err;
+    return json::parse(r.out.empty() ? "{}" : r.out);
+  }
+  // Every listed file on disk has the manifest's checksum; returns how many.
+  int verifyOnDisk(const std::string& id) {
+    auto text = readFile(data_ / "captures" / id / "manifest.json");
+    EXPECT_TRUE(text.ok());
+    const json m = json::parse(*text);
+    int n = 0;
+    for (const auto& f : m["files"]) {
+      auto sha = sha256File(data_ / "captures" / id / f["path"].get<std::string>());
+      EXPECT_TRUE(sha.ok()) << f["path"];
+      EXPECT_EQ(*sha, f["sha256"].get<std::string>()) << f["path"];
+      ++n;
+    }
+    return n;
+  }
+  // The capture's JSON event lines written so far by a background `mvhsictl --json capture`.
+  static std::vector<json> events(const Process& p) {
+    std::vector<json> out;
+    std::stringstream ss(p.out());
+    std::string line;
+    while (std::getline(ss, line))
+      if (!line.empty() && line[0] == '{') out.push_back(json::parse(line));
+    return out;
+  }
+  static int finishedSteps(const Process& p) {
+    int n = 0;
+    for (const auto& e : events(p)) n += e.value("type", "") == "STEP_FINISHED";
+    return n;
+  }
+
+  fs::path dir_, data_;
+  std::string server_;
+  std::unique_ptr<Process> daemon_;
+};
+
+TEST_F(DaemonE2eTest, ReferenceAndSubjectCapturesWithProcessingAndVerifiedDownload) {
+  startDaemon(rigConfig(0.05, "ok"));
+  Result ref = mvhsictl({"capture", "--kind", "reference", "--wavelengths", "520,560", "--exposure", "0.1"});
+  ASSERT_EQ(ref.code, 0) << ref.err;
+  const std::string ref_id = ref.out.substr(0, ref.out.find('\n'));
+  Result subj = mvhsictl({"capture", "--wavelengths", "520,560", "--exposure", "0.1", "--references", ref_id,
+                          "--subject", "P-0042", "--notes", "left heel", "--wait"});
+  ASSERT_EQ(subj.code, 0) << subj.err;
+  const std::string id = subj.out.substr(0, subj.out.find('\n'));
+
+  const json c = showJson(id);
+  EXPECT_EQ(c["summary"]["state"], "complete");
+  EXPECT_EQ(c["summary"]["subject_id"], "P-0042");
+  EXPECT_EQ(c["summary"]["references_from"], ref_id);
+  EXPECT_EQ(c["summary"]["processing_state"], "complete");
+  const json manifest = json::parse(c["manifest_json"].get<std::string>());
+  EXPECT_EQ(manifest["bands"][1]["white"], "reference/white_01_560nm.tiff");
+  EXPECT_EQ(verifyOnDisk(id), 3);  // DSLR + 2 bands
+  EXPECT_EQ(verifyOnDisk(ref_id), 4);
+  bool has_result = false;
+  for (const auto& f : c["files"]) has_result = has_result || f["path"] == "processed/bands.txt";
+  EXPECT_TRUE(has_result);
+
+  // Download over gRPC into another directory: the client verifies every checksum.
+  Result fetch = mvhsictl({"fetch", id, (dir_ / "fetched").string()});
+  EXPECT_EQ(fetch.code, 0) << fetch.err;
+  EXPECT_THAT(fetch.out, HasSubstr("all checksums verified"));
+  EXPECT_EQ(*sha256File(dir_ / "fetched" / id / "spectral/band_01_560nm.tiff"),
+            *sha256File(data_ / "captures" / id / "spectral/band_01_560nm.tiff"));
+
+  Result list = mvhsictl({"--json", "list"});
+  ASSERT_EQ(list.code, 0);
+  EXPECT_EQ(json::parse(list.out)["captures"].size(), 2u);
+  Result st = mvhsictl({"--json", "status"});
+  EXPECT_EQ(json::parse(st.out)["state"], "idle");
+
+  // Deleting the reference while the subject capture uses it is refused; with --force it goes.
+  Result del = mvhsictl({"delete", ref_id});
+  EXPECT_EQ(del.code, 1);
+  EXPECT_THAT(del.err, HasSubstr("FAILED_PRECONDITION"));
+  EXPECT_EQ(mvhsictl({"delete", id}).code, 0);
+  EXPECT_EQ(mvhsictl({"delete", ref_id}).code, 0);
+  EXPECT_FALSE(fs::exists(data_ / "captures" / id));
+
+  daemon_->signal(SIGTERM);
+  EXPECT_EQ(daemon_->wait(std::chrono::seconds(10)), 0) << daemon_->err();
+}
+
+TEST_F(DaemonE2eTest, KillDashNineMidCaptureThenRestartMarksItIncompleteWithFinishedFramesIntact) {
+  startDaemon(rigConfig(0.4, "ok"));
+  Process capture(ctl({"--json", "capture", "--no-processing"}), dir_ / "capture.out", dir_ / "capture.err");
+  // DSLR shot and the first band are written; the second band is being exposed.
+  ASSERT_TRUE(waitFor([&] { return finishedSteps(capture) >= 2; }, std::chrono::seconds(20))) << capture.err();
+  daemon_->signal(SIGKILL);
+  ASSERT_EQ(daemon_->wait(std::chrono::seconds(5)), 128 + SIGKILL);
+  const std::string id = events(capture).front()["capture_id"];
+  const auto client_exit = capture.wait(std::chrono::seconds(10));
+  EXPECT_TRUE(client_exit.has_value() && *client_exit != 0);  // the stream broke: not reported as a success
+
+  auto before = readFile(data_ / "captures" / id / "manifest.json");
+  ASSERT_TRUE(before.ok());
+  EXPECT_EQ(json::parse(*before)["state"], "in_progress");
+
+  startDaemon(rigConfig(0.4, "ok"));  // restart on the same data root
+  const json c = showJson(id);
+  EXPECT_EQ(c["summary"]["state"], "incomplete");
+  EXPECT_THAT(c["summary"]["error"].get<std::string>(), HasSubstr("interrupted"));
+  const int kept = verifyOnDisk(id);
+  EXPECT_GE(kept, 2);  // at least what the client saw finished
+  for (const auto& f : c["files"]) EXPECT_FALSE(f.value("corrupt", false)) << f["path"];
+  for (auto& e : fs::recursive_directory_iterator(data_ / "captures" / id))
+    EXPECT_FALSE(isAtomicWriteTemporary(e.path())) << e.path();
+  Result list = mvhsictl({"--json", "list", "--state", "incomplete"});
+  EXPECT_EQ(json::parse(list.out)["captures"].size(), 1u);
+  // The rig works after the restart.
+  Result again = mvhsictl({"capture", "--wavelengths", "540", "--no-processing"});
+  EXPECT_EQ(again.code, 0) << again.err;
+}
+
+TEST_F(DaemonE2eTest, SigtermFinishesTheRunningStepAndExitsCleanly) {
+  startDaemon(rigConfig(0.3, "ok"));
+  Process capture(ctl({"--json", "capture", "--no-processing"}), dir_ / "capture.out", dir_ / "capture.err");
+  ASSERT_TRUE(waitFor([&] { return finishedSteps(capture) >= 1; }, std::chrono::seconds(20)));
+  daemon_->signal(SIGTERM);
+  EXPECT_EQ(daemon_->wait(std::chrono::seconds(15)), 0) << daemon_->err();
+  EXPECT_EQ(capture.wait(std::chrono::seconds(10)), 3);  // capture ended aborted
+  const auto ev = events(capture);
+  ASSERT_FALSE(ev.empty());
+  EXPECT_EQ(ev.back()["type"], "CAPTURE_FINISHED");
+  EXPECT_EQ(ev.back()["state"], "aborted");
+  EXPECT_THAT(ev.back()["error"].get<std::string>(), HasSubstr("SIGTERM"));
+  const std::string id = ev.front()["capture_id"];
+  const json m = json::parse(*readFile(data_ / "captures" / id / "manifest.json"));
+  EXPECT_EQ(m["state"], "aborted");
+  // The step running when SIGTERM came was finished and kept.
+  EXPECT_EQ(m["steps_done"].get<int>(), finishedSteps(capture));
+  EXPECT_EQ(verifyOnDisk(id), m["steps_done"].get<int>());
+}
+
+TEST_F(DaemonE2eTest, CameraVanishingMidSweepFailsTheCaptureAndKeepsFinishedFrames) {
+  startDaemon(rigConfig(0.3, "ok"));
+  Process capture(ctl({"--json", "capture", "--no-processing"}), dir_ / "capture.out", dir_ / "capture.err");
+  ASSERT_TRUE(waitFor([&] { return finishedSteps(capture) >= 2; }, std::chrono::seconds(20)));
+  // Fault injection through the public API while the capture runs (sim_fault* are settable while busy).
+  EXPECT_EQ(mvhsictl({"set", "ccd", "sim_fault", "disconnect"}).code, 0);
+  EXPECT_EQ(mvhsictl({"set", "ccd", "exposure_s", "0.2"}).code, 1);  // ordinary settings wait for the capture
+  EXPECT_EQ(capture.wait(std::chrono::seconds(20)), 3);
+  const auto ev = events(capture);
+  EXPECT_EQ(ev.back()["state"], "failed");
+  EXPECT_THAT(ev.back()["error"].get<std::string>(), HasSubstr("vanished"));
+  EXPECT_THAT(capture.err(), HasSubstr("UNAVAILABLE"));
+  const std::string id = ev.front()["capture_id"];
+  EXPECT_GE(verifyOnDisk(id), 2);
+  Result devices = mvhsictl({"--json", "devices"});
+  EXPECT_THAT(devices.out, HasSubstr("disconnected"));
+  // The next capture reopens the (re)plugged camera.
+  Result again = mvhsictl({"capture", "--wavelengths", "520", "--no-processing"});
+  EXPECT_EQ(again.code, 0) << again.err;
+}
+
+TEST_F(DaemonE2eTest, FailedProcessingIsRecordedAndLeavesTheRawCaptureAlone) {
+  startDaemon(rigConfig(0.05, "fail"));
+  Result r = mvhsictl({"capture", "--wavelengths", "520", "--wait"});
+  EXPECT_EQ(r.code, 3) << r.err;
+  const std::string id = r.out.substr(0, r.out.find('\n'));
+  const json c = showJson(id);
+  EXPECT_EQ(c["summary"]["state"], "complete");
+  EXPECT_EQ(c["summary"]["processing_state"], "failed");
+  EXPECT_THAT(c["summary"]["processing_error"].get<std::string>(), HasSubstr("calibration file missing"));
+  EXPECT_EQ(verifyOnDisk(id), 2);
+  EXPECT_FALSE(fs::exists(data_ / "captures" / id / "processed"));
+}
+
+TEST_F(DaemonE2eTest, ErrorsAreOneLineWithTheCodeAndANonZeroExit) {
+  startDaemon(rigConfig(0.05, "ok"));
+  Result r = mvhsictl({"capture", "--wavelengths", "380"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err, "mvhsictl: OUT_OF_RANGE: wavelength 380 nm is outside the LCTF's range [400, 720] nm\n");
+  r = mvhsictl({"show", "20990101T000000Z-000000"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("NOT_FOUND"));
+  r = mvhsictl({"set", "lctf", "settle_ms", "-3"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("OUT_OF_RANGE"));
+  r = mvhsictl({"capture", "--mode", "uv"});
+  EXPECT_EQ(r.code, 2);  // usage error
+  r = run({MVHSICTL_PATH, "--server", "127.0.0.1:1", "--timeout", "2", "status"}, dir_);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("cannot reach mvhsid at 127.0.0.1:1"));
+  // A bad config file: mvhsid refuses to start and says where.
+  ASSERT_TRUE(writeFileAtomic(dir_ / "bad.yaml", "devices:\n  ccd: {backend: sim, readout_ms: -1}\n").ok());
+  r = run({MVHSID_PATH, "--config", (dir_ / "bad.yaml").string(), "--listen", "127.0.0.1:0", "--data",
+           (dir_ / "bad-data").string()},
+          dir_, std::chrono::seconds(20));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("bad.yaml:2: devices.ccd.readout_ms must be ≥ 0, got -1"));
+}
+
+TEST_F(DaemonE2eTest, PreviewSavesAFrameFromEachCamera) {
+  startDaemon(rigConfig(0.05, "ok"));
+  Result r = mvhsictl({"--json", "preview", "--out", (dir_ / "dslr.jpg").string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(json::parse(r.out)["source"], "dslr");
+  const std::string jpg = slurp(dir_ / "dslr.jpg");
+  ASSERT_GT(jpg.size(), 100u);
+  EXPECT_EQ(uint8_t(jpg[0]), 0xFF);  // JPEG SOI marker
+  EXPECT_EQ(uint8_t(jpg[1]), 0xD8);
+  r = mvhsictl({"--json", "preview", "--source", "ccd", "--out", (dir_ / "ccd.png").string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(slurp(dir_ / "ccd.png").substr(1, 3), "PNG");
+  EXPECT_LE(json::parse(r.out)["width"].get<int>(), 640);
+}
+
+}  // namespace
+}  // namespace mvhsi::testing
