@@ -629,7 +629,8 @@ CaptureResult Sequencer::run(const CapturePlan& plan, CaptureControl& control, c
                                                 messageOf(st)));
     }
     m.steps_done = int(i) + 1;
-    st = store_.writeManifest(m);
+    // After the last step the final (durable) manifest follows at once; before it, a per-step rewrite.
+    st = i + 1 < plan.steps.size() ? store_.writeManifest(m, /*durable=*/false) : OkStatus();
     if (!st.ok()) {
       restore(r);
       return finish(state::kFailed, messageOf(st));

@@ -3,6 +3,7 @@
 
 #include <sys/stat.h>
 #include <sys/statvfs.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstring>
@@ -102,8 +103,50 @@ StatusOr<FileEntry> CaptureStore::writeTiff(const std::string& id, const std::st
   return e;
 }
 
-Status CaptureStore::writeManifest(const Manifest& manifest) {
-  Status st = writeFile(captureDir(manifest.capture_id) / "manifest.json", manifest.dump());
+namespace {
+
+// temp → write → fsync → rename, like writeFileAtomic but without the directory fsync. The temporary uses the
+// same ".name.tmp-XXXXXX" naming, so reconciliation removes a leftover.
+Status replaceFile(const fs::path& path, std::string_view bytes) {
+  std::string templ = (path.parent_path() / ("." + path.filename().string() + ".tmp-XXXXXX")).string();
+  const int fd = ::mkstemp(templ.data());
+  if (fd < 0) return absl::InternalError(fmt::format("cannot create a temporary beside {}: {}", path.string(), std::strerror(errno)));
+  ::fchmod(fd, 0644);
+  const char* p = bytes.data();
+  size_t left = bytes.size();
+  int err = 0;
+  while (left > 0 && !err) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0 && errno != EINTR) err = errno;
+    if (n > 0) {
+      p += n;
+      left -= size_t(n);
+    }
+  }
+  if (!err && ::fsync(fd) != 0) err = errno;
+  ::close(fd);
+  if (!err && ::rename(templ.c_str(), path.c_str()) != 0) err = errno;
+  if (err) {
+    ::unlink(templ.c_str());
+    const std::string msg = fmt::format("cannot write {}: {}", path.string(), std::strerror(err));
+    return err == ENOSPC || err == EDQUOT ? absl::ResourceExhaustedError(msg + " (free disk space on the data volume)")
+                                          : absl::InternalError(msg);
+  }
+  return OkStatus();
+}
+
+}  // namespace
+
+Status CaptureStore::writeManifest(const Manifest& manifest, bool durable) {
+  const fs::path path = captureDir(manifest.capture_id) / "manifest.json";
+  const std::string text = manifest.dump();
+  Status st;
+  if (durable) {
+    st = writeFile(path, text);
+  } else {
+    if (hooks_.before_write) st = hooks_.before_write(path, text.size());
+    if (st.ok()) st = replaceFile(path, text);
+  }
   return annotate(st, fmt::format("capture {}: writing manifest.json", manifest.capture_id));
 }
 

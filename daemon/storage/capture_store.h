@@ -54,7 +54,10 @@ class CaptureStore {
                                 const std::string& role, const TiffInfo& info);
   // Any file, atomically (used by writeTiff and for manifests).
   Status writeFile(const std::filesystem::path& path, std::string_view bytes);
-  Status writeManifest(const Manifest& manifest);
+  // Atomic replace of manifest.json. `durable` also fsyncs the directory, so the new version survives a power
+  // loss; without it a power loss may bring back the previous version (still complete and consistent: the
+  // frames it lists were fsynced before it was written) — used for the per-step rewrites (docs/storage.md).
+  Status writeManifest(const Manifest& manifest, bool durable = true);
   StatusOr<Manifest> readManifest(const std::string& id) const;
 
   // Capture ids (directory names that are valid ids), sorted.

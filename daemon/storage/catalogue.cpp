@@ -91,7 +91,9 @@ StatusOr<std::unique_ptr<Catalogue>> Catalogue::open(const std::filesystem::path
   }
   std::unique_ptr<Catalogue> c(new Catalogue(db, path));
   sqlite3_busy_timeout(db, 5000);
-  MVHSI_RETURN_IF_ERROR(c->exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL;"));
+  // WAL + synchronous=NORMAL: always consistent; a power loss may drop the last transactions, which
+  // start-up reconciliation restores from the manifests (the truth), so commits need no fsync.
+  MVHSI_RETURN_IF_ERROR(c->exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL;"));
   MVHSI_RETURN_IF_ERROR(c->exec(
       "CREATE TABLE IF NOT EXISTS captures ("
       " id TEXT PRIMARY KEY, state TEXT NOT NULL, kind TEXT, mode TEXT, subject_id TEXT, session_id TEXT,"

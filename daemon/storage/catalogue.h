@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // SQLite index of the captures under a data root (<root>/catalogue.sqlite). The capture directories and their
 // manifests are the truth; the catalogue is rebuilt from them by reconcile() at every start-up, so losing it
-// loses nothing but processing history. WAL journal, synchronous=FULL.
+// loses nothing but processing history. WAL journal, synchronous=NORMAL (see catalogue.cpp).
 #pragma once
 
 #include <filesystem>

@@ -1,0 +1,110 @@
+// SPDX-License-Identifier: Apache-2.0
+// Sequencer + storage overhead of a 5-wavelength capture with zero-latency simulated devices (paper sizes:
+// 4288×2848 RGB DSLR shot, 1344×1024 CCD frames), against the bare file-writing baseline measured in the
+// same iteration: the same six frames encoded as TIFF, written atomically (fsync + rename + dir fsync) and
+// checksummed, without sequencer, manifest or catalogue. Rendering is the simulated devices' own work, so it
+// is timed separately and subtracted too.
+//   overhead_ms = capture_ms − bare_write_ms − render_ms        goal: < 50 ms
+#include <benchmark/benchmark.h>
+#include <spdlog/sinks/null_sink.h>
+
+#include <chrono>
+#include <filesystem>
+
+#include "core/base/sha256.h"
+#include "daemon/sequencer/sequencer.h"
+#include "daemon/storage/capture_store.h"
+#include "daemon/storage/catalogue.h"
+#include "drivers/rig/rig.h"
+
+namespace {
+
+using namespace mvhsi;
+using namespace mvhsi::daemon;
+namespace fs = std::filesystem;
+using Clk = std::chrono::steady_clock;
+
+constexpr const char* kRig = R"(
+rig: {name: bench-rig}
+simulation: {renderer: synthetic, zero_latency: true}
+devices:
+  dslr: {backend: sim, width: 4288, height: 2848}
+  ccd: {backend: sim, width: 1344, height: 1024}
+  lctf: {backend: sim}
+  lamp: {backend: sim}
+)";
+
+double ms(Clk::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+void BM_CaptureOverhead(benchmark::State& state) {
+  const fs::path dir = fs::temp_directory_path() / ("mvhsi-bench-capture-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  SteadyClock clock;
+  drivers::RigOptions o;
+  o.clock = &clock;
+  auto rig = *drivers::buildRig(*drivers::parseYaml(kRig, "bench.yaml"), "bench.yaml", ".", o);
+  (void)rig->openAll();
+  CaptureStore store(dir / "data");
+  (void)store.init();
+  auto catalogue = *Catalogue::open(store.cataloguePath());
+  RigDevices devices;
+  devices.dslr = rig->dslr();
+  devices.ccd = rig->ccd();
+  devices.lctf = rig->lctf();
+  devices.lamp = rig->lamp();
+  auto* world = rig->world();
+  devices.place_target = [world](drivers::simulation::Target t) {
+    world->setTarget(t);
+    return OkStatus();
+  };
+  SequencerConfig config;  // 5 wavelengths, 0.2 s (zero latency: no waiting)
+  Sequencer sequencer(devices, store, catalogue.get(), config, 0, clock,
+                      std::make_shared<spdlog::logger>("b", std::make_shared<spdlog::sinks::null_sink_mt>()));
+  CaptureStore bare(dir / "bare");
+  (void)bare.init();
+  double capture_total = 0, bare_total = 0, render_total = 0;
+  int n = 0;
+  for (auto _ : state) {
+    // Baseline: the same frames, rendered beforehand (render time recorded), written the bare way.
+    auto t0 = Clk::now();
+    drivers::StillImage still = *rig->dslr()->capture();
+    std::vector<cv::Mat> frames;
+    for (double nm : config.wavelengths_nm) {
+      (void)rig->lctf()->setWavelength(nm);
+      frames.push_back(rig->ccd()->snap(std::chrono::seconds(5))->pixels);
+    }
+    auto t1 = Clk::now();
+    const std::string id = makeCaptureId(clock.wallNow());
+    (void)bare.createCapture(id);
+    benchmark::DoNotOptimize(bare.writeTiff(id, "dslr/multiview.tiff", still.rgb, "dslr", {}));
+    for (size_t i = 0; i < frames.size(); ++i)
+      benchmark::DoNotOptimize(bare.writeTiff(id, fmt::format("spectral/band_{:02}.tiff", i), frames[i], "band", {}));
+    auto t2 = Clk::now();
+    // The real thing.
+    auto plan = sequencer.plan(CaptureRequest{});
+    CaptureControl control;
+    auto t3 = Clk::now();
+    CaptureResult r = sequencer.run(*plan, control, [](const ProgressEvent&) {});
+    auto t4 = Clk::now();
+    if (r.state != state::kComplete) state.SkipWithError(r.error.c_str());
+    state.SetIterationTime(std::chrono::duration<double>(t4 - t3).count());
+    render_total += ms(t1 - t0);
+    bare_total += ms(t2 - t1);
+    capture_total += ms(t4 - t3);
+    ++n;
+    // Keep the disk from filling over many iterations.
+    (void)bare.deleteCapture(id);
+    (void)store.deleteCapture(r.id);
+  }
+  state.counters["capture_ms"] = capture_total / n;
+  state.counters["bare_write_ms"] = bare_total / n;
+  state.counters["render_ms"] = render_total / n;
+  state.counters["overhead_ms"] = (capture_total - bare_total - render_total) / n;
+  state.counters["capture_over_bare"] = capture_total / (bare_total + render_total);
+  fs::remove_all(dir);
+}
+BENCHMARK(BM_CaptureOverhead)->Iterations(8)->UseManualTime()->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
