@@ -1,6 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "daemon/controller/capture_controller.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <filesystem>
 
 namespace mvhsi::daemon {
@@ -63,6 +67,7 @@ bool CaptureController::running() const {
 
 StatusOr<std::string> CaptureController::start(const CaptureRequest& request, bool skip_processing,
                                                 EventHub::Callback subscriber, uint64_t* token) {
+  std::thread previous;
   {
     std::lock_guard lock(mutex_);
     if (stopping_) return absl::UnavailableError("the daemon is shutting down; retry when it is back");
@@ -71,7 +76,10 @@ StatusOr<std::string> CaptureController::start(const CaptureRequest& request, bo
           "capture {} is running; wait for it to finish or abort it (mvhsictl abort)",
           status_.capture_id.empty() ? "(starting)" : status_.capture_id));
     starting_ = true;
+    previous = std::move(capture_thread_);
   }
+  // The previous capture's thread may still be queueing its processing: join it without holding the lock.
+  if (previous.joinable()) previous.join();
   // Planning and waiting for the cameras happen outside the lock, so status requests never wait for them.
   devices_.acquisition().acquire();  // a preview frame in flight finishes first (≤ one exposure)
   devices_.setCaptureActive(true);
@@ -84,7 +92,6 @@ StatusOr<std::string> CaptureController::start(const CaptureRequest& request, bo
     if (!plan.ok()) return plan.status();
     return absl::UnavailableError("the daemon is shutting down; retry when it is back");
   }
-  if (capture_thread_.joinable()) capture_thread_.join();  // the previous capture's finished thread
   control_ = std::make_unique<CaptureControl>();
   capture_running_ = true;
   status_.state = "capturing";
@@ -150,6 +157,10 @@ void CaptureController::publishFinal(const CaptureResult& r, bool processing_fol
 }
 
 void CaptureController::captureThread(CapturePlan plan, bool skip_processing) {
+  // Encoding, checksumming and (simulated) rendering are CPU work that can wait a little; the API threads
+  // must not: nice this thread so status and preview stay responsive during a capture. Device timing is
+  // sleep-driven and barely affected.
+  ::setpriority(PRIO_PROCESS, pid_t(::syscall(SYS_gettid)), 5);
   CaptureControl* control;
   {
     std::lock_guard lock(mutex_);
@@ -176,13 +187,18 @@ void CaptureController::captureThread(CapturePlan plan, bool skip_processing) {
     Status st = catalogue_.setProcessing(r.id, pstate, skip_processing ? "not requested" : "", "");
     if (!st.ok()) log_->warn("capture {}: {}", r.id, messageOf(st));
   }
+  {
+    // Idle before the final event goes out: a client that starts the next capture as soon as it sees
+    // CAPTURE_FINISHED must not be told that this one is still running.
+    std::lock_guard lock(mutex_);
+    capture_running_ = false;
+  }
   publishFinal(r, process);
   std::lock_guard lock(mutex_);
   if (process) {
     processing_queue_.push_back(r.id);
     status_.processing_queued = int(processing_queue_.size());
   }
-  capture_running_ = false;
   cv_.notify_all();
 }
 

@@ -566,8 +566,10 @@ CaptureResult Sequencer::run(const CapturePlan& plan, CaptureControl& control, c
     return result;
   };
 
+  // createCapture fsyncs captures/ (the directory is durable); the first manifest need not be: lost by a
+  // power loss, reconciliation finds a directory without manifest and records it as incomplete.
   Status st = store_.createCapture(plan.id);
-  if (st.ok()) st = store_.writeManifest(m);
+  if (st.ok()) st = store_.writeManifest(m, /*durable=*/false);
   if (!st.ok()) {
     result.state = state::kFailed;
     result.error = messageOf(st);
