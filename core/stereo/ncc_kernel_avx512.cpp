@@ -1,0 +1,9 @@
+// SPDX-License-Identifier: Apache-2.0
+// NCC kernel for the avx512 instruction set (compile flags in CMakeLists.txt); see ncc_kernel_impl.inc.
+#include <cstdint>
+
+#include "core/stereo/ncc_kernel.h"
+
+#define NCC_VL 16
+#define NCC_FN nccRowAvx512
+#include "core/stereo/ncc_kernel_impl.inc"
