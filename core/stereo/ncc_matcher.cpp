@@ -245,7 +245,7 @@ StatusOr<DisparityMap> NccMatcher::match(const cv::Mat& left, const cv::Mat& rig
             if (j == 0 || j == D - 1 || std::isnan(cm[x]) || std::isnan(cp[x])) continue;  // unconfirmed peak
             if (c0[x] < p.min_score) continue;
             if (lvar[x] < tex_var_min) continue;
-            if (p.uniqueness_ratio > 0 && (1.0 - c2[x]) <= (1.0 - c0[x]) * (1.0 + p.uniqueness_ratio)) continue;
+            if (p.uniqueness_ratio > 0 && !(c0[x] > 0 && c2[x] < (1.0 - p.uniqueness_ratio) * c0[x])) continue;
             if (p.cross_check) {
               const int xr = x - (dmin + j);
               if (xr < 0 || xr >= W) continue;

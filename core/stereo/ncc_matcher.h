@@ -10,11 +10,14 @@
 
 namespace mvhsi::stereo {
 
-// How the integer peak of the NCC curve is refined (docs/stereo.md compares them).
+// How the integer peak of the NCC curve is refined from the peak and its two neighbours (docs/stereo.md has
+// the measured comparison). The NCC peak of natural, band-limited texture is close to a Gaussian, so the
+// Gaussian fit is nearly free of pixel-locking (bias ≤ 0.01 px) where the parabola pulls estimates towards
+// integers (±0.02…0.05 px) and the V-fit, made for SAD's cusp, pushes them towards half-integers.
 enum class SubpixelFit {
-  kParabola,     // vertex of the parabola through the peak and its two neighbours
-  kEquiangular,  // symmetric V (equal slopes) through the same three samples
-  kGaussian,     // parabola on log(ncc); falls back to kParabola when a sample is ≤ 0
+  kGaussian,     // parabola on log(ncc) (default); falls back to kParabola when a sample is ≤ 0
+  kParabola,     // vertex of the parabola through the three samples
+  kEquiangular,  // symmetric V (equal slopes) through the same samples
 };
 
 // Which compiled kernel runs; kAuto picks the widest the CPU supports. All give the same result up to float
@@ -23,7 +26,7 @@ enum class NccKernel { kAuto, kGeneric, kAvx2, kAvx512 };
 bool nccKernelSupported(NccKernel kernel);
 
 struct NccOptions {
-  SubpixelFit fit = SubpixelFit::kParabola;
+  SubpixelFit fit = SubpixelFit::kGaussian;
   NccKernel kernel = NccKernel::kAuto;
 };
 
@@ -35,6 +38,9 @@ struct NccOptions {
 //   candidate (not a confirmed maximum: widen the range); uniqueness failure — with cost 1 − NCC, the best
 //   cost times (1 + uniqueness_ratio) must stay below every cost outside ±1 px; cross-check failure —
 //   |d_left − d_right(x − d_left)| > cross_check_tolerance_px on the integer peaks.
+// - The cross-check rejects occlusions, not matches outside the search range: a smooth texture's NCC has
+//   coherent false maxima that are consistent both ways. Their score is low (≈ 0.3–0.5 against ≈ 0.99 for
+//   true matches on good texture), so min_score (e.g. 0.7) is the guard when the range may be too narrow.
 // - score: NCC of the integer peak wherever a candidate existed (also where a check failed), else NaN.
 class NccMatcher final : public StereoMatcher {
  public:
