@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// Internal to mvhsi_stereo: the NCC cost/argmax kernel, compiled once per instruction set (ncc_kernel_*.cpp)
-// and chosen at run time, so the default build runs on any x86-64 and uses AVX2/AVX-512 where present.
+// Internal to mvhsi_stereo: the NCC kernels, compiled once per instruction set (ncc_kernel_*.cpp) and
+// chosen at run time, so the default build runs on any x86-64 and uses AVX2/AVX-512 where present.
 #pragma once
 
 #include <cstddef>
@@ -22,47 +22,69 @@ struct NccKernelArgs {
   bool want_second = false;                         // also find the best score outside j−1…j+1
 };
 
-// Window statistics of the current row (computed by the caller).
+// Window statistics of one row.
 struct NccRowStats {
-  const float* a = nullptr;     // width: n·mean of the left window
-  const float* b = nullptr;     // width: 1/(√n·σ) of the left window; 0 ⇒ textureless, not evaluated
-  const float* mu_q = nullptr;  // width + padded_disp, flipped: mean of the right window
-  const float* s_q = nullptr;   // width + padded_disp, flipped: 1/(√n·σ); NaN ⇒ unusable right window
+  float* a = nullptr;     // width: n·mean of the left window
+  float* b = nullptr;     // width: 1/(√n·σ) of the left window; 0 ⇒ textureless or outside, not evaluated
+  float* var = nullptr;   // width: variance of the left window (normalised units)
+  float* mu_q = nullptr;  // width + padded_disp, flipped: mean of the right window
+  float* s_q = nullptr;   // width + padded_disp, flipped: 1/(√n·σ); NaN ⇒ unusable right window
 };
 
-// Results of the current row, `width` entries each: best index (−1: none), NCC at j, j−1, j+1 (NaN when
-// unavailable), best outside j−1…j+1 (−inf when none or not wanted); right_best_j: best index per right
-// column (−1: none).
+// Running vertical sums for the statistics, per stripe (double: they are updated row by row).
+struct NccStatsState {
+  double* l_sum = nullptr;  // width
+  double* l_sq = nullptr;
+  double* q_sum = nullptr;  // width + padded_disp
+  double* q_sq = nullptr;
+  double min_rel_variance = 0;  // textured iff var > min_rel_variance·(1 + mean²)
+};
+
+// Results of one row, `width` entries each: best index (−1: none), NCC at j, j−1, j+1 (NaN when
+// unavailable), best outside j−1…j+1 (−inf when none or not wanted).
 struct NccRowOutput {
   std::int32_t* best_j = nullptr;
   float* c0 = nullptr;
   float* cm = nullptr;
   float* cp = nullptr;
   float* c2 = nullptr;
-  std::int32_t* right_best_j = nullptr;
 };
 
-// Per-stripe state, allocated by the caller (keeps the ISA-specific files free of std templates).
+// Per-tile state, allocated by the caller (keeps the ISA-specific files free of std templates).
 struct NccScratch {
-  float* col = nullptr;             // width × padded_disp: vertical window sums of L·R per column
-  float* box = nullptr;             // padded_disp: window sums for the current centre
-  float* right_v = nullptr;         // width + padded_disp: best (score, index) per right pixel (flipped)
+  float* col = nullptr;  // (tile width + 2·radius) × padded_disp: vertical window sums of L·R per column
+  float* box = nullptr;  // padded_disp: window sums for the current centre
 };
 
-// Processes image row y. `first` restarts the vertical running sums (the first row of a stripe); later rows
-// must follow in order. Stripes run in parallel, and restarting bounds the float drift of the sums.
-using NccRowFn = void (*)(const NccKernelArgs& args, const NccScratch& scratch, int y, bool first,
-                          const NccRowStats& stats, const NccRowOutput& out);
+// Entries per right_v row: width + padded_disp + 16 (the aligned merge writes up to one block past the end),
+// a multiple of 16 floats so that aligned rows stay aligned.
+inline int rightRowStride(int width, int padded_disp) { return (width + padded_disp + 16 + 15) / 16 * 16; }
 
-void nccRowGeneric(const NccKernelArgs&, const NccScratch&, int, bool, const NccRowStats&, const NccRowOutput&);
-void nccRowAvx2(const NccKernelArgs&, const NccScratch&, int, bool, const NccRowStats&, const NccRowOutput&);
-void nccRowAvx512(const NccKernelArgs&, const NccScratch&, int, bool, const NccRowStats&, const NccRowOutput&);
+struct NccKernels {
+  // Statistics of row y; `first` restarts the running sums (first row of a stripe).
+  void (*stats)(const NccKernelArgs& args, const NccStatsState& state, int y, bool first, const NccRowStats& out);
+  // Row y, centres c ∈ [xa, xb) (a column tile; columns xa − r … xb + r − 1 are read). `first` restarts the
+  // tile's vertical running sums; later rows of the tile must follow in order. right_v (flipped, −inf
+  // initially; width + padded_disp + 16 entries, 64-byte aligned) accumulates the best (score, index) per
+  // right pixel of this row over tiles.
+  void (*row)(const NccKernelArgs& args, const NccScratch& scratch, int y, bool first, int xa, int xb,
+              const NccRowStats& stats, float* right_v, const NccRowOutput& out);
+  // Sub-pixel offsets (−0.5…0.5) of n peaks from their scores at j−1, j, j+1; fit: 0 Gaussian, 1 parabola,
+  // 2 equiangular (SubpixelFit order). Entries with a non-finite or non-peak triple get 0.
+  void (*subpixel)(const float* cm, const float* c0, const float* cp, int n, int fit, float* delta);
+  // Best index per right column xr ∈ [0, width) from right_v (−1: none).
+  void (*rightBest)(const NccKernelArgs& args, const float* right_v, std::int32_t* out);
+};
 
 enum class NccIsa { kGeneric, kAvx2, kAvx512 };
+NccKernels nccKernelsGeneric();
+NccKernels nccKernelsAvx2();
+NccKernels nccKernelsAvx512();
+
 // The best kernel this CPU runs, and whether a given one is runnable here.
 NccIsa bestNccIsa();
 bool nccIsaSupported(NccIsa isa);
-NccRowFn nccRowFn(NccIsa isa);
+NccKernels nccKernels(NccIsa isa);
 const char* nccIsaName(NccIsa isa);
 
 }  // namespace mvhsi::stereo::detail

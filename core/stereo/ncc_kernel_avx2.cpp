@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 // NCC kernel for the avx2 instruction set (compile flags in CMakeLists.txt); see ncc_kernel_impl.inc.
+#include <immintrin.h>
+
 #include <cstdint>
 
 #include "core/stereo/ncc_kernel.h"
 
 #define NCC_VL 8
-#define NCC_FN nccRowAvx2
+#define NCC_FN nccKernelsAvx2
 #include "core/stereo/ncc_kernel_impl.inc"

@@ -21,13 +21,13 @@ NccIsa bestNccIsa() {
   return NccIsa::kGeneric;
 }
 
-NccRowFn nccRowFn(NccIsa isa) {
+NccKernels nccKernels(NccIsa isa) {
   switch (isa) {
-    case NccIsa::kAvx512: return &nccRowAvx512;
-    case NccIsa::kAvx2: return &nccRowAvx2;
+    case NccIsa::kAvx512: return nccKernelsAvx512();
+    case NccIsa::kAvx2: return nccKernelsAvx2();
     case NccIsa::kGeneric: break;
   }
-  return &nccRowGeneric;
+  return nccKernelsGeneric();
 }
 
 const char* nccIsaName(NccIsa isa) {

@@ -1,14 +1,19 @@
 // SPDX-License-Identifier: Apache-2.0
+// NCC matcher driver: normalisation, flipped right image, stripes × column tiles handed to the kernels in
+// ncc_kernel_impl.inc, then the validity rules and sub-pixel refinement per row.
 #include "core/stereo/ncc_matcher.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <vector>
 
+#include <unistd.h>
+
 #include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "core/stereo/matcher_validation.h"
 #include "core/stereo/ncc_kernel.h"
@@ -19,6 +24,7 @@ namespace {
 using detail::NccIsa;
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr int kDispAlign = 16;  // widest vector (AVX-512 floats)
 
 // Float noise of the running sums is ~1e-6 of n·(μ² + σ²) (images are normalised to unit global variance);
@@ -49,46 +55,6 @@ int reflect101(int i, int n) {
   return i;
 }
 
-// Running window statistics over one stripe of padded rows: vertical sums per column updated row by row,
-// horizontal sums by sliding, all in double (one pass per pixel, so precision is free).
-class WindowStats {
- public:
-  WindowStats(int cols, int radius) : cols_(cols), r_(radius), sum_(cols), sq_(cols) {}
-
-  void start(const float* const* rows, int y) {
-    std::fill(sum_.begin(), sum_.end(), 0.0);
-    std::fill(sq_.begin(), sq_.end(), 0.0);
-    for (int k = 0; k <= 2 * r_; ++k) add(rows[y + k], 1.0);
-  }
-  void advance(const float* const* rows, int y) {  // from row y − 1 to row y
-    add(rows[y + 2 * r_], 1.0);
-    add(rows[y - 1], -1.0);
-  }
-  // Calls f(c, sum, sum_sq) for every centre c ∈ [r, cols − r).
-  template <typename F>
-  void forEachWindow(F&& f) const {
-    double s = 0, q = 0;
-    const int win = 2 * r_ + 1;
-    for (int x = 0; x < cols_; ++x) {
-      s += sum_[x];
-      q += sq_[x];
-      if (x >= win) s -= sum_[x - win], q -= sq_[x - win];
-      if (x >= win - 1) f(x - r_, s, q);
-    }
-  }
-
- private:
-  void add(const float* row, double sign) {
-    for (int x = 0; x < cols_; ++x) {
-      const double v = row[x];
-      sum_[x] += sign * v;
-      sq_[x] += sign * v * v;
-    }
-  }
-  int cols_, r_;
-  std::vector<double> sum_, sq_;
-};
-
 NccIsa chooseIsa(NccKernel k) {
   switch (k) {
     case NccKernel::kGeneric: return NccIsa::kGeneric;
@@ -99,26 +65,145 @@ NccIsa chooseIsa(NccKernel k) {
   return detail::bestNccIsa();
 }
 
-float subpixelOffset(SubpixelFit fit, float cm, float c0, float cp) {
+int fitCode(SubpixelFit fit) {
   switch (fit) {
-    case SubpixelFit::kEquiangular: {
-      const float slope = c0 - std::min(cm, cp);
-      return slope > 0 ? (cp - cm) / (2.0f * slope) : 0.0f;
-    }
-    case SubpixelFit::kGaussian:
-      if (cm > 0 && c0 > 0 && cp > 0) {
-        const float lm = std::log(cm), l0 = std::log(c0), lp = std::log(cp);
-        const float den = lm + lp - 2.0f * l0;
-        if (den < 0) return std::clamp((lm - lp) / (2.0f * den), -0.5f, 0.5f);
+    case SubpixelFit::kGaussian: return 0;
+    case SubpixelFit::kParabola: return 1;
+    case SubpixelFit::kEquiangular: return 2;
+  }
+  return 0;
+}
+
+// Column tiles: the cost pass keeps (tile + 2r) × padded_disp floats of running sums, which must stay in L2
+// next to the rows it streams. Measured on a 1 MB-L2 core: flat from 96 to 256 KB, 60 % slower from 384 KB;
+// so about a sixth of the L2, within 32…256 KB. (Tiles only move where float sums restart: results differ
+// between tile widths by rounding, ~1e-6 of the scores.)
+int tileWidth(int padded_disp, int radius) {
+  long l2 = sysconf(_SC_LEVEL2_CACHE_SIZE);
+  if (l2 <= 0) l2 = 512 * 1024;
+  const long col_bytes = std::clamp(l2 / 6, 32L * 1024, 256L * 1024);
+  return std::max(32, static_cast<int>(col_bytes / (padded_disp * static_cast<long>(sizeof(float)))) - 2 * radius);
+}
+
+// Uninitialised, 64-byte aligned storage (aligned rows keep the kernels' block merges aligned).
+template <typename T>
+class Buffer {
+ public:
+  explicit Buffer(std::size_t n) : store_(new T[n + 64 / sizeof(T)]) {
+    const auto addr = reinterpret_cast<std::uintptr_t>(store_.get());
+    data_ = reinterpret_cast<T*>((addr + 63) & ~static_cast<std::uintptr_t>(63));
+  }
+  T* data() const { return data_; }
+
+ private:
+  std::unique_ptr<T[]> store_;
+  T* data_ = nullptr;
+};
+
+// Everything one match needs that is shared by the workers (read-only during the pass).
+struct Pass {
+  const MatchParams* params = nullptr;
+  detail::NccKernelArgs args;
+  detail::NccKernels kernels{};
+  int W = 0, H = 0, r = 0, D = 0, dmin = 0, Dp = 0, Wq = 0;
+  int stripe_h = 0, n_stripes = 0, tile_w = 0, fit = 0;
+  std::size_t rv_stride = 0;
+  float tex_var_min = -1;  // window variance below this (normalised units) is textureless; < 0: off
+  DisparityMap* out = nullptr;
+};
+
+// One worker's scratch, reused for every stripe it takes.
+class Worker {
+ public:
+  explicit Worker(const Pass& ps)
+      : ps_(ps),
+        rows_(static_cast<std::size_t>(ps.stripe_h)),
+        col_(static_cast<std::size_t>(ps.tile_w + 2 * ps.r) * ps.Dp),
+        box_(ps.Dp),
+        a_(rows_ * ps.W), b_(rows_ * ps.W), var_(rows_ * ps.W),
+        mu_q_(rows_ * ps.Wq), s_q_(rows_ * ps.Wq),
+        right_v_(rows_ * ps.rv_stride),
+        c0_(rows_ * ps.W), cm_(rows_ * ps.W), cp_(rows_ * ps.W), c2_(rows_ * ps.W),
+        delta_(ps.W),
+        l_sum_(ps.W), l_sq_(ps.W), q_sum_(ps.Wq), q_sq_(ps.Wq),
+        best_j_(rows_ * ps.W), right_best_j_(ps.W) {}
+
+  void stripe(int s) {
+    const int W = ps_.W, Wq = ps_.Wq;
+    const int y0 = s * ps_.stripe_h, y1 = std::min(ps_.H, (s + 1) * ps_.stripe_h);
+    const std::size_t n_rows = static_cast<std::size_t>(y1 - y0), cells = n_rows * W;
+    const auto statsRow = [&](std::size_t i) {
+      return detail::NccRowStats{a_.data() + i * W, b_.data() + i * W, var_.data() + i * W, mu_q_.data() + i * Wq,
+                                 s_q_.data() + i * Wq};
+    };
+    const auto outRow = [&](std::size_t i) {
+      return detail::NccRowOutput{best_j_.data() + i * W, c0_.data() + i * W, cm_.data() + i * W,
+                                  cp_.data() + i * W, c2_.data() + i * W};
+    };
+    const detail::NccStatsState stats{l_sum_.data(), l_sq_.data(), q_sum_.data(), q_sq_.data(), kMinRelVariance};
+    for (int y = y0; y < y1; ++y) ps_.kernels.stats(ps_.args, stats, y, y == y0, statsRow(y - y0));
+    std::fill(right_v_.data(), right_v_.data() + n_rows * ps_.rv_stride, -kInf);
+    std::fill(best_j_.data(), best_j_.data() + cells, -1);
+    for (float* f : {c0_.data(), cm_.data(), cp_.data()}) std::fill(f, f + cells, kNaN);
+    std::fill(c2_.data(), c2_.data() + cells, -kInf);
+    // Cost pass: column tile by column tile, each running down the stripe.
+    const detail::NccScratch scratch{col_.data(), box_.data()};
+    for (int xa = ps_.r; xa < W - ps_.r; xa += ps_.tile_w) {
+      const int xb = std::min(W - ps_.r, xa + ps_.tile_w);
+      for (int y = y0; y < y1; ++y) {
+        const std::size_t i = static_cast<std::size_t>(y - y0);
+        ps_.kernels.row(ps_.args, scratch, y, y == y0, xa, xb, statsRow(i), right_v_.data() + i * ps_.rv_stride,
+                        outRow(i));
       }
-      [[fallthrough]];
-    case SubpixelFit::kParabola: {
-      const float den = cm + cp - 2.0f * c0;
-      return den < 0 ? std::clamp((cm - cp) / (2.0f * den), -0.5f, 0.5f) : 0.0f;
+    }
+    for (int y = y0; y < y1; ++y) finishRow(y, static_cast<std::size_t>(y - y0));
+  }
+
+ private:
+  // Validity rules (see ncc_matcher.h), sub-pixel offset and the three output layers of one row.
+  void finishRow(int y, std::size_t i) {
+    const MatchParams& p = *ps_.params;
+    const int W = ps_.W, D = ps_.D, dmin = ps_.dmin;
+    const std::int32_t* bj = best_j_.data() + i * W;
+    const float* c0 = c0_.data() + i * W;
+    const float* cm = cm_.data() + i * W;
+    const float* cp = cp_.data() + i * W;
+    const float* c2 = c2_.data() + i * W;
+    const float* var = var_.data() + i * W;
+    const float* delta = delta_.data();
+    const std::int32_t* rbj = right_best_j_.data();
+    ps_.kernels.rightBest(ps_.args, right_v_.data() + i * ps_.rv_stride, right_best_j_.data());
+    if (p.subpixel) ps_.kernels.subpixel(cm, c0, cp, W, ps_.fit, delta_.data());
+    float* disp = ps_.out->disparity.ptr<float>(y);
+    std::uint8_t* valid = ps_.out->valid.ptr<std::uint8_t>(y);
+    float* score = ps_.out->score.ptr<float>(y);
+    const double keep_second_below = 1.0 - p.uniqueness_ratio;
+    for (int x = 0; x < W; ++x) {
+      disp[x] = kNaN;
+      valid[x] = 0;
+      const int j = bj[x];
+      score[x] = j >= 0 ? c0[x] : kNaN;
+      if (j < 0) continue;
+      if (j == 0 || j == D - 1 || std::isnan(cm[x]) || std::isnan(cp[x])) continue;  // unconfirmed peak
+      if (c0[x] < p.min_score) continue;
+      if (var[x] < ps_.tex_var_min) continue;
+      if (p.uniqueness_ratio > 0 && !(c0[x] > 0 && c2[x] < keep_second_below * c0[x])) continue;
+      if (p.cross_check) {
+        const int xr = x - (dmin + j);
+        if (xr < 0 || xr >= W) continue;
+        if (rbj[xr] < 0 || std::abs(rbj[xr] - j) > p.cross_check_tolerance_px) continue;
+      }
+      disp[x] = static_cast<float>(dmin + j) + (p.subpixel ? delta[x] : 0.0f);
+      valid[x] = 255;
     }
   }
-  return 0.0f;
-}
+
+  const Pass& ps_;
+  std::size_t rows_;
+  Buffer<float> col_, box_, a_, b_, var_, mu_q_, s_q_, right_v_, c0_, cm_, cp_, c2_, delta_;
+  Buffer<double> l_sum_, l_sq_, q_sum_, q_sq_;
+  Buffer<std::int32_t> best_j_, right_best_j_;
+};
 
 }  // namespace
 
@@ -141,12 +226,16 @@ StatusOr<DisparityMap> NccMatcher::match(const cv::Mat& left, const cv::Mat& rig
                     detail::nccIsaName(isa)));
   }
   try {
-    const int W = left.cols, H = left.rows;
-    const int win = p.window, r = win / 2;
-    const double n = static_cast<double>(win) * win;
-    const int D = p.num_disparities, dmin = p.min_disparity;
-    const int Dp = (D + kDispAlign - 1) / kDispAlign * kDispAlign;
-    const int Wq = W + Dp;
+    Pass ps;
+    ps.params = &p;
+    ps.W = left.cols;
+    ps.H = left.rows;
+    ps.r = p.window / 2;
+    ps.D = p.num_disparities;
+    ps.dmin = p.min_disparity;
+    ps.Dp = (ps.D + kDispAlign - 1) / kDispAlign * kDispAlign;
+    ps.Wq = ps.W + ps.Dp;
+    const int W = ps.W, H = ps.H, r = ps.r, Wq = ps.Wq, dmin = ps.dmin;
 
     const Affine la = normaliser(left), ra = normaliser(right);
     cv::Mat l_norm(H, W, CV_32F), r_q(H, Wq, CV_32F, cv::Scalar(0));
@@ -165,100 +254,47 @@ StatusOr<DisparityMap> NccMatcher::match(const cv::Mat& left, const cv::Mat& rig
       l_rows[k] = l_norm.ptr<float>(reflect101(k - r, H));
       q_rows[k] = r_q.ptr<float>(reflect101(k - r, H));
     }
-    std::vector<float> penalty(Dp, 0.0f);
-    for (int j = D; j < Dp; ++j) penalty[j] = kNaN;
+    std::vector<float> penalty(ps.Dp, 0.0f);
+    for (int j = ps.D; j < ps.Dp; ++j) penalty[j] = kNaN;
 
-    detail::NccKernelArgs args;
-    args.width = W;
-    args.height = H;
-    args.radius = r;
-    args.min_disp = dmin;
-    args.num_disp = D;
-    args.padded_disp = Dp;
-    args.left_rows = l_rows.data();
-    args.right_q_rows = q_rows.data();
-    args.penalty = penalty.data();
-    args.want_second = p.uniqueness_ratio > 0;
-    const detail::NccRowFn kernel = detail::nccRowFn(isa);
+    ps.args.width = W;
+    ps.args.height = H;
+    ps.args.radius = r;
+    ps.args.min_disp = dmin;
+    ps.args.num_disp = ps.D;
+    ps.args.padded_disp = ps.Dp;
+    ps.args.left_rows = l_rows.data();
+    ps.args.right_q_rows = q_rows.data();
+    ps.args.penalty = penalty.data();
+    ps.args.want_second = p.uniqueness_ratio > 0;
+    ps.kernels = detail::nccKernels(isa);
+    ps.tile_w = tileWidth(ps.Dp, r);
+    ps.fit = fitCode(options_.fit);
+    ps.rv_stride = static_cast<std::size_t>(detail::rightRowStride(W, ps.Dp));
+    if (p.min_texture > 0) ps.tex_var_min = static_cast<float>((p.min_texture / la.sigma) * (p.min_texture / la.sigma));
+    // Stripes are fixed by the image, not by the thread count, so results do not depend on the machine's
+    // parallelism. Each restarts its running sums (bounding float drift) at a cost of (2r+1)/(2·height) of
+    // the vertical work; 8 stripes keep two to four cores balanced.
+    ps.stripe_h = std::clamp((H + 7) / 8, 4 * p.window, 192);
+    ps.n_stripes = (H + ps.stripe_h - 1) / ps.stripe_h;
 
     DisparityMap out;
     out.disparity.create(H, W, CV_32F);
     out.valid.create(H, W, CV_8U);
     out.score.create(H, W, CV_32F);
-    // Texture test in the normalised units the statistics are computed in.
-    const double tex_var_min = p.min_texture > 0 ? (p.min_texture / la.sigma) * (p.min_texture / la.sigma) : -1.0;
-    const auto textured = [](double mean, double var) { return var > kMinRelVariance * (1.0 + mean * mean); };
+    ps.out = &out;
 
-    // Stripes are fixed by the image, not by the thread count, so results do not depend on the machine's
-    // parallelism. Each restarts its running sums (bounding float drift) at a cost of (2r+1)/(2·height) of
-    // the vertical work; 8+ stripes keep two or more cores balanced.
-    const int stripe_h = std::clamp((H + 15) / 16, 4 * win, 192);
-    const int n_stripes = (H + stripe_h - 1) / stripe_h;
-    cv::parallel_for_(cv::Range(0, n_stripes), [&](const cv::Range& range) {
-      std::vector<float> col(static_cast<std::size_t>(W) * Dp), box(Dp), right_v(Wq);
-      std::vector<std::int32_t> best_j(W), right_best_j(W);
-      std::vector<float> c0(W), cm(W), cp(W), c2(W), a(W), b(W), lvar(W), mu_q(Wq), s_q(Wq);
-      const detail::NccScratch scratch{col.data(), box.data(), right_v.data()};
-      const detail::NccRowStats stats{a.data(), b.data(), mu_q.data(), s_q.data()};
-      const detail::NccRowOutput row_out{best_j.data(), c0.data(), cm.data(), cp.data(), c2.data(),
-                                         right_best_j.data()};
-      WindowStats lstats(W, r), qstats(Wq, r);
-      for (int s = range.start; s < range.end; ++s) {
-        const int y0 = s * stripe_h, y1 = std::min(H, (s + 1) * stripe_h);
-        for (int y = y0; y < y1; ++y) {
-          const bool first = y == y0;
-          if (first) {
-            lstats.start(l_rows.data(), y);
-            qstats.start(q_rows.data(), y);
-          } else {
-            lstats.advance(l_rows.data(), y);
-            qstats.advance(q_rows.data(), y);
-          }
-          std::fill(b.begin(), b.end(), 0.0f);
-          lstats.forEachWindow([&](int c, double sum, double sq) {
-            const double mean = sum / n, var = std::max(0.0, sq / n - mean * mean);
-            a[c] = static_cast<float>(sum);
-            b[c] = textured(mean, var) ? static_cast<float>(1.0 / std::sqrt(n * var)) : 0.0f;
-            lvar[c] = static_cast<float>(var);
-          });
-          std::fill(mu_q.begin(), mu_q.end(), 0.0f);
-          std::fill(s_q.begin(), s_q.end(), kNaN);
-          qstats.forEachWindow([&](int q, double sum, double sq) {
-            const int xr = W - 1 - dmin - q;
-            if (xr < r || xr >= W - r) return;  // right window not inside the image
-            const double mean = sum / n, var = std::max(0.0, sq / n - mean * mean);
-            mu_q[q] = static_cast<float>(mean);
-            if (textured(mean, var)) s_q[q] = static_cast<float>(1.0 / std::sqrt(n * var));
-          });
-
-          kernel(args, scratch, y, first, stats, row_out);
-
-          float* disp = out.disparity.ptr<float>(y);
-          std::uint8_t* valid = out.valid.ptr<std::uint8_t>(y);
-          float* score = out.score.ptr<float>(y);
-          for (int x = 0; x < W; ++x) {
-            disp[x] = kNaN;
-            valid[x] = 0;
-            const int j = best_j[x];
-            score[x] = j >= 0 ? c0[x] : kNaN;
-            if (j < 0) continue;
-            if (j == 0 || j == D - 1 || std::isnan(cm[x]) || std::isnan(cp[x])) continue;  // unconfirmed peak
-            if (c0[x] < p.min_score) continue;
-            if (lvar[x] < tex_var_min) continue;
-            if (p.uniqueness_ratio > 0 && !(c0[x] > 0 && c2[x] < (1.0 - p.uniqueness_ratio) * c0[x])) continue;
-            if (p.cross_check) {
-              const int xr = x - (dmin + j);
-              if (xr < 0 || xr >= W) continue;
-              const int jr = right_best_j[xr];
-              if (jr < 0 || std::abs(jr - j) > p.cross_check_tolerance_px) continue;
-            }
-            const float delta = p.subpixel ? subpixelOffset(options_.fit, cm[x], c0[x], cp[x]) : 0.0f;
-            disp[x] = static_cast<float>(dmin + j) + delta;
-            valid[x] = 255;
-          }
-        }
+    // Workers take stripes from a counter and reuse one scratch set each, allocated here (so an allocation
+    // failure is reported, not thrown in a worker thread).
+    const int n_workers = std::clamp(cv::getNumThreads(), 1, ps.n_stripes);
+    std::vector<std::unique_ptr<Worker>> workers;
+    for (int i = 0; i < n_workers; ++i) workers.push_back(std::make_unique<Worker>(ps));
+    std::atomic<int> next_stripe{0};
+    cv::parallel_for_(cv::Range(0, n_workers), [&](const cv::Range& range) {
+      for (int w = range.start; w < range.end; ++w) {
+        for (int s = next_stripe++; s < ps.n_stripes; s = next_stripe++) workers[w]->stripe(s);
       }
-    }, n_stripes);
+    }, n_workers);
     return out;
   } catch (const cv::Exception& e) {
     return absl::InternalError(fmt::format("stereo (ncc): OpenCV failed: {}", e.what()));
