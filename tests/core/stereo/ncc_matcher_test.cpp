@@ -310,6 +310,28 @@ TEST(NccMatcher, AllCompiledKernelsAgree) {
   if (tested == 0) GTEST_SKIP() << "this CPU runs only the generic kernel";
 }
 
+TEST(NccMatcher, KernelsAgreeOnALargeDisparityRange) {
+  // 320 disparities: the generic kernel (4 lanes, 80 vectors) takes the direct right-best update, the wide
+  // kernels (≤ 40 vectors) the aligned merge; both must give the same map.
+  SyntheticSensor sensor;
+  sensor.size = {720, 96};
+  const SyntheticPair pair = render(planeScene(150.4, 0.01, 0.0), sensor);
+  MatchParams p;
+  p.num_disparities = 320;
+  p.window = 11;
+  NccMatcher generic(NccOptions{SubpixelFit::kGaussian, NccKernel::kGeneric});
+  const DisparityMap ref = matchOrDie(generic, pair.left, pair.right, p);
+  const auto s = stats(ref, pair, interiorMask(pair, p));
+  EXPECT_GT(s.density, 0.97);
+  EXPECT_LT(s.bad_05px, 0.001);
+  for (NccKernel k : {NccKernel::kAvx2, NccKernel::kAvx512}) {
+    if (!nccKernelSupported(k)) continue;
+    NccMatcher fast(NccOptions{SubpixelFit::kGaussian, k});
+    const DisparityMap m = matchOrDie(fast, pair.left, pair.right, p);
+    EXPECT_GT(cv::countNonZero(ref.valid == m.valid) / static_cast<double>(ref.valid.total()), 0.999);
+  }
+}
+
 // Brute-force ZNCC in double with the matcher's conventions (rows reflected at the top/bottom).
 struct Reference {
   cv::Mat best;        // CV_32S best index per left pixel, −1 none
