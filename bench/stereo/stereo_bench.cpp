@@ -158,11 +158,16 @@ void runMatcher(benchmark::State& state, const Pair& pair, const std::string& na
   reportAccuracy(state, pair, last);
   state.counters["Mpix_disp_per_s"] = benchmark::Counter(
       static_cast<double>(pair.left.total()) * p.num_disparities * 1e-6, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["disparities"] = p.num_disparities;
 }
 
 // The speed goal: "ncc" vs bare StereoBM, alternating, ratio of medians.
-void nccVsStereoBm(benchmark::State& state, const Pair& pair) {
-  NccMatcher ncc;
+void nccVsStereoBm(benchmark::State& state, const Pair& pair, NccKernel kernel) {
+  if (!nccKernelSupported(kernel)) {
+    state.SkipWithError("kernel not supported on this CPU");
+    return;
+  }
+  NccMatcher ncc(NccOptions{SubpixelFit::kGaussian, kernel});
   auto bm = cv::StereoBM::create(pair.params.num_disparities, pair.params.window);
   std::vector<double> t_ncc, t_bm;
   cv::Mat bm_out;
@@ -225,15 +230,21 @@ int main(int argc, char** argv) {
   if (have_aloe) pairs.push_back(aloe);
 
   const Pair& composite = pairs.front();
-  benchmark::RegisterBenchmark("NccVsStereoBM/composite1429/w15/d128",
-                               [&](benchmark::State& s) { nccVsStereoBm(s, composite); })
-      ->UseManualTime()
-      ->Unit(benchmark::kMillisecond)
-      ->MinTime(3.0);
+  // The goal is the first (the kernel this CPU selects); the others show what older CPUs would see.
+  const std::pair<const char*, NccKernel> kernels[] = {
+      {"auto", NccKernel::kAuto}, {"avx2", NccKernel::kAvx2}, {"generic", NccKernel::kGeneric}};
+  for (const auto& [kname, kernel] : kernels) {
+    benchmark::RegisterBenchmark((std::string("NccVsStereoBM/composite1429/w15/d128/") + kname).c_str(),
+                                 [&composite, kernel = kernel](benchmark::State& s) { nccVsStereoBm(s, composite, kernel); })
+        ->UseManualTime()
+        ->Unit(benchmark::kMillisecond)
+        ->MinTime(kernel == NccKernel::kAuto ? 5.0 : 2.0);
+  }
   const std::vector<std::string> all = {"ncc", "opencv-bm", "opencv-sgbm"};
   for (const std::string m : {"ncc", "ncc-avx2", "ncc-generic", "opencv-bm", "opencv-sgbm"}) {
     benchmark::RegisterBenchmark(("Match/composite1429/" + m).c_str(),
                                  [&, m](benchmark::State& s) { runMatcher(s, composite, m); })
+        ->UseRealTime()
         ->Unit(benchmark::kMillisecond)
         ->MinTime(1.0);
   }
@@ -246,6 +257,7 @@ int main(int argc, char** argv) {
       const Pair& p = pairs[i];
       benchmark::RegisterBenchmark(("Match/" + p.name + "/" + m).c_str(),
                                    [&p, m](benchmark::State& s) { runMatcher(s, p, m); })
+          ->UseRealTime()
           ->Unit(benchmark::kMillisecond)
           ->Iterations(have_aloe && p.name == "aloe" ? 3 : 5);
     }

@@ -56,17 +56,16 @@ struct NccScratch {
   float* box = nullptr;  // padded_disp: window sums for the current centre
 };
 
-// Entries per right_v row: width + padded_disp + 16 (the aligned merge writes up to one block past the end),
-// a multiple of 16 floats so that aligned rows stay aligned.
-inline int rightRowStride(int width, int padded_disp) { return (width + padded_disp + 16 + 15) / 16 * 16; }
+// Entries per right_v row: width + padded_disp, rounded up to 16 floats so that aligned rows stay aligned.
+inline int rightRowStride(int width, int padded_disp) { return (width + padded_disp + 15) / 16 * 16; }
 
 struct NccKernels {
   // Statistics of row y; `first` restarts the running sums (first row of a stripe).
   void (*stats)(const NccKernelArgs& args, const NccStatsState& state, int y, bool first, const NccRowStats& out);
   // Row y, centres c ∈ [xa, xb) (a column tile; columns xa − r … xb + r − 1 are read). `first` restarts the
   // tile's vertical running sums; later rows of the tile must follow in order. right_v (flipped, −inf
-  // initially; width + padded_disp + 16 entries, 64-byte aligned) accumulates the best (score, index) per
-  // right pixel of this row over tiles.
+  // initially, width + padded_disp entries) accumulates the best (score, index) per right pixel of this row
+  // over tiles.
   void (*row)(const NccKernelArgs& args, const NccScratch& scratch, int y, bool first, int xa, int xb,
               const NccRowStats& stats, float* right_v, const NccRowOutput& out);
   // Sub-pixel offsets (−0.5…0.5) of n peaks from their scores at j−1, j, j+1; fit: 0 Gaussian, 1 parabola,

@@ -250,10 +250,6 @@ void stats(const NccKernelArgs& g, const NccStatsState& st, int y, bool first, c
 
 // --- cost pass ---------------------------------------------------------------------------------------
 
-// Score vectors per centre kept for the aligned right-best merge; more disparities than this use direct
-// (unaligned, slower) updates.
-constexpr int kMaxVectors = 64;
-
 struct RowCtx {
   const NccKernelArgs* g;
   const NccRowStats* st;
@@ -266,7 +262,6 @@ struct RowCtx {
   const float* q_new;
   const float* q_old;
   VI keep, lane;
-  VI shift_idx[NCC_VL];  // right-best merge: lane i of a block ← lane (VL − s + i) of [previous, current]
   std::int32_t index_mask;
   int W, r, win, Dp, D_full, x0;
 };
@@ -307,11 +302,8 @@ NCC_INLINE void step(const RowCtx& k, int xe) {
     const float ac = k.st->a[c], bc = k.st->b[c];
     const VF av = splatF(ac);
     const VF bv = splatF(bc);
-    const bool aligned_merge = Dp / NCC_VL <= kMaxVectors;
+    float* rv = k.right_v + p0;
     VF best = splatF(-__builtin_inff());
-    VF e_all[kMaxVectors + 2];
-    e_all[0] = splatF(-__builtin_inff());
-    int m = 1;
     const auto body = [&](int j, bool tail) __attribute__((always_inline)) {
       const VF cv = column(j);
       const VF bx = loadF(box + j) + cv - (kHasOld ? loadF(col_x + j) : VF{});
@@ -320,30 +312,14 @@ NCC_INLINE void step(const RowCtx& k, int xe) {
       if (tail) v += loadF(g.penalty + j);  // indices beyond the range never win
       const VF e = (VF)(((VI)v & k.keep) | (k.lane + j));
       best = vmax(e, best);
-      if (aligned_merge) {
-        e_all[m++] = e;
-      } else {
-        float* rv = k.right_v + p0 + j;
-        storeF(rv, vmax(e, loadF(rv)));
-      }
+      // Right-image best along the diagonal x − d = const. (This load overlaps the previous centre's store
+      // shifted by one float; merging into aligned blocks to keep store forwarding was measured and gave
+      // nothing once the loop is fully inlined.)
+      storeF(rv + j, vmax(e, loadF(rv + j)));
     };
     int j = 0;
     for (; j < k.D_full; j += NCC_VL) body(j, false);
     for (; j < Dp; j += NCC_VL) body(j, true);
-    if (aligned_merge) {
-      // Right-image bests: the score vectors cover flipped indices p0 … p0 + Dp − 1, one float further left
-      // for every centre. Merged into aligned blocks, consecutive centres load exactly what the previous
-      // one stored, so store-to-load forwarding works (a load overlapping a shifted store would stall).
-      e_all[m] = splatF(-__builtin_inff());
-      const int sh = p0 % NCC_VL;
-      const VI idx = k.shift_idx[sh];
-      float* blocks = k.right_v + (p0 - sh);
-      for (int b = 0; b < m; ++b) {
-        const VF merged = __builtin_shuffle(e_all[b], e_all[b + 1], idx);
-        float* dst = blocks + b * NCC_VL;
-        storeF(dst, vmax(merged, loadF(dst)));
-      }
-    }
     const float top = hmax(best);
     if (!(top > -__builtin_inff())) return;  // no candidate disparity
     const int bj = bitsOf(top) & k.index_mask;
@@ -399,7 +375,6 @@ void row(const NccKernelArgs& g, const NccScratch& sc, int y, bool first, int xa
   k.index_mask = (1 << indexBits(k.Dp)) - 1;
   k.keep = splatI(~k.index_mask);
   k.lane = iota();
-  for (int sh = 0; sh < NCC_VL; ++sh) k.shift_idx[sh] = k.lane + (NCC_VL - sh);
   k.l_new = g.left_rows[y + 2 * k.r];
   k.l_old = first ? nullptr : g.left_rows[y - 1];
   k.q_new = g.right_q_rows[y + 2 * k.r];

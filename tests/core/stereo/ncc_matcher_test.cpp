@@ -311,8 +311,8 @@ TEST(NccMatcher, AllCompiledKernelsAgree) {
 }
 
 TEST(NccMatcher, KernelsAgreeOnALargeDisparityRange) {
-  // 320 disparities: the generic kernel (4 lanes, 80 vectors) takes the direct right-best update, the wide
-  // kernels (≤ 40 vectors) the aligned merge; both must give the same map.
+  // 320 disparities (more index bits in the packed argmax, long right-best diagonals): every kernel must
+  // still find the plane and agree with the others.
   SyntheticSensor sensor;
   sensor.size = {720, 96};
   const SyntheticPair pair = render(planeScene(150.4, 0.01, 0.0), sensor);
