@@ -468,6 +468,44 @@ TEST(NccMatcher, DisparityRangeHandling) {
   }
 }
 
+TEST(NccMatcher, DegenerateButValidInputsGiveWellFormedMaps) {
+  // Smallest sizes, one disparity, ranges mostly outside the image, windows as large as the image: no crash,
+  // maps of the input size, valid ⇔ finite disparity inside the range — with every compiled kernel.
+  struct Case {
+    int w, h, window, min_disparity, num_disparities;
+  } cases[] = {{3, 3, 3, 0, 1}, {5, 40, 5, 0, 1}, {9, 9, 9, 0, 4}, {40, 5, 3, -30, 64}, {64, 8, 7, 50, 3},
+               {64, 64, 3, -3, 7}, {17, 200, 15, 0, 2}, {300, 20, 3, 0, 297}};
+  SyntheticSensor sensor;
+  sensor.size = {300, 200};
+  const SyntheticPair pair = render(planeScene(1.5, 0.0, 0.0), sensor);
+  const auto check = [&](NccMatcher& ncc, const Case& c) {
+    const cv::Rect roi(0, 0, c.w, c.h);
+    MatchParams p;
+    p.window = c.window;
+    p.min_disparity = c.min_disparity;
+    p.num_disparities = c.num_disparities;
+    p.uniqueness_ratio = 0.1;
+    auto m = ncc.match(pair.left(roi).clone(), pair.right(roi).clone(), p);
+    ASSERT_TRUE(m.ok()) << c.w << "x" << c.h << " w" << c.window << ": " << m.status();
+    ASSERT_EQ(m->disparity.size(), cv::Size(c.w, c.h));
+    for (int y = 0; y < c.h; ++y) {
+      for (int x = 0; x < c.w; ++x) {
+        const float d = m->disparity.at<float>(y, x);
+        ASSERT_EQ(m->valid.at<std::uint8_t>(y, x) != 0, std::isfinite(d));
+        if (std::isfinite(d)) {
+          ASSERT_GE(d, c.min_disparity);
+          ASSERT_LE(d, c.min_disparity + c.num_disparities - 1);
+        }
+      }
+    }
+  };
+  for (NccKernel k : {NccKernel::kGeneric, NccKernel::kAvx2, NccKernel::kAvx512}) {
+    if (!nccKernelSupported(k)) continue;
+    NccMatcher ncc(NccOptions{SubpixelFit::kGaussian, k});
+    for (const Case& c : cases) check(ncc, c);
+  }
+}
+
 TEST(NccMatcher, OutputLayersAreConsistent) {
   const SyntheticPair pair = render(stepScene(10.0, 30.0, cv::Rect2d(150, 60, 100, 120)), smallSensor());
   const MatchParams p = params64();
