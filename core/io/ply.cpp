@@ -1,0 +1,446 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "core/io/ply.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include "core/base/atomic_file.h"
+
+namespace mvhsi::io {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool isIdentifier(std::string_view s) {
+  if (s.empty()) return false;
+  auto alpha = [](char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; };
+  auto digit = [](char c) { return c >= '0' && c <= '9'; };
+  if (!alpha(s[0])) return false;
+  return std::all_of(s.begin(), s.end(), [&](char c) { return alpha(c) || digit(c); });
+}
+
+bool isReservedName(std::string_view s) {
+  static constexpr std::string_view kReserved[] = {"x", "y", "z", "nx", "ny", "nz", "red", "green", "blue"};
+  return std::find(std::begin(kReserved), std::end(kReserved), s) != std::end(kReserved);
+}
+
+// ---- writing ----------------------------------------------------------------------------------------
+
+void appendRaw(std::string& out, const void* p, size_t n) { out.append(static_cast<const char*>(p), n); }
+
+std::string header(const PlyData& d, PlyFormat format) {
+  std::string h = "ply\n";
+  h += format == PlyFormat::kAscii ? "format ascii 1.0\n" : "format binary_little_endian 1.0\n";
+  for (const auto& c : d.comments) h += "comment " + c + "\n";
+  h += fmt::format("element vertex {}\n", d.positions.size());
+  h += "property float x\nproperty float y\nproperty float z\n";
+  if (!d.normals.empty()) h += "property float nx\nproperty float ny\nproperty float nz\n";
+  if (!d.colors.empty()) h += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  for (const auto& p : d.properties) h += "property float " + p.name + "\n";
+  if (!d.faces.empty()) {
+    h += fmt::format("element face {}\n", d.faces.size());
+    h += "property list uchar int vertex_indices\n";
+  }
+  h += "end_header\n";
+  return h;
+}
+
+Status writeBody(std::ofstream& out, const PlyData& d, PlyFormat format) {
+  const size_t n = d.positions.size();
+  const bool has_n = !d.normals.empty(), has_c = !d.colors.empty();
+  std::string buf;
+  constexpr size_t kFlush = 1 << 22;
+  buf.reserve(kFlush + 4096);
+  auto flush = [&] {
+    out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+    buf.clear();
+  };
+  static_assert(std::endian::native == std::endian::little, "PLY writer assumes a little-endian host");
+  for (size_t i = 0; i < n; ++i) {
+    if (format == PlyFormat::kAscii) {
+      const auto& p = d.positions[i];
+      buf += fmt::format("{} {} {}", p[0], p[1], p[2]);
+      if (has_n) buf += fmt::format(" {} {} {}", d.normals[i][0], d.normals[i][1], d.normals[i][2]);
+      if (has_c) buf += fmt::format(" {} {} {}", d.colors[i][2], d.colors[i][1], d.colors[i][0]);
+      for (const auto& prop : d.properties) buf += fmt::format(" {}", prop.values[i]);
+      buf += '\n';
+    } else {
+      appendRaw(buf, &d.positions[i], 12);
+      if (has_n) appendRaw(buf, &d.normals[i], 12);
+      if (has_c) {
+        const uint8_t rgb[3] = {d.colors[i][2], d.colors[i][1], d.colors[i][0]};
+        appendRaw(buf, rgb, 3);
+      }
+      for (const auto& prop : d.properties) appendRaw(buf, &prop.values[i], 4);
+    }
+    if (buf.size() >= kFlush) flush();
+  }
+  for (const auto& f : d.faces) {
+    if (format == PlyFormat::kAscii) {
+      buf += fmt::format("3 {} {} {}\n", f[0], f[1], f[2]);
+    } else {
+      const uint8_t three = 3;
+      appendRaw(buf, &three, 1);
+      const int32_t idx[3] = {f[0], f[1], f[2]};
+      appendRaw(buf, idx, 12);
+    }
+    if (buf.size() >= kFlush) flush();
+  }
+  flush();
+  return out.good() ? OkStatus() : absl::ResourceExhaustedError("write failed (disk full?)");
+}
+
+// ---- reading ----------------------------------------------------------------------------------------
+
+enum class Type { kInt8, kUInt8, kInt16, kUInt16, kInt32, kUInt32, kFloat32, kFloat64 };
+
+StatusOr<Type> parseType(std::string_view s) {
+  if (s == "char" || s == "int8") return Type::kInt8;
+  if (s == "uchar" || s == "uint8") return Type::kUInt8;
+  if (s == "short" || s == "int16") return Type::kInt16;
+  if (s == "ushort" || s == "uint16") return Type::kUInt16;
+  if (s == "int" || s == "int32") return Type::kInt32;
+  if (s == "uint" || s == "uint32") return Type::kUInt32;
+  if (s == "float" || s == "float32") return Type::kFloat32;
+  if (s == "double" || s == "float64") return Type::kFloat64;
+  return absl::InvalidArgumentError(fmt::format("unknown property type '{}'", s));
+}
+
+size_t typeSize(Type t) {
+  switch (t) {
+    case Type::kInt8:
+    case Type::kUInt8: return 1;
+    case Type::kInt16:
+    case Type::kUInt16: return 2;
+    case Type::kInt32:
+    case Type::kUInt32:
+    case Type::kFloat32: return 4;
+    case Type::kFloat64: return 8;
+  }
+  return 0;
+}
+
+struct PropertyDef {
+  std::string name;
+  Type type = Type::kFloat32;
+  bool is_list = false;
+  Type count_type = Type::kUInt8;
+};
+
+struct ElementDef {
+  std::string name;
+  size_t count = 0;
+  std::vector<PropertyDef> props;
+};
+
+enum class Encoding { kAscii, kLittle, kBig };
+
+// Cursor over the body: binary (either byte order) or whitespace-separated ASCII tokens.
+class Reader {
+ public:
+  Reader(std::string_view body, Encoding enc) : body_(body), enc_(enc) {}
+
+  bool read(Type t, double* out) {
+    if (enc_ == Encoding::kAscii) return readAscii(out);
+    const size_t n = typeSize(t);
+    if (pos_ + n > body_.size()) return false;
+    unsigned char b[8];
+    std::memcpy(b, body_.data() + pos_, n);
+    pos_ += n;
+    if ((enc_ == Encoding::kBig) != (std::endian::native == std::endian::big)) std::reverse(b, b + n);
+    switch (t) {
+      case Type::kInt8: *out = static_cast<int8_t>(b[0]); break;
+      case Type::kUInt8: *out = b[0]; break;
+      case Type::kInt16: { int16_t v; std::memcpy(&v, b, 2); *out = v; break; }
+      case Type::kUInt16: { uint16_t v; std::memcpy(&v, b, 2); *out = v; break; }
+      case Type::kInt32: { int32_t v; std::memcpy(&v, b, 4); *out = v; break; }
+      case Type::kUInt32: { uint32_t v; std::memcpy(&v, b, 4); *out = v; break; }
+      case Type::kFloat32: { float v; std::memcpy(&v, b, 4); *out = v; break; }
+      case Type::kFloat64: { double v; std::memcpy(&v, b, 8); *out = v; break; }
+    }
+    return true;
+  }
+
+ private:
+  bool readAscii(double* out) {
+    while (pos_ < body_.size() && std::isspace(static_cast<unsigned char>(body_[pos_]))) ++pos_;
+    if (pos_ >= body_.size()) return false;
+    size_t end = pos_;
+    while (end < body_.size() && !std::isspace(static_cast<unsigned char>(body_[end]))) ++end;
+    const std::string token(body_.substr(pos_, end - pos_));
+    pos_ = end;
+    if (token == "nan" || token == "-nan" || token == "NaN") {
+      *out = std::numeric_limits<double>::quiet_NaN();
+      return true;
+    }
+    char* stop = nullptr;
+    *out = std::strtod(token.c_str(), &stop);
+    return stop != nullptr && *stop == '\0';
+  }
+
+  std::string_view body_;
+  Encoding enc_;
+  size_t pos_ = 0;
+};
+
+}  // namespace
+
+const PlyProperty* PlyData::property(std::string_view name) const {
+  for (const auto& p : properties)
+    if (p.name == name) return &p;
+  return nullptr;
+}
+
+PlyProperty* PlyData::property(std::string_view name) {
+  for (auto& p : properties)
+    if (p.name == name) return &p;
+  return nullptr;
+}
+
+Status PlyData::setProperty(std::string name, std::vector<float> values) {
+  if (!isIdentifier(name) || isReservedName(name))
+    return absl::InvalidArgumentError(fmt::format("PLY property name '{}' is not a usable identifier", name));
+  if (values.size() != positions.size())
+    return absl::InvalidArgumentError(fmt::format("PLY property '{}' has {} values for {} vertices", name,
+                                                  values.size(), positions.size()));
+  if (auto* p = property(name)) {
+    p->values = std::move(values);
+  } else {
+    properties.push_back({std::move(name), std::move(values)});
+  }
+  return OkStatus();
+}
+
+Status validatePly(const PlyData& d) {
+  const size_t n = d.positions.size();
+  if (!d.normals.empty() && d.normals.size() != n)
+    return absl::InvalidArgumentError(fmt::format("PLY: {} normals for {} vertices", d.normals.size(), n));
+  if (!d.colors.empty() && d.colors.size() != n)
+    return absl::InvalidArgumentError(fmt::format("PLY: {} colours for {} vertices", d.colors.size(), n));
+  for (size_t i = 0; i < d.properties.size(); ++i) {
+    const auto& p = d.properties[i];
+    if (!isIdentifier(p.name) || isReservedName(p.name))
+      return absl::InvalidArgumentError(fmt::format("PLY: property name '{}' is not usable", p.name));
+    if (p.values.size() != n)
+      return absl::InvalidArgumentError(
+          fmt::format("PLY: property '{}' has {} values for {} vertices", p.name, p.values.size(), n));
+    for (size_t j = 0; j < i; ++j)
+      if (d.properties[j].name == p.name)
+        return absl::InvalidArgumentError(fmt::format("PLY: property '{}' appears twice", p.name));
+  }
+  for (const auto& c : d.comments)
+    if (c.find('\n') != std::string::npos || c.find('\r') != std::string::npos)
+      return absl::InvalidArgumentError("PLY: a comment contains a line break");
+  if (n > static_cast<size_t>(std::numeric_limits<int32_t>::max()))
+    return absl::InvalidArgumentError("PLY: too many vertices for int32 face indices");
+  for (size_t i = 0; i < d.faces.size(); ++i)
+    for (int k = 0; k < 3; ++k)
+      if (d.faces[i][k] < 0 || static_cast<size_t>(d.faces[i][k]) >= n)
+        return absl::InvalidArgumentError(
+            fmt::format("PLY: face {} refers to vertex {} of {}", i, d.faces[i][k], n));
+  return OkStatus();
+}
+
+Status writePly(const fs::path& path, const PlyData& data, PlyFormat format) {
+  if (Status s = validatePly(data); !s.ok()) return annotate(s, path.string());
+  const std::string head = header(data, format);
+  Status s = writeFileAtomicWith(path, [&](const fs::path& tmp) -> Status {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return absl::PermissionDeniedError(fmt::format("cannot open {} for writing", tmp.string()));
+    out.write(head.data(), static_cast<std::streamsize>(head.size()));
+    MVHSI_RETURN_IF_ERROR(writeBody(out, data, format));
+    out.close();
+    return out.good() ? OkStatus() : absl::ResourceExhaustedError("closing the file failed (disk full?)");
+  });
+  return annotate(s, path.string());
+}
+
+StatusOr<PlyData> readPly(const fs::path& path) {
+  const std::string where = path.string();
+  MVHSI_ASSIGN_OR_RETURN(std::string file, readFile(path));
+  auto bad = [&](std::string_view why) {
+    return absl::InvalidArgumentError(fmt::format("{}: not a valid PLY file: {}", where, why));
+  };
+  if (file.rfind("ply", 0) != 0) return bad("it does not start with 'ply'");
+  const size_t end_header = file.find("end_header");
+  if (end_header == std::string::npos) return bad("no 'end_header' line");
+  size_t body_start = file.find('\n', end_header);
+  if (body_start == std::string::npos) return bad("nothing after 'end_header'");
+  ++body_start;
+
+  std::istringstream hs(file.substr(0, end_header));
+  std::string line;
+  std::getline(hs, line);  // "ply"
+  Encoding enc = Encoding::kAscii;
+  bool have_format = false;
+  std::vector<ElementDef> elements;
+  PlyData data;
+  while (std::getline(hs, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream ls(line);
+    std::string key;
+    ls >> key;
+    if (key.empty()) continue;
+    if (key == "format") {
+      std::string f, v;
+      ls >> f >> v;
+      if (f == "ascii") enc = Encoding::kAscii;
+      else if (f == "binary_little_endian") enc = Encoding::kLittle;
+      else if (f == "binary_big_endian") enc = Encoding::kBig;
+      else return bad(fmt::format("unknown format '{}'", f));
+      have_format = true;
+    } else if (key == "comment" || key == "obj_info") {
+      if (key == "comment") data.comments.push_back(line.size() > 8 ? line.substr(8) : "");
+    } else if (key == "element") {
+      ElementDef e;
+      long long count = -1;
+      ls >> e.name >> count;
+      if (e.name.empty() || count < 0) return bad(fmt::format("malformed line '{}'", line));
+      e.count = static_cast<size_t>(count);
+      elements.push_back(std::move(e));
+    } else if (key == "property") {
+      if (elements.empty()) return bad("a property before any element");
+      PropertyDef p;
+      std::string t;
+      ls >> t;
+      if (t == "list") {
+        std::string ct, it;
+        ls >> ct >> it >> p.name;
+        auto ctype = parseType(ct);
+        auto itype = parseType(it);
+        if (!ctype.ok() || !itype.ok() || p.name.empty()) return bad(fmt::format("malformed line '{}'", line));
+        p.is_list = true;
+        p.count_type = *ctype;
+        p.type = *itype;
+      } else {
+        auto type = parseType(t);
+        ls >> p.name;
+        if (!type.ok() || p.name.empty()) return bad(fmt::format("malformed line '{}'", line));
+        p.type = *type;
+      }
+      elements.back().props.push_back(std::move(p));
+    } else {
+      return bad(fmt::format("unexpected header line '{}'", line));
+    }
+  }
+  if (!have_format) return bad("no 'format' line");
+
+  Reader reader(std::string_view(file).substr(body_start), enc);
+  auto truncated = [&](std::string_view elem, size_t i) {
+    return absl::DataLossError(
+        fmt::format("{}: PLY body ends early or is corrupt (element '{}', item {})", where, elem, i));
+  };
+  bool saw_vertex = false;
+  for (const auto& e : elements) {
+    if (e.name == "vertex") {
+      saw_vertex = true;
+      // Map each file property to a destination slot.
+      std::vector<int> slot(e.props.size(), -1);  // 0..2 xyz, 3..5 normal, 6..8 rgb, 100+k custom
+      std::vector<std::string> custom;
+      int have_xyz = 0, have_n = 0, have_c = 0;
+      for (size_t k = 0; k < e.props.size(); ++k) {
+        const auto& p = e.props[k];
+        if (p.is_list) continue;
+        static constexpr std::string_view kStd[] = {"x", "y", "z", "nx", "ny", "nz", "red", "green", "blue"};
+        auto it = std::find(std::begin(kStd), std::end(kStd), p.name);
+        if (it != std::end(kStd)) {
+          const int s = static_cast<int>(it - std::begin(kStd));
+          slot[k] = s;
+          (s < 3 ? have_xyz : s < 6 ? have_n : have_c)++;
+        } else if (p.name == "alpha") {
+          continue;
+        } else {
+          slot[k] = 100 + static_cast<int>(custom.size());
+          custom.push_back(p.name);
+        }
+      }
+      if (have_xyz != 3) return bad("the vertex element lacks x, y or z");
+      data.positions.assign(e.count, cv::Vec3f(0, 0, 0));
+      if (have_n == 3) data.normals.assign(e.count, cv::Vec3f(0, 0, 0));
+      if (have_c == 3) data.colors.assign(e.count, cv::Vec3b(0, 0, 0));
+      for (const auto& name : custom) data.properties.push_back({name, std::vector<float>(e.count, 0.f)});
+      for (size_t i = 0; i < e.count; ++i) {
+        for (size_t k = 0; k < e.props.size(); ++k) {
+          const auto& p = e.props[k];
+          double v = 0;
+          if (p.is_list) {
+            double cnt = 0;
+            if (!reader.read(p.count_type, &cnt) || cnt < 0) return truncated(e.name, i);
+            for (int j = 0; j < static_cast<int>(cnt); ++j)
+              if (!reader.read(p.type, &v)) return truncated(e.name, i);
+            continue;
+          }
+          if (!reader.read(p.type, &v)) return truncated(e.name, i);
+          const int s = slot[k];
+          if (s < 0) continue;
+          if (s < 3) {
+            data.positions[i][s] = static_cast<float>(v);
+          } else if (s < 6) {
+            if (have_n == 3) data.normals[i][s - 3] = static_cast<float>(v);
+          } else if (s < 9) {
+            if (have_c == 3) {
+              const bool is_float = p.type == Type::kFloat32 || p.type == Type::kFloat64;
+              const double c = is_float ? v * 255.0 : v;
+              data.colors[i][2 - (s - 6)] = cv::saturate_cast<uint8_t>(c);  // file RGB → memory BGR
+            }
+          } else {
+            data.properties[static_cast<size_t>(s - 100)].values[i] = static_cast<float>(v);
+          }
+        }
+      }
+    } else if (e.name == "face") {
+      int list_k = -1;
+      for (size_t k = 0; k < e.props.size(); ++k)
+        if (e.props[k].is_list && (e.props[k].name == "vertex_indices" || e.props[k].name == "vertex_index"))
+          list_k = static_cast<int>(k);
+      data.faces.reserve(e.count);
+      for (size_t i = 0; i < e.count; ++i) {
+        for (size_t k = 0; k < e.props.size(); ++k) {
+          const auto& p = e.props[k];
+          double v = 0;
+          if (!p.is_list) {
+            if (!reader.read(p.type, &v)) return truncated(e.name, i);
+            continue;
+          }
+          double cnt = 0;
+          if (!reader.read(p.count_type, &cnt) || cnt < 0) return truncated(e.name, i);
+          std::vector<int> idx(static_cast<size_t>(cnt));
+          for (auto& x : idx) {
+            if (!reader.read(p.type, &v)) return truncated(e.name, i);
+            x = static_cast<int>(v);
+          }
+          if (static_cast<int>(k) != list_k) continue;
+          for (size_t j = 2; j < idx.size(); ++j) data.faces.emplace_back(idx[0], idx[j - 1], idx[j]);
+        }
+      }
+    } else {
+      for (size_t i = 0; i < e.count; ++i)
+        for (const auto& p : e.props) {
+          double v = 0;
+          if (p.is_list) {
+            double cnt = 0;
+            if (!reader.read(p.count_type, &cnt) || cnt < 0) return truncated(e.name, i);
+            for (int j = 0; j < static_cast<int>(cnt); ++j)
+              if (!reader.read(p.type, &v)) return truncated(e.name, i);
+          } else if (!reader.read(p.type, &v)) {
+            return truncated(e.name, i);
+          }
+        }
+    }
+  }
+  if (!saw_vertex) return bad("no vertex element");
+  for (size_t i = 0; i < data.faces.size(); ++i)
+    for (int k = 0; k < 3; ++k)
+      if (data.faces[i][k] < 0 || static_cast<size_t>(data.faces[i][k]) >= data.positions.size())
+        return absl::DataLossError(fmt::format("{}: face {} refers to vertex {} but the file has {} vertices",
+                                               where, i, data.faces[i][k], data.positions.size()));
+  return data;
+}
+
+}  // namespace mvhsi::io

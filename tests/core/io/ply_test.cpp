@@ -1,0 +1,197 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "core/io/ply.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "core/base/atomic_file.h"
+#include "core/io/obj.h"
+
+namespace mvhsi::io {
+namespace {
+
+namespace fs = std::filesystem;
+
+class PlyTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           fmt::format("mvhsi_ply_{}_{}", ::getpid(), ::testing::UnitTest::GetInstance()->random_seed());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+PlyData sampleMesh() {
+  PlyData d;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-50.f, 50.f);
+  for (int i = 0; i < 100; ++i) {
+    d.positions.emplace_back(u(rng), u(rng), 170.f + u(rng) / 10);
+    d.normals.emplace_back(0.f, 0.f, -1.f);
+    d.colors.emplace_back(static_cast<uint8_t>(i), static_cast<uint8_t>(2 * i), static_cast<uint8_t>(255 - i));
+  }
+  d.positions[5] = cv::Vec3f(NAN, NAN, NAN);  // invalid points must survive a round trip
+  std::vector<float> conf(100), spread(100);
+  for (int i = 0; i < 100; ++i) {
+    conf[i] = i / 100.f;
+    spread[i] = 0.001f * i;
+  }
+  EXPECT_TRUE(d.setProperty("confidence", conf).ok());
+  EXPECT_TRUE(d.setProperty("spread_mm", spread).ok());
+  for (int i = 0; i + 2 < 100; i += 3) d.faces.emplace_back(i, i + 1, i + 2);
+  d.comments.push_back("units mm");
+  return d;
+}
+
+void expectSame(const PlyData& a, const PlyData& b, float tol) {
+  ASSERT_EQ(a.positions.size(), b.positions.size());
+  for (size_t i = 0; i < a.positions.size(); ++i)
+    for (int k = 0; k < 3; ++k) {
+      if (std::isnan(a.positions[i][k])) {
+        EXPECT_TRUE(std::isnan(b.positions[i][k])) << i;
+      } else {
+        EXPECT_NEAR(a.positions[i][k], b.positions[i][k], tol) << i;
+      }
+    }
+  ASSERT_EQ(a.normals.size(), b.normals.size());
+  for (size_t i = 0; i < a.normals.size(); ++i) EXPECT_EQ(a.normals[i], b.normals[i]);
+  ASSERT_EQ(a.colors.size(), b.colors.size());
+  for (size_t i = 0; i < a.colors.size(); ++i) EXPECT_EQ(a.colors[i], b.colors[i]) << i;
+  ASSERT_EQ(a.properties.size(), b.properties.size());
+  for (size_t p = 0; p < a.properties.size(); ++p) {
+    EXPECT_EQ(a.properties[p].name, b.properties[p].name);
+    for (size_t i = 0; i < a.properties[p].values.size(); ++i)
+      EXPECT_NEAR(a.properties[p].values[i], b.properties[p].values[i], tol);
+  }
+  EXPECT_EQ(a.faces, b.faces);
+  EXPECT_EQ(a.comments, b.comments);
+}
+
+TEST_F(PlyTest, BinaryRoundTripKeepsEverythingExactly) {
+  const PlyData d = sampleMesh();
+  ASSERT_TRUE(writePly(dir_ / "m.ply", d).ok());
+  auto r = readPly(dir_ / "m.ply");
+  ASSERT_TRUE(r.ok()) << r.status();
+  expectSame(d, *r, 0.f);
+}
+
+TEST_F(PlyTest, AsciiRoundTripKeepsFloatsExactly) {
+  // fmt's shortest round-trip formatting: ASCII must not lose float precision either.
+  const PlyData d = sampleMesh();
+  ASSERT_TRUE(writePly(dir_ / "m.ply", d, PlyFormat::kAscii).ok());
+  auto r = readPly(dir_ / "m.ply");
+  ASSERT_TRUE(r.ok()) << r.status();
+  expectSame(d, *r, 0.f);
+  auto text = readFile(dir_ / "m.ply");
+  ASSERT_TRUE(text.ok());
+  EXPECT_NE(text->find("format ascii 1.0"), std::string::npos);
+  EXPECT_NE(text->find("property float confidence"), std::string::npos);
+  EXPECT_NE(text->find("property uchar red"), std::string::npos);
+}
+
+TEST_F(PlyTest, ColoursAreRgbInTheFile) {
+  PlyData d;
+  d.positions = {cv::Vec3f(0, 0, 0)};
+  d.colors = {cv::Vec3b(10, 20, 30)};  // B,G,R in memory
+  ASSERT_TRUE(writePly(dir_ / "c.ply", d, PlyFormat::kAscii).ok());
+  auto text = readFile(dir_ / "c.ply");
+  ASSERT_TRUE(text.ok());
+  EXPECT_NE(text->find("0 0 0 30 20 10\n"), std::string::npos) << *text;
+}
+
+TEST_F(PlyTest, ReadsForeignFilesWithQuadsDoublesAndExtraElements) {
+  const std::string text =
+      "ply\nformat ascii 1.0\ncomment made by hand\nelement vertex 4\nproperty double x\nproperty double y\n"
+      "property double z\nproperty float red\nproperty float green\nproperty float blue\nproperty uchar alpha\n"
+      "property short quality\nelement face 1\nproperty list uchar uint vertex_index\nelement edge 1\n"
+      "property int vertex1\nproperty int vertex2\nend_header\n"
+      "0 0 0 1 0 0 255 7\n1 0 0 0 1 0 255 8\n1 1 0 0 0 1 255 9\n0 1 0 1 1 1 255 10\n4 0 1 2 3\n0 1\n";
+  ASSERT_TRUE(writeFileAtomic(dir_ / "f.ply", text).ok());
+  auto r = readPly(dir_ / "f.ply");
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->positions.size(), 4u);
+  ASSERT_EQ(r->faces.size(), 2u);  // quad → two triangles
+  EXPECT_EQ(r->faces[0], cv::Vec3i(0, 1, 2));
+  EXPECT_EQ(r->faces[1], cv::Vec3i(0, 2, 3));
+  ASSERT_EQ(r->colors.size(), 4u);
+  EXPECT_EQ(r->colors[0], cv::Vec3b(0, 0, 255));  // float red 1.0 → R = 255, stored B,G,R
+  ASSERT_NE(r->property("quality"), nullptr);
+  EXPECT_EQ(r->property("quality")->values[3], 10.f);
+  EXPECT_EQ(r->property("alpha"), nullptr);
+}
+
+TEST_F(PlyTest, ReadsBigEndianBinary) {
+  std::string text = "ply\nformat binary_big_endian 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+                     "property float z\nproperty int id\nend_header\n";
+  auto be = [&](const void* p) {
+    const auto* b = static_cast<const char*>(p);
+    for (int i = 3; i >= 0; --i) text.push_back(b[i]);
+  };
+  const float xyz[3] = {1.5f, -2.25f, 170.125f};
+  for (float v : xyz) be(&v);
+  const int32_t id = 123456;
+  be(&id);
+  ASSERT_TRUE(writeFileAtomic(dir_ / "be.ply", text).ok());
+  auto r = readPly(dir_ / "be.ply");
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->positions[0], cv::Vec3f(1.5f, -2.25f, 170.125f));
+  EXPECT_EQ(r->property("id")->values[0], 123456.f);
+}
+
+TEST_F(PlyTest, TruncatedBodyIsDataLoss) {
+  ASSERT_TRUE(writePly(dir_ / "m.ply", sampleMesh()).ok());
+  auto text = readFile(dir_ / "m.ply");
+  ASSERT_TRUE(text.ok());
+  ASSERT_TRUE(writeFileAtomic(dir_ / "t.ply", text->substr(0, text->size() - 100)).ok());
+  auto r = readPly(dir_ / "t.ply");
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kDataLoss) << r.status();
+  EXPECT_NE(messageOf(r.status()).find("t.ply"), std::string::npos);
+}
+
+TEST_F(PlyTest, MalformedOrMissingFilesGiveClearErrors) {
+  ASSERT_TRUE(writeFileAtomic(dir_ / "x.ply", "solid ascii stl\n").ok());
+  EXPECT_EQ(readPly(dir_ / "x.ply").status().code(), absl::StatusCode::kInvalidArgument);
+  ASSERT_TRUE(writeFileAtomic(dir_ / "y.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                                               "end_header\n1\n").ok());
+  auto no_xyz = readPly(dir_ / "y.ply");
+  EXPECT_EQ(no_xyz.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(messageOf(no_xyz.status()).find("x, y or z"), std::string::npos);
+  EXPECT_EQ(readPly(dir_ / "missing.ply").status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST_F(PlyTest, InconsistentDataIsRejectedBeforeWriting) {
+  PlyData d = sampleMesh();
+  d.faces.emplace_back(0, 1, 100);  // vertex 100 does not exist
+  Status s = writePly(dir_ / "bad.ply", d);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(messageOf(s).find("vertex 100"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir_ / "bad.ply"));
+  PlyData e = sampleMesh();
+  EXPECT_FALSE(e.setProperty("sto2", std::vector<float>(3)).ok());  // wrong length
+  EXPECT_FALSE(e.setProperty("has space", std::vector<float>(100)).ok());
+  EXPECT_FALSE(e.setProperty("x", std::vector<float>(100)).ok());  // would collide with a coordinate
+  EXPECT_TRUE(e.setProperty("sto2", std::vector<float>(100, 0.7f)).ok());
+  EXPECT_TRUE(e.setProperty("sto2", std::vector<float>(100, 0.6f)).ok());  // replaces
+  EXPECT_EQ(e.properties.size(), 3u);
+  EXPECT_EQ(e.property("sto2")->values[0], 0.6f);
+}
+
+TEST_F(PlyTest, ObjExportListsVerticesAndOneBasedFaces) {
+  PlyData d;
+  d.positions = {cv::Vec3f(0, 0, 0), cv::Vec3f(1, 0, 0), cv::Vec3f(0, 1, 0)};
+  d.faces = {cv::Vec3i(0, 1, 2)};
+  ASSERT_TRUE(writeObj(dir_ / "m.obj", d).ok());
+  auto text = readFile(dir_ / "m.obj");
+  ASSERT_TRUE(text.ok());
+  EXPECT_NE(text->find("v 1 0 0\n"), std::string::npos);
+  EXPECT_NE(text->find("f 1 2 3\n"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace mvhsi::io
