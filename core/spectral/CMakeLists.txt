@@ -3,5 +3,8 @@ file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/hemoglobin_extinction_prahl.csv MVHSI
 configure_file(extinction_data.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/extinction_data.cpp @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/hemoglobin_extinction_prahl.csv)
 
-add_library(mvhsi_spectral extinction.cpp ${CMAKE_CURRENT_BINARY_DIR}/extinction_data.cpp)
-target_link_libraries(mvhsi_spectral PUBLIC mvhsi_base)
+# Extinction table, spectral cube, reflectance calibration, ENVI / TIFF / capture-directory I/O.
+add_library(mvhsi_spectral extinction.cpp ${CMAKE_CURRENT_BINARY_DIR}/extinction_data.cpp
+  cube.cpp reflectance.cpp envi.cpp tiff_io.cpp capture_cube.cpp)
+target_link_libraries(mvhsi_spectral PUBLIC mvhsi_base opencv_core
+  PRIVATE TIFF::TIFF nlohmann_json::nlohmann_json)

@@ -1,0 +1,206 @@
+// SPDX-License-Identifier: Apache-2.0
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/base/atomic_file.h"
+#include "core/base/sha256.h"
+#include "core/spectral/capture_cube.h"
+#include "core/spectral/reflectance.h"
+#include "core/spectral/tiff_io.h"
+#include "tests/core/spectral/temp_dir.h"
+
+namespace mvhsi::spectral {
+namespace {
+
+using ::testing::HasSubstr;
+using mvhsi::testing::TempDir;
+namespace fs = std::filesystem;
+
+TEST(Tiff, MultiPageCubeRoundTripsWithBandMetadata) {
+  TempDir dir;
+  std::vector<cv::Mat> planes;
+  std::vector<Band> bands;
+  for (int b = 0; b < 5; ++b) {
+    cv::Mat m(17, 23, CV_16U);
+    cv::randu(m, 0, 65535);
+    planes.push_back(m);
+    bands.push_back({520.0 + 20 * b, 2.0, 0.1 * (b + 1), 1.0});
+  }
+  auto cube = SpectralCube::create(planes, bands, {"cap-1", "", "ol490", 12}).value();
+  ASSERT_TRUE(writeTiffCube(dir / "cube.tiff", cube).ok());
+  auto back = readTiffCube(dir / "cube.tiff");
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->bandCount(), 5);
+  for (int b = 0; b < 5; ++b) {
+    EXPECT_EQ(cv::norm(back->plane(b), planes[b], cv::NORM_INF), 0.0);
+    EXPECT_DOUBLE_EQ(back->band(b).wavelength_nm, bands[b].wavelength_nm);
+    EXPECT_DOUBLE_EQ(back->band(b).fwhm_nm, 2.0);
+    EXPECT_DOUBLE_EQ(back->band(b).exposure_s, bands[b].exposure_s);
+  }
+  EXPECT_EQ(back->provenance().capture_id, "cap-1");
+  EXPECT_EQ(back->provenance().bit_depth, 12);
+}
+
+TEST(Tiff, FloatMapKeepsNaNAndPagesWithoutMetadataNeedWavelengths) {
+  TempDir dir;
+  cv::Mat m(4, 5, CV_32F, cv::Scalar(0.25));
+  m.at<float>(1, 2) = std::nanf("");
+  ASSERT_TRUE(writeFloatTiff(dir / "map.tif", m, "StO2").ok());
+  auto pages = readTiffPages(dir / "map.tif");
+  ASSERT_TRUE(pages.ok()) << pages.status();
+  ASSERT_EQ(pages->size(), 1u);
+  EXPECT_EQ(pages->front().description, "StO2");
+  EXPECT_TRUE(std::isnan(pages->front().image.at<float>(1, 2)));
+  EXPECT_FLOAT_EQ(pages->front().image.at<float>(3, 4), 0.25f);
+
+  auto no_wl = readTiffCube(dir / "map.tif");
+  ASSERT_FALSE(no_wl.ok());
+  EXPECT_THAT(messageOf(no_wl.status()), HasSubstr("page 0 carries no wavelength"));
+  auto given = readTiffCube(dir / "map.tif", {560.0});
+  ASSERT_TRUE(given.ok()) << given.status();
+  EXPECT_DOUBLE_EQ(given->band(0).wavelength_nm, 560.0);
+}
+
+TEST(Tiff, RejectsColourCorruptAndMissingFiles) {
+  TempDir dir;
+  cv::Mat rgb(8, 8, CV_8UC3, cv::Scalar(1, 2, 3));
+  ASSERT_TRUE(cv::imwrite((dir / "rgb.tiff").string(), rgb));
+  auto colour = readTiffPages(dir / "rgb.tiff");
+  ASSERT_FALSE(colour.ok());
+  EXPECT_EQ(colour.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(messageOf(colour.status()), HasSubstr("3 sample(s)"));
+
+  ASSERT_TRUE(writeFileAtomic(dir / "junk.tiff", "II*\0garbage that is not a tiff").ok());
+  auto junk = readTiffPages(dir / "junk.tiff");
+  ASSERT_FALSE(junk.ok());
+  EXPECT_EQ(junk.status().code(), absl::StatusCode::kDataLoss);
+
+  EXPECT_EQ(readTiffPages(dir / "none.tiff").status().code(), absl::StatusCode::kNotFound);
+}
+
+// A capture directory laid out as docs/capture-format.md describes, with known reflectance per band.
+struct FakeCapture {
+  fs::path dir;
+  std::vector<double> wl{520, 540, 560, 576, 600};
+  std::vector<double> R{0.2, 0.3, 0.25, 0.35, 0.6};
+  double t_sample = 0.2, t_white = 0.05;
+
+  void write(const fs::path& root, const std::string& id, bool with_refs = true, const std::string& refs_from = "",
+             const std::string& state = "complete") {
+    dir = root / id;
+    fs::create_directories(dir / "spectral");
+    fs::create_directories(dir / "reference");
+    nlohmann::json m = {{"schema", "mvhsi.capture/1"}, {"capture_id", id},     {"state", state},
+                        {"kind", "subject"},           {"mode", "lctf"},        {"references_from", refs_from},
+                        {"bands", nlohmann::json::array()}, {"files", nlohmann::json::array()}};
+    const double bias = 100.0, rate = 40000.0;
+    for (size_t b = 0; b < wl.size(); ++b) {
+      const std::string nm = std::to_string(static_cast<int>(wl[b]));
+      const std::string band_file = fmt::format("spectral/band_{:02d}_{}nm.tiff", b, nm);
+      const std::string white_file = fmt::format("reference/white_{:02d}_{}nm.tiff", b, nm);
+      const std::string dark_file = fmt::format("reference/dark_{:02d}_{}nm.tiff", b, nm);
+      cv::Mat I(12, 16, CV_16U, cv::Scalar(bias + R[b] / 0.99 * rate * t_sample));
+      cv::Mat W(12, 16, CV_16U, cv::Scalar(bias + rate * t_white));
+      cv::Mat D(12, 16, CV_16U, cv::Scalar(bias));
+      EXPECT_TRUE(writeTiffPages(dir / band_file, {{I, ""}}).ok());
+      nlohmann::json band = {{"index", b},         {"wavelength_nm", wl[b]}, {"fwhm_nm", 7.0},
+                             {"exposure_s", t_sample}, {"gain", 1.0},        {"bit_depth", 12},
+                             {"file", band_file}};
+      m["files"].push_back({{"path", band_file}, {"sha256", sha256File(dir / band_file).value()}, {"role", "band"}});
+      if (with_refs) {
+        const fs::path ref_dir = refs_from.empty() ? dir : root / refs_from;
+        if (refs_from.empty()) {
+          EXPECT_TRUE(writeTiffPages(dir / white_file, {{W, ""}}).ok());
+          EXPECT_TRUE(writeTiffPages(dir / dark_file, {{D, ""}}).ok());
+        }
+        band["white"] = white_file;
+        band["white_exposure_s"] = t_white;
+        band["dark"] = dark_file;
+        band["dark_exposure_s"] = t_sample;
+      }
+      m["bands"].push_back(band);
+    }
+    EXPECT_TRUE(writeFileAtomic(dir / "manifest.json", m.dump(2)).ok());
+  }
+};
+
+TEST(Capture, ReadsBandsAndReferencesIntoCubes) {
+  TempDir root;
+  FakeCapture cap;
+  cap.write(root.path(), "20261214T171120Z-3f9a0c");
+  CaptureReadOptions opts;
+  opts.verify_checksums = true;
+  auto c = readCaptureSpectral(cap.dir, opts);
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->capture_id, "20261214T171120Z-3f9a0c");
+  ASSERT_EQ(c->sample.bandCount(), 5);
+  ASSERT_TRUE(c->white && c->dark);
+  EXPECT_DOUBLE_EQ(c->sample.band(3).wavelength_nm, 576.0);
+  EXPECT_DOUBLE_EQ(c->sample.band(3).fwhm_nm, 7.0);
+  EXPECT_DOUBLE_EQ(c->white->band(3).exposure_s, 0.05);
+  EXPECT_EQ(c->sample.provenance().bit_depth, 12);
+  auto frames = c->calibrationFrames();
+  ASSERT_TRUE(frames.ok());
+  auto r = computeReflectance(c->sample, *frames);
+  ASSERT_TRUE(r.ok()) << r.status();
+  // Integer counts: R is exact to the 0.5-count rounding of the sample frame over (W − D)·t_I/t_W = 8000 counts.
+  for (int b = 0; b < 5; ++b) EXPECT_NEAR(r->reflectance.plane(b).at<float>(5, 5), cap.R[b], 0.5 / 8000.0);
+}
+
+TEST(Capture, ReferencesFromAnotherCapture) {
+  TempDir root;
+  FakeCapture ref, subject;
+  ref.write(root.path(), "20261214T170000Z-000001");
+  subject.write(root.path(), "20261214T171120Z-3f9a0c", true, "20261214T170000Z-000001");
+  auto c = readCaptureSpectral(subject.dir);
+  ASSERT_TRUE(c.ok()) << c.status();
+  ASSERT_TRUE(c->white.has_value());
+  EXPECT_THAT(c->notes.front(), HasSubstr("20261214T170000Z-000001"));
+}
+
+TEST(Capture, ClearErrorsForBrokenCaptures) {
+  TempDir root;
+  FakeCapture cap;
+  cap.write(root.path(), "c1", false);
+  auto no_white = readCaptureSpectral(cap.dir);
+  ASSERT_TRUE(no_white.ok()) << no_white.status();
+  auto frames = no_white->calibrationFrames();
+  ASSERT_FALSE(frames.ok());
+  EXPECT_EQ(frames.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(messageOf(frames.status()), HasSubstr("no white reference"));
+
+  FakeCapture running;
+  running.write(root.path(), "c2", true, "", "in_progress");
+  auto r = readCaptureSpectral(running.dir);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
+
+  FakeCapture missing;
+  missing.write(root.path(), "c3");
+  fs::remove(missing.dir / "spectral/band_02_560nm.tiff");
+  auto m = readCaptureSpectral(missing.dir);
+  ASSERT_FALSE(m.ok());
+  EXPECT_EQ(m.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(messageOf(m.status()), HasSubstr("band_02_560nm.tiff"));
+
+  FakeCapture corrupt;
+  corrupt.write(root.path(), "c4");
+  cv::Mat other(12, 16, CV_16U, cv::Scalar(7));
+  ASSERT_TRUE(writeTiffPages(corrupt.dir / "spectral/band_01_540nm.tiff", {{other, ""}}).ok());
+  CaptureReadOptions verify;
+  verify.verify_checksums = true;
+  auto bad = readCaptureSpectral(corrupt.dir, verify);
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kDataLoss);
+
+  EXPECT_EQ(readCaptureSpectral(root / "nope").status().code(), absl::StatusCode::kNotFound);
+  ASSERT_TRUE(writeFileAtomic(cap.dir / "manifest.json", "{\"schema\": \"mvhsi.capture/1\", \"bands\": [}").ok());
+  auto malformed = readCaptureSpectral(cap.dir);
+  EXPECT_EQ(malformed.status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace mvhsi::spectral
