@@ -1,0 +1,33 @@
+# mvhsi_sim: the physically based simulated rig (docs/sim-rig.md). Depends only on core/base and the
+# extinction table of core/spectral, never on core algorithms, so core bugs cannot be masked.
+file(GLOB mvhsi_scene_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/scenes/*.yaml)
+list(SORT mvhsi_scene_files)
+set(MVHSI_SCENE_ENTRIES "")
+foreach(f ${mvhsi_scene_files})
+  file(READ ${f} content)
+  get_filename_component(n ${f} NAME)
+  string(APPEND MVHSI_SCENE_ENTRIES "    {\"${n}\", R\"mvhsiscene(${content})mvhsiscene\"},\n")
+endforeach()
+configure_file(scenes_data.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/scenes_data.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${mvhsi_scene_files})
+
+add_library(mvhsi_sim
+  camera_model.cpp
+  mirror_tube.cpp
+  texture.cpp
+  scene.cpp
+  lighting.cpp
+  rig.cpp
+  spectral_model.cpp
+  render_common.cpp
+  dslr_renderer.cpp
+  params.cpp
+  scene_library.cpp
+  spectral_renderer.cpp
+  tiff_io.cpp
+  render_output.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/scenes_data.cpp)
+target_link_libraries(mvhsi_sim PUBLIC mvhsi_base mvhsi_spectral opencv_core opencv_imgproc Eigen3::Eigen
+  nlohmann_json::nlohmann_json PRIVATE yaml-cpp TIFF::TIFF opencv_imgcodecs)
+# The per-pixel loops are the hot path of every test and demo: optimise them fully even in RelWithDebInfo.
+target_compile_options(mvhsi_sim PRIVATE -O3)

@@ -1,0 +1,234 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "sim/dslr_renderer.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <memory>
+
+#include "sim/random.h"
+#include "sim/render_common.h"
+#include "sim/spectral_model.h"
+#include "sim/tracer.h"
+
+namespace mvhsi::sim {
+
+CameraModel scaledCamera(const CameraModel& c, cv::Size size) {
+  if (size.width <= 0 || size.height <= 0 || (size.width == c.width && size.height == c.height)) return c;
+  CameraModel s = c;
+  const double sx = double(size.width) / c.width, sy = double(size.height) / c.height;
+  s.width = size.width;
+  s.height = size.height;
+  s.fx = c.fx * sx;
+  s.fy = c.fy * sy;
+  s.skew = c.skew * sx;
+  s.cx = (c.cx + 0.5) * sx - 0.5;
+  s.cy = (c.cy + 0.5) * sy - 0.5;
+  return s;
+}
+
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+struct Context {
+  const Rig& rig;
+  const Scene& scene;
+  Tracer tracer;
+  CameraModel cam;
+  PixelRayMap rays;
+  ShadingContext shading;
+  LightGrid grid;
+};
+
+Sample traceAt(const Context& c, double u, double v) {
+  const Vec3 d = c.rays.ray(u, v);
+  return c.tracer.trace(Vec3::Zero(), d, d.z());
+}
+
+// sRGB encoding of a 12-bit linear raw value, as a table.
+std::vector<uint8_t> srgbTable(int max_dn) {
+  std::vector<uint8_t> t(size_t(max_dn) + 1);
+  for (int i = 0; i <= max_dn; ++i) {
+    const double x = double(i) / max_dn;
+    const double y = x <= 0.0031308 ? 12.92 * x : 1.055 * std::pow(x, 1.0 / 2.4) - 0.055;
+    t[size_t(i)] = uint8_t(std::lround(std::clamp(y, 0.0, 1.0) * 255.0));
+  }
+  return t;
+}
+
+}  // namespace
+
+StatusOr<DslrShot> renderDslr(const Rig& rig, const Scene& scene, const DslrShotOptions& options) {
+  const DslrConfig& dc = rig.config().dslr;
+  const CameraModel cam = scaledCamera(dc.camera, options.size);
+  MVHSI_RETURN_IF_ERROR(cam.validate("dslr (sim)"));
+  if (!(options.shutter_s > 0) || !(options.aperture_f > 0) || options.iso <= 0) {
+    return absl::InvalidArgumentError(fmt::format(
+        "dslr (sim): shutter {} s, f/{} and ISO {} must all be positive", options.shutter_s, options.aperture_f,
+        options.iso));
+  }
+  const int w = cam.width, h = cam.height;
+  Context c{rig,
+            scene,
+            Tracer(rig, scene),
+            cam,
+            PixelRayMap(cam),
+            ShadingContext(rig, scene, options.time_s, ShadingContext::kDslr),
+            LightGrid()};
+  // 1. Lighting nodes.
+  c.grid.build(w, h, [&](double u, double v) { return traceAt(c, u, v); }, c.shading);
+
+  DslrShot shot;
+  shot.camera = cam;
+  cv::Mat radiance(h, w, CV_32FC3);
+  cv::Mat depth(h, w, CV_32FC1);
+  if (options.truth) {
+    shot.view_id.create(h, w, CV_8UC1);
+    shot.object_id.create(h, w, CV_8UC1);
+    shot.point.create(h, w, CV_32FC3);
+    shot.normal.create(h, w, CV_32FC3);
+    shot.sto2.create(h, w, CV_32FC1);
+  }
+  const double focus = dc.focus_distance_mm;
+
+  // 2. Pixels, in strips of rows with a one-row halo for the footprint Jacobian.
+  constexpr int kStrip = 32;
+  const int strips = (h + kStrip - 1) / kStrip;
+  cv::parallel_for_(cv::Range(0, strips), [&](const cv::Range& range) {
+    std::vector<Sample> buf;
+    for (int st = range.start; st < range.end; ++st) {
+      const int y0 = st * kStrip, y1 = std::min(h, y0 + kStrip);
+      const int rows = y1 - y0 + 2;
+      buf.resize(size_t(rows) * w);
+      for (int r = 0; r < rows; ++r) {
+        const int y = y0 - 1 + r;
+        for (int x = 0; x < w; ++x) buf[size_t(r) * w + x] = traceAt(c, x, y);
+      }
+      for (int y = y0; y < y1; ++y) {
+        const Sample* row = &buf[size_t(y - y0 + 1) * w];
+        const Sample* up = row - w;
+        const Sample* down = row + w;
+        auto* rad = radiance.ptr<cv::Vec3f>(y);
+        auto* dep = depth.ptr<float>(y);
+        for (int x = 0; x < w; ++x) {
+          const Sample& s = row[x];
+          const Sample* left = x > 0 ? &row[x - 1] : nullptr;
+          const Sample* right = x + 1 < w ? &row[x + 1] : nullptr;
+          auto same = [&](const Sample* o) { return o && o->object == s.object && o->view == s.view; };
+          Vec3 l;
+          if (s.valid() && same(left) && same(right) && same(&up[x]) && same(&down[x])) {
+            Eigen::Matrix2d jac;
+            jac.col(0) = 0.5 * (right->hit.uv - left->hit.uv);
+            jac.col(1) = 0.5 * (down[x].hit.uv - up[x].hit.uv);
+            const Irradiance e = c.grid.irradiance(s, x, y, c.shading);
+            l = c.shading.radiance(s, e, &jac);
+          } else if (s.valid() || (left && left->valid()) || (right && right->valid()) || up[x].valid() ||
+                     down[x].valid()) {
+            l = supersample(c.shading, c.grid, x, y, [&](double u, double v) { return traceAt(c, u, v); });
+          } else {
+            l = Vec3::Zero();
+          }
+          rad[x] = cv::Vec3f(float(l.x()), float(l.y()), float(l.z()));
+          dep[x] = s.valid() ? float(s.unfolded_z) : float(focus);
+          if (options.truth) {
+            shot.view_id.at<uint8_t>(y, x) = s.valid() ? s.view : kNoView;
+            shot.object_id.at<uint8_t>(y, x) = uint8_t(s.valid() ? std::min(s.object + 1, 255) : 0);
+            if (s.valid()) {
+              shot.point.at<cv::Vec3f>(y, x) = cv::Vec3f(float(s.hit.p.x()), float(s.hit.p.y()), float(s.hit.p.z()));
+              shot.normal.at<cv::Vec3f>(y, x) = cv::Vec3f(float(s.hit.n.x()), float(s.hit.n.y()), float(s.hit.n.z()));
+              shot.sto2.at<float>(y, x) = float(c.shading.sto2(s));
+            } else {
+              shot.point.at<cv::Vec3f>(y, x) = cv::Vec3f(kNaN, kNaN, kNaN);
+              shot.normal.at<cv::Vec3f>(y, x) = cv::Vec3f(kNaN, kNaN, kNaN);
+              shot.sto2.at<float>(y, x) = kNaN;
+            }
+          }
+        }
+      }
+    }
+  });
+
+  // 3. Optics blur: thin-lens defocus (per-pixel object distance) ⊕ diffraction ⊕ lens aberrations.
+  const double v_mm = cam.fx * dc.pixel_pitch_mm;                       // principal distance
+  const double f_lens = 1.0 / (1.0 / v_mm + 1.0 / focus);               // focal length focused at `focus`
+  const double aperture_mm = f_lens / options.aperture_f;
+  const double coc_scale_px = dc.defocus ? aperture_mm * v_mm / dc.pixel_pitch_mm : 0.0;
+  const double sigma_diff = dc.diffraction ? 0.42 * 0.55e-3 * options.aperture_f / dc.pixel_pitch_mm : 0.0;
+  const double sigma_fixed2 = sigma_diff * sigma_diff + dc.lens_blur_px * dc.lens_blur_px;
+  cv::Mat sigma(h, w, CV_32FC1);
+  for (int y = 0; y < h; ++y) {
+    const float* dz = depth.ptr<float>(y);
+    float* sg = sigma.ptr<float>(y);
+    for (int x = 0; x < w; ++x) {
+      // Blur-circle diameter c; a uniform disc of diameter c has per-axis σ = c/4.
+      const double coc = coc_scale_px * std::abs(1.0 / focus - 1.0 / std::max(1.0, double(dz[x])));
+      sg[x] = float(std::sqrt(sigma_fixed2 + 0.0625 * coc * coc));
+    }
+  }
+  radiance = variableBlur(radiance, sigma);
+  if (options.keep_radiance) shot.radiance = radiance.clone();
+
+  // 4. Sensor: vignetting, exposure, noise, 12-bit raw, mosaic, output encoding.
+  const int max_dn = (1 << dc.raw_bits) - 1;
+  const double exposure = (options.shutter_s / dc.ref_shutter_s) *
+                          (dc.ref_aperture_f / options.aperture_f) * (dc.ref_aperture_f / options.aperture_f);
+  const double e_white = dc.white_level * dc.full_well_e * exposure;  // electrons for relative radiance 1
+  const double dn_per_e = double(max_dn) / dc.full_well_e * double(options.iso) / dc.base_iso;
+  cv::Mat raw3(h, w, CV_16UC3);
+  cv::Mat mosaic;
+  if (dc.bayer) mosaic.create(h, w, CV_16UC1);
+  cv::parallel_for_(cv::Range(0, h), [&](const cv::Range& range) {
+    for (int y = range.start; y < range.end; ++y) {
+      const auto* rad = radiance.ptr<cv::Vec3f>(y);
+      auto* out = raw3.ptr<cv::Vec3w>(y);
+      uint16_t* mo = dc.bayer ? mosaic.ptr<uint16_t>(y) : nullptr;
+      for (int x = 0; x < w; ++x) {
+        double vig = 1.0;
+        if (dc.vignetting) {
+          const Vec2 n = c.rays.normalized(x, y);
+          vig = std::pow(1.0 / (1.0 + n.squaredNorm()), 0.5 * dc.vignetting_power);
+        }
+        // RGGB: R at (even, even), B at (odd, odd), G elsewhere; channel index in B,G,R order.
+        const int bayer_ch = ((y & 1) == 0) ? ((x & 1) == 0 ? 2 : 1) : ((x & 1) == 0 ? 1 : 0);
+        double z[4];
+        normalPair(hashKey(options.seed, 0xD51A, uint64_t(y) * w + x), &z[0], &z[1]);
+        normalPair(hashKey(options.seed, 0xD51B, uint64_t(y) * w + x), &z[2], &z[3]);
+        for (int ch = 0; ch < 3; ++ch) {
+          if (dc.bayer && ch != bayer_ch) continue;
+          double e = std::min(double(rad[x][ch]) * vig * e_white, dc.full_well_e);
+          e = std::max(0.0, e);
+          if (dc.noise) e += std::sqrt(e + dc.read_noise_e * dc.read_noise_e) * z[ch];
+          const double dn = std::clamp(std::round(e * dn_per_e), 0.0, double(max_dn));
+          out[x][ch] = uint16_t(dn);
+          if (mo) mo[x] = uint16_t(dn);
+        }
+      }
+    }
+  });
+  if (dc.bayer) {
+    shot.raw = mosaic.clone();
+    // OpenCV names Bayer patterns by the second row; our RGGB layout is its "BayerBG".
+    cv::demosaicing(mosaic, raw3, cv::COLOR_BayerBG2BGR);
+  }
+  if (options.sixteen_bit) {
+    raw3.convertTo(shot.image, CV_16UC3, 65535.0 / max_dn);
+    shot.bit_depth = 16;
+  } else {
+    const auto lut = srgbTable(max_dn);
+    shot.image.create(h, w, CV_8UC3);
+    for (int y = 0; y < h; ++y) {
+      const auto* in = raw3.ptr<cv::Vec3w>(y);
+      auto* out = shot.image.ptr<cv::Vec3b>(y);
+      for (int x = 0; x < w; ++x)
+        for (int ch = 0; ch < 3; ++ch) out[x][ch] = lut[std::min<size_t>(in[x][ch], size_t(max_dn))];
+    }
+    shot.bit_depth = 8;
+  }
+  return shot;
+}
+
+}  // namespace mvhsi::sim

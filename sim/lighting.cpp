@@ -1,0 +1,203 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "sim/lighting.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace mvhsi::sim {
+
+namespace {
+
+// Visible fraction of a thin ring whose centre lies at normalised distance v (in ring radii, positive on
+// the open side) from a straight occluding edge: ½ + asin(v)/π.
+double ringFraction(double v) {
+  if (v >= 1.0) return 1.0;
+  if (v <= -1.0) return 0.0;
+  return 0.5 + std::asin(v) / M_PI;
+}
+
+Vec3 unitOrZero(const Vec3& v) {
+  const double n = v.norm();
+  return n > 0 ? Vec3(v / n) : Vec3::Zero();
+}
+
+}  // namespace
+
+LightModel::LightModel(const MirrorTube& tube, const RingLightConfig& config) : tube_(tube), config_(config) {
+  const Vec3 centre(0.0, 0.0, config.z_mm);
+  Vec3 ring[4];
+  for (int j = 0; j < 4; ++j) {
+    const double phi = M_PI / 4 + j * M_PI / 2;  // diagonals: never aligned with a mirror edge
+    ring[j] = centre + config.radius_mm * Vec3(std::cos(phi), std::sin(phi), 0.0);
+  }
+  auto add = [&](int bounces, int m1, int m2) {
+    Path p;
+    p.bounces = bounces;
+    p.mirror[0] = int8_t(m1);
+    p.mirror[1] = int8_t(m2);
+    p.source = centre;
+    p.axis = Vec3::UnitZ();
+    for (int j = 0; j < 4; ++j) p.samples[j] = ring[j];
+    for (int b = 0; b < bounces; ++b) {
+      const Plane& pl = tube_.mirror(p.mirror[b]);
+      p.source = pl.reflectPoint(p.source);
+      p.axis = pl.reflectDir(p.axis);
+      for (int j = 0; j < 4; ++j) p.samples[j] = pl.reflectPoint(p.samples[j]);
+    }
+    p.attenuation = std::pow(tube_.config().reflectivity, bounces);
+    paths_.push_back(p);
+  };
+  add(0, 0, 0);
+  if (tube_.present()) {
+    for (int m = 0; m < 4; ++m) add(1, m, 0);
+    for (int m1 = 0; m1 < 4; ++m1)
+      for (int m2 = 0; m2 < 4; ++m2)
+        if (m1 != m2) add(2, m1, m2);
+  }
+}
+
+double LightModel::visibility(const Path& path, const Vec3& p, double* s_exit) const {
+  *s_exit = 1.0;
+  if (!tube_.present()) return 1.0;
+  const Plane& nearp = tube_.nearPlane();
+  const Plane& farp = tube_.farPlane();
+  const Vec3 a = nearp.n;
+  if (farp.signedDistance(p) <= 0) return 0.0;  // objects live beyond the far end
+  const double total = (path.source - p).norm();
+  const double rho = config_.radius_mm;
+  double worst = 1.0;  // smallest normalised edge distance along the path
+  // Normalised distance of the line of sight (direction l, at unfolded distance `dist` from P) from an
+  // edge with direction e, where the crossing point lies `delta` mm inside along in-plane direction u.
+  auto edge = [&](double delta, const Vec3& e, const Vec3& u, const Vec3& l, double dist) {
+    const Vec3 nu = unitOrZero(e.cross(l));
+    const double perp = delta * std::abs(u.dot(nu));
+    const double rho_eff = rho * (dist / total) * std::sqrt(std::max(0.0, 1.0 - nu.z() * nu.z()));
+    const double v = rho_eff > 1e-12 ? perp / rho_eff : (perp >= 0 ? 1.0 : -1.0);
+    worst = std::min(worst, v);
+  };
+  // Margin of a crossing on an end plane (normal a): nearest side of the square section.
+  auto section = [&](const Vec3& x, const Vec3& l, double dist) {
+    int k = 0;
+    double best = -tube_.mirror(0).signedDistance(x);
+    for (int j = 1; j < 4; ++j) {
+      const double m = -tube_.mirror(j).signedDistance(x);
+      if (m < best) {
+        best = m;
+        k = j;
+      }
+    }
+    if (best < -rho) {
+      worst = -1.0;
+      return;
+    }
+    const Vec3& nk = tube_.mirror(k).n;
+    edge(best, unitOrZero(a.cross(nk)), unitOrZero(-(nk - nk.dot(a) * a)), l, dist);
+  };
+
+  Vec3 x = p;
+  Vec3 target = path.source;
+  double travelled = 0.0;
+  // 1. Leave through the far aperture.
+  {
+    const Vec3 seg = target - x;
+    const double den = a.dot(seg);
+    if (den >= 0) return 0.0;
+    const double s = (farp.d - a.dot(x)) / den;
+    if (!(s > 0 && s < 1)) return 0.0;
+    *s_exit = s;
+    section(x + s * seg, seg / seg.norm(), s * seg.norm());
+    if (worst <= -1.0) return 0.0;
+  }
+  // 2. The mirrors, last-hit-by-the-light first.
+  for (int b = path.bounces - 1; b >= 0; --b) {
+    const int m = path.mirror[b];
+    const Plane& pl = tube_.mirror(m);
+    const Vec3 seg = target - x;
+    const double den = pl.n.dot(seg);
+    if (den <= 0) return 0.0;
+    const double s = (pl.d - pl.n.dot(x)) / den;
+    if (!(s > 0 && s < 1)) return 0.0;
+    const double seg_len = seg.norm();
+    const Vec3 l = seg / seg_len;
+    const Vec3 q = x + s * seg;
+    const double dist = travelled + s * seg_len;
+    // Axial: between the near and far edges of the mirror.
+    const Vec3 u_ax = unitOrZero(a - a.dot(pl.n) * pl.n);
+    const Vec3 e_ax = unitOrZero(pl.n.cross(a));
+    const double near_margin = nearp.signedDistance(q), far_margin = -farp.signedDistance(q);
+    if (near_margin < -rho || far_margin < -rho) return 0.0;
+    edge(near_margin, e_ax, u_ax, l, dist);
+    edge(far_margin, e_ax, -u_ax, l, dist);
+    // Lateral: inside the neighbouring mirrors (the tube's corner lines).
+    for (int j = 0; j < 4; ++j) {
+      if (j == m) continue;
+      const Plane& pj = tube_.mirror(j);
+      const double margin = -pj.signedDistance(q);
+      if (margin < -rho) return 0.0;
+      if (margin > 2.0 * rho) continue;  // far from that corner: cannot limit the path
+      edge(margin, unitOrZero(pl.n.cross(pj.n)), unitOrZero(-(pj.n - pj.n.dot(pl.n) * pl.n)), l, dist);
+    }
+    if (worst <= -1.0) return 0.0;
+    travelled = dist;
+    x = q;
+    target = pl.reflectPoint(target);
+  }
+  // 3. Enter through the near aperture (target is now the real ring centre, in front of the tube).
+  {
+    const Vec3 seg = target - x;
+    const double den = a.dot(seg);
+    if (den >= 0) return 0.0;
+    const double s = (nearp.d - a.dot(x)) / den;
+    if (!(s > 0 && s <= 1)) return 0.0;
+    const double seg_len = seg.norm();
+    section(x + s * seg, seg / seg_len, travelled + s * seg_len);
+  }
+  return ringFraction(worst);
+}
+
+Irradiance LightModel::evaluate(const Vec3& p, const Vec3& n, const Vec3& to_viewer, const Scene* scene,
+                                const Material* material) const {
+  Irradiance out;
+  const bool spec = material && material->specular_f0 > 0 && material->specular_exponent > 0;
+  for (const Path& path : paths_) {
+    double s_exit;
+    double vis = visibility(path, p, &s_exit);
+    if (vis <= 0) continue;
+    const Vec3 lv = path.source - p;
+    const double r2 = lv.squaredNorm();
+    const double r = std::sqrt(r2);
+    const Vec3 l = lv / r;
+    const double cos_n = n.dot(l);
+    if (cos_n <= 0) continue;
+    const double cos_e = -path.axis.dot(l);
+    if (cos_e <= 0) continue;
+    double w = path.attenuation * vis * std::pow(cos_e, config_.emission_power) / r2;
+    if (scene && config_.shadows) {
+      int open = 0;
+      const Vec3 start = p + 1e-4 * n;
+      for (int j = 0; j < 4; ++j) {
+        const Vec3 sv = path.samples[j] - start;
+        const double len = sv.norm();
+        if (!scene->occluded(start, sv / len, s_exit * len)) ++open;
+      }
+      if (open == 0) continue;
+      w *= open / 4.0;
+    }
+    out.diffuse += w * cos_n;
+    if (spec) {
+      const Vec3 h = (l + to_viewer).normalized();
+      const double nh = std::max(0.0, n.dot(h));
+      const double hv = std::max(0.0, h.dot(to_viewer));
+      const double f = material->specular_f0 + (1.0 - material->specular_f0) * std::pow(1.0 - hv, 5.0);
+      const double e = material->specular_exponent;
+      out.specular += w * cos_n * f * (e + 8.0) / (8.0 * M_PI) * std::pow(nh, e);
+    }
+  }
+  return out;
+}
+
+double LightModel::referenceIrradiance(double z_ref_mm) const {
+  return evaluate(Vec3(0, 0, z_ref_mm), Vec3(0, 0, -1), Vec3(0, 0, -1), nullptr, nullptr).diffuse;
+}
+
+}  // namespace mvhsi::sim

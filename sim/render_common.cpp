@@ -1,0 +1,303 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "sim/render_common.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace mvhsi::sim {
+
+namespace {
+
+struct Pt {
+  double x, y;
+};
+struct Poly {
+  Pt v[12];
+  int n = 0;
+};
+
+// Keeps the part of the polygon where a·p + c ≥ 0 (Sutherland–Hodgman, one edge).
+Poly clip(const Poly& in, double ax, double ay, double c) {
+  Poly out;
+  for (int i = 0; i < in.n; ++i) {
+    const Pt& p = in.v[i];
+    const Pt& q = in.v[(i + 1) % in.n];
+    const double fp = ax * p.x + ay * p.y + c, fq = ax * q.x + ay * q.y + c;
+    if (fp >= 0) out.v[out.n++] = p;
+    if ((fp >= 0) != (fq >= 0)) {
+      const double t = fp / (fp - fq);
+      out.v[out.n++] = Pt{p.x + (q.x - p.x) * t, p.y + (q.y - p.y) * t};
+    }
+  }
+  return out;
+}
+
+double area(const Poly& p) {
+  double a = 0;
+  for (int i = 0; i < p.n; ++i) {
+    const Pt& u = p.v[i];
+    const Pt& w = p.v[(i + 1) % p.n];
+    a += u.x * w.y - w.x * u.y;
+  }
+  return 0.5 * std::abs(a);
+}
+
+}  // namespace
+
+double checkerCoverage(const Checker& c, const Vec2& uv_surface, const Eigen::Matrix2d& j) {
+  // Work in board coordinates (first inner corner at 0); c.at() takes surface coordinates.
+  Checker cb = c;
+  cb.origin = Vec2::Zero();
+  const Vec2 uv0 = uv_surface - c.origin;
+  const double s = c.square_mm;
+  const double hu = 0.5 * (std::abs(j(0, 0)) + std::abs(j(0, 1)));
+  const double hv = 0.5 * (std::abs(j(1, 0)) + std::abs(j(1, 1)));
+  const long ku0 = long(std::ceil((uv0.x() - hu) / s)), ku1 = long(std::floor((uv0.x() + hu) / s));
+  const long kv0 = long(std::ceil((uv0.y() - hv) / s)), kv1 = long(std::floor((uv0.y() + hv) / s));
+  const long nu = std::max(0L, ku1 - ku0 + 1), nv = std::max(0L, kv1 - kv0 + 1);
+  if (nu == 0 && nv == 0) return cb.at(uv0);
+  if (nu > 1 || nv > 1) {
+    double acc = 0;
+    for (int b = 0; b < 8; ++b)
+      for (int a = 0; a < 8; ++a) {
+        const Vec2 xi((a + 0.5) / 8 - 0.5, (b + 0.5) / 8 - 0.5);
+        acc += cb.at(uv0 + j * xi);
+      }
+    return acc / 64.0;
+  }
+  Poly square;
+  square.n = 4;
+  square.v[0] = Pt{-0.5, -0.5};
+  square.v[1] = Pt{0.5, -0.5};
+  square.v[2] = Pt{0.5, 0.5};
+  square.v[3] = Pt{-0.5, 0.5};
+  const double U = ku0 * s, V = kv0 * s;
+  // u(ξ) − U = J00 ξ + J01 η + (u0 − U), likewise v.
+  const int su_list[2] = {-1, 1}, none[1] = {0};
+  const int* su_set = nu ? su_list : none;
+  const int* sv_set = nv ? su_list : none;
+  const int nsu = nu ? 2 : 1, nsv = nv ? 2 : 1;
+  double acc = 0;
+  for (int a = 0; a < nsu; ++a) {
+    const int su = su_set[a];
+    for (int b = 0; b < nsv; ++b) {
+      const int sv = sv_set[b];
+      Poly p = square;
+      if (su) p = clip(p, su * j(0, 0), su * j(0, 1), su * (uv0.x() - U));
+      if (sv && p.n) p = clip(p, sv * j(1, 0), sv * j(1, 1), sv * (uv0.y() - V));
+      if (p.n < 3) continue;
+      const Vec2 probe(su ? U + su * 0.5 * s : uv0.x(), sv ? V + sv * 0.5 * s : uv0.y());
+      acc += area(p) * cb.at(probe);
+    }
+  }
+  return acc;
+}
+
+double diffusionLengthMm(const TissueModel& model, double nm, const TissueState& s) {
+  const double mua = model.mua(nm, s), musp = model.musp(nm, s);
+  return 10.0 / std::sqrt(3.0 * mua * (mua + musp));
+}
+
+// --- ShadingContext ------------------------------------------------------------------------------------
+
+ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s, Mode mode)
+    : rig_(rig), scene_(scene), table_(spectral::ExtinctionTable::prahl()), time_(time_s) {
+  e_ref_ = rig.referenceIrradiance();
+  focal_px_ = rig.config().dslr.camera.fx;
+  const auto& mats = scene.materials();
+  luts_.resize(mats.size());
+  deep_rgb_.resize(mats.size());
+  if (mode != kDslr) return;
+  static const double kChannelNm[3] = {462.0, 535.0, 602.0};
+  for (size_t i = 0; i < mats.size(); ++i) {
+    const Material& m = mats[i];
+    if (m.kind != SpectralKind::Tissue) continue;
+    const TissueModel model(table_, m.optics);
+    luts_[i] = std::make_unique<TissueRgbLut>(model, std::max(200.0, 2.0 * m.nominal.thb_uM));
+    if (m.skin_deep) {
+      for (int ch = 0; ch < 3; ++ch) {
+        const double sigma = rig.config().realism.sss_blur ? diffusionLengthMm(model, kChannelNm[ch], m.nominal) : 0.0;
+        deep_rgb_[i][size_t(ch)] = std::make_shared<NoiseTexture>(m.skin_deep->blurred(sigma));
+      }
+    }
+  }
+}
+
+Irradiance ShadingContext::light(const Sample& s) const {
+  const Material& m = scene_.materialOf(s.object);
+  const bool spec = rig_.config().realism.specular && m.specular_f0 > 0;
+  return rig_.light().evaluate(s.hit.p, s.hit.n, -s.dir, &scene_, spec ? &m : nullptr);
+}
+
+double ShadingContext::footprintMm(const Sample& s, const Eigen::Matrix2d* jac) const {
+  if (jac) return std::sqrt(std::abs(jac->determinant()));
+  return s.unfolded_z / focal_px_ / std::max(0.3, std::abs(s.hit.n.dot(s.dir)));
+}
+
+TissueState ShadingContext::tissueState(const Sample& s) const {
+  const Material& m = scene_.materialOf(s.object);
+  return m.field ? m.field(s.hit.p, s.hit.uv, time_) : m.nominal;
+}
+
+double ShadingContext::sto2(const Sample& s) const {
+  if (!s.valid() || scene_.materialOf(s.object).kind != SpectralKind::Tissue) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return tissueState(s).sto2;
+}
+
+Vec3 ShadingContext::albedoRgb(const Sample& s, const Eigen::Matrix2d* jac) const {
+  const Material& m = scene_.materials()[size_t(scene_.objects()[size_t(s.object)].material)];
+  const RealismConfig& r = rig_.config().realism;
+  const double fp = footprintMm(s, jac);
+  switch (m.kind) {
+    case SpectralKind::Flat: {
+      double a = m.checker.enabled() ? (jac ? checkerCoverage(m.checker, s.hit.uv, *jac) : m.checker.at(s.hit.uv))
+                                     : m.albedo;
+      if (r.paper_grain) a *= m.grainFactor(s.hit.uv, fp);
+      return Vec3::Constant(a);
+    }
+    case SpectralKind::Spectralon:
+      return Vec3::Constant(0.99);
+    case SpectralKind::Tissue: {
+      const size_t mi = size_t(scene_.objects()[size_t(s.object)].material);
+      const TissueState st = tissueState(s);
+      Vec3 rgb = (*luts_[mi])(st.sto2, st.thb_uM);
+      if (r.skin_texture) {
+        double fine = 1.0;
+        if (m.skin_fine) fine += m.skin_fine_contrast * m.skin_fine->sample(s.hit.uv, fp);
+        for (int ch = 0; ch < 3; ++ch) {
+          double deep = 1.0;
+          if (deep_rgb_[mi][size_t(ch)]) deep += m.skin_deep_contrast * deep_rgb_[mi][size_t(ch)]->sample(s.hit.uv, fp);
+          rgb[ch] *= fine * deep;
+        }
+      }
+      return rgb;
+    }
+  }
+  return Vec3::Zero();
+}
+
+Vec3 ShadingContext::radiance(const Sample& s, const Irradiance& e, const Eigen::Matrix2d* jac) const {
+  const Vec3 a = albedoRgb(s, jac);
+  const double spec = rig_.config().realism.specular ? e.specular : 0.0;
+  return (s.path_factor / (e_ref_ / M_PI)) * (a * (e.diffuse / M_PI) + Vec3::Constant(spec));
+}
+
+// --- LightGrid -----------------------------------------------------------------------------------------
+
+void LightGrid::build(int width, int height, const std::function<Sample(double, double)>& trace,
+                      const ShadingContext& shading) {
+  gw_ = width / kCell + 2;
+  gh_ = height / kCell + 2;
+  nodes_.assign(size_t(gw_) * gh_, Node{});
+  cv::parallel_for_(cv::Range(0, gh_), [&](const cv::Range& r) {
+    for (int j = r.start; j < r.end; ++j) {
+      for (int i = 0; i < gw_; ++i) {
+        Node& n = nodes_[size_t(j) * gw_ + i];
+        n.s = trace(double(i * kCell), double(j * kCell));
+        if (n.s.valid()) n.e = shading.light(n.s);
+      }
+    }
+  });
+}
+
+Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const ShadingContext& shading) const {
+  const int i = std::clamp(int(std::floor(u / kCell)), 0, gw_ - 2);
+  const int j = std::clamp(int(std::floor(v / kCell)), 0, gh_ - 2);
+  const double a = u / kCell - i, b = v / kCell - j;
+  const Node* n[4] = {&nodes_[size_t(j) * gw_ + i], &nodes_[size_t(j) * gw_ + i + 1],
+                      &nodes_[size_t(j + 1) * gw_ + i], &nodes_[size_t(j + 1) * gw_ + i + 1]};
+  const double wts[4] = {(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b};
+  double wsum = 0, d = 0, sp = 0;
+  int count = 0;
+  for (int k = 0; k < 4; ++k) {
+    const Sample& ns = n[k]->s;
+    if (ns.object != s.object || ns.view != s.view || ns.hit.n.dot(s.hit.n) < 0.9994) continue;
+    ++count;
+    wsum += wts[k];
+    d += wts[k] * n[k]->e.diffuse;
+    sp += wts[k] * n[k]->e.specular;
+  }
+  if (count < 2 || wsum < 1e-6) return shading.light(s);
+  return Irradiance{d / wsum, sp / wsum};
+}
+
+Vec3 supersample(const ShadingContext& shading, const LightGrid& grid, int x, int y,
+                 const std::function<Sample(double, double)>& trace) {
+  struct Group {
+    int object;
+    uint8_t view;
+    Irradiance e;
+  };
+  Group groups[16];
+  int ng = 0;
+  Vec3 acc = Vec3::Zero();
+  constexpr int kN = 4;
+  for (int b = 0; b < kN; ++b) {
+    for (int a = 0; a < kN; ++a) {
+      const double u = x + (a + 0.5) / kN - 0.5, v = y + (b + 0.5) / kN - 0.5;
+      const Sample s = trace(u, v);
+      if (!s.valid()) continue;
+      int g = 0;
+      while (g < ng && (groups[g].object != s.object || groups[g].view != s.view)) ++g;
+      if (g == ng) groups[ng++] = Group{s.object, s.view, grid.irradiance(s, u, v, shading)};
+      acc += shading.radiance(s, groups[g].e, nullptr);
+    }
+  }
+  return acc / double(kN * kN);
+}
+
+// --- Variable blur -------------------------------------------------------------------------------------
+
+cv::Mat variableBlur(const cv::Mat& img, const cv::Mat& sigma) {
+  double smin, smax;
+  cv::minMaxLoc(sigma, &smin, &smax);
+  if (smax < 0.05) return img.clone();
+  std::vector<double> levels;
+  // Level 0 is "no blur" when some pixels need less than 0.25 px (a narrower Gaussian is a delta at pixel
+  // sampling); the rest step by ×1.4, fine enough that blending two neighbours stays within ~1 % of the
+  // true Gaussian's width.
+  double l = smin < 0.25 ? 0.0 : smin;
+  levels.push_back(l);
+  if (l == 0.0) l = 0.25;
+  while (levels.back() < smax) {
+    levels.push_back(std::max(l, levels.back() * 1.4));
+    l = levels.back() * 1.4;
+  }
+  cv::Mat out = cv::Mat::zeros(img.size(), img.type());
+  const int ch = img.channels();
+  for (size_t k = 0; k < levels.size(); ++k) {
+    cv::Mat b;
+    if (levels[k] <= 0) {
+      b = img;
+    } else {
+      const int ks = 2 * int(std::ceil(3.5 * levels[k])) + 1;
+      cv::GaussianBlur(img, b, cv::Size(ks, ks), levels[k], levels[k], cv::BORDER_REFLECT);
+    }
+    const double lo = k > 0 ? levels[k - 1] : levels[k];
+    const double mid = levels[k];
+    const double hi = k + 1 < levels.size() ? levels[k + 1] : levels[k];
+    cv::parallel_for_(cv::Range(0, img.rows), [&](const cv::Range& r) {
+      for (int y = r.start; y < r.end; ++y) {
+        const float* sg = sigma.ptr<float>(y);
+        const float* src = b.ptr<float>(y);
+        float* dst = out.ptr<float>(y);
+        for (int x = 0; x < img.cols; ++x) {
+          const double s = std::clamp(double(sg[x]), levels.front(), levels.back());
+          double w = 0;
+          if (s <= mid && s >= lo) w = mid > lo ? (s - lo) / (mid - lo) : 1.0;
+          else if (s > mid && s <= hi) w = (hi - s) / (hi - mid);
+          if (k == 0 && s <= mid) w = 1.0;
+          if (w <= 0) continue;
+          for (int c = 0; c < ch; ++c) dst[x * ch + c] += float(w) * src[x * ch + c];
+        }
+      }
+    });
+  }
+  return out;
+}
+
+}  // namespace mvhsi::sim

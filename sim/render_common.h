@@ -1,0 +1,90 @@
+// SPDX-License-Identifier: Apache-2.0
+// Shared parts of the DSLR and CCD renderers: surface shading, the lighting-node grid, boundary
+// supersampling, analytic checkerboard box-filtering and the depth-dependent blur.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "sim/lighting.h"
+#include "sim/rig.h"
+#include "sim/scene.h"
+#include "sim/spectral_model.h"
+#include "sim/tracer.h"
+
+namespace mvhsi::sim {
+
+// Mean reflectance of a checkerboard over one pixel: the pixel square [−½,½]² maps to the surface by the
+// affine map uv0 + J·(ξ, η) (J = d(uv)/d(pixel)); the covered areas of the squares are computed exactly by
+// polygon clipping when at most one u-line and one v-line cross the pixel, by 8×8 sampling of the same
+// affine map otherwise.
+double checkerCoverage(const Checker& c, const Vec2& uv0, const Eigen::Matrix2d& jac);
+
+// Per-shot shading: colour, texture and tissue state of a traced sample.
+class ShadingContext {
+ public:
+  enum Mode { kDslr, kSpectral };
+  ShadingContext(const Rig& rig, const Scene& scene, double time_s, Mode mode);
+
+  // Exact lighting at a sample (ring light, mirror images, shadows; specular when the material has it and
+  // realism.specular is on).
+  Irradiance light(const Sample& s) const;
+  // DSLR: linear relative radiance (B,G,R), 1 = 100 % white diffuser at the reference point.
+  Vec3 radiance(const Sample& s, const Irradiance& e, const Eigen::Matrix2d* jac) const;
+  Vec3 albedoRgb(const Sample& s, const Eigen::Matrix2d* jac) const;
+  double footprintMm(const Sample& s, const Eigen::Matrix2d* jac) const;
+  TissueState tissueState(const Sample& s) const;
+  double sto2(const Sample& s) const;  // NaN unless tissue
+  double time() const { return time_; }
+  double referenceIrradiance() const { return e_ref_; }
+  const Scene& scene() const { return scene_; }
+  const Rig& rig() const { return rig_; }
+  double focalPx() const { return focal_px_; }
+  void setFocalPx(double f) { focal_px_ = f; }
+
+ private:
+  const Rig& rig_;
+  const Scene& scene_;
+  spectral::ExtinctionTable table_;
+  double time_;
+  double e_ref_;
+  double focal_px_ = 3272.7;
+  std::vector<std::unique_ptr<TissueRgbLut>> luts_;                 // per material (tissue only)
+  std::vector<std::array<std::shared_ptr<const NoiseTexture>, 3>> deep_rgb_;  // SSS-blurred, per channel
+};
+
+// Ring-light irradiance at nodes every `cell` px, interpolated for pixels on the same continuous surface.
+class LightGrid {
+ public:
+  static constexpr int kCell = 8;
+  void build(int width, int height, const std::function<Sample(double, double)>& trace,
+             const ShadingContext& shading);
+  // Bilinear from the nodes of the pixel's cell that lie on the same surface (same object and view,
+  // normals within 2°); exact evaluation when fewer than two qualify.
+  Irradiance irradiance(const Sample& s, double u, double v, const ShadingContext& shading) const;
+
+ private:
+  struct Node {
+    Sample s;
+    Irradiance e;
+  };
+  int gw_ = 0, gh_ = 0;
+  std::vector<Node> nodes_;
+};
+
+// 4×4 supersampled radiance of a boundary pixel (object/view edges); lighting once per surface group.
+Vec3 supersample(const ShadingContext& shading, const LightGrid& grid, int x, int y,
+                 const std::function<Sample(double, double)>& trace);
+
+// Spatially varying Gaussian blur: out(x) ≈ (G_σ(x) * img)(x), by blending a few Gaussian levels
+// (ratio 1.4) linearly in σ. img CV_32FC1 or CV_32FC3, sigma CV_32FC1 (px).
+cv::Mat variableBlur(const cv::Mat& img, const cv::Mat& sigma);
+
+// Diffusion length 1/µeff = 1/√(3µa(µa+µs′)) of a tissue at wavelength nm, mm (scale of the sub-surface
+// blur of skin texture).
+double diffusionLengthMm(const TissueModel& model, double nm, const TissueState& s);
+
+}  // namespace mvhsi::sim

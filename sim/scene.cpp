@@ -1,0 +1,433 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "sim/scene.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace mvhsi::sim {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Roots of a t² + b t + c = 0 in increasing order, numerically stable. False if none.
+bool solveQuadratic(double a, double b, double c, double* t0, double* t1) {
+  if (std::abs(a) < 1e-300) {
+    if (std::abs(b) < 1e-300) return false;
+    *t0 = *t1 = -c / b;
+    return true;
+  }
+  const double disc = b * b - 4.0 * a * c;
+  if (disc < 0) return false;
+  const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+  double r0 = q / a, r1 = q != 0 ? c / q : r0;
+  if (r0 > r1) std::swap(r0, r1);
+  *t0 = r0;
+  *t1 = r1;
+  return true;
+}
+
+Vec3 facing(const Vec3& n, const Vec3& d) { return n.dot(d) < 0 ? n : Vec3(-n); }
+}  // namespace
+
+bool Aabb::hit(const Vec3& o, const Vec3& inv_d, double tmax) const {
+  double t0 = 0.0, t1 = tmax;
+  for (int i = 0; i < 3; ++i) {
+    double a = (lo[i] - o[i]) * inv_d[i];
+    double b = (hi[i] - o[i]) * inv_d[i];
+    if (a > b) std::swap(a, b);
+    // NaN (0·inf) when the ray lies in a slab face: treat as inside.
+    if (!(a <= b)) continue;
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
+// --- RectShape -----------------------------------------------------------------------------------------
+
+RectShape::RectShape(const Mat3& r, const Vec3& origin, double x0, double x1, double y0, double y1)
+    : r_(r), origin_(origin), x0_(x0), x1_(x1), y0_(y0), y1_(y1) {}
+
+bool RectShape::intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const {
+  const Vec3 n = r_.col(2);
+  const double denom = n.dot(d);
+  if (std::abs(denom) < 1e-15) return false;
+  const double t = n.dot(origin_ - o) / denom;
+  if (!(t > t_min && t < t_max)) return false;
+  const Vec3 p = o + t * d;
+  const Vec3 rel = p - origin_;
+  const double x = r_.col(0).dot(rel), y = r_.col(1).dot(rel);
+  if (x < x0_ || x > x1_ || y < y0_ || y > y1_) return false;
+  hit->t = t;
+  hit->p = p;
+  hit->n = denom < 0 ? n : Vec3(-n);
+  hit->uv = Vec2(x, y);
+  return true;
+}
+
+Aabb RectShape::bounds() const {
+  Aabb b;
+  for (double x : {x0_, x1_})
+    for (double y : {y0_, y1_}) b.add(origin_ + r_.col(0) * x + r_.col(1) * y);
+  b.lo -= Vec3::Constant(1e-6);
+  b.hi += Vec3::Constant(1e-6);
+  return b;
+}
+
+// --- CylinderShape -------------------------------------------------------------------------------------
+
+CylinderShape::CylinderShape(const Vec3& centre, const Vec3& axis, const Vec3& ref, double radius, double s0,
+                             double s1)
+    : c_(centre), a_(axis.normalized()), r_(radius), s0_(s0), s1_(s1) {
+  ref_ = (ref - ref.dot(a_) * a_).normalized();
+  b_ = a_.cross(ref_);
+}
+
+bool CylinderShape::intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const {
+  const Vec3 w = o - c_;
+  const Vec3 dp = d - d.dot(a_) * a_;
+  const Vec3 wp = w - w.dot(a_) * a_;
+  double t0, t1;
+  if (!solveQuadratic(dp.squaredNorm(), 2.0 * dp.dot(wp), wp.squaredNorm() - r_ * r_, &t0, &t1)) return false;
+  for (double t : {t0, t1}) {
+    // One Newton step on |w⊥ + t d⊥|² = r² removes the rounding of the closed form (hits to ~1e-13 mm).
+    const Vec3 q = wp + t * dp;
+    const double f = q.squaredNorm() - r_ * r_, df = 2.0 * q.dot(dp);
+    if (df != 0) t -= f / df;
+    if (!(t > t_min && t < t_max)) continue;
+    const Vec3 p = o + t * d;
+    const Vec3 rel = p - c_;
+    const double s = rel.dot(a_);
+    if (s < s0_ || s > s1_) continue;
+    const Vec3 radial = (rel - s * a_) / r_;
+    hit->t = t;
+    hit->p = p;
+    hit->n = facing(radial, d);
+    hit->uv = Vec2(r_ * std::atan2(rel.dot(b_), rel.dot(ref_)), s);
+    return true;
+  }
+  return false;
+}
+
+Aabb CylinderShape::bounds() const {
+  Aabb b;
+  for (double s : {s0_, s1_}) {
+    const Vec3 c = c_ + s * a_;
+    for (int i = 0; i < 3; ++i) {
+      // Extent of a circle of radius r with normal a along axis i: r·sqrt(1 − a_i²).
+      const double e = r_ * std::sqrt(std::max(0.0, 1.0 - a_[i] * a_[i]));
+      Vec3 lo = c, hi = c;
+      lo[i] -= e;
+      hi[i] += e;
+      b.add(lo);
+      b.add(hi);
+    }
+  }
+  b.lo -= Vec3::Constant(1e-6);
+  b.hi += Vec3::Constant(1e-6);
+  return b;
+}
+
+// --- CapsuleShape --------------------------------------------------------------------------------------
+
+CapsuleShape::CapsuleShape(const Vec3& a, const Vec3& b, const Vec3& ref, double radius)
+    : a_(a), b_(b), r_(radius) {
+  axis_ = (b - a).normalized();
+  len_ = (b - a).norm();
+  ref_ = (ref - ref.dot(axis_) * axis_).normalized();
+  bref_ = axis_.cross(ref_);
+}
+
+bool CapsuleShape::intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const {
+  double best = kInf;
+  Vec3 best_n = Vec3::UnitZ();
+  // Body (infinite cylinder clipped to 0 ≤ s ≤ L), entry root only: rays start outside.
+  const Vec3 w = o - a_;
+  const Vec3 dp = d - d.dot(axis_) * axis_;
+  const Vec3 wp = w - w.dot(axis_) * axis_;
+  double t0, t1;
+  if (solveQuadratic(dp.squaredNorm(), 2.0 * dp.dot(wp), wp.squaredNorm() - r_ * r_, &t0, &t1)) {
+    const double s = (w + t0 * d).dot(axis_);
+    if (t0 > t_min && t0 < t_max && s >= 0 && s <= len_) {
+      best = t0;
+      best_n = (wp + t0 * dp) / r_;
+    }
+  }
+  // End spheres.
+  for (const Vec3* c : {&a_, &b_}) {
+    const Vec3 oc = o - *c;
+    double s0, s1;
+    if (!solveQuadratic(1.0, 2.0 * oc.dot(d), oc.squaredNorm() - r_ * r_, &s0, &s1)) continue;
+    if (s0 > t_min && s0 < t_max && s0 < best) {
+      const Vec3 p = o + s0 * d;
+      const double s = (p - a_).dot(axis_);
+      // Only the outer hemisphere of each cap belongs to the surface.
+      if ((c == &a_ && s <= 0) || (c == &b_ && s >= len_)) {
+        best = s0;
+        best_n = (p - *c) / r_;
+      }
+    }
+  }
+  if (!(best < kInf)) return false;
+  hit->t = best;
+  hit->p = o + best * d;
+  hit->n = facing(best_n.normalized(), d);
+  const Vec3 rel = hit->p - a_;
+  hit->uv = Vec2(r_ * std::atan2(rel.dot(bref_), rel.dot(ref_)), rel.dot(axis_));
+  return true;
+}
+
+Aabb CapsuleShape::bounds() const {
+  Aabb b;
+  b.add(a_ - Vec3::Constant(r_));
+  b.add(a_ + Vec3::Constant(r_));
+  b.add(b_ - Vec3::Constant(r_));
+  b.add(b_ + Vec3::Constant(r_));
+  return b;
+}
+
+// --- WoundSurfaceShape ---------------------------------------------------------------------------------
+
+WoundSurfaceShape::WoundSurfaceShape(const Mat3& r, const Vec3& origin, const WoundGeometry& g)
+    : r_(r), origin_(origin), g_(g) {
+  const double rm = g.rho_max;
+  zmax_ = g.az * (1.0 - std::sqrt(1.0 - rm * rm)) + g.depth;
+  // Bound of |∇z| over the crater footprint (dome slope at the domain edge + steepest crater wall): used
+  // as the Lipschitz constant of the ray-march, so a step never jumps over the surface.
+  const double dome_grad = g.az * rm / (std::min(g.ax, g.ay) * std::sqrt(1.0 - rm * rm));
+  grad_max_crater_ = dome_grad + g.depth * g.exponent / std::min(g.wa, g.wb);
+}
+
+double WoundSurfaceShape::dome(double x, double y, double* zx, double* zy) const {
+  const double q = std::max(1e-12, 1.0 - (x / g_.ax) * (x / g_.ax) - (y / g_.ay) * (y / g_.ay));
+  const double sq = std::sqrt(q);
+  if (zx) *zx = g_.az * x / (g_.ax * g_.ax * sq);
+  if (zy) *zy = g_.az * y / (g_.ay * g_.ay * sq);
+  return g_.az * (1.0 - sq);
+}
+
+double WoundSurfaceShape::crater(double x, double y, double* wx, double* wy) const {
+  const double c = std::cos(g_.angle_rad), s = std::sin(g_.angle_rad);
+  const double u = c * (x - g_.cx) + s * (y - g_.cy);
+  const double v = -s * (x - g_.cx) + c * (y - g_.cy);
+  const double r2 = (u / g_.wa) * (u / g_.wa) + (v / g_.wb) * (v / g_.wb);
+  if (r2 >= 1.0) {
+    if (wx) *wx = 0;
+    if (wy) *wy = 0;
+    return 0.0;
+  }
+  const double n = g_.exponent;
+  const double rn2 = std::pow(r2, 0.5 * n - 1.0);  // ρ^(n−2)
+  if (wx || wy) {
+    // dw/du = −depth·n·ρ^(n−2)·u/wa², dw/dv likewise; rotate back to x, y.
+    const double du = -g_.depth * n * rn2 * u / (g_.wa * g_.wa);
+    const double dv = -g_.depth * n * rn2 * v / (g_.wb * g_.wb);
+    if (wx) *wx = du * c - dv * s;
+    if (wy) *wy = du * s + dv * c;
+  }
+  return g_.depth * (1.0 - rn2 * r2);
+}
+
+double WoundSurfaceShape::height(double x, double y, double* zx, double* zy) const {
+  double dx = 0, dy = 0, wx = 0, wy = 0;
+  const double z = dome(x, y, &dx, &dy) + crater(x, y, &wx, &wy);
+  if (zx) *zx = dx + wx;
+  if (zy) *zy = dy + wy;
+  return z;
+}
+
+bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const {
+  const Vec3 ol = r_.transpose() * (o - origin_);
+  const Vec3 dl = r_.transpose() * d;
+  // Domain: elliptic cylinder (x/ax)²+(y/ay)² ≤ rho_max² along local z.
+  double s_in = -kInf, s_out = kInf;
+  {
+    const double a = (dl.x() / g_.ax) * (dl.x() / g_.ax) + (dl.y() / g_.ay) * (dl.y() / g_.ay);
+    const double b = 2.0 * (ol.x() * dl.x() / (g_.ax * g_.ax) + ol.y() * dl.y() / (g_.ay * g_.ay));
+    const double c = (ol.x() / g_.ax) * (ol.x() / g_.ax) + (ol.y() / g_.ay) * (ol.y() / g_.ay) -
+                     g_.rho_max * g_.rho_max;
+    if (a < 1e-18) {
+      if (c > 0) return false;
+    } else if (!solveQuadratic(a, b, c, &s_in, &s_out)) {
+      return false;
+    }
+  }
+  // Slab 0 ≤ z ≤ zmax.
+  double s_lo = -kInf, s_hi = kInf;
+  if (std::abs(dl.z()) > 1e-15) {
+    s_lo = (0.0 - ol.z()) / dl.z();
+    s_hi = (zmax_ - ol.z()) / dl.z();
+    if (s_lo > s_hi) std::swap(s_lo, s_hi);
+  } else if (ol.z() < 0 || ol.z() > zmax_) {
+    return false;
+  }
+  const double s0 = std::max({s_in, s_lo, t_min});
+  const double s1 = std::min({s_out, s_hi, t_max});
+  if (!(s0 < s1)) return false;
+  auto point = [&](double s) { return Vec3(ol + s * dl); };
+  auto F = [&](double s) {
+    const Vec3 p = point(s);
+    return p.z() - height(p.x(), p.y());
+  };
+  auto finish = [&](double s, const Vec3& n_local) {
+    hit->t = s;
+    hit->p = o + s * d;
+    hit->n = facing(r_ * n_local.normalized(), d);
+    const Vec3 p = point(s);
+    hit->uv = Vec2(p.x(), p.y());
+    return true;
+  };
+  if (F(s0) >= 0) {
+    // Entered below the surface: through the side wall of the cut dome (only where s0 is the wall entry).
+    if (s0 != s_in) return false;
+    const Vec3 p = point(s0);
+    return finish(s0, Vec3(p.x() / (g_.ax * g_.ax), p.y() / (g_.ay * g_.ay), 0.0));
+  }
+  // Analytic dome crossing: (x/ax)² + (y/ay)² + ((z − az)/az)² = 1, the front root.
+  double sd0 = kInf, sd1 = kInf;
+  {
+    const Vec3 inv(1.0 / g_.ax, 1.0 / g_.ay, 1.0 / g_.az);
+    const Vec3 oo(ol.x() * inv.x(), ol.y() * inv.y(), (ol.z() - g_.az) * inv.z());
+    const Vec3 dd(dl.x() * inv.x(), dl.y() * inv.y(), dl.z() * inv.z());
+    if (!solveQuadratic(dd.squaredNorm(), 2.0 * oo.dot(dd), oo.squaredNorm() - 1.0, &sd0, &sd1)) sd0 = kInf;
+  }
+  double s_start = s0;
+  if (sd0 > s0 && sd0 < s1) {
+    const Vec3 p = point(sd0);
+    if (crater(p.x(), p.y()) == 0.0 && p.z() < g_.az) {
+      // Outside the crater the surface IS the dome: refine the closed-form root with Newton on F.
+      double s = sd0;
+      for (int i = 0; i < 2; ++i) {
+        const Vec3 q = point(s);
+        double zx, zy;
+        const double f = q.z() - dome(q.x(), q.y(), &zx, &zy);
+        const double df = dl.z() - zx * dl.x() - zy * dl.y();
+        if (df != 0) s -= f / df;
+      }
+      const Vec3 q = point(s);
+      double zx, zy;
+      dome(q.x(), q.y(), &zx, &zy);
+      return finish(s, Vec3(zx, zy, -1.0));
+    }
+    s_start = sd0;  // F < 0 up to the dome crossing; the crater floor lies beyond
+  }
+  // Lipschitz ray march (never steps over the first root), then bracketed regula falsi to 1e-12 mm.
+  const double lip = std::abs(dl.z()) + grad_max_crater_ * std::hypot(dl.x(), dl.y());
+  double s = s_start, f = F(s);
+  double s_prev = s, f_prev = f;
+  for (int it = 0; it < 4000 && f < 0; ++it) {
+    s_prev = s;
+    f_prev = f;
+    s += std::max(-f / lip, 1e-5);
+    if (s > s1) return false;
+    f = F(s);
+  }
+  if (f < 0) return false;
+  double a = s_prev, fa = f_prev, b = s, fb = f;
+  int side = 0;
+  for (int it = 0; it < 200 && b - a > 1e-12; ++it) {
+    const double c = (fb * a - fa * b) / (fb - fa);
+    const double fc = F(c);
+    if (fc >= 0) {
+      b = c;
+      fb = fc;
+      if (side == 1) fa *= 0.5;  // Illinois: avoid one-sided convergence
+      side = 1;
+    } else {
+      a = c;
+      fa = fc;
+      if (side == -1) fb *= 0.5;
+      side = -1;
+    }
+  }
+  const double sh = std::abs(fa) < std::abs(fb) ? a : b;
+  const Vec3 q = point(sh);
+  double zx, zy;
+  height(q.x(), q.y(), &zx, &zy);
+  return finish(sh, Vec3(zx, zy, -1.0));
+}
+
+Aabb WoundSurfaceShape::bounds() const {
+  Aabb b;
+  const double ex = g_.ax * g_.rho_max, ey = g_.ay * g_.rho_max;
+  for (double x : {-ex, ex})
+    for (double y : {-ey, ey})
+      for (double z : {0.0, zmax_}) b.add(origin_ + r_ * Vec3(x, y, z));
+  b.lo -= Vec3::Constant(1e-6);
+  b.hi += Vec3::Constant(1e-6);
+  return b;
+}
+
+// --- Materials & scene ---------------------------------------------------------------------------------
+
+double Checker::at(const Vec2& uv) const {
+  if (!enabled()) return white;
+  const long i = long(std::floor((uv.x() - origin.x()) / square_mm)) + 1;
+  const long j = long(std::floor((uv.y() - origin.y()) / square_mm)) + 1;
+  if (i < 0 || j < 0 || i >= squares_x || j >= squares_y) return white;
+  return ((i + j) & 1) == 0 ? black : white;
+}
+
+double Material::grainFactor(const Vec2& uv, double footprint_mm) const {
+  if (!grain || grain_contrast == 0.0) return 1.0;
+  return 1.0 + grain_contrast * grain->sample(uv + grain_offset, footprint_mm);
+}
+
+double Material::flatAlbedo(const Vec2& uv, double footprint_mm) const {
+  const double base = checker.enabled() ? checker.at(uv) : albedo;
+  return base * grainFactor(uv, footprint_mm);
+}
+
+int Scene::addMaterial(Material m) {
+  materials_.push_back(std::move(m));
+  return int(materials_.size()) - 1;
+}
+
+int Scene::addObject(std::string name, std::unique_ptr<Shape> shape, int material, bool casts_shadow) {
+  SceneObject o;
+  o.name = std::move(name);
+  o.box = shape->bounds();
+  o.shape = std::move(shape);
+  o.material = material;
+  o.casts_shadow = casts_shadow;
+  objects_.push_back(std::move(o));
+  return int(objects_.size()) - 1;
+}
+
+bool Scene::intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const {
+  const Vec3 inv(1.0 / d.x(), 1.0 / d.y(), 1.0 / d.z());
+  bool any = false;
+  for (size_t i = 0; i < objects_.size(); ++i) {
+    if (!objects_[i].box.hit(o, inv, t_max)) continue;
+    Hit h;
+    if (objects_[i].shape->intersect(o, d, t_min, t_max, &h)) {
+      h.object = int(i);
+      *hit = h;
+      t_max = h.t;
+      any = true;
+    }
+  }
+  return any;
+}
+
+bool Scene::occluded(const Vec3& o, const Vec3& d, double t_max) const {
+  const Vec3 inv(1.0 / d.x(), 1.0 / d.y(), 1.0 / d.z());
+  for (const auto& obj : objects_) {
+    if (!obj.casts_shadow || !obj.box.hit(o, inv, t_max)) continue;
+    Hit h;
+    if (obj.shape->intersect(o, d, 1e-6, t_max, &h)) return true;
+  }
+  return false;
+}
+
+bool Scene::hasTissue() const {
+  return std::any_of(materials_.begin(), materials_.end(),
+                     [](const Material& m) { return m.kind == SpectralKind::Tissue; });
+}
+
+bool Scene::hasSpecular() const {
+  return std::any_of(materials_.begin(), materials_.end(), [](const Material& m) { return m.specular_f0 > 0; });
+}
+
+}  // namespace mvhsi::sim

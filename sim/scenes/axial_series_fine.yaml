@@ -1,0 +1,16 @@
+name: axial_series_fine
+description: >-
+  Finer axial series: the same board in 0.25 mm steps, 15 positions over 3.5 mm around the target plane.
+builder: board_axial
+spectral: false
+params:
+  step_mm: {type: number, default: 0.25, min: 0.001, max: 10, doc: "stage step, mm"}
+  count: {type: integer, default: 15, min: 1, max: 200, doc: "number of positions"}
+  start_mm: {type: number, default: -1.75, min: -9, max: 100, doc: "first position relative to the target plane, mm"}
+  square_mm: {type: number, default: 4, min: 0.5, max: 50, doc: "checker square side, mm"}
+  cols: {type: integer, default: 8, min: 2, max: 40, doc: "inner corners along x"}
+  rows: {type: integer, default: 8, min: 2, max: 40, doc: "inner corners along y"}
+  margin_mm: {type: number, default: 2, min: 0, max: 50, doc: "white margin, mm"}
+  tilt_x_deg: {type: number, default: 4, min: -60, max: 60, doc: "board rotation about x"}
+  tilt_y_deg: {type: number, default: -3, min: -60, max: 60, doc: "board rotation about y"}
+  background_z_mm: {type: number, default: 40, min: 5, max: 1000, doc: "black cloth behind, relative to the target plane, mm"}

@@ -1,0 +1,124 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "sim/texture.h"
+
+#include <opencv2/core.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "sim/random.h"
+
+namespace mvhsi::sim {
+
+namespace {
+
+// Periodic Gaussian blur of a square CV_32F tile through the DFT (exact wrap-around, any σ).
+cv::Mat periodicBlur(const cv::Mat& tile, double sigma_texels) {
+  if (sigma_texels <= 0) return tile.clone();
+  cv::Mat spec;
+  cv::dft(tile, spec, cv::DFT_COMPLEX_OUTPUT);
+  const int n = tile.rows, m = tile.cols;
+  for (int y = 0; y < n; ++y) {
+    const double fy = (y <= n / 2 ? y : y - n) / double(n);
+    auto* row = spec.ptr<cv::Vec2f>(y);
+    for (int x = 0; x < m; ++x) {
+      const double fx = (x <= m / 2 ? x : x - m) / double(m);
+      const double g = std::exp(-2.0 * M_PI * M_PI * sigma_texels * sigma_texels * (fx * fx + fy * fy));
+      row[x] *= float(g);
+    }
+  }
+  cv::Mat out;
+  cv::idft(spec, out, cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+  return out;
+}
+
+double rmsOf(const cv::Mat& m) {
+  const cv::Scalar mean = cv::mean(m);
+  cv::Mat d = m - mean[0];
+  return std::sqrt(cv::mean(d.mul(d))[0]);
+}
+
+}  // namespace
+
+NoiseTexture NoiseTexture::generate(int size, double texel_mm, const std::vector<NoiseComponent>& components,
+                                    uint64_t seed) {
+  NoiseTexture t;
+  t.texel_mm_ = texel_mm;
+  cv::Mat white(size, size, CV_32F);
+  for (int y = 0; y < size; ++y) {
+    auto* row = white.ptr<float>(y);
+    for (int x = 0; x < size; x += 2) {
+      double a, b;
+      normalPair(hashKey(seed, 0x7E47, uint64_t(y) * size + x), &a, &b);
+      row[x] = float(a);
+      if (x + 1 < size) row[x + 1] = float(b);
+    }
+  }
+  cv::Mat sum = cv::Mat::zeros(size, size, CV_32F);
+  for (const auto& c : components) {
+    cv::Mat comp = periodicBlur(white, c.sigma_mm / texel_mm);
+    comp -= cv::mean(comp)[0];
+    const double r = rmsOf(comp);
+    if (r > 0) sum += comp * float(c.weight / r);
+  }
+  const double r = rmsOf(sum);
+  if (r > 0) sum *= float(1.0 / r);
+  t.levels_.push_back(sum);
+  t.buildMips();
+  return t;
+}
+
+NoiseTexture NoiseTexture::blurred(double blur_mm) const {
+  NoiseTexture t;
+  t.texel_mm_ = texel_mm_;
+  if (levels_.empty()) return t;
+  t.levels_.push_back(periodicBlur(levels_[0], blur_mm / texel_mm_));
+  t.buildMips();
+  return t;
+}
+
+void NoiseTexture::buildMips() {
+  levels_.resize(1);
+  while (levels_.back().rows > 8) {
+    // σ = 1 texel of the finer level before 2× decimation: the standard anti-alias pre-filter.
+    cv::Mat b = periodicBlur(levels_.back(), 1.0);
+    cv::Mat half(b.rows / 2, b.cols / 2, CV_32F);
+    for (int y = 0; y < half.rows; ++y) {
+      for (int x = 0; x < half.cols; ++x) {
+        half.at<float>(y, x) = 0.25f * (b.at<float>(2 * y, 2 * x) + b.at<float>(2 * y + 1, 2 * x) +
+                                        b.at<float>(2 * y, 2 * x + 1) + b.at<float>(2 * y + 1, 2 * x + 1));
+      }
+    }
+    levels_.push_back(half);
+  }
+}
+
+double NoiseTexture::rms() const { return levels_.empty() ? 0.0 : rmsOf(levels_[0]); }
+
+float NoiseTexture::sampleLevel(int level, double u, double v) const {
+  const cv::Mat& m = levels_[size_t(level)];
+  const double texel = texel_mm_ * double(1 << level);
+  // Texel centres at (i + 0.5)·texel; wrap periodically.
+  const double gx = u / texel - 0.5, gy = v / texel - 0.5;
+  const double fx = std::floor(gx), fy = std::floor(gy);
+  const float ax = float(gx - fx), ay = float(gy - fy);
+  const int n = m.cols;
+  const int x0 = int(((long long)fx % n + n) % n), y0 = int(((long long)fy % n + n) % n);
+  const int x1 = (x0 + 1) % n, y1 = (y0 + 1) % n;
+  const float* r0 = m.ptr<float>(y0);
+  const float* r1 = m.ptr<float>(y1);
+  return (1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x1]) + ay * ((1 - ax) * r1[x0] + ax * r1[x1]);
+}
+
+float NoiseTexture::sample(const Vec2& uv, double footprint_mm) const {
+  if (levels_.empty()) return 0.0f;
+  const double lod = std::log2(std::max(footprint_mm, 1e-9) / texel_mm_);
+  const int top = int(levels_.size()) - 1;
+  if (lod <= 0) return sampleLevel(0, uv.x(), uv.y());
+  if (lod >= top) return sampleLevel(top, uv.x(), uv.y());
+  const int l0 = int(lod);
+  const float a = float(lod - l0);
+  return (1 - a) * sampleLevel(l0, uv.x(), uv.y()) + a * sampleLevel(l0 + 1, uv.x(), uv.y());
+}
+
+}  // namespace mvhsi::sim
