@@ -8,12 +8,12 @@ namespace mvhsi::sim {
 
 namespace {
 
-// Visible fraction of a thin ring whose centre lies at normalised distance v (in ring radii, positive on
-// the open side) from a straight occluding edge: ½ + asin(v)/π.
-double ringFraction(double v) {
+// Visible fraction of a uniform disc whose centre lies at normalised distance v (in disc radii, positive on
+// the open side) of a straight edge: ½ + (v·√(1−v²) + asin v)/π.
+double discFraction(double v) {
   if (v >= 1.0) return 1.0;
   if (v <= -1.0) return 0.0;
-  return 0.5 + std::asin(v) / M_PI;
+  return 0.5 + (v * std::sqrt(1.0 - v * v) + std::asin(v)) / M_PI;
 }
 
 Vec3 unitOrZero(const Vec3& v) {
@@ -30,41 +30,144 @@ LightModel::LightModel(const MirrorTube& tube, const RingLightConfig& config) : 
     const double phi = M_PI / 4 + j * M_PI / 2;  // diagonals: never aligned with a mirror edge
     ring[j] = centre + config.radius_mm * Vec3(std::cos(phi), std::sin(phi), 0.0);
   }
-  auto add = [&](int bounces, int m1, int m2) {
+  auto reflectAll = [&](const Vec3& x, const int8_t* ms, int n) {
+    Vec3 v = x;
+    for (int b = 0; b < n; ++b) v = tube_.mirror(ms[b]).reflectPoint(v);
+    return v;
+  };
+  auto add = [&](int bounces, int m1, int m2, bool corner) {
     Path p;
     p.bounces = bounces;
     p.mirror[0] = int8_t(m1);
     p.mirror[1] = int8_t(m2);
-    p.source = centre;
+    p.corner = corner;
+    p.source = reflectAll(centre, p.mirror, bounces);
     p.axis = Vec3::UnitZ();
-    for (int j = 0; j < 4; ++j) p.samples[j] = ring[j];
-    for (int b = 0; b < bounces; ++b) {
-      const Plane& pl = tube_.mirror(p.mirror[b]);
-      p.source = pl.reflectPoint(p.source);
-      p.axis = pl.reflectDir(p.axis);
-      for (int j = 0; j < 4; ++j) p.samples[j] = pl.reflectPoint(p.samples[j]);
+    for (int b = 0; b < bounces; ++b) p.axis = tube_.mirror(p.mirror[b]).reflectDir(p.axis);
+    for (int j = 0; j < 4; ++j) p.samples[j] = reflectAll(ring[j], p.mirror, bounces);
+    if (corner) {
+      // Mean of the two orders' images (see visibilityCorner).
+      const int8_t alt[2] = {int8_t(m2), int8_t(m1)};
+      p.source = 0.5 * (p.source + reflectAll(centre, alt, bounces));
+      for (int j = 0; j < 4; ++j) p.samples[j] = 0.5 * (p.samples[j] + reflectAll(ring[j], alt, bounces));
     }
     p.attenuation = std::pow(tube_.config().reflectivity, bounces);
     paths_.push_back(p);
   };
-  add(0, 0, 0);
+  add(0, 0, 0, false);
   if (tube_.present()) {
-    for (int m = 0; m < 4; ++m) add(1, m, 0);
-    for (int m1 = 0; m1 < 4; ++m1)
-      for (int m2 = 0; m2 < 4; ++m2)
-        if (m1 != m2) add(2, m1, m2);
+    for (int m = 0; m < 4; ++m) add(1, m, 0, false);
+    // Corners (one x-mirror and one y-mirror), each pair once.
+    for (int mx = 0; mx < 2; ++mx)
+      for (int my = 2; my < 4; ++my) add(2, mx, my, true);
+    // Opposite (parallel) mirrors: the two orders are different light paths.
+    add(2, kLeft, kRight, false);
+    add(2, kRight, kLeft, false);
+    add(2, kTop, kBottom, false);
+    add(2, kBottom, kTop, false);
   }
+}
+
+double LightModel::annulusFraction(double v) const {
+  // v is the edge distance in units of the outer radius; an annulus = outer disc minus inner disc.
+  const double r2 = config_.radius_mm + 0.5 * config_.width_mm, r1 = config_.radius_mm - 0.5 * config_.width_mm;
+  const double k = r1 / r2;
+  if (k <= 0) return discFraction(v);
+  return (discFraction(v) - k * k * discFraction(v / k)) / (1.0 - k * k);
 }
 
 double LightModel::visibility(const Path& path, const Vec3& p, double* s_exit) const {
   *s_exit = 1.0;
   if (!tube_.present()) return 1.0;
+  if (path.corner) return visibilityCorner(path, p, s_exit);
+  return visibilityOrdered(path.source, path.mirror, path.bounces, -1, p, s_exit);
+}
+
+double LightModel::visibilityCorner(const Path& path, const Vec3& p, double* s_exit) const {
+  // Two reflections in perpendicular mirrors are a half-turn about their corner line: the unfolded line of
+  // sight P → V meets the corner line, and the light runs P → far aperture → corner → near aperture → ring.
+  // Which mirror a ring point meets first depends on its side of that line; both orders end at (nearly) the
+  // same virtual source, so the corner itself is no edge. V is the mean of the two orders' images (they
+  // differ by the mirrors' mrad non-perpendicularity, ~0.1 mm).
+  const Plane& nearp = tube_.nearPlane();
+  const Plane& farp = tube_.farPlane();
+  const Vec3 a = nearp.n;
+  if (farp.signedDistance(p) <= 0) return 0.0;
+  const Plane& pa = tube_.mirror(path.mirror[0]);
+  const Plane& pb = tube_.mirror(path.mirror[1]);
+  const Vec3 e = pa.n.cross(pb.n).normalized();
+  // A point on the corner line: solve n_a·x = d_a, n_b·x = d_b, e·x = 0.
+  Mat3 m;
+  m.row(0) = pa.n;
+  m.row(1) = pb.n;
+  m.row(2) = e;
+  const Vec3 c0 = m.inverse() * Vec3(pa.d, pb.d, 0.0);
+  // Closest point C on the corner line to the line of sight P → V.
+  const Vec3 v = path.source;
+  const Vec3 l = (v - p).normalized();
+  const double total = (v - p).norm();
+  const Vec3 w = p - c0;
+  const double b = l.dot(e), dd = l.dot(w), ee = e.dot(w);
+  const double den = 1.0 - b * b;
+  if (den < 1e-12) return 0.0;
+  const double t_corner = (b * dd - ee) / den;  // parameter along e
+  const Vec3 c = c0 + t_corner * e;
+  const double s_los = (b * ee - dd) / den;     // parameter along l from P
+  if (!(s_los > 0 && s_los < total)) return 0.0;
+  const double rho = config_.radius_mm + 0.5 * config_.width_mm;  // outer radius of the annulus
+  double worst = 1.0;
+  auto edge = [&](double delta, const Vec3& edir, const Vec3& u, const Vec3& los, double dist) {
+    const Vec3 nu = unitOrZero(edir.cross(los));
+    const double perp = delta * std::abs(u.dot(nu));
+    const double rho_eff = rho * (dist / total) * std::sqrt(std::max(0.0, 1.0 - nu.z() * nu.z()));
+    worst = std::min(worst, rho_eff > 1e-12 ? perp / rho_eff : (perp >= 0 ? 1.0 : -1.0));
+  };
+  auto section = [&](const Vec3& x, const Vec3& los, double dist) {
+    int k = 0;
+    double best = -tube_.mirror(0).signedDistance(x);
+    for (int j = 1; j < 4; ++j) {
+      const double mg = -tube_.mirror(j).signedDistance(x);
+      if (mg < best) {
+        best = mg;
+        k = j;
+      }
+    }
+    if (best < -rho) {
+      worst = -1.0;
+      return;
+    }
+    const Vec3& nk = tube_.mirror(k).n;
+    edge(best, unitOrZero(a.cross(nk)), unitOrZero(-(nk - nk.dot(a) * a)), los, dist);
+  };
+  // Far aperture on P → C.
+  const Vec3 pc = c - p;
+  const double sf = (farp.d - a.dot(p)) / a.dot(pc);
+  if (!(sf > 0 && sf < 1)) return 0.0;
+  *s_exit = sf * pc.norm() / total;
+  section(p + sf * pc, l, sf * pc.norm());
+  if (worst <= -1.0) return 0.0;
+  // The corner point lies between the mirrors' near and far edges.
+  const Vec3 u_ax = unitOrZero(a - a.dot(e) * e);
+  edge(nearp.signedDistance(c), unitOrZero(e.cross(u_ax)), u_ax, l, pc.norm());
+  edge(-farp.signedDistance(c), unitOrZero(e.cross(u_ax)), -u_ax, l, pc.norm());
+  if (worst <= -1.0) return 0.0;
+  // After the half-turn, C → ring centre enters through the near aperture.
+  const Vec3 src(0.0, 0.0, config_.z_mm);
+  const Vec3 cs = src - c;
+  const double sn = (nearp.d - a.dot(c)) / a.dot(cs);
+  if (!(sn > 0 && sn <= 1)) return 0.0;
+  section(c + sn * cs, cs.normalized(), pc.norm() + sn * cs.norm());
+  return annulusFraction(worst);
+}
+
+double LightModel::visibilityOrdered(const Vec3& source, const int8_t* mirrors, int bounces, int skip_corner_with,
+                                     const Vec3& p, double* s_exit) const {
   const Plane& nearp = tube_.nearPlane();
   const Plane& farp = tube_.farPlane();
   const Vec3 a = nearp.n;
   if (farp.signedDistance(p) <= 0) return 0.0;  // objects live beyond the far end
-  const double total = (path.source - p).norm();
-  const double rho = config_.radius_mm;
+  const double total = (source - p).norm();
+  const double rho = config_.radius_mm + 0.5 * config_.width_mm;  // outer radius of the annulus
   double worst = 1.0;  // smallest normalised edge distance along the path
   // Normalised distance of the line of sight (direction l, at unfolded distance `dist` from P) from an
   // edge with direction e, where the crossing point lies `delta` mm inside along in-plane direction u.
@@ -95,7 +198,7 @@ double LightModel::visibility(const Path& path, const Vec3& p, double* s_exit) c
   };
 
   Vec3 x = p;
-  Vec3 target = path.source;
+  Vec3 target = source;
   double travelled = 0.0;
   // 1. Leave through the far aperture.
   {
@@ -109,14 +212,17 @@ double LightModel::visibility(const Path& path, const Vec3& p, double* s_exit) c
     if (worst <= -1.0) return 0.0;
   }
   // 2. The mirrors, last-hit-by-the-light first.
-  for (int b = path.bounces - 1; b >= 0; --b) {
-    const int m = path.mirror[b];
+  for (int b = bounces - 1; b >= 0; --b) {
+    const int m = mirrors[b];
+    // In a corner path the shared corner line is not an edge (see Path::corner).
+    const int skip = skip_corner_with < 0 ? -1 : (m == mirrors[0] ? mirrors[1] : mirrors[0]);
     const Plane& pl = tube_.mirror(m);
     const Vec3 seg = target - x;
     const double den = pl.n.dot(seg);
     if (den <= 0) return 0.0;
     const double s = (pl.d - pl.n.dot(x)) / den;
-    if (!(s > 0 && s < 1)) return 0.0;
+    // s ≈ 0 when the previous bounce was on the shared corner line itself (both planes meet there).
+    if (!(s > -1e-9 && s < 1)) return 0.0;
     const double seg_len = seg.norm();
     const Vec3 l = seg / seg_len;
     const Vec3 q = x + s * seg;
@@ -130,7 +236,7 @@ double LightModel::visibility(const Path& path, const Vec3& p, double* s_exit) c
     edge(far_margin, e_ax, -u_ax, l, dist);
     // Lateral: inside the neighbouring mirrors (the tube's corner lines).
     for (int j = 0; j < 4; ++j) {
-      if (j == m) continue;
+      if (j == m || j == skip) continue;
       const Plane& pj = tube_.mirror(j);
       const double margin = -pj.signedDistance(q);
       if (margin < -rho) return 0.0;
@@ -152,7 +258,7 @@ double LightModel::visibility(const Path& path, const Vec3& p, double* s_exit) c
     const double seg_len = seg.norm();
     section(x + s * seg, seg / seg_len, travelled + s * seg_len);
   }
-  return ringFraction(worst);
+  return annulusFraction(worst);
 }
 
 Irradiance LightModel::evaluate(const Vec3& p, const Vec3& n, const Vec3& to_viewer, const Scene* scene,

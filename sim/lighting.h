@@ -7,9 +7,11 @@
 // path's virtual source (the ring reflected in the mirrors), valid where it passes through the far
 // aperture, hits the mirrors inside their rectangles and enters through the near aperture. The ring's
 // finite size softens the tube-rim shadows: at the limiting edge of each path, the visible fraction of the
-// ring is ½ + asin(δ/ρ_eff)/π (exact for a thin ring and one straight edge), δ the distance of the line of
-// sight from the edge and ρ_eff the ring radius projected there. Shadows cast by scene objects use four
-// points of the ring. Mirror reflectivity R multiplies each bounce.
+// emitting annulus (radii ρ1..ρ2) is that of disc ρ2 minus disc ρ1, a disc's being ½ + (v√(1−v²) + asin v)/π
+// with v = δ/ρ_eff (exact for one straight edge), δ the distance of the line of sight from the edge and
+// ρ_eff the radius projected there. Shadows cast by scene objects use four
+// points of the ring. Mirror reflectivity R multiplies each bounce. The two orders of a reflection pair in
+// a corner of the tube are one path (they share one virtual source), so 1 + 4 + 4 + 4 paths in all.
 #pragma once
 
 #include <vector>
@@ -20,7 +22,8 @@
 namespace mvhsi::sim {
 
 struct RingLightConfig {
-  double radius_mm = 30.0;
+  double radius_mm = 28.0;      // mean radius of the LED annulus
+  double width_mm = 8.0;        // radial width of the annulus
   double z_mm = 39.3;          // camera frame; default: 1 mm in front of the tube's near end
   double emission_power = 2.0; // cosⁿ angular profile about +z
   bool shadows = true;         // object shadows (4 ring samples)
@@ -44,11 +47,21 @@ class LightModel {
   double referenceIrradiance(double z_ref_mm) const;
 
   int pathCount() const { return int(paths_.size()); }
+  // Visible ring fraction of every light path at P (direct, 4 single, 12 double), for inspection and tests.
+  std::vector<double> pathVisibilities(const Vec3& p) const {
+    std::vector<double> v;
+    double s;
+    for (const Path& path : paths_) v.push_back(visibility(path, p, &s));
+    return v;
+  }
 
  private:
   struct Path {
     int bounces = 0;
     int8_t mirror[2] = {0, 0};  // from the light: mirror[0] hit first
+    // Adjacent mirrors (a corner): both orders of the two reflections lead to (nearly) the same virtual
+    // source and the line of sight meets the shared corner line, so they are one path (visibilityCorner).
+    bool corner = false;
     Vec3 source;                // virtual ring centre (unfolded into P's space)
     Vec3 axis;                  // virtual ring axis (emission direction)
     Vec3 samples[4];            // virtual positions of four ring points (shadows, specular)
@@ -57,6 +70,10 @@ class LightModel {
   // Visible fraction of the ring along path `k` from P (0 if blocked), and the far-aperture crossing
   // parameter (fraction of the way from P to the source where the path leaves the tube region).
   double visibility(const Path& path, const Vec3& p, double* s_exit) const;
+  double annulusFraction(double v) const;
+  double visibilityCorner(const Path& path, const Vec3& p, double* s_exit) const;
+  double visibilityOrdered(const Vec3& source, const int8_t* mirrors, int bounces, int skip_corner_with,
+                           const Vec3& p, double* s_exit) const;
 
   const MirrorTube& tube_;
   RingLightConfig config_;

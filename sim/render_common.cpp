@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "sim/render_common.h"
 
+#include "sim/random.h"
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -100,6 +102,12 @@ double diffusionLengthMm(const TissueModel& model, double nm, const TissueState&
   return 10.0 / std::sqrt(3.0 * mua * (mua + musp));
 }
 
+double filmReflectance(const spectral::ExtinctionTable& table, const Material& m, double nm) {
+  const double s = m.nominal.sto2;
+  const double eps = s * table.hbo2(nm) + (1.0 - s) * table.hb(nm);
+  return m.albedo * std::pow(10.0, -eps * m.film_cl_mol_cm);
+}
+
 // --- ShadingContext ------------------------------------------------------------------------------------
 
 ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s, Mode mode)
@@ -109,10 +117,22 @@ ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s
   const auto& mats = scene.materials();
   luts_.resize(mats.size());
   deep_rgb_.resize(mats.size());
+  film_rgb_.assign(mats.size(), Vec3::Zero());
   if (mode != kDslr) return;
   static const double kChannelNm[3] = {462.0, 535.0, 602.0};
   for (size_t i = 0; i < mats.size(); ++i) {
     const Material& m = mats[i];
+    if (m.kind == SpectralKind::HbFilm) {
+      Vec3 num = Vec3::Zero(), den = Vec3::Zero();
+      for (double nm = 400.0; nm <= 700.0; nm += 1.0) {
+        const double r = filmReflectance(table_, m, nm), e = halogenRelative(nm);
+        for (int ch = 0; ch < 3; ++ch) {
+          num[ch] += e * dslrChannelSensitivity(ch, nm) * r;
+          den[ch] += e * dslrChannelSensitivity(ch, nm);
+        }
+      }
+      film_rgb_[i] = num.cwiseQuotient(den);
+    }
     if (m.kind != SpectralKind::Tissue) continue;
     const TissueModel model(table_, m.optics);
     luts_[i] = std::make_unique<TissueRgbLut>(model, std::max(200.0, 2.0 * m.nominal.thb_uM));
@@ -142,9 +162,10 @@ TissueState ShadingContext::tissueState(const Sample& s) const {
 }
 
 double ShadingContext::sto2(const Sample& s) const {
-  if (!s.valid() || scene_.materialOf(s.object).kind != SpectralKind::Tissue) {
-    return std::numeric_limits<double>::quiet_NaN();
-  }
+  if (!s.valid()) return std::numeric_limits<double>::quiet_NaN();
+  const Material& m = scene_.materialOf(s.object);
+  if (m.kind == SpectralKind::HbFilm) return m.nominal.sto2;
+  if (m.kind != SpectralKind::Tissue) return std::numeric_limits<double>::quiet_NaN();
   return tissueState(s).sto2;
 }
 
@@ -161,6 +182,8 @@ Vec3 ShadingContext::albedoRgb(const Sample& s, const Eigen::Matrix2d* jac) cons
     }
     case SpectralKind::Spectralon:
       return Vec3::Constant(0.99);
+    case SpectralKind::HbFilm:
+      return film_rgb_[size_t(scene_.objects()[size_t(s.object)].material)];
     case SpectralKind::Tissue: {
       const size_t mi = size_t(scene_.objects()[size_t(s.object)].material);
       const TissueState st = tissueState(s);
@@ -210,19 +233,37 @@ Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const Shad
   const double a = u / kCell - i, b = v / kCell - j;
   const Node* n[4] = {&nodes_[size_t(j) * gw_ + i], &nodes_[size_t(j) * gw_ + i + 1],
                       &nodes_[size_t(j + 1) * gw_ + i], &nodes_[size_t(j + 1) * gw_ + i + 1]};
-  const double wts[4] = {(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b};
-  double wsum = 0, d = 0, sp = 0;
+  bool ok[4];
   int count = 0;
   for (int k = 0; k < 4; ++k) {
     const Sample& ns = n[k]->s;
-    if (ns.object != s.object || ns.view != s.view || ns.hit.n.dot(s.hit.n) < 0.9994) continue;
-    ++count;
-    wsum += wts[k];
-    d += wts[k] * n[k]->e.diffuse;
-    sp += wts[k] * n[k]->e.specular;
+    ok[k] = ns.object == s.object && ns.view == s.view && ns.hit.n.dot(s.hit.n) >= 0.9994;
+    count += ok[k];
   }
-  if (count < 2 || wsum < 1e-6) return shading.light(s);
-  return Irradiance{d / wsum, sp / wsum};
+  if (count == 4) {
+    const double w[4] = {(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b};
+    Irradiance e;
+    for (int k = 0; k < 4; ++k) {
+      e.diffuse += w[k] * n[k]->e.diffuse;
+      e.specular += w[k] * n[k]->e.specular;
+    }
+    return e;
+  }
+  if (count == 3) {
+    // Linear interpolation on the triangle of the three nodes on this surface (exact for linear E; never
+    // extrapolates by more than one cell, unlike renormalised bilinear weights).
+    int miss = 0;
+    while (ok[miss]) ++miss;
+    const int o = 3 - miss;            // the corner opposite the missing one (0↔3, 1↔2)
+    const int ax = o ^ 1, ay = o ^ 2;  // its neighbours along x and along y
+    const double fx = (o & 1) ? 1 - a : a, fy = (o & 2) ? 1 - b : b;
+    Irradiance e;
+    e.diffuse = n[o]->e.diffuse + fx * (n[ax]->e.diffuse - n[o]->e.diffuse) + fy * (n[ay]->e.diffuse - n[o]->e.diffuse);
+    e.specular =
+        n[o]->e.specular + fx * (n[ax]->e.specular - n[o]->e.specular) + fy * (n[ay]->e.specular - n[o]->e.specular);
+    return e;
+  }
+  return shading.light(s);
 }
 
 Vec3 supersample(const ShadingContext& shading, const LightGrid& grid, int x, int y,
@@ -238,7 +279,11 @@ Vec3 supersample(const ShadingContext& shading, const LightGrid& grid, int x, in
   constexpr int kN = 4;
   for (int b = 0; b < kN; ++b) {
     for (int a = 0; a < kN; ++a) {
-      const double u = x + (a + 0.5) / kN - 0.5, v = y + (b + 0.5) / kN - 0.5;
+      // Stratified jitter (deterministic per pixel): a regular grid would bias silhouette edges by up to
+      // 1/8 px in a pattern-dependent way; jitter makes the coverage error zero-mean.
+      const uint64_t h = splitmix64((uint64_t(y) << 32 | uint32_t(x)) * 16 + uint64_t(b * kN + a));
+      const double ja = double(h & 0xFFFF) / 65536.0, jb = double((h >> 16) & 0xFFFF) / 65536.0;
+      const double u = x + (a + ja) / kN - 0.5, v = y + (b + jb) / kN - 0.5;
       const Sample s = trace(u, v);
       if (!s.valid()) continue;
       int g = 0;

@@ -54,6 +54,7 @@ class ShadingContext {
   double focal_px_ = 3272.7;
   std::vector<std::unique_ptr<TissueRgbLut>> luts_;                 // per material (tissue only)
   std::vector<std::array<std::shared_ptr<const NoiseTexture>, 3>> deep_rgb_;  // SSS-blurred, per channel
+  std::vector<Vec3> film_rgb_;                                        // HbFilm colour per material
 };
 
 // Ring-light irradiance at nodes every `cell` px, interpolated for pixels on the same continuous surface.
@@ -86,5 +87,8 @@ cv::Mat variableBlur(const cv::Mat& img, const cv::Mat& sigma);
 // Diffusion length 1/µeff = 1/√(3µa(µa+µs′)) of a tissue at wavelength nm, mm (scale of the sub-surface
 // blur of skin texture).
 double diffusionLengthMm(const TissueModel& model, double nm, const TissueState& s);
+
+// Reflectance of an HbFilm material at nm (Beer–Lambert, decadic).
+double filmReflectance(const spectral::ExtinctionTable& table, const Material& m, double nm);
 
 }  // namespace mvhsi::sim

@@ -82,6 +82,7 @@ nlohmann::json rigTruthJson(const Rig& rig) {
   j["target_distance_mm"] = cfg.target_distance_mm;
   j["max_bounces"] = cfg.max_bounces;
   j["ring_light"] = {{"radius_mm", cfg.light.radius_mm},
+                     {"width_mm", cfg.light.width_mm},
                      {"z_mm", cfg.light.z_mm},
                      {"emission_power", cfg.light.emission_power}};
   const char* names[4] = {"left", "right", "top", "bottom"};

@@ -132,7 +132,10 @@ struct Checker {
   bool enabled() const { return square_mm > 0; }
 };
 
-enum class SpectralKind { Flat, Spectralon, Tissue };
+// Flat: spectrally flat diffuse reflectance (paper, cloth). Spectralon: the white reference curve.
+// Tissue: diffusion-theory haemoglobin tissue. HbFilm: a thin haemoglobin film (cuvette) on a white
+// diffuser, R(λ) = albedo·10^(−ε_mix(λ)·cL) (double pass folded into cL): exactly Beer–Lambert.
+enum class SpectralKind { Flat, Spectralon, Tissue, HbFilm };
 
 // Two-layer skin/tissue optics (sim/spectral_model.h): diffusion-theory dermis reflectance with a µs′
 // power law, optionally under a melanin epidermis.
@@ -164,6 +167,7 @@ struct Material {
   TissueOptics optics;
   TissueField field;         // per-point state; empty = `nominal` everywhere
   TissueState nominal;       // representative state (DSLR colour table range, scattering blur length)
+  double film_cl_mol_cm = 0.0;  // HbFilm: concentration × double-pass path, M·cm (StO2 = nominal.sto2)
   std::shared_ptr<const NoiseTexture> skin_fine;  // surface texture (pores, relief): not blurred
   double skin_fine_contrast = 0.0;
   std::shared_ptr<const NoiseTexture> skin_deep;  // sub-surface texture, blurred by scattering

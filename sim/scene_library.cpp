@@ -733,6 +733,7 @@ StatusOr<RigConfig> rigConfigFromParams(const ParamSet& p) {
       p.number("rig.reference_distance_mm") > 0 ? p.number("rig.reference_distance_mm") : c.target_distance_mm;
   d.focus_distance_mm = p.number("dslr.focus_mm") > 0 ? p.number("dslr.focus_mm") : c.target_distance_mm;
   c.light.radius_mm = p.number("light.radius_mm");
+  c.light.width_mm = std::min(p.number("light.width_mm"), 2.0 * c.light.radius_mm);
   c.light.z_mm = t.camera_to_tube_mm + p.number("light.z_offset_mm");
   c.light.emission_power = p.number("light.emission_power");
   c.light.shadows = p.flag("light.shadows");

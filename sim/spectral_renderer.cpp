@@ -107,7 +107,7 @@ const SpectralRenderer::Geometry& SpectralRenderer::geometry(bool white) {
     o.gd = float(s.path_factor * e.diffuse / e_ref);
     o.gs = float(realism.specular ? s.path_factor * e.specular * M_PI / e_ref : 0.0);
     if (m.kind == SpectralKind::Flat) o.albedo = float(shading.albedoRgb(s, jac).x());
-    if (m.kind == SpectralKind::Spectralon) o.albedo = 1.0f;
+    if (m.kind == SpectralKind::Spectralon || m.kind == SpectralKind::HbFilm) o.albedo = 1.0f;
     o.u = float(s.hit.uv.x());
     o.v = float(s.hit.uv.y());
     o.px = float(s.hit.p.x());
@@ -156,7 +156,9 @@ const SpectralRenderer::Geometry& SpectralRenderer::geometry(bool white) {
             constexpr int kN = 4;
             for (int b = 0; b < kN; ++b)
               for (int a = 0; a < kN; ++a) {
-                const double u = x + (a + 0.5) / kN - 0.5, v = y + (b + 0.5) / kN - 0.5;
+                const uint64_t hh = splitmix64((uint64_t(y) << 32 | uint32_t(x)) * 16 + uint64_t(b * kN + a));
+                const double ja = double(hh & 0xFFFF) / 65536.0, jb = double((hh >> 16) & 0xFFFF) / 65536.0;
+                const double u = x + (a + ja) / kN - 0.5, v = y + (b + jb) / kN - 0.5;
                 const Sample ss = trace(u, v);
                 if (!ss.valid()) continue;
                 out.push_back(make(ss, grid.irradiance(ss, u, v, shading), nullptr, 1.0f / (kN * kN)));
@@ -297,6 +299,12 @@ StatusOr<cv::Mat> SpectralRenderer::signalRate(const SpectralFrameRequest& req) 
     wl += grid.weight[k] * grid.nm[k];
   }
   const double centre_nm = wsum > 0 ? wl / wsum : 550.0;
+  const spectral::ExtinctionTable table = spectral::ExtinctionTable::prahl();
+  std::vector<double> film(scene.materials().size(), 0.0);
+  for (size_t mi = 0; mi < scene.materials().size(); ++mi) {
+    if (scene.materials()[mi].kind != SpectralKind::HbFilm) continue;
+    for (size_t k = 0; k < grid.nm.size(); ++k) film[mi] += grid.weight[k] * filmReflectance(table, scene.materials()[mi], grid.nm[k]);
+  }
   std::vector<float> reflect(g.samples.size(), 0.0f);
   if (wsum > 0) {
     // Flat and Spectralon samples.
@@ -306,9 +314,9 @@ StatusOr<cv::Mat> SpectralRenderer::signalRate(const SpectralFrameRequest& req) 
       const SpectralKind k = scene.materials()[size_t(s.material)].kind;
       if (k == SpectralKind::Flat) reflect[i] = float(s.albedo * wsum);
       if (k == SpectralKind::Spectralon) reflect[i] = float(s.albedo * wspec);
+      if (k == SpectralKind::HbFilm) reflect[i] = float(film[size_t(s.material)]);
     }
     // Tissue: per-sample state at this time, batched band integral, texture at this band's blur length.
-    const spectral::ExtinctionTable table = spectral::ExtinctionTable::prahl();
     if (!(g.state_time == req.time_s)) {
       for (const auto& [mi, idx] : g.tissue) {
         const Material& m = scene.materials()[size_t(mi)];

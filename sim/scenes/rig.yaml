@@ -59,7 +59,8 @@ params:
   rig.reference_distance_mm: {type: number, default: 0, min: 0, max: 10000, doc: "distance of the reference white that sets the exposure scale, mm (0 = the target plane)"}
   rig.target_gap_mm: {type: number, default: 10, min: 0.5, max: 1000, doc: "target plane beyond the tube's far end, mm"}
   # --- Ring light ---
-  light.radius_mm: {type: number, default: 30, min: 0.1, max: 200, doc: "ring light radius, mm"}
+  light.radius_mm: {type: number, default: 28, min: 0.1, max: 200, doc: "mean radius of the ring light's LED annulus, mm"}
+  light.width_mm: {type: number, default: 8, min: 0, max: 100, doc: "radial width of the LED annulus, mm"}
   light.z_offset_mm: {type: number, default: -1, min: -100, max: 0, doc: "ring plane relative to the tube's near end, mm"}
   light.emission_power: {type: number, default: 2, min: 0, max: 50, doc: "emission profile cos^n"}
   light.shadows: {type: bool, default: true, doc: "object shadows"}
