@@ -114,6 +114,17 @@ PixelRayMap::PixelRayMap(const CameraModel& camera, int grid_step_px) : camera_(
   }
 }
 
+Vec2 PixelRayMap::approximate(double u, double v) const {
+  if (camera_.dist.isZero()) return camera_.fromPixel(Vec2(u, v));
+  const double gu = u / step_ + 1.0, gv = v / step_ + 1.0;
+  const int i = std::clamp(int(std::floor(gu)), 0, gw_ - 2);
+  const int j = std::clamp(int(std::floor(gv)), 0, gh_ - 2);
+  const double a = gu - i, b = gv - j;
+  const Vec2* row0 = &grid_[size_t(j) * gw_ + i];
+  const Vec2* row1 = row0 + gw_;
+  return (1 - b) * ((1 - a) * row0[0] + a * row0[1]) + b * ((1 - a) * row1[0] + a * row1[1]);
+}
+
 Vec2 PixelRayMap::normalized(double u, double v) const {
   const Vec2 xd = camera_.fromPixel(Vec2(u, v));
   if (camera_.dist.isZero()) return xd;
@@ -124,8 +135,9 @@ Vec2 PixelRayMap::normalized(double u, double v) const {
   const Vec2* row0 = &grid_[size_t(j) * gw_ + i];
   const Vec2* row1 = row0 + gw_;
   Vec2 x = (1 - b) * ((1 - a) * row0[0] + a * row0[1]) + b * ((1 - a) * row1[0] + a * row1[1]);
-  // Two Newton steps: the bilinear start is within ~1e-4 px, Newton squares the error each step.
-  for (int it = 0; it < 2; ++it) {
+  // One Newton step: the bilinear start over 16 px cells is within ~5e-3 px (≈1.5e-6 normalised) and
+  // Newton squares the error (→ ~1e-9 px); tests check 1e-6 px over the whole sensor.
+  for (int it = 0; it < 1; ++it) {
     const Vec2 e = camera_.distort(x) - xd;
     const Eigen::Matrix2d jac = camera_.distortJacobian(x);
     const double det = jac(0, 0) * jac(1, 1) - jac(0, 1) * jac(1, 0);

@@ -58,12 +58,14 @@ struct CameraModel {
 };
 
 // Fast exact pixel → ray for every pixel of one camera: a coarse grid of exact inverses gives the Newton
-// start, then two Newton steps reach the 1e-6 px tolerance (checked for the whole sensor by the tests).
+// start, then one Newton step reaches the 1e-6 px tolerance (checked for the whole sensor by the tests).
 class PixelRayMap {
  public:
   explicit PixelRayMap(const CameraModel& camera, int grid_step_px = 16);
   // Undistorted normalised coordinates of pixel (u, v), u,v in pixels (any real value on the sensor).
   Vec2 normalized(double u, double v) const;
+  // Bilinear start only (~5e-3 px): for smooth per-pixel factors such as vignetting.
+  Vec2 approximate(double u, double v) const;
   Vec3 ray(double u, double v) const {
     const Vec2 n = normalized(u, v);
     return Vec3(n.x(), n.y(), 1.0).normalized();

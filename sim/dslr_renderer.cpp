@@ -85,7 +85,7 @@ StatusOr<DslrShot> renderDslr(const Rig& rig, const Scene& scene, const DslrShot
   DslrShot shot;
   shot.camera = cam;
   cv::Mat radiance(h, w, CV_32FC3);
-  cv::Mat depth(h, w, CV_32FC1);
+  cv::Mat sigma(h, w, CV_32FC1);
   if (options.truth) {
     shot.view_id.create(h, w, CV_8UC1);
     shot.object_id.create(h, w, CV_8UC1);
@@ -93,114 +93,121 @@ StatusOr<DslrShot> renderDslr(const Rig& rig, const Scene& scene, const DslrShot
     shot.normal.create(h, w, CV_32FC3);
     shot.sto2.create(h, w, CV_32FC1);
   }
+  // Optics blur per pixel: thin-lens defocus (object distance = unfolded axial distance) ⊕ diffraction ⊕
+  // lens aberrations. Blur-circle diameter c = A·v·|1/z_f − 1/z|; a uniform disc of diameter c has
+  // per-axis σ = c/4.
   const double focus = dc.focus_distance_mm;
+  const double v_mm = cam.fx * dc.pixel_pitch_mm;          // principal distance
+  const double f_lens = 1.0 / (1.0 / v_mm + 1.0 / focus);  // focal length focused at `focus`
+  const double aperture_mm = f_lens / options.aperture_f;
+  const double coc_scale_px = dc.defocus ? aperture_mm * v_mm / dc.pixel_pitch_mm : 0.0;
+  const double sigma_diff = dc.diffraction ? 0.42 * 0.55e-3 * options.aperture_f / dc.pixel_pitch_mm : 0.0;
+  const double sigma_fixed2 = sigma_diff * sigma_diff + dc.lens_blur_px * dc.lens_blur_px;
 
-  // 2. Pixels, in strips of rows with a one-row halo for the footprint Jacobian.
+  // 2. Pixels, in strips of rows with a one-row halo for the footprint Jacobian; one buffer per worker.
   constexpr int kStrip = 32;
   const int strips = (h + kStrip - 1) / kStrip;
-  cv::parallel_for_(cv::Range(0, strips), [&](const cv::Range& range) {
-    std::vector<Sample> buf;
-    for (int st = range.start; st < range.end; ++st) {
-      const int y0 = st * kStrip, y1 = std::min(h, y0 + kStrip);
-      const int rows = y1 - y0 + 2;
-      buf.resize(size_t(rows) * w);
-      for (int r = 0; r < rows; ++r) {
-        const int y = y0 - 1 + r;
-        for (int x = 0; x < w; ++x) buf[size_t(r) * w + x] = traceAt(c, x, y);
-      }
-      for (int y = y0; y < y1; ++y) {
-        const Sample* row = &buf[size_t(y - y0 + 1) * w];
-        const Sample* up = row - w;
-        const Sample* down = row + w;
-        auto* rad = radiance.ptr<cv::Vec3f>(y);
-        auto* dep = depth.ptr<float>(y);
-        for (int x = 0; x < w; ++x) {
-          const Sample& s = row[x];
-          const Sample* left = x > 0 ? &row[x - 1] : nullptr;
-          const Sample* right = x + 1 < w ? &row[x + 1] : nullptr;
-          auto same = [&](const Sample* o) { return o && o->object == s.object && o->view == s.view; };
-          Vec3 l;
-          if (s.valid() && same(left) && same(right) && same(&up[x]) && same(&down[x])) {
-            Eigen::Matrix2d jac;
-            jac.col(0) = 0.5 * (right->hit.uv - left->hit.uv);
-            jac.col(1) = 0.5 * (down[x].hit.uv - up[x].hit.uv);
-            const Irradiance e = c.grid.irradiance(s, x, y, c.shading);
-            l = c.shading.radiance(s, e, &jac);
-          } else if (s.valid() || (left && left->valid()) || (right && right->valid()) || up[x].valid() ||
-                     down[x].valid()) {
-            l = supersample(c.shading, c.grid, x, y, [&](double u, double v) { return traceAt(c, u, v); });
+  auto buffers = std::vector<std::vector<Sample>>(size_t(workerCount()));
+  parallelItems(strips, [&](int st, int worker) {
+    std::vector<Sample>& buf = buffers[size_t(worker)];
+    const int y0 = st * kStrip, y1 = std::min(h, y0 + kStrip);
+    const int rows = y1 - y0 + 2;
+    buf.resize(size_t(kStrip + 2) * w);
+    for (int r = 0; r < rows; ++r) {
+      const int y = y0 - 1 + r;
+      for (int x = 0; x < w; ++x) buf[size_t(r) * w + x] = traceAt(c, x, y);
+    }
+    for (int y = y0; y < y1; ++y) {
+      const Sample* row = &buf[size_t(y - y0 + 1) * w];
+      const Sample* up = row - w;
+      const Sample* down = row + w;
+      auto* rad = radiance.ptr<cv::Vec3f>(y);
+      auto* sg = sigma.ptr<float>(y);
+      for (int x = 0; x < w; ++x) {
+        const Sample& s = row[x];
+        const Sample* left = x > 0 ? &row[x - 1] : nullptr;
+        const Sample* right = x + 1 < w ? &row[x + 1] : nullptr;
+        auto same = [&](const Sample* o) { return o && o->object == s.object && o->view == s.view; };
+        Vec3 l;
+        if (s.valid() && same(left) && same(right) && same(&up[x]) && same(&down[x])) {
+          Eigen::Matrix2d jac;
+          jac.col(0) = 0.5 * (right->hit.uv - left->hit.uv);
+          jac.col(1) = 0.5 * (down[x].hit.uv - up[x].hit.uv);
+          const Irradiance e = c.grid.irradiance(s, x, y, c.shading);
+          l = c.shading.radiance(s, e, &jac);
+        } else if (s.valid() || (left && left->valid()) || (right && right->valid()) || up[x].valid() ||
+                   down[x].valid()) {
+          l = supersample(c.shading, c.grid, x, y, [&](double u, double v) { return traceAt(c, u, v); });
+        } else {
+          l = Vec3::Zero();
+        }
+        rad[x] = cv::Vec3f(float(l.x()), float(l.y()), float(l.z()));
+        const double z = s.valid() ? std::max(1.0, s.unfolded_z) : focus;
+        const double coc = coc_scale_px * std::abs(1.0 / focus - 1.0 / z);
+        sg[x] = float(std::sqrt(sigma_fixed2 + 0.0625 * coc * coc));
+        if (options.truth) {
+          shot.view_id.at<uint8_t>(y, x) = s.valid() ? s.view : kNoView;
+          shot.object_id.at<uint8_t>(y, x) = uint8_t(s.valid() ? std::min(s.object + 1, 255) : 0);
+          if (s.valid()) {
+            shot.point.at<cv::Vec3f>(y, x) = cv::Vec3f(float(s.hit.p.x()), float(s.hit.p.y()), float(s.hit.p.z()));
+            shot.normal.at<cv::Vec3f>(y, x) = cv::Vec3f(float(s.hit.n.x()), float(s.hit.n.y()), float(s.hit.n.z()));
+            shot.sto2.at<float>(y, x) = float(c.shading.sto2(s));
           } else {
-            l = Vec3::Zero();
-          }
-          rad[x] = cv::Vec3f(float(l.x()), float(l.y()), float(l.z()));
-          dep[x] = s.valid() ? float(s.unfolded_z) : float(focus);
-          if (options.truth) {
-            shot.view_id.at<uint8_t>(y, x) = s.valid() ? s.view : kNoView;
-            shot.object_id.at<uint8_t>(y, x) = uint8_t(s.valid() ? std::min(s.object + 1, 255) : 0);
-            if (s.valid()) {
-              shot.point.at<cv::Vec3f>(y, x) = cv::Vec3f(float(s.hit.p.x()), float(s.hit.p.y()), float(s.hit.p.z()));
-              shot.normal.at<cv::Vec3f>(y, x) = cv::Vec3f(float(s.hit.n.x()), float(s.hit.n.y()), float(s.hit.n.z()));
-              shot.sto2.at<float>(y, x) = float(c.shading.sto2(s));
-            } else {
-              shot.point.at<cv::Vec3f>(y, x) = cv::Vec3f(kNaN, kNaN, kNaN);
-              shot.normal.at<cv::Vec3f>(y, x) = cv::Vec3f(kNaN, kNaN, kNaN);
-              shot.sto2.at<float>(y, x) = kNaN;
-            }
+            shot.point.at<cv::Vec3f>(y, x) = cv::Vec3f(kNaN, kNaN, kNaN);
+            shot.normal.at<cv::Vec3f>(y, x) = cv::Vec3f(kNaN, kNaN, kNaN);
+            shot.sto2.at<float>(y, x) = kNaN;
           }
         }
       }
     }
   });
+  buffers.clear();
 
-  // 3. Optics blur: thin-lens defocus (per-pixel object distance) ⊕ diffraction ⊕ lens aberrations.
-  const double v_mm = cam.fx * dc.pixel_pitch_mm;                       // principal distance
-  const double f_lens = 1.0 / (1.0 / v_mm + 1.0 / focus);               // focal length focused at `focus`
-  const double aperture_mm = f_lens / options.aperture_f;
-  const double coc_scale_px = dc.defocus ? aperture_mm * v_mm / dc.pixel_pitch_mm : 0.0;
-  const double sigma_diff = dc.diffraction ? 0.42 * 0.55e-3 * options.aperture_f / dc.pixel_pitch_mm : 0.0;
-  const double sigma_fixed2 = sigma_diff * sigma_diff + dc.lens_blur_px * dc.lens_blur_px;
-  cv::Mat sigma(h, w, CV_32FC1);
-  for (int y = 0; y < h; ++y) {
-    const float* dz = depth.ptr<float>(y);
-    float* sg = sigma.ptr<float>(y);
-    for (int x = 0; x < w; ++x) {
-      // Blur-circle diameter c; a uniform disc of diameter c has per-axis σ = c/4.
-      const double coc = coc_scale_px * std::abs(1.0 / focus - 1.0 / std::max(1.0, double(dz[x])));
-      sg[x] = float(std::sqrt(sigma_fixed2 + 0.0625 * coc * coc));
-    }
-  }
-  radiance = variableBlur(radiance, sigma);
-  if (options.keep_radiance) shot.radiance = radiance.clone();
-
-  // 4. Sensor: vignetting, exposure, noise, 12-bit raw, mosaic, output encoding.
+  // 3.+4. Blur and sensor, fused strip by strip: vignetting, exposure, noise, 12-bit raw, mosaic.
+  const VariableBlur blur(radiance, sigma);
+  if (options.keep_radiance) shot.radiance.create(h, w, CV_32FC3);
   const int max_dn = (1 << dc.raw_bits) - 1;
   const double exposure = (options.shutter_s / dc.ref_shutter_s) *
                           (dc.ref_aperture_f / options.aperture_f) * (dc.ref_aperture_f / options.aperture_f);
   const double e_white = dc.white_level * dc.full_well_e * exposure;  // electrons for relative radiance 1
   const double dn_per_e = double(max_dn) / dc.full_well_e * double(options.iso) / dc.base_iso;
+  // Relative illumination cos^p(field angle) as a table in r² = x²+y² (normalised): smooth, so 4096
+  // linear entries reproduce it to < 1e-6.
+  std::vector<float> vig_lut(4097, 1.0f);
+  double r2_max = 0;
+  for (const Vec2& corner : {Vec2(0, 0), Vec2(w - 1, 0), Vec2(0, h - 1), Vec2(w - 1, h - 1)})
+    r2_max = std::max(r2_max, c.rays.normalized(corner.x(), corner.y()).squaredNorm());
+  r2_max *= 1.05;
+  if (dc.vignetting)
+    for (int i = 0; i <= 4096; ++i)
+      vig_lut[size_t(i)] = float(std::pow(1.0 / (1.0 + r2_max * i / 4096.0), 0.5 * dc.vignetting_power));
   cv::Mat raw3(h, w, CV_16UC3);
   cv::Mat mosaic;
   if (dc.bayer) mosaic.create(h, w, CV_16UC1);
-  cv::parallel_for_(cv::Range(0, h), [&](const cv::Range& range) {
-    for (int y = range.start; y < range.end; ++y) {
-      const auto* rad = radiance.ptr<cv::Vec3f>(y);
+  constexpr int kSensorStrip = 64;
+  parallelItems((h + kSensorStrip - 1) / kSensorStrip, [&](int st, int) {
+    const int y0 = st * kSensorStrip, y1 = std::min(h, y0 + kSensorStrip);
+    cv::Mat blurred;
+    blur.rows(y0, y1, &blurred);
+    if (options.keep_radiance) blurred.copyTo(shot.radiance.rowRange(y0, y1));
+    for (int y = y0; y < y1; ++y) {
+      const auto* rad = blurred.ptr<cv::Vec3f>(y - y0);
       auto* out = raw3.ptr<cv::Vec3w>(y);
       uint16_t* mo = dc.bayer ? mosaic.ptr<uint16_t>(y) : nullptr;
       for (int x = 0; x < w; ++x) {
         double vig = 1.0;
         if (dc.vignetting) {
-          const Vec2 n = c.rays.normalized(x, y);
-          vig = std::pow(1.0 / (1.0 + n.squaredNorm()), 0.5 * dc.vignetting_power);
+          const double t = std::min(c.rays.approximate(x, y).squaredNorm() / r2_max, 1.0) * 4096.0;
+          const int i = std::min(int(t), 4095);
+          vig = vig_lut[size_t(i)] + (t - i) * (vig_lut[size_t(i) + 1] - vig_lut[size_t(i)]);
         }
         // RGGB: R at (even, even), B at (odd, odd), G elsewhere; channel index in B,G,R order.
         const int bayer_ch = ((y & 1) == 0) ? ((x & 1) == 0 ? 2 : 1) : ((x & 1) == 0 ? 1 : 0);
-        double z[4];
-        normalPair(hashKey(options.seed, 0xD51A, uint64_t(y) * w + x), &z[0], &z[1]);
-        normalPair(hashKey(options.seed, 0xD51B, uint64_t(y) * w + x), &z[2], &z[3]);
+        double z[3] = {0, 0, 0};
+        if (dc.noise) normal3(hashKey(options.seed, 0xD51A, uint64_t(y) * w + x), z);
         for (int ch = 0; ch < 3; ++ch) {
           if (dc.bayer && ch != bayer_ch) continue;
-          double e = std::min(double(rad[x][ch]) * vig * e_white, dc.full_well_e);
-          e = std::max(0.0, e);
+          double e = std::clamp(double(rad[x][ch]) * vig * e_white, 0.0, dc.full_well_e);
           if (dc.noise) e += std::sqrt(e + dc.read_noise_e * dc.read_noise_e) * z[ch];
           const double dn = std::clamp(std::round(e * dn_per_e), 0.0, double(max_dn));
           out[x][ch] = uint16_t(dn);
@@ -220,12 +227,14 @@ StatusOr<DslrShot> renderDslr(const Rig& rig, const Scene& scene, const DslrShot
   } else {
     const auto lut = srgbTable(max_dn);
     shot.image.create(h, w, CV_8UC3);
-    for (int y = 0; y < h; ++y) {
-      const auto* in = raw3.ptr<cv::Vec3w>(y);
-      auto* out = shot.image.ptr<cv::Vec3b>(y);
-      for (int x = 0; x < w; ++x)
-        for (int ch = 0; ch < 3; ++ch) out[x][ch] = lut[std::min<size_t>(in[x][ch], size_t(max_dn))];
-    }
+    parallelItems((h + 63) / 64, [&](int st, int) {
+      for (int y = st * 64; y < std::min(h, st * 64 + 64); ++y) {
+        const auto* in = raw3.ptr<cv::Vec3w>(y);
+        auto* out = shot.image.ptr<cv::Vec3b>(y);
+        for (int x = 0; x < w; ++x)
+          for (int ch = 0; ch < 3; ++ch) out[x][ch] = lut[std::min<size_t>(in[x][ch], size_t(max_dn))];
+      }
+    });
     shot.bit_depth = 8;
   }
   return shot;

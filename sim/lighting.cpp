@@ -277,7 +277,8 @@ Irradiance LightModel::evaluate(const Vec3& p, const Vec3& n, const Vec3& to_vie
     if (cos_n <= 0) continue;
     const double cos_e = -path.axis.dot(l);
     if (cos_e <= 0) continue;
-    double w = path.attenuation * vis * std::pow(cos_e, config_.emission_power) / r2;
+    const double em = config_.emission_power == 2.0 ? cos_e * cos_e : std::pow(cos_e, config_.emission_power);
+    double w = path.attenuation * vis * em / r2;
     if (scene && config_.shadows) {
       int open = 0;
       const Vec3 start = p + 1e-4 * n;

@@ -34,6 +34,34 @@ inline void normalPair(uint64_t key, double* a, double* b) {
   *b = r * std::sin(phi);
 }
 
+// Inverse of the standard normal CDF (Acklam's rational approximation, relative error < 1.2e-9).
+inline double inverseNormal(double u) {
+  static constexpr double a[6] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
+                                  1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
+  static constexpr double b[5] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
+                                  6.680131188771972e+01,  -1.328068155288572e+01};
+  static constexpr double c[6] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
+                                  -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
+  static constexpr double d[4] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
+                                  3.754408661907416e+00};
+  if (u < 0.02425) {
+    const double q = std::sqrt(-2.0 * std::log(u));
+    return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
+           ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1.0);
+  }
+  if (u > 1.0 - 0.02425) return -inverseNormal(1.0 - u);
+  const double q = u - 0.5, r = q * q;
+  return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
+         (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1.0);
+}
+
+// Three standard normals from one key: three 21-bit uniforms (resolution 5e-7, tails to |z| ≈ 5) through
+// the inverse CDF; ~3× cheaper than Box–Muller (no log/sin/cos in 95 % of draws).
+inline void normal3(uint64_t key, double z[3]) {
+  const uint64_t h = splitmix64(key);
+  for (int i = 0; i < 3; ++i) z[i] = inverseNormal((double((h >> (21 * i)) & 0x1FFFFF) + 0.5) * (1.0 / 2097152.0));
+}
+
 // Sequential generator for scene construction (poses, textures): splitmix64 stream.
 class SplitMix {
  public:

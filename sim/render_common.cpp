@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 namespace mvhsi::sim {
@@ -295,53 +296,101 @@ Vec3 supersample(const ShadingContext& shading, const LightGrid& grid, int x, in
   return acc / double(kN * kN);
 }
 
-// --- Variable blur -------------------------------------------------------------------------------------
+// --- Parallel helpers & variable blur -------------------------------------------------------------------
 
-cv::Mat variableBlur(const cv::Mat& img, const cv::Mat& sigma) {
+int workerCount() { return std::max(1, cv::getNumThreads()); }
+
+void parallelItems(int n, const std::function<void(int item, int worker)>& fn) {
+  if (n <= 0) return;
+  const int workers = std::max(1, std::min(n, workerCount()));
+  std::atomic<int> next{0};
+  cv::parallel_for_(
+      cv::Range(0, workers),
+      [&](const cv::Range& r) {
+        for (int w = r.start; w < r.end; ++w)
+          for (int i = next++; i < n; i = next++) fn(i, w);
+      },
+      workers);
+}
+
+VariableBlur::VariableBlur(const cv::Mat& img, const cv::Mat& sigma) : img_(img), sigma_(sigma) {
   double smin, smax;
   cv::minMaxLoc(sigma, &smin, &smax);
-  if (smax < 0.05) return img.clone();
-  std::vector<double> levels;
-  // Level 0 is "no blur" when some pixels need less than 0.25 px (a narrower Gaussian is a delta at pixel
-  // sampling); the rest step by ×1.4, fine enough that blending two neighbours stays within ~1 % of the
-  // true Gaussian's width.
-  double l = smin < 0.25 ? 0.0 : smin;
-  levels.push_back(l);
-  if (l == 0.0) l = 0.25;
-  while (levels.back() < smax) {
-    levels.push_back(std::max(l, levels.back() * 1.4));
-    l = levels.back() * 1.4;
+  if (smax < 0.05) {
+    identity_ = true;
+    return;
   }
-  cv::Mat out = cv::Mat::zeros(img.size(), img.type());
-  const int ch = img.channels();
-  for (size_t k = 0; k < levels.size(); ++k) {
-    cv::Mat b;
-    if (levels[k] <= 0) {
-      b = img;
-    } else {
-      const int ks = 2 * int(std::ceil(3.5 * levels[k])) + 1;
-      cv::GaussianBlur(img, b, cv::Size(ks, ks), levels[k], levels[k], cv::BORDER_REFLECT);
+  if (smin >= 0.25 && smax / smin < 1.15) {
+    levels_ = {0.5 * (smin + smax)};
+  } else {
+    // Level 0 is "no blur" when some pixels need less than 0.25 px (a narrower Gaussian is a delta at pixel
+    // sampling); the rest step by ×1.4, fine enough that blending two neighbours stays within ~1 % of the
+    // true Gaussian's width.
+    double l = smin < 0.25 ? 0.0 : smin;
+    levels_.push_back(l);
+    if (l == 0.0) l = 0.25;
+    while (levels_.back() < smax) {
+      levels_.push_back(std::max(l, levels_.back() * 1.4));
+      l = levels_.back() * 1.4;
     }
-    const double lo = k > 0 ? levels[k - 1] : levels[k];
-    const double mid = levels[k];
-    const double hi = k + 1 < levels.size() ? levels[k + 1] : levels[k];
-    cv::parallel_for_(cv::Range(0, img.rows), [&](const cv::Range& r) {
-      for (int y = r.start; y < r.end; ++y) {
-        const float* sg = sigma.ptr<float>(y);
-        const float* src = b.ptr<float>(y);
-        float* dst = out.ptr<float>(y);
-        for (int x = 0; x < img.cols; ++x) {
-          const double s = std::clamp(double(sg[x]), levels.front(), levels.back());
-          double w = 0;
-          if (s <= mid && s >= lo) w = mid > lo ? (s - lo) / (mid - lo) : 1.0;
-          else if (s > mid && s <= hi) w = (hi - s) / (hi - mid);
-          if (k == 0 && s <= mid) w = 1.0;
-          if (w <= 0) continue;
-          for (int c = 0; c < ch; ++c) dst[x * ch + c] += float(w) * src[x * ch + c];
-        }
-      }
-    });
   }
+  halo_ = int(std::ceil(3.5 * levels_.back())) + 1;
+}
+
+void VariableBlur::rows(int y0, int y1, cv::Mat* out) const {
+  const int h = img_.rows;
+  if (identity_) {
+    img_.rowRange(y0, y1).copyTo(*out);
+    return;
+  }
+  const int ya = std::max(0, y0 - halo_), yb = std::min(h, y1 + halo_);
+  const cv::Mat src = img_.rowRange(ya, yb);
+  out->create(y1 - y0, img_.cols, img_.type());
+  out->setTo(0);
+  const int ch = img_.channels();
+  cv::Mat b;
+  for (size_t k = 0; k < levels_.size(); ++k) {
+    if (levels_[k] <= 0) {
+      b = src;
+    } else {
+      const int ks = 2 * int(std::ceil(3.5 * levels_[k])) + 1;
+      // ISOLATED: the halo rows are real pixels; reflection happens only at the true image border.
+      cv::GaussianBlur(src, b, cv::Size(ks, ks), levels_[k], levels_[k], cv::BORDER_REFLECT | cv::BORDER_ISOLATED);
+    }
+    const double lo = k > 0 ? levels_[k - 1] : levels_[k];
+    const double mid = levels_[k];
+    const double hi = k + 1 < levels_.size() ? levels_[k + 1] : levels_[k];
+    const bool single = levels_.size() == 1;
+    for (int y = y0; y < y1; ++y) {
+      const float* sg = sigma_.ptr<float>(y);
+      const float* bs = b.ptr<float>(y - ya);
+      float* dst = out->ptr<float>(y - y0);
+      for (int x = 0; x < img_.cols; ++x) {
+        double w = 1.0;
+        if (!single) {
+          const double sv = std::clamp(double(sg[x]), levels_.front(), levels_.back());
+          w = 0;
+          if (sv <= mid && sv >= lo) w = mid > lo ? (sv - lo) / (mid - lo) : 1.0;
+          else if (sv > mid && sv <= hi) w = (hi - sv) / (hi - mid);
+          if (k == 0 && sv <= mid) w = 1.0;
+          if (w <= 0) continue;
+        }
+        for (int c = 0; c < ch; ++c) dst[x * ch + c] += float(w) * bs[x * ch + c];
+      }
+    }
+  }
+}
+
+cv::Mat VariableBlur::all() const {
+  cv::Mat out(img_.size(), img_.type());
+  constexpr int kStrip = 64;
+  const int n = (img_.rows + kStrip - 1) / kStrip;
+  parallelItems(n, [&](int i, int) {
+    const int y0 = i * kStrip, y1 = std::min(img_.rows, y0 + kStrip);
+    cv::Mat rows;
+    this->rows(y0, y1, &rows);
+    rows.copyTo(out.rowRange(y0, y1));
+  });
   return out;
 }
 

@@ -80,9 +80,29 @@ class LightGrid {
 Vec3 supersample(const ShadingContext& shading, const LightGrid& grid, int x, int y,
                  const std::function<Sample(double, double)>& trace);
 
+// Runs fn(item, worker) for items 0..n−1 on OpenCV's worker threads; each worker pulls items from a shared
+// counter, so per-worker scratch buffers are allocated once per call, not once per item.
+void parallelItems(int n, const std::function<void(int item, int worker)>& fn);
+int workerCount();
+
 // Spatially varying Gaussian blur: out(x) ≈ (G_σ(x) * img)(x), by blending a few Gaussian levels
-// (ratio 1.4) linearly in σ. img CV_32FC1 or CV_32FC3, sigma CV_32FC1 (px).
-cv::Mat variableBlur(const cv::Mat& img, const cv::Mat& sigma);
+// (ratio 1.4) linearly in σ; a narrow σ range (max/min < 1.15) uses one level at the mean σ (a ≤ 7 %
+// error in the blur width). img CV_32FC1 or CV_32FC3, sigma CV_32FC1 (px). Rows can be produced strip
+// by strip (for fusing with the sensor stage).
+class VariableBlur {
+ public:
+  VariableBlur(const cv::Mat& img, const cv::Mat& sigma);
+  void rows(int y0, int y1, cv::Mat* out) const;  // blurred rows [y0, y1)
+  cv::Mat all() const;
+
+ private:
+  const cv::Mat& img_;
+  const cv::Mat& sigma_;
+  std::vector<double> levels_;
+  int halo_ = 0;
+  bool identity_ = false;
+};
+inline cv::Mat variableBlur(const cv::Mat& img, const cv::Mat& sigma) { return VariableBlur(img, sigma).all(); }
 
 // Diffusion length 1/µeff = 1/√(3µa(µa+µs′)) of a tissue at wavelength nm, mm (scale of the sub-surface
 // blur of skin texture).

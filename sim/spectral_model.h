@@ -143,7 +143,7 @@ struct OcclusionProtocol {
   double sto2_baseline = 0.75;      // S0
   double sto2_floor = 0.25;         // S∞ during occlusion
   double tau_desat_s = 240.0;       // τd: initial slope (S0−S∞)/τd = 12.5 %/min
-  double tau_up_s = 14.0;           // re-saturation rise after release
+  double tau_up_s = 8.0;            // re-saturation rise after release (peak ~25 s, ~2.6 %/s)
   double tau_recovery_s = 75.0;     // return to baseline
   double overshoot = 0.12;          // hyperaemic peak above S0 (capped at 0.95)
   double vasomotion_amplitude = 0.005;  // slow physiological oscillation of S (fraction)

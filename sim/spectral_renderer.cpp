@@ -126,11 +126,12 @@ const SpectralRenderer::Geometry& SpectralRenderer::geometry(bool white) {
   g->view_id.create(g->h, g->w, CV_8UC1);
   g->object_id.create(g->h, g->w, CV_8UC1);
   g->uv.create(g->h, g->w, CV_32FC2);
-  cv::parallel_for_(cv::Range(0, strips), [&](const cv::Range& range) {
-    std::vector<Sample> buf;
-    for (int st = range.start; st < range.end; ++st) {
+  auto buffers = std::vector<std::vector<Sample>>(size_t(workerCount()));
+  parallelItems(strips, [&](int st, int worker) {
+    std::vector<Sample>& buf = buffers[size_t(worker)];
+    {
       const int y0 = st * kStrip, y1 = std::min(g->h, y0 + kStrip), rows = y1 - y0 + 2;
-      buf.resize(size_t(rows) * g->w);
+      buf.resize(size_t(kStrip + 2) * g->w);
       for (int r = 0; r < rows; ++r)
         for (int x = 0; x < g->w; ++x) buf[size_t(r) * g->w + x] = trace(x, y0 - 1 + r);
       auto& out = strip_samples[size_t(st)];
@@ -431,9 +432,9 @@ StatusOr<cv::Mat> SpectralRenderer::render(const SpectralFrameRequest& req) {
         }
         e += dark;
         if (cc.noise) {
-          double z1, z2;
-          normalPair(hashKey(req.seed, 0xCCD0, uint64_t(y) * ow + x), &z1, &z2);
-          e += std::sqrt(std::max(e, 0.0)) * z1 + cc.read_noise_e * z2;
+          double z[3];
+          normal3(hashKey(req.seed, 0xCCD0, uint64_t(y) * ow + x), z);
+          e += std::sqrt(std::max(e, 0.0)) * z[0] + cc.read_noise_e * z[1];
         }
         o[x] = uint16_t(std::clamp(std::round(bias + e / e_per_dn), 0.0, double(max_dn)));
       }

@@ -14,7 +14,7 @@ params:
   sto2_baseline: {type: number, default: 0.75, min: 0.3, max: 0.95, doc: "baseline StO2"}
   sto2_floor: {type: number, default: 0.25, min: 0, max: 0.9, doc: "asymptotic StO2 under occlusion"}
   tau_desat_s: {type: number, default: 240, min: 10, max: 3600, doc: "desaturation time constant, s"}
-  tau_up_s: {type: number, default: 14, min: 1, max: 300, doc: "re-saturation time constant after release, s"}
+  tau_up_s: {type: number, default: 8, min: 1, max: 300, doc: "re-saturation time constant after release, s"}
   tau_recovery_s: {type: number, default: 75, min: 5, max: 1000, doc: "return-to-baseline time constant, s"}
   overshoot: {type: number, default: 0.12, min: 0, max: 0.3, doc: "hyperaemic StO2 peak above baseline"}
   thb_uM: {type: number, default: 40, min: 1, max: 500, doc: "baseline total haemoglobin, uM"}
