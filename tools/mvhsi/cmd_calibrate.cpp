@@ -5,13 +5,17 @@
 
 #include <filesystem>
 #include <iostream>
+#include <cstdio>
 #include <memory>
 
 #include "core/base/clock.h"
 #include "core/calib/calibration_file.h"
 #include "core/calib/mono_calibration.h"
+#include "core/calib/stereo_calibration.h"
 #include "core/io/image.h"
 #include "core/io/json.h"
+#include "core/views/rig.h"
+#include "core/views/rig_calibration.h"
 
 namespace mvhsi::tools {
 namespace {
@@ -96,6 +100,159 @@ void runMono(const CommonArgs& a, const std::vector<std::string>& paths, bool fi
   std::cout << out.dump(2) << "\n";
 }
 
+nlohmann::json vec3(const cv::Vec3d& v) { return {v[0], v[1], v[2]}; }
+
+struct StereoArgs {
+  CommonArgs common;
+  std::vector<std::string> images;
+  std::vector<std::vector<std::string>> pairs;
+  std::string camera, camera_right;
+  bool refine_intrinsics = false;
+  double tube_far_mm = 0;
+  std::string z_range;
+};
+
+void runPairs(const StereoArgs& a, const calib::BoardSpec& board) {
+  std::vector<calib::StereoPairImages> pairs;
+  for (const auto& lr : a.pairs) {
+    if (lr.size() != 2) fail(absl::InvalidArgumentError("--pair takes exactly two images: LEFT RIGHT"));
+    const std::string& l = lr[0];
+    const std::string& r = lr[1];
+    auto li = io::readImage(l);
+    if (!li.ok()) fail(li.status());
+    auto ri = io::readImage(r);
+    if (!ri.ok()) fail(ri.status());
+    pairs.push_back({{fs::path(l).filename().string(), *li}, {fs::path(r).filename().string(), *ri}});
+  }
+  calib::StereoCalibrationOptions options;
+  if (!a.camera.empty()) {
+    auto c = calib::readCameraCalibration(a.camera);
+    if (!c.ok()) fail(c.status());
+    options.left_camera = c->camera;
+    options.right_camera = c->camera;
+  }
+  if (!a.camera_right.empty()) {
+    auto c = calib::readCameraCalibration(a.camera_right);
+    if (!c.ok()) fail(c.status());
+    options.right_camera = c->camera;
+  }
+  auto cal = calib::calibrateStereoPairs(pairs, board, options);
+  if (!cal.ok()) fail(cal.status());
+  SteadyClock clock;
+  cal->identity = calib::newCalibrationIdentity(clock, "stereo_pair");
+  if (Status s = calib::writeStereoCalibration(a.common.out, &*cal); !s.ok()) fail(s);
+  const fs::path out(a.common.out);
+  const fs::path li = cameraInfoPath(out, "left"), ri = cameraInfoPath(out, "right");
+  if (Status s = calib::writeRosCameraInfo(li, "left", cal->left, cal->R1, &cal->P1); !s.ok()) fail(s);
+  if (Status s = calib::writeRosCameraInfo(ri, "right", cal->right, cal->R2, &cal->P2); !s.ok()) fail(s);
+  nlohmann::json used = nlohmann::json::array(), rejected = nlohmann::json::array();
+  for (const auto& p : cal->pairs) {
+    if (p.used) used.push_back({p.left, p.right});
+    else rejected.push_back({{"left", p.left}, {"right", p.right}, {"reason", p.reason}});
+  }
+  nlohmann::json j = {{"rms_px", cal->rms_px},
+                      {"epipolar_rms_px", cal->epipolar_rms_px},
+                      {"baseline_mm", cal->baseline_mm},
+                      {"left", cameraJson(cal->left)},
+                      {"right", cameraJson(cal->right)},
+                      {"R", io::matToJson(cv::Mat(cal->pose.R))},
+                      {"T_mm", vec3(cal->pose.T)},
+                      {"used", used},
+                      {"rejected", rejected},
+                      {"calibration", {{"file", a.common.out}, {"id", cal->identity.id}, {"sha256", cal->identity.content_sha256}}},
+                      {"camera_info", {li.string(), ri.string()}}};
+  std::cout << j.dump(2) << "\n";
+}
+
+void runRig(const StereoArgs& a, const calib::BoardSpec& board) {
+  views::RigCalibrationOptions options;
+  if (!a.camera.empty()) {
+    auto c = calib::readCameraCalibration(a.camera);
+    if (!c.ok()) fail(c.status());
+    options.camera = c->camera;
+  }
+  options.refine_intrinsics = a.refine_intrinsics;
+  if (a.tube_far_mm > 0) options.tube_far_mm = a.tube_far_mm;
+  if (!a.z_range.empty()) {
+    double z0 = 0, z1 = 0;
+    if (std::sscanf(a.z_range.c_str(), "%lf:%lf", &z0, &z1) != 2 || !(z1 > z0) || !(z0 > 0))
+      fail(absl::InvalidArgumentError(fmt::format("--z-range '{}': expected MIN:MAX in mm, e.g. 160:190", a.z_range)));
+    options.volume = views::WorkingVolume{z0, z1};
+  }
+  auto cal = views::calibrateRig(loadImages(a.images), board, options);
+  if (!cal.ok()) fail(cal.status());
+  SteadyClock clock;
+  cal->rig.identity = calib::newCalibrationIdentity(clock, "rig");
+  if (Status s = views::writeRig(a.common.out, &cal->rig); !s.ok()) fail(s);
+  auto infos = views::writeRigCameraInfos(a.common.out, cal->rig);
+  if (!infos.ok()) fail(infos.status());
+  const views::Rig& rig = cal->rig;
+  nlohmann::json pairs = nlohmann::json::array();
+  for (views::View v : views::kMirrorViews) {
+    const auto& p = rig.pairs[static_cast<size_t>(views::mirrorIndex(v))];
+    const auto& m = rig.mirror(v);
+    const auto pose = rig.pairPose(v);
+    const auto& sg = cal->sigma[static_cast<size_t>(views::mirrorIndex(v))];
+    nlohmann::json j = {{"pair", fmt::format("centre-{}", views::viewName(v))},
+                        {"baseline_mm", rig.baselineMm(v)},
+                        {"baseline_sigma_mm", sg.baseline_mm},
+                        {"mirror", {{"normal", vec3(m.normal)}, {"distance_mm", m.distance_mm}, {"normal_sigma_mrad", sg.normal_mrad}}},
+                        {"R", io::matToJson(cv::Mat(pose.R))},
+                        {"T_mm", vec3(pose.T)},
+                        {"rms_px", p.rms_px},
+                        {"epipolar_rms_px", p.epipolar_rms_px},
+                        {"shots_used", p.shots_used},
+                        {"partial_shots", p.partial_shots},
+                        {"corners", p.corners},
+                        {"shots", p.shots},
+                        {"note", p.note}};
+    if (p.free_stereo_ok)
+      j["free_stereo"] = {{"rms_px", p.free_rms_px},
+                          {"baseline_mm", p.free_baseline_mm},
+                          {"reflection_residual_mrad", p.free_reflection_residual_mrad}};
+    pairs.push_back(std::move(j));
+  }
+  nlohmann::json shots = nlohmann::json::array();
+  for (const auto& s : cal->shots) {
+    nlohmann::json views_j = nlohmann::json::object();
+    for (views::View v : views::kAllViews) {
+      const auto& r = s.views[static_cast<size_t>(views::viewIndex(v))];
+      views_j[std::string(views::viewName(v))] = {{"corners", r.corners}, {"method", r.method}, {"rms_px", r.rms_px}};
+    }
+    nlohmann::json j = {{"name", s.name}, {"used", s.used}, {"views", views_j}};
+    if (!s.used) j["reason"] = s.reason;
+    shots.push_back(std::move(j));
+  }
+  nlohmann::json info = nlohmann::json::array();
+  for (const auto& p : *infos) info.push_back(p.string());
+  nlohmann::json layout = nlohmann::json::object();
+  for (views::View v : views::kAllViews) {
+    const cv::Rect& r = rig.layout.roi[static_cast<size_t>(views::viewIndex(v))];
+    layout[std::string(views::viewName(v))] = {r.x, r.y, r.width, r.height};
+  }
+  nlohmann::json j = {{"rms_px", rig.rms_px},
+                      {"camera", cameraJson(rig.camera)},
+                      {"pairs", pairs},
+                      {"shots", shots},
+                      {"tube", {{"axis", vec3(rig.tube.axis)}, {"near_mm", rig.tube.near_mm}, {"far_mm", rig.tube.far_mm}}},
+                      {"working_volume", {{"z_min_mm", rig.volume.z_min_mm}, {"z_max_mm", rig.volume.z_max_mm}}},
+                      {"views", layout},
+                      {"calibration", {{"file", a.common.out}, {"id", rig.identity.id}, {"sha256", rig.identity.content_sha256}}},
+                      {"camera_info", info}};
+  std::cout << j.dump(2) << "\n";
+}
+
+void runStereo(const StereoArgs& a) {
+  auto board = calib::parseBoardSpec(a.common.board, a.common.square_mm);
+  if (!board.ok()) fail(board.status());
+  if (!a.pairs.empty() && !a.images.empty())
+    fail(absl::InvalidArgumentError("give either 5-view IMAGEs or --pair LEFT RIGHT lists, not both"));
+  if (a.pairs.empty() && a.images.empty())
+    fail(absl::InvalidArgumentError("no images: give 5-view IMAGEs or --pair LEFT RIGHT lists"));
+  if (!a.pairs.empty()) runPairs(a, *board);
+  else runRig(a, *board);
+}
+
 }  // namespace
 
 void register_calibrate(CLI::App& app) {
@@ -113,6 +270,21 @@ void register_calibrate(CLI::App& app) {
   mono->add_flag("--zero-tangent", *zero_tangent, "Keep p1 = p2 = 0");
   mono->add_option("images", *mono_images, "Chessboard images")->required()->check(CLI::ExistingFile);
   mono->callback([=] { runMono(*mono_args, *mono_images, *fix_k3, *zero_tangent); });
+
+  auto st = std::make_shared<StereoArgs>();
+  auto* stereo = cmd->add_subcommand(
+      "stereo", "Real–virtual stereo calibration of the mirror rig from 5-view shots (IMAGE…), or an ordinary "
+                "camera pair from --pair LEFT RIGHT lists; prints a JSON summary");
+  addCommon(stereo, st->common);
+  stereo->add_option("--camera", st->camera, "Intrinsics from `calibrate mono` (rig: the DSLR; pairs: both cameras)")
+      ->check(CLI::ExistingFile);
+  stereo->add_option("--camera-right", st->camera_right, "Right camera intrinsics for --pair sets")->check(CLI::ExistingFile);
+  stereo->add_flag("--refine-intrinsics", st->refine_intrinsics, "Rig: free the intrinsics in the joint adjustment");
+  stereo->add_option("--tube-far-mm", st->tube_far_mm, "Rig: distance of the tube's far end (default: found in the images)");
+  stereo->add_option("--z-range", st->z_range, "Rig: working depth range MIN:MAX in mm (default: tube end to beyond the boards)");
+  stereo->add_option("--pair", st->pairs, "LEFT RIGHT image pair of a two-camera set (repeat per pair)")->expected(2);
+  stereo->add_option("images", st->images, "5-view chessboard shots")->check(CLI::ExistingFile);
+  stereo->callback([=] { runStereo(*st); });
 }
 
 }  // namespace mvhsi::tools

@@ -53,6 +53,24 @@ TEST_F(CalibrateCliTest, MonoOnAnOrdinaryPhotoSetPrintsASummaryAndWritesFiles) {
   EXPECT_TRUE(fs::exists(j["camera_info"].get<std::string>()));
 }
 
+TEST_F(CalibrateCliTest, StereoPairsOfAnOrdinaryTwoCameraSet) {
+  const auto l = mvhsi::testing::opencvChessboards("left");
+  const auto r = mvhsi::testing::opencvChessboards("right");
+  if (l.empty() || l.size() != r.size()) GTEST_SKIP() << "OpenCV sample chessboards not installed";
+  std::string args = "calibrate stereo --board 9x6 --square 25 --out " + (dir_ / "pair.yml").string();
+  for (size_t i = 0; i < l.size(); ++i) args += " --pair " + l[i].string() + " " + r[i].string();
+  const CliRun run_ = run(args, dir_);
+  ASSERT_EQ(run_.exit_code, 0) << run_.err;
+  const auto j = nlohmann::json::parse(run_.out);
+  EXPECT_LT(j["rms_px"].get<double>(), 0.4);
+  EXPECT_LT(j["epipolar_rms_px"].get<double>(), 0.4);
+  EXPECT_EQ(j["used"].size(), l.size());
+  EXPECT_TRUE(fs::exists(dir_ / "pair.yml"));
+  EXPECT_TRUE(fs::exists(j["camera_info"][1].get<std::string>()));
+  const CliRun odd = run("calibrate stereo --board 9x6 --square 25 --out x.yml --pair " + l[0].string(), dir_);
+  EXPECT_NE(odd.exit_code, 0);
+}
+
 TEST_F(CalibrateCliTest, ImagesWithoutABoardAreListedNotFatal) {
   const auto files = mvhsi::testing::opencvChessboards();
   if (files.size() < 4) GTEST_SKIP() << "OpenCV sample chessboards not installed (Debian package opencv-doc)";
