@@ -1,0 +1,165 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "core/recon/capture.h"
+
+#include <cmath>
+
+#include "core/base/sha256.h"
+#include "core/calib/calibration_file.h"
+#include "core/io/json.h"
+#include "core/io/obj.h"
+#include "core/io/tiff.h"
+#include "mvhsi/version.h"
+
+namespace mvhsi::recon {
+namespace {
+
+namespace fs = std::filesystem;
+
+nlohmann::json optionsJson(const ReconstructionOptions& o) {
+  nlohmann::json pairs = nlohmann::json::array();
+  for (auto v : o.pairs) pairs.push_back(std::string(views::viewName(v)));
+  return {{"matcher", o.matcher},           {"window", o.window},
+          {"min_score", o.min_score},       {"uniqueness_ratio", o.uniqueness_ratio},
+          {"min_texture", o.min_texture},   {"z_range_mm", {o.z_min_mm, o.z_max_mm}},
+          {"fusion_tolerance_px", o.fusion_tolerance_px}, {"min_pairs", o.min_pairs},
+          {"mesh_step", o.mesh_step},       {"pairs", pairs}};
+}
+
+}  // namespace
+
+StatusOr<CaptureInput> readCapture(const fs::path& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    return absl::NotFoundError(fmt::format("{}: no such capture directory", dir.string()));
+  const fs::path manifest_path = dir / "manifest.json";
+  if (!fs::exists(manifest_path, ec))
+    return absl::NotFoundError(fmt::format("{}: no manifest.json (not a capture directory, or the capture never started)",
+                                           dir.string()));
+  MVHSI_ASSIGN_OR_RETURN(nlohmann::json m, io::readJson(manifest_path));
+  CaptureInput in;
+  try {
+    const std::string schema = m.value("schema", "");
+    if (schema != "mvhsi.capture/1")
+      return absl::InvalidArgumentError(
+          fmt::format("{}: schema '{}' is not mvhsi.capture/1", manifest_path.string(), schema));
+    in.capture_id = m.value("capture_id", dir.filename().string());
+    const std::string state = m.value("state", "complete");
+    if (state != "complete")
+      return absl::FailedPreconditionError(fmt::format(
+          "capture {} is '{}', not complete{}", in.capture_id, state,
+          m.contains("error") && !m["error"].get<std::string>().empty() ? " (" + m["error"].get<std::string>() + ")" : ""));
+    if (m.contains("rig") && m["rig"].contains("calibration"))
+      in.rig_calibration_id = m["rig"]["calibration"].value("id", "");
+    std::string file = "dslr/multiview.tiff";
+    if (m.contains("dslr") && m["dslr"].is_object()) file = m["dslr"].value("file", file);
+    in.image_path = dir / file;
+  } catch (const nlohmann::json::exception& e) {
+    return absl::InvalidArgumentError(fmt::format("{}: malformed manifest ({})", manifest_path.string(), e.what()));
+  }
+  if (!fs::exists(in.image_path, ec))
+    return absl::NotFoundError(fmt::format("capture {}: the DSLR multiview image {} is missing", in.capture_id,
+                                           in.image_path.string()));
+  auto img = io::readTiff(in.image_path);
+  if (!img.ok()) return absl::DataLossError(fmt::format("capture {}: {}", in.capture_id, messageOf(img.status())));
+  in.image = std::move(*img);
+  return in;
+}
+
+StatusOr<nlohmann::json> writeReconstruction(const Reconstruction& r, const views::Rig& rig,
+                                             const ReconstructionOptions& options, const fs::path& out,
+                                             const Clock& clock, const CaptureOutputOptions& output,
+                                             nlohmann::json provenance) {
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) return absl::PermissionDeniedError(fmt::format("{}: cannot create the output directory: {}", out.string(), ec.message()));
+  nlohmann::json files = nlohmann::json::array();
+  auto record = [&](const fs::path& p, std::string role) -> Status {
+    MVHSI_ASSIGN_OR_RETURN(std::string sha, sha256File(p));
+    files.push_back({{"path", p.filename().string()}, {"sha256", sha}, {"bytes", fs::file_size(p)}, {"role", role}});
+    return OkStatus();
+  };
+  const PointCloud& c = r.cloud;
+  MVHSI_RETURN_IF_ERROR(io::writeTiff(out / "depth.tiff", c.depthMm(),
+                                      {io::TiffCompression::kDeflate, "mvhsi depth z in mm, centre view, NaN = none"}));
+  MVHSI_RETURN_IF_ERROR(record(out / "depth.tiff", "depth"));
+  MVHSI_RETURN_IF_ERROR(io::writeTiff(out / "confidence.tiff", c.confidence, {io::TiffCompression::kDeflate, "mvhsi confidence 0..1"}));
+  MVHSI_RETURN_IF_ERROR(record(out / "confidence.tiff", "confidence"));
+  MVHSI_RETURN_IF_ERROR(io::writeTiff(out / "spread.tiff", c.spread_mm, {io::TiffCompression::kDeflate, "mvhsi pair spread mm"}));
+  MVHSI_RETURN_IF_ERROR(record(out / "spread.tiff", "spread"));
+  if (output.write_cloud) {
+    MVHSI_RETURN_IF_ERROR(io::writePly(out / "cloud.ply", cloudToPly(c), output.ply_format));
+    MVHSI_RETURN_IF_ERROR(record(out / "cloud.ply", "cloud"));
+  }
+  if (output.write_mesh) {
+    const io::PlyData mesh = meshToPly(r.mesh);
+    MVHSI_RETURN_IF_ERROR(io::writePly(out / "mesh.ply", mesh, output.ply_format));
+    MVHSI_RETURN_IF_ERROR(record(out / "mesh.ply", "mesh"));
+    if (output.write_obj) {
+      MVHSI_RETURN_IF_ERROR(io::writeObj(out / "mesh.obj", mesh));
+      MVHSI_RETURN_IF_ERROR(record(out / "mesh.obj", "mesh-obj"));
+    }
+  }
+  nlohmann::json pairs = nlohmann::json::array();
+  for (const auto& p : r.pairs)
+    pairs.push_back({{"pair", fmt::format("centre-{}", views::viewName(p.view))},
+                     {"baseline_mm", p.baseline_mm},
+                     {"rectified_size", {p.rectified_size.width, p.rectified_size.height}},
+                     {"disparity_range_px", {p.min_disparity, p.min_disparity + p.num_disparities - 1}},
+                     {"valid_fraction", p.valid_fraction},
+                     {"centre_coverage", p.centre_coverage},
+                     {"inlier_fraction", p.inlier_fraction},
+                     {"timings_ms", {{"rectify", p.rectify_ms}, {"match", p.match_ms}, {"triangulate", p.triangulate_ms}}}});
+  const cv::Mat z = c.depthMm();
+  double zmin = 0, zmax = 0;
+  cv::minMaxLoc(z, &zmin, &zmax, nullptr, nullptr, c.pairs > 0);
+  const int valid = c.validCount();
+  const int centre_pixels = cv::countNonZero(rig.layout.viewMask(views::View::kCentre));
+  double spread_sum = 0;
+  int spread_n = 0;
+  for (int v = 0; v < c.spread_mm.rows; ++v)
+    for (int u = 0; u < c.spread_mm.cols; ++u)
+      if (c.pairs.at<uint8_t>(v, u) >= 2) spread_sum += c.spread_mm.at<float>(v, u), ++spread_n;
+  nlohmann::json j = {
+      {"schema", "mvhsi.reconstruction/1"},
+      {"software", {{"name", "mvhsi"}, {"version", kVersion}, {"git", kGitRevision}}},
+      {"created_at", calib::isoUtc(clock.wallNow())},
+      {"rig", {{"id", rig.identity.id}, {"sha256", rig.identity.content_sha256}}},
+      {"options", optionsJson(options)},
+      {"centre_view_roi", {c.roi.x, c.roi.y, c.roi.width, c.roi.height}},
+      {"pairs", pairs},
+      {"cloud",
+       {{"valid_points", valid},
+        {"coverage", centre_pixels ? double(valid) / centre_pixels : 0.0},
+        {"z_range_mm", {zmin, zmax}},
+        {"mean_spread_mm", spread_n ? spread_sum / spread_n : 0.0}}},
+      {"mesh", {{"vertices", r.mesh.vertices.size()}, {"faces", r.mesh.faces.size()}, {"surface_area_mm2", r.mesh.surfaceAreaMm2()}}},
+      {"timings_ms", {{"total", r.total_ms}, {"fuse", r.fuse_ms}, {"mesh", r.mesh_ms}}},
+      {"files", files}};
+  for (auto& [k, v] : provenance.items()) j[k] = v;
+  MVHSI_RETURN_IF_ERROR(io::writeJson(out / "results.json", j));
+  return j;
+}
+
+StatusOr<nlohmann::json> reconstructCapture(const fs::path& capture_dir, const views::Rig& rig,
+                                            const ReconstructionOptions& options, const fs::path& out_dir,
+                                            const Clock& clock, const CaptureOutputOptions& output) {
+  MVHSI_ASSIGN_OR_RETURN(CaptureInput in, readCapture(capture_dir));
+  nlohmann::json warnings = nlohmann::json::array();
+  if (!in.rig_calibration_id.empty() && !rig.identity.id.empty() && in.rig_calibration_id != rig.identity.id)
+    warnings.push_back(fmt::format("capture was taken with calibration {} but is reconstructed with {}",
+                                   in.rig_calibration_id, rig.identity.id));
+  if (in.image.size() != rig.camera.image_size)
+    return absl::InvalidArgumentError(fmt::format(
+        "capture {}: {} is {}×{} but the rig {} was calibrated for {}×{}", in.capture_id, in.image_path.string(),
+        in.image.cols, in.image.rows, rig.identity.id, rig.camera.image_size.width, rig.camera.image_size.height));
+  MVHSI_ASSIGN_OR_RETURN(auto rec, Reconstructor::create(rig, options));
+  auto r = rec->reconstruct(in.image);
+  if (!r.ok()) return annotate(r.status(), fmt::format("capture {}", in.capture_id));
+  nlohmann::json provenance = {{"capture_id", in.capture_id},
+                               {"capture_dir", capture_dir.string()},
+                               {"input", in.image_path.lexically_relative(capture_dir).string()},
+                               {"warnings", warnings}};
+  return writeReconstruction(*r, rig, rec->options(), out_dir, clock, output, provenance);
+}
+
+}  // namespace mvhsi::recon

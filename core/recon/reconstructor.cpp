@@ -1,0 +1,347 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "core/recon/reconstructor.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+
+namespace mvhsi::recon {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// Normalised rays of every pixel of `cam`: exact on a 4-px grid, bilinear in between (the inverse
+// distortion is smooth: the interpolation error is < 1e-3 px at the corners of an 18 mm lens's frame).
+cv::Mat rayTable(const calib::CameraModel& cam) {
+  constexpr int kStep = 4;
+  const int W = cam.image_size.width, H = cam.image_size.height;
+  const int gw = W / kStep + 2, gh = H / kStep + 2;
+  std::vector<cv::Point2d> px;
+  px.reserve(static_cast<size_t>(gw) * gh);
+  for (int j = 0; j < gh; ++j)
+    for (int i = 0; i < gw; ++i) px.emplace_back(i * kStep, j * kStep);
+  const auto n = cam.normalise(px);
+  cv::Mat grid(gh, gw, CV_64FC2);
+  for (int j = 0; j < gh; ++j)
+    for (int i = 0; i < gw; ++i) grid.at<cv::Vec2d>(j, i) = cv::Vec2d(n[static_cast<size_t>(j * gw + i)].x, n[static_cast<size_t>(j * gw + i)].y);
+  cv::Mat rays(H, W, CV_64FC2);
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
+    for (int v = r.start; v < r.end; ++v) {
+      const int j = v / kStep;
+      const double fy = double(v - j * kStep) / kStep;
+      for (int u = 0; u < W; ++u) {
+        const int i = u / kStep;
+        const double fx = double(u - i * kStep) / kStep;
+        const cv::Vec2d a = grid.at<cv::Vec2d>(j, i), b = grid.at<cv::Vec2d>(j, i + 1), c = grid.at<cv::Vec2d>(j + 1, i),
+                        d = grid.at<cv::Vec2d>(j + 1, i + 1);
+        rays.at<cv::Vec2d>(v, u) = (1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * c + fx * d);
+      }
+    }
+  });
+  return rays;
+}
+
+cv::Mat toGrey32(const cv::Mat& view) {
+  cv::Mat g;
+  if (view.channels() == 3) cv::cvtColor(view, g, cv::COLOR_BGR2GRAY);
+  else if (view.channels() == 4) cv::cvtColor(view, g, cv::COLOR_BGRA2GRAY);
+  else g = view;
+  cv::Mat f;
+  g.convertTo(f, CV_32F);
+  return f;
+}
+
+cv::Mat toColour8(const cv::Mat& view) {
+  cv::Mat c;
+  if (view.channels() == 1) cv::cvtColor(view, c, cv::COLOR_GRAY2BGR);
+  else if (view.channels() == 4) cv::cvtColor(view, c, cv::COLOR_BGRA2BGR);
+  else c = view;
+  if (c.depth() == CV_8U) return c;
+  cv::Mat out;
+  c.convertTo(out, CV_8U, c.depth() == CV_16U ? 1.0 / 257.0 : 1.0);
+  return out;
+}
+
+}  // namespace
+
+void fuseDepths(const std::vector<cv::Mat>& depth, const std::vector<cv::Mat>& score,
+                const std::vector<double>& sigma_per_z2, const cv::Mat& rays, double tol, int min_pairs_in,
+                PointCloud* cloud, std::vector<int>* used_out, std::vector<int>* offered_out) {
+  PointCloud& c = *cloud;
+  const int P = static_cast<int>(depth.size());
+  const cv::Size cs = rays.size();
+  c.xyz.create(cs, CV_32FC3);
+  c.confidence.create(cs, CV_32F);
+  c.spread_mm.create(cs, CV_32F);
+  c.pairs.create(cs, CV_8U);
+  const int min_pairs = std::max(1, min_pairs_in);
+  std::vector<std::atomic<int>> used(static_cast<size_t>(P)), offered(static_cast<size_t>(P));
+  cv::parallel_for_(cv::Range(0, cs.height), [&](const cv::Range& rows) {
+    std::vector<int> u_used(static_cast<size_t>(P), 0), u_offered(static_cast<size_t>(P), 0);
+    double zk[8], sk[8], wk[8];
+    int idx[8];
+    for (int v = rows.start; v < rows.end; ++v)
+      for (int u = 0; u < cs.width; ++u) {
+        int n = 0;
+        for (int k = 0; k < P && n < 8; ++k) {
+          const float z = depth[static_cast<size_t>(k)].at<float>(v, u);
+          if (!std::isfinite(z)) continue;
+          zk[n] = z;
+          sk[n] = score[static_cast<size_t>(k)].at<float>(v, u);
+          wk[n] = z * z * sigma_per_z2[static_cast<size_t>(k)];  // mm per px of disparity
+          idx[n] = k;
+          ++u_offered[static_cast<size_t>(k)];
+          ++n;
+        }
+        c.xyz.at<cv::Vec3f>(v, u) = cv::Vec3f(kNaN, kNaN, kNaN);
+        c.confidence.at<float>(v, u) = 0;
+        c.spread_mm.at<float>(v, u) = kNaN;
+        c.pairs.at<uint8_t>(v, u) = 0;
+        if (n == 0) continue;
+        double tmp[8];
+        std::copy(zk, zk + n, tmp);
+        std::sort(tmp, tmp + n);
+        const double med = n % 2 ? tmp[n / 2] : 0.5 * (tmp[n / 2 - 1] + tmp[n / 2]);
+        bool in[8];
+        int n_in = 0;
+        for (int i = 0; i < n; ++i) {
+          // With two estimates the median is their mean: each is within tol/2 of it iff they agree within tol.
+          const double limit = (n == 2 ? 0.5 : 1.0) * tol * wk[i];
+          in[i] = std::abs(zk[i] - med) <= limit;
+          n_in += in[i];
+        }
+        // Several pairs but fewer than two agree: no majority, no trustworthy depth.
+        if (n >= 2 && n_in < 2) continue;
+        if (n_in < min_pairs) continue;
+        double sw = 0, sz = 0, ss = 0;
+        for (int i = 0; i < n; ++i)
+          if (in[i]) {
+            const double w = 1.0 / (wk[i] * wk[i]);
+            sw += w, sz += w * zk[i], ss += std::max(0.0, sk[i]);
+            ++u_used[static_cast<size_t>(idx[i])];
+          }
+        const double z = sz / sw;
+        double var = 0;
+        for (int i = 0; i < n; ++i)
+          if (in[i]) var += (zk[i] - z) * (zk[i] - z);
+        const cv::Vec2d ray = rays.at<cv::Vec2d>(v, u);
+        c.xyz.at<cv::Vec3f>(v, u) =
+            cv::Vec3f(static_cast<float>(ray[0] * z), static_cast<float>(ray[1] * z), static_cast<float>(z));
+        c.spread_mm.at<float>(v, u) = static_cast<float>(std::sqrt(var / n_in));
+        c.confidence.at<float>(v, u) = static_cast<float>(std::min(1.0, ss / n_in) * (n_in >= 2 ? 1.0 : 0.5));
+        c.pairs.at<uint8_t>(v, u) = static_cast<uint8_t>(n_in);
+      }
+    for (int k = 0; k < P; ++k)
+      used[static_cast<size_t>(k)] += u_used[static_cast<size_t>(k)],
+          offered[static_cast<size_t>(k)] += u_offered[static_cast<size_t>(k)];
+  });
+  if (used_out) {
+    used_out->clear();
+    for (auto& a : used) used_out->push_back(a.load());
+  }
+  if (offered_out) {
+    offered_out->clear();
+    for (auto& a : offered) offered_out->push_back(a.load());
+  }
+}
+
+const calib::PairRectification& Reconstructor::rectification(views::View v) const {
+  for (const auto& p : pairs_)
+    if (p.view == v) return p.rect;
+  return pairs_.front().rect;
+}
+
+StatusOr<std::unique_ptr<Reconstructor>> Reconstructor::create(const views::Rig& rig,
+                                                               const ReconstructionOptions& options) {
+  std::unique_ptr<Reconstructor> r(new Reconstructor());
+  r->rig_ = rig;
+  r->options_ = options;
+  if (options.pairs.empty()) return absl::InvalidArgumentError("reconstruction: no pairs selected");
+  if (options.window < 3 || options.window % 2 == 0)
+    return absl::InvalidArgumentError(fmt::format("reconstruction: window must be odd and ≥ 3, got {}", options.window));
+  double z0 = options.z_min_mm, z1 = options.z_max_mm;
+  if (z0 == 0 && z1 == 0) z0 = rig.volume.z_min_mm, z1 = rig.volume.z_max_mm;
+  if (!(z0 > 0) || !(z1 > z0))
+    return absl::InvalidArgumentError(fmt::format(
+        "reconstruction: depth range [{}, {}] mm is empty (set the rig's working volume or --z-range)", z0, z1));
+  r->options_.z_min_mm = z0;
+  r->options_.z_max_mm = z1;
+  MVHSI_ASSIGN_OR_RETURN(r->matcher_, stereo::makeStereoMatcher(options.matcher));
+  const calib::CameraModel centre = rig.viewCamera(views::View::kCentre);
+  r->rays_ = rayTable(centre);
+  const cv::Mat centre_mask = rig.layout.viewMask(views::View::kCentre);
+  // Outline of the centre view's valid region: where rectified content must exist.
+  std::vector<cv::Point2d> region;
+  {
+    std::vector<std::vector<cv::Point>> contours;
+    cv::Mat m = centre_mask.clone();
+    cv::findContours(m, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+    for (const auto& c : contours)
+      for (const auto& p : c) region.emplace_back(p.x, p.y);
+    if (region.size() < 3) return absl::InvalidArgumentError("rig: the centre view has no valid pixels");
+  }
+  const int erode = options.window / 2 + 1;
+  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * erode + 1, 2 * erode + 1));
+  for (views::View v : options.pairs) {
+    if (v == views::View::kCentre) return absl::InvalidArgumentError("reconstruction: 'centre' is not a pair");
+    Pair p;
+    p.view = v;
+    const calib::CameraModel cam = rig.viewCamera(v);
+    MVHSI_ASSIGN_OR_RETURN(p.rect, calib::rectifyPair(centre, cam, rig.pairPose(v), z0, z1, region));
+    cv::Mat lx, ly, rx, ry;
+    calib::rectificationMaps(p.rect, centre, cam, &lx, &ly, &rx, &ry);
+    cv::remap(centre_mask, p.left_mask, lx, ly, cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+    cv::remap(rig.layout.viewMask(v), p.right_mask, rx, ry, cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+    // A window straddling a view's edge sees another view: keep only pixels whose window is inside.
+    cv::erode(p.left_mask, p.left_mask, kernel);
+    cv::erode(p.right_mask, p.right_mask, kernel);
+    cv::convertMaps(lx, ly, p.lx, p.ly, CV_16SC2);
+    cv::convertMaps(rx, ry, p.rx, p.ry, CV_16SC2);
+    p.centre_to_rect.create(centre.image_size, CV_32FC2);
+    const auto& R = p.rect.R_left;
+    const auto& K = p.rect.K_left;
+    cv::parallel_for_(cv::Range(0, centre.image_size.height), [&](const cv::Range& rows) {
+      for (int y = rows.start; y < rows.end; ++y)
+        for (int x = 0; x < centre.image_size.width; ++x) {
+          const cv::Vec2d n = r->rays_.at<cv::Vec2d>(y, x);
+          const cv::Vec3d q = R * cv::Vec3d(n[0], n[1], 1.0);
+          p.centre_to_rect.at<cv::Vec2f>(y, x) =
+              cv::Vec2f(static_cast<float>(K(0, 0) * q[0] / q[2] + K(0, 2)), static_cast<float>(K(1, 1) * q[1] / q[2] + K(1, 2)));
+        }
+    });
+    r->pairs_.push_back(std::move(p));
+  }
+  return r;
+}
+
+StatusOr<Reconstruction> Reconstructor::reconstruct(const cv::Mat& image) {
+  const auto t_total = Clock::now();
+  MVHSI_ASSIGN_OR_RETURN(views::MultiviewImage mv, views::splitMultiview(image, rig_.layout));
+  const cv::Mat centre_grey = toGrey32(mv.view[0]);
+  const cv::Mat centre_mask = mv.mask[0];
+  const cv::Size cs = centre_grey.size();
+  Reconstruction out;
+  const int P = static_cast<int>(pairs_.size());
+  std::vector<cv::Mat> depth(static_cast<size_t>(P)), score(static_cast<size_t>(P));
+  std::vector<double> sigma_per_z2(static_cast<size_t>(P));  // z²-scaled disparity-to-depth factor, 1/(f·B)
+  for (int k = 0; k < P; ++k) {
+    const Pair& p = pairs_[static_cast<size_t>(k)];
+    PairStats st;
+    st.view = p.view;
+    st.rectified_size = p.rect.size;
+    st.min_disparity = p.rect.min_disparity;
+    st.num_disparities = p.rect.num_disparities;
+    st.baseline_mm = p.rect.baseline_mm;
+    auto t0 = Clock::now();
+    const cv::Mat view_grey = toGrey32(mv.view[static_cast<size_t>(views::viewIndex(p.view))]);
+    cv::Mat L, R;
+    cv::remap(centre_grey, L, p.lx, p.ly, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+    cv::remap(view_grey, R, p.rx, p.ry, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+    st.rectify_ms = msSince(t0);
+    t0 = Clock::now();
+    stereo::MatchParams mp;
+    mp.min_disparity = p.rect.min_disparity;
+    mp.num_disparities = p.rect.num_disparities;
+    mp.window = options_.window;
+    mp.min_score = options_.min_score;
+    mp.uniqueness_ratio = options_.uniqueness_ratio;
+    mp.min_texture = options_.min_texture;
+    auto dm = matcher_->match(L, R, mp);
+    if (!dm.ok()) return annotate(dm.status(), fmt::format("pair centre–{}", views::viewName(p.view)));
+    st.match_ms = msSince(t0);
+    t0 = Clock::now();
+    // Keep matches whose both windows lie inside their views.
+    cv::Mat& D = dm->disparity;
+    int valid = 0, inside = 0;
+    for (int y = 0; y < D.rows; ++y) {
+      float* d = D.ptr<float>(y);
+      const uint8_t* lm = p.left_mask.ptr<uint8_t>(y);
+      const uint8_t* rm = p.right_mask.ptr<uint8_t>(y);
+      for (int x = 0; x < D.cols; ++x) {
+        if (!lm[x]) {
+          d[x] = kNaN;
+          continue;
+        }
+        ++inside;
+        if (!std::isfinite(d[x])) continue;
+        const int xr = static_cast<int>(std::lround(x - d[x]));
+        if (xr < 0 || xr >= D.cols || !rm[xr]) {
+          d[x] = kNaN;
+          continue;
+        }
+        ++valid;
+      }
+    }
+    st.valid_fraction = inside ? double(valid) / inside : 0;
+    // Depth of every centre pixel along its ray, from the disparity at its rectified position.
+    cv::Mat z(cs, CV_32F, cv::Scalar(kNaN)), s(cs, CV_32F, cv::Scalar(kNaN));
+    const calib::PairRectification& rect = p.rect;
+    const cv::Mat& S = dm->score;
+    std::atomic<int> covered{0};
+    cv::parallel_for_(cv::Range(0, cs.height), [&](const cv::Range& rows) {
+      int local = 0;
+      for (int v = rows.start; v < rows.end; ++v)
+        for (int u = 0; u < cs.width; ++u) {
+          if (!centre_mask.at<uint8_t>(v, u)) continue;
+          const cv::Vec2f q = p.centre_to_rect.at<cv::Vec2f>(v, u);
+          const int x0 = static_cast<int>(std::floor(q[0])), y0 = static_cast<int>(std::floor(q[1]));
+          if (x0 < 0 || y0 < 0 || x0 + 1 >= D.cols || y0 + 1 >= D.rows) continue;
+          const float d00 = D.at<float>(y0, x0), d01 = D.at<float>(y0, x0 + 1), d10 = D.at<float>(y0 + 1, x0),
+                      d11 = D.at<float>(y0 + 1, x0 + 1);
+          if (!std::isfinite(d00) || !std::isfinite(d01) || !std::isfinite(d10) || !std::isfinite(d11)) continue;
+          const float lo = std::min({d00, d01, d10, d11}), hi = std::max({d00, d01, d10, d11});
+          if (hi - lo > 1.0f) continue;  // a depth edge between the samples: no interpolation across it
+          const float fx = q[0] - x0, fy = q[1] - y0;
+          const double d = (1 - fy) * ((1 - fx) * d00 + fx * d01) + fy * ((1 - fx) * d10 + fx * d11);
+          const cv::Point3d X = rect.triangulate(q[0], q[1], d);
+          if (!(X.z > 0)) continue;
+          z.at<float>(v, u) = static_cast<float>(X.z);
+          float sc = S.at<float>(y0, x0);
+          if (!std::isfinite(sc)) sc = 0;
+          s.at<float>(v, u) = sc;
+          ++local;
+        }
+      covered += local;
+    });
+    depth[static_cast<size_t>(k)] = z;
+    score[static_cast<size_t>(k)] = s;
+    sigma_per_z2[static_cast<size_t>(k)] = 1.0 / (rect.f_px * rect.baseline_mm);
+    const int centre_pixels = cv::countNonZero(centre_mask);
+    st.centre_coverage = centre_pixels ? double(covered) / centre_pixels : 0;
+    st.triangulate_ms = msSince(t0);
+    out.pairs.push_back(st);
+  }
+
+  // Fusion.
+  auto t0 = Clock::now();
+  PointCloud& c = out.cloud;
+  c.roi = rig_.layout.roi[0];
+  c.colour = toColour8(mv.view[0]).clone();
+  std::vector<int> used, offered;
+  fuseDepths(depth, score, sigma_per_z2, rays_, options_.fusion_tolerance_px, options_.min_pairs, &c, &used, &offered);
+  for (int k = 0; k < P; ++k)
+    out.pairs[static_cast<size_t>(k)].inlier_fraction =
+        offered[static_cast<size_t>(k)] ? double(used[static_cast<size_t>(k)]) / offered[static_cast<size_t>(k)] : 0;
+  computeNormals(&c);
+  out.fuse_ms = msSince(t0);
+  t0 = Clock::now();
+  MeshOptions mo;
+  mo.step = options_.mesh_step;
+  mo.focal_px = rig_.camera.fx();
+  MVHSI_ASSIGN_OR_RETURN(out.mesh, meshFromCloud(c, mo));
+  out.mesh_ms = msSince(t0);
+  out.pair_depth_mm = std::move(depth);
+  out.total_ms = msSince(t_total);
+  return out;
+}
+
+}  // namespace mvhsi::recon

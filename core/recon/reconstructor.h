@@ -1,0 +1,99 @@
+// SPDX-License-Identifier: Apache-2.0
+// Dense 3-D reconstruction from one multiview shot (paper section 2.2.4): for each of the four real–virtual
+// pairs, rectify (calib/rectify.h: the centre view is always "left", disparity > 0), match with a
+// StereoMatcher over the disparity range of the working volume, and triangulate each centre-view pixel
+// along its ray; then fuse the (up to) four depths per pixel — outliers rejected against the median, the
+// rest averaged with inverse-variance weights — into an organised cloud, a depth map and a mesh.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "core/base/status.h"
+#include "core/calib/rectify.h"
+#include "core/recon/mesh.h"
+#include "core/recon/point_cloud.h"
+#include "core/stereo/stereo_matcher.h"
+#include "core/views/rig.h"
+
+namespace mvhsi::recon {
+
+struct ReconstructionOptions {
+  std::string matcher = "ncc";          // any name of stereo::makeStereoMatcher
+  int window = 11;                      // matching window side (odd, px)
+  double min_score = 0.5;               // NCC below this is no match
+  double uniqueness_ratio = 0.0;
+  double min_texture = 0.0;
+  double z_min_mm = 0, z_max_mm = 0;    // depth range to search; 0/0 = the rig's working volume
+  // A pair's depth is an outlier when it differs from the per-pixel median by more than this many pixels
+  // of its own disparity (z²/(f·B) mm per pixel).
+  double fusion_tolerance_px = 1.0;
+  int min_pairs = 1;                    // fewer agreeing pairs → no point (2 = reject pixels seen by one pair)
+  int mesh_step = 1;                    // grid step of the mesh (the cloud keeps every pixel)
+  std::vector<views::View> pairs = {views::View::kLeft, views::View::kRight, views::View::kTop,
+                                    views::View::kBottom};
+};
+
+struct PairStats {
+  views::View view = views::View::kLeft;
+  cv::Size rectified_size;
+  int min_disparity = 0, num_disparities = 0;
+  double baseline_mm = 0;
+  double valid_fraction = 0;     // of the rectified centre view's pixels with a valid disparity
+  double centre_coverage = 0;    // of the centre view's pixels this pair contributed a depth to
+  double inlier_fraction = 0;    // of those, the fraction kept by the fusion
+  double rectify_ms = 0, match_ms = 0, triangulate_ms = 0;
+};
+
+struct Reconstruction {
+  PointCloud cloud;
+  TriangleMesh mesh;
+  std::vector<PairStats> pairs;
+  double fuse_ms = 0, mesh_ms = 0, total_ms = 0;
+  // Per pair, the depth (z, mm) each centre pixel got before fusion (NaN where none): for diagnostics and
+  // tests of the fusion.
+  std::vector<cv::Mat> pair_depth_mm;
+};
+
+// Fuses per-pair depths on the centre grid into `cloud` (xyz, confidence, spread_mm, pairs). depth[k], score[k]:
+// CV_32F, NaN where pair k has no depth; mm_per_px_at_1mm[k] = 1/(f·B) of pair k, so z²·that is the depth
+// step of one pixel of disparity; rays: CV_64FC2 normalised ray per pixel. Per pixel: the median of the
+// available depths; pairs within tolerance_px·z²/(f·B) of it are inliers (with two pairs: they must agree
+// with each other); fewer than two inliers among several pairs → no point; the inliers are averaged with
+// inverse-variance weights. `used[k]`/`offered[k]` count pair k's inlier and available pixels.
+void fuseDepths(const std::vector<cv::Mat>& depth, const std::vector<cv::Mat>& score,
+                const std::vector<double>& mm_per_px_at_1mm, const cv::Mat& rays, double tolerance_px, int min_pairs,
+                PointCloud* cloud, std::vector<int>* used = nullptr, std::vector<int>* offered = nullptr);
+
+// Prepared once per rig and option set (rectification maps, ray tables), then used for any number of shots.
+class Reconstructor {
+ public:
+  static StatusOr<std::unique_ptr<Reconstructor>> create(const views::Rig& rig, const ReconstructionOptions& options);
+  // `image`: the full DSLR multiview image (B,G,R or grey, 8/16 bit), the size the rig was calibrated for.
+  StatusOr<Reconstruction> reconstruct(const cv::Mat& image);
+
+  const views::Rig& rig() const { return rig_; }
+  const ReconstructionOptions& options() const { return options_; }
+  const calib::PairRectification& rectification(views::View v) const;
+
+ private:
+  struct Pair {
+    views::View view;
+    calib::PairRectification rect;
+    cv::Mat lx, ly, rx, ry;          // remap tables into the centre / mirror view images
+    cv::Mat left_mask, right_mask;   // rectified valid masks
+    cv::Mat centre_to_rect;          // CV_32FC2: rectified left coordinates of every centre-view pixel
+  };
+  Reconstructor() = default;
+  views::Rig rig_;
+  ReconstructionOptions options_;
+  std::unique_ptr<stereo::StereoMatcher> matcher_;
+  std::vector<Pair> pairs_;
+  cv::Mat rays_;                     // CV_64FC2 normalised ray of every centre-view pixel
+};
+
+}  // namespace mvhsi::recon

@@ -1,0 +1,143 @@
+// SPDX-License-Identifier: Apache-2.0
+// reconstructCapture and `mvhsi reconstruct` on a capture directory made by hand.
+#include "core/recon/capture.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "core/base/atomic_file.h"
+#include "core/base/sha256.h"
+#include "core/io/json.h"
+#include "core/io/ply.h"
+#include "core/io/tiff.h"
+#include "tests/core/calib/test_paths.h"
+#include "tests/core/recon/synthetic_scene.h"
+
+namespace mvhsi::recon {
+namespace {
+
+namespace fs = std::filesystem;
+
+class CaptureTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    rig_ = new views::Rig(mvhsi::testing::rigOf(mvhsi::testing::scaledPaperRig(4.0), 160.3, 185.0));
+    VirtualClock clock;
+    rig_->identity = calib::newCalibrationIdentity(clock, "rig");
+    mvhsi::testing::PlaneSurface plane(cv::Vec3d(0.03, -0.02, 1.0), 172.0);
+    image_ = new cv::Mat(mvhsi::testing::renderMultiview(*rig_, plane, 1.5, 9, 2));
+  }
+  static void TearDownTestSuite() {
+    delete rig_;
+    delete image_;
+  }
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / fmt::format("mvhsi_capture_{}_{}", ::getpid(), counter_++);
+    fs::create_directories(dir_ / "cap" / "dslr");
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  void writeCapture(const std::string& state, const cv::Mat& image) {
+    nlohmann::json m = {{"schema", "mvhsi.capture/1"},
+                        {"capture_id", "20261214T171120Z-3f9a0c"},
+                        {"state", state},
+                        {"rig", {{"calibration", {{"id", rig_->identity.id}, {"sha256", "x"}}}}},
+                        {"dslr", {{"file", "dslr/multiview.tiff"}, {"bit_depth", 8}}}};
+    ASSERT_TRUE(io::writeJson(dir_ / "cap" / "manifest.json", m).ok());
+    if (!image.empty()) {
+      ASSERT_TRUE(io::writeTiff(dir_ / "cap" / "dslr" / "multiview.tiff", image).ok());
+    }
+  }
+
+  static views::Rig* rig_;
+  static cv::Mat* image_;
+  static int counter_;
+  fs::path dir_;
+  VirtualClock clock_;
+};
+views::Rig* CaptureTest::rig_ = nullptr;
+cv::Mat* CaptureTest::image_ = nullptr;
+int CaptureTest::counter_ = 0;
+
+TEST_F(CaptureTest, WritesDepthCloudMeshAndResults) {
+  writeCapture("complete", *image_);
+  ReconstructionOptions o;
+  o.mesh_step = 2;
+  auto j = reconstructCapture(dir_ / "cap", *rig_, o, dir_ / "out", clock_);
+  ASSERT_TRUE(j.ok()) << j.status();
+  EXPECT_EQ((*j)["schema"], "mvhsi.reconstruction/1");
+  EXPECT_EQ((*j)["capture_id"], "20261214T171120Z-3f9a0c");
+  EXPECT_EQ((*j)["rig"]["id"], rig_->identity.id);
+  EXPECT_TRUE((*j)["warnings"].empty());
+  EXPECT_GT((*j)["cloud"]["coverage"].get<double>(), 0.9);
+  EXPECT_EQ((*j)["pairs"].size(), 4u);
+  for (const auto& f : (*j)["files"]) {
+    const fs::path p = dir_ / "out" / f["path"].get<std::string>();
+    ASSERT_TRUE(fs::exists(p)) << p;
+    EXPECT_EQ(sha256File(p).value(), f["sha256"].get<std::string>());
+  }
+  auto depth = io::readTiff(dir_ / "out" / "depth.tiff");
+  ASSERT_TRUE(depth.ok());
+  EXPECT_EQ(depth->type(), CV_32F);
+  EXPECT_EQ(depth->size(), rig_->layout.roi[0].size());
+  auto mesh = io::readPly(dir_ / "out" / "mesh.ply");
+  ASSERT_TRUE(mesh.ok()) << mesh.status();
+  EXPECT_FALSE(mesh->faces.empty());
+  EXPECT_EQ(mesh->colors.size(), mesh->positions.size());
+  EXPECT_EQ(mesh->normals.size(), mesh->positions.size());
+  for (const char* p : {"confidence", "spread_mm", "pairs", "u_px", "v_px"}) EXPECT_NE(mesh->property(p), nullptr) << p;
+  auto cloud = io::readPly(dir_ / "out" / "cloud.ply");
+  ASSERT_TRUE(cloud.ok());
+  EXPECT_EQ(static_cast<int>(cloud->positions.size()), (*j)["cloud"]["valid_points"].get<int>());
+  auto results = io::readJson(dir_ / "out" / "results.json");
+  ASSERT_TRUE(results.ok());
+  EXPECT_EQ((*results)["files"], (*j)["files"]);
+}
+
+TEST_F(CaptureTest, BadCapturesGiveClearErrors) {
+  ReconstructionOptions o;
+  EXPECT_EQ(reconstructCapture(dir_ / "nope", *rig_, o, dir_ / "out", clock_).status().code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_EQ(reconstructCapture(dir_ / "cap", *rig_, o, dir_ / "out", clock_).status().code(),
+            absl::StatusCode::kNotFound);  // no manifest
+  writeCapture("complete", cv::Mat());
+  auto missing = reconstructCapture(dir_ / "cap", *rig_, o, dir_ / "out", clock_);
+  EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_NE(messageOf(missing.status()).find("multiview.tiff"), std::string::npos);
+  writeCapture("in_progress", *image_);
+  EXPECT_EQ(reconstructCapture(dir_ / "cap", *rig_, o, dir_ / "out", clock_).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+  writeCapture("complete", cv::Mat(300, 400, CV_8UC3, cv::Scalar(50, 60, 70)));
+  auto size = reconstructCapture(dir_ / "cap", *rig_, o, dir_ / "out", clock_);
+  EXPECT_EQ(size.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(messageOf(size.status()).find("400×300"), std::string::npos);
+  ASSERT_TRUE(writeFileAtomic(dir_ / "cap" / "dslr" / "multiview.tiff", "garbage").ok());
+  EXPECT_EQ(reconstructCapture(dir_ / "cap", *rig_, o, dir_ / "out", clock_).status().code(), absl::StatusCode::kDataLoss);
+}
+
+TEST_F(CaptureTest, CommandLineReconstructs) {
+  if (!fs::exists(mvhsi::testing::mvhsiBinary())) GTEST_SKIP() << "mvhsi binary not built";
+  writeCapture("complete", *image_);
+  views::Rig rig = *rig_;
+  ASSERT_TRUE(views::writeRig(dir_ / "rig.yml", &rig).ok());
+  const auto run = mvhsi::testing::runMvhsi(
+      fmt::format("reconstruct {} --rig {} --out {} --mesh-step 3", (dir_ / "cap").string(), (dir_ / "rig.yml").string(),
+                  (dir_ / "out").string()),
+      dir_);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const auto j = nlohmann::json::parse(run.out);
+  EXPECT_GT(j["cloud"]["coverage"].get<double>(), 0.9);
+  EXPECT_TRUE(fs::exists(dir_ / "out" / "mesh.ply"));
+  // A corrupt rig file is refused before anything is read.
+  ASSERT_TRUE(writeFileAtomic(dir_ / "bad.yml", "%YAML:1.0\n---\nschema: \"mvhsi.calibration/1\"\n").ok());
+  const auto bad = mvhsi::testing::runMvhsi(
+      fmt::format("reconstruct {} --rig {} --out {}", (dir_ / "cap").string(), (dir_ / "bad.yml").string(),
+                  (dir_ / "out2").string()),
+      dir_);
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("bad.yml"), std::string::npos) << bad.err;
+}
+
+}  // namespace
+}  // namespace mvhsi::recon
