@@ -172,7 +172,10 @@ std::optional<Detection> detectChessboard(const cv::Mat& image, const BoardSpec&
   try {
     // The classic detector is ~50× faster than the sector-based one; the latter rescues blurred or
     // unevenly lit boards.
-    if (cv::findChessboardCorners(small, pattern, found, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE)) {
+    // FAST_CHECK rejects images without the whole board at once (the mirror views of a rig calibration
+    // often show only part of it), instead of trying every threshold.
+    if (cv::findChessboardCorners(small, pattern, found,
+                                  cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK)) {
       method = "classic";
     } else if (cv::findChessboardCornersSB(small, pattern, found,
                                            cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE)) {
@@ -285,10 +288,12 @@ std::optional<Detection> labelPartialGrid(const PartialGrid& grid, const BoardSp
             const cv::Point p = map(gi, gj);
             const int id = (p.y + oj) * board.cols + (p.x + oi);
             const cv::Point2f& c = grid.corners[static_cast<size_t>(gj * grid.gcols + gi)];
-            dist.push_back(cv::norm(c - predicted[static_cast<size_t>(id)]));
+            const cv::Point2f& q = predicted[static_cast<size_t>(id)];
+            if (std::isfinite(q.x) && std::isfinite(q.y)) dist.push_back(cv::norm(c - q));
             d.corners.push_back(c);
             d.ids.push_back(id);
           }
+        if (dist.size() < 3) continue;
         const double m = median(dist);
         if (m < best) {
           best = m;

@@ -74,8 +74,8 @@ std::optional<PartialGrid> detectPartialChessboard(const cv::Mat& image, const B
 
 // Assigns board ids to a partial grid: tries every orientation-preserving placement (4 rotations × integer
 // offsets, constrained by colour when the board has a unique orientation) and keeps the one whose corners
-// lie closest to `predicted` (predicted[id] = expected pixel of board corner id). Accepted when the median
-// distance is below `max_median_px`. std::nullopt otherwise.
+// lie closest to `predicted` (predicted[id] = expected pixel of board corner id; NaN = no prediction, at
+// least 3 must overlap). Accepted when the median distance is below `max_median_px`. std::nullopt otherwise.
 std::optional<Detection> labelPartialGrid(const PartialGrid& grid, const BoardSpec& board,
                                           const std::vector<cv::Point2f>& predicted, double max_median_px);
 

@@ -1,0 +1,378 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "core/metrology/wound.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
+
+#include "core/metrology/fit.h"
+
+namespace mvhsi::metrology {
+namespace {
+
+using P2 = cv::Point2d;
+
+struct Frame {
+  Eigen::Vector3d c, e1, e2, n;  // origin, in-plane axes, normal (towards the camera)
+  P2 xy(const cv::Point3d& p) const {
+    const Eigen::Vector3d d = Eigen::Vector3d(p.x, p.y, p.z) - c;
+    return {d.dot(e1), d.dot(e2)};
+  }
+  double h(const cv::Point3d& p) const { return (Eigen::Vector3d(p.x, p.y, p.z) - c).dot(n); }
+  cv::Point3d point(double x, double y, double hh) const {
+    const Eigen::Vector3d q = c + x * e1 + y * e2 + hh * n;
+    return {q.x(), q.y(), q.z()};
+  }
+};
+
+Frame frameOf(const PlaneFit& f) {
+  Frame fr;
+  fr.n = Eigen::Vector3d(f.normal[0], f.normal[1], f.normal[2]);
+  fr.c = Eigen::Vector3d(f.centroid.x, f.centroid.y, f.centroid.z);
+  fr.e1 = fr.n.unitOrthogonal();
+  fr.e2 = fr.n.cross(fr.e1);
+  return fr;
+}
+
+// h(x, y) = q0 + q1 x + q2 y + q3 x² + q4 xy + q5 y².
+struct Quadric {
+  double q[6] = {0, 0, 0, 0, 0, 0};
+  double at(double x, double y) const { return q[0] + q[1] * x + q[2] * y + q[3] * x * x + q[4] * x * y + q[5] * y * y; }
+  double gx(double x, double y) const { return q[1] + 2 * q[3] * x + q[4] * y; }
+  double gy(double x, double y) const { return q[2] + q[4] * x + 2 * q[5] * y; }
+};
+
+Quadric fitQuadric(const std::vector<P2>& xy, const std::vector<double>& h, bool plane_only, const std::vector<double>* w = nullptr) {
+  const int k = plane_only ? 3 : 6;
+  Eigen::MatrixXd A(static_cast<long>(xy.size()), k);
+  Eigen::VectorXd b(static_cast<long>(xy.size()));
+  for (size_t i = 0; i < xy.size(); ++i) {
+    const double x = xy[i].x, y = xy[i].y, s = w ? (*w)[i] : 1.0;
+    if (plane_only) A.row(static_cast<long>(i)) << s, s * x, s * y;
+    else A.row(static_cast<long>(i)) << s, s * x, s * y, s * x * x, s * x * y, s * y * y;
+    b(static_cast<long>(i)) = s * h[i];
+  }
+  const Eigen::VectorXd sol = A.colPivHouseholderQr().solve(b);
+  Quadric out;
+  for (int i = 0; i < k; ++i) out.q[i] = sol(i);
+  return out;
+}
+
+double signedArea(const std::vector<P2>& p) {
+  double a = 0;
+  for (size_t i = 0, n = p.size(); i < n; ++i) a += p[i].x * p[(i + 1) % n].y - p[(i + 1) % n].x * p[i].y;
+  return 0.5 * a;
+}
+
+// ∫1, ∫x, ∫y, ∫x², ∫xy, ∫y² over a polygon (Green's theorem; CCW positive).
+struct Moments {
+  double a = 0, x = 0, y = 0, xx = 0, xy = 0, yy = 0;
+};
+Moments moments(const std::vector<P2>& p) {
+  Moments m;
+  for (size_t i = 0, n = p.size(); i < n; ++i) {
+    const P2 &a = p[i], &b = p[(i + 1) % n];
+    const double c = a.x * b.y - b.x * a.y;
+    m.a += c;
+    m.x += (a.x + b.x) * c;
+    m.y += (a.y + b.y) * c;
+    m.xx += (a.x * a.x + a.x * b.x + b.x * b.x) * c;
+    m.yy += (a.y * a.y + a.y * b.y + b.y * b.y) * c;
+    m.xy += (a.x * b.y + 2 * a.x * a.y + 2 * b.x * b.y + b.x * a.y) * c;
+  }
+  m.a /= 2, m.x /= 6, m.y /= 6, m.xx /= 12, m.yy /= 12, m.xy /= 24;
+  return m;
+}
+
+// Sutherland–Hodgman: `subject` (any simple polygon) clipped by the convex CCW triangle `tri`. The result may
+// contain zero-area bridges for concave subjects; areas and moments are unaffected.
+std::vector<P2> clipByTriangle(const std::vector<P2>& subject, const P2 tri[3]) {
+  std::vector<P2> out = subject, in;
+  for (int e = 0; e < 3 && !out.empty(); ++e) {
+    const P2 a = tri[e], b = tri[(e + 1) % 3];
+    auto side = [&](const P2& p) { return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x); };
+    in.swap(out);
+    out.clear();
+    for (size_t i = 0, n = in.size(); i < n; ++i) {
+      const P2 &p = in[i], &q = in[(i + 1) % n];
+      const double sp = side(p), sq = side(q);
+      if (sp >= 0) out.push_back(p);
+      if ((sp >= 0) != (sq >= 0)) {
+        const double t = sp / (sp - sq);
+        out.emplace_back(p.x + t * (q.x - p.x), p.y + t * (q.y - p.y));
+      }
+    }
+  }
+  return out;
+}
+
+bool insidePolygon(const std::vector<P2>& poly, const P2& p) {
+  bool in = false;
+  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+    if (((poly[i].y > p.y) != (poly[j].y > p.y)) &&
+        (p.x < (poly[j].x - poly[i].x) * (p.y - poly[i].y) / (poly[j].y - poly[i].y) + poly[i].x))
+      in = !in;
+  }
+  return in;
+}
+
+std::vector<cv::Point3d> vertexPoints(const recon::TriangleMesh& m) {
+  std::vector<cv::Point3d> p;
+  p.reserve(m.vertices.size());
+  for (const auto& v : m.vertices) p.emplace_back(v[0], v[1], v[2]);
+  return p;
+}
+
+}  // namespace
+
+StatusOr<WoundMeasurement> measureWound(const recon::TriangleMesh& mesh, const std::vector<cv::Point3d>& rim_in,
+                                        const WoundOptions& o) {
+  std::vector<cv::Point3d> rim;
+  for (const auto& p : rim_in)
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) rim.push_back(p);
+  if (rim.size() < 3) return absl::InvalidArgumentError(fmt::format("wound rim needs ≥ 3 points, got {}", rim.size()));
+  if (mesh.faces.empty()) return absl::InvalidArgumentError("wound measurement needs a mesh with faces");
+  MVHSI_ASSIGN_OR_RETURN(PlaneFit plane, fitPlane(rim));
+  const Frame fr = frameOf(plane);
+  std::vector<P2> poly;
+  std::vector<double> hr;
+  for (const auto& p : rim) poly.push_back(fr.xy(p)), hr.push_back(fr.h(p));
+  if (signedArea(poly) < 0) {
+    std::reverse(poly.begin(), poly.end());
+    std::reverse(hr.begin(), hr.end());
+  }
+  WoundMeasurement out;
+  out.rim = rim;
+  out.plane_normal = plane.normal;
+  out.plane_centroid = plane.centroid;
+  out.rim_polygon_area_mm2 = signedArea(poly);
+  double xmin = 1e18, xmax = -1e18, ymin = 1e18, ymax = -1e18;
+  for (const auto& p : poly) xmin = std::min(xmin, p.x), xmax = std::max(xmax, p.x), ymin = std::min(ymin, p.y), ymax = std::max(ymax, p.y);
+  std::vector<P2> vxy(mesh.vertices.size());
+  std::vector<double> vh(mesh.vertices.size());
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    const cv::Point3d p(mesh.vertices[i][0], mesh.vertices[i][1], mesh.vertices[i][2]);
+    vxy[i] = fr.xy(p);
+    vh[i] = fr.h(p);
+  }
+  // The lid. A quadratic through the rim alone is not determined (any multiple of the rim's own conic can be
+  // added), so the curvature comes from the intact skin in a ring just outside the rim, as far out as half
+  // the wound's radius.
+  std::vector<P2> lxy = poly;
+  std::vector<double> lh = hr;
+  const double ring = std::max(1.0, 0.5 * std::sqrt(out.rim_polygon_area_mm2 / M_PI));
+  for (size_t i = 0; i < vxy.size(); ++i) {
+    const P2& q = vxy[i];
+    if (q.x < xmin - ring || q.x > xmax + ring || q.y < ymin - ring || q.y > ymax + ring) continue;
+    if (insidePolygon(poly, q)) continue;
+    double d = std::numeric_limits<double>::infinity();
+    for (size_t k = 0, n = poly.size(); k < n && d > 0; ++k) {
+      const P2 &a = poly[k], &b = poly[(k + 1) % n];
+      const P2 ab = b - a, aq = q - a;
+      const double t = std::clamp(aq.dot(ab) / std::max(1e-18, ab.dot(ab)), 0.0, 1.0);
+      d = std::min(d, cv::norm(aq - t * ab));
+    }
+    if (d <= ring) lxy.push_back(q), lh.push_back(vh[i]);
+  }
+  const bool enough_skin = lxy.size() >= poly.size() + 30;
+  out.lid = (o.lid == LidModel::kQuadratic && enough_skin) ? LidModel::kQuadratic : LidModel::kPlane;
+  const Quadric lid = fitQuadric(lxy, lh, out.lid == LidModel::kPlane);
+  double s2 = 0;
+  for (size_t i = 0; i < lxy.size(); ++i) s2 += std::pow(lid.at(lxy[i].x, lxy[i].y) - lh[i], 2);
+  out.lid_rms_mm = std::sqrt(s2 / double(lxy.size()));
+  for (size_t i = 0; i < rim.size(); ++i) out.perimeter_mm += cv::norm(rim[(i + 1) % rim.size()] - rim[i]);
+
+  double max_depth = -std::numeric_limits<double>::infinity();
+  for (const auto& f : mesh.faces) {
+    P2 t[3] = {vxy[static_cast<size_t>(f[0])], vxy[static_cast<size_t>(f[1])], vxy[static_cast<size_t>(f[2])]};
+    double th[3] = {vh[static_cast<size_t>(f[0])], vh[static_cast<size_t>(f[1])], vh[static_cast<size_t>(f[2])]};
+    const double tx0 = std::min({t[0].x, t[1].x, t[2].x}), tx1 = std::max({t[0].x, t[1].x, t[2].x});
+    const double ty0 = std::min({t[0].y, t[1].y, t[2].y}), ty1 = std::max({t[0].y, t[1].y, t[2].y});
+    if (tx1 < xmin || tx0 > xmax || ty1 < ymin || ty0 > ymax) continue;
+    double a2 = (t[1].x - t[0].x) * (t[2].y - t[0].y) - (t[2].x - t[0].x) * (t[1].y - t[0].y);
+    if (std::abs(a2) < 1e-18) continue;  // seen edge-on from the rim plane
+    if (a2 < 0) {
+      std::swap(t[1], t[2]);
+      std::swap(th[1], th[2]);
+      a2 = -a2;
+    }
+    // Height over the triangle as a linear function h = h0 + gx·x + gy·y.
+    const double gx = ((th[1] - th[0]) * (t[2].y - t[0].y) - (th[2] - th[0]) * (t[1].y - t[0].y)) / a2;
+    const double gy = ((th[2] - th[0]) * (t[1].x - t[0].x) - (th[1] - th[0]) * (t[2].x - t[0].x)) / a2;
+    const double h0 = th[0] - gx * t[0].x - gy * t[0].y;
+    const std::vector<P2> q = clipByTriangle(poly, t);
+    if (q.size() < 3) continue;
+    const Moments m = moments(q);
+    if (!(m.a > 1e-15)) continue;
+    out.projected_area_mm2 += m.a;
+    // 3-D area of the clipped part: projected area × the triangle's slope factor.
+    out.surface_area_mm2 += m.a * std::sqrt(1 + gx * gx + gy * gy);
+    const double lid_int = lid.q[0] * m.a + lid.q[1] * m.x + lid.q[2] * m.y + lid.q[3] * m.xx + lid.q[4] * m.xy + lid.q[5] * m.yy;
+    const double bed_int = h0 * m.a + gx * m.x + gy * m.y;
+    out.volume_mm3 += lid_int - bed_int;
+    const double cx = m.x / m.a, cy = m.y / m.a;
+    out.lid_area_mm2 += m.a * std::sqrt(1 + std::pow(lid.gx(cx, cy), 2) + std::pow(lid.gy(cx, cy), 2));
+    for (int k = 0; k < 3; ++k) {
+      if (!insidePolygon(poly, t[k])) continue;
+      const double d = lid.at(t[k].x, t[k].y) - th[k];
+      if (d > max_depth) {
+        max_depth = d;
+        out.deepest_point = fr.point(t[k].x, t[k].y, th[k]);
+      }
+    }
+  }
+  if (!(out.projected_area_mm2 > 0))
+    return absl::FailedPreconditionError("the mesh does not reach inside the wound rim (wrong rim or wrong mesh?)");
+  out.max_depth_mm = std::isfinite(max_depth) ? max_depth : 0;
+  out.mean_depth_mm = out.volume_mm3 / out.projected_area_mm2;
+  out.coverage = out.projected_area_mm2 / out.rim_polygon_area_mm2;
+  return out;
+}
+
+StatusOr<std::vector<cv::Point3d>> rimFromPixels(const recon::TriangleMesh& mesh, const std::vector<cv::Point2d>& px) {
+  if (mesh.grid.size() != mesh.vertices.size() || mesh.grid.empty())
+    return absl::FailedPreconditionError("the mesh has no centre-view pixel positions (u_px/v_px); give the rim in mm");
+  std::vector<cv::Point3d> rim;
+  for (const auto& p : px) {
+    double best = std::numeric_limits<double>::infinity();
+    size_t bi = 0;
+    for (size_t i = 0; i < mesh.grid.size(); ++i) {
+      const double d = std::hypot(mesh.grid[i].x - p.x, mesh.grid[i].y - p.y);
+      if (d < best) best = d, bi = i;
+    }
+    if (best > 10)
+      return absl::InvalidArgumentError(
+          fmt::format("rim pixel ({}, {}) is {:.0f} px from the nearest reconstructed point", p.x, p.y, best));
+    rim.emplace_back(mesh.vertices[bi][0], mesh.vertices[bi][1], mesh.vertices[bi][2]);
+  }
+  return rim;
+}
+
+StatusOr<std::vector<cv::Point3d>> detectWoundRim(const recon::TriangleMesh& mesh, const AutoRimOptions& o) {
+  const std::vector<cv::Point3d> pts = vertexPoints(mesh);
+  if (pts.size() < 100) return absl::InvalidArgumentError("automatic rim: the mesh has too few vertices");
+  MVHSI_ASSIGN_OR_RETURN(PlaneFit plane, fitPlane(pts));
+  const Frame fr = frameOf(plane);
+  std::vector<P2> xy(pts.size());
+  std::vector<double> h(pts.size());
+  for (size_t i = 0; i < pts.size(); ++i) xy[i] = fr.xy(pts[i]), h[i] = fr.h(pts[i]);
+  // Sampling distance of the mesh (median edge length) sets the raster cell.
+  std::vector<double> edges;
+  for (size_t k = 0; k < mesh.faces.size(); k += std::max<size_t>(1, mesh.faces.size() / 20000))
+    edges.push_back(cv::norm(mesh.vertices[static_cast<size_t>(mesh.faces[k][0])] - mesh.vertices[static_cast<size_t>(mesh.faces[k][1])]));
+  std::nth_element(edges.begin(), edges.begin() + static_cast<long>(edges.size() / 2), edges.end());
+  const double cell = std::max(1e-3, edges[edges.size() / 2]);
+
+  // 1. Robust global skin: a quadratic height field, iteratively down-weighting points far below it.
+  std::vector<double> w(pts.size(), 1.0);
+  Quadric skin;
+  double sigma = 1.0;
+  for (int it = 0; it < 6; ++it) {
+    skin = fitQuadric(xy, h, false, &w);
+    std::vector<double> r;
+    for (size_t i = 0; i < pts.size(); i += 7) r.push_back(std::abs(h[i] - skin.at(xy[i].x, xy[i].y)));
+    std::nth_element(r.begin(), r.begin() + static_cast<long>(r.size() / 2), r.end());
+    sigma = std::max(1e-4, 1.4826 * r[r.size() / 2]);
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const double d = skin.at(xy[i].x, xy[i].y) - h[i];  // depth below the skin
+      w[i] = d > 3 * sigma ? 0.0 : 1.0;
+    }
+  }
+  auto rasterise = [&](const Quadric& ref, cv::Rect2d* box, cv::Mat* depth) {
+    double x0 = 1e18, x1 = -1e18, y0 = 1e18, y1 = -1e18;
+    for (const auto& p : xy) x0 = std::min(x0, p.x), x1 = std::max(x1, p.x), y0 = std::min(y0, p.y), y1 = std::max(y1, p.y);
+    *box = cv::Rect2d(x0, y0, x1 - x0, y1 - y0);
+    const int W = static_cast<int>(std::ceil((x1 - x0) / cell)) + 1, H = static_cast<int>(std::ceil((y1 - y0) / cell)) + 1;
+    cv::Mat sum(H, W, CV_64F, cv::Scalar(0)), cnt(H, W, CV_32S, cv::Scalar(0));
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const int u = static_cast<int>((xy[i].x - x0) / cell), v = static_cast<int>((xy[i].y - y0) / cell);
+      sum.at<double>(v, u) += ref.at(xy[i].x, xy[i].y) - h[i];
+      ++cnt.at<int>(v, u);
+    }
+    depth->create(H, W, CV_32F);
+    for (int v = 0; v < H; ++v)
+      for (int u = 0; u < W; ++u)
+        depth->at<float>(v, u) = cnt.at<int>(v, u) ? static_cast<float>(sum.at<double>(v, u) / cnt.at<int>(v, u))
+                                                   : std::numeric_limits<float>::quiet_NaN();
+  };
+  // Picks the wound component; returns its mask (raster), or empty.
+  auto component = [&](const cv::Mat& depth, double thr, const cv::Rect2d& box) {
+    cv::Mat mask = depth > thr;  // NaN compares false
+    cv::Mat labels, stats, centroids;
+    const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8);
+    int best = -1;
+    double best_score = -1;
+    for (int k = 1; k < n; ++k) {
+      const double area = stats.at<int>(k, cv::CC_STAT_AREA) * cell * cell;
+      if (area < o.min_area_mm2) continue;
+      double score = area;
+      if (o.has_seed) {
+        const P2 s = fr.xy(o.seed);
+        const double dx = box.x + centroids.at<double>(k, 0) * cell - s.x, dy = box.y + centroids.at<double>(k, 1) * cell - s.y;
+        score = -std::hypot(dx, dy);
+      }
+      if (score > best_score) best_score = score, best = k;
+    }
+    if (best < 0) return cv::Mat();
+    cv::Mat m = labels == best;
+    // Fill holes (islands of skin-level points inside the crater are still wound).
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(m.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    cv::Mat filled(m.size(), CV_8U, cv::Scalar(0));
+    cv::drawContours(filled, contours, -1, cv::Scalar(255), cv::FILLED);
+    return filled;
+  };
+  cv::Rect2d box;
+  cv::Mat depth;
+  rasterise(skin, &box, &depth);
+  cv::Mat cand = component(depth, std::max(o.threshold_mm, 5 * sigma), box);
+  if (cand.empty()) return absl::NotFoundError(fmt::format(
+      "automatic rim: no depression deeper than {:.2f} mm and larger than {:.1f} mm² below the fitted skin",
+      std::max(o.threshold_mm, 5 * sigma), o.min_area_mm2));
+  // 2. Local skin: refit in a ring around the candidate (the heel's curvature changes over the whole view).
+  const cv::Moments mm = cv::moments(cand, true);
+  const double cu = mm.m10 / mm.m00, cv_ = mm.m01 / mm.m00;
+  const double radius = std::sqrt(mm.m00 / M_PI) * cell;
+  const P2 centre(box.x + cu * cell, box.y + cv_ * cell);
+  std::vector<P2> rxy;
+  std::vector<double> rh;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    const double r = std::hypot(xy[i].x - centre.x, xy[i].y - centre.y);
+    const int u = static_cast<int>((xy[i].x - box.x) / cell), v = static_cast<int>((xy[i].y - box.y) / cell);
+    if (r < 1.2 * radius || r > 2.5 * radius || cand.at<uint8_t>(v, u)) continue;
+    rxy.push_back(xy[i]);
+    rh.push_back(h[i]);
+  }
+  if (rxy.size() > 50) {
+    const Quadric local = fitQuadric(rxy, rh, false);
+    std::vector<double> r;
+    for (size_t i = 0; i < rxy.size(); i += 3) r.push_back(std::abs(rh[i] - local.at(rxy[i].x, rxy[i].y)));
+    std::nth_element(r.begin(), r.begin() + static_cast<long>(r.size() / 2), r.end());
+    sigma = std::max(1e-4, 1.4826 * r[r.size() / 2]);
+    skin = local;
+    rasterise(skin, &box, &depth);
+    cv::Mat again = component(depth, std::max(o.threshold_mm, 5 * sigma), box);
+    if (!again.empty()) cand = again;
+  }
+  // 3. The outline one cell outside the wound region, lifted onto the fitted skin.
+  cv::dilate(cand, cand, cv::Mat());
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(cand, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  if (contours.empty()) return absl::NotFoundError("automatic rim: no outline");
+  const auto& c = *std::max_element(contours.begin(), contours.end(),
+                                    [](const auto& a, const auto& b) { return a.size() < b.size(); });
+  std::vector<cv::Point> simple;
+  cv::approxPolyDP(c, simple, 0.5, true);
+  std::vector<cv::Point3d> rim;
+  for (const auto& p : simple) {
+    // Pixel centres of the raster: cell (u, v) covers [box.x + u·cell, +cell).
+    const double x = box.x + (p.x + 0.5) * cell, y = box.y + (p.y + 0.5) * cell;
+    rim.push_back(fr.point(x, y, skin.at(x, y)));
+  }
+  return rim;
+}
+
+}  // namespace mvhsi::metrology
