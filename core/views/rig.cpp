@@ -118,7 +118,7 @@ Status writeRig(const std::filesystem::path& path, Rig* rig) {
     calib::writeCameraModel(fs, rig->camera);
     fs << "rms_px" << rig->rms_px;
     fs << "tube" << "{" << "axis" << vecMat(rig->tube.axis) << "near_mm" << rig->tube.near_mm << "far_mm"
-       << rig->tube.far_mm << "}";
+       << rig->tube.far_mm << "far_source" << rig->tube.far_source << "}";
     fs << "working_volume" << "{" << "z_min_mm" << rig->volume.z_min_mm << "z_max_mm" << rig->volume.z_max_mm << "}";
     fs << "views" << "[";
     for (View v : kAllViews) {
@@ -169,6 +169,7 @@ StatusOr<Rig> readRig(const std::filesystem::path& path) {
     MVHSI_RETURN_IF_ERROR(readVec3(tube["axis"], "tube.axis", &rig.tube.axis));
     tube["near_mm"] >> rig.tube.near_mm;
     tube["far_mm"] >> rig.tube.far_mm;
+    tube["far_source"] >> rig.tube.far_source;
     if (!(rig.tube.far_mm > rig.tube.near_mm))
       return absl::InvalidArgumentError(fmt::format("tube: far_mm ({}) must exceed near_mm ({})", rig.tube.far_mm,
                                                     rig.tube.near_mm));

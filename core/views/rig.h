@@ -23,6 +23,7 @@ struct TubeGeometry {
   cv::Vec3d axis{0, 0, 1};
   double near_mm = 0;
   double far_mm = 0;
+  std::string far_source;  // how far_mm was found: "given", "image edges", "assumed …"
 };
 
 // The depth range (centre camera z, mm) reconstruction searches; disparity ranges derive from it.

@@ -88,6 +88,7 @@ struct Obs {
   double u, v;
   std::string method;
   bool active = true;
+  bool ambiguous = false;  // a whole board with a 180° symmetric pattern: orientation still to be resolved
 };
 
 struct State {
@@ -411,7 +412,6 @@ Status initialise(Problem& P) {
     P.state.intr = intrOf(c);
   }
   const CameraModel cam = cameraOf(P.state.intr, P.image_size);
-  std::array<std::vector<MirrorPlane>, 4> estimates;
   for (int s = 0; s < S; ++s) {
     std::vector<int> ids;
     std::vector<cv::Point2f> px;
@@ -430,12 +430,33 @@ Status initialise(Problem& P) {
     P.state.rvec[static_cast<size_t>(s)] = r;
     P.state.tvec[static_cast<size_t>(s)] = t;
     P.shot_used[static_cast<size_t>(s)] = true;
-    const cv::Matx33d R = rodrigues(r);
+  }
+  for (int m = 0; m < 4; ++m)
+    P.state.mirror[static_cast<size_t>(m)] = paramsOf(nominalMirror(m, P.options.nominal_mirror_distance_mm));
+  return OkStatus();
+}
+
+// Mirror start values from whole boards seen in a mirror view (their pose against the centre view's);
+// boards whose orientation is still ambiguous are left out. Mirrors without such a board keep their value.
+void initialiseMirrors(Problem& P) {
+  const int S = static_cast<int>(P.names.size());
+  const CameraModel cam = cameraOf(P.state.intr, P.image_size);
+  std::array<std::vector<MirrorPlane>, 4> estimates;
+  for (int s = 0; s < S; ++s) {
+    if (!P.shot_used[static_cast<size_t>(s)]) continue;
+    const cv::Matx33d R = rodrigues(P.state.rvec[static_cast<size_t>(s)]);
+    const cv::Vec3d t = P.state.tvec[static_cast<size_t>(s)];
     for (int m = 0; m < 4; ++m) {
       std::vector<int> mid;
       std::vector<cv::Point2f> mpx;
-      idsOf(s, m + 1, &mid, &mpx);
-      if (static_cast<int>(mid.size()) < std::max(P.options.min_corners, P.board.cornerCount() / 2)) continue;
+      bool ambiguous = false;
+      for (const auto& o : P.obs)
+        if (o.active && o.shot == s && o.view == m + 1) {
+          mid.push_back(o.id);
+          mpx.emplace_back(float(o.u), float(o.v));
+          ambiguous |= o.ambiguous;
+        }
+      if (ambiguous || static_cast<int>(mid.size()) < std::max(P.options.min_corners, P.board.cornerCount() / 2)) continue;
       cv::Vec3d rm, tm;
       try {
         if (!cv::solvePnP(objectPoints(P.board, mid, true), mpx, cam.Kmat(), cam.distMat(), rm, tm)) continue;
@@ -446,17 +467,48 @@ Status initialise(Problem& P) {
     }
   }
   for (int m = 0; m < 4; ++m) {
-    MirrorPlane p = nominalMirror(m, P.options.nominal_mirror_distance_mm);
+    const MirrorPlane nominal = nominalMirror(m, P.options.nominal_mirror_distance_mm);
     const auto& e = estimates[static_cast<size_t>(m)];
-    if (!e.empty()) {
-      std::vector<double> nx, ny, nz, d;
-      for (const auto& q : e) nx.push_back(q.normal[0]), ny.push_back(q.normal[1]), nz.push_back(q.normal[2]), d.push_back(q.distance_mm);
-      cv::Vec3d n(medianOf(nx), medianOf(ny), medianOf(nz));
-      if (cv::norm(n) > 0.5 && n.dot(p.normal) > 0.9) p = {n / cv::norm(n), medianOf(d)};
-    }
-    P.state.mirror[static_cast<size_t>(m)] = paramsOf(p);
+    if (e.empty()) continue;
+    std::vector<double> nx, ny, nz, d;
+    for (const auto& q : e) nx.push_back(q.normal[0]), ny.push_back(q.normal[1]), nz.push_back(q.normal[2]), d.push_back(q.distance_mm);
+    cv::Vec3d n(medianOf(nx), medianOf(ny), medianOf(nz));
+    if (cv::norm(n) > 0.5 && n.dot(nominal.normal) > 0.9)
+      P.state.mirror[static_cast<size_t>(m)] = paramsOf({n / cv::norm(n), medianOf(d)});
   }
-  return OkStatus();
+}
+
+std::vector<cv::Point2d> predictFull(const Problem& P, int s, int view);
+
+// A whole board whose pattern is symmetric under 180° (cols + rows even) may be labelled either way round
+// in a mirror view; the way that lies where the centre pose and the current mirror put the board wins.
+// Each board is ~30 mm across, so the two candidates differ by hundreds of pixels while a start mirror off
+// by a few mrad moves the prediction by tens.
+void resolveOrientations(Problem& P) {
+  const int N = P.board.cornerCount();
+  std::map<std::pair<int, int>, std::vector<size_t>> groups;
+  for (size_t k = 0; k < P.obs.size(); ++k)
+    if (P.obs[k].ambiguous && P.obs[k].active) groups[{P.obs[k].shot, P.obs[k].view}].push_back(k);
+  for (const auto& [key, idx] : groups) {
+    if (!P.shot_used[static_cast<size_t>(key.first)]) continue;
+    const auto pred = predictFull(P, key.first, key.second);
+    std::vector<double> same, flipped;
+    for (size_t k : idx) {
+      const auto& o = P.obs[k];
+      same.push_back(cv::norm(pred[static_cast<size_t>(o.id)] - cv::Point2d(o.u, o.v)));
+      flipped.push_back(cv::norm(pred[static_cast<size_t>(N - 1 - o.id)] - cv::Point2d(o.u, o.v)));
+    }
+    const double a = medianOf(same), b = medianOf(flipped);
+    const bool flip = b < a;
+    if (std::min(a, b) * 3 > std::max(a, b)) {
+      for (size_t k : idx) P.obs[k].active = false;  // no clear winner: do not guess
+      continue;
+    }
+    for (size_t k : idx) {
+      if (flip) P.obs[k].id = N - 1 - P.obs[k].id;
+      P.obs[k].ambiguous = false;
+    }
+  }
 }
 
 void updateUsage(Problem& P) {
@@ -626,9 +678,15 @@ void finish(Problem& P, const Eigen::MatrixXd& cov, const std::vector<int>& free
         fp.T = cv::Vec3d(T);
         pr.free_baseline_mm = cv::norm(fp.T);
         pr.free_reflection_residual_mrad = calib::mirrorFromPairPose(fp, viewFlip(view)).reflection_residual_mrad;
-        pr.free_stereo_ok = true;
-      } catch (const cv::Exception&) {
+        // OpenCV starts stereoCalibrate from per-view poses; with few or partly visible boards it can end in a
+        // wrong minimum, which its residual shows.
+        pr.free_stereo_ok = pr.free_rms_px < 10 * std::max(pr.rms_px, 0.05);
+        if (!pr.free_stereo_ok)
+          pr.note += fmt::format("{}free stereo cross-check did not converge (RMS {:.1f} px)", pr.note.empty() ? "" : "; ",
+                                 pr.free_rms_px);
+      } catch (const cv::Exception& e) {
         pr.free_stereo_ok = false;
+        pr.note += fmt::format("{}free stereo cross-check failed: {}", pr.note.empty() ? "" : "; ", e.err);
       }
     }
     // Uncertainty of the mirror parameters.
@@ -643,26 +701,71 @@ void finish(Problem& P, const Eigen::MatrixXd& cov, const std::vector<int>& free
   }
 }
 
+// Axial coordinate (a·X) where a ray from the camera centre first meets one of the mirror planes.
+double firstMirrorHitAxial(const cv::Vec3d& ray, const std::array<MirrorPlane, 4>& mirrors, const cv::Vec3d& axis,
+                           int only = -1) {
+  double best = std::numeric_limits<double>::infinity(), axial = best;
+  for (int m = 0; m < 4; ++m) {
+    if (only >= 0 && m != only) continue;
+    const double nd = mirrors[static_cast<size_t>(m)].normal.dot(ray);
+    if (nd <= 1e-12) continue;
+    const double t = mirrors[static_cast<size_t>(m)].distance_mm / nd;
+    if (t < best) best = t, axial = axis.dot(ray * t);
+  }
+  return axial;
+}
+
+// Where the tube ends, from what the shots allow: every centre-view corner's ray must leave the tube before
+// meeting a mirror (far ≤ its first hit) and every mirror-view corner's ray must meet its mirror inside the
+// tube (far ≥ that hit). Within those bounds the image edges of the far opening decide if they are clear;
+// otherwise the paper's protocol places the target ~10 mm beyond the tube (section 4.3).
 void defaultTubeAndVolume(const Problem& P, const std::vector<cv::Mat>* images, RigCalibration* out) {
   Rig& rig = out->rig;
   rig.tube.axis = tubeAxis(rig.mirrors);
-  // Board depth range in the centre camera (z of every observed centre corner).
-  double zmin = 1e18, zmax = -1e18;
+  const CameraModel cam = rig.camera;
+  std::vector<cv::Point2d> px[5];
+  for (const auto& o : P.obs)
+    if (o.active && P.shot_used[static_cast<size_t>(o.shot)]) px[o.view].emplace_back(o.u, o.v);
+  double lb = 0, ub = std::numeric_limits<double>::infinity();
+  for (int v = 0; v < 5; ++v) {
+    if (px[v].empty()) continue;
+    for (const auto& n : cam.normalise(px[v])) {
+      cv::Vec3d r(n.x, n.y, 1.0);
+      r /= cv::norm(r);
+      if (v == 0) ub = std::min(ub, firstMirrorHitAxial(r, rig.mirrors, rig.tube.axis));
+      else lb = std::max(lb, firstMirrorHitAxial(r, rig.mirrors, rig.tube.axis, v - 1));
+    }
+  }
+  std::vector<double> zs;
+  double zmax = -1e18;
   for (int s = 0; s < static_cast<int>(P.names.size()); ++s) {
     if (!P.shot_used[static_cast<size_t>(s)]) continue;
     const cv::Matx33d R = rodrigues(P.state.rvec[static_cast<size_t>(s)]);
     for (int id = 0; id < P.board.cornerCount(); ++id) {
       const cv::Vec3d X = apply(R, P.state.tvec[static_cast<size_t>(s)], nullptr, P.board.objectPoint(id));
-      zmin = std::min(zmin, X[2]), zmax = std::max(zmax, X[2]);
+      zs.push_back(X[2]);
+      zmax = std::max(zmax, X[2]);
     }
   }
+  const double z_med = zs.empty() ? 0 : medianOf(zs);
+  const double prior = z_med - 10.0;
   if (P.options.tube_far_mm) {
     rig.tube.far_mm = *P.options.tube_far_mm;
-  } else if (images && !images->empty()) {
-    auto far = detectTubeFarEnd(*images, rig.camera, rig.mirrors, 0.4 * zmin, zmin);
-    rig.tube.far_mm = far.ok() ? *far : zmin - 1.0;
+    rig.tube.far_source = "given";
   } else {
-    rig.tube.far_mm = zmin - 1.0;
+    const double lo = std::max(lb + 0.5, prior - 15.0), hi = std::min(ub - 0.5, prior + 5.0);
+    StatusOr<double> edge = absl::NotFoundError("no images");
+    if (images && !images->empty() && hi > lo) edge = detectTubeFarEnd(*images, rig.camera, rig.mirrors, lo, hi);
+    if (edge.ok()) {
+      rig.tube.far_mm = *edge;
+      rig.tube.far_source = "image edges";
+    } else {
+      rig.tube.far_mm = std::clamp(prior, std::min(lb + 0.5, ub - 0.5), std::max(lb + 0.5, ub - 0.5));
+      rig.tube.far_source = fmt::format(
+          "assumed 10 mm before the boards' median depth {:.1f} mm (paper section 4.3), within [{:.1f}, {:.1f}] "
+          "allowed by the corners; measure it and pass the tube's far end if the rig differs",
+          z_med, lb, ub);
+    }
   }
   rig.tube.near_mm = P.options.tube_near_mm.value_or(0.0);
   if (P.options.volume) {
@@ -693,9 +796,10 @@ StatusOr<RigCalibration> calibrateRigFromCorners(const std::vector<CornerObserva
   for (const auto& o : observations) {
     if (o.shot < 0 || o.shot >= static_cast<int>(shot_names.size()) || o.id < 0 || o.id >= board.cornerCount())
       return absl::InvalidArgumentError(fmt::format("corner observation with shot {} id {} is out of range", o.shot, o.id));
-    P.obs.push_back({o.shot, viewIndex(o.view), o.id, o.pixel.x, o.pixel.y, o.method, true});
+    P.obs.push_back({o.shot, viewIndex(o.view), o.id, o.pixel.x, o.pixel.y, o.method, true, false});
   }
   MVHSI_RETURN_IF_ERROR(initialise(P));
+  initialiseMirrors(P);
   RigCalibration out;
   Eigen::MatrixXd cov;
   std::vector<int> free_index;
@@ -761,7 +865,7 @@ StatusOr<double> detectTubeFarEnd(const std::vector<cv::Mat>& images, const Came
   for (double z = z_lo; z <= z_hi; z += 0.1) zs.push_back(z), scores.push_back(score(z));
   const size_t best = static_cast<size_t>(std::max_element(scores.begin(), scores.end()) - scores.begin());
   const double med = medianOf(scores);
-  if (!(scores[best] > 1.5 * med))
+  if (!(scores[best] > 2.0 * med) || best == 0 || best + 1 == zs.size())
     return absl::NotFoundError("no clear tube-end edge in the images (give the tube's far end explicitly)");
   double z = zs[best];
   if (best > 0 && best + 1 < zs.size()) {
@@ -800,7 +904,7 @@ StatusOr<RigCalibration> calibrateRig(const std::vector<calib::CalibrationImage>
         grey[static_cast<size_t>(s)][static_cast<size_t>(v)] = split->view[static_cast<size_t>(v)];
         const cv::Mat& g = split->view[static_cast<size_t>(v)];
         auto d = calib::detectChessboard(g, board, options.detect);
-        if (d && (d->orientation_unique || v == 0)) {
+        if (d) {
           complete[static_cast<size_t>(s)][static_cast<size_t>(v)] = d;
         } else {
           calib::DetectOptions po = options.detect;
@@ -818,12 +922,17 @@ StatusOr<RigCalibration> calibrateRig(const std::vector<calib::CalibrationImage>
     for (int v = 0; v < 5; ++v)
       if (const auto& d = complete[static_cast<size_t>(s)][static_cast<size_t>(v)]) {
         method[static_cast<size_t>(s)][static_cast<size_t>(v)] = d->method;
+        // The centre view's labelling defines the board frame of the shot; a mirror view must agree with it.
+        const bool ambiguous = v != 0 && !d->orientation_unique;
         for (size_t k = 0; k < d->ids.size(); ++k) {
           const cv::Point2d p = viewToFull(nominal, static_cast<View>(v), d->corners[k]);
-          P.obs.push_back({s, v, d->ids[k], p.x, p.y, d->method, true});
+          P.obs.push_back({s, v, d->ids[k], p.x, p.y, d->method, true, ambiguous});
         }
       }
   MVHSI_RETURN_IF_ERROR(initialise(P));
+  initialiseMirrors(P);
+  resolveOrientations(P);
+  initialiseMirrors(P);
   // Boards cut by the view edge: identify them from where the centre pose and the start mirror put them.
   auto labelPartials = [&] {
     for (int s = 0; s < S; ++s) {
@@ -839,7 +948,7 @@ StatusOr<RigCalibration> calibrateRig(const std::vector<calib::CalibrationImage>
         method[static_cast<size_t>(s)][static_cast<size_t>(v)] = "partial-sb";
         for (size_t k = 0; k < lab->ids.size(); ++k) {
           const cv::Point2d p = viewToFull(nominal, static_cast<View>(v), lab->corners[k]);
-          P.obs.push_back({s, v, lab->ids[k], p.x, p.y, "partial-sb", true});
+          P.obs.push_back({s, v, lab->ids[k], p.x, p.y, "partial-sb", true, false});
         }
         g.reset();
       }
@@ -851,9 +960,84 @@ StatusOr<RigCalibration> calibrateRig(const std::vector<calib::CalibrationImage>
   labelPartials();
   MVHSI_RETURN_IF_ERROR(adjust(P, &out.iterations, &cov, &free_index));
   labelPartials();  // a better mirror estimate may place boards the start value could not
-  // Corners the detectors missed (near the sensor or view edge): predict, refine locally, keep real saddles.
   std::vector<cv::Mat> images;
   for (const auto& s : shots) images.push_back(s.image);
+  // This view's region of the calibrated layout, in the nominal crop's (flipped) coordinates.
+  auto validMask = [&](const ViewLayout& layout, int v) {
+    const cv::Rect& nr = nominal.roi[static_cast<size_t>(v)];
+    cv::Mat valid = layout.labels(nr) == v;
+    if (viewFlip(static_cast<View>(v)) != calib::Flip::kNone)
+      cv::flip(valid, valid, viewFlip(static_cast<View>(v)) == calib::Flip::kHorizontal ? 1 : 0);
+    return valid;
+  };
+  // Second look at views where nothing was found: with the other views' pixels masked out (a neighbouring
+  // view's board next to this one confuses the detectors), now that the layout is known.
+  {
+    RigCalibration tmp;
+    finish(P, cov, free_index, &tmp);
+    defaultTubeAndVolume(P, &images, &tmp);
+    std::vector<std::array<std::optional<calib::Detection>, 5>> found(static_cast<size_t>(S));
+    cv::parallel_for_(cv::Range(0, S), [&](const cv::Range& r) {
+      for (int s = r.start; s < r.end; ++s)
+        for (int v = 0; v < 5; ++v) {
+          if (countObs(P.obs, s, v) > 0) continue;
+          const cv::Mat valid = validMask(tmp.rig.layout, v);
+          if (cv::countNonZero(valid) == 0) continue;
+          cv::Mat g = grey[static_cast<size_t>(s)][static_cast<size_t>(v)].clone();
+          g.setTo(cv::mean(g, valid)[0], ~valid);
+          found[static_cast<size_t>(s)][static_cast<size_t>(v)] = calib::detectChessboard(g, board, options.detect);
+          if (found[static_cast<size_t>(s)][static_cast<size_t>(v)]) {
+            partial[static_cast<size_t>(s)][static_cast<size_t>(v)].reset();
+          } else if (!partial[static_cast<size_t>(s)][static_cast<size_t>(v)]) {
+            calib::DetectOptions po = options.detect;
+            po.max_search_side_px = std::min(po.max_search_side_px, 800);
+            partial[static_cast<size_t>(s)][static_cast<size_t>(v)] = calib::detectPartialChessboard(g, board, 3, 3, po);
+          }
+        }
+    });
+    const CameraModel cam = cameraOf(P.state.intr, P.image_size);
+    bool added = false;
+    for (int s = 0; s < S; ++s)
+      for (int v = 0; v < 5; ++v) {
+        const auto& d = found[static_cast<size_t>(s)][static_cast<size_t>(v)];
+        if (!d) continue;
+        method[static_cast<size_t>(s)][static_cast<size_t>(v)] = d->method + "-masked";
+        const bool ambiguous = v != 0 && !d->orientation_unique;
+        for (size_t k = 0; k < d->ids.size(); ++k) {
+          const cv::Point2d p = viewToFull(nominal, static_cast<View>(v), d->corners[k]);
+          P.obs.push_back({s, v, d->ids[k], p.x, p.y, d->method, true, ambiguous});
+        }
+        added = true;
+        if (v == 0 && !P.shot_used[static_cast<size_t>(s)]) {
+          std::vector<cv::Point3f> obj;
+          std::vector<cv::Point2f> img;
+          for (size_t k = 0; k < d->ids.size(); ++k) {
+            obj.push_back(board.objectPoint(d->ids[k]));
+            img.emplace_back(viewToFull(nominal, View::kCentre, d->corners[k]));
+          }
+          cv::Vec3d rv, tv;
+          try {
+            if (cv::solvePnP(obj, img, cam.Kmat(), cam.distMat(), rv, tv)) {
+              P.state.rvec[static_cast<size_t>(s)] = rv;
+              P.state.tvec[static_cast<size_t>(s)] = tv;
+              P.shot_used[static_cast<size_t>(s)] = true;
+              P.reports[static_cast<size_t>(s)].reason.clear();
+            }
+          } catch (const cv::Exception&) {
+          }
+        }
+      }
+    if (added) {
+      for (auto& o : P.obs)
+        if (P.shot_used[static_cast<size_t>(o.shot)]) o.active = true;
+      resolveOrientations(P);
+      labelPartials();
+      MVHSI_RETURN_IF_ERROR(adjust(P, &out.iterations, &cov, &free_index));
+    } else {
+      labelPartials();
+    }
+  }
+  // Corners the detectors missed (near the sensor or view edge): predict, refine locally, keep real saddles.
   {
     RigCalibration tmp;
     finish(P, cov, free_index, &tmp);
@@ -877,15 +1061,12 @@ StatusOr<RigCalibration> calibrateRig(const std::vector<calib::CalibrationImage>
           if ((id + 1) % board.cols) sp.push_back(cv::norm(pred[static_cast<size_t>(id + 1)] - pred[static_cast<size_t>(id)]));
         const double spacing = medianOf(sp);
         // The nominal crop may hold pixels of other views; refine only inside this view's own region.
-        const cv::Rect& nr = nominal.roi[static_cast<size_t>(v)];
-        cv::Mat valid = layout.labels(nr) == v;
-        if (viewFlip(static_cast<View>(v)) != calib::Flip::kNone)
-          cv::flip(valid, valid, viewFlip(static_cast<View>(v)) == calib::Flip::kHorizontal ? 1 : 0);
+        const cv::Mat valid = validMask(layout, v);
         const auto found = calib::refinePredictedCorners(grey[static_cast<size_t>(s)][static_cast<size_t>(v)], board, pred,
                                                          missing, spacing, std::max(1.0, 0.05 * spacing), valid, 4);
         for (size_t k = 0; k < found.ids.size(); ++k) {
           const cv::Point2d p = viewToFull(nominal, static_cast<View>(v), found.corners[k]);
-          P.obs.push_back({s, v, found.ids[k], p.x, p.y, "predicted", true});
+          P.obs.push_back({s, v, found.ids[k], p.x, p.y, "predicted", true, false});
         }
         if (!found.ids.empty() && method[static_cast<size_t>(s)][static_cast<size_t>(v)].empty())
           method[static_cast<size_t>(s)][static_cast<size_t>(v)] = "predicted";

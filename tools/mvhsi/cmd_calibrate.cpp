@@ -110,6 +110,7 @@ struct StereoArgs {
   bool refine_intrinsics = false;
   double tube_far_mm = 0;
   std::string z_range;
+  int min_shots = 3;
 };
 
 void runPairs(const StereoArgs& a, const calib::BoardSpec& board) {
@@ -172,6 +173,7 @@ void runRig(const StereoArgs& a, const calib::BoardSpec& board) {
     options.camera = c->camera;
   }
   options.refine_intrinsics = a.refine_intrinsics;
+  options.min_shots_per_pair = a.min_shots;
   if (a.tube_far_mm > 0) options.tube_far_mm = a.tube_far_mm;
   if (!a.z_range.empty()) {
     double z0 = 0, z1 = 0;
@@ -234,7 +236,7 @@ void runRig(const StereoArgs& a, const calib::BoardSpec& board) {
                       {"camera", cameraJson(rig.camera)},
                       {"pairs", pairs},
                       {"shots", shots},
-                      {"tube", {{"axis", vec3(rig.tube.axis)}, {"near_mm", rig.tube.near_mm}, {"far_mm", rig.tube.far_mm}}},
+                      {"tube", {{"axis", vec3(rig.tube.axis)}, {"near_mm", rig.tube.near_mm}, {"far_mm", rig.tube.far_mm}, {"far_source", rig.tube.far_source}}},
                       {"working_volume", {{"z_min_mm", rig.volume.z_min_mm}, {"z_max_mm", rig.volume.z_max_mm}}},
                       {"views", layout},
                       {"calibration", {{"file", a.common.out}, {"id", rig.identity.id}, {"sha256", rig.identity.content_sha256}}},
@@ -282,6 +284,8 @@ void register_calibrate(CLI::App& app) {
   stereo->add_flag("--refine-intrinsics", st->refine_intrinsics, "Rig: free the intrinsics in the joint adjustment");
   stereo->add_option("--tube-far-mm", st->tube_far_mm, "Rig: distance of the tube's far end (default: found in the images)");
   stereo->add_option("--z-range", st->z_range, "Rig: working depth range MIN:MAX in mm (default: tube end to beyond the boards)");
+  stereo->add_option("--min-shots", st->min_shots, "Rig: fewest shots a pair may be calibrated from (default 3)")
+      ->check(CLI::PositiveNumber);
   stereo->add_option("--pair", st->pairs, "LEFT RIGHT image pair of a two-camera set (repeat per pair)")->expected(2);
   stereo->add_option("images", st->images, "5-view chessboard shots")->check(CLI::ExistingFile);
   stereo->callback([=] { runStereo(*st); });
