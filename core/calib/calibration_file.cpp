@@ -171,9 +171,16 @@ Status writeCameraCalibration(const std::filesystem::path& path, const MonoCalib
     fs << "rms_px" << cal.rms_px;
     fs << "views" << "[";
     for (const auto& v : cal.views) {
+      const CornerSet* set = nullptr;
+      for (const auto& c : cal.corner_sets)
+        if (c.name == v.name) set = &c;
       fs << "{" << "name" << v.name << "used" << static_cast<int>(v.used);
       if (v.used) {
         fs << "rms_px" << v.rms_px << "corners" << v.corners << "rvec" << cv::Mat(v.rvec) << "tvec_mm" << cv::Mat(v.tvec);
+        if (set) {
+          // Corner pixels and board points, so the lens can be refined together with a rig calibration later.
+          fs << "image_points" << cv::Mat(set->image).reshape(1) << "object_points" << cv::Mat(set->object).reshape(1);
+        }
       } else {
         fs << "reason" << v.reason;
       }
@@ -189,6 +196,25 @@ StatusOr<CameraCalibrationFile> readCameraCalibration(const std::filesystem::pat
     MVHSI_ASSIGN_OR_RETURN(out.camera, readCameraModel(root, "camera"));
     if (!root["rms_px"].empty()) root["rms_px"] >> out.rms_px;
     else if (!root["avg_reprojection_error"].empty()) root["avg_reprojection_error"] >> out.rms_px;
+    const cv::FileNode views = root["views"];
+    if (views.isSeq())
+      for (const auto& v : views) {
+        cv::Mat img, obj;
+        v["image_points"] >> img;
+        v["object_points"] >> obj;
+        if (img.empty() || obj.empty()) continue;
+        if (img.cols != 2 || obj.cols != 3 || img.rows != obj.rows)
+          return absl::InvalidArgumentError("views: image_points/object_points have inconsistent shapes");
+        CornerSet c;
+        v["name"] >> c.name;
+        img.convertTo(img, CV_32F);
+        obj.convertTo(obj, CV_32F);
+        for (int r = 0; r < img.rows; ++r) {
+          c.image.emplace_back(img.at<float>(r, 0), img.at<float>(r, 1));
+          c.object.emplace_back(obj.at<float>(r, 0), obj.at<float>(r, 1), obj.at<float>(r, 2));
+        }
+        out.corner_sets.push_back(std::move(c));
+      }
     return OkStatus();
   });
   if (!id.ok()) return id.status();

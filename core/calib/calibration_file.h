@@ -54,6 +54,7 @@ struct CameraCalibrationFile {
   CalibrationIdentity identity;
   CameraModel camera;
   double rms_px = 0;
+  std::vector<CornerSet> corner_sets;  // the used views' corners, when the file has them (mvhsi files do)
 };
 Status writeCameraCalibration(const std::filesystem::path& path, const MonoCalibration& calibration,
                               CalibrationIdentity* identity);

@@ -31,15 +31,19 @@ StatusOr<MonoCalibration> calibrateMonoFromCorners(const std::vector<CornerSet>&
                                                    const BoardSpec& board, const MonoCalibrationOptions& options,
                                                    std::vector<ViewReport> rejected) {
   std::vector<CornerSet> views;
-  for (const auto& v : input) {
+  std::vector<int> index;
+  for (size_t i = 0; i < input.size(); ++i) {
+    const auto& v = input[i];
     if (v.object.size() != v.image.size() || v.object.size() < 6) {
       ViewReport r;
       r.name = v.name;
+      r.index = static_cast<int>(i);
       r.reason = fmt::format("only {} usable corners", std::min(v.object.size(), v.image.size()));
       rejected.push_back(std::move(r));
       continue;
     }
     views.push_back(v);
+    index.push_back(static_cast<int>(i));
   }
   int flags = 0;
   if (options.fix_k3) flags |= cv::CALIB_FIX_K3;
@@ -84,6 +88,7 @@ StatusOr<MonoCalibration> calibrateMonoFromCorners(const std::vector<CornerSet>&
     for (size_t i = 0; i < views.size(); ++i) {
       ViewReport r;
       r.name = views[i].name;
+      r.index = index[i];
       r.used = true;
       r.corners = static_cast<int>(views[i].image.size());
       r.rvec = cv::Vec3d(rvecs[i]);
@@ -101,22 +106,19 @@ StatusOr<MonoCalibration> calibrateMonoFromCorners(const std::vector<CornerSet>&
     if (per_view[worst] > limit && static_cast<int>(views.size()) > options.min_images && round < 10) {
       ViewReport r;
       r.name = views[worst].name;
+      r.index = index[worst];
       r.reason = fmt::format("reprojection RMS {:.2f} px is an outlier (limit {:.2f} px)", per_view[worst], limit);
       r.rms_px = per_view[worst];
       rejected.push_back(std::move(r));
       views.erase(views.begin() + static_cast<long>(worst));
+      index.erase(index.begin() + static_cast<long>(worst));
       continue;
     }
+    out.corner_sets = views;
     for (auto& r : rejected) out.views.push_back(r);
-    // Keep the caller's image order in the report.
-    std::vector<ViewReport> ordered;
-    for (const auto& v : input)
-      for (const auto& r : out.views)
-        if (r.name == v.name) ordered.push_back(r);
-    for (const auto& r : out.views)
-      if (std::none_of(ordered.begin(), ordered.end(), [&](const ViewReport& o) { return o.name == r.name; }))
-        ordered.push_back(r);
-    out.views = std::move(ordered);
+    // Keep the caller's order in the report.
+    std::stable_sort(out.views.begin(), out.views.end(),
+                     [](const ViewReport& a, const ViewReport& b) { return a.index < b.index; });
     return out;
   }
 }
@@ -126,8 +128,10 @@ StatusOr<MonoCalibration> calibrateMono(const std::vector<CalibrationImage>& ima
   if (images.empty()) return absl::InvalidArgumentError("calibration: no images given");
   const cv::Size size = images[0].image.size();
   std::vector<CornerSet> sets;
+  std::vector<int> set_image;  // image index of each corner set
   std::vector<ViewReport> rejected;
-  for (const auto& im : images) {
+  for (size_t i = 0; i < images.size(); ++i) {
+    const auto& im = images[i];
     if (im.image.empty())
       return absl::InvalidArgumentError(fmt::format("{}: image is empty or unreadable", im.name));
     if (im.image.size() != size)
@@ -138,10 +142,12 @@ StatusOr<MonoCalibration> calibrateMono(const std::vector<CalibrationImage>& ima
     if (!det) {
       ViewReport r;
       r.name = im.name;
+      r.index = static_cast<int>(i);
       r.reason = fmt::format("no {}x{} chessboard found", board.cols, board.rows);
       rejected.push_back(std::move(r));
       continue;
     }
+    set_image.push_back(static_cast<int>(i));
     CornerSet s;
     s.name = im.name;
     s.image = det->corners;
@@ -149,13 +155,13 @@ StatusOr<MonoCalibration> calibrateMono(const std::vector<CalibrationImage>& ima
     s.detector = det->method;
     sets.push_back(std::move(s));
   }
+  // Corner-set indices → image indices (rejected images already carry theirs, marked by a negative offset).
+  for (auto& r : rejected) r.index = -1 - r.index;
   auto cal = calibrateMonoFromCorners(sets, size, board, options, std::move(rejected));
   if (!cal.ok()) return cal;
-  std::vector<ViewReport> ordered;
-  for (const auto& im : images)
-    for (const auto& r : cal->views)
-      if (r.name == im.name) ordered.push_back(r);
-  if (ordered.size() == cal->views.size()) cal->views = std::move(ordered);
+  for (auto& r : cal->views) r.index = r.index < 0 ? -1 - r.index : set_image[static_cast<size_t>(r.index)];
+  std::stable_sort(cal->views.begin(), cal->views.end(),
+                   [](const ViewReport& a, const ViewReport& b) { return a.index < b.index; });
   return cal;
 }
 

@@ -35,6 +35,7 @@ struct MonoCalibrationOptions {
 
 struct ViewReport {
   std::string name;
+  int index = -1;            // position in the caller's list of images / corner sets
   bool used = false;
   std::string reason;        // why it was rejected (empty when used)
   int corners = 0;
@@ -43,11 +44,21 @@ struct ViewReport {
   std::string detector;      // "classic", "sb", …
 };
 
+// Corners of one view: object points on the board plane (mm) and their pixels.
+struct CornerSet {
+  std::string name;
+  std::vector<cv::Point3f> object;
+  std::vector<cv::Point2f> image;
+  std::string detector;
+};
+
 struct MonoCalibration {
   CameraModel camera;
   BoardSpec board;
   double rms_px = 0;         // over all corners of the used views
   std::vector<ViewReport> views;
+  std::vector<CornerSet> corner_sets;  // the corners of the used views (kept in the calibration file,
+                                              // so a later rig calibration can refine the lens with them)
   int usedCount() const;
 };
 
@@ -56,13 +67,7 @@ struct MonoCalibration {
 StatusOr<MonoCalibration> calibrateMono(const std::vector<CalibrationImage>& images, const BoardSpec& board,
                                         const MonoCalibrationOptions& options = {});
 
-// The same from already detected corners (object points on the board plane, one vector per view).
-struct CornerSet {
-  std::string name;
-  std::vector<cv::Point3f> object;
-  std::vector<cv::Point2f> image;
-  std::string detector;
-};
+// The same from already detected corners (one set per view).
 StatusOr<MonoCalibration> calibrateMonoFromCorners(const std::vector<CornerSet>& views, cv::Size image_size,
                                                    const BoardSpec& board,
                                                    const MonoCalibrationOptions& options = {},

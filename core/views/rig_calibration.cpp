@@ -89,6 +89,8 @@ struct Obs {
   std::string method;
   bool active = true;
   bool ambiguous = false;  // a whole board with a 180° symmetric pattern: orientation still to be resolved
+  cv::Point3f object;      // the corner on its board (mm)
+  bool lens = false;       // from a mono-calibration shot (no tube), not a rig shot
 };
 
 struct State {
@@ -115,7 +117,7 @@ struct Adjustment {
 
   cv::Vec2d residual(const State& st, const Obs& o, const cv::Matx33d& R, const cv::Vec3d& t,
                      const MirrorPlane* m) const {
-    const Projection p = project(st.intr, apply(R, t, m, board.objectPoint(o.id)));
+    const Projection p = project(st.intr, apply(R, t, m, o.object));
     if (!p.ok) return {1e3, 1e3};
     return {p.u - o.u, p.v - o.v};
   }
@@ -181,7 +183,7 @@ struct Adjustment {
       const auto& L = sl[static_cast<size_t>(o.shot)];
       const cv::Vec3d& t = st.tvec[static_cast<size_t>(o.shot)];
       const MirrorPlane* m = o.view ? &planes[static_cast<size_t>(o.view - 1)] : nullptr;
-      const cv::Point3f P = board.objectPoint(o.id);
+      const cv::Point3f P = o.object;
       const cv::Vec3d X = apply(L.R, t, m, P);
       const Projection pr = project(st.intr, X);
       if (!pr.ok) continue;
@@ -342,12 +344,13 @@ struct Problem {
   const BoardSpec& board;
   const RigCalibrationOptions& options;
   cv::Size image_size;
-  std::vector<std::string> names;
+  std::vector<std::string> names;  // rig shots first, then the lens (mono) views
   std::vector<Obs> obs;
   State state;
   std::vector<bool> shot_used;
   std::array<bool, 4> mirror_used{};
   std::vector<ShotReport> reports;
+  int rig_shots = 0;  // names[0..rig_shots) are rig shots, the rest lens views
 };
 
 int countObs(const std::vector<Obs>& obs, int shot, int view) {
@@ -365,9 +368,13 @@ Status initialise(Problem& P) {
   P.reports.resize(static_cast<size_t>(S));
   for (int s = 0; s < S; ++s) P.reports[static_cast<size_t>(s)].name = P.names[static_cast<size_t>(s)];
 
-  auto idsOf = [&](int s, int v, std::vector<int>* ids, std::vector<cv::Point2f>* px) {
+  // Corners of one view; a mirror view sees the board mirrored (x → −x), a proper rigid image of it.
+  auto idsOf = [&](int s, int v, std::vector<cv::Point3f>* obj, std::vector<cv::Point2f>* px) {
     for (const auto& o : P.obs)
-      if (o.active && o.shot == s && o.view == v) ids->push_back(o.id), px->emplace_back(float(o.u), float(o.v));
+      if (o.active && o.shot == s && o.view == v) {
+        obj->push_back(v ? cv::Point3f(-o.object.x, o.object.y, o.object.z) : o.object);
+        px->emplace_back(float(o.u), float(o.v));
+      }
   };
   if (P.options.camera) {
     if (P.options.camera->image_size != P.image_size)
@@ -385,11 +392,11 @@ Status initialise(Problem& P) {
     for (int s = 0; s < S; ++s)
       for (int v = 0; v < 5; ++v) {
         if (taken[static_cast<size_t>(v)] >= 5) continue;
-        std::vector<int> ids;
+        std::vector<cv::Point3f> ob;
         std::vector<cv::Point2f> px;
-        idsOf(s, v, &ids, &px);
-        if (static_cast<int>(ids.size()) < std::max(P.options.min_corners, P.board.cornerCount() / 2)) continue;
-        obj.push_back(objectPoints(P.board, ids, v != 0));
+        idsOf(s, v, &ob, &px);
+        if (static_cast<int>(ob.size()) < std::max(P.options.min_corners, P.board.cornerCount() / 2)) continue;
+        obj.push_back(ob);
         img.push_back(px);
         ++taken[static_cast<size_t>(v)];
       }
@@ -413,16 +420,16 @@ Status initialise(Problem& P) {
   }
   const CameraModel cam = cameraOf(P.state.intr, P.image_size);
   for (int s = 0; s < S; ++s) {
-    std::vector<int> ids;
+    std::vector<cv::Point3f> ob;
     std::vector<cv::Point2f> px;
-    idsOf(s, 0, &ids, &px);
-    if (static_cast<int>(ids.size()) < P.options.min_corners) {
+    idsOf(s, 0, &ob, &px);
+    if (static_cast<int>(ob.size()) < P.options.min_corners) {
       P.reports[static_cast<size_t>(s)].reason = "board not found in the centre view";
       continue;
     }
     cv::Vec3d r, t;
     try {
-      cv::solvePnP(objectPoints(P.board, ids, false), px, cam.Kmat(), cam.distMat(), r, t);
+      cv::solvePnP(ob, px, cam.Kmat(), cam.distMat(), r, t);
     } catch (const cv::Exception&) {
       P.reports[static_cast<size_t>(s)].reason = "centre-view pose failed";
       continue;
@@ -505,7 +512,10 @@ void resolveOrientations(Problem& P) {
       continue;
     }
     for (size_t k : idx) {
-      if (flip) P.obs[k].id = N - 1 - P.obs[k].id;
+      if (flip) {
+        P.obs[k].id = N - 1 - P.obs[k].id;
+        P.obs[k].object = P.board.objectPoint(P.obs[k].id);
+      }
       P.obs[k].ambiguous = false;
     }
   }
@@ -601,7 +611,7 @@ void finish(Problem& P, const Eigen::MatrixXd& cov, const std::vector<int>& free
       vr.rms_px = vr.corners ? std::sqrt(shot_view_sum2[static_cast<size_t>(s)][static_cast<size_t>(v)] / vr.corners) : 0;
     }
   }
-  out->shots = P.reports;
+  out->shots.assign(P.reports.begin(), P.reports.begin() + P.rig_shots);
   const CameraModel full = rig.camera;
   const ViewLayout nominal = nominalLayout(P.image_size);
   for (int m = 0; m < 4; ++m) {
@@ -725,7 +735,7 @@ void defaultTubeAndVolume(const Problem& P, const std::vector<cv::Mat>* images, 
   const CameraModel cam = rig.camera;
   std::vector<cv::Point2d> px[5];
   for (const auto& o : P.obs)
-    if (o.active && P.shot_used[static_cast<size_t>(o.shot)]) px[o.view].emplace_back(o.u, o.v);
+    if (o.active && !o.lens && P.shot_used[static_cast<size_t>(o.shot)]) px[o.view].emplace_back(o.u, o.v);
   double lb = 0, ub = std::numeric_limits<double>::infinity();
   for (int v = 0; v < 5; ++v) {
     if (px[v].empty()) continue;
@@ -738,7 +748,7 @@ void defaultTubeAndVolume(const Problem& P, const std::vector<cv::Mat>* images, 
   }
   std::vector<double> zs;
   double zmax = -1e18;
-  for (int s = 0; s < static_cast<int>(P.names.size()); ++s) {
+  for (int s = 0; s < P.rig_shots; ++s) {
     if (!P.shot_used[static_cast<size_t>(s)]) continue;
     const cv::Matx33d R = rodrigues(P.state.rvec[static_cast<size_t>(s)]);
     for (int id = 0; id < P.board.cornerCount(); ++id) {
@@ -787,6 +797,18 @@ Status checkPairs(const RigCalibration& out, const RigCalibrationOptions& o) {
   return OkStatus();
 }
 
+// The mono calibration's views join as extra shots seen only by the (bare) camera.
+void addLensViews(Problem& P) {
+  P.rig_shots = static_cast<int>(P.names.size());
+  if (!P.options.refine_intrinsics) return;
+  for (const auto& set : P.options.lens_views) {
+    const int s = static_cast<int>(P.names.size());
+    P.names.push_back("lens:" + set.name);
+    for (size_t k = 0; k < set.image.size() && k < set.object.size(); ++k)
+      P.obs.push_back({s, 0, static_cast<int>(k), set.image[k].x, set.image[k].y, "lens", true, false, set.object[k], true});
+  }
+}
+
 }  // namespace
 
 StatusOr<RigCalibration> calibrateRigFromCorners(const std::vector<CornerObservation>& observations,
@@ -796,8 +818,9 @@ StatusOr<RigCalibration> calibrateRigFromCorners(const std::vector<CornerObserva
   for (const auto& o : observations) {
     if (o.shot < 0 || o.shot >= static_cast<int>(shot_names.size()) || o.id < 0 || o.id >= board.cornerCount())
       return absl::InvalidArgumentError(fmt::format("corner observation with shot {} id {} is out of range", o.shot, o.id));
-    P.obs.push_back({o.shot, viewIndex(o.view), o.id, o.pixel.x, o.pixel.y, o.method, true, false});
+    P.obs.push_back({o.shot, viewIndex(o.view), o.id, o.pixel.x, o.pixel.y, o.method, true, false, board.objectPoint(o.id), false});
   }
+  addLensViews(P);
   MVHSI_RETURN_IF_ERROR(initialise(P));
   initialiseMirrors(P);
   RigCalibration out;
@@ -926,9 +949,10 @@ StatusOr<RigCalibration> calibrateRig(const std::vector<calib::CalibrationImage>
         const bool ambiguous = v != 0 && !d->orientation_unique;
         for (size_t k = 0; k < d->ids.size(); ++k) {
           const cv::Point2d p = viewToFull(nominal, static_cast<View>(v), d->corners[k]);
-          P.obs.push_back({s, v, d->ids[k], p.x, p.y, d->method, true, ambiguous});
+          P.obs.push_back({s, v, d->ids[k], p.x, p.y, d->method, true, ambiguous, board.objectPoint(d->ids[k]), false});
         }
       }
+  addLensViews(P);
   MVHSI_RETURN_IF_ERROR(initialise(P));
   initialiseMirrors(P);
   resolveOrientations(P);
@@ -948,7 +972,7 @@ StatusOr<RigCalibration> calibrateRig(const std::vector<calib::CalibrationImage>
         method[static_cast<size_t>(s)][static_cast<size_t>(v)] = "partial-sb";
         for (size_t k = 0; k < lab->ids.size(); ++k) {
           const cv::Point2d p = viewToFull(nominal, static_cast<View>(v), lab->corners[k]);
-          P.obs.push_back({s, v, lab->ids[k], p.x, p.y, "partial-sb", true, false});
+          P.obs.push_back({s, v, lab->ids[k], p.x, p.y, "partial-sb", true, false, board.objectPoint(lab->ids[k]), false});
         }
         g.reset();
       }
@@ -1005,7 +1029,7 @@ StatusOr<RigCalibration> calibrateRig(const std::vector<calib::CalibrationImage>
         const bool ambiguous = v != 0 && !d->orientation_unique;
         for (size_t k = 0; k < d->ids.size(); ++k) {
           const cv::Point2d p = viewToFull(nominal, static_cast<View>(v), d->corners[k]);
-          P.obs.push_back({s, v, d->ids[k], p.x, p.y, d->method, true, ambiguous});
+          P.obs.push_back({s, v, d->ids[k], p.x, p.y, d->method, true, ambiguous, board.objectPoint(d->ids[k]), false});
         }
         added = true;
         if (v == 0 && !P.shot_used[static_cast<size_t>(s)]) {
@@ -1066,7 +1090,7 @@ StatusOr<RigCalibration> calibrateRig(const std::vector<calib::CalibrationImage>
                                                          missing, spacing, std::max(1.0, 0.05 * spacing), valid, 4);
         for (size_t k = 0; k < found.ids.size(); ++k) {
           const cv::Point2d p = viewToFull(nominal, static_cast<View>(v), found.corners[k]);
-          P.obs.push_back({s, v, found.ids[k], p.x, p.y, "predicted", true, false});
+          P.obs.push_back({s, v, found.ids[k], p.x, p.y, "predicted", true, false, board.objectPoint(found.ids[k]), false});
         }
         if (!found.ids.empty() && method[static_cast<size_t>(s)][static_cast<size_t>(v)].empty())
           method[static_cast<size_t>(s)][static_cast<size_t>(v)] = "predicted";

@@ -25,6 +25,10 @@ struct RigCalibrationOptions {
   // Intrinsics from `mvhsi calibrate mono`; without them they are estimated from the shots (all views).
   std::optional<calib::CameraModel> camera;
   bool refine_intrinsics = false;          // free the intrinsics in the joint adjustment
+  // Corners of the mono calibration's shots (calib::CameraCalibrationFile::corner_sets, full sensor, no tube):
+  // with refine_intrinsics they join the adjustment, so the lens is fitted to the full-frame boards and the
+  // mirror shots together (the mono shots pin the focal length and distortion, the rig shots the rest).
+  std::vector<calib::CornerSet> lens_views;
   double nominal_mirror_distance_mm = 35;  // start value (half the tube's inner side) for a mirror without a full board
   std::optional<double> tube_far_mm;       // tube far end along its axis; nullopt = found in the images
   std::optional<double> tube_near_mm;      // nullopt = not visible on the sensor (rays enter at the camera)

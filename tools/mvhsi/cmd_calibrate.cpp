@@ -66,7 +66,7 @@ std::vector<calib::CalibrationImage> loadImages(const std::vector<std::string>& 
   for (const auto& p : paths) {
     auto img = io::readImage(p);
     if (!img.ok()) fail(img.status());
-    images.push_back({fs::path(p).filename().string(), std::move(*img)});
+    images.push_back({p, std::move(*img)});
   }
   return images;
 }
@@ -123,7 +123,7 @@ void runPairs(const StereoArgs& a, const calib::BoardSpec& board) {
     if (!li.ok()) fail(li.status());
     auto ri = io::readImage(r);
     if (!ri.ok()) fail(ri.status());
-    pairs.push_back({{fs::path(l).filename().string(), *li}, {fs::path(r).filename().string(), *ri}});
+    pairs.push_back({{l, *li}, {r, *ri}});
   }
   calib::StereoCalibrationOptions options;
   if (!a.camera.empty()) {
@@ -171,6 +171,7 @@ void runRig(const StereoArgs& a, const calib::BoardSpec& board) {
     auto c = calib::readCameraCalibration(a.camera);
     if (!c.ok()) fail(c.status());
     options.camera = c->camera;
+    options.lens_views = c->corner_sets;  // used with --refine-intrinsics
   }
   options.refine_intrinsics = a.refine_intrinsics;
   options.min_shots_per_pair = a.min_shots;
