@@ -8,3 +8,5 @@ add_library(mvhsi_spectral extinction.cpp ${CMAKE_CURRENT_BINARY_DIR}/extinction
   cube.cpp reflectance.cpp envi.cpp tiff_io.cpp capture_cube.cpp)
 target_link_libraries(mvhsi_spectral PUBLIC mvhsi_base opencv_core
   PRIVATE TIFF::TIFF nlohmann_json::nlohmann_json)
+# calibrateRow is written for the vectoriser (see core/oximetry/CMakeLists.txt for why these flags).
+set_source_files_properties(reflectance.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno;-fno-trapping-math")

@@ -2,7 +2,9 @@
 #include "core/spectral/reflectance.h"
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
+#include <cstdint>
 
 namespace mvhsi::spectral {
 
@@ -39,19 +41,65 @@ double saturationLevel(const SpectralCube& cube, const ReflectanceOptions& o) {
   return o.float_saturation_counts > 0.0 ? o.float_saturation_counts : HUGE_VAL;
 }
 
-// Median of a strided subsample (≥ ~10k pixels): enough to tell a real white from a missing one.
-double sampledMedian(const cv::Mat& f) {
-  std::vector<float> v;
-  const size_t n = f.total();
+double valueAt(const cv::Mat& m, size_t i) {
+  return m.depth() == CV_16U ? static_cast<double>(m.ptr<uint16_t>()[i]) : static_cast<double>(m.ptr<float>()[i]);
+}
+
+// Median of W − D over a strided subsample (~16k pixels): enough to tell a real white from a missing one.
+double sampledMedianDifference(const cv::Mat& w, const cv::Mat* d) {
+  std::vector<double> v;
+  const size_t n = w.total();
   const size_t step = std::max<size_t>(1, n / 16384);
   v.reserve(n / step + 1);
-  const float* p = f.ptr<float>();
   for (size_t i = 0; i < n; i += step) {
-    if (std::isfinite(p[i])) v.push_back(p[i]);
+    const double x = valueAt(w, i) - (d ? valueAt(*d, i) : 0.0);
+    if (std::isfinite(x)) v.push_back(x);
   }
   if (v.empty()) return std::nan("");
   std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
   return v[v.size() / 2];
+}
+
+// Row y of a CV_16U or CV_32F plane as floats (16-bit counts are exact in float).
+const float* rowAsFloat(const cv::Mat& m, int y, std::vector<float>& buf) {
+  if (m.depth() == CV_32F) return m.ptr<float>(y);
+  buf.resize(static_cast<size_t>(m.cols));
+  const uint16_t* p = m.ptr<uint16_t>(y);
+  for (int x = 0; x < m.cols; ++x) buf[static_cast<size_t>(x)] = p[x];
+  return buf.data();
+}
+
+struct BandParams {
+  double k = 1.0, min_w = 0.0, lo = 0.0, hi = 0.0;
+  float sat_i = 0.0f, sat_w = 0.0f;
+};
+
+// One row of one band, branch-free so it vectorises. Double arithmetic with one rounding to float at the end,
+// so R is exact to float32 precision.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+__attribute__((target_clones("arch=x86-64-v3", "default")))
+#endif
+void calibrateRow(const BandParams& p, const float* __restrict I, const float* __restrict W,
+                  const float* __restrict DI, const float* __restrict DW, float* __restrict R,
+                  uint8_t* __restrict q, int width) {
+  const double k = p.k, min_w = p.min_w, lo = p.lo, hi = p.hi;
+  const float sat_i = p.sat_i, sat_w = p.sat_w;
+  for (int x = 0; x < width; ++x) {
+    const double i = static_cast<double>(I[x]) - static_cast<double>(DI[x]);
+    const double w = static_cast<double>(W[x]) - static_cast<double>(DW[x]);
+    const bool finite = (std::abs(i) <= DBL_MAX) & (std::abs(w) <= DBL_MAX);
+    int64_t f = finite ? 0 : kQualityNonFinite;
+    f |= ((I[x] >= sat_i) | (W[x] >= sat_w)) ? kQualitySaturated : 0;
+    f |= w >= min_w ? 0 : kQualityWhiteTooDark;
+    const bool wpos = w > 0.0;
+    double r = k * i / (wpos ? w : 1.0);
+    r = wpos ? r : 0.0;
+    f |= r > 0.0 ? 0 : kQualityNonPositive;
+    r = r > lo ? r : lo;  // also maps NaN to lo
+    r = r < hi ? r : hi;
+    R[x] = static_cast<float>(r);
+    q[x] = static_cast<uint8_t>(q[x] | f);
+  }
 }
 
 // Counts per second per unit gain for a frame, or 1 when its exposure is unknown.
@@ -120,14 +168,13 @@ StatusOr<ReflectanceResult> computeReflectance(const SpectralCube& sample, const
     }
     const double rw = o.white_reflectance_per_band.empty() ? o.white_reflectance
                                                            : o.white_reflectance_per_band[static_cast<size_t>(b)];
-    const cv::Mat I = toFloat(sample.plane(b));
-    const cv::Mat W = toFloat(frames.white.plane(b));
-    cv::Mat DI = frames.dark ? toFloat(frames.dark->plane(b)) : cv::Mat();
-    cv::Mat DW = white_dark ? toFloat(white_dark->plane(b)) : cv::Mat();
+    const cv::Mat& I = sample.plane(b);
+    const cv::Mat& W = frames.white.plane(b);
+    const cv::Mat* DI = frames.dark ? &frames.dark->plane(b) : nullptr;
+    const cv::Mat* DW = white_dark ? &white_dark->plane(b) : nullptr;
 
     // White signal first: a white that is not brighter than its dark is a failed reference, not a dark scene.
-    cv::Mat wsig = DW.empty() ? W.clone() : cv::Mat(W - DW);
-    const double median_w = sampledMedian(wsig);
+    const double median_w = sampledMedianDifference(W, DW);
     if (!(median_w >= o.min_white_signal_counts)) {
       return absl::FailedPreconditionError(fmt::format(
           "white reference band {} ({} nm): median white − dark is {:.1f} counts (needs ≥ {}): the white frame "
@@ -136,32 +183,26 @@ StatusOr<ReflectanceResult> computeReflectance(const SpectralCube& sample, const
           b, bs.wavelength_nm, median_w, o.min_white_signal_counts));
     }
 
-    // Double arithmetic with one rounding to float at the end: R is exact to float32 precision.
-    const double k = rw * s_sample / s_white;
-    const double min_w = o.min_white_signal_counts;
-    const double lo = o.clip_min, hi = o.clip_max;
+    BandParams p;
+    p.k = rw * s_sample / s_white;
+    p.min_w = o.min_white_signal_counts;
+    p.lo = o.clip_min;
+    p.hi = o.clip_max;
+    p.sat_i = static_cast<float>(std::min(sat_sample, 3.0e38));
+    p.sat_w = static_cast<float>(std::min(sat_white, 3.0e38));
     cv::Mat R(size, CV_32FC1);
-    for (int y = 0; y < size.height; ++y) {
-      const float* pi = I.ptr<float>(y);
-      const float* pw = W.ptr<float>(y);
-      const float* pdi = DI.empty() ? nullptr : DI.ptr<float>(y);
-      const float* pdw = DW.empty() ? nullptr : DW.ptr<float>(y);
-      float* pr = R.ptr<float>(y);
-      uint8_t* q = result.quality.ptr<uint8_t>(y);
-      for (int x = 0; x < size.width; ++x) {
-        uint8_t flags = 0;
-        const double i = static_cast<double>(pi[x]) - (pdi ? pdi[x] : 0.0);
-        const double w = static_cast<double>(pw[x]) - (pdw ? pdw[x] : 0.0);
-        if (!std::isfinite(i) || !std::isfinite(w)) flags |= kQualityNonFinite;
-        if (pi[x] >= sat_sample || pw[x] >= sat_white) flags |= kQualitySaturated;
-        if (!(w >= min_w)) flags |= kQualityWhiteTooDark;
-        double r = (w > 0.0) ? k * i / w : 0.0;
-        if (!(r > 0.0)) flags |= kQualityNonPositive;
-        if (!std::isfinite(r)) r = lo;
-        pr[x] = static_cast<float>(std::clamp(r, lo, hi));
-        q[x] |= flags;
-      }
-    }
+    cv::parallel_for_(
+        cv::Range(0, size.height),
+        [&](const cv::Range& rows) {
+          std::vector<float> bi, bw, bdi, bdw;
+          const std::vector<float> zeros(static_cast<size_t>(size.width), 0.0f);
+          for (int y = rows.start; y < rows.end; ++y) {
+            calibrateRow(p, rowAsFloat(I, y, bi), rowAsFloat(W, y, bw), DI ? rowAsFloat(*DI, y, bdi) : zeros.data(),
+                         DW ? rowAsFloat(*DW, y, bdw) : zeros.data(), R.ptr<float>(y),
+                         result.quality.ptr<uint8_t>(y), size.width);
+          }
+        },
+        std::max(1.0, size.height / 16.0));
     planes.push_back(std::move(R));
   }
   CubeProvenance prov = sample.provenance();

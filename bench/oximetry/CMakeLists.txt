@@ -1,0 +1,1 @@
+mvhsi_add_benchmark(bench_oximetry SOURCES oximetry_bench.cpp LIBS mvhsi_oximetry)

@@ -1,0 +1,8 @@
+# StO2 from reflectance cubes: wide-gap second-derivative and direct unmixing (docs/oximetry.md).
+add_library(mvhsi_oximetry oximetry.cpp oximetry_maps.cpp render.cpp oximetry_run.cpp)
+target_link_libraries(mvhsi_oximetry PUBLIC mvhsi_spectral Eigen3::Eigen opencv_core nlohmann_json::nlohmann_json
+  PRIVATE opencv_imgproc opencv_imgcodecs)
+# The per-pixel loop is written for the vectoriser; -O2's "very cheap" cost model refuses most of its loops, and
+# errno-setting sqrt and trapping-math conditionals would keep branches in them (the code never reads errno or
+# FP exception flags).
+set_source_files_properties(oximetry_maps.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno;-fno-trapping-math")

@@ -1,0 +1,64 @@
+// SPDX-License-Identifier: Apache-2.0
+// One oximetry run from files to result files, shared by `mvhsi oximetry` and `mvhsi fuse`: read a cube (ENVI,
+// multi-page TIFF or a capture directory), calibrate it against white/dark references (or take it as
+// reflectance), fit StO2, write the maps and a colour-mapped picture, and summarise.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/base/status.h"
+#include "core/oximetry/oximetry.h"
+#include "core/spectral/cube.h"
+#include "core/spectral/reflectance.h"
+
+namespace mvhsi::oximetry {
+
+struct OximetryRequest {
+  // An ENVI header (.hdr or its data file), a multi-page TIFF (.tif/.tiff, one band per page with band JSON), or a
+  // capture directory (manifest.json; white/dark come from the capture unless given below).
+  std::filesystem::path cube;
+  std::optional<std::filesystem::path> white, dark;  // same formats; white without dark → zero dark
+  // > 0: divide the cube by this before use (e.g. 10000 for reflectance stored as integers ×10⁴).
+  double scale = 0.0;
+  ModelOptions model;
+  BandSelection selection;
+  spectral::ReflectanceOptions reflectance;
+};
+
+struct OximetryRun {
+  spectral::SpectralCube reflectance;  // calibrated cube (all bands), CV_32F
+  OximetryMaps maps;
+  MapSummary summary;
+  std::string capture_id;
+  Method method = Method::WideGap;
+  std::string model_description;
+  std::vector<double> wavelengths_nm, fwhm_nm;  // the bands the model used
+  bool calibrated = false;                      // true when white/dark references were applied
+  std::vector<std::string> notes;
+};
+
+// Reads one cube file (ENVI or multi-page TIFF by extension). NotFound / InvalidArgument / DataLoss as the readers.
+StatusOr<spectral::SpectralCube> readCubeFile(const std::filesystem::path& path, std::vector<std::string>* notes);
+
+// Errors name the file and say what to do: FailedPrecondition when a cube of raw counts has no white reference
+// (median value > 2 cannot be a reflectance), the readers' and the model's errors otherwise.
+StatusOr<OximetryRun> runOximetry(const OximetryRequest& request, const spectral::ExtinctionTable& table);
+
+// Writes <prefix>_sto2.tif (float32 0–1, NaN masked), <prefix>_thb.tif (µM·cm), <prefix>_residual.tif,
+// <prefix>_quality.tif (uint8 QualityFlag bits) and <prefix>_sto2.png (colour map with bar), atomically.
+// Returns the paths written.
+StatusOr<std::vector<std::filesystem::path>> writeOximetryOutputs(const std::filesystem::path& prefix,
+                                                                  const OximetryRun& run);
+
+// Counts of pixels with each quality bit set, keyed by qualityFlagNames() names.
+nlohmann::json qualityCounts(const cv::Mat& quality);
+
+// The run's summary as JSON (StO2 as fractions 0–1, THb in µM·cm).
+nlohmann::json summaryJson(const OximetryRun& run);
+
+}  // namespace mvhsi::oximetry

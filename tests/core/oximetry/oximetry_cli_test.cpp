@@ -1,0 +1,197 @@
+// SPDX-License-Identifier: Apache-2.0
+// `mvhsi oximetry` end to end on ENVI files: counts + white + dark → maps, JSON summary, clear failures.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/base/atomic_file.h"
+#include "core/spectral/envi.h"
+#include "core/spectral/tiff_io.h"
+#include "tests/core/oximetry/forward_model.h"
+#include "tests/core/spectral/temp_dir.h"
+
+namespace mvhsi::oximetry {
+namespace {
+
+using ::testing::HasSubstr;
+using mvhsi::testing::TempDir;
+namespace fs = std::filesystem;
+
+const std::vector<double> kWl = {520, 540, 560, 576, 600};
+
+struct CliResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+CliResult runMvhsi(const std::string& args, const TempDir& dir) {
+  const char* build = std::getenv("MVHSI_BUILD_DIR");
+  const fs::path exe = fs::path(build ? build : "build") / "tools/mvhsi/mvhsi";
+  const fs::path err = dir / "stderr.txt";
+  const std::string cmd = exe.string() + " " + args + " 2>" + err.string();
+  CliResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream e(err);
+  std::stringstream ss;
+  ss << e.rdbuf();
+  r.err = ss.str();
+  return r;
+}
+
+// Counts of a 12-bit camera: left half StO2 30 %, right half 80 %, noise free; a saturated pixel; white/dark.
+void writeCountsCubes(const TempDir& dir, int W = 40, int H = 20) {
+  const auto table = spectral::ExtinctionTable::prahl();
+  const mvhsi::testing::ForwardModel fm(kWl, std::vector<double>(5, 7.0), table);
+  std::vector<cv::Mat> I, Wh, D;
+  for (int k = 0; k < 5; ++k) {
+    I.emplace_back(H, W, CV_16U);
+    Wh.emplace_back(H, W, CV_16U, cv::Scalar(3900));
+    D.emplace_back(H, W, CV_16U, cv::Scalar(100));
+  }
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      const auto R = fm.reflectance({x < W / 2 ? 0.3 : 0.8, 1e-5, 0.2, 0.0, 0.0});
+      for (int k = 0; k < 5; ++k) I[k].at<uint16_t>(y, x) = static_cast<uint16_t>(std::lround(100 + R[k] / 0.99 * 3800));
+    }
+  }
+  I[1].at<uint16_t>(2, 3) = 4095;
+  std::vector<spectral::Band> bands;
+  for (double w : kWl) bands.push_back({w, 7.0, 0.2, 1.0});
+  spectral::CubeProvenance prov{"cli-test", "", "lctf", 12};
+  ASSERT_TRUE(spectral::writeEnvi(dir / "cube", spectral::SpectralCube::create(I, bands, prov).value()).ok());
+  ASSERT_TRUE(spectral::writeEnvi(dir / "white", spectral::SpectralCube::create(Wh, bands, prov).value()).ok());
+  ASSERT_TRUE(spectral::writeEnvi(dir / "dark", spectral::SpectralCube::create(D, bands, prov).value()).ok());
+}
+
+TEST(OximetryCli, CountsWithReferencesGiveMapsAndSummary) {
+  TempDir dir;
+  writeCountsCubes(dir);
+  for (const char* method : {"wide-gap", "unmix"}) {
+    const auto r = runMvhsi(fmt::format("oximetry --cube {} --white {} --dark {} --method {} --out {}",
+                                        (dir / "cube.hdr").string(), (dir / "white.hdr").string(),
+                                        (dir / "dark.hdr").string(), method, (dir / "out/o").string()),
+                            dir);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["method"], method);
+    EXPECT_EQ(j["capture_id"], "cli-test");
+    EXPECT_TRUE(j["calibrated"].get<bool>());
+    EXPECT_EQ(j["valid_pixels"].get<long long>(), 40 * 20 - 1);  // the saturated pixel
+    EXPECT_EQ(j["quality_counts"]["saturated"].get<long long>(), 1);
+    // Half 30 %, half 80 %: mean 55 %. Quantisation of 12-bit counts (±0.5 DN of ~1000) and the 7 nm band
+    // nonlinearity (≤ 1 pp) bound the error well inside 2 pp.
+    EXPECT_NEAR(j["mean_sto2"].get<double>(), 0.55, 0.02);
+    ASSERT_EQ(j["outputs"].size(), 5u);
+    for (const auto& f : j["outputs"]) EXPECT_TRUE(fs::exists(f.get<std::string>())) << f;
+    auto sto2 = spectral::readTiffPages(dir / "out/o_sto2.tif");
+    ASSERT_TRUE(sto2.ok());
+    const cv::Mat& m = sto2->front().image;
+    EXPECT_TRUE(std::isnan(m.at<float>(2, 3)));
+    EXPECT_NEAR(m.at<float>(10, 5), 0.3, 0.02);
+    EXPECT_NEAR(m.at<float>(10, 35), 0.8, 0.02);
+    const cv::Mat png = cv::imread((dir / "out/o_sto2.png").string());
+    EXPECT_FALSE(png.empty());
+  }
+}
+
+TEST(OximetryCli, ClearErrors) {
+  TempDir dir;
+  writeCountsCubes(dir);
+  // Raw counts without a white: refused, not a garbage map.
+  auto counts = runMvhsi(fmt::format("oximetry --cube {} --out {}", (dir / "cube.hdr").string(), (dir / "x").string()),
+                         dir);
+  EXPECT_EQ(counts.exit_code, 1);
+  EXPECT_THAT(counts.err, HasSubstr("look like raw counts"));
+
+  // Zero white.
+  std::vector<cv::Mat> zero(5, cv::Mat(20, 40, CV_16U, cv::Scalar(0)));
+  std::vector<spectral::Band> bands;
+  for (double w : kWl) bands.push_back({w, 7.0, 0.2, 1.0});
+  ASSERT_TRUE(spectral::writeEnvi(dir / "zero", spectral::SpectralCube::create(zero, bands).value()).ok());
+  auto z = runMvhsi(fmt::format("oximetry --cube {} --white {} --out {}", (dir / "cube.hdr").string(),
+                                (dir / "zero.hdr").string(), (dir / "x").string()),
+                    dir);
+  EXPECT_EQ(z.exit_code, 1);
+  EXPECT_THAT(z.err, HasSubstr("white reference band 0 (520 nm)"));
+  EXPECT_FALSE(fs::exists(dir / "x_sto2.tif"));
+
+  // Band-count mismatch.
+  std::vector<cv::Mat> four(4, cv::Mat(20, 40, CV_16U, cv::Scalar(3000)));
+  bands.pop_back();
+  ASSERT_TRUE(spectral::writeEnvi(dir / "four", spectral::SpectralCube::create(four, bands).value()).ok());
+  auto m = runMvhsi(fmt::format("oximetry --cube {} --white {} --out {}", (dir / "cube.hdr").string(),
+                                (dir / "four.hdr").string(), (dir / "x").string()),
+                    dir);
+  EXPECT_EQ(m.exit_code, 1);
+  EXPECT_THAT(m.err, HasSubstr("has 4 bands, the sample cube has 5"));
+
+  // Malformed header: the key and line are named.
+  ASSERT_TRUE(writeFileAtomic(dir / "bad.hdr", "ENVI\nsamples = 40\nlines = 20\nbands = 5\ndata type = 12\n"
+                                               "wavelength = {520, 540, 560}\n")
+                  .ok());
+  ASSERT_TRUE(writeFileAtomic(dir / "bad.raw", std::string(40 * 20 * 5 * 2, '\0')).ok());
+  auto bad = runMvhsi(fmt::format("oximetry --cube {} --out {}", (dir / "bad.hdr").string(), (dir / "x").string()),
+                      dir);
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.err, HasSubstr("line 6: key 'wavelength': has 3 values but bands = 5"));
+
+  auto method = runMvhsi(fmt::format("oximetry --cube {} --method sdr --out {}", (dir / "cube.hdr").string(),
+                                     (dir / "x").string()),
+                         dir);
+  EXPECT_EQ(method.exit_code, 1);
+  EXPECT_THAT(method.err, HasSubstr("unknown method 'sdr'"));
+}
+
+// A foreign float reflectance cube in micrometres, bil, with no FWHM: works, and says FWHM was missing.
+TEST(OximetryCli, ForeignReflectanceCube) {
+  TempDir dir;
+  const auto table = spectral::ExtinctionTable::prahl();
+  std::vector<double> wl;
+  for (double w = 450; w <= 700; w += 10) wl.push_back(w);
+  const mvhsi::testing::ForwardModel fm(wl, std::vector<double>(wl.size(), 0.0), table);
+  const int W = 6, H = 4;
+  std::string data;
+  const auto R = fm.reflectance({0.65, 1e-5, 0.25, 1e-3, 0.0});
+  for (int y = 0; y < H; ++y) {
+    for (size_t b = 0; b < wl.size(); ++b) {
+      for (int x = 0; x < W; ++x) {
+        const float v = static_cast<float>(R[b]);
+        data.append(reinterpret_cast<const char*>(&v), 4);
+      }
+    }
+  }
+  std::string list;
+  for (double w : wl) list += (list.empty() ? "" : ", ") + fmt::format("{:.3f}", w / 1000.0);
+  ASSERT_TRUE(writeFileAtomic(dir / "f.img", data).ok());
+  ASSERT_TRUE(writeFileAtomic(dir / "f.hdr", fmt::format("ENVI\nsamples = {}\nlines = {}\nbands = {}\ndata type = 4\n"
+                                                         "interleave = bil\nbyte order = 0\nwavelength units = "
+                                                         "Micrometers\nwavelength = {{{}}}\n",
+                                                         W, H, wl.size(), list))
+                  .ok());
+  auto r = runMvhsi(fmt::format("oximetry --cube {} --method unmix --out {}", (dir / "f.hdr").string(),
+                                (dir / "f").string()),
+                    dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["bands_nm"].size(), 13u);  // 500..620 every 10 nm
+  EXPECT_NEAR(j["median_sto2"].get<double>(), 0.65, 1e-3);  // delta passbands, noise free: exact up to float
+  EXPECT_DOUBLE_EQ(j["valid_fraction"].get<double>(), 1.0);
+  EXPECT_THAT(j["notes"].dump(), HasSubstr("has no FWHM"));
+}
+
+}  // namespace
+}  // namespace mvhsi::oximetry
