@@ -1,0 +1,1 @@
+mvhsi_add_gtest(test_core_registration SOURCES registration_test.cpp LIBS mvhsi_registration opencv_imgproc)
