@@ -1,0 +1,1 @@
+mvhsi_add_gtest(test_core_fusion SOURCES fusion_test.cpp LIBS mvhsi_fusion opencv_calib3d)
