@@ -96,8 +96,8 @@ StatusOr<CaptureSpectral> readCaptureSpectral(const fs::path& dir, const Capture
     for (const auto& b : m["bands"]) {
       BandEntry e;
       const std::string where = fmt::format("{}: bands[{}]", mname, i);
-      for (const char* key : {"wavelength_nm", "file"}) {
-        if (!b.contains(key)) return absl::InvalidArgumentError(fmt::format("{}: missing '{}'", where, key));
+      if (!b.contains("wavelength_nm")) {
+        return absl::InvalidArgumentError(fmt::format("{}: missing 'wavelength_nm'", where));
       }
       e.index = b.value("index", i);
       e.band.wavelength_nm = b.at("wavelength_nm").get<double>();
@@ -105,7 +105,11 @@ StatusOr<CaptureSpectral> readCaptureSpectral(const fs::path& dir, const Capture
       e.band.exposure_s = b.value("exposure_s", 0.0);
       e.band.gain = b.value("gain", 1.0);
       e.bit_depth = b.value("bit_depth", 0);
-      e.file = b.at("file").get<std::string>();
+      e.file = b.value("file", std::string());
+      // A reference capture (white + dark only) has no sample frame; every other band must have one.
+      if (e.file.empty() && out.kind != "reference") {
+        return absl::InvalidArgumentError(fmt::format("{}: missing 'file' (the band frame)", where));
+      }
       e.white = b.value("white", std::string());
       e.dark = b.value("dark", std::string());
       e.white_exposure_s = b.value("white_exposure_s", 0.0);
@@ -160,11 +164,13 @@ StatusOr<CaptureSpectral> readCaptureSpectral(const fs::path& dir, const Capture
         fmt::format("{}: {} of {} bands list a dark frame; all or none must", mname, n_dark, entries.size()));
   }
   for (const auto& e : entries) {
-    const fs::path f = dir / e.file;
-    MVHSI_RETURN_IF_ERROR(verify(e.file, f, true));
-    MVHSI_ASSIGN_OR_RETURN(cv::Mat img, readFrame(f, "sample", e.index));
-    planes.push_back(std::move(img));
-    bands.push_back(e.band);
+    if (!e.file.empty()) {
+      const fs::path f = dir / e.file;
+      MVHSI_RETURN_IF_ERROR(verify(e.file, f, true));
+      MVHSI_ASSIGN_OR_RETURN(cv::Mat img, readFrame(f, "sample", e.index));
+      planes.push_back(std::move(img));
+      bands.push_back(e.band);
+    }
     bit_depth = std::max(bit_depth, e.bit_depth);
     if (!e.white.empty()) {
       const fs::path wf = ref_dir / e.white;
@@ -190,19 +196,29 @@ StatusOr<CaptureSpectral> readCaptureSpectral(const fs::path& dir, const Capture
   prov.source = dir.string();
   prov.mode = out.mode;
   prov.bit_depth = bit_depth;
-  auto sample = SpectralCube::create(std::move(planes), std::move(bands), prov);
-  if (!sample.ok()) return annotate(sample.status(), fmt::format("{}: band frames", dir.string()));
-  out.sample = std::move(sample).value();
+  if (!planes.empty()) {
+    if (planes.size() != entries.size()) {
+      return absl::InvalidArgumentError(
+          fmt::format("{}: {} of {} bands have a frame file; all or none must", mname, planes.size(), entries.size()));
+    }
+    auto sample = SpectralCube::create(std::move(planes), std::move(bands), prov);
+    if (!sample.ok()) return annotate(sample.status(), fmt::format("{}: band frames", dir.string()));
+    out.sample = std::move(sample).value();
+  }
   if (!whites.empty()) {
     auto w = SpectralCube::create(std::move(whites), std::move(white_bands), prov);
     if (!w.ok()) return annotate(w.status(), fmt::format("{}: white frames", dir.string()));
-    MVHSI_RETURN_IF_ERROR(checkCompatible(out.sample, *w, fmt::format("{}: white reference", dir.string())));
+    if (!out.sample.empty()) {
+      MVHSI_RETURN_IF_ERROR(checkCompatible(out.sample, *w, fmt::format("{}: white reference", dir.string())));
+    }
     out.white = std::move(w).value();
   }
   if (!darks.empty()) {
     auto d = SpectralCube::create(std::move(darks), std::move(dark_bands), prov);
     if (!d.ok()) return annotate(d.status(), fmt::format("{}: dark frames", dir.string()));
-    MVHSI_RETURN_IF_ERROR(checkCompatible(out.sample, *d, fmt::format("{}: dark frames", dir.string())));
+    if (!out.sample.empty()) {
+      MVHSI_RETURN_IF_ERROR(checkCompatible(out.sample, *d, fmt::format("{}: dark frames", dir.string())));
+    }
     out.dark = std::move(d).value();
   }
   return out;

@@ -17,7 +17,7 @@ namespace mvhsi::spectral {
 struct CaptureSpectral {
   std::filesystem::path dir;
   std::string capture_id, kind, mode, state;
-  SpectralCube sample;                       // counts, bands in manifest index order
+  SpectralCube sample;                       // counts, bands in manifest index order (empty: reference capture)
   std::optional<SpectralCube> white, dark;   // present when every band lists one
   std::optional<std::filesystem::path> dslr_file;  // absolute path of the DSLR still, when the capture has one
   std::vector<std::string> notes;

@@ -163,6 +163,26 @@ TEST(Capture, ReferencesFromAnotherCapture) {
   EXPECT_THAT(c->notes.front(), HasSubstr("20261214T170000Z-000001"));
 }
 
+// A reference capture (what the daemon writes for white + dark only): bands have no sample frame.
+TEST(Capture, ReferenceCaptureHasWhiteAndDarkOnly) {
+  TempDir root;
+  FakeCapture cap;
+  cap.write(root.path(), "ref");
+  auto m = nlohmann::json::parse(readFile(cap.dir / "manifest.json").value());
+  m["kind"] = "reference";
+  for (auto& b : m["bands"]) b.erase("file");
+  ASSERT_TRUE(writeFileAtomic(cap.dir / "manifest.json", m.dump()).ok());
+  auto c = readCaptureSpectral(cap.dir);
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_TRUE(c->sample.empty());
+  ASSERT_TRUE(c->white.has_value());
+  EXPECT_EQ(c->white->bandCount(), 5);
+  // The same manifest as a subject capture is malformed.
+  m["kind"] = "subject";
+  ASSERT_TRUE(writeFileAtomic(cap.dir / "manifest.json", m.dump()).ok());
+  EXPECT_THAT(messageOf(readCaptureSpectral(cap.dir).status()), HasSubstr("missing 'file'"));
+}
+
 TEST(Capture, ClearErrorsForBrokenCaptures) {
   TempDir root;
   FakeCapture cap;
