@@ -1,1 +1,5 @@
-mvhsi_add_gtest(test_core_fusion SOURCES fusion_test.cpp LIBS mvhsi_fusion opencv_calib3d)
+mvhsi_add_gtest(test_core_fusion SOURCES fusion_test.cpp fuse_capture_test.cpp fuse_cli_test.cpp
+  LIBS mvhsi_fusion opencv_calib3d opencv_imgproc)
+# The CLI test runs the mvhsi binary.
+add_dependencies(test_core_fusion mvhsi)
+target_compile_definitions(test_core_fusion PRIVATE MVHSI_CLI_PATH="$<TARGET_FILE:mvhsi>")

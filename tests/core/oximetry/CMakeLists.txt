@@ -3,3 +3,4 @@ mvhsi_add_gtest(test_core_oximetry
   LIBS mvhsi_oximetry opencv_imgcodecs)
 # The CLI test runs the mvhsi binary.
 add_dependencies(test_core_oximetry mvhsi)
+target_compile_definitions(test_core_oximetry PRIVATE MVHSI_CLI_PATH="$<TARGET_FILE:mvhsi>")

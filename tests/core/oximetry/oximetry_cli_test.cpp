@@ -3,11 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <cstdio>
-#include <cstdlib>
-#include <fstream>
 #include <random>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -16,6 +12,7 @@
 #include "core/spectral/envi.h"
 #include "core/spectral/tiff_io.h"
 #include "tests/core/oximetry/forward_model.h"
+#include "tests/core/spectral/run_mvhsi.h"
 #include "tests/core/spectral/temp_dir.h"
 
 namespace mvhsi::oximetry {
@@ -23,34 +20,13 @@ namespace {
 
 using ::testing::HasSubstr;
 using mvhsi::testing::TempDir;
+
+mvhsi::testing::CliResult runMvhsi(const std::string& args, const TempDir& dir) {
+  return mvhsi::testing::runMvhsi(args, dir.path());
+}
 namespace fs = std::filesystem;
 
 const std::vector<double> kWl = {520, 540, 560, 576, 600};
-
-struct CliResult {
-  int exit_code = -1;
-  std::string out, err;
-};
-
-CliResult runMvhsi(const std::string& args, const TempDir& dir) {
-  const char* build = std::getenv("MVHSI_BUILD_DIR");
-  const fs::path exe = fs::path(build ? build : "build") / "tools/mvhsi/mvhsi";
-  const fs::path err = dir / "stderr.txt";
-  const std::string cmd = exe.string() + " " + args + " 2>" + err.string();
-  CliResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream e(err);
-  std::stringstream ss;
-  ss << e.rdbuf();
-  r.err = ss.str();
-  return r;
-}
 
 // Counts of a 12-bit camera: left half StO2 30 %, right half 80 %, noise free; a saturated pixel; white/dark.
 void writeCountsCubes(const TempDir& dir, int W = 40, int H = 20) {

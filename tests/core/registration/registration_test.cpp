@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/base/atomic_file.h"
+#include "tests/core/registration/texture.h"
 #include "tests/core/spectral/temp_dir.h"
 
 namespace mvhsi::registration {
@@ -17,28 +18,7 @@ namespace {
 
 using ::testing::HasSubstr;
 using mvhsi::testing::TempDir;
-
-// Multi-scale texture (blurred noise at 1.5, 4 and 10 px plus random shapes) in [0, 1]: what skin, phantoms and
-// wound models give SIFT to work with, at several scales.
-cv::Mat texture(cv::Size size, uint64_t seed) {
-  cv::RNG rng(seed);
-  cv::Mat acc = cv::Mat::zeros(size, CV_32F);
-  for (double sigma : {1.5, 4.0, 10.0}) {
-    cv::Mat n(size, CV_32F);
-    rng.fill(n, cv::RNG::NORMAL, 0.0, 1.0);
-    cv::GaussianBlur(n, n, cv::Size(), sigma);
-    cv::normalize(n, n, 0.0, 1.0, cv::NORM_MINMAX);
-    acc += n;
-  }
-  for (int i = 0; i < 80; ++i) {
-    const cv::Point c(rng.uniform(0, size.width), rng.uniform(0, size.height));
-    const cv::Size ax(rng.uniform(5, 40), rng.uniform(5, 40));
-    cv::ellipse(acc, c, ax, rng.uniform(0.0, 180.0), 0, 360, cv::Scalar(rng.uniform(0.0, 3.0)), cv::FILLED,
-                cv::LINE_AA);
-  }
-  cv::normalize(acc, acc, 0.0, 1.0, cv::NORM_MINMAX);
-  return acc;
-}
+using mvhsi::testing::texture;
 
 cv::Matx33d similarity(double angle_deg, double scale, double tx, double ty, cv::Point2d centre) {
   const double a = angle_deg * CV_PI / 180.0, c = scale * std::cos(a), s = scale * std::sin(a);

@@ -1,0 +1,75 @@
+// SPDX-License-Identifier: Apache-2.0
+// `mvhsi fuse`: one capture directory → oximetry maps, the reconstructed surface, the CCD → centre-view
+// registration and the surface carrying StO2, plus processed/results.json listing every file with its SHA-256.
+// Without a rig calibration, or for a capture without a DSLR shot, only the oximetry part runs and the results
+// say why (that is not an error).
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "core/base/clock.h"
+#include "core/base/status.h"
+#include "core/calib/camera_model.h"
+#include "core/fusion/fusion.h"
+#include "core/io/ply.h"
+#include "core/oximetry/oximetry.h"
+#include "core/registration/registration.h"
+#include "core/spectral/reflectance.h"
+
+namespace mvhsi::fusion {
+
+// Progress of a long job: stage, overall fraction 0–1 (non-decreasing), short message.
+using ProgressFn = std::function<void(std::string_view stage, double progress, std::string_view message)>;
+
+// What the 3-D reconstruction hands to fusion.
+struct Surface {
+  io::PlyData ply;                   // points or mesh in the centre camera frame, mm
+  calib::CameraModel centre_camera;  // camera of `centre_view`
+  cv::Mat centre_view;               // the DSLR centre-view image the surface was reconstructed from (BGR)
+  std::optional<registration::Registration> ccd_to_centre;  // a transform stored in the rig calibration
+  nlohmann::json report = nlohmann::json::object();         // the reconstruction's summary, for results.json
+  std::vector<std::filesystem::path> files;                 // files it wrote (inside the output directory)
+};
+
+// Reconstructs a capture. `progress` fractions are 0–1 within the reconstruction.
+using SurfaceProvider = std::function<StatusOr<Surface>(
+    const std::filesystem::path& capture_dir, const std::filesystem::path& rig_path,
+    const std::filesystem::path& out_dir, const ProgressFn& progress)>;
+
+struct FuseOptions {
+  std::optional<std::filesystem::path> rig;  // rig calibration; none → oximetry only
+  std::filesystem::path out_dir;             // empty → <capture>/processed
+  oximetry::ModelOptions model;
+  oximetry::BandSelection selection;
+  spectral::ReflectanceOptions reflectance;
+  registration::RegistrationOptions registration;
+  std::optional<std::filesystem::path> registration_file;  // reuse this transform instead of matching
+  bool use_stored_registration = true;  // the rig's stored transform, when the surface provides one
+  double registration_band_nm = 0.0;    // CCD image for matching: this band, or 0 = mean of all bands
+  std::optional<std::filesystem::path> regions;  // polygons for region statistics (fusion::readRegions)
+};
+
+struct FuseResult {
+  nlohmann::json results;                      // the content of results.json
+  std::vector<std::filesystem::path> outputs;  // every file written, results.json last
+  bool fused = false;                          // StO2 is on the surface
+  std::vector<std::string> warnings;           // parts that were requested but could not be produced
+};
+
+// Errors (the capture cannot give oximetry: unreadable manifest, no white reference, bad bands; or the output
+// directory cannot be written) are returned; a reconstruction or registration failure is not fatal: the
+// oximetry results are kept and the failure is recorded in results.json and `warnings`.
+// `clock` stamps results.json; `surface_provider` may be empty (then oximetry only, said so in the results).
+StatusOr<FuseResult> fuseCapture(const std::filesystem::path& capture_dir, const FuseOptions& options,
+                                 const SurfaceProvider& surface_provider, const ProgressFn& progress,
+                                 const Clock& clock);
+
+}  // namespace mvhsi::fusion

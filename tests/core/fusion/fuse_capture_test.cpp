@@ -1,0 +1,276 @@
+// SPDX-License-Identifier: Apache-2.0
+// fuseCapture end to end on synthetic captures: oximetry only (no rig / no DSLR), and with an injected surface
+// whose centre view is a known warp of the CCD scene, so per-vertex StO2 has a ground truth.
+#include "core/fusion/fuse_capture.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/base/atomic_file.h"
+#include "core/base/sha256.h"
+#include "core/io/ply.h"
+#include "tests/core/fusion/synthetic_capture.h"
+#include "tests/core/oximetry/forward_model.h"
+#include "tests/core/registration/texture.h"
+#include "tests/core/spectral/temp_dir.h"
+
+namespace mvhsi::fusion {
+namespace {
+
+using ::testing::HasSubstr;
+using mvhsi::testing::TempDir;
+namespace fs = std::filesystem;
+
+const cv::Size kCcd(320, 240), kCentre(400, 300);
+constexpr double kLeftSto2 = 0.4, kRightSto2 = 0.9;
+constexpr int kBoundaryX = 160;
+
+// The scene: StO2 0.4 left of CCD column 160, 0.9 right of it; the scattering offset a = 0.15 + 0.35·texture
+// makes the bands textured (for registration) and is cancelled by the fit. R = 10^−a·R(a = 0) exactly, so the
+// fine-grid forward model runs once per StO2.
+struct Scene {
+  std::vector<cv::Mat> reflectance;
+  cv::Mat texture;
+  cv::Matx33d ccd_to_centre;
+};
+
+Scene makeScene(uint64_t seed = 5) {
+  Scene s;
+  s.texture = mvhsi::testing::texture(kCcd, seed);
+  const auto table = spectral::ExtinctionTable::prahl();
+  const std::vector<double> wl = {520, 540, 560, 576, 600};
+  const mvhsi::testing::ForwardModel fm(wl, std::vector<double>(5, 7.0), table);
+  const auto left = fm.reflectance({kLeftSto2, 1e-5, 0.0, 0.0, 0.0});
+  const auto right = fm.reflectance({kRightSto2, 1e-5, 0.0, 0.0, 0.0});
+  for (int k = 0; k < 5; ++k) {
+    cv::Mat R(kCcd, CV_32F);
+    for (int y = 0; y < kCcd.height; ++y) {
+      for (int x = 0; x < kCcd.width; ++x) {
+        const double a = 0.15 + 0.35 * s.texture.at<float>(y, x);
+        R.at<float>(y, x) = static_cast<float>(std::pow(10.0, -a) * (x < kBoundaryX ? left[k] : right[k]));
+      }
+    }
+    s.reflectance.push_back(R);
+  }
+  const double ang = 2.0 * CV_PI / 180.0, sc = 1.12;
+  s.ccd_to_centre = cv::Matx33d(sc * std::cos(ang), -sc * std::sin(ang), 25.0, sc * std::sin(ang),
+                                sc * std::cos(ang), 12.0, 0, 0, 1);
+  return s;
+}
+
+calib::CameraModel centreCamera() {
+  calib::CameraModel c;
+  c.image_size = kCentre;
+  c.K = cv::Matx33d(800, 0, 199.5, 0, 800, 149.5, 0, 0, 1);
+  return c;
+}
+
+// The DSLR centre view: the same texture (darker where the scene absorbs), warped, as 8-bit BGR.
+cv::Mat centreView(const Scene& s, bool flat = false) {
+  cv::Mat g;
+  cv::warpPerspective(1.0 - 0.7 * s.texture, g, cv::Mat(s.ccd_to_centre), kCentre, cv::INTER_CUBIC,
+                      cv::BORDER_CONSTANT, cv::Scalar(0.5));
+  cv::Mat g8;
+  g.convertTo(g8, CV_8U, 255.0);
+  if (flat) g8.setTo(128);
+  cv::Mat bgr;
+  cv::cvtColor(g8, bgr, cv::COLOR_GRAY2BGR);
+  return bgr;
+}
+
+// A plane 200 mm in front of the centre camera, one point every 4 centre-view pixels.
+SurfaceProvider planeProvider(const Scene& scene, bool flat_view = false, int* calls = nullptr) {
+  return [=](const fs::path&, const fs::path&, const fs::path& out_dir, const ProgressFn& progress) -> StatusOr<Surface> {
+    if (calls) ++*calls;
+    progress("reconstruction", 0.5, "halfway");
+    Surface s;
+    s.centre_camera = centreCamera();
+    s.centre_view = centreView(scene, flat_view);
+    for (int v = 0; v < kCentre.height; v += 4) {
+      for (int u = 0; u < kCentre.width; u += 4) {
+        const float z = 200.0f;
+        s.ply.positions.emplace_back((u - 199.5f) / 800.0f * z, (v - 149.5f) / 800.0f * z, z);
+        s.ply.colors.emplace_back(128, 128, 128);
+      }
+    }
+    s.report = {{"points", s.ply.positions.size()}};
+    (void)writeFileAtomic(out_dir / "surface.txt", "reconstruction output\n");
+    s.files.push_back(out_dir / "surface.txt");
+    return s;
+  };
+}
+
+ProgressFn recorder(std::vector<double>* fractions) {
+  return [fractions](std::string_view, double f, std::string_view) { fractions->push_back(f); };
+}
+
+TEST(FuseCapture, OximetryOnlyWithoutRigAndSaysSo) {
+  TempDir root;
+  const Scene scene = makeScene();
+  mvhsi::testing::CaptureSpec spec;
+  spec.reflectance = scene.reflectance;
+  const fs::path dir = mvhsi::testing::writeCapture(root.path(), spec);
+  std::vector<double> fractions;
+  VirtualClock clock;
+  int calls = 0;
+  auto r = fuseCapture(dir, {}, planeProvider(scene, false, &calls), recorder(&fractions), clock);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(calls, 0);  // no rig: no reconstruction attempted
+  EXPECT_FALSE(r->fused);
+  EXPECT_THAT(r->results["reconstruction"]["skipped"].get<std::string>(), HasSubstr("no rig calibration"));
+  EXPECT_TRUE(r->results["complete"].get<bool>());  // everything that was asked for
+  // Half 40 %, half 90 %.
+  EXPECT_NEAR(r->results["oximetry"]["mean_sto2"].get<double>(), 0.65, 0.01);
+  EXPECT_EQ(r->results["oximetry"]["valid_fraction"].get<double>(), 1.0);
+  // Progress is monotone and ends at 1.
+  ASSERT_FALSE(fractions.empty());
+  EXPECT_TRUE(std::is_sorted(fractions.begin(), fractions.end()));
+  EXPECT_DOUBLE_EQ(fractions.back(), 1.0);
+  // results.json lists every file with its real checksum; it is the last output.
+  ASSERT_EQ(r->outputs.back(), dir / "processed/results.json");
+  const auto& files = r->results["files"];
+  EXPECT_EQ(files.size(), 5u);
+  for (const auto& f : files) {
+    const fs::path p = dir / "processed" / f["path"].get<std::string>();
+    EXPECT_EQ(sha256File(p).value(), f["sha256"].get<std::string>()) << p;
+  }
+  const auto on_disk = nlohmann::json::parse(readFile(dir / "processed/results.json").value());
+  EXPECT_EQ(on_disk["capture_id"], spec.id);
+
+  // A DSLR-less capture with a rig: still oximetry only, with the reason.
+  FuseOptions with_rig;
+  with_rig.rig = root / "rig.yml";
+  auto r2 = fuseCapture(dir, with_rig, planeProvider(scene, false, &calls), {}, clock);
+  ASSERT_TRUE(r2.ok()) << r2.status();
+  EXPECT_EQ(calls, 0);
+  EXPECT_THAT(r2->results["fusion"]["skipped"].get<std::string>(), HasSubstr("no DSLR shot"));
+}
+
+// The acceptance on synthetic data: StO2 arrives on the right vertices.
+TEST(FuseCapture, StO2OnTheSurfaceMatchesTheScene) {
+  TempDir root;
+  const Scene scene = makeScene();
+  mvhsi::testing::CaptureSpec spec;
+  spec.reflectance = scene.reflectance;
+  spec.dslr = cv::Mat(30, 40, CV_8U, cv::Scalar(1));  // the shot itself is the provider's business here
+  const fs::path dir = mvhsi::testing::writeCapture(root.path(), spec);
+  FuseOptions o;
+  o.rig = root / "rig.yml";
+  o.out_dir = root / "out";
+  VirtualClock clock;
+  std::vector<double> fractions;
+  auto r = fuseCapture(dir, o, planeProvider(scene), recorder(&fractions), clock);
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_TRUE(r->fused) << r->results.dump(2);
+  EXPECT_TRUE(r->warnings.empty());
+  EXPECT_TRUE(std::is_sorted(fractions.begin(), fractions.end()));
+  const auto& reg = r->results["registration"];
+  EXPECT_GE(reg["inliers"].get<int>(), 50);
+  EXPECT_LT(reg["rms_px"].get<double>(), 1.0);
+
+  auto ply = io::readPly(root / "out/surface_oximetry.ply");
+  ASSERT_TRUE(ply.ok()) << ply.status();
+  const io::PlyProperty* sto2 = ply->property("sto2");
+  const io::PlyProperty* quality = ply->property("quality");
+  ASSERT_NE(sto2, nullptr);
+  ASSERT_NE(quality, nullptr);
+  ASSERT_NE(ply->property("thb"), nullptr);
+  const cv::Matx33d Hinv = scene.ccd_to_centre.inv();
+  const auto cam = centreCamera();
+  int checked = 0, outside = 0;
+  for (size_t i = 0; i < ply->vertexCount(); ++i) {
+    const cv::Point2d px = cam.project(cv::Point3d(ply->positions[i]));
+    const cv::Vec3d c = Hinv * cv::Vec3d(px.x, px.y, 1.0);
+    const double cx = c[0] / c[2], cy = c[1] / c[2];
+    if (cx < -1 || cy < -1 || cx > kCcd.width || cy > kCcd.height) {
+      ++outside;
+      EXPECT_EQ(quality->values[i], static_cast<float>(spectral::kQualityOutsideView));
+      continue;
+    }
+    // Away from the StO2 step by more than the registration error (< 1 px) plus the bilinear footprint (1 px).
+    if (cx < 1 || cy < 1 || cx > kCcd.width - 2 || cy > kCcd.height - 2 || std::abs(cx - (kBoundaryX - 0.5)) < 3) continue;
+    const double truth = cx < kBoundaryX ? kLeftSto2 : kRightSto2;
+    // Noise free, 7 nm: the passband nonlinearity leaves ≤ ~1 pp (0.26 pp RMS over the sweep), 12-bit counts add
+    // ±0.5 DN of ~1500 → < 0.3 pp.
+    ASSERT_NEAR(sto2->values[i], truth, 0.015) << "vertex " << i << " at CCD (" << cx << ", " << cy << ")";
+    ++checked;
+  }
+  EXPECT_GT(checked, 3000);
+  EXPECT_GT(outside, 100);
+  EXPECT_TRUE(fs::exists(root / "out/surface_sto2_colour.ply"));
+  EXPECT_TRUE(fs::exists(root / "out/centre_overlay.png"));
+  // The reconstruction's own files are listed in results.json too.
+  EXPECT_THAT(r->results["files"].dump(), HasSubstr("surface.txt"));
+  EXPECT_TRUE(r->results["complete"].get<bool>());
+}
+
+TEST(FuseCapture, RegistrationFailureKeepsOximetryAndReportsIt) {
+  TempDir root;
+  const Scene scene = makeScene();
+  mvhsi::testing::CaptureSpec spec;
+  spec.reflectance = scene.reflectance;
+  spec.dslr = cv::Mat(30, 40, CV_8U, cv::Scalar(1));
+  const fs::path dir = mvhsi::testing::writeCapture(root.path(), spec);
+  FuseOptions o;
+  o.rig = root / "rig.yml";
+  VirtualClock clock;
+  auto r = fuseCapture(dir, o, planeProvider(scene, true), {}, clock);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_FALSE(r->fused);
+  ASSERT_EQ(r->warnings.size(), 1u);
+  EXPECT_THAT(r->warnings[0], HasSubstr("registration failed"));
+  EXPECT_FALSE(r->results["complete"].get<bool>());
+  EXPECT_TRUE(fs::exists(dir / "processed/oximetry_sto2.tif"));
+
+  // A stored transform (as the rig calibration would carry) makes it work without matching.
+  registration::Registration stored;
+  stored.moving_to_fixed = scene.ccd_to_centre;
+  ASSERT_TRUE(registration::saveRegistration(root / "reg.json", stored).ok());
+  o.registration_file = root / "reg.json";
+  auto r2 = fuseCapture(dir, o, planeProvider(scene, true), {}, clock);
+  ASSERT_TRUE(r2.ok()) << r2.status();
+  EXPECT_TRUE(r2->fused);
+  EXPECT_EQ(r2->results["registration"]["source"].get<std::string>(), (root / "reg.json").string());
+  EXPECT_GT(r2->results["fusion"]["valid_vertices"].get<int>(), 3000);
+}
+
+TEST(FuseCapture, RegionsAndFatalErrors) {
+  TempDir root;
+  const Scene scene = makeScene();
+  mvhsi::testing::CaptureSpec spec;
+  spec.reflectance = scene.reflectance;
+  const fs::path dir = mvhsi::testing::writeCapture(root.path(), spec);
+  ASSERT_TRUE(writeFileAtomic(root / "regions.json", R"({"regions":[
+      {"name":"left","frame":"ccd","polygon":[[10,10],[140,10],[140,230],[10,230]]},
+      {"name":"drawn","polygon":[[10,10],[100,10],[100,100]]}]})")
+                  .ok());
+  FuseOptions o;
+  o.regions = root / "regions.json";
+  VirtualClock clock;
+  auto r = fuseCapture(dir, o, {}, {}, clock);
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_EQ(r->results["regions"].size(), 1u);
+  EXPECT_NEAR(r->results["regions"][0]["mean_sto2"].get<double>(), kLeftSto2, 0.01);
+  EXPECT_LT(r->results["regions"][0]["sd_sto2"].get<double>(), 0.01);
+  EXPECT_THAT(r->warnings.at(0), HasSubstr("region 'drawn' is drawn on the centre view"));
+
+  // No white reference: oximetry is impossible, which is an error with the reason.
+  mvhsi::testing::CaptureSpec nowhite = spec;
+  nowhite.id = "nowhite";
+  nowhite.white = false;
+  const fs::path d2 = mvhsi::testing::writeCapture(root.path(), nowhite);
+  auto bad = fuseCapture(d2, {}, {}, {}, clock);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(messageOf(bad.status()), HasSubstr("no white reference"));
+}
+
+}  // namespace
+}  // namespace mvhsi::fusion

@@ -1,0 +1,108 @@
+// SPDX-License-Identifier: Apache-2.0
+// `mvhsi fuse CAPTURE_DIR [--rig rig.yml] [--out DIR] [--progress json]`: oximetry + reconstruction +
+// registration + StO2 on the surface, results.json. With `--progress json` stdout carries one JSON object per
+// line (docs/oximetry.md, "Progress protocol"):
+//   {"stage":"oximetry","progress":0.25,"message":"…"}          while running (progress non-decreasing, 0–1)
+//   {"done":true,"ok":true,"complete":true,"fused":true,"outputs":[…],"results":"…/results.json","warnings":[]}
+//   {"done":true,"ok":false,"error":"…"}                          on failure (exit code 1)
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <iostream>
+
+#include "core/base/clock.h"
+#include "core/fusion/fuse_capture.h"
+
+namespace mvhsi::tools {
+namespace {
+
+struct FuseArgs {
+  std::string capture, rig, out, progress = "text", method = "wide-gap", regions, registration, range = "500-620";
+  std::string model = "homography";
+  double band_nm = 0.0;
+};
+
+void emit(const nlohmann::json& j) {
+  std::cout << j.dump() << "\n" << std::flush;  // one line per event: the daemon reads line by line
+}
+
+void run(const FuseArgs& a) {
+  const bool json = a.progress == "json";
+  auto fail = [&](const Status& s) {
+    if (json) emit({{"done", true}, {"ok", false}, {"error", messageOf(s)}});
+    std::cerr << "mvhsi fuse: " << messageOf(s) << "\n";
+    throw CLI::RuntimeError(1);
+  };
+  if (a.progress != "json" && a.progress != "text") {
+    fail(absl::InvalidArgumentError(fmt::format("--progress: expected json or text, got '{}'", a.progress)));
+  }
+  fusion::FuseOptions o;
+  if (!a.rig.empty()) o.rig = a.rig;
+  o.out_dir = a.out;
+  auto method = oximetry::parseMethod(a.method);
+  if (!method.ok()) fail(method.status());
+  o.model.method = *method;
+  double lo = 0, hi = 0;
+  char dash = 0;
+  if (std::sscanf(a.range.c_str(), "%lf%c%lf", &lo, &dash, &hi) != 3 || dash != '-' || !(hi > lo)) {
+    fail(absl::InvalidArgumentError(fmt::format("--range: expected LO-HI in nm, got '{}'", a.range)));
+  }
+  o.selection = {lo, hi};
+  if (!a.regions.empty()) o.regions = a.regions;
+  if (!a.registration.empty()) o.registration_file = a.registration;
+  auto model = registration::parseModel(a.model);
+  if (!model.ok()) fail(model.status());
+  o.registration.model = *model;
+  o.registration_band_nm = a.band_nm;
+
+  double last = 0.0;
+  const fusion::ProgressFn progress = [&](std::string_view stage, double f, std::string_view message) {
+    last = std::max(last, f);  // the protocol promises non-decreasing progress
+    if (json) {
+      emit({{"stage", std::string(stage)}, {"progress", last}, {"message", std::string(message)}});
+    } else {
+      std::cerr << fmt::format("[{:3.0f}%] {}: {}\n", 100.0 * last, stage, message);
+    }
+  };
+  SteadyClock clock;
+  // The 3-D reconstruction (core/recon, branch recon) is not merged yet: without a provider fuseCapture runs the
+  // oximetry part and records "this build has no 3-D reconstruction" in results.json.
+  auto result = fusion::fuseCapture(a.capture, o, fusion::SurfaceProvider{}, progress, clock);
+  if (!result.ok()) fail(result.status());
+  std::vector<std::string> outputs;
+  for (const auto& f : result->outputs) outputs.push_back(f.string());
+  const std::string results = outputs.empty() ? "" : outputs.back();
+  if (json) {
+    emit({{"done", true},
+          {"ok", true},
+          {"complete", result->results.value("complete", false)},
+          {"fused", result->fused},
+          {"outputs", outputs},
+          {"results", results},
+          {"warnings", result->warnings}});
+  } else {
+    for (const auto& w : result->warnings) std::cerr << "mvhsi fuse: warning: " << w << "\n";
+    std::cout << result->results.dump(2) << "\n";
+  }
+}
+
+}  // namespace
+
+void register_fuse(CLI::App& app) {
+  auto args = std::make_shared<FuseArgs>();
+  auto* cmd = app.add_subcommand("fuse", "Capture → StO2 maps, 3-D surface, registration, StO2 on the surface");
+  cmd->add_option("capture", args->capture, "Capture directory (manifest.json, spectral/, reference/, dslr/)")
+      ->required();
+  cmd->add_option("--rig", args->rig, "Rig calibration (without it: oximetry only)");
+  cmd->add_option("--out", args->out, "Output directory (default CAPTURE/processed)");
+  cmd->add_option("--progress", args->progress, "text (stderr) or json (JSON lines on stdout)")->capture_default_str();
+  cmd->add_option("--method", args->method, "Oximetry: wide-gap or unmix")->capture_default_str();
+  cmd->add_option("--range", args->range, "Oximetry fit range LO-HI nm")->capture_default_str();
+  cmd->add_option("--regions", args->regions, "Region polygons (JSON) for statistics");
+  cmd->add_option("--registration", args->registration, "Reuse this CCD→centre-view transform (JSON or rig YAML)");
+  cmd->add_option("--registration-model", args->model, "homography, affine or similarity")->capture_default_str();
+  cmd->add_option("--registration-band", args->band_nm, "CCD band (nm) to match; default the band mean");
+  cmd->callback([args] { run(*args); });
+}
+
+}  // namespace mvhsi::tools
