@@ -1,1 +1,4 @@
 mvhsi_add_benchmark(bench_oximetry SOURCES oximetry_bench.cpp LIBS mvhsi_oximetry)
+# Accuracy tables for docs/oximetry.md (a report, not a timing benchmark; built with the benchmarks).
+add_executable(oximetry_accuracy oximetry_accuracy.cpp)
+target_link_libraries(oximetry_accuracy PRIVATE mvhsi_oximetry mvhsi_build_flags)

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <optional>
 
 #include <Eigen/Dense>
 
@@ -34,12 +35,7 @@ struct Stencil {
 std::vector<Stencil> stencils(const std::vector<double>& wl_sorted, double gap_nm) {
   const int n = static_cast<int>(wl_sorted.size());
   std::vector<Stencil> out;
-  if (gap_nm < 0.0) {
-    double min_spacing = HUGE_VAL;
-    for (int i = 1; i < n; ++i) min_spacing = std::min(min_spacing, wl_sorted[i] - wl_sorted[i - 1]);
-    gap_nm = min_spacing >= 12.0 ? 0.0 : 20.0;
-  }
-  if (gap_nm == 0.0) {
+  if (gap_nm <= 0.0) {
     for (int i = 1; i + 1 < n; ++i) out.push_back({i - 1, i, i + 1});
     return out;
   }
@@ -73,6 +69,31 @@ Eigen::MatrixXd complementBasis(const Eigen::MatrixXd& B) {
 StatusOr<OximetryModel> OximetryModel::create(const std::vector<double>& wavelengths_nm,
                                               const std::vector<double>& fwhm_nm,
                                               const spectral::ExtinctionTable& table, const ModelOptions& options) {
+  if (options.method == Method::WideGap && options.gap_nm < 0.0) {
+    // Automatic stencil: neighbouring bands or a gap of 12–40 nm, whichever propagates reflectance noise into
+    // StO2 least (the SD ratio between stencils does not depend on SNR or cL). Ties keep the earlier candidate.
+    std::optional<OximetryModel> best;
+    double best_sd = HUGE_VAL;
+    Status first_error = OkStatus();
+    std::vector<double> gaps = {0.0};
+    for (double g = 12.0; g <= 40.0; g += 2.0) gaps.push_back(g);
+    for (double g : gaps) {
+      ModelOptions o = options;
+      o.gap_nm = g;
+      auto m = create(wavelengths_nm, fwhm_nm, table, o);
+      if (!m.ok()) {
+        if (first_error.ok()) first_error = m.status();
+        continue;
+      }
+      const double sd = m->predictedSto2Sd(0.5, 1e-5, 100.0);
+      if (sd < best_sd * (1.0 - 1e-9)) {
+        best_sd = sd;
+        best = std::move(m).value();
+      }
+    }
+    if (!best) return first_error;
+    return std::move(*best);
+  }
   const int n = static_cast<int>(wavelengths_nm.size());
   const int min_bands = options.method == Method::Unmix && options.melanin ? 6 : 5;
   if (n < min_bands) {
@@ -234,8 +255,12 @@ std::string OximetryModel::describe() const {
     bands += fmt::format("{}{:g}", i ? "/" : "", wavelength_nm_[i]);
   }
   std::string fw = fwhm_nm_.empty() ? "?" : fmt::format("{:g}", fwhm_nm_.front());
-  return fmt::format("{}{} on {} nm, FWHM {} nm, {} fit rows", methodName(options_.method),
-                     options_.method == Method::WideGap && options_.gls ? " (GLS)" : "", bands, fw, T_.rows());
+  std::string stencil;
+  if (options_.method == Method::WideGap) {
+    stencil = options_.gap_nm > 0.0 ? fmt::format(", gap {:g} nm", options_.gap_nm) : ", neighbouring bands";
+  }
+  return fmt::format("{}{} on {} nm, FWHM {} nm{}, {} fit rows", methodName(options_.method),
+                     options_.method == Method::WideGap && options_.gls ? " (GLS)" : "", bands, fw, stencil, T_.rows());
 }
 
 OximetryModel::Fit OximetryModel::solve(const Eigen::VectorXd& y, bool nonnegative) const {

@@ -41,8 +41,9 @@ struct ModelOptions {
   // (false; that biases StO2 by about −4 pp behind a 7 nm LCTF).
   bool band_average = true;
   double default_fwhm_nm = 0.0;  // FWHM for bands that do not state one (0 → centre-wavelength ε)
-  // WideGap stencil. < 0: automatic (consecutive bands when every spacing is ≥ 12 nm, else gap 20 nm).
-  // 0: each band with its two neighbours. > 0: each band with the bands nearest λ − gap and λ + gap.
+  // WideGap stencil. 0: each band with its two neighbours. > 0: each band with the bands nearest λ − gap and
+  // λ + gap (within gap/2). < 0: automatic, the neighbour stencil or a gap of 12–40 nm, whichever gives the
+  // smallest error-propagated StO2 noise (predictedSto2Sd) for these bands; options() then holds the choice.
   double gap_nm = -1.0;
   // WideGap: weight the second-difference rows by (D·Dᵀ)^−1 (generalised least squares).
   bool gls = false;
