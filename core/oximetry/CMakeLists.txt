@@ -1,5 +1,5 @@
 # StO2 from reflectance cubes: wide-gap second-derivative and direct unmixing (docs/oximetry.md).
-add_library(mvhsi_oximetry oximetry.cpp oximetry_maps.cpp render.cpp oximetry_run.cpp)
+add_library(mvhsi_oximetry oximetry.cpp oximetry_maps.cpp render.cpp oximetry_run.cpp calibration.cpp)
 target_link_libraries(mvhsi_oximetry PUBLIC mvhsi_spectral Eigen3::Eigen opencv_core nlohmann_json::nlohmann_json
   PRIVATE opencv_imgproc opencv_imgcodecs)
 # The per-pixel loop is written for the vectoriser; -O2's "very cheap" cost model refuses most of its loops, and

@@ -133,6 +133,12 @@ StatusOr<OximetryRun> runOximetry(const OximetryRequest& req, const spectral::Ex
     }
   }
   MVHSI_ASSIGN_OR_RETURN(run.maps, computeOximetry(refl.reflectance, refl.quality, *model));
+  if (req.diffusion_calibration) {
+    auto cal = Sto2Calibration::diffusion(*model, table, req.prior);
+    if (!cal.ok()) return annotate(cal.status(), req.cube.string());
+    run.sto2_calibration = std::move(cal).value();
+    run.sto2_calibration.applyInPlace(run.maps.sto2);
+  }
   run.summary = summarizeMaps(run.maps);
   run.reflectance = std::move(refl.reflectance);
   return run;
@@ -202,6 +208,11 @@ nlohmann::json summaryJson(const OximetryRun& run) {
       {"bands_nm", run.wavelengths_nm},
       {"fwhm_nm", run.fwhm_nm},
       {"calibrated", run.calibrated},
+      {"sto2_calibration", run.sto2_calibration.enabled()
+                               ? nlohmann::json{{"name", run.sto2_calibration.name()},
+                                                {"model", "Farrell diffusion theory, median over the prior"},
+                                                {"spread_pp", run.sto2_calibration.spreadPp()}}
+                               : nlohmann::json{{"name", "none"}}},
       {"width", run.maps.sto2.cols},
       {"height", run.maps.sto2.rows},
       {"pixels", s.pixels},

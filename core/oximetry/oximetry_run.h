@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/base/status.h"
+#include "core/oximetry/calibration.h"
 #include "core/oximetry/oximetry.h"
 #include "core/spectral/cube.h"
 #include "core/spectral/reflectance.h"
@@ -28,6 +29,10 @@ struct OximetryRequest {
   ModelOptions model;
   BandSelection selection;
   spectral::ReflectanceOptions reflectance;
+  // Map the Beer–Lambert estimate through the diffusion-theory calibration curve (calibration.h). Off: the
+  // plain linear-fit StO2.
+  bool diffusion_calibration = true;
+  DiffusionPrior prior;
 };
 
 struct OximetryRun {
@@ -39,6 +44,7 @@ struct OximetryRun {
   std::string model_description;
   std::vector<double> wavelengths_nm, fwhm_nm;  // the bands the model used
   bool calibrated = false;                      // true when white/dark references were applied
+  Sto2Calibration sto2_calibration;             // applied to maps.sto2 (none() when off)
   std::vector<std::string> notes;
 };
 

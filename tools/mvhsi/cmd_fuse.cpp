@@ -12,14 +12,16 @@
 
 #include "core/base/clock.h"
 #include "core/fusion/fuse_capture.h"
+#include "core/fusion/recon_surface.h"
 
 namespace mvhsi::tools {
 namespace {
 
 struct FuseArgs {
   std::string capture, rig, out, progress = "text", method = "wide-gap", regions, registration, range = "500-620";
-  std::string model = "homography";
+  std::string model = "homography", matcher = "ncc", z_range, calibration = "diffusion";
   double band_nm = 0.0;
+  int mesh_step = 2;
 };
 
 void emit(const nlohmann::json& j) {
@@ -42,6 +44,10 @@ void run(const FuseArgs& a) {
   auto method = oximetry::parseMethod(a.method);
   if (!method.ok()) fail(method.status());
   o.model.method = *method;
+  if (a.calibration != "diffusion" && a.calibration != "none") {
+    fail(absl::InvalidArgumentError(fmt::format("--calibration: expected diffusion or none, got '{}'", a.calibration)));
+  }
+  o.diffusion_calibration = a.calibration == "diffusion";
   double lo = 0, hi = 0;
   char dash = 0;
   if (std::sscanf(a.range.c_str(), "%lf%c%lf", &lo, &dash, &hi) != 3 || dash != '-' || !(hi > lo)) {
@@ -65,9 +71,15 @@ void run(const FuseArgs& a) {
     }
   };
   SteadyClock clock;
-  // The 3-D reconstruction (core/recon, branch recon) is not merged yet: without a provider fuseCapture runs the
-  // oximetry part and records "this build has no 3-D reconstruction" in results.json.
-  auto result = fusion::fuseCapture(a.capture, o, fusion::SurfaceProvider{}, progress, clock);
+  recon::ReconstructionOptions ro;
+  ro.matcher = a.matcher;
+  ro.mesh_step = a.mesh_step;
+  if (!a.z_range.empty()) {
+    if (std::sscanf(a.z_range.c_str(), "%lf:%lf", &ro.z_min_mm, &ro.z_max_mm) != 2 || !(ro.z_max_mm > ro.z_min_mm)) {
+      fail(absl::InvalidArgumentError(fmt::format("--z-range: expected MIN:MAX in mm, got '{}'", a.z_range)));
+    }
+  }
+  auto result = fusion::fuseCapture(a.capture, o, fusion::reconstructionProvider(ro, clock), progress, clock);
   if (!result.ok()) fail(result.status());
   std::vector<std::string> outputs;
   for (const auto& f : result->outputs) outputs.push_back(f.string());
@@ -98,10 +110,15 @@ void register_fuse(CLI::App& app) {
   cmd->add_option("--progress", args->progress, "text (stderr) or json (JSON lines on stdout)")->capture_default_str();
   cmd->add_option("--method", args->method, "Oximetry: wide-gap or unmix")->capture_default_str();
   cmd->add_option("--range", args->range, "Oximetry fit range LO-HI nm")->capture_default_str();
+  cmd->add_option("--calibration", args->calibration, "StO2 calibration curve: diffusion or none")
+      ->capture_default_str();
   cmd->add_option("--regions", args->regions, "Region polygons (JSON) for statistics");
   cmd->add_option("--registration", args->registration, "Reuse this CCD→centre-view transform (JSON or rig YAML)");
   cmd->add_option("--registration-model", args->model, "homography, affine or similarity")->capture_default_str();
   cmd->add_option("--registration-band", args->band_nm, "CCD band (nm) to match; default the band mean");
+  cmd->add_option("--matcher", args->matcher, "Reconstruction: stereo matcher")->capture_default_str();
+  cmd->add_option("--mesh-step", args->mesh_step, "Reconstruction: mesh grid step (px)")->capture_default_str();
+  cmd->add_option("--z-range", args->z_range, "Reconstruction: depth range MIN:MAX mm (default: the rig's volume)");
   cmd->callback([args] { run(*args); });
 }
 

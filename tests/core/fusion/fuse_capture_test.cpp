@@ -120,7 +120,9 @@ TEST(FuseCapture, OximetryOnlyWithoutRigAndSaysSo) {
   std::vector<double> fractions;
   VirtualClock clock;
   int calls = 0;
-  auto r = fuseCapture(dir, {}, planeProvider(scene, false, &calls), recorder(&fractions), clock);
+  FuseOptions plain;
+  plain.diffusion_calibration = false;  // Beer–Lambert scene: no diffusion calibration curve
+  auto r = fuseCapture(dir, plain, planeProvider(scene, false, &calls), recorder(&fractions), clock);
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_EQ(calls, 0);  // no rig: no reconstruction attempted
   EXPECT_FALSE(r->fused);
@@ -145,7 +147,7 @@ TEST(FuseCapture, OximetryOnlyWithoutRigAndSaysSo) {
   EXPECT_EQ(on_disk["capture_id"], spec.id);
 
   // A DSLR-less capture with a rig: still oximetry only, with the reason.
-  FuseOptions with_rig;
+  FuseOptions with_rig = plain;
   with_rig.rig = root / "rig.yml";
   auto r2 = fuseCapture(dir, with_rig, planeProvider(scene, false, &calls), {}, clock);
   ASSERT_TRUE(r2.ok()) << r2.status();
@@ -162,6 +164,7 @@ TEST(FuseCapture, StO2OnTheSurfaceMatchesTheScene) {
   spec.dslr = cv::Mat(30, 40, CV_8U, cv::Scalar(1));  // the shot itself is the provider's business here
   const fs::path dir = mvhsi::testing::writeCapture(root.path(), spec);
   FuseOptions o;
+  o.diffusion_calibration = false;  // Beer–Lambert scene
   o.rig = root / "rig.yml";
   o.out_dir = root / "out";
   VirtualClock clock;
@@ -219,6 +222,7 @@ TEST(FuseCapture, RegistrationFailureKeepsOximetryAndReportsIt) {
   spec.dslr = cv::Mat(30, 40, CV_8U, cv::Scalar(1));
   const fs::path dir = mvhsi::testing::writeCapture(root.path(), spec);
   FuseOptions o;
+  o.diffusion_calibration = false;  // Beer–Lambert scene
   o.rig = root / "rig.yml";
   VirtualClock clock;
   auto r = fuseCapture(dir, o, planeProvider(scene, true), {}, clock);
@@ -252,6 +256,7 @@ TEST(FuseCapture, RegionsAndFatalErrors) {
       {"name":"drawn","polygon":[[10,10],[100,10],[100,100]]}]})")
                   .ok());
   FuseOptions o;
+  o.diffusion_calibration = false;  // Beer–Lambert scene
   o.regions = root / "regions.json";
   VirtualClock clock;
   auto r = fuseCapture(dir, o, {}, {}, clock);

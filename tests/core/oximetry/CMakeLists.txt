@@ -1,5 +1,5 @@
 mvhsi_add_gtest(test_core_oximetry
-  SOURCES oximetry_test.cpp maps_test.cpp oximetry_cli_test.cpp
+  SOURCES oximetry_test.cpp maps_test.cpp oximetry_cli_test.cpp calibration_test.cpp
   LIBS mvhsi_oximetry opencv_imgcodecs)
 # The CLI test runs the mvhsi binary.
 add_dependencies(test_core_oximetry mvhsi)

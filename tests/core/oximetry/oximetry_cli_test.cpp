@@ -57,7 +57,8 @@ TEST(OximetryCli, CountsWithReferencesGiveMapsAndSummary) {
   TempDir dir;
   writeCountsCubes(dir);
   for (const char* method : {"wide-gap", "unmix"}) {
-    const auto r = runMvhsi(fmt::format("oximetry --cube {} --white {} --dark {} --method {} --out {}",
+    // Beer–Lambert test data: the diffusion calibration curve does not apply (--calibration none).
+    const auto r = runMvhsi(fmt::format("oximetry --cube {} --white {} --dark {} --method {} --calibration none --out {}",
                                         (dir / "cube.hdr").string(), (dir / "white.hdr").string(),
                                         (dir / "dark.hdr").string(), method, (dir / "out/o").string()),
                             dir);
@@ -66,6 +67,7 @@ TEST(OximetryCli, CountsWithReferencesGiveMapsAndSummary) {
     EXPECT_EQ(j["method"], method);
     EXPECT_EQ(j["capture_id"], "cli-test");
     EXPECT_TRUE(j["calibrated"].get<bool>());
+    EXPECT_EQ(j["sto2_calibration"]["name"], "none");
     EXPECT_EQ(j["valid_pixels"].get<long long>(), 40 * 20 - 1);  // the saturated pixel
     EXPECT_EQ(j["quality_counts"]["saturated"].get<long long>(), 1);
     // Half 30 %, half 80 %: mean 55 %. Quantisation of 12-bit counts (±0.5 DN of ~1000) and the 7 nm band
@@ -158,7 +160,7 @@ TEST(OximetryCli, ForeignReflectanceCube) {
                                                          "Micrometers\nwavelength = {{{}}}\n",
                                                          W, H, wl.size(), list))
                   .ok());
-  auto r = runMvhsi(fmt::format("oximetry --cube {} --method unmix --out {}", (dir / "f.hdr").string(),
+  auto r = runMvhsi(fmt::format("oximetry --cube {} --method unmix --calibration none --out {}", (dir / "f.hdr").string(),
                                 (dir / "f").string()),
                     dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -1,0 +1,63 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "core/fusion/recon_surface.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/recon/capture.h"
+#include "core/recon/mesh.h"
+#include "core/recon/point_cloud.h"
+#include "core/views/multiview.h"
+#include "core/views/rig.h"
+
+namespace mvhsi::fusion {
+
+namespace fs = std::filesystem;
+
+SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock) {
+  return [options, &clock](const fs::path& capture_dir, const fs::path& rig_path, const fs::path& out_dir,
+                           const ProgressFn& progress) -> StatusOr<Surface> {
+    MVHSI_ASSIGN_OR_RETURN(views::Rig rig, views::readRig(rig_path));
+    MVHSI_ASSIGN_OR_RETURN(recon::CaptureInput in, recon::readCapture(capture_dir));
+    if (in.image.size() != rig.camera.image_size) {
+      return absl::InvalidArgumentError(fmt::format(
+          "capture {}: {} is {}×{} but the rig {} was calibrated for {}×{}", in.capture_id, in.image_path.string(),
+          in.image.cols, in.image.rows, rig.identity.id, rig.camera.image_size.width, rig.camera.image_size.height));
+    }
+    progress("reconstruction", 0.05, "rectifying the four real-virtual pairs");
+    MVHSI_ASSIGN_OR_RETURN(auto rec, recon::Reconstructor::create(rig, options));
+    progress("reconstruction", 0.15, "matching and triangulating");
+    auto r = rec->reconstruct(in.image);
+    if (!r.ok()) return annotate(r.status(), fmt::format("capture {}", in.capture_id));
+    progress("reconstruction", 0.9, "writing depth map, cloud and mesh");
+    nlohmann::json warnings = nlohmann::json::array();
+    if (!in.rig_calibration_id.empty() && !rig.identity.id.empty() && in.rig_calibration_id != rig.identity.id) {
+      warnings.push_back(fmt::format("capture was taken with calibration {} but is reconstructed with {}",
+                                     in.rig_calibration_id, rig.identity.id));
+    }
+    const nlohmann::json provenance = {{"capture_id", in.capture_id},
+                                       {"capture_dir", capture_dir.string()},
+                                       {"input", in.image_path.lexically_relative(capture_dir).string()},
+                                       {"warnings", warnings}};
+    const fs::path recon_dir = out_dir / "reconstruction";
+    MVHSI_ASSIGN_OR_RETURN(nlohmann::json report,
+                           recon::writeReconstruction(*r, rig, rec->options(), recon_dir, clock, {}, provenance));
+    Surface s;
+    s.ply = r->mesh.faces.empty() ? recon::cloudToPly(r->cloud) : recon::meshToPly(r->mesh);
+    s.centre_camera = rig.viewCamera(views::View::kCentre);
+    MVHSI_ASSIGN_OR_RETURN(views::MultiviewImage views, views::splitMultiview(in.image, rig.layout));
+    cv::Mat centre = views.view[static_cast<size_t>(views::viewIndex(views::View::kCentre))];
+    if (centre.depth() == CV_16U) centre.convertTo(centre, CV_8U, 1.0 / 257.0);
+    if (centre.channels() == 1) cv::cvtColor(centre, centre, cv::COLOR_GRAY2BGR);
+    s.centre_view = centre.clone();
+    // A rig file carrying the CCD → centre-view matrix (optional): use it as the stored registration.
+    if (auto stored = registration::loadRegistration(rig_path); stored.ok()) s.ccd_to_centre = *stored;
+    s.report = report;
+    if (report.contains("files")) {
+      for (const auto& f : report["files"]) s.files.push_back(recon_dir / f["path"].get<std::string>());
+    }
+    s.files.push_back(recon_dir / "results.json");
+    return s;
+  };
+}
+
+}  // namespace mvhsi::fusion

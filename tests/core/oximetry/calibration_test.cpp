@@ -1,0 +1,105 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "core/oximetry/calibration.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace mvhsi::oximetry {
+namespace {
+
+const std::vector<double> kDefaultSet = {520, 540, 560, 576, 600};
+
+const spectral::ExtinctionTable& table() {
+  static const spectral::ExtinctionTable t = spectral::ExtinctionTable::prahl();
+  return t;
+}
+
+// Band reflectances of a diffusive medium (the calibration's own forward model) at off-grid nuisance values.
+std::vector<double> diffuseBands(double S, double thb_uM, double musp500, double power, double bg, double fwhm) {
+  std::vector<double> R;
+  for (double c : kDefaultSet) {
+    const double sigma = fwhm / 2.3548;
+    double sum = 0.0, wsum = 0.0;
+    for (double nm = c - 3 * fwhm; nm <= c + 3 * fwhm; nm += 0.25) {
+      const double w = std::exp(-0.5 * std::pow((nm - c) / sigma, 2));
+      const double mua = std::log(10.0) * thb_uM * 1e-6 * (S * table().hbo2(nm) + (1 - S) * table().hb(nm)) + bg;
+      sum += w * diffuseReflectance(mua, musp500 * std::pow(nm / 500.0, -power), 1.4);
+      wsum += w;
+    }
+    R.push_back(sum / wsum);
+  }
+  return R;
+}
+
+TEST(DiffuseReflectance, LimitsAndMonotonicity) {
+  // No absorption: everything comes back (albedo 1).
+  EXPECT_NEAR(diffuseReflectance(0.0, 20.0, 1.4), 1.0, 1e-12);
+  double prev = 1.0;
+  for (double mua : {0.01, 0.1, 1.0, 10.0, 100.0}) {
+    const double r = diffuseReflectance(mua, 20.0, 1.4);
+    EXPECT_LT(r, prev);
+    prev = r;
+  }
+  // Scale invariance of diffusion theory: R depends on µa/µs′ only.
+  EXPECT_NEAR(diffuseReflectance(1.0, 10.0, 1.4), diffuseReflectance(3.0, 30.0, 1.4), 1e-12);
+}
+
+// The claim the calibration rests on: the Beer–Lambert estimate of a diffusive medium depends on the true
+// StO2, hardly on THb or scattering; the curve restores StO2 at nuisance values that are not on its grid.
+TEST(Sto2Calibration, RestoresStO2OfADiffusiveMedium) {
+  for (Method method : {Method::WideGap, Method::Unmix}) {
+    ModelOptions o;
+    o.method = method;
+    const auto model = OximetryModel::create(kDefaultSet, std::vector<double>(5, 7.0), table(), o).value();
+    const auto cal = Sto2Calibration::diffusion(model, table());
+    ASSERT_TRUE(cal.ok()) << cal.status();
+    ASSERT_TRUE(cal->enabled());
+    // Compression as documented: true 0 reads ≈ 0.1, true 1 ≈ 0.75.
+    EXPECT_GT(cal->estimates().front(), 0.05);
+    EXPECT_LT(cal->estimates().back(), 0.85);
+    double worst_raw = 0.0, worst_cal = 0.0;
+    for (double S : {0.0, 0.15, 0.35, 0.5, 0.65, 0.85, 1.0}) {
+      for (auto [thb, musp, power, bg] : {std::tuple{35.0, 15.0, 0.9, 0.1}, {75.0, 28.0, 1.15, 0.05},
+                                          {120.0, 12.0, 0.8, 0.15}}) {
+        const auto R = diffuseBands(S, thb, musp, power, bg, 7.0);
+        const auto fit = model.fitReflectance(R.data());
+        ASSERT_TRUE(fit.valid);
+        worst_raw = std::max(worst_raw, std::abs(fit.sto2 - S));
+        worst_cal = std::max(worst_cal, std::abs(cal->apply(fit.sto2) - S));
+      }
+    }
+    // Raw: the compression (≈ 25 pp at the top). Calibrated: inside the curve's own spread over its prior, which
+    // brackets these nuisance values (half of the max−min spread, plus 1 pp for interpolation).
+    EXPECT_GT(worst_raw, 0.15) << methodName(method);
+    EXPECT_LT(worst_cal, (0.5 * cal->spreadPp() + 1.0) / 100.0) << methodName(method) << " spread " << cal->spreadPp();
+  }
+}
+
+TEST(Sto2Calibration, ApplicationIsMonotoneAndKeepsNaN) {
+  const auto model = OximetryModel::create(kDefaultSet, std::vector<double>(5, 7.0), table()).value();
+  const auto cal = Sto2Calibration::diffusion(model, table()).value();
+  double prev = -1.0;
+  for (double e = 0.0; e <= 1.0; e += 0.01) {
+    const double s = cal.apply(e);
+    EXPECT_GE(s, prev);
+    EXPECT_GE(s, 0.0);
+    EXPECT_LE(s, 1.0);
+    prev = s;
+  }
+  EXPECT_EQ(cal.apply(0.0), 0.0);
+  EXPECT_EQ(cal.apply(0.99), 1.0);
+  EXPECT_TRUE(std::isnan(cal.apply(std::nan(""))));
+  cv::Mat m(3, 3, CV_32F, cv::Scalar(0.5));
+  m.at<float>(1, 1) = std::nanf("");
+  cal.applyInPlace(m);
+  EXPECT_TRUE(std::isnan(m.at<float>(1, 1)));
+  // The fast table agrees with the exact inverse to well below noise (4096 steps over 0–1).
+  EXPECT_NEAR(m.at<float>(0, 0), cal.apply(0.5), 1e-4);
+  const auto none = Sto2Calibration::none();
+  EXPECT_FALSE(none.enabled());
+  EXPECT_EQ(none.apply(0.37), 0.37);
+}
+
+}  // namespace
+}  // namespace mvhsi::oximetry
