@@ -38,7 +38,7 @@ cv::Point2d Registration::apply(const cv::Point2d& p) const {
   return {q[0] / q[2], q[1] / q[2]};
 }
 
-cv::Mat toGray8(const cv::Mat& image) {
+cv::Mat toGray8(const cv::Mat& image, double clahe_clip) {
   if (image.empty()) return {};
   cv::Mat f;
   image.convertTo(f, CV_32F);
@@ -62,6 +62,11 @@ cv::Mat toGray8(const cv::Mat& image) {
     for (int x = 0; x < f.cols; ++x) {
       d[x] = std::isfinite(s[x]) ? cv::saturate_cast<uint8_t>((s[x] - lo) * scale) : 0;
     }
+  }
+  if (clahe_clip > 0.0) {
+    // Tiles of ~64 px: local enough to lift faint texture, large enough not to amplify noise.
+    const int tiles = std::max(2, std::min(out.cols, out.rows) / 64);
+    cv::createCLAHE(clahe_clip, cv::Size(tiles, tiles))->apply(out, out);
   }
   return out;
 }
@@ -92,12 +97,12 @@ StatusOr<Registration> registerImages(const cv::Mat& moving, const cv::Mat& fixe
   reg.source = "sift";
   reg.moving_size = moving.size();
   reg.fixed_size = fixed.size();
-  const cv::Mat g1 = toGray8(moving), g2 = toGray8(fixed);
+  const cv::Mat g1 = toGray8(moving, o.clahe_clip), g2 = toGray8(fixed, o.clahe_clip);
   std::vector<cv::KeyPoint> k1, k2;
   cv::Mat d1, d2;
   std::vector<std::vector<cv::DMatch>> knn;
   try {
-    auto sift = cv::SIFT::create(o.max_features);
+    auto sift = cv::SIFT::create(o.max_features, 3, o.sift_contrast_threshold);
     sift->detectAndCompute(g1, cv::noArray(), k1, d1);
     sift->detectAndCompute(g2, cv::noArray(), k2, d2);
     reg.keypoints_moving = static_cast<int>(k1.size());

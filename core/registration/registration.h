@@ -28,6 +28,11 @@ struct RegistrationOptions {
   int min_inliers = 12;
   double max_rms_px = 2.0;  // inlier RMS above this fails (wrong match, or the model does not fit the scene)
   int max_features = 0;     // SIFT features per image (0 = all)
+  // Tissue texture is faint and the two cameras see it with different spectral weights and tone curves: both
+  // images are locally contrast-equalised (CLAHE, this clip limit; 0 = off) and SIFT keeps weaker extrema than
+  // its default 0.04.
+  double clahe_clip = 3.0;
+  double sift_contrast_threshold = 0.01;
 };
 
 struct Registration {
@@ -44,8 +49,8 @@ struct Registration {
 };
 
 // 8-bit grey for feature detection: colour → luminance, then a 0.5–99.5 percentile stretch (so 12-bit CCD counts,
-// reflectance floats and 8-bit DSLR images look alike). Non-finite values become 0.
-cv::Mat toGray8(const cv::Mat& image);
+// reflectance floats and 8-bit DSLR images look alike), then CLAHE when clahe_clip > 0. Non-finite values → 0.
+cv::Mat toGray8(const cv::Mat& image, double clahe_clip = 0.0);
 
 // Registers `moving` (the CCD band or band mean: any depth, 1 channel) onto `fixed` (the DSLR centre view: grey
 // or BGR). FailedPrecondition with the counts found when features, matches or inliers are too few, or when the

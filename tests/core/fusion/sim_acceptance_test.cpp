@@ -1,0 +1,262 @@
+// SPDX-License-Identifier: Apache-2.0
+// Acceptance on the simulated rig (sim/, physically based: diffusion-theory tissue, instrument spectra, noise,
+// lens distortion, the CCD's own pose and lens): the blood-phantom recipes come out in the right order with
+// the right values, the CCD registers onto the DSLR centre view, and the fused surface of the tube phantom
+// carries the phantom's StO2. The rig calibration is the simulator's truth (what a perfect `mvhsi calibrate`
+// gives), so these tests measure oximetry, registration and fusion, not the calibration.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/base/atomic_file.h"
+#include "core/base/clock.h"
+#include "core/fusion/fuse_capture.h"
+#include "core/fusion/recon_surface.h"
+#include "core/io/image.h"
+#include "core/io/ply.h"
+#include "core/spectral/capture_cube.h"
+#include "core/views/multiview.h"
+#include "core/oximetry/oximetry_run.h"
+#include "core/spectral/tiff_io.h"
+#include "sim/render_output.h"
+#include "sim/scene_library.h"
+#include "sim/tiff_io.h"
+#include "tests/core/fusion/sim_rig.h"
+#include "tests/core/spectral/temp_dir.h"
+
+namespace mvhsi::fusion {
+namespace {
+
+namespace fs = std::filesystem;
+
+Status render(const std::string& scene, std::map<std::string, std::string> overrides, const fs::path& out) {
+  auto setup = sim::SceneLibrary::builtin().load(scene, overrides);
+  if (!setup.ok()) return setup.status();
+  sim::RenderOutputOptions o;
+  o.truth = sim::TruthLevel::Compact;
+  o.spectral = 1;  // also for the checkerboard (a calibration scene)
+  return sim::writeSceneRender(*setup, o, out);
+}
+
+// A smaller rig with the same field of view: pixel pitch scaled with the sensor size, so the renders take
+// seconds, not minutes. The optics, the CCD's pose and lens, noise and spectra are the simulator's defaults.
+std::map<std::string, std::string> smallRig(int dslr_div, int ccd_div) {
+  return {{"dslr.width", std::to_string(4288 / dslr_div)},
+          {"dslr.height", std::to_string(2848 / dslr_div)},
+          {"dslr.pixel_pitch_mm", fmt::format("{}", 0.0055 * dslr_div)},
+          {"ccd.width", std::to_string(1344 / ccd_div)},
+          {"ccd.height", std::to_string(1024 / ccd_div)},
+          {"ccd.pixel_pitch_mm", fmt::format("{}", 0.00645 * ccd_div)}};
+}
+
+double truthSto2(const fs::path& shot) {
+  return nlohmann::json::parse(readFile(shot / "truth/shot.json").value())["sto2"].get<double>();
+}
+
+cv::Mat page(const fs::path& p) {
+  auto pages = spectral::readTiffPages(p);
+  EXPECT_TRUE(pages.ok()) << pages.status();
+  return pages.ok() ? pages->front().image : cv::Mat();
+}
+
+double median(std::vector<float> v) {
+  if (v.empty()) return std::nan("");
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// StO2 values of the phantom's CCD pixels (truth object id 1).
+std::vector<float> phantomValues(const cv::Mat& sto2, const cv::Mat& object_id) {
+  std::vector<float> v;
+  for (int y = 0; y < sto2.rows; ++y) {
+    for (int x = 0; x < sto2.cols; ++x) {
+      const int id = object_id.depth() == CV_8U ? object_id.at<uint8_t>(y, x) : object_id.at<uint16_t>(y, x);
+      if (id == 1 && std::isfinite(sto2.at<float>(y, x))) v.push_back(sto2.at<float>(y, x));
+    }
+  }
+  return v;
+}
+
+// Allowed error of a calibrated StO2 at truth S: the simulator contains effects the calibration's forward model
+// leaves out (specular reflection of the polycarbonate wall, Fresnel 5 %; the milk's own absorption; the ring
+// light's geometry), worth up to kRawAllowance in the uncalibrated estimate; the curve's local slope dS/dŜ turns
+// that into StO2, plus half the curve's own spread over its prior.
+constexpr double kRawAllowance = 0.03;
+double tolerance(const oximetry::Sto2Calibration& cal, double S) {
+  const auto& e = cal.estimates();
+  const int k = std::clamp(static_cast<int>(std::lround(S * 100)), 2, 98);
+  const double slope = 0.04 / std::max(1e-3, e[static_cast<size_t>(k + 2)] - e[static_cast<size_t>(k - 2)]);
+  return kRawAllowance * slope + 0.005 * cal.spreadPp();
+}
+
+// Seven recipes on a 336×256 CCD (the DSLR shot is rendered small: only the spectral frames matter here).
+TEST(SimAcceptance, BloodPhantomRecipesInOrderWithTheRightValues) {
+  mvhsi::testing::TempDir dir;
+  auto params = smallRig(8, 4);
+  params["recipe"] = "0";
+  ASSERT_TRUE(render("blood_phantom", params, dir.path()).ok());
+  const auto table = spectral::ExtinctionTable::prahl();
+  std::vector<double> truth, calibrated, raw;
+  oximetry::Sto2Calibration cal;
+  for (int r = 1; r <= 7; ++r) {
+    const fs::path shot = dir / fmt::format("recipe_{}", r);
+    oximetry::OximetryRequest req;
+    req.cube = shot;
+    auto run = oximetry::runOximetry(req, table);
+    ASSERT_TRUE(run.ok()) << run.status();
+    cal = run->sto2_calibration;
+    const cv::Mat id = page(shot / "truth/ccd_object_id.tiff");
+    ASSERT_EQ(id.size(), run->maps.sto2.size());
+    const auto v = phantomValues(run->maps.sto2, id);
+    ASSERT_GT(v.size(), 5000u);
+    truth.push_back(truthSto2(shot));
+    calibrated.push_back(median(v));
+    req.diffusion_calibration = false;
+    raw.push_back(median(phantomValues(oximetry::runOximetry(req, table)->maps.sto2, id)));
+    RecordProperty(fmt::format("recipe_{}", r),
+                   fmt::format("truth {:.3f} calibrated {:.3f} raw {:.3f}", truth.back(), calibrated.back(), raw.back()));
+  }
+  for (size_t i = 0; i < truth.size(); ++i) {
+    EXPECT_NEAR(calibrated[i], truth[i], tolerance(cal, truth[i]))
+        << "recipe " << i + 1 << " (raw Beer–Lambert estimate " << raw[i] << ")";
+    if (i == 0) continue;
+    // Order: falling with the dose. Recipes 3 and 4 have the same dose; 6 and 7 differ by < 1 pp (both
+    // deoxygenated) and only need not be inverted beyond the median's noise.
+    if (truth[i - 1] - truth[i] > 0.05) {
+      EXPECT_LT(calibrated[i], calibrated[i - 1]) << "recipe " << i + 1;
+      EXPECT_LT(raw[i], raw[i - 1]) << "recipe " << i + 1 << " uncalibrated";
+    } else {
+      EXPECT_NEAR(calibrated[i], calibrated[i - 1], 0.02) << "recipes " << i << " and " << i + 1;
+    }
+  }
+}
+
+fs::path onlyShot(const fs::path& render_dir) {
+  for (const auto& e : fs::directory_iterator(render_dir)) {
+    if (fs::exists(e.path() / "manifest.json")) return e.path();
+  }
+  return {};
+}
+
+// Registration on a textured target, then the tube phantom (recipe 2, StO2 77 %) end to end.
+//
+// The phantom is a smooth milky tube on a dark ground: SIFT finds almost nothing on it (measured: 13 features
+// in the CCD image, 0 in the centre view). As in the paper (§4.2: cameras aligned and co-registered by a
+// calibration procedure), the CCD → centre-view transform is measured once on a textured target at the target
+// plane (the flat checkerboard, rendered by the same rig) and reused: `mvhsi fuse --registration`.
+// Half-resolution DSLR (2144×1424) and CCD (672×512), same fields of view.
+TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
+  mvhsi::testing::TempDir dir;
+  const auto rig_params = smallRig(2, 2);
+  ASSERT_TRUE(render("wound_model", rig_params, dir / "board").ok());
+  auto phantom_params = rig_params;
+  phantom_params["recipe"] = "2";
+  ASSERT_TRUE(render("blood_phantom", phantom_params, dir / "phantom").ok());
+  // Same rig in both renders (the scenes change no rig parameter): the CCD's pose and lens must agree.
+  const auto board_truth = nlohmann::json::parse(readFile(dir / "board/rig_truth.json").value());
+  const auto phantom_truth = nlohmann::json::parse(readFile(dir / "phantom/rig_truth.json").value());
+  ASSERT_EQ(board_truth["ccd"], phantom_truth["ccd"]);
+  auto rig = mvhsi::testing::rigFromSimTruth(dir / "phantom/rig_truth.json", 145.0, 205.0);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  ASSERT_TRUE(views::writeRig(dir / "rig.yml", &*rig).ok());
+  const cv::Rect roi = rig->layout.roi[static_cast<size_t>(views::viewIndex(views::View::kCentre))];
+
+  // 1. SIFT on the board: CCD reflectance band mean ↔ DSLR centre view.
+  const fs::path board = onlyShot(dir / "board");
+  ASSERT_FALSE(board.empty());
+  auto cap = spectral::readCaptureSpectral(board);
+  ASSERT_TRUE(cap.ok()) << cap.status();
+  auto refl = spectral::computeReflectance(cap->sample, cap->calibrationFrames().value());
+  ASSERT_TRUE(refl.ok()) << refl.status();
+  auto dslr = io::readImage(board / "dslr/multiview.tiff");
+  ASSERT_TRUE(dslr.ok()) << dslr.status();
+  auto views = views::splitMultiview(*dslr, rig->layout);
+  ASSERT_TRUE(views.ok()) << views.status();
+  auto reg = registration::registerImages(refl->reflectance.bandMean(), views->view[0]);
+  ASSERT_TRUE(reg.ok()) << reg.status();
+  RecordProperty("board_registration", fmt::format("inliers {} of {} matches, rms {:.3f} px", reg->inliers,
+                                                   reg->matches, reg->rms_px));
+  // Against the truth: where the simulator says each CCD pixel's surface point lands in the DSLR image.
+  auto uv = sim::readTiff(board / "truth/ccd_dslr_uv.tiff", sim::ChannelOrder::AsIs);
+  ASSERT_TRUE(uv.ok()) << uv.status();
+  ASSERT_EQ(uv->size(), refl->reflectance.size());
+  // Only CCD pixels that see the scene directly: the CCD sits behind the tube too, and its edge pixels look
+  // through the mirrors (their surface points lie elsewhere in the DSLR image).
+  auto ccd_view = sim::readTiff(board / "truth/ccd_view_id.tiff", sim::ChannelOrder::AsIs);
+  ASSERT_TRUE(ccd_view.ok()) << ccd_view.status();
+  std::vector<float> err;
+  for (int y = 0; y < uv->rows; y += 2) {
+    for (int x = 0; x < uv->cols; x += 2) {
+      if (ccd_view->at<uint8_t>(y, x) != 0) continue;
+      const cv::Vec2f t = uv->at<cv::Vec2f>(y, x);
+      const cv::Point2d c(t[0] - roi.x, t[1] - roi.y);
+      if (!std::isfinite(t[0]) || c.x < 0 || c.y < 0 || c.x > roi.width - 1 || c.y > roi.height - 1) continue;
+      const cv::Point2d p = reg->apply(cv::Point2d(x, y));
+      err.push_back(static_cast<float>(std::hypot(p.x - c.x, p.y - c.y)));
+    }
+  }
+  ASSERT_GT(err.size(), 10000u);
+  std::sort(err.begin(), err.end());
+  const double med = err[err.size() / 2], p95 = err[err.size() * 95 / 100];
+  RecordProperty("board_registration_vs_truth_px", fmt::format("median {:.3f} p95 {:.3f} max {:.3f}", med, p95,
+                                                               err.back()));
+  // The 0.5 px on the median; the tail is the two lenses' different distortion, which a homography
+  // cannot represent (DSLR k1 −0.095 vs CCD −0.045: ~1 px apart at the corners of the half-resolution view).
+  EXPECT_LT(med, 0.5);
+  EXPECT_LT(p95, 1.5);
+  ASSERT_TRUE(registration::saveRegistration(dir / "registration.json", *reg).ok());
+
+  // 2. The phantom: reconstruction + oximetry + the stored registration + fusion.
+  const fs::path shot = dir / "phantom/recipe_2";
+  FuseOptions o;
+  o.rig = dir / "rig.yml";
+  o.out_dir = dir / "processed";
+  o.registration_file = dir / "registration.json";
+  VirtualClock clock;
+  recon::ReconstructionOptions ro;
+  ro.mesh_step = 2;
+  auto r = fuseCapture(shot, o, reconstructionProvider(ro, clock), {}, clock);
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_TRUE(r->fused) << r->results.dump(2);
+  EXPECT_TRUE(r->warnings.empty()) << r->results["warnings"].dump();
+
+  // Per-vertex StO2 on the phantom (truth: dslr_object_id at the vertex's centre-view pixel).
+  auto ply = io::readPly(dir / "processed/surface_oximetry.ply");
+  ASSERT_TRUE(ply.ok()) << ply.status();
+  const auto* sto2 = ply->property("sto2");
+  const auto* u = ply->property("u_px");
+  const auto* v = ply->property("v_px");
+  ASSERT_TRUE(sto2 && u && v);
+  auto dslr_id = sim::readTiff(shot / "truth/dslr_object_id.tiff", sim::ChannelOrder::AsIs);
+  ASSERT_TRUE(dslr_id.ok()) << dslr_id.status();
+  std::vector<float> on_phantom;
+  size_t phantom_vertices = 0;
+  for (size_t i = 0; i < ply->vertexCount(); ++i) {
+    const int fx = static_cast<int>(std::lround(u->values[i])) + roi.x;
+    const int fy = static_cast<int>(std::lround(v->values[i])) + roi.y;
+    if (fx < 0 || fy < 0 || fx >= dslr_id->cols || fy >= dslr_id->rows || dslr_id->at<uint8_t>(fy, fx) != 1) continue;
+    ++phantom_vertices;
+    if (std::isfinite(sto2->values[i])) on_phantom.push_back(sto2->values[i]);
+  }
+  const double truth = truthSto2(shot);
+  ASSERT_GT(phantom_vertices, 2000u);
+  const double covered = static_cast<double>(on_phantom.size()) / static_cast<double>(phantom_vertices);
+  const double vmed = median(on_phantom);
+  RecordProperty("phantom_vertices", fmt::format("{} ({:.1f} % with StO2), median StO2 {:.3f}, truth {:.3f}",
+                                                 phantom_vertices, 100.0 * covered, vmed, truth));
+  // Vertices at the silhouette may take background CCD pixels within the registration error; the bulk of the
+  // phantom must carry values.
+  EXPECT_GT(covered, 0.9);
+  oximetry::OximetryRequest req;
+  req.cube = shot;
+  const auto cal = oximetry::runOximetry(req, spectral::ExtinctionTable::prahl())->sto2_calibration;
+  EXPECT_NEAR(vmed, truth, tolerance(cal, truth));
+}
+
+}  // namespace
+}  // namespace mvhsi::fusion
