@@ -30,4 +30,12 @@ add_library(mvhsi_sim
 target_link_libraries(mvhsi_sim PUBLIC mvhsi_base mvhsi_spectral opencv_core opencv_imgproc Eigen3::Eigen
   nlohmann_json::nlohmann_json PRIVATE yaml-cpp TIFF::TIFF opencv_imgcodecs)
 # The per-pixel loops are the hot path of every test and demo: optimise them fully even in RelWithDebInfo.
-target_compile_options(mvhsi_sim PRIVATE -O3)
+# -fno-math-errno: nothing here reads errno, and without it GCC cannot vectorise sqrt (TissueBand).
+target_compile_options(mvhsi_sim PRIVATE -O3 -fno-math-errno)
+
+# RigRenderer: the rig behind the spine's SceneRenderer seam (drivers/simulation), registered as "rig".
+# drivers/ is added after sim/; the link is by name and resolved at generate time.
+if(EXISTS ${PROJECT_SOURCE_DIR}/drivers/simulation/renderer_registry.cpp)
+  add_library(mvhsi_sim_rig_renderer rig_renderer.cpp)
+  target_link_libraries(mvhsi_sim_rig_renderer PUBLIC mvhsi_sim mvhsi_drivers_simulation)
+endif()

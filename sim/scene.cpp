@@ -190,7 +190,7 @@ Aabb CapsuleShape::bounds() const {
 // --- WoundSurfaceShape ---------------------------------------------------------------------------------
 
 WoundSurfaceShape::WoundSurfaceShape(const Mat3& r, const Vec3& origin, const WoundGeometry& g)
-    : r_(r), origin_(origin), g_(g) {
+    : r_(r), origin_(origin), g_(g), ca_(std::cos(g.angle_rad)), sa_(std::sin(g.angle_rad)) {
   const double rm = g.rho_max;
   zmax_ = g.az * (1.0 - std::sqrt(1.0 - rm * rm)) + g.depth;
   // Bound of |∇z| over the crater footprint (dome slope at the domain edge + steepest crater wall): used
@@ -208,7 +208,7 @@ double WoundSurfaceShape::dome(double x, double y, double* zx, double* zy) const
 }
 
 double WoundSurfaceShape::crater(double x, double y, double* wx, double* wy) const {
-  const double c = std::cos(g_.angle_rad), s = std::sin(g_.angle_rad);
+  const double c = ca_, s = sa_;
   const double u = c * (x - g_.cx) + s * (y - g_.cy);
   const double v = -s * (x - g_.cx) + c * (y - g_.cy);
   const double r2 = (u / g_.wa) * (u / g_.wa) + (v / g_.wb) * (v / g_.wb);
@@ -218,7 +218,7 @@ double WoundSurfaceShape::crater(double x, double y, double* wx, double* wy) con
     return 0.0;
   }
   const double n = g_.exponent;
-  const double rn2 = std::pow(r2, 0.5 * n - 1.0);  // ρ^(n−2)
+  const double rn2 = n == 4.0 ? r2 : n == 2.0 ? 1.0 : std::pow(r2, 0.5 * n - 1.0);  // ρ^(n−2)
   if (wx || wy) {
     // dw/du = −depth·n·ρ^(n−2)·u/wa², dw/dv likewise; rotate back to x, y.
     const double du = -g_.depth * n * rn2 * u / (g_.wa * g_.wa);
@@ -278,25 +278,23 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
     hit->uv = Vec2(p.x(), p.y());
     return true;
   };
-  if (F(s0) >= 0) {
-    // Entered below the surface: through the side wall of the cut dome (only where s0 is the wall entry).
-    if (s0 != s_in) return false;
-    const Vec3 p = point(s0);
-    return finish(s0, Vec3(p.x() / (g_.ax * g_.ax), p.y() / (g_.ay * g_.ay), 0.0));
-  }
-  // Analytic dome crossing: (x/ax)² + (y/ay)² + ((z − az)/az)² = 1, the front root.
-  double sd0 = kInf, sd1 = kInf;
+  // Every surface point lies on (dome) or inside (crater, side wall) the ellipsoid
+  // (x/ax)² + (y/ay)² + ((z − az)/az)² = 1, so only the part of the ray inside it can hit: rays that miss
+  // it, or leave it (shadow rays from the dome), are rejected at once.
+  double sd0, sd1;
   {
     const Vec3 inv(1.0 / g_.ax, 1.0 / g_.ay, 1.0 / g_.az);
     const Vec3 oo(ol.x() * inv.x(), ol.y() * inv.y(), (ol.z() - g_.az) * inv.z());
     const Vec3 dd(dl.x() * inv.x(), dl.y() * inv.y(), dl.z() * inv.z());
-    if (!solveQuadratic(dd.squaredNorm(), 2.0 * oo.dot(dd), oo.squaredNorm() - 1.0, &sd0, &sd1)) sd0 = kInf;
+    if (!solveQuadratic(dd.squaredNorm(), 2.0 * oo.dot(dd), oo.squaredNorm() - 1.0, &sd0, &sd1)) return false;
   }
-  double s_start = s0;
-  if (sd0 > s0 && sd0 < s1) {
+  const double a0 = std::max(s0, sd0), b0 = std::min(s1, sd1);
+  if (!(a0 < b0)) return false;
+  if (a0 == sd0) {
     const Vec3 p = point(sd0);
     if (crater(p.x(), p.y()) == 0.0 && p.z() < g_.az) {
-      // Outside the crater the surface IS the dome: refine the closed-form root with Newton on F.
+      // Entering through the dome outside the crater: the surface IS the dome here; refine the closed-form
+      // root with Newton on F.
       double s = sd0;
       for (int i = 0; i < 2; ++i) {
         const Vec3 q = point(s);
@@ -310,8 +308,15 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
       dome(q.x(), q.y(), &zx, &zy);
       return finish(s, Vec3(zx, zy, -1.0));
     }
-    s_start = sd0;  // F < 0 up to the dome crossing; the crater floor lies beyond
+  } else if (F(a0) >= 0) {
+    // Starting below the surface: through the side wall of the cut dome, or a ray starting inside the
+    // solid (no hit).
+    if (a0 != s_in) return false;
+    const Vec3 p = point(a0);
+    return finish(a0, Vec3(p.x() / (g_.ax * g_.ax), p.y() / (g_.ay * g_.ay), 0.0));
   }
+  const double s_start = a0;
+  const double s_end = b0;
   // Lipschitz ray march (never steps over the first root), then bracketed regula falsi to 1e-12 mm.
   const double lip = std::abs(dl.z()) + grad_max_crater_ * std::hypot(dl.x(), dl.y());
   double s = s_start, f = F(s);
@@ -320,7 +325,7 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
     s_prev = s;
     f_prev = f;
     s += std::max(-f / lip, 1e-5);
-    if (s > s1) return false;
+    if (s > s_end) return false;
     f = F(s);
   }
   if (f < 0) return false;

@@ -116,6 +116,7 @@ class WoundSurfaceShape : public Shape {
   Vec3 origin_;
   WoundGeometry g_;
   double zmax_, grad_max_crater_;
+  double ca_, sa_;  // cos/sin of the crater angle
 };
 
 // --- Materials ---------------------------------------------------------------------------------------

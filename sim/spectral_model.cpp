@@ -112,7 +112,8 @@ double TissueBand::integrate(const TissueState& s) const {
   return acc;
 }
 
-void TissueBand::integrate(const float* sto2, const float* thb, const float* scatter, int n, float* out) const {
+void TissueBand::integrate(const float* __restrict sto2, const float* __restrict thb,
+                           const float* __restrict scatter, int n, float* __restrict out) const {
   float c[FarrellChebyshev::kDegree + 1];
   for (int k = 0; k <= FarrellChebyshev::kDegree; ++k) c[k] = float(r_.coefficients()[size_t(k)]);
   for (int i = 0; i < n; ++i) out[i] = 0.0f;

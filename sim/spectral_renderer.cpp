@@ -219,27 +219,6 @@ const SpectralRenderer::Geometry& SpectralRenderer::geometry(bool white) {
       g->vignette.at<float>(y, x) =
           cc.vignetting ? float(std::pow(1.0 / (1.0 + n.squaredNorm()), 0.5 * cc.vignetting_power)) : 1.0f;
     }
-  // Co-registration truth: where each CCD pixel's surface point appears in the DSLR centre view.
-  g->dslr_uv.create(g->h, g->w, CV_32FC2);
-  const CameraModel& dcam = rig_->config().dslr.camera;
-  const Tracer dtracer(*rig_, scene);
-  cv::parallel_for_(cv::Range(0, g->h), [&](const cv::Range& r) {
-    for (int y = r.start; y < r.end; ++y)
-      for (int x = 0; x < g->w; ++x) {
-        const cv::Vec3f p = g->point.at<cv::Vec3f>(y, x);
-        cv::Vec2f out(kNaN, kNaN);
-        Vec2 uv;
-        Vec3 dir;
-        if (std::isfinite(p[0]) && dcam.project(Vec3(p[0], p[1], p[2]), &uv) && uv.x() >= -0.5 && uv.y() >= -0.5 &&
-            uv.x() <= dcam.width - 0.5 && uv.y() <= dcam.height - 0.5 && dcam.pixelRay(uv, &dir)) {
-          const Sample s = dtracer.trace(Vec3::Zero(), dir, dir.z());
-          if (s.valid() && s.view == 0 && (s.hit.p - Vec3(p[0], p[1], p[2])).norm() < 2e-3) {
-            out = cv::Vec2f(float(uv.x()), float(uv.y()));
-          }
-        }
-        g->dslr_uv.at<cv::Vec2f>(y, x) = out;
-      }
-  });
   slot = std::move(g);
   return *slot;
 }
@@ -445,7 +424,32 @@ StatusOr<cv::Mat> SpectralRenderer::render(const SpectralFrameRequest& req) {
 
 SpectralTruth SpectralRenderer::truth(double time_s) {
   std::lock_guard<std::mutex> lock(mutex_);
-  const Geometry& g = geometry(false);
+  Geometry& gg = const_cast<Geometry&>(geometry(false));
+  if (gg.dslr_uv.empty()) {
+    const Scene& scene = *gg.scene;
+    // Co-registration truth: where each CCD pixel's surface point appears in the DSLR centre view.
+    gg.dslr_uv.create(gg.h, gg.w, CV_32FC2);
+    const CameraModel& dcam = rig_->config().dslr.camera;
+    const Tracer dtracer(*rig_, scene);
+    cv::parallel_for_(cv::Range(0, gg.h), [&](const cv::Range& r) {
+      for (int y = r.start; y < r.end; ++y)
+        for (int x = 0; x < gg.w; ++x) {
+          const cv::Vec3f p = gg.point.at<cv::Vec3f>(y, x);
+          cv::Vec2f out(kNaN, kNaN);
+          Vec2 uv;
+          Vec3 dir;
+          if (std::isfinite(p[0]) && dcam.project(Vec3(p[0], p[1], p[2]), &uv) && uv.x() >= -0.5 && uv.y() >= -0.5 &&
+              uv.x() <= dcam.width - 0.5 && uv.y() <= dcam.height - 0.5 && dcam.pixelRay(uv, &dir)) {
+            const Sample s = dtracer.trace(Vec3::Zero(), dir, dir.z());
+            if (s.valid() && s.view == 0 && (s.hit.p - Vec3(p[0], p[1], p[2])).norm() < 2e-3) {
+              out = cv::Vec2f(float(uv.x()), float(uv.y()));
+            }
+          }
+          gg.dslr_uv.at<cv::Vec2f>(y, x) = out;
+        }
+    });
+  }
+  const Geometry& g = gg;
   SpectralTruth t;
   t.point = g.point.clone();
   t.normal = g.normal.clone();
