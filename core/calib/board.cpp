@@ -217,19 +217,26 @@ std::optional<PartialGrid> detectPartialChessboard(const cv::Mat& image, const B
   if (image.empty()) return std::nullopt;
   const cv::Mat gray = toGray8(image);
   const int longest = std::max(gray.cols, gray.rows);
-  const double scale = longest > options.max_search_side_px ? double(options.max_search_side_px) / longest : 1.0;
-  cv::Mat small = gray;
-  if (scale < 1.0) cv::resize(gray, small, cv::Size(), scale, scale, cv::INTER_AREA);
+  // The sector-based detector finds a cut board only over a limited range of square sizes: try a few
+  // image sizes, cheapest first, up to the allowed search size.
   std::vector<cv::Point2f> found;
   cv::Mat meta;
-  try {
-    if (!cv::findChessboardCornersSB(small, cv::Size(min_cols, min_rows), found,
-                                     cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_LARGER,
-                                     meta))
-      return std::nullopt;
-  } catch (const cv::Exception&) {
-    return std::nullopt;
+  double scale = 1.0;
+  bool ok = false;
+  for (int side : {600, 900, 1300, options.max_search_side_px}) {
+    if (side > options.max_search_side_px) continue;
+    scale = longest > side ? double(side) / longest : 1.0;
+    cv::Mat small = gray;
+    if (scale < 1.0) cv::resize(gray, small, cv::Size(), scale, scale, cv::INTER_AREA);
+    try {
+      ok = cv::findChessboardCornersSB(small, cv::Size(min_cols, min_rows), found,
+                                       cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_LARGER, meta);
+    } catch (const cv::Exception&) {
+      ok = false;
+    }
+    if (ok || scale == 1.0) break;
   }
+  if (!ok) return std::nullopt;
   PartialGrid g;
   g.gcols = meta.cols;
   g.grows = meta.rows;

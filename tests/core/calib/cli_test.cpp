@@ -83,7 +83,7 @@ TEST_F(CalibrateCliTest, ImagesWithoutABoardAreListedNotFatal) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   ASSERT_EQ(j["rejected"].size(), 1u);
-  EXPECT_EQ(j["rejected"][0], "blank.png");
+  EXPECT_EQ(fs::path(j["rejected"][0].get<std::string>()).filename(), "blank.png");
   EXPECT_EQ(j["views"][0]["reason"], "no 9x6 chessboard found");
 }
 
