@@ -4,6 +4,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/recon/capture.h"
+#include "core/spectral/capture_cube.h"
+#include "core/spectral/reflectance.h"
 #include "core/recon/mesh.h"
 #include "core/recon/point_cloud.h"
 #include "core/views/multiview.h"
@@ -49,8 +51,13 @@ SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& optio
     if (centre.depth() == CV_16U) centre.convertTo(centre, CV_8U, 1.0 / 257.0);
     if (centre.channels() == 1) cv::cvtColor(centre, centre, cv::COLOR_GRAY2BGR);
     s.centre_view = centre.clone();
-    // A rig file carrying the CCD → centre-view matrix (optional): use it as the stored registration.
-    if (auto stored = registration::loadRegistration(rig_path); stored.ok()) s.ccd_to_centre = *stored;
+    // A stored CCD → centre-view transform: the rig's sidecar file, or a matrix in the rig file itself.
+    std::error_code ec;
+    if (const fs::path side = registrationSidecar(rig_path); fs::exists(side, ec)) {
+      MVHSI_ASSIGN_OR_RETURN(s.ccd_to_centre, registration::loadRegistration(side));
+    } else if (auto stored = registration::loadRegistration(rig_path); stored.ok()) {
+      s.ccd_to_centre = *stored;
+    }
     s.report = report;
     if (report.contains("files")) {
       for (const auto& f : report["files"]) s.files.push_back(recon_dir / f["path"].get<std::string>());
@@ -58,6 +65,29 @@ SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& optio
     s.files.push_back(recon_dir / "results.json");
     return s;
   };
+}
+
+fs::path registrationSidecar(const fs::path& rig_path) {
+  fs::path p = rig_path;
+  p.replace_extension(".registration.json");
+  return p;
+}
+
+StatusOr<registration::Registration> registerCapture(const fs::path& capture_dir, const fs::path& rig_path,
+                                                     const registration::RegistrationOptions& options, double band_nm) {
+  MVHSI_ASSIGN_OR_RETURN(views::Rig rig, views::readRig(rig_path));
+  MVHSI_ASSIGN_OR_RETURN(recon::CaptureInput in, recon::readCapture(capture_dir));
+  MVHSI_ASSIGN_OR_RETURN(views::MultiviewImage views, views::splitMultiview(in.image, rig.layout));
+  MVHSI_ASSIGN_OR_RETURN(spectral::CaptureSpectral cap, spectral::readCaptureSpectral(capture_dir));
+  MVHSI_ASSIGN_OR_RETURN(spectral::CalibrationFrames frames, cap.calibrationFrames());
+  MVHSI_ASSIGN_OR_RETURN(spectral::ReflectanceResult refl, spectral::computeReflectance(cap.sample, frames));
+  const int band = band_nm > 0.0 ? refl.reflectance.findBand(band_nm, 1e9) : -1;
+  const cv::Mat ccd = band >= 0 ? refl.reflectance.plane(band) : refl.reflectance.bandMean();
+  auto reg = registration::registerImages(ccd, views.view[static_cast<size_t>(views::viewIndex(views::View::kCentre))],
+                                          options);
+  if (!reg.ok()) return annotate(reg.status(), fmt::format("capture {}", in.capture_id));
+  reg->source = fmt::format("sift on capture {}", in.capture_id);
+  return reg;
 }
 
 }  // namespace mvhsi::fusion

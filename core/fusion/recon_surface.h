@@ -16,3 +16,19 @@ namespace mvhsi::fusion {
 SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock);
 
 }  // namespace mvhsi::fusion
+
+namespace mvhsi::fusion {
+
+// The registration a capture needs, measured on that capture: CCD reflectance (band `band_nm`, or the band mean
+// when 0) onto the DSLR centre view cut with the rig's layout. For a textured target shot once per rig set-up;
+// the result is what `mvhsi fuse --registration` (or the rig's sidecar, registrationSidecar) reuses.
+StatusOr<registration::Registration> registerCapture(const std::filesystem::path& capture_dir,
+                                                     const std::filesystem::path& rig_path,
+                                                     const registration::RegistrationOptions& options,
+                                                     double band_nm = 0.0);
+
+// <rig dir>/<rig stem>.registration.json: the stored CCD → centre-view transform of a rig (the rig file itself is
+// hashed, so the transform lives beside it). fuse uses it when no --registration is given.
+std::filesystem::path registrationSidecar(const std::filesystem::path& rig_path);
+
+}  // namespace mvhsi::fusion

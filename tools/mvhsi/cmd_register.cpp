@@ -1,5 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // `mvhsi register --ccd CUBE|IMAGE --dslr CENTRE_VIEW [--band NM|mean] [--model homography] --out REG.json`
+// `mvhsi register --capture DIR --rig rig.yml [--out REG.json]`: the CCD reflectance of a capture onto its DSLR
+// centre view (cut with the rig's layout); without --out the result is the rig's sidecar
+// (<rig>.registration.json), which `mvhsi fuse --rig` then uses for every capture.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -8,6 +11,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/fusion/recon_surface.h"
 #include "core/oximetry/oximetry_run.h"
 #include "core/registration/registration.h"
 
@@ -15,7 +19,7 @@ namespace mvhsi::tools {
 namespace {
 
 struct RegisterArgs {
-  std::string ccd, dslr, out, band = "mean", model = "homography";
+  std::string ccd, dslr, capture, rig, out, band = "mean", model = "homography";
   double ratio = 0.75, ransac_px = 3.0, max_rms_px = 2.0;
   int min_inliers = 12;
 };
@@ -50,10 +54,16 @@ void run(const RegisterArgs& a) {
     std::cerr << "mvhsi register: " << messageOf(s) << "\n";
     throw CLI::RuntimeError(1);
   };
-  auto ccd = ccdImage(a);
-  if (!ccd.ok()) fail(ccd.status());
-  cv::Mat dslr = cv::imread(a.dslr, cv::IMREAD_COLOR);
-  if (dslr.empty()) fail(absl::NotFoundError(fmt::format("{}: cannot read the DSLR centre view", a.dslr)));
+  const bool from_capture = !a.capture.empty();
+  if (from_capture == (!a.ccd.empty() || !a.dslr.empty()) || (from_capture && a.rig.empty()) ||
+      (!from_capture && (a.ccd.empty() || a.dslr.empty()))) {
+    fail(absl::InvalidArgumentError("give either --ccd and --dslr, or --capture and --rig"));
+  }
+  std::string out = a.out;
+  if (out.empty()) {
+    if (!from_capture) fail(absl::InvalidArgumentError("--out is required with --ccd/--dslr"));
+    out = fusion::registrationSidecar(a.rig).string();
+  }
   registration::RegistrationOptions o;
   auto model = registration::parseModel(a.model);
   if (!model.ok()) fail(model.status());
@@ -62,9 +72,26 @@ void run(const RegisterArgs& a) {
   o.ransac_threshold_px = a.ransac_px;
   o.max_rms_px = a.max_rms_px;
   o.min_inliers = a.min_inliers;
-  auto reg = registration::registerImages(*ccd, dslr, o);
+  StatusOr<registration::Registration> reg = absl::UnknownError("");
+  if (from_capture) {
+    double nm = 0.0;
+    if (a.band != "mean") {
+      try {
+        nm = std::stod(a.band);
+      } catch (const std::exception&) {
+        fail(absl::InvalidArgumentError(fmt::format("--band: expected nm or 'mean', got '{}'", a.band)));
+      }
+    }
+    reg = fusion::registerCapture(a.capture, a.rig, o, nm);
+  } else {
+    auto ccd = ccdImage(a);
+    if (!ccd.ok()) fail(ccd.status());
+    cv::Mat dslr = cv::imread(a.dslr, cv::IMREAD_COLOR);
+    if (dslr.empty()) fail(absl::NotFoundError(fmt::format("{}: cannot read the DSLR centre view", a.dslr)));
+    reg = registration::registerImages(*ccd, dslr, o);
+  }
   if (!reg.ok()) fail(reg.status());
-  if (Status s = registration::saveRegistration(a.out, *reg); !s.ok()) fail(s);
+  if (Status s = registration::saveRegistration(out, *reg); !s.ok()) fail(s);
   std::cout << nlohmann::json{{"model", std::string(registration::modelName(reg->model))},
                               {"keypoints_ccd", reg->keypoints_moving},
                               {"keypoints_dslr", reg->keypoints_fixed},
@@ -73,7 +100,7 @@ void run(const RegisterArgs& a) {
                               {"rms_px", reg->rms_px},
                               {"median_px", reg->median_px},
                               {"max_px", reg->max_px},
-                              {"output", a.out}}
+                              {"output", out}}
                    .dump(2)
             << "\n";
 }
@@ -83,9 +110,11 @@ void run(const RegisterArgs& a) {
 void register_register(CLI::App& app) {
   auto args = std::make_shared<RegisterArgs>();
   auto* cmd = app.add_subcommand("register", "Co-register the CCD image onto the DSLR centre view (SIFT + RANSAC)");
-  cmd->add_option("--ccd", args->ccd, "CCD cube (ENVI/TIFF) or image")->required();
-  cmd->add_option("--dslr", args->dslr, "DSLR centre-view image")->required();
-  cmd->add_option("--out", args->out, "Registration JSON to write")->required();
+  cmd->add_option("--ccd", args->ccd, "CCD cube (ENVI/TIFF) or image");
+  cmd->add_option("--dslr", args->dslr, "DSLR centre-view image");
+  cmd->add_option("--capture", args->capture, "Capture directory (spectral frames + DSLR shot of a textured target)");
+  cmd->add_option("--rig", args->rig, "Rig calibration (view layout) for --capture");
+  cmd->add_option("--out", args->out, "Registration JSON to write (default with --rig: the rig's sidecar)");
   cmd->add_option("--band", args->band, "Cube band to use, in nm, or 'mean'")->capture_default_str();
   cmd->add_option("--model", args->model, "homography, affine or similarity")->capture_default_str();
   cmd->add_option("--ratio", args->ratio, "Lowe ratio-test threshold")->capture_default_str();

@@ -6,3 +6,5 @@ target_compile_definitions(test_core_fusion PRIVATE MVHSI_CLI_PATH="$<TARGET_FIL
 # Acceptance on renders of the simulated rig (minutes of rendering and reconstruction): labelled slow.
 mvhsi_add_gtest(test_core_fusion_sim SOURCES sim_acceptance_test.cpp
   LIBS mvhsi_fusion mvhsi_sim LABELS slow TIMEOUT 600)
+add_dependencies(test_core_fusion_sim mvhsi)
+target_compile_definitions(test_core_fusion_sim PRIVATE MVHSI_CLI_PATH="$<TARGET_FILE:mvhsi>")

@@ -17,16 +17,14 @@
 #include "core/base/clock.h"
 #include "core/fusion/fuse_capture.h"
 #include "core/fusion/recon_surface.h"
-#include "core/io/image.h"
 #include "core/io/ply.h"
-#include "core/spectral/capture_cube.h"
-#include "core/views/multiview.h"
 #include "core/oximetry/oximetry_run.h"
 #include "core/spectral/tiff_io.h"
 #include "sim/render_output.h"
 #include "sim/scene_library.h"
 #include "sim/tiff_io.h"
 #include "tests/core/fusion/sim_rig.h"
+#include "tests/core/spectral/run_mvhsi.h"
 #include "tests/core/spectral/temp_dir.h"
 
 namespace mvhsi::fusion {
@@ -166,25 +164,20 @@ TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
   ASSERT_TRUE(views::writeRig(dir / "rig.yml", &*rig).ok());
   const cv::Rect roi = rig->layout.roi[static_cast<size_t>(views::viewIndex(views::View::kCentre))];
 
-  // 1. SIFT on the board: CCD reflectance band mean ↔ DSLR centre view.
+  // 1. SIFT on the textured target, as an operator does once per rig set-up: CCD reflectance band mean ↔ DSLR
+  // centre view; the result goes to the rig's sidecar, which every later `mvhsi fuse --rig` picks up.
   const fs::path board = onlyShot(dir / "board");
   ASSERT_FALSE(board.empty());
-  auto cap = spectral::readCaptureSpectral(board);
-  ASSERT_TRUE(cap.ok()) << cap.status();
-  auto refl = spectral::computeReflectance(cap->sample, cap->calibrationFrames().value());
-  ASSERT_TRUE(refl.ok()) << refl.status();
-  auto dslr = io::readImage(board / "dslr/multiview.tiff");
-  ASSERT_TRUE(dslr.ok()) << dslr.status();
-  auto views = views::splitMultiview(*dslr, rig->layout);
-  ASSERT_TRUE(views.ok()) << views.status();
-  auto reg = registration::registerImages(refl->reflectance.bandMean(), views->view[0]);
+  const auto reg_run = mvhsi::testing::runMvhsi(
+      fmt::format("register --capture {} --rig {}", board.string(), (dir / "rig.yml").string()), dir.path());
+  ASSERT_EQ(reg_run.exit_code, 0) << reg_run.err;
+  auto reg = registration::loadRegistration(registrationSidecar(dir / "rig.yml"));
   ASSERT_TRUE(reg.ok()) << reg.status();
   RecordProperty("board_registration", fmt::format("inliers {} of {} matches, rms {:.3f} px", reg->inliers,
                                                    reg->matches, reg->rms_px));
   // Against the truth: where the simulator says each CCD pixel's surface point lands in the DSLR image.
   auto uv = sim::readTiff(board / "truth/ccd_dslr_uv.tiff", sim::ChannelOrder::AsIs);
   ASSERT_TRUE(uv.ok()) << uv.status();
-  ASSERT_EQ(uv->size(), refl->reflectance.size());
   // Only CCD pixels that see the scene directly: the CCD sits behind the tube too, and its edge pixels look
   // through the mirrors (their surface points lie elsewhere in the DSLR image).
   auto ccd_view = sim::readTiff(board / "truth/ccd_view_id.tiff", sim::ChannelOrder::AsIs);
@@ -209,24 +202,25 @@ TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
   // cannot represent (DSLR k1 −0.095 vs CCD −0.045: ~1 px apart at the corners of the half-resolution view).
   EXPECT_LT(med, 0.5);
   EXPECT_LT(p95, 1.5);
-  ASSERT_TRUE(registration::saveRegistration(dir / "registration.json", *reg).ok());
-
-  // 2. The phantom: reconstruction + oximetry + the stored registration + fusion.
+  // 2. The phantom, exactly as the daemon runs it (plus the rig): reconstruction + oximetry + the stored
+  // registration + fusion, JSON progress lines.
   const fs::path shot = dir / "phantom/recipe_2";
-  FuseOptions o;
-  o.rig = dir / "rig.yml";
-  o.out_dir = dir / "processed";
-  o.registration_file = dir / "registration.json";
-  VirtualClock clock;
-  recon::ReconstructionOptions ro;
-  ro.mesh_step = 2;
-  auto r = fuseCapture(shot, o, reconstructionProvider(ro, clock), {}, clock);
-  ASSERT_TRUE(r.ok()) << r.status();
-  ASSERT_TRUE(r->fused) << r->results.dump(2);
-  EXPECT_TRUE(r->warnings.empty()) << r->results["warnings"].dump();
+  const auto fuse_run = mvhsi::testing::runMvhsi(
+      fmt::format("fuse {} --rig {} --out {} --progress json", shot.string(), (dir / "rig.yml").string(),
+                  (shot / "processed").string()),
+      dir.path());
+  ASSERT_EQ(fuse_run.exit_code, 0) << fuse_run.err;
+  const std::string last_line = fuse_run.out.substr(fuse_run.out.rfind('\n', fuse_run.out.size() - 2) + 1);
+  const auto done = nlohmann::json::parse(last_line);
+  ASSERT_TRUE(done["ok"].get<bool>()) << last_line;
+  EXPECT_TRUE(done["fused"].get<bool>()) << last_line;
+  EXPECT_TRUE(done["complete"].get<bool>()) << last_line;
+  const auto results = nlohmann::json::parse(readFile(shot / "processed/results.json").value());
+  EXPECT_EQ(results["registration"]["source"].get<std::string>(), registrationSidecar(dir / "rig.yml").string());
+  RecordProperty("fused_surface", results["fusion"].dump());
 
   // Per-vertex StO2 on the phantom (truth: dslr_object_id at the vertex's centre-view pixel).
-  auto ply = io::readPly(dir / "processed/surface_oximetry.ply");
+  auto ply = io::readPly(shot / "processed/surface_oximetry.ply");
   ASSERT_TRUE(ply.ok()) << ply.status();
   const auto* sto2 = ply->property("sto2");
   const auto* u = ply->property("u_px");
