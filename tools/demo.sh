@@ -30,6 +30,44 @@ else
   say "this build's mvhsi has no 'fuse' subcommand yet: captures are taken, processing is skipped"
 fi
 
+# The 3-D half needs a rig calibration. A real rig is calibrated once per set-up (docs/reconstruction.md);
+# here the simulated rig is photographed like one: 15 mono board shots without the tube (15 mm squares) and
+# 15 stereo board shots through it (5 mm squares), then `mvhsi calibrate`. Cached in $data/calibration.
+calib=$data/calibration
+rig=$calib/rig.yml
+rig_args=()
+if [ ${#processing[@]} -eq 0 ]; then
+  if [ ! -s "$rig" ]; then
+    mkdir -p "$calib"
+    say "calibrating the simulated rig (once; cached in $calib): rendering 15 mono board shots"
+    rm -rf "$calib/mono" "$calib/stereo"
+    "$mvhsi" sim render --scene calib_mono --no-spectral --truth none --quiet --out "$calib/mono" \
+      >"$calib/render-mono.log" 2>&1 || { tail -n 20 "$calib/render-mono.log" >&2; die "rendering the mono boards failed"; }
+    say "mono calibration (9x6 inner corners, 15 mm squares)"
+    "$mvhsi" calibrate mono --board 9x6 --square 15 --out "$calib/camera.yml" "$calib"/mono/*/dslr/multiview.tiff \
+      >"$calib/camera.json" 2>"$calib/calibrate-mono.log" || { tail -n 20 "$calib/calibrate-mono.log" >&2; die "mono calibration failed"; }
+    say "rendering 15 stereo board shots through the mirror tube"
+    "$mvhsi" sim render --scene calib_stereo --no-spectral --truth none --quiet --out "$calib/stereo" \
+      >"$calib/render-stereo.log" 2>&1 || { tail -n 20 "$calib/render-stereo.log" >&2; die "rendering the stereo boards failed"; }
+    say "real/virtual stereo calibration of the four mirror views (7x5 inner corners, 5 mm squares)"
+    "$mvhsi" calibrate stereo --board 7x5 --square 5 --camera "$calib/camera.yml" --out "$rig.partial" \
+      "$calib"/stereo/*/dslr/multiview.tiff >"$calib/rig.json" 2>"$calib/calibrate-stereo.log" \
+      || { tail -n 20 "$calib/calibrate-stereo.log" >&2; die "stereo calibration failed"; }
+    mv "$rig.partial" "$rig"
+  fi
+  say "rig calibration: $rig"
+  rig_args=(--rig "$rig")
+fi
+# The daemon's configuration: the simulated rig, with the processing command given the rig calibration.
+run_config=$data/mvhsid.yaml
+if [ ${#rig_args[@]} -gt 0 ]; then
+  sed -e "s|\(command: \[\"mvhsi\", \"fuse\".*\)\]|\1, \"--rig\", \"$rig\"]|" "$config" >"$run_config"
+  grep -q -- "--rig" "$run_config" || die "could not add --rig to the processing command of $config"
+else
+  cp "$config" "$run_config"
+fi
+config=$run_config
+
 daemon_pid=
 cleanup() {
   if [ -n "$daemon_pid" ] && kill -0 "$daemon_pid" 2>/dev/null; then
@@ -69,6 +107,29 @@ say "raw capture:  $dir (manifest.json lists every file with its SHA-256)"
 say "references:   $data/captures/$ref"
 if [ -d "$dir/processed" ]; then
   say "results:      $dir/processed"
+  for f in results.json oximetry_sto2.tif oximetry_sto2.png centre_overlay.png surface_oximetry.ply \
+           surface_sto2_colour.ply; do
+    [ -e "$dir/processed/$f" ] && printf '                %s\n' "$dir/processed/$f"
+  done
+  if command -v python3 >/dev/null && [ -s "$dir/processed/results.json" ]; then
+    python3 - "$dir/processed/results.json" <<'PY' || true
+import json, sys
+r = json.load(open(sys.argv[1]))
+def find(d, *keys):
+    for k in keys:
+        if isinstance(d, dict) and k in d: d = d[k]
+        else: return None
+    return d
+for label, path in [("StO2 mean (valid pixels)", ("oximetry", "sto2_mean")),
+                    ("StO2 median", ("oximetry", "sto2_median")),
+                    ("valid fraction", ("oximetry", "valid_fraction")),
+                    ("surface vertices with StO2", ("surface", "vertices_with_sto2")),
+                    ("registration inliers", ("registration", "inliers")),
+                    ("registration residual px", ("registration", "residual_px"))]:
+    v = find(r, *path)
+    if v is not None: print(f"                {label}: {v}")
+PY
+  fi
 else
   say "results:      none (processing skipped)"
 fi

@@ -304,7 +304,8 @@ StatusOr<std::vector<cv::Point3d>> detectWoundRim(const recon::TriangleMesh& mes
     cv::Mat labels, stats, centroids;
     const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8);
     int best = -1;
-    double best_score = -1;
+    // Largest component, or (with a seed) the one whose centroid is nearest the seed: score = −distance.
+    double best_score = -std::numeric_limits<double>::infinity();
     for (int k = 1; k < n; ++k) {
       const double area = stats.at<int>(k, cv::CC_STAT_AREA) * cell * cell;
       if (area < o.min_area_mm2) continue;

@@ -19,7 +19,7 @@ std::string_view toString(SpectralMode mode);
 StatusOr<SpectralMode> parseSpectralMode(std::string_view text);
 
 struct SequencerConfig {
-  std::vector<double> wavelengths_nm = {520, 540, 560, 580, 600};  // default band list
+  std::vector<double> wavelengths_nm = {520, 540, 560, 576, 600};  // default band list (docs/oximetry.md: one band per isosbestic interval)
   double exposure_s = 0.2;          // default CCD exposure per band
   double exposure_min_s = 0.05;     // allowed per-band exposure range (paper: 0.05–1 s)
   double exposure_max_s = 1.0;

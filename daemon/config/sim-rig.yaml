@@ -8,6 +8,7 @@ rig:
 simulation:
   renderer: auto          # auto = the physically based "rig" renderer when built, else "synthetic"
   seed: 1
+  scene: wound_model      # what the simulated cameras see (`mvhsi sim scenes`); LoadScene RPC changes it
   zero_latency: false     # true: devices never wait (tests, benchmarks)
 
 devices:
@@ -48,7 +49,7 @@ devices:
     backend: sim
 
 sequencer:
-  wavelengths_nm: [520, 540, 560, 580, 600]
+  wavelengths_nm: [520, 540, 560, 576, 600]
   exposure_s: 0.2
   mode: lctf
   ol490_bandwidth_nm: 2

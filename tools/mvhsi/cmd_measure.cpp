@@ -3,6 +3,8 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -60,7 +62,11 @@ std::vector<cv::Point3d> plyPoints(const std::string& path, const std::string& f
     const size_t c = filter.find(':');
     if (c == std::string::npos) fail(absl::InvalidArgumentError("--min expects PROPERTY:VALUE, e.g. confidence:0.5"));
     prop = filter.substr(0, c);
-    min = std::stod(filter.substr(c + 1));
+    const std::string value = filter.substr(c + 1);
+    char* end = nullptr;
+    min = std::strtod(value.c_str(), &end);
+    if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(min))
+      fail(absl::InvalidArgumentError(fmt::format("--min {}: '{}' is not a number", filter, value)));
     if (!d.property(prop)) fail(absl::InvalidArgumentError(fmt::format("{}: has no property '{}'", path, prop)));
   }
   std::vector<cv::Point3d> p;
