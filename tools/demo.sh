@@ -4,7 +4,7 @@
 # white/dark reference capture and a subject capture with mvhsictl, wait for processing, show where
 # everything is, stop the daemon cleanly. usage: tools/demo.sh BUILD_DIR
 set -euo pipefail
-build=${1:-build}
+build=$(cd "${1:-build}" && pwd) || { echo "demo: no build directory ${1:-build}" >&2; exit 1; }
 here=$(cd "$(dirname "$0")/.." && pwd)
 mvhsid=$build/daemon/mvhsid
 mvhsictl=$build/clients/mvhsictl/mvhsictl
@@ -50,10 +50,19 @@ if [ ${#processing[@]} -eq 0 ]; then
     "$mvhsi" sim render --scene calib_stereo --no-spectral --truth none --quiet --out "$calib/stereo" \
       >"$calib/render-stereo.log" 2>&1 || { tail -n 20 "$calib/render-stereo.log" >&2; die "rendering the stereo boards failed"; }
     say "real/virtual stereo calibration of the four mirror views (7x5 inner corners, 5 mm squares)"
-    "$mvhsi" calibrate stereo --board 7x5 --square 5 --camera "$calib/camera.yml" --out "$rig.partial" \
+    "$mvhsi" calibrate stereo --board 7x5 --square 5 --camera "$calib/camera.yml" --out "$rig" \
       "$calib"/stereo/*/dslr/multiview.tiff >"$calib/rig.json" 2>"$calib/calibrate-stereo.log" \
-      || { tail -n 20 "$calib/calibrate-stereo.log" >&2; die "stereo calibration failed"; }
-    mv "$rig.partial" "$rig"
+      || { rm -f "$rig"; tail -n 20 "$calib/calibrate-stereo.log" >&2; die "stereo calibration failed"; }
+    python3 - "$calib/camera.json" "$calib/rig.json" <<'PY' || true
+import json, sys
+m, r = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+print(f"                mono: {len(m.get('views', []))} images, RMS {m.get('rms_px', float('nan')):.3f} px")
+for p in r.get("pairs", []):
+    name = p.get("pair") or p.get("view") or p.get("name") or "?"
+    b = p.get("baseline_mm")
+    print(f"                pair {name}: RMS {p.get('rms_px', float('nan')):.3f} px"
+          + (f", baseline {b:.3f} mm" if isinstance(b, (int, float)) else ""))
+PY
   fi
   say "rig calibration: $rig"
   rig_args=(--rig "$rig")
@@ -120,13 +129,15 @@ def find(d, *keys):
         if isinstance(d, dict) and k in d: d = d[k]
         else: return None
     return d
-for label, path in [("StO2 mean (valid pixels)", ("oximetry", "sto2_mean")),
-                    ("StO2 median", ("oximetry", "sto2_median")),
-                    ("valid fraction", ("oximetry", "valid_fraction")),
-                    ("surface vertices with StO2", ("surface", "vertices_with_sto2")),
+for label, path in [("CCD StO2 median (valid pixels)", ("oximetry", "median_sto2")),
+                    ("3-D points (fused, 4 pairs)", ("reconstruction", "cloud", "valid_points")),
+                    ("mean spread across pairs, mm", ("reconstruction", "cloud", "mean_spread_mm")),
                     ("registration inliers", ("registration", "inliers")),
-                    ("registration residual px", ("registration", "residual_px"))]:
+                    ("registration median residual, px", ("registration", "median_px")),
+                    ("surface vertices with StO2", ("fusion", "valid_vertices")),
+                    ("surface StO2 mean", ("fusion", "mean_sto2"))]:
     v = find(r, *path)
+    if isinstance(v, float): v = round(v, 3)
     if v is not None: print(f"                {label}: {v}")
 PY
   fi
