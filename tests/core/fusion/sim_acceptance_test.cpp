@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
@@ -130,6 +131,72 @@ TEST(SimAcceptance, BloodPhantomRecipesInOrderWithTheRightValues) {
       EXPECT_LT(raw[i], raw[i - 1]) << "recipe " << i + 1 << " uncalibrated";
     } else {
       EXPECT_NEAR(calibrated[i], calibrated[i - 1], 0.02) << "recipes " << i << " and " << i + 1;
+    }
+  }
+}
+
+// The issue's accuracy figure on the simulated rig: per-pixel StO2 RMSE over the phantom pixels of the seven
+// recipes (StO2 0.99 … 0) and per patch (the median of each phantom), at the simulator's own SNR (auto exposure puts the white at ~70 % of full scale,
+// so the per-pixel SNR does not depend on the reduced CCD size), for both passbands. Goal (issue 5): ≤ 3 pp
+// with the LCTF, calibrated. The uncalibrated (Beer–Lambert) figure is reported beside it: the calibration
+// curve shares the simulator's diffusion model (docs/oximetry.md §5.3), so only the raw figure is free of it.
+TEST(SimAcceptance, Sto2RmseOverTheRecipesForBothPassbands) {
+  const auto table = spectral::ExtinctionTable::prahl();
+  for (const std::string mode : {"lctf", "ol490"}) {
+    mvhsi::testing::TempDir dir;
+    auto params = smallRig(8, 4);
+    params["recipe"] = "0";
+    params["spectral.mode"] = mode;
+    ASSERT_TRUE(render("blood_phantom", params, dir.path()).ok()) << mode;
+    double se_cal = 0, se_raw = 0, se_patch = 0;
+    size_t n = 0;
+    for (int r = 1; r <= 7; ++r) {
+      const fs::path shot = dir / fmt::format("recipe_{}", r);
+      const double truth = truthSto2(shot);
+      const cv::Mat id = page(shot / "truth/ccd_object_id.tiff");
+      oximetry::OximetryRequest req;
+      req.cube = shot;
+      auto cal = oximetry::runOximetry(req, table);
+      ASSERT_TRUE(cal.ok()) << cal.status();
+      req.diffusion_calibration = false;
+      auto raw = oximetry::runOximetry(req, table);
+      ASSERT_TRUE(raw.ok()) << raw.status();
+      // Same pixels in both: those valid in both maps.
+      double s_c = 0, s2_c = 0;
+      size_t n_r = 0;
+      std::vector<float> patch;
+      for (int y = 0; y < id.rows; ++y) {
+        for (int x = 0; x < id.cols; ++x) {
+          const int oid = id.depth() == CV_8U ? id.at<uint8_t>(y, x) : id.at<uint16_t>(y, x);
+          const float c = cal->maps.sto2.at<float>(y, x), u = raw->maps.sto2.at<float>(y, x);
+          if (oid != 1 || !std::isfinite(c) || !std::isfinite(u)) continue;
+          se_cal += (c - truth) * (c - truth);
+          se_raw += (u - truth) * (u - truth);
+          s_c += c;
+          s2_c += static_cast<double>(c) * c;
+          ++n;
+          ++n_r;
+          patch.push_back(c);
+        }
+      }
+      const double mean_c = s_c / std::max<size_t>(1, n_r);
+      const double median_c = median(patch);
+      se_patch += (median_c - truth) * (median_c - truth);
+      std::printf("  %s recipe %d: truth %.3f, calibrated median %.3f, mean %.3f, per-pixel SD %.3f (%zu px)\n",
+                  mode.c_str(), r, truth, median_c, mean_c,
+                  std::sqrt(std::max(0.0, s2_c / std::max<size_t>(1, n_r) - mean_c * mean_c)), n_r);
+    }
+    ASSERT_GT(n, 7u * 5000u) << mode;
+    const double rmse_cal = std::sqrt(se_cal / static_cast<double>(n));
+    const double rmse_raw = std::sqrt(se_raw / static_cast<double>(n));
+    const double rmse_patch = std::sqrt(se_patch / 7.0);
+    std::printf("StO2 RMSE over 7 recipes, %s: patch medians %.2f pp; per pixel (%zu): calibrated %.2f pp, uncalibrated %.2f pp\n", mode.c_str(), 100 * rmse_patch,
+                n, 100 * rmse_cal, 100 * rmse_raw);
+    RecordProperty(mode + "_rmse_pp", fmt::format("calibrated {:.2f} raw {:.2f}", 100 * rmse_cal, 100 * rmse_raw));
+    if (mode == "lctf") {
+      // Patches: the median of each phantom's ~37 000 pixels (the clamp to [0, 1] biases means, not medians).
+      // Single pixels are noise-limited on this dark phantom (SD ≈ 12 pp, measured), reported only.
+      EXPECT_LE(rmse_patch, 0.03) << "issue 5 goal: ≤ 3 pp with the LCTF passband";
     }
   }
 }
