@@ -148,7 +148,7 @@ TEST(SimAcceptance, Sto2RmseOverTheRecipesForBothPassbands) {
     params["recipe"] = "0";
     params["spectral.mode"] = mode;
     ASSERT_TRUE(render("blood_phantom", params, dir.path()).ok()) << mode;
-    double se_cal = 0, se_raw = 0, se_patch = 0;
+    double se_cal = 0, se_raw = 0, se_patch = 0, se_patch_raw = 0;
     size_t n = 0;
     for (int r = 1; r <= 7; ++r) {
       const fs::path shot = dir / fmt::format("recipe_{}", r);
@@ -164,7 +164,7 @@ TEST(SimAcceptance, Sto2RmseOverTheRecipesForBothPassbands) {
       // Same pixels in both: those valid in both maps.
       double s_c = 0, s2_c = 0;
       size_t n_r = 0;
-      std::vector<float> patch;
+      std::vector<float> patch, patch_raw;
       for (int y = 0; y < id.rows; ++y) {
         for (int x = 0; x < id.cols; ++x) {
           const int oid = id.depth() == CV_8U ? id.at<uint8_t>(y, x) : id.at<uint16_t>(y, x);
@@ -177,11 +177,13 @@ TEST(SimAcceptance, Sto2RmseOverTheRecipesForBothPassbands) {
           ++n;
           ++n_r;
           patch.push_back(c);
+          patch_raw.push_back(u);
         }
       }
       const double mean_c = s_c / std::max<size_t>(1, n_r);
       const double median_c = median(patch);
       se_patch += (median_c - truth) * (median_c - truth);
+      se_patch_raw += (median(patch_raw) - truth) * (median(patch_raw) - truth);
       std::printf("  %s recipe %d: truth %.3f, calibrated median %.3f, mean %.3f, per-pixel SD %.3f (%zu px)\n",
                   mode.c_str(), r, truth, median_c, mean_c,
                   std::sqrt(std::max(0.0, s2_c / std::max<size_t>(1, n_r) - mean_c * mean_c)), n_r);
@@ -190,7 +192,9 @@ TEST(SimAcceptance, Sto2RmseOverTheRecipesForBothPassbands) {
     const double rmse_cal = std::sqrt(se_cal / static_cast<double>(n));
     const double rmse_raw = std::sqrt(se_raw / static_cast<double>(n));
     const double rmse_patch = std::sqrt(se_patch / 7.0);
-    std::printf("StO2 RMSE over 7 recipes, %s: patch medians %.2f pp; per pixel (%zu): calibrated %.2f pp, uncalibrated %.2f pp\n", mode.c_str(), 100 * rmse_patch,
+    std::printf("StO2 RMSE over 7 recipes, %s: patch medians %.2f pp (uncalibrated %.2f pp); per pixel (%zu): "
+                "calibrated %.2f pp, uncalibrated %.2f pp\n", mode.c_str(), 100 * rmse_patch,
+                100 * std::sqrt(se_patch_raw / 7.0),
                 n, 100 * rmse_cal, 100 * rmse_raw);
     RecordProperty(mode + "_rmse_pp", fmt::format("calibrated {:.2f} raw {:.2f}", 100 * rmse_cal, 100 * rmse_raw));
     if (mode == "lctf") {
