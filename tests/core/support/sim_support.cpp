@@ -41,14 +41,24 @@ namespace {
 namespace fs = std::filesystem;
 
 // Renders are the slow part of every acceptance test, and ctest runs each test case in its own process, so
-// they are also kept on disk: <build>/test-cache/sim/<key>/, the key covering the scene, its parameters and
-// this test binary itself (size and time), so any rebuild — of the sim or of the test — renders afresh.
+// they are also kept on disk: <build>/test-cache/sim/<key>/, the key covering the scene, its parameters, the
+// sim library the renders come from (size and time, so a rebuild of the sim renders afresh) and
+// kRenderCacheVersion (bump it when this file changes how shots are rendered). Rebuilding only the test
+// keeps the renders.
+constexpr int kRenderCacheVersion = 2;
+
 fs::path cacheDir(const std::string& key) {
   const char* b = std::getenv("MVHSI_BUILD_DIR");
   std::error_code ec;
-  const auto exe_size = fs::file_size("/proc/self/exe", ec);
-  const auto exe_time = fs::last_write_time(fs::read_symlink("/proc/self/exe", ec), ec).time_since_epoch().count();
-  const std::string id = sha256Hex(fmt::format("{}|{}|{}", key, exe_size, exe_time)).substr(0, 24);
+  const fs::path lib = MVHSI_SIM_LIBRARY_FILE;
+  auto lib_size = fs::file_size(lib, ec);
+  auto lib_time = fs::last_write_time(lib, ec).time_since_epoch().count();
+  if (ec) {  // library not found (moved build tree): fall back to this test binary
+    lib_size = fs::file_size("/proc/self/exe", ec);
+    lib_time = fs::last_write_time(fs::read_symlink("/proc/self/exe", ec), ec).time_since_epoch().count();
+  }
+  const std::string id =
+      sha256Hex(fmt::format("{}|{}|{}|v{}", key, lib_size, lib_time, kRenderCacheVersion)).substr(0, 24);
   return fs::path(b ? b : fs::temp_directory_path().string()) / "test-cache" / "sim" / id;
 }
 
