@@ -22,7 +22,9 @@ nlohmann::json optionsJson(const ReconstructionOptions& o) {
           {"min_score", o.min_score},       {"uniqueness_ratio", o.uniqueness_ratio},
           {"min_texture", o.min_texture},   {"z_range_mm", {o.z_min_mm, o.z_max_mm}},
           {"fusion_tolerance_px", o.fusion_tolerance_px}, {"min_pairs", o.min_pairs},
-          {"mesh_step", o.mesh_step},       {"pairs", pairs}};
+          {"mesh_step", o.mesh_step},       {"pairs", pairs},
+          {"speckle_max_area_mm2", o.speckle_max_area_mm2},
+          {"fill", {{"max_radius_mm", o.fill.max_radius_mm}, {"max_rms_mm", o.fill.max_rms_mm}}}};
 }
 
 }  // namespace
@@ -130,10 +132,12 @@ StatusOr<nlohmann::json> writeReconstruction(const Reconstruction& r, const view
       {"cloud",
        {{"valid_points", valid},
         {"coverage", centre_pixels ? double(valid) / centre_pixels : 0.0},
+        {"filled_points", r.fill.filled},
+        {"speckle_points_removed", r.speckle_points},
         {"z_range_mm", {zmin, zmax}},
         {"mean_spread_mm", spread_n ? spread_sum / spread_n : 0.0}}},
       {"mesh", {{"vertices", r.mesh.vertices.size()}, {"faces", r.mesh.faces.size()}, {"surface_area_mm2", r.mesh.surfaceAreaMm2()}}},
-      {"timings_ms", {{"total", r.total_ms}, {"fuse", r.fuse_ms}, {"mesh", r.mesh_ms}}},
+      {"timings_ms", {{"total", r.total_ms}, {"fuse", r.fuse_ms}, {"fill", r.fill_ms}, {"mesh", r.mesh_ms}}},
       {"files", files}};
   for (auto& [k, v] : provenance.items()) j[k] = v;
   MVHSI_RETURN_IF_ERROR(io::writeJson(out / "results.json", j));

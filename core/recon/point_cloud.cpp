@@ -6,7 +6,11 @@
 
 namespace mvhsi::recon {
 
-int PointCloud::validCount() const { return pairs.empty() ? 0 : cv::countNonZero(pairs); }
+int PointCloud::validCount() const {
+  if (pairs.empty()) return 0;
+  if (filled.empty()) return cv::countNonZero(pairs);
+  return cv::countNonZero((pairs > 0) | filled);
+}
 
 cv::Mat PointCloud::depthMm() const {
   cv::Mat z(xyz.size(), CV_32F);
@@ -20,7 +24,7 @@ Status PointCloud::setLayer(std::string name, const cv::Mat& values) {
   io::PlyData probe;
   probe.positions.resize(1);
   if (Status s = probe.setProperty(name, {0.f}); !s.ok()) return s;
-  for (const char* reserved : {"confidence", "spread_mm", "pairs", "u_px", "v_px"})
+  for (const char* reserved : {"confidence", "spread_mm", "pairs", "filled", "u_px", "v_px"})
     if (name == reserved)
       return absl::InvalidArgumentError(fmt::format("point cloud layer name '{}' is reserved", name));
   for (auto& [n, m] : layers)
@@ -74,7 +78,8 @@ void computeNormals(PointCloud* c, int r) {
 
 io::PlyData cloudToPly(const PointCloud& c) {
   io::PlyData d;
-  std::vector<float> conf, spread, npairs, us, vs;
+  std::vector<float> conf, spread, npairs, fill, us, vs;
+  const bool has_filled = !c.filled.empty();
   std::vector<std::vector<float>> extra(c.layers.size());
   const bool has_normals = !c.normals.empty();
   const bool has_colour = !c.colour.empty();
@@ -87,6 +92,7 @@ io::PlyData cloudToPly(const PointCloud& c) {
       conf.push_back(c.confidence.at<float>(v, u));
       spread.push_back(c.spread_mm.at<float>(v, u));
       npairs.push_back(c.pairs.at<uint8_t>(v, u));
+      if (has_filled) fill.push_back(c.filled.at<uint8_t>(v, u) ? 1.f : 0.f);
       us.push_back(static_cast<float>(u));
       vs.push_back(static_cast<float>(v));
       for (size_t k = 0; k < c.layers.size(); ++k) extra[k].push_back(c.layers[k].second.at<float>(v, u));
@@ -94,6 +100,7 @@ io::PlyData cloudToPly(const PointCloud& c) {
   d.properties.push_back({"confidence", std::move(conf)});
   d.properties.push_back({"spread_mm", std::move(spread)});
   d.properties.push_back({"pairs", std::move(npairs)});
+  if (has_filled) d.properties.push_back({"filled", std::move(fill)});
   d.properties.push_back({"u_px", std::move(us)});
   d.properties.push_back({"v_px", std::move(vs)});
   for (size_t k = 0; k < c.layers.size(); ++k) d.properties.push_back({c.layers[k].first, std::move(extra[k])});

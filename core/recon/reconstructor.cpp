@@ -331,8 +331,19 @@ StatusOr<Reconstruction> Reconstructor::reconstruct(const cv::Mat& image) {
   for (int k = 0; k < P; ++k)
     out.pairs[static_cast<size_t>(k)].inlier_fraction =
         offered[static_cast<size_t>(k)] ? double(used[static_cast<size_t>(k)]) / offered[static_cast<size_t>(k)] : 0;
-  computeNormals(&c);
   out.fuse_ms = msSince(t0);
+  t0 = Clock::now();
+  const double focal = 0.5 * (rig_.camera.fx() + rig_.camera.fy());
+  if (options_.speckle_max_area_mm2 > 0) {
+    // Pixel area of 1 mm² and the sampling step at the working volume's middle depth.
+    const double z_mid = 0.5 * (options_.z_min_mm + options_.z_max_mm);
+    const double px_per_mm = focal / z_mid;
+    out.speckle_points = removeSpeckles(&c, static_cast<int>(std::lround(options_.speckle_max_area_mm2 * px_per_mm * px_per_mm)),
+                                        5.0 / px_per_mm);
+  }
+  out.fill = fillHoles(&c, rays_, centre_mask, focal, options_.fill);
+  out.fill_ms = msSince(t0);
+  computeNormals(&c);
   t0 = Clock::now();
   MeshOptions mo;
   mo.step = options_.mesh_step;

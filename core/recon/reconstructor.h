@@ -15,6 +15,7 @@
 
 #include "core/base/status.h"
 #include "core/calib/rectify.h"
+#include "core/recon/hole_fill.h"
 #include "core/recon/mesh.h"
 #include "core/recon/point_cloud.h"
 #include "core/stereo/stereo_matcher.h"
@@ -34,6 +35,12 @@ struct ReconstructionOptions {
   double fusion_tolerance_px = 1.0;
   int min_pairs = 1;                    // fewer agreeing pairs → no point (2 = reject pixels seen by one pair)
   int mesh_step = 1;                    // grid step of the mesh (the cloud keeps every pixel)
+  // Small holes of the fused cloud on a smooth surface are filled from around them (hole_fill.h; the
+  // points are flagged `filled`); max_radius_mm = 0 turns it off.
+  HoleFillOptions fill;
+  // Islands of matched points smaller than this (mm², at the cloud's median depth) are removed as false
+  // matches before filling; 0 = keep them.
+  double speckle_max_area_mm2 = 0.5;
   std::vector<views::View> pairs = {views::View::kLeft, views::View::kRight, views::View::kTop,
                                     views::View::kBottom};
 };
@@ -53,7 +60,9 @@ struct Reconstruction {
   PointCloud cloud;
   TriangleMesh mesh;
   std::vector<PairStats> pairs;
-  double fuse_ms = 0, mesh_ms = 0, total_ms = 0;
+  HoleFillStats fill;
+  int speckle_points = 0;   // matched points removed as small islands
+  double fuse_ms = 0, fill_ms = 0, mesh_ms = 0, total_ms = 0;
   // Per pair, the depth (z, mm) each centre pixel got before fusion (NaN where none): for diagnostics and
   // tests of the fusion.
   std::vector<cv::Mat> pair_depth_mm;

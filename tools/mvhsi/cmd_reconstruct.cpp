@@ -17,7 +17,8 @@ namespace {
 struct ReconstructArgs {
   std::string capture, rig, out, matcher = "ncc", z_range;
   int window = 11, mesh_step = 1, min_pairs = 1;
-  double min_score = 0.5, tolerance_px = 1.0;
+  double min_score = 0.5, tolerance_px = 1.0, fill_mm = recon::HoleFillOptions{}.max_radius_mm,
+         fill_rms_mm = recon::HoleFillOptions{}.max_rms_mm;
   bool ascii = false, obj = false;
   std::vector<std::string> pairs;
 };
@@ -37,6 +38,8 @@ void run(const ReconstructArgs& a) {
   o.fusion_tolerance_px = a.tolerance_px;
   o.mesh_step = a.mesh_step;
   o.min_pairs = a.min_pairs;
+  o.fill.max_radius_mm = a.fill_mm;
+  o.fill.max_rms_mm = a.fill_rms_mm;
   if (!a.z_range.empty()) {
     if (std::sscanf(a.z_range.c_str(), "%lf:%lf", &o.z_min_mm, &o.z_max_mm) != 2 || !(o.z_max_mm > o.z_min_mm))
       fail(absl::InvalidArgumentError(fmt::format("--z-range '{}': expected MIN:MAX in mm, e.g. 160:190", a.z_range)));
@@ -74,6 +77,9 @@ void register_reconstruct(CLI::App& app) {
   cmd->add_option("--tolerance-px", a->tolerance_px, "Fusion outlier tolerance in pixels of disparity");
   cmd->add_option("--min-pairs", a->min_pairs, "Points need at least this many agreeing pairs");
   cmd->add_option("--mesh-step", a->mesh_step, "Mesh grid step in pixels");
+  cmd->add_option("--fill-holes-mm", a->fill_mm,
+                  "Fill unmatched pixels surrounded by matched surface within this radius, mm (0 = off)");
+  cmd->add_option("--fill-max-rms-mm", a->fill_rms_mm, "Fill only where a local quadratic fits the surface this well, mm");
   cmd->add_option("--pairs", a->pairs, "Pairs to use (left right top bottom)");
   cmd->add_flag("--ascii", a->ascii, "Write ASCII PLY instead of binary");
   cmd->add_flag("--obj", a->obj, "Also write mesh.obj");

@@ -249,6 +249,7 @@ TEST(SimAcceptance, CornerMetrologyOfTheFlatAndCylinderBoards) {
 struct SurfaceErrors {
   int region = 0;            // centre-view pixels showing the object (inside the rig's centre view)
   int valid = 0;             // of those, reconstructed
+  int matched = 0;           // of those, matched (not filled)
   double coverage = 0;       // valid / region
   double rms_all_mm = 0;     // over every reconstructed pixel of the region
   double bias_mm = 0;        // mean signed error (positive = behind the surface)
@@ -269,6 +270,7 @@ SurfaceErrors surfaceErrors(const recon::PointCloud& cloud, const views::Rig& ri
         continue;
       ++e.region;
       if (!cloud.valid(u, v)) continue;
+      e.matched += cloud.pairs.at<uint8_t>(v, u) > 0;
       const cv::Vec3f p = cloud.xyz.at<cv::Vec3f>(v, u);
       const double d = signed_distance(cv::Vec3d(p[0], p[1], p[2]));
       abs_err.push_back(std::abs(d));
@@ -291,13 +293,15 @@ SurfaceErrors surfaceErrors(const recon::PointCloud& cloud, const views::Rig& ri
 }
 
 void printSurface(const char* what, const SurfaceErrors& e, const recon::Reconstruction& r) {
-  std::printf("dense %s: region %d px, coverage %.4f, RMS over the best 95 %% %.4f mm, RMS over all %.4f mm, bias "
+  std::printf("dense %s: region %d px, coverage %.4f (matched %.4f), RMS over the best 95 %% %.4f mm, RMS over all %.4f mm, bias "
               "%+.4f mm, |err| p99 %.4f mm; %.0f ms\n",
-              what, e.region, e.coverage, e.rms_best95_mm, e.rms_all_mm, e.bias_mm, e.p99_abs_mm, r.total_ms);
+              what, e.region, e.coverage, double(e.matched) / std::max(e.region, 1), e.rms_best95_mm, e.rms_all_mm, e.bias_mm, e.p99_abs_mm, r.total_ms);
   for (const auto& p : r.pairs)
     std::printf("  pair centre-%-6s disparities %d, coverage %.3f, inliers %.3f, match %.0f ms\n",
                 std::string(views::viewName(p.view)).c_str(), p.num_disparities, p.centre_coverage, p.inlier_fraction,
                 p.match_ms);
+  std::printf("  speckles removed %d, filled %d of %d unmatched view pixels (radius %d px), %.0f ms\n",
+              r.speckle_points, r.fill.filled, r.fill.candidates, r.fill.radius_px, r.fill_ms);
 }
 
 // Dense NCC surfaces (issue 4): within 0.03 mm RMS of the truth over ≥ 95 % of the centre view (of the
@@ -348,5 +352,81 @@ TEST(SimAcceptance, DenseCylinderBoardWithinThreeHundredthsOfAMillimetre) {
   EXPECT_LE(e.rms_best95_mm, 0.03);
 }
 
+
+// Axial series (paper 2.4.1, Fig. 10): the flat board on a stage along the camera axis; the planes fitted to
+// each position's triangulated corners must resolve every stage step. Per plane the corners' scatter is
+// ≈ 0.003 mm (measured above; kCornerDepthSigmaMm at most), so a plane's offset is known to
+// 0.005/√64 ≈ 0.0006 mm and a step (difference of two) to ≈ 0.001 mm; the calibration's depth-scale error
+// (≤ 3e-4, see kCornerDepthSigmaMm) adds ≤ 3e-4 × step. Bar: |step error| ≤ 0.005 mm, 5σ of that budget;
+// "resolved" (analyseAxialSeries) also requires the two point sets to be > 3σ of their scatter apart.
+void checkAxialSeries(const char* scene, double step_mm) {
+  auto rig = calibratedRig();
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  auto series = renderSimScene(scene, cleanParams(), false);
+  ASSERT_TRUE(series.ok()) << series.status();
+  std::vector<metrology::PlaneFit> planes;
+  std::vector<double> positions;
+  for (const auto& shot : (*series)->shots) {
+    auto m = metrology::triangulateBoardCorners(shot.image, *rig, kMetrologyBoard);
+    ASSERT_TRUE(m.ok()) << shot.label << ": " << m.status();
+    auto plane = metrology::fitPlane(pointsOf(*m));
+    ASSERT_TRUE(plane.ok()) << shot.label << ": " << plane.status();
+    EXPECT_EQ(plane->points, 64) << shot.label;
+    planes.push_back(*plane);
+    positions.push_back(shot.truth["stage_offset_mm"].get<double>());
+  }
+  auto a = metrology::analyseAxialSeries(planes, positions);
+  ASSERT_TRUE(a.ok()) << a.status();
+  std::printf("axial %s (%.2f mm steps, %zu positions): step error rms %.4f mm, max %.4f mm, all resolved %d, "
+              "monotonic %d\n",
+              scene, step_mm, planes.size(), a->rms_error_mm, a->max_abs_error_mm, a->all_resolved, a->monotonic);
+  for (size_t i = 0; i < a->steps.size(); ++i) {
+    const auto& s = a->steps[i];
+    std::printf("  step %2zu: nominal %.4f measured %.4f error %+.4f mm, separation %.0fσ, plane rms %.4f mm\n", i,
+                s.nominal_mm, s.measured_mm, s.error_mm, s.separation_sigma, planes[i + 1].rms_mm);
+    EXPECT_TRUE(s.resolved) << "step " << i;
+    EXPECT_LE(std::abs(s.error_mm), 0.005) << "step " << i;
+  }
+  EXPECT_TRUE(a->all_resolved);
+  EXPECT_TRUE(a->monotonic);
+}
+
+TEST(SimAcceptance, AxialSeriesResolvesHalfMillimetreSteps) { checkAxialSeries("axial_series", 0.5); }
+TEST(SimAcceptance, AxialSeriesResolvesQuarterMillimetreSteps) { checkAxialSeries("axial_series_fine", 0.25); }
+
+// Wound model (paper 2.4.2): dense reconstruction of the heel-like dome with its crater, measured with the
+// true rim and with the automatic rim, against the scene's construction values.
+TEST(SimAcceptance, WoundModelAreaDepthAndVolume) {
+  auto rig = calibratedRig();
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  auto wound = renderSimScene("wound_model", cleanParams(), false);
+  ASSERT_TRUE(wound.ok()) << wound.status();
+  const auto& shot = (*wound)->shots[0];
+  const auto& t = shot.truth;
+  auto rec = recon::Reconstructor::create(*rig, {});
+  ASSERT_TRUE(rec.ok()) << rec.status();
+  auto r = (*rec)->reconstruct(shot.image);
+  ASSERT_TRUE(r.ok()) << r.status();
+  std::printf("wound: %d points, mesh %zu faces, %.0f ms\n", r->cloud.validCount(), r->mesh.faces.size(), r->total_ms);
+  std::vector<cv::Point3d> rim;
+  for (const auto& q : t["rim_3d"]) rim.push_back(point3(q));
+  const double area = t["area_projected_mm2"].get<double>(), depth = t["max_depth_mm"].get<double>(),
+               volume = t["volume_mm3"].get<double>(), bed = t["wound_bed_area_mm2"].get<double>();
+  auto given = metrology::measureWound(r->mesh, rim);
+  ASSERT_TRUE(given.ok()) << given.status();
+  auto auto_rim = metrology::detectWoundRim(r->mesh);
+  ASSERT_TRUE(auto_rim.ok()) << auto_rim.status();
+  auto automatic = metrology::measureWound(r->mesh, *auto_rim);
+  ASSERT_TRUE(automatic.ok()) << automatic.status();
+  for (auto [name, w] : {std::pair{"true rim", &*given}, {"automatic rim", &*automatic}})
+    std::printf("wound (%s): projected area %.2f mm² (truth %.2f, %+.2f %%), bed area %.2f (truth %.2f, %+.2f %%), "
+                "max depth %.4f mm (truth %.2f, %+.4f), volume %.2f mm³ (truth %.2f, %+.2f %%), coverage %.4f, lid "
+                "rms %.4f mm\n",
+                name, w->projected_area_mm2, area, 100 * (w->projected_area_mm2 / area - 1), w->surface_area_mm2, bed,
+                100 * (w->surface_area_mm2 / bed - 1), w->max_depth_mm, depth, w->max_depth_mm - depth, w->volume_mm3,
+                volume, 100 * (w->volume_mm3 / volume - 1), w->coverage, w->lid_rms_mm);
+}
+
 }  // namespace
 }  // namespace mvhsi
+

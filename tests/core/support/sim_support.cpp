@@ -45,7 +45,7 @@ namespace fs = std::filesystem;
 // sim library the renders come from (size and time, so a rebuild of the sim renders afresh) and
 // kRenderCacheVersion (bump it when this file changes how shots are rendered). Rebuilding only the test
 // keeps the renders.
-constexpr int kRenderCacheVersion = 2;
+constexpr int kRenderCacheVersion = 3;
 
 fs::path cacheDir(const std::string& key) {
   const char* b = std::getenv("MVHSI_BUILD_DIR");
@@ -100,14 +100,8 @@ void storeCached(const fs::path& dir, const SimScene& s) {
     nlohmann::json j = {{"label", shot.label}, {"truth", shot.truth}};
     for (auto [name, mat] : {std::pair{"view_id", &shot.view_id}, {"object_id", &shot.object_id}, {"point", &shot.point}}) {
       if (mat->empty()) continue;
-      cv::Mat m = *mat;
-      if (m.channels() == 3 && m.depth() == CV_32F) {
-        // writeTiff swaps channels 0/2 for colour; store x,y,z so that it reads back as x,y,z.
-        std::vector<cv::Mat> ch;
-        cv::split(m, ch);
-        std::swap(ch[0], ch[2]);
-        cv::merge(ch, m);
-      }
+      // writeTiff stores B,G,R memory as R,G,B and readTiff swaps back: x,y,z read back as x,y,z.
+      const cv::Mat& m = *mat;
       if (!io::writeTiff(tmp / (shot.label + "_" + name + ".tiff"), m).ok()) return;
       j[std::string("has_") + name] = true;
     }

@@ -1,0 +1,134 @@
+// SPDX-License-Identifier: Apache-2.0
+// Hole filling and speckle removal on synthetic organised clouds with exact surfaces.
+#include "core/recon/hole_fill.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <limits>
+
+namespace mvhsi::recon {
+namespace {
+
+constexpr double kF = 3273;  // the rig's focal length, px
+constexpr int kW = 400, kH = 300;
+
+// A cloud whose every pixel lies on the surface z(x_n, y_n) (normalised ray coordinates), matched by 4 pairs.
+struct Synthetic {
+  PointCloud cloud;
+  cv::Mat rays;
+  cv::Mat mask;
+};
+
+Synthetic make(const std::function<double(double, double)>& z_of) {
+  Synthetic s;
+  s.rays.create(kH, kW, CV_64FC2);
+  s.cloud.xyz.create(kH, kW, CV_32FC3);
+  s.cloud.pairs = cv::Mat(kH, kW, CV_8U, cv::Scalar(4));
+  s.cloud.confidence = cv::Mat(kH, kW, CV_32F, cv::Scalar(1));
+  s.cloud.spread_mm = cv::Mat(kH, kW, CV_32F, cv::Scalar(0));
+  s.mask = cv::Mat(kH, kW, CV_8U, cv::Scalar(255));
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      const double x = (u - kW / 2.0) / kF, y = (v - kH / 2.0) / kF, z = z_of(x, y);
+      s.rays.at<cv::Vec2d>(v, u) = {x, y};
+      s.cloud.xyz.at<cv::Vec3f>(v, u) = cv::Vec3f(float(x * z), float(y * z), float(z));
+    }
+  return s;
+}
+
+void punch(PointCloud* c, const cv::Rect& r) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  c->xyz(r).setTo(cv::Scalar(nan, nan, nan));
+  c->pairs(r).setTo(0);
+}
+
+// Tilted plane n·X = d: exactly 1/z linear in the ray coordinates.
+double plane(double x, double y) {
+  const cv::Vec3d n = cv::normalize(cv::Vec3d(0.14, -0.09, 1.0));
+  return 170.0 / n.dot(cv::Vec3d(x, y, 1));
+}
+
+TEST(HoleFillTest, FillsAHoleInAPlaneExactly) {
+  Synthetic s = make(plane);
+  const PointCloud truth = s.cloud;
+  const cv::Rect hole(150, 100, 70, 70);  // a 3.6 mm black square at 170 mm (max_radius_mm 4 = 77 px)
+  punch(&s.cloud, hole);
+  const HoleFillStats st = fillHoles(&s.cloud, s.rays, s.mask, kF, {});
+  EXPECT_EQ(st.filled, hole.area());
+  double max_err = 0;
+  for (int v = hole.y; v < hole.br().y; ++v)
+    for (int u = hole.x; u < hole.br().x; ++u) {
+      ASSERT_TRUE(s.cloud.valid(u, v));
+      EXPECT_EQ(s.cloud.filled.at<uint8_t>(v, u), 255);
+      EXPECT_EQ(s.cloud.confidence.at<float>(v, u), 0.f);
+      max_err = std::max(max_err, double(cv::norm(s.cloud.xyz.at<cv::Vec3f>(v, u) - truth.xyz.at<cv::Vec3f>(v, u))));
+    }
+  // A quadratic in 1/z represents the plane exactly: float rounding only (1e-5 relative of 170 mm).
+  EXPECT_LT(max_err, 5e-3);
+  EXPECT_EQ(s.cloud.validCount(), kW * kH);
+}
+
+TEST(HoleFillTest, FillsACylinderWithinAMicron) {
+  // Cylinder of radius 28.85 mm, axis along y, apex at 170 mm: z along the ray from the circle equation.
+  Synthetic s = make([](double x, double) {
+    const double R = 28.85, zc = 170 + R;  // centre at (0, zc); ray (x, 1)·t hits x²t² + (t − zc)² = R²
+    const double a = x * x + 1, b = -2 * zc, c = zc * zc - R * R;
+    return (-b - std::sqrt(b * b - 4 * a * c)) / (2 * a);
+  });
+  const PointCloud truth = s.cloud;
+  const cv::Rect hole(260, 120, 70, 70);  // off the apex: slope ≈ 7°
+  punch(&s.cloud, hole);
+  fillHoles(&s.cloud, s.rays, s.mask, kF, {});
+  double max_err = 0;
+  for (int v = hole.y; v < hole.br().y; ++v)
+    for (int u = hole.x; u < hole.br().x; ++u) {
+      ASSERT_TRUE(s.cloud.valid(u, v));
+      max_err = std::max(max_err, double(std::abs(s.cloud.xyz.at<cv::Vec3f>(v, u)[2] - truth.xyz.at<cv::Vec3f>(v, u)[2])));
+    }
+  // The quartic term of the circle over the ±4 mm window: x⁴/(8R³) < 1e-3 mm.
+  EXPECT_LT(max_err, 1e-3);
+}
+
+TEST(HoleFillTest, DoesNotFillAcrossADepthStepOrOutsideTheSurface) {
+  // Two planes 5 mm apart meeting at u = 200: the hole straddles the step.
+  Synthetic s = make([](double x, double y) { return x < 0 ? plane(x, y) : plane(x, y) + 5; });
+  punch(&s.cloud, cv::Rect(180, 100, 40, 40));
+  // An open region: everything right of u = 330 is unmatched (background): not enclosed.
+  punch(&s.cloud, cv::Rect(330, 0, kW - 330, kH));
+  const HoleFillStats st = fillHoles(&s.cloud, s.rays, s.mask, kF, {});
+  for (int v = 100; v < 140; ++v)
+    for (int u = 180; u < 220; ++u) EXPECT_FALSE(s.cloud.valid(u, v)) << u << "," << v;
+  for (int v = 0; v < kH; ++v)
+    for (int u = 340; u < kW; ++u) ASSERT_FALSE(s.cloud.valid(u, v)) << u << "," << v;
+  EXPECT_GT(st.candidates, 0);
+}
+
+TEST(HoleFillTest, ZeroRadiusTurnsItOff) {
+  Synthetic s = make(plane);
+  punch(&s.cloud, cv::Rect(150, 100, 20, 20));
+  HoleFillOptions o;
+  o.max_radius_mm = 0;
+  EXPECT_EQ(fillHoles(&s.cloud, s.rays, s.mask, kF, o).filled, 0);
+  EXPECT_TRUE(s.cloud.filled.empty());
+}
+
+TEST(HoleFillTest, SpecklesAreRemovedAndTheSurfaceKept) {
+  Synthetic s = make(plane);
+  // A textureless square (no matches) with a small island of false matches 3 mm off inside it.
+  punch(&s.cloud, cv::Rect(150, 100, 77, 77));
+  for (int v = 130; v < 140; ++v)
+    for (int u = 180; u < 190; ++u) {
+      s.cloud.pairs.at<uint8_t>(v, u) = 1;
+      s.cloud.xyz.at<cv::Vec3f>(v, u) = cv::Vec3f(0, 0, 173);
+    }
+  const int before = s.cloud.validCount();
+  EXPECT_EQ(removeSpeckles(&s.cloud, 185, 0.26), 100);
+  EXPECT_EQ(s.cloud.validCount(), before - 100);
+  EXPECT_FALSE(s.cloud.valid(185, 135));
+  EXPECT_TRUE(s.cloud.valid(10, 10));
+}
+
+}  // namespace
+}  // namespace mvhsi::recon
