@@ -185,6 +185,16 @@ StatusOr<WoundMeasurement> measureWound(const recon::TriangleMesh& mesh, const s
   out.lid_rms_mm = std::sqrt(s2 / double(lxy.size()));
   for (size_t i = 0; i < rim.size(); ++i) out.perimeter_mm += cv::norm(rim[(i + 1) % rim.size()] - rim[i]);
 
+  // Raster of lid − bed over the rim polygon (≈ 200 cells across) for the depth over mesh holes:
+  // state 0 = outside the polygon (depth 0: the lid passes through the rim), 1 = covered, 2 = hole.
+  const double cell = std::max(1e-3, std::max(xmax - xmin, ymax - ymin) / 200);
+  const int nx = static_cast<int>(std::ceil((xmax - xmin) / cell)) + 2, ny = static_cast<int>(std::ceil((ymax - ymin) / cell)) + 2;
+  const double rx0 = xmin - cell, ry0 = ymin - cell;  // cell (i, j) centre: (rx0 + (i + 0.5)·cell, …)
+  cv::Mat rdepth(ny, nx, CV_64F, cv::Scalar(0)), rstate(ny, nx, CV_8U, cv::Scalar(0));
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i)
+      if (insidePolygon(poly, {rx0 + (i + 0.5) * cell, ry0 + (j + 0.5) * cell})) rstate.at<uint8_t>(j, i) = 2;
+
   double max_depth = -std::numeric_limits<double>::infinity();
   for (const auto& f : mesh.faces) {
     P2 t[3] = {vxy[static_cast<size_t>(f[0])], vxy[static_cast<size_t>(f[1])], vxy[static_cast<size_t>(f[2])]};
@@ -205,6 +215,16 @@ StatusOr<WoundMeasurement> measureWound(const recon::TriangleMesh& mesh, const s
     const double h0 = th[0] - gx * t[0].x - gy * t[0].y;
     const std::vector<P2> q = clipByTriangle(poly, t);
     if (q.size() < 3) continue;
+    for (int j = std::max(0, static_cast<int>((ty0 - ry0) / cell)); j < std::min(ny, static_cast<int>((ty1 - ry0) / cell) + 1); ++j)
+      for (int i = std::max(0, static_cast<int>((tx0 - rx0) / cell)); i < std::min(nx, static_cast<int>((tx1 - rx0) / cell) + 1); ++i) {
+        if (!rstate.at<uint8_t>(j, i)) continue;
+        const P2 c(rx0 + (i + 0.5) * cell, ry0 + (j + 0.5) * cell);
+        // Inside the (counter-clockwise) triangle?
+        auto side = [&](const P2& a, const P2& b) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); };
+        if (side(t[0], t[1]) < 0 || side(t[1], t[2]) < 0 || side(t[2], t[0]) < 0) continue;
+        rdepth.at<double>(j, i) = lid.at(c.x, c.y) - (h0 + gx * c.x + gy * c.y);
+        rstate.at<uint8_t>(j, i) = 1;
+      }
     const Moments m = moments(q);
     if (!(m.a > 1e-15)) continue;
     out.projected_area_mm2 += m.a;
@@ -227,6 +247,37 @@ StatusOr<WoundMeasurement> measureWound(const recon::TriangleMesh& mesh, const s
   if (!(out.projected_area_mm2 > 0))
     return absl::FailedPreconditionError("the mesh does not reach inside the wound rim (wrong rim or wrong mesh?)");
   out.max_depth_mm = std::isfinite(max_depth) ? max_depth : 0;
+  // Holes: harmonic interpolation (SOR) of the depth from the covered bed around them and 0 at the rim; the
+  // uncovered area is the exact polygon − projected area, its mean depth the raster's.
+  {
+    int holes = 0;
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) holes += rstate.at<uint8_t>(j, i) == 2;
+    const double uncovered = std::max(0.0, out.rim_polygon_area_mm2 - out.projected_area_mm2);
+    if (holes > 0 && uncovered > 0) {
+      for (int it = 0; it < 5000; ++it) {
+        double change = 0;
+        for (int j = 1; j + 1 < ny; ++j)
+          for (int i = 1; i + 1 < nx; ++i) {
+            if (rstate.at<uint8_t>(j, i) != 2) continue;
+            double& d = rdepth.at<double>(j, i);
+            const double avg = 0.25 * (rdepth.at<double>(j, i - 1) + rdepth.at<double>(j, i + 1) + rdepth.at<double>(j - 1, i) +
+                                       rdepth.at<double>(j + 1, i));
+            const double nd = d + 1.9 * (avg - d);
+            change = std::max(change, std::abs(nd - d));
+            d = nd;
+          }
+        if (change < 1e-7) break;
+      }
+      double sum = 0;
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i)
+          if (rstate.at<uint8_t>(j, i) == 2) sum += rdepth.at<double>(j, i);
+      out.hole_area_mm2 = uncovered;
+      out.hole_volume_mm3 = sum / holes * uncovered;
+    }
+    out.total_volume_mm3 = out.volume_mm3 + out.hole_volume_mm3;
+  }
   out.mean_depth_mm = out.volume_mm3 / out.projected_area_mm2;
   out.coverage = out.projected_area_mm2 / out.rim_polygon_area_mm2;
   return out;
@@ -259,12 +310,13 @@ StatusOr<std::vector<cv::Point3d>> detectWoundRim(const recon::TriangleMesh& mes
   std::vector<P2> xy(pts.size());
   std::vector<double> h(pts.size());
   for (size_t i = 0; i < pts.size(); ++i) xy[i] = fr.xy(pts[i]), h[i] = fr.h(pts[i]);
-  // Sampling distance of the mesh (median edge length) sets the raster cell.
+  // Sampling distance of the mesh (median edge length) sets the raster cell: twice it, so that every cell
+  // of a reconstructed surface holds vertices and empty cells mean holes.
   std::vector<double> edges;
   for (size_t k = 0; k < mesh.faces.size(); k += std::max<size_t>(1, mesh.faces.size() / 20000))
     edges.push_back(cv::norm(mesh.vertices[static_cast<size_t>(mesh.faces[k][0])] - mesh.vertices[static_cast<size_t>(mesh.faces[k][1])]));
   std::nth_element(edges.begin(), edges.begin() + static_cast<long>(edges.size() / 2), edges.end());
-  const double cell = std::max(1e-3, edges[edges.size() / 2]);
+  const double cell = std::max(1e-3, 2 * edges[edges.size() / 2]);
 
   // 1. Robust global skin: a quadratic height field, iteratively down-weighting points far below it.
   std::vector<double> w(pts.size(), 1.0);
@@ -298,21 +350,29 @@ StatusOr<std::vector<cv::Point3d>> detectWoundRim(const recon::TriangleMesh& mes
         depth->at<float>(v, u) = cnt.at<int>(v, u) ? static_cast<float>(sum.at<double>(v, u) / cnt.at<int>(v, u))
                                                    : std::numeric_limits<float>::quiet_NaN();
   };
-  // Picks the wound component; returns its mask (raster), or empty.
-  auto component = [&](const cv::Mat& depth, double thr, const cv::Rect2d& box) {
+  // Picks the wound component; returns its mask (raster), or empty. A wound is enclosed by skin: regions
+  // reaching the edge of the reconstructed area (the ground or a table beside the limb, lower than the
+  // fitted skin) are taken only when nothing else qualifies.
+  // With `prior` (the first pass's region), the component overlapping it most: the refit refines that
+  // wound (far from it the local skin model no longer describes the limb).
+  auto component = [&](const cv::Mat& depth, double thr, const cv::Rect2d& box, const cv::Mat& prior) {
     cv::Mat mask = depth > thr;  // NaN compares false
     cv::Mat labels, stats, centroids;
     const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8);
     int best = -1;
-    double best_score = -1;
+    double best_score = -std::numeric_limits<double>::infinity();
     for (int k = 1; k < n; ++k) {
       const double area = stats.at<int>(k, cv::CC_STAT_AREA) * cell * cell;
       if (area < o.min_area_mm2) continue;
-      double score = area;
-      if (o.has_seed) {
+      const int l = stats.at<int>(k, cv::CC_STAT_LEFT), t = stats.at<int>(k, cv::CC_STAT_TOP);
+      const bool open = l <= 1 || t <= 1 || l + stats.at<int>(k, cv::CC_STAT_WIDTH) >= depth.cols - 1 ||
+                        t + stats.at<int>(k, cv::CC_STAT_HEIGHT) >= depth.rows - 1;
+      double score = open ? area - 1e12 : area;
+      if (!prior.empty()) score = cv::countNonZero((labels == k) & prior);
+      if (o.has_seed && prior.empty()) {
         const P2 s = fr.xy(o.seed);
         const double dx = box.x + centroids.at<double>(k, 0) * cell - s.x, dy = box.y + centroids.at<double>(k, 1) * cell - s.y;
-        score = -std::hypot(dx, dy);
+        score = -std::hypot(dx, dy) - (open ? 1e12 : 0.0);
       }
       if (score > best_score) best_score = score, best = k;
     }
@@ -328,7 +388,7 @@ StatusOr<std::vector<cv::Point3d>> detectWoundRim(const recon::TriangleMesh& mes
   cv::Rect2d box;
   cv::Mat depth;
   rasterise(skin, &box, &depth);
-  cv::Mat cand = component(depth, std::max(o.threshold_mm, 5 * sigma), box);
+  cv::Mat cand = component(depth, std::max(o.threshold_mm, 5 * sigma), box, cv::Mat());
   if (cand.empty()) return absl::NotFoundError(fmt::format(
       "automatic rim: no depression deeper than {:.2f} mm and larger than {:.1f} mm² below the fitted skin",
       std::max(o.threshold_mm, 5 * sigma), o.min_area_mm2));
@@ -354,10 +414,25 @@ StatusOr<std::vector<cv::Point3d>> detectWoundRim(const recon::TriangleMesh& mes
     sigma = std::max(1e-4, 1.4826 * r[r.size() / 2]);
     skin = local;
     rasterise(skin, &box, &depth);
-    cv::Mat again = component(depth, std::max(o.threshold_mm, 5 * sigma), box);
+    cv::Mat again = component(depth, std::max(o.threshold_mm, 5 * sigma), box, cand);
     if (!again.empty()) cand = again;
   }
-  // 3. The outline one cell outside the wound region, lifted onto the fitted skin.
+  // 3. Unreconstructed cells next to the region (a steep wall the matcher lost) belong to the wound: grow
+  // it through them (up to 2 mm) so the rim lies on reconstructed skin. Then the outline one cell outside
+  // the region, lifted onto the fitted skin.
+  {
+    cv::Mat unknown(depth.size(), CV_8U);
+    for (int v = 0; v < depth.rows; ++v)
+      for (int u = 0; u < depth.cols; ++u) unknown.at<uint8_t>(v, u) = std::isnan(depth.at<float>(v, u)) ? 255 : 0;
+    for (int it = 0, n = static_cast<int>(std::ceil(2.0 / cell)); it < n; ++it) {
+      cv::Mat grown;
+      cv::dilate(cand, grown, cv::Mat());
+      grown &= unknown;
+      grown |= cand;
+      if (cv::countNonZero(grown != cand) == 0) break;
+      cand = grown;
+    }
+  }
   cv::dilate(cand, cand, cv::Mat());
   std::vector<std::vector<cv::Point>> contours;
   cv::findContours(cand, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);

@@ -37,6 +37,11 @@ struct WoundMeasurement {
   double volume_mm3 = 0;
   double rim_polygon_area_mm2 = 0; // the rim's own area in its plane (projected area ≤ this; less = mesh holes)
   double coverage = 0;             // projected_area / rim_polygon_area
+  // Where the mesh has holes inside the rim (steep walls the matcher lost, highlights), the depth is
+  // interpolated harmonically from the covered bed around them and zero at the rim:
+  double hole_area_mm2 = 0;        // rim_polygon_area − projected_area
+  double hole_volume_mm3 = 0;      // estimated volume over the holes
+  double total_volume_mm3 = 0;     // volume_mm3 + hole_volume_mm3: the wound's volume over the whole rim
   cv::Vec3d plane_normal;          // rim plane normal (towards the camera)
   cv::Point3d plane_centroid;
   cv::Point3d deepest_point;

@@ -96,6 +96,34 @@ TEST(WoundTest, GivenRimGivesAreaDepthAndVolume) {
   EXPECT_GT(m->surface_area_mm2, m->lid_area_mm2);  // the crater's walls add area
 }
 
+TEST(WoundTest, HolesInsideTheRimAreInterpolated) {
+  // The steep wall next to the rim lost (as the window matcher loses it): faces with any vertex in the band
+  // 0.9 < ρ < 1 removed. The covered part's volume misses the band; the total interpolates it from the bed
+  // inside and zero at the rim. The band's true volume: π·a·b·depth·∫ over ρ∈[0.9,1] of (1−ρ⁴)·2ρ dρ
+  // = 5.6 mm³ of 339 (1.7 %); harmonic (near-linear across the 0.6–0.9 mm band) interpolation of the
+  // concave profile errs by ≈ 10 % of that: total within 0.5 %.
+  const WoundScene w;
+  recon::TriangleMesh mesh = heightFieldMesh(w, 0.1, 20);
+  std::vector<cv::Vec3i> kept;
+  for (const auto& f : mesh.faces) {
+    bool in_band = false;
+    for (int k = 0; k < 3; ++k) {
+      const auto& v = mesh.vertices[static_cast<size_t>(f[k])];
+      const double r2 = w.rho2(v[0], v[1]);
+      in_band |= r2 > 0.81 && r2 < 1.0;
+    }
+    if (!in_band) kept.push_back(f);
+  }
+  mesh.faces = kept;
+  auto m = measureWound(mesh, w.rim());
+  ASSERT_TRUE(m.ok()) << m.status();
+  EXPECT_LT(m->coverage, 0.85);
+  EXPECT_NEAR(m->hole_area_mm2, m->rim_polygon_area_mm2 - m->projected_area_mm2, 1e-9);
+  EXPECT_LT(m->volume_mm3, 0.99 * w.volume());
+  EXPECT_NEAR(m->total_volume_mm3, m->volume_mm3 + m->hole_volume_mm3, 1e-9);
+  EXPECT_NEAR(m->total_volume_mm3, w.volume(), 0.005 * w.volume());
+}
+
 TEST(WoundTest, PlaneLidOverACurvedHeelUnderestimatesTheVolume) {
   // Why the lid is curved: over a 60 mm-radius heel a flat lid through the rim lies below the bulging skin
   // in the middle (sagitta 6²/120 … 9²/120 = 0.3 … 0.7 mm), losing ~10 % of the volume.
