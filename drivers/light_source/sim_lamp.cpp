@@ -30,12 +30,7 @@ SimLamp::SimLamp(SimLampConfig config, simulation::SimWorld& world, Clock& clock
     : config_(std::move(config)),
       world_(world),
       clock_(clock),
-      core_(DeviceInfo{.id = config_.id,
-                       .kind = DeviceKind::LightSource,
-                       .backend = "sim",
-                       .model = config_.model,
-                       .serial = config_.serial,
-                       .firmware = "sim-1"}),
+      core_(simulation::simDeviceInfo(config_, DeviceKind::LightSource)),
       spectrum_(planckSpectrum(config_.colour_temperature_k)) {
   faults_.arm(config_.fault, config_.fault_after, config_.fault_repeat);
   registerProperties();
@@ -109,13 +104,7 @@ Status SimLamp::waitSettled(std::chrono::nanoseconds timeout, std::stop_token ca
     std::lock_guard lock(mutex_);
     settled = settled_at_;
   }
-  const Clock::TimePoint deadline = clock_.now() + timeout;
-  if (settled > deadline) {
-    MVHSI_RETURN_IF_ERROR(simulation::waitUntilOrAbort(clock_, deadline, cancel, core_, "warm-up"));
-    return core_.errorf(Code::kDeadlineExceeded, "light not stable after {:.0f} ms",
-                        simulation::toSeconds(timeout) * 1000);
-  }
-  return simulation::waitUntilOrAbort(clock_, settled, cancel, core_, "warm-up");
+  return simulation::waitSettledWithin(clock_, settled, timeout, std::move(cancel), core_, "warm-up", "light not stable");
 }
 
 Spectrum SimLamp::emittedSpectrum() const {

@@ -25,12 +25,7 @@ SimLightSource::SimLightSource(SimLightSourceConfig config, simulation::SimWorld
     : config_(std::move(config)),
       world_(world),
       clock_(clock),
-      core_(DeviceInfo{.id = config_.id,
-                       .kind = DeviceKind::LightSource,
-                       .backend = "sim",
-                       .model = config_.model,
-                       .serial = config_.serial,
-                       .firmware = "sim-1"}) {
+      core_(simulation::simDeviceInfo(config_, DeviceKind::LightSource)) {
   faults_.arm(config_.fault, config_.fault_after, config_.fault_repeat);
   bandwidth_nm_ = std::max(config_.range.resolution_nm, 10.0);
   spectrum_ = gaussianBand(centre_nm_, bandwidth_nm_, 1.0, config_.range.min_nm, config_.range.max_nm);
@@ -142,13 +137,7 @@ Status SimLightSource::waitSettled(std::chrono::nanoseconds timeout, std::stop_t
     std::lock_guard lock(mutex_);
     settled = settled_at_;
   }
-  const Clock::TimePoint deadline = clock_.now() + timeout;
-  if (settled > deadline) {
-    MVHSI_RETURN_IF_ERROR(simulation::waitUntilOrAbort(clock_, deadline, cancel, core_, "switching"));
-    return core_.errorf(Code::kDeadlineExceeded, "light not stable after {:.0f} ms",
-                        simulation::toSeconds(timeout) * 1000);
-  }
-  return simulation::waitUntilOrAbort(clock_, settled, cancel, core_, "switching");
+  return simulation::waitSettledWithin(clock_, settled, timeout, std::move(cancel), core_, "switching", "light not stable");
 }
 
 Spectrum SimLightSource::emittedSpectrum() const {

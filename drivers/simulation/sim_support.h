@@ -12,6 +12,17 @@
 
 namespace mvhsi::drivers::simulation {
 
+// The identity every simulated device reports: its config's id, model and serial, backend "sim".
+template <typename Config>
+DeviceInfo simDeviceInfo(const Config& config, DeviceKind kind) {
+  return DeviceInfo{.id = config.id,
+                    .kind = kind,
+                    .backend = "sim",
+                    .model = config.model,
+                    .serial = config.serial,
+                    .firmware = "sim-1"};
+}
+
 inline Clock::Duration fromSeconds(double s) {
   return std::chrono::duration_cast<Clock::Duration>(std::chrono::duration<double>(s > 0 ? s : 0));
 }
@@ -30,6 +41,19 @@ inline Status waitUntilOrAbort(Clock& clock, Clock::TimePoint deadline, std::sto
 inline Status waitForOrAbort(Clock& clock, Clock::Duration d, std::stop_token cancel, const DeviceCore& core,
                              std::string_view what) {
   return waitUntilOrAbort(clock, clock.now() + d, std::move(cancel), core, what);
+}
+
+// Waits until `settled` (a settling filter, a switching light): when that lies beyond `timeout`, waits the
+// timeout out and returns DeadlineExceeded "<who>: <not_ready> after N ms"; Aborted on `cancel`.
+inline Status waitSettledWithin(Clock& clock, Clock::TimePoint settled, Clock::Duration timeout,
+                                std::stop_token cancel, const DeviceCore& core, std::string_view what,
+                                std::string_view not_ready) {
+  const Clock::TimePoint deadline = clock.now() + timeout;
+  if (settled > deadline) {
+    MVHSI_RETURN_IF_ERROR(waitUntilOrAbort(clock, deadline, cancel, core, what));
+    return core.errorf(absl::StatusCode::kDeadlineExceeded, "{} after {:.0f} ms", not_ready, toSeconds(timeout) * 1000);
+  }
+  return waitUntilOrAbort(clock, settled, std::move(cancel), core, what);
 }
 
 }  // namespace mvhsi::drivers::simulation

@@ -13,12 +13,7 @@ SimTunableFilter::SimTunableFilter(SimTunableFilterConfig config, simulation::Si
     : config_(std::move(config)),
       world_(world),
       clock_(clock),
-      core_(DeviceInfo{.id = config_.id,
-                       .kind = DeviceKind::TunableFilter,
-                       .backend = "sim",
-                       .model = config_.model,
-                       .serial = config_.serial,
-                       .firmware = "sim-1"}),
+      core_(simulation::simDeviceInfo(config_, DeviceKind::TunableFilter)),
       wavelength_nm_(config_.initial_nm) {
   faults_.arm(config_.fault, config_.fault_after, config_.fault_repeat);
   registerProperties();
@@ -96,13 +91,7 @@ Status SimTunableFilter::waitSettled(std::chrono::nanoseconds timeout, std::stop
     std::lock_guard lock(mutex_);
     settled = settled_at_;
   }
-  const Clock::TimePoint deadline = clock_.now() + timeout;
-  if (settled > deadline) {
-    MVHSI_RETURN_IF_ERROR(simulation::waitUntilOrAbort(clock_, deadline, cancel, core_, "settling"));
-    return core_.errorf(Code::kDeadlineExceeded, "still settling after {:.0f} ms",
-                        simulation::toSeconds(timeout) * 1000);
-  }
-  return simulation::waitUntilOrAbort(clock_, settled, cancel, core_, "settling");
+  return simulation::waitSettledWithin(clock_, settled, timeout, std::move(cancel), core_, "settling", "still settling");
 }
 
 void SimTunableFilter::registerProperties() {
