@@ -28,12 +28,7 @@ SimFrameCamera::SimFrameCamera(SimFrameCameraConfig config, simulation::SimWorld
     : config_(std::move(config)),
       world_(world),
       clock_(clock),
-      core_(DeviceInfo{.id = config_.id,
-                       .kind = DeviceKind::FrameCamera,
-                       .backend = "sim",
-                       .model = config_.model,
-                       .serial = config_.serial,
-                       .firmware = "sim-1"}) {
+      core_(simulation::simDeviceInfo(config_, DeviceKind::FrameCamera)) {
   settings_ = config_.initial;
   // FrameSettings defaults to 16 bits; a 12-bit sensor starts at its native depth.
   settings_.bit_depth = std::min(settings_.bit_depth, config_.native_bit_depth);

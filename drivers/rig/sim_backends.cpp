@@ -29,6 +29,19 @@ FaultParams readFaults(ParamReader& p, bool frames) {
   return f;
 }
 
+// The keys every simulated device has: its role as id, and model/serial (defaults: the config's own).
+template <typename Config>
+void readIdentity(Config& c, const std::string& role, ParamReader& p) {
+  c.id = role;
+  c.model = p.text("model", c.model);
+  c.serial = p.text("serial", c.serial);
+}
+
+template <typename Config>
+void applyFaults(Config& c, const FaultParams& f) {
+  c.fault = f.fault, c.fault_after = f.after, c.fault_repeat = f.repeat;
+}
+
 Status needWorld(const BackendContext& ctx) {
   if (!ctx.world) return absl::InternalError("simulated backend without a SimWorld");
   return OkStatus();
@@ -37,9 +50,7 @@ Status needWorld(const BackendContext& ctx) {
 StatusOr<std::unique_ptr<Device>> makeDslr(const std::string& role, ParamReader& p, const BackendContext& ctx) {
   MVHSI_RETURN_IF_ERROR(needWorld(ctx));
   SimStillCameraConfig c;
-  c.id = role;
-  c.model = p.text("model", c.model);
-  c.serial = p.text("serial", c.serial);
+  readIdentity(c, role, p);
   c.image_size.width = int(p.integer("width", c.image_size.width, 64, 16384));
   c.image_size.height = int(p.integer("height", c.image_size.height, 64, 16384));
   c.bit_depth = int(p.integer("bit_depth", c.bit_depth, 8, 16));
@@ -55,7 +66,7 @@ StatusOr<std::unique_ptr<Device>> makeDslr(const std::string& role, ParamReader&
       p.number("aperture_f", c.initial.aperture_f, SimStillCamera::kMinAperture, SimStillCamera::kMaxAperture);
   c.initial.raw = p.flag("raw", false);
   const FaultParams f = readFaults(p, true);
-  c.fault = f.fault, c.fault_after = f.after, c.fault_repeat = f.repeat;
+  applyFaults(c, f);
   MVHSI_RETURN_IF_ERROR(p.status());
   return std::unique_ptr<Device>(std::make_unique<SimStillCamera>(c, *ctx.world, ctx.clock));
 }
@@ -63,9 +74,7 @@ StatusOr<std::unique_ptr<Device>> makeDslr(const std::string& role, ParamReader&
 StatusOr<std::unique_ptr<Device>> makeCcd(const std::string& role, ParamReader& p, const BackendContext& ctx) {
   MVHSI_RETURN_IF_ERROR(needWorld(ctx));
   SimFrameCameraConfig c;
-  c.id = role;
-  c.model = p.text("model", c.model);
-  c.serial = p.text("serial", c.serial);
+  readIdentity(c, role, p);
   c.sensor.width = int(p.integer("width", c.sensor.width, 16, 16384));
   c.sensor.height = int(p.integer("height", c.sensor.height, 16, 16384));
   c.native_bit_depth = int(p.integer("bit_depth", c.native_bit_depth, 12, 16));
@@ -86,7 +95,7 @@ StatusOr<std::unique_ptr<Device>> makeCcd(const std::string& role, ParamReader& 
   c.initial.binning = int(p.integer("binning", 1, 1, 8));
   c.initial.bit_depth = c.native_bit_depth;
   const FaultParams f = readFaults(p, true);
-  c.fault = f.fault, c.fault_after = f.after, c.fault_repeat = f.repeat;
+  applyFaults(c, f);
   MVHSI_RETURN_IF_ERROR(p.status());
   return std::unique_ptr<Device>(std::make_unique<SimFrameCamera>(c, *ctx.world, ctx.clock));
 }
@@ -94,9 +103,7 @@ StatusOr<std::unique_ptr<Device>> makeCcd(const std::string& role, ParamReader& 
 StatusOr<std::unique_ptr<Device>> makeLctf(const std::string& role, ParamReader& p, const BackendContext& ctx) {
   MVHSI_RETURN_IF_ERROR(needWorld(ctx));
   SimTunableFilterConfig c;
-  c.id = role;
-  c.model = p.text("model", c.model);
-  c.serial = p.text("serial", c.serial);
+  readIdentity(c, role, p);
   c.range.min_nm = p.number("min_nm", c.range.min_nm, 200.0, 2500.0);
   c.range.max_nm = p.number("max_nm", c.range.max_nm, 200.0, 2500.0);
   if (c.range.max_nm <= c.range.min_nm)
@@ -109,7 +116,7 @@ StatusOr<std::unique_ptr<Device>> makeLctf(const std::string& role, ParamReader&
   c.initial_nm = p.number("initial_nm", c.initial_nm, c.range.min_nm, c.range.max_nm);
   c.zero_latency = p.flag("zero_latency", ctx.zero_latency);
   const FaultParams f = readFaults(p, false);
-  c.fault = f.fault, c.fault_after = f.after, c.fault_repeat = f.repeat;
+  applyFaults(c, f);
   MVHSI_RETURN_IF_ERROR(p.status());
   return std::unique_ptr<Device>(std::make_unique<SimTunableFilter>(c, *ctx.world, ctx.clock));
 }
@@ -122,20 +129,16 @@ StatusOr<std::unique_ptr<Device>> makeLight(const std::string& role, ParamReader
   const FaultParams f = readFaults(p, false);
   if (type == "broadband") {
     SimLampConfig c;
-    c.id = role;
-    c.model = p.text("model", c.model);
-    c.serial = p.text("serial", c.serial);
+    readIdentity(c, role, p);
     c.colour_temperature_k = p.number("colour_temperature_k", c.colour_temperature_k, 1000.0, 10000.0);
     c.switching_ms = p.number("switching_ms", c.switching_ms, 0.0, 60000.0);
     c.zero_latency = p.flag("zero_latency", ctx.zero_latency);
-    c.fault = f.fault, c.fault_after = f.after, c.fault_repeat = f.repeat;
+    applyFaults(c, f);
     MVHSI_RETURN_IF_ERROR(p.status());
     return std::unique_ptr<Device>(std::make_unique<SimLamp>(c, *ctx.world, ctx.clock));
   }
   SimLightSourceConfig c;
-  c.id = role;
-  c.model = p.text("model", c.model);
-  c.serial = p.text("serial", c.serial);
+  readIdentity(c, role, p);
   c.range.min_nm = p.number("min_nm", c.range.min_nm, 200.0, 2500.0);
   c.range.max_nm = p.number("max_nm", c.range.max_nm, 200.0, 2500.0);
   if (c.range.max_nm <= c.range.min_nm)
@@ -145,7 +148,7 @@ StatusOr<std::unique_ptr<Device>> makeLight(const std::string& role, ParamReader
   c.command_ms = p.number("command_ms", c.command_ms, 0.0, 10000.0);
   c.answer_timeout_ms = p.number("answer_timeout_ms", c.answer_timeout_ms, 0.0, 60000.0);
   c.zero_latency = p.flag("zero_latency", ctx.zero_latency);
-  c.fault = f.fault, c.fault_after = f.after, c.fault_repeat = f.repeat;
+  applyFaults(c, f);
   MVHSI_RETURN_IF_ERROR(p.status());
   return std::unique_ptr<Device>(std::make_unique<SimLightSource>(c, *ctx.world, ctx.clock));
 }
@@ -153,9 +156,7 @@ StatusOr<std::unique_ptr<Device>> makeLight(const std::string& role, ParamReader
 StatusOr<std::unique_ptr<Device>> makeTrigger(const std::string& role, ParamReader& p, const BackendContext& ctx) {
   MVHSI_RETURN_IF_ERROR(needWorld(ctx));
   SimTriggerConfig c;
-  c.id = role;
-  c.model = p.text("model", c.model);
-  c.serial = p.text("serial", c.serial);
+  readIdentity(c, role, p);
   c.zero_latency = p.flag("zero_latency", ctx.zero_latency);
   if (p.has("lines")) {
     const YAML::Node lines = p.raw("lines");
@@ -180,7 +181,7 @@ StatusOr<std::unique_ptr<Device>> makeTrigger(const std::string& role, ParamRead
     }
   }
   const FaultParams f = readFaults(p, false);
-  c.fault = f.fault, c.fault_after = f.after, c.fault_repeat = f.repeat;
+  applyFaults(c, f);
   MVHSI_RETURN_IF_ERROR(p.status());
   return std::unique_ptr<Device>(std::make_unique<SimTrigger>(c, *ctx.world, ctx.clock));
 }

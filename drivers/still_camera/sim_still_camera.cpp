@@ -41,12 +41,7 @@ SimStillCamera::SimStillCamera(SimStillCameraConfig config, simulation::SimWorld
     : config_(std::move(config)),
       world_(world),
       clock_(clock),
-      core_(DeviceInfo{.id = config_.id,
-                       .kind = DeviceKind::StillCamera,
-                       .backend = "sim",
-                       .model = config_.model,
-                       .serial = config_.serial,
-                       .firmware = "sim-1"}) {
+      core_(simulation::simDeviceInfo(config_, DeviceKind::StillCamera)) {
   settings_ = config_.initial;
   faults_.arm(config_.fault, config_.fault_after, config_.fault_repeat);
   registerProperties();

@@ -12,12 +12,7 @@ SimTrigger::SimTrigger(SimTriggerConfig config, simulation::SimWorld& world, Clo
     : config_(std::move(config)),
       world_(world),
       clock_(clock),
-      core_(DeviceInfo{.id = config_.id,
-                       .kind = DeviceKind::Trigger,
-                       .backend = "sim",
-                       .model = config_.model,
-                       .serial = config_.serial,
-                       .firmware = "sim-1"}) {
+      core_(simulation::simDeviceInfo(config_, DeviceKind::Trigger)) {
   faults_.arm(config_.fault, config_.fault_after, config_.fault_repeat);
   PropertySet& p = core_.properties();
   for (const TriggerLine& l : config_.lines) {
