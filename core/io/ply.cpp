@@ -336,6 +336,16 @@ StatusOr<PlyData> readPly(const fs::path& path) {
     return absl::DataLossError(
         fmt::format("{}: PLY body ends early or is corrupt (element '{}', item {})", where, elem, i));
   };
+  // Reads one property's value (or list) of the current item and drops it: false when the body ends early.
+  auto skipProperty = [&](const auto& p) {
+    double v = 0;
+    if (!p.is_list) return reader.read(p.type, &v);
+    double cnt = 0;
+    if (!reader.read(p.count_type, &cnt) || cnt < 0) return false;
+    for (int j = 0; j < static_cast<int>(cnt); ++j)
+      if (!reader.read(p.type, &v)) return false;
+    return true;
+  };
   bool saw_vertex = false;
   for (const auto& e : elements) {
     if (e.name == "vertex") {
@@ -368,14 +378,11 @@ StatusOr<PlyData> readPly(const fs::path& path) {
       for (size_t i = 0; i < e.count; ++i) {
         for (size_t k = 0; k < e.props.size(); ++k) {
           const auto& p = e.props[k];
-          double v = 0;
           if (p.is_list) {
-            double cnt = 0;
-            if (!reader.read(p.count_type, &cnt) || cnt < 0) return truncated(e.name, i);
-            for (int j = 0; j < static_cast<int>(cnt); ++j)
-              if (!reader.read(p.type, &v)) return truncated(e.name, i);
+            if (!skipProperty(p)) return truncated(e.name, i);
             continue;
           }
+          double v = 0;
           if (!reader.read(p.type, &v)) return truncated(e.name, i);
           const int s = slot[k];
           if (s < 0) continue;
@@ -421,17 +428,8 @@ StatusOr<PlyData> readPly(const fs::path& path) {
       }
     } else {
       for (size_t i = 0; i < e.count; ++i)
-        for (const auto& p : e.props) {
-          double v = 0;
-          if (p.is_list) {
-            double cnt = 0;
-            if (!reader.read(p.count_type, &cnt) || cnt < 0) return truncated(e.name, i);
-            for (int j = 0; j < static_cast<int>(cnt); ++j)
-              if (!reader.read(p.type, &v)) return truncated(e.name, i);
-          } else if (!reader.read(p.type, &v)) {
-            return truncated(e.name, i);
-          }
-        }
+        for (const auto& p : e.props)
+          if (!skipProperty(p)) return truncated(e.name, i);
     }
   }
   if (!saw_vertex) return bad("no vertex element");
