@@ -183,7 +183,8 @@ TEST(SimAcceptance, Sto2RmseOverTheRecipesForBothPassbands) {
       const double mean_c = s_c / std::max<size_t>(1, n_r);
       const double median_c = median(patch);
       se_patch += (median_c - truth) * (median_c - truth);
-      se_patch_raw += (median(patch_raw) - truth) * (median(patch_raw) - truth);
+      const double median_raw = median(std::move(patch_raw));
+      se_patch_raw += (median_raw - truth) * (median_raw - truth);
       std::printf("  %s recipe %d: truth %.3f, calibrated median %.3f, mean %.3f, per-pixel SD %.3f (%zu px)\n",
                   mode.c_str(), r, truth, median_c, mean_c,
                   std::sqrt(std::max(0.0, s2_c / std::max<size_t>(1, n_r) - mean_c * mean_c)), n_r);
