@@ -35,41 +35,43 @@ fi
 # 15 stereo board shots through it (5 mm squares), then `mvhsi calibrate`. Cached in $data/calibration.
 calib=$data/calibration
 rig=$calib/rig.yml
-rig_args=()
-if [ ${#processing[@]} -eq 0 ]; then
-  if [ ! -s "$rig" ]; then
-    mkdir -p "$calib"
-    say "calibrating the simulated rig (once; cached in $calib): rendering 15 mono board shots"
-    rm -rf "$calib/mono" "$calib/stereo"
+# Runs a calibration step with its stderr in LOG; on failure shows the log's tail and stops.
+step() {
+  local log=$1 what=$2; shift 2
+  "$@" 2>"$log" || { tail -n 20 "$log" >&2; die "$what failed (log: $log)"; }
+}
+if [ ${#processing[@]} -eq 0 ] && [ ! -s "$rig" ]; then
+  mkdir -p "$calib"
+  say "calibrating the simulated rig (once; cached in $calib): rendering 15 mono board shots"
+  rm -rf "$calib/mono" "$calib/stereo"
+  step "$calib/render-mono.log" "rendering the mono boards" \
     "$mvhsi" sim render --scene calib_mono --no-spectral --truth none --quiet --out "$calib/mono" \
-      >"$calib/render-mono.log" 2>&1 || { tail -n 20 "$calib/render-mono.log" >&2; die "rendering the mono boards failed"; }
-    say "mono calibration (9x6 inner corners, 15 mm squares)"
+    >"$calib/render-mono.json"
+  say "mono calibration (9x6 inner corners, 15 mm squares)"
+  step "$calib/calibrate-mono.log" "mono calibration" \
     "$mvhsi" calibrate mono --board 9x6 --square 15 --out "$calib/camera.yml" "$calib"/mono/*/dslr/multiview.tiff \
-      >"$calib/camera.json" 2>"$calib/calibrate-mono.log" || { tail -n 20 "$calib/calibrate-mono.log" >&2; die "mono calibration failed"; }
-    say "rendering 15 stereo board shots through the mirror tube"
+    >"$calib/camera.json"
+  say "rendering 15 stereo board shots through the mirror tube"
+  step "$calib/render-stereo.log" "rendering the stereo boards" \
     "$mvhsi" sim render --scene calib_stereo --no-spectral --truth none --quiet --out "$calib/stereo" \
-      >"$calib/render-stereo.log" 2>&1 || { tail -n 20 "$calib/render-stereo.log" >&2; die "rendering the stereo boards failed"; }
-    say "real/virtual stereo calibration of the four mirror views (7x5 inner corners, 5 mm squares)"
-    "$mvhsi" calibrate stereo --board 7x5 --square 5 --camera "$calib/camera.yml" --out "$rig" \
-      "$calib"/stereo/*/dslr/multiview.tiff >"$calib/rig.json" 2>"$calib/calibrate-stereo.log" \
-      || { rm -f "$rig"; tail -n 20 "$calib/calibrate-stereo.log" >&2; die "stereo calibration failed"; }
-    python3 - "$calib/camera.json" "$calib/rig.json" <<'PY' || true
+    >"$calib/render-stereo.json"
+  say "real/virtual stereo calibration of the four mirror views (7x5 inner corners, 5 mm squares)"
+  # A failed run must not leave a rig.yml that the next demo would take as the cached calibration.
+  "$mvhsi" calibrate stereo --board 7x5 --square 5 --camera "$calib/camera.yml" --out "$rig" \
+    "$calib"/stereo/*/dslr/multiview.tiff >"$calib/rig.json" 2>"$calib/calibrate-stereo.log" \
+    || { rm -f "$rig"; tail -n 20 "$calib/calibrate-stereo.log" >&2; die "stereo calibration failed"; }
+  python3 - "$calib/camera.json" "$calib/rig.json" <<'PY' || true
 import json, sys
 m, r = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
-print(f"                mono: {len(m.get('views', []))} images, RMS {m.get('rms_px', float('nan')):.3f} px")
-for p in r.get("pairs", []):
-    name = p.get("pair") or p.get("view") or p.get("name") or "?"
-    b = p.get("baseline_mm")
-    print(f"                pair {name}: RMS {p.get('rms_px', float('nan')):.3f} px"
-          + (f", baseline {b:.3f} mm" if isinstance(b, (int, float)) else ""))
+print(f"                mono: {len(m['views'])} images, RMS {m['rms_px']:.3f} px")
+for p in r["pairs"]:
+    print(f"                pair {p['pair']}: RMS {p['rms_px']:.3f} px, baseline {p['baseline_mm']:.3f} mm")
 PY
-  fi
-  say "rig calibration: $rig"
-  rig_args=(--rig "$rig")
 fi
 # The daemon's configuration: the simulated rig, with the processing command given the rig calibration.
 run_config=$data/mvhsid.yaml
-if [ ${#rig_args[@]} -gt 0 ]; then
+if [ -s "$rig" ] && [ ${#processing[@]} -eq 0 ]; then
+  say "rig calibration: $rig"
   sed -e "s|\(command: \[\"mvhsi\", \"fuse\".*\)\]|\1, \"--rig\", \"$rig\"]|" "$config" >"$run_config"
   grep -q -- "--rig" "$run_config" || die "could not add --rig to the processing command of $config"
 else
