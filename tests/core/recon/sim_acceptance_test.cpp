@@ -129,6 +129,10 @@ TEST(SimAcceptance, CalibrationRecoversTheSimulatedRig) {
   EXPECT_NEAR(c->mono.camera.fy(), t["dslr"]["fy"].get<double>(), 5e-4 * fx_true);
   // Rig: each real–virtual baseline within 0.02 mm, each mirror normal within 0.3 mrad (issue 4).
   const views::Rig& rig = c->rig.rig;
+  std::printf("rig: rms %.3f px, fx %.3f (%+.4f %%), fy %.3f (%+.4f %%), cx %+.3f px, cy %+.3f px\n", rig.rms_px,
+              rig.camera.fx(), 100 * (rig.camera.fx() / fx_true - 1), rig.camera.fy(),
+              100 * (rig.camera.fy() / t["dslr"]["fy"].get<double>() - 1), rig.camera.cx() - t["dslr"]["cx"].get<double>(),
+              rig.camera.cy() - t["dslr"]["cy"].get<double>());
   EXPECT_NEAR(rig.camera.fx(), fx_true, 5e-4 * fx_true);
   for (views::View v : views::kMirrorViews) {
     const int m = views::mirrorIndex(v);

@@ -1,0 +1,197 @@
+// SPDX-License-Identifier: Apache-2.0
+// bench_recon: one full 12 MP (4288×2848) 5-view shot → fused cloud + mesh (issue 4 goal: < 4 s on 2 cores).
+//
+// The shot is rendered once at start-up by the sim (scene wound_model — a textured dome with a crater
+// filling most of the centre view — clean render: no defocus/blur/diffraction/specular), reconstructed
+// with the sim's true rig (working volume 160.3–190 mm: 240 disparities per pair, as with the calibrated
+// rig). FullShotVsStereoBM times, alternately in every iteration (so machine load hits both alike):
+//   recon     Reconstructor::reconstruct: split, 4 × (rectify, NCC match with sub-pixel and cross-check,
+//             triangulate), fusion, speckles, hole filling, normals, mesh — everything;
+//   stereobm  the matching stage of a StereoBM pipeline on the same data: 4 × (remap the two views to the
+//             same rectified pair, cv::StereoBM::compute with the same window and range) on 8-bit grey.
+// ratio = median(recon) / median(stereobm). The rig preparation (ray and remap tables, done once per rig)
+// is reported separately (prepare_ms).
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <vector>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/recon/reconstructor.h"
+#include "core/views/multiview.h"
+#include "core/views/rig.h"
+#include "sim/dslr_renderer.h"
+#include "sim/rig.h"
+#include "sim/scene_library.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using mvhsi::views::View;
+
+double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// The sim's true rig as a views::Rig (as tests/core/support/sim_support.cpp: rigFromSimTruth).
+mvhsi::views::Rig rigFromTruth(const nlohmann::json& t, double z_min, double z_max) {
+  mvhsi::views::Rig rig;
+  const auto& d = t.at("dslr");
+  rig.camera.image_size = {d.at("width").get<int>(), d.at("height").get<int>()};
+  rig.camera.K = cv::Matx33d(d.at("fx").get<double>(), d.at("skew").get<double>(), d.at("cx").get<double>(), 0,
+                             d.at("fy").get<double>(), d.at("cy").get<double>(), 0, 0, 1);
+  for (int k = 0; k < 5; ++k) rig.camera.dist[k] = d.at("dist").at(static_cast<size_t>(k)).get<double>();
+  for (const auto& m : t.at("mirrors")) {
+    const auto& n = m.at("normal");
+    rig.mirrors[static_cast<size_t>(m.at("index").get<int>())] = {
+        cv::Vec3d(n[0].get<double>(), n[1].get<double>(), n[2].get<double>()), m.at("distance_mm").get<double>()};
+  }
+  const auto& far = t.at("tube").at("far_plane");
+  const auto& fn = far.at("n");
+  rig.tube.axis = cv::Vec3d(fn[0].get<double>(), fn[1].get<double>(), fn[2].get<double>());
+  rig.tube.far_mm = far.at("d").get<double>();
+  rig.tube.near_mm = t.at("tube").at("near_plane").at("d").get<double>();
+  rig.volume = {z_min, z_max};
+  rig.layout = mvhsi::views::computeLayout(rig.camera, rig.mirrors, rig.tube);
+  return rig;
+}
+
+struct Shot {
+  cv::Mat image;
+  mvhsi::views::Rig rig;
+};
+
+// The StereoBM baseline's inputs: the 8-bit grey views and, per pair, the remap tables of the reconstructor's
+// own rectification.
+struct BmPair {
+  cv::Mat lx, ly, rx, ry;
+  int view = 0;
+  int num_disparities = 0;
+};
+
+void fullShotVsStereoBm(benchmark::State& state, const Shot& shot) {
+  const auto t0 = Clock::now();
+  auto rec = mvhsi::recon::Reconstructor::create(shot.rig, {});
+  if (!rec.ok()) {
+    state.SkipWithError(std::string(rec.status().message()).c_str());
+    return;
+  }
+  const double prepare_s = seconds(t0, Clock::now());
+  const int window = (*rec)->options().window;
+  auto mv = mvhsi::views::splitMultiview(shot.image, shot.rig.layout);
+  if (!mv.ok()) {
+    state.SkipWithError(std::string(mv.status().message()).c_str());
+    return;
+  }
+  std::vector<cv::Mat> grey(5);
+  for (int v = 0; v < 5; ++v) cv::cvtColor(mv->view[static_cast<size_t>(v)], grey[static_cast<size_t>(v)], cv::COLOR_BGR2GRAY);
+  const auto centre = shot.rig.viewCamera(View::kCentre);
+  std::vector<BmPair> bm_pairs;
+  for (View v : mvhsi::views::kMirrorViews) {
+    const auto& r = (*rec)->rectification(v);
+    BmPair p;
+    cv::Mat lx, ly, rx, ry;
+    mvhsi::calib::rectificationMaps(r, centre, shot.rig.viewCamera(v), &lx, &ly, &rx, &ry);
+    cv::convertMaps(lx, ly, p.lx, p.ly, CV_16SC2);
+    cv::convertMaps(rx, ry, p.rx, p.ry, CV_16SC2);
+    p.view = mvhsi::views::viewIndex(v);
+    p.num_disparities = r.num_disparities;
+    bm_pairs.push_back(p);
+  }
+  std::vector<double> t_rec, t_bm;
+  mvhsi::recon::Reconstruction last;
+  bool rec_first = true;
+  for (auto _ : state) {
+    double tr = 0, tb = 0;
+    for (int k = 0; k < 2; ++k) {
+      const bool do_rec = (k == 0) == rec_first;
+      const auto a = Clock::now();
+      if (do_rec) {
+        auto r = (*rec)->reconstruct(shot.image);
+        if (!r.ok()) {
+          state.SkipWithError(std::string(r.status().message()).c_str());
+          return;
+        }
+        last = *std::move(r);
+        benchmark::DoNotOptimize(last.mesh.faces.data());
+      } else {
+        for (const auto& p : bm_pairs) {
+          cv::Mat L, R, D;
+          cv::remap(grey[0], L, p.lx, p.ly, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+          cv::remap(grey[static_cast<size_t>(p.view)], R, p.rx, p.ry, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+          auto bm = cv::StereoBM::create(p.num_disparities, window);
+          bm->compute(L, R, D);
+          benchmark::DoNotOptimize(D.data);
+        }
+      }
+      (do_rec ? tr : tb) = seconds(a, Clock::now());
+    }
+    rec_first = !rec_first;
+    t_rec.push_back(tr);
+    t_bm.push_back(tb);
+    state.SetIterationTime(tr);
+  }
+  state.counters["recon_ms"] = 1e3 * median(t_rec);
+  state.counters["stereobm4_ms"] = 1e3 * median(t_bm);
+  state.counters["ratio"] = median(t_rec) / median(t_bm);
+  state.counters["prepare_ms"] = 1e3 * prepare_s;
+  state.counters["threads"] = cv::getNumThreads();
+  double rectify = 0, match = 0, tri = 0;
+  for (const auto& p : last.pairs) rectify += p.rectify_ms, match += p.match_ms, tri += p.triangulate_ms;
+  state.counters["rectify_ms"] = rectify;
+  state.counters["match_ms"] = match;
+  state.counters["triangulate_ms"] = tri;
+  state.counters["fuse_ms"] = last.fuse_ms;
+  state.counters["fill_ms"] = last.fill_ms;
+  state.counters["mesh_ms"] = last.mesh_ms;
+  state.counters["points"] = last.cloud.validCount();
+  state.counters["faces"] = static_cast<double>(last.mesh.faces.size());
+  state.counters["disparities"] = bm_pairs.empty() ? 0 : bm_pairs.front().num_disparities;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  const std::map<std::string, std::string> clean = {{"dslr.defocus", "false"},
+                                                    {"dslr.lens_blur_px", "0"},
+                                                    {"dslr.diffraction", "false"},
+                                                    {"realism.specular", "false"}};
+  auto setup = mvhsi::sim::SceneLibrary::builtin().load("wound_model", clean);
+  if (!setup.ok()) {
+    std::fprintf(stderr, "bench_recon: %s\n", std::string(setup.status().message()).c_str());
+    return 1;
+  }
+  mvhsi::sim::DslrShotOptions o;
+  o.shutter_s = setup->params.number("dslr.shutter_s");
+  o.aperture_f = setup->params.number("dslr.aperture_f");
+  o.iso = setup->params.integer("dslr.iso");
+  o.truth = false;
+  auto ds = mvhsi::sim::renderDslr(*setup->rig, *setup->shots.front().scene, o);
+  if (!ds.ok()) {
+    std::fprintf(stderr, "bench_recon: cannot render the shot: %s\n", std::string(ds.status().message()).c_str());
+    return 1;
+  }
+  Shot shot;
+  shot.image = ds->image;
+  shot.rig = rigFromTruth(mvhsi::sim::rigTruthJson(*setup->rig), 160.3, 190.0);
+  const std::string name = fmt::format("FullShotVsStereoBM/wound_model/{}x{}", shot.image.cols, shot.image.rows);
+  benchmark::RegisterBenchmark(name.c_str(), [&shot](benchmark::State& s) { fullShotVsStereoBm(s, shot); })
+      ->UseManualTime()
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(6);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
