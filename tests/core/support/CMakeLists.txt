@@ -3,6 +3,4 @@
 if(TARGET mvhsi_sim)
   add_library(mvhsi_test_sim_support STATIC sim_support.cpp)
   target_link_libraries(mvhsi_test_sim_support PUBLIC mvhsi_sim mvhsi_views mvhsi_io nlohmann_json::nlohmann_json mvhsi_build_flags)
-  # The render cache is keyed on the sim library the renders come from.
-  target_compile_definitions(mvhsi_test_sim_support PRIVATE MVHSI_SIM_LIBRARY_FILE="$<TARGET_FILE:mvhsi_sim>")
 endif()

@@ -4,7 +4,10 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <algorithm>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <memory>
 #include <mutex>
 
@@ -42,23 +45,41 @@ namespace fs = std::filesystem;
 
 // Renders are the slow part of every acceptance test, and ctest runs each test case in its own process, so
 // they are also kept on disk: <build>/test-cache/sim/<key>/, the key covering the scene, its parameters, the
-// sim library the renders come from (size and time, so a rebuild of the sim renders afresh) and
-// kRenderCacheVersion (bump it when this file changes how shots are rendered). Rebuilding only the test
-// keeps the renders.
+// sources the renders come from (every file under sim/ and core/spectral/ in $MVHSI_SOURCE_DIR — not the
+// built library, which embeds the git revision and so changes with every commit) and kRenderCacheVersion
+// (bump it when this file changes how shots are rendered).
 constexpr int kRenderCacheVersion = 3;
+
+const std::string& rendererSourceHash() {
+  static const std::string hash = [] {
+    const char* src = std::getenv("MVHSI_SOURCE_DIR");
+    std::vector<fs::path> files;
+    std::error_code ec;
+    for (const char* dir : {"sim", "core/spectral"}) {
+      if (!src) break;
+      for (auto it = fs::recursive_directory_iterator(fs::path(src) / dir, ec); !ec && it != fs::recursive_directory_iterator();
+           it.increment(ec))
+        if (it->is_regular_file(ec)) files.push_back(it->path());
+    }
+    if (files.empty()) {  // no source tree: this test binary itself
+      const auto size = fs::file_size("/proc/self/exe", ec);
+      const auto time = fs::last_write_time(fs::read_symlink("/proc/self/exe", ec), ec).time_since_epoch().count();
+      return fmt::format("exe|{}|{}", size, time);
+    }
+    std::sort(files.begin(), files.end());
+    std::string all;
+    for (const auto& f : files) {
+      std::ifstream in(f, std::ios::binary);
+      all += f.lexically_relative(src).string() + "\n" + std::string(std::istreambuf_iterator<char>(in), {}) + "\n";
+    }
+    return sha256Hex(all);
+  }();
+  return hash;
+}
 
 fs::path cacheDir(const std::string& key) {
   const char* b = std::getenv("MVHSI_BUILD_DIR");
-  std::error_code ec;
-  const fs::path lib = MVHSI_SIM_LIBRARY_FILE;
-  auto lib_size = fs::file_size(lib, ec);
-  auto lib_time = fs::last_write_time(lib, ec).time_since_epoch().count();
-  if (ec) {  // library not found (moved build tree): fall back to this test binary
-    lib_size = fs::file_size("/proc/self/exe", ec);
-    lib_time = fs::last_write_time(fs::read_symlink("/proc/self/exe", ec), ec).time_since_epoch().count();
-  }
-  const std::string id =
-      sha256Hex(fmt::format("{}|{}|{}|v{}", key, lib_size, lib_time, kRenderCacheVersion)).substr(0, 24);
+  const std::string id = sha256Hex(fmt::format("{}|{}|v{}", key, rendererSourceHash(), kRenderCacheVersion)).substr(0, 24);
   return fs::path(b ? b : fs::temp_directory_path().string()) / "test-cache" / "sim" / id;
 }
 
