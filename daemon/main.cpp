@@ -80,7 +80,7 @@ int main(int argc, char** argv) {
   std::string log_level = "info";
   std::string port_file;
   bool zero_latency = false, no_processing = false;
-  app.set_version_flag("--version", std::string("mvhsid ") + kVersion + " (" + kGitRevision + ")");
+  app.set_version_flag("--version", std::string("mvhsid ") + kVersion + " (" + gitRevision() + ")");
   app.add_option("--config", config_path, "Rig + daemon config (YAML)")->capture_default_str();
   auto* listen_opt = app.add_option("--listen", listen, "host:port to serve on (port 0: any free port)")->capture_default_str();
   app.add_option("--data", data, "Data root: captures/ and catalogue.sqlite")->capture_default_str();
@@ -91,7 +91,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   auto log = makeLogger(log_level);
-  log->info("mvhsid {} ({}) starting: config {}, data {}", kVersion, kGitRevision, config_path, data);
+  log->info("mvhsid {} ({}) starting: config {}, data {}", kVersion, gitRevision(), config_path, data);
 
   // Signals go to the signal loop below only: block them before any thread exists.
   sigset_t signals;

@@ -153,7 +153,7 @@ Status writeSceneRender(const SceneSetup& setup, const RenderOutputOptions& opti
     manifest["session_id"] = setup.name;
     manifest["notes"] = setup.description;
     manifest["mode"] = mode;
-    manifest["software"] = {{"name", "mvhsi sim"}, {"version", kVersion}, {"git", kGitRevision}};
+    manifest["software"] = {{"name", "mvhsi sim"}, {"version", kVersion}, {"git", gitRevision()}};
     manifest["rig"] = {{"name", "simulated-rig"}, {"truth", "../rig_truth.json"}};
     manifest["scene"] = {{"name", setup.name}, {"time_s", job.time_s}};
     manifest["started_at"] = nowIso();

@@ -1,11 +1,15 @@
 string(TIMESTAMP MVHSI_BUILD_DATE "%Y-%m-%d" UTC)
-execute_process(COMMAND git -C ${PROJECT_SOURCE_DIR} describe --always --dirty --tags
-  OUTPUT_VARIABLE MVHSI_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT MVHSI_GIT_REVISION)
-  set(MVHSI_GIT_REVISION unknown)
-endif()
 configure_file(version.h.in ${PROJECT_BINARY_DIR}/generated/mvhsi/version.h @ONLY)
 
-add_library(mvhsi_base clock.cpp atomic_file.cpp sha256.cpp)
+# The git revision is looked up at every build (cmake/MvhsiGitRevision.cmake), not frozen at configure time.
+set(MVHSI_GIT_REVISION_SOURCE ${PROJECT_BINARY_DIR}/generated/mvhsi/git_revision.cpp)
+add_custom_target(mvhsi_git_revision
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${MVHSI_GIT_REVISION_SOURCE}
+          -P ${PROJECT_SOURCE_DIR}/cmake/MvhsiGitRevision.cmake
+  BYPRODUCTS ${MVHSI_GIT_REVISION_SOURCE}
+  COMMENT "git revision" VERBATIM)
+
+add_library(mvhsi_base clock.cpp atomic_file.cpp sha256.cpp ${MVHSI_GIT_REVISION_SOURCE})
+add_dependencies(mvhsi_base mvhsi_git_revision)
 target_link_libraries(mvhsi_base PUBLIC mvhsi_build_flags absl::status absl::statusor fmt::fmt
   PRIVATE OpenSSL::Crypto)

@@ -53,7 +53,7 @@ CalibrationIdentity newCalibrationIdentity(const Clock& clock, std::string kind)
   std::random_device rd;
   id.id = fmt::format("cal-{}-{:06x}", stamp, rd() & 0xffffffu);
   id.created_at = isoUtc(now);
-  id.software = fmt::format("mvhsi {} ({})", kVersion, kGitRevision);
+  id.software = fmt::format("mvhsi {} ({})", kVersion, gitRevision());
   id.kind = std::move(kind);
   return id;
 }

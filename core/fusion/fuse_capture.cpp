@@ -100,7 +100,7 @@ StatusOr<FuseResult> fuseCapture(const fs::path& capture_dir, const FuseOptions&
   FuseResult result;
   nlohmann::json& res = result.results;
   res["schema"] = "mvhsi.results/1";
-  res["software"] = {{"name", "mvhsi"}, {"version", kVersion}, {"git", kGitRevision}};
+  res["software"] = {{"name", "mvhsi"}, {"version", kVersion}, {"git", gitRevision()}};
   std::vector<fs::path> files;
 
   // 1. Oximetry: the part every capture must give.

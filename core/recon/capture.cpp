@@ -123,7 +123,7 @@ StatusOr<nlohmann::json> writeReconstruction(const Reconstruction& r, const view
       if (c.pairs.at<uint8_t>(v, u) >= 2) spread_sum += c.spread_mm.at<float>(v, u), ++spread_n;
   nlohmann::json j = {
       {"schema", "mvhsi.reconstruction/1"},
-      {"software", {{"name", "mvhsi"}, {"version", kVersion}, {"git", kGitRevision}}},
+      {"software", {{"name", "mvhsi"}, {"version", kVersion}, {"git", gitRevision()}}},
       {"created_at", calib::isoUtc(clock.wallNow())},
       {"rig", {{"id", rig.identity.id}, {"sha256", rig.identity.content_sha256}}},
       {"options", optionsJson(options)},

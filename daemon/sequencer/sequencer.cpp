@@ -395,7 +395,7 @@ Status Sequencer::runStep(Run& r, const CaptureStep& step) {
     meta["exposure_s"] = step.exposure_s;
   }
   TiffInfo info;
-  info.software = fmt::format("mvhsid {} ({})", kVersion, kGitRevision);
+  info.software = fmt::format("mvhsid {} ({})", kVersion, gitRevision());
 
   if (step.kind == StepKind::Dslr) {
     drivers::StillSettings s = devices_.dslr->settings();
@@ -491,7 +491,7 @@ CaptureResult Sequencer::run(const CapturePlan& plan, CaptureControl& control, c
   m.session_id = plan.request.session_id;
   m.notes = plan.request.notes;
   m.software.version = kVersion;
-  m.software.git = kGitRevision;
+  m.software.git = gitRevision();
   m.rig.name = devices_.rig_name;
   m.rig.config_sha256 = devices_.config_sha256;
   if (devices_.scene) m.scene = devices_.scene();

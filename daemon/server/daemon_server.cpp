@@ -583,7 +583,7 @@ class DaemonServer::Impl {
   pb::DaemonStatus buildStatus() {
     pb::DaemonStatus s;
     s.set_version(kVersion);
-    s.set_git(kGitRevision);
+    s.set_git(gitRevision());
     s.set_uptime_s(std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count());
     s.set_rig_name(devices_.rig().name());
     s.set_simulated(devices_.rig().simulated());

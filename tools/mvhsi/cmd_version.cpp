@@ -15,9 +15,9 @@ void register_version(CLI::App& app) {
   cmd->add_flag("--json", *json, "Machine-readable output");
   cmd->callback([json] {
     if (*json) {
-      std::cout << nlohmann::json{{"name", "mvhsi"}, {"version", kVersion}, {"git", kGitRevision}}.dump() << "\n";
+      std::cout << nlohmann::json{{"name", "mvhsi"}, {"version", kVersion}, {"git", gitRevision()}}.dump() << "\n";
     } else {
-      std::cout << "mvhsi " << kVersion << " (" << kGitRevision << ")\n";
+      std::cout << "mvhsi " << kVersion << " (" << gitRevision() << ")\n";
     }
   });
 }

@@ -8,7 +8,7 @@
 
 int main(int argc, char** argv) {
   CLI::App app{"mvhsi: multiview hyperspectral imaging, offline tools (calibrate, reconstruct, oximetry, sim)"};
-  app.set_version_flag("--version", std::string("mvhsi ") + mvhsi::kVersion + " (" + mvhsi::kGitRevision + ")");
+  app.set_version_flag("--version", std::string("mvhsi ") + mvhsi::kVersion + " (" + mvhsi::gitRevision() + ")");
   app.require_subcommand(1);
   mvhsi::tools::registerAllCommands(app);
   try {
