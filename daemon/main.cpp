@@ -79,6 +79,7 @@ int main(int argc, char** argv) {
   std::string data = defaultData().string();
   std::string log_level = "info";
   std::string port_file;
+  std::string rig_calibration;
   bool zero_latency = false, no_processing = false;
   app.set_version_flag("--version", std::string("mvhsid ") + kVersion + " (" + gitRevision() + ")");
   app.add_option("--config", config_path, "Rig + daemon config (YAML)")->capture_default_str();
@@ -88,6 +89,8 @@ int main(int argc, char** argv) {
   app.add_option("--port-file", port_file, "Write the bound port here once serving (for scripts)");
   app.add_flag("--zero-latency", zero_latency, "Simulated devices never wait (tests, benchmarks)");
   app.add_flag("--no-processing", no_processing, "Do not run post-capture processing");
+  auto* rig_opt = app.add_option("--rig", rig_calibration,
+                                 "Rig calibration for the 3-D processing (overrides processing.rig)");
   CLI11_PARSE(app, argc, argv);
 
   auto log = makeLogger(log_level);
@@ -110,6 +113,15 @@ int main(int argc, char** argv) {
   auto config = parseDaemonConfig(*root, config_name);
   if (!config.ok()) return fail(log, config.status());
   if (no_processing) config->processing.enabled = false;
+  {
+    // processing.rig is relative to the config file, --rig to the working directory.
+    fs::path rig_path = rig_opt->count() ? fs::path(rig_calibration) : config->processing.rig;
+    if (!rig_path.empty() && rig_path.is_relative())
+      rig_path = fs::absolute(rig_opt->count() ? rig_path : fs::path(config_path).parent_path() / rig_path);
+    if (Status st = applyProcessingRig(config->processing, rig_path.lexically_normal()); !st.ok())
+      return fail(log, st);
+    if (!rig_path.empty()) log->info("processing uses the rig calibration {}", rig_path.string());
+  }
   if (!listen_opt->count() && !config->listen.empty()) listen = config->listen;
 
   SteadyClock clock;

@@ -68,16 +68,11 @@ for p in r["pairs"]:
     print(f"                pair {p['pair']}: RMS {p['rms_px']:.3f} px, baseline {p['baseline_mm']:.3f} mm")
 PY
 fi
-# The daemon's configuration: the simulated rig, with the processing command given the rig calibration.
-run_config=$data/mvhsid.yaml
+# The daemon takes the rig calibration itself (mvhsid --rig; processing.rig in a deployed config).
 if [ -s "$rig" ] && [ ${#processing[@]} -eq 0 ]; then
   say "rig calibration: $rig"
-  sed -e "s|\(command: \[\"mvhsi\", \"fuse\".*\)\]|\1, \"--rig\", \"$rig\"]|" "$config" >"$run_config"
-  grep -q -- "--rig" "$run_config" || die "could not add --rig to the processing command of $config"
-else
-  cp "$config" "$run_config"
+  processing=(--rig "$rig")
 fi
-config=$run_config
 
 daemon_pid=
 cleanup() {

@@ -3,6 +3,8 @@
 
 #include "drivers/rig/param_reader.h"
 
+#include <unistd.h>
+
 namespace mvhsi::daemon {
 
 using drivers::ParamReader;
@@ -45,7 +47,41 @@ Status readNumberList(ParamReader& p, const std::string& key, std::vector<double
   return OkStatus();
 }
 
+bool usesRigPlaceholder(const std::vector<std::string>& command) {
+  for (const auto& a : command)
+    if (a.find("{rig}") != std::string::npos) return true;
+  return false;
+}
+
 }  // namespace
+
+Status applyProcessingRig(ProcessingConfig& config, const std::filesystem::path& rig) {
+  namespace fs = std::filesystem;
+  config.rig = rig;
+  const bool uses = usesRigPlaceholder(config.command);
+  if (rig.empty()) {
+    if (uses)
+      return absl::InvalidArgumentError(
+          "processing.command uses {rig} but no rig calibration is set (processing.rig or mvhsid --rig)");
+    return OkStatus();
+  }
+  std::error_code ec;
+  if (!fs::is_regular_file(rig, ec))
+    return absl::NotFoundError(fmt::format(
+        "rig calibration {} {} (make one with `mvhsi calibrate stereo`, docs/reconstruction.md)", rig.string(),
+        fs::exists(rig, ec) ? "is not a regular file" : "does not exist"));
+  if (::access(rig.c_str(), R_OK) != 0)
+    return absl::PermissionDeniedError(fmt::format("rig calibration {} is not readable by mvhsid", rig.string()));
+  if (uses) return OkStatus();
+  if (config.command_given)
+    return absl::InvalidArgumentError(fmt::format(
+        "a rig calibration is set ({}) but processing.command does not use {{rig}}: add \"--rig\", \"{{rig}}\" "
+        "to the command (or drop processing.command to use the default)",
+        rig.string()));
+  config.command.push_back("--rig");
+  config.command.push_back("{rig}");
+  return OkStatus();
+}
 
 StatusOr<DaemonConfig> parseDaemonConfig(const YAML::Node& root, const std::string& file) {
   DaemonConfig c;
@@ -92,8 +128,11 @@ StatusOr<DaemonConfig> parseDaemonConfig(const YAML::Node& root, const std::stri
           }
           pc.command.push_back(e.Scalar());
         }
+        pc.command_given = true;
       }
     }
+    // Kept as written; mvhsid resolves a relative path against the config file's directory.
+    pc.rig = p.text("rig", "");
     pc.timeout_s = p.number("timeout_s", pc.timeout_s, 0.1, 7 * 24 * 3600.0);
     pc.nice = int(p.integer("nice", pc.nice, 0, 19));
     pc.kill_grace_s = p.number("kill_grace_s", pc.kill_grace_s, 0, 600);

@@ -39,12 +39,25 @@ struct StorageConfig {
 
 struct ProcessingConfig {
   bool enabled = true;
-  // argv; placeholders {capture_dir}, {out_dir}, {capture_id}, {data_root}
-  std::vector<std::string> command = {"mvhsi", "fuse", "{capture_dir}", "--out", "{out_dir}", "--progress", "json"};
+  // argv; placeholders {capture_dir}, {out_dir}, {capture_id}, {data_root}, {rig}
+  std::vector<std::string> command = defaultCommand();
+  // The rig calibration (`mvhsi calibrate stereo` output) the 3-D half needs; empty = none (processing then
+  // does oximetry only). The default command gets `--rig {rig}` when it is set (withRig()).
+  std::filesystem::path rig;
+  bool command_given = false;  // processing.command was in the config file
   double timeout_s = 600;
   int nice = 10;
   double kill_grace_s = 5;  // SIGTERM → SIGKILL delay on timeout/shutdown
+
+  static std::vector<std::string> defaultCommand() {
+    return {"mvhsi", "fuse", "{capture_dir}", "--out", "{out_dir}", "--progress", "json"};
+  }
 };
+
+// Sets the rig calibration (from processing.rig or mvhsid --rig) and checks it against the command: the file
+// must be a readable regular file; the default command gains `--rig {rig}`; a command of the config file must
+// use {rig} when a rig is set (else the calibration would be silently ignored) and must not use it without one.
+Status applyProcessingRig(ProcessingConfig& config, const std::filesystem::path& rig);
 
 struct PreviewConfig {
   double max_fps = 5;

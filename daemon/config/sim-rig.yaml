@@ -60,7 +60,9 @@ storage:
 
 processing:
   enabled: true
-  command: ["mvhsi", "fuse", "{capture_dir}", "--out", "{out_dir}", "--progress", "json"]
+  # command: ["mvhsi", "fuse", "{capture_dir}", "--out", "{out_dir}", "--progress", "json"]   (the default;
+  #   with a rig calibration it gets "--rig", "{rig}" — a command given here must use {rig} itself)
+  # rig: /var/lib/mvhsi/calibration/rig.yml   (`mvhsi calibrate stereo` output; or mvhsid --rig)
   timeout_s: 600
   nice: 10
 

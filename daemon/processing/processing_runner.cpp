@@ -54,6 +54,7 @@ std::vector<std::string> ProcessingRunner::expand(const ProcessingJob& job, cons
     replace("{out_dir}", out_dir.string());
     replace("{capture_id}", job.capture_id);
     replace("{data_root}", job.data_root.string());
+    replace("{rig}", config_.rig.string());
     argv.push_back(a);
   }
   return argv;

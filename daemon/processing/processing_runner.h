@@ -56,7 +56,7 @@ class ProcessingRunner {
   ProcessingOutcome run(const ProcessingJob& job, const std::function<void(const ProcessingProgress&)>& progress,
                         std::stop_token cancel = {});
 
-  // argv with placeholders replaced ({capture_dir}, {out_dir}, {capture_id}, {data_root}).
+  // argv with placeholders replaced ({capture_dir}, {out_dir}, {capture_id}, {data_root}, {rig}).
   std::vector<std::string> expand(const ProcessingJob& job, const std::filesystem::path& out_dir) const;
   // Absolute path of the program: as given if it has a '/', else from PATH, else beside this executable and
   // in the build tree's tools/mvhsi/. NotFound naming what was searched.

@@ -1,10 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "daemon/config/daemon_config.h"
 
+#include <fstream>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "drivers/rig/rig.h"
+#include "tests/daemon/temp_dir.h"
 
 namespace mvhsi::daemon {
 namespace {
@@ -56,6 +59,55 @@ TEST(DaemonConfigTest, BadValuesNameTheKey) {
   EXPECT_THAT(messageOf(parse("processing: {command: []}\n").status()), HasSubstr("processing.command must be a non-empty list"));
   EXPECT_THAT(messageOf(parse("processing: {nice: 40}\n").status()), HasSubstr("processing.nice must be ≤ 19, got 40"));
   EXPECT_THAT(messageOf(parse("storage: {reserve: 10}\n").status()), HasSubstr("unknown key 'storage.reserve'"));
+}
+
+// The rig calibration reaches the default processing command as `--rig <file>`; a config's own command must
+// say where it goes, and a missing file is refused at start-up, not discovered after the first capture.
+class DaemonConfigRigTest : public testing::TempDirTest {};
+
+TEST_F(DaemonConfigRigTest, RigCalibrationIsGivenToTheProcessingCommand) {
+  const auto rig = dir_ / "rig.yml";
+  std::ofstream(rig) << "%YAML:1.0\n";
+
+  auto c = parse("processing: {rig: calib/rig.yml}\n");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->processing.rig, "calib/rig.yml");  // resolved by mvhsid against the config's directory
+
+  ProcessingConfig defaults;
+  ASSERT_TRUE(applyProcessingRig(defaults, rig).ok());
+  ASSERT_GE(defaults.command.size(), 2u);
+  EXPECT_EQ(defaults.command[defaults.command.size() - 2], "--rig");
+  EXPECT_EQ(defaults.command.back(), "{rig}");
+
+  ProcessingConfig none;
+  ASSERT_TRUE(applyProcessingRig(none, "").ok());
+  EXPECT_EQ(none.command, ProcessingConfig::defaultCommand());
+
+  auto own = parse("processing: {command: [mvhsi, fuse, \"{capture_dir}\", --rig, \"{rig}\"]}\n");
+  ASSERT_TRUE(own.ok()) << own.status();
+  ASSERT_TRUE(applyProcessingRig(own->processing, rig).ok());
+  EXPECT_EQ(own->processing.command.back(), "{rig}");  // not added twice
+}
+
+TEST_F(DaemonConfigRigTest, RigCalibrationMistakesAreClearErrors) {
+  const auto rig = dir_ / "rig.yml";
+  std::ofstream(rig) << "%YAML:1.0\n";
+
+  ProcessingConfig missing;
+  const Status gone = applyProcessingRig(missing, dir_ / "nope.yml");
+  EXPECT_THAT(messageOf(gone), HasSubstr("nope.yml does not exist"));
+  EXPECT_THAT(messageOf(gone), HasSubstr("mvhsi calibrate stereo"));
+
+  ProcessingConfig directory;
+  EXPECT_THAT(messageOf(applyProcessingRig(directory, dir_)), HasSubstr("is not a regular file"));
+
+  auto own = parse("processing: {command: [/bin/echo, \"{capture_dir}\"]}\n");
+  ASSERT_TRUE(own.ok());
+  EXPECT_THAT(messageOf(applyProcessingRig(own->processing, rig)), HasSubstr("does not use {rig}"));
+
+  auto needs = parse("processing: {command: [mvhsi, fuse, --rig, \"{rig}\"]}\n");
+  ASSERT_TRUE(needs.ok());
+  EXPECT_THAT(messageOf(applyProcessingRig(needs->processing, "")), HasSubstr("uses {rig} but no rig calibration"));
 }
 
 }  // namespace

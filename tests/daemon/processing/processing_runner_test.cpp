@@ -127,6 +127,20 @@ TEST_F(ProcessingRunnerTest, MissingProgramSaysWhatWasSearched) {
   EXPECT_TRUE(ProcessingRunner::resolveProgram("sh").ok());
 }
 
+TEST(ProcessingExpandTest, PlaceholdersIncludingTheRigAreReplaced) {
+  ProcessingConfig config;
+  config.command = {"mvhsi", "fuse", "{capture_dir}", "--out", "{out_dir}", "--rig", "{rig}", "id={capture_id}"};
+  config.rig = "/etc/mvhsi/rig.yml";
+  ProcessingRunner runner(config, std::make_shared<spdlog::logger>("t", std::make_shared<spdlog::sinks::null_sink_mt>()));
+  ProcessingJob job;
+  job.capture_id = "c42";
+  job.capture_dir = "/data/captures/c42";
+  EXPECT_EQ(runner.expand(job, "/data/captures/c42/processed.partial"),
+            (std::vector<std::string>{"mvhsi", "fuse", "/data/captures/c42", "--out",
+                                      "/data/captures/c42/processed.partial", "--rig", "/etc/mvhsi/rig.yml",
+                                      "id=c42"}));
+}
+
 TEST(ProgressLineTest, OnlyJsonObjectsAreProgress) {
   EXPECT_FALSE(parseProgressLine("reconstructing").has_value());
   EXPECT_FALSE(parseProgressLine("{not json").has_value());
