@@ -71,8 +71,12 @@ std::vector<calib::CalibrationImage> loadImages(const std::vector<std::string>& 
   return images;
 }
 
+// <out stem>_<camera>_camera_info.yaml beside the calibration; the camera's name is not repeated when it is the
+// stem already (`--out camera.yml` → camera_camera_info.yaml, not camera_camera_camera_info.yaml).
 fs::path cameraInfoPath(const fs::path& out, std::string_view camera) {
-  return out.parent_path() / fmt::format("{}_{}_camera_info.yaml", out.stem().string(), camera);
+  const std::string stem = out.stem().string();
+  const std::string name = stem == camera ? stem : fmt::format("{}_{}", stem, camera);
+  return out.parent_path() / fmt::format("{}_camera_info.yaml", name);
 }
 
 void runMono(const CommonArgs& a, const std::vector<std::string>& paths, bool fix_k3, bool zero_tangent) {

@@ -51,6 +51,7 @@ TEST_F(CalibrateCliTest, MonoOnAnOrdinaryPhotoSetPrintsASummaryAndWritesFiles) {
   EXPECT_EQ(cal->identity.id, j["calibration"]["id"].get<std::string>());
   EXPECT_EQ(cal->identity.content_sha256, j["calibration"]["sha256"].get<std::string>());
   EXPECT_TRUE(fs::exists(j["camera_info"].get<std::string>()));
+  EXPECT_EQ(fs::path(j["camera_info"].get<std::string>()).filename(), "camera_camera_info.yaml");
 }
 
 TEST_F(CalibrateCliTest, StereoPairsOfAnOrdinaryTwoCameraSet) {
