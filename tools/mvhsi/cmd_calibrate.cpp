@@ -115,6 +115,8 @@ struct StereoArgs {
   double tube_far_mm = 0;
   std::string z_range;
   int min_shots = 3;
+  // Options given on the command line that only one of the two modes uses (to refuse, not silently ignore).
+  std::vector<std::string> rig_only_given, pair_only_given;
 };
 
 void runPairs(const StereoArgs& a, const calib::BoardSpec& board) {
@@ -256,6 +258,17 @@ void runStereo(const StereoArgs& a) {
     fail(absl::InvalidArgumentError("give either 5-view IMAGEs or --pair LEFT RIGHT lists, not both"));
   if (a.pairs.empty() && a.images.empty())
     fail(absl::InvalidArgumentError("no images: give 5-view IMAGEs or --pair LEFT RIGHT lists"));
+  auto list = [](const std::vector<std::string>& names) {
+    std::string out;
+    for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
+    return out;
+  };
+  if (!a.pairs.empty() && !a.rig_only_given.empty())
+    fail(absl::InvalidArgumentError(fmt::format("{} appl{} to 5-view rig shots only, not to --pair sets",
+                                                list(a.rig_only_given), a.rig_only_given.size() == 1 ? "ies" : "y")));
+  if (a.pairs.empty() && !a.pair_only_given.empty())
+    fail(absl::InvalidArgumentError(fmt::format("{} applies to --pair sets only (a rig has one camera: --camera)",
+                                                list(a.pair_only_given))));
   if (!a.pairs.empty()) runPairs(a, *board);
   else runRig(a, *board);
 }
@@ -285,15 +298,22 @@ void register_calibrate(CLI::App& app) {
   addCommon(stereo, st->common);
   stereo->add_option("--camera", st->camera, "Intrinsics from `calibrate mono` (rig: the DSLR; pairs: both cameras)")
       ->check(CLI::ExistingFile);
-  stereo->add_option("--camera-right", st->camera_right, "Right camera intrinsics for --pair sets")->check(CLI::ExistingFile);
-  stereo->add_flag("--refine-intrinsics", st->refine_intrinsics, "Rig: free the intrinsics in the joint adjustment");
-  stereo->add_option("--tube-far-mm", st->tube_far_mm, "Rig: distance of the tube's far end (default: found in the images)");
-  stereo->add_option("--z-range", st->z_range, "Rig: working depth range MIN:MAX in mm (default: tube end to beyond the boards)");
-  stereo->add_option("--min-shots", st->min_shots, "Rig: fewest shots a pair may be calibrated from (default 3)")
-      ->check(CLI::PositiveNumber);
+  auto* camera_right =
+      stereo->add_option("--camera-right", st->camera_right, "Right camera intrinsics for --pair sets")->check(CLI::ExistingFile);
+  std::vector<CLI::Option*> rig_only = {
+      stereo->add_flag("--refine-intrinsics", st->refine_intrinsics, "Rig: free the intrinsics in the joint adjustment"),
+      stereo->add_option("--tube-far-mm", st->tube_far_mm, "Rig: distance of the tube's far end (default: found in the images)"),
+      stereo->add_option("--z-range", st->z_range, "Rig: working depth range MIN:MAX in mm (default: tube end to beyond the boards)"),
+      stereo->add_option("--min-shots", st->min_shots, "Rig: fewest shots a pair may be calibrated from (default 3)")
+          ->check(CLI::PositiveNumber)};
   stereo->add_option("--pair", st->pairs, "LEFT RIGHT image pair of a two-camera set (repeat per pair)")->expected(2);
   stereo->add_option("images", st->images, "5-view chessboard shots")->check(CLI::ExistingFile);
-  stereo->callback([=] { runStereo(*st); });
+  stereo->callback([=] {
+    for (const CLI::Option* o : rig_only)
+      if (o->count()) st->rig_only_given.push_back(o->get_name());
+    if (camera_right->count()) st->pair_only_given.push_back(camera_right->get_name());
+    runStereo(*st);
+  });
 }
 
 }  // namespace mvhsi::tools

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // `mvhsi calibrate …` end to end: the binary, its JSON summary, its files and its errors.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -18,6 +19,7 @@ namespace {
 namespace fs = std::filesystem;
 
 using mvhsi::testing::CliRun;
+using ::testing::HasSubstr;
 
 CliRun run(const std::string& args, const fs::path& dir) { return mvhsi::testing::runMvhsi(args, dir); }
 
@@ -70,6 +72,16 @@ TEST_F(CalibrateCliTest, StereoPairsOfAnOrdinaryTwoCameraSet) {
   EXPECT_TRUE(fs::exists(j["camera_info"][1].get<std::string>()));
   const CliRun odd = run("calibrate stereo --board 9x6 --square 25 --out x.yml --pair " + l[0].string(), dir_);
   EXPECT_NE(odd.exit_code, 0);
+  // Rig-only options are refused for a pair set rather than silently ignored (and the converse).
+  const CliRun rig_only = run("calibrate stereo --board 9x6 --square 25 --out x.yml --min-shots 5 --z-range 100:200 "
+                              "--pair " + l[0].string() + " " + r[0].string(), dir_);
+  EXPECT_NE(rig_only.exit_code, 0);
+  EXPECT_THAT(rig_only.err, HasSubstr("--z-range"));
+  EXPECT_THAT(rig_only.err, HasSubstr("5-view rig shots only"));
+  const CliRun pair_only = run("calibrate stereo --board 9x6 --square 25 --out x.yml --camera-right " +
+                               (dir_ / "pair.yml").string() + " " + l[0].string(), dir_);
+  EXPECT_NE(pair_only.exit_code, 0);
+  EXPECT_THAT(pair_only.err, HasSubstr("--pair sets only"));
 }
 
 TEST_F(CalibrateCliTest, ImagesWithoutABoardAreListedNotFatal) {
