@@ -1,5 +1,14 @@
 # bench_recon: a full-resolution 5-view shot (rendered by the sim) → fused cloud + mesh, against OpenCV
 # StereoBM on the same four rectified pairs in the same run.
-if(TARGET mvhsi_sim)
-  mvhsi_add_benchmark(bench_recon SOURCES recon_bench.cpp LIBS mvhsi_recon mvhsi_sim mvhsi_views opencv_calib3d)
+if(TARGET mvhsi_test_sim_support)
+  mvhsi_add_benchmark(bench_recon SOURCES recon_bench.cpp LIBS mvhsi_recon mvhsi_sim mvhsi_views mvhsi_test_sim_support
+                      opencv_calib3d)
+endif()
+# recon_realism: the metrology table with each realism effect of the sim switched on (a report, not a timing
+# benchmark; shares the acceptance tests' render cache and truth comparisons).
+if(TARGET mvhsi_test_sim_support)
+  add_executable(recon_realism recon_realism.cpp)
+  target_link_libraries(recon_realism PRIVATE mvhsi_test_sim_support mvhsi_metrology mvhsi_recon mvhsi_build_flags)
+  target_compile_definitions(recon_realism PRIVATE MVHSI_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                   MVHSI_BENCH_BUILD_DIR="${PROJECT_BINARY_DIR}")
 endif()

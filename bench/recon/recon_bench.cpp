@@ -29,6 +29,7 @@
 #include "sim/dslr_renderer.h"
 #include "sim/rig.h"
 #include "sim/scene_library.h"
+#include "tests/core/support/sim_support.h"
 
 namespace {
 
@@ -41,29 +42,6 @@ double median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
   return v[v.size() / 2];
-}
-
-// The sim's true rig as a views::Rig (as tests/core/support/sim_support.cpp: rigFromSimTruth).
-mvhsi::views::Rig rigFromTruth(const nlohmann::json& t, double z_min, double z_max) {
-  mvhsi::views::Rig rig;
-  const auto& d = t.at("dslr");
-  rig.camera.image_size = {d.at("width").get<int>(), d.at("height").get<int>()};
-  rig.camera.K = cv::Matx33d(d.at("fx").get<double>(), d.at("skew").get<double>(), d.at("cx").get<double>(), 0,
-                             d.at("fy").get<double>(), d.at("cy").get<double>(), 0, 0, 1);
-  for (int k = 0; k < 5; ++k) rig.camera.dist[k] = d.at("dist").at(static_cast<size_t>(k)).get<double>();
-  for (const auto& m : t.at("mirrors")) {
-    const auto& n = m.at("normal");
-    rig.mirrors[static_cast<size_t>(m.at("index").get<int>())] = {
-        cv::Vec3d(n[0].get<double>(), n[1].get<double>(), n[2].get<double>()), m.at("distance_mm").get<double>()};
-  }
-  const auto& far = t.at("tube").at("far_plane");
-  const auto& fn = far.at("n");
-  rig.tube.axis = cv::Vec3d(fn[0].get<double>(), fn[1].get<double>(), fn[2].get<double>());
-  rig.tube.far_mm = far.at("d").get<double>();
-  rig.tube.near_mm = t.at("tube").at("near_plane").at("d").get<double>();
-  rig.volume = {z_min, z_max};
-  rig.layout = mvhsi::views::computeLayout(rig.camera, rig.mirrors, rig.tube);
-  return rig;
 }
 
 struct Shot {
@@ -164,10 +142,7 @@ void fullShotVsStereoBm(benchmark::State& state, const Shot& shot) {
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  const std::map<std::string, std::string> clean = {{"dslr.defocus", "false"},
-                                                    {"dslr.lens_blur_px", "0"},
-                                                    {"dslr.diffraction", "false"},
-                                                    {"realism.specular", "false"}};
+  const auto clean = mvhsi::testing::cleanParams();
   auto setup = mvhsi::sim::SceneLibrary::builtin().load("wound_model", clean);
   if (!setup.ok()) {
     std::fprintf(stderr, "bench_recon: %s\n", std::string(setup.status().message()).c_str());
@@ -185,7 +160,12 @@ int main(int argc, char** argv) {
   }
   Shot shot;
   shot.image = ds->image;
-  shot.rig = rigFromTruth(mvhsi::sim::rigTruthJson(*setup->rig), 160.3, 190.0);
+  auto rig = mvhsi::testing::rigFromSimTruth(mvhsi::sim::rigTruthJson(*setup->rig), 160.3, 190.0);
+  if (!rig.ok()) {
+    std::fprintf(stderr, "bench_recon: %s\n", mvhsi::messageOf(rig.status()).c_str());
+    return 1;
+  }
+  shot.rig = std::move(*rig);
   const std::string name = fmt::format("FullShotVsStereoBM/wound_model/{}x{}", shot.image.cols, shot.image.rows);
   benchmark::RegisterBenchmark(name.c_str(), [&shot](benchmark::State& s) { fullShotVsStereoBm(s, shot); })
       ->UseManualTime()

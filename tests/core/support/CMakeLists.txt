@@ -1,6 +1,7 @@
 # Test support for the 3-D core's acceptance tests on the simulated rig (renders in-process, cached per test
 # binary; the truth rig as a views::Rig).
 if(TARGET mvhsi_sim)
-  add_library(mvhsi_test_sim_support STATIC sim_support.cpp)
-  target_link_libraries(mvhsi_test_sim_support PUBLIC mvhsi_sim mvhsi_views mvhsi_io nlohmann_json::nlohmann_json mvhsi_build_flags)
+  add_library(mvhsi_test_sim_support STATIC sim_support.cpp truth_errors.cpp)
+  target_link_libraries(mvhsi_test_sim_support PUBLIC mvhsi_sim mvhsi_views mvhsi_io mvhsi_metrology mvhsi_recon
+    nlohmann_json::nlohmann_json mvhsi_build_flags)
 endif()
