@@ -9,7 +9,7 @@
 // surface of both boards (coverage, RMS over the best 95 % of the board's centre-view region). Renders are
 // cached on disk like the acceptance tests' (build/test-cache/sim). Prints a Markdown table (docs/reconstruction.md).
 //
-//   bench/recon/recon_realism [--only NAME]
+//   bench/recon/recon_realism [--only NAME [--set KEY=VALUE]…]   (--set: extra sim parameters, for diagnosis)
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -87,12 +87,21 @@ int main(int argc, char** argv) {
   // Where the render cache lives and which sources key it (as tests/support/test_main.cpp does).
   ::setenv("MVHSI_SOURCE_DIR", MVHSI_BENCH_SOURCE_DIR, 0);
   ::setenv("MVHSI_BUILD_DIR", MVHSI_BENCH_BUILD_DIR, 0);
-  const char* only = argc == 3 && std::strcmp(argv[1], "--only") == 0 ? argv[2] : nullptr;
-  if (argc != 1 && !only) {
-    std::fprintf(stderr, "usage: %s [--only NAME]\n", argv[0]);
-    return 2;
+  const char* only = nullptr;
+  std::map<std::string, std::string> extra;
+  for (int i = 1; i < argc; ++i) {
+    const char* eq = i + 1 < argc ? std::strchr(argv[i + 1], '=') : nullptr;
+    if (std::strcmp(argv[i], "--only") == 0 && i + 1 < argc) {
+      only = argv[++i];
+    } else if (std::strcmp(argv[i], "--set") == 0 && eq) {
+      extra[std::string(argv[i + 1], static_cast<size_t>(eq - argv[i + 1]))] = eq + 1;
+      ++i;
+    } else {
+      std::fprintf(stderr, "usage: %s [--only NAME [--set KEY=VALUE]…]\n", argv[0]);
+      return 2;
+    }
   }
-  const std::vector<Config> configs = {
+  std::vector<Config> configs = {
       {"clean", "the issue's clean renders: noise ~1.5 DN, vignetting, grain", {}},
       {"defocus", "thin-lens defocus, f/8, focus 170.3 mm", {{"dslr.defocus", "true"}}},
       {"lens_blur", "lens aberration blur σ 0.5 px", {{"dslr.lens_blur_px", "0.5"}}},
@@ -104,6 +113,8 @@ int main(int argc, char** argv) {
       {"defaults", "every effect at its default (the daemon's renders)", {}, true},
       {"defaults_bayer", "defaults + Bayer", {{"dslr.bayer", "true"}}, true},
   };
+  for (auto& c : configs)
+    for (const auto& [k, v] : extra) c.params[k] = v;
   std::printf("| renders | effect | corner plane RMS mm | corner 3-D error mm | corner Ø error mm | dense flat coverage "
               "| flat RMS best 95 %% mm | dense cylinder coverage | cylinder RMS best 95 %% mm |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|\n");

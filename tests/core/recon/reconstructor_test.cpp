@@ -136,6 +136,26 @@ TEST_F(ReconstructorTest, SgbmBaselineRunsThroughTheSameInterface) {
   EXPECT_GT(e.coverage, 0.8);
 }
 
+// A mirror view that shows nothing (a covered or fogged mirror, a view cut off): that pair contributes no
+// depth, and the other three still reconstruct the surface — the shot is not lost.
+TEST_F(ReconstructorTest, ADarkMirrorViewCostsOnlyItsPair) {
+  cv::Mat shot = image_->clone();
+  shot(rig_->layout.roi[static_cast<size_t>(views::viewIndex(views::View::kLeft))]).setTo(cv::Scalar::all(0));
+  auto rec = Reconstructor::create(*rig_, {});
+  ASSERT_TRUE(rec.ok()) << rec.status();
+  auto r = (*rec)->reconstruct(shot);
+  ASSERT_TRUE(r.ok()) << r.status();
+  for (const auto& p : r->pairs) {
+    const bool vertical = p.view == views::View::kTop || p.view == views::View::kBottom;
+    if (p.view == views::View::kLeft) EXPECT_LT(p.centre_coverage, 0.02) << "a black view matched";
+    else EXPECT_GT(p.centre_coverage, vertical ? 0.3 : 0.8) << views::viewName(p.view);
+  }
+  const Errors e = compare(*r, *rig_, *plane_);
+  // Three pairs instead of four: √(4/3) more noise than the 4-pair case, still far inside its 0.1 mm bound.
+  EXPECT_GT(e.coverage, 0.9);
+  EXPECT_LT(e.rms_mm, 0.10);
+}
+
 TEST_F(ReconstructorTest, BadInputsAreClearErrors) {
   ReconstructionOptions o;
   auto rec = Reconstructor::create(*rig_, o);
