@@ -348,15 +348,17 @@ void VariableBlur::rows(int y0, int y1, cv::Mat* out) const {
   out->create(y1 - y0, img_.cols, img_.type());
   out->setTo(0);
   const int ch = img_.channels();
-  cv::Mat b;
+  cv::Mat blurred;
   for (size_t k = 0; k < levels_.size(); ++k) {
-    if (levels_[k] <= 0) {
-      b = src;
-    } else {
+    // The unblurred level reads the source itself; the blurred levels go to their own buffer. (Assigning the
+    // source to the output buffer once made every later GaussianBlur write into the shared input image: each
+    // level blurred the previous one again and neighbouring strips' halo rows changed under them.)
+    if (levels_[k] > 0) {
       const int ks = 2 * int(std::ceil(3.5 * levels_[k])) + 1;
       // ISOLATED: the halo rows are real pixels; reflection happens only at the true image border.
-      cv::GaussianBlur(src, b, cv::Size(ks, ks), levels_[k], levels_[k], cv::BORDER_REFLECT | cv::BORDER_ISOLATED);
+      cv::GaussianBlur(src, blurred, cv::Size(ks, ks), levels_[k], levels_[k], cv::BORDER_REFLECT | cv::BORDER_ISOLATED);
     }
+    const cv::Mat& b = levels_[k] > 0 ? blurred : src;
     const double lo = k > 0 ? levels_[k - 1] : levels_[k];
     const double mid = levels_[k];
     const double hi = k + 1 < levels_.size() ? levels_[k + 1] : levels_[k];
