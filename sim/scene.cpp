@@ -197,6 +197,13 @@ WoundSurfaceShape::WoundSurfaceShape(const Mat3& r, const Vec3& origin, const Wo
   // as the Lipschitz constant of the ray-march, so a step never jumps over the surface.
   const double dome_grad = g.az * rm / (std::min(g.ax, g.ay) * std::sqrt(1.0 - rm * rm));
   grad_max_crater_ = dome_grad + g.depth * g.exponent / std::min(g.wa, g.wb);
+  // Concavity bound of the crater term w = D·(1 − r2^m), m = exponent/2, r2 = (u/wa)² + (v/wb)² < 1:
+  //   −∇²w = D·m·[(m−1)·r2^(m−2)·∇r2∇r2ᵀ + r2^(m−1)·diag(2/wa², 2/wb²)],  |∇r2|² ≤ 4·r2/wmin²,
+  // so for m ≥ 1 its largest eigenvalue is ≤ D·m·(4(m−1) + 2)/wmin² (rotation does not change it). For
+  // m < 1 the Hessian is unbounded at the centre, and for D < 0 the term is convex-up the other way: the
+  // march then falls back to the Lipschitz steps alone.
+  const double m = 0.5 * g.exponent, wmin = std::min(g.wa, g.wb);
+  crater_concavity_ = (m >= 1.0 && g.depth >= 0.0) ? g.depth * m * (4.0 * (m - 1.0) + 2.0) / (wmin * wmin) : -1.0;
 }
 
 double WoundSurfaceShape::dome(double x, double y, double* zx, double* zy) const {
@@ -317,16 +324,53 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
   }
   const double s_start = a0;
   const double s_end = b0;
-  // Lipschitz ray march (never steps over the first root), then bracketed regula falsi to 1e-12 mm.
+  // Safe-step ray march (never steps over the first root), then bracketed regula falsi to 1e-12 mm.
+  // Each step is the larger of two lower bounds on the distance to the next root of F = z − h:
+  //  - Lipschitz: |F'| ≤ lip, so F < 0 on [s, s − f/lip).
+  //  - Curvature: h = dome + w with the dome convex, w ≥ 0 and w concave inside the crater with
+  //    −w'' ≤ crater_concavity_ along unit (x, y) directions (its rim is a convex kink, which only raises
+  //    h), so h(s + δ) ≥ h(s) + h'(s)·δ − ½K·δ², K = crater_concavity_·|d_xy|², i.e.
+  //    F(s + δ) ≤ f + f'·δ + ½K·δ²: no root before that quadratic's positive root. Outside the crater
+  //    K = 0 (h ≥ the dome's tangent), so a ray there with f' ≤ 0 never reaches the surface.
+  // The curvature step is what makes shadow rays leaving the crater floor cheap: starting on the surface
+  // (f ≈ 0, f' < 0) the Lipschitz steps only grow geometrically from 1e-5 mm, while the quadratic bound
+  // clears the whole crater in one or two steps. Both bounds are exact, so the root found is the same.
   const double lip = std::abs(dl.z()) + grad_max_crater_ * std::hypot(dl.x(), dl.y());
-  double s = s_start, f = F(s);
+  const double dxy2 = dl.x() * dl.x() + dl.y() * dl.y();
+  const bool curvature = crater_concavity_ >= 0.0;
+  // F and F' at s; `in_crater` false only where the crater term and its gradient are exactly zero.
+  auto FD = [&](double s, double* df, bool* in_crater) {
+    const Vec3 p = point(s);
+    double dx, dy, wx, wy;
+    const double w = crater(p.x(), p.y(), &wx, &wy);
+    const double z = dome(p.x(), p.y(), &dx, &dy) + w;
+    *df = dl.z() - (dx + wx) * dl.x() - (dy + wy) * dl.y();
+    *in_crater = w != 0.0 || wx != 0.0 || wy != 0.0;
+    return p.z() - z;
+  };
+  double df;
+  bool in_crater;
+  double s = s_start, f = FD(s, &df, &in_crater);
   double s_prev = s, f_prev = f;
   for (int it = 0; it < 4000 && f < 0; ++it) {
     s_prev = s;
     f_prev = f;
-    s += std::max(-f / lip, 1e-5);
+    double step = -f / lip;
+    if (curvature) {
+      const double k = in_crater ? crater_concavity_ * dxy2 : 0.0;
+      if (k > 0.0) {
+        // Positive root of f + df·δ + ½k·δ² (f < 0), in the cancellation-free form for each sign of df.
+        const double sq = std::sqrt(df * df - 2.0 * k * f);
+        step = std::max(step, df >= 0 ? -2.0 * f / (df + sq) : (sq - df) / k);
+      } else if (df > 0.0) {
+        step = std::max(step, -f / df);
+      } else {
+        return false;  // outside the crater, moving away from the convex dome
+      }
+    }
+    s += std::max(step, 1e-5);
     if (s > s_end) return false;
-    f = F(s);
+    f = FD(s, &df, &in_crater);
   }
   if (f < 0) return false;
   double a = s_prev, fa = f_prev, b = s, fb = f;

@@ -116,6 +116,9 @@ class WoundSurfaceShape : public Shape {
   Vec3 origin_;
   WoundGeometry g_;
   double zmax_, grad_max_crater_;
+  // Bound on the concavity of the crater term inside its footprint, −∂²w/∂e² ≤ crater_concavity_ for every
+  // unit direction e in (x, y); < 0 when the exponent is below 2 (w not twice differentiable at the centre).
+  double crater_concavity_;
   double ca_, sa_;  // cos/sin of the crater angle
 };
 

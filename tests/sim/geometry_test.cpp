@@ -254,5 +254,97 @@ TEST(CheckerCoverage, ExactAreaMatchesBruteForceSupersampling) {
   EXPECT_LT(worst, 4e-3);
 }
 
+// Brute force for the wound surface: the first point along the ray inside the solid {(x/ax)²+(y/ay)² ≤ ρmax²,
+// height(x, y) ≤ z ≤ zmax} (local frame), found by fine uniform sampling then bisection. Independent of the
+// safe-step march in WoundSurfaceShape::intersect; only height() is shared.
+bool bruteWoundHit(const WoundSurfaceShape& w, const Vec3& o, const Vec3& d, double t_min, double t_max,
+                   double* t_hit) {
+  const WoundGeometry& g = w.geometry();
+  const double zmax = g.az * (1.0 - std::sqrt(1.0 - g.rho_max * g.rho_max)) + g.depth;
+  const Vec3 ol = w.rotation().transpose() * (o - w.origin()), dl = w.rotation().transpose() * d;
+  auto inside = [&](double s) {
+    const Vec3 p = ol + s * dl;
+    const double r2 = (p.x() / g.ax) * (p.x() / g.ax) + (p.y() / g.ay) * (p.y() / g.ay);
+    return r2 <= g.rho_max * g.rho_max && p.z() <= zmax && p.z() >= w.height(p.x(), p.y());
+  };
+  constexpr double kStep = 2e-3;  // mm; the surface features are millimetres wide
+  double prev = t_min;
+  for (double s = t_min + kStep; s < t_max + kStep; s += kStep) {
+    const double sc = std::min(s, t_max);
+    if (inside(sc)) {
+      double a = prev, b = sc;
+      while (b - a > 1e-12) {
+        const double m = 0.5 * (a + b);
+        (inside(m) ? b : a) = m;
+      }
+      *t_hit = b;
+      return true;
+    }
+    prev = sc;
+  }
+  return false;
+}
+
+TEST(WoundSurfaceShape, SafeStepMarchEqualsBruteForceOnRandomRays) {
+  WoundGeometry g;  // the defaults: a 9×6 mm, 3 mm deep crater, exponent 4, rotated 0.3 rad
+  g.cx = 6;
+  g.cy = -4;
+  const Mat3 r = (Eigen::AngleAxisd(0.2, Vec3::UnitX()) * Eigen::AngleAxisd(-0.15, Vec3::UnitY())).toRotationMatrix();
+  const Vec3 origin(3, -2, 170);
+  const WoundSurfaceShape w(r, origin, g);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  auto toWorld = [&](const Vec3& local) { return Vec3(r * local + origin); };
+  const double c = std::cos(g.angle_rad), sn = std::sin(g.angle_rad);
+  auto craterPoint = [&](double scale) {  // local (x, y) in the crater footprint (scale 1) or around it
+    const double a = g.wa * scale * u(rng), b = g.wb * scale * u(rng);
+    return Vec2(g.cx + c * a - sn * b, g.cy + sn * a + c * b);
+  };
+  int hits = 0, checked = 0;
+  // Camera rays: from the camera side toward the crater, its rim and the dome around it, at up to ~35°.
+  for (int i = 0; i < 600; ++i) {
+    const Vec2 xy = craterPoint(i % 3 == 0 ? 2.5 : 1.1);
+    const Vec3 target = toWorld(Vec3(xy.x(), xy.y(), w.height(xy.x(), xy.y()) + 0.5 * u(rng)));
+    const Vec3 o = toWorld(Vec3(80 * u(rng), 80 * u(rng), -120));
+    const Vec3 d = (target - o).normalized();
+    Hit h;
+    double tb = 0;
+    const bool got = w.intersect(o, d, 1e-9, 1e9, &h);
+    const bool want = bruteWoundHit(w, o, d, 1e-9, 400.0, &tb);
+    ASSERT_EQ(got, want) << "camera ray " << i;
+    if (got) {
+      EXPECT_NEAR(h.t, tb, 1e-8) << "camera ray " << i;
+      ++hits;
+    }
+    ++checked;
+  }
+  // Shadow rays: from points on the crater floor and wall (and the dome around it) toward the camera side,
+  // as the ring-light visibility casts them; some graze the rim and are blocked by the crater wall.
+  int blocked = 0;
+  for (int i = 0; i < 600; ++i) {
+    const Vec2 xy = craterPoint(i % 4 == 0 ? 1.6 : 1.0);
+    double zx, zy;
+    const double z = w.height(xy.x(), xy.y(), &zx, &zy);
+    const Vec3 n_up = Vec3(zx, zy, -1.0).normalized();  // outward (toward the camera) local normal
+    Vec3 dl = Vec3(u(rng), u(rng), -0.2 - std::abs(u(rng))).normalized();
+    if (dl.dot(n_up) <= 0.02) dl = (dl + n_up).normalized();
+    const Vec3 o = toWorld(Vec3(xy.x(), xy.y(), z));
+    const Vec3 d = r * dl;
+    Hit h;
+    double tb = 0;
+    const bool got = w.intersect(o, d, 1e-6, 300.0, &h);
+    const bool want = bruteWoundHit(w, o, d, 1e-6, 300.0, &tb);
+    ASSERT_EQ(got, want) << "shadow ray " << i;
+    if (got) {
+      EXPECT_NEAR(h.t, tb, 1e-8) << "shadow ray " << i;
+      ++blocked;
+    }
+    ++checked;
+  }
+  EXPECT_EQ(checked, 1200);
+  EXPECT_GT(hits, 400);   // most camera rays land on the surface
+  EXPECT_GT(blocked, 5);  // the rim self-shadows some of the crater
+}
+
 }  // namespace
 }  // namespace mvhsi::sim
