@@ -138,10 +138,12 @@ ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s
     const TissueModel model(table_, m.optics);
     luts_[i] = std::make_unique<TissueRgbLut>(model, std::max(200.0, 2.0 * m.nominal.thb_uM));
     if (m.skin_deep) {
-      for (int ch = 0; ch < 3; ++ch) {
+      // The three DFT blurs were the largest serial part of a tissue shot's set-up: one channel per worker
+      // (each writes only its own slot, so the result does not depend on the thread count).
+      parallelItems(3, [&](int ch, int) {
         const double sigma = rig.config().realism.sss_blur ? diffusionLengthMm(model, kChannelNm[ch], m.nominal) : 0.0;
         deep_rgb_[i][size_t(ch)] = std::make_shared<NoiseTexture>(m.skin_deep->blurred(sigma));
-      }
+      });
     }
   }
 }

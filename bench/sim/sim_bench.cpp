@@ -4,6 +4,9 @@
 //   - DslrRender/threads:2 vs DslrRender/threads:1  (parallel speed-up on the two cores)
 //   - DslrRender vs CopyImage (a plain copy of the same 4288×2848×3 float image: the memory floor)
 //   - SpectralFrame vs CopyFrame (same for one 1344×1024 float frame)
+// The CPU column of the render benchmarks is the whole process's CPU time (all threads): on a shared,
+// loaded machine wall time mostly measures the other jobs, while CPU per render ≈ 2 × wall on two idle
+// cores when the render is fully parallel.
 #include <benchmark/benchmark.h>
 
 #include <opencv2/core.hpp>
@@ -41,9 +44,11 @@ void DslrRender(benchmark::State& state, const std::string& scene) {
   cv::setNumThreads(-1);
 }
 BENCHMARK_CAPTURE(DslrRender, checkerboard_flat, std::string("checkerboard_flat"))
-    ->Arg(2)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+    ->Arg(2)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime()
+    ->Iterations(3);
 BENCHMARK_CAPTURE(DslrRender, wound_model, std::string("wound_model"))
-    ->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+    ->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime()
+    ->Iterations(2);
 
 void CopyImage(benchmark::State& state) {
   cv::Mat a(2848, 4288, CV_32FC3, cv::Scalar(0.5, 0.5, 0.5)), b;
@@ -71,9 +76,9 @@ void SpectralFrame(benchmark::State& state, const std::string& scene) {
   }
 }
 BENCHMARK_CAPTURE(SpectralFrame, finger_occlusion, std::string("finger_occlusion"))
-    ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+    ->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime()->MinTime(2.0);
 BENCHMARK_CAPTURE(SpectralFrame, blood_phantom, std::string("blood_phantom"))
-    ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+    ->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime()->MinTime(2.0);
 
 void SpectralGeometry(benchmark::State& state) {
   const SceneSetup& s = setupOf("finger_occlusion");
