@@ -145,7 +145,9 @@ nlohmann::json rigTruthJson(const Rig& rig) {
         fc.dist.p1 = -cam.dist.p1;
         fc.skew = -fc.skew;
       }
-      v["image_flip"] = fx && fy ? "both" : fx ? "horizontal" : "vertical";
+      // Opposite-pair views (two x-mirrors or two y-mirrors: 6, 9, 16, 19) reflect twice about the same axis,
+      // so F = I and they are not flipped: "none", like the centre view.
+      v["image_flip"] = fx && fy ? "both" : fx ? "horizontal" : fy ? "vertical" : "none";
       v["flipped"] = {{"R", mat(f * m)}, {"t", vec(f * tt)}, {"det", (f * m).determinant()}};
       v["flipped_camera"] = cameraJson(fc, cfg.dslr.pixel_pitch_mm);
     } else {

@@ -194,6 +194,33 @@ TEST(MirrorTube, ViewTransformsAndVirtualCamerasFollowTheDocumentedConvention) {
   }
 }
 
+TEST(MirrorTube, ImageFlipLabelMatchesTheAppliedFlip) {
+  const Rig rig(testing::rigConfig());
+  const auto j = rigTruthJson(rig);
+  int checked = 0;
+  for (const auto& v : j["views"]) {
+    const std::string flip = v["image_flip"];
+    if (int(v["bounces"]) == 0) {
+      EXPECT_EQ(flip, "none");
+      continue;
+    }
+    // The label must describe F = flipped·M⁻¹ (diag(±1, ±1, 1)): "none" exactly when F = I.
+    Mat3 m, f;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) {
+        m(a, b) = v["M"][a][b];
+        f(a, b) = v["flipped"]["R"][a][b];
+      }
+    const Mat3 flip_matrix = f * m.inverse();
+    const bool fx = flip_matrix(0, 0) < 0, fy = flip_matrix(1, 1) < 0;
+    EXPECT_EQ(flip, fx && fy ? "both" : fx ? "horizontal" : fy ? "vertical" : "none") << v["name"];
+    const int id = v["id"];
+    if (id == 6 || id == 9 || id == 16 || id == 19) EXPECT_EQ(flip, "none") << v["name"];
+    ++checked;
+  }
+  EXPECT_GE(checked, 8);
+}
+
 TEST(MirrorTube, MisalignmentTiltsTheMirrorsByTheConfiguredAngles) {
   RigConfig cfg = testing::rigConfig({{"tube.tilt_x_mrad", "0"}, {"tube.tilt_y_mrad", "0"}, {"tube.roll_mrad", "0"},
                                       {"tube.offset_x_mm", "0"}, {"tube.offset_y_mm", "0"}});
