@@ -134,7 +134,10 @@ uint8_t viewIdOf(const TubePath& path) {
   if (path.bounces == 0) return 0;
   if (path.bounces == 1) return uint8_t(1 + path.mirror[0]);
   if (path.bounces == 2) return uint8_t(5 + 4 * path.mirror[0] + path.mirror[1]);
-  return kNoView;  // ≥ 3 bounces lie outside the sensor for this rig; not numbered
+  // ≥ 3 bounces are not numbered. With the default rig about 1.5 % of the sensor (extreme corners and the
+  // left/right edges, docs/sim-rig.md §1.5) needs a third bounce: with max_bounces = 2 trace() marks those
+  // rays lost (dark), with max_bounces ≥ 3 they reach the scene but still get kNoView.
+  return kNoView;
 }
 
 bool viewMirrors(int view_id, int8_t mirrors[2], int* count) {
