@@ -47,7 +47,8 @@ struct CcdConfig {
   Mat3 rotation = Mat3::Identity();
   Vec3 centre_mm = Vec3::Zero();      // CCD projection centre in the DSLR frame
   double f_number = 4.0;
-  bool defocus = true;
+  bool defocus = true;                // thin-lens defocus only
+  bool diffraction = true;            // Airy core as a Gaussian, σ = 0.42·λ·N (λ = 0.55 µm), as for the DSLR
   double focus_distance_mm = 170.3;
   double lens_blur_px = 0.4;
   bool noise = true;

@@ -757,6 +757,7 @@ StatusOr<RigConfig> rigConfigFromParams(const ParamSet& p) {
   cc.centre_mm = Vec3(p.number("ccd.shift_x_mm"), p.number("ccd.shift_y_mm"), p.number("ccd.shift_z_mm"));
   cc.f_number = p.number("ccd.f_number");
   cc.defocus = p.flag("ccd.defocus") && !clean;
+  cc.diffraction = p.flag("ccd.diffraction") && !clean;
   cc.focus_distance_mm = c.target_distance_mm - cc.centre_mm.z();
   cc.lens_blur_px = clean ? 0.0 : p.number("ccd.lens_blur_px");
   cc.noise = p.flag("ccd.noise") && !clean;

@@ -207,7 +207,8 @@ const SpectralRenderer::Geometry& SpectralRenderer::geometry(bool white) {
   const double focus = cc.focus_distance_mm;
   const double f_lens = 1.0 / (1.0 / v_mm + 1.0 / focus);
   const double coc_scale = cc.defocus ? (f_lens / cc.f_number) * v_mm / cc.pixel_pitch_mm : 0.0;
-  const double sd = cc.defocus ? 0.42 * 0.55e-3 * cc.f_number / cc.pixel_pitch_mm : 0.0;
+  // Diffraction has its own switch (it used to follow ccd.defocus), like dslr.diffraction.
+  const double sd = cc.diffraction ? 0.42 * 0.55e-3 * cc.f_number / cc.pixel_pitch_mm : 0.0;
   g->sigma.create(g->h, g->w, CV_32FC1);
   g->vignette.create(g->h, g->w, CV_32FC1);
   for (int y = 0; y < g->h; ++y)

@@ -89,6 +89,7 @@ params:
   ccd.rot_z_mrad: {type: number, default: 8.0, min: -500, max: 500, doc: "CCD rotation about the optical axis, mrad"}
   ccd.f_number: {type: number, default: 4.0, min: 1, max: 32, doc: "CCD lens f-number"}
   ccd.defocus: {type: bool, default: true, doc: "thin-lens defocus of the CCD lens"}
+  ccd.diffraction: {type: bool, default: true, doc: "CCD diffraction blur (sigma = 0.42 lambda N)"}
   ccd.lens_blur_px: {type: number, default: 0.4, min: 0, max: 10, doc: "CCD lens aberration blur sigma, px"}
   ccd.noise: {type: bool, default: true, doc: "shot, dark and read noise"}
   ccd.full_well_e: {type: number, default: 18000, min: 100, max: 1e6, doc: "full well, electrons"}

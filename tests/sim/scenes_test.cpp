@@ -25,6 +25,21 @@ TEST(SceneLibrary, ListsTheScenesOfTheIssue) {
   }
 }
 
+TEST(SceneLibrary, CcdDefocusAndDiffractionAreSeparateKnobs) {
+  const RigConfig d = testing::rigConfig();
+  EXPECT_TRUE(d.ccd.defocus);
+  EXPECT_TRUE(d.ccd.diffraction);
+  const RigConfig no_defocus = testing::rigConfig({{"ccd.defocus", "false"}});
+  EXPECT_FALSE(no_defocus.ccd.defocus);
+  EXPECT_TRUE(no_defocus.ccd.diffraction);  // used to be switched off together with the defocus
+  const RigConfig no_diffraction = testing::rigConfig({{"ccd.diffraction", "false"}});
+  EXPECT_TRUE(no_diffraction.ccd.defocus);
+  EXPECT_FALSE(no_diffraction.ccd.diffraction);
+  const RigConfig clean = testing::rigConfig({{"realism.clean", "true"}});
+  EXPECT_FALSE(clean.ccd.defocus);
+  EXPECT_FALSE(clean.ccd.diffraction);
+}
+
 TEST(SceneLibrary, BadNamesAndValuesGiveClearErrors) {
   const auto unknown = lib().load("no_such_scene", {});
   EXPECT_EQ(unknown.status().code(), absl::StatusCode::kNotFound);

@@ -33,7 +33,7 @@ inline std::map<std::string, std::string> clean(std::map<std::string, std::strin
                                           {"dslr.vignetting", "false"},   {"realism.specular", "false"},
                                           {"realism.sss_blur", "false"},  {"realism.paper_grain", "false"},
                                           {"realism.skin_texture", "false"}, {"ccd.defocus", "false"},
-                                          {"ccd.lens_blur_px", "0"},      {"ccd.noise", "false"},
+                                          {"ccd.diffraction", "false"},   {"ccd.lens_blur_px", "0"},      {"ccd.noise", "false"},
                                           {"ccd.vignetting", "false"}};
   for (const auto& [k, v] : extra) o[k] = v;
   return o;
