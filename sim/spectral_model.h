@@ -138,6 +138,18 @@ struct PhantomRecipe {
 std::vector<PhantomRecipe> phantomRecipes(const PhantomChemistry& chem, const std::vector<double>& doses_ml);
 
 // --- Arterial occlusion time course (fingers) ----------------------------------------------------------
+// Where the time constants come from (docs/sim-rig.md §7): they are shaped to fall inside typical
+// literature ranges for NIRS vascular-occlusion tests on healthy subjects (thenar/forearm; e.g. Gómez et al.,
+// Intensive Care Med 34:1600–1607, 2008, and the thenar VOT studies cited in §7: PMID 22697622,
+// doi:10.1186/cc7404), not fitted to any data set. Typical literature ranges, with the model's values:
+//  - desaturation during occlusion ~0.1–0.3 %/s (down-slope ~−11 to −12 %/min in the thenar studies);
+//    model: (S0 − S∞)/τd = 12.5 %/min = 0.21 %/s initially;
+//  - reactive-hyperaemia peak ~10–30 s after release, a 2–3 %/s re-saturation rise and an overshoot of
+//    roughly 10–15 points above baseline; model: peak 25.5 s after release, 2.6 %/s over the first 10 s,
+//    +12 points;
+//  - return to baseline within a few minutes (recovery ~2–2.4 min in the thenar studies); model: half the
+//    overshoot is gone ~60 s after the peak (τr = 75 s).
+// Finger skin (the scene) is not thenar muscle; the ranges are a plausibility check, not a calibration.
 struct OcclusionProtocol {
   double baseline_s = 60.0, occlusion_s = 120.0, reperfusion_s = 240.0;
   double sto2_baseline = 0.75;      // S0
