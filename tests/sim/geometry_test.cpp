@@ -215,7 +215,9 @@ TEST(MirrorTube, ImageFlipLabelMatchesTheAppliedFlip) {
     const bool fx = flip_matrix(0, 0) < 0, fy = flip_matrix(1, 1) < 0;
     EXPECT_EQ(flip, fx && fy ? "both" : fx ? "horizontal" : fy ? "vertical" : "none") << v["name"];
     const int id = v["id"];
-    if (id == 6 || id == 9 || id == 16 || id == 19) EXPECT_EQ(flip, "none") << v["name"];
+    if (id == 6 || id == 9 || id == 16 || id == 19) {
+      EXPECT_EQ(flip, "none") << v["name"];
+    }
     ++checked;
   }
   EXPECT_GE(checked, 8);
