@@ -19,6 +19,8 @@ add_library(mvhsi_sim
   lighting.cpp
   rig.cpp
   spectral_model.cpp
+  tissue_mc.cpp
+  tissue_mc_table.cpp
   render_common.cpp
   dslr_renderer.cpp
   params.cpp

@@ -140,7 +140,13 @@ enum class SpectralKind { Flat, Spectralon, Tissue, HbFilm };
 
 // Two-layer skin/tissue optics (sim/spectral_model.h): diffusion-theory dermis reflectance with a µs′
 // power law, optionally under a melanin epidermis.
+// Forward model of the dermis' total diffuse reflectance (rig parameter `tissue.model`).
+//   Diffusion:  Farrell, Patterson & Wilson 1992 (the model the oximetry's calibration curve also uses).
+//   MonteCarlo: white photon Monte Carlo, g = 0.9, Fresnel boundary (sim/tissue_mc.h): independent of it.
+enum class ReflectanceModel { Diffusion, MonteCarlo };
+
 struct TissueOptics {
+  ReflectanceModel reflectance = ReflectanceModel::Diffusion;
   double mus_prime_500_per_cm = 46.0;  // reduced scattering at 500 nm (Jacques 2013, skin)
   double mus_power = 1.421;            // µs′(λ) = µs′500 · (λ/500 nm)^−b
   double melanin_fraction = 0.0;       // epidermal melanosome volume fraction (0 = no epidermis)

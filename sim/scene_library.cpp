@@ -409,8 +409,15 @@ std::shared_ptr<NoiseTexture> skinDeep(uint64_t seed) {
   return std::make_shared<NoiseTexture>(NoiseTexture::generate(1024, 0.05, {{0.3, 0.6}, {1.2, 0.8}}, seed));
 }
 
-TissueOptics skinOptics(double melanin) {
+// Rig parameter `tissue.model`: the dermis' reflectance model (both refractive indices used by the builders,
+// 1.33 and 1.40, have a stored Monte Carlo table).
+ReflectanceModel reflectanceModel(const ParamSet& p) {
+  return p.text("tissue.model") == "monte-carlo" ? ReflectanceModel::MonteCarlo : ReflectanceModel::Diffusion;
+}
+
+TissueOptics skinOptics(double melanin, ReflectanceModel model) {
   TissueOptics o;
+  o.reflectance = model;
   o.mus_prime_500_per_cm = 46.0;
   o.mus_power = 1.421;
   o.melanin_fraction = melanin;
@@ -449,7 +456,7 @@ Status buildWound(BuildContext& b) {
   Material m;
   m.name = "skin";
   m.kind = SpectralKind::Tissue;
-  m.optics = skinOptics(p.number("skin_melanin"));
+  m.optics = skinOptics(p.number("skin_melanin"), reflectanceModel(p));
   const TissueState skin{p.number("skin_sto2"), p.number("skin_thb_uM"), 1.0};
   const TissueState bed{p.number("wound_sto2"), p.number("wound_thb_uM"), p.number("wound_scatter")};
   m.nominal = skin;
@@ -562,6 +569,7 @@ Status buildPhantom(BuildContext& b) {
   const Vec3 mid = Vec3(0, 0, b.rc.target_distance_mm) - radius * up;
   const Vec3 a = mid - 0.5 * len * axis, e = mid + 0.5 * len * axis;
   TissueOptics optics;
+  optics.reflectance = reflectanceModel(p);
   optics.mus_prime_500_per_cm = p.number("mus_prime_500_per_cm");
   optics.mus_power = p.number("mus_power");
   optics.melanin_fraction = 0.0;
@@ -632,7 +640,7 @@ Status buildFingers(BuildContext& b) {
     Material m;
     m.name = fmt::format("finger_{}", f + 1);
     m.kind = SpectralKind::Tissue;
-    m.optics = skinOptics(p.number("melanin"));
+    m.optics = skinOptics(p.number("melanin"), reflectanceModel(p));
     m.nominal = TissueState{pr.sto2_baseline, pr.thb_baseline_uM, 1.0};
     const double offset = fg.offset;
     m.field = [course, variation, sd, offset](const Vec3&, const Vec2& uv, double t) {

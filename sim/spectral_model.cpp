@@ -58,10 +58,36 @@ FarrellChebyshev::FarrellChebyshev(double a) {
   c_[0] *= 0.5;
 }
 
+ReflectanceCurve ReflectanceCurve::of(const TissueOptics& optics) {
+  ReflectanceCurve r;
+  if (optics.reflectance == ReflectanceModel::MonteCarlo) {
+    const McReflectance mc(optics.refractive_index);
+    // Scene builders check the index (a stored table within 0.01); a missing table leaves R = 0.
+    if (mc.ok()) r.c = mc.coefficients();
+    r.q_min = kMcQMin;
+    r.alpha = 2.0 / (1.0 - kMcQMin);
+    r.beta = -(1.0 + kMcQMin) / (1.0 - kMcQMin);
+    return r;
+  }
+  r.c = FarrellChebyshev(mismatchA(optics.refractive_index)).coefficients();
+  return r;
+}
+
+double ReflectanceCurve::operator()(double q) const {
+  const double x = alpha * std::max(q, q_min) + beta, x2 = 2.0 * x;
+  double b1 = 0, b2 = 0;
+  for (int k = kDegree; k >= 1; --k) {
+    const double b0 = x2 * b1 - b2 + c[size_t(k)];
+    b2 = b1;
+    b1 = b0;
+  }
+  return x * b1 - b2 + c[0];
+}
+
 // --- TissueModel ---------------------------------------------------------------------------------------
 
 TissueModel::TissueModel(const spectral::ExtinctionTable& table, const TissueOptics& optics)
-    : table_(table), optics_(optics), a_(mismatchA(optics.refractive_index)) {}
+    : table_(table), optics_(optics), a_(mismatchA(optics.refractive_index)), curve_(ReflectanceCurve::of(optics)) {}
 
 double TissueModel::mua(double nm, const TissueState& s) const {
   const double blood = kLn10 * s.thb_uM * 1e-6 * (s.sto2 * table_.hbo2(nm) + (1.0 - s.sto2) * table_.hb(nm));
@@ -80,7 +106,11 @@ double TissueModel::epidermisTransmission(double nm) const {
 }
 
 double TissueModel::reflectance(double nm, const TissueState& s) const {
-  return epidermisTransmission(nm) * farrellReflectance(mua(nm, s), musp(nm, s), a_);
+  const double ma = mua(nm, s), ms = musp(nm, s);
+  if (optics_.reflectance == ReflectanceModel::MonteCarlo) {
+    return epidermisTransmission(nm) * curve_(std::sqrt(ma / (ma + ms)));
+  }
+  return epidermisTransmission(nm) * farrellReflectance(ma, ms, a_);
 }
 
 double SpectralGrid::sum() const {
@@ -89,7 +119,8 @@ double SpectralGrid::sum() const {
   return s;
 }
 
-TissueBand::TissueBand(const TissueModel& model, const SpectralGrid& grid) : r_(model.a()) {
+TissueBand::TissueBand(const TissueModel& model, const SpectralGrid& grid)
+    : r_(ReflectanceCurve::of(model.optics())) {
   const TissueState unit{1.0, 0.0, 1.0};
   for (size_t k = 0; k < grid.nm.size(); ++k) {
     const double nm = grid.nm[k];
@@ -114,8 +145,9 @@ double TissueBand::integrate(const TissueState& s) const {
 
 void TissueBand::integrate(const float* __restrict sto2, const float* __restrict thb,
                            const float* __restrict scatter, int n, float* __restrict out) const {
-  float c[FarrellChebyshev::kDegree + 1];
-  for (int k = 0; k <= FarrellChebyshev::kDegree; ++k) c[k] = float(r_.coefficients()[size_t(k)]);
+  float c[ReflectanceCurve::kDegree + 1];
+  for (int k = 0; k <= ReflectanceCurve::kDegree; ++k) c[k] = float(r_.c[size_t(k)]);
+  const float alpha = float(r_.alpha), beta = float(r_.beta), q_min = float(r_.q_min);
   for (int i = 0; i < n; ++i) out[i] = 0.0f;
   // Wavelength-outer loop: the pixel loop is branch-free straight-line float arithmetic and vectorises.
   for (size_t k = 0; k < w_.size(); ++k) {
@@ -125,11 +157,11 @@ void TissueBand::integrate(const float* __restrict sto2, const float* __restrict
       const float s = sto2[i];
       const float mua = thb[i] * (s * eo + (1.0f - s) * ed) + base;
       const float musp = scatter[i] * ms;
-      const float q = std::sqrt(mua / (mua + musp));
-      const float x = 2.0f * q - 1.0f, x2 = 2.0f * x;
+      const float q = std::max(std::sqrt(mua / (mua + musp)), q_min);
+      const float x = alpha * q + beta, x2 = 2.0f * x;
       float b1 = 0.0f, b2 = 0.0f;
 #pragma GCC unroll 17
-      for (int d = FarrellChebyshev::kDegree; d >= 1; --d) {
+      for (int d = ReflectanceCurve::kDegree; d >= 1; --d) {
         const float b0 = x2 * b1 - b2 + c[d];
         b2 = b1;
         b1 = b0;

@@ -11,6 +11,7 @@
 
 #include "core/spectral/extinction.h"
 #include "sim/scene.h"
+#include "sim/tissue_mc.h"
 
 namespace mvhsi::sim {
 
@@ -46,8 +47,19 @@ class FarrellChebyshev {
   std::array<double, kDegree + 1> c_{};
 };
 
+// A reflectance curve R(q) as a Chebyshev series on q ∈ [q_min, 1] (q clamped to q_min below it): the
+// Farrell curve (q_min 0) or the stored Monte Carlo curve (q_min = kMcQMin), per TissueOptics::reflectance.
+struct ReflectanceCurve {
+  static constexpr int kDegree = 16;
+  std::array<double, kDegree + 1> c{};
+  double alpha = 2.0, beta = -1.0, q_min = 0.0;  // x = alpha·max(q, q_min) + beta ∈ [−1, 1]
+  static ReflectanceCurve of(const TissueOptics& optics);
+  double operator()(double q) const;
+};
+
 // --- Tissue --------------------------------------------------------------------------------------------
-// Dermis: µa(λ) = ln10·tHb·[S·ε_HbO2 + (1−S)·ε_Hb] + µa_bloodless(λ), µs′(λ) = k·µs′500·(λ/500)^−b.
+// Dermis: µa(λ) = ln10·tHb·[S·ε_HbO2 + (1−S)·ε_Hb] + µa_bloodless(λ), µs′(λ) = k·µs′500·(λ/500)^−b;
+// R_dermis = Farrell diffusion (exact formula) or the Monte Carlo curve, per optics.reflectance.
 // Epidermis (melanin_fraction > 0): round-trip transmission exp(−2·µa_epi·L), µa_epi = f_mel·µa_mel +
 // (1−f_mel)·µa_bloodless, µa_mel = 6.6e11·λ^−3.33 cm⁻¹ (Jacques).  R_tissue = T_epi · R_Farrell(dermis).
 class TissueModel {
@@ -56,7 +68,8 @@ class TissueModel {
   double mua(double nm, const TissueState& s) const;       // dermis µa, cm⁻¹
   double musp(double nm, const TissueState& s) const;      // dermis µs′, cm⁻¹
   double epidermisTransmission(double nm) const;           // round trip, 1 without epidermis
-  double reflectance(double nm, const TissueState& s) const;  // exact (std::exp), for reference and tests
+  // Diffusion: the exact Farrell formula (std::exp), for reference and tests; MonteCarlo: the stored curve.
+  double reflectance(double nm, const TissueState& s) const;
   const TissueOptics& optics() const { return optics_; }
   const spectral::ExtinctionTable& table() const { return table_; }
   double a() const { return a_; }
@@ -65,6 +78,7 @@ class TissueModel {
   const spectral::ExtinctionTable& table_;
   TissueOptics optics_;
   double a_;
+  ReflectanceCurve curve_;
 };
 
 // A spectral integration rule: value = Σ_k weight_k · R(nm_k) (weights carry source·filter·QE·Δλ).
@@ -84,7 +98,7 @@ class TissueBand {
   size_t wavelengths() const { return w_.size(); }
 
  private:
-  FarrellChebyshev r_;
+  ReflectanceCurve r_;
   std::vector<double> eo_, ed_, base_, musp_, w_;  // per wavelength, with ln10·1e-6 folded into eo/ed
 };
 
