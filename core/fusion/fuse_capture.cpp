@@ -112,6 +112,7 @@ StatusOr<FuseResult> fuseCapture(const fs::path& capture_dir, const FuseOptions&
   req.selection = options.selection;
   req.reflectance = options.reflectance;
   req.diffusion_calibration = options.diffusion_calibration;
+  req.conditioned_calibration = options.conditioned_calibration;
   MVHSI_ASSIGN_OR_RETURN(oximetry::OximetryRun run, oximetry::runOximetry(req, table));
   res["capture_id"] = run.capture_id;
   MVHSI_ASSIGN_OR_RETURN(std::vector<fs::path> oxi_files, oximetry::writeOximetryOutputs(out_dir / "oximetry", run));

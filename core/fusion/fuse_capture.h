@@ -51,6 +51,7 @@ struct FuseOptions {
   oximetry::BandSelection selection;
   spectral::ReflectanceOptions reflectance;
   bool diffusion_calibration = true;  // see oximetry::OximetryRequest
+  bool conditioned_calibration = true;
   registration::RegistrationOptions registration;
   std::optional<std::filesystem::path> registration_file;  // reuse this transform instead of matching
   bool use_stored_registration = true;  // the rig's stored transform, when the surface provides one

@@ -9,6 +9,14 @@ namespace {
 
 constexpr int kSteps = 100;  // true StO2 grid: 0, 0.01, …, 1
 constexpr int kLut = 4096;   // uniform grid over the estimate for fast application
+constexpr int kCondS = 200;  // conditioned grid: Ŝ steps over [0, 1]
+constexpr int kCondC = 96;   // conditioned grid: log10 c·L steps
+constexpr double kCondSigma = 0.1;  // decades
+
+// Estimate and log10 c·L of each prior member at true StO2 k/100.
+struct PriorCurves {
+  std::vector<std::vector<double>> est, lcl;  // [member][k]
+};
 
 }  // namespace
 
@@ -23,8 +31,10 @@ double diffuseReflectance(double mua, double musp, double n) {
 
 Sto2Calibration Sto2Calibration::none() { return {}; }
 
-StatusOr<Sto2Calibration> Sto2Calibration::diffusion(const OximetryModel& model, const spectral::ExtinctionTable& table,
-                                                     const DiffusionPrior& prior) {
+namespace {
+
+StatusOr<PriorCurves> simulatePrior(const OximetryModel& model, const spectral::ExtinctionTable& table,
+                                    const DiffusionPrior& prior) {
   // Fine-grid passbands of the model's bands (delta when the FWHM is 0, as the model then assumes).
   struct Sample {
     double w, e_hbo2, e_hb, scatter_ratio;  // scatter_ratio = λ/500
@@ -53,16 +63,16 @@ StatusOr<Sto2Calibration> Sto2Calibration::diffusion(const OximetryModel& model,
       for (double power : prior.scatter_power) s.scatter.push_back(std::pow(s.scatter_ratio, -power));
     }
   }
-  Sto2Calibration cal;
-  cal.estimate_.resize(kSteps + 1);
+  PriorCurves out;
   std::vector<double> R(static_cast<size_t>(n));
-  for (int step = 0; step <= kSteps; ++step) {
-    const double S = step / static_cast<double>(kSteps);
-    std::vector<double> est;
-    for (double thb : prior.thb_uM) {
-      for (double musp500 : prior.musp_500_per_cm) {
-        for (size_t pi = 0; pi < prior.scatter_power.size(); ++pi) {
-          for (double bg : prior.background_mua_per_cm) {
+  for (double thb : prior.thb_uM) {
+    for (double musp500 : prior.musp_500_per_cm) {
+      for (size_t pi = 0; pi < prior.scatter_power.size(); ++pi) {
+        for (double bg : prior.background_mua_per_cm) {
+          std::vector<double> est(kSteps + 1), lcl(kSteps + 1);
+          bool ok = true;
+          for (int step = 0; step <= kSteps && ok; ++step) {
+            const double S = step / static_cast<double>(kSteps);
             for (int k = 0; k < n; ++k) {
               double r = 0.0;
               for (const Sample& s : bands[static_cast<size_t>(k)]) {
@@ -72,15 +82,43 @@ StatusOr<Sto2Calibration> Sto2Calibration::diffusion(const OximetryModel& model,
               R[static_cast<size_t>(k)] = r;
             }
             const auto fit = model.fitReflectance(R.data());
-            if (fit.valid) est.push_back(fit.sto2);
+            ok = fit.valid && fit.thb > 0.0;
+            est[static_cast<size_t>(step)] = fit.sto2;
+            lcl[static_cast<size_t>(step)] = ok ? std::log10(fit.thb) : 0.0;
           }
+          if (!ok) continue;  // a member the fit cannot see (too little blood): not part of the curve
+          out.est.push_back(std::move(est));
+          out.lcl.push_back(std::move(lcl));
         }
       }
     }
-    if (est.empty()) {
-      return absl::InternalError(
-          fmt::format("StO2 calibration: no valid fit of the diffusion model at StO2 {:.2f} for {}", S, model.describe()));
-    }
+  }
+  if (out.est.empty()) {
+    return absl::InternalError(
+        fmt::format("StO2 calibration: no valid fit of the diffusion model for {}", model.describe()));
+  }
+  return out;
+}
+
+}  // namespace
+
+DiffusionPrior DiffusionPrior::wide() {
+  DiffusionPrior p;
+  p.thb_uM = {10, 20, 35, 50, 75, 100, 150};
+  p.musp_500_per_cm = {10, 15, 20, 30, 45, 60};
+  p.scatter_power = {0.7, 1.0, 1.3, 1.6};
+  p.background_mua_per_cm = {0.0, 0.3};
+  return p;
+}
+
+StatusOr<Sto2Calibration> Sto2Calibration::diffusion(const OximetryModel& model, const spectral::ExtinctionTable& table,
+                                                     const DiffusionPrior& prior) {
+  MVHSI_ASSIGN_OR_RETURN(const PriorCurves curves, simulatePrior(model, table, prior));
+  Sto2Calibration cal;
+  cal.estimate_.resize(kSteps + 1);
+  for (int step = 0; step <= kSteps; ++step) {
+    std::vector<double> est;
+    for (const auto& e : curves.est) est.push_back(e[static_cast<size_t>(step)]);
     std::sort(est.begin(), est.end());
     cal.estimate_[static_cast<size_t>(step)] = est[est.size() / 2];
     cal.spread_pp_ = std::max(cal.spread_pp_, 100.0 * (est.back() - est.front()));
@@ -100,6 +138,62 @@ StatusOr<Sto2Calibration> Sto2Calibration::diffusion(const OximetryModel& model,
   return cal;
 }
 
+StatusOr<Sto2Calibration> Sto2Calibration::conditioned(const OximetryModel& model,
+                                                       const spectral::ExtinctionTable& table,
+                                                       const DiffusionPrior& prior) {
+  MVHSI_ASSIGN_OR_RETURN(Sto2Calibration cal, diffusion(model, table, prior));
+  MVHSI_ASSIGN_OR_RETURN(PriorCurves curves, simulatePrior(model, table, prior));
+  double lo = 1e9, hi = -1e9;
+  for (auto& e : curves.est) {
+    for (int k = 1; k <= kSteps; ++k) e[static_cast<size_t>(k)] = std::max(e[static_cast<size_t>(k)], e[static_cast<size_t>(k - 1)]);
+  }
+  for (const auto& l : curves.lcl) {
+    for (double v : l) {
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+  }
+  cal.lcl_min_ = lo - 0.3;
+  cal.lcl_max_ = hi + 0.3;
+  cal.lut2_.resize(static_cast<size_t>(kCondS + 1) * (kCondC + 1));
+  const size_t members = curves.est.size();
+  std::vector<double> sp(members), lp(members);
+  for (int i = 0; i <= kCondS; ++i) {
+    const double e = i / static_cast<double>(kCondS);
+    // Each member's implied StO2 and predicted log c·L at this estimate.
+    for (size_t p = 0; p < members; ++p) {
+      const auto& t = curves.est[p];
+      const auto& l = curves.lcl[p];
+      if (e <= t.front()) {
+        sp[p] = 0.0;
+        lp[p] = l.front();
+      } else if (e >= t.back()) {
+        sp[p] = 1.0;
+        lp[p] = l.back();
+      } else {
+        const size_t k = static_cast<size_t>(std::upper_bound(t.begin(), t.end(), e) - t.begin());
+        const double span = t[k] - t[k - 1];
+        const double f = span > 0.0 ? (e - t[k - 1]) / span : 0.0;
+        sp[p] = (static_cast<double>(k - 1) + f) / kSteps;
+        lp[p] = l[k - 1] + f * (l[k] - l[k - 1]);
+      }
+    }
+    for (int j = 0; j <= kCondC; ++j) {
+      const double c = cal.lcl_min_ + (cal.lcl_max_ - cal.lcl_min_) * j / kCondC;
+      double best = -1e300;
+      for (size_t p = 0; p < members; ++p) best = std::max(best, -0.5 * std::pow((c - lp[p]) / kCondSigma, 2.0));
+      double sw = 0.0, s = 0.0;
+      for (size_t p = 0; p < members; ++p) {
+        const double w = std::exp(-0.5 * std::pow((c - lp[p]) / kCondSigma, 2.0) - best);
+        sw += w;
+        s += w * sp[p];
+      }
+      cal.lut2_[static_cast<size_t>(i) * (kCondC + 1) + static_cast<size_t>(j)] = static_cast<float>(s / sw);
+    }
+  }
+  return cal;
+}
+
 double Sto2Calibration::apply(double e) const {
   if (!enabled() || !std::isfinite(e)) return e;
   const auto& t = estimate_;
@@ -110,6 +204,34 @@ double Sto2Calibration::apply(double e) const {
   const double span = t[k] - t[k - 1];
   const double f = span > 0.0 ? (e - t[k - 1]) / span : 0.0;
   return (static_cast<double>(k - 1) + f) / kSteps;
+}
+
+double Sto2Calibration::apply(double e, double thb) const {
+  if (!isConditioned() || !std::isfinite(e) || !(thb > 0.0)) return apply(e);
+  const double u = std::clamp(e, 0.0, 1.0) * kCondS;
+  const double v = std::clamp((std::log10(thb) - lcl_min_) / (lcl_max_ - lcl_min_), 0.0, 1.0) * kCondC;
+  const int i = std::min(static_cast<int>(u), kCondS - 1), j = std::min(static_cast<int>(v), kCondC - 1);
+  const double a = u - i, b = v - j;
+  const float* r0 = &lut2_[static_cast<size_t>(i) * (kCondC + 1) + static_cast<size_t>(j)];
+  const float* r1 = r0 + (kCondC + 1);
+  return (1 - a) * ((1 - b) * r0[0] + b * r0[1]) + a * ((1 - b) * r1[0] + b * r1[1]);
+}
+
+void Sto2Calibration::applyInPlace(cv::Mat& sto2, const cv::Mat& thb_um_cm) const {
+  if (!isConditioned() || thb_um_cm.size() != sto2.size() || thb_um_cm.type() != CV_32F) {
+    applyInPlace(sto2);
+    return;
+  }
+  cv::parallel_for_(cv::Range(0, sto2.rows), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      float* p = sto2.ptr<float>(y);
+      const float* t = thb_um_cm.ptr<float>(y);
+      for (int x = 0; x < sto2.cols; ++x) {
+        if (!std::isfinite(p[x])) continue;
+        p[x] = static_cast<float>(apply(p[x], 1e-6 * static_cast<double>(t[x])));
+      }
+    }
+  });
 }
 
 void Sto2Calibration::applyInPlace(cv::Mat& sto2) const {

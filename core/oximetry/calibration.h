@@ -30,6 +30,10 @@ struct DiffusionPrior {
   std::vector<double> scatter_power = {0.7, 1.0, 1.3};  // µs′ ∝ λ^−b
   std::vector<double> background_mua_per_cm = {0.0, 0.2};
   double refractive_index = 1.4;
+  // A wider prior for the conditioned curve (`conditioned`): thin to thick blood content, phantom-like to
+  // skin-like scattering (Jacques 2013, Phys. Med. Biol. 58:R37: skin µs′(500) ≈ 46 cm⁻¹, b ≈ 1.4; soft tissues
+  // 10–60 cm⁻¹, b 0.7–1.6), a constant background. 7·6·4·2 = 336 combinations.
+  static DiffusionPrior wide();
 };
 
 // Total diffuse reflectance (Farrell et al. 1992) for µa, µs′ in 1/cm and the tissue refractive index.
@@ -43,13 +47,26 @@ class Sto2Calibration {
   // estimates are not monotone in the true StO2 (a band set that cannot rank saturations).
   static StatusOr<Sto2Calibration> diffusion(const OximetryModel& model, const spectral::ExtinctionTable& table,
                                              const DiffusionPrior& prior = {});
+  // The curve conditioned on the fit's own blood magnitude c·L (docs/oximetry.md §5.4): the compression of the
+  // estimate grows with µa/µs′, which the fitted c·L measures, so instead of the median over the prior the
+  // curve weights each prior member by how well it predicts the observed c·L at the StO2 it implies:
+  //   S(Ŝ, c·L) = Σ_p w_p S_p / Σ_p w_p,  S_p = Ŝ_p⁻¹(Ŝ),  w_p = exp(−½ (log10 c·L − log10 c·L_p(S_p))² / σ²),
+  // σ = 0.1 decade, tabulated on a 201 × 97 grid over (Ŝ, log10 c·L) and interpolated bilinearly. The single
+  // curve (`estimates()`, the prior's median) is kept for reporting. Same errors as diffusion().
+  static StatusOr<Sto2Calibration> conditioned(const OximetryModel& model, const spectral::ExtinctionTable& table,
+                                               const DiffusionPrior& prior = DiffusionPrior::wide());
 
   bool enabled() const { return !estimate_.empty(); }
-  std::string name() const { return enabled() ? "diffusion" : "none"; }
+  bool isConditioned() const { return !lut2_.empty(); }
+  std::string name() const { return enabled() ? (isConditioned() ? "conditioned" : "diffusion") : "none"; }
   // True StO2 (fraction) for an estimate; estimates below the curve's start map to 0, above its end to 1.
-  // NaN stays NaN.
+  // NaN stays NaN. The conditioned calibration needs the fit's c·L (M·cm, OximetryModel::Fit::thb); without it
+  // (or for the plain curve) the single curve is used.
   double apply(double estimate) const;
-  void applyInPlace(cv::Mat& sto2) const;  // CV_32F map
+  double apply(double estimate, double thb_m_cm) const;
+  // CV_32F maps; `thb_um_cm` (OximetryMaps::thb, µM·cm) is required by the conditioned calibration.
+  void applyInPlace(cv::Mat& sto2) const;
+  void applyInPlace(cv::Mat& sto2, const cv::Mat& thb_um_cm) const;
 
   // The curve: estimate (median over the prior) at true StO2 = 0, 0.01, …, 1, and the largest spread
   // (max − min over the prior, pp) at any point: the curve's own uncertainty.
@@ -59,6 +76,9 @@ class Sto2Calibration {
  private:
   std::vector<double> estimate_;  // monotone non-decreasing, index k ↔ true StO2 k/100
   double spread_pp_ = 0.0;
+  // Conditioned: S on a (kCondS+1) × (kCondC+1) grid, row = Ŝ, column = log10 c·L in [lcl_min_, lcl_max_].
+  std::vector<float> lut2_;
+  double lcl_min_ = 0.0, lcl_max_ = 0.0;
 };
 
 }  // namespace mvhsi::oximetry

@@ -134,10 +134,11 @@ StatusOr<OximetryRun> runOximetry(const OximetryRequest& req, const spectral::Ex
   }
   MVHSI_ASSIGN_OR_RETURN(run.maps, computeOximetry(refl.reflectance, refl.quality, *model));
   if (req.diffusion_calibration) {
-    auto cal = Sto2Calibration::diffusion(*model, table, req.prior);
+    auto cal = req.conditioned_calibration ? Sto2Calibration::conditioned(*model, table)
+                                           : Sto2Calibration::diffusion(*model, table, req.prior);
     if (!cal.ok()) return annotate(cal.status(), req.cube.string());
     run.sto2_calibration = std::move(cal).value();
-    run.sto2_calibration.applyInPlace(run.maps.sto2);
+    run.sto2_calibration.applyInPlace(run.maps.sto2, run.maps.thb);
   }
   run.summary = summarizeMaps(run.maps);
   run.reflectance = std::move(refl.reflectance);
@@ -210,7 +211,10 @@ nlohmann::json summaryJson(const OximetryRun& run) {
       {"calibrated", run.calibrated},
       {"sto2_calibration", run.sto2_calibration.enabled()
                                ? nlohmann::json{{"name", run.sto2_calibration.name()},
-                                                {"model", "Farrell diffusion theory, median over the prior"},
+                                                {"model", run.sto2_calibration.isConditioned()
+                                                              ? "Farrell diffusion theory over the wide prior, "
+                                                                "conditioned on the fitted c*L"
+                                                              : "Farrell diffusion theory, median over the prior"},
                                                 {"spread_pp", run.sto2_calibration.spreadPp()}}
                                : nlohmann::json{{"name", "none"}}},
       {"width", run.maps.sto2.cols},

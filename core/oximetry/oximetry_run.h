@@ -32,6 +32,10 @@ struct OximetryRequest {
   // Map the Beer–Lambert estimate through the diffusion-theory calibration curve (calibration.h). Off: the
   // plain linear-fit StO2.
   bool diffusion_calibration = true;
+  // With the calibration on: condition it on the fitted c·L over DiffusionPrior::wide() (Sto2Calibration::
+  // conditioned, the default, `--calibration conditioned`), or the single median curve over `prior`
+  // (`--calibration diffusion`). docs/oximetry.md §5.4.
+  bool conditioned_calibration = true;
   DiffusionPrior prior;
 };
 

@@ -19,7 +19,7 @@ namespace {
 
 struct FuseArgs {
   std::string capture, rig, out, progress = "text", method = "wide-gap", regions, registration, range = "500-620";
-  std::string model = "homography", matcher = "ncc", z_range, calibration = "diffusion";
+  std::string model = "homography", matcher = "ncc", z_range, calibration = "conditioned";
   double band_nm = 0.0;
   int mesh_step = 2;
 };
@@ -44,10 +44,11 @@ void run(const FuseArgs& a) {
   auto method = oximetry::parseMethod(a.method);
   if (!method.ok()) fail(method.status());
   o.model.method = *method;
-  if (a.calibration != "diffusion" && a.calibration != "none") {
-    fail(absl::InvalidArgumentError(fmt::format("--calibration: expected diffusion or none, got '{}'", a.calibration)));
+  if (a.calibration != "conditioned" && a.calibration != "diffusion" && a.calibration != "none") {
+    fail(absl::InvalidArgumentError(fmt::format("--calibration: expected conditioned, diffusion or none, got '{}'", a.calibration)));
   }
-  o.diffusion_calibration = a.calibration == "diffusion";
+  o.diffusion_calibration = a.calibration != "none";
+  o.conditioned_calibration = a.calibration == "conditioned";
   double lo = 0, hi = 0;
   char dash = 0;
   if (std::sscanf(a.range.c_str(), "%lf%c%lf", &lo, &dash, &hi) != 3 || dash != '-' || !(hi > lo)) {
@@ -110,7 +111,7 @@ void register_fuse(CLI::App& app) {
   cmd->add_option("--progress", args->progress, "text (stderr) or json (JSON lines on stdout)")->capture_default_str();
   cmd->add_option("--method", args->method, "Oximetry: wide-gap or unmix")->capture_default_str();
   cmd->add_option("--range", args->range, "Oximetry fit range LO-HI nm")->capture_default_str();
-  cmd->add_option("--calibration", args->calibration, "StO2 calibration curve: diffusion or none")
+  cmd->add_option("--calibration", args->calibration, "StO2 calibration: conditioned (default), diffusion or none")
       ->capture_default_str();
   cmd->add_option("--regions", args->regions, "Region polygons (JSON) for statistics");
   cmd->add_option("--registration", args->registration, "Reuse this CCD→centre-view transform (JSON or rig YAML)");

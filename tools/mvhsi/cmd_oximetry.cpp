@@ -12,7 +12,7 @@ namespace mvhsi::tools {
 namespace {
 
 struct OximetryArgs {
-  std::string cube, white, dark, out, method = "wide-gap", range = "500-620", calibration = "diffusion";
+  std::string cube, white, dark, out, method = "wide-gap", range = "500-620", calibration = "conditioned";
   double gap_nm = -1.0, fwhm_nm = 0.0, scale = 0.0, white_reflectance = 0.99;
   bool gls = false, melanin = false, centre_extinction = false;
 };
@@ -47,11 +47,12 @@ void run(const OximetryArgs& a) {
   req.model.default_fwhm_nm = a.fwhm_nm;
   req.model.band_average = !a.centre_extinction;
   req.reflectance.white_reflectance = a.white_reflectance;
-  if (a.calibration != "diffusion" && a.calibration != "none") {
+  if (a.calibration != "conditioned" && a.calibration != "diffusion" && a.calibration != "none") {
     fail(absl::InvalidArgumentError(
-        fmt::format("--calibration: expected diffusion or none, got '{}'", a.calibration)));
+        fmt::format("--calibration: expected conditioned, diffusion or none, got '{}'", a.calibration)));
   }
-  req.diffusion_calibration = a.calibration == "diffusion";
+  req.diffusion_calibration = a.calibration != "none";
+  req.conditioned_calibration = a.calibration == "conditioned";
   if (Status s = parseRange(a.range, &req.selection); !s.ok()) fail(s);
 
   const auto table = spectral::ExtinctionTable::prahl();
@@ -87,7 +88,8 @@ void register_oximetry(CLI::App& app) {
   cmd->add_option("--white-reflectance", args->white_reflectance, "Reflectance of the white tile")
       ->capture_default_str();
   cmd->add_option("--calibration", args->calibration,
-                  "StO2 calibration curve: diffusion (forward model, as ref. 12) or none (plain Beer-Lambert fit)")
+                  "StO2 calibration: conditioned (diffusion forward model over a wide prior, conditioned on the "
+                  "fitted c*L; default), diffusion (single median curve, as ref. 12) or none (plain Beer-Lambert fit)")
       ->capture_default_str();
   cmd->add_flag("--gls", args->gls, "wide-gap: generalised least squares (then identical to unmix)");
   cmd->add_flag("--melanin", args->melanin, "unmix: also fit a melanin baseline (needs >= 6 bands)");

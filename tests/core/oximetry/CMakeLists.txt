@@ -4,3 +4,5 @@ mvhsi_add_gtest(test_core_oximetry
 # The CLI test runs the mvhsi binary.
 add_dependencies(test_core_oximetry mvhsi)
 target_compile_definitions(test_core_oximetry PRIVATE MVHSI_CLI_PATH="$<TARGET_FILE:mvhsi>")
+# StO2 accuracy on tissue computed by the simulator's forward models (diffusion and Monte Carlo).
+mvhsi_add_gtest(test_core_oximetry_sim SOURCES mismatched_model_test.cpp LIBS mvhsi_oximetry mvhsi_sim)
