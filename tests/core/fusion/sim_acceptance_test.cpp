@@ -140,14 +140,20 @@ TEST(SimAcceptance, BloodPhantomRecipesInOrderWithTheRightValues) {
 // so the per-pixel SNR does not depend on the reduced CCD size), for both passbands. Goal (issue 5): ≤ 3 pp
 // with the LCTF, calibrated. The uncalibrated (Beer–Lambert) figure is reported beside it: the calibration
 // curve shares the simulator's diffusion model (docs/oximetry.md §5.3), so only the raw figure is free of it.
+// The third run renders the phantom with the simulator's Monte Carlo tissue model (`tissue.model: monte-carlo`,
+// docs/sim-rig.md §5.2), which the calibration does not share: reported, and bounded by physics as in
+// tests/core/oximetry/mismatched_model_test.cpp (the calibration must remove at least half of the raw error).
 TEST(SimAcceptance, Sto2RmseOverTheRecipesForBothPassbands) {
   const auto table = spectral::ExtinctionTable::prahl();
-  for (const std::string mode : {"lctf", "ol490"}) {
+  for (const std::string run_name : {"lctf", "ol490", "lctf-mc"}) {
+    const std::string mode = run_name == "ol490" ? "ol490" : "lctf";
+    const bool mc = run_name == "lctf-mc";
     mvhsi::testing::TempDir dir;
     auto params = smallRig(8, 4);
     params["recipe"] = "0";
     params["spectral.mode"] = mode;
-    ASSERT_TRUE(render("blood_phantom", params, dir.path()).ok()) << mode;
+    if (mc) params["tissue.model"] = "monte-carlo";
+    ASSERT_TRUE(render("blood_phantom", params, dir.path()).ok()) << run_name;
     double se_cal = 0, se_raw = 0, se_patch = 0, se_patch_raw = 0;
     size_t n = 0;
     for (int r = 1; r <= 7; ++r) {
@@ -186,7 +192,7 @@ TEST(SimAcceptance, Sto2RmseOverTheRecipesForBothPassbands) {
       const double median_raw = median(std::move(patch_raw));
       se_patch_raw += (median_raw - truth) * (median_raw - truth);
       std::printf("  %s recipe %d: truth %.3f, calibrated median %.3f, mean %.3f, per-pixel SD %.3f (%zu px)\n",
-                  mode.c_str(), r, truth, median_c, mean_c,
+                  run_name.c_str(), r, truth, median_c, mean_c,
                   std::sqrt(std::max(0.0, s2_c / std::max<size_t>(1, n_r) - mean_c * mean_c)), n_r);
     }
     ASSERT_GT(n, 7u * 5000u) << mode;
@@ -194,11 +200,13 @@ TEST(SimAcceptance, Sto2RmseOverTheRecipesForBothPassbands) {
     const double rmse_raw = std::sqrt(se_raw / static_cast<double>(n));
     const double rmse_patch = std::sqrt(se_patch / 7.0);
     std::printf("StO2 RMSE over 7 recipes, %s: patch medians %.2f pp (uncalibrated %.2f pp); per pixel (%zu): "
-                "calibrated %.2f pp, uncalibrated %.2f pp\n", mode.c_str(), 100 * rmse_patch,
+                "calibrated %.2f pp, uncalibrated %.2f pp\n", run_name.c_str(), 100 * rmse_patch,
                 100 * std::sqrt(se_patch_raw / 7.0),
                 n, 100 * rmse_cal, 100 * rmse_raw);
-    RecordProperty(mode + "_rmse_pp", fmt::format("calibrated {:.2f} raw {:.2f}", 100 * rmse_cal, 100 * rmse_raw));
-    if (mode == "lctf") {
+    RecordProperty(run_name + "_rmse_pp", fmt::format("calibrated {:.2f} raw {:.2f}", 100 * rmse_cal, 100 * rmse_raw));
+    if (mc) {
+      EXPECT_LE(rmse_patch, 0.5 * std::sqrt(se_patch_raw / 7.0)) << "Monte Carlo phantom";
+    } else if (mode == "lctf") {
       // Patches: the median of each phantom's ~37 000 pixels (the clamp to [0, 1] biases means, not medians).
       // Single pixels are noise-limited on this dark phantom (SD ≈ 12 pp, measured), reported only.
       EXPECT_LE(rmse_patch, 0.03) << "issue 5 goal: ≤ 3 pp with the LCTF passband";
