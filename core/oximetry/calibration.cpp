@@ -13,10 +13,6 @@ constexpr int kCondS = 200;  // conditioned grid: Ŝ steps over [0, 1]
 constexpr int kCondC = 96;   // conditioned grid: log10 c·L steps
 constexpr double kCondSigma = 0.1;  // decades
 
-// Estimate and log10 c·L of each prior member at true StO2 k/100.
-struct PriorCurves {
-  std::vector<std::vector<double>> est, lcl;  // [member][k]
-};
 
 }  // namespace
 
@@ -31,7 +27,14 @@ double diffuseReflectance(double mua, double musp, double n) {
 
 Sto2Calibration Sto2Calibration::none() { return {}; }
 
+// Estimate and log10 c·L of each prior member at true StO2 k/100.
+struct Sto2Calibration::PriorCurves {
+  std::vector<std::vector<double>> est, lcl;  // [member][k]
+};
+
 namespace {
+
+using PriorCurves = Sto2Calibration::PriorCurves;
 
 StatusOr<PriorCurves> simulatePrior(const OximetryModel& model, const spectral::ExtinctionTable& table,
                                     const DiffusionPrior& prior) {
@@ -114,6 +117,10 @@ DiffusionPrior DiffusionPrior::wide() {
 StatusOr<Sto2Calibration> Sto2Calibration::diffusion(const OximetryModel& model, const spectral::ExtinctionTable& table,
                                                      const DiffusionPrior& prior) {
   MVHSI_ASSIGN_OR_RETURN(const PriorCurves curves, simulatePrior(model, table, prior));
+  return medianCurve(curves, model);
+}
+
+StatusOr<Sto2Calibration> Sto2Calibration::medianCurve(const PriorCurves& curves, const OximetryModel& model) {
   Sto2Calibration cal;
   cal.estimate_.resize(kSteps + 1);
   for (int step = 0; step <= kSteps; ++step) {
@@ -141,8 +148,8 @@ StatusOr<Sto2Calibration> Sto2Calibration::diffusion(const OximetryModel& model,
 StatusOr<Sto2Calibration> Sto2Calibration::conditioned(const OximetryModel& model,
                                                        const spectral::ExtinctionTable& table,
                                                        const DiffusionPrior& prior) {
-  MVHSI_ASSIGN_OR_RETURN(Sto2Calibration cal, diffusion(model, table, prior));
   MVHSI_ASSIGN_OR_RETURN(PriorCurves curves, simulatePrior(model, table, prior));
+  MVHSI_ASSIGN_OR_RETURN(Sto2Calibration cal, medianCurve(curves, model));
   double lo = 1e9, hi = -1e9;
   for (auto& e : curves.est) {
     for (int k = 1; k <= kSteps; ++k) e[static_cast<size_t>(k)] = std::max(e[static_cast<size_t>(k)], e[static_cast<size_t>(k - 1)]);

@@ -73,7 +73,10 @@ class Sto2Calibration {
   const std::vector<double>& estimates() const { return estimate_; }
   double spreadPp() const { return spread_pp_; }
 
+  struct PriorCurves;  // per prior member: estimate and log10 c·L over the true StO2 grid (calibration.cpp)
+
  private:
+  static StatusOr<Sto2Calibration> medianCurve(const PriorCurves& curves, const OximetryModel& model);
   std::vector<double> estimate_;  // monotone non-decreasing, index k ↔ true StO2 k/100
   double spread_pp_ = 0.0;
   // Conditioned: S on a (kCondS+1) × (kCondC+1) grid, row = Ŝ, column = log10 c·L in [lcl_min_, lcl_max_].
