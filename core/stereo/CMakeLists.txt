@@ -11,7 +11,8 @@ add_library(mvhsi_stereo
   opencv_matchers.cpp
   disparity_io.cpp
   disparity_metrics.cpp
-  synthetic_pair.cpp)
+  synthetic_pair.cpp
+  surface_refine.cpp)
 target_link_libraries(mvhsi_stereo PUBLIC mvhsi_base ${OpenCV_LIBS})
 target_include_directories(mvhsi_stereo SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 

@@ -1,0 +1,172 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "core/stereo/surface_refine.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+namespace mvhsi::stereo {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// 1-D Gaussian (normalised to sum 1) times t^power, t = −K…K.
+cv::Mat kernel(double sigma, int K, int power) {
+  cv::Mat k(2 * K + 1, 1, CV_32F);
+  double sum = 0;
+  for (int t = -K; t <= K; ++t) sum += std::exp(-0.5 * t * t / (sigma * sigma));
+  for (int t = -K; t <= K; ++t)
+    k.at<float>(t + K) = static_cast<float>(std::pow(double(t), power) * std::exp(-0.5 * t * t / (sigma * sigma)) / sum);
+  return k;
+}
+
+// Bilinear sample of a CV_32F row at fractional x (NaN outside or next to NaN).
+inline float sampleRow(const float* row, int W, double x) {
+  const int x0 = static_cast<int>(std::floor(x));
+  if (x0 < 0 || x0 + 1 >= W) {
+    if (x0 == W - 1 && x - x0 == 0.0) return row[x0];
+    return kNaN;
+  }
+  const double f = x - x0;
+  return static_cast<float>((1 - f) * row[x0] + f * row[x0 + 1]);
+}
+
+}  // namespace
+
+cv::Mat predictDisparitySurface(const cv::Mat& disparity, const SurfaceRefineOptions& o) {
+  CV_Assert(disparity.type() == CV_32F);
+  const int s = std::max(1, o.grid_step);
+  const int W = disparity.cols, H = disparity.rows;
+  const int gw = (W + s - 1) / s, gh = (H + s - 1) / s;
+  // Per grid cell: fraction of valid pixels w and their mean disparity times w (block sums / s²).
+  cv::Mat w(gh, gw, CV_32F, cv::Scalar(0)), wd(gh, gw, CV_32F, cv::Scalar(0));
+  for (int y = 0; y < H; ++y) {
+    const float* d = disparity.ptr<float>(y);
+    float* wr = w.ptr<float>(y / s);
+    float* wdr = wd.ptr<float>(y / s);
+    for (int x = 0; x < W; ++x)
+      if (std::isfinite(d[x])) wr[x / s] += 1.0f, wdr[x / s] += d[x];
+  }
+  const float inv = 1.0f / static_cast<float>(s * s);
+  w *= inv;
+  wd *= inv;
+  // First-order normalised convolution: moments of the applicability over the valid samples.
+  const double sg = std::max(0.5, o.sigma_px / s);
+  const int K = static_cast<int>(std::ceil(3 * sg));
+  const cv::Mat k0 = kernel(sg, K, 0), k1 = kernel(sg, K, 1), k2 = kernel(sg, K, 2);
+  auto filt = [&](const cv::Mat& src, const cv::Mat& kx, const cv::Mat& ky) {
+    cv::Mat dst;
+    cv::sepFilter2D(src, dst, CV_32F, kx, ky, cv::Point(-1, -1), 0, cv::BORDER_CONSTANT);
+    return dst;
+  };
+  const cv::Mat S00 = filt(w, k0, k0), S10 = filt(w, k1, k0), S01 = filt(w, k0, k1), S20 = filt(w, k2, k0),
+                S02 = filt(w, k0, k2), S11 = filt(w, k1, k1), T0 = filt(wd, k0, k0), T1 = filt(wd, k1, k0),
+                T2 = filt(wd, k0, k1);
+  cv::Mat a(gh, gw, CV_32F);
+  for (int j = 0; j < gh; ++j)
+    for (int i = 0; i < gw; ++i) {
+      const double s00 = S00.at<float>(j, i);
+      if (!(s00 >= o.min_support)) {
+        a.at<float>(j, i) = kNaN;
+        continue;
+      }
+      // Normalised (weighted mean) moments; small ridge on the gradient terms keeps one-sided or
+      // collinear support solvable.
+      const double m10 = S10.at<float>(j, i) / s00, m01 = S01.at<float>(j, i) / s00;
+      const double ridge = 1e-6 * sg * sg;
+      const double c20 = S20.at<float>(j, i) / s00 - m10 * m10 + ridge, c02 = S02.at<float>(j, i) / s00 - m01 * m01 + ridge,
+                   c11 = S11.at<float>(j, i) / s00 - m10 * m01;
+      const double mean = T0.at<float>(j, i) / s00;
+      const double v1 = T1.at<float>(j, i) / s00 - m10 * mean, v2 = T2.at<float>(j, i) / s00 - m01 * mean;
+      const double det = c20 * c02 - c11 * c11;
+      double gx = 0, gy = 0;
+      if (det > 1e-9 * sg * sg * sg * sg) {
+        gx = (c02 * v1 - c11 * v2) / det;
+        gy = (c20 * v2 - c11 * v1) / det;
+      }
+      // Plane through the weighted centroid (m10, m01) with gradient (gx, gy), evaluated at the cell (0, 0).
+      a.at<float>(j, i) = static_cast<float>(mean - gx * m10 - gy * m01);
+      // Gradients are per grid cell; the cell centre is at s·i + (s − 1)/2 in pixels (resize below agrees).
+    }
+  cv::Mat full;
+  cv::resize(a, full, cv::Size(gw * s, gh * s), 0, 0, cv::INTER_LINEAR);
+  return full(cv::Rect(0, 0, W, H)).clone();
+}
+
+StatusOr<DisparityMap> refineOnPredictedSurface(StereoMatcher& matcher, const cv::Mat& left_in, const cv::Mat& right_in,
+                                                const MatchParams& params, const DisparityMap& initial,
+                                                const SurfaceRefineOptions& o, SurfaceRefineStats* stats) {
+  if (initial.disparity.type() != CV_32F || initial.disparity.size() != left_in.size())
+    return absl::InvalidArgumentError("surface refinement: the initial disparity must be CV_32F on the left grid");
+  if (o.search_px < 2) return absl::InvalidArgumentError(fmt::format("surface refinement: search_px must be ≥ 2, got {}", o.search_px));
+  DisparityMap cur;
+  cur.disparity = initial.disparity.clone();
+  cur.score = initial.score.empty() ? cv::Mat(left_in.size(), CV_32F, cv::Scalar(kNaN)) : initial.score.clone();
+  SurfaceRefineStats st;
+  if (o.passes <= 0) {
+    cur.valid = initial.valid.empty() ? cv::Mat(left_in.size(), CV_8U, cv::Scalar(0)) : initial.valid.clone();
+    for (int y = 0; y < cur.disparity.rows; ++y)
+      for (int x = 0; x < cur.disparity.cols; ++x) cur.valid.at<uint8_t>(y, x) = std::isfinite(cur.disparity.at<float>(y, x)) ? 255 : 0;
+    if (stats) *stats = st;
+    return cur;
+  }
+  // Resample in float: an 8-bit warped image would add a second quantisation.
+  cv::Mat left, right;
+  left_in.convertTo(left, CV_32F);
+  right_in.convertTo(right, CV_32F);
+  const int W = left.cols, H = left.rows;
+  MatchParams mp = params;
+  mp.min_disparity = -o.search_px;
+  mp.num_disparities = 2 * o.search_px;
+  mp.min_score = std::max(params.min_score, o.min_score);
+  cv::Mat mapx(left.size(), CV_32F), mapy(left.size(), CV_32F);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) mapy.at<float>(y, x) = static_cast<float>(y);
+  for (int pass = 0; pass < o.passes; ++pass) {
+    const cv::Mat pred = predictDisparitySurface(cur.disparity, o);
+    for (int y = 0; y < H; ++y) {
+      const float* p = pred.ptr<float>(y);
+      float* mx = mapx.ptr<float>(y);
+      for (int x = 0; x < W; ++x) mx[x] = std::isfinite(p[x]) ? static_cast<float>(x) - p[x] : -1e6f;
+    }
+    cv::Mat warped;
+    cv::remap(right, warped, mapx, mapy, cv::INTER_LANCZOS4, cv::BORDER_CONSTANT, 0);
+    MVHSI_ASSIGN_OR_RETURN(DisparityMap r, matcher.match(left, warped, mp));
+    ++st.passes;
+    int added = 0, replaced = 0;
+    for (int y = 0; y < H; ++y) {
+      const float* p = pred.ptr<float>(y);
+      const float* d2 = r.disparity.ptr<float>(y);
+      const float* s2 = r.score.empty() ? nullptr : r.score.ptr<float>(y);
+      float* d = cur.disparity.ptr<float>(y);
+      float* sc = cur.score.ptr<float>(y);
+      for (int x = 0; x < W; ++x) {
+        if (!std::isfinite(d2[x]) || !std::isfinite(p[x])) continue;
+        // Right pixel = x − d₂ in the warped image = (x − d₂) − p(x − d₂) in the right image.
+        const float pr = sampleRow(p, W, x - d2[x]);
+        if (!std::isfinite(pr)) continue;
+        const float total = d2[x] + pr;
+        if (!std::isfinite(d[x])) {
+          d[x] = total, ++added;
+        } else if (o.replace_by_score && s2 && s2[x] > sc[x]) {
+          d[x] = total, ++replaced;
+        } else {
+          continue;
+        }
+        if (s2) sc[x] = s2[x];
+      }
+    }
+    st.added += added;
+    st.replaced += replaced;
+  }
+  cur.valid.create(left.size(), CV_8U);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) cur.valid.at<uint8_t>(y, x) = std::isfinite(cur.disparity.at<float>(y, x)) ? 255 : 0;
+  if (stats) *stats = st;
+  return cur;
+}
+
+}  // namespace mvhsi::stereo

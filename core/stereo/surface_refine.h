@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: Apache-2.0
+// Slanted-window refinement by surface-guided re-matching (docs/stereo.md, "Slanted surfaces"). A square,
+// fronto-parallel window compares the right image unwarped, so on a sloped surface (disparity gradient
+// ∂d/∂x, ∂d/∂y of a few tenths of a pixel per pixel) the two windows no longer see the same texture: the
+// estimate is biased and, beyond ≈ 0.3–0.4 px/px, the match is lost. Here the first pass's disparities
+// predict the surface — a local plane per point (first-order normalised convolution: weighted least squares
+// of d = a + b·Δx + c·Δy with a Gaussian applicability, on a coarse grid, valid estimates only) — the right
+// image is resampled along that prediction (R'(x, y) = R(x − p(x, y), y), bicubic), and the same matcher is
+// run again on (left, R') over a small residual range. Every window of the second pass therefore compares
+// the left window with the right image resampled along the local plane (and curvature) of the surface: a
+// slanted window at every pixel, with the box-sum matcher's speed. The residual d₂ gives the disparity
+// d = d₂ + p(x − d₂, y). The second pass keeps the matcher's checks (score, cross-check on the warped pair,
+// interior peak). Passes repeat on the merged map, each extending the matched surface by about the
+// applicability radius into regions the previous pass lost.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include "core/base/status.h"
+#include "core/stereo/stereo_matcher.h"
+
+namespace mvhsi::stereo {
+
+struct SurfaceRefineOptions {
+  int passes = 2;             // warped re-matching passes (0 = off)
+  int search_px = 8;          // residual disparities searched: [−search_px, search_px)
+  int grid_step = 4;          // the surface prediction is fitted on a grid of this step (px), then bilinear
+  double sigma_px = 12.0;     // Gaussian applicability of the local plane fit (px); reach ≈ 3σ beyond data
+  double min_support = 0.03;  // Gaussian-weighted fraction of valid neighbours needed to predict
+  // Minimal NCC of a warped pass's match (at least params.min_score): a window resampled along the right
+  // surface explains the texture (NCC ≈ 0.9–1 on good texture); windows straddling a depth step, where the
+  // smooth prediction blends two surfaces, stay around 0.4–0.6 and would otherwise be pulled onto the blend.
+  double min_score = 0.7;
+  // Where the current estimate and the warped pass are both valid, the one with the higher NCC is kept (the
+  // window model that explains the texture better: slanted on slopes, fronto-parallel next to depth steps,
+  // where the smooth prediction blends two surfaces). false: only fill invalid pixels.
+  bool replace_by_score = true;
+};
+
+struct SurfaceRefineStats {
+  int passes = 0;
+  int added = 0;     // pixels invalid before and matched by a warped pass
+  int replaced = 0;  // valid pixels whose disparity a warped pass replaced (higher score)
+};
+
+// Predicted disparity of every pixel from the valid (finite) entries of `disparity` (CV_32F, NaN =
+// invalid): the value at the pixel of the local weighted plane fit described above; NaN where the support is
+// below min_support. Exposed for tests.
+cv::Mat predictDisparitySurface(const cv::Mat& disparity, const SurfaceRefineOptions& options);
+
+// Refines `initial` (a match of left/right with `params` by `matcher`, or any disparity map on the left
+// grid) by options.passes warped passes of `matcher`. left/right: as for StereoMatcher::match. Returns the
+// merged map (disparity, valid, score: the score of the pass that produced each value).
+StatusOr<DisparityMap> refineOnPredictedSurface(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
+                                                const MatchParams& params, const DisparityMap& initial,
+                                                const SurfaceRefineOptions& options,
+                                                SurfaceRefineStats* stats = nullptr);
+
+}  // namespace mvhsi::stereo

@@ -1,0 +1,170 @@
+// SPDX-License-Identifier: Apache-2.0
+// Slanted-window refinement (surface-guided re-matching, core/stereo/surface_refine.h): on steep slanted
+// planes, where fronto-parallel windows are biased and lose matches, the warped passes recover the true
+// disparity; on fronto-parallel planes and at depth steps they change nothing for the worse.
+#include "core/stereo/surface_refine.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include "core/stereo/ncc_matcher.h"
+#include "tests/core/stereo/stereo_test_util.h"
+
+namespace mvhsi::stereo {
+namespace {
+
+using testing::interiorMask;
+using testing::matchOrDie;
+using testing::render;
+using testing::stats;
+
+SyntheticSensor sensor320() {
+  SyntheticSensor s;
+  s.size = {320, 240};
+  return s;
+}
+
+DisparityMap refineOrDie(StereoMatcher& m, const SyntheticPair& pair, const MatchParams& p, const DisparityMap& first,
+                         const SurfaceRefineOptions& o = {}, SurfaceRefineStats* st = nullptr) {
+  auto r = refineOnPredictedSurface(m, pair.left, pair.right, p, first, o, st);
+  EXPECT_TRUE(r.ok()) << r.status();
+  return r.ok() ? *std::move(r) : DisparityMap{};
+}
+
+// Error of every pixel of `mask` where both maps are within 1 px of the truth (same pixels for both).
+struct Common {
+  double rms_a = 0, rms_b = 0, mean_a = 0, mean_b = 0;
+  int n = 0;
+};
+Common onCommonPixels(const DisparityMap& a, const DisparityMap& b, const SyntheticPair& pair, const cv::Mat& mask) {
+  Common c;
+  double sa = 0, sb = 0, sa2 = 0, sb2 = 0;
+  for (int y = 0; y < mask.rows; ++y)
+    for (int x = 0; x < mask.cols; ++x) {
+      if (!mask.at<uint8_t>(y, x)) continue;
+      const float da = a.disparity.at<float>(y, x), db = b.disparity.at<float>(y, x), t = pair.disparity.at<float>(y, x);
+      if (!(std::abs(da - t) <= 1) || !(std::abs(db - t) <= 1)) continue;  // inliers of both
+      sa += da - t, sb += db - t, sa2 += (da - t) * (da - t), sb2 += (db - t) * (db - t);
+      ++c.n;
+    }
+  if (c.n) c.rms_a = std::sqrt(sa2 / c.n), c.rms_b = std::sqrt(sb2 / c.n), c.mean_a = sa / c.n, c.mean_b = sb / c.n;
+  return c;
+}
+
+TEST(SurfacePrediction, PlaneFitFillsAndExtrapolatesAPlaneExactly) {
+  cv::Mat d(200, 300, CV_32F);
+  for (int y = 0; y < d.rows; ++y)
+    for (int x = 0; x < d.cols; ++x) d.at<float>(y, x) = static_cast<float>(20 + 0.35 * x - 0.2 * y);
+  cv::Mat holed = d.clone();
+  holed(cv::Rect(100, 60, 40, 52)).setTo(std::numeric_limits<float>::quiet_NaN());  // a hole
+  holed(cv::Rect(260, 0, 40, 200)).setTo(std::numeric_limits<float>::quiet_NaN());  // an unmatched band
+  SurfaceRefineOptions o;
+  const cv::Mat p = predictDisparitySurface(holed, o);
+  double worst_hole = 0, worst_band = 0;
+  int band_predicted = 0;
+  for (int y = 0; y < d.rows; ++y)
+    for (int x = 0; x < d.cols; ++x) {
+      const float e = std::abs(p.at<float>(y, x) - d.at<float>(y, x));
+      if (x >= 100 && x < 140 && y >= 60 && y < 112) {
+        ASSERT_TRUE(std::isfinite(e)) << x << "," << y;
+        worst_hole = std::max(worst_hole, double(e));
+      } else if (x >= 260 && x < 280 && y >= 20 && y < 180) {
+        // Within ~1.5σ of the data's edge the plane is extrapolated.
+        if (std::isfinite(e)) worst_band = std::max(worst_band, double(e)), ++band_predicted;
+      }
+    }
+  EXPECT_LT(worst_hole, 0.01);
+  EXPECT_LT(worst_band, 0.1);  // a predictor: the warped pass searches ±8 px around it
+  EXPECT_GE(band_predicted, 20 * 160 * 95 / 100);
+  // Far from any data: no prediction.
+  EXPECT_FALSE(std::isfinite(p.at<float>(100, 299)));
+}
+
+// A textured plane whose disparity changes by 0.3 px per pixel along x (a surface sloped by ≈ 36° seen with
+// the rig's 70 mm baseline at 170 mm) and 0.1 px/px along y: a 15×15 fronto-parallel window sees
+// the right texture compressed by 30 %, biasing and losing matches; resampled along the predicted plane,
+// the windows correspond again.
+TEST(SurfaceRefine, SteepSlantedPlaneIsRecoveredWithinATenthOfAPixel) {
+  const SyntheticSensor sensor = sensor320();
+  const SyntheticPair pair = render(planeScene(4.0, 0.3, 0.1), sensor);
+  NccMatcher ncc;
+  MatchParams p;
+  p.num_disparities = 128;
+  p.window = 15;
+  p.min_score = 0.5;
+  const cv::Mat mask = interiorMask(pair, p);
+  const DisparityMap first = matchOrDie(ncc, pair.left, pair.right, p);
+  SurfaceRefineStats st;
+  const DisparityMap refined = refineOrDie(ncc, pair, p, first, {}, &st);
+  const auto s1 = stats(first, pair, mask), s2 = stats(refined, pair, mask);
+  const Common c = onCommonPixels(first, refined, pair, mask);
+  std::printf("steep plane: fronto-parallel density %.3f rms %.3f px bias %+.3f bad1 %.4f; refined density %.3f rms %.3f px "
+              "bias %+.3f bad1 %.4f (passes %d, added %d, replaced %d); common %d px: %.3f → %.3f px\n",
+              s1.density, s1.rms_inlier_px, s1.mean_error_px, s1.bad_1px, s2.density, s2.rms_inlier_px, s2.mean_error_px,
+              s2.bad_1px, st.passes, st.added, st.replaced, c.n, c.rms_a, c.rms_b);
+  EXPECT_GT(s2.density, 0.97);
+  EXPECT_GT(s2.density, s1.density);
+  EXPECT_LT(s2.rms_inlier_px, 0.1);
+  EXPECT_LT(std::abs(s2.mean_error_px), 0.02);
+  EXPECT_LT(s2.bad_1px, 0.005);  // fronto-parallel: 0.10
+  EXPECT_LT(c.rms_b, 0.5 * c.rms_a) << "the warped windows must remove the fronto-parallel windows' slope error";
+}
+
+// Fronto-parallel and gently slanted planes: the refinement must not make them worse.
+TEST(SurfaceRefine, GentlePlaneIsNotDegraded) {
+  const SyntheticSensor sensor = sensor320();
+  const SyntheticPair pair = render(planeScene(20.0, 0.013, 0.007), sensor);
+  NccMatcher ncc;
+  MatchParams p;
+  p.num_disparities = 64;
+  p.window = 15;
+  const cv::Mat mask = interiorMask(pair, p);
+  const DisparityMap first = matchOrDie(ncc, pair.left, pair.right, p);
+  const DisparityMap refined = refineOrDie(ncc, pair, p, first);
+  const auto s1 = stats(first, pair, mask), s2 = stats(refined, pair, mask);
+  std::printf("gentle plane: rms %.4f → %.4f px, bias %+.4f → %+.4f, density %.4f → %.4f\n", s1.rms_inlier_px,
+              s2.rms_inlier_px, s1.mean_error_px, s2.mean_error_px, s1.density, s2.density);
+  EXPECT_LT(s2.rms_inlier_px, s1.rms_inlier_px + 0.005);
+  EXPECT_LT(std::abs(s2.mean_error_px), 0.01);
+  EXPECT_GE(s2.density, s1.density);
+}
+
+// At a depth step the prediction blends the two surfaces; the warped pass must not turn that into wrong
+// matches (they fail its checks or disagree with the first estimate, which is then kept).
+TEST(SurfaceRefine, DepthStepGetsNoNewGrossErrors) {
+  const SyntheticSensor sensor = sensor320();
+  const SyntheticPair pair = render(stepScene(10.0, 30.0, cv::Rect2d(110, 60, 120, 120)), sensor);
+  NccMatcher ncc;
+  MatchParams p;
+  p.num_disparities = 64;
+  p.window = 15;
+  const cv::Mat mask = interiorMask(pair, p);
+  const DisparityMap first = matchOrDie(ncc, pair.left, pair.right, p);
+  const DisparityMap refined = refineOrDie(ncc, pair, p, first);
+  const auto s1 = stats(first, pair, mask), s2 = stats(refined, pair, mask);
+  std::printf("step: bad1 %.4f → %.4f, rms %.4f → %.4f, density %.4f → %.4f\n", s1.bad_1px, s2.bad_1px, s1.rms_inlier_px,
+              s2.rms_inlier_px, s1.density, s2.density);
+  EXPECT_LT(s2.bad_1px, s1.bad_1px + 0.002);
+  EXPECT_LT(s2.rms_inlier_px, s1.rms_inlier_px + 0.005);
+}
+
+TEST(SurfaceRefine, ZeroPassesReturnsTheInput) {
+  const SyntheticPair pair = render(planeScene(20.0, 0.0, 0.0), sensor320());
+  NccMatcher ncc;
+  MatchParams p;
+  p.num_disparities = 64;
+  const DisparityMap first = matchOrDie(ncc, pair.left, pair.right, p);
+  SurfaceRefineOptions o;
+  o.passes = 0;
+  const DisparityMap same = refineOrDie(ncc, pair, p, first, o);
+  EXPECT_EQ(cv::countNonZero(same.valid != first.valid), 0);
+  cv::Mat a = first.disparity.clone(), b = same.disparity.clone();
+  cv::patchNaNs(a, -1), cv::patchNaNs(b, -1);
+  EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
+}
+
+}  // namespace
+}  // namespace mvhsi::stereo
