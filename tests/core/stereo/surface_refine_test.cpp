@@ -132,6 +132,26 @@ TEST(SurfaceRefine, GentlePlaneIsNotDegraded) {
   EXPECT_GE(s2.density, s1.density);
 }
 
+// A curved surface (the fronto-parallel matcher's worst case in docs/stereo.md: 0.11 px from slope and
+// curvature): the warp follows the prediction's curvature too, so the window-model error shrinks.
+TEST(SurfaceRefine, CurvedSurfaceErrorShrinks) {
+  const SyntheticSensor sensor = sensor320();
+  const SyntheticPair pair = render(sinusoidScene(30.0, 4.0, 160.0), sensor);
+  NccMatcher ncc;
+  MatchParams p;
+  p.num_disparities = 64;
+  p.window = 15;
+  const cv::Mat mask = interiorMask(pair, p);
+  const DisparityMap first = matchOrDie(ncc, pair.left, pair.right, p);
+  const DisparityMap refined = refineOrDie(ncc, pair, p, first);
+  const auto s1 = stats(first, pair, mask), s2 = stats(refined, pair, mask);
+  std::printf("curved: rms %.4f → %.4f px, bad1 %.4f → %.4f, density %.4f → %.4f\n", s1.rms_inlier_px, s2.rms_inlier_px,
+              s1.bad_1px, s2.bad_1px, s1.density, s2.density);
+  EXPECT_LT(s2.rms_inlier_px, 0.6 * s1.rms_inlier_px);  // measured 0.112 → 0.042 px
+  EXPECT_LE(s2.bad_1px, s1.bad_1px + 0.001);
+  EXPECT_GE(s2.density, s1.density - 0.001);
+}
+
 // At a depth step the prediction blends the two surfaces; the warped pass must not turn that into wrong
 // matches (they fail its checks or disagree with the first estimate, which is then kept).
 TEST(SurfaceRefine, DepthStepGetsNoNewGrossErrors) {
