@@ -79,9 +79,9 @@ struct BmPair {
   int num_disparities = 0;
 };
 
-void fullShotVsStereoBm(benchmark::State& state, const Shot& shot) {
+void fullShotVsStereoBm(benchmark::State& state, const Shot& shot, const mvhsi::recon::ReconstructionOptions& options) {
   const auto t0 = Clock::now();
-  auto rec = mvhsi::recon::Reconstructor::create(shot.rig, {});
+  auto rec = mvhsi::recon::Reconstructor::create(shot.rig, options);
   if (!rec.ok()) {
     state.SkipWithError(std::string(rec.status().message()).c_str());
     return;
@@ -146,10 +146,11 @@ void fullShotVsStereoBm(benchmark::State& state, const Shot& shot) {
   state.counters["ratio"] = median(t_rec) / median(t_bm);
   state.counters["prepare_ms"] = 1e3 * prepare_s;
   state.counters["threads"] = cv::getNumThreads();
-  double rectify = 0, match = 0, tri = 0;
-  for (const auto& p : last.pairs) rectify += p.rectify_ms, match += p.match_ms, tri += p.triangulate_ms;
+  double rectify = 0, match = 0, refine = 0, tri = 0;
+  for (const auto& p : last.pairs) rectify += p.rectify_ms, match += p.match_ms, refine += p.refine_ms, tri += p.triangulate_ms;
   state.counters["rectify_ms"] = rectify;
   state.counters["match_ms"] = match;
+  state.counters["refine_ms"] = refine;
   state.counters["triangulate_ms"] = tri;
   state.counters["fuse_ms"] = last.fuse_ms;
   state.counters["fill_ms"] = last.fill_ms;
@@ -186,11 +187,17 @@ int main(int argc, char** argv) {
   Shot shot;
   shot.image = ds->image;
   shot.rig = rigFromTruth(mvhsi::sim::rigTruthJson(*setup->rig), 160.3, 190.0);
-  const std::string name = fmt::format("FullShotVsStereoBM/wound_model/{}x{}", shot.image.cols, shot.image.rows);
-  benchmark::RegisterBenchmark(name.c_str(), [&shot](benchmark::State& s) { fullShotVsStereoBm(s, shot); })
-      ->UseManualTime()
-      ->Unit(benchmark::kMillisecond)
-      ->Iterations(6);
+  // Default options (slanted-window refinement on) and, for its cost, the fronto-parallel matcher alone.
+  const mvhsi::recon::ReconstructionOptions defaults;
+  mvhsi::recon::ReconstructionOptions no_refine;
+  no_refine.refine.passes = 0;
+  for (const auto& [tag, opts] : {std::pair{"", defaults}, std::pair{"/no-refine", no_refine}}) {
+    const std::string name = fmt::format("FullShotVsStereoBM/wound_model/{}x{}{}", shot.image.cols, shot.image.rows, tag);
+    benchmark::RegisterBenchmark(name.c_str(), [&shot, opts = opts](benchmark::State& s) { fullShotVsStereoBm(s, shot, opts); })
+        ->UseManualTime()
+        ->Unit(benchmark::kMillisecond)
+        ->Iterations(6);
+  }
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

@@ -110,7 +110,10 @@ StatusOr<nlohmann::json> writeReconstruction(const Reconstruction& r, const view
                      {"valid_fraction", p.valid_fraction},
                      {"centre_coverage", p.centre_coverage},
                      {"inlier_fraction", p.inlier_fraction},
-                     {"timings_ms", {{"rectify", p.rectify_ms}, {"match", p.match_ms}, {"triangulate", p.triangulate_ms}}}});
+                     {"refine_added", p.refine_added},
+                     {"refine_replaced", p.refine_replaced},
+                     {"timings_ms",
+                      {{"rectify", p.rectify_ms}, {"match", p.match_ms}, {"refine", p.refine_ms}, {"triangulate", p.triangulate_ms}}}});
   const cv::Mat z = c.depthMm();
   double zmin = 0, zmax = 0;
   cv::minMaxLoc(z, &zmin, &zmax, nullptr, nullptr, c.pairs > 0);

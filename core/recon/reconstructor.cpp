@@ -258,29 +258,44 @@ StatusOr<Reconstruction> Reconstructor::reconstruct(const cv::Mat& image) {
     auto dm = matcher_->match(L, R, mp);
     if (!dm.ok()) return annotate(dm.status(), fmt::format("pair centre–{}", views::viewName(p.view)));
     st.match_ms = msSince(t0);
-    t0 = Clock::now();
     // Keep matches whose both windows lie inside their views.
-    cv::Mat& D = dm->disparity;
     int valid = 0, inside = 0;
-    for (int y = 0; y < D.rows; ++y) {
-      float* d = D.ptr<float>(y);
-      const uint8_t* lm = p.left_mask.ptr<uint8_t>(y);
-      const uint8_t* rm = p.right_mask.ptr<uint8_t>(y);
-      for (int x = 0; x < D.cols; ++x) {
-        if (!lm[x]) {
-          d[x] = kNaN;
-          continue;
+    auto keepInside = [&](cv::Mat& D) {
+      valid = 0, inside = 0;
+      for (int y = 0; y < D.rows; ++y) {
+        float* d = D.ptr<float>(y);
+        const uint8_t* lm = p.left_mask.ptr<uint8_t>(y);
+        const uint8_t* rm = p.right_mask.ptr<uint8_t>(y);
+        for (int x = 0; x < D.cols; ++x) {
+          if (!lm[x]) {
+            d[x] = kNaN;
+            continue;
+          }
+          ++inside;
+          if (!std::isfinite(d[x])) continue;
+          const int xr = static_cast<int>(std::lround(x - d[x]));
+          if (xr < 0 || xr >= D.cols || !rm[xr]) {
+            d[x] = kNaN;
+            continue;
+          }
+          ++valid;
         }
-        ++inside;
-        if (!std::isfinite(d[x])) continue;
-        const int xr = static_cast<int>(std::lround(x - d[x]));
-        if (xr < 0 || xr >= D.cols || !rm[xr]) {
-          d[x] = kNaN;
-          continue;
-        }
-        ++valid;
       }
+    };
+    keepInside(dm->disparity);
+    if (options_.refine.passes > 0 && options_.matcher == "ncc") {
+      t0 = Clock::now();
+      stereo::SurfaceRefineStats rs;
+      auto refined = stereo::refineOnPredictedSurface(*matcher_, L, R, mp, *dm, options_.refine, &rs);
+      if (!refined.ok()) return annotate(refined.status(), fmt::format("pair centre–{}", views::viewName(p.view)));
+      dm = std::move(refined);
+      keepInside(dm->disparity);
+      st.refine_added = rs.added;
+      st.refine_replaced = rs.replaced;
+      st.refine_ms = msSince(t0);
     }
+    t0 = Clock::now();
+    cv::Mat& D = dm->disparity;
     st.valid_fraction = inside ? double(valid) / inside : 0;
     // Depth of every centre pixel along its ray, from the disparity at its rectified position.
     cv::Mat z(cs, CV_32F, cv::Scalar(kNaN)), s(cs, CV_32F, cv::Scalar(kNaN));

@@ -19,6 +19,7 @@
 #include "core/recon/mesh.h"
 #include "core/recon/point_cloud.h"
 #include "core/stereo/stereo_matcher.h"
+#include "core/stereo/surface_refine.h"
 #include "core/views/rig.h"
 
 namespace mvhsi::recon {
@@ -35,6 +36,11 @@ struct ReconstructionOptions {
   double fusion_tolerance_px = 1.0;
   int min_pairs = 1;                    // fewer agreeing pairs → no point (2 = reject pixels seen by one pair)
   int mesh_step = 1;                    // grid step of the mesh (the cloud keeps every pixel)
+  // Slanted-window refinement of every pair's disparities (stereo/surface_refine.h: the right image is
+  // resampled along the surface predicted by the first pass and matched again over a small residual range),
+  // used with the "ncc" matcher; refine.passes = 0 turns it off. It recovers the sloped parts of a surface
+  // (beyond ≈ 40° to the line of sight) that fronto-parallel windows lose (docs/reconstruction.md §6).
+  stereo::SurfaceRefineOptions refine;
   // Small holes of the fused cloud on a smooth surface are filled from around them (hole_fill.h; the
   // points are flagged `filled`); max_radius_mm = 0 turns it off.
   HoleFillOptions fill;
@@ -53,7 +59,8 @@ struct PairStats {
   double valid_fraction = 0;     // of the rectified centre view's pixels with a valid disparity
   double centre_coverage = 0;    // of the centre view's pixels this pair contributed a depth to
   double inlier_fraction = 0;    // of those, the fraction kept by the fusion
-  double rectify_ms = 0, match_ms = 0, triangulate_ms = 0;
+  int refine_added = 0, refine_replaced = 0;  // pixels the slanted-window passes matched / improved
+  double rectify_ms = 0, match_ms = 0, refine_ms = 0, triangulate_ms = 0;
 };
 
 struct Reconstruction {

@@ -16,7 +16,7 @@ namespace {
 
 struct ReconstructArgs {
   std::string capture, rig, out, matcher = "ncc", z_range;
-  int window = 11, mesh_step = 1, min_pairs = 1;
+  int window = 11, mesh_step = 1, min_pairs = 1, refine_passes = recon::ReconstructionOptions{}.refine.passes;
   double min_score = 0.5, tolerance_px = 1.0, fill_mm = recon::HoleFillOptions{}.max_radius_mm,
          fill_rms_mm = recon::HoleFillOptions{}.max_rms_mm;
   bool ascii = false, obj = false;
@@ -38,6 +38,7 @@ void run(const ReconstructArgs& a) {
   o.fusion_tolerance_px = a.tolerance_px;
   o.mesh_step = a.mesh_step;
   o.min_pairs = a.min_pairs;
+  o.refine.passes = a.refine_passes;
   o.fill.max_radius_mm = a.fill_mm;
   o.fill.max_rms_mm = a.fill_rms_mm;
   if (!a.z_range.empty()) {
@@ -73,6 +74,9 @@ void register_reconstruct(CLI::App& app) {
   cmd->add_option("--matcher", a->matcher, "Stereo matcher (ncc, opencv-sgbm, opencv-bm, …)");
   cmd->add_option("--window", a->window, "Matching window side, odd (px)");
   cmd->add_option("--min-score", a->min_score, "Minimum NCC score of a match");
+  cmd->add_option("--refine-passes", a->refine_passes,
+                  "Slanted-window re-matching passes on the surface predicted by the first match (ncc; 0 = off)")
+      ->check(CLI::Range(0, 10));
   cmd->add_option("--z-range", a->z_range, "Depth range MIN:MAX in mm (default: the rig's working volume)");
   cmd->add_option("--tolerance-px", a->tolerance_px, "Fusion outlier tolerance in pixels of disparity");
   cmd->add_option("--min-pairs", a->min_pairs, "Points need at least this many agreeing pairs");

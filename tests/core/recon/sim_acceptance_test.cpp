@@ -326,9 +326,10 @@ void printSurface(const char* what, const SurfaceErrors& e, const recon::Reconst
               "%+.4f mm, |err| p99 %.4f mm; %.0f ms\n",
               what, e.region, e.coverage, double(e.matched) / std::max(e.region, 1), e.rms_best95_mm, e.rms_all_mm, e.bias_mm, e.p99_abs_mm, r.total_ms);
   for (const auto& p : r.pairs)
-    std::printf("  pair centre-%-6s disparities %d, coverage %.3f, inliers %.3f, match %.0f ms\n",
+    std::printf("  pair centre-%-6s disparities %d, coverage %.3f, inliers %.3f, match %.0f ms, slanted refinement "
+                "+%d / %d replaced, %.0f ms\n",
                 std::string(views::viewName(p.view)).c_str(), p.num_disparities, p.centre_coverage, p.inlier_fraction,
-                p.match_ms);
+                p.match_ms, p.refine_added, p.refine_replaced, p.refine_ms);
   std::printf("  speckles removed %d, filled %d of %d unmatched view pixels (radius %d px), %.0f ms\n",
               r.speckle_points, r.fill.filled, r.fill.candidates, r.fill.radius_px, r.fill_ms);
 }
@@ -362,14 +363,19 @@ TEST(SimAcceptance, DenseFlatBoardWithinThreeHundredthsOfAMillimetre) {
   EXPECT_LE(e.rms_best95_mm, 0.03);
 }
 
-// Not met, hence disabled: the matcher's square fronto-parallel windows lose the cylinder's flanks. With
-// wide baselines (70 mm at 170 mm) a 45° slope changes the disparity by 0.4 px per pixel, so the windows
-// of the two views no longer correspond (slanted/affine windows would be needed). Measured (calibrated
-// rig, clean render, window 11): coverage 0.742 of the cylinder's centre-view region (matched 0.600, the
-// rest filled), RMS over all reconstructed points 0.039 mm, bias −0.014 mm; by surface slope (angle
-// between normal and line of sight): 0–30° coverage ≥ 0.997, RMS 0.021–0.029 mm; 30–40° 0.82, 0.041 mm;
-// 40–50° 0.71, 0.057 mm; 50–60° 0.33, 0.070 mm; beyond 60° < 0.1 (slopes > 50° are 23 % of the region).
-// Windows 7 and 15 and min_score 0.3 were tried: no better beyond 40°.
+// Not met, hence disabled. Square fronto-parallel windows lose the cylinder's flanks (with 70 mm baselines
+// at 170 mm a 45° slope changes the disparity by 0.4 px per pixel); the slanted-window refinement that
+// reconstruction runs by default (stereo/surface_refine.h: re-matching on the right image warped along the
+// surface predicted by the first pass) recovers them up to ≈ 60°. Measured (calibrated rig, clean render,
+// window 11, 2 refinement passes): coverage 0.923 of the cylinder's centre-view region (matched 0.734, the
+// rest filled), RMS over all reconstructed points 0.043 mm, bias −0.017 mm; by surface slope (angle between
+// normal and line of sight): 0–30° (50 % of the region) coverage 1.000, RMS 0.022 mm; 30–40° 1.000,
+// 0.027 mm; 40–50° 0.993, 0.025 mm; 50–60° 0.950, 0.025 mm; 60–70° (7 %) 0.54, 0.031 mm; 70–90° (6 %) 0.34,
+// 0.25 mm. Without the refinement: coverage 0.742, RMS 0.039 mm, and beyond 50° coverage 0.33 and less.
+// What is left is grazing incidence: beyond 60° the mirror views see the board nearly edge-on (its texture
+// compressed by > 2 in one view of each pair and the centre pixels' footprint stretched by > 2), and 4
+// passes instead of 2 gain nothing (0.922), so the 95 % bar needs a different cue there, not more
+// propagation.
 TEST(SimAcceptance, DISABLED_DenseCylinderBoardWithinThreeHundredthsOfAMillimetre) {
   auto rig = calibratedRig();
   ASSERT_TRUE(rig.ok()) << rig.status();
@@ -388,6 +394,37 @@ TEST(SimAcceptance, DISABLED_DenseCylinderBoardWithinThreeHundredthsOfAMillimetr
     return radius - cv::norm(w - w.dot(a) * a);
   });
   printSurface("cylinder board", e, *r);
+  // By surface slope (angle between the true normal and the line of sight), from the truth point per pixel.
+  {
+    const int object_id = shot.truth["object_id"].get<int>();
+    const cv::Mat mask = rig->layout.viewMask(views::View::kCentre);
+    constexpr double kEdges[] = {0, 30, 40, 50, 60, 70, 90};
+    int region[6] = {}, valid[6] = {};
+    double sum2[6] = {};
+    for (int v = 0; v < r->cloud.size().height; ++v)
+      for (int u = 0; u < r->cloud.size().width; ++u) {
+        const int x = u + r->cloud.roi.x, y = v + r->cloud.roi.y;
+        if (!mask.at<uint8_t>(v, u) || shot.view_id.at<uint8_t>(y, x) != 0 || shot.object_id.at<uint8_t>(y, x) != object_id)
+          continue;
+        const cv::Vec3f tp = shot.point.at<cv::Vec3f>(y, x);
+        if (!std::isfinite(tp[0])) continue;
+        const cv::Vec3d P(tp[0], tp[1], tp[2]), w = P - c;
+        const cv::Vec3d n = cv::normalize(w - w.dot(a) * a);
+        const double slope = std::acos(std::min(1.0, std::abs(n.dot(P)) / cv::norm(P))) * 180 / CV_PI;
+        int b = 0;
+        while (b < 5 && slope >= kEdges[b + 1]) ++b;
+        ++region[b];
+        if (!r->cloud.valid(u, v)) continue;
+        const cv::Vec3f p = r->cloud.xyz.at<cv::Vec3f>(v, u);
+        const cv::Vec3d q = cv::Vec3d(p[0], p[1], p[2]) - c;
+        const double err = radius - cv::norm(q - q.dot(a) * a);
+        ++valid[b], sum2[b] += err * err;
+      }
+    for (int b = 0; b < 6; ++b)
+      std::printf("  slope %2.0f–%2.0f°: %6.3f of the region, coverage %.3f, RMS %.4f mm\n", kEdges[b], kEdges[b + 1],
+                  double(region[b]) / std::max(e.region, 1), double(valid[b]) / std::max(region[b], 1),
+                  std::sqrt(sum2[b] / std::max(valid[b], 1)));
+  }
   EXPECT_GT(e.region, 100000);
   EXPECT_GE(e.coverage, 0.95);
   EXPECT_LE(e.rms_best95_mm, 0.03);
