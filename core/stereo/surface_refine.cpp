@@ -4,9 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <vector>
-
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 namespace mvhsi::stereo {
 namespace {
@@ -19,7 +18,8 @@ cv::Mat kernel(double sigma, int K, int power) {
   double sum = 0;
   for (int t = -K; t <= K; ++t) sum += std::exp(-0.5 * t * t / (sigma * sigma));
   for (int t = -K; t <= K; ++t)
-    k.at<float>(t + K) = static_cast<float>(std::pow(double(t), power) * std::exp(-0.5 * t * t / (sigma * sigma)) / sum);
+    k.at<float>(t + K) =
+        static_cast<float>(std::pow(double(t), power) * std::exp(-0.5 * t * t / (sigma * sigma)) / sum);
   return k;
 }
 
@@ -77,7 +77,8 @@ cv::Mat predictDisparitySurface(const cv::Mat& disparity, const SurfaceRefineOpt
       // collinear support solvable.
       const double m10 = S10.at<float>(j, i) / s00, m01 = S01.at<float>(j, i) / s00;
       const double ridge = 1e-6 * sg * sg;
-      const double c20 = S20.at<float>(j, i) / s00 - m10 * m10 + ridge, c02 = S02.at<float>(j, i) / s00 - m01 * m01 + ridge,
+      const double c20 = S20.at<float>(j, i) / s00 - m10 * m10 + ridge,
+                   c02 = S02.at<float>(j, i) / s00 - m01 * m01 + ridge,
                    c11 = S11.at<float>(j, i) / s00 - m10 * m01;
       const double mean = T0.at<float>(j, i) / s00;
       const double v1 = T1.at<float>(j, i) / s00 - m10 * mean, v2 = T2.at<float>(j, i) / s00 - m01 * mean;
@@ -96,20 +97,26 @@ cv::Mat predictDisparitySurface(const cv::Mat& disparity, const SurfaceRefineOpt
   return full(cv::Rect(0, 0, W, H)).clone();
 }
 
-StatusOr<DisparityMap> refineOnPredictedSurface(StereoMatcher& matcher, const cv::Mat& left_in, const cv::Mat& right_in,
-                                                const MatchParams& params, const DisparityMap& initial,
-                                                const SurfaceRefineOptions& o, SurfaceRefineStats* stats) {
+StatusOr<DisparityMap> refineOnPredictedSurface(StereoMatcher& matcher, const cv::Mat& left_in,
+                                                const cv::Mat& right_in, const MatchParams& params,
+                                                const DisparityMap& initial, const SurfaceRefineOptions& o,
+                                                SurfaceRefineStats* stats) {
   if (initial.disparity.type() != CV_32F || initial.disparity.size() != left_in.size())
-    return absl::InvalidArgumentError("surface refinement: the initial disparity must be CV_32F on the left grid");
-  if (o.search_px < 2) return absl::InvalidArgumentError(fmt::format("surface refinement: search_px must be ≥ 2, got {}", o.search_px));
+    return absl::InvalidArgumentError(
+        "surface refinement: the initial disparity must be CV_32F on the left grid");
+  if (o.search_px < 2)
+    return absl::InvalidArgumentError(
+        fmt::format("surface refinement: search_px must be ≥ 2, got {}", o.search_px));
   DisparityMap cur;
   cur.disparity = initial.disparity.clone();
-  cur.score = initial.score.empty() ? cv::Mat(left_in.size(), CV_32F, cv::Scalar(kNaN)) : initial.score.clone();
+  cur.score =
+      initial.score.empty() ? cv::Mat(left_in.size(), CV_32F, cv::Scalar(kNaN)) : initial.score.clone();
   SurfaceRefineStats st;
   if (o.passes <= 0) {
     cur.valid = initial.valid.empty() ? cv::Mat(left_in.size(), CV_8U, cv::Scalar(0)) : initial.valid.clone();
     for (int y = 0; y < cur.disparity.rows; ++y)
-      for (int x = 0; x < cur.disparity.cols; ++x) cur.valid.at<uint8_t>(y, x) = std::isfinite(cur.disparity.at<float>(y, x)) ? 255 : 0;
+      for (int x = 0; x < cur.disparity.cols; ++x)
+        cur.valid.at<uint8_t>(y, x) = std::isfinite(cur.disparity.at<float>(y, x)) ? 255 : 0;
     if (stats) *stats = st;
     return cur;
   }
@@ -164,7 +171,8 @@ StatusOr<DisparityMap> refineOnPredictedSurface(StereoMatcher& matcher, const cv
   }
   cur.valid.create(left.size(), CV_8U);
   for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) cur.valid.at<uint8_t>(y, x) = std::isfinite(cur.disparity.at<float>(y, x)) ? 255 : 0;
+    for (int x = 0; x < W; ++x)
+      cur.valid.at<uint8_t>(y, x) = std::isfinite(cur.disparity.at<float>(y, x)) ? 255 : 0;
   if (stats) *stats = st;
   return cur;
 }

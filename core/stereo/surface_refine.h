@@ -5,7 +5,7 @@
 // estimate is biased and, beyond ≈ 0.3–0.4 px/px, the match is lost. Here the first pass's disparities
 // predict the surface — a local plane per point (first-order normalised convolution: weighted least squares
 // of d = a + b·Δx + c·Δy with a Gaussian applicability, on a coarse grid, valid estimates only) — the right
-// image is resampled along that prediction (R'(x, y) = R(x − p(x, y), y), bicubic), and the same matcher is
+// image is resampled along that prediction (R'(x, y) = R(x − p(x, y), y), Lanczos-4), and the same matcher is
 // run again on (left, R') over a small residual range. Every window of the second pass therefore compares
 // the left window with the right image resampled along the local plane (and curvature) of the surface: a
 // slanted window at every pixel, with the box-sum matcher's speed. The residual d₂ gives the disparity
@@ -51,8 +51,9 @@ cv::Mat predictDisparitySurface(const cv::Mat& disparity, const SurfaceRefineOpt
 // Refines `initial` (a match of left/right with `params` by `matcher`, or any disparity map on the left
 // grid) by options.passes warped passes of `matcher`. left/right: as for StereoMatcher::match. Returns the
 // merged map (disparity, valid, score: the score of the pass that produced each value).
-StatusOr<DisparityMap> refineOnPredictedSurface(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
-                                                const MatchParams& params, const DisparityMap& initial,
+StatusOr<DisparityMap> refineOnPredictedSurface(StereoMatcher& matcher, const cv::Mat& left,
+                                                const cv::Mat& right, const MatchParams& params,
+                                                const DisparityMap& initial,
                                                 const SurfaceRefineOptions& options,
                                                 SurfaceRefineStats* stats = nullptr);
 

@@ -27,8 +27,9 @@ SyntheticSensor sensor320() {
   return s;
 }
 
-DisparityMap refineOrDie(StereoMatcher& m, const SyntheticPair& pair, const MatchParams& p, const DisparityMap& first,
-                         const SurfaceRefineOptions& o = {}, SurfaceRefineStats* st = nullptr) {
+DisparityMap refineOrDie(StereoMatcher& m, const SyntheticPair& pair, const MatchParams& p,
+                         const DisparityMap& first, const SurfaceRefineOptions& o = {},
+                         SurfaceRefineStats* st = nullptr) {
   auto r = refineOnPredictedSurface(m, pair.left, pair.right, p, first, o, st);
   EXPECT_TRUE(r.ok()) << r.status();
   return r.ok() ? *std::move(r) : DisparityMap{};
@@ -39,18 +40,21 @@ struct Common {
   double rms_a = 0, rms_b = 0, mean_a = 0, mean_b = 0;
   int n = 0;
 };
-Common onCommonPixels(const DisparityMap& a, const DisparityMap& b, const SyntheticPair& pair, const cv::Mat& mask) {
+Common onCommonPixels(const DisparityMap& a, const DisparityMap& b, const SyntheticPair& pair,
+                      const cv::Mat& mask) {
   Common c;
   double sa = 0, sb = 0, sa2 = 0, sb2 = 0;
   for (int y = 0; y < mask.rows; ++y)
     for (int x = 0; x < mask.cols; ++x) {
       if (!mask.at<uint8_t>(y, x)) continue;
-      const float da = a.disparity.at<float>(y, x), db = b.disparity.at<float>(y, x), t = pair.disparity.at<float>(y, x);
+      const float da = a.disparity.at<float>(y, x), db = b.disparity.at<float>(y, x),
+                  t = pair.disparity.at<float>(y, x);
       if (!(std::abs(da - t) <= 1) || !(std::abs(db - t) <= 1)) continue;  // inliers of both
       sa += da - t, sb += db - t, sa2 += (da - t) * (da - t), sb2 += (db - t) * (db - t);
       ++c.n;
     }
-  if (c.n) c.rms_a = std::sqrt(sa2 / c.n), c.rms_b = std::sqrt(sb2 / c.n), c.mean_a = sa / c.n, c.mean_b = sb / c.n;
+  if (c.n)
+    c.rms_a = std::sqrt(sa2 / c.n), c.rms_b = std::sqrt(sb2 / c.n), c.mean_a = sa / c.n, c.mean_b = sb / c.n;
   return c;
 }
 
@@ -101,16 +105,19 @@ TEST(SurfaceRefine, SteepSlantedPlaneIsRecoveredWithinATenthOfAPixel) {
   const DisparityMap refined = refineOrDie(ncc, pair, p, first, {}, &st);
   const auto s1 = stats(first, pair, mask), s2 = stats(refined, pair, mask);
   const Common c = onCommonPixels(first, refined, pair, mask);
-  std::printf("steep plane: fronto-parallel density %.3f rms %.3f px bias %+.3f bad1 %.4f; refined density %.3f rms %.3f px "
-              "bias %+.3f bad1 %.4f (passes %d, added %d, replaced %d); common %d px: %.3f → %.3f px\n",
-              s1.density, s1.rms_inlier_px, s1.mean_error_px, s1.bad_1px, s2.density, s2.rms_inlier_px, s2.mean_error_px,
-              s2.bad_1px, st.passes, st.added, st.replaced, c.n, c.rms_a, c.rms_b);
+  std::printf(
+      "steep plane: fronto-parallel density %.3f rms %.3f px bias %+.3f bad1 %.4f; refined density %.3f rms "
+      "%.3f px "
+      "bias %+.3f bad1 %.4f (passes %d, added %d, replaced %d); common %d px: %.3f → %.3f px\n",
+      s1.density, s1.rms_inlier_px, s1.mean_error_px, s1.bad_1px, s2.density, s2.rms_inlier_px,
+      s2.mean_error_px, s2.bad_1px, st.passes, st.added, st.replaced, c.n, c.rms_a, c.rms_b);
   EXPECT_GT(s2.density, 0.97);
   EXPECT_GT(s2.density, s1.density);
   EXPECT_LT(s2.rms_inlier_px, 0.1);
   EXPECT_LT(std::abs(s2.mean_error_px), 0.02);
   EXPECT_LT(s2.bad_1px, 0.005);  // fronto-parallel: 0.10
-  EXPECT_LT(c.rms_b, 0.5 * c.rms_a) << "the warped windows must remove the fronto-parallel windows' slope error";
+  EXPECT_LT(c.rms_b, 0.5 * c.rms_a)
+      << "the warped windows must remove the fronto-parallel windows' slope error";
 }
 
 // Fronto-parallel and gently slanted planes: the refinement must not make them worse.
@@ -145,8 +152,8 @@ TEST(SurfaceRefine, CurvedSurfaceErrorShrinks) {
   const DisparityMap first = matchOrDie(ncc, pair.left, pair.right, p);
   const DisparityMap refined = refineOrDie(ncc, pair, p, first);
   const auto s1 = stats(first, pair, mask), s2 = stats(refined, pair, mask);
-  std::printf("curved: rms %.4f → %.4f px, bad1 %.4f → %.4f, density %.4f → %.4f\n", s1.rms_inlier_px, s2.rms_inlier_px,
-              s1.bad_1px, s2.bad_1px, s1.density, s2.density);
+  std::printf("curved: rms %.4f → %.4f px, bad1 %.4f → %.4f, density %.4f → %.4f\n", s1.rms_inlier_px,
+              s2.rms_inlier_px, s1.bad_1px, s2.bad_1px, s1.density, s2.density);
   EXPECT_LT(s2.rms_inlier_px, 0.6 * s1.rms_inlier_px);  // measured 0.112 → 0.042 px
   EXPECT_LE(s2.bad_1px, s1.bad_1px + 0.001);
   EXPECT_GE(s2.density, s1.density - 0.001);
@@ -165,8 +172,8 @@ TEST(SurfaceRefine, DepthStepGetsNoNewGrossErrors) {
   const DisparityMap first = matchOrDie(ncc, pair.left, pair.right, p);
   const DisparityMap refined = refineOrDie(ncc, pair, p, first);
   const auto s1 = stats(first, pair, mask), s2 = stats(refined, pair, mask);
-  std::printf("step: bad1 %.4f → %.4f, rms %.4f → %.4f, density %.4f → %.4f\n", s1.bad_1px, s2.bad_1px, s1.rms_inlier_px,
-              s2.rms_inlier_px, s1.density, s2.density);
+  std::printf("step: bad1 %.4f → %.4f, rms %.4f → %.4f, density %.4f → %.4f\n", s1.bad_1px, s2.bad_1px,
+              s1.rms_inlier_px, s2.rms_inlier_px, s1.density, s2.density);
   EXPECT_LT(s2.bad_1px, s1.bad_1px + 0.002);
   EXPECT_LT(s2.rms_inlier_px, s1.rms_inlier_px + 0.005);
 }
