@@ -26,12 +26,18 @@
 #include "core/recon/reconstructor.h"
 #include "core/views/rig_calibration.h"
 #include "tests/core/support/sim_support.h"
+#include "tests/core/support/truth_errors.h"
 
 namespace mvhsi {
 namespace {
 
 using mvhsi::testing::cleanParams;
 using mvhsi::testing::renderSimScene;
+using mvhsi::testing::cornerErrors;
+using mvhsi::testing::pointsOf;
+using mvhsi::testing::SurfaceErrors;
+using mvhsi::testing::surfaceErrors;
+using mvhsi::testing::trueSurfaceDistance;
 
 std::vector<calib::CalibrationImage> imagesOf(const mvhsi::testing::SimScene& s) {
   std::vector<calib::CalibrationImage> out;
@@ -162,36 +168,6 @@ TEST(SimAcceptance, CalibrationRecoversTheSimulatedRig) {
 // ---------------------------------------------------------------------------------------------------------
 // Measurements with the calibrated rig.
 
-cv::Point3d point3(const nlohmann::json& a) { return {a[0].get<double>(), a[1].get<double>(), a[2].get<double>()}; }
-
-struct CornerErrors {
-  double mean_mm = 0, max_mm = 0, mean_dz_mm = 0;
-  int n = 0;
-};
-
-// Each triangulated corner against its true position (the centre view's labelling can differ from the
-// scene's by the board's symmetry, so the nearest true corner: 4 mm apart, errors are hundredths).
-CornerErrors cornerErrors(const metrology::CornerMetrology& m, const nlohmann::json& truth) {
-  CornerErrors e;
-  for (const auto& c : m.corners) {
-    double best = 1e18, dz = 0;
-    for (const auto& q : truth["corners_3d"]) {
-      const cv::Point3d t = point3(q);
-      const double d = cv::norm(c.point - t);
-      if (d < best) best = d, dz = c.point.z - t.z;
-    }
-    e.mean_mm += best, e.mean_dz_mm += dz, e.max_mm = std::max(e.max_mm, best), ++e.n;
-  }
-  if (e.n) e.mean_mm /= e.n, e.mean_dz_mm /= e.n;
-  return e;
-}
-
-std::vector<cv::Point3d> pointsOf(const metrology::CornerMetrology& m) {
-  std::vector<cv::Point3d> p;
-  for (const auto& c : m.corners) p.push_back(c.point);
-  return p;
-}
-
 const calib::BoardSpec kMetrologyBoard{8, 8, 4.0};  // the scenes' 8×8 inner corners, 4 mm squares
 
 // Corner localisation error budget (used by several bars below). The calibration's reprojection RMS is
@@ -274,61 +250,15 @@ TEST(SimAcceptance, DISABLED_CylinderCornerDiameterWithinTwoHundredths) {
   EXPECT_NEAR(cylf->diameter_mm(), d_true, 0.02);
 }
 
-// Dense surface vs the analytic truth over the object's part of the centre view.
-struct SurfaceErrors {
-  int region = 0;            // centre-view pixels showing the object (inside the rig's centre view)
-  int valid = 0;             // of those, reconstructed
-  int matched = 0;           // of those, matched (not filled)
-  double coverage = 0;       // valid / region
-  double rms_all_mm = 0;     // over every reconstructed pixel of the region
-  double bias_mm = 0;        // mean signed error (positive = behind the surface)
-  double rms_best95_mm = 0;  // RMS over the 95 % of the region with the smallest errors (missing = infinite)
-  double p99_abs_mm = 0;
-};
-
-SurfaceErrors surfaceErrors(const recon::PointCloud& cloud, const views::Rig& rig, const mvhsi::testing::SimShot& shot,
-                            int object_id, const std::function<double(const cv::Vec3d&)>& signed_distance) {
-  SurfaceErrors e;
-  const cv::Mat mask = rig.layout.viewMask(views::View::kCentre);
-  std::vector<double> abs_err;
-  double sum = 0, sum2 = 0;
-  for (int v = 0; v < cloud.size().height; ++v)
-    for (int u = 0; u < cloud.size().width; ++u) {
-      const int x = u + cloud.roi.x, y = v + cloud.roi.y;
-      if (!mask.at<uint8_t>(v, u) || shot.view_id.at<uint8_t>(y, x) != 0 || shot.object_id.at<uint8_t>(y, x) != object_id)
-        continue;
-      ++e.region;
-      if (!cloud.valid(u, v)) continue;
-      e.matched += cloud.pairs.at<uint8_t>(v, u) > 0;
-      const cv::Vec3f p = cloud.xyz.at<cv::Vec3f>(v, u);
-      const double d = signed_distance(cv::Vec3d(p[0], p[1], p[2]));
-      abs_err.push_back(std::abs(d));
-      sum += d, sum2 += d * d;
-    }
-  e.valid = static_cast<int>(abs_err.size());
-  e.coverage = e.region ? double(e.valid) / e.region : 0;
-  if (e.valid) e.rms_all_mm = std::sqrt(sum2 / e.valid), e.bias_mm = sum / e.valid;
-  std::sort(abs_err.begin(), abs_err.end());
-  const size_t n95 = static_cast<size_t>(std::ceil(0.95 * e.region));
-  if (n95 > abs_err.size() || n95 == 0) {
-    e.rms_best95_mm = std::numeric_limits<double>::infinity();
-  } else {
-    double s2 = 0;
-    for (size_t i = 0; i < n95; ++i) s2 += abs_err[i] * abs_err[i];
-    e.rms_best95_mm = std::sqrt(s2 / static_cast<double>(n95));
-  }
-  if (!abs_err.empty()) e.p99_abs_mm = abs_err[std::min(abs_err.size() - 1, static_cast<size_t>(0.99 * abs_err.size()))];
-  return e;
-}
-
 void printSurface(const char* what, const SurfaceErrors& e, const recon::Reconstruction& r) {
   std::printf("dense %s: region %d px, coverage %.4f (matched %.4f), RMS over the best 95 %% %.4f mm, RMS over all %.4f mm, bias "
               "%+.4f mm, |err| p99 %.4f mm; %.0f ms\n",
               what, e.region, e.coverage, double(e.matched) / std::max(e.region, 1), e.rms_best95_mm, e.rms_all_mm, e.bias_mm, e.p99_abs_mm, r.total_ms);
   for (const auto& p : r.pairs)
-    std::printf("  pair centre-%-6s disparities %d, coverage %.3f, inliers %.3f, match %.0f ms\n",
+    std::printf("  pair centre-%-6s disparities %d, coverage %.3f, inliers %.3f, match %.0f ms, slanted refinement "
+                "+%d / %d replaced, %.0f ms\n",
                 std::string(views::viewName(p.view)).c_str(), p.num_disparities, p.centre_coverage, p.inlier_fraction,
-                p.match_ms);
+                p.match_ms, p.refine_added, p.refine_replaced, p.refine_ms);
   std::printf("  speckles removed %d, filled %d of %d unmatched view pixels (radius %d px), %.0f ms\n",
               r.speckle_points, r.fill.filled, r.fill.candidates, r.fill.radius_px, r.fill_ms);
 }
@@ -352,24 +282,26 @@ TEST(SimAcceptance, DenseFlatBoardWithinThreeHundredthsOfAMillimetre) {
   ASSERT_TRUE(rec.ok()) << rec.status();
   auto r = (*rec)->reconstruct(shot.image);
   ASSERT_TRUE(r.ok()) << r.status();
-  const cv::Vec3d n(vec3(shot.truth["plane"]["n"]));
-  const double d = shot.truth["plane"]["d"].get<double>();
-  const auto e = surfaceErrors(r->cloud, *rig, shot, shot.truth["object_id"].get<int>(),
-                               [&](const cv::Vec3d& p) { return n.dot(p) - d; });
+  const auto e = surfaceErrors(r->cloud, *rig, shot, shot.truth["object_id"].get<int>(), trueSurfaceDistance(shot.truth));
   printSurface("flat board", e, *r);
   EXPECT_GT(e.region, 100000);
   EXPECT_GE(e.coverage, 0.95);
   EXPECT_LE(e.rms_best95_mm, 0.03);
 }
 
-// Not met, hence disabled: the matcher's square fronto-parallel windows lose the cylinder's flanks. With
-// wide baselines (70 mm at 170 mm) a 45° slope changes the disparity by 0.4 px per pixel, so the windows
-// of the two views no longer correspond (slanted/affine windows would be needed). Measured (calibrated
-// rig, clean render, window 11): coverage 0.742 of the cylinder's centre-view region (matched 0.600, the
-// rest filled), RMS over all reconstructed points 0.039 mm, bias −0.014 mm; by surface slope (angle
-// between normal and line of sight): 0–30° coverage ≥ 0.997, RMS 0.021–0.029 mm; 30–40° 0.82, 0.041 mm;
-// 40–50° 0.71, 0.057 mm; 50–60° 0.33, 0.070 mm; beyond 60° < 0.1 (slopes > 50° are 23 % of the region).
-// Windows 7 and 15 and min_score 0.3 were tried: no better beyond 40°.
+// Not met, hence disabled. Square fronto-parallel windows lose the cylinder's flanks (with 70 mm baselines
+// at 170 mm a 45° slope changes the disparity by 0.4 px per pixel); the slanted-window refinement that
+// reconstruction runs by default (stereo/surface_refine.h: re-matching on the right image warped along the
+// surface predicted by the first pass) recovers them up to ≈ 60°. Measured (calibrated rig, clean render,
+// window 11, 2 refinement passes): coverage 0.923 of the cylinder's centre-view region (matched 0.734, the
+// rest filled), RMS over all reconstructed points 0.043 mm, bias −0.017 mm; by surface slope (angle between
+// normal and line of sight): 0–30° (50 % of the region) coverage 1.000, RMS 0.022 mm; 30–40° 1.000,
+// 0.027 mm; 40–50° 0.993, 0.025 mm; 50–60° 0.950, 0.025 mm; 60–70° (7 %) 0.54, 0.031 mm; 70–90° (6 %) 0.34,
+// 0.25 mm. Without the refinement: coverage 0.742, RMS 0.039 mm, and beyond 50° coverage 0.33 and less.
+// What is left is grazing incidence: beyond 60° the mirror views see the board nearly edge-on (its texture
+// compressed by > 2 in one view of each pair and the centre pixels' footprint stretched by > 2), and 4
+// passes instead of 2 gain nothing (0.922), so the 95 % bar needs a different cue there, not more
+// propagation.
 TEST(SimAcceptance, DISABLED_DenseCylinderBoardWithinThreeHundredthsOfAMillimetre) {
   auto rig = calibratedRig();
   ASSERT_TRUE(rig.ok()) << rig.status();
@@ -383,11 +315,39 @@ TEST(SimAcceptance, DISABLED_DenseCylinderBoardWithinThreeHundredthsOfAMillimetr
   const cv::Vec3d a = vec3(shot.truth["axis_dir"]), c = vec3(shot.truth["axis_point"]);
   const double radius = 0.5 * shot.truth["diameter_mm"].get<double>();
   // Positive = inside the cylinder (behind its surface, seen from the camera).
-  const auto e = surfaceErrors(r->cloud, *rig, shot, shot.truth["object_id"].get<int>(), [&](const cv::Vec3d& p) {
-    const cv::Vec3d w = p - c;
-    return radius - cv::norm(w - w.dot(a) * a);
-  });
+  const auto e = surfaceErrors(r->cloud, *rig, shot, shot.truth["object_id"].get<int>(), trueSurfaceDistance(shot.truth));
   printSurface("cylinder board", e, *r);
+  // By surface slope (angle between the true normal and the line of sight), from the truth point per pixel.
+  {
+    const int object_id = shot.truth["object_id"].get<int>();
+    const cv::Mat mask = rig->layout.viewMask(views::View::kCentre);
+    constexpr double kEdges[] = {0, 30, 40, 50, 60, 70, 90};
+    int region[6] = {}, valid[6] = {};
+    double sum2[6] = {};
+    for (int v = 0; v < r->cloud.size().height; ++v)
+      for (int u = 0; u < r->cloud.size().width; ++u) {
+        const int x = u + r->cloud.roi.x, y = v + r->cloud.roi.y;
+        if (!mask.at<uint8_t>(v, u) || shot.view_id.at<uint8_t>(y, x) != 0 || shot.object_id.at<uint8_t>(y, x) != object_id)
+          continue;
+        const cv::Vec3f tp = shot.point.at<cv::Vec3f>(y, x);
+        if (!std::isfinite(tp[0])) continue;
+        const cv::Vec3d P(tp[0], tp[1], tp[2]), w = P - c;
+        const cv::Vec3d n = cv::normalize(w - w.dot(a) * a);
+        const double slope = std::acos(std::min(1.0, std::abs(n.dot(P)) / cv::norm(P))) * 180 / CV_PI;
+        int b = 0;
+        while (b < 5 && slope >= kEdges[b + 1]) ++b;
+        ++region[b];
+        if (!r->cloud.valid(u, v)) continue;
+        const cv::Vec3f p = r->cloud.xyz.at<cv::Vec3f>(v, u);
+        const cv::Vec3d q = cv::Vec3d(p[0], p[1], p[2]) - c;
+        const double err = radius - cv::norm(q - q.dot(a) * a);
+        ++valid[b], sum2[b] += err * err;
+      }
+    for (int b = 0; b < 6; ++b)
+      std::printf("  slope %2.0f–%2.0f°: %6.3f of the region, coverage %.3f, RMS %.4f mm\n", kEdges[b], kEdges[b + 1],
+                  double(region[b]) / std::max(e.region, 1), double(valid[b]) / std::max(region[b], 1),
+                  std::sqrt(sum2[b] / std::max(valid[b], 1)));
+  }
   EXPECT_GT(e.region, 100000);
   EXPECT_GE(e.coverage, 0.95);
   EXPECT_LE(e.rms_best95_mm, 0.03);
@@ -464,7 +424,7 @@ TEST(SimAcceptance, WoundModelAreaDepthAndVolume) {
   ASSERT_TRUE(r.ok()) << r.status();
   std::printf("wound: %d points, mesh %zu faces, %.0f ms\n", r->cloud.validCount(), r->mesh.faces.size(), r->total_ms);
   std::vector<cv::Point3d> rim;
-  for (const auto& q : t["rim_3d"]) rim.push_back(point3(q));
+  for (const auto& q : t["rim_3d"]) rim.push_back(mvhsi::testing::point3(q));
   const double area = t["area_projected_mm2"].get<double>(), depth = t["max_depth_mm"].get<double>(),
                volume = t["volume_mm3"].get<double>(), bed = t["wound_bed_area_mm2"].get<double>();
   auto given = metrology::measureWound(r->mesh, rim);
