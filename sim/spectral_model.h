@@ -11,6 +11,7 @@
 
 #include "core/spectral/extinction.h"
 #include "sim/scene.h"
+#include "sim/chebyshev.h"
 #include "sim/tissue_mc.h"
 
 namespace mvhsi::sim {
@@ -31,14 +32,7 @@ class FarrellChebyshev {
   explicit FarrellChebyshev(double a_mismatch);
   template <typename T>
   T eval(T q) const {
-    const T x = T(2) * q - T(1), x2 = T(2) * x;
-    T b1 = 0, b2 = 0;
-    for (int k = kDegree; k >= 1; --k) {
-      const T b0 = x2 * b1 - b2 + T(c_[size_t(k)]);
-      b2 = b1;
-      b1 = b0;
-    }
-    return x * b1 - b2 + T(c_[0]);
+    return chebyshevSeries(c_, T(2) * q - T(1));
   }
   double operator()(double q) const { return eval<double>(q); }
   const std::array<double, kDegree + 1>& coefficients() const { return c_; }

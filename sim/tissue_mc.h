@@ -24,6 +24,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "sim/chebyshev.h"
+
 namespace mvhsi::sim {
 
 // Domain of the stored curve: q = √(µa/(µa+µs′)) ≥ kMcQMin (µa/µs′ ≥ 3.6e-3; tissue at 500–620 nm has ≥ 5e-3).
@@ -60,14 +62,7 @@ class McReflectance {
   template <typename T>
   T eval(T q) const {
     const T qc = q < T(kMcQMin) ? T(kMcQMin) : q;
-    const T x = (T(2) * qc - T(1 + kMcQMin)) / T(1 - kMcQMin), x2 = T(2) * x;
-    T b1 = 0, b2 = 0;
-    for (int k = kDegree; k >= 1; --k) {
-      const T b0 = x2 * b1 - b2 + T(c_[size_t(k)]);
-      b2 = b1;
-      b1 = b0;
-    }
-    return x * b1 - b2 + T(c_[0]);
+    return chebyshevSeries(c_, (T(2) * qc - T(1 + kMcQMin)) / T(1 - kMcQMin));
   }
   double operator()(double q) const { return eval<double>(q); }
   const std::array<double, kDegree + 1>& coefficients() const { return c_; }
