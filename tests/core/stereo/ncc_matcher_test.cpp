@@ -20,11 +20,7 @@ using testing::matchOrDie;
 using testing::render;
 using testing::stats;
 
-SyntheticSensor smallSensor() {
-  SyntheticSensor s;
-  s.size = {320, 240};
-  return s;
-}
+using testing::smallSensor;
 
 MatchParams params64() {
   MatchParams p;

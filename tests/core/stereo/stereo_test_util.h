@@ -16,6 +16,13 @@
 
 namespace mvhsi::stereo::testing {
 
+// The small synthetic sensor most stereo unit tests use (320×240, the sensor's other defaults).
+inline SyntheticSensor smallSensor() {
+  SyntheticSensor s;
+  s.size = {320, 240};
+  return s;
+}
+
 inline SyntheticPair render(const std::vector<SyntheticSurface>& scene, const SyntheticSensor& sensor) {
   auto pair = renderSyntheticPair(scene, sensor);
   EXPECT_TRUE(pair.ok()) << pair.status();

@@ -21,11 +21,7 @@ using testing::matchOrDie;
 using testing::render;
 using testing::stats;
 
-SyntheticSensor sensor320() {
-  SyntheticSensor s;
-  s.size = {320, 240};
-  return s;
-}
+using testing::smallSensor;
 
 DisparityMap refineOrDie(StereoMatcher& m, const SyntheticPair& pair, const MatchParams& p,
                          const DisparityMap& first, const SurfaceRefineOptions& o = {},
@@ -56,6 +52,31 @@ Common onCommonPixels(const DisparityMap& a, const DisparityMap& b, const Synthe
   if (c.n)
     c.rms_a = std::sqrt(sa2 / c.n), c.rms_b = std::sqrt(sb2 / c.n), c.mean_a = sa / c.n, c.mean_b = sb / c.n;
   return c;
+}
+
+// One scene matched by the fronto-parallel NCC pass, then refined (15×15 windows, the small sensor), with the
+// error statistics of both over the same interior mask.
+struct BeforeAfter {
+  SyntheticPair pair;
+  cv::Mat mask;
+  DisparityMap first, refined;
+  DisparityErrorStats s1, s2;
+  SurfaceRefineStats refine;
+};
+BeforeAfter matchAndRefine(const std::vector<SyntheticSurface>& scene, int num_disparities, double min_score = -1) {
+  BeforeAfter r;
+  r.pair = render(scene, smallSensor());
+  NccMatcher ncc;
+  MatchParams p;
+  p.num_disparities = num_disparities;
+  p.window = 15;
+  if (min_score >= 0) p.min_score = min_score;
+  r.mask = interiorMask(r.pair, p);
+  r.first = matchOrDie(ncc, r.pair.left, r.pair.right, p);
+  r.refined = refineOrDie(ncc, r.pair, p, r.first, {}, &r.refine);
+  r.s1 = stats(r.first, r.pair, r.mask);
+  r.s2 = stats(r.refined, r.pair, r.mask);
+  return r;
 }
 
 TEST(SurfacePrediction, PlaneFitFillsAndExtrapolatesAPlaneExactly) {
@@ -92,19 +113,11 @@ TEST(SurfacePrediction, PlaneFitFillsAndExtrapolatesAPlaneExactly) {
 // the right texture compressed by 30 %, biasing and losing matches; resampled along the predicted plane,
 // the windows correspond again.
 TEST(SurfaceRefine, SteepSlantedPlaneIsRecoveredWithinATenthOfAPixel) {
-  const SyntheticSensor sensor = sensor320();
-  const SyntheticPair pair = render(planeScene(4.0, 0.3, 0.1), sensor);
-  NccMatcher ncc;
-  MatchParams p;
-  p.num_disparities = 128;
-  p.window = 15;
-  p.min_score = 0.5;
-  const cv::Mat mask = interiorMask(pair, p);
-  const DisparityMap first = matchOrDie(ncc, pair.left, pair.right, p);
-  SurfaceRefineStats st;
-  const DisparityMap refined = refineOrDie(ncc, pair, p, first, {}, &st);
-  const auto s1 = stats(first, pair, mask), s2 = stats(refined, pair, mask);
-  const Common c = onCommonPixels(first, refined, pair, mask);
+  const BeforeAfter r = matchAndRefine(planeScene(4.0, 0.3, 0.1), 128, 0.5);
+  const auto& s1 = r.s1;
+  const auto& s2 = r.s2;
+  const SurfaceRefineStats& st = r.refine;
+  const Common c = onCommonPixels(r.first, r.refined, r.pair, r.mask);
   std::printf(
       "steep plane: fronto-parallel density %.3f rms %.3f px bias %+.3f bad1 %.4f; refined density %.3f rms "
       "%.3f px "
@@ -122,16 +135,9 @@ TEST(SurfaceRefine, SteepSlantedPlaneIsRecoveredWithinATenthOfAPixel) {
 
 // Fronto-parallel and gently slanted planes: the refinement must not make them worse.
 TEST(SurfaceRefine, GentlePlaneIsNotDegraded) {
-  const SyntheticSensor sensor = sensor320();
-  const SyntheticPair pair = render(planeScene(20.0, 0.013, 0.007), sensor);
-  NccMatcher ncc;
-  MatchParams p;
-  p.num_disparities = 64;
-  p.window = 15;
-  const cv::Mat mask = interiorMask(pair, p);
-  const DisparityMap first = matchOrDie(ncc, pair.left, pair.right, p);
-  const DisparityMap refined = refineOrDie(ncc, pair, p, first);
-  const auto s1 = stats(first, pair, mask), s2 = stats(refined, pair, mask);
+  const BeforeAfter r = matchAndRefine(planeScene(20.0, 0.013, 0.007), 64);
+  const auto& s1 = r.s1;
+  const auto& s2 = r.s2;
   std::printf("gentle plane: rms %.4f → %.4f px, bias %+.4f → %+.4f, density %.4f → %.4f\n", s1.rms_inlier_px,
               s2.rms_inlier_px, s1.mean_error_px, s2.mean_error_px, s1.density, s2.density);
   EXPECT_LT(s2.rms_inlier_px, s1.rms_inlier_px + 0.005);
@@ -142,16 +148,9 @@ TEST(SurfaceRefine, GentlePlaneIsNotDegraded) {
 // A curved surface (the fronto-parallel matcher's worst case in docs/stereo.md: 0.11 px from slope and
 // curvature): the warp follows the prediction's curvature too, so the window-model error shrinks.
 TEST(SurfaceRefine, CurvedSurfaceErrorShrinks) {
-  const SyntheticSensor sensor = sensor320();
-  const SyntheticPair pair = render(sinusoidScene(30.0, 4.0, 160.0), sensor);
-  NccMatcher ncc;
-  MatchParams p;
-  p.num_disparities = 64;
-  p.window = 15;
-  const cv::Mat mask = interiorMask(pair, p);
-  const DisparityMap first = matchOrDie(ncc, pair.left, pair.right, p);
-  const DisparityMap refined = refineOrDie(ncc, pair, p, first);
-  const auto s1 = stats(first, pair, mask), s2 = stats(refined, pair, mask);
+  const BeforeAfter r = matchAndRefine(sinusoidScene(30.0, 4.0, 160.0), 64);
+  const auto& s1 = r.s1;
+  const auto& s2 = r.s2;
   std::printf("curved: rms %.4f → %.4f px, bad1 %.4f → %.4f, density %.4f → %.4f\n", s1.rms_inlier_px,
               s2.rms_inlier_px, s1.bad_1px, s2.bad_1px, s1.density, s2.density);
   EXPECT_LT(s2.rms_inlier_px, 0.6 * s1.rms_inlier_px);  // measured 0.112 → 0.042 px
@@ -162,16 +161,9 @@ TEST(SurfaceRefine, CurvedSurfaceErrorShrinks) {
 // At a depth step the prediction blends the two surfaces; the warped pass must not turn that into wrong
 // matches (they fail its checks or disagree with the first estimate, which is then kept).
 TEST(SurfaceRefine, DepthStepGetsNoNewGrossErrors) {
-  const SyntheticSensor sensor = sensor320();
-  const SyntheticPair pair = render(stepScene(10.0, 30.0, cv::Rect2d(110, 60, 120, 120)), sensor);
-  NccMatcher ncc;
-  MatchParams p;
-  p.num_disparities = 64;
-  p.window = 15;
-  const cv::Mat mask = interiorMask(pair, p);
-  const DisparityMap first = matchOrDie(ncc, pair.left, pair.right, p);
-  const DisparityMap refined = refineOrDie(ncc, pair, p, first);
-  const auto s1 = stats(first, pair, mask), s2 = stats(refined, pair, mask);
+  const BeforeAfter r = matchAndRefine(stepScene(10.0, 30.0, cv::Rect2d(110, 60, 120, 120)), 64);
+  const auto& s1 = r.s1;
+  const auto& s2 = r.s2;
   std::printf("step: bad1 %.4f → %.4f, rms %.4f → %.4f, density %.4f → %.4f\n", s1.bad_1px, s2.bad_1px,
               s1.rms_inlier_px, s2.rms_inlier_px, s1.density, s2.density);
   EXPECT_LT(s2.bad_1px, s1.bad_1px + 0.002);
@@ -179,7 +171,7 @@ TEST(SurfaceRefine, DepthStepGetsNoNewGrossErrors) {
 }
 
 TEST(SurfaceRefine, ZeroPassesReturnsTheInput) {
-  const SyntheticPair pair = render(planeScene(20.0, 0.0, 0.0), sensor320());
+  const SyntheticPair pair = render(planeScene(20.0, 0.0, 0.0), smallSensor());
   NccMatcher ncc;
   MatchParams p;
   p.num_disparities = 64;
