@@ -2,13 +2,40 @@
 #include "core/oximetry/calibration.h"
 
 #include <algorithm>
+#include <array>
+#include <bit>
+#include <cfloat>
 #include <cmath>
+#include <cstdint>
 
 namespace mvhsi::oximetry {
 namespace {
 
 constexpr int kSteps = 100;  // true StO2 grid: 0, 0.01, …, 1
 constexpr int kLut = 4096;   // uniform grid over the estimate for fast application
+// log10 of a positive normal float: the exponent plus log2 of the mantissa from a 256-cell table, linearly
+// interpolated (error < 1e-6 decades, far below the conditioned grid's 0.03-decade cells). Per pixel of a
+// 1.4 Mpx map, std::log10 in double was most of the curve's cost (the map took 47 ms instead of 16 ms).
+class FastLog10 {
+ public:
+  FastLog10() {
+    for (size_t i = 0; i < log2_mantissa_.size(); ++i) log2_mantissa_[i] = static_cast<float>(std::log2(1.0 + i / 256.0));
+  }
+  float operator()(float x) const {  // x ≥ FLT_MIN and finite
+    const uint32_t bits = std::bit_cast<uint32_t>(x);
+    const int exponent = static_cast<int>(bits >> 23) - 127;
+    const uint32_t mantissa = bits & 0x7fffffu;
+    const uint32_t cell = mantissa >> 15;
+    const float f = static_cast<float>(mantissa & 0x7fffu) * (1.0f / 32768.0f);
+    const float l2 = static_cast<float>(exponent) + log2_mantissa_[cell] +
+                     f * (log2_mantissa_[cell + 1] - log2_mantissa_[cell]);
+    return l2 * 0.301029995664f;
+  }
+
+ private:
+  std::array<float, 257> log2_mantissa_{};
+};
+
 constexpr int kCondS = 200;  // conditioned grid: Ŝ steps over [0, 1]
 constexpr int kCondC = 96;   // conditioned grid: log10 c·L steps
 constexpr double kCondSigma = 0.1;  // decades
@@ -229,13 +256,29 @@ void Sto2Calibration::applyInPlace(cv::Mat& sto2, const cv::Mat& thb_um_cm) cons
     applyInPlace(sto2);
     return;
   }
+  // apply(e, thb) in float with a fast log10; the same bilinear lookup on the same grid.
+  static const FastLog10 log10f_fast;
+  const float l0 = static_cast<float>(lcl_min_ + 6.0);  // the map is in µM·cm, the grid in M·cm
+  const float scale_c = static_cast<float>(kCondC / (lcl_max_ - lcl_min_));
+  const float* lut = lut2_.data();
   cv::parallel_for_(cv::Range(0, sto2.rows), [&](const cv::Range& rows) {
     for (int y = rows.start; y < rows.end; ++y) {
       float* p = sto2.ptr<float>(y);
       const float* t = thb_um_cm.ptr<float>(y);
       for (int x = 0; x < sto2.cols; ++x) {
-        if (!std::isfinite(p[x])) continue;
-        p[x] = static_cast<float>(apply(p[x], 1e-6 * static_cast<double>(t[x])));
+        const float e = p[x], thb = t[x];
+        if (!std::isfinite(e)) continue;
+        if (!(thb >= FLT_MIN) || !std::isfinite(thb)) {
+          p[x] = static_cast<float>(apply(e));
+          continue;
+        }
+        const float u = std::clamp(e, 0.0f, 1.0f) * kCondS;
+        const float v = std::clamp((log10f_fast(thb) - l0) * scale_c, 0.0f, static_cast<float>(kCondC));
+        const int i = std::min(static_cast<int>(u), kCondS - 1), j = std::min(static_cast<int>(v), kCondC - 1);
+        const float a = u - static_cast<float>(i), b = v - static_cast<float>(j);
+        const float* r0 = lut + static_cast<size_t>(i) * (kCondC + 1) + static_cast<size_t>(j);
+        const float* r1 = r0 + (kCondC + 1);
+        p[x] = (1 - a) * ((1 - b) * r0[0] + b * r0[1]) + a * ((1 - b) * r1[0] + b * r1[1]);
       }
     }
   });

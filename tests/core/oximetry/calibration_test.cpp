@@ -101,5 +101,33 @@ TEST(Sto2Calibration, ApplicationIsMonotoneAndKeepsNaN) {
   EXPECT_EQ(none.apply(0.37), 0.37);
 }
 
+// The per-map path (float, fast log10) gives what the per-pixel apply(estimate, c·L) gives, across the whole
+// estimate range and five decades of c·L (in and beyond the grid), and keeps masked pixels masked.
+TEST(Sto2Calibration, ConditionedMapPathEqualsThePerPixelLookup) {
+  const auto model = OximetryModel::create(kDefaultSet, std::vector<double>(5, 7.0), table()).value();
+  const auto cal = Sto2Calibration::conditioned(model, table()).value();
+  ASSERT_TRUE(cal.isConditioned());
+  cv::Mat sto2(51, 61, CV_32F), thb(51, 61, CV_32F);
+  for (int y = 0; y < sto2.rows; ++y)
+    for (int x = 0; x < sto2.cols; ++x) {
+      sto2.at<float>(y, x) = static_cast<float>(-0.05 + 1.1 * y / 50.0);
+      thb.at<float>(y, x) = static_cast<float>(std::pow(10.0, -1.0 + 5.0 * x / 60.0));  // 0.1 … 10⁴ µM·cm
+    }
+  thb.at<float>(3, 3) = 0.0f;  // no c·L: the 1-D curve
+  sto2.at<float>(4, 4) = std::nanf("");
+  cv::Mat mapped = sto2.clone();
+  cal.applyInPlace(mapped, thb);
+  double worst = 0;
+  for (int y = 0; y < sto2.rows; ++y)
+    for (int x = 0; x < sto2.cols; ++x) {
+      if (y == 4 && x == 4) continue;
+      const double want = cal.apply(sto2.at<float>(y, x), 1e-6 * thb.at<float>(y, x));
+      worst = std::max(worst, std::abs(mapped.at<float>(y, x) - want));
+    }
+  EXPECT_LT(worst, 1e-4) << "StO2 differs by " << worst;
+  EXPECT_TRUE(std::isnan(mapped.at<float>(4, 4)));
+  EXPECT_NEAR(mapped.at<float>(3, 3), cal.apply(sto2.at<float>(3, 3)), 1e-6);
+}
+
 }  // namespace
 }  // namespace mvhsi::oximetry
