@@ -16,6 +16,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "core/oximetry/calibration.h"
 #include "core/oximetry/oximetry.h"
 #include "core/spectral/reflectance.h"
 #include "tests/core/oximetry/forward_model.h"
@@ -109,6 +110,24 @@ BENCHMARK(BM_Sto2Map)
     ->ArgNames({"threads", "reuse"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+
+// The map as `mvhsi oximetry` delivers it: the fit plus the default StO2 calibration curve (`conditioned`, a
+// 2-D lookup on StO2 × c·L per pixel, docs/oximetry.md §5.4) applied in place; the curve itself is built once
+// per run (outside the loop, as the CLI does).
+void BM_Sto2MapWithConditionedCurve(benchmark::State& state) {
+  const auto& f = Fixture::get();
+  static const auto cal =
+      oximetry::Sto2Calibration::conditioned(f.model, spectral::ExtinctionTable::prahl()).value();
+  const int saved = cv::getNumThreads();
+  cv::setNumThreads(2);
+  oximetry::OximetryMaps maps;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(oximetry::computeOximetryInto(f.reflectance, {}, f.model, maps));
+    cal.applyInPlace(maps.sto2, maps.thb);
+  }
+  cv::setNumThreads(saved);
+}
+BENCHMARK(BM_Sto2MapWithConditionedCurve)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_CalibrateAndSto2Map(benchmark::State& state) {
   const auto& f = Fixture::get();
@@ -207,6 +226,8 @@ int main(int argc, char** argv) {
   std::printf("ratio vs double fit per pixel (1 thread): %.1f x faster (1-thread kernel: %.1f x)\n",
               get("BM_Baseline_DoubleFitPerPixel") / two, get("BM_Baseline_DoubleFitPerPixel") / one);
   std::printf("ratio vs Eigen QR per pixel (1 thread):   %.1f x faster\n", get("BM_Baseline_EigenQrPerPixel") / two);
+  std::printf("with the conditioned StO2 curve applied:  %.2f ms on 2 threads (goal < 20 ms)\n",
+              get("BM_Sto2MapWithConditionedCurve"));
   std::printf("calibration + StO2 from uint16 counts:    %.2f ms\n", get("BM_CalibrateAndSto2Map"));
   benchmark::Shutdown();
   return 0;
