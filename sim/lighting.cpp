@@ -24,6 +24,16 @@ Vec3 unitOrZero(const Vec3& v) {
 }  // namespace
 
 LightModel::LightModel(const MirrorTube& tube, const RingLightConfig& config) : tube_(tube), config_(config) {
+  const Vec3 a = tube_.nearPlane().n;
+  for (int m = 0; m < 4; ++m) {
+    const Vec3& nm = tube_.mirror(m).n;
+    section_[m] = EdgeFrame{unitOrZero(a.cross(nm)), unitOrZero(-(nm - nm.dot(a) * a))};
+    axial_[m] = EdgeFrame{unitOrZero(nm.cross(a)), unitOrZero(a - a.dot(nm) * nm)};
+    for (int j = 0; j < 4; ++j) {
+      const Vec3& nj = tube_.mirror(j).n;
+      lateral_[m][j] = EdgeFrame{unitOrZero(nm.cross(nj)), unitOrZero(-(nj - nj.dot(nm) * nm))};
+    }
+  }
   const Vec3 centre(0.0, 0.0, config.z_mm);
   Vec3 ring[4];
   for (int j = 0; j < 4; ++j) {
@@ -52,6 +62,20 @@ LightModel::LightModel(const MirrorTube& tube, const RingLightConfig& config) : 
       for (int j = 0; j < 4; ++j) p.samples[j] = 0.5 * (p.samples[j] + reflectAll(ring[j], alt, bounces));
     }
     p.attenuation = std::pow(tube_.config().reflectivity, bounces);
+    if (corner) {
+      const Plane& pa = tube_.mirror(m1);
+      const Plane& pb = tube_.mirror(m2);
+      p.corner_e = pa.n.cross(pb.n).normalized();
+      // A point on the corner line: solve n_a·x = d_a, n_b·x = d_b, e·x = 0.
+      Mat3 mm;
+      mm.row(0) = pa.n;
+      mm.row(1) = pb.n;
+      mm.row(2) = p.corner_e;
+      p.corner_c0 = mm.inverse() * Vec3(pa.d, pb.d, 0.0);
+      const Vec3 a = tube_.nearPlane().n;
+      p.corner_u_ax = unitOrZero(a - a.dot(p.corner_e) * p.corner_e);
+      p.corner_e_ax = unitOrZero(p.corner_e.cross(p.corner_u_ax));
+    }
     paths_.push_back(p);
   };
   add(0, 0, 0, false);
@@ -93,15 +117,8 @@ double LightModel::visibilityCorner(const Path& path, const Vec3& p, double* s_e
   const Plane& farp = tube_.farPlane();
   const Vec3 a = nearp.n;
   if (farp.signedDistance(p) <= 0) return 0.0;
-  const Plane& pa = tube_.mirror(path.mirror[0]);
-  const Plane& pb = tube_.mirror(path.mirror[1]);
-  const Vec3 e = pa.n.cross(pb.n).normalized();
-  // A point on the corner line: solve n_a·x = d_a, n_b·x = d_b, e·x = 0.
-  Mat3 m;
-  m.row(0) = pa.n;
-  m.row(1) = pb.n;
-  m.row(2) = e;
-  const Vec3 c0 = m.inverse() * Vec3(pa.d, pb.d, 0.0);
+  const Vec3& e = path.corner_e;
+  const Vec3& c0 = path.corner_c0;
   // Closest point C on the corner line to the line of sight P → V.
   const Vec3 v = path.source;
   const Vec3 l = (v - p).normalized();
@@ -136,8 +153,7 @@ double LightModel::visibilityCorner(const Path& path, const Vec3& p, double* s_e
       worst = -1.0;
       return;
     }
-    const Vec3& nk = tube_.mirror(k).n;
-    edge(best, unitOrZero(a.cross(nk)), unitOrZero(-(nk - nk.dot(a) * a)), los, dist);
+    edge(best, section_[k].e, section_[k].u, los, dist);
   };
   // Far aperture on P → C.
   const Vec3 pc = c - p;
@@ -147,9 +163,8 @@ double LightModel::visibilityCorner(const Path& path, const Vec3& p, double* s_e
   section(p + sf * pc, l, sf * pc.norm());
   if (worst <= -1.0) return 0.0;
   // The corner point lies between the mirrors' near and far edges.
-  const Vec3 u_ax = unitOrZero(a - a.dot(e) * e);
-  edge(nearp.signedDistance(c), unitOrZero(e.cross(u_ax)), u_ax, l, pc.norm());
-  edge(-farp.signedDistance(c), unitOrZero(e.cross(u_ax)), -u_ax, l, pc.norm());
+  edge(nearp.signedDistance(c), path.corner_e_ax, path.corner_u_ax, l, pc.norm());
+  edge(-farp.signedDistance(c), path.corner_e_ax, -path.corner_u_ax, l, pc.norm());
   if (worst <= -1.0) return 0.0;
   // After the half-turn, C → ring centre enters through the near aperture.
   const Vec3 src(0.0, 0.0, config_.z_mm);
@@ -193,8 +208,7 @@ double LightModel::visibilityOrdered(const Vec3& source, const int8_t* mirrors, 
       worst = -1.0;
       return;
     }
-    const Vec3& nk = tube_.mirror(k).n;
-    edge(best, unitOrZero(a.cross(nk)), unitOrZero(-(nk - nk.dot(a) * a)), l, dist);
+    edge(best, section_[k].e, section_[k].u, l, dist);
   };
 
   Vec3 x = p;
@@ -228,12 +242,10 @@ double LightModel::visibilityOrdered(const Vec3& source, const int8_t* mirrors, 
     const Vec3 q = x + s * seg;
     const double dist = travelled + s * seg_len;
     // Axial: between the near and far edges of the mirror.
-    const Vec3 u_ax = unitOrZero(a - a.dot(pl.n) * pl.n);
-    const Vec3 e_ax = unitOrZero(pl.n.cross(a));
     const double near_margin = nearp.signedDistance(q), far_margin = -farp.signedDistance(q);
     if (near_margin < -rho || far_margin < -rho) return 0.0;
-    edge(near_margin, e_ax, u_ax, l, dist);
-    edge(far_margin, e_ax, -u_ax, l, dist);
+    edge(near_margin, axial_[m].e, axial_[m].u, l, dist);
+    edge(far_margin, axial_[m].e, -axial_[m].u, l, dist);
     // Lateral: inside the neighbouring mirrors (the tube's corner lines).
     for (int j = 0; j < 4; ++j) {
       if (j == m || j == skip) continue;
@@ -241,7 +253,7 @@ double LightModel::visibilityOrdered(const Vec3& source, const int8_t* mirrors, 
       const double margin = -pj.signedDistance(q);
       if (margin < -rho) return 0.0;
       if (margin > 2.0 * rho) continue;  // far from that corner: cannot limit the path
-      edge(margin, unitOrZero(pl.n.cross(pj.n)), unitOrZero(-(pj.n - pj.n.dot(pl.n) * pl.n)), l, dist);
+      edge(margin, lateral_[m][j].e, lateral_[m][j].u, l, dist);
     }
     if (worst <= -1.0) return 0.0;
     travelled = dist;

@@ -66,6 +66,14 @@ class LightModel {
     Vec3 axis;                  // virtual ring axis (emission direction)
     Vec3 samples[4];            // virtual positions of four ring points (shadows, specular)
     double attenuation = 1.0;   // R^bounces
+    // Corner paths: the corner line (unit direction, a point on it) and its axial edge frame.
+    Vec3 corner_e = Vec3::Zero(), corner_c0 = Vec3::Zero(), corner_u_ax = Vec3::Zero(), corner_e_ax = Vec3::Zero();
+  };
+  // An edge of the tube's apertures or mirrors: its direction e and the in-plane direction u pointing
+  // inward. They depend on the tube only, so they are computed once here rather than for every
+  // visibility query (they were most of its cost).
+  struct EdgeFrame {
+    Vec3 e, u;
   };
   // Visible fraction of the ring along path `k` from P (0 if blocked), and the far-aperture crossing
   // parameter (fraction of the way from P to the source where the path leaves the tube region).
@@ -78,6 +86,9 @@ class LightModel {
   const MirrorTube& tube_;
   RingLightConfig config_;
   std::vector<Path> paths_;
+  EdgeFrame section_[4];      // sides of the end apertures (normal a): e = a × n_k, u = −(n_k ⟂ a)
+  EdgeFrame axial_[4];        // near/far edges of mirror m: e = n_m × a, u = a ⟂ n_m (far edge: −u)
+  EdgeFrame lateral_[4][4];   // corner line of mirror m with mirror j: e = n_m × n_j, u = −(n_j ⟂ n_m)
 };
 
 }  // namespace mvhsi::sim
