@@ -49,6 +49,25 @@ Sample traceAt(const Context& c, double u, double v) {
   return c.tracer.trace(Vec3::Zero(), d, d.z());
 }
 
+// Odd pixels between two samples on one plane (same object, view and mirror path, equal normals) are
+// interpolated instead of traced: the midpoint of two points on a plane lies on it, so the sample stays
+// exactly on the surface with the exact normal, and it is displaced along the plane only by the second-order
+// perspective and distortion terms over ±1 px (≈ 1e-5 mm, ~1e-4 px at the default rig). Curved surfaces
+// (cylinder, wound, fingers) fail the test and are traced: a chord midpoint would sit off the surface by
+// the sagitta |Δn|·|Δp|/8 (4e-5 mm on the Ø 57.7 mm cylinder), which we do not accept in the ground truth.
+// The primary rays are ~35 % of a board render; this halves them on planes.
+bool midpointOnPlane(const Sample& a, const Sample& b, Sample* out) {
+  if (!a.valid() || a.object != b.object || a.view != b.view || a.bounces != b.bounces) return false;
+  if ((a.hit.n - b.hit.n).squaredNorm() > 1e-24) return false;
+  *out = a;
+  out->hit.t = 0.5 * (a.hit.t + b.hit.t);
+  out->hit.p = 0.5 * (a.hit.p + b.hit.p);
+  out->hit.uv = 0.5 * (a.hit.uv + b.hit.uv);
+  out->dir = (a.dir + b.dir).normalized();
+  out->unfolded_z = 0.5 * (a.unfolded_z + b.unfolded_z);
+  return true;
+}
+
 // sRGB encoding of a 12-bit linear raw value, as a table.
 std::vector<uint8_t> srgbTable(int max_dn) {
   std::vector<uint8_t> t(size_t(max_dn) + 1);
@@ -63,6 +82,11 @@ std::vector<uint8_t> srgbTable(int max_dn) {
 }  // namespace
 
 StatusOr<DslrShot> renderDslr(const Rig& rig, const Scene& scene, const DslrShotOptions& options) {
+  DslrRenderer renderer;
+  return renderer.render(rig, scene, options);
+}
+
+StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, const DslrShotOptions& options) {
   const DslrConfig& dc = rig.config().dslr;
   const CameraModel cam = scaledCamera(dc.camera, options.size);
   MVHSI_RETURN_IF_ERROR(cam.validate("dslr (sim)"));
@@ -84,8 +108,11 @@ StatusOr<DslrShot> renderDslr(const Rig& rig, const Scene& scene, const DslrShot
 
   DslrShot shot;
   shot.camera = cam;
-  cv::Mat radiance(h, w, CV_32FC3);
-  cv::Mat sigma(h, w, CV_32FC1);
+  // Every pixel of both maps is written below, so reused buffers need no clearing.
+  radiance_.create(h, w, CV_32FC3);
+  sigma_.create(h, w, CV_32FC1);
+  cv::Mat& radiance = radiance_;
+  cv::Mat& sigma = sigma_;
   if (options.truth) {
     shot.view_id.create(h, w, CV_8UC1);
     shot.object_id.create(h, w, CV_8UC1);
@@ -104,23 +131,32 @@ StatusOr<DslrShot> renderDslr(const Rig& rig, const Scene& scene, const DslrShot
   const double sigma_diff = dc.diffraction ? 0.42 * 0.55e-3 * options.aperture_f / dc.pixel_pitch_mm : 0.0;
   const double sigma_fixed2 = sigma_diff * sigma_diff + dc.lens_blur_px * dc.lens_blur_px;
 
-  // 2. Pixels, in strips of rows with a one-row halo for the footprint Jacobian; one buffer per worker.
+  // 2. Pixels, in strips of rows with a one-row halo for the footprint Jacobian. Each worker keeps only
+  // the three rows it needs (above, current, below) in a ring: 3 × 4288 samples stay in cache, where a
+  // whole strip's samples (~20 MB per worker) went through memory and cost fresh page faults every render.
   constexpr int kStrip = 32;
   const int strips = (h + kStrip - 1) / kStrip;
   auto buffers = std::vector<std::vector<Sample>>(size_t(workerCount()));
   parallelItems(strips, [&](int st, int worker) {
     std::vector<Sample>& buf = buffers[size_t(worker)];
     const int y0 = st * kStrip, y1 = std::min(h, y0 + kStrip);
-    const int rows = y1 - y0 + 2;
-    buf.resize(size_t(kStrip + 2) * w);
-    for (int r = 0; r < rows; ++r) {
-      const int y = y0 - 1 + r;
-      for (int x = 0; x < w; ++x) buf[size_t(r) * w + x] = traceAt(c, x, y);
-    }
+    buf.resize(size_t(3) * w);
+    auto ringRow = [&](int y) { return &buf[size_t((y + 3) % 3) * w]; };
+    auto traceRow = [&](int y) {
+      Sample* r = ringRow(y);
+      for (int x = 0; x < w; x += 2) r[x] = traceAt(c, x, y);
+      if ((w & 1) == 0) r[w - 1] = traceAt(c, w - 1, y);
+      for (int x = 1; x + 1 < w; x += 2) {
+        if (!midpointOnPlane(r[x - 1], r[x + 1], &r[x])) r[x] = traceAt(c, x, y);
+      }
+    };
+    traceRow(y0 - 1);
+    traceRow(y0);
     for (int y = y0; y < y1; ++y) {
-      const Sample* row = &buf[size_t(y - y0 + 1) * w];
-      const Sample* up = row - w;
-      const Sample* down = row + w;
+      traceRow(y + 1);
+      const Sample* row = ringRow(y);
+      const Sample* up = ringRow(y - 1);
+      const Sample* down = ringRow(y + 1);
       auto* rad = radiance.ptr<cv::Vec3f>(y);
       auto* sg = sigma.ptr<float>(y);
       for (int x = 0; x < w; ++x) {
@@ -181,9 +217,14 @@ StatusOr<DslrShot> renderDslr(const Rig& rig, const Scene& scene, const DslrShot
   if (dc.vignetting)
     for (int i = 0; i <= 4096; ++i)
       vig_lut[size_t(i)] = float(std::pow(1.0 / (1.0 + r2_max * i / 4096.0), 0.5 * dc.vignetting_power));
-  cv::Mat raw3(h, w, CV_16UC3);
+  // Without a mosaic the sensor stage writes the output encoding directly (no intermediate 16-bit RGB
+  // image: one pass and ~70 MB of fresh pages less per shot); with one, the mosaic is demosaiced first.
+  const auto lut = srgbTable(max_dn);
+  const double scale16 = 65535.0 / max_dn;
+  shot.bit_depth = options.sixteen_bit ? 16 : 8;
   cv::Mat mosaic;
   if (dc.bayer) mosaic.create(h, w, CV_16UC1);
+  else shot.image.create(h, w, options.sixteen_bit ? CV_16UC3 : CV_8UC3);
   constexpr int kSensorStrip = 64;
   parallelItems((h + kSensorStrip - 1) / kSensorStrip, [&](int st, int) {
     const int y0 = st * kSensorStrip, y1 = std::min(h, y0 + kSensorStrip);
@@ -192,8 +233,9 @@ StatusOr<DslrShot> renderDslr(const Rig& rig, const Scene& scene, const DslrShot
     if (options.keep_radiance) blurred.copyTo(shot.radiance.rowRange(y0, y1));
     for (int y = y0; y < y1; ++y) {
       const auto* rad = blurred.ptr<cv::Vec3f>(y - y0);
-      auto* out = raw3.ptr<cv::Vec3w>(y);
       uint16_t* mo = dc.bayer ? mosaic.ptr<uint16_t>(y) : nullptr;
+      auto* out8 = !dc.bayer && !options.sixteen_bit ? shot.image.ptr<cv::Vec3b>(y) : nullptr;
+      auto* out16 = !dc.bayer && options.sixteen_bit ? shot.image.ptr<cv::Vec3w>(y) : nullptr;
       for (int x = 0; x < w; ++x) {
         double vig = 1.0;
         if (dc.vignetting) {
@@ -209,9 +251,10 @@ StatusOr<DslrShot> renderDslr(const Rig& rig, const Scene& scene, const DslrShot
           if (dc.bayer && ch != bayer_ch) continue;
           double e = std::clamp(double(rad[x][ch]) * vig * e_white, 0.0, dc.full_well_e);
           if (dc.noise) e += std::sqrt(e + dc.read_noise_e * dc.read_noise_e) * z[ch];
-          const double dn = std::clamp(std::round(e * dn_per_e), 0.0, double(max_dn));
-          out[x][ch] = uint16_t(dn);
+          const int dn = int(std::clamp(std::round(e * dn_per_e), 0.0, double(max_dn)));
           if (mo) mo[x] = uint16_t(dn);
+          else if (out8) out8[x][ch] = lut[size_t(dn)];
+          else out16[x][ch] = cv::saturate_cast<uint16_t>(dn * scale16);
         }
       }
     }
@@ -219,23 +262,21 @@ StatusOr<DslrShot> renderDslr(const Rig& rig, const Scene& scene, const DslrShot
   if (dc.bayer) {
     shot.raw = mosaic.clone();
     // OpenCV names Bayer patterns by the second row; our RGGB layout is its "BayerBG".
+    cv::Mat raw3;
     cv::demosaicing(mosaic, raw3, cv::COLOR_BayerBG2BGR);
-  }
-  if (options.sixteen_bit) {
-    raw3.convertTo(shot.image, CV_16UC3, 65535.0 / max_dn);
-    shot.bit_depth = 16;
-  } else {
-    const auto lut = srgbTable(max_dn);
-    shot.image.create(h, w, CV_8UC3);
-    parallelItems((h + 63) / 64, [&](int st, int) {
-      for (int y = st * 64; y < std::min(h, st * 64 + 64); ++y) {
-        const auto* in = raw3.ptr<cv::Vec3w>(y);
-        auto* out = shot.image.ptr<cv::Vec3b>(y);
-        for (int x = 0; x < w; ++x)
-          for (int ch = 0; ch < 3; ++ch) out[x][ch] = lut[std::min<size_t>(in[x][ch], size_t(max_dn))];
-      }
-    });
-    shot.bit_depth = 8;
+    if (options.sixteen_bit) {
+      raw3.convertTo(shot.image, CV_16UC3, scale16);
+    } else {
+      shot.image.create(h, w, CV_8UC3);
+      parallelItems((h + 63) / 64, [&](int st, int) {
+        for (int y = st * 64; y < std::min(h, st * 64 + 64); ++y) {
+          const auto* in = raw3.ptr<cv::Vec3w>(y);
+          auto* out = shot.image.ptr<cv::Vec3b>(y);
+          for (int x = 0; x < w; ++x)
+            for (int ch = 0; ch < 3; ++ch) out[x][ch] = lut[std::min<size_t>(in[x][ch], size_t(max_dn))];
+        }
+      });
+    }
   }
   return shot;
 }

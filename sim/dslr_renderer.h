@@ -45,6 +45,19 @@ struct DslrShot {
   CameraModel camera; // the (possibly scaled) camera used
 };
 
+// Renders shots one after another and keeps its working buffers (radiance and blur maps, ~200 MB at
+// 12 MP) between them: on the VMs we run on, first-touching fresh pages was ~15 % of a render (kernel
+// page-fault path plus the stalled first stores), so series of shots (calibration sets, the simulated
+// camera) should hold one renderer. Not thread-safe: one renderer per thread that renders.
+class DslrRenderer {
+ public:
+  StatusOr<DslrShot> render(const Rig& rig, const Scene& scene, const DslrShotOptions& options);
+
+ private:
+  cv::Mat radiance_, sigma_;
+};
+
+// One shot with fresh buffers (a DslrRenderer used once).
 StatusOr<DslrShot> renderDslr(const Rig& rig, const Scene& scene, const DslrShotOptions& options);
 
 // Scales intrinsics to another image size (pixel-centre convention: (c + 0.5)·s − 0.5).

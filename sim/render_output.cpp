@@ -116,6 +116,7 @@ Status writeSceneRender(const SceneSetup& setup, const RenderOutputOptions& opti
   const std::string mode = p.text("spectral.mode");
 
   nlohmann::json shots_json = nlohmann::json::array();
+  DslrRenderer dslr;  // buffers kept across the shots of a series
   for (size_t ji = 0; ji < jobs.size(); ++ji) {
     const Job& job = jobs[ji];
     const ShotSpec& shot = setup.shots[job.shot];
@@ -130,7 +131,7 @@ Status writeSceneRender(const SceneSetup& setup, const RenderOutputOptions& opti
     dopt.truth = truth != TruthLevel::None;
     dopt.seed = options.seed * 1000003ull + ji;
     dopt.time_s = job.time_s;
-    MVHSI_ASSIGN_OR_RETURN(DslrShot ds, renderDslr(rig, *shot.scene, dopt));
+    MVHSI_ASSIGN_OR_RETURN(DslrShot ds, dslr.render(rig, *shot.scene, dopt));
     MVHSI_RETURN_IF_ERROR(files.add("dslr/multiview.tiff", ds.image, ChannelOrder::Bgr, "dslr"));
     writePreview(dir / "preview/dslr.png", ds.image, 0.25);
     if (!ds.raw.empty()) MVHSI_RETURN_IF_ERROR(files.add("dslr/multiview_raw.tiff", ds.raw, ChannelOrder::AsIs, "dslr_raw"));

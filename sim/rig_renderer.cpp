@@ -123,7 +123,8 @@ StatusOr<cv::Mat> RigRenderer::renderStill(const ds::StillRequest& request) {
   o.time_s = request.scene_time_s;
   o.size = request.size;
   const Scene& scene = request.target == ds::Target::WhiteReference ? *l->white : *l->setup.shots[size_t(shot)].scene;
-  MVHSI_ASSIGN_OR_RETURN(DslrShot s, renderDslr(*l->setup.rig, scene, o));
+  std::lock_guard render_lock(dslr_mutex_);  // one shot at a time, in the renderer's kept buffers
+  MVHSI_ASSIGN_OR_RETURN(DslrShot s, dslr_.render(*l->setup.rig, scene, o));
   return s.image;
 }
 

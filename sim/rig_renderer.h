@@ -24,6 +24,7 @@
 #include <nlohmann/json.hpp>
 
 #include "drivers/simulation/scene_renderer.h"
+#include "sim/dslr_renderer.h"
 #include "sim/scene_library.h"
 #include "sim/spectral_renderer.h"
 
@@ -55,6 +56,9 @@ class RigRenderer : public drivers::simulation::SceneRenderer {
   uint64_t seed_;
   mutable std::mutex mutex_;
   std::shared_ptr<Loaded> loaded_;
+  // DSLR shots reuse one renderer's buffers; the render already uses every core, so shots take turns.
+  std::mutex dslr_mutex_;
+  DslrRenderer dslr_;
 };
 
 }  // namespace mvhsi::sim

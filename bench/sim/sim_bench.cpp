@@ -36,8 +36,13 @@ void DslrRender(benchmark::State& state, const std::string& scene) {
   const SceneSetup& s = setupOf(scene);
   DslrShotOptions o;
   o.truth = false;
+  // As the simulated camera renders: one renderer for a series of shots, its buffers kept. The first shot
+  // (fresh pages) is timed separately by DslrFirstShot.
+  DslrRenderer renderer;
+  if (!renderer.render(*s.rig, *s.shots[0].scene, o).ok()) std::abort();
   for (auto _ : state) {
-    auto shot = renderDslr(*s.rig, *s.shots[0].scene, o);
+    o.seed++;
+    auto shot = renderer.render(*s.rig, *s.shots[0].scene, o);
     benchmark::DoNotOptimize(shot->image.data);
   }
   state.SetItemsProcessed(state.iterations() * 4288 * 2848);
@@ -49,6 +54,22 @@ BENCHMARK_CAPTURE(DslrRender, checkerboard_flat, std::string("checkerboard_flat"
 BENCHMARK_CAPTURE(DslrRender, wound_model, std::string("wound_model"))
     ->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime()
     ->Iterations(2);
+
+// A shot with fresh buffers (renderDslr): what a one-off render costs.
+void DslrFirstShot(benchmark::State& state, const std::string& scene) {
+  cv::setNumThreads(2);
+  const SceneSetup& s = setupOf(scene);
+  DslrShotOptions o;
+  o.truth = false;
+  for (auto _ : state) {
+    auto shot = renderDslr(*s.rig, *s.shots[0].scene, o);
+    benchmark::DoNotOptimize(shot->image.data);
+  }
+  state.SetItemsProcessed(state.iterations() * 4288 * 2848);
+  cv::setNumThreads(-1);
+}
+BENCHMARK_CAPTURE(DslrFirstShot, checkerboard_flat, std::string("checkerboard_flat"))
+    ->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime()->Iterations(2);
 
 void CopyImage(benchmark::State& state) {
   cv::Mat a(2848, 4288, CV_32FC3, cv::Scalar(0.5, 0.5, 0.5)), b;

@@ -157,6 +157,7 @@ StatusOr<const SimScene*> renderSimScene(const std::string& scene, const std::ma
   out->rig_truth = sim::rigTruthJson(*setup.rig);
   out->scene_truth = setup.truth;
   const auto& p = setup.params;
+  sim::DslrRenderer renderer;
   for (size_t i = 0; i < setup.shots.size(); ++i) {
     sim::DslrShotOptions o;
     o.shutter_s = p.number("dslr.shutter_s");
@@ -164,7 +165,7 @@ StatusOr<const SimScene*> renderSimScene(const std::string& scene, const std::ma
     o.iso = p.integer("dslr.iso");
     o.truth = truth_maps;
     o.seed = seed * 1000003ull + i;
-    MVHSI_ASSIGN_OR_RETURN(sim::DslrShot ds, sim::renderDslr(*setup.rig, *setup.shots[i].scene, o));
+    MVHSI_ASSIGN_OR_RETURN(sim::DslrShot ds, renderer.render(*setup.rig, *setup.shots[i].scene, o));
     SimShot s;
     s.label = setup.shots[i].label;
     s.image = ds.image;
