@@ -274,10 +274,12 @@ double LightModel::visibilityOrdered(const Vec3& source, const int8_t* mirrors, 
 }
 
 Irradiance LightModel::evaluate(const Vec3& p, const Vec3& n, const Vec3& to_viewer, const Scene* scene,
-                                const Material* material) const {
+                                const Material* material, PathSet* set) const {
   Irradiance out;
+  if (set) *set = PathSet{};
   const bool spec = material && material->specular_f0 > 0 && material->specular_exponent > 0;
-  for (const Path& path : paths_) {
+  for (size_t k = 0; k < paths_.size(); ++k) {
+    const Path& path = paths_[k];
     double s_exit;
     double vis = visibility(path, p, &s_exit);
     if (vis <= 0) continue;
@@ -301,7 +303,9 @@ Irradiance LightModel::evaluate(const Vec3& p, const Vec3& n, const Vec3& to_vie
       }
       if (open == 0) continue;
       w *= open / 4.0;
+      if (set && open < 4) set->partial |= 1u << k;
     }
+    if (set) (vis < 1.0 ? set->partial : set->full) |= 1u << k;
     out.diffuse += w * cos_n;
     if (spec) {
       const Vec3 h = (l + to_viewer).normalized();

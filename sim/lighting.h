@@ -34,6 +34,16 @@ struct Irradiance {
   double specular = 0.0;  // specular radiance factor: reflected radiance = specular (same units as E/π)
 };
 
+// Which light paths reach a point, and how: bit k of `full` is set when path k arrives unclipped by the
+// tube's edges and unshadowed; of `partial` when it is clipped (penumbra of a tube edge) or partly
+// shadowed. Where two points have equal `full` sets and no partial path, the irradiance between them is a
+// sum of smooth terms (cosines over squared distances): interpolation there is safe (LightGrid).
+struct PathSet {
+  uint32_t full = 0;
+  uint32_t partial = 0;
+  bool smoothWith(const PathSet& o) const { return partial == 0 && o.partial == 0 && full == o.full; }
+};
+
 class LightModel {
  public:
   LightModel(const MirrorTube& tube, const RingLightConfig& config);
@@ -41,7 +51,7 @@ class LightModel {
   // Irradiance at P (normal N facing the light side, unit) and specular radiance toward `to_viewer` (unit,
   // from P toward the camera along the arriving ray). `scene` (may be null) casts shadows.
   Irradiance evaluate(const Vec3& p, const Vec3& n, const Vec3& to_viewer, const Scene* scene,
-                      const Material* material) const;
+                      const Material* material, PathSet* paths = nullptr) const;
 
   // Irradiance on the reference white: P on the axis at distance z_ref, facing the camera, no shadows.
   double referenceIrradiance(double z_ref_mm) const;

@@ -148,10 +148,10 @@ ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s
   }
 }
 
-Irradiance ShadingContext::light(const Sample& s) const {
+Irradiance ShadingContext::light(const Sample& s, PathSet* paths) const {
   const Material& m = scene_.materialOf(s.object);
   const bool spec = rig_.config().realism.specular && m.specular_f0 > 0;
-  return rig_.light().evaluate(s.hit.p, s.hit.n, -s.dir, &scene_, spec ? &m : nullptr);
+  return rig_.light().evaluate(s.hit.p, s.hit.n, -s.dir, &scene_, spec ? &m : nullptr, paths);
 }
 
 double ShadingContext::footprintMm(const Sample& s, const Eigen::Matrix2d* jac) const {
@@ -219,12 +219,47 @@ void LightGrid::build(int width, int height, const std::function<Sample(double, 
   gw_ = width / kCell + 2;
   gh_ = height / kCell + 2;
   nodes_.assign(size_t(gw_) * gh_, Node{});
+  auto node = [&](int i, int j) -> Node& { return nodes_[size_t(j) * gw_ + i]; };
+  // 1. Trace every node, light the even ones exactly.
   cv::parallel_for_(cv::Range(0, gh_), [&](const cv::Range& r) {
     for (int j = r.start; j < r.end; ++j) {
       for (int i = 0; i < gw_; ++i) {
-        Node& n = nodes_[size_t(j) * gw_ + i];
+        Node& n = node(i, j);
         n.s = trace(double(i * kCell), double(j * kCell));
-        if (n.s.valid()) n.e = shading.light(n.s);
+        if (n.s.valid() && (i % 2 == 0) && (j % 2 == 0)) n.e = shading.light(n.s, &n.paths);
+      }
+    }
+  });
+  // 2. The odd ones: the mean of their two or four even neighbours where that is safe, exact otherwise.
+  // Normals within 0.26°: planes and gently curved surfaces only (the pixels' own 2° test covers one cell;
+  // over two cells a curved surface's cosine terms would no longer be linear enough).
+  constexpr double kSameNormal = 0.99999;
+  cv::parallel_for_(cv::Range(0, gh_), [&](const cv::Range& r) {
+    for (int j = r.start; j < r.end; ++j) {
+      for (int i = 0; i < gw_; ++i) {
+        if ((i % 2 == 0) && (j % 2 == 0)) continue;
+        Node& n = node(i, j);
+        if (!n.s.valid()) continue;
+        const int i0 = i & ~1, j0 = j & ~1;
+        const int is[2] = {i0, i0 + 2}, js[2] = {j0, j0 + 2};
+        const int ni = (i % 2) ? 2 : 1, nj = (j % 2) ? 2 : 1;  // odd along an axis: both neighbours
+        const Node* c[4];
+        int nc = 0;
+        bool ok = i0 + (ni - 1) * 2 < gw_ && j0 + (nj - 1) * 2 < gh_;
+        for (int b = 0; ok && b < nj; ++b) {
+          for (int a = 0; ok && a < ni; ++a) {
+            const Node& m = node(is[a], js[b]);
+            c[nc++] = &m;
+            ok = m.s.valid() && m.s.object == n.s.object && m.s.view == n.s.view && m.e.specular == 0.0 &&
+                 m.s.hit.n.dot(n.s.hit.n) >= kSameNormal && m.paths.smoothWith(c[0]->paths);
+          }
+        }
+        if (ok) {
+          for (int k = 0; k < nc; ++k) n.e.diffuse += c[k]->e.diffuse / nc;
+          n.paths = c[0]->paths;
+        } else {
+          n.e = shading.light(n.s, &n.paths);
+        }
       }
     }
   });
@@ -336,50 +371,71 @@ VariableBlur::VariableBlur(const cv::Mat& img, const cv::Mat& sigma) : img_(img)
       l = levels_.back() * 1.4;
     }
   }
-  halo_ = int(std::ceil(3.5 * levels_.back())) + 1;
 }
 
 void VariableBlur::rows(int y0, int y1, cv::Mat* out) const {
-  const int h = img_.rows;
+  const int h = img_.rows, w = img_.cols;
   if (identity_) {
     img_.rowRange(y0, y1).copyTo(*out);
     return;
   }
-  const int ya = std::max(0, y0 - halo_), yb = std::min(h, y1 + halo_);
-  const cv::Mat src = img_.rowRange(ya, yb);
-  out->create(y1 - y0, img_.cols, img_.type());
+  out->create(y1 - y0, w, img_.type());
   out->setTo(0);
   const int ch = img_.channels();
+  const bool single = levels_.size() == 1;
   cv::Mat blurred;
-  for (size_t k = 0; k < levels_.size(); ++k) {
-    // The unblurred level reads the source itself; the blurred levels go to their own buffer. (Assigning the
-    // source to the output buffer once made every later GaussianBlur write into the shared input image: each
-    // level blurred the previous one again and neighbouring strips' halo rows changed under them.)
-    if (levels_[k] > 0) {
-      const int ks = 2 * int(std::ceil(3.5 * levels_[k])) + 1;
-      // ISOLATED: the halo rows are real pixels; reflection happens only at the true image border.
-      cv::GaussianBlur(src, blurred, cv::Size(ks, ks), levels_[k], levels_[k], cv::BORDER_REFLECT | cv::BORDER_ISOLATED);
+  // Column tiles: σ follows depth, which is smooth within a view, so a tile needs only the one or two
+  // levels bracketing its own σ range instead of all of them (the board shots span 0.6–2.7 px: six levels
+  // over the whole strip before). Each level reads the source over its own kernel radius only, so every
+  // output pixel sees exactly the neighbours it would see in a whole-image blur.
+  constexpr int kTile = 256;
+  for (int x0 = 0; x0 < w; x0 += kTile) {
+    const int x1 = std::min(w, x0 + kTile);
+    size_t k_first = 0, k_last = levels_.size() - 1;
+    if (!single) {
+      double smin, smax;
+      cv::minMaxLoc(sigma_(cv::Range(y0, y1), cv::Range(x0, x1)), &smin, &smax);
+      smin = std::clamp(smin, levels_.front(), levels_.back());
+      smax = std::clamp(smax, levels_.front(), levels_.back());
+      // A pixel with σ in (levels[k−1], levels[k+1]) takes weight from level k.
+      while (k_first + 1 < levels_.size() && levels_[k_first + 1] <= smin) ++k_first;
+      while (k_last > 0 && levels_[k_last - 1] >= smax) --k_last;
     }
-    const cv::Mat& b = levels_[k] > 0 ? blurred : src;
-    const double lo = k > 0 ? levels_[k - 1] : levels_[k];
-    const double mid = levels_[k];
-    const double hi = k + 1 < levels_.size() ? levels_[k + 1] : levels_[k];
-    const bool single = levels_.size() == 1;
-    for (int y = y0; y < y1; ++y) {
-      const float* sg = sigma_.ptr<float>(y);
-      const float* bs = b.ptr<float>(y - ya);
-      float* dst = out->ptr<float>(y - y0);
-      for (int x = 0; x < img_.cols; ++x) {
-        double w = 1.0;
-        if (!single) {
-          const double sv = std::clamp(double(sg[x]), levels_.front(), levels_.back());
-          w = 0;
-          if (sv <= mid && sv >= lo) w = mid > lo ? (sv - lo) / (mid - lo) : 1.0;
-          else if (sv > mid && sv <= hi) w = (hi - sv) / (hi - mid);
-          if (k == 0 && sv <= mid) w = 1.0;
-          if (w <= 0) continue;
+    for (size_t k = k_first; k <= k_last; ++k) {
+      const int r = levels_[k] > 0 ? int(std::ceil(3.5 * levels_[k])) : 0;
+      const int ya = std::max(0, y0 - r), yb = std::min(h, y1 + r);
+      const int xa = std::max(0, x0 - r), xb = std::min(w, x1 + r);
+      const cv::Mat src = img_(cv::Range(ya, yb), cv::Range(xa, xb));
+      // The unblurred level reads the source itself; the blurred levels go to their own buffer. (Assigning
+      // the source to the output buffer once made every later GaussianBlur write into the shared input
+      // image: each level blurred the previous one again and neighbouring strips' halo rows changed.)
+      if (r > 0) {
+        // ISOLATED: the margin rows and columns are real pixels; reflection happens only at the true image
+        // border (where the margin is cut).
+        cv::GaussianBlur(src, blurred, cv::Size(2 * r + 1, 2 * r + 1), levels_[k], levels_[k],
+                         cv::BORDER_REFLECT | cv::BORDER_ISOLATED);
+      }
+      const cv::Mat& b = r > 0 ? blurred : src;
+      const double lo = k > 0 ? levels_[k - 1] : levels_[k];
+      const double mid = levels_[k];
+      const double hi = k + 1 < levels_.size() ? levels_[k + 1] : levels_[k];
+      for (int y = y0; y < y1; ++y) {
+        const float* sg = sigma_.ptr<float>(y);
+        const float* bs = b.ptr<float>(y - ya) + size_t(x0 - xa) * ch;
+        float* dst = out->ptr<float>(y - y0);
+        for (int x = x0; x < x1; ++x) {
+          double wt = 1.0;
+          if (!single) {
+            const double sv = std::clamp(double(sg[x]), levels_.front(), levels_.back());
+            wt = 0;
+            if (sv <= mid && sv >= lo) wt = mid > lo ? (sv - lo) / (mid - lo) : 1.0;
+            else if (sv > mid && sv <= hi) wt = (hi - sv) / (hi - mid);
+            if (k == 0 && sv <= mid) wt = 1.0;
+            if (wt <= 0) continue;
+          }
+          const float* px = bs + size_t(x - x0) * ch;
+          for (int c = 0; c < ch; ++c) dst[x * ch + c] += float(wt) * px[c];
         }
-        for (int c = 0; c < ch; ++c) dst[x * ch + c] += float(w) * bs[x * ch + c];
       }
     }
   }

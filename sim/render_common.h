@@ -31,7 +31,7 @@ class ShadingContext {
 
   // Exact lighting at a sample (ring light, mirror images, shadows; specular when the material has it and
   // realism.specular is on).
-  Irradiance light(const Sample& s) const;
+  Irradiance light(const Sample& s, PathSet* paths = nullptr) const;
   // DSLR: linear relative radiance (B,G,R), 1 = 100 % white diffuser at the reference point.
   Vec3 radiance(const Sample& s, const Irradiance& e, const Eigen::Matrix2d* jac) const;
   Vec3 albedoRgb(const Sample& s, const Eigen::Matrix2d* jac) const;
@@ -58,6 +58,9 @@ class ShadingContext {
 };
 
 // Ring-light irradiance at nodes every `cell` px, interpolated for pixels on the same continuous surface.
+// The nodes themselves are evaluated exactly on a grid of twice the pitch; a node between those is their
+// mean when they lie on its surface and the same light paths reach all of them fully and unshadowed
+// (PathSet::smoothWith), and exact otherwise (tube-edge penumbrae, shadows, specular surfaces, edges).
 class LightGrid {
  public:
   static constexpr int kCell = 8;
@@ -71,6 +74,7 @@ class LightGrid {
   struct Node {
     Sample s;
     Irradiance e;
+    PathSet paths;
   };
   int gw_ = 0, gh_ = 0;
   std::vector<Node> nodes_;
@@ -99,7 +103,6 @@ class VariableBlur {
   const cv::Mat& img_;
   const cv::Mat& sigma_;
   std::vector<double> levels_;
-  int halo_ = 0;
   bool identity_ = false;
 };
 inline cv::Mat variableBlur(const cv::Mat& img, const cv::Mat& sigma) { return VariableBlur(img, sigma).all(); }
