@@ -226,32 +226,46 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
   if (dc.bayer) mosaic.create(h, w, CV_16UC1);
   else shot.image.create(h, w, options.sixteen_bit ? CV_16UC3 : CV_8UC3);
   constexpr int kSensorStrip = 64;
+  constexpr int kVigStep = 16;
   parallelItems((h + kSensorStrip - 1) / kSensorStrip, [&](int st, int) {
     const int y0 = st * kSensorStrip, y1 = std::min(h, y0 + kSensorStrip);
     cv::Mat blurred;
     blur.rows(y0, y1, &blurred);
     if (options.keep_radiance) blurred.copyTo(shot.radiance.rowRange(y0, y1));
+    std::vector<double> gain(size_t(w) + kVigStep, e_white);  // electrons per unit radiance along the row
     for (int y = y0; y < y1; ++y) {
       const auto* rad = blurred.ptr<cv::Vec3f>(y - y0);
       uint16_t* mo = dc.bayer ? mosaic.ptr<uint16_t>(y) : nullptr;
       auto* out8 = !dc.bayer && !options.sixteen_bit ? shot.image.ptr<cv::Vec3b>(y) : nullptr;
       auto* out16 = !dc.bayer && options.sixteen_bit ? shot.image.ptr<cv::Vec3w>(y) : nullptr;
-      for (int x = 0; x < w; ++x) {
-        double vig = 1.0;
-        if (dc.vignetting) {
+      if (dc.vignetting) {
+        // cos^p of the field angle at every kVigStep-th pixel, linear in between: its curvature is O(1) in
+        // normalised units, so the chord error over 16 px (0.005 normalised) is < 1e-5 relative.
+        auto vigAt = [&](int x) {
           const double t = std::min(c.rays.approximate(x, y).squaredNorm() / r2_max, 1.0) * 4096.0;
           const int i = std::min(int(t), 4095);
-          vig = vig_lut[size_t(i)] + (t - i) * (vig_lut[size_t(i) + 1] - vig_lut[size_t(i)]);
+          return vig_lut[size_t(i)] + (t - i) * (vig_lut[size_t(i) + 1] - vig_lut[size_t(i)]);
+        };
+        double v0 = vigAt(0);
+        for (int x0 = 0; x0 < w; x0 += kVigStep) {
+          const int x1 = std::min(x0 + kVigStep, w - 1);
+          const double v1 = x1 > x0 ? vigAt(x1) : v0;
+          for (int x = x0; x < x0 + kVigStep && x < w; ++x)
+            gain[size_t(x)] = e_white * (v0 + (v1 - v0) * (x - x0) / std::max(1, x1 - x0));
+          v0 = v1;
         }
+      }
+      for (int x = 0; x < w; ++x) {
         // RGGB: R at (even, even), B at (odd, odd), G elsewhere; channel index in B,G,R order.
         const int bayer_ch = ((y & 1) == 0) ? ((x & 1) == 0 ? 2 : 1) : ((x & 1) == 0 ? 1 : 0);
         double z[3] = {0, 0, 0};
         if (dc.noise) normal3(hashKey(options.seed, 0xD51A, uint64_t(y) * w + x), z);
         for (int ch = 0; ch < 3; ++ch) {
           if (dc.bayer && ch != bayer_ch) continue;
-          double e = std::clamp(double(rad[x][ch]) * vig * e_white, 0.0, dc.full_well_e);
+          double e = std::clamp(double(rad[x][ch]) * gain[size_t(x)], 0.0, dc.full_well_e);
           if (dc.noise) e += std::sqrt(e + dc.read_noise_e * dc.read_noise_e) * z[ch];
-          const int dn = int(std::clamp(std::round(e * dn_per_e), 0.0, double(max_dn)));
+          // Non-negative after the clamp, so +0.5 and truncation is round-half-up (std::round is a libm call).
+          const int dn = int(std::min(std::max(e * dn_per_e, 0.0) + 0.5, double(max_dn)));
           if (mo) mo[x] = uint16_t(dn);
           else if (out8) out8[x][ch] = lut[size_t(dn)];
           else out16[x][ch] = cv::saturate_cast<uint16_t>(dn * scale16);

@@ -103,8 +103,17 @@ float NoiseTexture::sampleLevel(int level, double u, double v) const {
   const double fx = std::floor(gx), fy = std::floor(gy);
   const float ax = float(gx - fx), ay = float(gy - fy);
   const int n = m.cols;
-  const int x0 = int(((long long)fx % n + n) % n), y0 = int(((long long)fy % n + n) % n);
-  const int x1 = (x0 + 1) % n, y1 = (y0 + 1) % n;
+  int x0, y0, x1, y1;
+  if ((n & (n - 1)) == 0) {
+    // Power-of-two sizes (the generator's contract): a mask is the periodic wrap, also for negative
+    // indices, without the two integer divisions per tap.
+    const long long mask = n - 1;
+    x0 = int((long long)fx & mask), y0 = int((long long)fy & mask);
+    x1 = int((x0 + 1) & mask), y1 = int((y0 + 1) & mask);
+  } else {
+    x0 = int(((long long)fx % n + n) % n), y0 = int(((long long)fy % n + n) % n);
+    x1 = (x0 + 1) % n, y1 = (y0 + 1) % n;
+  }
   const float* r0 = m.ptr<float>(y0);
   const float* r1 = m.ptr<float>(y1);
   return (1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x1]) + ay * ((1 - ax) * r1[x0] + ax * r1[x1]);
