@@ -62,6 +62,34 @@ inline void normal3(uint64_t key, double z[3]) {
   for (int i = 0; i < 3; ++i) z[i] = inverseNormal((double((h >> (21 * i)) & 0x1FFFFF) + 0.5) * (1.0 / 2097152.0));
 }
 
+// normal3 without a division per draw: Φ⁻¹ tabulated at 2048 cells over (0, 1), linear in between in the
+// central cells (|z| < 1.97, 95 % of draws), the exact inverseNormal in the two tails. The interpolation
+// error is below 2e-5 σ there (|Φ⁻¹''| ≤ 575 on those cells, cell 1/2048), far under any quantisation
+// step it feeds. Same uniforms as normal3, so the same draws to that accuracy.
+class Normal3Table {
+ public:
+  Normal3Table() {
+    for (uint32_t i = 0; i <= kCells; ++i) t_[i] = (i == 0 || i == kCells) ? 0.0 : inverseNormal(double(i) / kCells);
+  }
+  void operator()(uint64_t key, double z[3]) const {
+    const uint64_t h = splitmix64(key);
+    for (int i = 0; i < 3; ++i) {
+      const uint32_t bits = uint32_t((h >> (21 * i)) & 0x1FFFFF);
+      const uint32_t cell = bits >> 10;  // 11 bits
+      if (cell >= kFirst && cell < kCells - kFirst) {
+        const double f = (double(bits & 0x3FF) + 0.5) * (1.0 / 1024.0);
+        z[i] = t_[cell] + f * (t_[cell + 1] - t_[cell]);
+      } else {
+        z[i] = inverseNormal((double(bits) + 0.5) * (1.0 / 2097152.0));
+      }
+    }
+  }
+
+ private:
+  static constexpr uint32_t kCells = 2048, kFirst = 50;  // 50/2048 = 0.0244: Acklam's tail boundary
+  double t_[kCells + 1];
+};
+
 // Sequential generator for scene construction (poses, textures): splitmix64 stream.
 class SplitMix {
  public:
