@@ -86,6 +86,17 @@ StatusOr<DslrShot> renderDslr(const Rig& rig, const Scene& scene, const DslrShot
   return renderer.render(rig, scene, options);
 }
 
+cv::Mat& DslrRenderer::outputImage(int rows, int cols, int type) {
+  // A reference count of 1 means only this renderer still holds the previous shot's image (the caller
+  // dropped it), so it can be written again instead of first-touching a fresh 36 MB image. Nobody else can
+  // raise the count meanwhile; a caller still holding it gets a new image.
+  if (!(output_.u && output_.u->refcount == 1 && output_.rows == rows && output_.cols == cols &&
+        output_.type() == type)) {
+    output_ = cv::Mat(rows, cols, type);
+  }
+  return output_;
+}
+
 StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, const DslrShotOptions& options) {
   const DslrConfig& dc = rig.config().dslr;
   const CameraModel cam = scaledCamera(dc.camera, options.size);
@@ -224,9 +235,10 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
   shot.bit_depth = options.sixteen_bit ? 16 : 8;
   cv::Mat mosaic;
   if (dc.bayer) mosaic.create(h, w, CV_16UC1);
-  else shot.image.create(h, w, options.sixteen_bit ? CV_16UC3 : CV_8UC3);
+  else shot.image = outputImage(h, w, options.sixteen_bit ? CV_16UC3 : CV_8UC3);
   constexpr int kSensorStrip = 64;
   constexpr int kVigStep = 16;
+  const Normal3Table normal3fast;
   parallelItems((h + kSensorStrip - 1) / kSensorStrip, [&](int st, int) {
     const int y0 = st * kSensorStrip, y1 = std::min(h, y0 + kSensorStrip);
     cv::Mat blurred;
@@ -259,7 +271,7 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
         // RGGB: R at (even, even), B at (odd, odd), G elsewhere; channel index in B,G,R order.
         const int bayer_ch = ((y & 1) == 0) ? ((x & 1) == 0 ? 2 : 1) : ((x & 1) == 0 ? 1 : 0);
         double z[3] = {0, 0, 0};
-        if (dc.noise) normal3(hashKey(options.seed, 0xD51A, uint64_t(y) * w + x), z);
+        if (dc.noise) normal3fast(hashKey(options.seed, 0xD51A, uint64_t(y) * w + x), z);
         for (int ch = 0; ch < 3; ++ch) {
           if (dc.bayer && ch != bayer_ch) continue;
           double e = std::clamp(double(rad[x][ch]) * gain[size_t(x)], 0.0, dc.full_well_e);
@@ -281,7 +293,7 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
     if (options.sixteen_bit) {
       raw3.convertTo(shot.image, CV_16UC3, scale16);
     } else {
-      shot.image.create(h, w, CV_8UC3);
+      shot.image = outputImage(h, w, CV_8UC3);
       parallelItems((h + 63) / 64, [&](int st, int) {
         for (int y = st * 64; y < std::min(h, st * 64 + 64); ++y) {
           const auto* in = raw3.ptr<cv::Vec3w>(y);

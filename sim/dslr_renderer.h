@@ -54,7 +54,9 @@ class DslrRenderer {
   StatusOr<DslrShot> render(const Rig& rig, const Scene& scene, const DslrShotOptions& options);
 
  private:
-  cv::Mat radiance_, sigma_;
+  // The last shot's image, reused when its caller has let go of it (see outputImage).
+  cv::Mat& outputImage(int rows, int cols, int type);
+  cv::Mat radiance_, sigma_, output_;
 };
 
 // One shot with fresh buffers (a DslrRenderer used once).

@@ -45,5 +45,38 @@ TEST(VariableBlurTest, EachPixelGetsItsOwnSigmaAndTheInputIsLeftAlone) {
   EXPECT_EQ(cv::norm(img, before, cv::NORM_INF), 0);
 }
 
+// Each tile blends only the levels its own σ range needs: if one it needs were left out, its pixels' level
+// weights would not sum to one and a uniform image would come out darker there. The σ map has ramps across
+// tile borders (x = 256, 512), jumps and an unblurred region.
+TEST(VariableBlurTest, AUniformImageStaysUniformWhateverTheSigmaMap) {
+  cv::Mat img(90, 700, CV_32FC3, cv::Scalar(0.25, 0.5, 1.0));
+  cv::Mat sigma(img.size(), CV_32FC1);
+  for (int y = 0; y < sigma.rows; ++y)
+    for (int x = 0; x < sigma.cols; ++x)
+      sigma.at<float>(y, x) = x < 100 ? 0.1f : x < 400 ? float(0.3 + 3.0 * (x - 100) / 300.0) : (y / 10 + x / 37) % 2 ? 0.7f : 2.9f;
+  const cv::Mat out = VariableBlur(img, sigma).all();
+  EXPECT_LT(cv::norm(out, img, cv::NORM_INF), 1e-5);
+}
+
+// The impulse width follows σ across tile borders (level blending within ~7 % of the width, i.e. ~15 % in
+// variance).
+TEST(VariableBlurTest, ImpulseWidthFollowsSigmaAcrossTileBorders) {
+  cv::Mat img(64, 900, CV_32FC1, cv::Scalar(0));
+  cv::Mat sigma(img.size(), CV_32FC1);
+  for (int x = 0; x < sigma.cols; ++x) sigma.col(x).setTo(0.6 + 2.4 * x / 899.0);
+  const int xs[] = {60, 255, 256, 257, 470, 512, 700, 840};
+  for (int x : xs) img.at<float>(32, x) = 1;
+  const cv::Mat out = VariableBlur(img, sigma).all();
+  for (int x : xs) {
+    // Impulses are ≥ 40 px apart except the adjacent ones at the tile borders; measure those together.
+    if (x == 255 || x == 256 || x == 257) continue;
+    const double s = sigma.at<float>(32, x);
+    EXPECT_NEAR(varianceAlongX(out, x, 32, 10), s * s, 0.15 * s * s) << "x " << x;
+  }
+  // The three impulses at 255–257: their joint variance about 256 is σ² + 2/3 px².
+  const double s = sigma.at<float>(32, 256);
+  EXPECT_NEAR(varianceAlongX(out, 256, 32, 12), s * s + 2.0 / 3.0, 0.15 * s * s);
+}
+
 }  // namespace
 }  // namespace mvhsi::sim

@@ -339,5 +339,71 @@ TEST(DslrRender, NoiseIsDeterministicPerSeedAndHasTheModelledVariance) {
   EXPECT_NEAR(var / (pred / n), 1.0, 0.1);
 }
 
+TEST(DslrRender, EveryTruthSampleIsTheExactHitOfItsPixelRay) {
+  // Odd pixels between two samples on one plane are interpolated, not traced: they must still lie on the
+  // plane at the hit of their own pixel ray, to far better than any metrology bar (1e-4 mm ≈ 0.002 px).
+  // On a curved surface (cylinder) every pixel is traced: equal to the exact hit to rounding.
+  const Rig rig(testing::rigConfig(testing::clean()));
+  auto scene = std::make_shared<Scene>();
+  const int mi = scene->addMaterial(flat(0.7));
+  const Mat3 tilt = Eigen::AngleAxisd(0.35, Vec3(1, 0.4, 0).normalized()).toRotationMatrix();
+  scene->addObject("plane", std::make_unique<RectShape>(tilt, Vec3(-12, 0, 175), -30, 30, -40, 40), mi);
+  scene->addObject("cylinder",
+                   std::make_unique<CylinderShape>(Vec3(20, 0, 190), Vec3(0, 1, 0), Vec3(0, 0, -1), 28.85, -40, 40), mi);
+  DslrShotOptions o;
+  o.size = kSmall;
+  auto shot = renderDslr(rig, *scene, o);
+  ASSERT_TRUE(shot.ok()) << shot.status();
+  const Tracer tracer(rig, *scene);
+  const PixelRayMap rays(shot->camera);
+  double worst_plane = 0, worst_cyl = 0;
+  int n_plane = 0, n_cyl = 0;
+  for (int y = 0; y < kSmall.height; y += 3) {
+    for (int x = 0; x < kSmall.width; ++x) {
+      const Vec3 d = rays.ray(x, y);
+      const Sample s = tracer.trace(Vec3::Zero(), d, d.z());
+      const uint8_t obj = shot->object_id.at<uint8_t>(y, x);
+      ASSERT_EQ(obj, uint8_t(s.valid() ? s.object + 1 : 0)) << x << "," << y;
+      if (!s.valid()) continue;
+      const cv::Vec3f p = shot->point.at<cv::Vec3f>(y, x);
+      const double err = (Vec3(p[0], p[1], p[2]) - s.hit.p).norm();
+      (s.object == 0 ? worst_plane : worst_cyl) = std::max(s.object == 0 ? worst_plane : worst_cyl, err);
+      ++(s.object == 0 ? n_plane : n_cyl);
+    }
+  }
+  ASSERT_GT(n_plane, 10000);
+  ASSERT_GT(n_cyl, 10000);
+  // Float storage of ~200 mm coordinates rounds to ~1e-5 mm.
+  EXPECT_LT(worst_plane, 1e-4);
+  EXPECT_LT(worst_cyl, 3e-5);
+}
+
+TEST(DslrRender, AReusedRendererGivesTheSameShotsAndNeverOverwritesAnImageStillHeld) {
+  const Rig rig(testing::rigConfig(testing::clean()));
+  auto scene = dotScene(Vec3(0, 0, 172), 4.0, true);
+  DslrShotOptions o;
+  o.size = cv::Size(536, 356);
+  o.seed = 7;
+  DslrRenderer renderer;
+  auto first = renderer.render(rig, *scene, o);
+  ASSERT_TRUE(first.ok());
+  const cv::Mat kept = first->image.clone();
+  o.seed = 8;
+  auto second = renderer.render(rig, *scene, o);  // `first` still holds its image: a new one is made
+  ASSERT_TRUE(second.ok());
+  EXPECT_NE(first->image.data, second->image.data);
+  EXPECT_EQ(cv::norm(first->image, kept, cv::NORM_INF), 0.0);
+  const uchar* second_data = second->image.data;
+  second = StatusOr<DslrShot>(absl::UnknownError("dropped"));  // the caller lets go of the second image
+  o.seed = 7;
+  auto third = renderer.render(rig, *scene, o);  // ... so its buffer is written again
+  ASSERT_TRUE(third.ok());
+  EXPECT_EQ(third->image.data, second_data);
+  EXPECT_EQ(cv::norm(third->image, kept, cv::NORM_INF), 0.0);  // same seed: the same shot as `first`
+  auto fresh = renderDslr(rig, *scene, o);
+  ASSERT_TRUE(fresh.ok());
+  EXPECT_EQ(cv::norm(fresh->image, kept, cv::NORM_INF), 0.0);
+}
+
 }  // namespace
 }  // namespace mvhsi::sim
