@@ -2,7 +2,9 @@
 #include "sim/lighting.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
+#include <limits>
 
 namespace mvhsi::sim {
 
@@ -77,6 +79,7 @@ LightModel::LightModel(const MirrorTube& tube, const RingLightConfig& config) : 
       p.corner_e_ax = unitOrZero(p.corner_e.cross(p.corner_u_ax));
     }
     paths_.push_back(p);
+    assert(paths_.size() <= size_t(kMaxPaths));  // 1 + 4 + 4 + 4 paths
   };
   add(0, 0, 0, false);
   if (tube_.present()) {
@@ -317,6 +320,68 @@ Irradiance LightModel::evaluate(const Vec3& p, const Vec3& n, const Vec3& to_vie
     }
   }
   return out;
+}
+
+void LightModel::pathWeights(const Vec3& p, const Vec3& n, const Scene* scene, float* w, PathSet* set) const {
+  if (set) *set = PathSet{};
+  for (size_t k = 0; k < paths_.size(); ++k) {
+    const Path& path = paths_[k];
+    w[k] = 0.0f;
+    double s_exit;
+    const double vis = visibility(path, p, &s_exit);
+    if (vis <= 0) continue;
+    const Vec3 lv = path.source - p;
+    const double r2 = lv.squaredNorm();
+    const Vec3 l = lv / std::sqrt(r2);
+    const double cos_e = -path.axis.dot(l);
+    if (cos_e <= 0) continue;
+    const double em = config_.emission_power == 2.0 ? cos_e * cos_e : std::pow(cos_e, config_.emission_power);
+    double wk = path.attenuation * vis * em / r2;
+    if (scene && config_.shadows) {
+      if (n.dot(l) <= 0.0) {
+        w[k] = std::numeric_limits<float>::quiet_NaN();
+        if (set) set->partial |= 1u << k;  // unknown: never "smooth"
+        continue;
+      }
+      int open = 0;
+      const Vec3 start = p + 1e-4 * n;
+      for (int j = 0; j < 4; ++j) {
+        const Vec3 sv = path.samples[j] - start;
+        const double len = sv.norm();
+        if (!scene->occluded(start, sv / len, s_exit * len)) ++open;
+      }
+      if (open == 0) continue;
+      wk *= open / 4.0;
+      if (set && open < 4) set->partial |= 1u << k;
+    }
+    if (set) (vis < 1.0 ? set->partial : set->full) |= 1u << k;
+    w[k] = float(wk);
+  }
+}
+
+bool LightModel::fromWeights(const Vec3& p, const Vec3& n, const Vec3& to_viewer, const float* w,
+                             const Material* material, Irradiance* result) const {
+  Irradiance out;
+  const bool spec = material && material->specular_f0 > 0 && material->specular_exponent > 0;
+  for (size_t k = 0; k < paths_.size(); ++k) {
+    if (w[k] == 0.0f) continue;
+    const Path& path = paths_[k];
+    const Vec3 l = (path.source - p).normalized();
+    const double cos_n = n.dot(l);
+    if (cos_n <= 0) continue;
+    if (std::isnan(w[k])) return false;
+    out.diffuse += w[k] * cos_n;
+    if (spec) {
+      const Vec3 h = (l + to_viewer).normalized();
+      const double nh = std::max(0.0, n.dot(h));
+      const double hv = std::max(0.0, h.dot(to_viewer));
+      const double f = material->specular_f0 + (1.0 - material->specular_f0) * std::pow(1.0 - hv, 5.0);
+      const double e = material->specular_exponent;
+      out.specular += w[k] * cos_n * f * (e + 8.0) / (8.0 * M_PI) * std::pow(nh, e);
+    }
+  }
+  *result = out;
+  return true;
 }
 
 double LightModel::referenceIrradiance(double z_ref_mm) const {

@@ -53,6 +53,20 @@ class LightModel {
   Irradiance evaluate(const Vec3& p, const Vec3& n, const Vec3& to_viewer, const Scene* scene,
                       const Material* material, PathSet* paths = nullptr) const;
 
+  // The same split in two, for interpolation across surfaces whose normal varies (LightGrid):
+  // pathWeights() is the part of each path's contribution that depends on the position only —
+  // R^bounces · visible ring fraction · emission / r² · unshadowed fraction of the ring — and
+  // fromWeights() adds the cosine (and specular) terms of a given normal. fromWeights(p, n,
+  // pathWeights(p, n)) equals evaluate(p, n) to float rounding. Paths that N faces away from get NaN
+  // ("not known here"): their shadow rays from P would mostly test P's own surface, which says nothing
+  // about a neighbour whose normal faces the path.
+  static constexpr int kMaxPaths = 17;
+  // pathWeights also fills `paths` (if given) like evaluate. fromWeights returns false when a path whose
+  // weight is NaN faces N (its shadows were not traced for this normal): evaluate exactly instead.
+  void pathWeights(const Vec3& p, const Vec3& n, const Scene* scene, float* w, PathSet* paths = nullptr) const;
+  bool fromWeights(const Vec3& p, const Vec3& n, const Vec3& to_viewer, const float* w, const Material* material,
+                   Irradiance* out) const;
+
   // Irradiance on the reference white: P on the axis at distance z_ref, facing the camera, no shadows.
   double referenceIrradiance(double z_ref_mm) const;
 

@@ -154,6 +154,16 @@ Irradiance ShadingContext::light(const Sample& s, PathSet* paths) const {
   return rig_.light().evaluate(s.hit.p, s.hit.n, -s.dir, &scene_, spec ? &m : nullptr, paths);
 }
 
+void ShadingContext::lightWeights(const Sample& s, float* w, PathSet* paths) const {
+  rig_.light().pathWeights(s.hit.p, s.hit.n, &scene_, w, paths);
+}
+
+bool ShadingContext::lightFromWeights(const Sample& s, const float* w, Irradiance* e) const {
+  const Material& m = scene_.materialOf(s.object);
+  const bool spec = rig_.config().realism.specular && m.specular_f0 > 0;
+  return rig_.light().fromWeights(s.hit.p, s.hit.n, -s.dir, w, spec ? &m : nullptr, e);
+}
+
 double ShadingContext::footprintMm(const Sample& s, const Eigen::Matrix2d* jac) const {
   if (jac) return std::sqrt(std::abs(jac->determinant()));
   return s.unfolded_z / focal_px_ / std::max(0.3, std::abs(s.hit.n.dot(s.dir)));
@@ -220,13 +230,18 @@ void LightGrid::build(int width, int height, const std::function<Sample(double, 
   gh_ = height / kCell + 2;
   nodes_.assign(size_t(gw_) * gh_, Node{});
   auto node = [&](int i, int j) -> Node& { return nodes_[size_t(j) * gw_ + i]; };
+  auto lightNode = [&](Node& n) {
+    shading.lightWeights(n.s, n.w, &n.paths);
+    // The node's own normal never meets a NaN weight (those face away by more than grazing).
+    if (!shading.lightFromWeights(n.s, n.w, &n.e)) n.e = shading.light(n.s);
+  };
   // 1. Trace every node, light the even ones exactly.
   cv::parallel_for_(cv::Range(0, gh_), [&](const cv::Range& r) {
     for (int j = r.start; j < r.end; ++j) {
       for (int i = 0; i < gw_; ++i) {
         Node& n = node(i, j);
         n.s = trace(double(i * kCell), double(j * kCell));
-        if (n.s.valid() && (i % 2 == 0) && (j % 2 == 0)) n.e = shading.light(n.s, &n.paths);
+        if (n.s.valid() && (i % 2 == 0) && (j % 2 == 0)) lightNode(n);
       }
     }
   });
@@ -250,15 +265,19 @@ void LightGrid::build(int width, int height, const std::function<Sample(double, 
           for (int a = 0; ok && a < ni; ++a) {
             const Node& m = node(is[a], js[b]);
             c[nc++] = &m;
-            ok = m.s.valid() && m.s.object == n.s.object && m.s.view == n.s.view && m.e.specular == 0.0 &&
+            ok = m.s.valid() && m.s.object == n.s.object && m.s.view == n.s.view && m.s.hit.back == n.s.hit.back &&
+                 m.e.specular == 0.0 &&
                  m.s.hit.n.dot(n.s.hit.n) >= kSameNormal && m.paths.smoothWith(c[0]->paths);
           }
         }
         if (ok) {
-          for (int k = 0; k < nc; ++k) n.e.diffuse += c[k]->e.diffuse / nc;
+          for (int k = 0; k < nc; ++k) {
+            n.e.diffuse += c[k]->e.diffuse / nc;
+            for (int p = 0; p < LightModel::kMaxPaths; ++p) n.w[p] += c[k]->w[p] / float(nc);
+          }
           n.paths = c[0]->paths;
         } else {
-          n.e = shading.light(n.s, &n.paths);
+          lightNode(n);
         }
       }
     }
@@ -271,11 +290,22 @@ Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const Shad
   const double a = u / kCell - i, b = v / kCell - j;
   const Node* n[4] = {&nodes_[size_t(j) * gw_ + i], &nodes_[size_t(j) * gw_ + i + 1],
                       &nodes_[size_t(j + 1) * gw_ + i], &nodes_[size_t(j + 1) * gw_ + i + 1]};
+  // Nodes on the pixel's own continuous surface: same object, view and face, and within 4 cells' footprint of
+  // the pixel's point. (Without the distance an object's far side seen past its own limb in the same view —
+  // a rod, a finger — could pass the normal test with a node 10 mm deeper and in another light.)
+  // At grazing view one cell spans more than 10 frontal footprints along the surface: no longer local.
+  if (std::abs(s.hit.n.dot(s.dir)) < 0.1) return shading.light(s);
+  const double reach = 4.0 * kCell * std::max(1.0, s.unfolded_z) / shading.focalPx();
+  bool near[4];
+  for (int k = 0; k < 4; ++k) {
+    const Sample& ns = n[k]->s;
+    near[k] = ns.object == s.object && ns.view == s.view && ns.hit.back == s.hit.back &&
+              (ns.hit.p - s.hit.p).squaredNorm() <= reach * reach;
+  }
   bool ok[4];
   int count = 0;
   for (int k = 0; k < 4; ++k) {
-    const Sample& ns = n[k]->s;
-    ok[k] = ns.object == s.object && ns.view == s.view && ns.hit.n.dot(s.hit.n) >= 0.9994;
+    ok[k] = near[k] && n[k]->s.hit.n.dot(s.hit.n) >= 0.9994;
     count += ok[k];
   }
   if (count == 4) {
@@ -301,6 +331,34 @@ Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const Shad
         n[o]->e.specular + fx * (n[ax]->e.specular - n[o]->e.specular) + fy * (n[ay]->e.specular - n[o]->e.specular);
     return e;
   }
+  // The normal varies too fast for the irradiance itself: interpolate the per-path weights of the nodes on
+  // the same continuous surface and apply the pixel's own normal.
+  count = 0;
+  for (int k = 0; k < 4; ++k) {
+    ok[k] = near[k];
+    count += ok[k];
+  }
+  double wt[4] = {0, 0, 0, 0};
+  if (count == 4) {
+    wt[0] = (1 - a) * (1 - b), wt[1] = a * (1 - b), wt[2] = (1 - a) * b, wt[3] = a * b;
+  } else if (count == 3) {
+    int miss = 0;
+    while (ok[miss]) ++miss;
+    const int o = 3 - miss, ax = o ^ 1, ay = o ^ 2;
+    const double fx = (o & 1) ? 1 - a : a, fy = (o & 2) ? 1 - b : b;
+    wt[o] = 1 - fx - fy, wt[ax] = fx, wt[ay] = fy;
+  } else {
+    return shading.light(s);
+  }
+  float w[LightModel::kMaxPaths];
+  for (int p = 0; p < LightModel::kMaxPaths; ++p) {
+    double acc = 0;
+    for (int k = 0; k < 4; ++k)
+      if (wt[k] != 0) acc += wt[k] * n[k]->w[p];
+    w[p] = float(acc);
+  }
+  Irradiance e;
+  if (shading.lightFromWeights(s, w, &e)) return e;
   return shading.light(s);
 }
 

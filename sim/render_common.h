@@ -32,6 +32,10 @@ class ShadingContext {
   // Exact lighting at a sample (ring light, mirror images, shadows; specular when the material has it and
   // realism.specular is on).
   Irradiance light(const Sample& s, PathSet* paths = nullptr) const;
+  // The same in two parts (LightModel::pathWeights / fromWeights): per-path weights at the sample's
+  // position, and the irradiance they give with the sample's own normal (false: evaluate exactly).
+  void lightWeights(const Sample& s, float* w, PathSet* paths) const;
+  bool lightFromWeights(const Sample& s, const float* w, Irradiance* e) const;
   // DSLR: linear relative radiance (B,G,R), 1 = 100 % white diffuser at the reference point.
   Vec3 radiance(const Sample& s, const Irradiance& e, const Eigen::Matrix2d* jac) const;
   Vec3 albedoRgb(const Sample& s, const Eigen::Matrix2d* jac) const;
@@ -67,7 +71,10 @@ class LightGrid {
   void build(int width, int height, const std::function<Sample(double, double)>& trace,
              const ShadingContext& shading);
   // Bilinear from the nodes of the pixel's cell that lie on the same surface (same object and view,
-  // normals within 2°); exact evaluation when fewer than two qualify.
+  // normals within 2°). Where the normal varies faster (a crater wall), the per-path weights of nodes on
+  // the same continuous surface are interpolated instead and combined with the pixel's own normal
+  // (the cosine terms are exact; shadows and ring visibility are interpolated as before). Exact
+  // evaluation when fewer than three nodes qualify either way.
   Irradiance irradiance(const Sample& s, double u, double v, const ShadingContext& shading) const;
 
  private:
@@ -75,6 +82,7 @@ class LightGrid {
     Sample s;
     Irradiance e;
     PathSet paths;
+    float w[LightModel::kMaxPaths] = {};  // per-path weights (LightModel::pathWeights)
   };
   int gw_ = 0, gh_ = 0;
   std::vector<Node> nodes_;

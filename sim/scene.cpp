@@ -26,7 +26,12 @@ bool solveQuadratic(double a, double b, double c, double* t0, double* t1) {
   return true;
 }
 
-Vec3 facing(const Vec3& n, const Vec3& d) { return n.dot(d) < 0 ? n : Vec3(-n); }
+// The normal turned toward the incoming ray; *back is set when that needed a flip (the ray met the back
+// face: the inside of an open cylinder, the underside of a board).
+Vec3 facing(const Vec3& n, const Vec3& d, bool* back) {
+  *back = n.dot(d) >= 0;
+  return *back ? Vec3(-n) : n;
+}
 }  // namespace
 
 bool Aabb::hit(const Vec3& o, const Vec3& inv_d, double tmax) const {
@@ -61,7 +66,8 @@ bool RectShape::intersect(const Vec3& o, const Vec3& d, double t_min, double t_m
   if (x < x0_ || x > x1_ || y < y0_ || y > y1_) return false;
   hit->t = t;
   hit->p = p;
-  hit->n = denom < 0 ? n : Vec3(-n);
+  hit->back = denom >= 0;
+  hit->n = hit->back ? Vec3(-n) : n;
   hit->uv = Vec2(x, y);
   return true;
 }
@@ -103,7 +109,7 @@ bool CylinderShape::intersect(const Vec3& o, const Vec3& d, double t_min, double
     const Vec3 radial = (rel - s * a_) / r_;
     hit->t = t;
     hit->p = p;
-    hit->n = facing(radial, d);
+    hit->n = facing(radial, d, &hit->back);
     hit->uv = Vec2(r_ * std::atan2(rel.dot(b_), rel.dot(ref_)), s);
     return true;
   }
@@ -172,7 +178,7 @@ bool CapsuleShape::intersect(const Vec3& o, const Vec3& d, double t_min, double 
   if (!(best < kInf)) return false;
   hit->t = best;
   hit->p = o + best * d;
-  hit->n = facing(best_n.normalized(), d);
+  hit->n = facing(best_n.normalized(), d, &hit->back);
   const Vec3 rel = hit->p - a_;
   hit->uv = Vec2(r_ * std::atan2(rel.dot(bref_), rel.dot(ref_)), rel.dot(axis_));
   return true;
@@ -280,7 +286,7 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
   auto finish = [&](double s, const Vec3& n_local) {
     hit->t = s;
     hit->p = o + s * d;
-    hit->n = facing(r_ * n_local.normalized(), d);
+    hit->n = facing(r_ * n_local.normalized(), d, &hit->back);
     const Vec3 p = point(s);
     hit->uv = Vec2(p.x(), p.y());
     return true;

@@ -22,6 +22,7 @@ struct Hit {
   Vec3 n = Vec3::UnitZ();                               // unit normal, facing the incoming ray
   Vec2 uv = Vec2::Zero();                               // surface coordinates, mm (texture space)
   int object = -1;                                      // index in Scene::objects()
+  bool back = false;  // met the back face (n flipped to face the ray): another surface than the front
 };
 
 struct Aabb {

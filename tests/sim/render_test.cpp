@@ -8,6 +8,7 @@
 #include "sim/render_common.h"
 #include "sim/rig.h"
 #include "sim/scene.h"
+#include "sim/scene_library.h"
 #include "sim/tracer.h"
 #include "test_util.h"
 
@@ -301,6 +302,96 @@ TEST(LightGrid, InterpolatedIrradianceMatchesExactEvaluation) {
   // shot noise of a well-exposed pixel (~0.7 %).
   EXPECT_LT(worst, 1e-3);
   EXPECT_LT(sum / n, 1e-4);
+}
+
+// A thin cylinder (R 6 mm: the normal turns ~4° per 8-px cell, beyond the 2° of plain interpolation) in
+// front of a board it shadows: pixels there use the per-path weights of the nodes with their own normal.
+TEST(LightGrid, PerPathInterpolationOnAFastCurvingSurfaceMatchesExactEvaluation) {
+  const Rig rig(testing::rigConfig());
+  auto scene = std::make_shared<Scene>();
+  const int mi = scene->addMaterial(flat(0.8));
+  scene->addObject("rod", std::make_unique<CylinderShape>(Vec3(3, 0, 168), Vec3(0.2, 1, 0).normalized(), Vec3(0, 0, -1),
+                                                          6.0, -30, 30), mi);
+  scene->addObject("board", std::make_unique<RectShape>(Mat3::Identity(), Vec3(0, 0, 180), -40, 40, -40, 40), mi);
+  const CameraModel& cam = rig.config().dslr.camera;
+  const PixelRayMap rays(cam);
+  const Tracer tracer(rig, *scene);
+  auto trace = [&](double u, double v) {
+    const Vec3 d = rays.ray(u, v);
+    return tracer.trace(Vec3::Zero(), d, d.z());
+  };
+  ShadingContext sc(rig, *scene, 0.0, ShadingContext::kDslr);
+  LightGrid grid;
+  grid.build(cam.width, cam.height, trace, sc);
+  // Errors in units of the white level's irradiance: what a pixel's value sees.
+  const double ref = sc.referenceIrradiance();
+  double worst[2] = {0, 0}, sum[2] = {0, 0};
+  int n[2] = {0, 0};
+  for (int y = 3; y < cam.height; y += 7)
+    for (int x = 2; x < cam.width; x += 5) {
+      const Sample s = trace(x, y);
+      if (!s.valid()) continue;
+      const double err = std::abs(grid.irradiance(s, x, y, sc).diffuse - sc.light(s).diffuse) / ref;
+      // The light this pixel would get with no object shadows: one ring sample of every path is ¼ of it.
+      const double unshadowed = rig.light().evaluate(s.hit.p, s.hit.n, -s.dir, nullptr, nullptr).diffuse / ref;
+      worst[s.object] = std::max(worst[s.object], err / (0.25 * unshadowed + 3e-3));
+      sum[s.object] += err, ++n[s.object];
+    }
+  ASSERT_GT(n[0], 3000);
+  ASSERT_GT(n[1], 3000);
+  // Between nodes the position-only terms are interpolated (cosines are exact): smooth terms (1/r²,
+  // tube-edge penumbrae) err by ≲ 0.3 % of the white level even where the rod's points move nonlinearly
+  // with the pixel near its limbs; object shadows (four ring samples per path, a step function) are
+  // interpolated across one cell, so a pixel next to a shadow step errs by up to one ring sample's share of
+  // its paths: ≤ ¼ of its unshadowed light. So every pixel's error is within ¼ of its unshadowed light +
+  // 0.3 % (`worst` is the largest error in units of that bound). The rod (its inside, seen through its open
+  // ends, is shadowed by its rim) and the board it shadows obey the same bound; most pixels are far from a
+  // shadow step, so the mean error is far below the shot noise of a well-exposed pixel (~0.7 %).
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_LT(worst[k], 1.0) << (k ? "board" : "rod");
+    EXPECT_LT(sum[k] / n[k], 3e-3) << (k ? "board" : "rod");
+  }
+}
+
+// The wound model: the crater's walls turn the normal by tens of degrees per cell and its rim is a kink, so
+// most crater pixels use the per-path weights with their own normal. Lit with the foot's own shadows.
+TEST(LightGrid, PerPathInterpolationOnTheWoundCraterMatchesExactEvaluation) {
+  auto setup = SceneLibrary::builtin().load("wound_model", {});
+  ASSERT_TRUE(setup.ok()) << setup.status();
+  const Rig& rig = *setup->rig;
+  const Scene& scene = *setup->shots[0].scene;
+  const CameraModel& cam = rig.config().dslr.camera;
+  const PixelRayMap rays(cam);
+  const Tracer tracer(rig, scene);
+  auto trace = [&](double u, double v) {
+    const Vec3 d = rays.ray(u, v);
+    return tracer.trace(Vec3::Zero(), d, d.z());
+  };
+  ShadingContext sc(rig, scene, 0.0, ShadingContext::kDslr);
+  LightGrid grid;
+  grid.build(cam.width, cam.height, trace, sc);
+  const double ref = sc.referenceIrradiance();
+  double worst = 0, sum = 0;
+  int n = 0;
+  for (int y = 1; y < cam.height; y += 3)
+    for (int x = 1; x < cam.width; x += 3) {
+      const Sample s = trace(x, y);
+      if (!s.valid() || s.view != 0) continue;
+      // Only where the normal differs by > 2° from a node of the pixel's cell (the per-path cases).
+      const Sample c = trace(8.0 * std::floor(x / 8.0), 8.0 * std::floor(y / 8.0));
+      if (c.valid() && c.object == s.object && c.hit.n.dot(s.hit.n) >= 0.9994) continue;
+      const double e = sc.light(s).diffuse;
+      const double unshadowed = rig.light().evaluate(s.hit.p, s.hit.n, -s.dir, nullptr, nullptr).diffuse;
+      const double err = std::abs(grid.irradiance(s, x, y, sc).diffuse - e) / ref;
+      worst = std::max(worst, err / (0.25 * unshadowed / ref + 3e-3));
+      sum += err, ++n;
+    }
+  ASSERT_GT(n, 2000);
+  // Bounds as on the rod (previous test): within ¼ of the unshadowed light + 0.3 % everywhere, and a
+  // small mean. Interpolating the irradiance itself across the crater's kinked rim, with the nodes'
+  // normals, would err by the cosine difference across the kink (tens of percent).
+  EXPECT_LT(worst, 1.0);
+  EXPECT_LT(sum / n, 3e-3);
 }
 
 TEST(DslrRender, NoiseIsDeterministicPerSeedAndHasTheModelledVariance) {
