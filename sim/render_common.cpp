@@ -290,17 +290,18 @@ Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const Shad
   const double a = u / kCell - i, b = v / kCell - j;
   const Node* n[4] = {&nodes_[size_t(j) * gw_ + i], &nodes_[size_t(j) * gw_ + i + 1],
                       &nodes_[size_t(j + 1) * gw_ + i], &nodes_[size_t(j + 1) * gw_ + i + 1]};
-  // Nodes on the pixel's own continuous surface: same object, view and face, and within 4 cells' footprint of
-  // the pixel's point. (Without the distance an object's far side seen past its own limb in the same view —
-  // a rod, a finger — could pass the normal test with a node 10 mm deeper and in another light.)
+  // Nodes on the pixel's own continuous surface: same object, view and face, and no depth jump (the
+  // unfolded depth within 4 cells' footprint of the pixel's; laterally a node is within one cell anyway).
+  // Without the depth test an object's far side seen past its own limb in the same view — a rod, a
+  // finger — could pass the normal test with a node 10 mm deeper and in another light.
   // At grazing view one cell spans more than 10 frontal footprints along the surface: no longer local.
   if (std::abs(s.hit.n.dot(s.dir)) < 0.1) return shading.light(s);
-  const double reach = 4.0 * kCell * std::max(1.0, s.unfolded_z) / shading.focalPx();
+  const double reach = (4.0 * kCell / shading.focalPx()) * std::max(1.0, s.unfolded_z);
   bool near[4];
   for (int k = 0; k < 4; ++k) {
     const Sample& ns = n[k]->s;
     near[k] = ns.object == s.object && ns.view == s.view && ns.hit.back == s.hit.back &&
-              (ns.hit.p - s.hit.p).squaredNorm() <= reach * reach;
+              std::abs(ns.unfolded_z - s.unfolded_z) <= reach;
   }
   bool ok[4];
   int count = 0;
