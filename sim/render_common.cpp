@@ -154,6 +154,11 @@ Irradiance ShadingContext::light(const Sample& s, PathSet* paths) const {
   return rig_.light().evaluate(s.hit.p, s.hit.n, -s.dir, &scene_, spec ? &m : nullptr, paths);
 }
 
+bool ShadingContext::glossy(const Sample& s) const {
+  const Material& m = scene_.materialOf(s.object);
+  return rig_.config().realism.specular && m.specular_f0 > 0 && m.specular_exponent > kMaxInterpolatedGloss;
+}
+
 void ShadingContext::lightWeights(const Sample& s, float* w, PathSet* paths) const {
   rig_.light().pathWeights(s.hit.p, s.hit.n, &scene_, w, paths);
 }
@@ -334,6 +339,7 @@ Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const Shad
   }
   // The normal varies too fast for the irradiance itself: interpolate the per-path weights of the nodes on
   // the same continuous surface and apply the pixel's own normal.
+  if (shading.glossy(s)) return shading.light(s);
   count = 0;
   for (int k = 0; k < 4; ++k) {
     ok[k] = near[k];

@@ -35,6 +35,11 @@ class ShadingContext {
   // The same in two parts (LightModel::pathWeights / fromWeights): per-path weights at the sample's
   // position, and the irradiance they give with the sample's own normal (false: evaluate exactly).
   void lightWeights(const Sample& s, float* w, PathSet* paths) const;
+  // A glossy specular material (Blinn–Phong exponent above kMaxInterpolatedGloss, e.g. the phantom's
+  // polycarbonate wall at 150): its highlights are a few pixels wide, so LightGrid evaluates it exactly
+  // wherever plain interpolation does not apply. Skin (25–30) is not glossy in this sense.
+  static constexpr double kMaxInterpolatedGloss = 50.0;
+  bool glossy(const Sample& s) const;
   bool lightFromWeights(const Sample& s, const float* w, Irradiance* e) const;
   // DSLR: linear relative radiance (B,G,R), 1 = 100 % white diffuser at the reference point.
   Vec3 radiance(const Sample& s, const Irradiance& e, const Eigen::Matrix2d* jac) const;
