@@ -71,7 +71,8 @@ class LightModel {
   double referenceIrradiance(double z_ref_mm) const;
 
   int pathCount() const { return int(paths_.size()); }
-  // Visible ring fraction of every light path at P (direct, 4 single, 12 double), for inspection and tests.
+  // Visible ring fraction of every light path at P (direct, 4 single, 4 merged corner pairs, 4 ordered
+  // opposite pairs: 13), for inspection and tests.
   std::vector<double> pathVisibilities(const Vec3& p) const {
     std::vector<double> v;
     double s;
