@@ -120,7 +120,10 @@ int main(int argc, char** argv) {
       rig_path = fs::absolute(rig_opt->count() ? rig_path : fs::path(config_path).parent_path() / rig_path);
     if (Status st = applyProcessingRig(config->processing, rig_path.lexically_normal()); !st.ok())
       return fail(log, st);
-    if (!rig_path.empty()) log->info("processing uses the rig calibration {}", rig_path.string());
+    if (!rig_path.empty() && config->processing.enabled)
+      log->info("processing uses the rig calibration {}", rig_path.string());
+    else if (!rig_path.empty())
+      log->info("processing is off: the rig calibration {} is not used", rig_path.string());
   }
   if (!listen_opt->count() && !config->listen.empty()) listen = config->listen;
 

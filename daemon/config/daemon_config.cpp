@@ -58,6 +58,7 @@ bool usesRigPlaceholder(const std::vector<std::string>& command) {
 Status applyProcessingRig(ProcessingConfig& config, const std::filesystem::path& rig) {
   namespace fs = std::filesystem;
   config.rig = rig;
+  if (!config.enabled) return OkStatus();  // nothing will read it (mvhsid --no-processing)
   const bool uses = usesRigPlaceholder(config.command);
   if (rig.empty()) {
     if (uses)

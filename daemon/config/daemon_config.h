@@ -57,6 +57,7 @@ struct ProcessingConfig {
 // Sets the rig calibration (from processing.rig or mvhsid --rig) and checks it against the command: the file
 // must be a readable regular file; the default command gains `--rig {rig}`; a command of the config file must
 // use {rig} when a rig is set (else the calibration would be silently ignored) and must not use it without one.
+// With processing disabled nothing reads the file, so nothing is checked.
 Status applyProcessingRig(ProcessingConfig& config, const std::filesystem::path& rig);
 
 struct PreviewConfig {

@@ -101,6 +101,11 @@ TEST_F(DaemonConfigRigTest, RigCalibrationMistakesAreClearErrors) {
   ProcessingConfig directory;
   EXPECT_THAT(messageOf(applyProcessingRig(directory, dir_)), HasSubstr("is not a regular file"));
 
+  // mvhsid --no-processing: the calibration is not used, so a missing one does not stop the daemon.
+  ProcessingConfig off;
+  off.enabled = false;
+  EXPECT_TRUE(applyProcessingRig(off, dir_ / "nope.yml").ok());
+
   auto own = parse("processing: {command: [/bin/echo, \"{capture_dir}\"]}\n");
   ASSERT_TRUE(own.ok());
   EXPECT_THAT(messageOf(applyProcessingRig(own->processing, rig)), HasSubstr("does not use {rig}"));
