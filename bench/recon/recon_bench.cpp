@@ -13,6 +13,8 @@
 // is reported separately (prepare_ms).
 #include <benchmark/benchmark.h>
 
+#include "bench/support/alternating.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -37,12 +39,6 @@ using Clock = std::chrono::steady_clock;
 using mvhsi::views::View;
 
 double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
 
 struct Shot {
   cv::Mat image;
@@ -86,23 +82,21 @@ void fullShotVsStereoBm(benchmark::State& state, const Shot& shot, const mvhsi::
     p.num_disparities = r.num_disparities;
     bm_pairs.push_back(p);
   }
-  std::vector<double> t_rec, t_bm;
   mvhsi::recon::Reconstruction last;
-  bool rec_first = true;
-  for (auto _ : state) {
-    double tr = 0, tb = 0;
-    for (int k = 0; k < 2; ++k) {
-      const bool do_rec = (k == 0) == rec_first;
-      const auto a = Clock::now();
-      if (do_rec) {
+  mvhsi::bench::timeAlternately(
+      state, "recon",
+      [&] {
         auto r = (*rec)->reconstruct(shot.image);
         if (!r.ok()) {
           state.SkipWithError(std::string(r.status().message()).c_str());
-          return;
+          return false;
         }
         last = *std::move(r);
         benchmark::DoNotOptimize(last.mesh.faces.data());
-      } else {
+        return true;
+      },
+      "stereobm4",
+      [&] {
         for (const auto& p : bm_pairs) {
           cv::Mat L, R, D;
           cv::remap(grey[0], L, p.lx, p.ly, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
@@ -111,17 +105,8 @@ void fullShotVsStereoBm(benchmark::State& state, const Shot& shot, const mvhsi::
           bm->compute(L, R, D);
           benchmark::DoNotOptimize(D.data);
         }
-      }
-      (do_rec ? tr : tb) = seconds(a, Clock::now());
-    }
-    rec_first = !rec_first;
-    t_rec.push_back(tr);
-    t_bm.push_back(tb);
-    state.SetIterationTime(tr);
-  }
-  state.counters["recon_ms"] = 1e3 * median(t_rec);
-  state.counters["stereobm4_ms"] = 1e3 * median(t_bm);
-  state.counters["ratio"] = median(t_rec) / median(t_bm);
+      });
+  if (state.error_occurred()) return;
   state.counters["prepare_ms"] = 1e3 * prepare_s;
   state.counters["threads"] = cv::getNumThreads();
   double rectify = 0, match = 0, refine = 0, tri = 0;

@@ -13,6 +13,8 @@
 // MVHSI_STEREO_SAMPLES points at a folder with aloeL.jpg, aloeR.jpg and aloeGT.png.
 #include <benchmark/benchmark.h>
 
+#include "bench/support/alternating.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -37,15 +39,6 @@
 namespace {
 
 using namespace mvhsi::stereo;
-using Clock = std::chrono::steady_clock;
-
-double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
 
 // The speed pair: a slanted background plane (16…64 px), a smooth paraboloid bump on it (+30 px) and a box
 // in front (100 px) whose left side occludes a band — every case a matcher meets, inside 0…127.
@@ -169,35 +162,23 @@ void nccVsStereoBm(benchmark::State& state, const Pair& pair, NccKernel kernel) 
   }
   NccMatcher ncc(NccOptions{SubpixelFit::kGaussian, kernel});
   auto bm = cv::StereoBM::create(pair.params.num_disparities, pair.params.window);
-  std::vector<double> t_ncc, t_bm;
   cv::Mat bm_out;
-  bool ncc_first = true;
-  for (auto _ : state) {
-    double tn = 0, tb = 0;
-    for (int k = 0; k < 2; ++k) {
-      const bool do_ncc = (k == 0) == ncc_first;
-      const auto a = Clock::now();
-      if (do_ncc) {
+  mvhsi::bench::timeAlternately(
+      state, "ncc",
+      [&] {
         auto d = ncc.match(pair.left, pair.right, pair.params);
         if (!d.ok()) {
           state.SkipWithError(std::string(d.status().message()).c_str());
-          return;
+          return false;
         }
         benchmark::DoNotOptimize(d->disparity.data);
-      } else {
+        return true;
+      },
+      "stereobm",
+      [&] {
         bm->compute(pair.left, pair.right, bm_out);
         benchmark::DoNotOptimize(bm_out.data);
-      }
-      (do_ncc ? tn : tb) = seconds(a, Clock::now());
-    }
-    ncc_first = !ncc_first;
-    t_ncc.push_back(tn);
-    t_bm.push_back(tb);
-    state.SetIterationTime(tn);
-  }
-  state.counters["ncc_ms"] = 1e3 * median(t_ncc);
-  state.counters["stereobm_ms"] = 1e3 * median(t_bm);
-  state.counters["ratio"] = median(t_ncc) / median(t_bm);
+      });
 }
 
 }  // namespace
