@@ -276,6 +276,37 @@ double LightModel::visibilityOrdered(const Vec3& source, const int8_t* mirrors, 
   return annulusFraction(worst);
 }
 
+namespace {
+
+// Blinn–Phong with Schlick's Fresnel, normalised by (e + 8)/(8π), for light of weight × cosine `wc` from
+// direction l (all unit vectors).
+double specular(const Material& m, double wc, const Vec3& l, const Vec3& n, const Vec3& to_viewer) {
+  const Vec3 h = (l + to_viewer).normalized();
+  const double nh = std::max(0.0, n.dot(h));
+  const double hv = std::max(0.0, h.dot(to_viewer));
+  const double f = m.specular_f0 + (1.0 - m.specular_f0) * std::pow(1.0 - hv, 5.0);
+  const double e = m.specular_exponent;
+  return wc * f * (e + 8.0) / (8.0 * M_PI) * std::pow(nh, e);
+}
+
+}  // namespace
+
+double LightModel::emission(double cos_e) const {
+  return config_.emission_power == 2.0 ? cos_e * cos_e : std::pow(cos_e, config_.emission_power);
+}
+
+int LightModel::openRingSamples(const Path& path, const Vec3& p, const Vec3& n, double s_exit,
+                                const Scene& scene) const {
+  int open = 0;
+  const Vec3 start = p + 1e-4 * n;
+  for (int j = 0; j < 4; ++j) {
+    const Vec3 sv = path.samples[j] - start;
+    const double len = sv.norm();
+    if (!scene.occluded(start, sv / len, s_exit * len)) ++open;
+  }
+  return open;
+}
+
 Irradiance LightModel::evaluate(const Vec3& p, const Vec3& n, const Vec3& to_viewer, const Scene* scene,
                                 const Material* material, PathSet* set) const {
   Irradiance out;
@@ -294,30 +325,17 @@ Irradiance LightModel::evaluate(const Vec3& p, const Vec3& n, const Vec3& to_vie
     if (cos_n <= 0) continue;
     const double cos_e = -path.axis.dot(l);
     if (cos_e <= 0) continue;
-    const double em = config_.emission_power == 2.0 ? cos_e * cos_e : std::pow(cos_e, config_.emission_power);
+    const double em = emission(cos_e);
     double w = path.attenuation * vis * em / r2;
     if (scene && config_.shadows) {
-      int open = 0;
-      const Vec3 start = p + 1e-4 * n;
-      for (int j = 0; j < 4; ++j) {
-        const Vec3 sv = path.samples[j] - start;
-        const double len = sv.norm();
-        if (!scene->occluded(start, sv / len, s_exit * len)) ++open;
-      }
+      const int open = openRingSamples(path, p, n, s_exit, *scene);
       if (open == 0) continue;
       w *= open / 4.0;
       if (set && open < 4) set->partial |= 1u << k;
     }
     if (set) (vis < 1.0 ? set->partial : set->full) |= 1u << k;
     out.diffuse += w * cos_n;
-    if (spec) {
-      const Vec3 h = (l + to_viewer).normalized();
-      const double nh = std::max(0.0, n.dot(h));
-      const double hv = std::max(0.0, h.dot(to_viewer));
-      const double f = material->specular_f0 + (1.0 - material->specular_f0) * std::pow(1.0 - hv, 5.0);
-      const double e = material->specular_exponent;
-      out.specular += w * cos_n * f * (e + 8.0) / (8.0 * M_PI) * std::pow(nh, e);
-    }
+    if (spec) out.specular += specular(*material, w * cos_n, l, n, to_viewer);
   }
   return out;
 }
@@ -335,7 +353,7 @@ void LightModel::pathWeights(const Vec3& p, const Vec3& n, const Scene* scene, f
     const Vec3 l = lv / std::sqrt(r2);
     const double cos_e = -path.axis.dot(l);
     if (cos_e <= 0) continue;
-    const double em = config_.emission_power == 2.0 ? cos_e * cos_e : std::pow(cos_e, config_.emission_power);
+    const double em = emission(cos_e);
     double wk = path.attenuation * vis * em / r2;
     if (scene && config_.shadows) {
       if (n.dot(l) <= 0.0) {
@@ -343,13 +361,7 @@ void LightModel::pathWeights(const Vec3& p, const Vec3& n, const Scene* scene, f
         if (set) set->partial |= 1u << k;  // unknown: never "smooth"
         continue;
       }
-      int open = 0;
-      const Vec3 start = p + 1e-4 * n;
-      for (int j = 0; j < 4; ++j) {
-        const Vec3 sv = path.samples[j] - start;
-        const double len = sv.norm();
-        if (!scene->occluded(start, sv / len, s_exit * len)) ++open;
-      }
+      const int open = openRingSamples(path, p, n, s_exit, *scene);
       if (open == 0) continue;
       wk *= open / 4.0;
       if (set && open < 4) set->partial |= 1u << k;
@@ -371,14 +383,7 @@ bool LightModel::fromWeights(const Vec3& p, const Vec3& n, const Vec3& to_viewer
     if (cos_n <= 0) continue;
     if (std::isnan(w[k])) return false;
     out.diffuse += w[k] * cos_n;
-    if (spec) {
-      const Vec3 h = (l + to_viewer).normalized();
-      const double nh = std::max(0.0, n.dot(h));
-      const double hv = std::max(0.0, h.dot(to_viewer));
-      const double f = material->specular_f0 + (1.0 - material->specular_f0) * std::pow(1.0 - hv, 5.0);
-      const double e = material->specular_exponent;
-      out.specular += w[k] * cos_n * f * (e + 8.0) / (8.0 * M_PI) * std::pow(nh, e);
-    }
+    if (spec) out.specular += specular(*material, w[k] * cos_n, l, n, to_viewer);
   }
   *result = out;
   return true;

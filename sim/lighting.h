@@ -104,6 +104,9 @@ class LightModel {
   // parameter (fraction of the way from P to the source where the path leaves the tube region).
   double visibility(const Path& path, const Vec3& p, double* s_exit) const;
   double annulusFraction(double v) const;
+  double emission(double cos_e) const;  // cosⁿ profile of the ring about its axis
+  // How many of the path's four ring samples P sees past the scene's objects (from just above the surface).
+  int openRingSamples(const Path& path, const Vec3& p, const Vec3& n, double s_exit, const Scene& scene) const;
   double visibilityCorner(const Path& path, const Vec3& p, double* s_exit) const;
   double visibilityOrdered(const Vec3& source, const int8_t* mirrors, int bounces, int skip_corner_with,
                            const Vec3& p, double* s_exit) const;
