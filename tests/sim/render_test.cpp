@@ -266,6 +266,24 @@ TEST(DslrRender, ReflectedViewIsDimmerByTheMirrorReflectivity) {
   EXPECT_NEAR(b / a, cfg.tube.reflectivity, 2e-3);
 }
 
+// The DSLR's full-resolution pixel rays, shading and lighting-node grid for a scene, as the renderer builds
+// them (the light-grid tests compare its interpolation with exact evaluation).
+struct FullResolutionGrid {
+  FullResolutionGrid(const Rig& rig, const Scene& scene)
+      : cam(rig.config().dslr.camera), rays(cam), tracer(rig, scene), sc(rig, scene, 0.0, ShadingContext::kDslr) {
+    grid.build(cam.width, cam.height, [&](double u, double v) { return trace(u, v); }, sc);
+  }
+  Sample trace(double u, double v) const {
+    const Vec3 d = rays.ray(u, v);
+    return tracer.trace(Vec3::Zero(), d, d.z());
+  }
+  const CameraModel& cam;
+  const PixelRayMap rays;
+  const Tracer tracer;
+  const ShadingContext sc;
+  LightGrid grid;
+};
+
 TEST(LightGrid, InterpolatedIrradianceMatchesExactEvaluation) {
   const Rig rig(testing::rigConfig());
   auto scene = std::make_shared<Scene>();
@@ -274,16 +292,11 @@ TEST(LightGrid, InterpolatedIrradianceMatchesExactEvaluation) {
   scene->addObject("board", std::make_unique<RectShape>(r, Vec3(-20, -15, 168), 0, 45, 0, 40), mi);
   scene->addObject("cloth", std::make_unique<RectShape>(Mat3::Identity(), Vec3(0, 0, 210), -500, 500, -500, 500),
                    scene->addMaterial(flat(0.03)), false);
-  const CameraModel& cam = rig.config().dslr.camera;  // full resolution: the renderer's node spacing
-  const PixelRayMap rays(cam);
-  const Tracer tracer(rig, *scene);
-  auto trace = [&](double u, double v) {
-    const Vec3 d = rays.ray(u, v);
-    return tracer.trace(Vec3::Zero(), d, d.z());
-  };
-  ShadingContext sc(rig, *scene, 0.0, ShadingContext::kDslr);
-  LightGrid grid;
-  grid.build(cam.width, cam.height, trace, sc);
+  const FullResolutionGrid g(rig, *scene);  // full resolution: the renderer's node spacing
+  const CameraModel& cam = g.cam;
+  const ShadingContext& sc = g.sc;
+  const LightGrid& grid = g.grid;
+  auto trace = [&](double u, double v) { return g.trace(u, v); };
   double worst = 0, sum = 0;
   int n = 0;
   for (int y = 3; y < cam.height; y += 19)
@@ -313,16 +326,11 @@ TEST(LightGrid, PerPathInterpolationOnAFastCurvingSurfaceMatchesExactEvaluation)
   scene->addObject("rod", std::make_unique<CylinderShape>(Vec3(3, 0, 168), Vec3(0.2, 1, 0).normalized(), Vec3(0, 0, -1),
                                                           6.0, -30, 30), mi);
   scene->addObject("board", std::make_unique<RectShape>(Mat3::Identity(), Vec3(0, 0, 180), -40, 40, -40, 40), mi);
-  const CameraModel& cam = rig.config().dslr.camera;
-  const PixelRayMap rays(cam);
-  const Tracer tracer(rig, *scene);
-  auto trace = [&](double u, double v) {
-    const Vec3 d = rays.ray(u, v);
-    return tracer.trace(Vec3::Zero(), d, d.z());
-  };
-  ShadingContext sc(rig, *scene, 0.0, ShadingContext::kDslr);
-  LightGrid grid;
-  grid.build(cam.width, cam.height, trace, sc);
+  const FullResolutionGrid g(rig, *scene);  // full resolution: the renderer's node spacing
+  const CameraModel& cam = g.cam;
+  const ShadingContext& sc = g.sc;
+  const LightGrid& grid = g.grid;
+  auto trace = [&](double u, double v) { return g.trace(u, v); };
   // Errors in units of the white level's irradiance: what a pixel's value sees.
   const double ref = sc.referenceIrradiance();
   double worst[2] = {0, 0}, sum[2] = {0, 0};
@@ -360,16 +368,11 @@ TEST(LightGrid, PerPathInterpolationOnTheWoundCraterMatchesExactEvaluation) {
   ASSERT_TRUE(setup.ok()) << setup.status();
   const Rig& rig = *setup->rig;
   const Scene& scene = *setup->shots[0].scene;
-  const CameraModel& cam = rig.config().dslr.camera;
-  const PixelRayMap rays(cam);
-  const Tracer tracer(rig, scene);
-  auto trace = [&](double u, double v) {
-    const Vec3 d = rays.ray(u, v);
-    return tracer.trace(Vec3::Zero(), d, d.z());
-  };
-  ShadingContext sc(rig, scene, 0.0, ShadingContext::kDslr);
-  LightGrid grid;
-  grid.build(cam.width, cam.height, trace, sc);
+  const FullResolutionGrid g(rig, scene);  // full resolution: the renderer's node spacing
+  const CameraModel& cam = g.cam;
+  const ShadingContext& sc = g.sc;
+  const LightGrid& grid = g.grid;
+  auto trace = [&](double u, double v) { return g.trace(u, v); };
   const double ref = sc.referenceIrradiance();
   double worst = 0, sum = 0;
   int n = 0;
