@@ -148,15 +148,18 @@ ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s
   }
 }
 
-Irradiance ShadingContext::light(const Sample& s, PathSet* paths) const {
+const Material* ShadingContext::specularMaterial(const Sample& s) const {
   const Material& m = scene_.materialOf(s.object);
-  const bool spec = rig_.config().realism.specular && m.specular_f0 > 0;
-  return rig_.light().evaluate(s.hit.p, s.hit.n, -s.dir, &scene_, spec ? &m : nullptr, paths);
+  return rig_.config().realism.specular && m.specular_f0 > 0 ? &m : nullptr;
+}
+
+Irradiance ShadingContext::light(const Sample& s, PathSet* paths) const {
+  return rig_.light().evaluate(s.hit.p, s.hit.n, -s.dir, &scene_, specularMaterial(s), paths);
 }
 
 bool ShadingContext::glossy(const Sample& s) const {
-  const Material& m = scene_.materialOf(s.object);
-  return rig_.config().realism.specular && m.specular_f0 > 0 && m.specular_exponent > kMaxInterpolatedGloss;
+  const Material* m = specularMaterial(s);
+  return m && m->specular_exponent > kMaxInterpolatedGloss;
 }
 
 void ShadingContext::lightWeights(const Sample& s, float* w, PathSet* paths) const {
@@ -164,9 +167,7 @@ void ShadingContext::lightWeights(const Sample& s, float* w, PathSet* paths) con
 }
 
 bool ShadingContext::lightFromWeights(const Sample& s, const float* w, Irradiance* e) const {
-  const Material& m = scene_.materialOf(s.object);
-  const bool spec = rig_.config().realism.specular && m.specular_f0 > 0;
-  return rig_.light().fromWeights(s.hit.p, s.hit.n, -s.dir, w, spec ? &m : nullptr, e);
+  return rig_.light().fromWeights(s.hit.p, s.hit.n, -s.dir, w, specularMaterial(s), e);
 }
 
 double ShadingContext::footprintMm(const Sample& s, const Eigen::Matrix2d* jac) const {
@@ -289,6 +290,29 @@ void LightGrid::build(int width, int height, const std::function<Sample(double, 
   });
 }
 
+namespace {
+
+// Interpolation weights over a cell's four nodes (0 1 / 2 3, fractions a, b) from those marked usable:
+// bilinear with all four, linear on the triangle of three (exact for linear functions; never extrapolates by
+// more than one cell, unlike renormalised bilinear weights); false with fewer.
+bool cellWeights(const bool usable[4], double a, double b, double wt[4]) {
+  const int count = usable[0] + usable[1] + usable[2] + usable[3];
+  if (count == 4) {
+    wt[0] = (1 - a) * (1 - b), wt[1] = a * (1 - b), wt[2] = (1 - a) * b, wt[3] = a * b;
+    return true;
+  }
+  if (count != 3) return false;
+  int miss = 0;
+  while (usable[miss]) ++miss;
+  const int o = 3 - miss;            // the corner opposite the missing one (0↔3, 1↔2)
+  const int ax = o ^ 1, ay = o ^ 2;  // its neighbours along x and along y
+  const double fx = (o & 1) ? 1 - a : a, fy = (o & 2) ? 1 - b : b;
+  wt[miss] = 0, wt[o] = 1 - fx - fy, wt[ax] = fx, wt[ay] = fy;
+  return true;
+}
+
+}  // namespace
+
 Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const ShadingContext& shading) const {
   const int i = std::clamp(int(std::floor(u / kCell)), 0, gw_ - 2);
   const int j = std::clamp(int(std::floor(v / kCell)), 0, gh_ - 2);
@@ -308,55 +332,20 @@ Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const Shad
     near[k] = ns.object == s.object && ns.view == s.view && ns.hit.back == s.hit.back &&
               std::abs(ns.unfolded_z - s.unfolded_z) <= reach;
   }
-  bool ok[4];
-  int count = 0;
-  for (int k = 0; k < 4; ++k) {
-    ok[k] = near[k] && n[k]->s.hit.n.dot(s.hit.n) >= 0.9994;
-    count += ok[k];
-  }
-  if (count == 4) {
-    const double w[4] = {(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b};
+  double wt[4];
+  bool same_normal[4];
+  for (int k = 0; k < 4; ++k) same_normal[k] = near[k] && n[k]->s.hit.n.dot(s.hit.n) >= 0.9994;
+  if (cellWeights(same_normal, a, b, wt)) {
     Irradiance e;
     for (int k = 0; k < 4; ++k) {
-      e.diffuse += w[k] * n[k]->e.diffuse;
-      e.specular += w[k] * n[k]->e.specular;
+      e.diffuse += wt[k] * n[k]->e.diffuse;
+      e.specular += wt[k] * n[k]->e.specular;
     }
-    return e;
-  }
-  if (count == 3) {
-    // Linear interpolation on the triangle of the three nodes on this surface (exact for linear E; never
-    // extrapolates by more than one cell, unlike renormalised bilinear weights).
-    int miss = 0;
-    while (ok[miss]) ++miss;
-    const int o = 3 - miss;            // the corner opposite the missing one (0↔3, 1↔2)
-    const int ax = o ^ 1, ay = o ^ 2;  // its neighbours along x and along y
-    const double fx = (o & 1) ? 1 - a : a, fy = (o & 2) ? 1 - b : b;
-    Irradiance e;
-    e.diffuse = n[o]->e.diffuse + fx * (n[ax]->e.diffuse - n[o]->e.diffuse) + fy * (n[ay]->e.diffuse - n[o]->e.diffuse);
-    e.specular =
-        n[o]->e.specular + fx * (n[ax]->e.specular - n[o]->e.specular) + fy * (n[ay]->e.specular - n[o]->e.specular);
     return e;
   }
   // The normal varies too fast for the irradiance itself: interpolate the per-path weights of the nodes on
   // the same continuous surface and apply the pixel's own normal.
-  if (shading.glossy(s)) return shading.light(s);
-  count = 0;
-  for (int k = 0; k < 4; ++k) {
-    ok[k] = near[k];
-    count += ok[k];
-  }
-  double wt[4] = {0, 0, 0, 0};
-  if (count == 4) {
-    wt[0] = (1 - a) * (1 - b), wt[1] = a * (1 - b), wt[2] = (1 - a) * b, wt[3] = a * b;
-  } else if (count == 3) {
-    int miss = 0;
-    while (ok[miss]) ++miss;
-    const int o = 3 - miss, ax = o ^ 1, ay = o ^ 2;
-    const double fx = (o & 1) ? 1 - a : a, fy = (o & 2) ? 1 - b : b;
-    wt[o] = 1 - fx - fy, wt[ax] = fx, wt[ay] = fy;
-  } else {
-    return shading.light(s);
-  }
+  if (shading.glossy(s) || !cellWeights(near, a, b, wt)) return shading.light(s);
   float w[LightModel::kMaxPaths];
   for (int p = 0; p < LightModel::kMaxPaths; ++p) {
     double acc = 0;

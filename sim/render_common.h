@@ -55,6 +55,8 @@ class ShadingContext {
   void setFocalPx(double f) { focal_px_ = f; }
 
  private:
+  // The sample's material when its specular term is rendered (realism.specular on, f0 > 0), else null.
+  const Material* specularMaterial(const Sample& s) const;
   const Rig& rig_;
   const Scene& scene_;
   spectral::ExtinctionTable table_;
