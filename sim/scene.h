@@ -144,9 +144,11 @@ enum class SpectralKind { Flat, Spectralon, Tissue, HbFilm };
 
 // Two-layer skin/tissue optics (sim/spectral_model.h): diffusion-theory dermis reflectance with a µs′
 // power law, optionally under a melanin epidermis.
-// Forward model of the dermis' total diffuse reflectance (rig parameter `tissue.model`).
-//   Diffusion:  Farrell, Patterson & Wilson 1992 (the model the oximetry's calibration curve also uses).
-//   MonteCarlo: white photon Monte Carlo, g = 0.9, Fresnel boundary (sim/tissue_mc.h): independent of it.
+// Forward model of the dermis' total diffuse reflectance (rig parameter `tissue.model`, default monte-carlo).
+//   MonteCarlo: white photon Monte Carlo, g = 0.9, Fresnel boundary (sim/tissue_mc.h): radiative transport,
+//               independent of the oximetry's calibration (δ-P1); tables for n = 1.33 and 1.40 only.
+//   Diffusion:  Farrell, Patterson & Wilson 1992: any n, but 34 % high where µa/µs′ = 0.2. The struct's default,
+//               because it is valid for every refractive index; the scene builders follow the rig parameter.
 enum class ReflectanceModel { Diffusion, MonteCarlo };
 
 struct TissueOptics {

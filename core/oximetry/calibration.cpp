@@ -52,6 +52,31 @@ double diffuseReflectance(double mua, double musp, double n) {
   return 0.5 * albedo * (1.0 + std::exp(-4.0 / 3.0 * A * s)) * std::exp(-s);
 }
 
+double deltaP1Reflectance(double mua, double musp, double n, double g) {
+  // 1-D δ-P1 for a broad beam of unit irradiance entering the tissue (specular reflection at entry excluded, as
+  // in Farrell's R). δ-Eddington similarity: µs* = µs(1 − g²), g* = g/(1 + g); µtr = µa + µs′. Collimated fluence
+  // e^{−µt* z}; diffuse fluence φ = C e^{−µeff z} + α e^{−µt* z} solves φ″ − µeff² φ = −3µs*(µtr + g* µt*) e^{−µt* z};
+  // diffuse flux j = −D(φ′ − 3 g* µs* e^{−µt* z}), D = 1/(3µtr); partial-current boundary φ(0) = −2A j(0) with
+  // Groenhuis' A; R = −j(0). With g = 0 this reduces to the extended-source diffusion result
+  // R = a′ / (1 + 2A(1 − a′) + (1 + 2A/3)√(3(1 − a′))).
+  const double r_id = -1.440 / (n * n) + 0.710 / n + 0.668 + 0.0636 * n;
+  const double A = (1.0 + r_id) / (1.0 - r_id);
+  const double mus_star = musp * (1.0 + g);  // µs(1 − g²) with µs = µs′/(1 − g)
+  const double g_star = g / (1.0 + g);
+  const double mut_star = mua + mus_star;
+  const double mutr = mua + musp;
+  const double D = 1.0 / (3.0 * mutr);
+  const double mueff = std::sqrt(3.0 * mua * mutr);
+  const double alpha = 3.0 * mus_star * (mutr + g_star * mut_star) / (mueff * mueff - mut_star * mut_star);
+  const double C = -(alpha * (1.0 + 2.0 * A * D * mut_star) + 6.0 * A * D * g_star * mus_star) / (1.0 + 2.0 * A * D * mueff);
+  return -D * (mueff * C + mut_star * alpha + 3.0 * g_star * mus_star);
+}
+
+double DiffusionPrior::reflectance(double mua, double musp) const {
+  return approximation == Approximation::kDeltaP1 ? deltaP1Reflectance(mua, musp, refractive_index, anisotropy_g)
+                                                  : diffuseReflectance(mua, musp, refractive_index);
+}
+
 Sto2Calibration Sto2Calibration::none() { return {}; }
 
 // Estimate and log10 c·L of each prior member at true StO2 k/100.
@@ -107,7 +132,7 @@ StatusOr<PriorCurves> simulatePrior(const OximetryModel& model, const spectral::
               double r = 0.0;
               for (const Sample& s : bands[static_cast<size_t>(k)]) {
                 const double mua = std::log(10.0) * thb * 1e-6 * (S * s.e_hbo2 + (1.0 - S) * s.e_hb) + bg;
-                r += s.w * diffuseReflectance(mua, musp500 * s.scatter[pi], prior.refractive_index);
+                r += s.w * prior.reflectance(mua, musp500 * s.scatter[pi]);
               }
               R[static_cast<size_t>(k)] = r;
             }

@@ -6,10 +6,11 @@
 // true StO2 and hardly on haemoglobin content or scattering (±1–2 pp over THb 20–150 µM, µs′ 10–40 /cm), so a
 // single monotone curve per band set and method maps the estimate back.
 //
-// Forward model: total diffuse reflectance of a semi-infinite medium (Farrell, Patterson & Wilson, Med. Phys.
-// 19:879, 1992, with the internal-reflection parameter of Groenhuis et al. 1983), µa = ln10·tHb·[S·ε_HbO2 +
-// (1−S)·ε_Hb] + µa_background, µs′ = µs′(500 nm)·(λ/500)^−b, integrated over each band's Gaussian passband and
-// fitted by the same OximetryModel. The curve is the median over a grid of nuisance parameters.
+// Forward model: total diffuse reflectance of a semi-infinite medium in the δ-P1 approximation of radiative
+// transport (Carp et al. 2004; Farrell's diffusion theory, 1992, selectable for comparison), with the
+// internal-reflection parameter of Groenhuis et al. 1983, µa = ln10·tHb·[S·ε_HbO2 + (1−S)·ε_Hb] + µa_background,
+// µs′ = µs′(500 nm)·(λ/500)^−b, integrated over each band's Gaussian passband and fitted by the same
+// OximetryModel. The curve is the median over a grid of nuisance parameters.
 #pragma once
 
 #include <string>
@@ -30,6 +31,13 @@ struct DiffusionPrior {
   std::vector<double> scatter_power = {0.7, 1.0, 1.3};  // µs′ ∝ λ^−b
   std::vector<double> background_mua_per_cm = {0.0, 0.2};
   double refractive_index = 1.4;
+  // Which approximation of the transport equation gives R(µa, µs′): δ-P1 by default (see deltaP1Reflectance);
+  // Farrell's point-source diffusion theory (the curve of sessions before) is kept for comparison.
+  enum class Approximation { kFarrellDiffusion, kDeltaP1 };
+  Approximation approximation = Approximation::kDeltaP1;
+  double anisotropy_g = 0.9;  // δ-P1 only: Henyey–Greenstein g of soft tissue (Jacques 2013: 0.8–0.95)
+  // Total diffuse reflectance of the chosen approximation at this prior's refractive index (and g).
+  double reflectance(double mua_per_cm, double musp_per_cm) const;
   // A wider prior for the conditioned curve (`conditioned`): thin to thick blood content, phantom-like to
   // skin-like scattering (Jacques 2013, Phys. Med. Biol. 58:R37: skin µs′(500) ≈ 46 cm⁻¹, b ≈ 1.4; soft tissues
   // 10–60 cm⁻¹, b 0.7–1.6), a constant background. 7·6·4·2 = 336 combinations.
@@ -38,6 +46,12 @@ struct DiffusionPrior {
 
 // Total diffuse reflectance (Farrell et al. 1992) for µa, µs′ in 1/cm and the tissue refractive index.
 double diffuseReflectance(double mua_per_cm, double musp_per_cm, double refractive_index);
+// Total diffuse reflectance in the δ-P1 approximation (Carp, Prahl & Venugopalan, J. Biomed. Opt. 9:632, 2004):
+// a broad collimated beam on a semi-infinite medium whose phase function is a forward δ-peak of weight g² plus a
+// P1 part, so the strongly forward part of the scattering is not forced into the diffuse field. Unlike the
+// diffusion approximation it stays accurate where µa is not ≪ µs′ (within 3 % of a photon Monte Carlo up to
+// µa/µs′ = 0.2, where Farrell's curve is 34 % high: docs/oximetry.md §5.5).
+double deltaP1Reflectance(double mua_per_cm, double musp_per_cm, double refractive_index, double g);
 
 class Sto2Calibration {
  public:

@@ -212,9 +212,10 @@ nlohmann::json summaryJson(const OximetryRun& run) {
       {"sto2_calibration", run.sto2_calibration.enabled()
                                ? nlohmann::json{{"name", run.sto2_calibration.name()},
                                                 {"model", run.sto2_calibration.isConditioned()
-                                                              ? "Farrell diffusion theory over the wide prior, "
-                                                                "conditioned on the fitted c*L"
-                                                              : "Farrell diffusion theory, median over the prior"},
+                                                              ? "delta-P1 transport approximation over the wide "
+                                                                "prior, conditioned on the fitted c*L"
+                                                              : "delta-P1 transport approximation, median over the "
+                                                                "prior"},
                                                 {"spread_pp", run.sto2_calibration.spreadPp()}}
                                : nlohmann::json{{"name", "none"}}},
       {"width", run.maps.sto2.cols},

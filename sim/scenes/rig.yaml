@@ -69,7 +69,7 @@ params:
   realism.specular: {type: bool, default: true, doc: "specular highlights on tissue"}
   realism.sss_blur: {type: bool, default: true, doc: "sub-surface scattering blur of skin texture"}
   realism.paper_grain: {type: bool, default: true, doc: "paper/print albedo texture of boards"}
-  tissue.model: {type: text, default: diffusion, choices: [diffusion, monte-carlo], doc: "tissue reflectance model: Farrell diffusion theory, or white photon Monte Carlo (g 0.9, Fresnel boundary; independent of the oximetry calibration)"}
+  tissue.model: {type: text, default: monte-carlo, choices: [monte-carlo, diffusion], doc: "tissue reflectance model: white photon Monte Carlo (radiative transport, g 0.9, Fresnel boundary; independent of the oximetry calibration), or Farrell diffusion theory (34 % high where µa/µs′ = 0.2)"}
   realism.skin_texture: {type: bool, default: true, doc: "skin albedo texture"}
   board.grain_contrast: {type: number, default: 0.02, min: 0, max: 0.5, doc: "rms albedo contrast of paper grain/print texture"}
   # --- Spectral CCD (Hamamatsu C4742-80-12AG) ---

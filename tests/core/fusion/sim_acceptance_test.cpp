@@ -138,21 +138,22 @@ TEST(SimAcceptance, BloodPhantomRecipesInOrderWithTheRightValues) {
 // The issue's accuracy figure on the simulated rig: per-pixel StO2 RMSE over the phantom pixels of the seven
 // recipes (StO2 0.99 … 0) and per patch (the median of each phantom), at the simulator's own SNR (auto exposure puts the white at ~70 % of full scale,
 // so the per-pixel SNR does not depend on the reduced CCD size), for both passbands. Goal (issue 5): ≤ 3 pp
-// with the LCTF, calibrated. The uncalibrated (Beer–Lambert) figure is reported beside it: the calibration
-// curve shares the simulator's diffusion model (docs/oximetry.md §5.3), so only the raw figure is free of it.
-// The third run renders the phantom with the simulator's Monte Carlo tissue model (`tissue.model: monte-carlo`,
-// docs/sim-rig.md §5.2), which the calibration does not share: reported, and bounded by physics as in
+// with the LCTF, calibrated. The uncalibrated (Beer–Lambert) figure is reported beside it. The rig renders
+// tissue with its photon Monte Carlo (the default `tissue.model`, docs/sim-rig.md §5.2), which the
+// calibration's δ-P1 forward model does not share (docs/oximetry.md §5.5). The third run renders the phantom
+// with Farrell's diffusion theory instead (`tissue.model: diffusion`), a world whose reflectance is 30–80 %
+// too high at this phantom's µa/µs′ of 0.2–0.8: reported, and bounded by physics as in
 // tests/core/oximetry/mismatched_model_test.cpp (the calibration must remove at least half of the raw error).
 TEST(SimAcceptance, Sto2RmseOverTheRecipesForBothPassbands) {
   const auto table = spectral::ExtinctionTable::prahl();
-  for (const std::string run_name : {"lctf", "ol490", "lctf-mc"}) {
+  for (const std::string run_name : {"lctf", "ol490", "lctf-diffusion"}) {
     const std::string mode = run_name == "ol490" ? "ol490" : "lctf";
-    const bool mc = run_name == "lctf-mc";
+    const bool diffusion = run_name == "lctf-diffusion";
     mvhsi::testing::TempDir dir;
     auto params = smallRig(8, 4);
     params["recipe"] = "0";
     params["spectral.mode"] = mode;
-    if (mc) params["tissue.model"] = "monte-carlo";
+    if (diffusion) params["tissue.model"] = "diffusion";
     ASSERT_TRUE(render("blood_phantom", params, dir.path()).ok()) << run_name;
     double se_cal = 0, se_raw = 0, se_patch = 0, se_patch_raw = 0;
     size_t n = 0;
@@ -204,8 +205,8 @@ TEST(SimAcceptance, Sto2RmseOverTheRecipesForBothPassbands) {
                 100 * std::sqrt(se_patch_raw / 7.0),
                 n, 100 * rmse_cal, 100 * rmse_raw);
     RecordProperty(run_name + "_rmse_pp", fmt::format("calibrated {:.2f} raw {:.2f}", 100 * rmse_cal, 100 * rmse_raw));
-    if (mc) {
-      EXPECT_LE(rmse_patch, 0.5 * std::sqrt(se_patch_raw / 7.0)) << "Monte Carlo phantom";
+    if (diffusion) {
+      EXPECT_LE(rmse_patch, 0.5 * std::sqrt(se_patch_raw / 7.0)) << "diffusion-theory phantom";
     } else if (mode == "lctf") {
       // Patches: the median of each phantom's ~37 000 pixels (the clamp to [0, 1] biases means, not medians).
       // Single pixels are noise-limited on this dark phantom (SD ≈ 12 pp, measured), reported only.

@@ -15,8 +15,10 @@ const spectral::ExtinctionTable& table() {
   return t;
 }
 
-// Band reflectances of a diffusive medium (the calibration's own forward model) at off-grid nuisance values.
-std::vector<double> diffuseBands(double S, double thb_uM, double musp500, double power, double bg, double fwhm) {
+// Band reflectances of a scattering medium under the calibration's own forward model (`prior`'s approximation)
+// at off-grid nuisance values.
+std::vector<double> diffuseBands(const DiffusionPrior& prior, double S, double thb_uM, double musp500, double power,
+                                 double bg, double fwhm) {
   std::vector<double> R;
   for (double c : kDefaultSet) {
     const double sigma = fwhm / 2.3548;
@@ -24,7 +26,7 @@ std::vector<double> diffuseBands(double S, double thb_uM, double musp500, double
     for (double nm = c - 3 * fwhm; nm <= c + 3 * fwhm; nm += 0.25) {
       const double w = std::exp(-0.5 * std::pow((nm - c) / sigma, 2));
       const double mua = std::log(10.0) * thb_uM * 1e-6 * (S * table().hbo2(nm) + (1 - S) * table().hb(nm)) + bg;
-      sum += w * diffuseReflectance(mua, musp500 * std::pow(nm / 500.0, -power), 1.4);
+      sum += w * prior.reflectance(mua, musp500 * std::pow(nm / 500.0, -power));
       wsum += w;
     }
     R.push_back(sum / wsum);
@@ -45,34 +47,68 @@ TEST(DiffuseReflectance, LimitsAndMonotonicity) {
   EXPECT_NEAR(diffuseReflectance(1.0, 10.0, 1.4), diffuseReflectance(3.0, 30.0, 1.4), 1e-12);
 }
 
-// The claim the calibration rests on: the Beer–Lambert estimate of a diffusive medium depends on the true
-// StO2, hardly on THb or scattering; the curve restores StO2 at nuisance values that are not on its grid.
+TEST(DeltaP1Reflectance, LimitsScaleInvarianceAndTheIsotropicCase) {
+  // No absorption: everything that entered comes back.
+  EXPECT_NEAR(deltaP1Reflectance(1e-12, 20.0, 1.4, 0.9), 1.0, 1e-5);  // 1 − R ∝ √(µa/µs′)
+  double prev = 1.0;
+  for (double mua : {0.01, 0.1, 1.0, 10.0, 100.0}) {
+    const double r = deltaP1Reflectance(mua, 20.0, 1.4, 0.9);
+    EXPECT_LT(r, prev);
+    EXPECT_GT(r, 0.0);
+    prev = r;
+  }
+  // Lengths scale out: R depends on µa/µs′ (and g, n) only.
+  EXPECT_NEAR(deltaP1Reflectance(1.0, 10.0, 1.4, 0.9), deltaP1Reflectance(3.0, 30.0, 1.4, 0.9), 1e-12);
+  // g = 0 (no forward peak) is the diffusion equation with the exponential source of a broad beam, whose
+  // closed form is R = a′/(1 + 2A(1 − a′) + (1 + 2A/3)√(3(1 − a′))), a′ = µs′/(µa + µs′).
+  const double n = 1.4, r_id = -1.440 / (n * n) + 0.710 / n + 0.668 + 0.0636 * n, A = (1 + r_id) / (1 - r_id);
+  for (double ratio : {0.003, 0.05, 0.3, 2.0}) {
+    const double a = 1.0 / (1.0 + ratio);
+    const double closed = a / (1 + 2 * A * (1 - a) + (1 + 2 * A / 3) * std::sqrt(3 * (1 - a)));
+    EXPECT_NEAR(deltaP1Reflectance(ratio * 25.0, 25.0, n, 0.0), closed, 1e-12) << ratio;
+  }
+  // Where µa ≪ µs′ the forward peak hardly matters and δ-P1 meets diffusion theory (within 1 % at 0.01).
+  EXPECT_NEAR(deltaP1Reflectance(0.2, 20.0, 1.4, 0.9) / diffuseReflectance(0.2, 20.0, 1.4), 1.0, 0.01);
+  DiffusionPrior farrell;
+  farrell.approximation = DiffusionPrior::Approximation::kFarrellDiffusion;
+  EXPECT_EQ(farrell.reflectance(1.0, 20.0), diffuseReflectance(1.0, 20.0, 1.4));
+  EXPECT_EQ(DiffusionPrior{}.reflectance(1.0, 20.0), deltaP1Reflectance(1.0, 20.0, 1.4, 0.9));
+}
+
+// The claim the calibration rests on: the Beer–Lambert estimate of a scattering medium depends on the true
+// StO2, hardly on THb or scattering; the curve restores StO2 at nuisance values that are not on its grid —
+// for either forward model, each checked against itself.
 TEST(Sto2Calibration, RestoresStO2OfADiffusiveMedium) {
-  for (Method method : {Method::WideGap, Method::Unmix}) {
-    ModelOptions o;
-    o.method = method;
-    const auto model = OximetryModel::create(kDefaultSet, std::vector<double>(5, 7.0), table(), o).value();
-    const auto cal = Sto2Calibration::diffusion(model, table());
-    ASSERT_TRUE(cal.ok()) << cal.status();
-    ASSERT_TRUE(cal->enabled());
-    // Compression as documented: true 0 reads ≈ 0.1, true 1 ≈ 0.75.
-    EXPECT_GT(cal->estimates().front(), 0.05);
-    EXPECT_LT(cal->estimates().back(), 0.85);
-    double worst_raw = 0.0, worst_cal = 0.0;
-    for (double S : {0.0, 0.15, 0.35, 0.5, 0.65, 0.85, 1.0}) {
-      for (auto [thb, musp, power, bg] : {std::tuple{35.0, 15.0, 0.9, 0.1}, {75.0, 28.0, 1.15, 0.05},
-                                          {120.0, 12.0, 0.8, 0.15}}) {
-        const auto R = diffuseBands(S, thb, musp, power, bg, 7.0);
-        const auto fit = model.fitReflectance(R.data());
-        ASSERT_TRUE(fit.valid);
-        worst_raw = std::max(worst_raw, std::abs(fit.sto2 - S));
-        worst_cal = std::max(worst_cal, std::abs(cal->apply(fit.sto2) - S));
+  DiffusionPrior farrell;
+  farrell.approximation = DiffusionPrior::Approximation::kFarrellDiffusion;
+  for (const DiffusionPrior& prior : {DiffusionPrior{}, farrell}) {
+    for (Method method : {Method::WideGap, Method::Unmix}) {
+      ModelOptions o;
+      o.method = method;
+      const auto model = OximetryModel::create(kDefaultSet, std::vector<double>(5, 7.0), table(), o).value();
+      const auto cal = Sto2Calibration::diffusion(model, table(), prior);
+      ASSERT_TRUE(cal.ok()) << cal.status();
+      ASSERT_TRUE(cal->enabled());
+      // Compression as documented: true 0 reads ≈ 0.1, true 1 ≈ 0.75.
+      EXPECT_GT(cal->estimates().front(), 0.05);
+      EXPECT_LT(cal->estimates().back(), 0.85);
+      double worst_raw = 0.0, worst_cal = 0.0;
+      for (double S : {0.0, 0.15, 0.35, 0.5, 0.65, 0.85, 1.0}) {
+        for (auto [thb, musp, power, bg] :
+             {std::tuple{35.0, 15.0, 0.9, 0.1}, {75.0, 28.0, 1.15, 0.05}, {120.0, 12.0, 0.8, 0.15}}) {
+          const auto R = diffuseBands(prior, S, thb, musp, power, bg, 7.0);
+          const auto fit = model.fitReflectance(R.data());
+          ASSERT_TRUE(fit.valid);
+          worst_raw = std::max(worst_raw, std::abs(fit.sto2 - S));
+          worst_cal = std::max(worst_cal, std::abs(cal->apply(fit.sto2) - S));
+        }
       }
+      // Raw: the compression (≈ 25 pp at the top). Calibrated: inside the curve's own spread over its prior,
+      // which brackets these nuisance values (half of the max−min spread, plus 1 pp for interpolation).
+      EXPECT_GT(worst_raw, 0.15) << methodName(method);
+      EXPECT_LT(worst_cal, (0.5 * cal->spreadPp() + 1.0) / 100.0)
+          << methodName(method) << " spread " << cal->spreadPp();
     }
-    // Raw: the compression (≈ 25 pp at the top). Calibrated: inside the curve's own spread over its prior, which
-    // brackets these nuisance values (half of the max−min spread, plus 1 pp for interpolation).
-    EXPECT_GT(worst_raw, 0.15) << methodName(method);
-    EXPECT_LT(worst_cal, (0.5 * cal->spreadPp() + 1.0) / 100.0) << methodName(method) << " spread " << cal->spreadPp();
   }
 }
 

@@ -7,9 +7,10 @@
 // The tissue is outside the calibration curve's prior on purpose: skin µs′(500) ≈ 46 cm⁻¹ with b = 1.421
 // (Jacques 2013, Phys. Med. Biol. 58:R37, Table 2 "skin") scaled ×0.75–1.3, Jacques' λ-dependent bloodless-
 // dermis background, an epidermis with 0–4 % melanosomes, tHb 25–100 µM. It is computed with two forward
-// models: `diffusion` (Farrell 1992, the calibration's own equation) and `monte-carlo` (white photon Monte
-// Carlo, g = 0.9, Fresnel boundary: sim/tissue_mc.h), the latter sharing no physics with the calibration
-// beyond the Prahl ε table and the µs′ power law.
+// models, neither of them the calibration's (δ-P1, core/oximetry/calibration.h): `monte-carlo` (white photon
+// Monte Carlo of radiative transport, g = 0.9, Fresnel boundary: sim/tissue_mc.h, the rig's default), sharing
+// no code or approximation with the calibration beyond the Prahl ε table, the µs′ power law and a typical
+// tissue g; and `diffusion` (Farrell 1992, the curve the calibration used before δ-P1).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -189,6 +190,29 @@ TEST(MismatchedTissueModel, McCurveIsAPhysicalReflectance) {
   EXPECT_FALSE(sim::McReflectance(1.5).ok());
 }
 
+// Why the calibration's forward model is δ-P1 (docs/oximetry.md §5.5): against the transport solution (the
+// stored Monte Carlo curve, n = 1.40), δ-P1 stays within 6 % (4.8 % measured) up to µa/µs′ = 0.25, the strongest absorption
+// skin reaches in the Q bands (tHb 100 µM at 540–576 nm), where diffusion theory is 25–35 % high — the
+// error that compresses a diffusion-calibrated StO2 at the top. A calibration g of 0.8 instead of the
+// Monte Carlo's 0.9 moves δ-P1 by < 2 %, so the agreement is not a shared parameter.
+TEST(MismatchedTissueModel, DeltaP1FollowsTransportWhereDiffusionTheoryFails) {
+  const sim::McReflectance mc(1.40);
+  ASSERT_TRUE(mc.ok());
+  double worst_p1 = 0, worst_farrell_at_02 = 0;
+  for (double ratio = 0.005; ratio <= 0.25 + 1e-9; ratio *= 1.2) {
+    const double q = std::sqrt(ratio / (1.0 + ratio));
+    const double r_mc = mc(q);
+    for (double g : {0.8, 0.9}) {
+      worst_p1 = std::max(worst_p1, std::abs(deltaP1Reflectance(ratio * 20.0, 20.0, 1.40, g) / r_mc - 1.0));
+    }
+    if (ratio >= 0.2) worst_farrell_at_02 = std::max(worst_farrell_at_02, diffuseReflectance(ratio * 20.0, 20.0, 1.40) / r_mc - 1.0);
+  }
+  std::printf("R vs Monte Carlo, µa/µs′ 0.005–0.25: δ-P1 worst %.1f %%; diffusion theory at ≥ 0.2: +%.1f %%\n",
+              100 * worst_p1, 100 * worst_farrell_at_02);
+  EXPECT_LT(worst_p1, 0.06);
+  EXPECT_GT(worst_farrell_at_02, 0.2);
+}
+
 TEST(MismatchedTissueModel, StoredMcTableMatchesAFreshRun) {
   // A fresh, smaller run of the generator's Monte Carlo agrees with the stored table within its statistics
   // (4 standard errors of the fresh run; the stored table's own error is ~3× smaller).
@@ -207,9 +231,9 @@ TEST(MismatchedTissueModel, StoredMcTableMatchesAFreshRun) {
 }
 
 // The figure: patch-median StO2 RMSE, calibrated and uncalibrated, per forward model and passband.
-// Goal (issue 5): ≤ 3 pp with the LCTF passband, calibrated — asserted for the model that shares no physics
-// with the calibration. Noise contributes ≈ 1.25·σ_px/√1024 ≈ 0.5 pp to a patch median (σ_px ≈ 12 pp), so the
-// figure measures the calibration's systematic error.
+// Goal (issue 5): ≤ 3 pp with the LCTF passband, calibrated — asserted under both tissue models, neither of
+// which is the calibration's. Noise contributes ≈ 1.25·σ_px/√1024 ≈ 0.5 pp to a patch median (σ_px ≈ 12 pp),
+// so the figure measures the calibration's systematic error.
 TEST(MismatchedTissueModel, Sto2RmseOfSkinPatchesForBothPassbands) {
   const auto table = spectral::ExtinctionTable::prahl();
   for (const Passband& pb : {Passband{"lctf", true, 7.0}, Passband{"ol490", false, 2.0}}) {
@@ -232,29 +256,22 @@ TEST(MismatchedTissueModel, Sto2RmseOfSkinPatchesForBothPassbands) {
                        fmt::format("calibrated {:.2f} pp raw {:.2f} pp", 100 * r.patch_cal, 100 * r.patch_raw));
         EXPECT_EQ(r.patches, 21 * 6);
         rmse[cal->isConditioned()][rm == sim::ReflectanceModel::MonteCarlo] = r.patch_cal;
-        // Physics: diffusion and transport agree on the path-length compression where µa ≪ µs′ (the stored
-        // Monte Carlo curve is within 2 % of Farrell's for µa/µs′ ≤ 0.04) and part only where µa/µs′ > 0.1,
-        // at the Q-band peaks for the more absorbing patches: a calibration from either must remove at least
-        // half of the Beer–Lambert estimate's error under the other. The single median curve does not (LCTF:
-        // 4.36 pp vs 8.12 raw, measured), which is why the conditioned curve is the default (§5.4).
+        // Physics: the three forward models agree on the path-length compression where µa ≪ µs′ (within 2 %
+        // for µa/µs′ ≤ 0.04) and part only where µa/µs′ > 0.1, at the Q-band peaks for the more absorbing
+        // patches: the conditioned calibration must remove at least half of the Beer–Lambert estimate's error
+        // under either. The single median curve need not (it ignores the blood content, §5.4).
         if (cal->isConditioned()) {
           EXPECT_LE(r.patch_cal, 0.5 * r.patch_raw) << pb.name << " " << modelName(rm) << " " << cal->name();
-        }
-        if (cal->isConditioned() && rm == sim::ReflectanceModel::Diffusion) {
-          // Only the prior is mismatched (skin µs′, b, λ-dependent background and melanin lie outside it).
-          EXPECT_LE(r.patch_cal, 0.03) << "issue 5 goal: ≤ 3 pp, " << pb.name << ", skin outside the prior";
+          // Issue 5's goal with the LCTF, skin outside the prior (µs′, b, λ-dependent background, melanin).
+          if (pb.lctf) {
+            EXPECT_LE(r.patch_cal, 0.03) << "issue 5 goal: ≤ 3 pp, " << pb.name << ", " << modelName(rm);
+          }
         }
       }
     }
     // Conditioning on the fitted c·L must help under both tissue models, not only under its own.
     EXPECT_LT(rmse[1][0], rmse[0][0]) << pb.name << " diffusion tissue";
     EXPECT_LT(rmse[1][1], rmse[0][1]) << pb.name << " Monte Carlo tissue";
-    // Issue 5's goal (≤ 3 pp, LCTF) under the independent Monte Carlo tissue is NOT met (3.7 pp measured,
-    // docs/oximetry.md §5.4): reported, not asserted.
-    if (rmse[1][1] > 0.03) {
-      std::printf("NOTE %s: issue 5 goal (3 pp) not met under the Monte Carlo tissue: %.2f pp\n", pb.name.c_str(),
-                  100 * rmse[1][1]);
-    }
   }
 }
 
