@@ -22,6 +22,7 @@ struct BandEntry {
   int bit_depth = 0;
   std::string file, white, dark;
   double white_exposure_s = 0.0, dark_exposure_s = 0.0;
+  double white_gain = 0.0, dark_gain = 0.0;  // 0: not in the manifest (older captures) → the band's gain
 };
 
 StatusOr<cv::Mat> readFrame(const fs::path& path, const std::string& role, int band) {
@@ -114,10 +115,17 @@ StatusOr<CaptureSpectral> readCaptureSpectral(const fs::path& dir, const Capture
       e.dark = b.value("dark", std::string());
       e.white_exposure_s = b.value("white_exposure_s", 0.0);
       e.dark_exposure_s = b.value("dark_exposure_s", e.band.exposure_s);
+      e.white_gain = b.value("white_gain", 0.0);
+      e.dark_gain = b.value("dark_gain", 0.0);
       if (!(e.band.wavelength_nm > 0.0) || e.band.fwhm_nm < 0.0 || e.band.exposure_s < 0.0 || !(e.band.gain > 0.0)) {
         return absl::InvalidArgumentError(fmt::format(
             "{}: invalid wavelength_nm {}, fwhm_nm {}, exposure_s {} or gain {}", where, e.band.wavelength_nm,
             e.band.fwhm_nm, e.band.exposure_s, e.band.gain));
+      }
+      if (!(e.white_gain >= 0.0) || !(e.dark_gain >= 0.0)) {
+        return absl::InvalidArgumentError(
+            fmt::format("{}: invalid white_gain {} or dark_gain {} (must be > 0, or absent)", where, e.white_gain,
+                        e.dark_gain));
       }
       entries.push_back(std::move(e));
       ++i;
@@ -179,6 +187,7 @@ StatusOr<CaptureSpectral> readCaptureSpectral(const fs::path& dir, const Capture
       whites.push_back(std::move(w));
       Band wb = e.band;
       wb.exposure_s = e.white_exposure_s > 0.0 ? e.white_exposure_s : e.band.exposure_s;
+      wb.gain = e.white_gain > 0.0 ? e.white_gain : e.band.gain;
       white_bands.push_back(wb);
     }
     if (!e.dark.empty()) {
@@ -188,6 +197,7 @@ StatusOr<CaptureSpectral> readCaptureSpectral(const fs::path& dir, const Capture
       darks.push_back(std::move(d));
       Band db = e.band;
       db.exposure_s = e.dark_exposure_s;
+      db.gain = e.dark_gain > 0.0 ? e.dark_gain : e.band.gain;
       dark_bands.push_back(db);
     }
   }

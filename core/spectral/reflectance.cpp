@@ -166,6 +166,12 @@ StatusOr<ReflectanceResult> computeReflectance(const SpectralCube& sample, const
           "is used for both (valid when the dark is bias-dominated, as for a cooled CCD)",
           b, bs.wavelength_nm, bw.exposure_s, bs.exposure_s));
     }
+    if (frames.dark && !frames.white_dark && std::abs(bs.gain - bw.gain) > 1e-6 * bs.gain) {
+      result.notes.push_back(fmt::format(
+          "band {} ({} nm): white (gain {}) and sample (gain {}) were taken at different gains but only one dark "
+          "frame was given; it is used for both (valid when the dark is the gain-independent bias)",
+          b, bs.wavelength_nm, bw.gain, bs.gain));
+    }
     const double rw = o.white_reflectance_per_band.empty() ? o.white_reflectance
                                                            : o.white_reflectance_per_band[static_cast<size_t>(b)];
     const cv::Mat& I = sample.plane(b);

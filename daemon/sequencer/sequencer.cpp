@@ -467,6 +467,7 @@ Status Sequencer::runStep(Run& r, const CaptureStep& step) {
   } else if (step.kind == StepKind::White) {
     b.white = step.file;
     b.white_exposure_s = frame.exposure_s;
+    b.white_gain = s.gain;
     if (b.file.empty()) {  // reference capture: record the camera settings with the white frame
       b.gain = s.gain;
       b.binning = s.binning;
@@ -477,6 +478,7 @@ Status Sequencer::runStep(Run& r, const CaptureStep& step) {
   } else {
     b.dark = step.file;
     b.dark_exposure_s = frame.exposure_s;
+    b.dark_gain = s.gain;
   }
   return OkStatus();
 }
@@ -518,10 +520,14 @@ CaptureResult Sequencer::run(const CapturePlan& plan, CaptureControl& control, c
     if (plan.reference) {
       for (const BandEntry& rb : plan.reference->bands) {
         if (std::abs(rb.wavelength_nm - b.wavelength_nm) >= 0.01) continue;
+        // The reference's frames keep their own settings: the camera gain may have changed since. An older
+        // reference manifest has no white_gain/dark_gain; its band `gain` is the one its white was taken with.
         b.white = rb.white;
         b.white_exposure_s = rb.white_exposure_s;
+        b.white_gain = rb.white_gain > 0 ? rb.white_gain : rb.gain;
         b.dark = rb.dark;
         b.dark_exposure_s = rb.dark_exposure_s;
+        b.dark_gain = rb.dark_gain > 0 ? rb.dark_gain : rb.gain;
       }
     }
     m.bands.push_back(b);

@@ -102,10 +102,12 @@ json Manifest::toJson() const {
     if (!b.white.empty()) {
       e["white"] = b.white;
       e["white_exposure_s"] = b.white_exposure_s;
+      if (b.white_gain > 0) e["white_gain"] = b.white_gain;
     }
     if (!b.dark.empty()) {
       e["dark"] = b.dark;
       e["dark_exposure_s"] = b.dark_exposure_s;
+      if (b.dark_gain > 0) e["dark_gain"] = b.dark_gain;
     }
     j["bands"].push_back(e);
   }
@@ -200,8 +202,10 @@ StatusOr<Manifest> Manifest::fromJson(const json& j) {
       MVHSI_RETURN_IF_ERROR(get(e, "sensor_temperature_c", b.sensor_temperature_c));
       MVHSI_RETURN_IF_ERROR(get(e, "white", b.white));
       MVHSI_RETURN_IF_ERROR(get(e, "white_exposure_s", b.white_exposure_s));
+      MVHSI_RETURN_IF_ERROR(get(e, "white_gain", b.white_gain));
       MVHSI_RETURN_IF_ERROR(get(e, "dark", b.dark));
       MVHSI_RETURN_IF_ERROR(get(e, "dark_exposure_s", b.dark_exposure_s));
+      MVHSI_RETURN_IF_ERROR(get(e, "dark_gain", b.dark_gain));
       m.bands.push_back(b);
     }
   }

@@ -60,8 +60,10 @@ struct BandEntry {
   double sensor_temperature_c = 0;
   std::string white;  // relative path ("" when none); in the referenced capture when references_from is set
   double white_exposure_s = 0;
+  double white_gain = 0;  // camera gain of the white frame; 0 = not recorded (older manifests): `gain` applies
   std::string dark;
   double dark_exposure_s = 0;
+  double dark_gain = 0;  // likewise for the dark frame
 };
 
 struct DeviceRecord {

@@ -62,8 +62,10 @@ inline std::filesystem::path writeCapture(const std::filesystem::path& root, con
       add_file(dark, "dark");
       e["white"] = white;
       e["white_exposure_s"] = 0.05;
+      e["white_gain"] = 1.0;  // the white at unity gain, as the counts above assume
       e["dark"] = dark;
       e["dark_exposure_s"] = 0.2;
+      e["dark_gain"] = 0.25;
     }
     m["bands"].push_back(e);
   }

@@ -89,6 +89,8 @@ struct FakeCapture {
   std::vector<double> wl{520, 540, 560, 576, 600};
   std::vector<double> R{0.2, 0.3, 0.25, 0.35, 0.6};
   double t_sample = 0.2, t_white = 0.05;
+  double white_frame_gain = 1.0;  // the camera gain the white frames are taken with (the sample's is 1)
+  bool record_white_gain = false;  // write white_gain/dark_gain into the manifest (older manifests have none)
 
   void write(const fs::path& root, const std::string& id, bool with_refs = true, const std::string& refs_from = "",
              const std::string& state = "complete") {
@@ -105,7 +107,7 @@ struct FakeCapture {
       const std::string white_file = fmt::format("reference/white_{:02d}_{}nm.tiff", b, nm);
       const std::string dark_file = fmt::format("reference/dark_{:02d}_{}nm.tiff", b, nm);
       cv::Mat I(12, 16, CV_16U, cv::Scalar(bias + R[b] / 0.99 * rate * t_sample));
-      cv::Mat W(12, 16, CV_16U, cv::Scalar(bias + rate * t_white));
+      cv::Mat W(12, 16, CV_16U, cv::Scalar(bias + rate * t_white * white_frame_gain));
       cv::Mat D(12, 16, CV_16U, cv::Scalar(bias));
       EXPECT_TRUE(writeTiffPages(dir / band_file, {{I, ""}}).ok());
       nlohmann::json band = {{"index", b},         {"wavelength_nm", wl[b]}, {"fwhm_nm", 7.0},
@@ -122,6 +124,10 @@ struct FakeCapture {
         band["white_exposure_s"] = t_white;
         band["dark"] = dark_file;
         band["dark_exposure_s"] = t_sample;
+        if (record_white_gain) {
+          band["white_gain"] = white_frame_gain;
+          band["dark_gain"] = 1.0;
+        }
       }
       m["bands"].push_back(band);
     }
@@ -150,6 +156,36 @@ TEST(Capture, ReadsBandsAndReferencesIntoCubes) {
   ASSERT_TRUE(r.ok()) << r.status();
   // Integer counts: R is exact to the 0.5-count rounding of the sample frame over (W − D)·t_I/t_W = 8000 counts.
   for (int b = 0; b < 5; ++b) EXPECT_NEAR(r->reflectance.plane(b).at<float>(5, 5), cap.R[b], 0.5 / 8000.0);
+}
+
+// The white tile taken at another camera gain than the sample (the gain was changed between the reference and
+// the subject capture): the manifest's white_gain normalises the white to counts per second per unit gain.
+TEST(Capture, WhiteTakenAtAnotherGainGivesTheRightReflectance) {
+  TempDir root;
+  FakeCapture cap;
+  cap.white_frame_gain = 1.5;
+  cap.record_white_gain = true;
+  cap.write(root.path(), "gain");
+  auto c = readCaptureSpectral(cap.dir);
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_DOUBLE_EQ(c->sample.band(2).gain, 1.0);
+  EXPECT_DOUBLE_EQ(c->white->band(2).gain, 1.5);
+  EXPECT_DOUBLE_EQ(c->dark->band(2).gain, 1.0);
+  auto r = computeReflectance(c->sample, *c->calibrationFrames());
+  ASSERT_TRUE(r.ok()) << r.status();
+  for (int b = 0; b < 5; ++b) EXPECT_NEAR(r->reflectance.plane(b).at<float>(5, 5), cap.R[b], 0.5 / 8000.0);
+
+  // An older manifest without white_gain keeps the old reading: white taken at the band's gain. Here that is
+  // wrong by the gain ratio, which is why the daemon now records it.
+  FakeCapture old = cap;
+  old.record_white_gain = false;
+  old.write(root.path(), "old");
+  auto o = readCaptureSpectral(old.dir);
+  ASSERT_TRUE(o.ok()) << o.status();
+  EXPECT_DOUBLE_EQ(o->white->band(2).gain, 1.0);
+  auto ro = computeReflectance(o->sample, *o->calibrationFrames());
+  ASSERT_TRUE(ro.ok()) << ro.status();
+  EXPECT_NEAR(ro->reflectance.plane(2).at<float>(5, 5), cap.R[2] / 1.5, 0.5 / 8000.0);
 }
 
 TEST(Capture, ReferencesFromAnotherCapture) {

@@ -295,6 +295,53 @@ TEST_F(SequencerTest, ReferenceCaptureThenSubjectCaptureUsingIt) {
   EXPECT_THAT(messageOf(planError(other_mode)), HasSubstr("taken in lctf mode"));
 }
 
+// The white/dark frames keep the gain they were taken with, also when a later capture at another gain reuses them:
+// reflectance normalises each frame by its own exposure × gain.
+TEST_F(SequencerTest, WhiteAndDarkGainAreRecordedAndCarriedToCapturesUsingThem) {
+  auto setGain = [&](double g) {
+    drivers::FrameSettings s = ccd_->settings();
+    s.gain = g;
+    ASSERT_TRUE(ccd_->configure(s).ok());
+  };
+  setGain(2.0);
+  CaptureRequest ref;
+  ref.kind = "reference";
+  ref.wavelengths_nm = {520, 560};
+  const CaptureResult rr = capture(ref);
+  ASSERT_EQ(rr.state, state::kComplete) << rr.error;
+  EXPECT_DOUBLE_EQ(rr.manifest.bands[1].white_gain, 2.0);
+  EXPECT_DOUBLE_EQ(rr.manifest.bands[1].dark_gain, 2.0);
+
+  setGain(1.0);
+  CaptureRequest subj;
+  subj.wavelengths_nm = {560};
+  subj.references_from = rr.id;
+  const CaptureResult sr = capture(subj);
+  ASSERT_EQ(sr.state, state::kComplete) << sr.error;
+  auto m = store_->readManifest(sr.id);  // what core/ reads
+  ASSERT_TRUE(m.ok()) << m.status();
+  EXPECT_DOUBLE_EQ(m->bands[0].gain, 1.0);
+  EXPECT_DOUBLE_EQ(m->bands[0].white_gain, 2.0);
+  EXPECT_DOUBLE_EQ(m->bands[0].dark_gain, 2.0);
+
+  // A reference manifest written before white_gain existed: its band gain is the white's.
+  Manifest old = rr.manifest;
+  for (BandEntry& b : old.bands) b.white_gain = b.dark_gain = 0;
+  ASSERT_TRUE(store_->writeManifest(old).ok());
+  const CaptureResult sr2 = capture(subj);
+  ASSERT_EQ(sr2.state, state::kComplete) << sr2.error;
+  EXPECT_DOUBLE_EQ(sr2.manifest.bands[0].white_gain, 2.0);
+
+  // Whites and darks taken in the capture itself carry the capture's gain.
+  CaptureRequest same;
+  same.wavelengths_nm = {540};
+  same.white = same.dark = true;
+  const CaptureResult s3 = capture(same);
+  ASSERT_EQ(s3.state, state::kComplete) << s3.error;
+  EXPECT_DOUBLE_EQ(s3.manifest.bands[0].white_gain, 1.0);
+  EXPECT_DOUBLE_EQ(s3.manifest.bands[0].dark_gain, 1.0);
+}
+
 TEST_F(SequencerTest, AbortDuringAnExposureDropsThatFrameAndKeepsTheFinishedOnes) {
   int triggers = 0;
   log_->before = [&](const std::string& what) {
