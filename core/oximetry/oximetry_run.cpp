@@ -132,7 +132,9 @@ StatusOr<OximetryRun> runOximetry(const OximetryRequest& req, const spectral::Ex
                                       run.wavelengths_nm[i]));
     }
   }
-  MVHSI_ASSIGN_OR_RETURN(run.maps, computeOximetry(refl.reflectance, refl.quality, *model));
+  // Only the fitted bands' calibration flags mask a pixel: a band outside the model (saturated, say) says
+  // nothing about this pixel's StO2. refl.quality (all bands) and the per-band layers stay in the run.
+  MVHSI_ASSIGN_OR_RETURN(run.maps, computeOximetry(refl.reflectance, refl.qualityOf(model->cubeBandIndices()), *model));
   if (req.diffusion_calibration) {
     auto cal = req.conditioned_calibration ? Sto2Calibration::conditioned(*model, table)
                                            : Sto2Calibration::diffusion(*model, table, req.prior);
@@ -142,6 +144,8 @@ StatusOr<OximetryRun> runOximetry(const OximetryRequest& req, const spectral::Ex
   }
   run.summary = summarizeMaps(run.maps);
   run.reflectance = std::move(refl.reflectance);
+  run.reflectance_quality = std::move(refl.quality);
+  run.band_quality = std::move(refl.band_quality);
   return run;
 }
 

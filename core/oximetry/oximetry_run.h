@@ -41,6 +41,8 @@ struct OximetryRequest {
 
 struct OximetryRun {
   spectral::SpectralCube reflectance;  // calibrated cube (all bands), CV_32F
+  cv::Mat reflectance_quality;          // calibration flags OR-ed over all bands (ReflectanceResult::quality)
+  std::vector<cv::Mat> band_quality;    // calibration flags per band; maps.quality ORs only the model's bands
   OximetryMaps maps;
   MapSummary summary;
   std::string capture_id;

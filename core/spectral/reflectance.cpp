@@ -24,6 +24,15 @@ std::string qualityFlagNames(uint8_t flags) {
   return out;
 }
 
+cv::Mat ReflectanceResult::qualityOf(const std::vector<int>& bands) const {
+  if (band_quality.empty()) return quality.clone();  // no per-band layers: every band's flags (conservative)
+  cv::Mat q = cv::Mat::zeros(quality.size(), CV_8UC1);
+  for (int b : bands) {
+    if (b >= 0 && b < static_cast<int>(band_quality.size())) cv::bitwise_or(q, band_quality[static_cast<size_t>(b)], q);
+  }
+  return q;
+}
+
 namespace {
 
 cv::Mat toFloat(const cv::Mat& m) {
@@ -197,6 +206,7 @@ StatusOr<ReflectanceResult> computeReflectance(const SpectralCube& sample, const
     p.sat_i = static_cast<float>(std::min(sat_sample, 3.0e38));
     p.sat_w = static_cast<float>(std::min(sat_white, 3.0e38));
     cv::Mat R(size, CV_32FC1);
+    cv::Mat band_q = cv::Mat::zeros(size, CV_8UC1);
     cv::parallel_for_(
         cv::Range(0, size.height),
         [&](const cv::Range& rows) {
@@ -204,11 +214,13 @@ StatusOr<ReflectanceResult> computeReflectance(const SpectralCube& sample, const
           const std::vector<float> zeros(static_cast<size_t>(size.width), 0.0f);
           for (int y = rows.start; y < rows.end; ++y) {
             calibrateRow(p, rowAsFloat(I, y, bi), rowAsFloat(W, y, bw), DI ? rowAsFloat(*DI, y, bdi) : zeros.data(),
-                         DW ? rowAsFloat(*DW, y, bdw) : zeros.data(), R.ptr<float>(y),
-                         result.quality.ptr<uint8_t>(y), size.width);
+                         DW ? rowAsFloat(*DW, y, bdw) : zeros.data(), R.ptr<float>(y), band_q.ptr<uint8_t>(y),
+                         size.width);
           }
         },
         std::max(1.0, size.height / 16.0));
+    cv::bitwise_or(result.quality, band_q, result.quality);
+    result.band_quality.push_back(std::move(band_q));
     planes.push_back(std::move(R));
   }
   CubeProvenance prov = sample.provenance();
@@ -226,9 +238,10 @@ StatusOr<ReflectanceResult> reflectanceFromCube(const SpectralCube& cube, const 
   std::vector<cv::Mat> planes;
   for (int b = 0; b < cube.bandCount(); ++b) {
     cv::Mat R = cube.depth() == CV_32F ? cube.plane(b).clone() : toFloat(cube.plane(b));
+    cv::Mat band_q = cv::Mat::zeros(cube.size(), CV_8UC1);
     for (int y = 0; y < R.rows; ++y) {
       float* pr = R.ptr<float>(y);
-      uint8_t* q = result.quality.ptr<uint8_t>(y);
+      uint8_t* q = band_q.ptr<uint8_t>(y);
       for (int x = 0; x < R.cols; ++x) {
         float r = pr[x];
         if (!std::isfinite(r)) {
@@ -240,6 +253,8 @@ StatusOr<ReflectanceResult> reflectanceFromCube(const SpectralCube& cube, const 
         pr[x] = std::clamp(r, lo, hi);
       }
     }
+    cv::bitwise_or(result.quality, band_q, result.quality);
+    result.band_quality.push_back(std::move(band_q));
     planes.push_back(std::move(R));
   }
   MVHSI_ASSIGN_OR_RETURN(result.reflectance, SpectralCube::create(std::move(planes), cube.bands(), cube.provenance(),

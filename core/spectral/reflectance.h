@@ -56,8 +56,14 @@ struct CalibrationFrames {
 
 struct ReflectanceResult {
   SpectralCube reflectance;  // CV_32F, CubeQuantity::Reflectance, clipped to [clip_min, clip_max]
-  cv::Mat quality;           // CV_8UC1, QualityFlag bits
+  cv::Mat quality;           // CV_8UC1, QualityFlag bits OR-ed over all bands
+  std::vector<cv::Mat> band_quality;  // CV_8UC1 per band (cube band order): that band's flags only
   std::vector<std::string> notes;  // assumptions made (e.g. one dark used for two exposures)
+
+  // The flags OR-ed over the given bands only (e.g. the bands an oximetry model fits, so a saturated band it
+  // does not use masks nothing). Indices out of range are ignored; no bands → all zero. Without per-band
+  // layers (a result assembled by hand) it returns `quality`.
+  cv::Mat qualityOf(const std::vector<int>& bands) const;
 };
 
 // Errors: InvalidArgument for mismatched band counts, sizes or wavelengths (naming which reference and band);

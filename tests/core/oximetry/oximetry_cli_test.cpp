@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/base/atomic_file.h"
+#include "core/oximetry/oximetry_run.h"
 #include "core/spectral/envi.h"
 #include "core/spectral/tiff_io.h"
 #include "tests/core/oximetry/forward_model.h"
@@ -169,6 +170,59 @@ TEST(OximetryCli, ForeignReflectanceCube) {
   EXPECT_NEAR(j["median_sto2"].get<double>(), 0.65, 1e-3);  // delta passbands, noise free: exact up to float
   EXPECT_DOUBLE_EQ(j["valid_fraction"].get<double>(), 1.0);
   EXPECT_THAT(j["notes"].dump(), HasSubstr("has no FWHM"));
+}
+
+// A 6th band at 650 nm, outside the model's 500–620 nm, saturated everywhere (the lamp's red end, say): the
+// fitted bands are fine, so every pixel keeps its StO2; the all-band layer still records the saturation. A
+// saturated pixel in a fitted band masks that pixel.
+TEST(RunOximetry, SaturatedBandOutsideTheModelMasksNothing) {
+  TempDir dir;
+  const auto table = spectral::ExtinctionTable::prahl();
+  const mvhsi::testing::ForwardModel fm(kWl, std::vector<double>(5, 7.0), table);
+  const int W = 8, H = 6;
+  const auto R = fm.reflectance({0.7, 1e-5, 0.2, 0.0, 0.0});
+  std::vector<cv::Mat> I, Wh, D;
+  std::vector<spectral::Band> bands;
+  for (int k = 0; k < 6; ++k) {
+    const double counts = k < 5 ? std::round(100 + R[static_cast<size_t>(k)] / 0.99 * 3800) : 4095.0;
+    I.emplace_back(H, W, CV_16U, cv::Scalar(counts));
+    Wh.emplace_back(H, W, CV_16U, cv::Scalar(3900));
+    D.emplace_back(H, W, CV_16U, cv::Scalar(100));
+    bands.push_back({k < 5 ? kWl[static_cast<size_t>(k)] : 650.0, 7.0, 0.2, 1.0});
+  }
+  const spectral::CubeProvenance prov{"six-bands", "", "lctf", 12};
+  auto write = [&] {
+    ASSERT_TRUE(spectral::writeEnvi(dir / "cube", spectral::SpectralCube::create(I, bands, prov).value()).ok());
+    ASSERT_TRUE(spectral::writeEnvi(dir / "white", spectral::SpectralCube::create(Wh, bands, prov).value()).ok());
+    ASSERT_TRUE(spectral::writeEnvi(dir / "dark", spectral::SpectralCube::create(D, bands, prov).value()).ok());
+  };
+  write();
+  OximetryRequest req;
+  req.cube = dir / "cube.hdr";
+  req.white = dir / "white.hdr";
+  req.dark = dir / "dark.hdr";
+  req.diffusion_calibration = false;  // Beer–Lambert data
+  auto run = runOximetry(req, table);
+  ASSERT_TRUE(run.ok()) << run.status();
+  EXPECT_EQ(run->wavelengths_nm.size(), 5u);  // 650 nm is not fitted
+  EXPECT_EQ(run->summary.valid_pixels, W * H);
+  EXPECT_EQ(cv::countNonZero(run->maps.quality), 0);
+  EXPECT_NEAR(run->maps.sto2.at<float>(3, 4), 0.7, 0.02);
+  // The full layers stay available: all bands, and band 5 alone.
+  EXPECT_EQ(cv::countNonZero(run->reflectance_quality == spectral::kQualitySaturated), W * H);
+  ASSERT_EQ(run->band_quality.size(), 6u);
+  EXPECT_EQ(cv::countNonZero(run->band_quality[5]), W * H);
+  EXPECT_EQ(cv::countNonZero(run->band_quality[1]), 0);
+
+  // Saturated in a fitted band (540 nm) at one pixel: that pixel has no StO2, flagged saturated.
+  I[1].at<uint16_t>(2, 3) = 4095;
+  write();
+  run = runOximetry(req, table);
+  ASSERT_TRUE(run.ok()) << run.status();
+  EXPECT_EQ(run->summary.valid_pixels, W * H - 1);
+  EXPECT_TRUE(std::isnan(run->maps.sto2.at<float>(2, 3)));
+  EXPECT_EQ(run->maps.quality.at<uint8_t>(2, 3), spectral::kQualitySaturated);
+  EXPECT_EQ(cv::countNonZero(run->maps.quality), 1);
 }
 
 }  // namespace
