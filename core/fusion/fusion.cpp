@@ -21,24 +21,36 @@ cv::Point2d applyH(const cv::Matx33d& H, const cv::Point2d& p) {
   return {q[0] / q[2], q[1] / q[2]};
 }
 
-// NaN-aware bilinear sample; NaN unless valid neighbours carry ≥ half the weight.
-float sampleBilinear(const cv::Mat& m, double x, double y) {
+// The pixels a bilinear sample at (x, y) interpolates from: those of the 2×2 neighbourhood with a non-zero
+// weight (one pixel at a pixel centre, two on a pixel row or column). Coordinates are clamped into the image, so
+// the half-pixel border repeats the edge pixel and the weights always sum to 1.
+struct Footprint {
+  int n = 0;
+  int x[4] = {}, y[4] = {};
+  double w[4] = {};
+};
+
+Footprint bilinearFootprint(double x, double y, int width, int height) {
   const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
   const double fx = x - x0, fy = y - y0;
-  double sum = 0.0, wsum = 0.0;
+  Footprint f;
   for (int dy = 0; dy <= 1; ++dy) {
     for (int dx = 0; dx <= 1; ++dx) {
-      const int xi = x0 + dx, yi = y0 + dy;
-      if (xi < 0 || yi < 0 || xi >= m.cols || yi >= m.rows) continue;
       const double w = (dx ? fx : 1.0 - fx) * (dy ? fy : 1.0 - fy);
-      const float v = m.at<float>(yi, xi);
-      if (w > 0.0 && std::isfinite(v)) {
-        sum += w * v;
-        wsum += w;
-      }
+      if (!(w > 0.0)) continue;
+      f.x[f.n] = std::clamp(x0 + dx, 0, width - 1);
+      f.y[f.n] = std::clamp(y0 + dy, 0, height - 1);
+      f.w[f.n] = w;
+      ++f.n;
     }
   }
-  return wsum >= 0.5 ? static_cast<float>(sum / wsum) : kNaN;
+  return f;
+}
+
+float interpolate(const cv::Mat& m, const Footprint& f) {
+  double sum = 0.0;
+  for (int k = 0; k < f.n; ++k) sum += f.w[k] * m.at<float>(f.y[k], f.x[k]);
+  return static_cast<float>(sum);
 }
 
 }  // namespace
@@ -72,14 +84,23 @@ StatusOr<PointOximetry> sampleAtPoints(const std::vector<cv::Vec3f>& points, con
     const size_t i = index[k];
     const cv::Point2d c = applyH(Hinv, px[k]);
     out.ccd_px[i] = cv::Point2f(static_cast<float>(c.x), static_cast<float>(c.y));
-    const int xn = static_cast<int>(std::lround(c.x)), yn = static_cast<int>(std::lround(c.y));
     if (!(c.x > -0.5 && c.y > -0.5 && c.x < W - 0.5 && c.y < H - 0.5)) continue;
-    const uint8_t q = maps.quality.at<uint8_t>(yn, xn);
+    // Quality and values from the same pixels: the flags of every pixel the value would interpolate from, and
+    // a value only when none of them is flagged (a StO2 pixel that is NaN without a flag counts as non_finite).
+    // So quality == 0 exactly where sto2 is finite, as in the maps.
+    const Footprint f = bilinearFootprint(c.x, c.y, W, H);
+    uint8_t q = 0;
+    for (int k = 0; k < f.n; ++k) {
+      const uint8_t pq = maps.quality.at<uint8_t>(f.y[k], f.x[k]);
+      q |= pq;
+      if (pq == 0 && !std::isfinite(maps.sto2.at<float>(f.y[k], f.x[k]))) q |= spectral::kQualityNonFinite;
+    }
     out.quality[i] = static_cast<float>(q);
-    out.sto2[i] = sampleBilinear(maps.sto2, c.x, c.y);
-    out.thb[i] = sampleBilinear(maps.thb, c.x, c.y);
-    out.residual[i] = sampleBilinear(maps.residual, c.x, c.y);
-    if (std::isfinite(out.sto2[i])) ++out.valid;
+    if (q != 0) continue;
+    out.sto2[i] = interpolate(maps.sto2, f);
+    out.thb[i] = interpolate(maps.thb, f);
+    out.residual[i] = interpolate(maps.residual, f);
+    ++out.valid;
   }
   return out;
 }

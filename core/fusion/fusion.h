@@ -31,9 +31,10 @@ struct PointOximetry {
   size_t valid = 0;                 // points with a StO2 value
 };
 
-// Samples the CCD-grid maps at the points. Bilinear over the valid neighbours: a value needs valid neighbours
-// carrying at least half of the bilinear weight (so a masked pixel is not smeared into its surroundings);
-// quality comes from the nearest pixel. InvalidArgument when the maps are empty or of different sizes.
+// Samples the CCD-grid maps at the points, bilinearly. A point's quality is the OR of the flags of the pixels
+// its bilinear footprint covers (the neighbours with non-zero weight; kQualityNonFinite for one whose StO2 is NaN
+// without a flag), and it has a value only when that is 0: a flagged pixel never contributes to a value, and a
+// point with quality 0 always has one. InvalidArgument when the maps are empty or of different sizes.
 StatusOr<PointOximetry> sampleAtPoints(const std::vector<cv::Vec3f>& points_mm, const calib::CameraModel& centre_camera,
                                        const registration::Registration& ccd_to_centre,
                                        const oximetry::OximetryMaps& maps);

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <tuple>
 
 #include <opencv2/calib3d.hpp>
 
@@ -90,9 +91,14 @@ TEST(Fusion, SamplesTheMapWhereEachPointProjects) {
   EXPECT_EQ(v->quality.back(), static_cast<float>(spectral::kQualityOutsideView));  // behind the camera
 }
 
-TEST(Fusion, MaskedPixelsAreNotSmeared) {
+// One saturated pixel at (10, 10) on a 20×20 map. A point gets the flags of every pixel its bilinear value would
+// use, and a value only when none is flagged: a point flagged 0 never carries StO2 interpolated next to a masked
+// pixel, and a flagged point never carries a value (quality == 0 ⇔ finite StO2).
+TEST(Fusion, QualityAndValueComeFromTheSameBilinearFootprint) {
   auto maps = rampMaps({20, 20});
   maps.sto2.at<float>(10, 10) = std::nanf("");
+  maps.thb.at<float>(10, 10) = std::nanf("");
+  maps.residual.at<float>(10, 10) = std::nanf("");
   maps.quality.at<uint8_t>(10, 10) = spectral::kQualitySaturated;
   registration::Registration identity;
   calib::CameraModel cam;
@@ -100,13 +106,30 @@ TEST(Fusion, MaskedPixelsAreNotSmeared) {
   cam.K = cv::Matx33d(100, 0, 0, 0, 100, 0, 0, 0, 1);  // pixel = 100·(x/z, y/z)
   auto at = [&](double u, double v) {
     auto r = sampleAtPoints({cv::Vec3f(static_cast<float>(u), static_cast<float>(v), 100.0f)}, cam, identity, maps);
-    return std::make_pair(r->sto2[0], r->quality[0]);
+    return std::make_tuple(r->sto2[0], r->thb[0], r->quality[0]);
   };
-  EXPECT_TRUE(std::isnan(at(10.0, 10.0).first));             // on the masked pixel
-  EXPECT_EQ(at(10.2, 10.1).second, spectral::kQualitySaturated);
-  EXPECT_NEAR(at(10.8, 10.0).first, 11.0 / 19.0, 1e-6);     // 80 % of the weight valid: renormalised
-  EXPECT_TRUE(std::isnan(at(10.2, 10.2).first));             // masked pixel carries 64 %: valid < half → none
-  EXPECT_TRUE(std::isfinite(at(10.3, 10.3).first));          // masked pixel 49 %: valid 51 % → a value
+  const float sat = spectral::kQualitySaturated;
+  // Footprints touching (10, 10), whatever its weight: flagged, no value.
+  for (const auto& [u, v] : std::vector<std::pair<double, double>>{
+           {10.0, 10.0}, {10.2, 10.1}, {10.8, 10.0}, {9.7, 10.0}, {10.3, 10.3}, {10.9, 10.9}, {9.1, 9.1}}) {
+    const auto [s, t, q] = at(u, v);
+    EXPECT_EQ(q, sat) << u << ", " << v;
+    EXPECT_TRUE(std::isnan(s)) << u << ", " << v;
+    EXPECT_TRUE(std::isnan(t)) << u << ", " << v;
+  }
+  // Footprints that do not reach it: good, exact bilinear values of the ramp.
+  for (const auto& [u, v] : std::vector<std::pair<double, double>>{{11.0, 10.0}, {11.5, 10.5}, {9.0, 9.5}, {10.5, 11.0}}) {
+    const auto [s, t, q] = at(u, v);
+    EXPECT_EQ(q, 0.0f) << u << ", " << v;
+    EXPECT_NEAR(s, u / 19.0, 1e-6) << u << ", " << v;
+    EXPECT_NEAR(t, 10.0 + 0.01 * v, 1e-5) << u << ", " << v;
+  }
+  // A NaN StO2 pixel without a flag counts as non_finite.
+  maps.sto2.at<float>(3, 3) = std::nanf("");
+  EXPECT_EQ(std::get<2>(at(3.4, 2.6)), static_cast<float>(spectral::kQualityNonFinite));
+  // The half-pixel border repeats the edge pixel: a value, like the pixel it is next to.
+  EXPECT_NEAR(std::get<0>(at(19.3, 19.3)), 1.0, 1e-6);
+  EXPECT_EQ(std::get<2>(at(19.3, 19.3)), 0.0f);
 }
 
 TEST(Fusion, PlyPropertiesAndColours) {
