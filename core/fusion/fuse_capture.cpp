@@ -10,6 +10,7 @@
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
 #include "core/calib/calibration_file.h"
+#include "core/fusion/recon_surface.h"
 #include "core/oximetry/oximetry_run.h"
 #include "core/spectral/tiff_io.h"
 #include "mvhsi/version.h"
@@ -151,8 +152,31 @@ StatusOr<FuseResult> fuseCapture(const fs::path& capture_dir, const FuseOptions&
   if (surface) {
     progress("registration", kRegistrationStart, "registering the CCD image onto the DSLR centre view");
     StatusOr<registration::Registration> r = absl::UnknownError("");
+    // The rig's sidecar, when there is one. Unreadable (corrupt, truncated, wrong schema): a warning naming the
+    // file, and the next source is used; the reconstruction above is unaffected.
+    std::optional<registration::Registration> sidecar;
+    std::string sidecar_warning;
+    if (!options.registration_file && options.use_stored_registration) {
+      const fs::path side = registrationSidecar(*options.rig);
+      if (fs::exists(side, ec)) {
+        auto loaded = registration::loadRegistration(side);
+        if (loaded.ok()) {
+          sidecar = std::move(loaded).value();
+        } else {
+          sidecar_warning = fmt::format(
+              "the rig's stored registration {} cannot be read ({}); falling back to {}. Re-create it with "
+              "`mvhsi register --capture <target capture> --rig {}`, or delete it",
+              side.string(), messageOf(loaded.status()),
+              surface->ccd_to_centre ? "the transform in the rig file" : "SIFT matching on this capture",
+              options.rig->string());
+          result.warnings.push_back(sidecar_warning);
+        }
+      }
+    }
     if (options.registration_file) {
       r = registration::loadRegistration(*options.registration_file);
+    } else if (sidecar) {
+      r = *sidecar;
     } else if (options.use_stored_registration && surface->ccd_to_centre) {
       r = *surface->ccd_to_centre;
     } else {
@@ -166,10 +190,12 @@ StatusOr<FuseResult> fuseCapture(const fs::path& capture_dir, const FuseOptions&
     if (r.ok()) {
       reg = std::move(r).value();
       res["registration"] = registrationJson(*reg);
+      if (!sidecar_warning.empty()) res["registration"]["warning"] = sidecar_warning;
       MVHSI_RETURN_IF_ERROR(registration::saveRegistration(out_dir / "registration.json", *reg));
       files.push_back(out_dir / "registration.json");
     } else {
       res["registration"] = {{"error", messageOf(r.status())}};
+      if (!sidecar_warning.empty()) res["registration"]["warning"] = sidecar_warning;
       result.warnings.push_back(fmt::format("registration failed: {}", messageOf(r.status())));
       skip = "registration failed";
     }

@@ -34,7 +34,7 @@ struct Surface {
   io::PlyData ply;                   // points or mesh in the centre camera frame, mm
   calib::CameraModel centre_camera;  // camera of `centre_view`
   cv::Mat centre_view;               // the DSLR centre-view image the surface was reconstructed from (BGR)
-  std::optional<registration::Registration> ccd_to_centre;  // a transform stored in the rig calibration
+  std::optional<registration::Registration> ccd_to_centre;  // a transform stored in the rig file itself
   nlohmann::json report = nlohmann::json::object();         // the reconstruction's summary, for results.json
   std::vector<std::filesystem::path> files;                 // files it wrote (inside the output directory)
 };
@@ -54,7 +54,10 @@ struct FuseOptions {
   bool conditioned_calibration = true;
   registration::RegistrationOptions registration;
   std::optional<std::filesystem::path> registration_file;  // reuse this transform instead of matching
-  bool use_stored_registration = true;  // the rig's stored transform, when the surface provides one
+  // Without registration_file: the rig's stored transform, i.e. its sidecar (registrationSidecar) when it
+  // exists, else the one the surface provides from the rig file. A sidecar that cannot be read is skipped with a
+  // warning naming it (the next source is used, finally SIFT matching); it never fails the reconstruction.
+  bool use_stored_registration = true;
   double registration_band_nm = 0.0;    // CCD image for matching: this band, or 0 = mean of all bands
   std::optional<std::filesystem::path> regions;  // polygons for region statistics (fusion::readRegions)
 };
@@ -68,7 +71,7 @@ struct FuseResult {
 
 // Errors (the capture cannot give oximetry: unreadable manifest, no white reference, bad bands; or the output
 // directory cannot be written) are returned; a reconstruction or registration failure is not fatal: the
-// oximetry results are kept and the failure is recorded in results.json and `warnings`.
+// oximetry (and reconstruction) results are kept and the failure is recorded in results.json and `warnings`.
 // `clock` stamps results.json; `surface_provider` may be empty (then oximetry only, said so in the results).
 StatusOr<FuseResult> fuseCapture(const std::filesystem::path& capture_dir, const FuseOptions& options,
                                  const SurfaceProvider& surface_provider, const ProgressFn& progress,

@@ -51,13 +51,9 @@ SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& optio
     if (centre.depth() == CV_16U) centre.convertTo(centre, CV_8U, 1.0 / 257.0);
     if (centre.channels() == 1) cv::cvtColor(centre, centre, cv::COLOR_GRAY2BGR);
     s.centre_view = centre.clone();
-    // A stored CCD → centre-view transform: the rig's sidecar file, or a matrix in the rig file itself.
-    std::error_code ec;
-    if (const fs::path side = registrationSidecar(rig_path); fs::exists(side, ec)) {
-      MVHSI_ASSIGN_OR_RETURN(s.ccd_to_centre, registration::loadRegistration(side));
-    } else if (auto stored = registration::loadRegistration(rig_path); stored.ok()) {
-      s.ccd_to_centre = *stored;
-    }
+    // A CCD → centre-view matrix in the rig file itself (most rig files have none). The rig's registration
+    // sidecar is read by the registration step (fuseCapture), so a bad one cannot cost the reconstruction.
+    if (auto stored = registration::loadRegistration(rig_path); stored.ok()) s.ccd_to_centre = *stored;
     s.report = report;
     if (report.contains("files")) {
       for (const auto& f : report["files"]) s.files.push_back(recon_dir / f["path"].get<std::string>());

@@ -3,7 +3,8 @@
 // DSLR shot, writes the reconstruction's own outputs (depth/confidence/spread TIFF, cloud/mesh PLY, its
 // results.json) into <out>/reconstruction/, and hands fusion the mesh (or the cloud when no triangles could be
 // formed), the centre camera and the centre-view image. A rig file that also carries a 3×3
-// `ccd_to_centre_homography` supplies the stored CCD → centre-view transform.
+// `ccd_to_centre_homography` supplies that CCD → centre-view transform. The rig's registration sidecar is not
+// read here but by fuseCapture's registration step, so a corrupt one cannot fail the reconstruction.
 #pragma once
 
 #include "core/base/clock.h"

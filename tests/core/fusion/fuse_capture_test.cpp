@@ -15,9 +15,13 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
+#include "core/fusion/recon_surface.h"
 #include "core/io/ply.h"
+#include "core/io/tiff.h"
+#include "core/views/multiview.h"
 #include "tests/core/fusion/synthetic_capture.h"
 #include "tests/core/oximetry/forward_model.h"
+#include "tests/core/recon/synthetic_scene.h"
 #include "tests/core/registration/texture.h"
 #include "tests/core/spectral/temp_dir.h"
 
@@ -275,6 +279,59 @@ TEST(FuseCapture, RegionsAndFatalErrors) {
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_THAT(messageOf(bad.status()), HasSubstr("no white reference"));
+}
+
+// The real reconstruction provider with a corrupt rig registration sidecar (a truncated rig.registration.json):
+// the reconstruction and its outputs are unaffected, the registration falls back to SIFT matching with a warning
+// naming the file, and the surface still gets its StO2.
+TEST(FuseCapture, CorruptRegistrationSidecarCostsOnlyTheStoredTransform) {
+  TempDir root;
+  VirtualClock clock;
+  views::Rig rig = mvhsi::testing::rigOf(mvhsi::testing::scaledPaperRig(4.0), 160.3, 185.0);
+  rig.identity = calib::newCalibrationIdentity(clock, "rig");
+  ASSERT_TRUE(views::writeRig(root / "rig.yml", &rig).ok());
+  const mvhsi::testing::PlaneSurface plane(cv::Vec3d(0.03, -0.02, 1.0), 172.0);
+  const cv::Mat shot = mvhsi::testing::renderMultiview(rig, plane, 1.5, 9, 2);
+  // The CCD sees the centre view's texture (same pixel grid: the true registration is the identity) with a
+  // tissue spectrum; a brightness factor only shifts the absorbance baseline.
+  auto split = views::splitMultiview(shot, rig.layout);
+  ASSERT_TRUE(split.ok()) << split.status();
+  cv::Mat grey;
+  cv::cvtColor(split->view[static_cast<size_t>(views::viewIndex(views::View::kCentre))], grey, cv::COLOR_BGR2GRAY);
+  grey.convertTo(grey, CV_32F, 0.7 / 255.0, 0.3);
+  const auto table = spectral::ExtinctionTable::prahl();
+  const mvhsi::testing::ForwardModel fm({520, 540, 560, 576, 600}, std::vector<double>(5, 7.0), table);
+  const auto R = fm.reflectance({0.6, 1e-5, 0.0, 0.0, 0.0});
+  mvhsi::testing::CaptureSpec spec;
+  for (double r : R) spec.reflectance.push_back(grey * r);
+  spec.dslr = cv::Mat(1, 1, CV_8U, cv::Scalar(0));  // replaced by the rendered shot below
+  const fs::path dir = mvhsi::testing::writeCapture(root.path(), spec);
+  ASSERT_TRUE(io::writeTiff(dir / "dslr/multiview.tiff", shot).ok());
+  const fs::path sidecar = registrationSidecar(root / "rig.yml");
+  ASSERT_TRUE(writeFileAtomic(sidecar, "{\"schema\": \"mvhsi.registration/1\", \"moving_to_fi").ok());
+
+  FuseOptions o;
+  o.rig = root / "rig.yml";
+  o.diffusion_calibration = false;  // Beer–Lambert scene
+  recon::ReconstructionOptions ro;
+  ro.mesh_step = 2;
+  auto r = fuseCapture(dir, o, reconstructionProvider(ro, clock), {}, clock);
+  ASSERT_TRUE(r.ok()) << r.status();
+  const nlohmann::json& res = r->results;
+  ASSERT_FALSE(res.at("reconstruction").contains("error")) << res["reconstruction"];
+  for (const char* f : {"reconstruction/mesh.ply", "reconstruction/cloud.ply", "reconstruction/depth.tiff",
+                        "reconstruction/results.json"}) {
+    EXPECT_TRUE(fs::exists(dir / "processed" / f)) << f;
+  }
+  ASSERT_EQ(r->warnings.size(), 1u) << res["warnings"];
+  EXPECT_THAT(r->warnings[0], HasSubstr(sidecar.string()));
+  EXPECT_THAT(r->warnings[0], HasSubstr("falling back to SIFT"));
+  ASSERT_TRUE(res.contains("registration"));
+  EXPECT_THAT(res.at("registration").value("warning", std::string()), HasSubstr(sidecar.string()));
+  EXPECT_EQ(res.at("registration").value("source", std::string()), "sift");
+  EXPECT_TRUE(r->fused);
+  EXPECT_FALSE(res.at("complete").get<bool>());  // the warning stands until the sidecar is fixed
+  EXPECT_GT(res.at("fusion").value("valid_fraction", 0.0), 0.5);
 }
 
 }  // namespace
