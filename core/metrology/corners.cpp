@@ -209,6 +209,7 @@ StatusOr<CornerMetrology> triangulateBoardCorners(const cv::Mat& image, const vi
     for (const auto& p : seen[static_cast<size_t>(v)]) out.corners_per_view[static_cast<size_t>(v)] += std::isfinite(p.x) ? 1 : 0;
     if (out.method[static_cast<size_t>(v)].empty()) out.method[static_cast<size_t>(v)] = "none";
   }
+  out.observations = std::move(seen);
   return out;
 }
 

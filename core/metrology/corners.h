@@ -29,6 +29,8 @@ struct CornerMetrology {
   std::vector<TriangulatedCorner> corners;
   std::array<int, 5> corners_per_view{};   // corners found in each view
   std::array<std::string, 5> method;       // how each view's corners were found ("classic", "partial", "none")
+  // Each view's observation of each board corner (centre view's labelling), full-sensor pixels; NaN = not seen.
+  std::array<std::vector<cv::Point2d>, 5> observations;
   double reprojection_rms_px = 0;
 };
 
