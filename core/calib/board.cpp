@@ -104,10 +104,55 @@ std::vector<cv::Point2f> scaleUp(const std::vector<cv::Point2f>& pts, double sca
   return out;
 }
 
-void refineCorners(const cv::Mat& gray, std::vector<cv::Point2f>& corners, double short_spacing_px) {
-  const int half = subPixHalfWindow(short_spacing_px);
+}  // namespace
+
+// See board.h. S(x) = Σ_p I_p·G_σ(x − p) is evaluated (with its gradient and Hessian) directly from the
+// pixels at any sub-pixel x, without resampling; Newton steps solve ∇S = 0.
+bool refineSaddlePoint(const cv::Mat& gray, cv::Point2f* corner, double sigma_px) {
+  CV_Assert(gray.type() == CV_8UC1);
+  const int R = static_cast<int>(std::ceil(4 * sigma_px));
+  const double s2 = sigma_px * sigma_px;
+  double x = corner->x, y = corner->y;
+  for (int it = 0; it < 20; ++it) {
+    const int x0 = static_cast<int>(std::lround(x)), y0 = static_cast<int>(std::lround(y));
+    if (x0 - R < 0 || y0 - R < 0 || x0 + R >= gray.cols || y0 + R >= gray.rows) return false;
+    double gx = 0, gy = 0, hxx = 0, hxy = 0, hyy = 0;
+    for (int v = y0 - R; v <= y0 + R; ++v) {
+      const uint8_t* row = gray.ptr<uint8_t>(v);
+      for (int u = x0 - R; u <= x0 + R; ++u) {
+        const double dx = u - x, dy = v - y;
+        const double w = row[u] * std::exp(-(dx * dx + dy * dy) / (2 * s2)) / s2;
+        gx += w * dx, gy += w * dy;
+        hxx += w * (dx * dx / s2 - 1), hyy += w * (dy * dy / s2 - 1), hxy += w * dx * dy / s2;
+      }
+    }
+    const double det = hxx * hyy - hxy * hxy;
+    if (!(det < 0)) return false;  // not a saddle
+    const double sx = -(hyy * gx - hxy * gy) / det, sy = (hxy * gx - hxx * gy) / det;
+    x += sx, y += sy;
+    if (std::hypot(x - corner->x, y - corner->y) > 0.5 * R) return false;
+    if (std::hypot(sx, sy) < 1e-5) break;
+  }
+  *corner = cv::Point2f(static_cast<float>(x), static_cast<float>(y));
+  return true;
+}
+
+namespace {
+
+// cornerSubPix (robust over a window of ~0.3 of the spacing), then the saddle point of the lightly
+// smoothed image (board.h: cornerSubPix alone is biased by the pixel phase of sharp edges and by curved
+// edges inside its large window); where no saddle is found the cornerSubPix position stays.
+void subPix(const cv::Mat& gray, std::vector<cv::Point2f>& corners, int half) {
   cv::cornerSubPix(gray, corners, cv::Size(half, half), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 60, 1e-4));
+  for (auto& c : corners) {
+    cv::Point2f q = c;
+    if (refineSaddlePoint(gray, &q, kSaddleSigmaPx)) c = q;
+  }
+}
+
+void refineCorners(const cv::Mat& gray, std::vector<cv::Point2f>& corners, double short_spacing_px) {
+  subPix(gray, corners, subPixHalfWindow(short_spacing_px));
 }
 
 }  // namespace
@@ -342,8 +387,7 @@ Detection refinePredictedCorners(const cv::Mat& image, const BoardSpec& board,
     }
     std::vector<cv::Point2f> c{p0};
     try {
-      cv::cornerSubPix(gray, c, cv::Size(half, half), cv::Size(-1, -1),
-                       cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 60, 1e-4));
+      subPix(gray, c, half);
     } catch (const cv::Exception&) {
       continue;
     }

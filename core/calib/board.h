@@ -87,4 +87,19 @@ Detection refinePredictedCorners(const cv::Mat& gray, const BoardSpec& board,
                                  double spacing_px, double max_shift_px, const cv::Mat& valid = cv::Mat(),
                                  int border_px = 4);
 
+// Sub-pixel corner localisation. Every detector above refines with cv::cornerSubPix and then with
+// refineSaddlePoint. cornerSubPix alone is biased on sharp corners: on clean renders (box-filtered edges,
+// no optical blur) by ≈ 0.04·sin(2π·frac) px — pulled towards pixel borders, frac being the corner's
+// sub-pixel phase per axis — and, with its window of 0.3 of the square spacing, by ≈ 0.06 px where the
+// board's edges are curved in the image (a cylindrical board seen through a mirror). The saddle point of
+// the Gaussian-interpolated image has much less of either: an X-corner is point-symmetric about its
+// centre under any (locally affine) view, so its smoothed image has zero gradient there; the Gaussian sum
+// over box-filtered pixels depends little on the phase (synthetic sharp corner: ≤ 0.015 px against
+// cornerSubPix's 0.07 px), and its support (±4σ) is a few pixels, where a curved edge is nearly straight.
+inline constexpr double kSaddleSigmaPx = 2.0;
+// Moves `corner` to the saddle point (∇S = 0, det of the Hessian < 0) of S(x) = Σ_p I_p·G_σ(x − p) on a
+// CV_8UC1 image, starting from *corner. False (corner unchanged) if there is none within 2σ or the
+// support leaves the image.
+bool refineSaddlePoint(const cv::Mat& gray, cv::Point2f* corner, double sigma_px = kSaddleSigmaPx);
+
 }  // namespace mvhsi::calib

@@ -3,6 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -116,6 +120,94 @@ TEST(BoardDetectTest, BlankImageHasNoBoard) {
   cv::Mat blank(480, 640, CV_8UC1, cv::Scalar(128));
   EXPECT_FALSE(detectChessboard(blank, BoardSpec{9, 6, 25}).has_value());
   EXPECT_FALSE(detectPartialChessboard(blank, BoardSpec{9, 6, 25}).has_value());
+}
+
+// An X-corner rendered like the simulator's clean shots: exact pixel-area coverage (no optical blur),
+// 8-bit. Edge 1 through c along angle a1, edge 2 along a2 (not perpendicular: a foreshortened board); edge
+// 1 bent into a circle of radius `bend_px` tangent to it when finite (a curved board seen at an angle).
+cv::Mat sharpCorner(cv::Point2d c, double a1, double a2, double bend_px = 0) {
+  const int S = 120, sub = 40;
+  const cv::Point2d d1(std::cos(a1), std::sin(a1)), d2(std::cos(a2), std::sin(a2));
+  const cv::Point2d n1(-d1.y, d1.x), centre = c + bend_px * n1;
+  auto side1 = [&](const cv::Point2d& p) {
+    return bend_px > 0 ? bend_px - cv::norm(p - centre) : n1.dot(p - c);
+  };
+  auto value = [&](const cv::Point2d& p) {
+    const bool s1 = side1(p) > 0, s2 = d2.x * (p.y - c.y) - d2.y * (p.x - c.x) > 0;
+    return s1 == s2 ? 200.0 : 20.0;
+  };
+  cv::Mat img(S, S, CV_8UC1);
+  for (int y = 0; y < S; ++y)
+    for (int x = 0; x < S; ++x) {
+      const cv::Point2d p(x, y);
+      const double e2 = std::abs(d2.x * (p.y - c.y) - d2.y * (p.x - c.x));
+      double v = value(p);
+      if (std::abs(side1(p)) < 1.0 || e2 < 1.0) {  // pixel crossed by an edge: integrate its area
+        double acc = 0;
+        for (int b = 0; b < sub; ++b)
+          for (int a = 0; a < sub; ++a) acc += value({x - 0.5 + (a + 0.5) / sub, y - 0.5 + (b + 0.5) / sub});
+        v = acc / (sub * sub);
+      }
+      img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(std::lround(v));
+    }
+  return img;
+}
+
+struct LocalisationErrors {
+  double subpix_max = 0, saddle_max = 0;
+  cv::Point2d saddle_mean;
+};
+
+LocalisationErrors localise(double a1, double a2, double bend_px) {
+  LocalisationErrors e;
+  int n = 0;
+  for (int k = 0; k < 25; ++k) {  // sub-pixel phases over a 5×5 grid of the pixel
+    const cv::Point2d c(60 + 0.1 + 0.2 * (k % 5), 60 + 0.1 + 0.2 * (k / 5));
+    const cv::Mat img = sharpCorner(c, a1, a2, bend_px);
+    std::vector<cv::Point2f> q{cv::Point2f(60.4f, 60.6f)};
+    cv::cornerSubPix(img, q, cv::Size(23, 23), cv::Size(-1, -1), cv::TermCriteria(3, 60, 1e-4));
+    e.subpix_max = std::max(e.subpix_max, cv::norm(cv::Point2d(q[0]) - c));
+    cv::Point2f s = q[0];
+    EXPECT_TRUE(refineSaddlePoint(img, &s));
+    e.saddle_max = std::max(e.saddle_max, cv::norm(cv::Point2d(s) - c));
+    e.saddle_mean += cv::Point2d(s) - c, ++n;
+  }
+  e.saddle_mean /= n;
+  return e;
+}
+
+// The cause of the cylinder board's +0.036 mm diameter on clean renders (docs/reconstruction.md): on sharp
+// corners cornerSubPix alone errs by up to 0.07 px depending on the pixel phase; the saddle point by
+// ≤ 0.015 px (measured: 0.0700 and 0.0147 px).
+TEST(CornerLocalisationTest, SaddlePointCutsThePixelPhaseBiasOfSharpCorners) {
+  const auto e = localise(0.3, 0.3 + 1.25, 0);
+  std::printf("sharp corner: cornerSubPix max error %.4f px, saddle point max %.4f px\n", e.subpix_max, e.saddle_max);
+  EXPECT_GT(e.subpix_max, 0.05);  // the old method's bias, for the record
+  EXPECT_LT(e.saddle_max, 0.02);
+}
+
+// Curved edges (a cylinder seen obliquely through a mirror): cornerSubPix's window of ~0.3 of the square
+// spacing sees the bend and is pulled towards its inside; the saddle point's few-pixel support hardly
+// (measured: max 0.115 px against 0.023 px, the saddle points' mean error 0.003 px).
+TEST(CornerLocalisationTest, SaddlePointIsHardlyBiasedByCurvedEdges) {
+  const auto e = localise(0.2, 0.2 + 1.4, 1500);
+  std::printf("curved edge (radius 1500 px): cornerSubPix max error %.4f px, saddle point max %.4f px, mean "
+              "(%+.4f, %+.4f)\n", e.subpix_max, e.saddle_max, e.saddle_mean.x, e.saddle_mean.y);
+  EXPECT_GT(e.subpix_max, 0.08);
+  EXPECT_LT(e.saddle_max, 0.03);
+  EXPECT_LT(cv::norm(e.saddle_mean), 0.01);
+}
+
+TEST(CornerLocalisationTest, NoSaddleInAFlatOrEdgeOnlyPatch) {
+  cv::Mat flat(60, 60, CV_8UC1, cv::Scalar(128));
+  cv::Point2f p(30.3f, 29.8f);
+  EXPECT_FALSE(refineSaddlePoint(flat, &p));
+  EXPECT_EQ(p, cv::Point2f(30.3f, 29.8f));
+  cv::Mat edge(60, 60, CV_8UC1, cv::Scalar(20));
+  edge.colRange(30, 60).setTo(200);
+  EXPECT_FALSE(refineSaddlePoint(edge, &p));
+  cv::Point2f border(2.f, 30.f);  // support leaves the image
+  EXPECT_FALSE(refineSaddlePoint(edge, &border));
 }
 
 }  // namespace
