@@ -34,6 +34,7 @@ namespace {
 using mvhsi::testing::cleanParams;
 using mvhsi::testing::renderSimScene;
 using mvhsi::testing::cornerErrors;
+using mvhsi::testing::point3;
 using mvhsi::testing::pointsOf;
 using mvhsi::testing::SurfaceErrors;
 using mvhsi::testing::surfaceErrors;
@@ -218,7 +219,7 @@ TEST(SimAcceptance, CornerMetrologyOfTheFlatAndCylinderBoards) {
   // Cylinder Ø. The 64 corners cover only 72° of arc, where radius and axis position trade off: the fit's
   // own 1σ (its covariance with the measured residual RMS) is ≈ 0.017 mm on the diameter, and a 3e-4
   // depth-scale error of the calibration adds ≤ 0.02 mm. Here: within 3σ of the fit's own uncertainty.
-  // The issue's 0.02 mm bar is DISABLED_CylinderCornerDiameterWithinTwoHundredths below.
+  // The issue's 0.02 mm bar is CylinderCornerDiameterWithinTwoHundredths below.
   EXPECT_NEAR(cylf->diameter_mm(), d_true, 3 * 2 * cylf->radius_sigma_mm);
   EXPECT_LT(cylf->rms_mm, 0.01);
   // Mean 3-D corner error ≈ 0.035 mm (issue 4): dominated by the calibration's common depth-scale error
@@ -227,15 +228,19 @@ TEST(SimAcceptance, CornerMetrologyOfTheFlatAndCylinderBoards) {
   EXPECT_LT(ec.mean_mm, 0.05);
 }
 
-// The issue's bar for the corner-fitted cylinder: Ø within 0.02 mm of 57.70. Not met, hence disabled.
-// Measured (clean renders, 64 corners, 8×8 board of 4 mm squares on the Ø 57.70 cylinder):
-//   calibrated rig  Ø 57.7367 mm (+0.037, fit 2σ 0.035), corner RMS about the fit 0.0030 mm;
-//   sim's true rig  Ø 57.7356 mm (+0.036) — so not a calibration error;
-//   noise seeds 2–4 Ø 57.733–57.737 — so not noise but a systematic corner pattern;
-//   radial error of the corners about the TRUE axis ≤ 0.0025 mm (largest on the outer columns): a
-//   ±2 µm pattern on a 72° arc moves the free fit's diameter by +0.035 mm;
-//   a cornerSubPix window of 0.15 instead of 0.3 of the spacing: Ø +0.033 mm (flat board worse), not kept.
-TEST(SimAcceptance, DISABLED_CylinderCornerDiameterWithinTwoHundredths) {
+// The issue's bar for the corner-fitted cylinder: Ø within 0.02 mm of 57.70.
+// Before: Ø 57.7367 mm (+0.037) with the calibrated rig, +0.036 with the sim's true rig and with noise seeds
+// 2–4. Cause (DISABLED_CylinderCornerBiasPerView): cornerSubPix alone on these sharp renders erred by
+// ≈ 0.04·sin(2π·frac) px per axis (towards pixel borders; correlation 0.8–0.9 with the corners' sub-pixel
+// phase, same with the grain off and for every noise seed) and, in the top and bottom mirror views where the
+// board's arcs are curved in the image, by a mean −0.071 / +0.060 px across the edges (its window is 0.3
+// of the spacing); the free fit on a 72° arc turned that into +0.036 mm. Corners are now refined to the
+// saddle point of the σ 2 px Gaussian-interpolated image after cornerSubPix (calib/board.h:
+// refineSaddlePoint): top/bottom mean −0.006 / −0.005 px, radial error about the true axis mean +0.0001 mm
+// (was +0.0031), max 0.0047 mm (was 0.0094).
+// Measured now: calibrated rig Ø 57.6873 mm (−0.0127, fit 2σ 0.024, RMS 0.0021 mm); true rig −0.009 mm.
+// The ≈ 0.04 px per-corner scatter left is what now limits Ø (fit 1σ ≈ 0.012 mm).
+TEST(SimAcceptance, CylinderCornerDiameterWithinTwoHundredths) {
   auto rig = calibratedRig();
   ASSERT_TRUE(rig.ok()) << rig.status();
   auto cyl = renderSimScene("checkerboard_cylinder", cleanParams(), false);
@@ -248,6 +253,114 @@ TEST(SimAcceptance, DISABLED_CylinderCornerDiameterWithinTwoHundredths) {
   std::printf("corners cylinder: diameter %.4f mm (truth %.2f, %+.4f)\n", cylf->diameter_mm(), d_true,
               cylf->diameter_mm() - d_true);
   EXPECT_NEAR(cylf->diameter_mm(), d_true, 0.02);
+}
+
+// Diagnostic (not a bar): each view's detected corners against the true projections of the true corners,
+// and the cylinder fitted to corners triangulated from true / detected pixels per view, with the sim's rig.
+TEST(SimAcceptance, DISABLED_CylinderCornerBiasPerView) {
+  auto cyl = renderSimScene("checkerboard_cylinder", cleanParams(), false);
+  ASSERT_TRUE(cyl.ok()) << cyl.status();
+  const auto& shot = (*cyl)->shots[0];
+  auto rig = mvhsi::testing::rigFromSimTruth((*cyl)->rig_truth, 160.3, 190.0);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  auto mc = metrology::triangulateBoardCorners(shot.image, *rig, kMetrologyBoard);
+  ASSERT_TRUE(mc.ok()) << mc.status();
+  const int N = kMetrologyBoard.cornerCount();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::array<std::vector<cv::Point2d>, 5> tru, det;
+  for (auto& t : tru) t.assign(static_cast<size_t>(N), {nan, nan});
+  for (auto& t : det) t.assign(static_cast<size_t>(N), {nan, nan});
+  for (const auto& v : shot.truth["corners_in_views"]) {
+    auto view = views::parseView(v["name"].get<std::string>());
+    if (!view.ok()) continue;
+    const int vi = views::viewIndex(*view);
+    for (int k = 0; k < N; ++k) {
+      const auto& q = v["pixels"][static_cast<size_t>(k)];
+      if (!q.is_null()) tru[static_cast<size_t>(vi)][static_cast<size_t>(k)] = {q[0].get<double>(), q[1].get<double>()};
+    }
+  }
+  const bool is_cyl = shot.truth.contains("diameter_mm");
+  const double R = is_cyl ? 0.5 * shot.truth["diameter_mm"].get<double>() : 0;
+  const cv::Vec3d ax = is_cyl ? vec3(shot.truth["axis_dir"]) : cv::Vec3d(), ap = is_cyl ? vec3(shot.truth["axis_point"]) : cv::Vec3d();
+  auto radial = [&](const cv::Point3d& p) {
+    const cv::Vec3d w = cv::Vec3d(p.x, p.y, p.z) - ap;
+    return cv::norm(w - w.dot(ax) * ax) - R;
+  };
+  for (int v = 0; v < 5; ++v) {
+    double sx = 0, sy = 0, s2 = 0, model = 0;
+    int n = 0;
+    std::array<double, 8> cx{}, cy{}, rx{}, ry{};
+    std::array<int, 8> cn{}, rn{};
+    for (int id = 0; id < N; ++id) {
+      const cv::Point2d o = mc->observations[static_cast<size_t>(v)][static_cast<size_t>(id)];
+      if (!std::isfinite(o.x)) continue;
+      int best = -1;
+      double bd = 3.0;
+      for (int k = 0; k < N; ++k) {
+        const cv::Point2d t = tru[static_cast<size_t>(v)][static_cast<size_t>(k)];
+        if (std::isfinite(t.x) && cv::norm(o - t) < bd) bd = cv::norm(o - t), best = k;
+      }
+      if (best < 0) continue;
+      const cv::Point2d d = o - tru[static_cast<size_t>(v)][static_cast<size_t>(best)];
+      det[static_cast<size_t>(v)][static_cast<size_t>(best)] = o;
+      const cv::Point3d X = point3(shot.truth["corners_3d"][static_cast<size_t>(best)]);
+      const cv::Point3d q = v == 0 ? X : rig->mirrors[static_cast<size_t>(v - 1)].reflect(X);
+      model = std::max(model, cv::norm(rig->camera.project(q) - tru[static_cast<size_t>(v)][static_cast<size_t>(best)]));
+      sx += d.x, sy += d.y, s2 += d.dot(d), ++n;
+      const int i = best % 8, j = best / 8;
+      cx[static_cast<size_t>(i)] += d.x, cy[static_cast<size_t>(i)] += d.y, ++cn[static_cast<size_t>(i)];
+      rx[static_cast<size_t>(j)] += d.x, ry[static_cast<size_t>(j)] += d.y, ++rn[static_cast<size_t>(j)];
+    }
+    std::printf("view %-6s n %2d  mean d (%+.4f, %+.4f) px  rms %.4f px  (model vs truth px max %.2g)\n",
+                std::string(views::viewName(static_cast<views::View>(v))).c_str(), n, sx / std::max(n, 1), sy / std::max(n, 1),
+                std::sqrt(s2 / std::max(n, 1)), model);
+    std::printf("   by column i (arc):  ");
+    for (int i = 0; i < 8; ++i) std::printf("(%+.3f,%+.3f) ", cx[i] / std::max(cn[i], 1), cy[i] / std::max(cn[i], 1));
+    std::printf("\n   by row j (axial):   ");
+    for (int j = 0; j < 8; ++j) std::printf("(%+.3f,%+.3f) ", rx[j] / std::max(rn[j], 1), ry[j] / std::max(rn[j], 1));
+    std::printf("\n");
+  }
+  // pick(v, k): the pixel used for view v — NaN to leave the view out.
+  auto fitWith = [&](const char* what, const std::function<cv::Point2d(int, int)>& pick) {
+    std::vector<cv::Point3d> pts;
+    double rmax = 0, rsum = 0;
+    for (int k = 0; k < N; ++k) {
+      std::vector<std::pair<int, cv::Point2d>> ob;
+      for (int v = 0; v < 5; ++v) {
+        const cv::Point2d p = pick(v, k);
+        if (std::isfinite(p.x)) ob.emplace_back(v, p);
+      }
+      if (ob.size() < 2) continue;
+      auto X = metrology::triangulateMultiview(*rig, ob);
+      if (!X.ok()) continue;
+      pts.push_back(*X);
+      rmax = std::max(rmax, std::abs(radial(*X))), rsum += radial(*X);
+    }
+    if (!is_cyl) {
+      auto pl = metrology::fitPlane(pts);
+      std::printf("%-44s n %2zu  plane rms %.4f mm\n", what, pts.size(), pl.ok() ? pl->rms_mm : nan);
+      return;
+    }
+    auto f = metrology::fitCylinder(pts);
+    std::printf("%-44s n %2zu  diameter %+.4f mm  radial err about true axis mean %+.4f max %.4f mm\n", what, pts.size(),
+                f.ok() ? f->diameter_mm() - 2 * R : nan, rsum / std::max<size_t>(pts.size(), 1), rmax);
+  };
+  auto has = [&](int v, int k) { return std::isfinite(det[static_cast<size_t>(v)][static_cast<size_t>(k)].x); };
+  fitWith("true pixels, all views with truth", [&](int v, int k) { return tru[static_cast<size_t>(v)][static_cast<size_t>(k)]; });
+  fitWith("true pixels, detected views", [&](int v, int k) { return has(v, k) ? tru[static_cast<size_t>(v)][static_cast<size_t>(k)] : cv::Point2d(nan, nan); });
+  fitWith("detected pixels", [&](int v, int k) { return det[static_cast<size_t>(v)][static_cast<size_t>(k)]; });
+  for (int w = 0; w < 5; ++w) {
+    const std::string n = std::string(views::viewName(static_cast<views::View>(w)));
+    fitWith(("detected " + n + " only, others true").c_str(), [&](int v, int k) {
+      return !has(v, k) ? cv::Point2d(nan, nan) : v == w ? det[static_cast<size_t>(v)][static_cast<size_t>(k)] : tru[static_cast<size_t>(v)][static_cast<size_t>(k)];
+    });
+    fitWith(("detected, " + n + " true").c_str(), [&](int v, int k) {
+      return !has(v, k) ? cv::Point2d(nan, nan) : v == w ? tru[static_cast<size_t>(v)][static_cast<size_t>(k)] : det[static_cast<size_t>(v)][static_cast<size_t>(k)];
+    });
+    fitWith(("detected, without " + n).c_str(), [&](int v, int k) {
+      return v == w ? cv::Point2d(nan, nan) : det[static_cast<size_t>(v)][static_cast<size_t>(k)];
+    });
+  }
 }
 
 void printSurface(const char* what, const SurfaceErrors& e, const recon::Reconstruction& r) {
