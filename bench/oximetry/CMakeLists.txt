@@ -2,3 +2,7 @@ mvhsi_add_benchmark(bench_oximetry SOURCES oximetry_bench.cpp LIBS mvhsi_oximetr
 # Accuracy tables for docs/oximetry.md (a report, not a timing benchmark; built with the benchmarks).
 add_executable(oximetry_accuracy oximetry_accuracy.cpp)
 target_link_libraries(oximetry_accuracy PRIVATE mvhsi_oximetry mvhsi_build_flags)
+if(TARGET mvhsi_test_skin_patches)
+  target_link_libraries(oximetry_accuracy PRIVATE mvhsi_test_skin_patches)
+  target_compile_definitions(oximetry_accuracy PRIVATE MVHSI_ACCURACY_WITH_TISSUE)
+endif()

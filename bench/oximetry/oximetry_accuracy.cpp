@@ -1,15 +1,22 @@
 // SPDX-License-Identifier: Apache-2.0
 // Prints the StO2 accuracy tables of docs/oximetry.md (markdown): Monte Carlo over the notes' forward model
 // (tests/core/oximetry/forward_model.h) for method × passband × SNR, ROI averaging, and a comparison of band sets
-// by error propagation from the extinction spectra. Not a timing benchmark; run: build/bench/oximetry/oximetry_accuracy
+// by error propagation from the extinction spectra; with the simulator built, the method × passband × SNR table on
+// scattering tissue too. Not a timing benchmark; run: build/bench/oximetry/oximetry_accuracy
 #include <cmath>
 #include <cstdio>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "core/oximetry/calibration.h"
 #include "core/oximetry/oximetry.h"
 #include "tests/core/oximetry/forward_model.h"
+#ifdef MVHSI_ACCURACY_WITH_TISSUE
+#include <limits>
+
+#include "tests/core/support/skin_patches.h"
+#endif
 
 namespace {
 
@@ -66,6 +73,45 @@ std::string setName(const std::vector<double>& wl) {
   for (double w : wl) s += (s.empty() ? "" : "/") + std::to_string(static_cast<int>(w));
   return s;
 }
+
+#ifdef MVHSI_ACCURACY_WITH_TISSUE
+// The same method × passband × SNR table on scattering tissue: the skin patches of docs/oximetry.md §5.4
+// (tests/core/support/skin_patches.h) under the photon Monte Carlo and Farrell's diffusion theory, calibrated
+// with the default `conditioned` curve (δ-P1, §5.5). SNR "rig": the simulator's photon-limited noise.
+void tissueTable() {
+  const auto table = spectral::ExtinctionTable::prahl();
+  const auto& bands = testing::skinSweepBands();
+  std::printf("\n### Scattering tissue: skin patches outside the prior (126 patches of 256 px), calibrated "
+              "(conditioned, delta-P1)\n\n");
+  std::printf("Per-pixel RMSE / patch-median RMSE (pp); SNR: relative Gaussian noise per band, or the rig's "
+              "photon-limited noise.\n\n");
+  std::printf("| tissue | passband | SNR | wide-gap | unmix | uncalibrated wide-gap (patch medians) |\n");
+  std::printf("|---|---|---|---|---|---|\n");
+  for (auto tissue : {sim::ReflectanceModel::MonteCarlo, sim::ReflectanceModel::Diffusion}) {
+    for (const testing::SkinPassband& pb : {testing::SkinPassband{"LCTF 7 nm", true, 7.0},
+                                            testing::SkinPassband{"OL490 2 nm", false, 2.0}}) {
+      const auto wg = model(oximetry::Method::WideGap, bands, pb.fwhm_nm);
+      const auto um = model(oximetry::Method::Unmix, bands, pb.fwhm_nm);
+      const auto cal_wg = oximetry::Sto2Calibration::conditioned(wg, table).value();
+      const auto cal_um = oximetry::Sto2Calibration::conditioned(um, table).value();
+      for (double snr : {std::numeric_limits<double>::infinity(), 300.0, 100.0, 30.0, 0.0}) {
+        testing::SkinSweepOptions o;
+        o.tissue = tissue;
+        o.passband = pb;
+        o.snr = snr;
+        o.pixels_per_patch = 256;
+        const auto a = testing::sweepSkinPatches(o, wg, cal_wg, table);
+        const auto b = testing::sweepSkinPatches(o, um, cal_um, table);
+        const std::string snr_name = snr == 0.0 ? "rig" : std::isinf(snr) ? "inf" : std::to_string(int(snr));
+        std::printf("| %s | %s | %s | %.2f / %.2f | %.2f / %.2f | %.2f |\n",
+                    tissue == sim::ReflectanceModel::MonteCarlo ? "Monte Carlo" : "diffusion", pb.name.c_str(),
+                    snr_name.c_str(), 100 * a.pixel_cal, 100 * a.patch_cal, 100 * b.pixel_cal, 100 * b.patch_cal,
+                    100 * a.patch_raw);
+      }
+    }
+  }
+}
+#endif
 
 }  // namespace
 
@@ -141,5 +187,8 @@ int main() {
     std::printf("| %s | %.2f (bias %+.2f) | %.2f | %s |\n", setName(wl).c_str(), a.rmse_pp, a.bias_pp, b.rmse_pp,
                 m.c_str());
   }
+#ifdef MVHSI_ACCURACY_WITH_TISSUE
+  tissueTable();
+#endif
   return 0;
 }

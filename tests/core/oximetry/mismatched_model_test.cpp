@@ -24,148 +24,15 @@
 #include "core/oximetry/calibration.h"
 #include "core/oximetry/oximetry.h"
 #include "core/spectral/extinction.h"
-#include "sim/random.h"
-#include "sim/rig.h"
 #include "sim/spectral_model.h"
-#include "sim/spectral_renderer.h"
+#include "tests/core/support/skin_patches.h"
 
 namespace mvhsi::oximetry {
 namespace {
 
-const std::vector<double> kBands = {520, 540, 560, 576, 600};
-
-struct Passband {
-  std::string name;
-  bool lctf;
-  double fwhm_nm;
-};
-
-// The rig's quadrature rule for one band, exactly as `mvhsi sim render` builds its requests.
-sim::SpectralGrid bandGrid(const Passband& pb, double nm, const sim::CcdConfig& ccd) {
-  sim::SpectralFrameRequest req;
-  if (pb.lctf) {
-    req.illumination = sim::SampledSpectrum::halogen(3100.0);
-    req.filter = sim::FilterBand{nm, pb.fwhm_nm, sim::lctfPeakTransmission(nm)};
-  } else {
-    req.illumination = sim::SampledSpectrum::band(nm, pb.fwhm_nm);
-  }
-  req.step_nm = 0.5;
-  return sim::SpectralRenderer::integrationGrid(req, ccd);
-}
-
-struct Tissue {
-  double thb_uM, scatter, melanin;
-};
-
-// The patch population: each StO2 step gets 6 tissues cycling through the lists with co-prime strides, so every
-// tHb, scatter and melanin value meets every StO2 region.
-std::vector<Tissue> tissuesFor(int step) {
-  static const double thb[] = {25, 45, 70, 100};
-  static const double scatter[] = {0.75, 1.0, 1.3};
-  static const double melanin[] = {0.0, 0.02, 0.04};
-  std::vector<Tissue> t;
-  for (int d = 0; d < 6; ++d) t.push_back({thb[(step + d) % 4], scatter[(step + 2 * d) % 3], melanin[(step * 2 + d) % 3]});
-  return t;
-}
-
-struct SweepResult {
-  double patch_cal = 0, patch_raw = 0;  // RMSE of patch medians, fraction
-  double pixel_cal = 0;                 // per-pixel RMSE, calibrated
-  double worst_patch_cal = 0;           // largest |error| of a calibrated patch median
-  int patches = 0;
-};
-
-double median(std::vector<double> v) {
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
-
-// 21 StO2 steps (0, 5, …, 100 %) × 6 tissues, 32×32-pixel patches (median), every pixel with its own shot and
-// read noise in the sample frame and the white frame at the simulator's auto exposure (white at 70 % of full
-// well), dark subtracted exactly. Reflectance = r̄_W · (I − D)/(W − D) with the white's band-averaged
-// reflectance, as the calibration with a certified white does.
-SweepResult sweep(sim::ReflectanceModel rm, const Passband& pb, const OximetryModel& model,
-                  const Sto2Calibration& cal, const spectral::ExtinctionTable& table, bool print) {
-  const sim::CcdConfig ccd;
-  std::vector<sim::SpectralGrid> grids;
-  std::vector<double> white_rate, white_r;
-  for (double nm : kBands) {
-    grids.push_back(bandGrid(pb, nm, ccd));
-    double w = 0, ws = 0;
-    for (size_t k = 0; k < grids.back().nm.size(); ++k) {
-      w += grids.back().weight[k];
-      ws += grids.back().weight[k] * sim::spectralonReflectance(grids.back().nm[k]);
-    }
-    white_rate.push_back(ws);
-    white_r.push_back(ws / w);
-  }
-  constexpr int kPixels = 32 * 32;
-  const double white_e = 0.7 * ccd.full_well_e;
-  SweepResult res;
-  double se_pc = 0, se_pr = 0, se_px = 0;
-  long n_px = 0;
-  uint64_t key = 0;
-  std::string bias_line;
-  for (int step = 0; step <= 20; ++step) {
-    const double S = step / 20.0;
-    double bias = 0;
-    for (const Tissue& t : tissuesFor(step)) {
-      sim::TissueOptics optics;  // skin (Jacques 2013) with the bloodless-dermis background
-      optics.reflectance = rm;
-      optics.mus_prime_500_per_cm = 46.0;
-      optics.mus_power = 1.421;
-      optics.melanin_fraction = t.melanin;
-      optics.refractive_index = 1.4;
-      optics.bloodless_baseline = true;
-      const sim::TissueModel tm(table, optics);
-      std::vector<double> e(kBands.size());
-      for (size_t b = 0; b < kBands.size(); ++b) {
-        const sim::TissueBand band(tm, grids[b]);
-        e[b] = white_e * band.integrate(sim::TissueState{S, t.thb_uM, t.scatter}) / white_rate[b];
-      }
-      std::vector<double> cal_v, raw_v;
-      std::vector<double> R(kBands.size());
-      for (int i = 0; i < kPixels; ++i) {
-        for (size_t b = 0; b < kBands.size(); ++b) {
-          double z[4];
-          sim::normalPair(sim::hashKey(7, key, 0), &z[0], &z[1]);
-          sim::normalPair(sim::hashKey(7, key, 1), &z[2], &z[3]);
-          ++key;
-          const double I = e[b] + std::sqrt(e[b]) * z[0] + ccd.read_noise_e * z[1];
-          const double W = white_e + std::sqrt(white_e) * z[2] + ccd.read_noise_e * z[3];
-          R[b] = white_r[b] * I / W;
-        }
-        const auto fit = model.fitReflectance(R.data());
-        if (!fit.valid) continue;
-        const double c = cal.apply(fit.sto2, fit.thb);
-        cal_v.push_back(c);
-        raw_v.push_back(fit.sto2);
-        se_px += (c - S) * (c - S);
-        ++n_px;
-      }
-      if (cal_v.size() < kPixels / 2) {
-        ADD_FAILURE() << "fewer than half the pixels fitted at StO2 " << S;
-        continue;
-      }
-      const double mc = median(cal_v), mr = median(raw_v);
-      se_pc += (mc - S) * (mc - S);
-      se_pr += (mr - S) * (mr - S);
-      res.worst_patch_cal = std::max(res.worst_patch_cal, std::abs(mc - S));
-      bias += (mc - S) / 6.0;
-      ++res.patches;
-      if (print && (step % 5 == 0)) {
-        std::printf("    S %.2f tHb %5.1f scatter %.2f melanin %.2f: calibrated %.3f raw %.3f\n", S, t.thb_uM,
-                    t.scatter, t.melanin, mc, mr);
-      }
-    }
-    if (step % 2 == 0) bias_line += fmt::format(" {:+.1f}", 100 * bias);
-  }
-  std::printf("    mean calibrated error (pp) at StO2 0, 10, …, 100 %%:%s\n", bias_line.c_str());
-  res.patch_cal = std::sqrt(se_pc / res.patches);
-  res.patch_raw = std::sqrt(se_pr / res.patches);
-  res.pixel_cal = std::sqrt(se_px / std::max(1L, n_px));
-  return res;
-}
+using mvhsi::testing::SkinPassband;
+using mvhsi::testing::SkinSweepOptions;
+using mvhsi::testing::SkinSweepResult;
 
 const char* modelName(sim::ReflectanceModel m) {
   return m == sim::ReflectanceModel::MonteCarlo ? "monte-carlo" : "diffusion";
@@ -236,8 +103,9 @@ TEST(MismatchedTissueModel, StoredMcTableMatchesAFreshRun) {
 // so the figure measures the calibration's systematic error.
 TEST(MismatchedTissueModel, Sto2RmseOfSkinPatchesForBothPassbands) {
   const auto table = spectral::ExtinctionTable::prahl();
-  for (const Passband& pb : {Passband{"lctf", true, 7.0}, Passband{"ol490", false, 2.0}}) {
-    auto model = OximetryModel::create(kBands, std::vector<double>(kBands.size(), pb.fwhm_nm), table);
+  for (const SkinPassband& pb : {SkinPassband{"lctf", true, 7.0}, SkinPassband{"ol490", false, 2.0}}) {
+    const auto& bands = mvhsi::testing::skinSweepBands();
+    auto model = OximetryModel::create(bands, std::vector<double>(bands.size(), pb.fwhm_nm), table);
     ASSERT_TRUE(model.ok()) << model.status();
     auto single = Sto2Calibration::diffusion(*model, table);
     ASSERT_TRUE(single.ok()) << single.status();
@@ -247,14 +115,18 @@ TEST(MismatchedTissueModel, Sto2RmseOfSkinPatchesForBothPassbands) {
     for (const Sto2Calibration* cal : {&*single, &*cond}) {
       for (auto rm : {sim::ReflectanceModel::Diffusion, sim::ReflectanceModel::MonteCarlo}) {
         std::printf("  %s, %s calibration, tissue model %s:\n", pb.name.c_str(), cal->name().c_str(), modelName(rm));
-        const SweepResult r = sweep(rm, pb, *model, *cal, table, false);
+        SkinSweepOptions opt;
+        opt.tissue = rm;
+        opt.passband = pb;
+        const SkinSweepResult r = mvhsi::testing::sweepSkinPatches(opt, *model, *cal, table);
+        EXPECT_EQ(r.patches, 21 * 6) << "fewer than half the pixels of some patch fitted";
+        std::printf("    mean calibrated error (pp) at StO2 0, 10, …, 100 %%:%s\n", r.bias_by_sto2.c_str());
         std::printf("StO2 RMSE %s / %s / %s calibration (%d patches): calibrated %.2f pp (worst %.2f), "
                     "uncalibrated %.2f pp, per pixel calibrated %.2f pp\n",
                     pb.name.c_str(), modelName(rm), cal->name().c_str(), r.patches, 100 * r.patch_cal,
                     100 * r.worst_patch_cal, 100 * r.patch_raw, 100 * r.pixel_cal);
         RecordProperty(pb.name + "_" + modelName(rm) + "_" + cal->name(),
                        fmt::format("calibrated {:.2f} pp raw {:.2f} pp", 100 * r.patch_cal, 100 * r.patch_raw));
-        EXPECT_EQ(r.patches, 21 * 6);
         rmse[cal->isConditioned()][rm == sim::ReflectanceModel::MonteCarlo] = r.patch_cal;
         // Physics: the three forward models agree on the path-length compression where µa ≪ µs′ (within 2 %
         // for µa/µs′ ≤ 0.04) and part only where µa/µs′ > 0.1, at the Q-band peaks for the more absorbing

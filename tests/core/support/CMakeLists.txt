@@ -5,3 +5,9 @@ if(TARGET mvhsi_sim)
   target_link_libraries(mvhsi_test_sim_support PUBLIC mvhsi_sim mvhsi_views mvhsi_io mvhsi_metrology mvhsi_recon
     nlohmann_json::nlohmann_json mvhsi_build_flags)
 endif()
+
+# Skin-like patches through the rig's band weights, for the oximetry's accuracy test and report.
+if(TARGET mvhsi_sim)
+  add_library(mvhsi_test_skin_patches STATIC skin_patches.cpp)
+  target_link_libraries(mvhsi_test_skin_patches PUBLIC mvhsi_sim mvhsi_oximetry mvhsi_build_flags)
+endif()
