@@ -319,7 +319,10 @@ TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
     if (std::isfinite(sto2->values[i])) on_phantom.push_back(sto2->values[i]);
   }
   const double truth = truthSto2(shot);
-  ASSERT_GT(phantom_vertices, 2000u);
+  // Enough vertices for the median below: per-pixel StO2 SD on this phantom is ≈ 12 pp, so N ≥ 500 puts the
+  // median's standard error (1.25·σ/√N) under 0.7 pp. (The count itself, ≈ 1800–2300, follows the sensor noise:
+  // the smooth tube's only stereo texture, so it moves with the noise seed.)
+  ASSERT_GT(phantom_vertices, 500u);
   const double covered = static_cast<double>(on_phantom.size()) / static_cast<double>(phantom_vertices);
   const double vmed = median(on_phantom);
   RecordProperty("phantom_vertices", fmt::format("{} ({:.1f} % with StO2), median StO2 {:.3f}, truth {:.3f}",
