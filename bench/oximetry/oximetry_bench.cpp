@@ -188,20 +188,34 @@ void BM_Baseline_EigenQrPerPixel(benchmark::State& state) {
 }
 BENCHMARK(BM_Baseline_EigenQrPerPixel)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// Console output as usual, and the per-iteration times kept for the ratio lines.
+// Console output as usual, and the times kept for the ratio lines: the median of the repetitions when
+// --benchmark_repetitions is given (also with --benchmark_report_aggregates_only), else the single run.
 class RatioReporter : public benchmark::ConsoleReporter {
  public:
   RatioReporter() : ConsoleReporter(OO_Tabular) {}
   void ReportRuns(const std::vector<Run>& runs) override {
     ConsoleReporter::ReportRuns(runs);
     for (const auto& r : runs) {
-      if (r.run_type != Run::RT_Iteration || r.error_occurred) continue;
+      if (r.error_occurred) continue;
+      const bool median = r.run_type == Run::RT_Aggregate && r.aggregate_name == "median";
+      if (r.run_type != Run::RT_Iteration && !median) continue;
       double ms = r.GetAdjustedRealTime();
       if (auto it = r.counters.find("scale"); it != r.counters.end()) ms *= it->second.value;
-      times_ms[r.benchmark_name()] = ms;
+      (median ? medians_ms : times_ms)[r.run_name.str()] = ms;
     }
   }
-  std::map<std::string, double> times_ms;
+  // The median if there was one, else the last run; NaN if no benchmark's name starts with `name`.
+  double get(const std::string& name) const {
+    for (const auto* t : {&medians_ms, &times_ms}) {
+      for (const auto& [k, v] : *t) {
+        if (k.rfind(name, 0) == 0) return v;
+      }
+    }
+    return std::nan("");
+  }
+
+ private:
+  std::map<std::string, double> times_ms, medians_ms;
 };
 
 }  // namespace
@@ -211,13 +225,7 @@ int main(int argc, char** argv) {
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   RatioReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
-  const auto& t = reporter.times_ms;
-  auto get = [&](const std::string& name) {
-    for (const auto& [k, v] : t) {
-      if (k.rfind(name, 0) == 0) return v;
-    }
-    return std::nan("");
-  };
+  auto get = [&](const std::string& name) { return reporter.get(name); };
   const double two = get("BM_Sto2Map/threads:2/reuse:1"), one = get("BM_Sto2Map/threads:1/reuse:1");
   std::printf("\nStO2 map 1344x1024x5: %.2f ms on 2 threads (goal < 20 ms), %.2f ms on 1 thread; "
               "%.2f ms on 2 threads with freshly allocated maps\n",
