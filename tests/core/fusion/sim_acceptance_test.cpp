@@ -332,7 +332,16 @@ TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
   EXPECT_GT(covered, 0.9);
   oximetry::OximetryRequest req;
   req.cube = shot;
-  const auto cal = oximetry::runOximetry(req, spectral::ExtinctionTable::prahl())->sto2_calibration;
+  const auto ccd_run = oximetry::runOximetry(req, spectral::ExtinctionTable::prahl());
+  ASSERT_TRUE(ccd_run.ok()) << ccd_run.status();
+  const auto& cal = ccd_run->sto2_calibration;
+  // For the report: the phantom's median over all its CCD pixels beside the vertices'. Measured: vertices 0.670,
+  // all CCD pixels 0.738, truth 0.772; with `realism.specular: false` both 0.780. The whole gap is the
+  // polycarbonate wall's specular reflection (a spectrally flat addition the calibration does not model), and
+  // the vertices see more of it: the wall's highlights are the smooth tube's only stereo texture.
+  const double ccd_median = median(phantomValues(ccd_run->maps.sto2, page(shot / "truth/ccd_object_id.tiff")));
+  RecordProperty("phantom_sto2", fmt::format("vertices {:.3f}, all CCD pixels {:.3f}, truth {:.3f}, tolerance {:.3f}",
+                                             vmed, ccd_median, truth, tolerance(cal, truth)));
   EXPECT_NEAR(vmed, truth, tolerance(cal, truth));
 }
 
