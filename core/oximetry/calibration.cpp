@@ -43,10 +43,13 @@ constexpr double kCondSigma = 0.1;  // decades
 
 }  // namespace
 
-double diffuseReflectance(double mua, double musp, double n) {
-  // Groenhuis et al. (1983) internal reflection; A = (1 + r_id)/(1 − r_id).
+double internalReflectionA(double n) {
   const double r_id = -1.440 / (n * n) + 0.710 / n + 0.668 + 0.0636 * n;
-  const double A = (1.0 + r_id) / (1.0 - r_id);
+  return (1.0 + r_id) / (1.0 - r_id);
+}
+
+double diffuseReflectance(double mua, double musp, double n) {
+  const double A = internalReflectionA(n);
   const double albedo = musp / (mua + musp);
   const double s = std::sqrt(3.0 * (1.0 - albedo));
   return 0.5 * albedo * (1.0 + std::exp(-4.0 / 3.0 * A * s)) * std::exp(-s);
@@ -59,8 +62,7 @@ double deltaP1Reflectance(double mua, double musp, double n, double g) {
   // diffuse flux j = −D(φ′ − 3 g* µs* e^{−µt* z}), D = 1/(3µtr); partial-current boundary φ(0) = −2A j(0) with
   // Groenhuis' A; R = −j(0). With g = 0 this reduces to the extended-source diffusion result
   // R = a′ / (1 + 2A(1 − a′) + (1 + 2A/3)√(3(1 − a′))).
-  const double r_id = -1.440 / (n * n) + 0.710 / n + 0.668 + 0.0636 * n;
-  const double A = (1.0 + r_id) / (1.0 - r_id);
+  const double A = internalReflectionA(n);
   const double mus_star = musp * (1.0 + g);  // µs(1 − g²) with µs = µs′/(1 − g)
   const double g_star = g / (1.0 + g);
   const double mut_star = mua + mus_star;

@@ -44,6 +44,9 @@ struct DiffusionPrior {
   static DiffusionPrior wide();
 };
 
+// The boundary's internal-reflection parameter A = (1 + r_id)/(1 − r_id) for tissue of refractive index n
+// against air, r_id = −1.440/n² + 0.710/n + 0.668 + 0.0636·n (Groenhuis et al. 1983); both models below use it.
+double internalReflectionA(double refractive_index);
 // Total diffuse reflectance (Farrell et al. 1992) for µa, µs′ in 1/cm and the tissue refractive index.
 double diffuseReflectance(double mua_per_cm, double musp_per_cm, double refractive_index);
 // Total diffuse reflectance in the δ-P1 approximation (Carp, Prahl & Venugopalan, J. Biomed. Opt. 9:632, 2004):

@@ -61,7 +61,7 @@ TEST(DeltaP1Reflectance, LimitsScaleInvarianceAndTheIsotropicCase) {
   EXPECT_NEAR(deltaP1Reflectance(1.0, 10.0, 1.4, 0.9), deltaP1Reflectance(3.0, 30.0, 1.4, 0.9), 1e-12);
   // g = 0 (no forward peak) is the diffusion equation with the exponential source of a broad beam, whose
   // closed form is R = a′/(1 + 2A(1 − a′) + (1 + 2A/3)√(3(1 − a′))), a′ = µs′/(µa + µs′).
-  const double n = 1.4, r_id = -1.440 / (n * n) + 0.710 / n + 0.668 + 0.0636 * n, A = (1 + r_id) / (1 - r_id);
+  const double n = 1.4, A = internalReflectionA(n);
   for (double ratio : {0.003, 0.05, 0.3, 2.0}) {
     const double a = 1.0 / (1.0 + ratio);
     const double closed = a / (1 + 2 * A * (1 - a) + (1 + 2 * A / 3) * std::sqrt(3 * (1 - a)));
