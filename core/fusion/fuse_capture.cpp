@@ -190,15 +190,14 @@ StatusOr<FuseResult> fuseCapture(const fs::path& capture_dir, const FuseOptions&
     if (r.ok()) {
       reg = std::move(r).value();
       res["registration"] = registrationJson(*reg);
-      if (!sidecar_warning.empty()) res["registration"]["warning"] = sidecar_warning;
       MVHSI_RETURN_IF_ERROR(registration::saveRegistration(out_dir / "registration.json", *reg));
       files.push_back(out_dir / "registration.json");
     } else {
       res["registration"] = {{"error", messageOf(r.status())}};
-      if (!sidecar_warning.empty()) res["registration"]["warning"] = sidecar_warning;
       result.warnings.push_back(fmt::format("registration failed: {}", messageOf(r.status())));
       skip = "registration failed";
     }
+    if (!sidecar_warning.empty()) res["registration"]["warning"] = sidecar_warning;
   }
 
   // 4. StO2 on the surface.
