@@ -36,6 +36,39 @@ inline float sampleRow(const float* row, int W, double x) {
 
 }  // namespace
 
+void antialiasMinifiedWarp(const cv::Mat& right, const cv::Mat& pred, cv::Mat* warped) {
+  CV_Assert(right.type() == CV_32F && pred.type() == CV_32F && warped->type() == CV_32F);
+  const int W = right.cols, H = right.rows;
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    std::vector<float> taps;
+    for (int y = rows.start; y < rows.end; ++y) {
+      const float* p = pred.ptr<float>(y);
+      const float* r = right.ptr<float>(y);
+      float* out = warped->ptr<float>(y);
+      for (int x = 1; x + 1 < W; ++x) {
+        if (!std::isfinite(p[x - 1]) || !std::isfinite(p[x + 1]) || !std::isfinite(p[x])) continue;
+        // Right pixels per left pixel along the row: |d(x − p(x))/dx|.
+        const double stretch = std::abs(1.0 - 0.5 * (p[x + 1] - p[x - 1]));
+        if (stretch <= 1.25) continue;
+        // The left pixel integrated a footprint `stretch` right pixels wide; each right pixel already
+        // integrated one: the missing box variance is (stretch² − 1)/12 px².
+        const double sigma = std::sqrt((stretch * stretch - 1.0) / 12.0);
+        const double xs = x - p[x];
+        const int K = static_cast<int>(std::ceil(3 * sigma / 0.5));
+        double sum = 0, wsum = 0;
+        for (int t = -K; t <= K; ++t) {
+          const double dx = 0.5 * t;
+          const float v = sampleRow(r, W, xs + dx);
+          if (!std::isfinite(v)) continue;
+          const double w = std::exp(-0.5 * dx * dx / (sigma * sigma));
+          sum += w * v, wsum += w;
+        }
+        if (wsum > 0) out[x] = static_cast<float>(sum / wsum);
+      }
+    }
+  });
+}
+
 cv::Mat predictDisparitySurface(const cv::Mat& disparity, const SurfaceRefineOptions& o) {
   CV_Assert(disparity.type() == CV_32F);
   const int s = std::max(1, o.grid_step);
@@ -141,6 +174,7 @@ StatusOr<DisparityMap> refineOnPredictedSurface(StereoMatcher& matcher, const cv
     }
     cv::Mat warped;
     cv::remap(right, warped, mapx, mapy, cv::INTER_LANCZOS4, cv::BORDER_CONSTANT, 0);
+    if (o.antialias) antialiasMinifiedWarp(right, pred, &warped);
     MVHSI_ASSIGN_OR_RETURN(DisparityMap r, matcher.match(left, warped, mp));
     ++st.passes;
     int added = 0, replaced = 0;

@@ -22,7 +22,7 @@
 namespace mvhsi::stereo {
 
 struct SurfaceRefineOptions {
-  int passes = 2;             // warped re-matching passes (0 = off)
+  int passes = 3;             // warped re-matching passes (0 = off)
   int search_px = 8;          // residual disparities searched: [−search_px, search_px)
   int grid_step = 4;          // the surface prediction is fitted on a grid of this step (px), then bilinear
   double sigma_px = 12.0;     // Gaussian applicability of the local plane fit (px); reach ≈ 3σ beyond data
@@ -35,6 +35,10 @@ struct SurfaceRefineOptions {
   // window model that explains the texture better: slanted on slopes, fronto-parallel next to depth steps,
   // where the smooth prediction blends two surfaces). false: only fill invalid pixels.
   bool replace_by_score = true;
+  // Where the prediction minifies the right image (a surface the right camera sees more frontally than the
+  // left: > 1.25 right pixels per left pixel along the row), the warped image is low-passed to the left
+  // pixel's footprint instead of point-sampled, so both windows see the texture at the same resolution.
+  bool antialias = true;
 };
 
 struct SurfaceRefineStats {
@@ -47,6 +51,12 @@ struct SurfaceRefineStats {
 // invalid): the value at the pixel of the local weighted plane fit described above; NaN where the support is
 // below min_support. Exposed for tests.
 cv::Mat predictDisparitySurface(const cv::Mat& disparity, const SurfaceRefineOptions& options);
+
+// Replaces the samples of `warped` (right resampled at x − pred(x), CV_32F) where the warp minifies the right
+// image by more than 1.25 with a Gaussian-weighted average over the left pixel's footprint in `right`
+// (variance (stretch² − 1)/12 px², the box the left pixel integrated beyond the right pixel's own). Exposed
+// for tests.
+void antialiasMinifiedWarp(const cv::Mat& right, const cv::Mat& pred, cv::Mat* warped);
 
 // Refines `initial` (a match of left/right with `params` by `matcher`, or any disparity map on the left
 // grid) by options.passes warped passes of `matcher`. left/right: as for StereoMatcher::match. Returns the

@@ -10,6 +10,8 @@
 #include <cstdio>
 #include <limits>
 
+#include <opencv2/imgproc.hpp>
+
 #include "core/stereo/ncc_matcher.h"
 #include "tests/core/stereo/stereo_test_util.h"
 
@@ -168,6 +170,53 @@ TEST(SurfaceRefine, DepthStepGetsNoNewGrossErrors) {
               s1.rms_inlier_px, s2.rms_inlier_px, s1.density, s2.density);
   EXPECT_LT(s2.bad_1px, s1.bad_1px + 0.002);
   EXPECT_LT(s2.rms_inlier_px, s1.rms_inlier_px + 0.005);
+}
+
+// Where the predicted surface minifies the right image (the right camera sees it more frontally: here 3
+// right pixels per left pixel), point-sampling the warp aliases texture finer than the left pixel, which the
+// left camera's pixel integrated away: the warp is low-passed there; elsewhere it is left untouched.
+TEST(SurfaceRefine, MinifyingWarpIsLowPassedAndTheRestUntouched) {
+  constexpr int W = 600, H = 4;
+  const auto texture = [](double period) {
+    cv::Mat r(H, W, CV_32F);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) r.at<float>(y, x) = static_cast<float>(100 + 50 * std::sin(2 * CV_PI * x / period));
+    return r;
+  };
+  cv::Mat minify(H, W, CV_32F), same(H, W, CV_32F), mapx(H, W, CV_32F), mapy(H, W, CV_32F);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      minify.at<float>(y, x) = static_cast<float>(-2.0 * x + 20);  // x − p(x) = 3x − 20
+      same.at<float>(y, x) = 5.0f;
+      mapy.at<float>(y, x) = static_cast<float>(y);
+    }
+  const auto warp = [&](const cv::Mat& right, const cv::Mat& pred, bool antialias) {
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) mapx.at<float>(y, x) = static_cast<float>(x) - pred.at<float>(y, x);
+    cv::Mat w;
+    cv::remap(right, w, mapx, mapy, cv::INTER_LANCZOS4, cv::BORDER_CONSTANT, 0);
+    if (antialias) antialiasMinifiedWarp(right, pred, &w);
+    return w;
+  };
+  const auto contrast = [](const cv::Mat& w) {
+    cv::Scalar mean, sd;
+    cv::meanStdDev(w(cv::Rect(20, 1, 150, 2)), mean, sd);  // x − p(x) stays inside the right image
+    return sd[0];
+  };
+  // Period 2.5 right px: invisible to a left pixel 3 right pixels wide (a box of 3 passes 6 % of it), but
+  // point-sampled every 3 px it aliases to full contrast.
+  const cv::Mat fine = texture(2.5);
+  const double aliased = contrast(warp(fine, minify, false)), filtered = contrast(warp(fine, minify, true));
+  std::printf("period 2.5 px minified 3×: contrast point-sampled %.1f, low-passed %.1f (box of 3: %.1f)\n", aliased,
+              filtered, 50 / std::sqrt(2.0) * std::abs(std::sin(CV_PI * 3 / 2.5) / (3 * std::sin(CV_PI / 2.5))));
+  EXPECT_GT(aliased, 30.0);
+  EXPECT_LT(filtered, 0.25 * aliased);
+  // Texture the left pixel resolves (period 30 right px = 10 left px) keeps its contrast.
+  const cv::Mat coarse = texture(30);
+  EXPECT_NEAR(contrast(warp(coarse, minify, true)), contrast(warp(coarse, minify, false)), 0.1 * 35.4);
+  // No minification: bit-identical to the plain warp.
+  const cv::Mat a = warp(fine, same, true), b = warp(fine, same, false);
+  EXPECT_EQ(cv::countNonZero(a != b), 0);
 }
 
 TEST(SurfaceRefine, ZeroPassesReturnsTheInput) {
