@@ -22,6 +22,9 @@ nlohmann::json optionsJson(const ReconstructionOptions& o) {
           {"min_score", o.min_score},       {"uniqueness_ratio", o.uniqueness_ratio},
           {"min_texture", o.min_texture},   {"z_range_mm", {o.z_min_mm, o.z_max_mm}},
           {"fusion_tolerance_px", o.fusion_tolerance_px}, {"min_pairs", o.min_pairs},
+          {"fusion", {{"slope_tolerance", o.fusion.slope_tolerance}, {"max_slope_factor", o.fusion.max_slope_factor},
+                      {"min_visibility_cos", o.fusion.min_visibility_cos}, {"visibility_margin", o.fusion.visibility_margin}}},
+          {"refine", {{"passes", o.refine.passes}, {"antialias", o.refine.antialias}}},
           {"mesh_step", o.mesh_step},       {"pairs", pairs},
           {"speckle_max_area_mm2", o.speckle_max_area_mm2},
           {"fill", {{"max_radius_mm", o.fill.max_radius_mm}, {"max_rms_mm", o.fill.max_rms_mm}}}};

@@ -15,6 +15,7 @@ namespace {
 
 constexpr int kTile = 16;       // hole pixels are filled tile by tile, each tile from one fit
 constexpr int kMaxSide = 56;    // samples per window side (stride grows with the window)
+constexpr int kMinRadius = 6;   // smallest fitting window (px) tried where the full one does not fit
 
 struct Sample {
   double x, y, w, z;
@@ -111,13 +112,78 @@ HoleFillStats fillHoles(PointCloud* c, const cv::Mat& rays, const cv::Mat& view_
   st.candidates = candidates;
   if (c->filled.empty() || c->filled.size() != c->xyz.size()) c->filled = cv::Mat::zeros(H, W, CV_8U);
 
+  // Matched pixels in every quadrant within R of (u, v) (the candidate test at a smaller radius).
+  const auto surrounded = [&](int u, int v, int R) {
+    const int need = std::max(4, R * R / 100);
+    return count(u - R, v - R, u, v) >= need && count(u, v - R, u + R, v) >= need && count(u - R, v, u, v + R) >= need &&
+           count(u, v, u + R, v + R) >= need;
+  };
+  // Fits the matched pixels within R of tile [u0, u1) × [v0, v1) and fills its candidates; false when the
+  // quadratic does not fit (nothing filled).
+  const auto fillTile = [&](int u0, int v0, int u1, int v1, int R, int* local) {
+    thread_local std::vector<Sample> s;
+    thread_local std::vector<char> keep;
+    thread_local std::vector<double> res;
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    const int wu0 = std::max(0, u0 - R), wu1 = std::min(W, u1 + R), wv0 = std::max(0, v0 - R), wv1 = std::min(H, v1 + R);
+    const int stride = std::max(1, std::max(wu1 - wu0, wv1 - wv0) / kMaxSide);
+    const double uc = 0.5 * (u0 + u1 - 1), vc = 0.5 * (v0 + v1 - 1), scale = R;
+    s.clear();
+    double zmin = 1e300, zmax = -1e300;
+    for (int v = wv0; v < wv1; v += stride)
+      for (int u = wu0; u < wu1; u += stride) {
+        if (!matched.at<uint8_t>(v, u)) continue;
+        const double z = c->xyz.at<cv::Vec3f>(v, u)[2];
+        if (!(z > 0)) continue;
+        s.push_back({(u - uc) / scale, (v - vc) / scale, 1.0 / z, z});
+        zmin = std::min(zmin, z), zmax = std::max(zmax, z);
+      }
+    if (s.size() < 30) return false;
+    keep.assign(s.size(), 1);
+    cv::Vec6d a;
+    if (!fitQuadratic(s, keep, &a)) return false;
+    // Residuals in mm of depth (dz = −z²·dw); trim at 3 robust σ and refit, twice.
+    size_t kept = s.size();
+    bool ok = true;
+    for (int round = 0; round < 2 && ok; ++round) {
+      res.resize(s.size());
+      for (size_t i = 0; i < s.size(); ++i) res[i] = std::abs(evalQuadratic(a, s[i].x, s[i].y) - s[i].w) * s[i].z * s[i].z;
+      std::vector<double> sorted = res;
+      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+      const double limit = std::max(3.0 * 1.4826 * sorted[sorted.size() / 2], 1e-4);
+      kept = 0;
+      for (size_t i = 0; i < s.size(); ++i) kept += (keep[i] = res[i] <= limit);
+      ok = fitQuadratic(s, keep, &a);
+    }
+    if (!ok || kept < 0.8 * static_cast<double>(s.size())) return false;
+    double ss = 0;
+    for (size_t i = 0; i < s.size(); ++i)
+      if (keep[i]) {
+        const double r = (evalQuadratic(a, s[i].x, s[i].y) - s[i].w) * s[i].z * s[i].z;
+        ss += r * r;
+      }
+    if (std::sqrt(ss / static_cast<double>(kept)) > o.max_rms_mm) return false;
+    // The filled depth stays within the depths around it (plus a quarter of their span).
+    const double margin = 0.25 * (zmax - zmin) + o.max_rms_mm;
+    for (int v = v0; v < v1; ++v)
+      for (int u = u0; u < u1; ++u) {
+        if (!candidate.at<uint8_t>(v, u) || (R < M && !surrounded(u, v, R))) continue;
+        const double w = evalQuadratic(a, (u - uc) / scale, (v - vc) / scale);
+        if (!(w > 0)) continue;
+        const double z = 1.0 / w;
+        if (z < zmin - margin || z > zmax + margin) continue;
+        const cv::Vec2d ray = rays.at<cv::Vec2d>(v, u);
+        c->xyz.at<cv::Vec3f>(v, u) = cv::Vec3f(static_cast<float>(ray[0] * z), static_cast<float>(ray[1] * z), static_cast<float>(z));
+        c->filled.at<uint8_t>(v, u) = 255;
+        c->confidence.at<float>(v, u) = 0;
+        c->spread_mm.at<float>(v, u) = nan;
+        ++*local;
+      }
+    return true;
+  };
   const int tx = (W + kTile - 1) / kTile, ty = (H + kTile - 1) / kTile;
   std::atomic<int> filled{0};
-  const float nan = std::numeric_limits<float>::quiet_NaN();
   cv::parallel_for_(cv::Range(0, tx * ty), [&](const cv::Range& range) {
-    std::vector<Sample> s;
-    std::vector<char> keep;
-    std::vector<double> res;
     int local = 0;
     for (int t = range.start; t < range.end; ++t) {
       const int u0 = (t % tx) * kTile, v0 = (t / tx) * kTile;
@@ -130,60 +196,11 @@ HoleFillStats fillHoles(PointCloud* c, const cv::Mat& rays, const cv::Mat& view_
             break;
           }
       if (!any) continue;
-      const int wu0 = std::max(0, u0 - M), wu1 = std::min(W, u1 + M), wv0 = std::max(0, v0 - M), wv1 = std::min(H, v1 + M);
-      const int stride = std::max(1, std::max(wu1 - wu0, wv1 - wv0) / kMaxSide);
-      const double uc = 0.5 * (u0 + u1 - 1), vc = 0.5 * (v0 + v1 - 1), scale = M;
-      s.clear();
-      double zmin = 1e300, zmax = -1e300;
-      for (int v = wv0; v < wv1; v += stride)
-        for (int u = wu0; u < wu1; u += stride) {
-          if (!matched.at<uint8_t>(v, u)) continue;
-          const double z = c->xyz.at<cv::Vec3f>(v, u)[2];
-          if (!(z > 0)) continue;
-          s.push_back({(u - uc) / scale, (v - vc) / scale, 1.0 / z, z});
-          zmin = std::min(zmin, z), zmax = std::max(zmax, z);
-        }
-      if (s.size() < 30) continue;
-      keep.assign(s.size(), 1);
-      cv::Vec6d a;
-      if (!fitQuadratic(s, keep, &a)) continue;
-      // Residuals in mm of depth (dz = −z²·dw); trim at 3 robust σ and refit, twice.
-      size_t kept = s.size();
-      bool ok = true;
-      for (int round = 0; round < 2 && ok; ++round) {
-        res.resize(s.size());
-        for (size_t i = 0; i < s.size(); ++i) res[i] = std::abs(evalQuadratic(a, s[i].x, s[i].y) - s[i].w) * s[i].z * s[i].z;
-        std::vector<double> sorted = res;
-        std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
-        const double limit = std::max(3.0 * 1.4826 * sorted[sorted.size() / 2], 1e-4);
-        kept = 0;
-        for (size_t i = 0; i < s.size(); ++i) kept += (keep[i] = res[i] <= limit);
-        ok = fitQuadratic(s, keep, &a);
-      }
-      if (!ok || kept < 0.8 * static_cast<double>(s.size())) continue;
-      double ss = 0;
-      for (size_t i = 0; i < s.size(); ++i)
-        if (keep[i]) {
-          const double r = (evalQuadratic(a, s[i].x, s[i].y) - s[i].w) * s[i].z * s[i].z;
-          ss += r * r;
-        }
-      if (std::sqrt(ss / static_cast<double>(kept)) > o.max_rms_mm) continue;
-      // The filled depth stays within the depths around it (plus a quarter of their span).
-      const double margin = 0.25 * (zmax - zmin) + o.max_rms_mm;
-      for (int v = v0; v < v1; ++v)
-        for (int u = u0; u < u1; ++u) {
-          if (!candidate.at<uint8_t>(v, u)) continue;
-          const double w = evalQuadratic(a, (u - uc) / scale, (v - vc) / scale);
-          if (!(w > 0)) continue;
-          const double z = 1.0 / w;
-          if (z < zmin - margin || z > zmax + margin) continue;
-          const cv::Vec2d ray = rays.at<cv::Vec2d>(v, u);
-          c->xyz.at<cv::Vec3f>(v, u) = cv::Vec3f(static_cast<float>(ray[0] * z), static_cast<float>(ray[1] * z), static_cast<float>(z));
-          c->filled.at<uint8_t>(v, u) = 255;
-          c->confidence.at<float>(v, u) = 0;
-          c->spread_mm.at<float>(v, u) = nan;
-          ++local;
-        }
+      // The largest window whose local quadratic fits; on a steep, strongly curved flank (near an object's
+      // limb) a 4 mm quadratic does not fit within max_rms_mm while a smaller one does, so the window
+      // shrinks (the hole pixels must then be surrounded within the smaller window too).
+      for (int R = M; R >= kMinRadius; R /= 2)
+        if (fillTile(u0, v0, u1, v1, R, &local)) break;
     }
     filled += local;
   });

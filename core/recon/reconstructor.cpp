@@ -71,10 +71,69 @@ cv::Mat toColour8(const cv::Mat& view) {
   return out;
 }
 
+// Whether the 2×2 disparities at (x0, y0) lie on a smooth surface rather than across a depth edge: each
+// step between them matches the steps just outside (second differences ≤ 1 px, the same bound as the
+// plain edge test), so a steep slope passes and a jump, flat on both sides, does not.
+bool continuesGradient(const cv::Mat& D, int x0, int y0) {
+  const auto at = [&](int y, int x) {
+    return x >= 0 && y >= 0 && x < D.cols && y < D.rows ? D.at<float>(y, x) : kNaN;
+  };
+  constexpr float kMaxSecondDifference = 1.0f;
+  for (int y = y0; y <= y0 + 1; ++y) {
+    const float step = at(y, x0 + 1) - at(y, x0);
+    const float before = at(y, x0) - at(y, x0 - 1), after = at(y, x0 + 2) - at(y, x0 + 1);
+    if (!(std::abs(step - before) <= kMaxSecondDifference && std::abs(after - step) <= kMaxSecondDifference)) return false;
+  }
+  for (int x = x0; x <= x0 + 1; ++x) {
+    const float step = at(y0 + 1, x) - at(y0, x);
+    const float before = at(y0, x) - at(y0 - 1, x), after = at(y0 + 2, x) - at(y0 + 1, x);
+    if (!(std::abs(step - before) <= kMaxSecondDifference && std::abs(after - step) <= kMaxSecondDifference)) return false;
+  }
+  return true;
+}
+
+// Pair k's own surface around (u, v): the depth step per pixel (mm, larger of the two axes; 0 where a
+// neighbour is missing) and, where all four neighbours exist, the unit normal facing the centre camera.
+struct LocalSurface {
+  double step_mm = 0;
+  bool has_normal = false;
+  cv::Vec3d normal;
+};
+
+LocalSurface localSurface(const cv::Mat& depth, const cv::Mat& rays, int u, int v) {
+  LocalSurface s;
+  const auto z = [&](int x, int y) {
+    return x >= 0 && y >= 0 && x < depth.cols && y < depth.rows ? depth.at<float>(y, x) : kNaN;
+  };
+  const auto point = [&](int x, int y, double zz) {
+    const cv::Vec2d r = rays.at<cv::Vec2d>(y, x);
+    return cv::Vec3d(r[0] * zz, r[1] * zz, zz);
+  };
+  const float zl = z(u - 1, v), zr = z(u + 1, v), zu = z(u, v - 1), zd = z(u, v + 1), zc = z(u, v);
+  const auto halfStep = [&](float a, float b) {
+    if (std::isfinite(a) && std::isfinite(b)) return 0.5 * std::abs(b - a);
+    if (std::isfinite(a)) return std::abs(double(zc) - a);
+    if (std::isfinite(b)) return std::abs(double(b) - zc);
+    return 0.0;
+  };
+  s.step_mm = std::max(halfStep(zl, zr), halfStep(zu, zd));
+  if (std::isfinite(zl) && std::isfinite(zr) && std::isfinite(zu) && std::isfinite(zd)) {
+    const cv::Vec3d du = point(u + 1, v, zr) - point(u - 1, v, zl), dv = point(u, v + 1, zd) - point(u, v - 1, zu);
+    cv::Vec3d n = du.cross(dv);
+    const double len = cv::norm(n);
+    if (len > 0) {
+      n /= len;
+      if (n.dot(point(u, v, zc)) > 0) n = -n;
+      s.normal = n, s.has_normal = true;
+    }
+  }
+  return s;
+}
+
 }  // namespace
 
 void fuseDepths(const std::vector<cv::Mat>& depth, const std::vector<cv::Mat>& score,
-                const std::vector<double>& sigma_per_z2, const cv::Mat& rays, double tol, int min_pairs_in,
+                const std::vector<double>& sigma_per_z2, const cv::Mat& rays, const FusionOptions& o,
                 PointCloud* cloud, std::vector<int>* used_out, std::vector<int>* offered_out) {
   PointCloud& c = *cloud;
   const int P = static_cast<int>(depth.size());
@@ -83,21 +142,31 @@ void fuseDepths(const std::vector<cv::Mat>& depth, const std::vector<cv::Mat>& s
   c.confidence.create(cs, CV_32F);
   c.spread_mm.create(cs, CV_32F);
   c.pairs.create(cs, CV_8U);
-  const int min_pairs = std::max(1, min_pairs_in);
+  const int min_pairs = std::max(1, o.min_pairs);
+  const bool arbitrate = o.camera_centres.size() == static_cast<size_t>(P) && o.visibility_margin > 0;
   std::vector<std::atomic<int>> used(static_cast<size_t>(P)), offered(static_cast<size_t>(P));
   cv::parallel_for_(cv::Range(0, cs.height), [&](const cv::Range& rows) {
     std::vector<int> u_used(static_cast<size_t>(P), 0), u_offered(static_cast<size_t>(P), 0);
-    double zk[8], sk[8], wk[8];
+    double zk[8], sk[8], wk[8], tk[8];
     int idx[8];
+    LocalSurface surf[8];
     for (int v = rows.start; v < rows.end; ++v)
       for (int u = 0; u < cs.width; ++u) {
         int n = 0;
         for (int k = 0; k < P && n < 8; ++k) {
-          const float z = depth[static_cast<size_t>(k)].at<float>(v, u);
+          const cv::Mat& D = depth[static_cast<size_t>(k)];
+          const float z = D.at<float>(v, u);
           if (!std::isfinite(z)) continue;
           zk[n] = z;
           sk[n] = score[static_cast<size_t>(k)].at<float>(v, u);
           wk[n] = z * z * sigma_per_z2[static_cast<size_t>(k)];  // mm per px of disparity
+          tk[n] = wk[n];
+          if (o.slope_tolerance || arbitrate) {
+            surf[n] = localSurface(D, rays, u, v);
+            // On a slope a match located a pixel off along the surface is off by the depth step of a pixel:
+            // that adds to the disparity pixel's depth (capped: beyond it the gradient is noise).
+            if (o.slope_tolerance) tk[n] += std::min(surf[n].step_mm, o.max_slope_factor * wk[n]);
+          }
           idx[n] = k;
           ++u_offered[static_cast<size_t>(k)];
           ++n;
@@ -115,17 +184,36 @@ void fuseDepths(const std::vector<cv::Mat>& depth, const std::vector<cv::Mat>& s
         int n_in = 0;
         for (int i = 0; i < n; ++i) {
           // With two estimates the median is their mean: each is within tol/2 of it iff they agree within tol.
-          const double limit = (n == 2 ? 0.5 : 1.0) * tol * wk[i];
+          const double limit = (n == 2 ? 0.5 : 1.0) * o.tolerance_px * tk[i];
           in[i] = std::abs(zk[i] - med) <= limit;
           n_in += in[i];
         }
-        // Several pairs but fewer than two agree: no majority, no trustworthy depth.
-        if (n >= 2 && n_in < 2) continue;
+        if (n >= 2 && n_in < 2) {
+          // Several pairs but no two agree. On a steep flank only the mirror camera on the flank's side sees
+          // it well; the others look at it edge-on (or at its back) and their matches are the wrong ones. The
+          // estimate whose own surface faces its camera clearly best is kept; otherwise there is no
+          // majority and no trustworthy depth.
+          int best = -1;
+          double best_cos = -2, second_cos = -2;
+          if (arbitrate)
+            for (int i = 0; i < n; ++i) {
+              if (!surf[i].has_normal) continue;
+              const cv::Vec2d r = rays.at<cv::Vec2d>(v, u);
+              const cv::Vec3d X(r[0] * zk[i], r[1] * zk[i], zk[i]);
+              const cv::Vec3d to_cam = o.camera_centres[static_cast<size_t>(idx[i])] - X;
+              const double cs_i = surf[i].normal.dot(to_cam) / cv::norm(to_cam);
+              if (cs_i > best_cos) second_cos = best_cos, best_cos = cs_i, best = i;
+              else second_cos = std::max(second_cos, cs_i);
+            }
+          if (best < 0 || best_cos < o.min_visibility_cos || best_cos - second_cos < o.visibility_margin) continue;
+          for (int i = 0; i < n; ++i) in[i] = i == best;
+          n_in = 1;
+        }
         if (n_in < min_pairs) continue;
         double sw = 0, sz = 0, ss = 0;
         for (int i = 0; i < n; ++i)
           if (in[i]) {
-            const double w = 1.0 / (wk[i] * wk[i]);
+            const double w = 1.0 / (tk[i] * tk[i]);
             sw += w, sz += w * zk[i], ss += std::max(0.0, sk[i]);
             ++u_used[static_cast<size_t>(idx[i])];
           }
@@ -314,7 +402,10 @@ StatusOr<Reconstruction> Reconstructor::reconstruct(const cv::Mat& image) {
                       d11 = D.at<float>(y0 + 1, x0 + 1);
           if (!std::isfinite(d00) || !std::isfinite(d01) || !std::isfinite(d10) || !std::isfinite(d11)) continue;
           const float lo = std::min({d00, d01, d10, d11}), hi = std::max({d00, d01, d10, d11});
-          if (hi - lo > 1.0f) continue;  // a depth edge between the samples: no interpolation across it
+          // A depth edge between the samples: no interpolation across it. Beyond ≈ 65° to the line of sight
+          // a smooth surface's disparity changes by more than a pixel per pixel too; it is told from an
+          // edge by its neighbours continuing the same gradient.
+          if (hi - lo > 1.0f && !continuesGradient(D, x0, y0)) continue;
           const float fx = q[0] - x0, fy = q[1] - y0;
           const double d = (1 - fy) * ((1 - fx) * d00 + fx * d01) + fy * ((1 - fx) * d10 + fx * d11);
           const cv::Point3d X = rect.triangulate(q[0], q[1], d);
@@ -342,7 +433,16 @@ StatusOr<Reconstruction> Reconstructor::reconstruct(const cv::Mat& image) {
   c.roi = rig_.layout.roi[0];
   c.colour = toColour8(mv.view[0]).clone();
   std::vector<int> used, offered;
-  fuseDepths(depth, score, sigma_per_z2, rays_, options_.fusion_tolerance_px, options_.min_pairs, &c, &used, &offered);
+  FusionOptions fo = options_.fusion;
+  fo.tolerance_px = options_.fusion_tolerance_px;
+  fo.min_pairs = options_.min_pairs;
+  fo.camera_centres.clear();
+  for (const Pair& p : pairs_) {
+    // The virtual camera's centre in the centre camera's frame: X_virtual = R·X + T, so C = −Rᵀ·T.
+    const calib::PairPose pose = rig_.pairPose(p.view);
+    fo.camera_centres.push_back(-(pose.R.t() * pose.T));
+  }
+  fuseDepths(depth, score, sigma_per_z2, rays_, fo, &c, &used, &offered);
   for (int k = 0; k < P; ++k)
     out.pairs[static_cast<size_t>(k)].inlier_fraction =
         offered[static_cast<size_t>(k)] ? double(used[static_cast<size_t>(k)]) / offered[static_cast<size_t>(k)] : 0;
@@ -350,11 +450,14 @@ StatusOr<Reconstruction> Reconstructor::reconstruct(const cv::Mat& image) {
   t0 = Clock::now();
   const double focal = 0.5 * (rig_.camera.fx() + rig_.camera.fy());
   if (options_.speckle_max_area_mm2 > 0) {
-    // Pixel area of 1 mm² and the sampling step at the working volume's middle depth.
+    // Pixel area of 1 mm² and the sampling step at the working volume's middle depth. Neighbours belong to
+    // one surface when their depths differ by less than 10 pixels' lateral footprint: a flank up to 84° to
+    // the line of sight stays connected (5 px, 79°, cut the steep flanks of a cylinder into islands).
+    constexpr double kSpeckleStepPx = 10.0;
     const double z_mid = 0.5 * (options_.z_min_mm + options_.z_max_mm);
     const double px_per_mm = focal / z_mid;
     out.speckle_points = removeSpeckles(&c, static_cast<int>(std::lround(options_.speckle_max_area_mm2 * px_per_mm * px_per_mm)),
-                                        5.0 / px_per_mm);
+                                        kSpeckleStepPx / px_per_mm);
   }
   out.fill = fillHoles(&c, rays_, centre_mask, focal, options_.fill);
   out.fill_ms = msSince(t0);

@@ -24,6 +24,26 @@
 
 namespace mvhsi::recon {
 
+// How fuseDepths decides which pairs' depths to trust at a pixel.
+struct FusionOptions {
+  // A pair's depth is an outlier when it differs from the per-pixel median by more than this many pixels of
+  // its own disparity (z²/(f·B) mm per pixel) ...
+  double tolerance_px = 1.0;
+  // ... plus, with slope_tolerance, the depth step between neighbouring pixels of its own surface (at most
+  // max_slope_factor times the disparity pixel): on a flank seen at a steep angle a match a pixel off along
+  // the surface is off by that step, which no fixed tolerance covers.
+  bool slope_tolerance = true;
+  double max_slope_factor = 3.0;
+  int min_pairs = 1;  // fewer agreeing pairs → no point
+  // Visibility arbitration where several pairs give depths and no two agree: the estimate whose own local
+  // surface faces its camera best (cosine of the incidence ≥ min_visibility_cos and by visibility_margin
+  // better than any other's) is kept as a single-pair point. camera_centres: each pair's (virtual) camera
+  // centre in the centre camera's frame (mm); empty, or visibility_margin 0, turns it off.
+  std::vector<cv::Vec3d> camera_centres;
+  double min_visibility_cos = 0.3;
+  double visibility_margin = 0.15;
+};
+
 struct ReconstructionOptions {
   std::string matcher = "ncc";          // any name of stereo::makeStereoMatcher
   int window = 11;                      // matching window side (odd, px)
@@ -35,6 +55,9 @@ struct ReconstructionOptions {
   // of its own disparity (z²/(f·B) mm per pixel).
   double fusion_tolerance_px = 1.0;
   int min_pairs = 1;                    // fewer agreeing pairs → no point (2 = reject pixels seen by one pair)
+  // The rest of the fusion rules (slope-aware tolerance, visibility arbitration); its tolerance_px and
+  // min_pairs are taken from the two fields above and its camera centres from the rig.
+  FusionOptions fusion;
   int mesh_step = 1;                    // grid step of the mesh (the cloud keeps every pixel)
   // Slanted-window refinement of every pair's disparities (stereo/surface_refine.h: the right image is
   // resampled along the surface predicted by the first pass and matched again over a small residual range),
@@ -78,11 +101,12 @@ struct Reconstruction {
 // Fuses per-pair depths on the centre grid into `cloud` (xyz, confidence, spread_mm, pairs). depth[k], score[k]:
 // CV_32F, NaN where pair k has no depth; mm_per_px_at_1mm[k] = 1/(f·B) of pair k, so z²·that is the depth
 // step of one pixel of disparity; rays: CV_64FC2 normalised ray per pixel. Per pixel: the median of the
-// available depths; pairs within tolerance_px·z²/(f·B) of it are inliers (with two pairs: they must agree
-// with each other); fewer than two inliers among several pairs → no point; the inliers are averaged with
-// inverse-variance weights. `used[k]`/`offered[k]` count pair k's inlier and available pixels.
+// available depths; pairs within their tolerance (FusionOptions) of it are inliers (with two pairs: they must
+// agree with each other); fewer than two inliers among several pairs → the visibility arbitration or no
+// point; the inliers are averaged with inverse-variance weights (variance ∝ tolerance²). `used[k]`/`offered[k]`
+// count pair k's inlier and available pixels.
 void fuseDepths(const std::vector<cv::Mat>& depth, const std::vector<cv::Mat>& score,
-                const std::vector<double>& mm_per_px_at_1mm, const cv::Mat& rays, double tolerance_px, int min_pairs,
+                const std::vector<double>& mm_per_px_at_1mm, const cv::Mat& rays, const FusionOptions& options,
                 PointCloud* cloud, std::vector<int>* used = nullptr, std::vector<int>* offered = nullptr);
 
 // Prepared once per rig and option set (rectification maps, ray tables), then used for any number of shots.
