@@ -402,20 +402,18 @@ TEST(SimAcceptance, DenseFlatBoardWithinThreeHundredthsOfAMillimetre) {
   EXPECT_LE(e.rms_best95_mm, 0.03);
 }
 
-// Not met, hence disabled. Square fronto-parallel windows lose the cylinder's flanks (with 70 mm baselines
-// at 170 mm a 45° slope changes the disparity by 0.4 px per pixel); the slanted-window refinement that
-// reconstruction runs by default (stereo/surface_refine.h: re-matching on the right image warped along the
-// surface predicted by the first pass) recovers them up to ≈ 60°. Measured (calibrated rig, clean render,
-// window 11, 2 refinement passes): coverage 0.923 of the cylinder's centre-view region (matched 0.734, the
-// rest filled), RMS over all reconstructed points 0.043 mm, bias −0.017 mm; by surface slope (angle between
-// normal and line of sight): 0–30° (50 % of the region) coverage 1.000, RMS 0.022 mm; 30–40° 1.000,
-// 0.027 mm; 40–50° 0.993, 0.025 mm; 50–60° 0.950, 0.025 mm; 60–70° (7 %) 0.54, 0.031 mm; 70–90° (6 %) 0.34,
-// 0.25 mm. Without the refinement: coverage 0.742, RMS 0.039 mm, and beyond 50° coverage 0.33 and less.
-// What is left is grazing incidence: beyond 60° the mirror views see the board nearly edge-on (its texture
-// compressed by > 2 in one view of each pair and the centre pixels' footprint stretched by > 2), and 4
-// passes instead of 2 gain nothing (0.922), so the 95 % bar needs a different cue there, not more
-// propagation.
-TEST(SimAcceptance, DISABLED_DenseCylinderBoardWithinThreeHundredthsOfAMillimetre) {
+// Square fronto-parallel windows lose the cylinder's flanks (with 70 mm baselines at 170 mm a 45° slope
+// changes the disparity by 0.4 px per pixel); the slanted-window refinement (stereo/surface_refine.h:
+// re-matching on the right image warped along the surface predicted by the previous pass, 3 passes, the warp
+// low-passed where it minifies) recovers them up to ≈ 70°. Beyond it, only the mirror camera on the flank's
+// side sees the surface well: the fusion keeps a pair whose own surface faces its camera when no two pairs
+// agree, and its tolerance grows with the depth step per pixel; the centre-pixel interpolation tells a steep
+// slope from a depth edge by its neighbours; hole filling shrinks its window where the flank's curvature
+// defeats a 4 mm quadratic. Measured (calibrated rig, clean render, window 11): coverage 0.955 of the
+// cylinder's centre-view region (matched 0.792), RMS over the best 95 % 0.023 mm, over all 0.034 mm; by
+// slope (DISABLED_DenseCylinderFlankLossesPerStage) 0–60° (87 % of the region) ≥ 0.989, 60–70° 0.886,
+// 70–80° 0.37 (0.28 within 0.1 mm), 80–90° 0.31 (0.07 within 0.1 mm). Before these (session 5): 0.921.
+TEST(SimAcceptance, DenseCylinderBoardWithinThreeHundredthsOfAMillimetre) {
   auto rig = calibratedRig();
   ASSERT_TRUE(rig.ok()) << rig.status();
   auto cyl = renderSimScene("checkerboard_cylinder", cleanParams(), true);
@@ -464,6 +462,87 @@ TEST(SimAcceptance, DISABLED_DenseCylinderBoardWithinThreeHundredthsOfAMillimetr
   EXPECT_GT(e.region, 100000);
   EXPECT_GE(e.coverage, 0.95);
   EXPECT_LE(e.rms_best95_mm, 0.03);
+}
+
+// Diagnostic (issue 4, not an acceptance test): where the cylinder's steep flanks are lost, per slope bin —
+// which pairs deliver a correct depth (radial error ≤ 0.1 mm), what the fusion keeps, what speckle removal
+// and hole filling change. Run with --gtest_also_run_disabled_tests.
+TEST(SimAcceptance, DISABLED_DenseCylinderFlankLossesPerStage) {
+  auto rig = calibratedRig();
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  auto cyl = renderSimScene("checkerboard_cylinder", cleanParams(), true);
+  ASSERT_TRUE(cyl.ok()) << cyl.status();
+  const auto& shot = (*cyl)->shots[0];
+  const auto dist = trueSurfaceDistance(shot.truth);
+  const cv::Vec3d a = vec3(shot.truth["axis_dir"]), c = vec3(shot.truth["axis_point"]);
+  const int object_id = shot.truth["object_id"].get<int>();
+  recon::ReconstructionOptions fused_only, no_fill, full;
+  fused_only.speckle_max_area_mm2 = 0;
+  fused_only.fill.max_radius_mm = 0;
+  no_fill.fill.max_radius_mm = 0;
+  std::vector<recon::Reconstruction> runs;
+  for (const auto* o : {&fused_only, &no_fill, &full}) {
+    auto rec = recon::Reconstructor::create(*rig, *o);
+    ASSERT_TRUE(rec.ok()) << rec.status();
+    auto r = (*rec)->reconstruct(shot.image);
+    ASSERT_TRUE(r.ok()) << r.status();
+    runs.push_back(std::move(*r));
+  }
+  const auto& cloud = runs[2].cloud;
+  const calib::CameraModel centre = rig->viewCamera(views::View::kCentre);
+  const cv::Mat mask = rig->layout.viewMask(views::View::kCentre);
+  constexpr double kEdges[] = {0, 30, 40, 50, 60, 70, 80, 90};
+  constexpr int B = 7;
+  const int P = static_cast<int>(runs[2].pair_depth_mm.size());
+  int region[B] = {}, any_ok[B] = {}, pair_ok[B][4] = {}, pair_bad[B][4] = {}, stage_ok[B][3] = {}, stage_bad[B][3] = {};
+  std::vector<cv::Point2d> px;
+  std::vector<cv::Point> where;
+  for (int v = 0; v < cloud.size().height; ++v)
+    for (int u = 0; u < cloud.size().width; ++u) {
+      const int x = u + cloud.roi.x, y = v + cloud.roi.y;
+      if (!mask.at<uint8_t>(v, u) || shot.view_id.at<uint8_t>(y, x) != 0 || shot.object_id.at<uint8_t>(y, x) != object_id)
+        continue;
+      px.emplace_back(u, v);
+      where.emplace_back(u, v);
+    }
+  const auto rays = centre.normalise(px);
+  for (size_t i = 0; i < where.size(); ++i) {
+    const int u = where[i].x, v = where[i].y, x = u + cloud.roi.x, y = v + cloud.roi.y;
+    const cv::Vec3f tp = shot.point.at<cv::Vec3f>(y, x);
+    if (!std::isfinite(tp[0])) continue;
+    const cv::Vec3d P3(tp[0], tp[1], tp[2]), w = P3 - c;
+    const cv::Vec3d n = cv::normalize(w - w.dot(a) * a);
+    const double slope = std::acos(std::min(1.0, std::abs(n.dot(P3)) / cv::norm(P3))) * 180 / CV_PI;
+    int b = 0;
+    while (b < B - 1 && slope >= kEdges[b + 1]) ++b;
+    ++region[b];
+    bool any = false;
+    for (int k = 0; k < P; ++k) {
+      const float z = runs[2].pair_depth_mm[static_cast<size_t>(k)].at<float>(v, u);
+      if (!std::isfinite(z)) continue;
+      const bool ok = std::abs(dist(cv::Vec3d(rays[i].x * z, rays[i].y * z, z))) <= 0.1;
+      any |= ok;
+      ++(ok ? pair_ok : pair_bad)[b][k];
+    }
+    any_ok[b] += any;
+    for (int s = 0; s < 3; ++s) {
+      if (!runs[static_cast<size_t>(s)].cloud.valid(u, v)) continue;
+      const cv::Vec3f p = runs[static_cast<size_t>(s)].cloud.xyz.at<cv::Vec3f>(v, u);
+      ++(std::abs(dist(cv::Vec3d(p[0], p[1], p[2]))) <= 0.1 ? stage_ok : stage_bad)[b][s];
+    }
+  }
+  std::printf("slope bin: region share | any pair ok | per pair ok/bad (L R T B) | fused ok/bad | +speckle ok/bad | +fill ok/bad\n");
+  int total = 0;
+  for (int b = 0; b < B; ++b) total += region[b];
+  for (int b = 0; b < B; ++b) {
+    const double n = std::max(region[b], 1);
+    std::printf("%2.0f–%2.0f°: %.3f | %.3f |", kEdges[b], kEdges[b + 1], region[b] / double(total), any_ok[b] / n);
+    for (int k = 0; k < P; ++k) std::printf(" %s %.2f/%.2f", std::string(views::viewName(runs[2].pairs[static_cast<size_t>(k)].view)).substr(0, 1).c_str(), pair_ok[b][k] / n, pair_bad[b][k] / n);
+    for (int s = 0; s < 3; ++s) std::printf(" | %.3f/%.3f", stage_ok[b][s] / n, stage_bad[b][s] / n);
+    std::printf("\n");
+  }
+  const auto e = surfaceErrors(cloud, *rig, shot, object_id, dist);
+  printSurface("cylinder board", e, runs[2]);
 }
 
 
