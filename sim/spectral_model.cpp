@@ -143,6 +143,10 @@ double TissueBand::integrate(const TissueState& s) const {
   return acc;
 }
 
+// Compiled for AVX2 as well as the baseline and chosen at load time (ifunc): 8 pixels per instruction
+// instead of 4. Only element-wise IEEE add/mul/div/sqrt/max (AVX2 without FMA, nothing reassociated), so
+// both versions give bit-identical frames.
+__attribute__((target_clones("avx2", "default")))
 void TissueBand::integrate(const float* __restrict sto2, const float* __restrict thb,
                            const float* __restrict scatter, int n, float* __restrict out) const {
   float c[ReflectanceCurve::kDegree + 1];
