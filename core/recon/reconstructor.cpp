@@ -71,13 +71,16 @@ cv::Mat toColour8(const cv::Mat& view) {
   return out;
 }
 
+// m(y, x) of a CV_32F map, NaN outside it.
+float valueOrNaN(const cv::Mat& m, int x, int y) {
+  return x >= 0 && y >= 0 && x < m.cols && y < m.rows ? m.at<float>(y, x) : kNaN;
+}
+
 // Whether the 2×2 disparities at (x0, y0) lie on a smooth surface rather than across a depth edge: each
 // step between them matches the steps just outside (second differences ≤ 1 px, the same bound as the
 // plain edge test), so a steep slope passes and a jump, flat on both sides, does not.
 bool continuesGradient(const cv::Mat& D, int x0, int y0) {
-  const auto at = [&](int y, int x) {
-    return x >= 0 && y >= 0 && x < D.cols && y < D.rows ? D.at<float>(y, x) : kNaN;
-  };
+  const auto at = [&](int y, int x) { return valueOrNaN(D, x, y); };
   constexpr float kMaxSecondDifference = 1.0f;
   for (int y = y0; y <= y0 + 1; ++y) {
     const float step = at(y, x0 + 1) - at(y, x0);
@@ -102,9 +105,7 @@ struct LocalSurface {
 
 LocalSurface localSurface(const cv::Mat& depth, const cv::Mat& rays, int u, int v) {
   LocalSurface s;
-  const auto z = [&](int x, int y) {
-    return x >= 0 && y >= 0 && x < depth.cols && y < depth.rows ? depth.at<float>(y, x) : kNaN;
-  };
+  const auto z = [&](int x, int y) { return valueOrNaN(depth, x, y); };
   const auto point = [&](int x, int y, double zz) {
     const cv::Vec2d r = rays.at<cv::Vec2d>(y, x);
     return cv::Vec3d(r[0] * zz, r[1] * zz, zz);

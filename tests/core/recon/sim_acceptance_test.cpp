@@ -363,6 +363,13 @@ TEST(SimAcceptance, DISABLED_CylinderCornerBiasPerView) {
   }
 }
 
+// Angle (degrees) between the line of sight to P and the normal of the cylinder (axis direction a through c).
+double cylinderSlopeDeg(const cv::Vec3d& P, const cv::Vec3d& a, const cv::Vec3d& c) {
+  const cv::Vec3d w = P - c;
+  const cv::Vec3d n = cv::normalize(w - w.dot(a) * a);
+  return std::acos(std::min(1.0, std::abs(n.dot(P)) / cv::norm(P))) * 180 / CV_PI;
+}
+
 void printSurface(const char* what, const SurfaceErrors& e, const recon::Reconstruction& r) {
   std::printf("dense %s: region %d px, coverage %.4f (matched %.4f), RMS over the best 95 %% %.4f mm, RMS over all %.4f mm, bias "
               "%+.4f mm, |err| p99 %.4f mm; %.0f ms\n",
@@ -411,7 +418,7 @@ TEST(SimAcceptance, DenseFlatBoardWithinThreeHundredthsOfAMillimetre) {
 // slope from a depth edge by its neighbours; hole filling shrinks its window where the flank's curvature
 // defeats a 4 mm quadratic. Measured (calibrated rig, clean render, window 11): coverage 0.955 of the
 // cylinder's centre-view region (matched 0.792), RMS over the best 95 % 0.023 mm, over all 0.034 mm; by
-// slope (DISABLED_DenseCylinderFlankLossesPerStage) 0–60° (87 % of the region) ≥ 0.989, 60–70° 0.886,
+// slope (DISABLED_DenseCylinderFlankLossesPerStage) 0–60° (87 % of the region) ≥ 0.999, 60–70° 0.895,
 // 70–80° 0.37 (0.28 within 0.1 mm), 80–90° 0.31 (0.07 within 0.1 mm). Before these (session 5): 0.921.
 TEST(SimAcceptance, DenseCylinderBoardWithinThreeHundredthsOfAMillimetre) {
   auto rig = calibratedRig();
@@ -442,9 +449,7 @@ TEST(SimAcceptance, DenseCylinderBoardWithinThreeHundredthsOfAMillimetre) {
           continue;
         const cv::Vec3f tp = shot.point.at<cv::Vec3f>(y, x);
         if (!std::isfinite(tp[0])) continue;
-        const cv::Vec3d P(tp[0], tp[1], tp[2]), w = P - c;
-        const cv::Vec3d n = cv::normalize(w - w.dot(a) * a);
-        const double slope = std::acos(std::min(1.0, std::abs(n.dot(P)) / cv::norm(P))) * 180 / CV_PI;
+        const double slope = cylinderSlopeDeg(cv::Vec3d(tp[0], tp[1], tp[2]), a, c);
         int b = 0;
         while (b < 5 && slope >= kEdges[b + 1]) ++b;
         ++region[b];
@@ -510,9 +515,7 @@ TEST(SimAcceptance, DISABLED_DenseCylinderFlankLossesPerStage) {
     const int u = where[i].x, v = where[i].y, x = u + cloud.roi.x, y = v + cloud.roi.y;
     const cv::Vec3f tp = shot.point.at<cv::Vec3f>(y, x);
     if (!std::isfinite(tp[0])) continue;
-    const cv::Vec3d P3(tp[0], tp[1], tp[2]), w = P3 - c;
-    const cv::Vec3d n = cv::normalize(w - w.dot(a) * a);
-    const double slope = std::acos(std::min(1.0, std::abs(n.dot(P3)) / cv::norm(P3))) * 180 / CV_PI;
+    const double slope = cylinderSlopeDeg(cv::Vec3d(tp[0], tp[1], tp[2]), a, c);
     int b = 0;
     while (b < B - 1 && slope >= kEdges[b + 1]) ++b;
     ++region[b];
