@@ -40,7 +40,6 @@ void antialiasMinifiedWarp(const cv::Mat& right, const cv::Mat& pred, cv::Mat* w
   CV_Assert(right.type() == CV_32F && pred.type() == CV_32F && warped->type() == CV_32F);
   const int W = right.cols, H = right.rows;
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
-    std::vector<float> taps;
     for (int y = rows.start; y < rows.end; ++y) {
       const float* p = pred.ptr<float>(y);
       const float* r = right.ptr<float>(y);
