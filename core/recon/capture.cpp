@@ -21,7 +21,7 @@ nlohmann::json optionsJson(const ReconstructionOptions& o) {
   return {{"matcher", o.matcher},           {"window", o.window},
           {"min_score", o.min_score},       {"uniqueness_ratio", o.uniqueness_ratio},
           {"min_texture", o.min_texture},   {"z_range_mm", {o.z_min_mm, o.z_max_mm}},
-          {"fusion_tolerance_px", o.fusion_tolerance_px}, {"min_pairs", o.min_pairs},
+          {"fusion_tolerance_px", o.fusion.tolerance_px}, {"min_pairs", o.fusion.min_pairs},
           {"fusion", {{"slope_tolerance", o.fusion.slope_tolerance}, {"max_slope_factor", o.fusion.max_slope_factor},
                       {"min_visibility_cos", o.fusion.min_visibility_cos}, {"visibility_margin", o.fusion.visibility_margin}}},
           {"refine", {{"passes", o.refine.passes}, {"antialias", o.refine.antialias}}},

@@ -309,6 +309,13 @@ StatusOr<std::unique_ptr<Reconstructor>> Reconstructor::create(const views::Rig&
     });
     r->pairs_.push_back(std::move(p));
   }
+  r->fusion_ = options.fusion;
+  r->fusion_.camera_centres.clear();
+  for (const Pair& p : r->pairs_) {
+    // The virtual camera's centre in the centre camera's frame: X_virtual = R·X + T, so C = −Rᵀ·T.
+    const calib::PairPose pose = rig.pairPose(p.view);
+    r->fusion_.camera_centres.push_back(-(pose.R.t() * pose.T));
+  }
   return r;
 }
 
@@ -434,16 +441,7 @@ StatusOr<Reconstruction> Reconstructor::reconstruct(const cv::Mat& image) {
   c.roi = rig_.layout.roi[0];
   c.colour = toColour8(mv.view[0]).clone();
   std::vector<int> used, offered;
-  FusionOptions fo = options_.fusion;
-  fo.tolerance_px = options_.fusion_tolerance_px;
-  fo.min_pairs = options_.min_pairs;
-  fo.camera_centres.clear();
-  for (const Pair& p : pairs_) {
-    // The virtual camera's centre in the centre camera's frame: X_virtual = R·X + T, so C = −Rᵀ·T.
-    const calib::PairPose pose = rig_.pairPose(p.view);
-    fo.camera_centres.push_back(-(pose.R.t() * pose.T));
-  }
-  fuseDepths(depth, score, sigma_per_z2, rays_, fo, &c, &used, &offered);
+  fuseDepths(depth, score, sigma_per_z2, rays_, fusion_, &c, &used, &offered);
   for (int k = 0; k < P; ++k)
     out.pairs[static_cast<size_t>(k)].inlier_fraction =
         offered[static_cast<size_t>(k)] ? double(used[static_cast<size_t>(k)]) / offered[static_cast<size_t>(k)] : 0;

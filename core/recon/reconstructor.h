@@ -34,11 +34,12 @@ struct FusionOptions {
   // the surface is off by that step, which no fixed tolerance covers.
   bool slope_tolerance = true;
   double max_slope_factor = 3.0;
-  int min_pairs = 1;  // fewer agreeing pairs → no point
+  int min_pairs = 1;  // fewer agreeing pairs → no point (2 = reject pixels seen by one pair)
   // Visibility arbitration where several pairs give depths and no two agree: the estimate whose own local
   // surface faces its camera best (cosine of the incidence ≥ min_visibility_cos and by visibility_margin
   // better than any other's) is kept as a single-pair point. camera_centres: each pair's (virtual) camera
-  // centre in the centre camera's frame (mm); empty, or visibility_margin 0, turns it off.
+  // centre in the centre camera's frame (mm), which the Reconstructor takes from the rig; empty, or
+  // visibility_margin 0, turns it off.
   std::vector<cv::Vec3d> camera_centres;
   double min_visibility_cos = 0.3;
   double visibility_margin = 0.15;
@@ -51,12 +52,8 @@ struct ReconstructionOptions {
   double uniqueness_ratio = 0.0;
   double min_texture = 0.0;
   double z_min_mm = 0, z_max_mm = 0;    // depth range to search; 0/0 = the rig's working volume
-  // A pair's depth is an outlier when it differs from the per-pixel median by more than this many pixels
-  // of its own disparity (z²/(f·B) mm per pixel).
-  double fusion_tolerance_px = 1.0;
-  int min_pairs = 1;                    // fewer agreeing pairs → no point (2 = reject pixels seen by one pair)
-  // The rest of the fusion rules (slope-aware tolerance, visibility arbitration); its tolerance_px and
-  // min_pairs are taken from the two fields above and its camera centres from the rig.
+  // Which pairs' depths are trusted at a pixel (outlier tolerance, slope-aware tolerance, visibility
+  // arbitration, min_pairs); its camera centres are taken from the rig.
   FusionOptions fusion;
   int mesh_step = 1;                    // grid step of the mesh (the cloud keeps every pixel)
   // Slanted-window refinement of every pair's disparities (stereo/surface_refine.h: the right image is
@@ -133,6 +130,7 @@ class Reconstructor {
   ReconstructionOptions options_;
   std::unique_ptr<stereo::StereoMatcher> matcher_;
   std::vector<Pair> pairs_;
+  FusionOptions fusion_;             // options_.fusion with the pairs' camera centres
   cv::Mat rays_;                     // CV_64FC2 normalised ray of every centre-view pixel
 };
 

@@ -35,9 +35,9 @@ void run(const ReconstructArgs& a) {
   o.matcher = a.matcher;
   o.window = a.window;
   o.min_score = a.min_score;
-  o.fusion_tolerance_px = a.tolerance_px;
+  o.fusion.tolerance_px = a.tolerance_px;
   o.mesh_step = a.mesh_step;
-  o.min_pairs = a.min_pairs;
+  o.fusion.min_pairs = a.min_pairs;
   o.refine.passes = a.refine_passes;
   o.fill.max_radius_mm = a.fill_mm;
   o.fill.max_rms_mm = a.fill_rms_mm;
