@@ -95,40 +95,37 @@ bool continuesGradient(const cv::Mat& D, int x0, int y0) {
   return true;
 }
 
-// Pair k's own surface around (u, v): the depth step per pixel (mm, larger of the two axes; 0 where a
-// neighbour is missing) and, where all four neighbours exist, the unit normal facing the centre camera.
-struct LocalSurface {
-  double step_mm = 0;
-  bool has_normal = false;
-  cv::Vec3d normal;
-};
-
-LocalSurface localSurface(const cv::Mat& depth, const cv::Mat& rays, int u, int v) {
-  LocalSurface s;
-  const auto z = [&](int x, int y) { return valueOrNaN(depth, x, y); };
-  const auto point = [&](int x, int y, double zz) {
-    const cv::Vec2d r = rays.at<cv::Vec2d>(y, x);
-    return cv::Vec3d(r[0] * zz, r[1] * zz, zz);
-  };
-  const float zl = z(u - 1, v), zr = z(u + 1, v), zu = z(u, v - 1), zd = z(u, v + 1), zc = z(u, v);
+// A pair's own depth step per pixel around (u, v) (mm, the larger of the two axes; central where both
+// neighbours exist, one-sided where one does, 0 where none does).
+double depthStepMm(const cv::Mat& depth, int u, int v) {
+  const float zc = depth.at<float>(v, u);
   const auto halfStep = [&](float a, float b) {
     if (std::isfinite(a) && std::isfinite(b)) return 0.5 * std::abs(b - a);
     if (std::isfinite(a)) return std::abs(double(zc) - a);
     if (std::isfinite(b)) return std::abs(double(b) - zc);
     return 0.0;
   };
-  s.step_mm = std::max(halfStep(zl, zr), halfStep(zu, zd));
-  if (std::isfinite(zl) && std::isfinite(zr) && std::isfinite(zu) && std::isfinite(zd)) {
-    const cv::Vec3d du = point(u + 1, v, zr) - point(u - 1, v, zl), dv = point(u, v + 1, zd) - point(u, v - 1, zu);
-    cv::Vec3d n = du.cross(dv);
-    const double len = cv::norm(n);
-    if (len > 0) {
-      n /= len;
-      if (n.dot(point(u, v, zc)) > 0) n = -n;
-      s.normal = n, s.has_normal = true;
-    }
-  }
-  return s;
+  return std::max(halfStep(valueOrNaN(depth, u - 1, v), valueOrNaN(depth, u + 1, v)),
+                  halfStep(valueOrNaN(depth, u, v - 1), valueOrNaN(depth, u, v + 1)));
+}
+
+// The unit normal of a pair's own surface at (u, v), facing the centre camera, from its four neighbours;
+// false where one is missing.
+bool surfaceNormal(const cv::Mat& depth, const cv::Mat& rays, int u, int v, cv::Vec3d* normal) {
+  const auto point = [&](int x, int y) {
+    const double z = valueOrNaN(depth, x, y);
+    const cv::Vec2d r = rays.at<cv::Vec2d>(y, x);
+    return cv::Vec3d(r[0] * z, r[1] * z, z);
+  };
+  const float zl = valueOrNaN(depth, u - 1, v), zr = valueOrNaN(depth, u + 1, v), zu = valueOrNaN(depth, u, v - 1),
+              zd = valueOrNaN(depth, u, v + 1);
+  if (!(std::isfinite(zl) && std::isfinite(zr) && std::isfinite(zu) && std::isfinite(zd))) return false;
+  cv::Vec3d n = (point(u + 1, v) - point(u - 1, v)).cross(point(u, v + 1) - point(u, v - 1));
+  const double len = cv::norm(n);
+  if (!(len > 0)) return false;
+  n /= len;
+  *normal = n.dot(point(u, v)) > 0 ? -n : n;
+  return true;
 }
 
 }  // namespace
@@ -150,7 +147,6 @@ void fuseDepths(const std::vector<cv::Mat>& depth, const std::vector<cv::Mat>& s
     std::vector<int> u_used(static_cast<size_t>(P), 0), u_offered(static_cast<size_t>(P), 0);
     double zk[8], sk[8], wk[8], tk[8];
     int idx[8];
-    LocalSurface surf[8];
     for (int v = rows.start; v < rows.end; ++v)
       for (int u = 0; u < cs.width; ++u) {
         int n = 0;
@@ -162,12 +158,9 @@ void fuseDepths(const std::vector<cv::Mat>& depth, const std::vector<cv::Mat>& s
           sk[n] = score[static_cast<size_t>(k)].at<float>(v, u);
           wk[n] = z * z * sigma_per_z2[static_cast<size_t>(k)];  // mm per px of disparity
           tk[n] = wk[n];
-          if (o.slope_tolerance || arbitrate) {
-            surf[n] = localSurface(D, rays, u, v);
-            // On a slope a match located a pixel off along the surface is off by the depth step of a pixel:
-            // that adds to the disparity pixel's depth (capped: beyond it the gradient is noise).
-            if (o.slope_tolerance) tk[n] += std::min(surf[n].step_mm, o.max_slope_factor * wk[n]);
-          }
+          // On a slope a match located a pixel off along the surface is off by the depth step of a pixel: that
+          // adds to the disparity pixel's depth (capped: beyond it the gradient is noise).
+          if (o.slope_tolerance) tk[n] += std::min(depthStepMm(D, u, v), o.max_slope_factor * wk[n]);
           idx[n] = k;
           ++u_offered[static_cast<size_t>(k)];
           ++n;
@@ -198,11 +191,12 @@ void fuseDepths(const std::vector<cv::Mat>& depth, const std::vector<cv::Mat>& s
           double best_cos = -2, second_cos = -2;
           if (arbitrate)
             for (int i = 0; i < n; ++i) {
-              if (!surf[i].has_normal) continue;
+              cv::Vec3d normal;
+              if (!surfaceNormal(depth[static_cast<size_t>(idx[i])], rays, u, v, &normal)) continue;
               const cv::Vec2d r = rays.at<cv::Vec2d>(v, u);
               const cv::Vec3d X(r[0] * zk[i], r[1] * zk[i], zk[i]);
               const cv::Vec3d to_cam = o.camera_centres[static_cast<size_t>(idx[i])] - X;
-              const double cs_i = surf[i].normal.dot(to_cam) / cv::norm(to_cam);
+              const double cs_i = normal.dot(to_cam) / cv::norm(to_cam);
               if (cs_i > best_cos) second_cos = best_cos, best_cos = cs_i, best = i;
               else second_cos = std::max(second_cos, cs_i);
             }
