@@ -80,18 +80,18 @@ float valueOrNaN(const cv::Mat& m, int x, int y) {
 // step between them matches the steps just outside (second differences ≤ 1 px, the same bound as the
 // plain edge test), so a steep slope passes and a jump, flat on both sides, does not.
 bool continuesGradient(const cv::Mat& D, int x0, int y0) {
-  const auto at = [&](int y, int x) { return valueOrNaN(D, x, y); };
   constexpr float kMaxSecondDifference = 1.0f;
-  for (int y = y0; y <= y0 + 1; ++y) {
-    const float step = at(y, x0 + 1) - at(y, x0);
-    const float before = at(y, x0) - at(y, x0 - 1), after = at(y, x0 + 2) - at(y, x0 + 1);
-    if (!(std::abs(step - before) <= kMaxSecondDifference && std::abs(after - step) <= kMaxSecondDifference)) return false;
-  }
-  for (int x = x0; x <= x0 + 1; ++x) {
-    const float step = at(y0 + 1, x) - at(y0, x);
-    const float before = at(y0, x) - at(y0 - 1, x), after = at(y0 + 2, x) - at(y0 + 1, x);
-    if (!(std::abs(step - before) <= kMaxSecondDifference && std::abs(after - step) <= kMaxSecondDifference)) return false;
-  }
+  // Four samples a, b, c, d along a line, the pair (b, c) in the middle.
+  const auto smooth = [](float a, float b, float c, float d) {
+    const float step = c - b;
+    return std::abs(step - (b - a)) <= kMaxSecondDifference && std::abs((d - c) - step) <= kMaxSecondDifference;
+  };
+  for (int y = y0; y <= y0 + 1; ++y)
+    if (!smooth(valueOrNaN(D, x0 - 1, y), valueOrNaN(D, x0, y), valueOrNaN(D, x0 + 1, y), valueOrNaN(D, x0 + 2, y)))
+      return false;
+  for (int x = x0; x <= x0 + 1; ++x)
+    if (!smooth(valueOrNaN(D, x, y0 - 1), valueOrNaN(D, x, y0), valueOrNaN(D, x, y0 + 1), valueOrNaN(D, x, y0 + 2)))
+      return false;
   return true;
 }
 
