@@ -93,8 +93,12 @@ HoleFillStats fillHoles(PointCloud* c, const cv::Mat& rays, const cv::Mat& view_
     if (x0 > x1 || y0 > y1) return 0;
     return ii.at<int>(y1 + 1, x1 + 1) - ii.at<int>(y0, x1 + 1) - ii.at<int>(y1 + 1, x0) + ii.at<int>(y0, x0);
   };
-  // Surrounded: matched pixels in each quadrant (a few, not a line of noise).
-  const int min_quadrant = std::max(4, M * M / 100);
+  // Surrounded: matched pixels in each quadrant within R of (u, v) (a few, not a line of noise).
+  const auto surrounded = [&](int u, int v, int R) {
+    const int need = std::max(4, R * R / 100);
+    return count(u - R, v - R, u, v) >= need && count(u, v - R, u + R, v) >= need && count(u - R, v, u, v + R) >= need &&
+           count(u, v, u + R, v + R) >= need;
+  };
   cv::Mat candidate(H, W, CV_8U, cv::Scalar(0));
   std::atomic<int> candidates{0};
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
@@ -103,21 +107,13 @@ HoleFillStats fillHoles(PointCloud* c, const cv::Mat& rays, const cv::Mat& view_
       for (int u = 0; u < W; ++u) {
         if (!view_mask.at<uint8_t>(v, u) || matched.at<uint8_t>(v, u)) continue;
         ++local;
-        if (count(u - M, v - M, u, v) >= min_quadrant && count(u, v - M, u + M, v) >= min_quadrant &&
-            count(u - M, v, u, v + M) >= min_quadrant && count(u, v, u + M, v + M) >= min_quadrant)
-          candidate.at<uint8_t>(v, u) = 1;
+        if (surrounded(u, v, M)) candidate.at<uint8_t>(v, u) = 1;
       }
     candidates += local;
   });
   st.candidates = candidates;
   if (c->filled.empty() || c->filled.size() != c->xyz.size()) c->filled = cv::Mat::zeros(H, W, CV_8U);
 
-  // Matched pixels in every quadrant within R of (u, v) (the candidate test at a smaller radius).
-  const auto surrounded = [&](int u, int v, int R) {
-    const int need = std::max(4, R * R / 100);
-    return count(u - R, v - R, u, v) >= need && count(u, v - R, u + R, v) >= need && count(u - R, v, u, v + R) >= need &&
-           count(u, v, u + R, v + R) >= need;
-  };
   // Fits the matched pixels within R of tile [u0, u1) × [v0, v1) and fills its candidates; false when the
   // quadratic does not fit (nothing filled).
   const auto fillTile = [&](int u0, int v0, int u1, int v1, int R, int* local) {
