@@ -55,8 +55,9 @@ Sample traceAt(const Context& c, double u, double v) {
 // perspective and distortion terms over ±1 px (≈ 1e-5 mm, ~1e-4 px at the default rig). Curved surfaces
 // (cylinder, wound, fingers) fail the test and are traced: a chord midpoint would sit off the surface by
 // the sagitta |Δn|·|Δp|/8 (4e-5 mm on the Ø 57.7 mm cylinder), which we do not accept in the ground truth.
-// The primary rays are ~35 % of a board render; this halves them on planes.
-bool midpointOnPlane(const Sample& a, const Sample& b, Sample* out) {
+// The primary rays are ~35 % of a board render; with odd rows interpolated the same way from the rows
+// above and below, a plane is traced at one pixel in four.
+[[gnu::always_inline]] inline bool midpointOnPlane(const Sample& a, const Sample& b, Sample* out) {
   if (!a.valid() || a.object != b.object || a.view != b.view || a.bounces != b.bounces) return false;
   if ((a.hit.n - b.hit.n).squaredNorm() > 1e-24) return false;
   *out = a;
@@ -143,16 +144,23 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
   const double sigma_fixed2 = sigma_diff * sigma_diff + dc.lens_blur_px * dc.lens_blur_px;
 
   // 2. Pixels, in strips of rows with a one-row halo for the footprint Jacobian. Each worker keeps only
-  // the three rows it needs (above, current, below) in a ring: 3 × 4288 samples stay in cache, where a
-  // whole strip's samples (~20 MB per worker) went through memory and cost fresh page faults every render.
+  // the four rows it needs (above, current, below, and the one after that for interpolating `below`) in a
+  // ring: 4 × 4288 samples stay in cache, where a whole strip's samples (~20 MB per worker) went through
+  // memory and cost fresh page faults every render.
+  // Odd rows are interpolated from the rows above and below wherever midpointOnPlane allows (as odd
+  // pixels are within a row), so a plane is traced at one pixel in four. A row's samples depend on the row
+  // alone, never on the strip it is computed for: an odd row is always interpolated from its even
+  // neighbours (the last row and the halo below the image are traced), so the halo rows two strips share
+  // are identical in both.
   constexpr int kStrip = 32;
+  constexpr int kRing = 4;
   const int strips = (h + kStrip - 1) / kStrip;
   auto buffers = std::vector<std::vector<Sample>>(size_t(workerCount()));
   parallelItems(strips, [&](int st, int worker) {
     std::vector<Sample>& buf = buffers[size_t(worker)];
     const int y0 = st * kStrip, y1 = std::min(h, y0 + kStrip);
-    buf.resize(size_t(3) * w);
-    auto ringRow = [&](int y) { return &buf[size_t((y + 3) % 3) * w]; };
+    buf.resize(size_t(kRing) * w);
+    auto ringRow = [&](int y) { return &buf[size_t((y + kRing) % kRing) * w]; };
     auto traceRow = [&](int y) {
       Sample* r = ringRow(y);
       for (int x = 0; x < w; x += 2) r[x] = traceAt(c, x, y);
@@ -161,10 +169,31 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
         if (!midpointOnPlane(r[x - 1], r[x + 1], &r[x])) r[x] = traceAt(c, x, y);
       }
     };
-    traceRow(y0 - 1);
-    traceRow(y0);
+    auto interpolateRow = [&](int y) {
+      Sample* r = ringRow(y);
+      const Sample* above = ringRow(y - 1);
+      const Sample* below = ringRow(y + 1);
+      for (int x = 0; x < w; ++x) {
+        if (!midpointOnPlane(above[x], below[x], &r[x])) r[x] = traceAt(c, x, y);
+      }
+    };
+    auto traced = [&](int y) { return (y & 1) == 0 || y + 1 >= h; };
+    int ready = y0 - 3;  // the last row in the ring
+    auto ensure = [&](int y) {
+      while (ready < y) {
+        const int next = ready + 1;
+        if (traced(next)) {
+          traceRow(next);
+          ready = next;
+        } else {
+          traceRow(next + 1);
+          interpolateRow(next);
+          ready = next + 1;
+        }
+      }
+    };
     for (int y = y0; y < y1; ++y) {
-      traceRow(y + 1);
+      ensure(y + 1);
       const Sample* row = ringRow(y);
       const Sample* up = ringRow(y - 1);
       const Sample* down = ringRow(y + 1);

@@ -434,8 +434,10 @@ TEST(DslrRender, NoiseIsDeterministicPerSeedAndHasTheModelledVariance) {
 }
 
 TEST(DslrRender, EveryTruthSampleIsTheExactHitOfItsPixelRay) {
-  // Odd pixels between two samples on one plane are interpolated, not traced: they must still lie on the
-  // plane at the hit of their own pixel ray, to far better than any metrology bar (1e-4 mm ≈ 0.002 px).
+  // On a plane, odd pixels and odd rows are interpolated from their traced neighbours, not traced: they
+  // must still lie on the plane at the hit of their own pixel ray, to far better than any metrology bar
+  // (0.002 px). The offset is the second-order term of the plane's projective map over ±1 px, so it
+  // scales with the pixel footprint squared (this quarter-size image: 16× the full-size offset).
   // On a curved surface (cylinder) every pixel is traced: equal to the exact hit to rounding.
   const Rig rig(testing::rigConfig(testing::clean()));
   auto scene = std::make_shared<Scene>();
@@ -467,8 +469,10 @@ TEST(DslrRender, EveryTruthSampleIsTheExactHitOfItsPixelRay) {
   }
   ASSERT_GT(n_plane, 10000);
   ASSERT_GT(n_cyl, 10000);
-  // Float storage of ~200 mm coordinates rounds to ~1e-5 mm.
-  EXPECT_LT(worst_plane, 1e-4);
+  // One pixel's footprint on the plane (~175 mm away; the mirror views see it farther and more obliquely,
+  // which only enlarges their footprint). Float storage of ~200 mm coordinates rounds to ~1e-5 mm.
+  const double footprint_mm = 175.0 / shot->camera.fx;
+  EXPECT_LT(worst_plane, 0.002 * footprint_mm);
   EXPECT_LT(worst_cyl, 3e-5);
 }
 
