@@ -118,6 +118,7 @@ ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s
   const auto& mats = scene.materials();
   luts_.resize(mats.size());
   deep_rgb_.resize(mats.size());
+  skin_textures_.resize(mats.size());
   film_rgb_.assign(mats.size(), Vec3::Zero());
   if (mode != kDslr) return;
   static const double kChannelNm[3] = {462.0, 535.0, 602.0};
@@ -145,6 +146,8 @@ ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s
         deep_rgb_[i][size_t(ch)] = std::make_shared<NoiseTexture>(m.skin_deep->blurred(sigma));
       });
     }
+    skin_textures_[i] = NoiseTextureStack(
+        {m.skin_fine.get(), deep_rgb_[i][0].get(), deep_rgb_[i][1].get(), deep_rgb_[i][2].get()});
   }
 }
 
@@ -208,11 +211,17 @@ Vec3 ShadingContext::albedoRgb(const Sample& s, const Eigen::Matrix2d* jac) cons
       const TissueState st = tissueState(s);
       Vec3 rgb = (*luts_[mi])(st.sto2, st.thb_uM);
       if (r.skin_texture) {
+        const NoiseTextureStack& stack = skin_textures_[mi];
+        float tex[NoiseTextureStack::kChannels] = {0, 0, 0, 0};
+        if (stack.ok()) stack.sample(s.hit.uv, fp, tex);
+        auto texture = [&](const NoiseTexture* t, int k) {
+          return stack.ok() ? tex[k] : t->sample(s.hit.uv, fp);  // the stack only when the sizes agree
+        };
         double fine = 1.0;
-        if (m.skin_fine) fine += m.skin_fine_contrast * m.skin_fine->sample(s.hit.uv, fp);
+        if (m.skin_fine) fine += m.skin_fine_contrast * texture(m.skin_fine.get(), 0);
         for (int ch = 0; ch < 3; ++ch) {
           double deep = 1.0;
-          if (deep_rgb_[mi][size_t(ch)]) deep += m.skin_deep_contrast * deep_rgb_[mi][size_t(ch)]->sample(s.hit.uv, fp);
+          if (deep_rgb_[mi][size_t(ch)]) deep += m.skin_deep_contrast * texture(deep_rgb_[mi][size_t(ch)].get(), 1 + ch);
           rgb[ch] *= fine * deep;
         }
       }

@@ -65,6 +65,7 @@ class ShadingContext {
   double focal_px_ = 3272.7;
   std::vector<std::unique_ptr<TissueRgbLut>> luts_;                 // per material (tissue only)
   std::vector<std::array<std::shared_ptr<const NoiseTexture>, 3>> deep_rgb_;  // SSS-blurred, per channel
+  std::vector<NoiseTextureStack> skin_textures_;  // per material: fine, deep B, deep G, deep R together
   std::vector<Vec3> film_rgb_;                                        // HbFilm colour per material
 };
 

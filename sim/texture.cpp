@@ -130,4 +130,67 @@ float NoiseTexture::sample(const Vec2& uv, double footprint_mm) const {
   return (1 - a) * sampleLevel(l0, uv.x(), uv.y()) + a * sampleLevel(l0 + 1, uv.x(), uv.y());
 }
 
+NoiseTextureStack::NoiseTextureStack(const std::array<const NoiseTexture*, kChannels>& textures) {
+  const NoiseTexture* first = nullptr;
+  for (const NoiseTexture* t : textures) {
+    if (!t || t->empty()) continue;
+    if (!first) first = t;
+    if (t->texel_mm_ != first->texel_mm_ || t->levels_.size() != first->levels_.size() ||
+        t->levels_[0].size() != first->levels_[0].size())
+      return;
+  }
+  if (!first) return;
+  texel_mm_ = first->texel_mm_;
+  for (size_t l = 0; l < first->levels_.size(); ++l) {
+    std::vector<cv::Mat> planes;
+    for (const NoiseTexture* t : textures)
+      planes.push_back(t && !t->empty() ? t->levels_[l] : cv::Mat::zeros(first->levels_[l].size(), CV_32F));
+    cv::Mat packed;
+    cv::merge(planes, packed);
+    levels_.push_back(packed);
+  }
+}
+
+// The same arithmetic as NoiseTexture::sampleLevel, per channel, so each channel is bit-identical to it.
+void NoiseTextureStack::sampleLevel(int level, double u, double v, float out[kChannels]) const {
+  const cv::Mat& m = levels_[size_t(level)];
+  const double texel = texel_mm_ * double(1 << level);
+  const double gx = u / texel - 0.5, gy = v / texel - 0.5;
+  const double fx = std::floor(gx), fy = std::floor(gy);
+  const float ax = float(gx - fx), ay = float(gy - fy);
+  const int n = m.cols;
+  int x0, y0, x1, y1;
+  if ((n & (n - 1)) == 0) {
+    const long long mask = n - 1;
+    x0 = int((long long)fx & mask), y0 = int((long long)fy & mask);
+    x1 = int((x0 + 1) & mask), y1 = int((y0 + 1) & mask);
+  } else {
+    x0 = int(((long long)fx % n + n) % n), y0 = int(((long long)fy % n + n) % n);
+    x1 = (x0 + 1) % n, y1 = (y0 + 1) % n;
+  }
+  const float* a0 = m.ptr<float>(y0) + size_t(x0) * kChannels;
+  const float* a1 = m.ptr<float>(y0) + size_t(x1) * kChannels;
+  const float* b0 = m.ptr<float>(y1) + size_t(x0) * kChannels;
+  const float* b1 = m.ptr<float>(y1) + size_t(x1) * kChannels;
+  for (int c = 0; c < kChannels; ++c)
+    out[c] = (1 - ay) * ((1 - ax) * a0[c] + ax * a1[c]) + ay * ((1 - ax) * b0[c] + ax * b1[c]);
+}
+
+void NoiseTextureStack::sample(const Vec2& uv, double footprint_mm, float out[kChannels]) const {
+  if (levels_.empty()) {
+    for (int c = 0; c < kChannels; ++c) out[c] = 0.0f;
+    return;
+  }
+  const double lod = std::log2(std::max(footprint_mm, 1e-9) / texel_mm_);
+  const int top = int(levels_.size()) - 1;
+  if (lod <= 0) return sampleLevel(0, uv.x(), uv.y(), out);
+  if (lod >= top) return sampleLevel(top, uv.x(), uv.y(), out);
+  const int l0 = int(lod);
+  const float a = float(lod - l0);
+  float lo[kChannels], hi[kChannels];
+  sampleLevel(l0, uv.x(), uv.y(), lo);
+  sampleLevel(l0 + 1, uv.x(), uv.y(), hi);
+  for (int c = 0; c < kChannels; ++c) out[c] = (1 - a) * lo[c] + a * hi[c];
+}
+
 }  // namespace mvhsi::sim

@@ -5,6 +5,7 @@
 // the texture pre-filtered to its footprint (no aliasing that would differ between views).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -37,10 +38,30 @@ class NoiseTexture {
   double rms() const;
 
  private:
+  friend class NoiseTextureStack;
   float sampleLevel(int level, double u, double v) const;
   void buildMips();
   double texel_mm_ = 0.0;
   std::vector<cv::Mat> levels_;  // CV_32F, level l has texel 2^l · texel_mm (Gaussian pre-filtered)
+};
+
+// Up to four textures of one size and texel pitch, interleaved texel by texel and sampled together: one
+// level choice and one set of tap addresses serve all of them, where sampling each separately repeated
+// both (the skin's fine texture and its three scattering-blurred deep channels were ~15 % of a wound shot).
+// Channel k of sample() equals textures[k]->sample() bit for bit; a null texture gives a channel of 0.
+class NoiseTextureStack {
+ public:
+  static constexpr int kChannels = 4;
+  NoiseTextureStack() = default;
+  // Empty (and false from ok()) when the non-null textures differ in size or texel pitch, or all are null.
+  explicit NoiseTextureStack(const std::array<const NoiseTexture*, kChannels>& textures);
+  bool ok() const { return !levels_.empty(); }
+  void sample(const Vec2& uv, double footprint_mm, float out[kChannels]) const;
+
+ private:
+  void sampleLevel(int level, double u, double v, float out[kChannels]) const;
+  double texel_mm_ = 0.0;
+  std::vector<cv::Mat> levels_;  // CV_32FC4
 };
 
 }  // namespace mvhsi::sim
