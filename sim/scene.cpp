@@ -196,7 +196,8 @@ Aabb CapsuleShape::bounds() const {
 // --- WoundSurfaceShape ---------------------------------------------------------------------------------
 
 WoundSurfaceShape::WoundSurfaceShape(const Mat3& r, const Vec3& origin, const WoundGeometry& g)
-    : r_(r), origin_(origin), g_(g), ca_(std::cos(g.angle_rad)), sa_(std::sin(g.angle_rad)) {
+    : r_(r), origin_(origin), g_(g), inv_axes_(1.0 / g.ax, 1.0 / g.ay, 1.0 / g.az), ca_(std::cos(g.angle_rad)),
+      sa_(std::sin(g.angle_rad)) {
   const double rm = g.rho_max;
   zmax_ = g.az * (1.0 - std::sqrt(1.0 - rm * rm)) + g.depth;
   // Bound of |∇z| over the crater footprint (dome slope at the domain edge + steepest crater wall): used
@@ -253,13 +254,15 @@ double WoundSurfaceShape::height(double x, double y, double* zx, double* zy) con
 bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const {
   const Vec3 ol = r_.transpose() * (o - origin_);
   const Vec3 dl = r_.transpose() * d;
+  // Scaled coordinates: the ellipsoid below is the unit sphere about (0, 0, 1), the domain a cylinder.
+  const Vec3 oo(ol.x() * inv_axes_.x(), ol.y() * inv_axes_.y(), (ol.z() - g_.az) * inv_axes_.z());
+  const Vec3 dd(dl.x() * inv_axes_.x(), dl.y() * inv_axes_.y(), dl.z() * inv_axes_.z());
   // Domain: elliptic cylinder (x/ax)²+(y/ay)² ≤ rho_max² along local z.
   double s_in = -kInf, s_out = kInf;
   {
-    const double a = (dl.x() / g_.ax) * (dl.x() / g_.ax) + (dl.y() / g_.ay) * (dl.y() / g_.ay);
-    const double b = 2.0 * (ol.x() * dl.x() / (g_.ax * g_.ax) + ol.y() * dl.y() / (g_.ay * g_.ay));
-    const double c = (ol.x() / g_.ax) * (ol.x() / g_.ax) + (ol.y() / g_.ay) * (ol.y() / g_.ay) -
-                     g_.rho_max * g_.rho_max;
+    const double a = dd.x() * dd.x() + dd.y() * dd.y();
+    const double b = 2.0 * (oo.x() * dd.x() + oo.y() * dd.y());
+    const double c = oo.x() * oo.x() + oo.y() * oo.y() - g_.rho_max * g_.rho_max;
     if (a < 1e-18) {
       if (c > 0) return false;
     } else if (!solveQuadratic(a, b, c, &s_in, &s_out)) {
@@ -295,31 +298,23 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
   // (x/ax)² + (y/ay)² + ((z − az)/az)² = 1, so only the part of the ray inside it can hit: rays that miss
   // it, or leave it (shadow rays from the dome), are rejected at once.
   double sd0, sd1;
-  {
-    const Vec3 inv(1.0 / g_.ax, 1.0 / g_.ay, 1.0 / g_.az);
-    const Vec3 oo(ol.x() * inv.x(), ol.y() * inv.y(), (ol.z() - g_.az) * inv.z());
-    const Vec3 dd(dl.x() * inv.x(), dl.y() * inv.y(), dl.z() * inv.z());
-    if (!solveQuadratic(dd.squaredNorm(), 2.0 * oo.dot(dd), oo.squaredNorm() - 1.0, &sd0, &sd1)) return false;
-  }
+  if (!solveQuadratic(dd.squaredNorm(), 2.0 * oo.dot(dd), oo.squaredNorm() - 1.0, &sd0, &sd1)) return false;
   const double a0 = std::max(s0, sd0), b0 = std::min(s1, sd1);
   if (!(a0 < b0)) return false;
   if (a0 == sd0) {
     const Vec3 p = point(sd0);
     if (crater(p.x(), p.y()) == 0.0 && p.z() < g_.az) {
-      // Entering through the dome outside the crater: the surface IS the dome here; refine the closed-form
-      // root with Newton on F.
+      // Entering through the dome outside the crater: the surface IS the dome here (the ellipsoid's half
+      // z < az). One Newton step on the ellipsoid's implicit form |oo + s·dd|² = 1 removes the rounding of
+      // the closed-form root (no square root, unlike a step on z − dome(x, y)); the normal is the implicit
+      // form's gradient, parallel to the dome's (z_x, z_y, −1) there.
       double s = sd0;
-      for (int i = 0; i < 2; ++i) {
-        const Vec3 q = point(s);
-        double zx, zy;
-        const double f = q.z() - dome(q.x(), q.y(), &zx, &zy);
-        const double df = dl.z() - zx * dl.x() - zy * dl.y();
-        if (df != 0) s -= f / df;
-      }
+      const Vec3 e = oo + s * dd;
+      const double de = 2.0 * e.dot(dd);
+      if (de != 0) s -= (e.squaredNorm() - 1.0) / de;
       const Vec3 q = point(s);
-      double zx, zy;
-      dome(q.x(), q.y(), &zx, &zy);
-      return finish(s, Vec3(zx, zy, -1.0));
+      return finish(s, Vec3(q.x() * inv_axes_.x() * inv_axes_.x(), q.y() * inv_axes_.y() * inv_axes_.y(),
+                            (q.z() - g_.az) * inv_axes_.z() * inv_axes_.z()));
     }
   } else if (F(a0) >= 0) {
     // Starting below the surface: through the side wall of the cut dome, or a ray starting inside the

@@ -116,6 +116,7 @@ class WoundSurfaceShape : public Shape {
   Mat3 r_;
   Vec3 origin_;
   WoundGeometry g_;
+  Vec3 inv_axes_;  // 1/ax, 1/ay, 1/az
   double zmax_, grad_max_crater_;
   // Bound on the concavity of the crater term inside its footprint, −∂²w/∂e² ≤ crater_concavity_ for every
   // unit direction e in (x, y); < 0 when the exponent is below 2 (w not twice differentiable at the centre).
