@@ -18,6 +18,23 @@ double discFraction(double v) {
   return 0.5 + (v * std::sqrt(1.0 - v * v) + std::asin(v)) / M_PI;
 }
 
+// Distance of the line of sight (unit direction l) from an edge of direction e, where the crossing point
+// lies `delta` mm inside along the in-plane direction u, in units of the ring's radius projected there
+// (rho_scaled = ρ · distance fraction): with ν the unit normal of the plane through the edge and the line
+// of sight, δ·|u·ν| over rho_scaled·√(1 − ν_z²). Written with the unnormalised c = e × l (ν = c/|c|),
+// |c| cancels: δ·|u·c| / (rho_scaled·√(c_x² + c_y²)) — one square root and no normalisation.
+inline double edgeDistance(double delta, const Vec3& e, const Vec3& u, const Vec3& l, double rho_scaled) {
+  const Vec3 c = e.cross(l);
+  const double cxy2 = c.x() * c.x() + c.y() * c.y();
+  const double c2 = cxy2 + c.z() * c.z();
+  if (c2 == 0.0) return 0.0;  // line of sight along the edge: ν undefined, the edge is met head-on
+  const double perp = delta * std::abs(u.dot(c));
+  const double den = rho_scaled * std::sqrt(cxy2);
+  // The projected radius rho_scaled·√(1 − ν_z²) vanishes (the ring seen edge-on): a step at the edge.
+  if (!(den > 1e-12 * std::sqrt(c2))) return perp >= 0 ? 1.0 : -1.0;
+  return perp / den;
+}
+
 Vec3 unitOrZero(const Vec3& v) {
   const double n = v.norm();
   return n > 0 ? Vec3(v / n) : Vec3::Zero();
@@ -137,10 +154,7 @@ double LightModel::visibilityCorner(const Path& path, const Vec3& p, double* s_e
   const double rho = config_.radius_mm + 0.5 * config_.width_mm;  // outer radius of the annulus
   double worst = 1.0;
   auto edge = [&](double delta, const Vec3& edir, const Vec3& u, const Vec3& los, double dist) {
-    const Vec3 nu = unitOrZero(edir.cross(los));
-    const double perp = delta * std::abs(u.dot(nu));
-    const double rho_eff = rho * (dist / total) * std::sqrt(std::max(0.0, 1.0 - nu.z() * nu.z()));
-    worst = std::min(worst, rho_eff > 1e-12 ? perp / rho_eff : (perp >= 0 ? 1.0 : -1.0));
+    worst = std::min(worst, edgeDistance(delta, edir, u, los, rho * (dist / total)));
   };
   auto section = [&](const Vec3& x, const Vec3& los, double dist) {
     int k = 0;
@@ -190,11 +204,7 @@ double LightModel::visibilityOrdered(const Vec3& source, const int8_t* mirrors, 
   // Normalised distance of the line of sight (direction l, at unfolded distance `dist` from P) from an
   // edge with direction e, where the crossing point lies `delta` mm inside along in-plane direction u.
   auto edge = [&](double delta, const Vec3& e, const Vec3& u, const Vec3& l, double dist) {
-    const Vec3 nu = unitOrZero(e.cross(l));
-    const double perp = delta * std::abs(u.dot(nu));
-    const double rho_eff = rho * (dist / total) * std::sqrt(std::max(0.0, 1.0 - nu.z() * nu.z()));
-    const double v = rho_eff > 1e-12 ? perp / rho_eff : (perp >= 0 ? 1.0 : -1.0);
-    worst = std::min(worst, v);
+    worst = std::min(worst, edgeDistance(delta, e, u, l, rho * (dist / total)));
   };
   // Margin of a crossing on an end plane (normal a): nearest side of the square section.
   auto section = [&](const Vec3& x, const Vec3& l, double dist) {
@@ -278,15 +288,28 @@ double LightModel::visibilityOrdered(const Vec3& source, const int8_t* mirrors, 
 
 namespace {
 
+// x^e for x in [0, 1]: by squaring when e is a whole number (the materials' exponents are: 25, 30, 150),
+// std::pow otherwise. pow was a tenth of the specular shading's cost.
+double powExponent(double x, double e) {
+  if (!(e >= 0.0 && e <= 1024.0 && e == std::floor(e))) return std::pow(x, e);
+  double result = 1.0, base = x;
+  for (unsigned k = unsigned(e); k != 0; k >>= 1) {
+    if (k & 1u) result *= base;
+    base *= base;
+  }
+  return result;
+}
+
 // Blinn–Phong with Schlick's Fresnel, normalised by (e + 8)/(8π), for light of weight × cosine `wc` from
 // direction l (all unit vectors).
 double specular(const Material& m, double wc, const Vec3& l, const Vec3& n, const Vec3& to_viewer) {
   const Vec3 h = (l + to_viewer).normalized();
   const double nh = std::max(0.0, n.dot(h));
   const double hv = std::max(0.0, h.dot(to_viewer));
-  const double f = m.specular_f0 + (1.0 - m.specular_f0) * std::pow(1.0 - hv, 5.0);
+  const double x = 1.0 - hv, x2 = x * x;
+  const double f = m.specular_f0 + (1.0 - m.specular_f0) * (x2 * x2 * x);
   const double e = m.specular_exponent;
-  return wc * f * (e + 8.0) / (8.0 * M_PI) * std::pow(nh, e);
+  return wc * f * (e + 8.0) / (8.0 * M_PI) * powExponent(nh, e);
 }
 
 }  // namespace
@@ -314,9 +337,7 @@ Irradiance LightModel::evaluate(const Vec3& p, const Vec3& n, const Vec3& to_vie
   const bool spec = material && material->specular_f0 > 0 && material->specular_exponent > 0;
   for (size_t k = 0; k < paths_.size(); ++k) {
     const Path& path = paths_[k];
-    double s_exit;
-    double vis = visibility(path, p, &s_exit);
-    if (vis <= 0) continue;
+    // The cosines first: a path behind the surface or outside the ring's emission needs no visibility.
     const Vec3 lv = path.source - p;
     const double r2 = lv.squaredNorm();
     const double r = std::sqrt(r2);
@@ -325,6 +346,9 @@ Irradiance LightModel::evaluate(const Vec3& p, const Vec3& n, const Vec3& to_vie
     if (cos_n <= 0) continue;
     const double cos_e = -path.axis.dot(l);
     if (cos_e <= 0) continue;
+    double s_exit;
+    double vis = visibility(path, p, &s_exit);
+    if (vis <= 0) continue;
     const double em = emission(cos_e);
     double w = path.attenuation * vis * em / r2;
     if (scene && config_.shadows) {
@@ -345,14 +369,14 @@ void LightModel::pathWeights(const Vec3& p, const Vec3& n, const Scene* scene, f
   for (size_t k = 0; k < paths_.size(); ++k) {
     const Path& path = paths_[k];
     w[k] = 0.0f;
-    double s_exit;
-    const double vis = visibility(path, p, &s_exit);
-    if (vis <= 0) continue;
     const Vec3 lv = path.source - p;
     const double r2 = lv.squaredNorm();
     const Vec3 l = lv / std::sqrt(r2);
     const double cos_e = -path.axis.dot(l);
-    if (cos_e <= 0) continue;
+    if (cos_e <= 0) continue;  // outside the ring's emission: no visibility needed
+    double s_exit;
+    const double vis = visibility(path, p, &s_exit);
+    if (vis <= 0) continue;
     const double em = emission(cos_e);
     double wk = path.attenuation * vis * em / r2;
     if (scene && config_.shadows) {
