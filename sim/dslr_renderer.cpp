@@ -3,6 +3,10 @@
 
 #include <opencv2/imgproc.hpp>
 
+#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -68,6 +72,39 @@ Sample traceAt(const Context& c, double u, double v) {
   out->unfolded_z = 0.5 * (a.unfolded_z + b.unfolded_z);
   return true;
 }
+
+// Radiance → electrons (clamped to the full well) → shot and read noise → DN (round half up, clamped), for
+// the three channels of one pixel together: SSE lanes where available, the same float operations in order
+// otherwise (so the two give the same DN).
+class SensorLanes {
+ public:
+  SensorLanes(double full_well_e, double read_noise_e, double dn_per_e, int max_dn)
+      : full_well_(float(full_well_e)), read2_(float(read_noise_e * read_noise_e)), dn_per_e_(float(dn_per_e)),
+        max_dn_(float(max_dn)) {}
+  // rad: 3 floats (B, G, R); z: 4 standard normals (the 4th unused; all 0 without noise); dn: 4 outputs.
+  void toDn(const float* rad, float gain, const float* z, int* dn) const {
+#if defined(__SSE2__)
+    const __m128 r = _mm_set_ps(0.0f, rad[2], rad[1], rad[0]);
+    __m128 e = _mm_mul_ps(r, _mm_set1_ps(gain));
+    e = _mm_min_ps(_mm_max_ps(e, _mm_setzero_ps()), _mm_set1_ps(full_well_));
+    e = _mm_add_ps(e, _mm_mul_ps(_mm_sqrt_ps(_mm_add_ps(e, _mm_set1_ps(read2_))), _mm_loadu_ps(z)));
+    __m128 d = _mm_add_ps(_mm_max_ps(_mm_mul_ps(e, _mm_set1_ps(dn_per_e_)), _mm_setzero_ps()), _mm_set1_ps(0.5f));
+    d = _mm_min_ps(d, _mm_set1_ps(max_dn_));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dn), _mm_cvttps_epi32(d));
+#else
+    for (int ch = 0; ch < 4; ++ch) {
+      const float r = ch < 3 ? rad[ch] : 0.0f;
+      float e = std::min(std::max(r * gain, 0.0f), full_well_);
+      e = e + std::sqrt(e + read2_) * z[ch];
+      const float d = std::min(std::max(e * dn_per_e_, 0.0f) + 0.5f, max_dn_);
+      dn[ch] = int(d);
+    }
+#endif
+  }
+
+ private:
+  float full_well_, read2_, dn_per_e_, max_dn_;
+};
 
 // sRGB encoding of a 12-bit linear raw value, as a table.
 std::vector<uint8_t> srgbTable(int max_dn) {
@@ -268,6 +305,7 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
   constexpr int kSensorStrip = 64;
   constexpr int kVigStep = 16;
   const Normal3Table normal3fast;
+  const SensorLanes sensor(dc.full_well_e, dc.noise ? dc.read_noise_e : 0.0, dn_per_e, max_dn);
   parallelItems((h + kSensorStrip - 1) / kSensorStrip, [&](int st, int) {
     const int y0 = st * kSensorStrip, y1 = std::min(h, y0 + kSensorStrip);
     cv::Mat blurred;
@@ -296,20 +334,22 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
           v0 = v1;
         }
       }
+      // Electrons → DN for all three channels of a pixel at once, in float lanes (B, G, R, unused): float
+      // keeps 24 bits, < 1e-3 DN at the 12-bit scale, far below the shot noise it carries. The draws use
+      // the counter hash's bits directly (they are already mixed: no second splitmix64).
       for (int x = 0; x < w; ++x) {
-        // RGGB: R at (even, even), B at (odd, odd), G elsewhere; channel index in B,G,R order.
-        const int bayer_ch = ((y & 1) == 0) ? ((x & 1) == 0 ? 2 : 1) : ((x & 1) == 0 ? 1 : 0);
-        double z[3] = {0, 0, 0};
-        if (dc.noise) normal3fast(hashKey(options.seed, 0xD51A, uint64_t(y) * w + x), z);
-        for (int ch = 0; ch < 3; ++ch) {
-          if (dc.bayer && ch != bayer_ch) continue;
-          double e = std::clamp(double(rad[x][ch]) * gain[size_t(x)], 0.0, dc.full_well_e);
-          if (dc.noise) e += std::sqrt(e + dc.read_noise_e * dc.read_noise_e) * z[ch];
-          // Non-negative after the clamp, so +0.5 and truncation is round-half-up (std::round is a libm call).
-          const int dn = int(std::min(std::max(e * dn_per_e, 0.0) + 0.5, double(max_dn)));
-          if (mo) mo[x] = uint16_t(dn);
-          else if (out8) out8[x][ch] = lut[size_t(dn)];
-          else out16[x][ch] = cv::saturate_cast<uint16_t>(dn * scale16);
+        float z[4] = {0, 0, 0, 0};
+        if (dc.noise) normal3fast.fromBits(hashKey(options.seed, 0xD51A, uint64_t(y) * w + x), z);
+        int dn[4];
+        sensor.toDn(&rad[x][0], float(gain[size_t(x)]), z, dn);
+        if (mo) {
+          // RGGB: R at (even, even), B at (odd, odd), G elsewhere; channel index in B,G,R order.
+          const int bayer_ch = ((y & 1) == 0) ? ((x & 1) == 0 ? 2 : 1) : ((x & 1) == 0 ? 1 : 0);
+          mo[x] = uint16_t(dn[bayer_ch]);
+        } else if (out8) {
+          out8[x] = cv::Vec3b(lut[size_t(dn[0])], lut[size_t(dn[1])], lut[size_t(dn[2])]);
+        } else {
+          for (int ch = 0; ch < 3; ++ch) out16[x][ch] = cv::saturate_cast<uint16_t>(dn[ch] * scale16);
         }
       }
     }

@@ -71,16 +71,18 @@ class Normal3Table {
   Normal3Table() {
     for (uint32_t i = 0; i <= kCells; ++i) t_[i] = (i == 0 || i == kCells) ? 0.0 : inverseNormal(double(i) / kCells);
   }
-  void operator()(uint64_t key, double z[3]) const {
-    const uint64_t h = splitmix64(key);
+  void operator()(uint64_t key, double z[3]) const { fromBits(splitmix64(key), z); }
+  // The same from 63 bits that are already well mixed (a hashKey() value: no second splitmix64 needed).
+  template <class T>
+  void fromBits(uint64_t h, T z[3]) const {
     for (int i = 0; i < 3; ++i) {
       const uint32_t bits = uint32_t((h >> (21 * i)) & 0x1FFFFF);
       const uint32_t cell = bits >> 10;  // 11 bits
       if (cell >= kFirst && cell < kCells - kFirst) {
         const double f = (double(bits & 0x3FF) + 0.5) * (1.0 / 1024.0);
-        z[i] = t_[cell] + f * (t_[cell + 1] - t_[cell]);
+        z[i] = T(t_[cell] + f * (t_[cell + 1] - t_[cell]));
       } else {
-        z[i] = inverseNormal((double(bits) + 0.5) * (1.0 / 2097152.0));
+        z[i] = T(inverseNormal((double(bits) + 0.5) * (1.0 / 2097152.0)));
       }
     }
   }
