@@ -257,6 +257,46 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
   // Scaled coordinates: the ellipsoid below is the unit sphere about (0, 0, 1), the domain a cylinder.
   const Vec3 oo(ol.x() * inv_axes_.x(), ol.y() * inv_axes_.y(), (ol.z() - g_.az) * inv_axes_.z());
   const Vec3 dd(dl.x() * inv_axes_.x(), dl.y() * inv_axes_.y(), dl.z() * inv_axes_.z());
+  auto point = [&](double s) { return Vec3(ol + s * dl); };
+  auto F = [&](double s) {
+    const Vec3 p = point(s);
+    return p.z() - height(p.x(), p.y());
+  };
+  auto finish = [&](double s, const Vec3& n_local) {
+    hit->t = s;
+    hit->p = o + s * d;
+    hit->n = facing(r_ * n_local.normalized(), d, &hit->back);
+    const Vec3 p = point(s);
+    hit->uv = Vec2(p.x(), p.y());
+    return true;
+  };
+  // Entering through the dome outside the crater at the ellipsoid root s: the surface IS the dome there
+  // (the ellipsoid's half z < az). One Newton step on the ellipsoid's implicit form |oo + s·dd|² = 1
+  // removes the rounding of the closed-form root (no square root, unlike a step on z − dome(x, y)); the
+  // normal is the implicit form's gradient, parallel to the dome's (z_x, z_y, −1) there.
+  auto domeHit = [&](double s) {
+    const Vec3 e = oo + s * dd;
+    const double de = 2.0 * e.dot(dd);
+    if (de != 0) s -= (e.squaredNorm() - 1.0) / de;
+    const Vec3 q = point(s);
+    return finish(s, Vec3(q.x() * inv_axes_.x() * inv_axes_.x(), q.y() * inv_axes_.y() * inv_axes_.y(),
+                          (q.z() - g_.az) * inv_axes_.z() * inv_axes_.z()));
+  };
+  // Every surface point lies on (dome) or inside (crater, side wall) the ellipsoid
+  // (x/ax)² + (y/ay)² + ((z − az)/az)² = 1, so only the part of the ray inside it can hit: rays that miss
+  // it, or leave it (shadow rays from the dome), are rejected at once.
+  double sd0, sd1;
+  if (!solveQuadratic(dd.squaredNorm(), 2.0 * oo.dot(dd), oo.squaredNorm() - 1.0, &sd0, &sd1)) return false;
+  // Most camera rays enter the ellipsoid strictly inside the domain cylinder and the slab, within
+  // (t_min, t_max): the entry is then the first point of the ray inside all of them (each is convex), which
+  // is the general case below with a0 == sd0, decided without solving the cylinder and the slab.
+  if (sd0 > t_min && sd0 < t_max && sd0 < sd1) {
+    const Vec3 e = oo + sd0 * dd;
+    const Vec3 p = point(sd0);
+    if (e.x() * e.x() + e.y() * e.y() < g_.rho_max * g_.rho_max && p.z() > 0.0 && p.z() < zmax_ &&
+        p.z() < g_.az && crater(p.x(), p.y()) == 0.0)
+      return domeHit(sd0);
+  }
   // Domain: elliptic cylinder (x/ax)²+(y/ay)² ≤ rho_max² along local z.
   double s_in = -kInf, s_out = kInf;
   {
@@ -281,41 +321,11 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
   const double s0 = std::max({s_in, s_lo, t_min});
   const double s1 = std::min({s_out, s_hi, t_max});
   if (!(s0 < s1)) return false;
-  auto point = [&](double s) { return Vec3(ol + s * dl); };
-  auto F = [&](double s) {
-    const Vec3 p = point(s);
-    return p.z() - height(p.x(), p.y());
-  };
-  auto finish = [&](double s, const Vec3& n_local) {
-    hit->t = s;
-    hit->p = o + s * d;
-    hit->n = facing(r_ * n_local.normalized(), d, &hit->back);
-    const Vec3 p = point(s);
-    hit->uv = Vec2(p.x(), p.y());
-    return true;
-  };
-  // Every surface point lies on (dome) or inside (crater, side wall) the ellipsoid
-  // (x/ax)² + (y/ay)² + ((z − az)/az)² = 1, so only the part of the ray inside it can hit: rays that miss
-  // it, or leave it (shadow rays from the dome), are rejected at once.
-  double sd0, sd1;
-  if (!solveQuadratic(dd.squaredNorm(), 2.0 * oo.dot(dd), oo.squaredNorm() - 1.0, &sd0, &sd1)) return false;
   const double a0 = std::max(s0, sd0), b0 = std::min(s1, sd1);
   if (!(a0 < b0)) return false;
   if (a0 == sd0) {
     const Vec3 p = point(sd0);
-    if (crater(p.x(), p.y()) == 0.0 && p.z() < g_.az) {
-      // Entering through the dome outside the crater: the surface IS the dome here (the ellipsoid's half
-      // z < az). One Newton step on the ellipsoid's implicit form |oo + s·dd|² = 1 removes the rounding of
-      // the closed-form root (no square root, unlike a step on z − dome(x, y)); the normal is the implicit
-      // form's gradient, parallel to the dome's (z_x, z_y, −1) there.
-      double s = sd0;
-      const Vec3 e = oo + s * dd;
-      const double de = 2.0 * e.dot(dd);
-      if (de != 0) s -= (e.squaredNorm() - 1.0) / de;
-      const Vec3 q = point(s);
-      return finish(s, Vec3(q.x() * inv_axes_.x() * inv_axes_.x(), q.y() * inv_axes_.y() * inv_axes_.y(),
-                            (q.z() - g_.az) * inv_axes_.z() * inv_axes_.z()));
-    }
+    if (crater(p.x(), p.y()) == 0.0 && p.z() < g_.az) return domeHit(sd0);
   } else if (F(a0) >= 0) {
     // Starting below the surface: through the side wall of the cut dome, or a ray starting inside the
     // solid (no hit).
