@@ -95,39 +95,63 @@ void NoiseTexture::buildMips() {
 
 double NoiseTexture::rms() const { return levels_.empty() ? 0.0 : rmsOf(levels_[0]); }
 
-float NoiseTexture::sampleLevel(int level, double u, double v) const {
-  const cv::Mat& m = levels_[size_t(level)];
-  const double texel = texel_mm_ * double(1 << level);
+namespace {
+
+// The four bilinear taps of a periodic n×n level with texel pitch `texel` mm at surface point (u, v).
+struct Taps {
+  int x0, x1, y0, y1;
+  float ax, ay;  // weights of x1 and y1
+};
+Taps tapsAt(int n, double texel, double u, double v) {
   // Texel centres at (i + 0.5)·texel; wrap periodically.
   const double gx = u / texel - 0.5, gy = v / texel - 0.5;
   const double fx = std::floor(gx), fy = std::floor(gy);
-  const float ax = float(gx - fx), ay = float(gy - fy);
-  const int n = m.cols;
-  int x0, y0, x1, y1;
+  Taps t;
+  t.ax = float(gx - fx), t.ay = float(gy - fy);
   if ((n & (n - 1)) == 0) {
     // Power-of-two sizes (the generator's contract): a mask is the periodic wrap, also for negative
     // indices, without the two integer divisions per tap.
     const long long mask = n - 1;
-    x0 = int((long long)fx & mask), y0 = int((long long)fy & mask);
-    x1 = int((x0 + 1) & mask), y1 = int((y0 + 1) & mask);
+    t.x0 = int((long long)fx & mask), t.y0 = int((long long)fy & mask);
+    t.x1 = int((t.x0 + 1) & mask), t.y1 = int((t.y0 + 1) & mask);
   } else {
-    x0 = int(((long long)fx % n + n) % n), y0 = int(((long long)fy % n + n) % n);
-    x1 = (x0 + 1) % n, y1 = (y0 + 1) % n;
+    t.x0 = int(((long long)fx % n + n) % n), t.y0 = int(((long long)fy % n + n) % n);
+    t.x1 = (t.x0 + 1) % n, t.y1 = (t.y0 + 1) % n;
   }
-  const float* r0 = m.ptr<float>(y0);
-  const float* r1 = m.ptr<float>(y1);
-  return (1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x1]) + ay * ((1 - ax) * r1[x0] + ax * r1[x1]);
+  return t;
+}
+
+// The mip level for a footprint: l0 alone, or l0 and l0 + 1 blended with weight a on the coarser one.
+struct LevelChoice {
+  int l0;
+  float a;
+  bool blend;
+};
+LevelChoice levelFor(double footprint_mm, double texel_mm, int levels) {
+  const double lod = std::log2(std::max(footprint_mm, 1e-9) / texel_mm);
+  const int top = levels - 1;
+  if (lod <= 0) return {0, 0.0f, false};
+  if (lod >= top) return {top, 0.0f, false};
+  const int l0 = int(lod);
+  return {l0, float(lod - l0), true};
+}
+
+}  // namespace
+
+float NoiseTexture::sampleLevel(int level, double u, double v) const {
+  const cv::Mat& m = levels_[size_t(level)];
+  const Taps t = tapsAt(m.cols, texel_mm_ * double(1 << level), u, v);
+  const float* r0 = m.ptr<float>(t.y0);
+  const float* r1 = m.ptr<float>(t.y1);
+  const float ax = t.ax, ay = t.ay;
+  return (1 - ay) * ((1 - ax) * r0[t.x0] + ax * r0[t.x1]) + ay * ((1 - ax) * r1[t.x0] + ax * r1[t.x1]);
 }
 
 float NoiseTexture::sample(const Vec2& uv, double footprint_mm) const {
   if (levels_.empty()) return 0.0f;
-  const double lod = std::log2(std::max(footprint_mm, 1e-9) / texel_mm_);
-  const int top = int(levels_.size()) - 1;
-  if (lod <= 0) return sampleLevel(0, uv.x(), uv.y());
-  if (lod >= top) return sampleLevel(top, uv.x(), uv.y());
-  const int l0 = int(lod);
-  const float a = float(lod - l0);
-  return (1 - a) * sampleLevel(l0, uv.x(), uv.y()) + a * sampleLevel(l0 + 1, uv.x(), uv.y());
+  const LevelChoice c = levelFor(footprint_mm, texel_mm_, int(levels_.size()));
+  if (!c.blend) return sampleLevel(c.l0, uv.x(), uv.y());
+  return (1 - c.a) * sampleLevel(c.l0, uv.x(), uv.y()) + c.a * sampleLevel(c.l0 + 1, uv.x(), uv.y());
 }
 
 NoiseTextureStack::NoiseTextureStack(const std::array<const NoiseTexture*, kChannels>& textures) {
@@ -154,24 +178,12 @@ NoiseTextureStack::NoiseTextureStack(const std::array<const NoiseTexture*, kChan
 // The same arithmetic as NoiseTexture::sampleLevel, per channel, so each channel is bit-identical to it.
 void NoiseTextureStack::sampleLevel(int level, double u, double v, float out[kChannels]) const {
   const cv::Mat& m = levels_[size_t(level)];
-  const double texel = texel_mm_ * double(1 << level);
-  const double gx = u / texel - 0.5, gy = v / texel - 0.5;
-  const double fx = std::floor(gx), fy = std::floor(gy);
-  const float ax = float(gx - fx), ay = float(gy - fy);
-  const int n = m.cols;
-  int x0, y0, x1, y1;
-  if ((n & (n - 1)) == 0) {
-    const long long mask = n - 1;
-    x0 = int((long long)fx & mask), y0 = int((long long)fy & mask);
-    x1 = int((x0 + 1) & mask), y1 = int((y0 + 1) & mask);
-  } else {
-    x0 = int(((long long)fx % n + n) % n), y0 = int(((long long)fy % n + n) % n);
-    x1 = (x0 + 1) % n, y1 = (y0 + 1) % n;
-  }
-  const float* a0 = m.ptr<float>(y0) + size_t(x0) * kChannels;
-  const float* a1 = m.ptr<float>(y0) + size_t(x1) * kChannels;
-  const float* b0 = m.ptr<float>(y1) + size_t(x0) * kChannels;
-  const float* b1 = m.ptr<float>(y1) + size_t(x1) * kChannels;
+  const Taps t = tapsAt(m.cols, texel_mm_ * double(1 << level), u, v);
+  const float* a0 = m.ptr<float>(t.y0) + size_t(t.x0) * kChannels;
+  const float* a1 = m.ptr<float>(t.y0) + size_t(t.x1) * kChannels;
+  const float* b0 = m.ptr<float>(t.y1) + size_t(t.x0) * kChannels;
+  const float* b1 = m.ptr<float>(t.y1) + size_t(t.x1) * kChannels;
+  const float ax = t.ax, ay = t.ay;
   for (int c = 0; c < kChannels; ++c)
     out[c] = (1 - ay) * ((1 - ax) * a0[c] + ax * a1[c]) + ay * ((1 - ax) * b0[c] + ax * b1[c]);
 }
@@ -181,16 +193,12 @@ void NoiseTextureStack::sample(const Vec2& uv, double footprint_mm, float out[kC
     for (int c = 0; c < kChannels; ++c) out[c] = 0.0f;
     return;
   }
-  const double lod = std::log2(std::max(footprint_mm, 1e-9) / texel_mm_);
-  const int top = int(levels_.size()) - 1;
-  if (lod <= 0) return sampleLevel(0, uv.x(), uv.y(), out);
-  if (lod >= top) return sampleLevel(top, uv.x(), uv.y(), out);
-  const int l0 = int(lod);
-  const float a = float(lod - l0);
+  const LevelChoice lc = levelFor(footprint_mm, texel_mm_, int(levels_.size()));
+  if (!lc.blend) return sampleLevel(lc.l0, uv.x(), uv.y(), out);
   float lo[kChannels], hi[kChannels];
-  sampleLevel(l0, uv.x(), uv.y(), lo);
-  sampleLevel(l0 + 1, uv.x(), uv.y(), hi);
-  for (int c = 0; c < kChannels; ++c) out[c] = (1 - a) * lo[c] + a * hi[c];
+  sampleLevel(lc.l0, uv.x(), uv.y(), lo);
+  sampleLevel(lc.l0 + 1, uv.x(), uv.y(), hi);
+  for (int c = 0; c < kChannels; ++c) out[c] = (1 - lc.a) * lo[c] + lc.a * hi[c];
 }
 
 }  // namespace mvhsi::sim
