@@ -287,6 +287,8 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
   // it, or leave it (shadow rays from the dome), are rejected at once.
   double sd0, sd1;
   if (!solveQuadratic(dd.squaredNorm(), 2.0 * oo.dot(dd), oo.squaredNorm() - 1.0, &sd0, &sd1)) return false;
+  // Leaving the ellipsoid before t_min (shadow rays from the dome) or entering it after t_max: no hit.
+  if (sd1 <= t_min || sd0 >= t_max) return false;
   // Most camera rays enter the ellipsoid strictly inside the domain cylinder and the slab, within
   // (t_min, t_max): the entry is then the first point of the ray inside all of them (each is convex), which
   // is the general case below with a0 == sd0, decided without solving the cylinder and the slab.
