@@ -150,7 +150,7 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
             Tracer(rig, scene),
             cam,
             PixelRayMap(cam),
-            ShadingContext(rig, scene, options.time_s, ShadingContext::kDslr),
+            ShadingContext(rig, scene, options.time_s, ShadingContext::kDslr, &skin_textures_),
             LightGrid()};
   // 1. Lighting nodes.
   c.grid.build(w, h, [&](double u, double v) { return traceAt(c, u, v); }, c.shading);

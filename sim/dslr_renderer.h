@@ -14,6 +14,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/base/status.h"
+#include "sim/render_common.h"
 #include "sim/rig.h"
 #include "sim/scene.h"
 
@@ -57,6 +58,7 @@ class DslrRenderer {
   // The last shot's image, reused when its caller has let go of it (see outputImage).
   cv::Mat& outputImage(int rows, int cols, int type);
   cv::Mat radiance_, sigma_, output_;
+  SkinTextureCache skin_textures_;  // the scattering-blurred skin textures, kept across shots
 };
 
 // One shot with fresh buffers (a DslrRenderer used once).

@@ -111,7 +111,21 @@ double filmReflectance(const spectral::ExtinctionTable& table, const Material& m
 
 // --- ShadingContext ------------------------------------------------------------------------------------
 
-ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s, Mode mode)
+const SkinTextureCache::Entry* SkinTextureCache::find(const NoiseTexture* fine, const NoiseTexture* deep,
+                                                      const std::array<double, 3>& sigma_mm) const {
+  for (const Entry& e : entries_)
+    if (e.fine.get() == fine && e.deep.get() == deep && e.sigma_mm == sigma_mm) return &e;
+  return nullptr;
+}
+
+const SkinTextureCache::Entry& SkinTextureCache::insert(Entry entry) {
+  if (entries_.size() >= kMaxEntries) entries_.clear();
+  entries_.push_back(std::move(entry));
+  return entries_.back();
+}
+
+ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s, Mode mode,
+                               SkinTextureCache* skin_cache)
     : rig_(rig), scene_(scene), table_(spectral::ExtinctionTable::prahl()), time_(time_s) {
   e_ref_ = rig.referenceIrradiance();
   focal_px_ = rig.config().dslr.camera.fx;
@@ -138,16 +152,31 @@ ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s
     if (m.kind != SpectralKind::Tissue) continue;
     const TissueModel model(table_, m.optics);
     luts_[i] = std::make_unique<TissueRgbLut>(model, std::max(200.0, 2.0 * m.nominal.thb_uM));
-    if (m.skin_deep) {
-      // The three DFT blurs were the largest serial part of a tissue shot's set-up: one channel per worker
-      // (each writes only its own slot, so the result does not depend on the thread count).
-      parallelItems(3, [&](int ch, int) {
-        const double sigma = rig.config().realism.sss_blur ? diffusionLengthMm(model, kChannelNm[ch], m.nominal) : 0.0;
-        deep_rgb_[i][size_t(ch)] = std::make_shared<NoiseTexture>(m.skin_deep->blurred(sigma));
-      });
+    std::array<double, 3> sigma_mm{};
+    for (int ch = 0; ch < 3; ++ch)
+      sigma_mm[size_t(ch)] = rig.config().realism.sss_blur ? diffusionLengthMm(model, kChannelNm[ch], m.nominal) : 0.0;
+    const SkinTextureCache::Entry* cached =
+        skin_cache ? skin_cache->find(m.skin_fine.get(), m.skin_deep.get(), sigma_mm) : nullptr;
+    if (!cached) {
+      SkinTextureCache::Entry e{m.skin_fine, m.skin_deep, sigma_mm, {}, nullptr};
+      if (m.skin_deep) {
+        // The three DFT blurs were the largest serial part of a tissue shot's set-up: one channel per
+        // worker (each writes only its own slot, so the result does not depend on the thread count).
+        parallelItems(3, [&](int ch, int) {
+          e.deep_rgb[size_t(ch)] = std::make_shared<NoiseTexture>(m.skin_deep->blurred(sigma_mm[size_t(ch)]));
+        });
+      }
+      e.stack = std::make_shared<NoiseTextureStack>(std::array<const NoiseTexture*, NoiseTextureStack::kChannels>{
+          m.skin_fine.get(), e.deep_rgb[0].get(), e.deep_rgb[1].get(), e.deep_rgb[2].get()});
+      if (!skin_cache) {
+        deep_rgb_[i] = e.deep_rgb;
+        skin_textures_[i] = e.stack;
+        continue;
+      }
+      cached = &skin_cache->insert(std::move(e));
     }
-    skin_textures_[i] = NoiseTextureStack(
-        {m.skin_fine.get(), deep_rgb_[i][0].get(), deep_rgb_[i][1].get(), deep_rgb_[i][2].get()});
+    deep_rgb_[i] = cached->deep_rgb;
+    skin_textures_[i] = cached->stack;
   }
 }
 
@@ -211,7 +240,7 @@ Vec3 ShadingContext::albedoRgb(const Sample& s, const Eigen::Matrix2d* jac) cons
       const TissueState st = tissueState(s);
       Vec3 rgb = (*luts_[mi])(st.sto2, st.thb_uM);
       if (r.skin_texture) {
-        const NoiseTextureStack& stack = skin_textures_[mi];
+        const NoiseTextureStack& stack = *skin_textures_[mi];
         float tex[NoiseTextureStack::kChannels] = {0, 0, 0, 0};
         if (stack.ok()) stack.sample(s.hit.uv, fp, tex);
         auto texture = [&](const NoiseTexture* t, int k) {

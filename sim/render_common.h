@@ -3,6 +3,7 @@
 // supersampling, analytic checkerboard box-filtering and the depth-dependent blur.
 #pragma once
 
+#include <array>
 #include <functional>
 #include <memory>
 #include <vector>
@@ -23,11 +24,33 @@ namespace mvhsi::sim {
 // affine map otherwise.
 double checkerCoverage(const Checker& c, const Vec2& uv0, const Eigen::Matrix2d& jac);
 
+// A tissue material's skin textures as the DSLR shading samples them: its deep texture blurred by
+// sub-surface scattering per colour channel (three DFT blurs, ~0.1 s of a wound shot's set-up) and the
+// stack of those with the fine texture. A renderer keeps them across the shots of a series: they depend
+// only on the source textures and the blur widths, which are compared on every lookup.
+class SkinTextureCache {
+ public:
+  struct Entry {
+    // The sources are held, so no other texture can take their addresses while the entry lives.
+    std::shared_ptr<const NoiseTexture> fine, deep;
+    std::array<double, 3> sigma_mm{};
+    std::array<std::shared_ptr<const NoiseTexture>, 3> deep_rgb;
+    std::shared_ptr<const NoiseTextureStack> stack;
+  };
+  const Entry* find(const NoiseTexture* fine, const NoiseTexture* deep, const std::array<double, 3>& sigma_mm) const;
+  const Entry& insert(Entry entry);  // evicts everything once kMaxEntries are held (scenes change rarely)
+  static constexpr size_t kMaxEntries = 16;
+
+ private:
+  std::vector<Entry> entries_;
+};
+
 // Per-shot shading: colour, texture and tissue state of a traced sample.
 class ShadingContext {
  public:
   enum Mode { kDslr, kSpectral };
-  ShadingContext(const Rig& rig, const Scene& scene, double time_s, Mode mode);
+  // `skin_cache` (optional) keeps the skin textures across shots (DslrRenderer).
+  ShadingContext(const Rig& rig, const Scene& scene, double time_s, Mode mode, SkinTextureCache* skin_cache = nullptr);
 
   // Exact lighting at a sample (ring light, mirror images, shadows; specular when the material has it and
   // realism.specular is on).
@@ -65,7 +88,7 @@ class ShadingContext {
   double focal_px_ = 3272.7;
   std::vector<std::unique_ptr<TissueRgbLut>> luts_;                 // per material (tissue only)
   std::vector<std::array<std::shared_ptr<const NoiseTexture>, 3>> deep_rgb_;  // SSS-blurred, per channel
-  std::vector<NoiseTextureStack> skin_textures_;  // per material: fine, deep B, deep G, deep R together
+  std::vector<std::shared_ptr<const NoiseTextureStack>> skin_textures_;  // per material: fine, deep B, G, R
   std::vector<Vec3> film_rgb_;                                        // HbFilm colour per material
 };
 

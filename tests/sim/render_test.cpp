@@ -503,5 +503,28 @@ TEST(DslrRender, AReusedRendererGivesTheSameShotsAndNeverOverwritesAnImageStillH
   EXPECT_EQ(cv::norm(fresh->image, kept, cv::NORM_INF), 0.0);
 }
 
+// A renderer keeps each tissue material's scattering-blurred skin textures across shots. A series must
+// still give exactly the shots fresh renders give, also when it switches to a scene with other skin (the
+// same wound, another texture seed) and back.
+TEST(DslrRender, AReusedRendererKeepsSkinTexturesOnlyForTheSameSkin) {
+  auto a = SceneLibrary::builtin().load("wound_model", {});
+  auto b = SceneLibrary::builtin().load("wound_model", {{"seed", "5"}});
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE(b.ok()) << b.status();
+  DslrShotOptions o;
+  o.size = cv::Size(536, 356);
+  o.truth = false;
+  DslrRenderer renderer;
+  std::vector<cv::Mat> images;
+  for (const SceneSetup* s : {&*a, &*b, &*a}) {
+    auto kept = renderer.render(*s->rig, *s->shots[0].scene, o);
+    auto fresh = renderDslr(*s->rig, *s->shots[0].scene, o);
+    ASSERT_TRUE(kept.ok() && fresh.ok());
+    EXPECT_EQ(cv::norm(kept->image, fresh->image, cv::NORM_INF), 0.0) << "shot " << images.size();
+    images.push_back(kept->image.clone());
+  }
+  EXPECT_GT(cv::norm(images[0], images[1], cv::NORM_L1), 0.0);  // the two skins differ
+}
+
 }  // namespace
 }  // namespace mvhsi::sim
