@@ -285,9 +285,14 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
   // Every surface point lies on (dome) or inside (crater, side wall) the ellipsoid
   // (x/ax)² + (y/ay)² + ((z − az)/az)² = 1, so only the part of the ray inside it can hit: rays that miss
   // it, or leave it (shadow rays from the dome), are rejected at once.
+  const double qa = dd.squaredNorm(), qb = 2.0 * oo.dot(dd), qc = oo.squaredNorm() - 1.0;
+  // A ray outside the ellipsoid at t_min and moving away from its centre there has both roots at or before
+  // t_min: a shadow ray leaving the dome (two thirds of the wound shot's shadow rays), told without the
+  // square root and divisions of the roots.
+  if (qa > 0.0 && (qa * t_min + qb) * t_min + qc >= 0.0 && 2.0 * qa * t_min + qb >= 0.0) return false;
   double sd0, sd1;
-  if (!solveQuadratic(dd.squaredNorm(), 2.0 * oo.dot(dd), oo.squaredNorm() - 1.0, &sd0, &sd1)) return false;
-  // Leaving the ellipsoid before t_min (shadow rays from the dome) or entering it after t_max: no hit.
+  if (!solveQuadratic(qa, qb, qc, &sd0, &sd1)) return false;
+  // Leaving the ellipsoid before t_min or entering it after t_max: no hit.
   if (sd1 <= t_min || sd0 >= t_max) return false;
   // Most camera rays enter the ellipsoid strictly inside the domain cylinder and the slab, within
   // (t_min, t_max): the entry is then the first point of the ray inside all of them (each is convex), which
