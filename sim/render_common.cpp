@@ -135,6 +135,8 @@ ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s
   skin_textures_.resize(mats.size());
   film_rgb_.assign(mats.size(), Vec3::Zero());
   if (mode != kDslr) return;
+  SkinTextureCache this_shot;  // without the caller's cache, for this shot only
+  SkinTextureCache& cache = skin_cache ? *skin_cache : this_shot;
   static const double kChannelNm[3] = {462.0, 535.0, 602.0};
   for (size_t i = 0; i < mats.size(); ++i) {
     const Material& m = mats[i];
@@ -155,8 +157,7 @@ ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s
     std::array<double, 3> sigma_mm{};
     for (int ch = 0; ch < 3; ++ch)
       sigma_mm[size_t(ch)] = rig.config().realism.sss_blur ? diffusionLengthMm(model, kChannelNm[ch], m.nominal) : 0.0;
-    const SkinTextureCache::Entry* cached =
-        skin_cache ? skin_cache->find(m.skin_fine.get(), m.skin_deep.get(), sigma_mm) : nullptr;
+    const SkinTextureCache::Entry* cached = cache.find(m.skin_fine.get(), m.skin_deep.get(), sigma_mm);
     if (!cached) {
       SkinTextureCache::Entry e{m.skin_fine, m.skin_deep, sigma_mm, {}, nullptr};
       if (m.skin_deep) {
@@ -168,12 +169,7 @@ ShadingContext::ShadingContext(const Rig& rig, const Scene& scene, double time_s
       }
       e.stack = std::make_shared<NoiseTextureStack>(std::array<const NoiseTexture*, NoiseTextureStack::kChannels>{
           m.skin_fine.get(), e.deep_rgb[0].get(), e.deep_rgb[1].get(), e.deep_rgb[2].get()});
-      if (!skin_cache) {
-        deep_rgb_[i] = e.deep_rgb;
-        skin_textures_[i] = e.stack;
-        continue;
-      }
-      cached = &skin_cache->insert(std::move(e));
+      cached = &cache.insert(std::move(e));
     }
     deep_rgb_[i] = cached->deep_rgb;
     skin_textures_[i] = cached->stack;
