@@ -305,7 +305,7 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
   constexpr int kSensorStrip = 64;
   constexpr int kVigStep = 16;
   const Normal3Table normal3fast;
-  const SensorLanes sensor(dc.full_well_e, dc.noise ? dc.read_noise_e : 0.0, dn_per_e, max_dn);
+  const SensorLanes sensor(dc.full_well_e, dc.read_noise_e, dn_per_e, max_dn);  // no noise: all z are 0
   parallelItems((h + kSensorStrip - 1) / kSensorStrip, [&](int st, int) {
     const int y0 = st * kSensorStrip, y1 = std::min(h, y0 + kSensorStrip);
     cv::Mat blurred;

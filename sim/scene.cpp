@@ -294,10 +294,10 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
   if (!solveQuadratic(qa, qb, qc, &sd0, &sd1)) return false;
   // Leaving the ellipsoid before t_min or entering it after t_max: no hit.
   if (sd1 <= t_min || sd0 >= t_max) return false;
-  // Most camera rays enter the ellipsoid strictly inside the domain cylinder and the slab, within
-  // (t_min, t_max): the entry is then the first point of the ray inside all of them (each is convex), which
+  // Most camera rays enter the ellipsoid strictly inside the domain cylinder and the slab, after t_min
+  // (and, from the test above, before t_max): the entry is then the first point of the ray inside all of them (each is convex), which
   // is the general case below with a0 == sd0, decided without solving the cylinder and the slab.
-  if (sd0 > t_min && sd0 < t_max && sd0 < sd1) {
+  if (sd0 > t_min && sd0 < sd1) {
     const Vec3 e = oo + sd0 * dd;
     const Vec3 p = point(sd0);
     if (e.x() * e.x() + e.y() * e.y() < g_.rho_max * g_.rho_max && p.z() > 0.0 && p.z() < zmax_ &&
