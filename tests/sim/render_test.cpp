@@ -397,6 +397,39 @@ TEST(LightGrid, PerPathInterpolationOnTheWoundCraterMatchesExactEvaluation) {
   EXPECT_LT(sum / n, 3e-3);
 }
 
+// The wound's dome: its normal turns ~1° per two cells, so the odd lighting nodes between the exactly lit
+// even ones are interpolated per path with their own normal wherever the even ones see the same paths in
+// the same state (tube-edge penumbrae included), and its pixels interpolate those nodes. Every pixel of
+// the centre view against exact evaluation, with the bounds of the crater test above.
+TEST(LightGrid, InterpolatedIrradianceOnTheWoundDomeMatchesExactEvaluation) {
+  auto setup = SceneLibrary::builtin().load("wound_model", {});
+  ASSERT_TRUE(setup.ok()) << setup.status();
+  const Rig& rig = *setup->rig;
+  const Scene& scene = *setup->shots[0].scene;
+  const FullResolutionGrid g(rig, scene);
+  const CameraModel& cam = g.cam;
+  const ShadingContext& sc = g.sc;
+  const LightGrid& grid = g.grid;
+  const double ref = sc.referenceIrradiance();
+  double worst = 0, sum = 0;
+  int n = 0;
+  for (int y = 2; y < cam.height; y += 5)
+    for (int x = 3; x < cam.width; x += 5) {
+      const Sample s = g.trace(x, y);
+      if (!s.valid() || s.view != 0 || s.object != 0) continue;
+      const double e = sc.light(s).diffuse;
+      const double unshadowed = rig.light().evaluate(s.hit.p, s.hit.n, -s.dir, nullptr, nullptr).diffuse;
+      const double err = std::abs(grid.irradiance(s, x, y, sc).diffuse - e) / ref;
+      worst = std::max(worst, err / (0.25 * unshadowed / ref + 3e-3));
+      sum += err, ++n;
+    }
+  ASSERT_GT(n, 50000);
+  EXPECT_LT(worst, 1.0);
+  // Away from shadow steps the error is that of interpolating smooth terms: far below the shot noise.
+  EXPECT_LT(sum / n, 1e-3);
+  std::printf("dome pixels %d, worst %.3f of the bound, mean error %.2e of white\n", n, worst, sum / n);
+}
+
 TEST(DslrRender, NoiseIsDeterministicPerSeedAndHasTheModelledVariance) {
   const Rig rig(testing::rigConfig({{"dslr.defocus", "false"}, {"dslr.lens_blur_px", "0"}, {"dslr.diffraction", "false"},
                                     {"realism.paper_grain", "false"}, {"dslr.vignetting", "false"}}));
