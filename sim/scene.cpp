@@ -479,9 +479,16 @@ bool Scene::intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, 
 }
 
 bool Scene::occluded(const Vec3& o, const Vec3& d, double t_max) const {
-  const Vec3 inv(1.0 / d.x(), 1.0 / d.y(), 1.0 / d.z());
+  // Shadow rays start on a surface, mostly inside the box of the object they start on, where the slab test
+  // always passes: it (and the reciprocal direction) is needed only for the other boxes.
+  Vec3 inv;
+  bool have_inv = false;
   for (const auto& obj : objects_) {
-    if (!obj.casts_shadow || !obj.box.hit(o, inv, t_max)) continue;
+    if (!obj.casts_shadow) continue;
+    if (!obj.box.contains(o)) {
+      if (!have_inv) inv = Vec3(1.0 / d.x(), 1.0 / d.y(), 1.0 / d.z()), have_inv = true;
+      if (!obj.box.hit(o, inv, t_max)) continue;
+    }
     Hit h;
     if (obj.shape->intersect(o, d, 1e-6, t_max, &h)) return true;
   }

@@ -32,8 +32,12 @@ struct Aabb {
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
   }
-  // Slab test: does the ray (origin o, 1/d) meet the box within [0, tmax]?
+  // Slab test: does the ray (origin o, 1/d) meet the box within [0, tmax]? Always true from inside.
   bool hit(const Vec3& o, const Vec3& inv_d, double tmax) const;
+  bool contains(const Vec3& p) const {
+    return p.x() >= lo.x() && p.x() <= hi.x() && p.y() >= lo.y() && p.y() <= hi.y() && p.z() >= lo.z() &&
+           p.z() <= hi.z();
+  }
 };
 
 class Shape {
