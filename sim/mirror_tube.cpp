@@ -71,26 +71,28 @@ TubePath MirrorTube::trace(const Vec3& origin, const Vec3& dir, int max_bounces)
   if (!insideSection(q)) return path;  // the tube's front rim (or outside the tube)
   path.entered = true;
   Vec3 d = dir;
-  const double inf = std::numeric_limits<double>::infinity();
   int last = -1;
   for (;;) {
+    // The nearest plane ahead, compared as fractions num/den (den > 0) by cross-multiplying: one division
+    // for the plane chosen instead of one per plane (the tube was ~9 % of a wound shot's instructions).
     const double ad = far_.n.dot(d);
-    double t_far = ad > 0.0 ? (far_.d - far_.n.dot(q)) / ad : inf;
-    double t_mirror = inf;
+    double best_num = 1.0, best_den = 0.0;  // +inf
     int hit = -1;
     for (int m = 0; m < 4; ++m) {
       if (m == last) continue;  // just reflected off it: moving away
       const Plane& p = mirrors_[size_t(m)];
       const double nd = p.n.dot(d);
       if (nd <= 0.0) continue;
-      const double tm = (p.d - p.n.dot(q)) / nd;
-      if (tm < t_mirror) {
-        t_mirror = tm;
+      const double num = p.d - p.n.dot(q);
+      if (hit < 0 || num * best_den < best_num * nd) {
+        best_num = num;
+        best_den = nd;
         hit = m;
       }
     }
-    if (t_far <= t_mirror) {
-      if (!(t_far < inf)) return path;  // travelling backwards inside the tube: cannot happen in the FOV
+    const double far_num = far_.d - far_.n.dot(q);
+    if (ad > 0.0 && (hit < 0 || far_num * best_den <= best_num * ad)) {
+      const double t_far = far_num / ad;
       q += t_far * d;
       path.length += t_far;
       path.point = q;
@@ -98,12 +100,13 @@ TubePath MirrorTube::trace(const Vec3& origin, const Vec3& dir, int max_bounces)
       path.exited = true;
       return path;
     }
+    if (hit < 0) return path;  // travelling backwards inside the tube: cannot happen in the FOV
     if (path.bounces >= max_bounces) {
       path.point = q;
       path.dir = d;
       return path;  // would need more bounces than allowed: treated as lost (dark)
     }
-    t_mirror = std::max(t_mirror, 0.0);
+    const double t_mirror = std::max(best_num / best_den, 0.0);
     q += t_mirror * d;
     path.length += t_mirror;
     const Plane& p = mirrors_[size_t(hit)];
