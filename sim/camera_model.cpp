@@ -137,13 +137,22 @@ Vec2 PixelRayMap::normalized(double u, double v) const {
   Vec2 x = (1 - b) * ((1 - a) * row0[0] + a * row0[1]) + b * ((1 - a) * row1[0] + a * row1[1]);
   // One Newton step: the bilinear start over 16 px cells is within ~5e-3 px (≈1.5e-6 normalised) and
   // Newton squares the error (→ ~1e-9 px); tests check 1e-6 px over the whole sensor.
-  for (int it = 0; it < 1; ++it) {
-    const Vec2 e = camera_.distort(x) - xd;
-    const Eigen::Matrix2d jac = camera_.distortJacobian(x);
-    const double det = jac(0, 0) * jac(1, 1) - jac(0, 1) * jac(1, 0);
-    x.x() -= (jac(1, 1) * e.x() - jac(0, 1) * e.y()) / det;
-    x.y() -= (-jac(1, 0) * e.x() + jac(0, 0) * e.y()) / det;
-  }
+  // The residual and the Jacobian share their radial terms: the same expressions as distort() and
+  // distortJacobian(), evaluated once.
+  const Distortion& k = camera_.dist;
+  const double px = x.x(), py = x.y();
+  const double r2 = px * px + py * py;
+  const double radial = 1.0 + r2 * (k.k1 + r2 * (k.k2 + r2 * k.k3));
+  const double dradial = k.k1 + r2 * (2.0 * k.k2 + 3.0 * r2 * k.k3);
+  const double ex = (px * radial + 2.0 * k.p1 * px * py + k.p2 * (r2 + 2.0 * px * px)) - xd.x();
+  const double ey = (py * radial + k.p1 * (r2 + 2.0 * py * py) + 2.0 * k.p2 * px * py) - xd.y();
+  const double j00 = radial + px * dradial * 2.0 * px + 2.0 * k.p1 * py + k.p2 * 6.0 * px;
+  const double j01 = px * dradial * 2.0 * py + 2.0 * k.p1 * px + k.p2 * 2.0 * py;
+  const double j10 = py * dradial * 2.0 * px + k.p1 * 2.0 * px + 2.0 * k.p2 * py;
+  const double j11 = radial + py * dradial * 2.0 * py + k.p1 * 6.0 * py + 2.0 * k.p2 * px;
+  const double det = j00 * j11 - j01 * j10;
+  x.x() -= (j11 * ex - j01 * ey) / det;
+  x.y() -= (-j10 * ex + j00 * ey) / det;
   return x;
 }
 
