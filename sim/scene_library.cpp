@@ -464,7 +464,9 @@ Status buildWound(BuildContext& b) {
   m.field = [skin, bed, g, ca, sa](const Vec3&, const Vec2& uv, double) {
     const double u = ca * (uv.x() - g.cx) + sa * (uv.y() - g.cy);
     const double v = -sa * (uv.x() - g.cx) + ca * (uv.y() - g.cy);
-    const double rho = std::sqrt((u / g.wa) * (u / g.wa) + (v / g.wb) * (v / g.wb));
+    const double rho2 = (u / g.wa) * (u / g.wa) + (v / g.wb) * (v / g.wb);
+    if (rho2 >= 1.05 * 1.05) return skin;  // beyond the rim zone (most of the dome): no square root
+    const double rho = std::sqrt(rho2);
     // Smooth transition over the rim (ρ 0.92…1.05): wound edge tissue.
     const double w = std::clamp((1.05 - rho) / 0.13, 0.0, 1.0);
     const double sm = w * w * (3 - 2 * w);
