@@ -353,8 +353,8 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
   // The curvature step is what makes shadow rays leaving the crater floor cheap: starting on the surface
   // (f ≈ 0, f' < 0) the Lipschitz steps only grow geometrically from 1e-5 mm, while the quadratic bound
   // clears the whole crater in one or two steps. Both bounds are exact, so the root found is the same.
-  const double lip = std::abs(dl.z()) + grad_max_crater_ * std::hypot(dl.x(), dl.y());
   const double dxy2 = dl.x() * dl.x() + dl.y() * dl.y();
+  const double lip = std::abs(dl.z()) + grad_max_crater_ * std::sqrt(dxy2);
   const bool curvature = crater_concavity_ >= 0.0;
   // F and F' at s; `in_crater` false only where the crater term and its gradient are exactly zero.
   auto FD = [&](double s, double* df, bool* in_crater) {
@@ -369,10 +369,9 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
   double df;
   bool in_crater;
   double s = s_start, f = FD(s, &df, &in_crater);
-  double s_prev = s, f_prev = f;
+  double s_prev = s;
   for (int it = 0; it < 4000 && f < 0; ++it) {
     s_prev = s;
-    f_prev = f;
     double step = -f / lip;
     if (curvature) {
       const double k = in_crater ? crater_concavity_ * dxy2 : 0.0;
@@ -391,24 +390,20 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
     f = FD(s, &df, &in_crater);
   }
   if (f < 0) return false;
-  double a = s_prev, fa = f_prev, b = s, fb = f;
-  int side = 0;
-  for (int it = 0; it < 200 && b - a > 1e-12; ++it) {
-    const double c = (fb * a - fa * b) / (fb - fa);
-    const double fc = F(c);
-    if (fc >= 0) {
-      b = c;
-      fb = fc;
-      if (side == 1) fa *= 0.5;  // Illinois: avoid one-sided convergence
-      side = 1;
-    } else {
-      a = c;
-      fa = fc;
-      if (side == -1) fb *= 0.5;
-      side = -1;
-    }
+  // The root in [a, b] (F(a) < 0 ≤ F(b)) by Newton steps on F from b, kept inside the shrinking bracket (a
+  // step that would leave it — near the crater rim's kink — bisects instead), to 1e-12 mm: 4–5 evaluations
+  // where regula falsi (Illinois) took ~20 per hit.
+  double a = s_prev, b = s, sh = s;
+  for (int it = 0; it < 200; ++it) {
+    double next = df != 0.0 ? sh - f / df : 0.5 * (a + b);
+    if (!(next > a && next < b)) next = 0.5 * (a + b);
+    const double moved = std::abs(next - sh);
+    sh = next;
+    f = FD(sh, &df, &in_crater);
+    if (f >= 0) b = sh;
+    else a = sh;
+    if (moved < 1e-12 || b - a < 1e-12) break;
   }
-  const double sh = std::abs(fa) < std::abs(fb) ? a : b;
   const Vec3 q = point(sh);
   double zx, zy;
   height(q.x(), q.y(), &zx, &zy);
