@@ -458,10 +458,14 @@ int Scene::addObject(std::string name, std::unique_ptr<Shape> shape, int materia
 }
 
 bool Scene::intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const {
-  const Vec3 inv(1.0 / d.x(), 1.0 / d.y(), 1.0 / d.z());
+  Vec3 inv;
+  bool have_inv = false;
   bool any = false;
   for (size_t i = 0; i < objects_.size(); ++i) {
-    if (!objects_[i].box.hit(o, inv, t_max)) continue;
+    if (!objects_[i].shape->rejectsAsFastAsItsBox()) {
+      if (!have_inv) inv = Vec3(1.0 / d.x(), 1.0 / d.y(), 1.0 / d.z()), have_inv = true;
+      if (!objects_[i].box.hit(o, inv, t_max)) continue;
+    }
     Hit h;
     if (objects_[i].shape->intersect(o, d, t_min, t_max, &h)) {
       h.object = int(i);
@@ -480,7 +484,7 @@ bool Scene::occluded(const Vec3& o, const Vec3& d, double t_max) const {
   bool have_inv = false;
   for (const auto& obj : objects_) {
     if (!obj.casts_shadow) continue;
-    if (!obj.box.contains(o)) {
+    if (!obj.shape->rejectsAsFastAsItsBox() && !obj.box.contains(o)) {
       if (!have_inv) inv = Vec3(1.0 / d.x(), 1.0 / d.y(), 1.0 / d.z()), have_inv = true;
       if (!obj.box.hit(o, inv, t_max)) continue;
     }

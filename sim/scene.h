@@ -46,6 +46,9 @@ class Shape {
   // Nearest intersection with t in (t_min, t_max); fills t, p, n (facing the ray), uv.
   virtual bool intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const = 0;
   virtual Aabb bounds() const = 0;
+  // True when intersect() rejects a ray that misses as fast as the slab test of bounds() would: the scene
+  // then calls it directly (the test was ~3 % of a wound shot spent on rays that hit the box anyway).
+  virtual bool rejectsAsFastAsItsBox() const { return false; }
 };
 
 // Planar rectangle. Local frame: X = R·(x, y, 0) + origin; uv = (x, y) in [x0,x1]×[y0,y1].
@@ -56,6 +59,7 @@ class RectShape : public Shape {
   RectShape(const Mat3& r, const Vec3& origin, double x0, double x1, double y0, double y1);
   bool intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const override;
   Aabb bounds() const override;
+  bool rejectsAsFastAsItsBox() const override { return true; }  // one plane, then its rectangle
   const Mat3& rotation() const { return r_; }
   const Vec3& origin() const { return origin_; }
 
@@ -108,6 +112,7 @@ class WoundSurfaceShape : public Shape {
   WoundSurfaceShape(const Mat3& r, const Vec3& origin, const WoundGeometry& g);
   bool intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const override;
   Aabb bounds() const override;
+  bool rejectsAsFastAsItsBox() const override { return true; }  // the enclosing ellipsoid's quadratic first
   // Height and gradient in the local frame; crater part separately (for truth).
   double height(double x, double y, double* zx = nullptr, double* zy = nullptr) const;
   double crater(double x, double y, double* wx = nullptr, double* wy = nullptr) const;
