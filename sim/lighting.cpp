@@ -318,20 +318,29 @@ double LightModel::emission(double cos_e) const {
   return config_.emission_power == 2.0 ? cos_e * cos_e : std::pow(cos_e, config_.emission_power);
 }
 
-int LightModel::openRingSamples(const Path& path, const Vec3& p, const Vec3& n, double s_exit,
-                                const Scene& scene) const {
+int LightModel::openRingSamples(const Path& path, const Vec3& p, const Vec3& n, double s_exit, const Scene& scene,
+                                int hull_object) const {
   int open = 0;
   const Vec3 start = p + 1e-4 * n;
+  // From a point on a supporting plane of its object (the wound dome, a board), rays leaving the plane
+  // cannot meet that object: with no other shadow caster they are open without a test (most of a wound
+  // shot's 14 M shadow rays).
+  const bool alone = hull_object >= 0 && scene.shadowCastersBesides(hull_object) == 0;
   for (int j = 0; j < 4; ++j) {
     const Vec3 sv = path.samples[j] - start;
+    const bool leaves = hull_object >= 0 && sv.dot(n) > 0.0;
+    if (leaves && alone) {
+      ++open;
+      continue;
+    }
     const double len = sv.norm();
-    if (!scene.occluded(start, sv / len, s_exit * len)) ++open;
+    if (!scene.occluded(start, sv / len, s_exit * len, leaves ? hull_object : -1)) ++open;
   }
   return open;
 }
 
 Irradiance LightModel::evaluate(const Vec3& p, const Vec3& n, const Vec3& to_viewer, const Scene* scene,
-                                const Material* material, PathSet* set) const {
+                                const Material* material, PathSet* set, int hull_object) const {
   Irradiance out;
   if (set) *set = PathSet{};
   const bool spec = material && material->specular_f0 > 0 && material->specular_exponent > 0;
@@ -352,7 +361,7 @@ Irradiance LightModel::evaluate(const Vec3& p, const Vec3& n, const Vec3& to_vie
     const double em = emission(cos_e);
     double w = path.attenuation * vis * em / r2;
     if (scene && config_.shadows) {
-      const int open = openRingSamples(path, p, n, s_exit, *scene);
+      const int open = openRingSamples(path, p, n, s_exit, *scene, hull_object);
       if (open == 0) continue;
       w *= open / 4.0;
       if (set && open < 4) set->partial |= 1u << k;
@@ -364,7 +373,8 @@ Irradiance LightModel::evaluate(const Vec3& p, const Vec3& n, const Vec3& to_vie
   return out;
 }
 
-void LightModel::pathWeights(const Vec3& p, const Vec3& n, const Scene* scene, float* w, PathSet* set) const {
+void LightModel::pathWeights(const Vec3& p, const Vec3& n, const Scene* scene, float* w, PathSet* set,
+                             int hull_object) const {
   if (set) *set = PathSet{};
   for (size_t k = 0; k < paths_.size(); ++k) {
     const Path& path = paths_[k];
@@ -385,7 +395,7 @@ void LightModel::pathWeights(const Vec3& p, const Vec3& n, const Scene* scene, f
         if (set) set->partial |= 1u << k;  // unknown: never "smooth"
         continue;
       }
-      const int open = openRingSamples(path, p, n, s_exit, *scene);
+      const int open = openRingSamples(path, p, n, s_exit, *scene, hull_object);
       if (open == 0) continue;
       wk *= open / 4.0;
       if (set && open < 4) set->partial |= 1u << k;

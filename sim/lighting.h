@@ -49,9 +49,11 @@ class LightModel {
   LightModel(const MirrorTube& tube, const RingLightConfig& config);
 
   // Irradiance at P (normal N facing the light side, unit) and specular radiance toward `to_viewer` (unit,
-  // from P toward the camera along the arriving ray). `scene` (may be null) casts shadows.
+  // from P toward the camera along the arriving ray). `scene` (may be null) casts shadows. `hull_object`:
+  // the object P lies on when P is on a supporting plane of it with outward normal N (Hit::on_hull), else
+  // −1; shadow rays leaving that plane then skip the object (same result, fewer tests).
   Irradiance evaluate(const Vec3& p, const Vec3& n, const Vec3& to_viewer, const Scene* scene,
-                      const Material* material, PathSet* paths = nullptr) const;
+                      const Material* material, PathSet* paths = nullptr, int hull_object = -1) const;
 
   // The same split in two, for interpolation across surfaces whose normal varies (LightGrid):
   // pathWeights() is the part of each path's contribution that depends on the position only —
@@ -63,7 +65,8 @@ class LightModel {
   static constexpr int kMaxPaths = 17;
   // pathWeights also fills `paths` (if given) like evaluate. fromWeights returns false when a path whose
   // weight is NaN faces N (its shadows were not traced for this normal): evaluate exactly instead.
-  void pathWeights(const Vec3& p, const Vec3& n, const Scene* scene, float* w, PathSet* paths = nullptr) const;
+  void pathWeights(const Vec3& p, const Vec3& n, const Scene* scene, float* w, PathSet* paths = nullptr,
+                   int hull_object = -1) const;
   bool fromWeights(const Vec3& p, const Vec3& n, const Vec3& to_viewer, const float* w, const Material* material,
                    Irradiance* out) const;
 
@@ -106,7 +109,8 @@ class LightModel {
   double annulusFraction(double v) const;
   double emission(double cos_e) const;  // cosⁿ profile of the ring about its axis
   // How many of the path's four ring samples P sees past the scene's objects (from just above the surface).
-  int openRingSamples(const Path& path, const Vec3& p, const Vec3& n, double s_exit, const Scene& scene) const;
+  int openRingSamples(const Path& path, const Vec3& p, const Vec3& n, double s_exit, const Scene& scene,
+                      int hull_object) const;
   double visibilityCorner(const Path& path, const Vec3& p, double* s_exit) const;
   double visibilityOrdered(const Vec3& source, const int8_t* mirrors, int bounces, int skip_corner_with,
                            const Vec3& p, double* s_exit) const;

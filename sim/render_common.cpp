@@ -182,7 +182,8 @@ const Material* ShadingContext::specularMaterial(const Sample& s) const {
 }
 
 Irradiance ShadingContext::light(const Sample& s, PathSet* paths) const {
-  return rig_.light().evaluate(s.hit.p, s.hit.n, -s.dir, &scene_, specularMaterial(s), paths);
+  return rig_.light().evaluate(s.hit.p, s.hit.n, -s.dir, &scene_, specularMaterial(s), paths,
+                               s.hit.on_hull ? s.object : -1);
 }
 
 bool ShadingContext::glossy(const Sample& s) const {
@@ -191,7 +192,7 @@ bool ShadingContext::glossy(const Sample& s) const {
 }
 
 void ShadingContext::lightWeights(const Sample& s, float* w, PathSet* paths) const {
-  rig_.light().pathWeights(s.hit.p, s.hit.n, &scene_, w, paths);
+  rig_.light().pathWeights(s.hit.p, s.hit.n, &scene_, w, paths, s.hit.on_hull ? s.object : -1);
 }
 
 bool ShadingContext::lightFromWeights(const Sample& s, const float* w, Irradiance* e) const {

@@ -68,6 +68,7 @@ bool RectShape::intersect(const Vec3& o, const Vec3& d, double t_min, double t_m
   hit->p = p;
   hit->back = denom >= 0;
   hit->n = hit->back ? Vec3(-n) : n;
+  hit->on_hull = true;  // its own plane, from either side
   hit->uv = Vec2(x, y);
   return true;
 }
@@ -279,8 +280,11 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
     const double de = 2.0 * e.dot(dd);
     if (de != 0) s -= (e.squaredNorm() - 1.0) / de;
     const Vec3 q = point(s);
-    return finish(s, Vec3(q.x() * inv_axes_.x() * inv_axes_.x(), q.y() * inv_axes_.y() * inv_axes_.y(),
-                          (q.z() - g_.az) * inv_axes_.z() * inv_axes_.z()));
+    finish(s, Vec3(q.x() * inv_axes_.x() * inv_axes_.x(), q.y() * inv_axes_.y() * inv_axes_.y(),
+                   (q.z() - g_.az) * inv_axes_.z() * inv_axes_.z()));
+    // The solid lies inside the ellipsoid, so the ellipsoid's tangent plane at a dome point supports it.
+    hit->on_hull = !hit->back;
+    return true;
   };
   // Every surface point lies on (dome) or inside (crater, side wall) the ellipsoid
   // (x/ax)² + (y/ay)² + ((z − az)/az)² = 1, so only the part of the ray inside it can hit: rays that miss
@@ -453,6 +457,7 @@ int Scene::addObject(std::string name, std::unique_ptr<Shape> shape, int materia
   o.shape = std::move(shape);
   o.material = material;
   o.casts_shadow = casts_shadow;
+  if (casts_shadow) ++casters_;
   objects_.push_back(std::move(o));
   return int(objects_.size()) - 1;
 }
@@ -477,13 +482,14 @@ bool Scene::intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, 
   return any;
 }
 
-bool Scene::occluded(const Vec3& o, const Vec3& d, double t_max) const {
+bool Scene::occluded(const Vec3& o, const Vec3& d, double t_max, int leaving) const {
   // Shadow rays start on a surface, mostly inside the box of the object they start on, where the slab test
   // always passes: it (and the reciprocal direction) is needed only for the other boxes.
   Vec3 inv;
   bool have_inv = false;
-  for (const auto& obj : objects_) {
-    if (!obj.casts_shadow) continue;
+  for (size_t i = 0; i < objects_.size(); ++i) {
+    const SceneObject& obj = objects_[i];
+    if (!obj.casts_shadow || int(i) == leaving) continue;
     if (!obj.shape->rejectsAsFastAsItsBox() && !obj.box.contains(o)) {
       if (!have_inv) inv = Vec3(1.0 / d.x(), 1.0 / d.y(), 1.0 / d.z()), have_inv = true;
       if (!obj.box.hit(o, inv, t_max)) continue;

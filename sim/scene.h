@@ -23,6 +23,9 @@ struct Hit {
   Vec2 uv = Vec2::Zero();                               // surface coordinates, mm (texture space)
   int object = -1;                                      // index in Scene::objects()
   bool back = false;  // met the back face (n flipped to face the ray): another surface than the front
+  // p lies on a supporting plane of its object's solid, with n its outward normal: a ray leaving p with
+  // d·n > 0 cannot meet the object again (shadow rays from there skip it; Scene::occluded).
+  bool on_hull = false;
 };
 
 struct Aabb {
@@ -219,8 +222,13 @@ class Scene {
   int addObject(std::string name, std::unique_ptr<Shape> shape, int material, bool casts_shadow = true);
 
   bool intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const;
-  // Any shadow-casting object between o and o + t_max·d?
-  bool occluded(const Vec3& o, const Vec3& d, double t_max) const;
+  // Any shadow-casting object between o and o + t_max·d? `leaving` (if ≥ 0): an object the ray is known
+  // not to meet (it leaves that object's supporting plane at o, Hit::on_hull), not tested.
+  bool occluded(const Vec3& o, const Vec3& d, double t_max, int leaving = -1) const;
+  // How many shadow-casting objects there are besides `object`.
+  int shadowCastersBesides(int object) const {
+    return casters_ - (object >= 0 && objects_[size_t(object)].casts_shadow ? 1 : 0);
+  }
 
   const std::vector<SceneObject>& objects() const { return objects_; }
   const std::vector<Material>& materials() const { return materials_; }
@@ -229,6 +237,7 @@ class Scene {
   bool hasSpecular() const;
 
  private:
+  int casters_ = 0;  // objects that cast shadows
   std::vector<SceneObject> objects_;
   std::vector<Material> materials_;
 };

@@ -430,6 +430,39 @@ TEST(LightGrid, InterpolatedIrradianceOnTheWoundDomeMatchesExactEvaluation) {
   std::printf("dome pixels %d, worst %.3f of the bound, mean error %.2e of white\n", n, worst, sum / n);
 }
 
+// Shadow rays from a point on a supporting plane of its object (the dome, Hit::on_hull) skip that object.
+// The light must be exactly what testing every shadow ray gives — across the crater too, whose walls
+// shadow its floor (points there are not on the hull), and with the rim's shadows present.
+TEST(LightModel, ShadowRaysSkippingTheHullObjectGiveTheSameLight) {
+  auto setup = SceneLibrary::builtin().load("wound_model", {});
+  ASSERT_TRUE(setup.ok()) << setup.status();
+  const Rig& rig = *setup->rig;
+  const Scene& scene = *setup->shots[0].scene;
+  const CameraModel cam = scaledCamera(rig.config().dslr.camera, cv::Size(1072, 712));
+  const PixelRayMap rays(cam);
+  const Tracer tracer(rig, scene);
+  int on_hull = 0, off_hull = 0, shadowed = 0;
+  for (int y = 0; y < cam.height; y += 2)
+    for (int x = 0; x < cam.width; x += 2) {
+      const Vec3 d = rays.ray(x, y);
+      const Sample s = tracer.trace(Vec3::Zero(), d, d.z());
+      if (!s.valid() || s.object != 0) continue;
+      (s.hit.on_hull ? on_hull : off_hull)++;
+      PathSet with, without;
+      const Irradiance a = rig.light().evaluate(s.hit.p, s.hit.n, -s.dir, &scene, nullptr, &with,
+                                                s.hit.on_hull ? s.object : -1);
+      const Irradiance b = rig.light().evaluate(s.hit.p, s.hit.n, -s.dir, &scene, nullptr, &without, -1);
+      ASSERT_EQ(a.diffuse, b.diffuse) << x << "," << y;
+      ASSERT_EQ(with.full, without.full);
+      ASSERT_EQ(with.partial, without.partial);
+      const double open = rig.light().evaluate(s.hit.p, s.hit.n, -s.dir, nullptr, nullptr).diffuse;
+      if (b.diffuse < open) ++shadowed;
+    }
+  EXPECT_GT(on_hull, 20000);  // the dome
+  EXPECT_GT(off_hull, 500);   // the crater
+  EXPECT_GT(shadowed, 50);    // shadows were there to lose
+}
+
 TEST(DslrRender, NoiseIsDeterministicPerSeedAndHasTheModelledVariance) {
   const Rig rig(testing::rigConfig({{"dslr.defocus", "false"}, {"dslr.lens_blur_px", "0"}, {"dslr.diffraction", "false"},
                                     {"realism.paper_grain", "false"}, {"dslr.vignetting", "false"}}));
