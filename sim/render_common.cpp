@@ -350,6 +350,49 @@ void LightGrid::build(int width, int height, const std::function<Sample(double, 
       }
     }
   });
+  // 3. Cells crossed by a boundary: the corners are not all on one surface (valid, same object, view and
+  // face, no depth jump). Their edge midpoints and centre become exact nodes (edges shared by two such
+  // cells once).
+  const int fw = 2 * gw_ - 1, fh = 2 * gh_ - 1;
+  fine_index_.assign(size_t(fw) * fh, -1);
+  fine_nodes_.clear();
+  auto sameSurface = [&](const Sample& a, const Sample& b) {
+    if (a.valid() != b.valid()) return false;
+    if (!a.valid()) return true;
+    const double reach = (4.0 * kCell / shading.focalPx()) * std::max(1.0, a.unfolded_z);
+    return a.object == b.object && a.view == b.view && a.hit.back == b.hit.back &&
+           std::abs(a.unfolded_z - b.unfolded_z) <= reach;
+  };
+  std::vector<std::pair<int, int>> wanted;
+  for (int j = 0; j + 1 < gh_; ++j)
+    for (int i = 0; i + 1 < gw_; ++i) {
+      const Sample& c0 = node(i, j).s;
+      if (sameSurface(c0, node(i + 1, j).s) && sameSurface(c0, node(i, j + 1).s) &&
+          sameSurface(c0, node(i + 1, j + 1).s))
+        continue;
+      const int fi = 2 * i, fj = 2 * j;
+      for (const auto& [di, dj] : {std::pair{1, 0}, {0, 1}, {1, 1}, {2, 1}, {1, 2}}) {
+        int32_t& idx = fine_index_[size_t(fj + dj) * fw + fi + di];
+        if (idx >= 0) continue;
+        idx = int32_t(wanted.size());
+        wanted.emplace_back(fi + di, fj + dj);
+      }
+    }
+  fine_nodes_.resize(wanted.size());
+  const double half = 0.5 * kCell;
+  cv::parallel_for_(cv::Range(0, int(wanted.size())), [&](const cv::Range& r) {
+    for (int k = r.start; k < r.end; ++k) {
+      Node& n = fine_nodes_[size_t(k)];
+      n.s = trace(wanted[size_t(k)].first * half, wanted[size_t(k)].second * half);
+      if (n.s.valid()) lightNode(n);
+    }
+  });
+}
+
+const LightGrid::Node* LightGrid::fineNode(int fi, int fj) const {
+  if ((fi & 1) == 0 && (fj & 1) == 0) return &nodes_[size_t(fj / 2) * gw_ + fi / 2];
+  const int32_t idx = fine_index_[size_t(fj) * (2 * gw_ - 1) + fi];
+  return idx >= 0 ? &fine_nodes_[size_t(idx)] : nullptr;
 }
 
 namespace {
@@ -375,19 +418,8 @@ bool cellWeights(const bool usable[4], double a, double b, double wt[4]) {
 
 }  // namespace
 
-Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const ShadingContext& shading) const {
-  const int i = std::clamp(int(std::floor(u / kCell)), 0, gw_ - 2);
-  const int j = std::clamp(int(std::floor(v / kCell)), 0, gh_ - 2);
-  const double a = u / kCell - i, b = v / kCell - j;
-  const Node* n[4] = {&nodes_[size_t(j) * gw_ + i], &nodes_[size_t(j) * gw_ + i + 1],
-                      &nodes_[size_t(j + 1) * gw_ + i], &nodes_[size_t(j + 1) * gw_ + i + 1]};
-  // Nodes on the pixel's own continuous surface: same object, view and face, and no depth jump (the
-  // unfolded depth within 4 cells' footprint of the pixel's; laterally a node is within one cell anyway).
-  // Without the depth test an object's far side seen past its own limb in the same view — a rod, a
-  // finger — could pass the normal test with a node 10 mm deeper and in another light.
-  // At grazing view one cell spans more than 10 frontal footprints along the surface: no longer local.
-  if (std::abs(s.hit.n.dot(s.dir)) < 0.1) return shading.light(s);
-  const double reach = (4.0 * kCell / shading.focalPx()) * std::max(1.0, s.unfolded_z);
+bool LightGrid::interpolate(const Node* const n[4], double a, double b, const Sample& s, double reach,
+                            const ShadingContext& shading, Irradiance* out) {
   bool near[4];
   for (int k = 0; k < 4; ++k) {
     const Sample& ns = n[k]->s;
@@ -403,11 +435,12 @@ Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const Shad
       e.diffuse += wt[k] * n[k]->e.diffuse;
       e.specular += wt[k] * n[k]->e.specular;
     }
-    return e;
+    *out = e;
+    return true;
   }
   // The normal varies too fast for the irradiance itself: interpolate the per-path weights of the nodes on
   // the same continuous surface and apply the pixel's own normal.
-  if (shading.glossy(s) || !cellWeights(near, a, b, wt)) return shading.light(s);
+  if (shading.glossy(s) || !cellWeights(near, a, b, wt)) return false;
   float w[LightModel::kMaxPaths];
   for (int p = 0; p < LightModel::kMaxPaths; ++p) {
     double acc = 0;
@@ -415,8 +448,32 @@ Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const Shad
       if (wt[k] != 0) acc += wt[k] * n[k]->w[p];
     w[p] = float(acc);
   }
+  return shading.lightFromWeights(s, w, out);
+}
+
+Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const ShadingContext& shading) const {
+  const int i = std::clamp(int(std::floor(u / kCell)), 0, gw_ - 2);
+  const int j = std::clamp(int(std::floor(v / kCell)), 0, gh_ - 2);
+  const double a = u / kCell - i, b = v / kCell - j;
+  const Node* n[4] = {&nodes_[size_t(j) * gw_ + i], &nodes_[size_t(j) * gw_ + i + 1],
+                      &nodes_[size_t(j + 1) * gw_ + i], &nodes_[size_t(j + 1) * gw_ + i + 1]};
+  // Nodes on the pixel's own continuous surface: same object, view and face, and no depth jump (the
+  // unfolded depth within 4 cells' footprint of the pixel's; laterally a node is within one cell anyway).
+  // Without the depth test an object's far side seen past its own limb in the same view — a rod, a
+  // finger — could pass the normal test with a node 10 mm deeper and in another light.
+  // At grazing view one cell spans more than 10 frontal footprints along the surface: no longer local.
+  if (std::abs(s.hit.n.dot(s.dir)) < 0.1) return shading.light(s);
+  const double reach = (4.0 * kCell / shading.focalPx()) * std::max(1.0, s.unfolded_z);
   Irradiance e;
-  if (shading.lightFromWeights(s, w, &e)) return e;
+  if (interpolate(n, a, b, s, reach, shading, &e)) return e;
+  // A boundary cell: the sub-cell of its half-pitch lattice around the pixel.
+  const int fi = std::clamp(int(std::floor(2.0 * a)), 0, 1) + 2 * i;
+  const int fj = std::clamp(int(std::floor(2.0 * b)), 0, 1) + 2 * j;
+  const Node* f[4] = {fineNode(fi, fj), fineNode(fi + 1, fj), fineNode(fi, fj + 1), fineNode(fi + 1, fj + 1)};
+  if (f[0] && f[1] && f[2] && f[3] &&
+      interpolate(f, std::clamp(2.0 * a - (fi - 2 * i), 0.0, 1.0), std::clamp(2.0 * b - (fj - 2 * j), 0.0, 1.0), s,
+                  reach, shading, &e))
+    return e;
   return shading.light(s);
 }
 

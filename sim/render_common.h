@@ -96,6 +96,9 @@ class ShadingContext {
 // The nodes themselves are evaluated exactly on a grid of twice the pitch; a node between those is their
 // mean when they lie on its surface and the same light paths reach all of them fully and unshadowed
 // (PathSet::smoothWith), and exact otherwise (tube-edge penumbrae, shadows, specular surfaces, edges).
+// Cells that an object or view boundary crosses (their corners not all on one surface) get five more exact
+// nodes on a half-pitch lattice, so their pixels interpolate from the sub-cell around them instead of
+// being evaluated one by one.
 class LightGrid {
  public:
   static constexpr int kCell = 8;
@@ -115,8 +118,17 @@ class LightGrid {
     PathSet paths;
     float w[LightModel::kMaxPaths] = {};  // per-path weights (LightModel::pathWeights)
   };
+  // Interpolation from four corner nodes at fractions a, b (false: fewer than three usable, or the weights
+  // of a path the pixel's normal faces are unknown).
+  static bool interpolate(const Node* const n[4], double a, double b, const Sample& s, double reach,
+                          const ShadingContext& shading, Irradiance* e);
+  // Node at half-pitch lattice position (fi, fj): a node of the grid where both are even, else a
+  // boundary-cell node (null where none was made).
+  const Node* fineNode(int fi, int fj) const;
   int gw_ = 0, gh_ = 0;
   std::vector<Node> nodes_;
+  std::vector<int32_t> fine_index_;  // (2·gw − 1) × (2·gh − 1): index into fine_nodes_, −1 for none
+  std::vector<Node> fine_nodes_;
 };
 
 // 4×4 supersampled radiance of a boundary pixel (object/view edges); lighting once per surface group.

@@ -427,7 +427,44 @@ TEST(LightGrid, InterpolatedIrradianceOnTheWoundDomeMatchesExactEvaluation) {
   EXPECT_LT(worst, 1.0);
   // Away from shadow steps the error is that of interpolating smooth terms: far below the shot noise.
   EXPECT_LT(sum / n, 1e-3);
-  std::printf("dome pixels %d, worst %.3f of the bound, mean error %.2e of white\n", n, worst, sum / n);
+}
+
+// Cells that the foot's silhouette or a view boundary crosses: their pixels interpolate from the exact
+// nodes of the half-pitch sub-cell around them (or, with three corners on their surface, from the cell).
+// The foot shadows the gypsum base right at its silhouette, so these pixels are where the object shadows
+// are, and the exact reference casts them from four ring points (steps of ¼ of a path's light each), which
+// the interpolation smooths over ≤ 4 px: within half of a pixel's unshadowed light (two steps crowding
+// into one span) + 0.3 %, and a mean error below a third of the shot noise at white (0.7 %).
+TEST(LightGrid, BoundaryCellPixelsMatchExactEvaluation) {
+  auto setup = SceneLibrary::builtin().load("wound_model", {});
+  ASSERT_TRUE(setup.ok()) << setup.status();
+  const Rig& rig = *setup->rig;
+  const Scene& scene = *setup->shots[0].scene;
+  const FullResolutionGrid g(rig, scene);
+  const CameraModel& cam = g.cam;
+  const ShadingContext& sc = g.sc;
+  const double ref = sc.referenceIrradiance();
+  auto surface = [](const Sample& s) { return s.valid() ? s.object * 256 + s.view : -1; };
+  double worst = 0, sum = 0;
+  int n = 0;
+  for (int y = 1; y < cam.height - 8; y += 2)
+    for (int x = 1; x < cam.width - 8; x += 2) {
+      const double cx = 8.0 * std::floor(x / 8.0), cy = 8.0 * std::floor(y / 8.0);
+      const int c0 = surface(g.trace(cx, cy));
+      if (c0 == surface(g.trace(cx + 8, cy)) && c0 == surface(g.trace(cx, cy + 8)) &&
+          c0 == surface(g.trace(cx + 8, cy + 8)))
+        continue;  // not a boundary cell
+      const Sample s = g.trace(x, y);
+      if (!s.valid()) continue;
+      const double e = sc.light(s).diffuse;
+      const double unshadowed = rig.light().evaluate(s.hit.p, s.hit.n, -s.dir, nullptr, nullptr).diffuse;
+      const double err = std::abs(g.grid.irradiance(s, x, y, sc).diffuse - e) / ref;
+      worst = std::max(worst, err / (0.5 * unshadowed / ref + 3e-3));
+      sum += err, ++n;
+    }
+  ASSERT_GT(n, 20000);
+  EXPECT_LT(worst, 1.0);
+  EXPECT_LT(sum / n, 2e-3);
 }
 
 // Shadow rays from a point on a supporting plane of its object (the dome, Hit::on_hull) skip that object.
