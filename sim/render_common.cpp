@@ -47,6 +47,18 @@ double area(const Poly& p) {
   return 0.5 * std::abs(a);
 }
 
+// How far apart in unfolded depth two samples on one continuous surface can be: 4 light-grid cells'
+// footprint at the sample's depth.
+double surfaceReach(const ShadingContext& shading, const Sample& s) {
+  return (4.0 * LightGrid::kCell / shading.focalPx()) * std::max(1.0, s.unfolded_z);
+}
+
+// Two (valid) samples on one continuous surface: same object, view and face, no depth jump.
+bool sameSurface(const Sample& a, const Sample& b, double reach) {
+  return a.object == b.object && a.view == b.view && a.hit.back == b.hit.back &&
+         std::abs(a.unfolded_z - b.unfolded_z) <= reach;
+}
+
 }  // namespace
 
 double checkerCoverage(const Checker& c, const Vec2& uv_surface, const Eigen::Matrix2d& j) {
@@ -291,11 +303,9 @@ void LightGrid::build(int width, int height, const std::function<Sample(double, 
   // that is not glossy.
   auto curvedNeighbours = [&](const Sample& s, const Node* const* c, int nc) {
     if (nc == 0 || shading.glossy(s) || std::abs(s.hit.n.dot(s.dir)) < 0.1) return false;
-    const double reach = (4.0 * kCell / shading.focalPx()) * std::max(1.0, s.unfolded_z);
+    const double reach = surfaceReach(shading, s);
     for (int k = 0; k < nc; ++k) {
-      const Sample& m = c[k]->s;
-      if (!(m.valid() && m.object == s.object && m.view == s.view && m.hit.back == s.hit.back &&
-            std::abs(m.unfolded_z - s.unfolded_z) <= reach && c[k]->paths.full == c[0]->paths.full &&
+      if (!(c[k]->s.valid() && sameSurface(c[k]->s, s, reach) && c[k]->paths.full == c[0]->paths.full &&
             c[k]->paths.partial == c[0]->paths.partial))
         return false;
     }
@@ -356,19 +366,15 @@ void LightGrid::build(int width, int height, const std::function<Sample(double, 
   const int fw = 2 * gw_ - 1, fh = 2 * gh_ - 1;
   fine_index_.assign(size_t(fw) * fh, -1);
   fine_nodes_.clear();
-  auto sameSurface = [&](const Sample& a, const Sample& b) {
+  auto oneSurface = [&](const Sample& a, const Sample& b) {
     if (a.valid() != b.valid()) return false;
-    if (!a.valid()) return true;
-    const double reach = (4.0 * kCell / shading.focalPx()) * std::max(1.0, a.unfolded_z);
-    return a.object == b.object && a.view == b.view && a.hit.back == b.hit.back &&
-           std::abs(a.unfolded_z - b.unfolded_z) <= reach;
+    return !a.valid() || sameSurface(a, b, surfaceReach(shading, a));
   };
   std::vector<std::pair<int, int>> wanted;
   for (int j = 0; j + 1 < gh_; ++j)
     for (int i = 0; i + 1 < gw_; ++i) {
       const Sample& c0 = node(i, j).s;
-      if (sameSurface(c0, node(i + 1, j).s) && sameSurface(c0, node(i, j + 1).s) &&
-          sameSurface(c0, node(i + 1, j + 1).s))
+      if (oneSurface(c0, node(i + 1, j).s) && oneSurface(c0, node(i, j + 1).s) && oneSurface(c0, node(i + 1, j + 1).s))
         continue;
       const int fi = 2 * i, fj = 2 * j;
       for (const auto& [di, dj] : {std::pair{1, 0}, {0, 1}, {1, 1}, {2, 1}, {1, 2}}) {
@@ -421,11 +427,7 @@ bool cellWeights(const bool usable[4], double a, double b, double wt[4]) {
 bool LightGrid::interpolate(const Node* const n[4], double a, double b, const Sample& s, double reach,
                             const ShadingContext& shading, Irradiance* out) {
   bool near[4];
-  for (int k = 0; k < 4; ++k) {
-    const Sample& ns = n[k]->s;
-    near[k] = ns.object == s.object && ns.view == s.view && ns.hit.back == s.hit.back &&
-              std::abs(ns.unfolded_z - s.unfolded_z) <= reach;
-  }
+  for (int k = 0; k < 4; ++k) near[k] = sameSurface(n[k]->s, s, reach);
   double wt[4];
   bool same_normal[4];
   for (int k = 0; k < 4; ++k) same_normal[k] = near[k] && n[k]->s.hit.n.dot(s.hit.n) >= 0.9994;
@@ -463,7 +465,7 @@ Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const Shad
   // finger — could pass the normal test with a node 10 mm deeper and in another light.
   // At grazing view one cell spans more than 10 frontal footprints along the surface: no longer local.
   if (std::abs(s.hit.n.dot(s.dir)) < 0.1) return shading.light(s);
-  const double reach = (4.0 * kCell / shading.focalPx()) * std::max(1.0, s.unfolded_z);
+  const double reach = surfaceReach(shading, s);
   Irradiance e;
   if (interpolate(n, a, b, s, reach, shading, &e)) return e;
   // A boundary cell: the sub-cell of its half-pitch lattice around the pixel.
