@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 
 #include "sim/dslr_renderer.h"
 #include "sim/render_common.h"
@@ -361,72 +362,66 @@ TEST(LightGrid, PerPathInterpolationOnAFastCurvingSurfaceMatchesExactEvaluation)
   }
 }
 
+// Interpolated (LightGrid) against exact lighting on the wound model's pixels that `pick` selects, every
+// `step` px from `first`: the worst error in units of `shadow_share` of the pixel's unshadowed light + 0.3 %
+// of the white level (a shadow step that interpolation smooths, and smooth terms), the mean error in units
+// of the white level, and how many pixels were compared.
+struct LightingErrors {
+  double worst = 0, mean = 0;
+  int n = 0;
+};
+LightingErrors woundLightingErrors(int first, int step, double shadow_share,
+                                   const std::function<bool(const FullResolutionGrid&, int, int, const Sample&)>& pick) {
+  auto setup = SceneLibrary::builtin().load("wound_model", {});
+  if (!setup.ok()) return {};
+  const Rig& rig = *setup->rig;
+  const FullResolutionGrid g(rig, *setup->shots[0].scene);  // full resolution: the renderer's node spacing
+  const double ref = g.sc.referenceIrradiance();
+  LightingErrors r;
+  double sum = 0;
+  for (int y = first; y < g.cam.height - 8; y += step)
+    for (int x = first; x < g.cam.width - 8; x += step) {
+      const Sample s = g.trace(x, y);
+      if (!s.valid() || !pick(g, x, y, s)) continue;
+      const double e = g.sc.light(s).diffuse;
+      const double unshadowed = rig.light().evaluate(s.hit.p, s.hit.n, -s.dir, nullptr, nullptr).diffuse;
+      const double err = std::abs(g.grid.irradiance(s, x, y, g.sc).diffuse - e) / ref;
+      r.worst = std::max(r.worst, err / (shadow_share * unshadowed / ref + 3e-3));
+      sum += err, ++r.n;
+    }
+  r.mean = r.n ? sum / r.n : 0.0;
+  return r;
+}
+
 // The wound model: the crater's walls turn the normal by tens of degrees per cell and its rim is a kink, so
 // most crater pixels use the per-path weights with their own normal. Lit with the foot's own shadows.
 TEST(LightGrid, PerPathInterpolationOnTheWoundCraterMatchesExactEvaluation) {
-  auto setup = SceneLibrary::builtin().load("wound_model", {});
-  ASSERT_TRUE(setup.ok()) << setup.status();
-  const Rig& rig = *setup->rig;
-  const Scene& scene = *setup->shots[0].scene;
-  const FullResolutionGrid g(rig, scene);  // full resolution: the renderer's node spacing
-  const CameraModel& cam = g.cam;
-  const ShadingContext& sc = g.sc;
-  const LightGrid& grid = g.grid;
-  auto trace = [&](double u, double v) { return g.trace(u, v); };
-  const double ref = sc.referenceIrradiance();
-  double worst = 0, sum = 0;
-  int n = 0;
-  for (int y = 1; y < cam.height; y += 3)
-    for (int x = 1; x < cam.width; x += 3) {
-      const Sample s = trace(x, y);
-      if (!s.valid() || s.view != 0) continue;
-      // Only where the normal differs by > 2° from a node of the pixel's cell (the per-path cases).
-      const Sample c = trace(8.0 * std::floor(x / 8.0), 8.0 * std::floor(y / 8.0));
-      if (c.valid() && c.object == s.object && c.hit.n.dot(s.hit.n) >= 0.9994) continue;
-      const double e = sc.light(s).diffuse;
-      const double unshadowed = rig.light().evaluate(s.hit.p, s.hit.n, -s.dir, nullptr, nullptr).diffuse;
-      const double err = std::abs(grid.irradiance(s, x, y, sc).diffuse - e) / ref;
-      worst = std::max(worst, err / (0.25 * unshadowed / ref + 3e-3));
-      sum += err, ++n;
-    }
-  ASSERT_GT(n, 2000);
+  const LightingErrors r = woundLightingErrors(1, 3, 0.25, [](const FullResolutionGrid& g, int x, int y, const Sample& s) {
+    if (s.view != 0) return false;
+    // Only where the normal differs by > 2° from a node of the pixel's cell (the per-path cases).
+    const Sample c = g.trace(8.0 * std::floor(x / 8.0), 8.0 * std::floor(y / 8.0));
+    return !(c.valid() && c.object == s.object && c.hit.n.dot(s.hit.n) >= 0.9994);
+  });
+  ASSERT_GT(r.n, 2000);
   // Bounds as on the rod (previous test): within ¼ of the unshadowed light + 0.3 % everywhere, and a
   // small mean. Interpolating the irradiance itself across the crater's kinked rim, with the nodes'
   // normals, would err by the cosine difference across the kink (tens of percent).
-  EXPECT_LT(worst, 1.0);
-  EXPECT_LT(sum / n, 3e-3);
+  EXPECT_LT(r.worst, 1.0);
+  EXPECT_LT(r.mean, 3e-3);
 }
 
 // The wound's dome: its normal turns ~1° per two cells, so the odd lighting nodes between the exactly lit
 // even ones are interpolated per path with their own normal wherever the even ones see the same paths in
-// the same state (tube-edge penumbrae included), and its pixels interpolate those nodes. Every pixel of
-// the centre view against exact evaluation, with the bounds of the crater test above.
+// the same state (tube-edge penumbrae included), and its pixels interpolate those nodes. Every fifth pixel
+// of the centre view, with the bounds of the crater test.
 TEST(LightGrid, InterpolatedIrradianceOnTheWoundDomeMatchesExactEvaluation) {
-  auto setup = SceneLibrary::builtin().load("wound_model", {});
-  ASSERT_TRUE(setup.ok()) << setup.status();
-  const Rig& rig = *setup->rig;
-  const Scene& scene = *setup->shots[0].scene;
-  const FullResolutionGrid g(rig, scene);
-  const CameraModel& cam = g.cam;
-  const ShadingContext& sc = g.sc;
-  const LightGrid& grid = g.grid;
-  const double ref = sc.referenceIrradiance();
-  double worst = 0, sum = 0;
-  int n = 0;
-  for (int y = 2; y < cam.height; y += 5)
-    for (int x = 3; x < cam.width; x += 5) {
-      const Sample s = g.trace(x, y);
-      if (!s.valid() || s.view != 0 || s.object != 0) continue;
-      const double e = sc.light(s).diffuse;
-      const double unshadowed = rig.light().evaluate(s.hit.p, s.hit.n, -s.dir, nullptr, nullptr).diffuse;
-      const double err = std::abs(grid.irradiance(s, x, y, sc).diffuse - e) / ref;
-      worst = std::max(worst, err / (0.25 * unshadowed / ref + 3e-3));
-      sum += err, ++n;
-    }
-  ASSERT_GT(n, 50000);
-  EXPECT_LT(worst, 1.0);
+  const LightingErrors r = woundLightingErrors(2, 5, 0.25, [](const FullResolutionGrid&, int, int, const Sample& s) {
+    return s.view == 0 && s.object == 0;
+  });
+  ASSERT_GT(r.n, 50000);
+  EXPECT_LT(r.worst, 1.0);
   // Away from shadow steps the error is that of interpolating smooth terms: far below the shot noise.
-  EXPECT_LT(sum / n, 1e-3);
+  EXPECT_LT(r.mean, 1e-3);
 }
 
 // Cells that the foot's silhouette or a view boundary crosses: their pixels interpolate from the exact
@@ -436,35 +431,16 @@ TEST(LightGrid, InterpolatedIrradianceOnTheWoundDomeMatchesExactEvaluation) {
 // the interpolation smooths over ≤ 4 px: within half of a pixel's unshadowed light (two steps crowding
 // into one span) + 0.3 %, and a mean error below a third of the shot noise at white (0.7 %).
 TEST(LightGrid, BoundaryCellPixelsMatchExactEvaluation) {
-  auto setup = SceneLibrary::builtin().load("wound_model", {});
-  ASSERT_TRUE(setup.ok()) << setup.status();
-  const Rig& rig = *setup->rig;
-  const Scene& scene = *setup->shots[0].scene;
-  const FullResolutionGrid g(rig, scene);
-  const CameraModel& cam = g.cam;
-  const ShadingContext& sc = g.sc;
-  const double ref = sc.referenceIrradiance();
   auto surface = [](const Sample& s) { return s.valid() ? s.object * 256 + s.view : -1; };
-  double worst = 0, sum = 0;
-  int n = 0;
-  for (int y = 1; y < cam.height - 8; y += 2)
-    for (int x = 1; x < cam.width - 8; x += 2) {
-      const double cx = 8.0 * std::floor(x / 8.0), cy = 8.0 * std::floor(y / 8.0);
-      const int c0 = surface(g.trace(cx, cy));
-      if (c0 == surface(g.trace(cx + 8, cy)) && c0 == surface(g.trace(cx, cy + 8)) &&
-          c0 == surface(g.trace(cx + 8, cy + 8)))
-        continue;  // not a boundary cell
-      const Sample s = g.trace(x, y);
-      if (!s.valid()) continue;
-      const double e = sc.light(s).diffuse;
-      const double unshadowed = rig.light().evaluate(s.hit.p, s.hit.n, -s.dir, nullptr, nullptr).diffuse;
-      const double err = std::abs(g.grid.irradiance(s, x, y, sc).diffuse - e) / ref;
-      worst = std::max(worst, err / (0.5 * unshadowed / ref + 3e-3));
-      sum += err, ++n;
-    }
-  ASSERT_GT(n, 20000);
-  EXPECT_LT(worst, 1.0);
-  EXPECT_LT(sum / n, 2e-3);
+  const LightingErrors r = woundLightingErrors(1, 2, 0.5, [&](const FullResolutionGrid& g, int x, int y, const Sample&) {
+    const double cx = 8.0 * std::floor(x / 8.0), cy = 8.0 * std::floor(y / 8.0);
+    const int c0 = surface(g.trace(cx, cy));
+    return c0 != surface(g.trace(cx + 8, cy)) || c0 != surface(g.trace(cx, cy + 8)) ||
+           c0 != surface(g.trace(cx + 8, cy + 8));
+  });
+  ASSERT_GT(r.n, 20000);
+  EXPECT_LT(r.worst, 1.0);
+  EXPECT_LT(r.mean, 2e-3);
 }
 
 // Shadow rays from a point on a supporting plane of its object (the dome, Hit::on_hull) skip that object.
