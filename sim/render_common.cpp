@@ -298,19 +298,6 @@ void LightGrid::build(int width, int height, const std::function<Sample(double, 
       }
     }
   });
-  // Even neighbours c[0..nc) of odd node sample `s` on its continuous surface (as LightGrid::irradiance
-  // judges it for pixels: same object, view and face, no depth jump), with equal path sets, on a surface
-  // that is not glossy.
-  auto curvedNeighbours = [&](const Sample& s, const Node* const* c, int nc) {
-    if (nc == 0 || shading.glossy(s) || std::abs(s.hit.n.dot(s.dir)) < 0.1) return false;
-    const double reach = surfaceReach(shading, s);
-    for (int k = 0; k < nc; ++k) {
-      if (!(c[k]->s.valid() && sameSurface(c[k]->s, s, reach) && c[k]->paths.full == c[0]->paths.full &&
-            c[k]->paths.partial == c[0]->paths.partial))
-        return false;
-    }
-    return true;
-  };
   // 2. The odd ones: the mean of their two or four even neighbours where that is safe, exact otherwise.
   // Normals within 0.26°: planes and gently curved surfaces only (the pixels' own 2° test covers one cell;
   // over two cells a curved surface's cosine terms would no longer be linear enough).
@@ -326,16 +313,15 @@ void LightGrid::build(int width, int height, const std::function<Sample(double, 
         const int ni = (i % 2) ? 2 : 1, nj = (j % 2) ? 2 : 1;  // odd along an axis: both neighbours
         const Node* c[4];
         int nc = 0;
-        const bool inside = i0 + (ni - 1) * 2 < gw_ && j0 + (nj - 1) * 2 < gh_;
-        for (int b = 0; inside && b < nj; ++b)
-          for (int a = 0; a < ni; ++a) c[nc++] = &node(is[a], js[b]);
-        bool flat = inside;
-        for (int k = 0; k < nc; ++k) flat = flat && c[k]->s.hit.n.dot(n.s.hit.n) >= kSameNormal;
-        bool ok = flat;
-        for (int k = 0; ok && k < nc; ++k) {
-          const Node& m = *c[k];
-          ok = m.s.valid() && m.s.object == n.s.object && m.s.view == n.s.view && m.s.hit.back == n.s.hit.back &&
-               m.e.specular == 0.0 && m.paths.smoothWith(c[0]->paths);
+        bool ok = i0 + (ni - 1) * 2 < gw_ && j0 + (nj - 1) * 2 < gh_;
+        for (int b = 0; ok && b < nj; ++b) {
+          for (int a = 0; ok && a < ni; ++a) {
+            const Node& m = node(is[a], js[b]);
+            c[nc++] = &m;
+            ok = m.s.valid() && m.s.object == n.s.object && m.s.view == n.s.view && m.s.hit.back == n.s.hit.back &&
+                 m.e.specular == 0.0 &&
+                 m.s.hit.n.dot(n.s.hit.n) >= kSameNormal && m.paths.smoothWith(c[0]->paths);
+          }
         }
         if (ok) {
           for (int k = 0; k < nc; ++k) {
@@ -343,17 +329,6 @@ void LightGrid::build(int width, int height, const std::function<Sample(double, 
             for (int p = 0; p < LightModel::kMaxPaths; ++p) n.w[p] += c[k]->w[p] / float(nc);
           }
           n.paths = c[0]->paths;
-        } else if (inside && !flat && curvedNeighbours(n.s, c, nc)) {
-          // A curved surface (the normal turns more than the 0.26° above over two cells: the whole wound
-          // dome, where 95 % of the odd nodes were exact): its pixels interpolate the position-only per-path
-          // weights across a cell anyway, so the odd node does the same between its even neighbours, with
-          // its own normal (cosines and specular exact). Only where all of them see the same paths in the
-          // same state, fully or partly (a tube-edge penumbra is smooth, ≥ 5 mm wide, and spans the pair);
-          // planes keep exact penumbrae for their 1e-3 bound (LightGrid tests).
-          for (int k = 0; k < nc; ++k)
-            for (int p = 0; p < LightModel::kMaxPaths; ++p) n.w[p] += c[k]->w[p] / float(nc);
-          n.paths = c[0]->paths;
-          if (!shading.lightFromWeights(n.s, n.w, &n.e)) lightNode(n);
         } else {
           lightNode(n);
         }

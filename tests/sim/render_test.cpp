@@ -410,10 +410,9 @@ TEST(LightGrid, PerPathInterpolationOnTheWoundCraterMatchesExactEvaluation) {
   EXPECT_LT(r.mean, 3e-3);
 }
 
-// The wound's dome: its normal turns ~1° per two cells, so the odd lighting nodes between the exactly lit
-// even ones are interpolated per path with their own normal wherever the even ones see the same paths in
-// the same state (tube-edge penumbrae included), and its pixels interpolate those nodes. Every fifth pixel
-// of the centre view, with the bounds of the crater test.
+// The wound's dome: its normal turns ~1° per two cells, beyond the 2° of plain interpolation within a few
+// cells of its rim and limbs, where pixels interpolate the nodes' per-path weights. Every fifth pixel of
+// the centre view, with the bounds of the crater test.
 TEST(LightGrid, InterpolatedIrradianceOnTheWoundDomeMatchesExactEvaluation) {
   const LightingErrors r = woundLightingErrors(2, 5, 0.25, [](const FullResolutionGrid&, int, int, const Sample& s) {
     return s.view == 0 && s.object == 0;
