@@ -410,9 +410,9 @@ TEST(LightGrid, PerPathInterpolationOnTheWoundCraterMatchesExactEvaluation) {
   EXPECT_LT(r.mean, 3e-3);
 }
 
-// The wound's dome: its normal turns ~1° per two cells, beyond the 2° of plain interpolation within a few
-// cells of its rim and limbs, where pixels interpolate the nodes' per-path weights. Every fifth pixel of
-// the centre view, with the bounds of the crater test.
+// The wound's dome, every fifth pixel of the centre view, against exact lighting with the crater test's
+// bounds: its pixels interpolate the irradiance of nodes within 2° of their normal, and the nodes' per-path
+// weights with their own normal where it turns faster (towards the limbs and the crater rim).
 TEST(LightGrid, InterpolatedIrradianceOnTheWoundDomeMatchesExactEvaluation) {
   const LightingErrors r = woundLightingErrors(2, 5, 0.25, [](const FullResolutionGrid&, int, int, const Sample& s) {
     return s.view == 0 && s.object == 0;
