@@ -318,8 +318,8 @@ double LightModel::emission(double cos_e) const {
   return config_.emission_power == 2.0 ? cos_e * cos_e : std::pow(cos_e, config_.emission_power);
 }
 
-int LightModel::openRingSamples(const Path& path, const Vec3& p, const Vec3& n, double s_exit, const Scene& scene,
-                                int hull_object) const {
+int LightModel::openRingSamples(const Path& path, const Vec3& p, const Vec3& n, double s_exit,
+                                const Scene& scene, int hull_object) const {
   int open = 0;
   const Vec3 start = p + 1e-4 * n;
   // From a point on a supporting plane of its object (the wound dome, a board), rays leaving the plane

@@ -349,7 +349,8 @@ void LightGrid::build(int width, int height, const std::function<Sample(double, 
   for (int j = 0; j + 1 < gh_; ++j)
     for (int i = 0; i + 1 < gw_; ++i) {
       const Sample& c0 = node(i, j).s;
-      if (oneSurface(c0, node(i + 1, j).s) && oneSurface(c0, node(i, j + 1).s) && oneSurface(c0, node(i + 1, j + 1).s))
+      if (oneSurface(c0, node(i + 1, j).s) && oneSurface(c0, node(i, j + 1).s) &&
+          oneSurface(c0, node(i + 1, j + 1).s))
         continue;
       const int fi = 2 * i, fj = 2 * j;
       for (const auto& [di, dj] : {std::pair{1, 0}, {0, 1}, {1, 1}, {2, 1}, {1, 2}}) {
@@ -448,8 +449,8 @@ Irradiance LightGrid::irradiance(const Sample& s, double u, double v, const Shad
   const int fj = std::clamp(int(std::floor(2.0 * b)), 0, 1) + 2 * j;
   const Node* f[4] = {fineNode(fi, fj), fineNode(fi + 1, fj), fineNode(fi, fj + 1), fineNode(fi + 1, fj + 1)};
   if (f[0] && f[1] && f[2] && f[3] &&
-      interpolate(f, std::clamp(2.0 * a - (fi - 2 * i), 0.0, 1.0), std::clamp(2.0 * b - (fj - 2 * j), 0.0, 1.0), s,
-                  reach, shading, &e))
+      interpolate(f, std::clamp(2.0 * a - (fi - 2 * i), 0.0, 1.0),
+                  std::clamp(2.0 * b - (fj - 2 * j), 0.0, 1.0), s, reach, shading, &e))
     return e;
   return shading.light(s);
 }

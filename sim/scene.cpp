@@ -299,8 +299,9 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
   // Leaving the ellipsoid before t_min or entering it after t_max: no hit.
   if (sd1 <= t_min || sd0 >= t_max) return false;
   // Most camera rays enter the ellipsoid strictly inside the domain cylinder and the slab, after t_min
-  // (and, from the test above, before t_max): the entry is then the first point of the ray inside all of them (each is convex), which
-  // is the general case below with a0 == sd0, decided without solving the cylinder and the slab.
+  // (and, from the test above, before t_max): the entry is then the first point of the ray inside all of them
+  // (each is convex), which is the general case below with a0 == sd0, decided without solving the cylinder
+  // and the slab.
   if (sd0 > t_min && sd0 < sd1) {
     const Vec3 e = oo + sd0 * dd;
     const Vec3 p = point(sd0);
@@ -404,8 +405,10 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
     const double moved = std::abs(next - sh);
     sh = next;
     f = FD(sh, &df, &in_crater);
-    if (f >= 0) b = sh;
-    else a = sh;
+    if (f >= 0)
+      b = sh;
+    else
+      a = sh;
     if (moved < 1e-12 || b - a < 1e-12) break;
   }
   const Vec3 q = point(sh);

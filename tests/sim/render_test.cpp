@@ -370,8 +370,9 @@ struct LightingErrors {
   double worst = 0, mean = 0;
   int n = 0;
 };
-LightingErrors woundLightingErrors(int first, int step, double shadow_share,
-                                   const std::function<bool(const FullResolutionGrid&, int, int, const Sample&)>& pick) {
+LightingErrors woundLightingErrors(
+    int first, int step, double shadow_share,
+    const std::function<bool(const FullResolutionGrid&, int, int, const Sample&)>& pick) {
   auto setup = SceneLibrary::builtin().load("wound_model", {});
   if (!setup.ok()) return {};
   const Rig& rig = *setup->rig;
@@ -396,12 +397,13 @@ LightingErrors woundLightingErrors(int first, int step, double shadow_share,
 // The wound model: the crater's walls turn the normal by tens of degrees per cell and its rim is a kink, so
 // most crater pixels use the per-path weights with their own normal. Lit with the foot's own shadows.
 TEST(LightGrid, PerPathInterpolationOnTheWoundCraterMatchesExactEvaluation) {
-  const LightingErrors r = woundLightingErrors(1, 3, 0.25, [](const FullResolutionGrid& g, int x, int y, const Sample& s) {
-    if (s.view != 0) return false;
-    // Only where the normal differs by > 2° from a node of the pixel's cell (the per-path cases).
-    const Sample c = g.trace(8.0 * std::floor(x / 8.0), 8.0 * std::floor(y / 8.0));
-    return !(c.valid() && c.object == s.object && c.hit.n.dot(s.hit.n) >= 0.9994);
-  });
+  const LightingErrors r =
+      woundLightingErrors(1, 3, 0.25, [](const FullResolutionGrid& g, int x, int y, const Sample& s) {
+        if (s.view != 0) return false;
+        // Only where the normal differs by > 2° from a node of the pixel's cell (the per-path cases).
+        const Sample c = g.trace(8.0 * std::floor(x / 8.0), 8.0 * std::floor(y / 8.0));
+        return !(c.valid() && c.object == s.object && c.hit.n.dot(s.hit.n) >= 0.9994);
+      });
   ASSERT_GT(r.n, 2000);
   // Bounds as on the rod (previous test): within ¼ of the unshadowed light + 0.3 % everywhere, and a
   // small mean. Interpolating the irradiance itself across the crater's kinked rim, with the nodes'
@@ -414,9 +416,9 @@ TEST(LightGrid, PerPathInterpolationOnTheWoundCraterMatchesExactEvaluation) {
 // bounds: its pixels interpolate the irradiance of nodes within 2° of their normal, and the nodes' per-path
 // weights with their own normal where it turns faster (towards the limbs and the crater rim).
 TEST(LightGrid, InterpolatedIrradianceOnTheWoundDomeMatchesExactEvaluation) {
-  const LightingErrors r = woundLightingErrors(2, 5, 0.25, [](const FullResolutionGrid&, int, int, const Sample& s) {
-    return s.view == 0 && s.object == 0;
-  });
+  const LightingErrors r = woundLightingErrors(
+      2, 5, 0.25,
+      [](const FullResolutionGrid&, int, int, const Sample& s) { return s.view == 0 && s.object == 0; });
   ASSERT_GT(r.n, 50000);
   EXPECT_LT(r.worst, 1.0);
   // Away from shadow steps the error is that of interpolating smooth terms: far below the shot noise.
@@ -431,12 +433,13 @@ TEST(LightGrid, InterpolatedIrradianceOnTheWoundDomeMatchesExactEvaluation) {
 // into one span) + 0.3 %, and a mean error below a third of the shot noise at white (0.7 %).
 TEST(LightGrid, BoundaryCellPixelsMatchExactEvaluation) {
   auto surface = [](const Sample& s) { return s.valid() ? s.object * 256 + s.view : -1; };
-  const LightingErrors r = woundLightingErrors(1, 2, 0.5, [&](const FullResolutionGrid& g, int x, int y, const Sample&) {
-    const double cx = 8.0 * std::floor(x / 8.0), cy = 8.0 * std::floor(y / 8.0);
-    const int c0 = surface(g.trace(cx, cy));
-    return c0 != surface(g.trace(cx + 8, cy)) || c0 != surface(g.trace(cx, cy + 8)) ||
-           c0 != surface(g.trace(cx + 8, cy + 8));
-  });
+  const LightingErrors r =
+      woundLightingErrors(1, 2, 0.5, [&](const FullResolutionGrid& g, int x, int y, const Sample&) {
+        const double cx = 8.0 * std::floor(x / 8.0), cy = 8.0 * std::floor(y / 8.0);
+        const int c0 = surface(g.trace(cx, cy));
+        return c0 != surface(g.trace(cx + 8, cy)) || c0 != surface(g.trace(cx, cy + 8)) ||
+               c0 != surface(g.trace(cx + 8, cy + 8));
+      });
   ASSERT_GT(r.n, 20000);
   EXPECT_LT(r.worst, 1.0);
   EXPECT_LT(r.mean, 2e-3);
