@@ -177,27 +177,23 @@ void TissueBand::integrate(const float* __restrict sto2, const float* __restrict
 
 TissueRgbLut::TissueRgbLut(const TissueModel& model, double thb_max_uM) : thb_max_(thb_max_uM) {
   table_.resize(size_t(kN) * kN);
-  // The illuminant × channel weights per wavelength, once (they were most of a shot's set-up when
-  // recomputed for each of the 33² entries).
+  // The illuminant × channel weights per wavelength and their sums, once (they were most of a shot's
+  // set-up when recomputed for each of the 33² entries).
   std::vector<double> nms;
   std::vector<Vec3> weights;
+  Vec3 den = Vec3::Zero();
   for (double nm = 400.0; nm <= 700.0; nm += 2.0) {
     const double e = halogenRelative(nm);
     nms.push_back(nm);
     weights.emplace_back(e * dslrChannelSensitivity(0, nm), e * dslrChannelSensitivity(1, nm),
                          e * dslrChannelSensitivity(2, nm));
+    den += weights.back();
   }
   for (int j = 0; j < kN; ++j) {
     for (int i = 0; i < kN; ++i) {
       const TissueState s{double(i) / (kN - 1), thb_max_uM * j / (kN - 1), 1.0};
-      Vec3 num = Vec3::Zero(), den = Vec3::Zero();
-      for (size_t k = 0; k < nms.size(); ++k) {
-        const double r = model.reflectance(nms[k], s);
-        for (int c = 0; c < 3; ++c) {
-          num[c] += weights[k][c] * r;
-          den[c] += weights[k][c];
-        }
-      }
+      Vec3 num = Vec3::Zero();
+      for (size_t k = 0; k < nms.size(); ++k) num += weights[k] * model.reflectance(nms[k], s);
       table_[size_t(j) * kN + i] = num.cwiseQuotient(den);
     }
   }
