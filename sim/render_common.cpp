@@ -53,7 +53,8 @@ double surfaceReach(const ShadingContext& shading, const Sample& s) {
   return (4.0 * LightGrid::kCell / shading.focalPx()) * std::max(1.0, s.unfolded_z);
 }
 
-// Two (valid) samples on one continuous surface: same object, view and face, no depth jump.
+// Sample `b` (valid) and `a` on one continuous surface: same object, view and face, no depth jump. An
+// invalid `a` (object −1) never matches.
 bool sameSurface(const Sample& a, const Sample& b, double reach) {
   return a.object == b.object && a.view == b.view && a.hit.back == b.hit.back &&
          std::abs(a.unfolded_z - b.unfolded_z) <= reach;
