@@ -73,6 +73,50 @@ Sample traceAt(const Context& c, double u, double v) {
   return true;
 }
 
+// Odd pixels (and rows) on a smooth curved patch (Hit::patch) are interpolated too, from the four traced
+// samples at −3, −1, +1 and +3 px: their cubic midpoint, projected onto the surface by its shape
+// (Shape::surfaceAt), so the sample lies exactly on the surface with its exact normal. It is displaced along
+// the surface from the hit of its own pixel ray by the cubic's error, 3/8 of the pixel → surface map's fourth
+// derivative. Accepted only where that map is smooth over the six pixels: the gap between the cubic and the
+// linear midpoint (the map's second-order term |p''|/2) at most 2 % of the footprint |p'|, and its third
+// difference as small as a map whose derivatives grow by that ratio (ρ = |p''|/|p'| ≤ 0.04) would give. For
+// such a map |p''''| ≤ ρ³·|p'|, so the displacement is < 3e-5 of a pixel's footprint (the planes' bar, 2e-3
+// px, with a margin of 80); at silhouettes, creases and grazing views the test fails and the pixel is
+// traced. Objects in between are not looked for, as for planes: nothing in the scenes is under 6 px wide.
+// The foot of the wound scene is ~80 % of its pixels, so this traces it at one pixel in four as well.
+[[gnu::always_inline]] inline bool midpointOnCurve(const Scene& scene, const Sample& s0, const Sample& s1,
+                                                   const Sample& s2, const Sample& s3, Sample* out) {
+  if (!s0.valid() || !s1.valid() || !s2.valid() || !s3.valid()) return false;
+  const int obj = s1.object;
+  const uint8_t patch = s1.hit.patch;
+  for (const Sample* s : {&s0, &s2, &s3}) {
+    if (s->object != obj || s->view != s1.view || s->bounces != s1.bounces || s->hit.patch != patch ||
+        s->hit.back != s1.hit.back)
+      return false;
+  }
+  const Vec3 linear = 0.5 * (s1.hit.p + s2.hit.p);
+  const Vec3 cubic = (9.0 / 16.0) * (s1.hit.p + s2.hit.p) - (1.0 / 16.0) * (s0.hit.p + s3.hit.p);
+  const double step2 = (s2.hit.p - s1.hit.p).squaredNorm();  // (2·|p'|)²
+  constexpr double kRatio = 0.04;                           // ρ
+  // |cubic − linear| ≈ |p''|/2 ≤ ρ/2·|p'|  ⇔  |…|² ≤ (ρ/4)²·step2.
+  if ((cubic - linear).squaredNorm() > (kRatio * kRatio / 16.0) * step2) return false;
+  // Third difference over spacing 2: 8·p''' with |p'''| ≤ ρ²·|p'|  ⇔  |Δ³|² ≤ (4ρ²)²·step2.
+  const Vec3 d3 = (s3.hit.p - s0.hit.p) - 3.0 * (s2.hit.p - s1.hit.p);
+  if (d3.squaredNorm() > (16.0 * kRatio * kRatio * kRatio * kRatio) * step2) return false;
+  auto cubic1 = [](double a, double b, double c, double d) { return (9.0 / 16.0) * (b + c) - (1.0 / 16.0) * (a + d); };
+  const Vec3 dir =
+      ((9.0 / 16.0) * (s1.dir + s2.dir) - (1.0 / 16.0) * (s0.dir + s3.dir)).normalized();
+  Hit h;
+  if (!scene.objects()[size_t(obj)].shape->surfaceAt(cubic, dir, patch, &h)) return false;
+  *out = s1;
+  out->hit = h;
+  out->hit.object = obj;
+  out->hit.t = cubic1(s0.hit.t, s1.hit.t, s2.hit.t, s3.hit.t);
+  out->dir = dir;
+  out->unfolded_z = cubic1(s0.unfolded_z, s1.unfolded_z, s2.unfolded_z, s3.unfolded_z);
+  return true;
+}
+
 // Radiance → electrons (clamped to the full well) → shot and read noise → DN (round half up, clamped), for
 // the three channels of one pixel together: SSE lanes where available, the same float operations in order
 // otherwise (so the two give the same DN).
@@ -181,52 +225,64 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
   const double sigma_fixed2 = sigma_diff * sigma_diff + dc.lens_blur_px * dc.lens_blur_px;
 
   // 2. Pixels, in strips of rows with a one-row halo for the footprint Jacobian. Each worker keeps only
-  // the four rows it needs (above, current, below, and the one after that for interpolating `below`) in a
-  // ring: 4 × 4288 samples stay in cache, where a whole strip's samples (~20 MB per worker) went through
-  // memory and cost fresh page faults every render.
-  // Odd rows are interpolated from the rows above and below wherever midpointOnPlane allows (as odd
-  // pixels are within a row), so a plane is traced at one pixel in four. A row's samples depend on the row
-  // alone, never on the strip it is computed for: an odd row is always interpolated from its even
-  // neighbours (the last row and the halo below the image are traced), so the halo rows two strips share
-  // are identical in both.
+  // the rows it needs in a ring of eight: the row above, the current one and the one below for the Jacobian,
+  // and the even rows two and four below for interpolating the odd one below (8 × 4288 samples per worker,
+  // where a whole strip's samples, ~20 MB per worker, went through memory and cost fresh page faults every
+  // render).
+  // Odd rows are interpolated from the even rows around them wherever midpointOnPlane or midpointOnCurve
+  // allows (as odd pixels are within a row), so planes and smooth curved patches are traced at one pixel in
+  // four. A row's samples depend on the row alone, never on the strip it is computed for: even rows (also
+  // those beyond the image's edges) are traced, an odd row is interpolated from its even neighbours (the last
+  // row is traced), so the halo rows two strips share are identical in both.
   constexpr int kStrip = 32;
-  constexpr int kRing = 4;
+  constexpr int kRing = 8;
   const int strips = (h + kStrip - 1) / kStrip;
   auto buffers = std::vector<std::vector<Sample>>(size_t(workerCount()));
   parallelItems(strips, [&](int st, int worker) {
     std::vector<Sample>& buf = buffers[size_t(worker)];
     const int y0 = st * kStrip, y1 = std::min(h, y0 + kStrip);
     buf.resize(size_t(kRing) * w);
-    auto ringRow = [&](int y) { return &buf[size_t((y + kRing) % kRing) * w]; };
+    auto ringRow = [&](int y) { return &buf[size_t(y & (kRing - 1)) * w]; };
     auto traceRow = [&](int y) {
       Sample* r = ringRow(y);
       for (int x = 0; x < w; x += 2) r[x] = traceAt(c, x, y);
       if ((w & 1) == 0) r[w - 1] = traceAt(c, w - 1, y);
       for (int x = 1; x + 1 < w; x += 2) {
-        if (!midpointOnPlane(r[x - 1], r[x + 1], &r[x])) r[x] = traceAt(c, x, y);
+        if (midpointOnPlane(r[x - 1], r[x + 1], &r[x])) continue;
+        if (x >= 3 && x + 3 < w && midpointOnCurve(scene, r[x - 3], r[x - 1], r[x + 1], r[x + 3], &r[x])) continue;
+        r[x] = traceAt(c, x, y);
       }
     };
     auto interpolateRow = [&](int y) {
       Sample* r = ringRow(y);
+      const Sample* above2 = ringRow(y - 3);
       const Sample* above = ringRow(y - 1);
       const Sample* below = ringRow(y + 1);
+      const Sample* below2 = ringRow(y + 3);
       for (int x = 0; x < w; ++x) {
-        if (!midpointOnPlane(above[x], below[x], &r[x])) r[x] = traceAt(c, x, y);
+        if (midpointOnPlane(above[x], below[x], &r[x])) continue;
+        if (midpointOnCurve(scene, above2[x], above[x], below[x], below2[x], &r[x])) continue;
+        r[x] = traceAt(c, x, y);
       }
     };
-    auto traced = [&](int y) { return (y & 1) == 0 || y + 1 >= h; };
-    int ready = y0 - 3;  // the last row in the ring
+    // Even rows are traced in order; `traced_to` is the last one in the ring.
+    int traced_to = y0 - 6;
+    auto traceEvenRowsTo = [&](int y) {
+      while (traced_to < y) traceRow(traced_to += 2);
+    };
+    int ready = y0 - 2;  // the last row in the ring
     auto ensure = [&](int y) {
       while (ready < y) {
         const int next = ready + 1;
-        if (traced(next)) {
-          traceRow(next);
-          ready = next;
+        if ((next & 1) == 0) {
+          traceEvenRowsTo(next);
+        } else if (next + 1 >= h) {
+          traceRow(next);  // the last row: no even row below it inside the image to interpolate from
         } else {
-          traceRow(next + 1);
+          traceEvenRowsTo(next + 3);
           interpolateRow(next);
-          ready = next + 1;
         }
+        ready = next;
       }
     };
     for (int y = y0; y < y1; ++y) {

@@ -284,6 +284,7 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
                    (q.z() - g_.az) * inv_axes_.z() * inv_axes_.z()));
     // The solid lies inside the ellipsoid, so the ellipsoid's tangent plane at a dome point supports it.
     hit->on_hull = !hit->back;
+    hit->patch = kDome;
     return true;
   };
   // Every surface point lies on (dome) or inside (crater, side wall) the ellipsoid
@@ -343,7 +344,9 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
     // solid (no hit).
     if (a0 != s_in) return false;
     const Vec3 p = point(a0);
-    return finish(a0, Vec3(p.x() / (g_.ax * g_.ax), p.y() / (g_.ay * g_.ay), 0.0));
+    finish(a0, Vec3(p.x() / (g_.ax * g_.ax), p.y() / (g_.ay * g_.ay), 0.0));
+    hit->patch = kWall;
+    return true;
   }
   const double s_start = a0;
   const double s_end = b0;
@@ -414,7 +417,37 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
   const Vec3 q = point(sh);
   double zx, zy;
   height(q.x(), q.y(), &zx, &zy);
-  return finish(sh, Vec3(zx, zy, -1.0));
+  finish(sh, Vec3(zx, zy, -1.0));
+  hit->patch = crater(q.x(), q.y()) > 0.0 ? kCrater : kDome;
+  return true;
+}
+
+bool WoundSurfaceShape::surfaceAt(const Vec3& q, const Vec3& d, uint8_t patch, Hit* hit) const {
+  if (patch != kDome && patch != kCrater) return false;
+  const Vec3 ql = r_.transpose() * (q - origin_);
+  const double x = ql.x(), y = ql.y();
+  const double ex = x * inv_axes_.x(), ey = y * inv_axes_.y();
+  if (!(ex * ex + ey * ey < g_.rho_max * g_.rho_max)) return false;  // beyond the cut: the wall's crease
+  double wx, wy;
+  const double w = crater(x, y, &wx, &wy);
+  if ((w > 0.0) != (patch == kCrater)) return false;  // the crater's rim lies between
+  // The dome as in intersect(): the ellipsoid's lower half, with its implicit form's gradient as the normal
+  // (parallel to (z_x, z_y, −1)); the crater adds w and its gradient.
+  const double sq = std::sqrt(std::max(1e-12, 1.0 - ex * ex - ey * ey));
+  const double z = g_.az * (1.0 - sq) + w;
+  Vec3 n_local;
+  if (patch == kDome) {
+    n_local = Vec3(x * inv_axes_.x() * inv_axes_.x(), y * inv_axes_.y() * inv_axes_.y(),
+                   (z - g_.az) * inv_axes_.z() * inv_axes_.z());
+  } else {
+    n_local = Vec3(g_.az * x / (g_.ax * g_.ax * sq) + wx, g_.az * y / (g_.ay * g_.ay * sq) + wy, -1.0);
+  }
+  hit->p = origin_ + r_ * Vec3(x, y, z);
+  hit->n = facing(r_ * n_local.normalized(), d, &hit->back);
+  hit->uv = Vec2(x, y);
+  hit->on_hull = patch == kDome && !hit->back;
+  hit->patch = patch;
+  return true;
 }
 
 Aabb WoundSurfaceShape::bounds() const {

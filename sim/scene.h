@@ -5,6 +5,7 @@
 // real DSLR's camera frame (x right, y down, z forward, mm).
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <limits>
 #include <memory>
@@ -26,6 +27,10 @@ struct Hit {
   // p lies on a supporting plane of its object's solid, with n its outward normal: a ray leaving p with
   // d·n > 0 cannot meet the object again (shadow rays from there skip it; Scene::occluded).
   bool on_hull = false;
+  // Which smooth piece of its object's surface p lies on (shapes with creases number them: the wound's dome,
+  // crater and cut wall). Hits on one patch can be interpolated between (Shape::surfaceAt); across a crease
+  // they cannot.
+  uint8_t patch = 0;
 };
 
 struct Aabb {
@@ -52,6 +57,14 @@ class Shape {
   // True when intersect() rejects a ray that misses as fast as the slab test of bounds() would: the scene
   // then calls it directly (the test was ~3 % of a wound shot spent on rays that hit the box anyway).
   virtual bool rejectsAsFastAsItsBox() const { return false; }
+  // The point of the surface's smooth piece `patch` nearest to q along the shape's own projection direction
+  // (q is an interpolation of hits on that patch, off the surface by far less than the patch's radius of
+  // curvature): fills p, n (facing d), uv, back, on_hull and patch, not t. False when the shape offers no such
+  // projection or q is not over that patch: the renderer then traces the pixel's ray.
+  virtual bool surfaceAt(const Vec3& q, const Vec3& d, uint8_t patch, Hit* hit) const {
+    (void)q, (void)d, (void)patch, (void)hit;
+    return false;
+  }
 };
 
 // Planar rectangle. Local frame: X = R·(x, y, 0) + origin; uv = (x, y) in [x0,x1]×[y0,y1].
@@ -116,6 +129,10 @@ class WoundSurfaceShape : public Shape {
   bool intersect(const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const override;
   Aabb bounds() const override;
   bool rejectsAsFastAsItsBox() const override { return true; }  // the enclosing ellipsoid's quadratic first
+  // Patches: the intact dome, the crater (inside its rim) and the cut wall (no projection: false). q is
+  // projected along the local z axis onto the height field.
+  static constexpr uint8_t kDome = 0, kCrater = 1, kWall = 2;
+  bool surfaceAt(const Vec3& q, const Vec3& d, uint8_t patch, Hit* hit) const override;
   // Height and gradient in the local frame; crater part separately (for truth).
   double height(double x, double y, double* zx = nullptr, double* zy = nullptr) const;
   double crater(double x, double y, double* wx = nullptr, double* wy = nullptr) const;

@@ -375,5 +375,54 @@ TEST(WoundSurfaceShape, SafeStepMarchEqualsBruteForceOnRandomRays) {
   EXPECT_GT(blocked, 5);  // the rim self-shadows some of the crater
 }
 
+// surfaceAt projects a point near the surface along local z onto the patch it was asked for: a hit moved
+// along z comes back to itself with intersect()'s normal, and a point over another patch (across the crater's
+// rim, beyond the cut) or on the cut wall is refused, so the renderer traces that pixel instead.
+TEST(WoundSurfaceShape, SurfaceAtReturnsTheHitOnItsPatchAndRefusesAcrossCreases) {
+  WoundGeometry g;
+  g.cx = 6;
+  g.cy = -4;
+  const Mat3 r = (Eigen::AngleAxisd(0.2, Vec3::UnitX()) * Eigen::AngleAxisd(-0.15, Vec3::UnitY())).toRotationMatrix();
+  const Vec3 origin(3, -2, 170);
+  const WoundSurfaceShape w(r, origin, g);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int on[3] = {0, 0, 0}, refused_across = 0;
+  for (int i = 0; i < 2000; ++i) {
+    // Camera rays toward the crater and the dome around it.
+    const Vec3 target = origin + r * Vec3(6 + 20 * u(rng), -4 + 15 * u(rng), 0);
+    const Vec3 o(40 * u(rng), 40 * u(rng), 0);
+    const Vec3 d = (target - o).normalized();
+    Hit h;
+    if (!w.intersect(o, d, 1e-9, 1e9, &h)) continue;
+    ASSERT_LE(h.patch, WoundSurfaceShape::kWall);
+    ++on[h.patch];
+    Hit p;
+    const Vec3 off = h.p + r.col(2) * (1e-4 * u(rng));  // off the surface along local z
+    if (h.patch == WoundSurfaceShape::kWall) {
+      EXPECT_FALSE(w.surfaceAt(off, d, h.patch, &p));
+      continue;
+    }
+    ASSERT_TRUE(w.surfaceAt(off, d, h.patch, &p)) << i;
+    EXPECT_LT((p.p - h.p).norm(), 1e-9) << i;
+    EXPECT_GT(p.n.dot(h.n), 1.0 - 1e-12) << i;
+    EXPECT_LT((p.uv - h.uv).norm(), 1e-9) << i;
+    EXPECT_EQ(p.back, h.back);
+    EXPECT_EQ(p.on_hull, h.on_hull);
+    EXPECT_EQ(p.patch, h.patch);
+    // The same point asked for as the other patch lies across the rim.
+    const uint8_t other = h.patch == WoundSurfaceShape::kDome ? WoundSurfaceShape::kCrater : WoundSurfaceShape::kDome;
+    EXPECT_FALSE(w.surfaceAt(off, d, other, &p)) << i;
+    ++refused_across;
+  }
+  EXPECT_GT(on[WoundSurfaceShape::kDome], 500);
+  EXPECT_GT(on[WoundSurfaceShape::kCrater], 200);
+  EXPECT_GT(refused_across, 800);
+  // Beyond the cut (outside the domain ellipse) nothing is returned.
+  Hit p;
+  const Vec3 beyond = origin + r * Vec3(g.ax * g.rho_max * 1.01, 0, 10);
+  EXPECT_FALSE(w.surfaceAt(beyond, Vec3::UnitZ(), WoundSurfaceShape::kDome, &p));
+}
+
 }  // namespace
 }  // namespace mvhsi::sim

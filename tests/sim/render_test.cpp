@@ -557,6 +557,52 @@ TEST(DslrRender, EveryTruthSampleIsTheExactHitOfItsPixelRay) {
   EXPECT_LT(worst_cyl, 3e-5);
 }
 
+// The wound scene's foot (dome and crater) is a smooth curved surface: its odd pixels and rows are the cubic
+// midpoints of their traced neighbours projected onto the surface (midpointOnCurve), so their truth must lie
+// at the hit of their own pixel ray to the planes' bar: 0.002 of a pixel's footprint (their displacement is
+// the pixel → surface map's fourth-order term; far below any metrology bar). Every pixel is checked, so the
+// silhouettes, the crater's rim and the grazing limbs, where they are traced instead, are covered too.
+TEST(DslrRender, InterpolatedWoundSamplesLieAtTheHitOfTheirOwnPixelRay) {
+  auto setup = SceneLibrary::builtin().load("wound_model", {});
+  ASSERT_TRUE(setup.ok()) << setup.status();
+  const Scene& scene = *setup->shots[0].scene;
+  DslrShotOptions o;
+  o.size = kSmall;
+  auto shot = renderDslr(*setup->rig, scene, o);
+  ASSERT_TRUE(shot.ok()) << shot.status();
+  const Tracer tracer(*setup->rig, scene);
+  const PixelRayMap rays(shot->camera);
+  double worst[2] = {0, 0};  // dome, crater: error in pixel footprints
+  int n[2] = {0, 0}, moved = 0;
+  for (int y = 0; y < kSmall.height; ++y) {
+    for (int x = 0; x < kSmall.width; ++x) {
+      const Vec3 d = rays.ray(x, y);
+      const Sample s = tracer.trace(Vec3::Zero(), d, d.z());
+      ASSERT_EQ(shot->object_id.at<uint8_t>(y, x), uint8_t(s.valid() ? s.object + 1 : 0)) << x << "," << y;
+      if (!s.valid() || s.object != 0 || s.hit.patch > WoundSurfaceShape::kCrater) continue;
+      const cv::Vec3f p = shot->point.at<cv::Vec3f>(y, x);
+      const cv::Vec3f pe(float(s.hit.p.x()), float(s.hit.p.y()), float(s.hit.p.z()));
+      if (p != pe) ++moved;  // not the traced sample (to float rounding)
+      const double footprint_mm = s.unfolded_z / shot->camera.fx;
+      const int k = s.hit.patch;
+      worst[k] = std::max(worst[k], (Vec3(p[0], p[1], p[2]) - s.hit.p).norm() / footprint_mm);
+      ++n[k];
+      // Its normal is the surface's at the truth point (to float storage of the point: ~1e-5 mm on walls
+      // curving by ≤ 1/mm).
+      const cv::Vec3f nt = shot->normal.at<cv::Vec3f>(y, x);
+      Hit at;
+      ASSERT_TRUE(scene.objects()[0].shape->surfaceAt(Vec3(p[0], p[1], p[2]), s.dir, uint8_t(k), &at)) << x << "," << y;
+      ASSERT_LT((Vec3(nt[0], nt[1], nt[2]) - at.n).norm(), 2e-5) << x << "," << y;
+    }
+  }
+  ASSERT_GT(n[0], 300000);
+  ASSERT_GT(n[1], 20000);
+  EXPECT_GT(moved, n[0] / 10);  // the interpolation is in use
+  // Float storage of ~200 mm coordinates rounds to ~1e-5 mm, 5e-5 of this image's footprint.
+  EXPECT_LT(worst[0], 0.002);
+  EXPECT_LT(worst[1], 0.002);
+}
+
 TEST(DslrRender, AReusedRendererGivesTheSameShotsAndNeverOverwritesAnImageStillHeld) {
   const Rig rig(testing::rigConfig(testing::clean()));
   auto scene = dotScene(Vec3(0, 0, 172), 4.0, true);
