@@ -97,15 +97,16 @@ Sample traceAt(const Context& c, double u, double v) {
   const Vec3 linear = 0.5 * (s1.hit.p + s2.hit.p);
   const Vec3 cubic = (9.0 / 16.0) * (s1.hit.p + s2.hit.p) - (1.0 / 16.0) * (s0.hit.p + s3.hit.p);
   const double step2 = (s2.hit.p - s1.hit.p).squaredNorm();  // (2·|p'|)²
-  constexpr double kRatio = 0.04;                           // ρ
+  constexpr double kRatio = 0.04;                            // ρ
   // |cubic − linear| ≈ |p''|/2 ≤ ρ/2·|p'|  ⇔  |…|² ≤ (ρ/4)²·step2.
   if ((cubic - linear).squaredNorm() > (kRatio * kRatio / 16.0) * step2) return false;
   // Third difference over spacing 2: 8·p''' with |p'''| ≤ ρ²·|p'|  ⇔  |Δ³|² ≤ (4ρ²)²·step2.
   const Vec3 d3 = (s3.hit.p - s0.hit.p) - 3.0 * (s2.hit.p - s1.hit.p);
   if (d3.squaredNorm() > (16.0 * kRatio * kRatio * kRatio * kRatio) * step2) return false;
-  auto cubic1 = [](double a, double b, double c, double d) { return (9.0 / 16.0) * (b + c) - (1.0 / 16.0) * (a + d); };
-  const Vec3 dir =
-      ((9.0 / 16.0) * (s1.dir + s2.dir) - (1.0 / 16.0) * (s0.dir + s3.dir)).normalized();
+  auto cubic1 = [](double a, double b, double c, double d) {
+    return (9.0 / 16.0) * (b + c) - (1.0 / 16.0) * (a + d);
+  };
+  const Vec3 dir = ((9.0 / 16.0) * (s1.dir + s2.dir) - (1.0 / 16.0) * (s0.dir + s3.dir)).normalized();
   Hit h;
   if (!scene.objects()[size_t(obj)].shape->surfaceAt(cubic, dir, patch, &h)) return false;
   *out = s1;
@@ -249,7 +250,8 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
       if ((w & 1) == 0) r[w - 1] = traceAt(c, w - 1, y);
       for (int x = 1; x + 1 < w; x += 2) {
         if (midpointOnPlane(r[x - 1], r[x + 1], &r[x])) continue;
-        if (x >= 3 && x + 3 < w && midpointOnCurve(scene, r[x - 3], r[x - 1], r[x + 1], r[x + 3], &r[x])) continue;
+        if (x >= 3 && x + 3 < w && midpointOnCurve(scene, r[x - 3], r[x - 1], r[x + 1], r[x + 3], &r[x]))
+          continue;
         r[x] = traceAt(c, x, y);
       }
     };

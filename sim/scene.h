@@ -59,8 +59,8 @@ class Shape {
   virtual bool rejectsAsFastAsItsBox() const { return false; }
   // The point of the surface's smooth piece `patch` nearest to q along the shape's own projection direction
   // (q is an interpolation of hits on that patch, off the surface by far less than the patch's radius of
-  // curvature): fills p, n (facing d), uv, back, on_hull and patch, not t. False when the shape offers no such
-  // projection or q is not over that patch: the renderer then traces the pixel's ray.
+  // curvature): fills p, n (facing d), uv, back, on_hull and patch, not t. False when the shape offers no
+  // such projection or q is not over that patch: the renderer then traces the pixel's ray.
   virtual bool surfaceAt(const Vec3& q, const Vec3& d, uint8_t patch, Hit* hit) const {
     (void)q, (void)d, (void)patch, (void)hit;
     return false;

@@ -382,7 +382,8 @@ TEST(WoundSurfaceShape, SurfaceAtReturnsTheHitOnItsPatchAndRefusesAcrossCreases)
   WoundGeometry g;
   g.cx = 6;
   g.cy = -4;
-  const Mat3 r = (Eigen::AngleAxisd(0.2, Vec3::UnitX()) * Eigen::AngleAxisd(-0.15, Vec3::UnitY())).toRotationMatrix();
+  const Mat3 r =
+      (Eigen::AngleAxisd(0.2, Vec3::UnitX()) * Eigen::AngleAxisd(-0.15, Vec3::UnitY())).toRotationMatrix();
   const Vec3 origin(3, -2, 170);
   const WoundSurfaceShape w(r, origin, g);
   std::mt19937_64 rng(5);
@@ -411,7 +412,8 @@ TEST(WoundSurfaceShape, SurfaceAtReturnsTheHitOnItsPatchAndRefusesAcrossCreases)
     EXPECT_EQ(p.on_hull, h.on_hull);
     EXPECT_EQ(p.patch, h.patch);
     // The same point asked for as the other patch lies across the rim.
-    const uint8_t other = h.patch == WoundSurfaceShape::kDome ? WoundSurfaceShape::kCrater : WoundSurfaceShape::kDome;
+    const uint8_t other =
+        h.patch == WoundSurfaceShape::kDome ? WoundSurfaceShape::kCrater : WoundSurfaceShape::kDome;
     EXPECT_FALSE(w.surfaceAt(off, d, other, &p)) << i;
     ++refused_across;
   }

@@ -591,7 +591,8 @@ TEST(DslrRender, InterpolatedWoundSamplesLieAtTheHitOfTheirOwnPixelRay) {
       // curving by ≤ 1/mm).
       const cv::Vec3f nt = shot->normal.at<cv::Vec3f>(y, x);
       Hit at;
-      ASSERT_TRUE(scene.objects()[0].shape->surfaceAt(Vec3(p[0], p[1], p[2]), s.dir, uint8_t(k), &at)) << x << "," << y;
+      ASSERT_TRUE(scene.objects()[0].shape->surfaceAt(Vec3(p[0], p[1], p[2]), s.dir, uint8_t(k), &at))
+          << x << "," << y;
       ASSERT_LT((Vec3(nt[0], nt[1], nt[2]) - at.n).norm(), 2e-5) << x << "," << y;
     }
   }
