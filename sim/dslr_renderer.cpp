@@ -77,13 +77,15 @@ Sample traceAt(const Context& c, double u, double v) {
 // samples at −3, −1, +1 and +3 px: their cubic midpoint, projected onto the surface by its shape
 // (Shape::surfaceAt), so the sample lies exactly on the surface with its exact normal. It is displaced along
 // the surface from the hit of its own pixel ray by the cubic's error, 3/8 of the pixel → surface map's fourth
-// derivative. Accepted only where that map is smooth over the six pixels: the gap between the cubic and the
-// linear midpoint (the map's second-order term |p''|/2) at most 2 % of the footprint |p'|, and its third
-// difference as small as a map whose derivatives grow by that ratio (ρ = |p''|/|p'| ≤ 0.04) would give. For
-// such a map |p''''| ≤ ρ³·|p'|, so the displacement is < 3e-5 of a pixel's footprint (the planes' bar, 2e-3
-// px, with a margin of 80); at silhouettes, creases and grazing views the test fails and the pixel is
-// traced. Objects in between are not looked for, as for planes: nothing in the scenes is under 6 px wide.
-// The foot of the wound scene is ~80 % of its pixels, so this traces it at one pixel in four as well.
+// derivative: ~1e-7 mm at full size on the crater, whose quartic profile has the largest. Accepted only
+// where the map is smooth over the six pixels: the gap between the cubic and the linear midpoint (the map's
+// second-order term |p''|/2) at most 2 % of the footprint |p'|, and its third difference as small as a map
+// whose derivatives shrink by that ratio (ρ = |p''|/|p'| ≤ 0.04) would give; at silhouettes, creases and
+// grazing views the test fails and the pixel is traced. Measured on a quarter-size wound shot, where the
+// fourth-order term is 64 times larger relative to the footprint: worst 4e-4 of a footprint, float storage
+// included, against the planes' 2e-3 (DslrRender.InterpolatedWoundSamplesLieAtTheHitOfTheirOwnPixelRay).
+// As for planes, objects between the neighbours are not looked for: one narrower than the 2 px between
+// them would be missed. The foot is ~80 % of the wound scene's pixels; it is now traced at one in four.
 [[gnu::always_inline]] inline bool midpointOnCurve(const Scene& scene, const Sample& s0, const Sample& s1,
                                                    const Sample& s2, const Sample& s3, Sample* out) {
   if (!s0.valid() || !s1.valid() || !s2.valid() || !s3.valid()) return false;
@@ -227,9 +229,9 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
 
   // 2. Pixels, in strips of rows with a one-row halo for the footprint Jacobian. Each worker keeps only
   // the rows it needs in a ring of eight: the row above, the current one and the one below for the Jacobian,
-  // and the even rows two and four below for interpolating the odd one below (8 × 4288 samples per worker,
-  // where a whole strip's samples, ~20 MB per worker, went through memory and cost fresh page faults every
-  // render).
+  // and the even rows two above and two and four below, the cubic's nodes for the odd row below (8 × 4288
+  // samples per worker, where a whole strip's samples, ~20 MB per worker, went through memory and cost fresh
+  // page faults every render).
   // Odd rows are interpolated from the even rows around them wherever midpointOnPlane or midpointOnCurve
   // allows (as odd pixels are within a row), so planes and smooth curved patches are traced at one pixel in
   // four. A row's samples depend on the row alone, never on the strip it is computed for: even rows (also

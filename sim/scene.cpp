@@ -418,7 +418,7 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
   double zx, zy;
   height(q.x(), q.y(), &zx, &zy);
   finish(sh, Vec3(zx, zy, -1.0));
-  hit->patch = crater(q.x(), q.y()) > 0.0 ? kCrater : kDome;
+  hit->patch = crater(q.x(), q.y()) != 0.0 ? kCrater : kDome;  // w ≠ 0 exactly inside the rim
   return true;
 }
 
@@ -430,7 +430,7 @@ bool WoundSurfaceShape::surfaceAt(const Vec3& q, const Vec3& d, uint8_t patch, H
   if (!(ex * ex + ey * ey < g_.rho_max * g_.rho_max)) return false;  // beyond the cut: the wall's crease
   double wx, wy;
   const double w = crater(x, y, &wx, &wy);
-  if ((w > 0.0) != (patch == kCrater)) return false;  // the crater's rim lies between
+  if ((w != 0.0) != (patch == kCrater)) return false;  // the crater's rim lies between
   // The dome as in intersect(): the ellipsoid's lower half, with its implicit form's gradient as the normal
   // (parallel to (z_x, z_y, −1)); the crater adds w and its gradient.
   const double sq = std::sqrt(std::max(1e-12, 1.0 - ex * ex - ey * ey));
