@@ -88,13 +88,15 @@ Sample traceAt(const Context& c, double u, double v) {
 // them would be missed. The foot is ~80 % of the wound scene's pixels; it is now traced at one in four.
 [[gnu::always_inline]] inline bool midpointOnCurve(const Scene& scene, const Sample& s0, const Sample& s1,
                                                    const Sample& s2, const Sample& s3, Sample* out) {
-  if (!s0.valid() || !s1.valid() || !s2.valid() || !s3.valid()) return false;
+  if (!s1.valid()) return false;
   const int obj = s1.object;
+  const Shape& shape = *scene.objects()[size_t(obj)].shape;
+  if (!shape.hasSurfaceAt()) return false;
   const uint8_t patch = s1.hit.patch;
   for (const Sample* s : {&s0, &s2, &s3}) {
     if (s->object != obj || s->view != s1.view || s->bounces != s1.bounces || s->hit.patch != patch ||
         s->hit.back != s1.hit.back)
-      return false;
+      return false;  // also when s is invalid: its object is −1
   }
   const Vec3 linear = 0.5 * (s1.hit.p + s2.hit.p);
   const Vec3 cubic = (9.0 / 16.0) * (s1.hit.p + s2.hit.p) - (1.0 / 16.0) * (s0.hit.p + s3.hit.p);
@@ -110,7 +112,7 @@ Sample traceAt(const Context& c, double u, double v) {
   };
   const Vec3 dir = ((9.0 / 16.0) * (s1.dir + s2.dir) - (1.0 / 16.0) * (s0.dir + s3.dir)).normalized();
   Hit h;
-  if (!scene.objects()[size_t(obj)].shape->surfaceAt(cubic, dir, patch, &h)) return false;
+  if (!shape.surfaceAt(cubic, dir, patch, &h)) return false;
   *out = s1;
   out->hit = h;
   out->hit.object = obj;

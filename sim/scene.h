@@ -65,6 +65,9 @@ class Shape {
     (void)q, (void)d, (void)patch, (void)hit;
     return false;
   }
+  // False when surfaceAt() never projects: the renderer then builds no q for it (on every odd pixel of a
+  // cylinder that was ~2 % of a shot).
+  virtual bool hasSurfaceAt() const { return false; }
 };
 
 // Planar rectangle. Local frame: X = R·(x, y, 0) + origin; uv = (x, y) in [x0,x1]×[y0,y1].
@@ -133,6 +136,7 @@ class WoundSurfaceShape : public Shape {
   // projected along the local z axis onto the height field.
   static constexpr uint8_t kDome = 0, kCrater = 1, kWall = 2;
   bool surfaceAt(const Vec3& q, const Vec3& d, uint8_t patch, Hit* hit) const override;
+  bool hasSurfaceAt() const override { return true; }
   // Height and gradient in the local frame; crater part separately (for truth).
   double height(double x, double y, double* zx = nullptr, double* zy = nullptr) const;
   double crater(double x, double y, double* wx = nullptr, double* wy = nullptr) const;
