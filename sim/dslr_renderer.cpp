@@ -239,7 +239,10 @@ StatusOr<DslrShot> DslrRenderer::render(const Rig& rig, const Scene& scene, cons
   // four. A row's samples depend on the row alone, never on the strip it is computed for: even rows (also
   // those beyond the image's edges) are traced, an odd row is interpolated from its even neighbours (the last
   // row is traced), so the halo rows two strips share are identical in both.
-  constexpr int kStrip = 32;
+  // A strip traces the even rows from y0 − 4 to y1 + 2 (the cubic's nodes for its first and last odd rows):
+  // four more than its own, which 64-row strips spread as thinly as 32-row strips spread the planes' two
+  // (32 rows now: 1.8 % more instructions in a board shot); 45 strips still balance 2–8 workers.
+  constexpr int kStrip = 64;
   constexpr int kRing = 8;
   const int strips = (h + kStrip - 1) / kStrip;
   auto buffers = std::vector<std::vector<Sample>>(size_t(workerCount()));
