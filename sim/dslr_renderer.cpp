@@ -98,8 +98,11 @@ Sample traceAt(const Context& c, double u, double v) {
         s->hit.back != s1.hit.back)
       return false;  // also when s is invalid: its object is −1
   }
+  auto midCubic = []<class T>(const T& a, const T& b, const T& c, const T& d) -> T {
+    return (9.0 / 16.0) * (b + c) - (1.0 / 16.0) * (a + d);
+  };
   const Vec3 linear = 0.5 * (s1.hit.p + s2.hit.p);
-  const Vec3 cubic = (9.0 / 16.0) * (s1.hit.p + s2.hit.p) - (1.0 / 16.0) * (s0.hit.p + s3.hit.p);
+  const Vec3 cubic = midCubic(s0.hit.p, s1.hit.p, s2.hit.p, s3.hit.p);
   const double step2 = (s2.hit.p - s1.hit.p).squaredNorm();  // (2·|p'|)²
   constexpr double kRatio = 0.04;                            // ρ
   // |cubic − linear| ≈ |p''|/2 ≤ ρ/2·|p'|  ⇔  |…|² ≤ (ρ/4)²·step2.
@@ -107,18 +110,15 @@ Sample traceAt(const Context& c, double u, double v) {
   // Third difference over spacing 2: 8·p''' with |p'''| ≤ ρ²·|p'|  ⇔  |Δ³|² ≤ (4ρ²)²·step2.
   const Vec3 d3 = (s3.hit.p - s0.hit.p) - 3.0 * (s2.hit.p - s1.hit.p);
   if (d3.squaredNorm() > (16.0 * kRatio * kRatio * kRatio * kRatio) * step2) return false;
-  auto cubic1 = [](double a, double b, double c, double d) {
-    return (9.0 / 16.0) * (b + c) - (1.0 / 16.0) * (a + d);
-  };
-  const Vec3 dir = ((9.0 / 16.0) * (s1.dir + s2.dir) - (1.0 / 16.0) * (s0.dir + s3.dir)).normalized();
+  const Vec3 dir = midCubic(s0.dir, s1.dir, s2.dir, s3.dir).normalized();
   Hit h;
   if (!shape.surfaceAt(cubic, dir, patch, &h)) return false;
   *out = s1;
   out->hit = h;
   out->hit.object = obj;
-  out->hit.t = cubic1(s0.hit.t, s1.hit.t, s2.hit.t, s3.hit.t);
+  out->hit.t = midCubic(s0.hit.t, s1.hit.t, s2.hit.t, s3.hit.t);
   out->dir = dir;
-  out->unfolded_z = cubic1(s0.unfolded_z, s1.unfolded_z, s2.unfolded_z, s3.unfolded_z);
+  out->unfolded_z = midCubic(s0.unfolded_z, s1.unfolded_z, s2.unfolded_z, s3.unfolded_z);
   return true;
 }
 

@@ -415,10 +415,11 @@ bool WoundSurfaceShape::intersect(const Vec3& o, const Vec3& d, double t_min, do
     if (moved < 1e-12 || b - a < 1e-12) break;
   }
   const Vec3 q = point(sh);
-  double zx, zy;
-  height(q.x(), q.y(), &zx, &zy);
-  finish(sh, Vec3(zx, zy, -1.0));
-  hit->patch = crater(q.x(), q.y()) != 0.0 ? kCrater : kDome;  // w ≠ 0 exactly inside the rim
+  double dx, dy, wx, wy;
+  dome(q.x(), q.y(), &dx, &dy);  // height()'s two terms, the crater's also for the patch
+  const double w = crater(q.x(), q.y(), &wx, &wy);
+  finish(sh, Vec3(dx + wx, dy + wy, -1.0));
+  hit->patch = w != 0.0 ? kCrater : kDome;  // w ≠ 0 exactly inside the rim
   return true;
 }
 
@@ -431,16 +432,18 @@ bool WoundSurfaceShape::surfaceAt(const Vec3& q, const Vec3& d, uint8_t patch, H
   double wx, wy;
   const double w = crater(x, y, &wx, &wy);
   if ((w != 0.0) != (patch == kCrater)) return false;  // the crater's rim lies between
-  // The dome as in intersect(): the ellipsoid's lower half, with its implicit form's gradient as the normal
-  // (parallel to (z_x, z_y, −1)); the crater adds w and its gradient.
-  const double sq = std::sqrt(std::max(1e-12, 1.0 - ex * ex - ey * ey));
-  const double z = g_.az * (1.0 - sq) + w;
+  // The normals as in intersect(): on the dome its ellipsoid's implicit form's gradient (parallel to
+  // (z_x, z_y, −1)), in the crater height()'s gradient.
   Vec3 n_local;
+  double z;
   if (patch == kDome) {
+    z = dome(x, y);
     n_local = Vec3(x * inv_axes_.x() * inv_axes_.x(), y * inv_axes_.y() * inv_axes_.y(),
                    (z - g_.az) * inv_axes_.z() * inv_axes_.z());
   } else {
-    n_local = Vec3(g_.az * x / (g_.ax * g_.ax * sq) + wx, g_.az * y / (g_.ay * g_.ay * sq) + wy, -1.0);
+    double dx, dy;
+    z = dome(x, y, &dx, &dy) + w;
+    n_local = Vec3(dx + wx, dy + wy, -1.0);
   }
   hit->p = origin_ + r_ * Vec3(x, y, z);
   hit->n = facing(r_ * n_local.normalized(), d, &hit->back);
