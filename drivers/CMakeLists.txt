@@ -12,7 +12,7 @@ add_library(mvhsi_drivers_simulation
   simulation/fault_injector.cpp)
 target_link_libraries(mvhsi_drivers_simulation PUBLIC mvhsi_drivers_common opencv_core opencv_imgproc)
 
-add_library(mvhsi_drivers_still_camera still_camera/sim_still_camera.cpp)
+add_library(mvhsi_drivers_still_camera still_camera/still_camera.cpp still_camera/sim_still_camera.cpp)
 target_link_libraries(mvhsi_drivers_still_camera PUBLIC mvhsi_drivers_simulation)
 
 add_library(mvhsi_drivers_frame_camera frame_camera/frame_camera.cpp frame_camera/sim_frame_camera.cpp)

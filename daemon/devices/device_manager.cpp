@@ -65,7 +65,7 @@ StatusOr<PropertySnapshot> DeviceManager::setProperty(const std::string& role, c
                                                       const std::string& text) {
   MVHSI_ASSIGN_OR_RETURN(drivers::DeviceRole r, find(role));
   drivers::Device* d = rig_->device(r);
-  const drivers::PropertyDescriptor* desc = d->properties().find(name);
+  const std::optional<drivers::PropertyDescriptor> desc = d->properties().find(name);
   if (!desc) {
     std::string known;
     for (const auto& p : d->properties().list()) known += (known.empty() ? "" : ", ") + p.name;

@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <cstdint>
+#include <functional>
+#include <map>
 #include <string>
 #include <string_view>
 
@@ -28,6 +31,18 @@ struct DeviceInfo {
   std::string firmware{};
 };
 
+// A change of a device's lifecycle state as its backend saw it: the connection lost or back, a fault.
+struct StateChange {
+  DeviceState from = DeviceState::Closed;
+  DeviceState to = DeviceState::Closed;
+  std::string reason{};  // what the backend knows ("control lost", "serial port hung up"); may be empty
+};
+using StateObserver = std::function<void(const DeviceInfo& device, const StateChange& change)>;
+
+// Counters of the link to a device ("frames", "missing_packets", "resent_packets", "timeouts", …), shown by
+// `mvhsictl devices`; which ones a backend keeps is its own business.
+using TransportStatistics = std::map<std::string, int64_t>;
+
 // Base of every device interface. Errors follow docs/conventions.md: the message starts with the device id
 // and backend ("ccd (sim): …") and names the cause; codes: Unavailable = disconnected/not answering,
 // DeadlineExceeded = timeout, OutOfRange = setting outside the device's range, InvalidArgument = malformed
@@ -48,6 +63,13 @@ class Device {
 
   virtual PropertySet& properties() = 0;
   virtual const PropertySet& properties() const = 0;
+
+  // Called on every state change, from whichever thread saw it (a camera's event thread, a call that found
+  // the device gone): it must only queue work, never call back into the device. One observer (the daemon's
+  // device manager); a second call replaces the first.
+  virtual void setStateObserver(StateObserver observer) = 0;
+  // Never waits for the device (counters the backend keeps as it goes).
+  virtual TransportStatistics transportStatistics() const = 0;
 
  protected:
   Device() = default;

@@ -8,6 +8,32 @@ DeviceCore::DeviceCore(DeviceInfo info)
   properties_.setOwner(who_);
 }
 
+void DeviceCore::setState(DeviceState state, std::string_view reason) {
+  const DeviceState before = state_.exchange(state);
+  if (before == state) return;
+  StateObserver observer;
+  {
+    std::lock_guard lock(mutex_);
+    observer = observer_;
+  }
+  if (observer) observer(info_, StateChange{before, state, std::string(reason)});
+}
+
+void DeviceCore::setObserver(StateObserver observer) {
+  std::lock_guard lock(mutex_);
+  observer_ = std::move(observer);
+}
+
+TransportStatistics DeviceCore::transportStatistics() const {
+  std::lock_guard lock(mutex_);
+  return transport_;
+}
+
+void DeviceCore::countTransport(const std::string& counter, int64_t delta) {
+  std::lock_guard lock(mutex_);
+  transport_[counter] += delta;
+}
+
 Status DeviceCore::error(absl::StatusCode code, std::string_view message) const {
   return Status(code, fmt::format("{}: {}", who_, message));
 }

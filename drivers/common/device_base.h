@@ -29,7 +29,11 @@ class DeviceCore {
 
   const DeviceInfo& info() const { return info_; }
   DeviceState state() const { return state_.load(); }
-  void setState(DeviceState state) { state_.store(state); }
+  // Tells the observer when the state changes.
+  void setState(DeviceState state, std::string_view reason = {});
+  void setObserver(StateObserver observer);
+  TransportStatistics transportStatistics() const;
+  void countTransport(const std::string& counter, int64_t delta);
   PropertySet& properties() { return properties_; }
   const PropertySet& properties() const { return properties_; }
 
@@ -52,6 +56,9 @@ class DeviceCore {
   std::string who_;
   std::atomic<DeviceState> state_{DeviceState::Closed};
   PropertySet properties_;
+  mutable std::mutex mutex_;
+  StateObserver observer_;         // mutex_
+  TransportStatistics transport_;  // mutex_
 };
 
 template <class Interface>
@@ -91,6 +98,8 @@ class DeviceBase : public Interface {
 
   PropertySet& properties() final { return core_.properties(); }
   const PropertySet& properties() const final { return core_.properties(); }
+  void setStateObserver(StateObserver observer) final { core_.setObserver(std::move(observer)); }
+  TransportStatistics transportStatistics() const final { return core_.transportStatistics(); }
 
  protected:
   explicit DeviceBase(DeviceInfo info) : core_(std::move(info)) {}
@@ -105,7 +114,10 @@ class DeviceBase : public Interface {
   virtual void doClose() noexcept = 0;
 
   bool isOpen() const { return state() == DeviceState::Ready || state() == DeviceState::Busy; }
-  void setState(DeviceState state) { core_.setState(state); }
+  // A fault (Error, Disconnected) or its end; `reason` goes to the observer.
+  void setState(DeviceState state, std::string_view reason = {}) { core_.setState(state, reason); }
+  // Adds `delta` to a transport counter ("frames", "timeouts", …).
+  void countTransport(const std::string& counter, int64_t delta = 1) { core_.countTransport(counter, delta); }
   const std::string& who() const { return core_.who(); }
   Status error(absl::StatusCode code, std::string_view message) const { return core_.error(code, message); }
   template <typename... Args>

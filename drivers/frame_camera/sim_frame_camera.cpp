@@ -11,20 +11,6 @@ using simulation::fromSeconds;
 using simulation::toSeconds;
 using Code = absl::StatusCode;
 
-namespace {
-std::string_view triggerName(TriggerMode m) {
-  switch (m) {
-    case TriggerMode::Software:
-      return "software";
-    case TriggerMode::Hardware:
-      return "hardware";
-    case TriggerMode::FreeRun:
-      return "free_run";
-  }
-  return "?";
-}
-}  // namespace
-
 SimFrameCamera::SimFrameCamera(SimFrameCameraConfig config, simulation::SimWorld& world, Clock& clock)
     : SimDevice(config, DeviceKind::FrameCamera, world, clock, /*frames=*/true), config_(std::move(config)) {
   settings_ = config_.initial;
@@ -63,6 +49,16 @@ StatusOr<FrameSettings> SimFrameCamera::validate(const FrameSettings& in) const 
   if (s.bit_depth > config_.native_bit_depth)
     return errorf(Code::kOutOfRange, "bit depth {} exceeds the sensor's {} bits", s.bit_depth,
                   config_.native_bit_depth);
+  if (!s.trigger_line.empty() && s.trigger_line != config_.trigger_input_line)
+    return errorf(Code::kInvalidArgument, "no trigger input '{}' (the camera's is '{}')", s.trigger_line,
+                  config_.trigger_input_line);
+  if (s.trigger_activation != TriggerActivation::RisingEdge)
+    return errorf(Code::kInvalidArgument,
+                  "trigger activation {} not supported (the camera starts on rising_edge)",
+                  toString(s.trigger_activation));
+  if (!(s.trigger_delay_s >= 0 && s.trigger_delay_s <= kMaxTriggerDelayS))
+    return errorf(Code::kOutOfRange, "trigger delay {} s outside [0, {}] s", s.trigger_delay_s,
+                  kMaxTriggerDelayS);
   const cv::Rect sensor(0, 0, config_.sensor.width, config_.sensor.height);
   if (!s.roi.empty()) {
     if ((s.roi & sensor) != s.roi)
@@ -112,6 +108,7 @@ Status SimFrameCamera::startAcquisition(int buffer_count) {
   pending_triggers_.clear();
   acquisition_start_ = clock_.now();
   buffer_count_ = buffer_count;
+  stream_ = StreamStatistics{};
   edges_seen_ = world_.risingEdges(config_.trigger_input_line);
   setState(DeviceState::Busy);
   return OkStatus();
@@ -123,9 +120,37 @@ Status SimFrameCamera::trigger() {
   if (!acquiring_) return error(Code::kFailedPrecondition, "trigger without a running acquisition");
   if (settings_.trigger != TriggerMode::Software)
     return errorf(Code::kFailedPrecondition, "software trigger while in {} trigger mode",
-                  triggerName(settings_.trigger));
+                  toString(settings_.trigger));
   pending_triggers_.push_back(beginExposure(clock_.now()));
   return OkStatus();
+}
+
+FrameCameraCapabilities SimFrameCamera::capabilities() const {
+  FrameCameraCapabilities c;
+  c.trigger_modes = {TriggerMode::Software, TriggerMode::Hardware, TriggerMode::FreeRun};
+  c.trigger_lines = {config_.trigger_input_line};
+  c.trigger_activations = {TriggerActivation::RisingEdge};
+  c.bit_depths = config_.native_bit_depth == 16 ? std::vector<int>{12, 16} : std::vector<int>{12};
+  c.binning = {1, 2, 4, 8};
+  c.pixel_formats = {PixelFormat::Mono16};
+  c.min_exposure_s = config_.min_exposure_s;
+  c.max_exposure_s = config_.max_exposure_s;
+  c.max_gain = config_.max_gain;
+  c.max_trigger_delay_s = kMaxTriggerDelayS;
+  c.exposure_end = true;
+  return c;
+}
+
+Status SimFrameCamera::waitExposureEnd(std::chrono::nanoseconds timeout, std::stop_token cancel) {
+  MVHSI_RETURN_IF_ERROR(requireOpen());
+  Clock::TimePoint end;
+  {
+    std::lock_guard lock(mutex_);
+    if (pending_triggers_.empty())
+      return error(Code::kFailedPrecondition, "no triggered exposure to wait for");
+    end = pending_triggers_.front().start + latency(fromSeconds(settings_.exposure_s));
+  }
+  return waitSettledWithin(end, timeout, std::move(cancel), "exposure", "exposure still running");
 }
 
 SimFrameCamera::Exposure SimFrameCamera::beginExposure(Clock::TimePoint start) {
@@ -138,109 +163,116 @@ SimFrameCamera::Exposure SimFrameCamera::beginExposure(Clock::TimePoint start) {
                   .scene_time_s = world_.sceneTimeS()};
 }
 
+// Software trigger: the oldest pending exposure; free run: the frame the sensor's own rhythm gives next.
+// mutex_ held.
+std::optional<SimFrameCamera::Start> SimFrameCamera::scheduledStart(const FrameSettings& s) {
+  if (s.trigger == TriggerMode::Software && !pending_triggers_.empty()) {
+    Start st{.at = pending_triggers_.front().start, .exposure = pending_triggers_.front()};
+    pending_triggers_.pop_front();
+    st.index = next_index_++;
+    return st;
+  }
+  if (s.trigger != TriggerMode::FreeRun) return std::nullopt;
+  // The sensor runs on its own: frame k starts at k × period (exposure overlaps the previous readout) and
+  // waits in one of buffer_count buffers; when the client falls behind, the oldest are lost and the index
+  // jumps.
+  const Clock::Duration exposure = latency(fromSeconds(s.exposure_s));
+  const Clock::Duration period = std::max(exposure, readoutTime(s));
+  uint64_t k = next_index_;
+  if (period > Clock::Duration::zero()) {
+    const auto since = clock_.now() - acquisition_start_ - exposure - readoutTime(s);
+    if (since >= Clock::Duration::zero()) {
+      const uint64_t latest = uint64_t(since / period);
+      if (latest + 1 > k + uint64_t(buffer_count_)) k = latest + 1 - uint64_t(buffer_count_);
+    }
+  }
+  stream_.lost_frames += k - next_index_;
+  next_index_ = k + 1;
+  return Start{.at = acquisition_start_ + period * int64_t(k), .index = k};
+}
+
+// The next rising edge on the trigger input (plus the trigger delay); 1 ms polling on the rig clock.
+StatusOr<std::optional<Clock::TimePoint>> SimFrameCamera::waitTriggerEdge(const FrameSettings& s,
+                                                                          Clock::TimePoint deadline,
+                                                                          std::stop_token cancel) {
+  for (;;) {
+    {
+      std::lock_guard lock(mutex_);
+      if (world_.risingEdges(config_.trigger_input_line) > edges_seen_) {
+        ++edges_seen_;
+        return std::optional(*world_.risingEdgeTime(config_.trigger_input_line, edges_seen_) +
+                             latency(fromSeconds(s.trigger_delay_s)));
+      }
+    }
+    if (clock_.now() >= deadline) return std::optional<Clock::TimePoint>();
+    MVHSI_RETURN_IF_ERROR(waitUntil(std::min(deadline, clock_.now() + std::chrono::milliseconds(1)), cancel,
+                                    "waiting for a hardware trigger"));
+  }
+}
+
 StatusOr<Frame> SimFrameCamera::waitFrame(std::chrono::nanoseconds timeout, std::stop_token cancel) {
   MVHSI_RETURN_IF_ERROR(requireOpen());
   const Clock::TimePoint deadline = clock_.now() + timeout;
   FrameSettings s;
-  std::optional<Exposure> exposure_info;
-  std::optional<uint64_t> free_run_index;
-  Clock::TimePoint start{};
-  bool have_start = false;
+  std::optional<Start> start;
   {
     std::lock_guard lock(mutex_);
     if (!acquiring_) return error(Code::kFailedPrecondition, "waitFrame without a running acquisition");
     s = settings_;
-    if (s.trigger == TriggerMode::Software && !pending_triggers_.empty()) {
-      exposure_info = pending_triggers_.front();
-      pending_triggers_.pop_front();
-      start = exposure_info->start;
-      have_start = true;
-    } else if (s.trigger == TriggerMode::FreeRun) {
-      // The sensor runs on its own: frame k starts at k × period (exposure overlaps the previous readout)
-      // and waits in one of buffer_count buffers; when the client falls behind, the oldest are lost and
-      // the index jumps.
-      const Clock::Duration exposure = latency(fromSeconds(s.exposure_s));
-      const Clock::Duration period = std::max(exposure, readoutTime(s));
-      uint64_t k = next_index_;
-      if (period > Clock::Duration::zero()) {
-        const auto since = clock_.now() - acquisition_start_ - exposure - readoutTime(s);
-        if (since >= Clock::Duration::zero()) {
-          const uint64_t latest = uint64_t(since / period);
-          if (latest + 1 > k + uint64_t(buffer_count_)) k = latest + 1 - uint64_t(buffer_count_);
-        }
-      }
-      start = acquisition_start_ + period * int64_t(k);
-      next_index_ = k + 1;
-      free_run_index = k;
-      have_start = true;
+    start = scheduledStart(s);
+  }
+  if (!start && s.trigger == TriggerMode::Hardware) {
+    MVHSI_ASSIGN_OR_RETURN(std::optional<Clock::TimePoint> edge, waitTriggerEdge(s, deadline, cancel));
+    if (edge) {
+      std::lock_guard lock(mutex_);
+      start = Start{.at = *edge, .index = next_index_++};
     }
   }
-  if (!have_start && s.trigger == TriggerMode::Hardware) {
-    // Wait for the next rising edge on the trigger input; 1 ms polling on the rig clock.
-    for (;;) {
-      const uint64_t seen = [&] {
-        std::lock_guard lock(mutex_);
-        return edges_seen_;
-      }();
-      if (world_.risingEdges(config_.trigger_input_line) > seen) {
-        std::lock_guard lock(mutex_);
-        ++edges_seen_;
-        start = *world_.risingEdgeTime(config_.trigger_input_line, edges_seen_);
-        have_start = true;
-        break;
-      }
-      if (clock_.now() >= deadline) break;
-      MVHSI_RETURN_IF_ERROR(waitUntil(std::min(deadline, clock_.now() + std::chrono::milliseconds(1)), cancel,
-                                      "waiting for a hardware trigger"));
-    }
-  }
-  if (!have_start) {
+  if (!start) {
     MVHSI_RETURN_IF_ERROR(waitUntil(deadline, cancel, "waiting for a frame"));
     return errorf(Code::kDeadlineExceeded, "no frame within {:.3f} s: no trigger arrived ({} trigger mode)",
-                  toSeconds(timeout), triggerName(s.trigger));
+                  toSeconds(timeout), toString(s.trigger));
   }
-
-  const uint64_t index = free_run_index ? *free_run_index : [&] {
-    std::lock_guard lock(mutex_);
-    return next_index_++;
-  }();
-  const Fault fault = faults().next();
+  const Fault fault = nextFault();
   if (fault == Fault::Disconnect) {
     {
       std::lock_guard lock(mutex_);
       acquiring_ = false;
       pending_triggers_.clear();
     }
-    return disconnect(fmt::format("camera vanished during frame {} (simulated disconnect)", index));
+    return disconnect(fmt::format("camera vanished during frame {} (simulated disconnect)", start->index));
   }
   if (fault == Fault::Timeout) {
     MVHSI_RETURN_IF_ERROR(waitUntil(deadline, cancel, "waiting for a frame"));
     return errorf(Code::kDeadlineExceeded, "frame {} did not arrive within {:.3f} s (simulated timeout)",
-                  index, toSeconds(timeout));
+                  start->index, toSeconds(timeout));
   }
-
   // The light that reaches the sensor when the exposure starts (an unsettled filter gives the old band).
-  if (!exposure_info) {
-    MVHSI_RETURN_IF_ERROR(waitUntil(start, cancel, "exposure"));
-    exposure_info = beginExposure(start);
+  if (!start->exposure) {
+    MVHSI_RETURN_IF_ERROR(waitUntil(start->at, cancel, "exposure"));
+    start->exposure = beginExposure(start->at);
   }
   const Clock::Duration exposure = latency(fromSeconds(s.exposure_s));
-  const Clock::TimePoint ready = start + exposure + readoutTime(s);
+  const Clock::TimePoint ready = start->at + exposure + readoutTime(s);
   if (ready > deadline) {
     MVHSI_RETURN_IF_ERROR(waitUntil(deadline, cancel, "exposure"));
     return errorf(Code::kDeadlineExceeded,
-                  "frame {} needs {:.3f} s (exposure + readout) but the timeout is {:.3f} s", index,
-                  toSeconds(ready - start), toSeconds(timeout));
+                  "frame {} needs {:.3f} s (exposure + readout) but the timeout is {:.3f} s", start->index,
+                  toSeconds(ready - start->at), toSeconds(timeout));
   }
-  MVHSI_RETURN_IF_ERROR(waitUntil(start + exposure, cancel, "exposure"));
+  MVHSI_RETURN_IF_ERROR(waitUntil(start->at + exposure, cancel, "exposure"));
   world_.raiseEdge(config_.exposure_output_line, false);
   MVHSI_RETURN_IF_ERROR(waitUntil(ready, cancel, "readout"));
+  return readOut(s, *start, fault == Fault::BadFrame);
+}
 
-  simulation::SpectralRequest request{.path = exposure_info->path,
+// The frame the renderer makes of what the sensor saw; DataLoss for a (simulated) corrupt transfer.
+StatusOr<Frame> SimFrameCamera::readOut(const FrameSettings& s, const Start& start, bool corrupt) {
+  simulation::SpectralRequest request{.path = start.exposure->path,
                                       .settings = s,
                                       .sensor = config_.sensor,
-                                      .target = exposure_info->target,
-                                      .scene_time_s = exposure_info->scene_time_s,
+                                      .target = start.exposure->target,
+                                      .scene_time_s = start.exposure->scene_time_s,
                                       .seed = world_.nextSeed()};
   auto pixels = world_.renderSpectral(request);
   if (!pixels.ok()) return annotate(pixels.status(), who() + ": rendering frame");
@@ -250,16 +282,22 @@ StatusOr<Frame> SimFrameCamera::waitFrame(std::chrono::nanoseconds timeout, std:
     return errorf(Code::kInternal, "renderer returned a {}x{} frame of type {}, expected {}x{} CV_16UC1",
                   pixels->cols, pixels->rows, pixels->type(), expected.width / s.binning,
                   expected.height / s.binning);
-  if (fault == Fault::BadFrame)
+  std::lock_guard lock(mutex_);
+  if (corrupt) {
+    ++stream_.failed_frames;
     return errorf(Code::kDataLoss, "frame {} arrived corrupt (simulated bad transfer); retry the frame",
-                  index);
+                  start.index);
+  }
+  ++stream_.completed_frames;
   Frame frame;
   frame.pixels = std::move(*pixels);
   frame.bit_depth = s.bit_depth;
-  frame.index = index;
+  frame.index = start.index;
   frame.exposure_s = s.exposure_s;
-  frame.timestamp = exposure_info->wall_start;
+  frame.timestamp = start.exposure->wall_start;
+  frame.timestamp_source = TimestampSource::Device;  // the start of exposure, exactly
   frame.sensor_temperature_c = config_.sensor_temperature_c;
+  frame.stream = stream_;
   return frame;
 }
 
@@ -333,7 +371,7 @@ void SimFrameCamera::registerProperties() {
        .type = PropertyType::String,
        .description = "frame start",
        .allowed_values = {"software", "hardware", "free_run"}},
-      [this] { return PropertyValue(std::string(triggerName(settings().trigger))); },
+      [this] { return PropertyValue(std::string(toString(settings().trigger))); },
       [this](const PropertyValue& v) {
         const std::string& m = std::get<std::string>(v);
         return setSetting([&](FrameSettings& s) {

@@ -9,6 +9,7 @@
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <optional>
 
 #include "drivers/frame_camera/frame_camera.h"
 #include "drivers/simulation/sim_device.h"
@@ -35,10 +36,12 @@ class SimFrameCamera final : public simulation::SimDevice<FrameCamera> {
   ~SimFrameCamera() override { close(); }
 
   cv::Size sensorSize() const override { return config_.sensor; }
+  FrameCameraCapabilities capabilities() const override;
   StatusOr<FrameSettings> configure(const FrameSettings& settings) override;
   FrameSettings settings() const override;
   Status startAcquisition(int buffer_count = 4) override;
   Status trigger() override;
+  Status waitExposureEnd(std::chrono::nanoseconds timeout, std::stop_token cancel = {}) override;
   StatusOr<Frame> waitFrame(std::chrono::nanoseconds timeout, std::stop_token cancel = {}) override;
   Status stopAcquisition() override;
 
@@ -64,10 +67,21 @@ class SimFrameCamera final : public simulation::SimDevice<FrameCamera> {
     double scene_time_s = 0;
   };
   Exposure beginExposure(Clock::TimePoint start);
+  struct Start {  // when the next frame's exposure starts
+    Clock::TimePoint at{};
+    uint64_t index = 0;
+    std::optional<Exposure> exposure{};  // known once it started
+  };
+  std::optional<Start> scheduledStart(const FrameSettings& s);
+  StatusOr<std::optional<Clock::TimePoint>> waitTriggerEdge(const FrameSettings& s, Clock::TimePoint deadline,
+                                                            std::stop_token cancel);
+  StatusOr<Frame> readOut(const FrameSettings& s, const Start& start, bool corrupt);
+  static constexpr double kMaxTriggerDelayS = 1.0;
   std::deque<Exposure> pending_triggers_;  // software-triggered exposures not yet read out
   Clock::TimePoint acquisition_start_{};
   int buffer_count_ = 4;
   uint64_t edges_seen_ = 0;
+  StreamStatistics stream_;
 };
 
 }  // namespace mvhsi::drivers

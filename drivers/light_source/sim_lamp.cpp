@@ -58,7 +58,7 @@ Status SimLamp::setSpectrum(const Spectrum&) {
 
 Status SimLamp::setOutput(bool on) {
   MVHSI_RETURN_IF_ERROR(requireOpen());
-  switch (faults().next()) {
+  switch (nextFault()) {
     case Fault::Disconnect:
       return disconnect("power controller vanished (simulated disconnect)");
     case Fault::Timeout:

@@ -37,7 +37,7 @@ Status SimLightSource::doOpen(std::stop_token) {
 
 Status SimLightSource::command(std::string_view what) {
   MVHSI_RETURN_IF_ERROR(requireOpen());
-  switch (faults().next()) {
+  switch (nextFault()) {
     case Fault::Disconnect:
       return disconnect(fmt::format("USB connection lost during {} (simulated disconnect)", what));
     case Fault::Timeout:

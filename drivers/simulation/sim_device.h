@@ -65,9 +65,18 @@ class SimDevice : public DeviceBase<Interface> {
     if (!zero_latency_) clock_.sleepFor(fromMs(ms));
   }
 
+  // The fault for this operation (Fault::None almost always); counts operations and faults as the device's
+  // transport statistics.
+  Fault nextFault() {
+    const Fault f = faults_.next();
+    this->countTransport("operations");
+    if (f != Fault::None) this->countTransport(std::string("injected_") + std::string(toString(f)));
+    return f;
+  }
+
   // The device vanished: Disconnected (every call Unavailable until open()), and this Unavailable error.
   Status disconnect(std::string_view message) {
-    this->setState(DeviceState::Disconnected);
+    this->setState(DeviceState::Disconnected, message);
     return this->error(absl::StatusCode::kUnavailable, message);
   }
 

@@ -43,6 +43,7 @@ SimStillCamera::SimStillCamera(SimStillCameraConfig config, simulation::SimWorld
 
 Status SimStillCamera::doOpen(std::stop_token) {
   std::lock_guard lock(mutex_);
+  pending_.reset();  // a picture left in a camera that was gone is lost with it
   auto s = snap(settings_);
   if (!s.ok()) return annotate(s.status(), who() + ": initial settings");
   settings_ = *s;
@@ -77,11 +78,16 @@ StillSettings SimStillCamera::settings() const {
   return settings_;
 }
 
-StatusOr<StillImage> SimStillCamera::capture(std::stop_token cancel) {
+Status SimStillCamera::expose(std::stop_token cancel) {
   MVHSI_RETURN_IF_ERROR(requireOpen());
+  {
+    std::lock_guard lock(mutex_);
+    if (pending_)
+      return error(Code::kFailedPrecondition, "the last picture was not downloaded yet (download it first)");
+  }
   const StillSettings s = settings();
   MVHSI_RETURN_IF_ERROR(waitFor(latencyMs(config_.shutter_lag_ms), cancel, "capture"));
-  const Fault fault = faults().next();
+  const Fault fault = nextFault();
   if (fault == Fault::Disconnect) return disconnect("camera vanished during capture (simulated disconnect)");
   if (fault == Fault::Timeout) {
     MVHSI_RETURN_IF_ERROR(waitFor(latencyMs(config_.timeout_ms), cancel, "capture"));
@@ -90,30 +96,53 @@ StatusOr<StillImage> SimStillCamera::capture(std::stop_token cancel) {
   }
   setState(DeviceState::Busy);
   // The shutter is open now: the picture is finished even if cancel is requested (a DSLR cannot stop).
-  const Clock::WallTime captured_at = clock_.wallNow();
-  simulation::StillRequest request{.settings = s,
-                                   .size = config_.image_size,
-                                   .target = world_.target(),
-                                   .scene_time_s = world_.sceneTimeS(),
-                                   .seed = world_.nextSeed()};
-  if (!zeroLatency()) clock_.sleepFor(fromSeconds(s.shutter_s) + fromMs(config_.transfer_ms));
-  auto rgb = world_.renderStill(request);
+  {
+    std::lock_guard lock(mutex_);
+    pending_ = Picture{
+        .request = {.settings = s,
+                    .size = config_.image_size,
+                    .target = world_.target(),
+                    .scene_time_s = world_.sceneTimeS(),
+                    .seed = world_.nextSeed()},
+        .captured_at = clock_.wallNow(),
+        .transferred_at = clock_.now() + latency(fromSeconds(s.shutter_s) + fromMs(config_.transfer_ms)),
+        .corrupt = fault == Fault::BadFrame};
+  }
+  if (!zeroLatency()) clock_.sleepFor(fromSeconds(s.shutter_s));
+  return OkStatus();
+}
+
+StatusOr<StillImage> SimStillCamera::download() {
+  MVHSI_RETURN_IF_ERROR(requireOpen());
+  std::optional<Picture> picture;
+  {
+    std::lock_guard lock(mutex_);
+    picture = std::move(pending_);
+    pending_.reset();
+  }
+  if (!picture) return error(Code::kFailedPrecondition, "no picture to download (expose first)");
+  if (picture->transferred_at > clock_.now()) clock_.sleepUntil(picture->transferred_at);
+  auto rgb = world_.renderStill(picture->request);
   setState(DeviceState::Ready);
   if (!rgb.ok()) return annotate(rgb.status(), who() + ": rendering the picture");
   if ((rgb->type() != CV_8UC3 && rgb->type() != CV_16UC3) || rgb->size() != config_.image_size)
     return errorf(Code::kInternal, "renderer returned a {}x{} image of type {}, expected {}x{} RGB",
                   rgb->cols, rgb->rows, rgb->type(), config_.image_size.width, config_.image_size.height);
-  if (fault == Fault::BadFrame)
+  if (picture->corrupt)
     return error(Code::kDataLoss, "downloaded picture is corrupt (simulated bad transfer); shoot again");
+  return develop(std::move(*rgb), picture->request.settings, picture->captured_at);
+}
 
+// The camera's file: the picture at the configured depth, its Bayer mosaic when raw, and the EXIF-like tags.
+StillImage SimStillCamera::develop(cv::Mat rgb, const StillSettings& s, Clock::WallTime captured_at) {
   StillImage image;
-  const bool in16 = rgb->depth() == CV_16U;
+  const bool in16 = rgb.depth() == CV_16U;
   if (config_.bit_depth == 16 && !in16)
-    rgb->convertTo(image.rgb, CV_16UC3, 257.0);
+    rgb.convertTo(image.rgb, CV_16UC3, 257.0);
   else if (config_.bit_depth == 8 && in16)
-    rgb->convertTo(image.rgb, CV_8UC3, 1.0 / 257.0);
+    rgb.convertTo(image.rgb, CV_8UC3, 1.0 / 257.0);
   else
-    image.rgb = std::move(*rgb);
+    image.rgb = std::move(rgb);
   image.bit_depth = config_.bit_depth;
   if (s.raw) {
     // Mosaic the picture into the Bayer pattern the sensor would have recorded (16-bit, 12 significant).
@@ -134,6 +163,7 @@ StatusOr<StillImage> SimStillCamera::capture(std::stop_token cancel) {
   }
   image.settings = s;
   image.captured_at = captured_at;
+  std::lock_guard lock(mutex_);
   image.metadata = {{"camera_model", config_.model},
                     {"camera_serial", config_.serial},
                     {"lens", "smc PENTAX-DA L 18-55mm F3.5-5.6 AL (simulated)"},

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <mutex>
+#include <optional>
 
 #include "drivers/simulation/sim_device.h"
 #include "drivers/still_camera/still_camera.h"
@@ -32,7 +33,8 @@ class SimStillCamera final : public simulation::SimDevice<StillCamera> {
   cv::Size imageSize() const override { return config_.image_size; }
   StatusOr<StillSettings> configure(const StillSettings& settings) override;
   StillSettings settings() const override;
-  StatusOr<StillImage> capture(std::stop_token cancel = {}) override;
+  Status expose(std::stop_token cancel = {}) override;
+  StatusOr<StillImage> download() override;
   StatusOr<cv::Mat> liveViewFrame(int max_side = 640) override;
 
   // Supported ranges (what configure() rejects with OutOfRange outside of).
@@ -44,6 +46,7 @@ class SimStillCamera final : public simulation::SimDevice<StillCamera> {
   Status doOpen(std::stop_token cancel) override;
   void doClose() noexcept override {}
   StatusOr<StillSettings> snap(const StillSettings& settings) const;
+  StillImage develop(cv::Mat rgb, const StillSettings& s, Clock::WallTime captured_at);
   void registerProperties();
   Status setSetting(const std::function<void(StillSettings&)>& change);
 
@@ -51,6 +54,13 @@ class SimStillCamera final : public simulation::SimDevice<StillCamera> {
   mutable std::mutex mutex_;
   StillSettings settings_;
   uint64_t shots_ = 0;
+  struct Picture {  // taken, not yet downloaded
+    simulation::StillRequest request;
+    Clock::WallTime captured_at{};
+    Clock::TimePoint transferred_at{};
+    bool corrupt = false;
+  };
+  std::optional<Picture> pending_;
 };
 
 }  // namespace mvhsi::drivers

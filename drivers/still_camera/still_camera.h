@@ -34,16 +34,25 @@ struct StillImage {
 // The multiview camera (paper: Pentax K-x, 4288×2848, 18 mm lens, shot through the mirror tube).
 class StillCamera : public Device {
  public:
-  // Full-resolution image size in pixels (4288×2848 for the K-x).
+  // Full-resolution image size in pixels (4288×2848 for the K-x). Valid before open(): the config's value
+  // until open() learns the camera's own, then that (cached: no call to the camera).
   virtual cv::Size imageSize() const = 0;
 
   // OutOfRange if a value lies outside what the camera supports at all; otherwise snaps to the nearest stop.
   virtual StatusOr<StillSettings> configure(const StillSettings& settings) = 0;
   virtual StillSettings settings() const = 0;
 
-  // Takes one picture and downloads it. Blocks for about shutter + transfer time. Aborted if `cancel` is
-  // requested before the shutter opens; once open, the picture is finished and returned.
-  virtual StatusOr<StillImage> capture(std::stop_token cancel = {}) = 0;
+  // Takes one picture: returns once the shutter has closed (about shutter lag + shutter time), the picture
+  // still in the camera. Aborted if `cancel` is requested before the shutter opens; once open, the picture
+  // is finished. FailedPrecondition while an earlier picture waits for download().
+  virtual Status expose(std::stop_token cancel = {}) = 0;
+  // The picture expose() took, once it is transferred (a camera transfers on its own after the shutter
+  // closed, so the caller may do other work in between: the spectral sweep starts during the download).
+  // The transfer cannot be cut short, so there is no cancel. FailedPrecondition without a picture.
+  virtual StatusOr<StillImage> download() = 0;
+
+  // expose() then download().
+  StatusOr<StillImage> capture(std::stop_token cancel = {});
 
   // A downscaled live-view frame (CV_8UC3, longest side ≤ max_side) for positioning the subject.
   // Unimplemented for cameras without live view.

@@ -59,7 +59,7 @@ StatusOr<const TriggerLine*> SimTrigger::find(std::string_view line, LineDirecti
 }
 
 Status SimTrigger::faultCheck(std::string_view what) {
-  if (faults().next() == Fault::Disconnect)
+  if (nextFault() == Fault::Disconnect)
     return disconnect(fmt::format("gpiochip vanished during {} (simulated disconnect)", what));
   return OkStatus();
 }
@@ -99,7 +99,7 @@ StatusOr<std::optional<EdgeEvent>> SimTrigger::waitEdge(std::string_view line,
                                                         std::stop_token cancel) {
   MVHSI_RETURN_IF_ERROR(requireOpen());
   MVHSI_ASSIGN_OR_RETURN(const TriggerLine* l, find(line, LineDirection::Input));
-  const Fault fault = faults().next();
+  const Fault fault = nextFault();
   if (fault == Fault::Disconnect)
     return disconnect("gpiochip vanished while waiting for an edge (simulated disconnect)");
   const Clock::TimePoint deadline = clock_.now() + timeout;

@@ -39,7 +39,7 @@ Status SimTunableFilter::setWavelength(double nm) {
     return errorf(Code::kOutOfRange, "wavelength {} nm outside the filter's range [{}, {}] nm", nm,
                   config_.range.min_nm, config_.range.max_nm);
   const std::string command = fmt::format("W {:.3f}", nm);
-  switch (faults().next()) {
+  switch (nextFault()) {
     case Fault::Disconnect:
       return disconnect(fmt::format("serial port closed while sending '{}' (simulated disconnect)", command));
     case Fault::Timeout:

@@ -58,13 +58,15 @@ class CallLog {
   std::vector<Call> calls_;
 };
 
-#define MVHSI_FORWARD_DEVICE(inner)                                           \
-  const drivers::DeviceInfo& info() const override { return inner->info(); }  \
-  drivers::DeviceState state() const override { return inner->state(); }      \
-  Status open() override { return inner->open(); }                            \
-  void close() noexcept override { inner->close(); }                          \
-  drivers::PropertySet& properties() override { return inner->properties(); } \
-  const drivers::PropertySet& properties() const override { return inner->properties(); }
+#define MVHSI_FORWARD_DEVICE(inner)                                                                   \
+  const drivers::DeviceInfo& info() const override { return inner->info(); }                          \
+  drivers::DeviceState state() const override { return inner->state(); }                              \
+  Status open() override { return inner->open(); }                                                    \
+  void close() noexcept override { inner->close(); }                                                  \
+  drivers::PropertySet& properties() override { return inner->properties(); }                         \
+  const drivers::PropertySet& properties() const override { return inner->properties(); }             \
+  void setStateObserver(drivers::StateObserver o) override { inner->setStateObserver(std::move(o)); } \
+  drivers::TransportStatistics transportStatistics() const override { return inner->transportStatistics(); }
 
 inline std::string num(double v) { return fmt::format("{:g}", v); }
 
@@ -132,6 +134,7 @@ class RecordingCamera final : public drivers::FrameCamera {
   RecordingCamera(drivers::FrameCamera* inner, CallLog& log) : d_(inner), log_(log) {}
   MVHSI_FORWARD_DEVICE(d_)
   cv::Size sensorSize() const override { return d_->sensorSize(); }
+  drivers::FrameCameraCapabilities capabilities() const override { return d_->capabilities(); }
   StatusOr<drivers::FrameSettings> configure(const drivers::FrameSettings& s) override {
     return logged(log_, "ccd.configure(" + num(s.exposure_s) + ")", [&] { return d_->configure(s); });
   }
@@ -141,6 +144,9 @@ class RecordingCamera final : public drivers::FrameCamera {
   }
   Status trigger() override {
     return logged(log_, "ccd.trigger", [&] { return d_->trigger(); });
+  }
+  Status waitExposureEnd(std::chrono::nanoseconds t, std::stop_token c) override {
+    return logged(log_, "ccd.waitExposureEnd", [&] { return d_->waitExposureEnd(t, c); });
   }
   StatusOr<drivers::Frame> waitFrame(std::chrono::nanoseconds t, std::stop_token c) override {
     return logged(log_, "ccd.waitFrame", [&] { return d_->waitFrame(t, c); });
@@ -163,10 +169,11 @@ class RecordingStill final : public drivers::StillCamera {
     return d_->configure(s);
   }
   drivers::StillSettings settings() const override { return d_->settings(); }
-  StatusOr<drivers::StillImage> capture(std::stop_token c) override {
+  Status expose(std::stop_token c) override {
     if (log_.before) log_.before("dslr.capture");
-    return log_.record("dslr.capture", [&] { return d_->capture(c); });
+    return log_.record("dslr.capture", [&] { return d_->expose(c); });
   }
+  StatusOr<drivers::StillImage> download() override { return d_->download(); }
   StatusOr<cv::Mat> liveViewFrame(int s) override { return d_->liveViewFrame(s); }
 
  private:

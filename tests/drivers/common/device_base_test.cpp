@@ -96,5 +96,22 @@ TEST(DeviceBaseTest, CloseCutsASlowOpenShortAndTheNextOpenIsNotCancelled) {
   EXPECT_TRUE(t.open().ok());
 }
 
+TEST(DeviceBaseTest, TheObserverHearsEveryStateChangeWithItsReasonAndTransportCountersAdd) {
+  CountingTrigger t;
+  std::vector<std::string> heard;
+  t.setStateObserver([&](const DeviceInfo& d, const StateChange& c) {
+    heard.push_back(fmt::format("{}: {} -> {} ({})", d.id, toString(c.from), toString(c.to), c.reason));
+  });
+  ASSERT_TRUE(t.open().ok());
+  ASSERT_TRUE(t.open().ok());  // no change, nothing heard
+  (void)t.pulse("x", std::chrono::milliseconds(1));
+  ASSERT_TRUE(t.open().ok());
+  t.close();
+  EXPECT_EQ(heard,
+            (std::vector<std::string>{"trigger: closed -> ready ()", "trigger: ready -> disconnected ()",
+                                      "trigger: disconnected -> ready ()", "trigger: ready -> closed ()"}));
+  EXPECT_TRUE(t.transportStatistics().empty());
+}
+
 }  // namespace
 }  // namespace mvhsi::drivers

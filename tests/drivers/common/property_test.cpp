@@ -97,5 +97,36 @@ TEST_F(PropertySetTest, TrailingPropertiesStayLastWhateverIsAddedAfterThem) {
   EXPECT_EQ(names, (std::vector<std::string>{"wavelength_nm", "busy", "sim_fault"}));
 }
 
+TEST_F(PropertySetTest, CachedPropertiesReadWhatTheBackendPublishedAndBoundsLearnedAtOpenApply) {
+  PropertySet p;
+  p.setOwner("ccd (aravis)");
+  p.addCached({.name = "sensor_temperature_c", .type = PropertyType::Double}, 20.0);
+  EXPECT_DOUBLE_EQ(std::get<double>(*p.get("sensor_temperature_c")), 20.0);
+  ASSERT_TRUE(p.update("sensor_temperature_c", -29.5).ok());
+  EXPECT_DOUBLE_EQ(std::get<double>(*p.get("sensor_temperature_c")), -29.5);
+  EXPECT_EQ(p.update("nope", 1.0).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(set_.update("exposure_s", 0.3).code(), absl::StatusCode::kInvalidArgument);  // not cached
+
+  ASSERT_TRUE(set_.setLimits("exposure_s", 0.01, 2.0).ok());
+  EXPECT_TRUE(set_.set("exposure_s", 1.5).ok());
+  EXPECT_EQ(set_.set("exposure_s", 3.0).code(), absl::StatusCode::kOutOfRange);
+  ASSERT_TRUE(set_.setAllowedValues("mode", {"lctf"}).ok());
+  EXPECT_EQ(set_.set("mode", std::string("ol490")).code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST_F(PropertySetTest, AGetterMayFailAndMayReadTheSetItBelongsTo) {
+  PropertySet p;
+  p.add({.name = "temperature_c"}, []() -> StatusOr<PropertyValue> {
+    return absl::UnavailableError("ccd (aravis): camera not answering");
+  });
+  p.add({.name = "twice"}, [&p]() -> StatusOr<PropertyValue> {
+    MVHSI_ASSIGN_OR_RETURN(PropertyValue v, p.get("base"));
+    return PropertyValue(2 * std::get<double>(v));
+  });
+  p.addCached({.name = "base"}, 1.5);
+  EXPECT_EQ(p.get("temperature_c").status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_DOUBLE_EQ(std::get<double>(*p.get("twice")), 3.0);
+}
+
 }  // namespace
 }  // namespace mvhsi::drivers

@@ -219,5 +219,78 @@ TEST_F(SimFrameCameraTest, ZeroLatencyTakesNoTime) {
   EXPECT_EQ(clock_.now(), t0);
 }
 
+TEST_F(SimFrameCameraTest, ExposureEndComesBeforeTheReadoutAndTheNextBandDoesNotReachTheFrame) {
+  ASSERT_TRUE(filter_->setWavelength(540).ok());
+  ASSERT_TRUE(filter_->waitSettled(1s).ok());
+  FrameSettings s = camera_->settings();
+  s.exposure_s = 0.2;
+  ASSERT_TRUE(camera_->configure(s).ok());
+  EXPECT_TRUE(camera_->capabilities().exposure_end);
+  ASSERT_TRUE(camera_->startAcquisition(1).ok());
+  EXPECT_EQ(camera_->waitExposureEnd(1s).code(), absl::StatusCode::kFailedPrecondition);  // nothing triggered
+  const auto t0 = clock_.now();
+  ASSERT_TRUE(camera_->trigger().ok());
+  ASSERT_TRUE(camera_->waitExposureEnd(1s).ok());
+  EXPECT_EQ(clock_.now() - t0, 200ms);
+  ASSERT_TRUE(filter_->setWavelength(620).ok());  // retuned during the read-out
+  auto f = camera_->waitFrame(1s);
+  ASSERT_TRUE(f.ok()) << f.status();
+  EXPECT_EQ(clock_.now() - t0, 310ms);
+  EXPECT_NEAR(simulation::SyntheticRenderer::markerWavelengthNm(f->pixels), 540, kMarkerTolNm);
+  EXPECT_EQ(f->timestamp_source, TimestampSource::Device);
+  EXPECT_EQ(f->stream.completed_frames, 1u);
+  ASSERT_TRUE(camera_->stopAcquisition().ok());
+}
+
+TEST_F(SimFrameCameraTest, CapabilitiesMatchWhatConfigureAccepts) {
+  const FrameCameraCapabilities c = camera_->capabilities();
+  EXPECT_EQ(c.bit_depths, (std::vector<int>{12}));  // a 12-bit sensor
+  EXPECT_EQ(c.binning, (std::vector<int>{1, 2, 4, 8}));
+  ASSERT_EQ(c.trigger_lines.size(), 1u);
+  FrameSettings s = camera_->settings();
+  s.trigger = TriggerMode::Hardware;
+  s.trigger_line = c.trigger_lines[0];
+  s.trigger_delay_s = 0.01;
+  EXPECT_TRUE(camera_->configure(s).ok());
+  s.trigger_activation = TriggerActivation::FallingEdge;
+  EXPECT_EQ(camera_->configure(s).status().code(), absl::StatusCode::kInvalidArgument);
+  s.trigger_activation = TriggerActivation::RisingEdge;
+  s.trigger_line = "Line7";
+  EXPECT_THAT(messageOf(camera_->configure(s).status()), HasSubstr("no trigger input 'Line7'"));
+}
+
+TEST_F(SimFrameCameraTest, HardwareTriggerDelayShiftsTheExposure) {
+  SimTrigger trigger(SimTriggerConfig{}, world_, clock_);
+  ASSERT_TRUE(trigger.open().ok());
+  FrameSettings s = camera_->settings();
+  s.exposure_s = 0.1;
+  s.trigger = TriggerMode::Hardware;
+  s.trigger_delay_s = 0.02;
+  ASSERT_TRUE(camera_->configure(s).ok());
+  ASSERT_TRUE(camera_->startAcquisition().ok());
+  const auto wall_edge = clock_.wallNow();
+  ASSERT_TRUE(trigger.pulse("ccd_trigger", 1ms).ok());
+  auto f = camera_->waitFrame(1s);
+  ASSERT_TRUE(f.ok()) << f.status();
+  EXPECT_EQ(f->timestamp - wall_edge, 20ms);
+  ASSERT_TRUE(camera_->stopAcquisition().ok());
+}
+
+TEST_F(SimFrameCameraTest, FreeRunOverflowCountsLostFrames) {
+  FrameSettings s = camera_->settings();
+  s.exposure_s = 0.05;
+  s.trigger = TriggerMode::FreeRun;
+  ASSERT_TRUE(camera_->configure(s).ok());
+  ASSERT_TRUE(camera_->startAcquisition(2).ok());
+  // The client falls behind: in 1 s frames 0–7 are read out (every 110 ms after the first 160 ms), the two
+  // buffers hold 6 and 7, frames 0–5 are lost.
+  clock_.advance(1s);
+  auto f = camera_->waitFrame(1s);
+  ASSERT_TRUE(f.ok());
+  EXPECT_EQ(f->index, 6u);
+  EXPECT_EQ(f->stream.lost_frames, 6u);
+  ASSERT_TRUE(camera_->stopAcquisition().ok());
+}
+
 }  // namespace
 }  // namespace mvhsi::drivers

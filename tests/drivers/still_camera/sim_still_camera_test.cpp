@@ -98,5 +98,19 @@ TEST_F(SimStillCameraTest, LiveViewIsDownscaled) {
   EXPECT_EQ(lv->type(), CV_8UC3);
 }
 
+TEST_F(SimStillCameraTest, ExposeReturnsWhenTheShutterClosedAndDownloadWhenTheTransferEnded) {
+  ASSERT_TRUE(camera_->configure(StillSettings{.iso = 200, .shutter_s = 0.5, .aperture_f = 8}).ok());
+  const auto t0 = clock_.now();
+  ASSERT_TRUE(camera_->expose().ok());
+  EXPECT_EQ(clock_.now() - t0, 80ms + 500ms);
+  EXPECT_EQ(camera_->expose().code(), absl::StatusCode::kFailedPrecondition);  // not downloaded yet
+  clock_.advance(1s);  // other work while the camera transfers
+  auto img = camera_->download();
+  ASSERT_TRUE(img.ok()) << img.status();
+  EXPECT_EQ(clock_.now() - t0, 80ms + 500ms + 1200ms);  // the transfer ran meanwhile
+  EXPECT_EQ(camera_->state(), DeviceState::Ready);
+  EXPECT_EQ(camera_->download().status().code(), absl::StatusCode::kFailedPrecondition);
+}
+
 }  // namespace
 }  // namespace mvhsi::drivers
