@@ -62,6 +62,25 @@ void Rig::closeAll() noexcept {
   for (auto& [role, d] : devices_) d->close();
 }
 
+namespace {
+
+// A simulated CCD renders the simulated world's light only: a real filter or light source beside it would
+// be light it never sees, and its frames would pretend otherwise.
+Status checkSimulatedLight(const Rig& rig, const std::string& file) {
+  if (!rig.simulated(DeviceRole::Ccd)) return OkStatus();
+  for (DeviceRole role : {DeviceRole::Lctf, DeviceRole::Lamp, DeviceRole::Ol490}) {
+    const Device* d = rig.device(role);
+    if (!d || rig.simulated(role)) continue;
+    return absl::InvalidArgumentError(fmt::format(
+        "{}: devices.ccd is simulated and sees only simulated light, but devices.{} is a real device "
+        "(backend: {}); make devices.{} simulated too (backend: sim), or use a real ccd",
+        file, toString(role), d->info().backend, toString(role)));
+  }
+  return OkStatus();
+}
+
+}  // namespace
+
 StatusOr<YAML::Node> parseYaml(const std::string& text, const std::string& file) {
   try {
     YAML::Node root = YAML::Load(text);
@@ -158,7 +177,6 @@ StatusOr<std::unique_ptr<Rig>> buildRig(const YAML::Node& root, const std::strin
     if (!r.ok()) return annotate(r.status(), sim.where("renderer"));
     rig->renderer_name_ = renderer;
     rig->world_ = std::make_unique<simulation::SimWorld>(std::move(*r), *options.clock, renderer_config.seed);
-    rig->white_target_ = std::make_unique<simulation::SimWhiteTarget>(*rig->world_);
     if (!scene.empty()) {
       Status st = rig->world_->loadScene(scene, scene_params);
       if (!st.ok()) return annotate(st, sim.where("scene"));
@@ -177,8 +195,12 @@ StatusOr<std::unique_ptr<Rig>> buildRig(const YAML::Node& root, const std::strin
     MVHSI_RETURN_IF_ERROR(p.finish());  // a bad or unknown parameter (its message names file, line and key)
     if (!device.ok()) return annotate(device.status(), fmt::format("{}: devices.{}", file, name));
     rig->devices_[info.role] = std::move(*device);
+    if (entry->simulated) rig->simulated_.insert(info.role);
   }
   MVHSI_RETURN_IF_ERROR(top.finish());
+  MVHSI_RETURN_IF_ERROR(checkSimulatedLight(*rig, file));
+  if (rig->simulated(DeviceRole::Ccd))
+    rig->white_target_ = std::make_unique<simulation::SimWhiteTarget>(*rig->world_);
   return rig;
 }
 

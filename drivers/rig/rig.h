@@ -105,13 +105,16 @@ class Rig {
   LightSource* ol490() const;
   LightSource* lamp() const;
   Trigger* trigger() const;
-  // The white-reference role: the SimWorld's tile on a simulated rig; null when the rig cannot place one.
+  // The white-reference role: the SimWorld's tile when the spectral camera is simulated (a real camera would
+  // not see it); null when the rig cannot place one by itself.
   WhiteTarget* whiteTarget() const { return white_target_.get(); }
 
-  // Null for a rig without simulated devices.
+  // Null for a rig without simulated devices (an all-real rig has no simulated world).
   simulation::SimWorld* world() const { return world_.get(); }
   std::string rendererName() const { return renderer_name_; }
   bool simulated() const { return world_ != nullptr; }
+  // Whether the device in `role` is simulated (false for an unconfigured role).
+  bool simulated(DeviceRole role) const { return simulated_.count(role) > 0; }
 
   // Opens every device; the first failure is returned, the others are still attempted.
   Status openAll();
@@ -128,6 +131,7 @@ class Rig {
   std::unique_ptr<simulation::SimWorld> world_;  // declared first: destroyed after the devices
   std::unique_ptr<WhiteTarget> white_target_;
   std::map<DeviceRole, std::unique_ptr<Device>> devices_;
+  std::set<DeviceRole> simulated_;
 };
 
 // Builds the rig described by `root` (a parsed config file). `file` names it in messages; relative paths

@@ -76,8 +76,9 @@ class SimDevice : public DeviceBase<Interface> {
 
   // The device vanished: Disconnected (every call Unavailable until open()), and this Unavailable error.
   Status disconnect(std::string_view message) {
-    this->setState(DeviceState::Disconnected, message);
-    return this->error(absl::StatusCode::kUnavailable, message);
+    Status gone = this->error(absl::StatusCode::kUnavailable, message);
+    this->setState(DeviceState::Disconnected, messageOf(gone));
+    return gone;
   }
 
   // Sleeps until `deadline` (no wait if it has passed); Aborted "<who>: <what> cancelled" on `cancel`.

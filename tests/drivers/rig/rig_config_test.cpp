@@ -4,6 +4,7 @@
 
 #include <cstdlib>
 
+#include "drivers/common/device_base.h"
 #include "drivers/rig/rig.h"
 
 namespace mvhsi::drivers {
@@ -151,6 +152,77 @@ TEST_F(RigConfigTest, MissingFileNamesThePath) {
   ASSERT_FALSE(rig.ok());
   EXPECT_EQ(rig.status().code(), absl::StatusCode::kNotFound);
   EXPECT_THAT(messageOf(rig.status()), HasSubstr("/nonexistent/rig.yaml"));
+}
+
+// A real (not simulated) broadband lamp: a relay that switches, nothing more.
+class RelayLamp final : public DeviceBase<LightSource> {
+ public:
+  explicit RelayLamp(DeviceRole role)
+      : DeviceBase(DeviceInfo{
+            .id = std::string(toString(role)), .kind = DeviceKind::LightSource, .backend = "relay"}) {}
+  ~RelayLamp() override { close(); }
+  LightSourceRange range() const override { return {.tunable = false}; }
+  Status setBand(double, double, double) override { return absl::FailedPreconditionError("broadband"); }
+  Status setSpectrum(const Spectrum&) override { return absl::FailedPreconditionError("broadband"); }
+  Status setOutput(bool on) override {
+    on_ = on;
+    return OkStatus();
+  }
+  StatusOr<bool> outputOn() override { return on_; }
+  std::chrono::nanoseconds switchingTime() const override { return {}; }
+  Status waitSettled(std::chrono::nanoseconds, std::stop_token) override { return OkStatus(); }
+  Spectrum emittedSpectrum() const override { return darkSpectrum(380, 780); }
+
+ private:
+  Status doOpen(std::stop_token) override { return OkStatus(); }
+  void doClose() noexcept override {}
+  bool on_ = false;
+};
+
+class MixedRigTest : public RigConfigTest {
+ protected:
+  StatusOr<std::unique_ptr<Rig>> buildMixed(const std::string& yaml) {
+    BackendRegistry backends = builtinBackends();
+    backends.add(
+        DeviceKind::LightSource, "relay",
+        [](DeviceRole role, ParamReader&, const BackendContext&) -> StatusOr<std::unique_ptr<Device>> {
+          return std::make_unique<RelayLamp>(role);
+        },
+        /*simulated=*/false);
+    auto root = parseYaml(yaml, "rig.yaml");
+    if (!root.ok()) return root.status();
+    RigOptions o;
+    o.clock = &clock_;
+    o.backends = &backends;
+    return buildRig(*root, "rig.yaml", ".", o);
+  }
+};
+
+TEST_F(MixedRigTest, ASimulatedCcdRefusesRealLightItWouldNeverSee) {
+  auto rig = buildMixed("devices:\n  ccd: {backend: sim}\n  lamp: {backend: relay}\n");
+  ASSERT_FALSE(rig.ok());
+  EXPECT_EQ(rig.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(messageOf(rig.status()),
+              HasSubstr("devices.ccd is simulated and sees only simulated light, but devices.lamp is a real "
+                        "device (backend: relay)"));
+}
+
+TEST_F(MixedRigTest, AnAllRealRigHasNoSimulatedWorldAndARealCcdNoSimulatedTile) {
+  auto real = buildMixed("devices:\n  lamp: {backend: relay}\n");
+  ASSERT_TRUE(real.ok()) << real.status();
+  EXPECT_EQ((*real)->world(), nullptr);
+  EXPECT_FALSE((*real)->simulated());
+  EXPECT_EQ((*real)->whiteTarget(), nullptr);
+  // A simulated DSLR beside a real lamp: the world exists for the DSLR, but no ccd sees its tile.
+  auto mixed = buildMixed("devices:\n  dslr: {backend: sim}\n  lamp: {backend: relay}\n");
+  ASSERT_TRUE(mixed.ok()) << mixed.status();
+  EXPECT_NE((*mixed)->world(), nullptr);
+  EXPECT_TRUE((*mixed)->simulated(DeviceRole::Dslr));
+  EXPECT_FALSE((*mixed)->simulated(DeviceRole::Lamp));
+  EXPECT_EQ((*mixed)->whiteTarget(), nullptr);
+  auto simulated = build("devices:\n  ccd: {backend: sim}\n  lamp: {backend: sim}\n");
+  ASSERT_TRUE(simulated.ok());
+  EXPECT_NE((*simulated)->whiteTarget(), nullptr);
 }
 
 }  // namespace
