@@ -9,13 +9,14 @@ target_link_libraries(mvhsi_daemon_core PUBLIC
   mvhsi_base mvhsi_drivers_rig spdlog::spdlog nlohmann_json::nlohmann_json TIFF::TIFF SQLite::SQLite3
   opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)
 target_sources(mvhsi_daemon_core PRIVATE
-  devices/device_manager.cpp processing/processing_runner.cpp preview/preview_hub.cpp
+  devices/device_manager.cpp devices/device_supervisor.cpp processing/processing_runner.cpp preview/preview_hub.cpp
   controller/event_hub.cpp controller/capture_controller.cpp controller/capture_query.cpp
   controller/daemon_status.cpp)
 
 add_library(mvhsi_daemon_grpc
   server/daemon_server.cpp server/conversions.cpp server/streams.cpp server/devices_service.cpp
-  server/captures_service.cpp server/daemon_service.cpp server/preview_service.cpp server/scenes_service.cpp)
+  server/captures_service.cpp server/daemon_service.cpp server/preview_service.cpp server/scenes_service.cpp
+  server/device_event_stream.cpp)
 target_link_libraries(mvhsi_daemon_grpc PUBLIC mvhsi_daemon_core mvhsi_proto gRPC::grpc++ gRPC::grpc++_reflection)
 
 add_executable(mvhsid main.cpp)

@@ -155,12 +155,12 @@ int main(int argc, char** argv) {
   for (const auto& f : report->corrupt_files) log->error("damaged file after a crash: {}", f);
   for (const auto& u : report->unreadable) log->error("unreadable capture: {}", u);
 
-  DeviceManager devices(std::move(*rig));
-  if (Status st = devices.openAll(); !st.ok())
-    log->warn("some devices did not open (captures needing them will fail until they answer): {}",
-              messageOf(st));
+  DeviceManager devices(std::move(*rig), clock);
   PreviewHub preview(devices, config->preview, clock, log);
   CaptureController controller(devices, store, **catalogue, *config, clock, log, &preview);
+  // In the background: a device that initialises for a minute must not hold back READY=1. Each change is
+  // logged and published (the controller subscribed above).
+  devices.start();
   DaemonServer server(ServerParts{devices, store, **catalogue, controller, preview, clock},
                       ServerInfo{listen, fs::absolute(config_path).string(), config->preview}, log);
   if (Status st = server.start(); !st.ok()) return fail(log, st);

@@ -73,14 +73,14 @@ void BM_StatusLatencyUnderLoad(benchmark::State& state) {
   o.clock = &clock;
   for (const auto& s : daemonSections()) o.other_top_level_keys.insert(s);
   DaemonConfig config = *parseDaemonConfig(root, "bench.yaml");
-  DeviceManager devices(*drivers::buildRig(root, "bench.yaml", ".", o));
+  DeviceManager devices(*drivers::buildRig(root, "bench.yaml", ".", o), clock);
   (void)devices.openAll();
   CaptureStore store(dir);
   (void)store.init();
   auto catalogue = *Catalogue::open(store.cataloguePath());
   PreviewHub preview(devices, config.preview, clock, log);
   CaptureController controller(devices, store, *catalogue, config, clock, log, &preview);
-  DaemonServer server(devices, store, *catalogue, controller, preview,
+  DaemonServer server(ServerParts{devices, store, *catalogue, controller, preview, clock},
                       ServerInfo{"127.0.0.1:0", "bench.yaml", config.preview}, log);
   if (!server.start().ok()) {
     state.SkipWithError("server did not start");

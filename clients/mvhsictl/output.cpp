@@ -6,6 +6,7 @@
 
 #include <cstdio>
 #include <iostream>
+#include <map>
 
 namespace mvhsi::ctl {
 
@@ -69,16 +70,57 @@ void printStatus(const v1::DaemonStatus& s) {
   if (!s.last_error().empty()) std::cout << "error     " << s.last_error() << "\n";
 }
 
+namespace {
+
+std::string_view connectionText(v1::ConnectionState c) {
+  switch (c) {
+    case v1::CONNECTION_STATE_CONNECTING:
+      return "connecting";
+    case v1::CONNECTION_STATE_CONNECTED:
+      return "connected";
+    case v1::CONNECTION_STATE_LOST:
+      return "lost";
+    case v1::CONNECTION_STATE_CLOSED:
+      return "closed";
+    default:
+      return "?";
+  }
+}
+
+// "frames 12, missing_packets 3": the link's counters, in name order.
+std::string transportText(const v1::Device& d) {
+  std::map<std::string, int64_t> sorted(d.transport().begin(), d.transport().end());
+  std::string out;
+  for (const auto& [name, value] : sorted)
+    out += fmt::format("{}{} {}", out.empty() ? "" : ", ", name, value);
+  return out;
+}
+
+// Why a device is not connected and when it is tried again.
+std::string connectionDetail(const v1::Device& d) {
+  if (d.connection() == v1::CONNECTION_STATE_CONNECTED || d.last_error().empty()) return "";
+  return fmt::format(" ({}; attempt {} in {:.0f} s)", d.last_error(), d.reconnect_attempts() + 1,
+                     d.next_attempt_in_s());
+}
+
+}  // namespace
+
 void printDevices(const v1::ListDevicesResponse& r) {
-  std::cout << fmt::format("{:<8} {:<15} {:<8} {:<13} {}\n", "ROLE", "KIND", "BACKEND", "STATE", "MODEL");
-  for (const auto& d : r.devices())
-    std::cout << fmt::format("{:<8} {:<15} {:<8} {:<13} {}\n", d.role(), d.kind(), d.backend(),
-                             d.state() + (d.in_use() ? "*" : ""), d.model());
+  std::cout << fmt::format("{:<8} {:<15} {:<8} {:<13} {:<11} {}\n", "ROLE", "KIND", "BACKEND", "STATE",
+                           "CONNECTION", "MODEL");
+  for (const auto& d : r.devices()) {
+    std::cout << fmt::format("{:<8} {:<15} {:<8} {:<13} {:<11} {}{}\n", d.role(), d.kind(), d.backend(),
+                             d.state() + (d.in_use() ? "*" : ""), connectionText(d.connection()), d.model(),
+                             connectionDetail(d));
+    if (!d.transport().empty()) std::cout << fmt::format("{:<8} link: {}\n", "", transportText(d));
+  }
 }
 
 void printDevice(const v1::Device& d) {
-  std::cout << fmt::format("{} ({}, {}): {}  serial {}  firmware {}  state {}\n", d.role(), d.kind(),
-                           d.backend(), d.model(), d.serial(), d.firmware(), d.state());
+  std::cout << fmt::format("{} ({}, {}): {}  serial {}  firmware {}  state {}  {}{}\n", d.role(), d.kind(),
+                           d.backend(), d.model(), d.serial(), d.firmware(), d.state(),
+                           connectionText(d.connection()), connectionDetail(d));
+  if (!d.transport().empty()) std::cout << "  link: " << transportText(d) << "\n";
   for (const auto& p : d.properties()) {
     std::string range;
     if (p.has_min() || p.has_max())
@@ -143,6 +185,12 @@ void Progress::update(const v1::CaptureEvent& e) {
     else
       std::cerr << fmt::format("[{}/{}] {}\n", std::min(e.step() + 1, e.total_steps()), e.total_steps(),
                                what);
+    return;
+  }
+  if (e.type() == T::OPERATOR_PROMPT || e.type() == T::DEVICE_CHANGED) {
+    // Worth a line of its own: the operator must act, or a device went away.
+    std::cerr << (drawn_ ? "\n" : "") << "mvhsictl: " << what << "\n";
+    drawn_ = false;
     return;
   }
   double fraction = e.fraction();

@@ -58,9 +58,40 @@ CaptureController::CaptureController(DeviceManager& devices, CaptureStore& store
     // reconciliation marked them interrupted; ProcessCapture reruns them.
   }
   processing_thread_ = std::jthread([this](std::stop_token st) { processingThread(st); });
+  devices_.setEventListener([this](const DeviceEvent& e) { onDeviceEvent(e); });
 }
 
-CaptureController::~CaptureController() { shutdown("daemon stopping"); }
+CaptureController::~CaptureController() {
+  devices_.setEventListener({});
+  shutdown("daemon stopping");
+}
+
+// A device lost, back or failing to open: logged, on the daemon's channel and in the running capture's
+// events (`mvhsictl capture` shows why a step waits or fails).
+void CaptureController::onDeviceEvent(const DeviceEvent& ev) {
+  const std::string role(drivers::toString(ev.role));
+  if (ev.connection == Connection::Connected)
+    log_->info("{}: {} ({})", role, toString(ev.connection), ev.message);
+  else
+    log_->warn("{}: {} ({})", role, toString(ev.connection), ev.message);
+  DaemonEvent e;
+  e.type = Type::DeviceChanged;
+  e.device = ev.role;
+  e.device_state = ev.state;
+  e.connection = ev.connection;
+  e.message = fmt::format("{} {}: {}", role, toString(ev.connection), ev.message);
+  e.time = formatUtc(clock_.wallNow());
+  std::string running;
+  {
+    std::lock_guard lock(mutex_);
+    if (capture_running_) running = status_.capture_id;
+  }
+  e.capture_id = EventHub::kDaemonChannel;
+  events_.publish(e);
+  if (running.empty()) return;
+  e.capture_id = running;
+  events_.publish(e);
+}
 
 bool CaptureController::running() const {
   std::lock_guard lock(mutex_);

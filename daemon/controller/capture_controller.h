@@ -85,6 +85,7 @@ class CaptureController {
   void captureThread(CapturePlan plan, bool skip_processing);
   void processingThread(std::stop_token stop);
   void onProgress(const ProgressEvent& ev);
+  void onDeviceEvent(const DeviceEvent& ev);
   void publishFinal(const CaptureResult& r, bool processing_follows);
   bool wantsProcessing(const Manifest& m) const;
 

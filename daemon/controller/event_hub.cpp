@@ -20,7 +20,9 @@ void EventHub::unsubscribe(uint64_t token) {
 void EventHub::publish(const DaemonEvent& event) {
   std::lock_guard lock(mutex_);
   auto it = history_.find(event.capture_id);
-  if (it == history_.end()) {
+  if (it == history_.end() && event.capture_id == kDaemonChannel) {
+    it = history_.emplace(event.capture_id, std::vector<DaemonEvent>{}).first;  // never evicted
+  } else if (it == history_.end()) {
     order_.push_back(event.capture_id);
     if (order_.size() > kCapturesKept) {
       history_.erase(order_.front());
@@ -34,6 +36,8 @@ void EventHub::publish(const DaemonEvent& event) {
     it->second.back() = event;
   else
     it->second.push_back(event);
+  if (event.capture_id == kDaemonChannel && it->second.size() > kDaemonEventsKept)
+    it->second.erase(it->second.begin());
   for (auto& [token, sub] : subs_)
     if (sub.capture_id == event.capture_id) sub.callback(event);
 }

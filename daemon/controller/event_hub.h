@@ -14,7 +14,9 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "daemon/devices/device_supervisor.h"
 #include "daemon/storage/manifest.h"
+#include "drivers/rig/device_role.h"
 
 namespace mvhsi::daemon {
 
@@ -27,7 +29,9 @@ struct DaemonEvent {
     CaptureFinished,
     ProcessingStarted,
     ProcessingProgress,
-    ProcessingFinished
+    ProcessingFinished,
+    DeviceChanged,   // a device was lost, came back, or failed to open
+    OperatorPrompt,  // the capture waits for the operator (place the white tile, cap the lens)
   };
   Type type = Type::Started;
   std::string capture_id;
@@ -42,11 +46,19 @@ struct DaemonEvent {
   std::string stage;
   absl::StatusCode code = absl::StatusCode::kOk;  // *Finished: how a stream that ends here ends
   bool processing_follows = false;                // CaptureFinished: processing events will follow
+  uint64_t prompt_id = 0;     // OperatorPrompt: what to acknowledge (message says what to do)
+  std::string prompt_action;  // OperatorPrompt: place_white_tile | remove_white_tile | cap_lens
+  // DeviceChanged: which device, its state and the daemon's connection to it now.
+  std::optional<drivers::DeviceRole> device{};
+  drivers::DeviceState device_state = drivers::DeviceState::Closed;
+  Connection connection = Connection::Connected;
 };
 
 class EventHub {
  public:
   using Callback = std::function<void(const DaemonEvent&)>;
+  // The channel of the daemon's own events (devices); captures use their id.
+  static constexpr const char* kDaemonChannel = "";
 
   // Replays the history of `capture_id`, then delivers live events for it. Returns a token for unsubscribe.
   uint64_t subscribe(const std::string& capture_id, Callback callback);
@@ -56,6 +68,7 @@ class EventHub {
 
  private:
   static constexpr size_t kCapturesKept = 32;
+  static constexpr size_t kDaemonEventsKept = 64;
   mutable std::mutex mutex_;
   std::map<std::string, std::vector<DaemonEvent>> history_;
   std::deque<std::string> order_;

@@ -1,13 +1,41 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "daemon/devices/device_manager.h"
 
+#include <algorithm>
+
 namespace mvhsi::daemon {
 
 using drivers::DeviceState;
 
-DeviceManager::DeviceManager(std::unique_ptr<drivers::Rig> rig) : rig_(std::move(rig)) {}
+DeviceManager::DeviceManager(std::unique_ptr<drivers::Rig> rig, Clock& clock, ReconnectPolicy policy)
+    : rig_(std::move(rig)), clock_(clock) {
+  for (drivers::DeviceRole role : rig_->roles())
+    supervisors_[role] = std::make_unique<DeviceSupervisor>(role, *rig_->device(role), clock, policy,
+                                                            [this](const DeviceEvent& e) { onEvent(e); });
+}
 
-DeviceManager::~DeviceManager() { rig_->closeAll(); }
+DeviceManager::~DeviceManager() {
+  supervisors_.clear();
+  rig_->closeAll();
+}
+
+void DeviceManager::start() {
+  for (auto& [role, s] : supervisors_) s->start();
+}
+
+void DeviceManager::setEventListener(std::function<void(const DeviceEvent&)> listener) {
+  std::lock_guard lock(listener_mutex_);
+  listener_ = std::move(listener);
+}
+
+void DeviceManager::onEvent(const DeviceEvent& event) {
+  std::function<void(const DeviceEvent&)> listener;
+  {
+    std::lock_guard lock(listener_mutex_);
+    listener = listener_;
+  }
+  if (listener) listener(event);
+}
 
 Status DeviceManager::openAll() {
   std::string errors;
@@ -26,6 +54,11 @@ DeviceSnapshot DeviceManager::snapshot(drivers::DeviceRole role, bool with_prope
   s.info = d->info();
   s.state = d->state();
   s.in_use = captureActive();
+  s.connection = supervisors_.at(role)->status();
+  if (s.connection.next_attempt && s.connection.connection != Connection::Connected)
+    s.next_attempt_in_s =
+        std::max(0.0, std::chrono::duration<double>(*s.connection.next_attempt - clock_.now()).count());
+  s.transport = d->transportStatistics();
   if (with_properties) {
     for (const auto& desc : d->properties().list()) {
       PropertySnapshot p;
@@ -94,7 +127,16 @@ RigDevices DeviceManager::rigDevices() const {
   d.lamp = rig_->lamp();
   d.rig_name = rig_->name();
   d.config_sha256 = rig_->configSha256();
-  if (auto* world = rig_->world()) {
+  d.trigger = rig_->trigger();
+  d.dark_needs_cap = d.ccd && !rig_->simulated(drivers::DeviceRole::Ccd);
+  d.reopen = [this](drivers::Device& device) -> Status {
+    const std::optional<drivers::DeviceRole> role = drivers::parseDeviceRole(device.info().id);
+    auto it = role ? supervisors_.find(*role) : supervisors_.end();
+    return it == supervisors_.end() ? device.open() : it->second->ensureOpen();
+  };
+  // The simulated scene is worth recording only when a simulated camera pictured it.
+  auto* world = rig_->world();
+  if (world && (rig_->simulated(drivers::DeviceRole::Ccd) || rig_->simulated(drivers::DeviceRole::Dslr))) {
     d.scene = [world]() -> std::optional<std::pair<std::string, double>> {
       return std::make_pair(world->renderer().sceneName(), world->sceneTimeS());
     };

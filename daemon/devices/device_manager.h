@@ -1,17 +1,22 @@
 // SPDX-License-Identifier: Apache-2.0
-// Owns the rig's devices for the daemon: lists them with their properties, sets properties with the rules
-// of docs/api.md (during a capture only settable_while_busy properties), gives the sequencer its devices and
-// the simulated rig's hooks, and serialises the CCD/DSLR between a capture and the live preview.
+// Owns the rig's devices for the daemon: keeps each connected (a DeviceSupervisor per device: background
+// open at start, reconnection with back-off when one is lost, each change reported as a DeviceEvent), lists
+// them with their properties and connection, sets properties with the rules of docs/api.md (during a capture
+// only settable_while_busy properties), gives the sequencer its devices and the simulated rig's hooks, and
+// serialises the CCD/DSLR between a capture and the live preview.
 #pragma once
 
 #include <atomic>
 #include <condition_variable>
+#include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "daemon/devices/device_supervisor.h"
 #include "daemon/devices/rig_devices.h"
 #include "drivers/rig/rig.h"
 
@@ -28,6 +33,9 @@ struct DeviceSnapshot {
   drivers::DeviceInfo info;
   drivers::DeviceState state = drivers::DeviceState::Closed;
   bool in_use = false;
+  ConnectionStatus connection;
+  double next_attempt_in_s = 0;  // connecting or lost after a failed open: until the next one
+  drivers::TransportStatistics transport;
   std::vector<PropertySnapshot> properties;
 };
 
@@ -62,12 +70,16 @@ class AcquisitionLock {
 
 class DeviceManager {
  public:
-  explicit DeviceManager(std::unique_ptr<drivers::Rig> rig);
-  ~DeviceManager();
+  DeviceManager(std::unique_ptr<drivers::Rig> rig, Clock& clock, ReconnectPolicy policy = {});
+  ~DeviceManager();  // stops the supervisors, then closes every device
 
   drivers::Rig& rig() { return *rig_; }
-  // Opens every device; failures are returned (joined) but the daemon runs on without those devices.
+  // Opens every device in the background and keeps it connected; returns at once.
+  void start();
+  // Opens every device now; failures are returned (joined) but the daemon runs on without those devices.
   Status openAll();
+  // Where device changes go (the daemon's event stream). Set before start().
+  void setEventListener(std::function<void(const DeviceEvent&)> listener);
 
   std::vector<DeviceSnapshot> list(bool with_properties) const;
   // NotFound for an unknown role (naming the configured ones).
@@ -88,9 +100,15 @@ class DeviceManager {
   DeviceSnapshot snapshot(drivers::DeviceRole role, bool with_properties) const;
   // The configured role named `role` (from a request); NotFound naming the configured ones otherwise.
   StatusOr<drivers::DeviceRole> find(const std::string& role) const;
+  void onEvent(const DeviceEvent& event);
+
   std::unique_ptr<drivers::Rig> rig_;
+  Clock& clock_;
   AcquisitionLock acquisition_;
   std::atomic<bool> capture_active_{false};
+  mutable std::mutex listener_mutex_;
+  std::function<void(const DeviceEvent&)> listener_;                              // listener_mutex_
+  std::map<drivers::DeviceRole, std::unique_ptr<DeviceSupervisor>> supervisors_;  // after rig_: go first
 };
 
 }  // namespace mvhsi::daemon

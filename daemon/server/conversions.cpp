@@ -142,6 +142,35 @@ void toProto(const DeviceSnapshot& s, pb::Device* out) {
   out->set_state_enum(toProto(s.state));
   out->set_in_use(s.in_use);
   for (const auto& p : s.properties) toProto(p, out->add_properties());
+  out->set_connection(toProto(s.connection.connection));
+  out->set_reconnect_attempts(s.connection.attempts);
+  out->set_last_error(s.connection.last_error);
+  out->set_next_attempt_in_s(s.next_attempt_in_s);
+  for (const auto& [name, value] : s.transport) (*out->mutable_transport())[name] = value;
+}
+
+pb::ConnectionState toProto(Connection connection) {
+  switch (connection) {
+    case Connection::Connecting:
+      return pb::CONNECTION_STATE_CONNECTING;
+    case Connection::Connected:
+      return pb::CONNECTION_STATE_CONNECTED;
+    case Connection::Lost:
+      return pb::CONNECTION_STATE_LOST;
+    case Connection::Closed:
+      return pb::CONNECTION_STATE_CLOSED;
+  }
+  return pb::CONNECTION_STATE_UNSPECIFIED;
+}
+
+pb::DeviceEvent toDeviceEvent(const DaemonEvent& e) {
+  pb::DeviceEvent out;
+  if (e.device) out.set_role(std::string(drivers::toString(*e.device)));
+  out.set_state(toProto(e.device_state));
+  out.set_connection(toProto(e.connection));
+  out.set_message(e.message);
+  out.set_time(e.time);
+  return out;
 }
 
 void toProto(const FileEntry& f, pb::FileInfo* out, bool recovered) {
@@ -207,6 +236,10 @@ pb::CaptureEvent::Type toProto(DaemonEvent::Type type) {
       return pb::CaptureEvent::PROCESSING_PROGRESS;
     case T::ProcessingFinished:
       return pb::CaptureEvent::PROCESSING_FINISHED;
+    case T::DeviceChanged:
+      return pb::CaptureEvent::DEVICE_CHANGED;
+    case T::OperatorPrompt:
+      return pb::CaptureEvent::OPERATOR_PROMPT;
   }
   return pb::CaptureEvent::TYPE_UNSPECIFIED;
 }
@@ -233,6 +266,9 @@ pb::CaptureEvent toProto(const DaemonEvent& e) {
   out.set_fraction(e.fraction);
   out.set_time(e.time);
   out.set_stage(e.stage);
+  if (e.type == DaemonEvent::Type::DeviceChanged) *out.mutable_device() = toDeviceEvent(e);
+  out.set_prompt_id(e.prompt_id);
+  out.set_prompt_action(e.prompt_action);
   return out;
 }
 

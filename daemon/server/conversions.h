@@ -45,6 +45,9 @@ pb::StepKind stepKindToProto(std::string_view kind);
 pb::DaemonState daemonStateToProto(std::string_view state);
 pb::DeviceKind toProto(drivers::DeviceKind kind);
 pb::DeviceState toProto(drivers::DeviceState state);
+pb::ConnectionState toProto(Connection connection);
+// A DeviceChanged event as WatchDevices sends it.
+pb::DeviceEvent toDeviceEvent(const DaemonEvent& e);
 
 // Requests.
 std::optional<drivers::PropertyValue> fromProto(const pb::PropertyValue& v);

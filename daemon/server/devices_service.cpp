@@ -2,6 +2,7 @@
 #include "daemon/server/devices_service.h"
 
 #include "daemon/server/conversions.h"
+#include "daemon/server/device_event_stream.h"
 #include "daemon/server/unary.h"
 
 namespace mvhsi::daemon {
@@ -30,6 +31,13 @@ grpc::ServerUnaryReactor* DevicesService::SetProperty(grpc::CallbackServerContex
   auto p = controller_.setProperty(req->role(), req->name(), value, req->text());
   if (p.ok()) toProto(*p, resp->mutable_property());
   return finishUnary(ctx, p.status());
+}
+
+grpc::ServerWriteReactor<v1::DeviceEvent>* DevicesService::WatchDevices(grpc::CallbackServerContext*,
+                                                                        const v1::WatchDevicesRequest*) {
+  auto* stream = new DeviceEventStream(controller_.events());
+  stream->start();
+  return stream;
 }
 
 }  // namespace mvhsi::daemon

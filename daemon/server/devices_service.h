@@ -20,6 +20,8 @@ class DevicesService final : public ::mvhsi::v1::Devices::CallbackService {
                                       v1::Device* resp) override;
   grpc::ServerUnaryReactor* SetProperty(grpc::CallbackServerContext* ctx, const v1::SetPropertyRequest* req,
                                         v1::SetPropertyResponse* resp) override;
+  grpc::ServerWriteReactor<v1::DeviceEvent>* WatchDevices(grpc::CallbackServerContext* ctx,
+                                                          const v1::WatchDevicesRequest* req) override;
 
  private:
   DeviceManager& devices_;
