@@ -4,14 +4,15 @@
 add_library(mvhsi_daemon_core
   config/daemon_config.cpp
   storage/manifest.cpp storage/tiff_io.cpp storage/capture_store.cpp storage/catalogue.cpp storage/reconcile.cpp
-  sequencer/sequencer.cpp sequencer/capture_plan.cpp sequencer/capture_steps.cpp sequencer/step_files.cpp)
+  sequencer/sequencer.cpp sequencer/capture_plan.cpp sequencer/capture_steps.cpp sequencer/capture_optics.cpp
+  sequencer/step_files.cpp)
 target_link_libraries(mvhsi_daemon_core PUBLIC
   mvhsi_base mvhsi_drivers_rig spdlog::spdlog nlohmann_json::nlohmann_json TIFF::TIFF SQLite::SQLite3
   opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)
 target_sources(mvhsi_daemon_core PRIVATE
   devices/device_manager.cpp devices/device_supervisor.cpp processing/processing_runner.cpp preview/preview_hub.cpp
   controller/event_hub.cpp controller/capture_controller.cpp controller/capture_query.cpp
-  controller/daemon_status.cpp)
+  controller/daemon_status.cpp controller/operator_prompts.cpp)
 
 add_library(mvhsi_daemon_grpc
   server/daemon_server.cpp server/conversions.cpp server/streams.cpp server/devices_service.cpp

@@ -111,6 +111,8 @@ StatusOr<DaemonConfig> parseDaemonConfig(const YAML::Node& root, const std::stri
     s.frame_timeout_margin_s = p.number("frame_timeout_margin_s", s.frame_timeout_margin_s, 0.01, 600);
     s.settle_timeout_s = p.number("settle_timeout_s", s.settle_timeout_s, 0.001, 600);
     s.dslr_raw = p.flag("dslr_raw", s.dslr_raw);
+    s.trigger_line = p.text("trigger_line", s.trigger_line);
+    s.trigger_pulse_ms = p.number("trigger_pulse_ms", s.trigger_pulse_ms, 0.001, 1000);
     MVHSI_RETURN_IF_ERROR(p.finish());
   }
   {

@@ -33,6 +33,10 @@ struct SequencerConfig {
   double frame_timeout_margin_s = 5.0;  // frame timeout = exposure + this
   double settle_timeout_s = 2.0;        // filter/light source must settle within this
   bool dslr_raw = false;                // also store the DSLR's raw mosaic
+  // The trigger output wired to the CCD's trigger input: each exposure is started by a pulse on it
+  // (hardware trigger) instead of a software trigger. Empty: software trigger.
+  std::string trigger_line;
+  double trigger_pulse_ms = 1.0;
 };
 
 struct StorageConfig {

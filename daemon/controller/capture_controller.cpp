@@ -43,7 +43,7 @@ CaptureController::CaptureController(DeviceManager& devices, CaptureStore& store
       clock_(clock),
       log_(logger),
       preview_(preview),
-      sequencer_(devices.rigDevices(), store, &catalogue, config.sequencer,
+      sequencer_(rigDevicesWithOperator(devices), store, &catalogue, config.sequencer,
                  uint64_t(config.storage.reserve_mb * 1024 * 1024), clock, logger),
       runner_(config.processing, logger) {
   if (preview_) {
@@ -59,6 +59,25 @@ CaptureController::CaptureController(DeviceManager& devices, CaptureStore& store
   }
   processing_thread_ = std::jthread([this](std::stop_token st) { processingThread(st); });
   devices_.setEventListener([this](const DeviceEvent& e) { onDeviceEvent(e); });
+}
+
+// The rig's devices, and the operator to ask for what the rig cannot do itself (the prompts of the running
+// capture are acknowledged through acknowledgePrompt()).
+RigDevices CaptureController::rigDevicesWithOperator(const DeviceManager& devices) {
+  RigDevices d = devices.rigDevices();
+  d.ask_operator = [this](const std::string& owner, const std::string& action, const std::string& text,
+                          const std::function<void(uint64_t)>& announce, std::stop_token cancel) {
+    return prompts_.ask(
+        owner, action, text, [&](const OperatorPrompt& p) { announce(p.id); }, cancel);
+  };
+  return d;
+}
+
+StatusOr<OperatorPrompt> CaptureController::acknowledgePrompt(const std::string& capture_id,
+                                                              uint64_t prompt_id) {
+  MVHSI_ASSIGN_OR_RETURN(OperatorPrompt p, prompts_.acknowledge(capture_id, prompt_id));
+  log_->info("capture {}: the operator acknowledged: {}", p.owner, p.text);
+  return p;
 }
 
 CaptureController::~CaptureController() {
@@ -154,6 +173,11 @@ void CaptureController::onProgress(const ProgressEvent& ev) {
       break;
     case ProgressEvent::Type::Retrying:
       e.type = Type::Retrying;
+      break;
+    case ProgressEvent::Type::OperatorPrompt:
+      e.type = Type::OperatorPrompt;
+      e.prompt_id = ev.prompt_id;
+      e.prompt_action = ev.prompt_action;
       break;
     case ProgressEvent::Type::Finished:
       return;  // published by captureThread with the processing decision

@@ -18,6 +18,7 @@
 #include "core/base/clock.h"
 #include "daemon/config/daemon_config.h"
 #include "daemon/controller/event_hub.h"
+#include "daemon/controller/operator_prompts.h"
 #include "daemon/devices/device_manager.h"
 #include "daemon/preview/preview_hub.h"
 #include "daemon/processing/processing_runner.h"
@@ -77,6 +78,10 @@ class CaptureController {
   // Second signal: cut the running step short too.
   void abortNow(const std::string& reason);
 
+  // The operator did what the running capture asked (mvhsictl ack): `capture_id` empty = the running one,
+  // `prompt_id` 0 = the one it waits for.
+  StatusOr<OperatorPrompt> acknowledgePrompt(const std::string& capture_id, uint64_t prompt_id);
+
   StatusSnapshot status() const;
   EventHub& events() { return events_; }
   bool running() const;
@@ -86,6 +91,7 @@ class CaptureController {
   void processingThread(std::stop_token stop);
   void onProgress(const ProgressEvent& ev);
   void onDeviceEvent(const DeviceEvent& ev);
+  RigDevices rigDevicesWithOperator(const DeviceManager& devices);
   void publishFinal(const CaptureResult& r, bool processing_follows);
   bool wantsProcessing(const Manifest& m) const;
 
@@ -96,6 +102,7 @@ class CaptureController {
   Clock& clock_;
   std::shared_ptr<spdlog::logger> log_;
   PreviewHub* preview_;
+  OperatorPrompts prompts_;
   Sequencer sequencer_;
   ProcessingRunner runner_;
   EventHub events_;

@@ -102,18 +102,6 @@ std::vector<CaptureStep> planSteps(const CapturePlan& p, const References& refs)
   return steps;
 }
 
-// Reconnects a device that was closed, disconnected or in error (a replugged camera works again).
-Status ensureOpen(drivers::Device* d) {
-  if (d->state() == drivers::DeviceState::Ready || d->state() == drivers::DeviceState::Busy)
-    return OkStatus();
-  Status st = d->open();
-  if (!st.ok())
-    return Status(Code::kUnavailable,
-                  fmt::format("{} is {} and could not be reopened ({}); check its cable and power",
-                              d->info().id, drivers::toString(d->state()), messageOf(st)));
-  return OkStatus();
-}
-
 }  // namespace
 
 StatusOr<CapturePlan> Sequencer::plan(const CaptureRequest& req) {
@@ -164,7 +152,18 @@ Status Sequencer::planDevices(CapturePlan& p, bool white) const {
       return absl::FailedPreconditionError("ol490 mode: the 'ol490' device is not tunable");
     p.fwhm_nm = std::max(config_.ol490_bandwidth_nm, devices_.ol490->range().resolution_nm);
   }
-  if (white && p.kind == "subject" && !devices_.white_target)
+  if (!config_.trigger_line.empty()) {
+    if (!devices_.trigger)
+      return absl::FailedPreconditionError(fmt::format(
+          "sequencer.trigger_line is '{}' but the rig config has no 'trigger' device", config_.trigger_line));
+    const auto lines = devices_.trigger->lines();
+    if (std::none_of(lines.begin(), lines.end(), [&](const drivers::TriggerLine& l) {
+          return l.name == config_.trigger_line && l.direction == drivers::LineDirection::Output;
+        }))
+      return absl::FailedPreconditionError(fmt::format(
+          "sequencer.trigger_line '{}' is not an output line of the trigger device", config_.trigger_line));
+  }
+  if (white && p.kind == "subject" && !devices_.white_target && !devices_.ask_operator)
     return absl::FailedPreconditionError(
         "this rig cannot put the white tile under the tube by itself: take the white/dark frames as a "
         "separate "
@@ -203,17 +202,34 @@ Status Sequencer::planBands(const CaptureRequest& req, CapturePlan& p) const {
   return OkStatus();
 }
 
+std::vector<drivers::Device*> Sequencer::usedDevices(const CapturePlan& p) const {
+  std::vector<drivers::Device*> used = {devices_.ccd};
+  if (p.kind == "subject") used.push_back(devices_.dslr);
+  if (p.mode == SpectralMode::Lctf) {
+    used.push_back(devices_.lctf);
+    used.push_back(devices_.lamp);
+  } else {
+    used.push_back(devices_.ol490);
+  }
+  if (!config_.trigger_line.empty()) used.push_back(devices_.trigger);
+  return used;
+}
+
+// Reconnects a device that was closed, disconnected or in error (a replugged camera works again).
+Status Sequencer::reopen(drivers::Device* d) const {
+  if (d->state() == drivers::DeviceState::Ready || d->state() == drivers::DeviceState::Busy)
+    return OkStatus();
+  Status st = devices_.reopen ? devices_.reopen(*d) : d->open();
+  if (!st.ok())
+    return Status(Code::kUnavailable,
+                  fmt::format("{} is {} and could not be reopened ({}); check its cable and power",
+                              d->info().id, drivers::toString(d->state()), messageOf(st)));
+  return OkStatus();
+}
+
 // The devices the plan uses must answer; a replugged one is reopened.
 Status Sequencer::openDevices(const CapturePlan& p) const {
-  std::vector<drivers::Device*> needed = {devices_.ccd};
-  if (p.kind == "subject") needed.push_back(devices_.dslr);
-  if (p.mode == SpectralMode::Lctf) {
-    needed.push_back(devices_.lctf);
-    needed.push_back(devices_.lamp);
-  } else {
-    needed.push_back(devices_.ol490);
-  }
-  for (drivers::Device* d : needed) MVHSI_RETURN_IF_ERROR(ensureOpen(d));
+  for (drivers::Device* d : usedDevices(p)) MVHSI_RETURN_IF_ERROR(reopen(d));
   return OkStatus();
 }
 

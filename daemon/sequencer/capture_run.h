@@ -2,6 +2,7 @@
 // The state of one Sequencer::run (shared by sequencer.cpp and capture_steps.cpp).
 #pragma once
 
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -18,7 +19,10 @@ struct Sequencer::Run {
   bool lights_off = false;
   std::vector<std::pair<drivers::LightSource*, bool>> lights_before{};  // output state to restore
   int step_index = 0;
-  bool stopped = false;  // abort or stop-after-step ended the run: the capture is "aborted"
+  std::optional<double> commanded_nm{};  // where the light path was last sent (it may still be settling)
+  bool frame_attempt = false;            // the running attempt got as far as the camera
+  bool lens_capped = false;              // the operator capped the lens for the darks
+  bool stopped = false;                  // abort or stop-after-step ended the run: the capture is "aborted"
 };
 
 }  // namespace mvhsi::daemon

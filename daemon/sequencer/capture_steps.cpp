@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
-// The steps of a capture (paper §2.3): the optics prepared, the DSLR shot, each band tuned and exposed, the
-// white and dark references; every frame written and entered in the manifest.
+// The steps of a capture (paper §2.3): the DSLR shot, each band exposed, the white and dark references, each
+// taken again when it failed in a way worth retrying, written and entered in the manifest. Exposures are
+// pipelined: once the sensor stops integrating, the next band is commanded while the frame reads out (or the
+// DSLR transfers).
 #include <nlohmann/json.hpp>
 
 #include "daemon/sequencer/capture_run.h"
@@ -10,7 +12,6 @@
 namespace mvhsi::daemon {
 
 using drivers::DeviceState;
-using drivers::Target;
 using Code = absl::StatusCode;
 
 namespace {
@@ -47,108 +48,116 @@ TiffInfo softwareInfo() {
 
 }  // namespace
 
+// A failed attempt is taken again: once after reopening the devices when one vanished (Unavailable), and up
+// to sequencer.frame_retries times when the frame itself timed out or arrived corrupt (r.frame_attempt: the
+// failure came from the camera, not from preparing the optics).
 template <typename F>
-auto Sequencer::withRetries(Run& r, const CaptureStep& step, F&& f) -> decltype(f()) {
-  for (int attempt = 0;; ++attempt) {
-    auto result = f();
-    if (result.ok() || attempt >= config_.frame_retries || r.control.token().stop_requested()) return result;
+auto Sequencer::withRetries(Run& r, const CaptureStep& step, F&& attempt) -> decltype(attempt()) {
+  int retries = 0;
+  bool reopened = false;
+  for (;;) {
+    auto result = attempt();
+    if (result.ok() || r.control.token().stop_requested()) return result;
     const Code code = result.status().code();
-    if (code != Code::kDataLoss && code != Code::kDeadlineExceeded) return result;
     const std::string why = messageOf(result.status());
-    log_->warn("capture {}: {} step {}: {}; retrying", r.plan.id, toString(step.kind), r.step_index, why);
+    std::string message;
+    if (code == Code::kUnavailable && !reopened) {
+      reopened = true;
+      MVHSI_RETURN_IF_ERROR(annotate(recover(r), why));
+      message = fmt::format("reopened the devices after: {}", why);
+    } else if (r.frame_attempt && retries < config_.frame_retries &&
+               (code == Code::kDataLoss || code == Code::kDeadlineExceeded)) {
+      ++retries;
+      message = fmt::format("retrying after: {}", why);
+    } else {
+      return result;
+    }
+    log_->warn("capture {}: {} step {}: {}", r.plan.id, toString(step.kind), r.step_index, message);
     ProgressEvent ev;
     ev.type = ProgressEvent::Type::Retrying;
     ev.step = r.step_index;
     ev.step_kind = step.kind;
     ev.wavelength_nm = step.wavelength_nm;
     ev.exposure_s = step.exposure_s;
-    ev.message = fmt::format("retrying after: {}", why);
+    ev.message = message;
     emit(r, ev);
   }
 }
 
-Status Sequencer::tune(Run& r, double nm) {
-  const auto timeout = seconds(config_.settle_timeout_s);
-  if (r.plan.mode == SpectralMode::Lctf) {
-    MVHSI_RETURN_IF_ERROR(devices_.lctf->setWavelength(nm));
-    return devices_.lctf->waitSettled(timeout, r.control.token());
-  }
-  MVHSI_RETURN_IF_ERROR(devices_.ol490->setBand(nm, r.plan.fwhm_nm));
-  MVHSI_ASSIGN_OR_RETURN(bool on, devices_.ol490->outputOn());
-  if (!on) MVHSI_RETURN_IF_ERROR(devices_.ol490->setOutput(true));
-  return devices_.ol490->waitSettled(timeout, r.control.token());
-}
-
-StatusOr<drivers::Frame> Sequencer::exposeCcd(Run& r, const CaptureStep& step, double exposure_s) {
+// One CCD frame: configured, triggered (software, or a pulse on sequencer.trigger_line), and once its
+// exposure is over the next band commanded while it reads out.
+StatusOr<drivers::Frame> Sequencer::shootCcd(Run& r, size_t index) {
+  const CaptureStep& step = r.plan.steps[index];
+  const bool hardware = !config_.trigger_line.empty();
   drivers::FrameSettings s = devices_.ccd->settings();
-  s.exposure_s = exposure_s;
-  s.trigger = drivers::TriggerMode::Software;
+  s.exposure_s = step.exposure_s;
+  s.trigger = hardware ? drivers::TriggerMode::Hardware : drivers::TriggerMode::Software;
   MVHSI_RETURN_IF_ERROR(devices_.ccd->configure(s).status());
-  const auto timeout = seconds(exposure_s + config_.frame_timeout_margin_s);
-  return withRetries(r, step, [&] { return devices_.ccd->snap(timeout, r.control.token()); });
+  const auto timeout = seconds(step.exposure_s + config_.frame_timeout_margin_s);
+  MVHSI_RETURN_IF_ERROR(devices_.ccd->startAcquisition(1));
+  const Clock::TimePoint start = clock_.now();
+  Status st = hardware
+                  ? devices_.trigger->pulse(config_.trigger_line, seconds(config_.trigger_pulse_ms / 1000))
+                  : devices_.ccd->trigger();
+  if (st.ok()) st = awaitExposureEnd(r, start, step.exposure_s, timeout);
+  if (st.ok()) prepareNext(r, index + 1);
+  StatusOr<drivers::Frame> frame =
+      st.ok() ? devices_.ccd->waitFrame(timeout, r.control.token()) : StatusOr<drivers::Frame>(st);
+  // Stopped after an error too, so the camera is ready for a retry; the first error wins.
+  Status stop = devices_.ccd->stopAcquisition();
+  if (!frame.ok()) return frame.status();
+  if (!stop.ok()) return stop;
+  return frame;
 }
 
-Status Sequencer::prepareOptics(Run& r) {
-  for (drivers::LightSource* l : {devices_.lamp, devices_.ol490}) {
-    if (!l || (l->state() != DeviceState::Ready && l->state() != DeviceState::Busy)) continue;
-    auto on = l->outputOn();
-    if (on.ok()) r.lights_before.emplace_back(l, *on);
-  }
-  const auto timeout = seconds(config_.settle_timeout_s);
-  // The LCTF slides into the camera's path for lctf mode and out of it for ol490 mode where the rig can do
-  // that itself; otherwise it is the operator's job (docs/daemon.md).
-  if (devices_.lctf && devices_.lctf->state() == DeviceState::Ready && devices_.lctf->hasSlide())
-    MVHSI_RETURN_IF_ERROR(devices_.lctf->setInPath(r.plan.mode == SpectralMode::Lctf));
-  if (r.plan.mode == SpectralMode::Lctf) {
-    if (devices_.ol490 && devices_.ol490->state() == DeviceState::Ready)
-      MVHSI_RETURN_IF_ERROR(devices_.ol490->setOutput(false));
-    MVHSI_RETURN_IF_ERROR(devices_.lamp->setOutput(true));
-    MVHSI_RETURN_IF_ERROR(devices_.lamp->waitSettled(timeout, r.control.token()));
-    if (devices_.ol490 && devices_.ol490->state() == DeviceState::Ready)
-      MVHSI_RETURN_IF_ERROR(devices_.ol490->waitSettled(timeout, r.control.token()));
+// The end of the exposure that started at `start`: the camera says when (software trigger, when it can), or
+// the sequencer knows (it sent the hardware trigger pulse). A camera that cannot tell gets no overlap.
+Status Sequencer::awaitExposureEnd(Run& r, Clock::TimePoint start, double exposure_s,
+                                   std::chrono::nanoseconds timeout) {
+  if (!config_.trigger_line.empty()) {
+    const Clock::TimePoint end = start + seconds(exposure_s);
+    if (end > clock_.now() && !clock_.sleepUntil(end, r.control.token()))
+      return absl::AbortedError("exposure cancelled");
     return OkStatus();
   }
-  if (devices_.lamp && devices_.lamp->state() == DeviceState::Ready) {
-    MVHSI_RETURN_IF_ERROR(devices_.lamp->setOutput(false));
-    MVHSI_RETURN_IF_ERROR(devices_.lamp->waitSettled(timeout, r.control.token()));
-  }
-  // White light over the whole range for the DSLR shot; bands follow per step.
-  const drivers::LightSourceRange range = devices_.ol490->range();
-  drivers::Spectrum flat;
-  flat.start_nm = range.min_nm;
-  flat.step_nm = (range.max_nm - range.min_nm) / 100.0;
-  flat.values.assign(101, 1.0);
-  MVHSI_RETURN_IF_ERROR(devices_.ol490->setSpectrum(flat));
-  MVHSI_RETURN_IF_ERROR(devices_.ol490->setOutput(true));
-  return devices_.ol490->waitSettled(timeout, r.control.token());
+  if (!devices_.ccd->capabilities().exposure_end) return absl::UnimplementedError("no exposure end");
+  return devices_.ccd->waitExposureEnd(timeout, r.control.token());
 }
 
-Status Sequencer::lightsOff(Run& r) {
-  if (r.lights_off) return OkStatus();
-  const auto timeout = seconds(config_.settle_timeout_s);
-  for (drivers::LightSource* l : {devices_.lamp, devices_.ol490}) {
-    if (!l || l->state() != DeviceState::Ready) continue;
-    MVHSI_RETURN_IF_ERROR(l->setOutput(false));
-  }
-  for (drivers::LightSource* l : {devices_.lamp, devices_.ol490}) {
-    if (!l || l->state() != DeviceState::Ready) continue;
-    MVHSI_RETURN_IF_ERROR(l->waitSettled(timeout, r.control.token()));
-  }
-  r.lights_off = true;
-  return OkStatus();
+StatusOr<drivers::Frame> Sequencer::acquireFrame(Run& r, size_t index) {
+  const CaptureStep& step = r.plan.steps[index];
+  return withRetries(r, step, [&]() -> StatusOr<drivers::Frame> {
+    r.frame_attempt = false;
+    MVHSI_RETURN_IF_ERROR(prepareCcdStep(r, step));
+    r.frame_attempt = true;
+    return shootCcd(r, index);
+  });
 }
 
-Status Sequencer::runStep(Run& r, const CaptureStep& step) {
-  return step.kind == StepKind::Dslr ? runDslrStep(r, step) : runCcdStep(r, step);
-}
-
-Status Sequencer::runDslrStep(Run& r, const CaptureStep& step) {
-  const std::string& id = r.plan.id;
+// The DSLR shot; the sweep's first band is commanded while the camera transfers the picture.
+StatusOr<drivers::StillImage> Sequencer::acquireStill(Run& r, size_t index) {
+  const CaptureStep& step = r.plan.steps[index];
   drivers::StillSettings s = devices_.dslr->settings();
   s.raw = r.plan.dslr_raw;
   MVHSI_RETURN_IF_ERROR(devices_.dslr->configure(s).status());
-  MVHSI_ASSIGN_OR_RETURN(drivers::StillImage img,
-                         withRetries(r, step, [&] { return devices_.dslr->capture(r.control.token()); }));
+  return withRetries(r, step, [&]() -> StatusOr<drivers::StillImage> {
+    r.frame_attempt = false;
+    MVHSI_RETURN_IF_ERROR(prepareDslrStep(r));
+    r.frame_attempt = true;
+    MVHSI_RETURN_IF_ERROR(devices_.dslr->expose(r.control.token()));
+    prepareNext(r, index + 1);
+    return devices_.dslr->download();
+  });
+}
+
+Status Sequencer::runStep(Run& r, size_t index) {
+  return r.plan.steps[index].kind == StepKind::Dslr ? runDslrStep(r, index) : runCcdStep(r, index);
+}
+
+Status Sequencer::runDslrStep(Run& r, size_t index) {
+  const CaptureStep& step = r.plan.steps[index];
+  const std::string& id = r.plan.id;
+  MVHSI_ASSIGN_OR_RETURN(drivers::StillImage img, acquireStill(r, index));
   if (frame_observer_) frame_observer_(id, step, img.rgb);
   nlohmann::json meta = stepMeta(id, step);
   meta["iso"] = img.settings.iso;
@@ -181,19 +190,10 @@ Status Sequencer::runDslrStep(Run& r, const CaptureStep& step) {
   return OkStatus();
 }
 
-Status Sequencer::runCcdStep(Run& r, const CaptureStep& step) {
+Status Sequencer::runCcdStep(Run& r, size_t index) {
+  const CaptureStep& step = r.plan.steps[index];
   const std::string& id = r.plan.id;
-  if (step.kind == StepKind::Dark) {
-    MVHSI_RETURN_IF_ERROR(lightsOff(r));
-  } else {
-    const Target want = step.kind == StepKind::White ? Target::WhiteReference : Target::Scene;
-    if (want != r.target) {
-      if (devices_.white_target) MVHSI_RETURN_IF_ERROR(devices_.white_target->place(want, r.control.token()));
-      r.target = want;
-    }
-    MVHSI_RETURN_IF_ERROR(tune(r, step.wavelength_nm));
-  }
-  MVHSI_ASSIGN_OR_RETURN(drivers::Frame frame, exposeCcd(r, step, step.exposure_s));
+  MVHSI_ASSIGN_OR_RETURN(drivers::Frame frame, acquireFrame(r, index));
   if (frame_observer_) frame_observer_(id, step, frame.pixels);
   nlohmann::json meta = stepMeta(id, step);
   meta["captured_at"] = formatUtc(frame.timestamp);

@@ -202,7 +202,7 @@ Status Sequencer::runSteps(Run& r) {
                                              : fmt::format("{} {} nm, {:.3f} s", toString(step.kind),
                                                            nmLabel(step.wavelength_nm), step.exposure_s);
     emit(r, ev);
-    Status st = runStep(r, step);
+    Status st = runStep(r, i);
     if (!st.ok()) {
       r.stopped = r.control.token().stop_requested() || st.code() == Code::kAborted;
       return annotate(
@@ -254,6 +254,9 @@ void Sequencer::restore(Run& r) noexcept {
   if (r.target != drivers::Target::Scene && devices_.white_target) {
     Status st = devices_.white_target->place(drivers::Target::Scene);
     if (!st.ok()) log_->warn("capture {}: restoring the scene: {}", r.plan.id, messageOf(st));
+  } else if (r.target != drivers::Target::Scene || r.lens_capped) {
+    log_->info("capture {}: the operator may now {}", r.plan.id,
+               r.lens_capped ? "uncap the lens and take the white tile away" : "take the white tile away");
   }
   for (auto [light, on] : r.lights_before) {
     if (light->state() != DeviceState::Ready) continue;

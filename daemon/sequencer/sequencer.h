@@ -67,7 +67,7 @@ struct CapturePlan {
 };
 
 struct ProgressEvent {
-  enum class Type { Started, StepStarted, StepFinished, Retrying, Finished };
+  enum class Type { Started, StepStarted, StepFinished, Retrying, OperatorPrompt, Finished };
   Type type = Type::Started;
   std::string capture_id;
   int step = 0;  // index of the step this event is about (0-based)
@@ -77,6 +77,8 @@ struct ProgressEvent {
   double exposure_s = 0;
   std::string message;
   std::optional<FileEntry> file;  // StepFinished: the file written
+  uint64_t prompt_id = 0;         // OperatorPrompt: what `mvhsictl ack` acknowledges; message says what to do
+  std::string prompt_action;      // OperatorPrompt: place_white_tile | remove_white_tile | cap_lens
   std::string state, error;       // Finished: final state and why
   Clock::WallTime time;
 };
@@ -127,6 +129,8 @@ class Sequencer {
   Status planBands(const CaptureRequest& request, CapturePlan& p) const;
   Status openDevices(const CapturePlan& p) const;
   uint64_t estimateBytes(const CapturePlan& p) const;
+  std::vector<drivers::Device*> usedDevices(const CapturePlan& p) const;
+  Status reopen(drivers::Device* d) const;
   // run(), sequencer.cpp.
   Manifest startManifest(const CapturePlan& plan) const;
   Status begin(Run& r);
@@ -135,16 +139,30 @@ class Sequencer {
   void emit(Run& r, ProgressEvent event);
   void restore(Run& r) noexcept;
   // The steps, capture_steps.cpp.
-  Status prepareOptics(Run& r);
-  Status runStep(Run& r, const CaptureStep& step);
-  Status runDslrStep(Run& r, const CaptureStep& step);
-  Status runCcdStep(Run& r, const CaptureStep& step);
+  Status runStep(Run& r, size_t index);
+  Status runDslrStep(Run& r, size_t index);
+  Status runCcdStep(Run& r, size_t index);
   void recordFrame(Run& r, const CaptureStep& step, const drivers::Frame& frame);
-  Status lightsOff(Run& r);
-  Status tune(Run& r, double nm);
-  StatusOr<drivers::Frame> exposeCcd(Run& r, const CaptureStep& step, double exposure_s);
+  StatusOr<drivers::StillImage> acquireStill(Run& r, size_t index);
+  StatusOr<drivers::Frame> acquireFrame(Run& r, size_t index);
+  StatusOr<drivers::Frame> shootCcd(Run& r, size_t index);
+  Status awaitExposureEnd(Run& r, Clock::TimePoint start, double exposure_s,
+                          std::chrono::nanoseconds timeout);
   template <typename F>
-  auto withRetries(Run& r, const CaptureStep& step, F&& f) -> decltype(f());
+  auto withRetries(Run& r, const CaptureStep& step, F&& attempt) -> decltype(attempt());
+  // The light path, capture_optics.cpp.
+  Status prepareOptics(Run& r);
+  Status setUpLights(Run& r);
+  Status lightsOff(Run& r);
+  Status command(Run& r, double nm);
+  Status tune(Run& r, double nm);
+  void prepareNext(Run& r, size_t next);
+  Status prepareCcdStep(Run& r, const CaptureStep& step);
+  Status prepareDslrStep(Run& r);
+  Status recover(Run& r);
+  Status askOperator(Run& r, const CaptureStep& step, const std::string& action, const std::string& text);
+  Status placeTarget(Run& r, const CaptureStep& step, drivers::Target target);
+  std::chrono::nanoseconds settleTimeout() const;
 
   RigDevices devices_;
   CaptureStore& store_;

@@ -44,6 +44,19 @@ grpc::ServerUnaryReactor* CapturesService::AbortCapture(CallbackServerContext* c
   return finishUnary(ctx, id.status());
 }
 
+grpc::ServerUnaryReactor* CapturesService::AcknowledgePrompt(CallbackServerContext* ctx,
+                                                             const v1::AcknowledgePromptRequest* req,
+                                                             v1::AcknowledgePromptResponse* resp) {
+  auto p = controller_.acknowledgePrompt(req->capture_id(), req->prompt_id());
+  if (p.ok()) {
+    resp->set_capture_id(p->owner);
+    resp->set_prompt_id(p->id);
+    resp->set_action(p->action);
+    resp->set_text(p->text);
+  }
+  return finishUnary(ctx, p.status());
+}
+
 grpc::ServerUnaryReactor* CapturesService::GetCapture(CallbackServerContext* ctx,
                                                       const v1::GetCaptureRequest* req, v1::Capture* resp) {
   auto c = query_.details(req->id());

@@ -31,6 +31,9 @@ class CapturesService final : public ::mvhsi::v1::Captures::CallbackService {
                                                         const v1::DownloadFileRequest* req) override;
   grpc::ServerWriteReactor<v1::CaptureEvent>* ProcessCapture(grpc::CallbackServerContext* ctx,
                                                              const v1::ProcessCaptureRequest* req) override;
+  grpc::ServerUnaryReactor* AcknowledgePrompt(grpc::CallbackServerContext* ctx,
+                                              const v1::AcknowledgePromptRequest* req,
+                                              v1::AcknowledgePromptResponse* resp) override;
 
  private:
   CaptureController& controller_;

@@ -4,6 +4,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
 
 #include "core/base/atomic_file.h"
@@ -210,11 +211,15 @@ TEST_F(DaemonE2eTest, SigtermFinishesTheRunningStepAndExitsCleanly) {
   EXPECT_EQ(verifyOnDisk(id), m["steps_done"].get<int>());
 }
 
+// The camera vanishes mid-sweep and keeps vanishing: the step is taken again once after reopening it, then
+// the capture fails; the device events are in the capture's stream, and the daemon reconnects the camera in
+// the background once it answers again.
 TEST_F(DaemonE2eTest, CameraVanishingMidSweepFailsTheCaptureAndKeepsFinishedFrames) {
   startDaemon(rigConfig(0.3, "ok"));
   Process capture(ctl({"--json", "capture", "--no-processing"}), dir_ / "capture.out", dir_ / "capture.err");
   ASSERT_TRUE(waitFor([&] { return finishedSteps(capture) >= 2; }, std::chrono::seconds(20)));
   // Fault injection through the public API while the capture runs (sim_fault* are settable while busy).
+  EXPECT_EQ(mvhsictl({"set", "ccd", "sim_fault_repeat", "true"}).code, 0);
   EXPECT_EQ(mvhsictl({"set", "ccd", "sim_fault", "disconnect"}).code, 0);
   EXPECT_EQ(mvhsictl({"set", "ccd", "exposure_s", "0.2"}).code, 1);  // ordinary settings wait for the capture
   EXPECT_EQ(capture.wait(std::chrono::seconds(20)), 3);
@@ -222,11 +227,26 @@ TEST_F(DaemonE2eTest, CameraVanishingMidSweepFailsTheCaptureAndKeepsFinishedFram
   EXPECT_EQ(ev.back()["state"], "failed");
   EXPECT_THAT(ev.back()["error"].get<std::string>(), HasSubstr("vanished"));
   EXPECT_THAT(capture.err(), HasSubstr("UNAVAILABLE"));
+  const bool lost = std::any_of(ev.begin(), ev.end(), [](const json& e) {
+    return e.value("type", "") == "DEVICE_CHANGED" && e["device"].value("role", "") == "ccd" &&
+           e["device"].value("connection", "") == "CONNECTION_STATE_LOST";
+  });
+  EXPECT_TRUE(lost);
+  const bool reopened = std::any_of(ev.begin(), ev.end(), [](const json& e) {
+    return e.value("type", "") == "RETRYING" && e.value("message", "").find("reopened") != std::string::npos;
+  });
+  EXPECT_TRUE(reopened);
   const std::string id = ev.front()["capture_id"];
   EXPECT_GE(verifyOnDisk(id), 2);
-  Result devices = mvhsictl({"--json", "devices"});
-  EXPECT_THAT(devices.out, HasSubstr("disconnected"));
-  // The next capture reopens the (re)plugged camera.
+  // The camera answers again: the daemon reconnects it by itself, and the next capture runs.
+  EXPECT_EQ(mvhsictl({"set", "ccd", "sim_fault", "none"}).code, 0);
+  ASSERT_TRUE(waitFor(
+      [&] {
+        const Result d = mvhsictl({"--json", "devices"});
+        return d.out.find("CONNECTION_STATE_LOST") == std::string::npos &&
+               d.out.find("\"disconnected\"") == std::string::npos;
+      },
+      std::chrono::seconds(20)));
   Result again = mvhsictl({"capture", "--wavelengths", "520", "--no-processing"});
   EXPECT_EQ(again.code, 0) << again.err;
 }

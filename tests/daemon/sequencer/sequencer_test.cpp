@@ -41,6 +41,7 @@ devices:
   lctf: {backend: sim}
   lamp: {backend: sim}
   ol490: {backend: sim}
+  trigger: {backend: sim}
 )";
 
 std::shared_ptr<spdlog::logger> quietLogger() {
@@ -49,9 +50,10 @@ std::shared_ptr<spdlog::logger> quietLogger() {
 
 class SequencerTest : public testing::TempDirTest {
  public:
-  // The CCD vanishes on its third frame (the third band).
+  // The CCD vanishes on its third frame (the third band) and, reopened, again on every frame after.
   void armCameraDisconnectAfterTwoFrames() {
     ASSERT_TRUE(rig_->ccd()->properties().set("sim_fault_after", int64_t{2}).ok());
+    ASSERT_TRUE(rig_->ccd()->properties().set("sim_fault_repeat", true).ok());
     ASSERT_TRUE(rig_->ccd()->properties().set("sim_fault", std::string("disconnect")).ok());
   }
   // The data volume fills up on the fourth TIFF.
@@ -93,6 +95,7 @@ class SequencerTest : public testing::TempDirTest {
     d.lctf = lctf_.get();
     d.lamp = lamp_.get();
     d.ol490 = ol490_.get();
+    d.trigger = rig_->trigger();
     d.white_target = target_.get();
     auto* world = rig_->world();
     d.scene = [world] {
@@ -200,38 +203,43 @@ TEST_F(SequencerTest, LctfCaptureCallsDevicesInOrderAndEveryFrameLandsInItsFile)
   EXPECT_EQ((*row)->subject_id, "P-0042");
 }
 
-TEST_F(SequencerTest, EachExposureStartsAfterTheFilterSettledAndLastsItsExposurePlusReadout) {
+// The sweep is pipelined: a band is commanded once the previous exposure is over (never during one), it
+// settles (5 ms command + 50 ms) while the previous frame reads out (110 ms), so each exposure starts the
+// moment the previous frame is in: exposure + read-out per band, the physical floor.
+TEST_F(SequencerTest, EachBandSettlesDuringThePreviousReadoutAndNeverMovesDuringAnExposure) {
   CaptureRequest req;
-  req.wavelengths_nm = {520, 560};
-  req.exposures_s = {0.1, 0.25};
+  req.wavelengths_nm = {520, 560, 600};
+  req.exposures_s = {0.1, 0.25, 0.2};
   ASSERT_EQ(capture(req).state, state::kComplete);
   const auto calls = log_->calls();
-  int band = 0;
-  for (size_t i = 0; i < calls.size(); ++i) {
-    if (calls[i].what.rfind("lctf.setWavelength", 0) != 0) continue;
-    const testing::Call& tune = calls[i];
-    const testing::Call& settle = calls[i + 1];
-    ASSERT_EQ(settle.what, "lctf.waitSettled");
-    // Serial command 5 ms, then the 50 ms settle, measured on the rig clock.
-    EXPECT_DOUBLE_EQ(settle.end_ms - tune.start_ms, 55.0);
-    auto trig = std::find_if(calls.begin() + i, calls.end(),
-                             [](const testing::Call& c) { return c.what == "ccd.trigger"; });
-    auto wait =
-        std::find_if(trig, calls.end(), [](const testing::Call& c) { return c.what == "ccd.waitFrame"; });
-    ASSERT_NE(wait, calls.end());
-    EXPECT_GE(trig->start_ms, settle.end_ms);
+  auto all = [&](const std::string& prefix) {
+    std::vector<testing::Call> out;
+    for (const auto& c : calls)
+      if (c.what.rfind(prefix, 0) == 0) out.push_back(c);
+    return out;
+  };
+  const auto tunes = all("lctf.setWavelength"), triggers = all("ccd.trigger"),
+             ends = all("ccd.waitExposureEnd"), frames = all("ccd.waitFrame");
+  ASSERT_EQ(tunes.size(), 3u);
+  ASSERT_EQ(triggers.size(), 3u);
+  ASSERT_EQ(ends.size(), 3u);
+  ASSERT_EQ(frames.size(), 3u);
+  for (size_t k = 0; k < 3; ++k) {
+    EXPECT_GE(triggers[k].start_ms, tunes[k].start_ms + 55.0) << k;  // settled before the exposure
+    EXPECT_DOUBLE_EQ(ends[k].end_ms - triggers[k].start_ms, req.exposures_s[k] * 1000) << k;
     // Exposure + 110 ms full-frame readout.
-    EXPECT_DOUBLE_EQ(wait->end_ms - trig->start_ms, req.exposures_s[band] * 1000 + 110.0);
-    ++band;
+    EXPECT_DOUBLE_EQ(frames[k].end_ms - triggers[k].start_ms, req.exposures_s[k] * 1000 + 110.0) << k;
+    if (k == 0) continue;
+    EXPECT_GE(tunes[k].start_ms, ends[k - 1].end_ms) << k;              // not during exposure k-1
+    EXPECT_DOUBLE_EQ(triggers[k].start_ms, frames[k - 1].end_ms) << k;  // nothing left to wait for
   }
-  EXPECT_EQ(band, 2);
-  // The lamp warmed up (300 ms) before the DSLR shot.
-  const auto on = std::find_if(calls.begin(), calls.end(),
-                               [](const testing::Call& c) { return c.what == "lamp.waitSettled"; });
-  const auto shot = std::find_if(calls.begin(), calls.end(),
-                                 [](const testing::Call& c) { return c.what == "dslr.capture"; });
-  EXPECT_GE(shot->start_ms, on->end_ms);
-  EXPECT_DOUBLE_EQ(on->end_ms - on->start_ms, 300.0);
+  // The lamp warmed up (300 ms) before the DSLR shot, and the first band settled during its download.
+  const auto on = all("lamp.waitSettled"), shot = all("dslr.capture");
+  ASSERT_FALSE(on.empty());
+  ASSERT_FALSE(shot.empty());
+  EXPECT_GE(shot[0].start_ms, on[0].end_ms);
+  EXPECT_DOUBLE_EQ(on[0].end_ms - on[0].start_ms, 300.0);
+  EXPECT_GE(tunes[0].start_ms, shot[0].end_ms);  // after the shutter closed
 }
 
 TEST_F(SequencerTest, Ol490ModeSetsBandsWithTheFilterOutOfThePath) {
@@ -450,6 +458,37 @@ INSTANTIATE_TEST_SUITE_P(
                                       {"No space left on device", "free disk space"}}),
     [](const ::testing::TestParamInfo<MidSweepFailure>& info) { return info.param.name; });
 
+TEST_F(SequencerTest, ADeviceLostOnceMidSweepIsReopenedAndTheStepTakenAgain) {
+  ASSERT_TRUE(rig_->ccd()->properties().set("sim_fault_after", int64_t{1}).ok());
+  ASSERT_TRUE(rig_->ccd()->properties().set("sim_fault", std::string("disconnect")).ok());
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 560, 600};
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  const bool reopened = std::any_of(events_.begin(), events_.end(), [](const ProgressEvent& e) {
+    return e.type == ProgressEvent::Type::Retrying && e.step == 2 &&
+           e.message.find("reopened the devices after: ccd (sim): camera vanished") != std::string::npos;
+  });
+  EXPECT_TRUE(reopened);
+  for (const BandEntry& b : r.manifest.bands) EXPECT_NEAR(marker(r, b.file), b.wavelength_nm, kMarkerTolNm);
+  expectFilesMatchManifest(r);
+}
+
+TEST_F(SequencerTest, AHardwareTriggeredSweepPulsesTheTriggerLine) {
+  config_.trigger_line = "ccd_trigger";
+  makeSequencer();
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 600};
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  EXPECT_THAT(log_->names({"ccd.trigger"}), ::testing::IsEmpty());  // no software trigger
+  EXPECT_EQ(rig_->world()->risingEdges("ccd_trigger"), 2u);
+  for (const BandEntry& b : r.manifest.bands) EXPECT_NEAR(marker(r, b.file), b.wavelength_nm, kMarkerTolNm);
+  config_.trigger_line = "flash";
+  makeSequencer();
+  EXPECT_THAT(messageOf(planError(req)), HasSubstr("'flash' is not an output line"));
+}
+
 TEST_F(SequencerTest, TheNextPlanReconnectsACameraThatVanishedMidSweep) {
   armCameraDisconnectAfterTwoFrames();
   CaptureRequest req;
@@ -502,6 +541,44 @@ TEST_F(SequencerTest, PlanRejectsBadRequestsWithWhatToFix) {
   CaptureRequest w;
   w.white = true;
   EXPECT_THAT(messageOf(m.plan(w).status()), HasSubstr("separate reference capture"));
+}
+
+// A real rig places no tile and its camera sees the room: the capture asks the operator (OperatorPrompt
+// events) and waits for each acknowledgement.
+TEST_F(SequencerTest, WithoutAWhiteTargetTheOperatorIsAskedForTheTileAndTheLensCap) {
+  RigDevices real = devices();
+  real.white_target = nullptr;
+  real.dark_needs_cap = true;
+  std::vector<std::string> asked;
+  real.ask_operator = [&](const std::string& owner, const std::string& action, const std::string&,
+                          const std::function<void(uint64_t)>& announce, std::stop_token) {
+    asked.push_back(action);
+    announce(asked.size());
+    rig_->world()->setTarget(action == "place_white_tile" ? drivers::Target::WhiteReference
+                                                          : drivers::Target::Scene);  // the operator's hands
+    EXPECT_FALSE(owner.empty());
+    return OkStatus();
+  };
+  sequencer_ =
+      std::make_unique<Sequencer>(real, *store_, catalogue_.get(), config_, 0, clock_, quietLogger());
+  CaptureRequest req;
+  req.wavelengths_nm = {540};
+  req.white = req.dark = true;
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  EXPECT_THAT(asked, ElementsAre("place_white_tile", "cap_lens"));
+  std::vector<std::string> prompts;
+  for (const auto& e : events_)
+    if (e.type == ProgressEvent::Type::OperatorPrompt) prompts.push_back(e.prompt_action + " " + e.message);
+  ASSERT_EQ(prompts.size(), 2u);
+  EXPECT_THAT(prompts[0],
+              HasSubstr("place_white_tile place the white reference tile under the mirror tube, then "
+                        "acknowledge: mvhsictl ack "));
+  // The white frame saw the tile the operator placed.
+  auto white = readTiff(file(r, r.manifest.bands[0].white));
+  auto band = readTiff(file(r, r.manifest.bands[0].file));
+  ASSERT_TRUE(white.ok() && band.ok());
+  EXPECT_GT(cv::mean(*white)[0], cv::mean(*band)[0] * 0.25 * 1.5);
 }
 
 TEST_F(SequencerTest, ProgressReportsEveryStepWithItsFileAndChecksum) {

@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "daemon/controller/operator_prompts.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <thread>
+
+namespace mvhsi::daemon {
+namespace {
+
+using ::testing::HasSubstr;
+
+TEST(OperatorPromptsTest, AskWaitsUntilTheOperatorAcknowledges) {
+  OperatorPrompts prompts;
+  std::atomic<uint64_t> announced{0};
+  Status asked;
+  std::thread capture([&] {
+    asked = prompts.ask("C1", "place_white_tile", "place the white tile",
+                        [&](const OperatorPrompt& p) { announced = p.id; }, {});
+  });
+  while (announced == 0) std::this_thread::yield();
+  ASSERT_EQ(prompts.pending().size(), 1u);
+  EXPECT_EQ(prompts.pending()[0].action, "place_white_tile");
+  EXPECT_EQ(prompts.acknowledge("C2", 0).status().code(), absl::StatusCode::kNotFound);  // another capture
+  auto ack = prompts.acknowledge("", 0);  // the only one pending
+  ASSERT_TRUE(ack.ok()) << ack.status();
+  EXPECT_EQ(ack->owner, "C1");
+  capture.join();
+  EXPECT_TRUE(asked.ok());
+  EXPECT_TRUE(prompts.pending().empty());
+  EXPECT_EQ(prompts.acknowledge("C1", 0).status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST(OperatorPromptsTest, ACancelledCaptureStopsWaitingAndSeveralPromptsNeedANamedOne) {
+  OperatorPrompts prompts;
+  std::stop_source abort;
+  std::atomic<int> announced{0};
+  Status a, b;
+  std::thread first([&] {
+    a = prompts.ask(
+        "C1", "cap_lens", "cap the lens", [&](const OperatorPrompt&) { ++announced; }, abort.get_token());
+  });
+  std::thread second([&] {
+    b = prompts.ask("C2", "cap_lens", "cap the lens", [&](const OperatorPrompt&) { ++announced; }, {});
+  });
+  while (announced < 2) std::this_thread::yield();
+  EXPECT_THAT(messageOf(prompts.acknowledge("", 0).status()), HasSubstr("2 prompts are pending"));
+  abort.request_stop();
+  first.join();
+  EXPECT_EQ(a.code(), absl::StatusCode::kAborted);
+  ASSERT_TRUE(prompts.acknowledge("C2", 0).ok());
+  second.join();
+  EXPECT_TRUE(b.ok());
+}
+
+}  // namespace
+}  // namespace mvhsi::daemon
