@@ -2,4 +2,4 @@
 # and fuseCapture (`mvhsi fuse`).
 add_library(mvhsi_fusion fusion.cpp fuse_capture.cpp recon_surface.cpp)
 target_link_libraries(mvhsi_fusion PUBLIC mvhsi_oximetry mvhsi_registration mvhsi_recon mvhsi_views mvhsi_calib mvhsi_io
-  PRIVATE opencv_imgproc opencv_imgcodecs)
+  PRIVATE mvhsi_capture opencv_imgproc opencv_imgcodecs)

@@ -9,6 +9,7 @@
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
 #include "core/calib/calibration_file.h"
+#include "core/capture/manifest.h"
 #include "core/fusion/recon_surface.h"
 #include "core/oximetry/oximetry_run.h"
 #include "core/spectral/tiff_io.h"
@@ -56,28 +57,22 @@ std::string roleOf(const std::string& name) {
 
 // The DSLR still named by the manifest, if the capture has one on disk.
 std::optional<fs::path> dslrShot(const fs::path& capture_dir, std::string* why_not) {
-  auto text = readFile(capture_dir / "manifest.json");
-  if (!text.ok()) {
-    *why_not = messageOf(text.status());
+  auto m = capture::readManifest(capture_dir);
+  if (!m.ok()) {
+    *why_not = messageOf(m.status());
     return std::nullopt;
   }
-  try {
-    const auto m = nlohmann::json::parse(*text);
-    if (!m.contains("dslr") || !m["dslr"].is_object() || m["dslr"].value("file", std::string()).empty()) {
-      *why_not = "the capture has no DSLR shot (spectral only)";
-      return std::nullopt;
-    }
-    const fs::path f = capture_dir / m["dslr"]["file"].get<std::string>();
-    std::error_code ec;
-    if (!fs::exists(f, ec)) {
-      *why_not = fmt::format("the manifest lists a DSLR shot but {} is missing", f.string());
-      return std::nullopt;
-    }
-    return f;
-  } catch (const nlohmann::json::exception& e) {
-    *why_not = fmt::format("manifest.json: {}", e.what());
+  if (!m->dslr || m->dslr->file.empty()) {
+    *why_not = "the capture has no DSLR shot (spectral only)";
     return std::nullopt;
   }
+  const fs::path f = capture_dir / m->dslr->file;
+  std::error_code ec;
+  if (!fs::exists(f, ec)) {
+    *why_not = fmt::format("the manifest lists a DSLR shot but {} is missing", f.string());
+    return std::nullopt;
+  }
+  return f;
 }
 
 nlohmann::json registrationJson(const registration::Registration& r) {

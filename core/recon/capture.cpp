@@ -5,6 +5,7 @@
 
 #include "core/base/sha256.h"
 #include "core/calib/calibration_file.h"
+#include "core/capture/manifest.h"
 #include "core/io/json.h"
 #include "core/io/obj.h"
 #include "core/io/tiff.h"
@@ -41,37 +42,15 @@ nlohmann::json optionsJson(const ReconstructionOptions& o) {
 }  // namespace
 
 StatusOr<CaptureInput> readCapture(const fs::path& dir) {
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    return absl::NotFoundError(fmt::format("{}: no such capture directory", dir.string()));
-  const fs::path manifest_path = dir / "manifest.json";
-  if (!fs::exists(manifest_path, ec))
-    return absl::NotFoundError(fmt::format(
-        "{}: no manifest.json (not a capture directory, or the capture never started)", dir.string()));
-  MVHSI_ASSIGN_OR_RETURN(nlohmann::json m, io::readJson(manifest_path));
+  MVHSI_ASSIGN_OR_RETURN(const capture::Manifest m, capture::readManifest(dir));
   CaptureInput in;
-  try {
-    const std::string schema = m.value("schema", "");
-    if (schema != "mvhsi.capture/1")
-      return absl::InvalidArgumentError(
-          fmt::format("{}: schema '{}' is not mvhsi.capture/1", manifest_path.string(), schema));
-    in.capture_id = m.value("capture_id", dir.filename().string());
-    const std::string state = m.value("state", "complete");
-    if (state != "complete")
-      return absl::FailedPreconditionError(
-          fmt::format("capture {} is '{}', not complete{}", in.capture_id, state,
-                      m.contains("error") && !m["error"].get<std::string>().empty()
-                          ? " (" + m["error"].get<std::string>() + ")"
-                          : ""));
-    if (m.contains("rig") && m["rig"].contains("calibration"))
-      in.rig_calibration_id = m["rig"]["calibration"].value("id", "");
-    std::string file = "dslr/multiview.tiff";
-    if (m.contains("dslr") && m["dslr"].is_object()) file = m["dslr"].value("file", file);
-    in.image_path = dir / file;
-  } catch (const nlohmann::json::exception& e) {
-    return absl::InvalidArgumentError(
-        fmt::format("{}: malformed manifest ({})", manifest_path.string(), e.what()));
-  }
+  in.capture_id = m.capture_id;
+  if (m.state != capture::state::kComplete)
+    return absl::FailedPreconditionError(fmt::format("capture {} is '{}', not complete{}", in.capture_id,
+                                                     m.state, m.error.empty() ? "" : " (" + m.error + ")"));
+  in.rig_calibration_id = m.rig.calibration_id;
+  in.image_path = dir / (m.dslr ? m.dslr->file : "dslr/multiview.tiff");
+  std::error_code ec;
   if (!fs::exists(in.image_path, ec))
     return absl::NotFoundError(fmt::format("capture {}: the DSLR multiview image {} is missing",
                                            in.capture_id, in.image_path.string()));

@@ -3,26 +3,15 @@
 
 #include <algorithm>
 #include <map>
-#include <nlohmann/json.hpp>
-#include <system_error>
 
-#include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
+#include "core/capture/manifest.h"
 #include "core/spectral/tiff_io.h"
 
 namespace mvhsi::spectral {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct BandEntry {
-  int index = 0;
-  Band band;
-  int bit_depth = 0;
-  std::string file, white, dark;
-  double white_exposure_s = 0.0, dark_exposure_s = 0.0;
-  double white_gain = 0.0, dark_gain = 0.0;  // 0: not in the manifest (older captures) → the band's gain
-};
 
 StatusOr<cv::Mat> readFrame(const fs::path& path, const std::string& role, int band) {
   auto pages = readTiffPages(path);
@@ -34,6 +23,74 @@ StatusOr<cv::Mat> readFrame(const fs::path& path, const std::string& role, int b
   cv::Mat m = std::move(pages->front().image);
   if (m.depth() == CV_8U) m.convertTo(m, CV_16U);
   return m;
+}
+
+// The manifest's bands in index order, checked for what computing reflectance needs.
+StatusOr<std::vector<capture::BandEntry>> spectralBands(const capture::Manifest& m,
+                                                        const std::string& mname) {
+  std::vector<capture::BandEntry> bands = m.bands;
+  if (bands.empty())
+    return absl::InvalidArgumentError(
+        fmt::format("{}: capture {} has no spectral bands", mname, m.capture_id));
+  for (size_t i = 0; i < bands.size(); ++i) {
+    const capture::BandEntry& b = bands[i];
+    const std::string where = fmt::format("{}: bands[{}]", mname, i);
+    // A reference capture (white + dark only) has no sample frame; every other band must have one.
+    if (b.file.empty() && m.kind != "reference")
+      return absl::InvalidArgumentError(fmt::format("{}: missing 'file' (the band frame)", where));
+    if (!(b.wavelength_nm > 0.0) || b.fwhm_nm < 0.0 || b.exposure_s < 0.0 || !(b.gain > 0.0)) {
+      return absl::InvalidArgumentError(
+          fmt::format("{}: invalid wavelength_nm {}, fwhm_nm {}, exposure_s {} or gain {}", where,
+                      b.wavelength_nm, b.fwhm_nm, b.exposure_s, b.gain));
+    }
+    if (!(b.white_gain >= 0.0) || !(b.dark_gain >= 0.0)) {
+      return absl::InvalidArgumentError(
+          fmt::format("{}: invalid white_gain {} or dark_gain {} (must be > 0, or absent)", where,
+                      b.white_gain, b.dark_gain));
+    }
+  }
+  auto all_or_none = [&](auto has, const char* what) -> Status {
+    const size_t n = size_t(std::count_if(bands.begin(), bands.end(), has));
+    if (n != 0 && n != bands.size())
+      return absl::InvalidArgumentError(
+          fmt::format("{}: {} of {} bands list {}; all or none must", mname, n, bands.size(), what));
+    return OkStatus();
+  };
+  MVHSI_RETURN_IF_ERROR(
+      all_or_none([](const capture::BandEntry& b) { return !b.white.empty(); }, "a white reference"));
+  MVHSI_RETURN_IF_ERROR(
+      all_or_none([](const capture::BandEntry& b) { return !b.dark.empty(); }, "a dark frame"));
+  std::stable_sort(bands.begin(), bands.end(), [](const capture::BandEntry& a, const capture::BandEntry& b) {
+    return a.index < b.index;
+  });
+  return bands;
+}
+
+// One cube's frames and band metadata as they are read.
+struct Frames {
+  std::vector<cv::Mat> planes;
+  std::vector<Band> bands;
+};
+
+Band bandOf(const capture::BandEntry& e) {
+  Band b;
+  b.wavelength_nm = e.wavelength_nm;
+  b.fwhm_nm = e.fwhm_nm;
+  b.exposure_s = e.exposure_s;
+  b.gain = e.gain;
+  return b;
+}
+
+// `what` names the frames in errors; a reference cube must match the sample's bands and size (`as`).
+StatusOr<std::optional<SpectralCube>> makeCube(Frames frames, const CubeProvenance& prov,
+                                               const SpectralCube* sample, const fs::path& dir,
+                                               const char* what, const char* as = "") {
+  if (frames.planes.empty()) return std::optional<SpectralCube>();
+  auto cube = SpectralCube::create(std::move(frames.planes), std::move(frames.bands), prov);
+  if (!cube.ok()) return annotate(cube.status(), fmt::format("{}: {}", dir.string(), what));
+  if (sample && !sample->empty())
+    MVHSI_RETURN_IF_ERROR(checkCompatible(*sample, *cube, fmt::format("{}: {}", dir.string(), as)));
+  return std::optional<SpectralCube>(std::move(cube).value());
 }
 
 }  // namespace
@@ -53,158 +110,64 @@ StatusOr<CalibrationFrames> CaptureSpectral::calibrationFrames() const {
 }
 
 StatusOr<CaptureSpectral> readCaptureSpectral(const fs::path& dir, const CaptureReadOptions& options) {
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    return absl::NotFoundError(fmt::format("{}: no such capture directory", dir.string()));
-  const fs::path manifest_path = dir / "manifest.json";
-  auto text = readFile(manifest_path);
-  if (!text.ok()) return text.status();
-  const std::string mname = manifest_path.string();
-
+  MVHSI_ASSIGN_OR_RETURN(const capture::Manifest m, capture::readManifest(dir));
+  const std::string mname = (dir / capture::kManifestFile).string();
   CaptureSpectral out;
   out.dir = dir;
-  std::vector<BandEntry> entries;
-  std::string references_from;
-  std::map<std::string, std::string> checksums;
-  try {
-    const nlohmann::json m = nlohmann::json::parse(*text);
-    const std::string schema = m.value("schema", std::string());
-    if (schema != "mvhsi.capture/1") {
-      return absl::InvalidArgumentError(
-          fmt::format("{}: schema is '{}', this reader understands 'mvhsi.capture/1'", mname, schema));
-    }
-    out.capture_id = m.value("capture_id", std::string());
-    out.kind = m.value("kind", std::string("subject"));
-    out.mode = m.value("mode", std::string());
-    out.state = m.value("state", std::string());
-    references_from = m.value("references_from", std::string());
-    if (options.require_complete && out.state != "complete") {
-      return absl::FailedPreconditionError(fmt::format("{}: capture state is '{}' ({}), not 'complete'",
-                                                       mname, out.state, m.value("error", std::string())));
-    }
-    if (m.contains("dslr") && m["dslr"].is_object() && m["dslr"].contains("file")) {
-      const std::string f = m["dslr"]["file"].get<std::string>();
-      if (!f.empty()) out.dslr_file = dir / f;
-    }
-    if (m.contains("files") && m["files"].is_array()) {
-      for (const auto& f : m["files"]) {
-        if (f.contains("path") && f.contains("sha256"))
-          checksums[f["path"].get<std::string>()] = f["sha256"].get<std::string>();
-      }
-    }
-    if (!m.contains("bands") || !m["bands"].is_array()) {
-      return absl::InvalidArgumentError(fmt::format("{}: no 'bands' array", mname));
-    }
-    int i = 0;
-    for (const auto& b : m["bands"]) {
-      BandEntry e;
-      const std::string where = fmt::format("{}: bands[{}]", mname, i);
-      if (!b.contains("wavelength_nm")) {
-        return absl::InvalidArgumentError(fmt::format("{}: missing 'wavelength_nm'", where));
-      }
-      e.index = b.value("index", i);
-      e.band.wavelength_nm = b.at("wavelength_nm").get<double>();
-      e.band.fwhm_nm = b.value("fwhm_nm", 0.0);
-      e.band.exposure_s = b.value("exposure_s", 0.0);
-      e.band.gain = b.value("gain", 1.0);
-      e.bit_depth = b.value("bit_depth", 0);
-      e.file = b.value("file", std::string());
-      // A reference capture (white + dark only) has no sample frame; every other band must have one.
-      if (e.file.empty() && out.kind != "reference") {
-        return absl::InvalidArgumentError(fmt::format("{}: missing 'file' (the band frame)", where));
-      }
-      e.white = b.value("white", std::string());
-      e.dark = b.value("dark", std::string());
-      e.white_exposure_s = b.value("white_exposure_s", 0.0);
-      e.dark_exposure_s = b.value("dark_exposure_s", e.band.exposure_s);
-      e.white_gain = b.value("white_gain", 0.0);
-      e.dark_gain = b.value("dark_gain", 0.0);
-      if (!(e.band.wavelength_nm > 0.0) || e.band.fwhm_nm < 0.0 || e.band.exposure_s < 0.0 ||
-          !(e.band.gain > 0.0)) {
-        return absl::InvalidArgumentError(
-            fmt::format("{}: invalid wavelength_nm {}, fwhm_nm {}, exposure_s {} or gain {}", where,
-                        e.band.wavelength_nm, e.band.fwhm_nm, e.band.exposure_s, e.band.gain));
-      }
-      if (!(e.white_gain >= 0.0) || !(e.dark_gain >= 0.0)) {
-        return absl::InvalidArgumentError(
-            fmt::format("{}: invalid white_gain {} or dark_gain {} (must be > 0, or absent)", where,
-                        e.white_gain, e.dark_gain));
-      }
-      entries.push_back(std::move(e));
-      ++i;
-    }
-  } catch (const nlohmann::json::exception& e) {
-    return absl::InvalidArgumentError(fmt::format("{}: malformed manifest ({})", mname, e.what()));
+  out.capture_id = m.capture_id;
+  out.kind = m.kind;
+  out.mode = m.mode;
+  out.state = m.state;
+  if (options.require_complete && out.state != capture::state::kComplete) {
+    return absl::FailedPreconditionError(
+        fmt::format("{}: capture state is '{}' ({}), not 'complete'", mname, out.state, m.error));
   }
-  if (entries.empty()) {
-    return absl::InvalidArgumentError(
-        fmt::format("{}: capture {} has no spectral bands", mname, out.capture_id));
-  }
-  std::sort(entries.begin(), entries.end(),
-            [](const BandEntry& a, const BandEntry& b) { return a.index < b.index; });
+  if (m.dslr && !m.dslr->file.empty()) out.dslr_file = dir / m.dslr->file;
+  MVHSI_ASSIGN_OR_RETURN(const std::vector<capture::BandEntry> entries, spectralBands(m, mname));
 
-  const fs::path ref_dir = references_from.empty() ? dir : dir.parent_path() / references_from;
-  if (!references_from.empty()) {
-    out.notes.push_back(fmt::format("white/dark references taken from capture {}", references_from));
+  const fs::path ref_dir = m.references_from.empty() ? dir : dir.parent_path() / m.references_from;
+  if (!m.references_from.empty()) {
+    out.notes.push_back(fmt::format("white/dark references taken from capture {}", m.references_from));
   }
   // Only this capture's own files are listed in its manifest; referenced frames belong to the other capture.
-  auto verify = [&](const std::string& rel, const fs::path& full, bool own) -> Status {
-    if (!options.verify_checksums || !own) return OkStatus();
-    auto it = checksums.find(rel);
-    if (it == checksums.end()) return OkStatus();
-    MVHSI_ASSIGN_OR_RETURN(std::string sum, sha256File(full));
-    if (sum != it->second) {
-      return absl::DataLossError(
-          fmt::format("{}: SHA-256 {} differs from the manifest's {}: the file is corrupt", full.string(),
-                      sum, it->second));
+  auto read = [&](const std::string& rel, bool own, const char* role, int band) -> StatusOr<cv::Mat> {
+    const fs::path full = (own ? dir : ref_dir) / rel;
+    const capture::FileEntry* listed = m.file(rel);
+    if (options.verify_checksums && own && listed) {
+      MVHSI_ASSIGN_OR_RETURN(std::string sum, sha256File(full));
+      if (sum != listed->sha256) {
+        return absl::DataLossError(
+            fmt::format("{}: SHA-256 {} differs from the manifest's {}: the file is corrupt", full.string(),
+                        sum, listed->sha256));
+      }
     }
-    return OkStatus();
+    return readFrame(full, role, band);
   };
 
-  std::vector<cv::Mat> planes, whites, darks;
-  std::vector<Band> bands, white_bands, dark_bands;
+  Frames sample, whites, darks;
   int bit_depth = 0;
-  size_t n_white = 0, n_dark = 0;
-  for (const auto& e : entries) {
-    n_white += !e.white.empty();
-    n_dark += !e.dark.empty();
-  }
-  if (n_white != 0 && n_white != entries.size()) {
-    return absl::InvalidArgumentError(fmt::format(
-        "{}: {} of {} bands list a white reference; all or none must", mname, n_white, entries.size()));
-  }
-  if (n_dark != 0 && n_dark != entries.size()) {
-    return absl::InvalidArgumentError(
-        fmt::format("{}: {} of {} bands list a dark frame; all or none must", mname, n_dark, entries.size()));
-  }
-  for (const auto& e : entries) {
+  for (const capture::BandEntry& e : entries) {
     if (!e.file.empty()) {
-      const fs::path f = dir / e.file;
-      MVHSI_RETURN_IF_ERROR(verify(e.file, f, true));
-      MVHSI_ASSIGN_OR_RETURN(cv::Mat img, readFrame(f, "sample", e.index));
-      planes.push_back(std::move(img));
-      bands.push_back(e.band);
+      MVHSI_ASSIGN_OR_RETURN(cv::Mat img, read(e.file, true, "sample", e.index));
+      sample.planes.push_back(std::move(img));
+      sample.bands.push_back(bandOf(e));
     }
     bit_depth = std::max(bit_depth, e.bit_depth);
     if (!e.white.empty()) {
-      const fs::path wf = ref_dir / e.white;
-      MVHSI_RETURN_IF_ERROR(verify(e.white, wf, references_from.empty()));
-      MVHSI_ASSIGN_OR_RETURN(cv::Mat w, readFrame(wf, "white", e.index));
-      whites.push_back(std::move(w));
-      Band wb = e.band;
-      wb.exposure_s = e.white_exposure_s > 0.0 ? e.white_exposure_s : e.band.exposure_s;
-      wb.gain = e.white_gain > 0.0 ? e.white_gain : e.band.gain;
-      white_bands.push_back(wb);
+      MVHSI_ASSIGN_OR_RETURN(cv::Mat w, read(e.white, m.references_from.empty(), "white", e.index));
+      whites.planes.push_back(std::move(w));
+      Band wb = bandOf(e);
+      wb.exposure_s = e.whiteExposure();
+      wb.gain = e.whiteGain();
+      whites.bands.push_back(wb);
     }
     if (!e.dark.empty()) {
-      const fs::path df = ref_dir / e.dark;
-      MVHSI_RETURN_IF_ERROR(verify(e.dark, df, references_from.empty()));
-      MVHSI_ASSIGN_OR_RETURN(cv::Mat d, readFrame(df, "dark", e.index));
-      darks.push_back(std::move(d));
-      Band db = e.band;
+      MVHSI_ASSIGN_OR_RETURN(cv::Mat d, read(e.dark, m.references_from.empty(), "dark", e.index));
+      darks.planes.push_back(std::move(d));
+      Band db = bandOf(e);
       db.exposure_s = e.dark_exposure_s;
-      db.gain = e.dark_gain > 0.0 ? e.dark_gain : e.band.gain;
-      dark_bands.push_back(db);
+      db.gain = e.darkGain();
+      darks.bands.push_back(db);
     }
   }
   CubeProvenance prov;
@@ -212,32 +175,16 @@ StatusOr<CaptureSpectral> readCaptureSpectral(const fs::path& dir, const Capture
   prov.source = dir.string();
   prov.mode = out.mode;
   prov.bit_depth = bit_depth;
-  if (!planes.empty()) {
-    if (planes.size() != entries.size()) {
-      return absl::InvalidArgumentError(fmt::format("{}: {} of {} bands have a frame file; all or none must",
-                                                    mname, planes.size(), entries.size()));
-    }
-    auto sample = SpectralCube::create(std::move(planes), std::move(bands), prov);
-    if (!sample.ok()) return annotate(sample.status(), fmt::format("{}: band frames", dir.string()));
-    out.sample = std::move(sample).value();
+  if (!sample.planes.empty() && sample.planes.size() != entries.size()) {
+    return absl::InvalidArgumentError(fmt::format("{}: {} of {} bands have a frame file; all or none must",
+                                                  mname, sample.planes.size(), entries.size()));
   }
-  if (!whites.empty()) {
-    auto w = SpectralCube::create(std::move(whites), std::move(white_bands), prov);
-    if (!w.ok()) return annotate(w.status(), fmt::format("{}: white frames", dir.string()));
-    if (!out.sample.empty()) {
-      MVHSI_RETURN_IF_ERROR(
-          checkCompatible(out.sample, *w, fmt::format("{}: white reference", dir.string())));
-    }
-    out.white = std::move(w).value();
-  }
-  if (!darks.empty()) {
-    auto d = SpectralCube::create(std::move(darks), std::move(dark_bands), prov);
-    if (!d.ok()) return annotate(d.status(), fmt::format("{}: dark frames", dir.string()));
-    if (!out.sample.empty()) {
-      MVHSI_RETURN_IF_ERROR(checkCompatible(out.sample, *d, fmt::format("{}: dark frames", dir.string())));
-    }
-    out.dark = std::move(d).value();
-  }
+  MVHSI_ASSIGN_OR_RETURN(auto s, makeCube(std::move(sample), prov, nullptr, dir, "band frames"));
+  if (s) out.sample = std::move(*s);
+  MVHSI_ASSIGN_OR_RETURN(
+      out.white, makeCube(std::move(whites), prov, &out.sample, dir, "white frames", "white reference"));
+  MVHSI_ASSIGN_OR_RETURN(out.dark,
+                         makeCube(std::move(darks), prov, &out.sample, dir, "dark frames", "dark frames"));
   return out;
 }
 

@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
-#include "daemon/storage/manifest.h"
+#include "core/capture/manifest.h"
 
 namespace mvhsi::daemon {
 
@@ -35,7 +35,7 @@ struct DaemonEvent {
   std::string step_kind;
   double wavelength_nm = 0, exposure_s = 0;
   std::string message;
-  std::optional<FileEntry> file;
+  std::optional<capture::FileEntry> file;
   std::string state, error;
   double fraction = 0;
   std::string time;

@@ -3,7 +3,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "daemon/storage/manifest.h"
+#include "core/capture/manifest.h"
 
 namespace mvhsi::daemon {
 
@@ -88,7 +88,7 @@ void PreviewHub::publishCaptureFrame(const std::string& capture_id, bool from_ds
   img->bgr8 = toPreview(image, bits, config_.max_side);
   img->source = it->first;
   img->index = ++it->second->index;
-  img->time = formatUtc(clock_.wallNow());
+  img->time = capture::formatUtc(clock_.wallNow());
   img->wavelength_nm = wavelength_nm;
   img->capture_id = capture_id;
   publish(*it->second, img);
@@ -131,7 +131,7 @@ void PreviewHub::produce(Source& s, std::stop_token stop) {
         auto img = std::make_shared<PreviewImage>();
         img->bgr8 = toPreview(*frame, bits, config_.max_side);
         img->source = s.kind;
-        img->time = formatUtc(clock_.wallNow());
+        img->time = capture::formatUtc(clock_.wallNow());
         std::lock_guard lock(mutex_);
         img->index = ++s.index;
         publish(s, img);

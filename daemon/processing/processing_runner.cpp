@@ -319,7 +319,7 @@ ProcessingOutcome ProcessingRunner::run(const ProcessingJob& job,
     out.state = "complete";
   }
   // The raw capture must be exactly as it was.
-  for (const FileEntry& f : job.raw_files) {
+  for (const capture::FileEntry& f : job.raw_files) {
     auto sha = sha256File(job.capture_dir / f.path);
     if (!sha.ok() || *sha != f.sha256) {
       out.state = "failed";

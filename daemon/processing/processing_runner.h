@@ -21,8 +21,8 @@
 #include <vector>
 
 #include "core/base/clock.h"
+#include "core/capture/manifest.h"
 #include "daemon/config/daemon_config.h"
-#include "daemon/storage/manifest.h"
 
 namespace mvhsi::daemon {
 
@@ -30,7 +30,7 @@ struct ProcessingJob {
   std::string capture_id;
   std::filesystem::path capture_dir;
   std::filesystem::path data_root;
-  std::vector<FileEntry> raw_files;  // verified unchanged after the run
+  std::vector<capture::FileEntry> raw_files;  // verified unchanged after the run
 };
 
 struct ProcessingProgress {

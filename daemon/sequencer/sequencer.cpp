@@ -545,15 +545,13 @@ CaptureResult Sequencer::run(const CapturePlan& plan, CaptureControl& control,
     if (plan.reference) {
       for (const BandEntry& rb : plan.reference->bands) {
         if (std::abs(rb.wavelength_nm - b.wavelength_nm) >= 0.01) continue;
-        // The reference's frames keep their own settings: the camera gain may have changed since. An older
-        // reference manifest has no white_gain/dark_gain; its band `gain` is the one its white was taken
-        // with.
+        // The reference's frames keep their own settings: the camera gain may have changed since.
         b.white = rb.white;
         b.white_exposure_s = rb.white_exposure_s;
-        b.white_gain = rb.white_gain > 0 ? rb.white_gain : rb.gain;
+        b.white_gain = rb.whiteGain();
         b.dark = rb.dark;
         b.dark_exposure_s = rb.dark_exposure_s;
-        b.dark_gain = rb.dark_gain > 0 ? rb.dark_gain : rb.gain;
+        b.dark_gain = rb.darkGain();
       }
     }
     m.bands.push_back(b);

@@ -672,7 +672,7 @@ class DaemonServer::Impl {
         return absl::NotFoundError(fmt::format("no capture {} (mvhsictl list shows the captures)", id));
       return text.status();
     }
-    auto m = Manifest::parse(*text);
+    auto m = capture::parseManifest(*text, capture::kManifestFile, absl::StatusCode::kDataLoss);
     if (!m.ok()) return m.status();
     pb::Capture c;
     CatalogueEntry e = CatalogueEntry::fromManifest(*m);

@@ -162,10 +162,9 @@ Status CaptureStore::writeManifest(const Manifest& manifest, bool durable) {
 }
 
 StatusOr<Manifest> CaptureStore::readManifest(const std::string& id) const {
-  auto text = readFile(captureDir(id) / "manifest.json");
-  if (!text.ok()) return text.status();
-  auto m = Manifest::parse(*text);
-  if (!m.ok()) return annotate(m.status(), fmt::format("capture {}", id));
+  auto m = capture::readManifest(captureDir(id), absl::StatusCode::kDataLoss);
+  if (!m.ok() && m.status().code() != absl::StatusCode::kNotFound)
+    return annotate(m.status(), fmt::format("capture {}", id));
   return m;
 }
 

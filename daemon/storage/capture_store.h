@@ -12,10 +12,19 @@
 
 #include "core/base/clock.h"
 #include "core/base/status.h"
-#include "daemon/storage/manifest.h"
+#include "core/capture/manifest.h"
 #include "daemon/storage/tiff_io.h"
 
 namespace mvhsi::daemon {
+
+// The capture format (core/capture) under the names the daemon uses.
+using capture::BandEntry;
+using capture::DeviceRecord;
+using capture::DslrEntry;
+using capture::FileEntry;
+using capture::formatUtc;
+using capture::Manifest;
+namespace state = capture::state;
 
 // Seams for tests and fault injection: a full disk, a crash mid-write.
 struct StorageHooks {
@@ -57,6 +66,8 @@ class CaptureStore {
   // loss; without it a power loss may bring back the previous version (still complete and consistent: the
   // frames it lists were fsynced before it was written) — used for the per-step rewrites (docs/storage.md).
   Status writeManifest(const Manifest& manifest, bool durable = true);
+  // NotFound when the capture or its manifest does not exist; DataLoss when the manifest is not JSON (it is
+  // written atomically, so it was damaged); InvalidArgument naming the field for one that is not a manifest.
   StatusOr<Manifest> readManifest(const std::string& id) const;
 
   // Capture ids (directory names that are valid ids), sorted.

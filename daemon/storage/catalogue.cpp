@@ -47,7 +47,7 @@ CatalogueEntry readRow(sqlite3_stmt* s) {
 
 }  // namespace
 
-CatalogueEntry CatalogueEntry::fromManifest(const Manifest& m) {
+CatalogueEntry CatalogueEntry::fromManifest(const capture::Manifest& m) {
   CatalogueEntry e;
   e.id = m.capture_id;
   e.state = m.state;

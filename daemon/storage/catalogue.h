@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "core/base/status.h"
-#include "daemon/storage/manifest.h"
+#include "core/capture/manifest.h"
 
 struct sqlite3;
 
@@ -33,7 +33,7 @@ struct CatalogueEntry {
   std::string processing_error;
   std::string processing_finished_at;
 
-  static CatalogueEntry fromManifest(const Manifest& m);
+  static CatalogueEntry fromManifest(const capture::Manifest& m);
 };
 
 struct CatalogueQuery {

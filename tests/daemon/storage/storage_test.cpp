@@ -120,15 +120,15 @@ TEST_F(StorageTest, ManifestRoundTripsThroughJson) {
   m.bands = {b};
   m.files = {FileEntry{.path = "x", .sha256 = "ab", .bytes = 3, .role = "band"}};
   m.devices["ccd"] = DeviceRecord{"sim", "m", "s", "f", {{"gain", 1.0}}};
-  auto back = Manifest::parse(m.dump());
+  auto back = capture::parseManifest(m.dump());
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(back->toJson(), m.toJson());
   nlohmann::json j = m.toJson();
   j["schema"] = "other/9";
-  EXPECT_EQ(Manifest::fromJson(j).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(capture::manifestFromJson(j).status().code(), absl::StatusCode::kInvalidArgument);
   j = m.toJson();
   j["bands"][0]["wavelength_nm"] = "green";
-  EXPECT_THAT(messageOf(Manifest::fromJson(j).status()), HasSubstr("wavelength_nm"));
+  EXPECT_THAT(messageOf(capture::manifestFromJson(j).status()), HasSubstr("wavelength_nm"));
 }
 
 TEST_F(StorageTest, CatalogueStoresQueriesAndKeepsProcessingHistory) {

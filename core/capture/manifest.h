@@ -1,21 +1,26 @@
 // SPDX-License-Identifier: Apache-2.0
-// manifest.json of a capture directory (schema mvhsi.capture/1, docs/capture-format.md): typed, with exact
-// JSON round-tripping. The daemon writes it; core/ reads it.
+// manifest.json of a capture directory (schema mvhsi.capture/1, docs/capture-format.md and
+// docs/schema/mvhsi.capture-1.schema.json): its types, its writer and its one reader. The daemon writes it;
+// the daemon and core/ read it through readManifest/parseManifest, which read every version the project
+// has written.
 #pragma once
 
 #include <chrono>
 #include <cstdint>
+#include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/base/status.h"
 
-namespace mvhsi::daemon {
+namespace mvhsi::capture {
 
 inline constexpr const char* kManifestSchema = "mvhsi.capture/1";
+inline constexpr const char* kManifestFile = "manifest.json";
 
 // Capture states (manifest "state").
 namespace state {
@@ -33,6 +38,9 @@ struct FileEntry {
   std::string role{};    // "dslr" | "dslr_raw" | "band" | "white" | "dark"
   bool corrupt = false;  // set by reconciliation when the file is missing or its checksum differs
 };
+
+// A files[] entry as written in manifest.json and results.json.
+nlohmann::json toJson(const FileEntry& f);
 
 struct DslrEntry {
   std::string file{};
@@ -58,12 +66,17 @@ struct BandEntry {
   std::string captured_at;
   double sensor_temperature_c = 0;
   std::string white;  // relative path ("" when none); in the referenced capture when references_from is set
-  double white_exposure_s = 0;
-  double white_gain =
-      0;  // camera gain of the white frame; 0 = not recorded (older manifests): `gain` applies
+  double white_exposure_s = 0;  // 0 = not recorded: the band's exposure applies
+  double white_gain = 0;        // camera gain of the white frame; 0 = not recorded (older manifests)
   std::string dark;
-  double dark_exposure_s = 0;
-  double dark_gain = 0;  // likewise for the dark frame
+  double dark_exposure_s = 0;  // a manifest without it: the band's exposure (set so by the reader)
+  double dark_gain = 0;        // likewise for the dark frame
+
+  // The settings the white and dark frames were taken with. Manifests written before white_gain/dark_gain
+  // existed lack them: then the band's `gain` applies, which in a reference capture is the white's.
+  double whiteExposure() const { return white_exposure_s > 0 ? white_exposure_s : exposure_s; }
+  double whiteGain() const { return white_gain > 0 ? white_gain : gain; }
+  double darkGain() const { return dark_gain > 0 ? dark_gain : gain; }
 };
 
 struct DeviceRecord {
@@ -101,14 +114,22 @@ struct Manifest {
 
   nlohmann::json toJson() const;
   std::string dump() const;  // pretty JSON + newline
-  // InvalidArgument naming the field for a malformed manifest.
-  static StatusOr<Manifest> fromJson(const nlohmann::json& j);
-  static StatusOr<Manifest> parse(const std::string& text);
 
   const FileEntry* file(const std::string& path) const;
 };
 
+// The one reader. Messages start with `source` (the file's name or path). InvalidArgument naming the field
+// for JSON that is not a manifest of this schema; for text that is not JSON at all the code is `not_json`:
+// InvalidArgument for input a user hands in, DataLoss for a file the caller wrote itself (the daemon's own
+// manifests are written atomically, so one that does not parse was damaged).
+StatusOr<Manifest> manifestFromJson(const nlohmann::json& j, std::string_view source = kManifestFile);
+StatusOr<Manifest> parseManifest(std::string_view text, std::string_view source = kManifestFile,
+                                 absl::StatusCode not_json = absl::StatusCode::kInvalidArgument);
+// <capture_dir>/manifest.json: NotFound naming the directory when it or its manifest is missing.
+StatusOr<Manifest> readManifest(const std::filesystem::path& capture_dir,
+                                absl::StatusCode not_json = absl::StatusCode::kInvalidArgument);
+
 // "2026-12-14T17:11:20.123Z"
 std::string formatUtc(std::chrono::system_clock::time_point t);
 
-}  // namespace mvhsi::daemon
+}  // namespace mvhsi::capture

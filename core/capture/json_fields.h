@@ -1,0 +1,74 @@
+// SPDX-License-Identifier: Apache-2.0
+// Typed reading of one JSON object of a capture file, for the readers in this folder: absent or null
+// fields keep the caller's default, a field of the wrong type is InvalidArgument naming the file and the
+// field's path ("manifest.json: field 'bands[2].gain' …").
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+
+#include "core/base/status.h"
+
+namespace mvhsi::capture {
+
+class JsonFields {
+ public:
+  // `path` is the object's place in the file ("" for the top level, "bands[2]", "rig.calibration").
+  JsonFields(const nlohmann::json& object, std::string_view source, std::string path = "")
+      : j_(object), source_(source), path_(std::move(path)) {}
+
+  template <typename T>
+  Status get(const char* key, T& out, bool required = false) const {
+    auto it = j_.find(key);
+    if (it == j_.end() || it->is_null()) {
+      if (required)
+        return absl::InvalidArgumentError(fmt::format("{}: missing field '{}'", source_, name(key)));
+      return OkStatus();
+    }
+    try {
+      out = it->get<T>();
+    } catch (const nlohmann::json::exception& e) {
+      return absl::InvalidArgumentError(
+          fmt::format("{}: field '{}' has the wrong type ({})", source_, name(key), e.what()));
+    }
+    return OkStatus();
+  }
+  Status require(const char* key, auto& out) const { return get(key, out, true); }
+
+  // The member `key`; nullptr when absent or null.
+  const nlohmann::json* member(const char* key) const {
+    auto it = j_.find(key);
+    return it != j_.end() && !it->is_null() ? &*it : nullptr;
+  }
+  // The member `key` when it is an object (nullptr when absent or not an object).
+  const nlohmann::json* object(const char* key) const {
+    const nlohmann::json* m = member(key);
+    return m && m->is_object() ? m : nullptr;
+  }
+  JsonFields child(const nlohmann::json& object, std::string_view key) const {
+    return JsonFields(object, source_, name(key));
+  }
+  // The member `key` as an array: nullptr when absent; InvalidArgument when it is something else.
+  StatusOr<const nlohmann::json*> array(const char* key) const {
+    const nlohmann::json* m = member(key);
+    if (m && !m->is_array())
+      return absl::InvalidArgumentError(fmt::format("{}: '{}' is not a list", source_, name(key)));
+    return m;
+  }
+  std::string name(std::string_view key) const {
+    return path_.empty() ? std::string(key) : fmt::format("{}.{}", path_, key);
+  }
+  std::string_view source() const { return source_; }
+
+ private:
+  const nlohmann::json& j_;
+  std::string_view source_;
+  std::string path_;
+};
+
+struct FileEntry;
+// A files[] entry of a manifest or results file (path and sha256 required).
+StatusOr<FileEntry> parseFileEntry(const JsonFields& f);
+
+}  // namespace mvhsi::capture

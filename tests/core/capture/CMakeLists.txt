@@ -1,0 +1,12 @@
+mvhsi_add_gtest(test_core_capture SOURCES manifest_test.cpp results_test.cpp LIBS mvhsi_capture)
+# The JSON Schemas of docs/schema/ accept the captures 0.1.0 wrote (tests/fixtures) and refuse broken ones
+# (python3-jsonschema). Captures the daemon takes now are validated by tests/integration.
+if(EXISTS /usr/bin/python3)
+  set(validate /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validate_capture_files.py ${PROJECT_SOURCE_DIR}/docs/schema)
+  add_test(NAME capture_schema_accepts_captures_of_0.1.0
+    COMMAND ${validate} ${PROJECT_SOURCE_DIR}/tests/fixtures/captures-v0.1.0)
+  add_test(NAME capture_schema_refuses_broken_files
+    COMMAND ${validate} --expect-invalid ${CMAKE_CURRENT_SOURCE_DIR}/broken)
+  set_tests_properties(capture_schema_accepts_captures_of_0.1.0 capture_schema_refuses_broken_files
+    PROPERTIES LABELS unit TIMEOUT 60)
+endif()
