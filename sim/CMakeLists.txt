@@ -1,5 +1,6 @@
-# mvhsi_sim: the physically based simulated rig (docs/sim-rig.md). Depends only on core/base and the
-# extinction table of core/spectral, never on core algorithms, so core bugs cannot be masked.
+# mvhsi_sim: the physically based simulated rig (docs/sim-rig.md). Depends only on core/base, the TIFF codec
+# of core/io and the extinction table of core/spectral, never on core algorithms, so core bugs cannot be
+# masked.
 file(GLOB mvhsi_scene_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/scenes/*.yaml)
 list(SORT mvhsi_scene_files)
 set(MVHSI_SCENE_ENTRIES "")
@@ -26,11 +27,10 @@ add_library(mvhsi_sim
   params.cpp
   scene_library.cpp
   spectral_renderer.cpp
-  tiff_io.cpp
   render_output.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/scenes_data.cpp)
 target_link_libraries(mvhsi_sim PUBLIC mvhsi_base mvhsi_spectral opencv_core opencv_imgproc Eigen3::Eigen
-  nlohmann_json::nlohmann_json PRIVATE yaml-cpp TIFF::TIFF opencv_imgcodecs)
+  nlohmann_json::nlohmann_json PRIVATE mvhsi_io yaml-cpp opencv_imgcodecs)
 # The per-pixel loops are the hot path of every test and demo: optimise them fully even in RelWithDebInfo.
 # -fno-math-errno: nothing here reads errno, and without it GCC cannot vectorise sqrt (TissueBand).
 target_compile_options(mvhsi_sim PRIVATE -O3 -fno-math-errno)

@@ -9,10 +9,10 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
+#include "core/io/tiff.h"
 #include "mvhsi/version.h"
 #include "sim/dslr_renderer.h"
 #include "sim/spectral_renderer.h"
-#include "sim/tiff_io.h"
 
 namespace mvhsi::sim {
 
@@ -56,14 +56,26 @@ void writePreview(const fs::path& path, const cv::Mat& img, double scale) {
   }
 }
 
+// Renders are deflate-compressed (level 4: most of the size for a fraction of the time) in 16-row strips.
+io::TiffWriteOptions renderTiff(io::TiffChannels channels) {
+  io::TiffWriteOptions o;
+  o.compression = io::TiffCompression::kDeflate;
+  o.deflate_level = 4;
+  o.rows_per_strip = 16;
+  o.channels = channels;
+  o.software = "mvhsi sim";
+  o.orientation_tag = false;
+  return o;
+}
+
 struct Files {
   fs::path root;
   nlohmann::json list = nlohmann::json::array();
-  Status add(const std::string& rel, const cv::Mat& img, ChannelOrder order, const std::string& role) {
+  Status add(const std::string& rel, const cv::Mat& img, io::TiffChannels channels, const std::string& role) {
     const fs::path p = root / rel;
     std::error_code ec;
     fs::create_directories(p.parent_path(), ec);
-    MVHSI_RETURN_IF_ERROR(writeTiff(p, img, order));
+    MVHSI_RETURN_IF_ERROR(io::writeTiff(p, img, renderTiff(channels)));
     MVHSI_ASSIGN_OR_RETURN(const std::string sha, sha256File(p));
     list.push_back({{"path", rel}, {"sha256", sha}, {"bytes", fs::file_size(p)}, {"role", role}});
     return OkStatus();
@@ -132,19 +144,22 @@ Status writeSceneRender(const SceneSetup& setup, const RenderOutputOptions& opti
     dopt.seed = options.seed * 1000003ull + ji;
     dopt.time_s = job.time_s;
     MVHSI_ASSIGN_OR_RETURN(DslrShot ds, dslr.render(rig, *shot.scene, dopt));
-    MVHSI_RETURN_IF_ERROR(files.add("dslr/multiview.tiff", ds.image, ChannelOrder::Bgr, "dslr"));
+    MVHSI_RETURN_IF_ERROR(files.add("dslr/multiview.tiff", ds.image, io::TiffChannels::kColour, "dslr"));
     writePreview(dir / "preview/dslr.png", ds.image, 0.25);
     if (!ds.raw.empty())
-      MVHSI_RETURN_IF_ERROR(files.add("dslr/multiview_raw.tiff", ds.raw, ChannelOrder::AsIs, "dslr_raw"));
-    if (truth != TruthLevel::None) {
-      MVHSI_RETURN_IF_ERROR(files.add("truth/dslr_view_id.tiff", ds.view_id, ChannelOrder::AsIs, "truth"));
       MVHSI_RETURN_IF_ERROR(
-          files.add("truth/dslr_object_id.tiff", ds.object_id, ChannelOrder::AsIs, "truth"));
+          files.add("dslr/multiview_raw.tiff", ds.raw, io::TiffChannels::kData, "dslr_raw"));
+    if (truth != TruthLevel::None) {
+      MVHSI_RETURN_IF_ERROR(
+          files.add("truth/dslr_view_id.tiff", ds.view_id, io::TiffChannels::kData, "truth"));
+      MVHSI_RETURN_IF_ERROR(
+          files.add("truth/dslr_object_id.tiff", ds.object_id, io::TiffChannels::kData, "truth"));
       if (setup.spectral)
-        MVHSI_RETURN_IF_ERROR(files.add("truth/dslr_sto2.tiff", ds.sto2, ChannelOrder::AsIs, "truth"));
+        MVHSI_RETURN_IF_ERROR(files.add("truth/dslr_sto2.tiff", ds.sto2, io::TiffChannels::kData, "truth"));
       if (truth == TruthLevel::Full) {
-        MVHSI_RETURN_IF_ERROR(files.add("truth/dslr_point.tiff", ds.point, ChannelOrder::AsIs, "truth"));
-        MVHSI_RETURN_IF_ERROR(files.add("truth/dslr_normal.tiff", ds.normal, ChannelOrder::AsIs, "truth"));
+        MVHSI_RETURN_IF_ERROR(files.add("truth/dslr_point.tiff", ds.point, io::TiffChannels::kData, "truth"));
+        MVHSI_RETURN_IF_ERROR(
+            files.add("truth/dslr_normal.tiff", ds.normal, io::TiffChannels::kData, "truth"));
       }
     }
     nlohmann::json manifest;
@@ -201,10 +216,10 @@ Status writeSceneRender(const SceneSetup& setup, const RenderOutputOptions& opti
         const std::string band_file = "spectral/band_" + tag + ".tiff";
         const std::string white_file = "reference/white_" + tag + ".tiff";
         const std::string dark_file = "reference/dark_" + tag + ".tiff";
-        MVHSI_RETURN_IF_ERROR(files.add(band_file, frame, ChannelOrder::AsIs, "band"));
+        MVHSI_RETURN_IF_ERROR(files.add(band_file, frame, io::TiffChannels::kData, "band"));
         writePreview(dir / fmt::format("preview/band_{}.png", tag), frame, 0.5);
-        MVHSI_RETURN_IF_ERROR(files.add(white_file, white, ChannelOrder::AsIs, "white"));
-        MVHSI_RETURN_IF_ERROR(files.add(dark_file, dark, ChannelOrder::AsIs, "dark"));
+        MVHSI_RETURN_IF_ERROR(files.add(white_file, white, io::TiffChannels::kData, "white"));
+        MVHSI_RETURN_IF_ERROR(files.add(dark_file, dark, io::TiffChannels::kData, "dark"));
         bands.push_back({{"index", bi},
                          {"wavelength_nm", nm},
                          {"fwhm_nm", fwhm},
@@ -222,15 +237,19 @@ Status writeSceneRender(const SceneSetup& setup, const RenderOutputOptions& opti
       }
       if (truth != TruthLevel::None) {
         const SpectralTruth st = sr.truth(job.time_s);
-        MVHSI_RETURN_IF_ERROR(files.add("truth/ccd_sto2.tiff", st.sto2, ChannelOrder::AsIs, "truth"));
-        MVHSI_RETURN_IF_ERROR(files.add("truth/ccd_thb.tiff", st.thb, ChannelOrder::AsIs, "truth"));
-        MVHSI_RETURN_IF_ERROR(files.add("truth/ccd_scatter.tiff", st.scatter, ChannelOrder::AsIs, "truth"));
-        MVHSI_RETURN_IF_ERROR(files.add("truth/ccd_view_id.tiff", st.view_id, ChannelOrder::AsIs, "truth"));
+        MVHSI_RETURN_IF_ERROR(files.add("truth/ccd_sto2.tiff", st.sto2, io::TiffChannels::kData, "truth"));
+        MVHSI_RETURN_IF_ERROR(files.add("truth/ccd_thb.tiff", st.thb, io::TiffChannels::kData, "truth"));
         MVHSI_RETURN_IF_ERROR(
-            files.add("truth/ccd_object_id.tiff", st.object_id, ChannelOrder::AsIs, "truth"));
-        MVHSI_RETURN_IF_ERROR(files.add("truth/ccd_point.tiff", st.point, ChannelOrder::AsIs, "truth"));
-        MVHSI_RETURN_IF_ERROR(files.add("truth/ccd_normal.tiff", st.normal, ChannelOrder::AsIs, "truth"));
-        MVHSI_RETURN_IF_ERROR(files.add("truth/ccd_dslr_uv.tiff", st.dslr_uv, ChannelOrder::AsIs, "truth"));
+            files.add("truth/ccd_scatter.tiff", st.scatter, io::TiffChannels::kData, "truth"));
+        MVHSI_RETURN_IF_ERROR(
+            files.add("truth/ccd_view_id.tiff", st.view_id, io::TiffChannels::kData, "truth"));
+        MVHSI_RETURN_IF_ERROR(
+            files.add("truth/ccd_object_id.tiff", st.object_id, io::TiffChannels::kData, "truth"));
+        MVHSI_RETURN_IF_ERROR(files.add("truth/ccd_point.tiff", st.point, io::TiffChannels::kData, "truth"));
+        MVHSI_RETURN_IF_ERROR(
+            files.add("truth/ccd_normal.tiff", st.normal, io::TiffChannels::kData, "truth"));
+        MVHSI_RETURN_IF_ERROR(
+            files.add("truth/ccd_dslr_uv.tiff", st.dslr_uv, io::TiffChannels::kData, "truth"));
       }
     }
     nlohmann::json shot_truth = shot.truth;

@@ -12,7 +12,7 @@
 #include "core/capture/manifest.h"
 #include "core/fusion/recon_surface.h"
 #include "core/oximetry/oximetry_run.h"
-#include "core/spectral/tiff_io.h"
+#include "core/spectral/tiff_cube.h"
 #include "mvhsi/version.h"
 
 namespace mvhsi::fusion {

@@ -1,12 +1,16 @@
 // SPDX-License-Identifier: Apache-2.0
-// TIFF reading and writing through libtiff, as the 3-D core needs it: the DSLR multiview still (RGB, 8 or
-// 16 bit), float32 layers (depth maps in mm, NaN where unknown), 16-bit mono frames. Colour images are B,G,R
-// in memory and RGB in the file, like every image in the project.
+// The project's one TIFF codec (libtiff): every TIFF the daemon, the core and the simulated rig read or
+// write goes through it. 8/16-bit unsigned and 32/64-bit float samples, 1–4 channels, any number of pages,
+// to and from files (written atomically) or memory (the daemon checksums the bytes it writes). libtiff's
+// messages are collected per handle and returned in the Status; nothing goes to stderr and no process-wide
+// handler is installed.
 #pragma once
 
 #include <filesystem>
 #include <opencv2/core.hpp>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "core/base/status.h"
 
@@ -14,23 +18,67 @@ namespace mvhsi::io {
 
 enum class TiffCompression { kNone, kLzw, kDeflate };
 
-struct TiffWriteOptions {
-  TiffCompression compression = TiffCompression::kNone;
-  std::string description;  // ImageDescription tag (e.g. "depth in mm, NaN = no data"); empty = none
+// How a cv::Mat's channels map to the file's samples.
+enum class TiffChannels {
+  kColour,  // a colour image: B,G,R(,A) in memory, R,G,B(,A) in the file; a channel beyond the colour is
+            // alpha
+  kData     // data channels (x,y,z of a point map, u,v, …): stored in memory order; extra ones unspecified
 };
 
-// Reads one page (directory) of a TIFF file. Results: CV_8U, CV_16U, CV_32F or CV_64F with 1 channel, or 3
-// (B,G,R) / 4 (B,G,R,A) channels; any other layout libtiff can decode (palette, YCbCr/JPEG, 1-bit, …) is
-// returned as CV_8UC3/CV_8UC4 via its RGBA decoder. NotFound if the file is missing, OutOfRange for a page
-// beyond the last, DataLoss / InvalidArgument (with libtiff's message) for a corrupt or unsupported file.
+// Metadata tags of a page.
+struct TiffTags {
+  std::string description{};  // ImageDescription (e.g. the frame's JSON metadata)
+  std::string software{};     // Software ("mvhsid 0.1.0 (abc1234)")
+  std::string datetime{};     // DateTime "YYYY:MM:DD HH:MM:SS" (UTC)
+  int significant_bits = 0;   // MaxSampleValue = 2^bits − 1 (12-bit CCD data in 16-bit samples); 0 = none
+};
+
+struct TiffWriteOptions {
+  TiffCompression compression = TiffCompression::kNone;  // compressed files use a predictor
+  std::string description{};                             // ImageDescription of every page ("" = none)
+  TiffChannels channels = TiffChannels::kColour;
+  std::string software = "mvhsi";  // "" = no Software tag
+  std::string datetime{};          // "" = no DateTime tag
+  int significant_bits = 0;        // MaxSampleValue when > 0 and below the sample size
+  bool orientation_tag = true;     // Orientation = top-left (readers assume it when absent)
+  int rows_per_strip = 0;          // 0 = strips of about 8 KiB (libtiff's default)
+  int deflate_level = 0;           // 1 (fast) … 9 (small) for kDeflate; 0 = zlib's default
+};
+
+struct TiffPage {
+  cv::Mat image{};
+  std::string description{};  // ImageDescription ("" when absent); overrides TiffWriteOptions::description
+};
+
+struct TiffReadOptions {
+  int page = 0;
+  TiffChannels channels = TiffChannels::kColour;
+};
+
+// Reads one page (directory). Results: CV_8U, CV_16U, CV_32F or CV_64F with 1–4 channels (colour as B,G,R(,A)
+// with kColour); any other layout libtiff can decode (palette, YCbCr/JPEG, 1-bit, …) comes back as CV_8UC3
+// via its RGBA decoder. NotFound if the file is missing, OutOfRange for a page beyond the last, DataLoss
+// (with libtiff's message) for a corrupt file, InvalidArgument for an unsupported layout. `tags` (optional)
+// receives the page's metadata.
 StatusOr<cv::Mat> readTiff(const std::filesystem::path& path, int page = 0);
-
-// Number of pages in the file.
+StatusOr<cv::Mat> readTiff(const std::filesystem::path& path, const TiffReadOptions& options,
+                           TiffTags* tags = nullptr);
+// Every page, with its description.
+StatusOr<std::vector<TiffPage>> readTiffPages(const std::filesystem::path& path,
+                                              TiffChannels channels = TiffChannels::kColour);
 StatusOr<int> tiffPageCount(const std::filesystem::path& path);
+// The same from bytes in memory; errors name `source`.
+StatusOr<cv::Mat> decodeTiff(std::string_view bytes, TiffTags* tags = nullptr,
+                             const TiffReadOptions& options = {}, std::string_view source = "TIFF");
 
-// Writes `image` (CV_8U, CV_16U, CV_32F or CV_64F; 1, 3 or 4 channels) atomically. InvalidArgument for
-// other types.
+// Encodes the pages (CV_8U, CV_16U, CV_32F or CV_64F; 1–4 channels) into TIFF bytes; InvalidArgument for
+// other types or an empty image.
+StatusOr<std::string> encodeTiff(const std::vector<TiffPage>& pages, const TiffWriteOptions& options = {});
+StatusOr<std::string> encodeTiff(const cv::Mat& image, const TiffWriteOptions& options = {});
+// Encodes and writes atomically (core/base/atomic_file.h).
 Status writeTiff(const std::filesystem::path& path, const cv::Mat& image,
                  const TiffWriteOptions& options = {});
+Status writeTiffPages(const std::filesystem::path& path, const std::vector<TiffPage>& pages,
+                      const TiffWriteOptions& options = {});
 
 }  // namespace mvhsi::io

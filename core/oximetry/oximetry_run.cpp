@@ -11,7 +11,7 @@
 #include "core/oximetry/render.h"
 #include "core/spectral/capture_cube.h"
 #include "core/spectral/envi.h"
-#include "core/spectral/tiff_io.h"
+#include "core/spectral/tiff_cube.h"
 
 namespace mvhsi::oximetry {
 namespace {
@@ -173,10 +173,11 @@ StatusOr<std::vector<fs::path>> writeOximetryOutputs(const fs::path& prefix, con
   MVHSI_RETURN_IF_ERROR(spectral::writeFloatTiff(name("_residual.tif"), run.maps.residual,
                                                  "relative fit residual |y - Mc|/|y|; " + desc));
   out.push_back(name("_residual.tif"));
-  MVHSI_RETURN_IF_ERROR(spectral::writeTiffPages(
-      name("_quality.tif"), {{run.maps.quality,
-                              "quality flags: 1 saturated, 2 white too dark, 4 R<=0, 8 non-finite, "
-                              "16 fit invalid"}}));
+  MVHSI_RETURN_IF_ERROR(io::writeTiffPages(name("_quality.tif"),
+                                           {{run.maps.quality,
+                                             "quality flags: 1 saturated, 2 white too dark, 4 R<=0, 8 "
+                                             "non-finite, 16 fit invalid"}},
+                                           spectral::spectralTiffOptions()));
   out.push_back(name("_quality.tif"));
   std::vector<uchar> png;
   try {

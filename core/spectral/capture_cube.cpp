@@ -6,7 +6,7 @@
 
 #include "core/base/sha256.h"
 #include "core/capture/manifest.h"
-#include "core/spectral/tiff_io.h"
+#include "core/spectral/tiff_cube.h"
 
 namespace mvhsi::spectral {
 namespace {
@@ -14,13 +14,15 @@ namespace {
 namespace fs = std::filesystem;
 
 StatusOr<cv::Mat> readFrame(const fs::path& path, const std::string& role, int band) {
-  auto pages = readTiffPages(path);
+  auto pages = io::readTiffPages(path);
   if (!pages.ok()) return annotate(pages.status(), fmt::format("{} frame of band {}", role, band));
   if (pages->size() != 1) {
     return absl::InvalidArgumentError(fmt::format("{}: {} frame of band {} has {} pages, expected one",
                                                   path.string(), role, band, pages->size()));
   }
-  cv::Mat m = std::move(pages->front().image);
+  auto plane = bandPlane(pages->front(), path, 0);
+  if (!plane.ok()) return annotate(plane.status(), fmt::format("{} frame of band {}", role, band));
+  cv::Mat m = std::move(plane).value();
   if (m.depth() == CV_8U) m.convertTo(m, CV_16U);
   return m;
 }

@@ -418,7 +418,7 @@ Status Sequencer::runStep(Run& r, const CaptureStep& step) {
     meta["wavelength_nm"] = step.wavelength_nm;
     meta["exposure_s"] = step.exposure_s;
   }
-  TiffInfo info;
+  io::TiffTags info;
   info.software = fmt::format("mvhsid {} ({})", kVersion, gitRevision());
 
   if (step.kind == StepKind::Dslr) {

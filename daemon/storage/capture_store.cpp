@@ -97,8 +97,20 @@ Status CaptureStore::writeFile(const fs::path& path, std::string_view bytes) {
 
 StatusOr<FileEntry> CaptureStore::writeTiff(const std::string& id, const std::string& rel,
                                             const cv::Mat& image, const std::string& role,
-                                            const TiffInfo& info) {
-  MVHSI_ASSIGN_OR_RETURN(std::string bytes, encodeTiff(image, info));
+                                            const io::TiffTags& tags) {
+  const int type = image.type();
+  if (type != CV_16UC1 && type != CV_8UC3 && type != CV_16UC3)
+    return absl::InvalidArgumentError(fmt::format(
+        "capture {}: {}: unsupported frame type {} (need 16-bit mono or 8/16-bit RGB)", id, rel, type));
+  io::TiffWriteOptions options;
+  options.description = tags.description;
+  options.software = tags.software;
+  options.datetime = tags.datetime;
+  options.significant_bits = tags.significant_bits;
+  options.rows_per_strip = int(std::max<size_t>(1, (64 * 1024) / (size_t(image.cols) * image.elemSize())));
+  auto encoded = io::encodeTiff(image, options);
+  if (!encoded.ok()) return annotate(encoded.status(), fmt::format("capture {}: {}", id, rel));
+  const std::string& bytes = *encoded;
   const fs::path path = captureDir(id) / rel;
   Status st = writeFile(path, bytes);
   if (!st.ok()) return annotate(st, fmt::format("capture {}: writing {}", id, rel));

@@ -13,7 +13,7 @@
 #include "core/base/clock.h"
 #include "core/base/status.h"
 #include "core/capture/manifest.h"
-#include "daemon/storage/tiff_io.h"
+#include "core/io/tiff.h"
 
 namespace mvhsi::daemon {
 
@@ -57,9 +57,11 @@ class CaptureStore {
 
   // Creates the capture directory; AlreadyExists if it does.
   Status createCapture(const std::string& id);
-  // Encodes, writes atomically, checksums and write-protects one frame; `rel` is relative to the capture dir.
+  // Encodes (uncompressed TIFF, strips of ~64 KiB, so any reader opens it), writes atomically, checksums
+  // and write-protects one frame; `rel` is relative to the capture dir. Frames are 16-bit mono (CCD) or
+  // 8/16-bit colour (DSLR, B,G,R in memory); InvalidArgument for anything else.
   StatusOr<FileEntry> writeTiff(const std::string& id, const std::string& rel, const cv::Mat& image,
-                                const std::string& role, const TiffInfo& info);
+                                const std::string& role, const io::TiffTags& tags);
   // Any file, atomically (used by writeTiff and for manifests).
   Status writeFile(const std::filesystem::path& path, std::string_view bytes);
   // Atomic replace of manifest.json. `durable` also fsyncs the directory, so the new version survives a power

@@ -1,6 +1,6 @@
 # Daemon internals without gRPC: storage, catalogue, reconciliation, sequencer, config.
 mvhsi_add_gtest(test_daemon
-  SOURCES storage/tiff_io_test.cpp storage/storage_test.cpp sequencer/sequencer_test.cpp
+  SOURCES storage/storage_test.cpp sequencer/sequencer_test.cpp
           config/daemon_config_test.cpp processing/processing_runner_test.cpp
   LIBS mvhsi_daemon_core)
 target_compile_definitions(test_daemon PRIVATE MVHSI_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

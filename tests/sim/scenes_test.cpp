@@ -5,12 +5,12 @@
 #include <cmath>
 #include <filesystem>
 
+#include "core/io/tiff.h"
 #include "sim/dslr_renderer.h"
 #include "sim/render_output.h"
 #include "sim/scene_library.h"
 #include "sim/spectral_model.h"
 #include "sim/spectral_renderer.h"
-#include "sim/tiff_io.h"
 #include "test_util.h"
 
 namespace mvhsi::sim {
@@ -224,17 +224,17 @@ TEST(RenderOutput, WritesACaptureDirectoryWithTruth) {
     EXPECT_TRUE(std::filesystem::exists(shot / f)) << f;
   }
   EXPECT_TRUE(std::filesystem::exists(dir / "rig_truth.json"));
-  auto img = readTiff(shot / "dslr/multiview.tiff");
+  auto img = io::readTiff(shot / "dslr/multiview.tiff");
   ASSERT_TRUE(img.ok());
   EXPECT_EQ(img->type(), CV_8UC3);
   EXPECT_EQ(img->size(), cv::Size(536, 356));
-  auto band = readTiff(shot / "spectral/band_00_560nm.tiff");
+  auto band = io::readTiff(shot / "spectral/band_00_560nm.tiff");
   ASSERT_TRUE(band.ok());
   EXPECT_EQ(band->type(), CV_16UC1);
-  auto pts = readTiff(shot / "truth/dslr_point.tiff", ChannelOrder::AsIs);
+  auto pts = io::readTiff(shot / "truth/dslr_point.tiff", {.channels = io::TiffChannels::kData});
   ASSERT_TRUE(pts.ok());
   EXPECT_EQ(pts->type(), CV_32FC3);
-  auto sto2 = readTiff(shot / "truth/ccd_sto2.tiff", ChannelOrder::AsIs);
+  auto sto2 = io::readTiff(shot / "truth/ccd_sto2.tiff", {.channels = io::TiffChannels::kData});
   ASSERT_TRUE(sto2.ok());
   // Every tissue pixel carries the recipe's StO2.
   const double expect = s->shots[0].truth["sto2"];

@@ -18,11 +18,10 @@
 #include "core/fusion/fuse_capture.h"
 #include "core/fusion/recon_surface.h"
 #include "core/io/ply.h"
+#include "core/io/tiff.h"
 #include "core/oximetry/oximetry_run.h"
-#include "core/spectral/tiff_io.h"
 #include "sim/render_output.h"
 #include "sim/scene_library.h"
-#include "sim/tiff_io.h"
 #include "tests/core/fusion/sim_rig.h"
 #include "tests/core/spectral/run_mvhsi.h"
 #include "tests/core/spectral/temp_dir.h"
@@ -57,7 +56,7 @@ double truthSto2(const fs::path& shot) {
 }
 
 cv::Mat page(const fs::path& p) {
-  auto pages = spectral::readTiffPages(p);
+  auto pages = io::readTiffPages(p);
   EXPECT_TRUE(pages.ok()) << pages.status();
   return pages.ok() ? pages->front().image : cv::Mat();
 }
@@ -260,11 +259,11 @@ TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
   RecordProperty("board_registration", fmt::format("inliers {} of {} matches, rms {:.3f} px", reg->inliers,
                                                    reg->matches, reg->rms_px));
   // Against the truth: where the simulator says each CCD pixel's surface point lands in the DSLR image.
-  auto uv = sim::readTiff(board / "truth/ccd_dslr_uv.tiff", sim::ChannelOrder::AsIs);
+  auto uv = io::readTiff(board / "truth/ccd_dslr_uv.tiff", {.channels = io::TiffChannels::kData});
   ASSERT_TRUE(uv.ok()) << uv.status();
   // Only CCD pixels that see the scene directly: the CCD sits behind the tube too, and its edge pixels look
   // through the mirrors (their surface points lie elsewhere in the DSLR image).
-  auto ccd_view = sim::readTiff(board / "truth/ccd_view_id.tiff", sim::ChannelOrder::AsIs);
+  auto ccd_view = io::readTiff(board / "truth/ccd_view_id.tiff", {.channels = io::TiffChannels::kData});
   ASSERT_TRUE(ccd_view.ok()) << ccd_view.status();
   std::vector<float> err;
   for (int y = 0; y < uv->rows; y += 2) {
@@ -311,7 +310,7 @@ TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
   const auto* u = ply->property("u_px");
   const auto* v = ply->property("v_px");
   ASSERT_TRUE(sto2 && u && v);
-  auto dslr_id = sim::readTiff(shot / "truth/dslr_object_id.tiff", sim::ChannelOrder::AsIs);
+  auto dslr_id = io::readTiff(shot / "truth/dslr_object_id.tiff", {.channels = io::TiffChannels::kData});
   ASSERT_TRUE(dslr_id.ok()) << dslr_id.status();
   std::vector<float> on_phantom;
   size_t phantom_vertices = 0;

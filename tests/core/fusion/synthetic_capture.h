@@ -11,7 +11,8 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
-#include "core/spectral/tiff_io.h"
+#include "core/io/tiff.h"
+#include "core/spectral/tiff_cube.h"
 
 namespace mvhsi::testing {
 
@@ -53,7 +54,7 @@ inline std::filesystem::path writeCapture(const std::filesystem::path& root, con
     // gain 1.
     cv::Mat I;
     cv::Mat(100.0 + R / 0.99 * 3800.0).convertTo(I, CV_16U);
-    (void)spectral::writeTiffPages(dir / band, {{I, ""}});
+    (void)io::writeTiffPages(dir / band, {{I, ""}}, spectral::spectralTiffOptions());
     add_file(band, "band");
     nlohmann::json e = {{"index", b},
                         {"wavelength_nm", spec.wavelengths_nm[b]},
@@ -64,8 +65,10 @@ inline std::filesystem::path writeCapture(const std::filesystem::path& root, con
                         {"bit_depth", 12},
                         {"file", band}};
     if (spec.white) {
-      (void)spectral::writeTiffPages(dir / white, {{cv::Mat(R.size(), CV_16U, cv::Scalar(3900)), ""}});
-      (void)spectral::writeTiffPages(dir / dark, {{cv::Mat(R.size(), CV_16U, cv::Scalar(100)), ""}});
+      (void)io::writeTiffPages(dir / white, {{cv::Mat(R.size(), CV_16U, cv::Scalar(3900)), ""}},
+                               spectral::spectralTiffOptions());
+      (void)io::writeTiffPages(dir / dark, {{cv::Mat(R.size(), CV_16U, cv::Scalar(100)), ""}},
+                               spectral::spectralTiffOptions());
       add_file(white, "white");
       add_file(dark, "dark");
       e["white"] = white;
@@ -78,7 +81,7 @@ inline std::filesystem::path writeCapture(const std::filesystem::path& root, con
     m["bands"].push_back(e);
   }
   if (!spec.dslr.empty()) {
-    (void)spectral::writeTiffPages(dir / "dslr/multiview.tiff", {{spec.dslr, ""}});
+    (void)io::writeTiffPages(dir / "dslr/multiview.tiff", {{spec.dslr, ""}}, spectral::spectralTiffOptions());
     m["dslr"] = {{"file", "dslr/multiview.tiff"},
                  {"bit_depth", 8},
                  {"width", spec.dslr.cols},

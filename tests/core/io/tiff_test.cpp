@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
+// The one TIFF codec: every layout the project writes round-trips bit-exactly, other readers agree on the
+// files, metadata tags survive, errors name the file and nothing is printed by libtiff.
 #include "core/io/tiff.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -13,6 +16,7 @@ namespace mvhsi::io {
 namespace {
 
 namespace fs = std::filesystem;
+using ::testing::HasSubstr;
 
 class TiffTest : public ::testing::Test {
  protected:
@@ -25,6 +29,15 @@ class TiffTest : public ::testing::Test {
 };
 
 double maxDiff(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_INF); }
+
+// Odd sizes, so strips end mid-way.
+cv::Mat pattern(int type, int rows = 37, int cols = 53) {
+  cv::Mat m(rows, cols, type);
+  cv::RNG rng(5);
+  const int depth = CV_MAT_DEPTH(type);
+  rng.fill(m, cv::RNG::UNIFORM, 0, depth == CV_16U ? 65535 : depth == CV_8U ? 255 : 1000);
+  return m;
+}
 
 TEST_F(TiffTest, ColourRoundTripAndOpenCvAgreeOnChannelOrder) {
   cv::Mat img(37, 53, CV_8UC3);
@@ -93,6 +106,129 @@ TEST_F(TiffTest, BadFilesGiveClearErrors) {
   EXPECT_FALSE(readTiff(dir_ / "cut.tiff").ok());
   EXPECT_EQ(readTiff(dir_ / "t.tiff", 3).status().code(), absl::StatusCode::kOutOfRange);
   EXPECT_EQ(writeTiff(dir_ / "x.tiff", cv::Mat(4, 4, CV_32SC1)).code(), absl::StatusCode::kInvalidArgument);
+}
+
+// Every layout the project writes: capture frames (the daemon, in memory), maps and cubes (the core), renders
+// and their ground truth (the simulated rig), with the options each uses.
+struct Layout {
+  const char* name;
+  int type;
+  TiffWriteOptions options;
+};
+
+class TiffLayoutTest : public TiffTest, public ::testing::WithParamInterface<Layout> {};
+
+TEST_P(TiffLayoutTest, RoundTripsBitExactlyFromFilesAndMemory) {
+  const Layout& l = GetParam();
+  const cv::Mat img = pattern(l.type);
+  ASSERT_TRUE(writeTiff(dir_ / "f.tiff", img, l.options).ok());
+  const TiffReadOptions read{.channels = l.options.channels};
+  auto back = readTiff(dir_ / "f.tiff", read);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->type(), l.type);
+  EXPECT_EQ(maxDiff(*back, img), 0.0);
+  auto bytes = encodeTiff(img, l.options);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  EXPECT_EQ(*bytes, readFile(dir_ / "f.tiff").value());  // a file holds exactly the encoded bytes
+  auto decoded = decodeTiff(*bytes, nullptr, read);
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  EXPECT_EQ(maxDiff(*decoded, img), 0.0);
+}
+
+const TiffWriteOptions kFrame{
+    .software = "mvhsid test", .datetime = "2026:01:02 03:04:05", .rows_per_strip = 20};
+const TiffWriteOptions kRender{.compression = TiffCompression::kDeflate,
+                               .channels = TiffChannels::kData,
+                               .software = "mvhsi sim",
+                               .orientation_tag = false,
+                               .rows_per_strip = 16,
+                               .deflate_level = 4};
+
+INSTANTIATE_TEST_SUITE_P(
+    Tiff, TiffLayoutTest,
+    ::testing::Values(Layout{"CcdFrame", CV_16UC1, kFrame}, Layout{"DslrStill", CV_8UC3, kFrame},
+                      Layout{"DslrStill16", CV_16UC3, kFrame},
+                      Layout{"RgbaLzw", CV_8UC4, {TiffCompression::kLzw}},
+                      Layout{"Double", CV_64FC1, {TiffCompression::kDeflate}},
+                      Layout{"PointMap", CV_32FC3, kRender}, Layout{"UvMap", CV_32FC2, kRender},
+                      Layout{"Ids", CV_8UC1, kRender}, Layout{"Data16x4", CV_16UC4, kRender}),
+    [](const ::testing::TestParamInfo<Layout>& p) { return p.param.name; });
+
+TEST_F(TiffTest, DataChannelsAreStoredInMemoryOrder) {
+  cv::Mat xyz(1, 1, CV_8UC3, cv::Scalar(10, 20, 30));
+  auto data = encodeTiff(xyz, {.channels = TiffChannels::kData});
+  auto colour = encodeTiff(xyz, {});  // B=10 G=20 R=30
+  ASSERT_TRUE(data.ok() && colour.ok());
+  // Uncompressed: libtiff writes the first strip right after the 8-byte header, before the directory.
+  EXPECT_EQ(uint8_t((*colour)[8]), 30);
+  EXPECT_EQ(uint8_t((*colour)[9]), 20);
+  EXPECT_EQ(uint8_t((*colour)[10]), 10);
+  EXPECT_EQ(uint8_t((*data)[8]), 10);
+  EXPECT_EQ(uint8_t((*data)[10]), 30);
+}
+
+TEST_F(TiffTest, TagsSurvive) {
+  TiffWriteOptions o{.description = "{\"band\":1}",
+                     .software = "mvhsid test",
+                     .datetime = "2026:01:02 03:04:05",
+                     .significant_bits = 12};
+  auto bytes = encodeTiff(pattern(CV_16UC1), o);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  TiffTags tags;
+  ASSERT_TRUE(decodeTiff(*bytes, &tags).ok());
+  EXPECT_EQ(tags.description, "{\"band\":1}");
+  EXPECT_EQ(tags.software, "mvhsid test");
+  EXPECT_EQ(tags.datetime, "2026:01:02 03:04:05");
+  EXPECT_EQ(tags.significant_bits, 12);
+  TiffTags none;
+  ASSERT_TRUE(decodeTiff(encodeTiff(pattern(CV_8UC3), {.software = ""}).value(), &none).ok());
+  EXPECT_EQ(none.software, "");
+  EXPECT_EQ(none.significant_bits, 0);
+}
+
+TEST_F(TiffTest, PagesKeepTheirOwnDescriptions) {
+  std::vector<TiffPage> pages = {
+      {pattern(CV_16UC1), "{\"band\":0}"}, {pattern(CV_16UC1, 37, 53) * 2, ""}, {pattern(CV_32FC1), "map"}};
+  ASSERT_TRUE(writeTiffPages(dir_ / "p.tiff", pages, {.description = "default"}).ok());
+  EXPECT_EQ(tiffPageCount(dir_ / "p.tiff").value(), 3);
+  auto back = readTiffPages(dir_ / "p.tiff");
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->size(), 3u);
+  EXPECT_EQ((*back)[0].description, "{\"band\":0}");
+  EXPECT_EQ((*back)[1].description, "default");
+  EXPECT_EQ((*back)[2].description, "map");
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(maxDiff((*back)[i].image, pages[i].image), 0.0) << i;
+  auto second = readTiff(dir_ / "p.tiff", 1);
+  ASSERT_TRUE(second.ok());
+  EXPECT_EQ(maxDiff(*second, pages[1].image), 0.0);
+}
+
+TEST_F(TiffTest, OpenCvReadsCaptureFrames) {
+  for (int type : {CV_16UC1, CV_8UC3, CV_16UC3}) {
+    const cv::Mat img = pattern(type);
+    ASSERT_TRUE(writeTiff(dir_ / "f.tiff", img, {.significant_bits = type == CV_16UC1 ? 12 : 0}).ok());
+    cv::Mat read = cv::imread((dir_ / "f.tiff").string(), cv::IMREAD_UNCHANGED);
+    ASSERT_FALSE(read.empty());
+    EXPECT_EQ(read.type(), type);
+    EXPECT_EQ(maxDiff(img, read), 0.0);
+  }
+}
+
+// libtiff's messages go into the Status of the handle that caused them: nothing on stderr, nothing left over
+// for the next file.
+TEST_F(TiffTest, ErrorsBelongToTheirHandleAndAreNotPrinted) {
+  auto bytes = encodeTiff(pattern(CV_16UC1), {});
+  ASSERT_TRUE(bytes.ok());
+  ::testing::internal::CaptureStderr();
+  auto garbage = decodeTiff("not a tiff", nullptr, {}, "frame.tiff");
+  auto truncated = decodeTiff(bytes->substr(0, bytes->size() / 2));
+  auto good = decodeTiff(*bytes);
+  const std::string printed = ::testing::internal::GetCapturedStderr();
+  EXPECT_EQ(garbage.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_THAT(messageOf(garbage.status()), HasSubstr("frame.tiff: not a readable TIFF file"));
+  EXPECT_FALSE(truncated.ok());
+  ASSERT_TRUE(good.ok()) << good.status();
+  EXPECT_EQ(printed, "");
 }
 
 }  // namespace

@@ -8,9 +8,9 @@
 #include <random>
 
 #include "core/base/atomic_file.h"
+#include "core/io/tiff.h"
 #include "core/oximetry/oximetry_run.h"
 #include "core/spectral/envi.h"
-#include "core/spectral/tiff_io.h"
 #include "tests/core/oximetry/forward_model.h"
 #include "tests/core/spectral/run_mvhsi.h"
 #include "tests/core/spectral/temp_dir.h"
@@ -78,7 +78,7 @@ TEST(OximetryCli, CountsWithReferencesGiveMapsAndSummary) {
     EXPECT_NEAR(j["mean_sto2"].get<double>(), 0.55, 0.02);
     ASSERT_EQ(j["outputs"].size(), 5u);
     for (const auto& f : j["outputs"]) EXPECT_TRUE(fs::exists(f.get<std::string>())) << f;
-    auto sto2 = spectral::readTiffPages(dir / "out/o_sto2.tif");
+    auto sto2 = io::readTiffPages(dir / "out/o_sto2.tif");
     ASSERT_TRUE(sto2.ok());
     const cv::Mat& m = sto2->front().image;
     EXPECT_TRUE(std::isnan(m.at<float>(2, 3)));

@@ -8,9 +8,10 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
+#include "core/io/tiff.h"
 #include "core/spectral/capture_cube.h"
 #include "core/spectral/reflectance.h"
-#include "core/spectral/tiff_io.h"
+#include "core/spectral/tiff_cube.h"
 #include "tests/core/spectral/temp_dir.h"
 
 namespace mvhsi::spectral {
@@ -50,7 +51,7 @@ TEST(Tiff, FloatMapKeepsNaNAndPagesWithoutMetadataNeedWavelengths) {
   cv::Mat m(4, 5, CV_32F, cv::Scalar(0.25));
   m.at<float>(1, 2) = std::nanf("");
   ASSERT_TRUE(writeFloatTiff(dir / "map.tif", m, "StO2").ok());
-  auto pages = readTiffPages(dir / "map.tif");
+  auto pages = io::readTiffPages(dir / "map.tif");
   ASSERT_TRUE(pages.ok()) << pages.status();
   ASSERT_EQ(pages->size(), 1u);
   EXPECT_EQ(pages->front().description, "StO2");
@@ -69,17 +70,17 @@ TEST(Tiff, RejectsColourCorruptAndMissingFiles) {
   TempDir dir;
   cv::Mat rgb(8, 8, CV_8UC3, cv::Scalar(1, 2, 3));
   ASSERT_TRUE(cv::imwrite((dir / "rgb.tiff").string(), rgb));
-  auto colour = readTiffPages(dir / "rgb.tiff");
+  auto colour = readTiffCube(dir / "rgb.tiff", {560.0});
   ASSERT_FALSE(colour.ok());
   EXPECT_EQ(colour.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(messageOf(colour.status()), HasSubstr("3 sample(s)"));
 
   ASSERT_TRUE(writeFileAtomic(dir / "junk.tiff", "II*\0garbage that is not a tiff").ok());
-  auto junk = readTiffPages(dir / "junk.tiff");
+  auto junk = readTiffCube(dir / "junk.tiff");
   ASSERT_FALSE(junk.ok());
   EXPECT_EQ(junk.status().code(), absl::StatusCode::kDataLoss);
 
-  EXPECT_EQ(readTiffPages(dir / "none.tiff").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(readTiffCube(dir / "none.tiff").status().code(), absl::StatusCode::kNotFound);
 }
 
 // A capture directory laid out as docs/capture-format.md describes, with known reflectance per band.
@@ -113,7 +114,7 @@ struct FakeCapture {
       cv::Mat I(12, 16, CV_16U, cv::Scalar(bias + R[b] / 0.99 * rate * t_sample));
       cv::Mat W(12, 16, CV_16U, cv::Scalar(bias + rate * t_white * white_frame_gain));
       cv::Mat D(12, 16, CV_16U, cv::Scalar(bias));
-      EXPECT_TRUE(writeTiffPages(dir / band_file, {{I, ""}}).ok());
+      EXPECT_TRUE(io::writeTiffPages(dir / band_file, {{I, ""}}).ok());
       nlohmann::json band = {
           {"index", b},  {"wavelength_nm", wl[b]}, {"fwhm_nm", 7.0},   {"exposure_s", t_sample},
           {"gain", 1.0}, {"bit_depth", 12},        {"file", band_file}};
@@ -122,8 +123,8 @@ struct FakeCapture {
       if (with_refs) {
         const fs::path ref_dir = refs_from.empty() ? dir : root / refs_from;
         if (refs_from.empty()) {
-          EXPECT_TRUE(writeTiffPages(dir / white_file, {{W, ""}}).ok());
-          EXPECT_TRUE(writeTiffPages(dir / dark_file, {{D, ""}}).ok());
+          EXPECT_TRUE(io::writeTiffPages(dir / white_file, {{W, ""}}).ok());
+          EXPECT_TRUE(io::writeTiffPages(dir / dark_file, {{D, ""}}).ok());
         }
         band["white"] = white_file;
         band["white_exposure_s"] = t_white;
@@ -252,7 +253,7 @@ TEST(Capture, ClearErrorsForBrokenCaptures) {
   FakeCapture corrupt;
   corrupt.write(root.path(), "c4");
   cv::Mat other(12, 16, CV_16U, cv::Scalar(7));
-  ASSERT_TRUE(writeTiffPages(corrupt.dir / "spectral/band_01_540nm.tiff", {{other, ""}}).ok());
+  ASSERT_TRUE(io::writeTiffPages(corrupt.dir / "spectral/band_01_540nm.tiff", {{other, ""}}).ok());
   CaptureReadOptions verify;
   verify.verify_checksums = true;
   auto bad = readCaptureSpectral(corrupt.dir, verify);

@@ -112,7 +112,7 @@ class SequencerTest : public testing::TempDirTest {
 
   fs::path file(const CaptureResult& r, const std::string& rel) { return store_->captureDir(r.id) / rel; }
   double marker(const CaptureResult& r, const std::string& rel) {
-    auto img = readTiff(file(r, rel));
+    auto img = io::readTiff(file(r, rel));
     EXPECT_TRUE(img.ok()) << img.status();
     return img.ok() ? drivers::simulation::SyntheticRenderer::markerWavelengthNm(*img) : 0;
   }
@@ -260,9 +260,9 @@ TEST_F(SequencerTest, WhiteAndDarkFramesInTheSameCapture) {
   EXPECT_DOUBLE_EQ(b.white_exposure_s, 0.05);
   EXPECT_EQ(b.dark, "reference/dark_00_540nm.tiff");
   EXPECT_DOUBLE_EQ(b.dark_exposure_s, 0.2);
-  auto white = readTiff(file(r, b.white));
-  auto dark = readTiff(file(r, b.dark));
-  auto band = readTiff(file(r, b.file));
+  auto white = io::readTiff(file(r, b.white));
+  auto dark = io::readTiff(file(r, b.dark));
+  auto band = io::readTiff(file(r, b.file));
   ASSERT_TRUE(white.ok() && dark.ok() && band.ok());
   using drivers::simulation::SyntheticRenderer;
   // Dark: only the bias and 0.2 s of dark current (read noise averages out over 86 kpx).

@@ -80,6 +80,16 @@ TEST_F(StorageTest, WriteTiffIsAtomicChecksummedAndWriteProtected) {
   EXPECT_EQ(store_->createCapture(kId).code(), absl::StatusCode::kAlreadyExists);
 }
 
+// Capture frames are the CCD's 16-bit mono and the DSLR's 8/16-bit colour; anything else is a caller's bug.
+TEST_F(StorageTest, WriteTiffTakesCaptureFramesOnly) {
+  ASSERT_TRUE(store_->createCapture(kId).ok());
+  auto f = store_->writeTiff(kId, "spectral/band_00_520nm.tiff", cv::Mat(4, 4, CV_32F), "band", {});
+  EXPECT_EQ(f.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_FALSE(fs::exists(store_->captureDir(kId) / "spectral/band_00_520nm.tiff"));
+  for (int type : {CV_16UC1, CV_8UC3, CV_16UC3})
+    EXPECT_TRUE(store_->writeTiff(kId, fmt::format("t{}.tiff", type), cv::Mat(4, 4, type), "band", {}).ok());
+}
+
 TEST_F(StorageTest, FullDiskFailsTheWriteAndLeavesNoFile) {
   ASSERT_TRUE(store_->createCapture(kId).ok());
   CaptureStore full(dir_, StorageHooks{.before_write = [](const fs::path&, uint64_t) {
