@@ -10,8 +10,8 @@
 #include <nlohmann/json.hpp>
 
 #include "core/base/clock.h"
-#include "core/fusion/fuse_capture.h"
-#include "core/fusion/recon_surface.h"
+#include "core/pipeline/pipeline.h"
+#include "core/pipeline/surface_provider.h"
 
 namespace mvhsi::tools {
 namespace {
@@ -38,7 +38,7 @@ void run(const FuseArgs& a) {
   if (a.progress != "json" && a.progress != "text") {
     fail(absl::InvalidArgumentError(fmt::format("--progress: expected json or text, got '{}'", a.progress)));
   }
-  fusion::FuseOptions o;
+  pipeline::PipelineOptions o;
   if (!a.rig.empty()) o.rig = a.rig;
   o.out_dir = a.out;
   auto method = oximetry::parseMethod(a.method);
@@ -64,7 +64,7 @@ void run(const FuseArgs& a) {
   o.registration_band_nm = a.band_nm;
 
   double last = 0.0;
-  const fusion::ProgressFn progress = [&](std::string_view stage, double f, std::string_view message) {
+  const pipeline::ProgressFn progress = [&](std::string_view stage, double f, std::string_view message) {
     last = std::max(last, f);  // the protocol promises non-decreasing progress
     if (json) {
       emit({{"stage", std::string(stage)}, {"progress", last}, {"message", std::string(message)}});
@@ -82,7 +82,8 @@ void run(const FuseArgs& a) {
       fail(absl::InvalidArgumentError(fmt::format("--z-range: expected MIN:MAX in mm, got '{}'", a.z_range)));
     }
   }
-  auto result = fusion::fuseCapture(a.capture, o, fusion::reconstructionProvider(ro, clock), progress, clock);
+  auto result =
+      pipeline::processCapture(a.capture, o, pipeline::reconstructionProvider(ro, clock), progress, clock);
   if (!result.ok()) fail(result.status());
   std::vector<std::string> outputs;
   for (const auto& f : result->outputs) outputs.push_back(f.string());

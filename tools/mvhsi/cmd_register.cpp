@@ -9,8 +9,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "core/fusion/recon_surface.h"
 #include "core/oximetry/oximetry_run.h"
+#include "core/pipeline/surface_provider.h"
 #include "core/registration/registration.h"
 
 namespace mvhsi::tools {
@@ -61,7 +61,7 @@ void run(const RegisterArgs& a) {
   std::string out = a.out;
   if (out.empty()) {
     if (!from_capture) fail(absl::InvalidArgumentError("--out is required with --ccd/--dslr"));
-    out = fusion::registrationSidecar(a.rig).string();
+    out = pipeline::registrationSidecar(a.rig).string();
   }
   registration::RegistrationOptions o;
   auto model = registration::parseModel(a.model);
@@ -81,7 +81,7 @@ void run(const RegisterArgs& a) {
         fail(absl::InvalidArgumentError(fmt::format("--band: expected nm or 'mean', got '{}'", a.band)));
       }
     }
-    reg = fusion::registerCapture(a.capture, a.rig, o, nm);
+    reg = pipeline::registerCapture(a.capture, a.rig, o, nm);
   } else {
     auto ccd = ccdImage(a);
     if (!ccd.ok()) fail(ccd.status());

@@ -15,11 +15,11 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/clock.h"
-#include "core/fusion/fuse_capture.h"
-#include "core/fusion/recon_surface.h"
 #include "core/io/ply.h"
 #include "core/io/tiff.h"
 #include "core/oximetry/oximetry_run.h"
+#include "core/pipeline/pipeline.h"
+#include "core/pipeline/surface_provider.h"
 #include "sim/render_output.h"
 #include "sim/scene_library.h"
 #include "tests/core/fusion/sim_rig.h"
@@ -254,7 +254,7 @@ TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
   const auto reg_run = mvhsi::testing::runMvhsi(
       fmt::format("register --capture {} --rig {}", board.string(), (dir / "rig.yml").string()), dir.path());
   ASSERT_EQ(reg_run.exit_code, 0) << reg_run.err;
-  auto reg = registration::loadRegistration(registrationSidecar(dir / "rig.yml"));
+  auto reg = registration::loadRegistration(pipeline::registrationSidecar(dir / "rig.yml"));
   ASSERT_TRUE(reg.ok()) << reg.status();
   RecordProperty("board_registration", fmt::format("inliers {} of {} matches, rms {:.3f} px", reg->inliers,
                                                    reg->matches, reg->rms_px));
@@ -300,7 +300,7 @@ TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
   EXPECT_TRUE(done["complete"].get<bool>()) << last_line;
   const auto results = nlohmann::json::parse(readFile(shot / "processed/results.json").value());
   EXPECT_EQ(results["registration"]["source"].get<std::string>(),
-            registrationSidecar(dir / "rig.yml").string());
+            pipeline::registrationSidecar(dir / "rig.yml").string());
   RecordProperty("fused_surface", results["fusion"].dump());
 
   // Per-vertex StO2 on the phantom (truth: dslr_object_id at the vertex's centre-view pixel).

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
-// fuseCapture end to end on synthetic captures: oximetry only (no rig / no DSLR), and with an injected
-// surface whose centre view is a known warp of the CCD scene, so per-vertex StO2 has a ground truth.
-#include "core/fusion/fuse_capture.h"
+// processCapture (the processing pipeline) end to end on synthetic captures: oximetry only (no rig / no
+// DSLR), and with an injected surface whose centre view is a known warp of the CCD scene, so per-vertex StO2
+// has a ground truth.
+#include "core/pipeline/pipeline.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -14,9 +15,9 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
-#include "core/fusion/recon_surface.h"
 #include "core/io/ply.h"
 #include "core/io/tiff.h"
+#include "core/pipeline/surface_provider.h"
 #include "core/views/multiview.h"
 #include "tests/core/fusion/synthetic_capture.h"
 #include "tests/core/oximetry/forward_model.h"
@@ -24,7 +25,7 @@
 #include "tests/core/registration/texture.h"
 #include "tests/core/spectral/temp_dir.h"
 
-namespace mvhsi::fusion {
+namespace mvhsi::pipeline {
 namespace {
 
 using mvhsi::testing::TempDir;
@@ -124,9 +125,9 @@ TEST(FuseCapture, OximetryOnlyWithoutRigAndSaysSo) {
   std::vector<double> fractions;
   VirtualClock clock;
   int calls = 0;
-  FuseOptions plain;
+  PipelineOptions plain;
   plain.diffusion_calibration = false;  // Beer–Lambert scene: no diffusion calibration curve
-  auto r = fuseCapture(dir, plain, planeProvider(scene, false, &calls), recorder(&fractions), clock);
+  auto r = processCapture(dir, plain, planeProvider(scene, false, &calls), recorder(&fractions), clock);
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_EQ(calls, 0);  // no rig: no reconstruction attempted
   EXPECT_FALSE(r->fused);
@@ -151,9 +152,9 @@ TEST(FuseCapture, OximetryOnlyWithoutRigAndSaysSo) {
   EXPECT_EQ(on_disk["capture_id"], spec.id);
 
   // A DSLR-less capture with a rig: still oximetry only, with the reason.
-  FuseOptions with_rig = plain;
+  PipelineOptions with_rig = plain;
   with_rig.rig = root / "rig.yml";
-  auto r2 = fuseCapture(dir, with_rig, planeProvider(scene, false, &calls), {}, clock);
+  auto r2 = processCapture(dir, with_rig, planeProvider(scene, false, &calls), {}, clock);
   ASSERT_TRUE(r2.ok()) << r2.status();
   EXPECT_EQ(calls, 0);
   EXPECT_THAT(r2->results["fusion"]["skipped"].get<std::string>(), HasSubstr("no DSLR shot"));
@@ -167,13 +168,13 @@ TEST(FuseCapture, StO2OnTheSurfaceMatchesTheScene) {
   spec.reflectance = scene.reflectance;
   spec.dslr = cv::Mat(30, 40, CV_8U, cv::Scalar(1));  // the shot itself is the provider's business here
   const fs::path dir = mvhsi::testing::writeCapture(root.path(), spec);
-  FuseOptions o;
+  PipelineOptions o;
   o.diffusion_calibration = false;  // Beer–Lambert scene
   o.rig = root / "rig.yml";
   o.out_dir = root / "out";
   VirtualClock clock;
   std::vector<double> fractions;
-  auto r = fuseCapture(dir, o, planeProvider(scene), recorder(&fractions), clock);
+  auto r = processCapture(dir, o, planeProvider(scene), recorder(&fractions), clock);
   ASSERT_TRUE(r.ok()) << r.status();
   ASSERT_TRUE(r->fused) << r->results.dump(2);
   EXPECT_TRUE(r->warnings.empty());
@@ -228,11 +229,11 @@ TEST(FuseCapture, RegistrationFailureKeepsOximetryAndReportsIt) {
   spec.reflectance = scene.reflectance;
   spec.dslr = cv::Mat(30, 40, CV_8U, cv::Scalar(1));
   const fs::path dir = mvhsi::testing::writeCapture(root.path(), spec);
-  FuseOptions o;
+  PipelineOptions o;
   o.diffusion_calibration = false;  // Beer–Lambert scene
   o.rig = root / "rig.yml";
   VirtualClock clock;
-  auto r = fuseCapture(dir, o, planeProvider(scene, true), {}, clock);
+  auto r = processCapture(dir, o, planeProvider(scene, true), {}, clock);
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_FALSE(r->fused);
   ASSERT_EQ(r->warnings.size(), 1u);
@@ -245,7 +246,7 @@ TEST(FuseCapture, RegistrationFailureKeepsOximetryAndReportsIt) {
   stored.moving_to_fixed = scene.ccd_to_centre;
   ASSERT_TRUE(registration::saveRegistration(root / "reg.json", stored).ok());
   o.registration_file = root / "reg.json";
-  auto r2 = fuseCapture(dir, o, planeProvider(scene, true), {}, clock);
+  auto r2 = processCapture(dir, o, planeProvider(scene, true), {}, clock);
   ASSERT_TRUE(r2.ok()) << r2.status();
   EXPECT_TRUE(r2->fused);
   EXPECT_EQ(r2->results["registration"]["source"].get<std::string>(), (root / "reg.json").string());
@@ -262,11 +263,11 @@ TEST(FuseCapture, RegionsAndFatalErrors) {
       {"name":"left","frame":"ccd","polygon":[[10,10],[140,10],[140,230],[10,230]]},
       {"name":"drawn","polygon":[[10,10],[100,10],[100,100]]}]})")
                   .ok());
-  FuseOptions o;
+  PipelineOptions o;
   o.diffusion_calibration = false;  // Beer–Lambert scene
   o.regions = root / "regions.json";
   VirtualClock clock;
-  auto r = fuseCapture(dir, o, {}, {}, clock);
+  auto r = processCapture(dir, o, {}, {}, clock);
   ASSERT_TRUE(r.ok()) << r.status();
   ASSERT_EQ(r->results["regions"].size(), 1u);
   EXPECT_NEAR(r->results["regions"][0]["mean_sto2"].get<double>(), kLeftSto2, 0.01);
@@ -278,7 +279,7 @@ TEST(FuseCapture, RegionsAndFatalErrors) {
   nowhite.id = "nowhite";
   nowhite.white = false;
   const fs::path d2 = mvhsi::testing::writeCapture(root.path(), nowhite);
-  auto bad = fuseCapture(d2, {}, {}, {}, clock);
+  auto bad = processCapture(d2, {}, {}, {}, clock);
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_THAT(messageOf(bad.status()), HasSubstr("no white reference"));
@@ -314,12 +315,12 @@ TEST(FuseCapture, CorruptRegistrationSidecarCostsOnlyTheStoredTransform) {
   const fs::path sidecar = registrationSidecar(root / "rig.yml");
   ASSERT_TRUE(writeFileAtomic(sidecar, "{\"schema\": \"mvhsi.registration/1\", \"moving_to_fi").ok());
 
-  FuseOptions o;
+  PipelineOptions o;
   o.rig = root / "rig.yml";
   o.diffusion_calibration = false;  // Beer–Lambert scene
   recon::ReconstructionOptions ro;
   ro.mesh_step = 2;
-  auto r = fuseCapture(dir, o, reconstructionProvider(ro, clock), {}, clock);
+  auto r = processCapture(dir, o, reconstructionProvider(ro, clock), {}, clock);
   ASSERT_TRUE(r.ok()) << r.status();
   const nlohmann::json& res = r->results;
   ASSERT_FALSE(res.at("reconstruction").contains("error")) << res["reconstruction"];
@@ -339,4 +340,4 @@ TEST(FuseCapture, CorruptRegistrationSidecarCostsOnlyTheStoredTransform) {
 }
 
 }  // namespace
-}  // namespace mvhsi::fusion
+}  // namespace mvhsi::pipeline

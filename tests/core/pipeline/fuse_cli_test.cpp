@@ -9,7 +9,7 @@
 #include "tests/core/spectral/run_mvhsi.h"
 #include "tests/core/spectral/temp_dir.h"
 
-namespace mvhsi::fusion {
+namespace mvhsi::pipeline {
 namespace {
 
 using ::testing::HasSubstr;
@@ -82,4 +82,4 @@ TEST(FuseCli, FailureIsAFinalLineAndExitCodeOne) {
 }
 
 }  // namespace
-}  // namespace mvhsi::fusion
+}  // namespace mvhsi::pipeline

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "core/fusion/recon_surface.h"
+#include "core/pipeline/surface_provider.h"
 
 #include <opencv2/imgproc.hpp>
 
@@ -11,7 +11,7 @@
 #include "core/views/multiview.h"
 #include "core/views/rig.h"
 
-namespace mvhsi::fusion {
+namespace mvhsi::pipeline {
 
 namespace fs = std::filesystem;
 
@@ -55,7 +55,7 @@ SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& optio
     if (centre.channels() == 1) cv::cvtColor(centre, centre, cv::COLOR_GRAY2BGR);
     s.centre_view = centre.clone();
     // A CCD → centre-view matrix in the rig file itself (most rig files have none). The rig's registration
-    // sidecar is read by the registration step (fuseCapture), so a bad one cannot cost the reconstruction.
+    // sidecar is read by the registration stage (stages.cpp), so a bad one cannot cost the reconstruction.
     if (auto stored = registration::loadRegistration(rig_path); stored.ok()) s.ccd_to_centre = *stored;
     s.report = report;
     if (report.contains("files")) {
@@ -90,4 +90,4 @@ StatusOr<registration::Registration> registerCapture(const fs::path& capture_dir
   return reg;
 }
 
-}  // namespace mvhsi::fusion
+}  // namespace mvhsi::pipeline

@@ -1,24 +1,22 @@
 // SPDX-License-Identifier: Apache-2.0
-// The SurfaceProvider of `mvhsi fuse` backed by core/recon: reads the rig calibration, reconstructs the
-// capture's DSLR shot, writes the reconstruction's own outputs (depth/confidence/spread TIFF, cloud/mesh PLY,
-// its results.json) into <out>/reconstruction/, and hands fusion the mesh (or the cloud when no triangles
-// could be formed), the centre camera and the centre-view image. A rig file that also carries a 3×3
+// The pipeline's SurfaceProvider backed by core/recon: reads the rig calibration, reconstructs the capture's
+// DSLR shot, writes the reconstruction's own outputs (depth/confidence/spread TIFF, cloud/mesh PLY, its
+// results.json) into <out>/reconstruction/, and hands fusion the mesh (or the cloud when no triangles could
+// be formed), the centre camera and the centre-view image. A rig file that also carries a 3×3
 // `ccd_to_centre_homography` supplies that CCD → centre-view transform. The rig's registration sidecar is not
-// read here but by fuseCapture's registration step, so a corrupt one cannot fail the reconstruction.
+// read here but by the pipeline's registration stage, so a corrupt one cannot fail the reconstruction.
 #pragma once
 
+#include <filesystem>
+
 #include "core/base/clock.h"
-#include "core/fusion/fuse_capture.h"
+#include "core/pipeline/pipeline.h"
 #include "core/recon/reconstructor.h"
 
-namespace mvhsi::fusion {
+namespace mvhsi::pipeline {
 
 // `clock` must outlive the provider.
 SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock);
-
-}  // namespace mvhsi::fusion
-
-namespace mvhsi::fusion {
 
 // The registration a capture needs, measured on that capture: CCD reflectance (band `band_nm`, or the band
 // mean when 0) onto the DSLR centre view cut with the rig's layout. For a textured target shot once per rig
@@ -32,4 +30,4 @@ StatusOr<registration::Registration> registerCapture(const std::filesystem::path
 // itself is hashed, so the transform lives beside it). fuse uses it when no --registration is given.
 std::filesystem::path registrationSidecar(const std::filesystem::path& rig_path);
 
-}  // namespace mvhsi::fusion
+}  // namespace mvhsi::pipeline

@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
-// `mvhsi fuse`: one capture directory → oximetry maps, the reconstructed surface, the CCD → centre-view
-// registration and the surface carrying StO2, plus processed/results.json listing every file with its
-// SHA-256. Without a rig calibration, or for a capture without a DSLR shot, only the oximetry part runs and
-// the results say why (that is not an error).
+// The processing pipeline (`mvhsi fuse`, the daemon's default processing command): one capture directory →
+// oximetry maps, the reconstructed surface, the CCD → centre-view registration and the surface carrying
+// StO2, plus processed/results.json (core/capture/results.h) listing every file with its size and SHA-256.
+// Without a rig calibration, or for a capture without a DSLR shot, only the oximetry part runs and the
+// results say why (that is not an error).
 #pragma once
 
 #include <filesystem>
@@ -17,13 +18,12 @@
 #include "core/base/clock.h"
 #include "core/base/status.h"
 #include "core/calib/camera_model.h"
-#include "core/fusion/fusion.h"
 #include "core/io/ply.h"
 #include "core/oximetry/oximetry.h"
 #include "core/registration/registration.h"
 #include "core/spectral/reflectance.h"
 
-namespace mvhsi::fusion {
+namespace mvhsi::pipeline {
 
 // Progress of a long job: stage, overall fraction 0–1 (non-decreasing), short message.
 using ProgressFn = std::function<void(std::string_view stage, double progress, std::string_view message)>;
@@ -43,7 +43,7 @@ using SurfaceProvider = std::function<StatusOr<Surface>(
     const std::filesystem::path& capture_dir, const std::filesystem::path& rig_path,
     const std::filesystem::path& out_dir, const ProgressFn& progress)>;
 
-struct FuseOptions {
+struct PipelineOptions {
   std::optional<std::filesystem::path> rig;  // rig calibration; none → oximetry only
   std::filesystem::path out_dir;             // empty → <capture>/processed
   oximetry::ModelOptions model;
@@ -62,7 +62,7 @@ struct FuseOptions {
   std::optional<std::filesystem::path> regions;  // polygons for region statistics (fusion::readRegions)
 };
 
-struct FuseResult {
+struct PipelineResult {
   nlohmann::json results;                      // the content of results.json
   std::vector<std::filesystem::path> outputs;  // every file written, results.json last
   bool fused = false;                          // StO2 is on the surface
@@ -73,8 +73,9 @@ struct FuseResult {
 // directory cannot be written) are returned; a reconstruction or registration failure is not fatal: the
 // oximetry (and reconstruction) results are kept and the failure is recorded in results.json and `warnings`.
 // `clock` stamps results.json; `surface_provider` may be empty (then oximetry only, said so in the results).
-StatusOr<FuseResult> fuseCapture(const std::filesystem::path& capture_dir, const FuseOptions& options,
-                                 const SurfaceProvider& surface_provider, const ProgressFn& progress,
-                                 const Clock& clock);
+StatusOr<PipelineResult> processCapture(const std::filesystem::path& capture_dir,
+                                        const PipelineOptions& options,
+                                        const SurfaceProvider& surface_provider, const ProgressFn& progress,
+                                        const Clock& clock);
 
-}  // namespace mvhsi::fusion
+}  // namespace mvhsi::pipeline
