@@ -74,21 +74,25 @@ void expectSame(const PlyData& a, const PlyData& b, float tol) {
   EXPECT_EQ(a.comments, b.comments);
 }
 
-TEST_F(PlyTest, BinaryRoundTripKeepsEverythingExactly) {
+class PlyFormatTest : public PlyTest, public ::testing::WithParamInterface<PlyFormat> {};
+
+// Binary, and ASCII with fmt's shortest round-trip formatting: neither loses float precision.
+TEST_P(PlyFormatTest, RoundTripKeepsEverythingExactly) {
   const PlyData d = sampleMesh();
-  ASSERT_TRUE(writePly(dir_ / "m.ply", d).ok());
+  ASSERT_TRUE(writePly(dir_ / "m.ply", d, GetParam()).ok());
   auto r = readPly(dir_ / "m.ply");
   ASSERT_TRUE(r.ok()) << r.status();
   expectSame(d, *r, 0.f);
 }
 
-TEST_F(PlyTest, AsciiRoundTripKeepsFloatsExactly) {
-  // fmt's shortest round-trip formatting: ASCII must not lose float precision either.
-  const PlyData d = sampleMesh();
-  ASSERT_TRUE(writePly(dir_ / "m.ply", d, PlyFormat::kAscii).ok());
-  auto r = readPly(dir_ / "m.ply");
-  ASSERT_TRUE(r.ok()) << r.status();
-  expectSame(d, *r, 0.f);
+INSTANTIATE_TEST_SUITE_P(Ply, PlyFormatTest,
+                         ::testing::Values(PlyFormat::kBinaryLittleEndian, PlyFormat::kAscii),
+                         [](const ::testing::TestParamInfo<PlyFormat>& p) {
+                           return p.param == PlyFormat::kAscii ? "Ascii" : "Binary";
+                         });
+
+TEST_F(PlyTest, AsciiHeaderNamesEveryProperty) {
+  ASSERT_TRUE(writePly(dir_ / "m.ply", sampleMesh(), PlyFormat::kAscii).ok());
   auto text = readFile(dir_ / "m.ply");
   ASSERT_TRUE(text.ok());
   EXPECT_NE(text->find("format ascii 1.0"), std::string::npos);

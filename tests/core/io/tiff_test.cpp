@@ -54,21 +54,6 @@ TEST_F(TiffTest, ColourRoundTripAndOpenCvAgreeOnChannelOrder) {
   }
 }
 
-TEST_F(TiffTest, SixteenBitColourAndMonoRoundTrip) {
-  cv::Mat rgb16(20, 30, CV_16UC3), mono16(20, 30, CV_16UC1);
-  cv::randu(rgb16, 0, 65536);
-  cv::randu(mono16, 0, 4096);
-  ASSERT_TRUE(writeTiff(dir_ / "a.tiff", rgb16).ok());
-  ASSERT_TRUE(writeTiff(dir_ / "b.tiff", mono16, {TiffCompression::kDeflate, ""}).ok());
-  auto a = readTiff(dir_ / "a.tiff");
-  auto b = readTiff(dir_ / "b.tiff");
-  ASSERT_TRUE(a.ok() && b.ok());
-  EXPECT_EQ(a->type(), CV_16UC3);
-  EXPECT_EQ(maxDiff(*a, rgb16), 0.0);
-  EXPECT_EQ(b->type(), CV_16UC1);
-  EXPECT_EQ(maxDiff(*b, mono16), 0.0);
-}
-
 TEST_F(TiffTest, FloatDepthMapKeepsNaN) {
   cv::Mat depth(40, 50, CV_32F);
   cv::randu(depth, 150.0, 190.0);
@@ -146,7 +131,9 @@ const TiffWriteOptions kRender{.compression = TiffCompression::kDeflate,
 
 INSTANTIATE_TEST_SUITE_P(
     Tiff, TiffLayoutTest,
-    ::testing::Values(Layout{"CcdFrame", CV_16UC1, kFrame}, Layout{"DslrStill", CV_8UC3, kFrame},
+    ::testing::Values(Layout{"Rgb16", CV_16UC3, {}},
+                      Layout{"Mono16Deflate", CV_16UC1, {TiffCompression::kDeflate}},
+                      Layout{"CcdFrame", CV_16UC1, kFrame}, Layout{"DslrStill", CV_8UC3, kFrame},
                       Layout{"DslrStill16", CV_16UC3, kFrame},
                       Layout{"RgbaLzw", CV_8UC4, {TiffCompression::kLzw}},
                       Layout{"Double", CV_64FC1, {TiffCompression::kDeflate}},

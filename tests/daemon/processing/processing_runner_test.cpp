@@ -70,23 +70,36 @@ TEST_F(ProcessingRunnerTest, SuccessfulRunBecomesProcessedAndItsProgressIsReport
   EXPECT_FALSE(fs::exists(dir("processed.partial")));
 }
 
-TEST_F(ProcessingRunnerTest, FailureLeavesNoProcessedDirectoryAndQuotesTheOutput) {
-  const ProcessingOutcome o = run("fail");
+// A run that fails (exit status, crash, tampering with raw data) leaves processed.failed/, never processed/,
+// and its error says why.
+struct FailedRun {
+  const char* name;
+  const char* mode;  // of fake_processor.sh
+  int exit_code;     // -1: killed
+  int signal;
+  std::vector<std::string> error_says;
+};
+
+class FailedProcessingRun : public ProcessingRunnerTest, public ::testing::WithParamInterface<FailedRun> {};
+
+TEST_P(FailedProcessingRun, LeavesNoProcessedDirectoryAndSaysWhy) {
+  const FailedRun& f = GetParam();
+  const ProcessingOutcome o = run(f.mode);
   EXPECT_EQ(o.state, "failed");
-  EXPECT_EQ(o.exit_code, 3);
-  EXPECT_THAT(o.error, HasSubstr("exited with status 3"));
-  EXPECT_THAT(o.error, HasSubstr("fuse: calibration file missing"));
+  EXPECT_EQ(o.exit_code, f.exit_code);
+  EXPECT_EQ(o.signal, f.signal);
+  for (const std::string& s : f.error_says) EXPECT_THAT(o.error, HasSubstr(s));
   EXPECT_FALSE(fs::exists(dir("processed")));
   EXPECT_TRUE(fs::exists(dir("processed.failed") / "processing.log"));
 }
 
-TEST_F(ProcessingRunnerTest, CrashIsReportedWithItsSignal) {
-  const ProcessingOutcome o = run("crash");
-  EXPECT_EQ(o.state, "failed");
-  EXPECT_EQ(o.signal, SIGSEGV);
-  EXPECT_THAT(o.error, HasSubstr("killed by signal 11"));
-  EXPECT_FALSE(fs::exists(dir("processed")));
-}
+INSTANTIATE_TEST_SUITE_P(
+    ProcessingRunnerTest, FailedProcessingRun,
+    ::testing::Values(
+        FailedRun{"Failure", "fail", 3, 0, {"exited with status 3", "fuse: calibration file missing"}},
+        FailedRun{"Crash", "crash", -1, SIGSEGV, {"killed by signal 11"}},
+        FailedRun{"AlteringARawFrame", "tamper", 0, 0, {"altered the raw file spectral/band_00_520nm.tiff"}}),
+    [](const ::testing::TestParamInfo<FailedRun>& p) { return p.param.name; });
 
 TEST_F(ProcessingRunnerTest, TimeoutKillsTheWholeProcessGroup) {
   const ProcessingOutcome o = run("hang", 0.5);
@@ -114,13 +127,6 @@ TEST_F(ProcessingRunnerTest, DaemonShutdownInterruptsProcessing) {
   const ProcessingOutcome o = run("hang");
   EXPECT_EQ(o.state, "interrupted");
   EXPECT_THAT(o.error, HasSubstr("shutting down"));
-}
-
-TEST_F(ProcessingRunnerTest, AlteringARawFrameFailsTheRun) {
-  const ProcessingOutcome o = run("tamper");
-  EXPECT_EQ(o.state, "failed");
-  EXPECT_THAT(o.error, HasSubstr("altered the raw file spectral/band_00_520nm.tiff"));
-  EXPECT_FALSE(fs::exists(dir("processed")));
 }
 
 TEST_F(ProcessingRunnerTest, MissingProgramSaysWhatWasSearched) {
