@@ -299,26 +299,60 @@ Status writePly(const fs::path& path, const PlyData& data, PlyFormat format) {
   return annotate(s, path.string());
 }
 
-StatusOr<PlyData> readPly(const fs::path& path) {
-  const std::string where = path.string();
-  MVHSI_ASSIGN_OR_RETURN(std::string file, readFile(path));
-  auto bad = [&](std::string_view why) {
-    return absl::InvalidArgumentError(fmt::format("{}: not a valid PLY file: {}", where, why));
-  };
-  if (file.rfind("ply", 0) != 0) return bad("it does not start with 'ply'");
-  const size_t end_header = file.find("end_header");
-  if (end_header == std::string::npos) return bad("no 'end_header' line");
-  size_t body_start = file.find('\n', end_header);
-  if (body_start == std::string::npos) return bad("nothing after 'end_header'");
-  ++body_start;
+namespace {
 
+Status notPly(std::string_view where, std::string_view why) {
+  return absl::InvalidArgumentError(fmt::format("{}: not a valid PLY file: {}", where, why));
+}
+
+Status truncatedBody(std::string_view where, std::string_view element, size_t item) {
+  return absl::DataLossError(
+      fmt::format("{}: PLY body ends early or is corrupt (element '{}', item {})", where, element, item));
+}
+
+struct Header {
+  Encoding encoding = Encoding::kAscii;
+  std::vector<ElementDef> elements;
+  std::vector<std::string> comments;
+  size_t body_start = 0;  // offset of the first byte after "end_header\n"
+};
+
+// One `property …` line of the header.
+StatusOr<PropertyDef> parseProperty(std::istringstream& ls, const std::string& line, std::string_view where) {
+  PropertyDef p;
+  std::string t;
+  ls >> t;
+  if (t == "list") {
+    std::string ct, it;
+    ls >> ct >> it >> p.name;
+    auto ctype = parseType(ct);
+    auto itype = parseType(it);
+    if (!ctype.ok() || !itype.ok() || p.name.empty())
+      return notPly(where, fmt::format("malformed line '{}'", line));
+    p.is_list = true;
+    p.count_type = *ctype;
+    p.type = *itype;
+  } else {
+    auto type = parseType(t);
+    ls >> p.name;
+    if (!type.ok() || p.name.empty()) return notPly(where, fmt::format("malformed line '{}'", line));
+    p.type = *type;
+  }
+  return p;
+}
+
+StatusOr<Header> parseHeader(const std::string& file, std::string_view where) {
+  if (file.rfind("ply", 0) != 0) return notPly(where, "it does not start with 'ply'");
+  const size_t end_header = file.find("end_header");
+  if (end_header == std::string::npos) return notPly(where, "no 'end_header' line");
+  Header h;
+  h.body_start = file.find('\n', end_header);
+  if (h.body_start == std::string::npos) return notPly(where, "nothing after 'end_header'");
+  ++h.body_start;
   std::istringstream hs(file.substr(0, end_header));
   std::string line;
   std::getline(hs, line);  // "ply"
-  Encoding enc = Encoding::kAscii;
   bool have_format = false;
-  std::vector<ElementDef> elements;
-  PlyData data;
   while (std::getline(hs, line)) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     std::istringstream ls(line);
@@ -329,153 +363,161 @@ StatusOr<PlyData> readPly(const fs::path& path) {
       std::string f, v;
       ls >> f >> v;
       if (f == "ascii")
-        enc = Encoding::kAscii;
+        h.encoding = Encoding::kAscii;
       else if (f == "binary_little_endian")
-        enc = Encoding::kLittle;
+        h.encoding = Encoding::kLittle;
       else if (f == "binary_big_endian")
-        enc = Encoding::kBig;
+        h.encoding = Encoding::kBig;
       else
-        return bad(fmt::format("unknown format '{}'", f));
+        return notPly(where, fmt::format("unknown format '{}'", f));
       have_format = true;
     } else if (key == "comment" || key == "obj_info") {
-      if (key == "comment") data.comments.push_back(line.size() > 8 ? line.substr(8) : "");
+      if (key == "comment") h.comments.push_back(line.size() > 8 ? line.substr(8) : "");
     } else if (key == "element") {
       ElementDef e;
       long long count = -1;
       ls >> e.name >> count;
-      if (e.name.empty() || count < 0) return bad(fmt::format("malformed line '{}'", line));
+      if (e.name.empty() || count < 0) return notPly(where, fmt::format("malformed line '{}'", line));
       e.count = static_cast<size_t>(count);
-      elements.push_back(std::move(e));
+      h.elements.push_back(std::move(e));
     } else if (key == "property") {
-      if (elements.empty()) return bad("a property before any element");
-      PropertyDef p;
-      std::string t;
-      ls >> t;
-      if (t == "list") {
-        std::string ct, it;
-        ls >> ct >> it >> p.name;
-        auto ctype = parseType(ct);
-        auto itype = parseType(it);
-        if (!ctype.ok() || !itype.ok() || p.name.empty())
-          return bad(fmt::format("malformed line '{}'", line));
-        p.is_list = true;
-        p.count_type = *ctype;
-        p.type = *itype;
-      } else {
-        auto type = parseType(t);
-        ls >> p.name;
-        if (!type.ok() || p.name.empty()) return bad(fmt::format("malformed line '{}'", line));
-        p.type = *type;
-      }
-      elements.back().props.push_back(std::move(p));
+      if (h.elements.empty()) return notPly(where, "a property before any element");
+      MVHSI_ASSIGN_OR_RETURN(PropertyDef p, parseProperty(ls, line, where));
+      h.elements.back().props.push_back(std::move(p));
     } else {
-      return bad(fmt::format("unexpected header line '{}'", line));
+      return notPly(where, fmt::format("unexpected header line '{}'", line));
     }
   }
-  if (!have_format) return bad("no 'format' line");
+  if (!have_format) return notPly(where, "no 'format' line");
+  return h;
+}
 
-  Reader reader(std::string_view(file).substr(body_start), enc);
-  auto truncated = [&](std::string_view elem, size_t i) {
-    return absl::DataLossError(
-        fmt::format("{}: PLY body ends early or is corrupt (element '{}', item {})", where, elem, i));
-  };
-  // Reads one property's value (or list) of the current item and drops it: false when the body ends early.
-  auto skipProperty = [&](const auto& p) {
-    double v = 0;
-    if (!p.is_list) return reader.read(p.type, &v);
-    double cnt = 0;
-    if (!reader.read(p.count_type, &cnt) || cnt < 0) return false;
-    for (int j = 0; j < static_cast<int>(cnt); ++j)
-      if (!reader.read(p.type, &v)) return false;
-    return true;
-  };
+// Reads one property's value (or list) of the current item and drops it: false when the body ends early.
+bool skipProperty(Reader& reader, const PropertyDef& p) {
+  double v = 0;
+  if (!p.is_list) return reader.read(p.type, &v);
+  double cnt = 0;
+  if (!reader.read(p.count_type, &cnt) || cnt < 0) return false;
+  for (int j = 0; j < static_cast<int>(cnt); ++j)
+    if (!reader.read(p.type, &v)) return false;
+  return true;
+}
+
+// Where each vertex property goes: 0..2 xyz, 3..5 normal, 6..8 rgb, 100+k custom property k, −1 dropped.
+struct VertexSlots {
+  std::vector<int> slot;
+  std::vector<std::string> custom;
+  int xyz = 0, normal = 0, colour = 0;
+};
+
+VertexSlots vertexSlots(const ElementDef& e) {
+  VertexSlots v;
+  v.slot.assign(e.props.size(), -1);
+  for (size_t k = 0; k < e.props.size(); ++k) {
+    const auto& p = e.props[k];
+    if (p.is_list) continue;
+    static constexpr std::string_view kStd[] = {"x", "y", "z", "nx", "ny", "nz", "red", "green", "blue"};
+    auto it = std::find(std::begin(kStd), std::end(kStd), p.name);
+    if (it != std::end(kStd)) {
+      const int s = static_cast<int>(it - std::begin(kStd));
+      v.slot[k] = s;
+      (s < 3 ? v.xyz : s < 6 ? v.normal : v.colour)++;
+    } else if (p.name != "alpha") {
+      v.slot[k] = 100 + static_cast<int>(v.custom.size());
+      v.custom.push_back(p.name);
+    }
+  }
+  return v;
+}
+
+Status readVertices(Reader& reader, const ElementDef& e, std::string_view where, PlyData& data) {
+  const VertexSlots v = vertexSlots(e);
+  if (v.xyz != 3) return notPly(where, "the vertex element lacks x, y or z");
+  data.positions.assign(e.count, cv::Vec3f(0, 0, 0));
+  if (v.normal == 3) data.normals.assign(e.count, cv::Vec3f(0, 0, 0));
+  if (v.colour == 3) data.colors.assign(e.count, cv::Vec3b(0, 0, 0));
+  for (const auto& name : v.custom) data.properties.push_back({name, std::vector<float>(e.count, 0.f)});
+  for (size_t i = 0; i < e.count; ++i) {
+    for (size_t k = 0; k < e.props.size(); ++k) {
+      const auto& p = e.props[k];
+      if (p.is_list) {
+        if (!skipProperty(reader, p)) return truncatedBody(where, e.name, i);
+        continue;
+      }
+      double value = 0;
+      if (!reader.read(p.type, &value)) return truncatedBody(where, e.name, i);
+      const int s = v.slot[k];
+      if (s < 0) continue;
+      if (s < 3) {
+        data.positions[i][s] = static_cast<float>(value);
+      } else if (s < 6) {
+        if (v.normal == 3) data.normals[i][s - 3] = static_cast<float>(value);
+      } else if (s < 9) {
+        if (v.colour == 3) {
+          const bool is_float = p.type == Type::kFloat32 || p.type == Type::kFloat64;
+          const double c = is_float ? value * 255.0 : value;
+          data.colors[i][2 - (s - 6)] = cv::saturate_cast<uint8_t>(c);  // file RGB → memory BGR
+        }
+      } else {
+        data.properties[static_cast<size_t>(s - 100)].values[i] = static_cast<float>(value);
+      }
+    }
+  }
+  return OkStatus();
+}
+
+// Faces of the vertex_indices (or vertex_index) list, polygons fanned into triangles.
+Status readFaces(Reader& reader, const ElementDef& e, std::string_view where, PlyData& data) {
+  int list_k = -1;
+  for (size_t k = 0; k < e.props.size(); ++k)
+    if (e.props[k].is_list && (e.props[k].name == "vertex_indices" || e.props[k].name == "vertex_index"))
+      list_k = static_cast<int>(k);
+  data.faces.reserve(e.count);
+  for (size_t i = 0; i < e.count; ++i) {
+    for (size_t k = 0; k < e.props.size(); ++k) {
+      const auto& p = e.props[k];
+      double v = 0;
+      if (!p.is_list) {
+        if (!reader.read(p.type, &v)) return truncatedBody(where, e.name, i);
+        continue;
+      }
+      double cnt = 0;
+      if (!reader.read(p.count_type, &cnt) || cnt < 0) return truncatedBody(where, e.name, i);
+      std::vector<int> idx(static_cast<size_t>(cnt));
+      for (auto& x : idx) {
+        if (!reader.read(p.type, &v)) return truncatedBody(where, e.name, i);
+        x = static_cast<int>(v);
+      }
+      if (static_cast<int>(k) != list_k) continue;
+      for (size_t j = 2; j < idx.size(); ++j) data.faces.emplace_back(idx[0], idx[j - 1], idx[j]);
+    }
+  }
+  return OkStatus();
+}
+
+}  // namespace
+
+StatusOr<PlyData> readPly(const fs::path& path) {
+  const std::string where = path.string();
+  MVHSI_ASSIGN_OR_RETURN(std::string file, readFile(path));
+  MVHSI_ASSIGN_OR_RETURN(Header h, parseHeader(file, where));
+  PlyData data;
+  data.comments = std::move(h.comments);
+  Reader reader(std::string_view(file).substr(h.body_start), h.encoding);
   bool saw_vertex = false;
-  for (const auto& e : elements) {
+  for (const auto& e : h.elements) {
     if (e.name == "vertex") {
       saw_vertex = true;
-      // Map each file property to a destination slot.
-      std::vector<int> slot(e.props.size(), -1);  // 0..2 xyz, 3..5 normal, 6..8 rgb, 100+k custom
-      std::vector<std::string> custom;
-      int have_xyz = 0, have_n = 0, have_c = 0;
-      for (size_t k = 0; k < e.props.size(); ++k) {
-        const auto& p = e.props[k];
-        if (p.is_list) continue;
-        static constexpr std::string_view kStd[] = {"x", "y", "z", "nx", "ny", "nz", "red", "green", "blue"};
-        auto it = std::find(std::begin(kStd), std::end(kStd), p.name);
-        if (it != std::end(kStd)) {
-          const int s = static_cast<int>(it - std::begin(kStd));
-          slot[k] = s;
-          (s < 3 ? have_xyz : s < 6 ? have_n : have_c)++;
-        } else if (p.name == "alpha") {
-          continue;
-        } else {
-          slot[k] = 100 + static_cast<int>(custom.size());
-          custom.push_back(p.name);
-        }
-      }
-      if (have_xyz != 3) return bad("the vertex element lacks x, y or z");
-      data.positions.assign(e.count, cv::Vec3f(0, 0, 0));
-      if (have_n == 3) data.normals.assign(e.count, cv::Vec3f(0, 0, 0));
-      if (have_c == 3) data.colors.assign(e.count, cv::Vec3b(0, 0, 0));
-      for (const auto& name : custom) data.properties.push_back({name, std::vector<float>(e.count, 0.f)});
-      for (size_t i = 0; i < e.count; ++i) {
-        for (size_t k = 0; k < e.props.size(); ++k) {
-          const auto& p = e.props[k];
-          if (p.is_list) {
-            if (!skipProperty(p)) return truncated(e.name, i);
-            continue;
-          }
-          double v = 0;
-          if (!reader.read(p.type, &v)) return truncated(e.name, i);
-          const int s = slot[k];
-          if (s < 0) continue;
-          if (s < 3) {
-            data.positions[i][s] = static_cast<float>(v);
-          } else if (s < 6) {
-            if (have_n == 3) data.normals[i][s - 3] = static_cast<float>(v);
-          } else if (s < 9) {
-            if (have_c == 3) {
-              const bool is_float = p.type == Type::kFloat32 || p.type == Type::kFloat64;
-              const double c = is_float ? v * 255.0 : v;
-              data.colors[i][2 - (s - 6)] = cv::saturate_cast<uint8_t>(c);  // file RGB → memory BGR
-            }
-          } else {
-            data.properties[static_cast<size_t>(s - 100)].values[i] = static_cast<float>(v);
-          }
-        }
-      }
+      MVHSI_RETURN_IF_ERROR(readVertices(reader, e, where, data));
     } else if (e.name == "face") {
-      int list_k = -1;
-      for (size_t k = 0; k < e.props.size(); ++k)
-        if (e.props[k].is_list && (e.props[k].name == "vertex_indices" || e.props[k].name == "vertex_index"))
-          list_k = static_cast<int>(k);
-      data.faces.reserve(e.count);
-      for (size_t i = 0; i < e.count; ++i) {
-        for (size_t k = 0; k < e.props.size(); ++k) {
-          const auto& p = e.props[k];
-          double v = 0;
-          if (!p.is_list) {
-            if (!reader.read(p.type, &v)) return truncated(e.name, i);
-            continue;
-          }
-          double cnt = 0;
-          if (!reader.read(p.count_type, &cnt) || cnt < 0) return truncated(e.name, i);
-          std::vector<int> idx(static_cast<size_t>(cnt));
-          for (auto& x : idx) {
-            if (!reader.read(p.type, &v)) return truncated(e.name, i);
-            x = static_cast<int>(v);
-          }
-          if (static_cast<int>(k) != list_k) continue;
-          for (size_t j = 2; j < idx.size(); ++j) data.faces.emplace_back(idx[0], idx[j - 1], idx[j]);
-        }
-      }
+      MVHSI_RETURN_IF_ERROR(readFaces(reader, e, where, data));
     } else {
       for (size_t i = 0; i < e.count; ++i)
         for (const auto& p : e.props)
-          if (!skipProperty(p)) return truncated(e.name, i);
+          if (!skipProperty(reader, p)) return truncatedBody(where, e.name, i);
     }
   }
-  if (!saw_vertex) return bad("no vertex element");
+  if (!saw_vertex) return notPly(where, "no vertex element");
   for (size_t i = 0; i < data.faces.size(); ++i)
     for (int k = 0; k < 3; ++k)
       if (data.faces[i][k] < 0 || static_cast<size_t>(data.faces[i][k]) >= data.positions.size())

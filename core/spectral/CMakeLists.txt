@@ -5,7 +5,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/hemoglobin_e
 
 # Extinction table, spectral cube, reflectance calibration, ENVI / TIFF / capture-directory I/O.
 add_library(mvhsi_spectral extinction.cpp ${CMAKE_CURRENT_BINARY_DIR}/extinction_data.cpp
-  cube.cpp reflectance.cpp envi.cpp tiff_cube.cpp capture_cube.cpp)
+  cube.cpp reflectance.cpp envi.cpp envi_header.cpp envi_text.cpp tiff_cube.cpp capture_cube.cpp)
 target_link_libraries(mvhsi_spectral PUBLIC mvhsi_base mvhsi_capture mvhsi_io opencv_core
   PRIVATE nlohmann_json::nlohmann_json)
 # calibrateRow is written for the vectoriser (see core/oximetry/CMakeLists.txt for why these flags).
