@@ -111,7 +111,7 @@ void BM_CaptureOverhead(benchmark::State& state) {
       auto t3 = Clk::now();
       CaptureResult r = sequencer.run(*plan, control, [](const ProgressEvent&) {});
       auto t4 = Clk::now();
-      if (r.state != state::kComplete) state.SkipWithError(r.error.c_str());
+      if (r.state != CaptureState::Complete) state.SkipWithError(r.error.c_str());
       state.SetIterationTime(std::chrono::duration<double>(t4 - t3).count());
       capture_total += ms(t4 - t3);
       (void)store.deleteCapture(r.id);

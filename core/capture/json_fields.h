@@ -35,6 +35,19 @@ class JsonFields {
     return OkStatus();
   }
   Status require(const char* key, auto& out) const { return get(key, out, true); }
+  // A string field naming one of an enumeration's values; `parse` is the enumeration's parseX (types.h).
+  template <typename E, typename Parse>
+  Status getEnum(const char* key, E& out, Parse parse, bool required = false) const {
+    std::string text;
+    if (!member(key) && !required) return OkStatus();
+    MVHSI_RETURN_IF_ERROR(get(key, text, required));
+    auto value = parse(text);
+    if (!value.ok())
+      return absl::InvalidArgumentError(
+          fmt::format("{}: field '{}': {}", source_, name(key), messageOf(value.status())));
+    out = *value;
+    return OkStatus();
+  }
 
   // The member `key`; nullptr when absent or null.
   const nlohmann::json* member(const char* key) const {

@@ -67,13 +67,13 @@ json Manifest::toJson() const {
   json j;
   j["schema"] = schema;
   j["capture_id"] = capture_id;
-  j["state"] = state;
+  j["state"] = std::string(toString(state));
   j["error"] = error;
-  j["kind"] = kind;
+  j["kind"] = std::string(toString(kind));
   j["subject_id"] = subject_id;
   j["session_id"] = session_id;
   j["notes"] = notes;
-  j["mode"] = mode;
+  j["mode"] = std::string(toString(mode));
   j["software"] = {{"name", software.name}, {"version", software.version}, {"git", software.git}};
   j["rig"] = {{"name", rig.name},
               {"config_sha256", rig.config_sha256},

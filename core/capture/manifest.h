@@ -16,20 +16,12 @@
 #include <vector>
 
 #include "core/base/status.h"
+#include "core/capture/types.h"
 
 namespace mvhsi::capture {
 
 inline constexpr const char* kManifestSchema = "mvhsi.capture/1";
 inline constexpr const char* kManifestFile = "manifest.json";
-
-// Capture states (manifest "state").
-namespace state {
-inline constexpr const char* kInProgress = "in_progress";
-inline constexpr const char* kComplete = "complete";
-inline constexpr const char* kIncomplete = "incomplete";  // interrupted by a crash; set by reconciliation
-inline constexpr const char* kAborted = "aborted";
-inline constexpr const char* kFailed = "failed";
-}  // namespace state
 
 struct FileEntry {
   std::string path{};    // relative to the capture directory
@@ -87,11 +79,11 @@ struct DeviceRecord {
 struct Manifest {
   std::string schema = kManifestSchema;
   std::string capture_id;
-  std::string state = state::kInProgress;
+  CaptureState state = CaptureState::InProgress;
   std::string error;
-  std::string kind = "subject";  // "subject" | "reference"
+  CaptureKind kind = CaptureKind::Subject;
   std::string subject_id, session_id, notes;
-  std::string mode = "lctf";  // "lctf" | "ol490"
+  SpectralMode mode = SpectralMode::Lctf;
   struct {
     std::string name = "mvhsid", version, git;
   } software;

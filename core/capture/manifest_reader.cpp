@@ -137,13 +137,13 @@ StatusOr<Manifest> manifestFromJson(const json& j, std::string_view source) {
     return absl::InvalidArgumentError(fmt::format("{}: schema '{}' is not {} (written by another version?)",
                                                   source, m.schema, kManifestSchema));
   MVHSI_RETURN_IF_ERROR(top.require("capture_id", m.capture_id));
-  MVHSI_RETURN_IF_ERROR(top.require("state", m.state));
+  MVHSI_RETURN_IF_ERROR(top.getEnum("state", m.state, parseCaptureState, true));
   MVHSI_RETURN_IF_ERROR(top.get("error", m.error));
-  MVHSI_RETURN_IF_ERROR(top.get("kind", m.kind));
+  MVHSI_RETURN_IF_ERROR(top.getEnum("kind", m.kind, parseCaptureKind));
   MVHSI_RETURN_IF_ERROR(top.get("subject_id", m.subject_id));
   MVHSI_RETURN_IF_ERROR(top.get("session_id", m.session_id));
   MVHSI_RETURN_IF_ERROR(top.get("notes", m.notes));
-  MVHSI_RETURN_IF_ERROR(top.get("mode", m.mode));
+  MVHSI_RETURN_IF_ERROR(top.getEnum("mode", m.mode, parseSpectralMode));
   MVHSI_RETURN_IF_ERROR(top.get("started_at", m.started_at));
   MVHSI_RETURN_IF_ERROR(top.get("finished_at", m.finished_at));
   MVHSI_RETURN_IF_ERROR(top.get("references_from", m.references_from));

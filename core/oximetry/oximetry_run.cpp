@@ -63,7 +63,7 @@ StatusOr<OximetryRun> runOximetry(const OximetryRequest& req, const spectral::Ex
   std::error_code ec;
   if (fs::is_directory(req.cube, ec)) {
     MVHSI_ASSIGN_OR_RETURN(spectral::CaptureSpectral cap, spectral::readCaptureSpectral(req.cube));
-    if (cap.kind == "reference") {
+    if (cap.kind == capture::CaptureKind::Reference) {
       return absl::FailedPreconditionError(fmt::format(
           "{}: capture {} is a reference capture (white/dark only); oximetry needs a subject capture",
           req.cube.string(), cap.capture_id));

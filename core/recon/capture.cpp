@@ -45,9 +45,10 @@ StatusOr<CaptureInput> readCapture(const fs::path& dir) {
   MVHSI_ASSIGN_OR_RETURN(const capture::Manifest m, capture::readManifest(dir));
   CaptureInput in;
   in.capture_id = m.capture_id;
-  if (m.state != capture::state::kComplete)
+  if (m.state != capture::CaptureState::Complete)
     return absl::FailedPreconditionError(fmt::format("capture {} is '{}', not complete{}", in.capture_id,
-                                                     m.state, m.error.empty() ? "" : " (" + m.error + ")"));
+                                                     toString(m.state),
+                                                     m.error.empty() ? "" : " (" + m.error + ")"));
   in.rig_calibration_id = m.rig.calibration_id;
   in.image_path = dir / (m.dslr ? m.dslr->file : "dslr/multiview.tiff");
   std::error_code ec;

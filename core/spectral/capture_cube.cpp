@@ -38,7 +38,7 @@ StatusOr<std::vector<capture::BandEntry>> spectralBands(const capture::Manifest&
     const capture::BandEntry& b = bands[i];
     const std::string where = fmt::format("{}: bands[{}]", mname, i);
     // A reference capture (white + dark only) has no sample frame; every other band must have one.
-    if (b.file.empty() && m.kind != "reference")
+    if (b.file.empty() && m.kind != capture::CaptureKind::Reference)
       return absl::InvalidArgumentError(fmt::format("{}: missing 'file' (the band frame)", where));
     if (!(b.wavelength_nm > 0.0) || b.fwhm_nm < 0.0 || b.exposure_s < 0.0 || !(b.gain > 0.0)) {
       return absl::InvalidArgumentError(
@@ -120,9 +120,9 @@ StatusOr<CaptureSpectral> readCaptureSpectral(const fs::path& dir, const Capture
   out.kind = m.kind;
   out.mode = m.mode;
   out.state = m.state;
-  if (options.require_complete && out.state != capture::state::kComplete) {
+  if (options.require_complete && out.state != capture::CaptureState::Complete) {
     return absl::FailedPreconditionError(
-        fmt::format("{}: capture state is '{}' ({}), not 'complete'", mname, out.state, m.error));
+        fmt::format("{}: capture state is '{}' ({}), not 'complete'", mname, toString(out.state), m.error));
   }
   if (m.dslr && !m.dslr->file.empty()) out.dslr_file = dir / m.dslr->file;
   MVHSI_ASSIGN_OR_RETURN(const std::vector<capture::BandEntry> entries, spectralBands(m, mname));
@@ -175,7 +175,7 @@ StatusOr<CaptureSpectral> readCaptureSpectral(const fs::path& dir, const Capture
   CubeProvenance prov;
   prov.capture_id = out.capture_id;
   prov.source = dir.string();
-  prov.mode = out.mode;
+  prov.mode = std::string(toString(out.mode));
   prov.bit_depth = bit_depth;
   if (!sample.planes.empty() && sample.planes.size() != entries.size()) {
     return absl::InvalidArgumentError(fmt::format("{}: {} of {} bands have a frame file; all or none must",

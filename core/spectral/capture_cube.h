@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/base/status.h"
+#include "core/capture/types.h"
 #include "core/spectral/cube.h"
 #include "core/spectral/reflectance.h"
 
@@ -16,7 +17,10 @@ namespace mvhsi::spectral {
 
 struct CaptureSpectral {
   std::filesystem::path dir;
-  std::string capture_id, kind, mode, state;
+  std::string capture_id;
+  capture::CaptureKind kind = capture::CaptureKind::Subject;
+  capture::SpectralMode mode = capture::SpectralMode::Lctf;
+  capture::CaptureState state = capture::CaptureState::Complete;
   SpectralCube sample;  // counts, bands in manifest index order (empty: reference capture)
   std::optional<SpectralCube> white, dark;  // present when every band lists one
   std::optional<std::filesystem::path>

@@ -9,14 +9,6 @@ namespace mvhsi::daemon {
 
 using drivers::ParamReader;
 
-std::string_view toString(SpectralMode mode) { return mode == SpectralMode::Lctf ? "lctf" : "ol490"; }
-
-StatusOr<SpectralMode> parseSpectralMode(std::string_view text) {
-  if (text == "lctf") return SpectralMode::Lctf;
-  if (text == "ol490") return SpectralMode::Ol490;
-  return absl::InvalidArgumentError(fmt::format("unknown mode '{}' (use lctf or ol490)", text));
-}
-
 std::vector<std::string> daemonSections() {
   return {"sequencer", "storage", "processing", "preview", "server"};
 }

@@ -12,12 +12,11 @@
 #include <vector>
 
 #include "core/base/status.h"
+#include "core/capture/types.h"
 
 namespace mvhsi::daemon {
 
-enum class SpectralMode { Lctf, Ol490 };
-std::string_view toString(SpectralMode mode);
-StatusOr<SpectralMode> parseSpectralMode(std::string_view text);
+using capture::SpectralMode;  // core/capture/types.h
 
 struct SequencerConfig {
   std::vector<double> wavelengths_nm = {

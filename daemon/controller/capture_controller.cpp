@@ -16,9 +16,9 @@ using Type = DaemonEvent::Type;
 
 namespace {
 
-absl::StatusCode codeForState(const std::string& state, const std::string& error) {
-  if (state == state::kComplete) return absl::StatusCode::kOk;
-  if (state == state::kAborted) return absl::StatusCode::kAborted;
+absl::StatusCode codeForState(CaptureState state, const std::string& error) {
+  if (state == CaptureState::Complete) return absl::StatusCode::kOk;
+  if (state == CaptureState::Aborted) return absl::StatusCode::kAborted;
   // A failed capture: the error text carries the device/disk cause; map the common ones.
   if (error.find("No space") != std::string::npos || error.find("free disk") != std::string::npos)
     return absl::StatusCode::kResourceExhausted;
@@ -148,21 +148,21 @@ void CaptureController::onProgress(const ProgressEvent& ev) {
 }
 
 bool CaptureController::wantsProcessing(const Manifest& m) const {
-  return config_.processing.enabled && m.state == state::kComplete && m.kind == "subject";
+  return config_.processing.enabled && m.state == CaptureState::Complete && m.kind == CaptureKind::Subject;
 }
 
 void CaptureController::publishFinal(const CaptureResult& r, bool processing_follows) {
   DaemonEvent e;
   e.type = Type::CaptureFinished;
   e.capture_id = r.id;
-  e.state = r.state;
+  e.state = std::string(toString(r.state));
   e.error = r.error;
   e.step = r.manifest.steps_done;
   e.total_steps = r.manifest.steps_total;
   e.fraction = r.manifest.steps_total > 0 ? double(r.manifest.steps_done) / r.manifest.steps_total : 0;
   e.time = formatUtc(clock_.wallNow());
-  e.message =
-      r.state == state::kComplete ? "capture complete" : fmt::format("capture {}: {}", r.state, r.error);
+  e.message = r.state == CaptureState::Complete ? "capture complete"
+                                                : fmt::format("capture {}: {}", toString(r.state), r.error);
   e.code = codeForState(r.state, r.error);
   e.processing_follows = processing_follows;
   events_.publish(e);
@@ -186,7 +186,7 @@ void CaptureController::captureThread(CapturePlan plan, bool skip_processing) {
     std::lock_guard lock(mutex_);
     if (stopping_) process = false;
     status_.last_capture_id = r.id;
-    status_.last_capture_state = r.state;
+    status_.last_capture_state = std::string(toString(r.state));
     status_.last_error = r.error;
     status_.captures += 1;
     status_.capture_id.clear();
@@ -194,8 +194,8 @@ void CaptureController::captureThread(CapturePlan plan, bool skip_processing) {
     status_.step_message.clear();
     if (!stopping_) status_.state = "idle";
   }
-  if (r.state == state::kComplete && r.manifest.kind == "subject") {
-    const std::string pstate = process ? "queued" : "skipped";
+  if (r.state == CaptureState::Complete && r.manifest.kind == CaptureKind::Subject) {
+    const ProcessingState pstate = process ? ProcessingState::Queued : ProcessingState::Skipped;
     Status st = catalogue_.setProcessing(r.id, pstate, skip_processing ? "not requested" : "", "");
     if (!st.ok()) log_->warn("capture {}: {}", r.id, messageOf(st));
   }
@@ -221,16 +221,16 @@ Status CaptureController::process(const std::string& id, EventHub::Callback subs
       return absl::NotFoundError(fmt::format("no capture {}", id));
     return m.status();
   }
-  if (m->state != state::kComplete || m->kind != "subject")
+  if (m->state != CaptureState::Complete || m->kind != CaptureKind::Subject)
     return absl::FailedPreconditionError(
         fmt::format("capture {} is a {} capture in state {}: only complete subject captures are processed",
-                    id, m->kind, m->state));
+                    id, toString(m->kind), toString(m->state)));
   std::lock_guard lock(mutex_);
   if (stopping_) return absl::UnavailableError("the daemon is shutting down");
   if (processing_now_ == id ||
       std::find(processing_queue_.begin(), processing_queue_.end(), id) != processing_queue_.end())
     return absl::FailedPreconditionError(fmt::format("capture {} is already being processed", id));
-  MVHSI_RETURN_IF_ERROR(catalogue_.setProcessing(id, "queued", "", ""));
+  MVHSI_RETURN_IF_ERROR(catalogue_.setProcessing(id, ProcessingState::Queued, "", ""));
   if (subscriber) *token = events_.subscribe(id, std::move(subscriber));
   processing_queue_.push_back(id);
   status_.processing_queued = int(processing_queue_.size());
@@ -246,7 +246,7 @@ void CaptureController::processingThread(std::stop_token stop) {
       cv_.wait(lock, stop, [&] { return !processing_queue_.empty(); });
       if (stop.stop_requested()) {
         for (const auto& queued : processing_queue_)
-          (void)catalogue_.setProcessing(queued, "interrupted",
+          (void)catalogue_.setProcessing(queued, ProcessingState::Interrupted,
                                          "the daemon stopped before processing started",
                                          formatUtc(clock_.wallNow()));
         return;
@@ -262,10 +262,10 @@ void CaptureController::processingThread(std::stop_token stop) {
     auto m = store_.readManifest(id);
     ProcessingOutcome outcome;
     if (!m.ok()) {
-      outcome.state = "failed";
+      outcome.state = ProcessingState::Failed;
       outcome.error = messageOf(m.status());
     } else {
-      (void)catalogue_.setProcessing(id, "running", "", "");
+      (void)catalogue_.setProcessing(id, ProcessingState::Running, "", "");
       DaemonEvent started;
       started.type = Type::ProcessingStarted;
       started.capture_id = id;
@@ -296,23 +296,24 @@ void CaptureController::processingThread(std::stop_token stop) {
     DaemonEvent done;
     done.type = Type::ProcessingFinished;
     done.capture_id = id;
-    done.state = outcome.state;
+    done.state = std::string(toString(outcome.state));
     done.error = outcome.error;
     done.fraction = 1.0;
     done.time = formatUtc(clock_.wallNow());
-    done.message = outcome.state == "complete"
+    done.message = outcome.state == ProcessingState::Complete
                        ? fmt::format("processing complete ({:.1f} s)", outcome.duration_s)
-                       : "processing " + outcome.state + ": " + outcome.error;
-    done.code = outcome.state == "complete"      ? absl::StatusCode::kOk
-                : outcome.state == "interrupted" ? absl::StatusCode::kAborted
-                                                 : absl::StatusCode::kInternal;
+                       : fmt::format("processing {}: {}", toString(outcome.state), outcome.error);
+    done.code = outcome.state == ProcessingState::Complete      ? absl::StatusCode::kOk
+                : outcome.state == ProcessingState::Interrupted ? absl::StatusCode::kAborted
+                                                                : absl::StatusCode::kInternal;
     events_.publish(done);
     std::lock_guard lock(mutex_);
     processing_now_.clear();
     status_.processing_capture_id.clear();
     status_.processing_stage.clear();
     status_.processing_fraction = 0;
-    if (outcome.state != "complete") status_.last_error = "processing " + id + ": " + outcome.error;
+    if (outcome.state != ProcessingState::Complete)
+      status_.last_error = "processing " + id + ": " + outcome.error;
   }
 }
 
@@ -327,11 +328,11 @@ StatusOr<std::optional<DaemonEvent>> CaptureController::watch(const std::string&
   DaemonEvent e;
   e.type = Type::CaptureFinished;
   e.capture_id = id;
-  e.state = m.state;
+  e.state = std::string(toString(m.state));
   e.error = m.error;
   e.step = m.steps_done;
   e.total_steps = m.steps_total;
-  e.message = "capture " + m.state;
+  e.message = fmt::format("capture {}", toString(m.state));
   return e;
 }
 

@@ -16,6 +16,7 @@
 namespace mvhsi::daemon {
 
 namespace fs = std::filesystem;
+using capture::ProcessingState;
 
 std::optional<ProcessingProgress> parseProgressLine(const std::string& line) {
   if (line.empty() || line[0] != '{') return std::nullopt;
@@ -133,9 +134,9 @@ class OutputLog {
 void classify(const ChildExit& exit, const ProcessingConfig& config, ProcessingOutcome& out) {
   out.exit_code = exit.exit_code;
   out.signal = exit.signal;
-  out.state = "failed";
+  out.state = ProcessingState::Failed;
   if (exit.cancelled) {
-    out.state = "interrupted";
+    out.state = ProcessingState::Interrupted;
     out.error = "processing stopped: the daemon is shutting down; reprocess the capture later";
   } else if (exit.timed_out) {
     out.error = fmt::format("processing timed out after {:.0f} s (processing.timeout_s) and was killed",
@@ -146,7 +147,7 @@ void classify(const ChildExit& exit, const ProcessingConfig& config, ProcessingO
   } else if (out.exit_code != 0) {
     out.error = fmt::format("processing exited with status {}", out.exit_code);
   } else {
-    out.state = "complete";
+    out.state = ProcessingState::Complete;
   }
 }
 
@@ -154,12 +155,12 @@ void classify(const ChildExit& exit, const ProcessingConfig& config, ProcessingO
 void keepResultsDir(const ProcessingJob& job, const fs::path& partial, ProcessingOutcome& out) {
   const fs::path done = job.capture_dir / "processed";
   const fs::path failed = job.capture_dir / "processed.failed";
-  Status moved = replaceDir(partial, out.state == "complete" ? done : failed);
+  Status moved = replaceDir(partial, out.state == ProcessingState::Complete ? done : failed);
   if (!moved.ok()) {
-    out.state = "failed";
+    out.state = ProcessingState::Failed;
     out.error += (out.error.empty() ? "" : "; ") + messageOf(moved);
   }
-  out.results_dir = out.state == "complete" ? done : failed;
+  out.results_dir = out.state == ProcessingState::Complete ? done : failed;
 }
 
 // The raw capture must be exactly as it was.
@@ -167,7 +168,7 @@ void verifyRawFiles(const ProcessingJob& job, ProcessingOutcome& out) {
   for (const capture::FileEntry& f : job.raw_files) {
     auto sha = sha256File(job.capture_dir / f.path);
     if (!sha.ok() || *sha != f.sha256) {
-      out.state = "failed";
+      out.state = ProcessingState::Failed;
       out.error = fmt::format(
           "processing altered the raw file {} (checksum no longer matches); the capture needs inspection",
           f.path);
@@ -184,7 +185,7 @@ ProcessingOutcome ProcessingRunner::run(const ProcessingJob& job,
   using Steady = std::chrono::steady_clock;
   const auto t0 = Steady::now();
   ProcessingOutcome out;
-  out.state = "failed";
+  out.state = ProcessingState::Failed;
   auto finish = [&] {
     out.duration_s = std::chrono::duration<double>(Steady::now() - t0).count();
     return out;
@@ -227,13 +228,14 @@ ProcessingOutcome ProcessingRunner::run(const ProcessingJob& job,
   finish();
   classify(exit, config_, out);
   verifyRawFiles(job, out);
-  if (out.state != "complete" && !log.tail().empty()) out.error += "; last output: " + log.tail();
+  if (out.state != ProcessingState::Complete && !log.tail().empty())
+    out.error += "; last output: " + log.tail();
   log.close();
   keepResultsDir(job, partial, out);
-  if (out.state == "complete")
+  if (out.state == ProcessingState::Complete)
     log_->info("processing {}: complete in {:.1f} s", job.capture_id, out.duration_s);
   else
-    log_->warn("processing {}: {}: {}", job.capture_id, out.state, out.error);
+    log_->warn("processing {}: {}: {}", job.capture_id, toString(out.state), out.error);
   return out;
 }
 

@@ -40,7 +40,7 @@ struct ProcessingProgress {
 };
 
 struct ProcessingOutcome {
-  std::string state;   // "complete" | "failed" | "interrupted"
+  capture::ProcessingState state = capture::ProcessingState::Failed;  // Complete, Failed or Interrupted
   std::string error;   // what went wrong, with the log's last lines
   int exit_code = -1;  // when it exited
   int signal = 0;      // when it was killed

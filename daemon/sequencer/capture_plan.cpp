@@ -19,12 +19,9 @@ struct References {
 };
 
 StatusOr<References> planKind(const CaptureRequest& req, CapturePlan& p) {
-  p.kind = req.kind.empty() ? "subject" : req.kind;
-  if (p.kind != "subject" && p.kind != "reference")
-    return absl::InvalidArgumentError(
-        fmt::format("capture kind '{}' unknown (use subject or reference)", req.kind));
+  p.kind = req.kind;
   References refs{req.white, req.dark};
-  if (p.kind == "reference") {
+  if (p.kind == CaptureKind::Reference) {
     if (!refs.white && !refs.dark) refs.white = refs.dark = true;  // white + dark unless told otherwise
     if (!req.references_from.empty())
       return absl::InvalidArgumentError("a reference capture cannot itself use --references");
@@ -63,12 +60,13 @@ StatusOr<std::vector<double>> perBand(const std::vector<double>& given, double f
 
 // An earlier reference capture: complete, same mode, a white frame at every wavelength.
 Status checkReference(const Manifest& ref, const std::string& id, const CapturePlan& p) {
-  if (ref.state != state::kComplete)
+  if (ref.state != CaptureState::Complete)
     return absl::FailedPreconditionError(
-        fmt::format("reference capture {} is {}, not complete; take a new one", id, ref.state));
-  if (ref.mode != toString(p.mode))
-    return absl::FailedPreconditionError(fmt::format(
-        "reference capture {} was taken in {} mode, this capture is {}", id, ref.mode, toString(p.mode)));
+        fmt::format("reference capture {} is {}, not complete; take a new one", id, toString(ref.state)));
+  if (ref.mode != p.mode)
+    return absl::FailedPreconditionError(
+        fmt::format("reference capture {} was taken in {} mode, this capture is {}", id, toString(ref.mode),
+                    toString(p.mode)));
   for (double nm : p.wavelengths_nm) {
     bool found = false;
     for (const BandEntry& b : ref.bands)
@@ -93,7 +91,7 @@ std::vector<CaptureStep> planSteps(const CapturePlan& p, const References& refs)
       steps.push_back(
           {kind, int(i), p.wavelengths_nm[i], exposures[i], stepFile(kind, int(i), p.wavelengths_nm[i])});
   };
-  if (p.kind == "subject") {
+  if (p.kind == CaptureKind::Subject) {
     steps.push_back({StepKind::Dslr, -1, 0, 0, stepFile(StepKind::Dslr, -1, 0)});
     add(StepKind::Band, p.exposures_s);
   }
@@ -144,7 +142,7 @@ Status Sequencer::planDevices(CapturePlan& p, bool white) const {
   if (!devices_.ccd)
     return absl::FailedPreconditionError(
         "the rig config has no 'ccd' device: a capture needs the spectral camera");
-  if (p.kind == "subject" && !devices_.dslr)
+  if (p.kind == CaptureKind::Subject && !devices_.dslr)
     return absl::FailedPreconditionError(
         "the rig config has no 'dslr' device: a subject capture starts with the multiview shot");
   if (p.mode == SpectralMode::Lctf) {
@@ -164,7 +162,7 @@ Status Sequencer::planDevices(CapturePlan& p, bool white) const {
       return absl::FailedPreconditionError("ol490 mode: the 'ol490' device is not tunable");
     p.fwhm_nm = std::max(config_.ol490_bandwidth_nm, devices_.ol490->range().resolution_nm);
   }
-  if (white && p.kind == "subject" && !devices_.white_target)
+  if (white && p.kind == CaptureKind::Subject && !devices_.white_target)
     return absl::FailedPreconditionError(
         "this rig cannot put the white tile under the tube by itself: take the white/dark frames as a "
         "separate "
@@ -206,7 +204,7 @@ Status Sequencer::planBands(const CaptureRequest& req, CapturePlan& p) const {
 // The devices the plan uses must answer; a replugged one is reopened.
 Status Sequencer::openDevices(const CapturePlan& p) const {
   std::vector<drivers::Device*> needed = {devices_.ccd};
-  if (p.kind == "subject") needed.push_back(devices_.dslr);
+  if (p.kind == CaptureKind::Subject) needed.push_back(devices_.dslr);
   if (p.mode == SpectralMode::Lctf) {
     needed.push_back(devices_.lctf);
     needed.push_back(devices_.lamp);

@@ -98,7 +98,7 @@ Manifest Sequencer::startManifest(const CapturePlan& plan) const {
   Manifest m;
   m.capture_id = plan.id;
   m.kind = plan.kind;
-  m.mode = std::string(toString(plan.mode));
+  m.mode = plan.mode;
   m.subject_id = plan.request.subject_id;
   m.session_id = plan.request.session_id;
   m.notes = plan.request.notes;
@@ -112,7 +112,7 @@ Manifest Sequencer::startManifest(const CapturePlan& plan) const {
   m.steps_total = int(plan.steps.size());
   const bool lctf = plan.mode == SpectralMode::Lctf;
   const std::vector<std::pair<std::string, drivers::Device*>> used = {
-      {"dslr", plan.kind == "subject" ? devices_.dslr : nullptr},
+      {"dslr", plan.kind == CaptureKind::Subject ? devices_.dslr : nullptr},
       {"ccd", devices_.ccd},
       {"lctf", lctf ? devices_.lctf : nullptr},
       {"lamp", lctf ? devices_.lamp : nullptr},
@@ -144,11 +144,11 @@ Status Sequencer::begin(Run& r) {
     if (!c.ok()) log_->warn("capture {}: {}", r.plan.id, messageOf(c));
   }
   log_->info("capture {}: started ({} mode, {} steps, kind {})", r.plan.id, toString(r.plan.mode),
-             r.plan.steps.size(), r.plan.kind);
+             r.plan.steps.size(), toString(r.plan.kind));
   ProgressEvent ev;
   ev.type = ProgressEvent::Type::Started;
-  ev.message =
-      fmt::format("{} capture in {} mode: {} steps", r.plan.kind, toString(r.plan.mode), r.plan.steps.size());
+  ev.message = fmt::format("{} capture in {} mode: {} steps", toString(r.plan.kind), toString(r.plan.mode),
+                           r.plan.steps.size());
   emit(r, ev);
   return OkStatus();
 }
@@ -158,7 +158,7 @@ CaptureResult Sequencer::run(const CapturePlan& plan, CaptureControl& control,
   Run r{plan, control, progress, startManifest(plan)};
   if (Status st = begin(r); !st.ok()) {
     // Nothing to finish: no capture directory (or no manifest in it) to record the failure in.
-    CaptureResult result{plan.id, state::kFailed, messageOf(st), r.manifest};
+    CaptureResult result{plan.id, CaptureState::Failed, messageOf(st), r.manifest};
     ProgressEvent ev;
     ev.type = ProgressEvent::Type::Finished;
     ev.state = result.state;
@@ -176,9 +176,10 @@ CaptureResult Sequencer::run(const CapturePlan& plan, CaptureControl& control,
     st = runSteps(r);
   }
   restore(r);
-  if (r.stopped) return finish(r, state::kAborted, control.reason().empty() ? "aborted" : control.reason());
-  if (!st.ok()) return finish(r, state::kFailed, messageOf(st));
-  return finish(r, state::kComplete, "");
+  if (r.stopped)
+    return finish(r, CaptureState::Aborted, control.reason().empty() ? "aborted" : control.reason());
+  if (!st.ok()) return finish(r, CaptureState::Failed, messageOf(st));
+  return finish(r, CaptureState::Complete, "");
 }
 
 // Every step in turn, each on disk and in the manifest before the next; stops before a step once asked to.
@@ -219,7 +220,7 @@ Status Sequencer::runSteps(Run& r) {
   return OkStatus();
 }
 
-CaptureResult Sequencer::finish(Run& r, const std::string& state, const std::string& error) {
+CaptureResult Sequencer::finish(Run& r, CaptureState state, const std::string& error) {
   Manifest& m = r.manifest;
   m.state = state;
   m.error = error;
@@ -239,12 +240,13 @@ CaptureResult Sequencer::finish(Run& r, const std::string& state, const std::str
   ev.step = m.steps_done;
   ev.state = m.state;
   ev.error = m.error;
-  ev.message = state == state::kComplete ? "capture complete" : "capture " + state + ": " + error;
+  ev.message = state == CaptureState::Complete ? "capture complete"
+                                               : fmt::format("capture {}: {}", toString(state), error);
   emit(r, ev);
-  if (state == state::kComplete)
+  if (state == CaptureState::Complete)
     log_->info("capture {}: complete ({} files)", r.plan.id, m.files.size());
   else
-    log_->warn("capture {}: {}: {}", r.plan.id, state, error);
+    log_->warn("capture {}: {}: {}", r.plan.id, toString(state), error);
   return CaptureResult{r.plan.id, m.state, m.error, m};
 }
 

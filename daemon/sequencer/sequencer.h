@@ -31,9 +31,9 @@
 namespace mvhsi::daemon {
 
 struct CaptureRequest {
-  std::string kind = "subject";        // "subject" (DSLR + bands) | "reference" (white and/or dark only)
-  std::vector<double> wavelengths_nm;  // empty: sequencer.wavelengths_nm
-  std::vector<double> exposures_s;     // empty: sequencer.exposure_s; one value: all bands; else one per band
+  CaptureKind kind = CaptureKind::Subject;  // subject: DSLR + bands; reference: white and/or dark only
+  std::vector<double> wavelengths_nm;       // empty: sequencer.wavelengths_nm
+  std::vector<double> exposures_s;  // empty: sequencer.exposure_s; one value: all bands; else one per band
   std::vector<double> white_exposures_s;  // empty: exposure × sequencer.white_exposure_scale
   std::optional<SpectralMode> mode;       // empty: sequencer.mode
   std::string subject_id, session_id, notes;
@@ -55,7 +55,7 @@ struct CaptureStep {
 
 struct CapturePlan {
   std::string id;
-  std::string kind;
+  CaptureKind kind = CaptureKind::Subject;
   SpectralMode mode = SpectralMode::Lctf;
   std::vector<double> wavelengths_nm, exposures_s, white_exposures_s;
   double fwhm_nm = 0;  // passband used: LCTF FWHM or OL490 band width
@@ -76,8 +76,9 @@ struct ProgressEvent {
   double wavelength_nm = 0;
   double exposure_s = 0;
   std::string message;
-  std::optional<FileEntry> file;  // StepFinished: the file written
-  std::string state, error;       // Finished: final state and why
+  std::optional<FileEntry> file;                  // StepFinished: the file written
+  CaptureState state = CaptureState::InProgress;  // Finished: final state
+  std::string error;                              // Finished: why
   Clock::WallTime time;
 };
 
@@ -102,7 +103,7 @@ class CaptureControl {
 
 struct CaptureResult {
   std::string id;
-  std::string state;  // complete | aborted | failed
+  CaptureState state = CaptureState::Failed;  // Complete, Aborted or Failed
   std::string error;
   Manifest manifest;
 };
@@ -131,7 +132,7 @@ class Sequencer {
   Manifest startManifest(const CapturePlan& plan) const;
   Status begin(Run& r);
   Status runSteps(Run& r);
-  CaptureResult finish(Run& r, const std::string& state, const std::string& error);
+  CaptureResult finish(Run& r, CaptureState state, const std::string& error);
   void emit(Run& r, ProgressEvent event);
   void restore(Run& r) noexcept;
   // The steps, capture_steps.cpp.

@@ -21,34 +21,58 @@ E lookup(std::string_view text, const std::pair<std::string_view, E> (&table)[N]
 
 }  // namespace
 
+pb::CaptureState toProto(CaptureState state) {
+  switch (state) {
+    case CaptureState::InProgress:
+      return pb::CAPTURE_STATE_IN_PROGRESS;
+    case CaptureState::Complete:
+      return pb::CAPTURE_STATE_COMPLETE;
+    case CaptureState::Incomplete:
+      return pb::CAPTURE_STATE_INCOMPLETE;
+    case CaptureState::Aborted:
+      return pb::CAPTURE_STATE_ABORTED;
+    case CaptureState::Failed:
+      return pb::CAPTURE_STATE_FAILED;
+  }
+  return pb::CAPTURE_STATE_UNSPECIFIED;
+}
+
+pb::CaptureKind toProto(CaptureKind kind) {
+  return kind == CaptureKind::Reference ? pb::CAPTURE_KIND_REFERENCE : pb::CAPTURE_KIND_SUBJECT;
+}
+
+pb::SpectralMode toProto(SpectralMode mode) {
+  return mode == SpectralMode::Ol490 ? pb::SPECTRAL_MODE_OL490 : pb::SPECTRAL_MODE_LCTF;
+}
+
+pb::ProcessingState toProto(ProcessingState state) {
+  switch (state) {
+    case ProcessingState::None:
+      return pb::PROCESSING_STATE_UNSPECIFIED;
+    case ProcessingState::Queued:
+      return pb::PROCESSING_STATE_QUEUED;
+    case ProcessingState::Running:
+      return pb::PROCESSING_STATE_RUNNING;
+    case ProcessingState::Complete:
+      return pb::PROCESSING_STATE_COMPLETE;
+    case ProcessingState::Failed:
+      return pb::PROCESSING_STATE_FAILED;
+    case ProcessingState::Interrupted:
+      return pb::PROCESSING_STATE_INTERRUPTED;
+    case ProcessingState::Skipped:
+      return pb::PROCESSING_STATE_SKIPPED;
+  }
+  return pb::PROCESSING_STATE_UNSPECIFIED;
+}
+
 pb::CaptureState captureStateToProto(std::string_view state) {
-  static constexpr std::pair<std::string_view, pb::CaptureState> kTable[] = {
-      {state::kInProgress, pb::CAPTURE_STATE_IN_PROGRESS},
-      {state::kComplete, pb::CAPTURE_STATE_COMPLETE},
-      {state::kIncomplete, pb::CAPTURE_STATE_INCOMPLETE},
-      {state::kAborted, pb::CAPTURE_STATE_ABORTED},
-      {state::kFailed, pb::CAPTURE_STATE_FAILED}};
-  return lookup(state, kTable);
-}
-
-pb::CaptureKind captureKindToProto(std::string_view kind) {
-  static constexpr std::pair<std::string_view, pb::CaptureKind> kTable[] = {
-      {"subject", pb::CAPTURE_KIND_SUBJECT}, {"reference", pb::CAPTURE_KIND_REFERENCE}};
-  return lookup(kind, kTable);
-}
-
-pb::SpectralMode spectralModeToProto(std::string_view mode) {
-  static constexpr std::pair<std::string_view, pb::SpectralMode> kTable[] = {
-      {"lctf", pb::SPECTRAL_MODE_LCTF}, {"ol490", pb::SPECTRAL_MODE_OL490}};
-  return lookup(mode, kTable);
+  auto s = capture::parseCaptureState(state);
+  return s.ok() ? toProto(*s) : pb::CAPTURE_STATE_UNSPECIFIED;
 }
 
 pb::ProcessingState processingStateToProto(std::string_view state) {
-  static constexpr std::pair<std::string_view, pb::ProcessingState> kTable[] = {
-      {"queued", pb::PROCESSING_STATE_QUEUED},           {"running", pb::PROCESSING_STATE_RUNNING},
-      {"complete", pb::PROCESSING_STATE_COMPLETE},       {"failed", pb::PROCESSING_STATE_FAILED},
-      {"interrupted", pb::PROCESSING_STATE_INTERRUPTED}, {"skipped", pb::PROCESSING_STATE_SKIPPED}};
-  return lookup(state, kTable);
+  auto s = capture::parseProcessingState(state);
+  return s.ok() ? toProto(*s) : pb::PROCESSING_STATE_UNSPECIFIED;
 }
 
 pb::StepKind stepKindToProto(std::string_view kind) {
@@ -155,12 +179,12 @@ void toProto(const FileEntry& f, pb::FileInfo* out, bool recovered) {
 
 void toProto(const CatalogueEntry& e, pb::CaptureSummary* out) {
   out->set_id(e.id);
-  out->set_state(e.state);
-  out->set_state_enum(captureStateToProto(e.state));
-  out->set_kind(e.kind);
-  out->set_kind_enum(captureKindToProto(e.kind));
-  out->set_mode(e.mode);
-  out->set_mode_enum(spectralModeToProto(e.mode));
+  out->set_state(std::string(toString(e.state)));
+  out->set_state_enum(toProto(e.state));
+  out->set_kind(std::string(toString(e.kind)));
+  out->set_kind_enum(toProto(e.kind));
+  out->set_mode(std::string(toString(e.mode)));
+  out->set_mode_enum(toProto(e.mode));
   out->set_subject_id(e.subject_id);
   out->set_session_id(e.session_id);
   out->set_notes(e.notes);
@@ -172,8 +196,8 @@ void toProto(const CatalogueEntry& e, pb::CaptureSummary* out) {
   out->set_bytes(e.bytes);
   out->set_steps_done(e.steps_done);
   out->set_steps_total(e.steps_total);
-  out->set_processing_state(e.processing_state);
-  out->set_processing_state_enum(processingStateToProto(e.processing_state));
+  out->set_processing_state(std::string(toString(e.processing_state)));
+  out->set_processing_state_enum(toProto(e.processing_state));
   out->set_processing_error(e.processing_error);
 }
 
@@ -300,7 +324,7 @@ std::optional<drivers::PropertyValue> fromProto(const pb::PropertyValue& v) {
 
 CaptureRequest fromProto(const pb::StartCaptureRequest& r) {
   CaptureRequest c;
-  c.kind = r.kind() == pb::CAPTURE_KIND_REFERENCE ? "reference" : "subject";
+  c.kind = r.kind() == pb::CAPTURE_KIND_REFERENCE ? CaptureKind::Reference : CaptureKind::Subject;
   c.wavelengths_nm.assign(r.wavelengths_nm().begin(), r.wavelengths_nm().end());
   c.exposures_s.assign(r.exposures_s().begin(), r.exposures_s().end());
   c.white_exposures_s.assign(r.white_exposures_s().begin(), r.white_exposures_s().end());

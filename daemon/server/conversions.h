@@ -36,7 +36,14 @@ pb::CaptureEvent toProto(const DaemonEvent& e);
 pb::DaemonStatus toProto(const DaemonStatusReport& s);
 void toProto(const PreviewImage& img, pb::PreviewFrame* out);
 
-// Enum twins of the string fields; UNSPECIFIED for "" (and for a string the daemon does not write).
+// The capture domain's enums; their string twins are capture::toString.
+pb::CaptureState toProto(CaptureState state);
+pb::CaptureKind toProto(CaptureKind kind);
+pb::SpectralMode toProto(SpectralMode mode);
+pb::ProcessingState toProto(ProcessingState state);
+
+// Enum twins of the string fields of events and status; UNSPECIFIED for "" (and for a string the daemon does
+// not write).
 pb::CaptureState captureStateToProto(std::string_view state);
 pb::CaptureKind captureKindToProto(std::string_view kind);
 pb::SpectralMode spectralModeToProto(std::string_view mode);

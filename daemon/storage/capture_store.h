@@ -19,12 +19,14 @@ namespace mvhsi::daemon {
 
 // The capture format (core/capture) under the names the daemon uses.
 using capture::BandEntry;
+using capture::CaptureKind;
+using capture::CaptureState;
 using capture::DeviceRecord;
 using capture::DslrEntry;
 using capture::FileEntry;
 using capture::formatUtc;
 using capture::Manifest;
-namespace state = capture::state;
+using capture::ProcessingState;
 
 // Seams for tests and fault injection: a full disk, a crash mid-write.
 struct StorageHooks {

@@ -21,13 +21,25 @@ std::string text(sqlite3_stmt* s, int col) {
   return t ? reinterpret_cast<const char*>(t) : "";
 }
 
-CatalogueEntry readRow(sqlite3_stmt* s) {
+// A row's enumerations are written by upsert/setProcessing; anything else there was not written by us.
+template <typename E, typename Parse>
+Status column(sqlite3_stmt* s, int col, E& out, Parse parse, const std::filesystem::path& path,
+              const std::string& id) {
+  auto v = parse(text(s, col));
+  if (!v.ok())
+    return absl::DataLossError(
+        fmt::format("catalogue {}: capture {}: {}", path.string(), id, messageOf(v.status())));
+  out = *v;
+  return OkStatus();
+}
+
+StatusOr<CatalogueEntry> readRow(sqlite3_stmt* s, const std::filesystem::path& path) {
   CatalogueEntry e;
   int c = 0;
   e.id = text(s, c++);
-  e.state = text(s, c++);
-  e.kind = text(s, c++);
-  e.mode = text(s, c++);
+  MVHSI_RETURN_IF_ERROR(column(s, c++, e.state, capture::parseCaptureState, path, e.id));
+  MVHSI_RETURN_IF_ERROR(column(s, c++, e.kind, capture::parseCaptureKind, path, e.id));
+  MVHSI_RETURN_IF_ERROR(column(s, c++, e.mode, capture::parseSpectralMode, path, e.id));
   e.subject_id = text(s, c++);
   e.session_id = text(s, c++);
   e.notes = text(s, c++);
@@ -39,7 +51,7 @@ CatalogueEntry readRow(sqlite3_stmt* s) {
   e.bytes = uint64_t(sqlite3_column_int64(s, c++));
   e.steps_done = sqlite3_column_int(s, c++);
   e.steps_total = sqlite3_column_int(s, c++);
-  e.processing_state = text(s, c++);
+  MVHSI_RETURN_IF_ERROR(column(s, c++, e.processing_state, capture::parseProcessingState, path, e.id));
   e.processing_error = text(s, c++);
   e.processing_finished_at = text(s, c++);
   return e;
@@ -126,14 +138,16 @@ Status Catalogue::upsert(const CatalogueEntry& e, bool with_processing) {
     return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
   Stmt s(raw);
   int i = 1;
-  for (const std::string* v : {&e.id, &e.state, &e.kind, &e.mode, &e.subject_id, &e.session_id, &e.notes,
+  const std::string state(toString(e.state)), kind(toString(e.kind)), mode(toString(e.mode));
+  for (const std::string* v : {&e.id, &state, &kind, &mode, &e.subject_id, &e.session_id, &e.notes,
                                &e.started_at, &e.finished_at, &e.error, &e.references_from})
     sqlite3_bind_text(s.get(), i++, v->c_str(), -1, SQLITE_TRANSIENT);
   sqlite3_bind_int(s.get(), i++, e.files);
   sqlite3_bind_int64(s.get(), i++, int64_t(e.bytes));
   sqlite3_bind_int(s.get(), i++, e.steps_done);
   sqlite3_bind_int(s.get(), i++, e.steps_total);
-  for (const std::string* v : {&e.processing_state, &e.processing_error, &e.processing_finished_at})
+  const std::string processing(toString(e.processing_state));
+  for (const std::string* v : {&processing, &e.processing_error, &e.processing_finished_at})
     sqlite3_bind_text(s.get(), i++, v->c_str(), -1, SQLITE_TRANSIENT);
   if (sqlite3_step(s.get()) != SQLITE_DONE)
     return absl::InternalError(
@@ -150,7 +164,10 @@ StatusOr<std::optional<CatalogueEntry>> Catalogue::get(const std::string& id) {
   Stmt s(raw);
   sqlite3_bind_text(s.get(), 1, id.c_str(), -1, SQLITE_TRANSIENT);
   const int rc = sqlite3_step(s.get());
-  if (rc == SQLITE_ROW) return std::optional<CatalogueEntry>(readRow(s.get()));
+  if (rc == SQLITE_ROW) {
+    MVHSI_ASSIGN_OR_RETURN(CatalogueEntry e, readRow(s.get(), path_));
+    return std::optional<CatalogueEntry>(std::move(e));
+  }
   if (rc == SQLITE_DONE) return std::optional<CatalogueEntry>();
   return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
 }
@@ -171,7 +188,10 @@ StatusOr<std::vector<CatalogueEntry>> Catalogue::list(const CatalogueQuery& q) {
   sqlite3_bind_text(s.get(), 3, q.kind.c_str(), -1, SQLITE_TRANSIENT);
   std::vector<CatalogueEntry> out;
   int rc;
-  while ((rc = sqlite3_step(s.get())) == SQLITE_ROW) out.push_back(readRow(s.get()));
+  while ((rc = sqlite3_step(s.get())) == SQLITE_ROW) {
+    MVHSI_ASSIGN_OR_RETURN(CatalogueEntry e, readRow(s.get(), path_));
+    out.push_back(std::move(e));
+  }
   if (rc != SQLITE_DONE)
     return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
   return out;
@@ -196,8 +216,9 @@ Status Catalogue::remove(const std::string& id) {
   return OkStatus();
 }
 
-Status Catalogue::setProcessing(const std::string& id, const std::string& state, const std::string& error,
-                                const std::string& finished_at) {
+Status Catalogue::setProcessing(const std::string& id, capture::ProcessingState processing,
+                                const std::string& error, const std::string& finished_at) {
+  const std::string state(toString(processing));
   std::lock_guard lock(mutex_);
   sqlite3_stmt* raw = nullptr;
   if (sqlite3_prepare_v2(

@@ -20,22 +20,23 @@ namespace mvhsi::daemon {
 
 struct CatalogueEntry {
   std::string id;
-  std::string state;  // manifest state
-  std::string kind, mode, subject_id, session_id, notes;
+  capture::CaptureState state = capture::CaptureState::InProgress;  // the manifest's
+  capture::CaptureKind kind = capture::CaptureKind::Subject;
+  capture::SpectralMode mode = capture::SpectralMode::Lctf;
+  std::string subject_id, session_id, notes;
   std::string started_at, finished_at, error;
   std::string references_from;
   int files = 0;
   uint64_t bytes = 0;
   int steps_done = 0, steps_total = 0;
-  // Post-capture processing: "" (none) | "queued" | "running" | "complete" | "failed" | "interrupted" |
-  // "skipped"
-  std::string processing_state;
+  capture::ProcessingState processing_state = capture::ProcessingState::None;
   std::string processing_error;
   std::string processing_finished_at;
 
   static CatalogueEntry fromManifest(const capture::Manifest& m);
 };
 
+// Filters as clients give them (the rows' text: "complete", "reference"); an unknown value matches nothing.
 struct CatalogueQuery {
   std::string subject_id{};  // "" = any
   std::string state{};       // "" = any
@@ -57,7 +58,7 @@ class Catalogue {
   StatusOr<std::vector<CatalogueEntry>> list(const CatalogueQuery& query = {});
   StatusOr<std::vector<std::string>> ids();
   Status remove(const std::string& id);
-  Status setProcessing(const std::string& id, const std::string& state, const std::string& error,
+  Status setProcessing(const std::string& id, capture::ProcessingState state, const std::string& error,
                        const std::string& finished_at);
   // Captures whose references_from is `id` (they need its white/dark frames).
   StatusOr<std::vector<std::string>> referencing(const std::string& id);

@@ -61,22 +61,22 @@ StatusOr<ReconcileReport> reconcile(CaptureStore& store, Catalogue& catalogue, c
         report.unreadable.push_back(fmt::format("{}: {}", id, messageOf(manifest.status())));
         CatalogueEntry row;
         row.id = id;
-        row.state = state::kIncomplete;
+        row.state = CaptureState::Incomplete;
         row.error = "manifest.json unreadable: " + messageOf(manifest.status());
         MVHSI_RETURN_IF_ERROR(catalogue.upsert(row));
         continue;
       }
       // Crash between creating the directory and the first manifest: nothing was recorded yet.
       m.capture_id = id;
-      m.state = state::kInProgress;
+      m.state = CaptureState::InProgress;
       rewrite = true;
     } else {
       m = *manifest;
     }
-    if (m.state == state::kInProgress) {
+    if (m.state == CaptureState::InProgress) {
       rewrite = true;
       report.interrupted.push_back(id);
-      m.state = state::kIncomplete;
+      m.state = CaptureState::Incomplete;
       std::vector<std::string> problems;
       int intact = 0;
       for (FileEntry& f : m.files) {
@@ -131,8 +131,9 @@ StatusOr<ReconcileReport> reconcile(CaptureStore& store, Catalogue& catalogue, c
       row.processing_state = old->processing_state;
       row.processing_error = old->processing_error;
       row.processing_finished_at = old->processing_finished_at;
-      if (row.processing_state == "running" || row.processing_state == "queued") {
-        row.processing_state = "interrupted";
+      if (row.processing_state == ProcessingState::Running ||
+          row.processing_state == ProcessingState::Queued) {
+        row.processing_state = ProcessingState::Interrupted;
         row.processing_error = "the daemon stopped before processing finished; reprocess the capture";
         row.processing_finished_at = now_utc;
       }

@@ -62,7 +62,7 @@ TEST(Manifest, ReadsWhatTheDaemonWroteBeforeReferenceGains) {
   auto m = parseManifest(kDaemonBeforeReferenceGains);
   ASSERT_TRUE(m.ok()) << m.status();
   EXPECT_EQ(m->capture_id, "20261214T171120Z-3f9a0c");
-  EXPECT_EQ(m->state, state::kComplete);
+  EXPECT_EQ(m->state, CaptureState::Complete);
   ASSERT_EQ(m->bands.size(), 1u);
   const BandEntry& b = m->bands[0];
   EXPECT_DOUBLE_EQ(b.white_gain, 0.0);  // not recorded
@@ -91,7 +91,7 @@ TEST(Manifest, RecordedReferenceGainsWinOverTheBandGain) {
 TEST(Manifest, ReadsWhatTheSimulatorWrites) {
   auto m = parseManifest(kSimRender);
   ASSERT_TRUE(m.ok()) << m.status();
-  EXPECT_EQ(m->mode, "ol490");
+  EXPECT_EQ(m->mode, SpectralMode::Ol490);
   EXPECT_EQ(m->software.name, "mvhsi sim");
   EXPECT_TRUE(m->devices.empty());
   EXPECT_EQ(m->files.at(0).role, "truth");
@@ -101,8 +101,8 @@ TEST(Manifest, ReadsWhatTheSimulatorWrites) {
 TEST(Manifest, ReadsACaptureMadeByHandWithTheDocumentedDefaults) {
   auto m = parseManifest(kByHand);
   ASSERT_TRUE(m.ok()) << m.status();
-  EXPECT_EQ(m->kind, "subject");
-  EXPECT_EQ(m->mode, "lctf");
+  EXPECT_EQ(m->kind, CaptureKind::Subject);
+  EXPECT_EQ(m->mode, SpectralMode::Lctf);
   EXPECT_FALSE(m->dslr.has_value());
   const BandEntry& b = m->bands.at(0);
   EXPECT_DOUBLE_EQ(b.gain, 1.0);
@@ -118,8 +118,8 @@ TEST(Manifest, ReadsACaptureMadeByHandWithTheDocumentedDefaults) {
 TEST(Manifest, WriterRoundTripsEveryField) {
   Manifest m;
   m.capture_id = "20261214T171120Z-3f9a0c";
-  m.state = state::kIncomplete;
-  m.kind = "reference";
+  m.state = CaptureState::Incomplete;
+  m.kind = CaptureKind::Reference;
   m.error = "interrupted";
   m.rig = {"rig", "11", "cal", "22"};
   m.dslr = DslrEntry{
@@ -170,6 +170,12 @@ INSTANTIATE_TEST_SUITE_P(
         Broken{"OtherSchema", [](json& j) { j["schema"] = "mvhsi.capture/2"; }, "mvhsi.capture/2"},
         Broken{"NoCaptureId", [](json& j) { j.erase("capture_id"); }, "'capture_id'"},
         Broken{"NoState", [](json& j) { j.erase("state"); }, "'state'"},
+        Broken{"UnknownState", [](json& j) { j["state"] = "done"; },
+               "field 'state': capture state 'done' unknown"},
+        Broken{"UnknownKind", [](json& j) { j["kind"] = "calibration"; },
+               "capture kind 'calibration' unknown"},
+        Broken{"UnknownMode", [](json& j) { j["mode"] = "laser"; },
+               "spectral mode 'laser' unknown (use lctf, ol490)"},
         Broken{"BandWithoutWavelength", [](json& j) { j["bands"][0].erase("wavelength_nm"); },
                "'bands[0].wavelength_nm'"},
         Broken{"WavelengthNotANumber", [](json& j) { j["bands"][0]["wavelength_nm"] = "green"; },

@@ -57,7 +57,7 @@ class ProcessingRunnerTest : public testing::TempDirTest {
 
 TEST_F(ProcessingRunnerTest, SuccessfulRunBecomesProcessedAndItsProgressIsReported) {
   const ProcessingOutcome o = run("ok");
-  EXPECT_EQ(o.state, "complete") << o.error;
+  EXPECT_EQ(o.state, ProcessingState::Complete) << o.error;
   EXPECT_EQ(o.exit_code, 0);
   ASSERT_EQ(progress_.size(), 3u);
   EXPECT_EQ(progress_[0].stage, "reconstruct");
@@ -85,7 +85,7 @@ class FailedProcessingRun : public ProcessingRunnerTest, public ::testing::WithP
 TEST_P(FailedProcessingRun, LeavesNoProcessedDirectoryAndSaysWhy) {
   const FailedRun& f = GetParam();
   const ProcessingOutcome o = run(f.mode);
-  EXPECT_EQ(o.state, "failed");
+  EXPECT_EQ(o.state, ProcessingState::Failed);
   EXPECT_EQ(o.exit_code, f.exit_code);
   EXPECT_EQ(o.signal, f.signal);
   for (const std::string& s : f.error_says) EXPECT_THAT(o.error, HasSubstr(s));
@@ -103,7 +103,7 @@ INSTANTIATE_TEST_SUITE_P(
 
 TEST_F(ProcessingRunnerTest, TimeoutKillsTheWholeProcessGroup) {
   const ProcessingOutcome o = run("hang", 0.5);
-  EXPECT_EQ(o.state, "failed");
+  EXPECT_EQ(o.state, ProcessingState::Failed);
   EXPECT_THAT(o.error, HasSubstr("timed out after"));
   auto pid_text = readFile(dir("processed.failed") / "child.pid");
   ASSERT_TRUE(pid_text.ok());
@@ -125,7 +125,7 @@ TEST_F(ProcessingRunnerTest, TimeoutKillsTheWholeProcessGroup) {
 TEST_F(ProcessingRunnerTest, DaemonShutdownInterruptsProcessing) {
   stop_.request_stop();
   const ProcessingOutcome o = run("hang");
-  EXPECT_EQ(o.state, "interrupted");
+  EXPECT_EQ(o.state, ProcessingState::Interrupted);
   EXPECT_THAT(o.error, HasSubstr("shutting down"));
 }
 

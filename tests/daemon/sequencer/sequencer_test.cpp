@@ -172,7 +172,7 @@ TEST_F(SequencerTest, LctfCaptureCallsDevicesInOrderAndEveryFrameLandsInItsFile)
   req.exposures_s = {0.1, 0.2, 0.3};
   req.subject_id = "P-0042";
   const CaptureResult r = capture(req);
-  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
   EXPECT_THAT(
       log_->names({"lamp.setOutput", "ol490.setOutput", "dslr.", "lctf.", "ccd.configure", "ccd.trigger"}),
       ElementsAre("ol490.setOutput(off)", "lamp.setOutput(on)", "dslr.capture",  //
@@ -196,7 +196,7 @@ TEST_F(SequencerTest, LctfCaptureCallsDevicesInOrderAndEveryFrameLandsInItsFile)
   EXPECT_EQ(r.manifest.devices.count("ol490"), 0u);  // not used in lctf mode
   expectFilesMatchManifest(r);
   auto row = catalogue_->get(r.id);
-  EXPECT_EQ((*row)->state, state::kComplete);
+  EXPECT_EQ((*row)->state, CaptureState::Complete);
   EXPECT_EQ((*row)->subject_id, "P-0042");
 }
 
@@ -204,7 +204,7 @@ TEST_F(SequencerTest, EachExposureStartsAfterTheFilterSettledAndLastsItsExposure
   CaptureRequest req;
   req.wavelengths_nm = {520, 560};
   req.exposures_s = {0.1, 0.25};
-  ASSERT_EQ(capture(req).state, state::kComplete);
+  ASSERT_EQ(capture(req).state, CaptureState::Complete);
   const auto calls = log_->calls();
   int band = 0;
   for (size_t i = 0; i < calls.size(); ++i) {
@@ -239,7 +239,7 @@ TEST_F(SequencerTest, Ol490ModeSetsBandsWithTheFilterOutOfThePath) {
   req.mode = SpectralMode::Ol490;
   req.wavelengths_nm = {450, 540, 660};
   const CaptureResult r = capture(req);
-  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
   const auto names = log_->names({"ol490.", "lctf.", "lamp."});
   EXPECT_THAT(names, Contains("ol490.setBand(450,2)"));
   EXPECT_THAT(names, Contains("ol490.setBand(660,2)"));
@@ -249,7 +249,7 @@ TEST_F(SequencerTest, Ol490ModeSetsBandsWithTheFilterOutOfThePath) {
     EXPECT_NEAR(marker(r, b.file), b.wavelength_nm, kMarkerTolNm) << b.file;
     EXPECT_DOUBLE_EQ(b.fwhm_nm, 2.0);
   }
-  EXPECT_EQ(r.manifest.mode, "ol490");
+  EXPECT_EQ(r.manifest.mode, SpectralMode::Ol490);
   EXPECT_EQ(r.manifest.devices.count("lctf"), 0u);
   expectFilesMatchManifest(r);
 }
@@ -260,7 +260,7 @@ TEST_F(SequencerTest, WhiteAndDarkFramesInTheSameCapture) {
   req.exposures_s = {0.2};
   req.white = req.dark = true;
   const CaptureResult r = capture(req);
-  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
   EXPECT_EQ(r.manifest.files.size(), 1u + 2 + 2 + 2);
   const auto names = log_->names({"target", "lamp.setOutput", "ccd.configure"});
   // Whites with the tile under the tube at 1/4 of the exposure; darks with the light off at the full
@@ -291,11 +291,11 @@ TEST_F(SequencerTest, WhiteAndDarkFramesInTheSameCapture) {
 
 TEST_F(SequencerTest, ReferenceCaptureThenSubjectCaptureUsingIt) {
   CaptureRequest ref;
-  ref.kind = "reference";
+  ref.kind = CaptureKind::Reference;
   ref.wavelengths_nm = {520, 560};
   const CaptureResult rr = capture(ref);
-  ASSERT_EQ(rr.state, state::kComplete) << rr.error;
-  EXPECT_EQ(rr.manifest.kind, "reference");
+  ASSERT_EQ(rr.state, CaptureState::Complete) << rr.error;
+  EXPECT_EQ(rr.manifest.kind, CaptureKind::Reference);
   EXPECT_FALSE(rr.manifest.dslr.has_value());
   EXPECT_EQ(rr.manifest.files.size(), 4u);  // white + dark per band, no DSLR, no bands
   EXPECT_TRUE(rr.manifest.bands[0].file.empty());
@@ -304,7 +304,7 @@ TEST_F(SequencerTest, ReferenceCaptureThenSubjectCaptureUsingIt) {
   subj.wavelengths_nm = {560};
   subj.references_from = rr.id;
   const CaptureResult sr = capture(subj);
-  ASSERT_EQ(sr.state, state::kComplete) << sr.error;
+  ASSERT_EQ(sr.state, CaptureState::Complete) << sr.error;
   EXPECT_EQ(sr.manifest.references_from, rr.id);
   EXPECT_EQ(sr.manifest.bands[0].white, rr.manifest.bands[1].white);  // 560 nm is the reference's band 1
   EXPECT_EQ(sr.manifest.bands[0].dark, rr.manifest.bands[1].dark);
@@ -331,10 +331,10 @@ TEST_F(SequencerTest, WhiteAndDarkGainAreRecordedAndCarriedToCapturesUsingThem) 
   };
   setGain(2.0);
   CaptureRequest ref;
-  ref.kind = "reference";
+  ref.kind = CaptureKind::Reference;
   ref.wavelengths_nm = {520, 560};
   const CaptureResult rr = capture(ref);
-  ASSERT_EQ(rr.state, state::kComplete) << rr.error;
+  ASSERT_EQ(rr.state, CaptureState::Complete) << rr.error;
   EXPECT_DOUBLE_EQ(rr.manifest.bands[1].white_gain, 2.0);
   EXPECT_DOUBLE_EQ(rr.manifest.bands[1].dark_gain, 2.0);
 
@@ -343,7 +343,7 @@ TEST_F(SequencerTest, WhiteAndDarkGainAreRecordedAndCarriedToCapturesUsingThem) 
   subj.wavelengths_nm = {560};
   subj.references_from = rr.id;
   const CaptureResult sr = capture(subj);
-  ASSERT_EQ(sr.state, state::kComplete) << sr.error;
+  ASSERT_EQ(sr.state, CaptureState::Complete) << sr.error;
   auto m = store_->readManifest(sr.id);  // what core/ reads
   ASSERT_TRUE(m.ok()) << m.status();
   EXPECT_DOUBLE_EQ(m->bands[0].gain, 1.0);
@@ -355,7 +355,7 @@ TEST_F(SequencerTest, WhiteAndDarkGainAreRecordedAndCarriedToCapturesUsingThem) 
   for (BandEntry& b : old.bands) b.white_gain = b.dark_gain = 0;
   ASSERT_TRUE(store_->writeManifest(old).ok());
   const CaptureResult sr2 = capture(subj);
-  ASSERT_EQ(sr2.state, state::kComplete) << sr2.error;
+  ASSERT_EQ(sr2.state, CaptureState::Complete) << sr2.error;
   EXPECT_DOUBLE_EQ(sr2.manifest.bands[0].white_gain, 2.0);
 
   // Whites and darks taken in the capture itself carry the capture's gain.
@@ -363,7 +363,7 @@ TEST_F(SequencerTest, WhiteAndDarkGainAreRecordedAndCarriedToCapturesUsingThem) 
   same.wavelengths_nm = {540};
   same.white = same.dark = true;
   const CaptureResult s3 = capture(same);
-  ASSERT_EQ(s3.state, state::kComplete) << s3.error;
+  ASSERT_EQ(s3.state, CaptureState::Complete) << s3.error;
   EXPECT_DOUBLE_EQ(s3.manifest.bands[0].white_gain, 1.0);
   EXPECT_DOUBLE_EQ(s3.manifest.bands[0].dark_gain, 1.0);
 }
@@ -376,7 +376,7 @@ TEST_F(SequencerTest, AbortDuringAnExposureDropsThatFrameAndKeepsTheFinishedOnes
   CaptureRequest req;
   req.wavelengths_nm = {520, 540, 560, 580, 600};
   const CaptureResult r = capture(req);
-  EXPECT_EQ(r.state, state::kAborted);
+  EXPECT_EQ(r.state, CaptureState::Aborted);
   EXPECT_THAT(r.error, HasSubstr("aborted by the operator"));
   // DSLR + the two bands that finished before the third exposure was cut short.
   EXPECT_EQ(r.manifest.files.size(), 3u);
@@ -384,10 +384,10 @@ TEST_F(SequencerTest, AbortDuringAnExposureDropsThatFrameAndKeepsTheFinishedOnes
   EXPECT_FALSE(fs::exists(file(r, "spectral/band_02_560nm.tiff")));
   expectFilesMatchManifest(r);
   auto on_disk = store_->readManifest(r.id);
-  EXPECT_EQ(on_disk->state, state::kAborted);
+  EXPECT_EQ(on_disk->state, CaptureState::Aborted);
   EXPECT_FALSE(*rig_->lamp()->outputOn());  // lights restored to their state before the capture
   EXPECT_EQ(events_.back().type, ProgressEvent::Type::Finished);
-  EXPECT_EQ(events_.back().state, state::kAborted);
+  EXPECT_EQ(events_.back().state, CaptureState::Aborted);
 }
 
 TEST_F(SequencerTest, StopAfterStepLetsTheRunningStepFinish) {
@@ -397,7 +397,7 @@ TEST_F(SequencerTest, StopAfterStepLetsTheRunningStepFinish) {
     if (ev.type == ProgressEvent::Type::StepStarted && ev.step == 2)
       control_.stopAfterStep("daemon stopping (SIGTERM)");
   });
-  EXPECT_EQ(r.state, state::kAborted);
+  EXPECT_EQ(r.state, CaptureState::Aborted);
   EXPECT_THAT(r.error, HasSubstr("SIGTERM"));
   EXPECT_EQ(r.manifest.steps_done, 3);  // DSLR, band 0 and band 1 (running when the stop came) are kept
   EXPECT_TRUE(fs::exists(file(r, "spectral/band_01_540nm.tiff")));
@@ -410,7 +410,7 @@ TEST_F(SequencerTest, CorruptFrameIsRetriedOnce) {
   CaptureRequest req;
   req.wavelengths_nm = {520, 540};
   const CaptureResult r = capture(req);
-  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
   const bool retried = std::any_of(events_.begin(), events_.end(), [](const ProgressEvent& e) {
     return e.type == ProgressEvent::Type::Retrying && e.message.find("corrupt") != std::string::npos;
   });
@@ -433,11 +433,11 @@ TEST_P(SequencerFailureTest, FailsTheCaptureButKeepsFinishedFrames) {
   CaptureRequest req;
   req.wavelengths_nm = {520, 540, 560, 580};
   const CaptureResult r = capture(req);
-  EXPECT_EQ(r.state, state::kFailed);
+  EXPECT_EQ(r.state, CaptureState::Failed);
   for (const std::string& s : GetParam().error_names) EXPECT_THAT(r.error, HasSubstr(s));
   EXPECT_EQ(r.manifest.files.size(), 3u);
   expectFilesMatchManifest(r);
-  EXPECT_EQ((*catalogue_->get(r.id))->state, state::kFailed);
+  EXPECT_EQ((*catalogue_->get(r.id))->state, CaptureState::Failed);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -454,7 +454,7 @@ TEST_F(SequencerTest, TheNextPlanReconnectsACameraThatVanishedMidSweep) {
   armCameraDisconnectAfterTwoFrames();
   CaptureRequest req;
   req.wavelengths_nm = {520, 540, 560, 580};
-  ASSERT_EQ(capture(req).state, state::kFailed);
+  ASSERT_EQ(capture(req).state, CaptureState::Failed);
   EXPECT_TRUE(sequencer_->plan(req).ok());
   EXPECT_EQ(rig_->ccd()->state(), drivers::DeviceState::Ready);
 }
@@ -489,9 +489,6 @@ TEST_F(SequencerTest, PlanRejectsBadRequestsWithWhatToFix) {
   EXPECT_EQ(planError(r).code(), absl::StatusCode::kInvalidArgument);
   r.white = false;
   EXPECT_EQ(planError(r).code(), absl::StatusCode::kNotFound);
-  r = {};
-  r.kind = "calibration";
-  EXPECT_EQ(planError(r).code(), absl::StatusCode::kInvalidArgument);
   RigDevices no_lctf = devices();
   no_lctf.lctf = nullptr;
   Sequencer s(no_lctf, *store_, nullptr, config_, 0, clock_, quietLogger());
@@ -508,7 +505,7 @@ TEST_F(SequencerTest, ProgressReportsEveryStepWithItsFileAndChecksum) {
   CaptureRequest req;
   req.wavelengths_nm = {520, 540};
   const CaptureResult r = capture(req);
-  ASSERT_EQ(r.state, state::kComplete);
+  ASSERT_EQ(r.state, CaptureState::Complete);
   std::vector<std::string> kinds;
   for (const auto& e : events_) {
     EXPECT_EQ(e.capture_id, r.id);
@@ -521,7 +518,7 @@ TEST_F(SequencerTest, ProgressReportsEveryStepWithItsFileAndChecksum) {
   }
   EXPECT_THAT(kinds, ElementsAre("dslr", "band", "band"));
   EXPECT_EQ(events_.front().type, ProgressEvent::Type::Started);
-  EXPECT_EQ(events_.back().state, state::kComplete);
+  EXPECT_EQ(events_.back().state, CaptureState::Complete);
 }
 
 // A real crash: the capture runs in a child process that dies (_exit) in the middle of writing the third
@@ -564,15 +561,15 @@ TEST_F(SequencerTest, CrashMidWriteLeavesNoPartialFileAndRecoveryKeepsFinishedFr
   ASSERT_EQ(ids.size(), 1u);
   auto before = store.readManifest(ids[0]);
   ASSERT_TRUE(before.ok());
-  EXPECT_EQ(before->state, state::kInProgress);  // what the crash left
+  EXPECT_EQ(before->state, CaptureState::InProgress);  // what the crash left
   auto cat = Catalogue::open(store.cataloguePath());
   ASSERT_TRUE(cat.ok());
-  EXPECT_EQ((*(*cat)->get(ids[0]))->state, state::kInProgress);
+  EXPECT_EQ((*(*cat)->get(ids[0]))->state, CaptureState::InProgress);
   auto report = reconcile(store, **cat, "2026-01-01T00:00:00.000Z");
   ASSERT_TRUE(report.ok()) << report.status();
   EXPECT_EQ(report->temporaries_removed, 1);
   auto m = store.readManifest(ids[0]);
-  EXPECT_EQ(m->state, state::kIncomplete);
+  EXPECT_EQ(m->state, CaptureState::Incomplete);
   EXPECT_EQ(m->steps_done, 3);
   ASSERT_EQ(m->files.size(), 3u);
   for (const auto& f : m->files) {
@@ -581,7 +578,7 @@ TEST_F(SequencerTest, CrashMidWriteLeavesNoPartialFileAndRecoveryKeepsFinishedFr
   }
   EXPECT_FALSE(fs::exists(store.captureDir(ids[0]) / "spectral/band_02_560nm.tiff"));
   EXPECT_TRUE(m->recovered_files.empty());
-  EXPECT_EQ((*(*cat)->get(ids[0]))->state, state::kIncomplete);
+  EXPECT_EQ((*(*cat)->get(ids[0]))->state, CaptureState::Incomplete);
 }
 
 }  // namespace

@@ -117,8 +117,8 @@ TEST_F(StorageTest, FreeSpaceCheckSaysHowMuchIsMissingAndWhatToDo) {
 TEST_F(StorageTest, ManifestRoundTripsThroughJson) {
   Manifest m;
   m.capture_id = kId;
-  m.state = state::kComplete;
-  m.mode = "ol490";
+  m.state = CaptureState::Complete;
+  m.mode = capture::SpectralMode::Ol490;
   m.scene = std::make_pair(std::string("wound_model"), 12.5);
   m.dslr =
       DslrEntry{.file = "dslr/multiview.tiff", .iso = 200, .shutter_s = 1.0 / 60, .width = 10, .height = 5};
@@ -144,20 +144,20 @@ TEST_F(StorageTest, ManifestRoundTripsThroughJson) {
 TEST_F(StorageTest, CatalogueStoresQueriesAndKeepsProcessingHistory) {
   CatalogueEntry e;
   e.id = kId;
-  e.state = state::kComplete;
-  e.kind = "subject";
+  e.state = CaptureState::Complete;
+  e.kind = CaptureKind::Subject;
   e.subject_id = "P-1";
   ASSERT_TRUE(catalogue_->upsert(e).ok());
-  ASSERT_TRUE(catalogue_->setProcessing(kId, "complete", "", "2026-01-01T12:01:00.000Z").ok());
+  ASSERT_TRUE(catalogue_->setProcessing(kId, ProcessingState::Complete, "", "2026-01-01T12:01:00.000Z").ok());
   e.notes = "updated";
   ASSERT_TRUE(catalogue_->upsert(e).ok());  // processing columns survive a manifest update
   auto got = catalogue_->get(kId);
   ASSERT_TRUE(got.ok() && got->has_value());
   EXPECT_EQ((*got)->notes, "updated");
-  EXPECT_EQ((*got)->processing_state, "complete");
+  EXPECT_EQ((*got)->processing_state, ProcessingState::Complete);
   EXPECT_EQ(catalogue_->list(CatalogueQuery{.subject_id = "P-1"})->size(), 1u);
   EXPECT_EQ(catalogue_->list(CatalogueQuery{.subject_id = "P-2"})->size(), 0u);
-  EXPECT_EQ(catalogue_->setProcessing("20990101T000000Z-000000", "x", "", "").code(),
+  EXPECT_EQ(catalogue_->setProcessing("20990101T000000Z-000000", ProcessingState::Failed, "", "").code(),
             absl::StatusCode::kNotFound);
   // Durable: a new connection sees it.
   catalogue_.reset();
@@ -184,7 +184,7 @@ TEST_F(StorageTest, ReconcileMarksAnInterruptedCaptureIncompleteAndKeepsVerified
 
   auto m = store_->readManifest(kId);
   ASSERT_TRUE(m.ok());
-  EXPECT_EQ(m->state, state::kIncomplete);
+  EXPECT_EQ(m->state, CaptureState::Incomplete);
   EXPECT_THAT(m->error, HasSubstr("after 2 of 4 steps"));
   EXPECT_THAT(m->error, HasSubstr("2 finished file(s) kept and verified"));
   ASSERT_EQ(m->files.size(), 2u);  // exactly what was finished and recorded before the crash
@@ -197,7 +197,7 @@ TEST_F(StorageTest, ReconcileMarksAnInterruptedCaptureIncompleteAndKeepsVerified
   EXPECT_EQ(m->recovered_files[0].path, "spectral/band_02_520nm.tiff");
   EXPECT_EQ(m->recovered_files[0].sha256, third->sha256);
   auto row = catalogue_->get(kId);
-  EXPECT_EQ((*row)->state, state::kIncomplete);
+  EXPECT_EQ((*row)->state, CaptureState::Incomplete);
   EXPECT_EQ((*row)->files, 2);
 
   // Reconciling again changes nothing: the capture is no longer in progress.
@@ -227,19 +227,19 @@ TEST_F(StorageTest, ReconcileRebuildsTheCatalogueFromTheDirectories) {
   ASSERT_TRUE(store_->createCapture(other).ok());
   Manifest done;
   done.capture_id = other;
-  done.state = state::kComplete;
+  done.state = CaptureState::Complete;
   ASSERT_TRUE(store_->writeManifest(done).ok());
   CatalogueEntry ghost;
   ghost.id = "20250101T000000Z-999999";
-  ghost.state = state::kComplete;
+  ghost.state = CaptureState::Complete;
   ASSERT_TRUE(catalogue_->upsert(ghost).ok());
-  ASSERT_TRUE(catalogue_->setProcessing(kId, "running", "", "").ok());
+  ASSERT_TRUE(catalogue_->setProcessing(kId, ProcessingState::Running, "", "").ok());
   fs::create_directories(store_->capturesDir() / ".deleting-20240101T000000Z-000000");
   auto report = reconcile(*store_, *catalogue_, "now");
   ASSERT_TRUE(report.ok());
   EXPECT_EQ(report->rows_removed, std::vector<std::string>{ghost.id});
-  EXPECT_EQ((*catalogue_->get(other))->state, state::kComplete);
-  EXPECT_EQ((*catalogue_->get(kId))->processing_state, "interrupted");
+  EXPECT_EQ((*catalogue_->get(other))->state, CaptureState::Complete);
+  EXPECT_EQ((*catalogue_->get(kId))->processing_state, ProcessingState::Interrupted);
   EXPECT_FALSE(fs::exists(store_->capturesDir() / ".deleting-20240101T000000Z-000000"));
 }
 
