@@ -12,6 +12,17 @@
 
 namespace mvhsi::capture {
 
+// `text` parsed; `not_json` (with the parser's message) when it is not JSON at all.
+inline StatusOr<nlohmann::json> parseJsonText(
+    std::string_view text, std::string_view source,
+    absl::StatusCode not_json = absl::StatusCode::kInvalidArgument) {
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    return Status(not_json, fmt::format("{}: not valid JSON ({})", source, e.what()));
+  }
+}
+
 class JsonFields {
  public:
   // `path` is the object's place in the file ("" for the top level, "bands[2]", "rig.calibration").

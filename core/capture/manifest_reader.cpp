@@ -155,12 +155,7 @@ StatusOr<Manifest> manifestFromJson(const json& j, std::string_view source) {
 }
 
 StatusOr<Manifest> parseManifest(std::string_view text, std::string_view source, absl::StatusCode not_json) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::exception& e) {
-    return Status(not_json, fmt::format("{}: not valid JSON ({})", source, e.what()));
-  }
+  MVHSI_ASSIGN_OR_RETURN(const json j, parseJsonText(text, source, not_json));
   return manifestFromJson(j, source);
 }
 

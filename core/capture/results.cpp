@@ -83,12 +83,7 @@ StatusOr<Results> resultsFromJson(const json& j, std::string_view source) {
 }
 
 StatusOr<Results> parseResults(std::string_view text, std::string_view source) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::exception& e) {
-    return absl::InvalidArgumentError(fmt::format("{}: not valid JSON ({})", source, e.what()));
-  }
+  MVHSI_ASSIGN_OR_RETURN(const json j, parseJsonText(text, source));
   return resultsFromJson(j, source);
 }
 

@@ -1,10 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "daemon/controller/capture_query.h"
 
-#include <algorithm>
-
 #include "core/base/atomic_file.h"
-#include "core/base/sha256.h"
 
 namespace mvhsi::daemon {
 
@@ -39,27 +36,12 @@ StatusOr<CaptureDetails> CaptureQuery::details(const std::string& id) const {
   return c;
 }
 
-// Results of processing (processed/) are not in the manifest: listed and checksummed here.
+// Results of processing (processed/) are not in the manifest: their sizes and checksums are the ones recorded
+// when processing completed (processed/files.json).
 std::vector<FileEntry> CaptureQuery::processedFiles(const std::string& id) const {
-  const fs::path dir = store_.captureDir(id);
-  const fs::path processed = dir / "processed";
-  std::vector<FileEntry> out;
-  std::error_code ec;
-  if (!fs::is_directory(processed, ec)) return out;
-  std::vector<fs::path> files;
-  for (auto it = fs::recursive_directory_iterator(processed, ec);
-       !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
-    if (it->is_regular_file()) files.push_back(it->path());
-  std::sort(files.begin(), files.end());
-  for (const auto& p : files) {
-    FileEntry f;
-    f.path = fs::relative(p, dir).string();
-    f.bytes = fs::file_size(p, ec);
-    f.sha256 = sha256File(p).value_or("");
-    f.role = "processed";
-    out.push_back(std::move(f));
-  }
-  return out;
+  std::vector<FileEntry> files = store_.processedFiles(id);
+  for (FileEntry& f : files) f.role = "processed";
+  return files;
 }
 
 StatusOr<std::vector<CatalogueEntry>> CaptureQuery::list(const CatalogueQuery& query) const {

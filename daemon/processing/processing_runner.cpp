@@ -11,6 +11,7 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
+#include "core/capture/processed_files.h"
 #include "daemon/processing/child_process.h"
 
 namespace mvhsi::daemon {
@@ -151,6 +152,19 @@ void classify(const ChildExit& exit, const ProcessingConfig& config, ProcessingO
   }
 }
 
+// processed/files.json: every file of the run with its size and SHA-256, computed once now (results.json
+// gives them for the pipeline's outputs), so listing and serving the processed files never hashes them again.
+void indexResults(const fs::path& partial, ProcessingOutcome& out) {
+  if (out.state != ProcessingState::Complete) return;
+  auto index = capture::indexProcessedFiles(partial);
+  Status st =
+      index.ok() ? writeFileAtomic(partial / capture::kProcessedFilesFile, index->dump()) : index.status();
+  if (!st.ok()) {
+    out.state = ProcessingState::Failed;
+    out.error = fmt::format("cannot record the processed files: {}", messageOf(st));
+  }
+}
+
 // processed.partial becomes processed/ after a complete run, processed.failed/ otherwise.
 void keepResultsDir(const ProcessingJob& job, const fs::path& partial, ProcessingOutcome& out) {
   const fs::path done = job.capture_dir / "processed";
@@ -231,6 +245,7 @@ ProcessingOutcome ProcessingRunner::run(const ProcessingJob& job,
   if (out.state != ProcessingState::Complete && !log.tail().empty())
     out.error += "; last output: " + log.tail();
   log.close();
+  indexResults(partial, out);
   keepResultsDir(job, partial, out);
   if (out.state == ProcessingState::Complete)
     log_->info("processing {}: complete in {:.1f} s", job.capture_id, out.duration_s);

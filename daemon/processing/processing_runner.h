@@ -4,7 +4,8 @@
 // SIGKILL after kill_grace_s), cancellable (daemon shutdown). It writes into <capture>/processed.partial,
 // renamed to <capture>/processed only when it exits 0 — so a failed or crashed run never leaves a partial
 // processed/ (it becomes processed.failed/ for inspection) and never touches the raw capture: the raw frames
-// are read-only and their checksums are verified after the run.
+// are read-only and their checksums are verified after the run. A complete run's files are recorded with
+// their sizes and checksums in processed/files.json (core/capture/processed_files.h).
 //
 // Progress protocol: each stdout line that is a JSON object is progress:
 //   {"stage": "reconstruct", "fraction": 0.4, "message": "matching view 2 of 4"}   (all fields optional;

@@ -11,6 +11,7 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
+#include "core/capture/processed_files.h"
 
 namespace mvhsi::daemon {
 
@@ -178,6 +179,32 @@ StatusOr<Manifest> CaptureStore::readManifest(const std::string& id) const {
   if (!m.ok() && m.status().code() != absl::StatusCode::kNotFound)
     return annotate(m.status(), fmt::format("capture {}", id));
   return m;
+}
+
+std::vector<FileEntry> CaptureStore::processedFiles(const std::string& id) const {
+  const fs::path processed = captureDir(id) / "processed";
+  std::error_code ec;
+  if (!fs::is_directory(processed, ec)) return {};
+  auto index = capture::readProcessedFiles(processed);
+  if (!index.ok()) index = capture::indexProcessedFiles(processed);
+  if (!index.ok()) return {};
+  std::vector<FileEntry> out;
+  for (FileEntry& f : index->files) {
+    if (!fs::exists(processed / f.path, ec)) continue;  // removed by hand since
+    f.path = (fs::path("processed") / f.path).string();
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+StatusOr<bool> CaptureStore::indexProcessed(const std::string& id) {
+  const fs::path processed = captureDir(id) / "processed";
+  std::error_code ec;
+  if (!fs::is_directory(processed, ec) || fs::exists(processed / capture::kProcessedFilesFile, ec))
+    return false;
+  MVHSI_ASSIGN_OR_RETURN(capture::ProcessedFiles index, capture::indexProcessedFiles(processed));
+  MVHSI_RETURN_IF_ERROR(writeFile(processed / capture::kProcessedFilesFile, index.dump()));
+  return true;
 }
 
 std::vector<std::string> CaptureStore::listCaptures() const {

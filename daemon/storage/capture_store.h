@@ -74,6 +74,14 @@ class CaptureStore {
   // written atomically, so it was damaged); InvalidArgument naming the field for one that is not a manifest.
   StatusOr<Manifest> readManifest(const std::string& id) const;
 
+  // The files of <capture>/processed with the sizes and checksums recorded when its processing completed
+  // (processed/files.json); paths relative to the capture directory, sorted. A processed/ without that record
+  // is indexed here, hashing what results.json does not give.
+  std::vector<FileEntry> processedFiles(const std::string& id) const;
+  // Writes processed/files.json for a processed/ that has none (one an older daemon wrote); false when there
+  // was nothing to do.
+  StatusOr<bool> indexProcessed(const std::string& id);
+
   // Capture ids (directory names that are valid ids), sorted.
   std::vector<std::string> listCaptures() const;
   // Removes a capture: renames it to .deleting-<id> (atomic: it is gone at once), then deletes the files.

@@ -35,6 +35,107 @@ int removeTemporaries(const fs::path& dir) {
   return n;
 }
 
+// A capture the daemon died during: state → incomplete, every listed file verified (missing or changed →
+// corrupt, named in the error), complete frames the manifest did not list yet → recovered_files.
+void recoverInterrupted(Manifest& m, const fs::path& dir, const std::string& now_utc,
+                        ReconcileReport& report) {
+  report.interrupted.push_back(m.capture_id);
+  m.state = CaptureState::Incomplete;
+  std::vector<std::string> problems;
+  int intact = 0;
+  for (FileEntry& f : m.files) {
+    auto sha = sha256File(dir / f.path);
+    if (!sha.ok()) {
+      f.corrupt = true;
+      problems.push_back(f.path + " is missing");
+    } else if (*sha != f.sha256) {
+      f.corrupt = true;
+      problems.push_back(f.path + " does not match its checksum");
+    } else {
+      ++intact;
+    }
+  }
+  for (const auto& p : problems) report.corrupt_files.push_back(m.capture_id + "/" + p);
+  // Frames finished after the last manifest rewrite: complete (atomic rename) but unlisted.
+  std::set<std::string> listed;
+  for (const auto& f : m.files) listed.insert(f.path);
+  for (const auto& f : m.recovered_files) listed.insert(f.path);
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator();
+       it.increment(ec)) {
+    if (!it->is_regular_file()) continue;
+    const std::string rel = fs::relative(it->path(), dir).string();
+    if (rel == "manifest.json" || rel.rfind("processed", 0) == 0 || listed.count(rel)) continue;
+    auto sha = sha256File(it->path());
+    if (!sha.ok()) continue;
+    FileEntry f;
+    f.path = rel;
+    f.sha256 = *sha;
+    f.bytes = uint64_t(fs::file_size(it->path(), ec));
+    f.role = roleOf(rel);
+    m.recovered_files.push_back(f);
+    ++report.recovered_files;
+  }
+  std::string damaged;
+  for (const auto& p : problems) damaged += (damaged.empty() ? "" : ", ") + p;
+  m.error = fmt::format(
+      "interrupted: the daemon stopped during the capture (crash, power loss or kill) after {} of {} steps; "
+      "{} finished file(s) kept and verified{}{}",
+      m.steps_done, m.steps_total, intact, problems.empty() ? "" : "; damaged: ", damaged);
+  if (m.finished_at.empty()) m.finished_at = now_utc;
+}
+
+// The capture's catalogue row from its manifest, keeping the processing history; processing that was
+// queued or running when the daemon stopped is interrupted.
+Status updateRow(Catalogue& catalogue, const Manifest& m, const std::string& now_utc) {
+  CatalogueEntry row = CatalogueEntry::fromManifest(m);
+  MVHSI_ASSIGN_OR_RETURN(auto old, catalogue.get(m.capture_id));
+  if (!old) return catalogue.upsert(row);
+  row.processing_state = old->processing_state;
+  row.processing_error = old->processing_error;
+  row.processing_finished_at = old->processing_finished_at;
+  if (row.processing_state == ProcessingState::Running || row.processing_state == ProcessingState::Queued) {
+    row.processing_state = ProcessingState::Interrupted;
+    row.processing_error = "the daemon stopped before processing finished; reprocess the capture";
+    row.processing_finished_at = now_utc;
+  }
+  return catalogue.upsert(row, true);
+}
+
+// One capture directory; false when its manifest is unreadable (kept untouched, listed incomplete).
+StatusOr<bool> reconcileCapture(CaptureStore& store, Catalogue& catalogue, const std::string& id,
+                                const std::string& now_utc, ReconcileReport& report) {
+  auto manifest = store.readManifest(id);
+  Manifest m;
+  bool rewrite = false;
+  if (!manifest.ok()) {
+    if (manifest.status().code() != absl::StatusCode::kNotFound) {
+      // A manifest is written atomically, so an unreadable one means outside damage: keep it untouched
+      // for inspection and show the capture as incomplete.
+      report.unreadable.push_back(fmt::format("{}: {}", id, messageOf(manifest.status())));
+      CatalogueEntry row;
+      row.id = id;
+      row.state = CaptureState::Incomplete;
+      row.error = "manifest.json unreadable: " + messageOf(manifest.status());
+      MVHSI_RETURN_IF_ERROR(catalogue.upsert(row));
+      return false;
+    }
+    // Crash between creating the directory and the first manifest: nothing was recorded yet.
+    m.capture_id = id;
+    m.state = CaptureState::InProgress;
+    rewrite = true;
+  } else {
+    m = *manifest;
+  }
+  if (m.state == CaptureState::InProgress) {
+    rewrite = true;
+    recoverInterrupted(m, store.captureDir(id), now_utc, report);
+  }
+  if (rewrite) MVHSI_RETURN_IF_ERROR(store.writeManifest(m));
+  MVHSI_RETURN_IF_ERROR(updateRow(catalogue, m, now_utc));
+  return true;
+}
+
 }  // namespace
 
 StatusOr<ReconcileReport> reconcile(CaptureStore& store, Catalogue& catalogue, const std::string& now_utc) {
@@ -50,96 +151,11 @@ StatusOr<ReconcileReport> reconcile(CaptureStore& store, Catalogue& catalogue, c
   for (const std::string& id : store.listCaptures()) {
     on_disk.insert(id);
     ++report.captures;
-    const fs::path dir = store.captureDir(id);
-    auto manifest = store.readManifest(id);
-    Manifest m;
-    bool rewrite = false;
-    if (!manifest.ok()) {
-      if (manifest.status().code() != absl::StatusCode::kNotFound) {
-        // A manifest is written atomically, so an unreadable one means outside damage: keep it untouched
-        // for inspection and show the capture as incomplete.
-        report.unreadable.push_back(fmt::format("{}: {}", id, messageOf(manifest.status())));
-        CatalogueEntry row;
-        row.id = id;
-        row.state = CaptureState::Incomplete;
-        row.error = "manifest.json unreadable: " + messageOf(manifest.status());
-        MVHSI_RETURN_IF_ERROR(catalogue.upsert(row));
-        continue;
-      }
-      // Crash between creating the directory and the first manifest: nothing was recorded yet.
-      m.capture_id = id;
-      m.state = CaptureState::InProgress;
-      rewrite = true;
-    } else {
-      m = *manifest;
-    }
-    if (m.state == CaptureState::InProgress) {
-      rewrite = true;
-      report.interrupted.push_back(id);
-      m.state = CaptureState::Incomplete;
-      std::vector<std::string> problems;
-      int intact = 0;
-      for (FileEntry& f : m.files) {
-        auto sha = sha256File(dir / f.path);
-        if (!sha.ok()) {
-          f.corrupt = true;
-          problems.push_back(f.path + " is missing");
-        } else if (*sha != f.sha256) {
-          f.corrupt = true;
-          problems.push_back(f.path + " does not match its checksum");
-        } else {
-          ++intact;
-        }
-      }
-      for (const auto& p : problems) report.corrupt_files.push_back(id + "/" + p);
-      // Frames finished after the last manifest rewrite: complete (atomic rename) but unlisted.
-      std::set<std::string> listed;
-      for (const auto& f : m.files) listed.insert(f.path);
-      for (const auto& f : m.recovered_files) listed.insert(f.path);
-      for (auto it = fs::recursive_directory_iterator(dir, ec);
-           !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
-        if (!it->is_regular_file()) continue;
-        const std::string rel = fs::relative(it->path(), dir).string();
-        if (rel == "manifest.json" || rel.rfind("processed", 0) == 0 || listed.count(rel)) continue;
-        auto sha = sha256File(it->path());
-        if (!sha.ok()) continue;
-        FileEntry f;
-        f.path = rel;
-        f.sha256 = *sha;
-        f.bytes = uint64_t(fs::file_size(it->path(), ec));
-        f.role = roleOf(rel);
-        m.recovered_files.push_back(f);
-        ++report.recovered_files;
-      }
-      m.error = fmt::format(
-          "interrupted: the daemon stopped during the capture (crash, power loss or kill) after {} of {} "
-          "steps; "
-          "{} finished file(s) kept and verified{}{}",
-          m.steps_done, m.steps_total, intact, problems.empty() ? "" : "; damaged: ", [&] {
-            std::string s;
-            for (const auto& p : problems) s += (s.empty() ? "" : ", ") + p;
-            return s;
-          }());
-      if (m.finished_at.empty()) m.finished_at = now_utc;
-    }
-    if (rewrite) MVHSI_RETURN_IF_ERROR(store.writeManifest(m));
-
-    CatalogueEntry row = CatalogueEntry::fromManifest(m);
-    MVHSI_ASSIGN_OR_RETURN(auto old, catalogue.get(id));
-    bool keep_processing = false;
-    if (old) {
-      row.processing_state = old->processing_state;
-      row.processing_error = old->processing_error;
-      row.processing_finished_at = old->processing_finished_at;
-      if (row.processing_state == ProcessingState::Running ||
-          row.processing_state == ProcessingState::Queued) {
-        row.processing_state = ProcessingState::Interrupted;
-        row.processing_error = "the daemon stopped before processing finished; reprocess the capture";
-        row.processing_finished_at = now_utc;
-      }
-      keep_processing = true;
-    }
-    MVHSI_RETURN_IF_ERROR(catalogue.upsert(row, keep_processing));
+    MVHSI_ASSIGN_OR_RETURN(bool readable, reconcileCapture(store, catalogue, id, now_utc, report));
+    if (!readable) continue;
+    // A processed/ an older daemon wrote has no record of its files yet: make it, once.
+    MVHSI_ASSIGN_OR_RETURN(bool indexed, store.indexProcessed(id));
+    report.processed_indexed += indexed;
   }
   MVHSI_ASSIGN_OR_RETURN(auto ids, catalogue.ids());
   for (const auto& id : ids) {

@@ -5,7 +5,8 @@
 //    "incomplete", every listed file is verified against its SHA-256 (missing/changed → marked corrupt and
 //    named in the error), complete frames the manifest did not list yet go to recovered_files;
 //  - every capture's catalogue row is rewritten from its manifest (the truth); rows without a directory are
-//    dropped; processing that was running is marked interrupted.
+//    dropped; processing that was running is marked interrupted;
+//  - a processed/ without files.json (written by an older daemon) gets one: its files hashed once.
 #pragma once
 
 #include <string>
@@ -24,6 +25,7 @@ struct ReconcileReport {
   int recovered_files = 0;
   std::vector<std::string> rows_removed;  // catalogue rows without a directory
   std::vector<std::string> unreadable;    // directories whose manifest could not be read ("id: why")
+  int processed_indexed = 0;              // processed/ directories given their files.json now
 };
 
 StatusOr<ReconcileReport> reconcile(CaptureStore& store, Catalogue& catalogue, const std::string& now_utc);

@@ -1,4 +1,5 @@
-mvhsi_add_gtest(test_core_capture SOURCES types_test.cpp manifest_test.cpp results_test.cpp LIBS mvhsi_capture)
+mvhsi_add_gtest(test_core_capture SOURCES types_test.cpp manifest_test.cpp results_test.cpp processed_files_test.cpp
+  LIBS mvhsi_capture)
 # The JSON Schemas of docs/schema/ accept the captures 0.1.0 wrote (tests/fixtures) and refuse broken ones
 # (python3-jsonschema). Captures the daemon takes now are validated by tests/integration.
 if(EXISTS /usr/bin/python3)

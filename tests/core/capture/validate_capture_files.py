@@ -4,7 +4,7 @@
 
 usage: validate_capture_files.py SCHEMA_DIR [--expect-invalid] PATH...
 
-Each PATH is a manifest.json / results.json, or a directory searched for them (recursively). The schema is
+Each PATH is a manifest.json / results.json / files.json, or a directory searched for them (recursively). The schema is
 chosen by the file's own "schema" field: mvhsi.capture/1 is SCHEMA_DIR/mvhsi.capture-1.schema.json. Exit status 0 when
 every file is valid (with --expect-invalid: when every file is invalid) and at least one file was checked.
 """
@@ -14,7 +14,7 @@ import sys
 
 import jsonschema
 
-NAMES = ("manifest.json", "results.json")
+NAMES = ("manifest.json", "results.json", "files.json")
 
 
 def files_of(path):
@@ -45,7 +45,7 @@ def main(argv):
             name = doc.get("schema") if isinstance(doc, dict) else None
             if name not in validators:
                 # Other JSON of the same name (the reconstruction's results.json has its own schema).
-                if f.name == "manifest.json" or name == "mvhsi.results/1":
+                if f.name != "results.json" or name == "mvhsi.results/1":
                     print(f"{f}: no schema for '{name}'")
                     failed += 1
                 continue

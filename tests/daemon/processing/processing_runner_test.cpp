@@ -10,6 +10,8 @@
 #include <thread>
 
 #include "core/base/atomic_file.h"
+#include "core/base/sha256.h"
+#include "core/capture/processed_files.h"
 #include "daemon/storage/capture_store.h"
 #include "tests/daemon/temp_dir.h"
 
@@ -68,6 +70,22 @@ TEST_F(ProcessingRunnerTest, SuccessfulRunBecomesProcessedAndItsProgressIsReport
   EXPECT_TRUE(fs::exists(dir("processed") / "processing.log"));
   EXPECT_THAT(*readFile(dir("processed") / "processing.log"), HasSubstr("plain log line on stdout"));
   EXPECT_FALSE(fs::exists(dir("processed.partial")));
+}
+
+// A complete run records every file it left, its log and results.json included, with size and checksum.
+TEST_F(ProcessingRunnerTest, CompleteRunRecordsItsFilesOnce) {
+  ASSERT_EQ(run("ok").state, ProcessingState::Complete);
+  auto index = capture::readProcessedFiles(dir("processed"));
+  ASSERT_TRUE(index.ok()) << index.status();
+  std::vector<std::string> paths;
+  for (const FileEntry& f : index->files) {
+    paths.push_back(f.path);
+    EXPECT_EQ(f.sha256, sha256File(dir("processed") / f.path).value()) << f.path;
+    EXPECT_EQ(f.bytes, fs::file_size(dir("processed") / f.path)) << f.path;
+  }
+  EXPECT_THAT(paths, ::testing::ElementsAre("bands.txt", "processing.log", "results.json"));
+  EXPECT_EQ(run("fail").state, ProcessingState::Failed);
+  EXPECT_FALSE(fs::exists(dir("processed.failed") / capture::kProcessedFilesFile));
 }
 
 // A run that fails (exit status, crash, tampering with raw data) leaves processed.failed/, never processed/,

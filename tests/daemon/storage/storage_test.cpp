@@ -243,6 +243,39 @@ TEST_F(StorageTest, ReconcileRebuildsTheCatalogueFromTheDirectories) {
   EXPECT_FALSE(fs::exists(store_->capturesDir() / ".deleting-20240101T000000Z-000000"));
 }
 
+// processed/ as an older daemon left it (no files.json): start-up records its files once; from then on they
+// are listed with the recorded checksums, without hashing them again.
+TEST_F(StorageTest, ReconcileRecordsTheFilesOfAnOlderProcessedDirectoryOnce) {
+  Manifest done;
+  done.capture_id = kId;
+  done.state = CaptureState::Complete;
+  ASSERT_TRUE(store_->createCapture(kId).ok());
+  ASSERT_TRUE(store_->writeManifest(done).ok());
+  const fs::path processed = store_->captureDir(kId) / "processed";
+  fs::create_directories(processed / "oximetry");
+  ASSERT_TRUE(writeFileAtomic(processed / "oximetry/sto2.tif", "map").ok());
+  ASSERT_TRUE(writeFileAtomic(processed / "processing.log", "log").ok());
+  const std::vector<FileEntry> before = store_->processedFiles(kId);  // hashed: nothing recorded yet
+  ASSERT_EQ(before.size(), 2u);
+  EXPECT_EQ(before[0].path, "processed/oximetry/sto2.tif");
+  EXPECT_EQ(before[0].sha256, sha256Hex("map"));
+  EXPECT_EQ(before[1].path, "processed/processing.log");
+
+  auto report = reconcile(*store_, *catalogue_, "2026-01-01T12:00:00.000Z");
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->processed_indexed, 1);
+  ASSERT_TRUE(fs::exists(processed / "files.json"));
+  EXPECT_EQ(reconcile(*store_, *catalogue_, "2026-01-01T12:00:01.000Z")->processed_indexed, 0);
+
+  ASSERT_TRUE(writeFileAtomic(processed / "processing.log", "changed later").ok());
+  const std::vector<FileEntry> after = store_->processedFiles(kId);
+  ASSERT_EQ(after.size(), 2u);
+  EXPECT_EQ(after[0].sha256, before[0].sha256);
+  EXPECT_EQ(after[1].sha256, sha256Hex("log"));  // the recorded one: not hashed again
+  fs::remove(processed / "oximetry/sto2.tif");
+  EXPECT_EQ(store_->processedFiles(kId).size(), 1u);  // a file removed since is not offered
+}
+
 TEST_F(StorageTest, DeleteRemovesTheCaptureAtOnce) {
   interrupted();
   ASSERT_TRUE(store_->deleteCapture(kId).ok());
