@@ -5,3 +5,11 @@ add_dependencies(test_integration mvhsid mvhsictl)
 target_compile_definitions(test_integration PRIVATE
   MVHSID_PATH="$<TARGET_FILE:mvhsid>" MVHSICTL_PATH="$<TARGET_FILE:mvhsictl>"
   MVHSI_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The capture format across versions: the 0.1.0 fixture and fresh captures, with real processing
+# (`mvhsi fuse`) and the JSON Schemas (python3-jsonschema).
+mvhsi_add_gtest(test_integration_capture_format SOURCES capture_format_test.cpp
+  LIBS mvhsi_base nlohmann_json::nlohmann_json LABELS integration TIMEOUT 300)
+add_dependencies(test_integration_capture_format mvhsid mvhsictl mvhsi)
+target_compile_definitions(test_integration_capture_format PRIVATE
+  MVHSID_PATH="$<TARGET_FILE:mvhsid>" MVHSICTL_PATH="$<TARGET_FILE:mvhsictl>")
