@@ -46,6 +46,14 @@ class JsonFields {
     return OkStatus();
   }
   Status require(const char* key, auto& out) const { return get(key, out, true); }
+  // The file's "schema", which must be `expected`.
+  Status requireSchema(const char* expected, std::string& out) const {
+    MVHSI_RETURN_IF_ERROR(require("schema", out));
+    if (out != expected)
+      return absl::InvalidArgumentError(
+          fmt::format("{}: schema '{}' is not {} (written by another version?)", source_, out, expected));
+    return OkStatus();
+  }
   // A string field naming one of an enumeration's values; `parse` is the enumeration's parseX (types.h).
   template <typename E, typename Parse>
   Status getEnum(const char* key, E& out, Parse parse, bool required = false) const {

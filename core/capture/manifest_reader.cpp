@@ -132,10 +132,7 @@ StatusOr<Manifest> manifestFromJson(const json& j, std::string_view source) {
   if (!j.is_object()) return absl::InvalidArgumentError(fmt::format("{}: not a JSON object", source));
   const JsonFields top(j, source);
   Manifest m;
-  MVHSI_RETURN_IF_ERROR(top.require("schema", m.schema));
-  if (m.schema != kManifestSchema)
-    return absl::InvalidArgumentError(fmt::format("{}: schema '{}' is not {} (written by another version?)",
-                                                  source, m.schema, kManifestSchema));
+  MVHSI_RETURN_IF_ERROR(top.requireSchema(kManifestSchema, m.schema));
   MVHSI_RETURN_IF_ERROR(top.require("capture_id", m.capture_id));
   MVHSI_RETURN_IF_ERROR(top.getEnum("state", m.state, parseCaptureState, true));
   MVHSI_RETURN_IF_ERROR(top.get("error", m.error));

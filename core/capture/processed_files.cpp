@@ -38,10 +38,7 @@ StatusOr<ProcessedFiles> parseProcessedFiles(std::string_view text, std::string_
   if (!j.is_object()) return absl::InvalidArgumentError(fmt::format("{}: not a JSON object", source));
   const JsonFields top(j, source);
   ProcessedFiles p;
-  MVHSI_RETURN_IF_ERROR(top.require("schema", p.schema));
-  if (p.schema != kProcessedFilesSchema)
-    return absl::InvalidArgumentError(fmt::format("{}: schema '{}' is not {} (written by another version?)",
-                                                  source, p.schema, kProcessedFilesSchema));
+  MVHSI_RETURN_IF_ERROR(top.requireSchema(kProcessedFilesSchema, p.schema));
   MVHSI_ASSIGN_OR_RETURN(const json* files, top.array("files"));
   for (size_t i = 0; files && i < files->size(); ++i) {
     MVHSI_ASSIGN_OR_RETURN(FileEntry e,

@@ -48,10 +48,7 @@ StatusOr<Results> resultsFromJson(const json& j, std::string_view source) {
   if (!j.is_object()) return absl::InvalidArgumentError(fmt::format("{}: not a JSON object", source));
   const JsonFields top(j, source);
   Results r;
-  MVHSI_RETURN_IF_ERROR(top.require("schema", r.schema));
-  if (r.schema != kResultsSchema)
-    return absl::InvalidArgumentError(fmt::format("{}: schema '{}' is not {} (written by another version?)",
-                                                  source, r.schema, kResultsSchema));
+  MVHSI_RETURN_IF_ERROR(top.requireSchema(kResultsSchema, r.schema));
   if (const json* s = top.object("software")) {
     const JsonFields f = top.child(*s, "software");
     MVHSI_RETURN_IF_ERROR(f.get("name", r.software.name));

@@ -28,11 +28,7 @@ const std::string kSubject = "20261224T094919Z-02aedb";
 class CaptureFormatTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("mvhsi-format-" + std::string(info->name()) + "-" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    dir_ = freshTestDir("mvhsi-format-");
     data_ = dir_ / "data";
   }
   void TearDown() override {
@@ -43,15 +39,10 @@ class CaptureFormatTest : public ::testing::Test {
 
   // mvhsid on the fixture's small simulated rig, processing with this build's `mvhsi fuse`.
   void startDaemon() {
-    daemon_ = std::make_unique<Process>(
-        std::vector<std::string>{MVHSID_PATH, "--config", kFixtureRig.string(), "--listen", "127.0.0.1:0",
-                                 "--data", data_.string(), "--port-file", (dir_ / "port").string()},
-        dir_ / "mvhsid.out", dir_ / "mvhsid.err");
-    ASSERT_TRUE(
-        waitFor([&] { return fs::exists(dir_ / "port") || !daemon_->running(); }, std::chrono::seconds(20)))
-        << daemon_->err();
-    ASSERT_TRUE(daemon_->running()) << daemon_->err();
-    server_ = "127.0.0.1:" + std::to_string(std::stoi(*readFile(dir_ / "port")));
+    Daemon d = startMvhsid(MVHSID_PATH, kFixtureRig, data_, dir_);
+    daemon_ = std::move(d.process);
+    ASSERT_FALSE(d.server.empty()) << daemon_->err();
+    server_ = d.server;
   }
   Result mvhsictl(std::vector<std::string> args, std::chrono::seconds timeout = std::chrono::seconds(60)) {
     args.insert(args.begin(), {MVHSICTL_PATH, "--server", server_, "--timeout", "20"});

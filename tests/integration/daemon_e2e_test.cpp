@@ -39,11 +39,7 @@ processing: {{command: ["{}", "{}", "{{capture_dir}}", "{{out_dir}}"], timeout_s
 class DaemonE2eTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("mvhsi-e2e-" + std::string(info->name()) + "-" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    dir_ = freshTestDir("mvhsi-e2e-");
     data_ = dir_ / "data";
   }
   void TearDown() override {
@@ -54,17 +50,10 @@ class DaemonE2eTest : public ::testing::Test {
 
   void startDaemon(const std::string& config) {
     ASSERT_TRUE(writeFileAtomic(dir_ / "rig.yaml", config).ok());
-    fs::remove(dir_ / "port");
-    daemon_ = std::make_unique<Process>(
-        std::vector<std::string>{MVHSID_PATH, "--config", (dir_ / "rig.yaml").string(), "--listen",
-                                 "127.0.0.1:0", "--data", data_.string(), "--port-file",
-                                 (dir_ / "port").string()},
-        dir_ / "mvhsid.out", dir_ / "mvhsid.err");
-    ASSERT_TRUE(
-        waitFor([&] { return fs::exists(dir_ / "port") || !daemon_->running(); }, std::chrono::seconds(20)))
-        << daemon_->err();
-    ASSERT_TRUE(daemon_->running()) << daemon_->err();
-    server_ = "127.0.0.1:" + std::to_string(std::stoi(*readFile(dir_ / "port")));
+    Daemon d = startMvhsid(MVHSID_PATH, dir_ / "rig.yaml", data_, dir_);
+    daemon_ = std::move(d.process);
+    ASSERT_FALSE(d.server.empty()) << daemon_->err();
+    server_ = d.server;
   }
   std::vector<std::string> ctl(std::vector<std::string> args) {
     args.insert(args.begin(), {MVHSICTL_PATH, "--server", server_, "--timeout", "20"});

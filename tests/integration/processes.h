@@ -4,6 +4,7 @@
 #pragma once
 
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -12,6 +13,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -114,6 +116,40 @@ bool waitFor(F&& pred, std::chrono::milliseconds timeout) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return pred();
+}
+
+// A fresh directory for the running test's files and processes' output: <tmp>/<prefix><test>-<pid>.
+inline fs::path freshTestDir(const std::string& prefix) {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const fs::path dir =
+      fs::temp_directory_path() / (prefix + std::string(info->name()) + "-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+// A started mvhsid and the address it listens on.
+struct Daemon {
+  std::unique_ptr<Process> process;
+  std::string server;  // "127.0.0.1:<port>"; empty when it did not come up (process->err() says why)
+};
+
+// mvhsid with `config` on a loopback port the kernel picks (--port-file <dir>/port), data under `data`, its
+// output in <dir>/mvhsid.{out,err}; waits up to 20 s for the port.
+inline Daemon startMvhsid(const std::string& exe, const fs::path& config, const fs::path& data,
+                          const fs::path& dir) {
+  Daemon d;
+  const fs::path port = dir / "port";
+  std::error_code ec;
+  fs::remove(port, ec);
+  d.process = std::make_unique<Process>(
+      std::vector<std::string>{exe, "--config", config.string(), "--listen", "127.0.0.1:0", "--data",
+                               data.string(), "--port-file", port.string()},
+      dir / "mvhsid.out", dir / "mvhsid.err");
+  if (waitFor([&] { return fs::exists(port) || !d.process->running(); }, std::chrono::seconds(20)) &&
+      d.process->running())
+    d.server = "127.0.0.1:" + std::to_string(std::stoi(slurp(port)));
+  return d;
 }
 
 }  // namespace mvhsi::testing
