@@ -7,6 +7,18 @@ add_library(mvhsi_drivers_common
   common/device.cpp common/device_core.cpp common/property.cpp common/spectrum.cpp)
 target_link_libraries(mvhsi_drivers_common PUBLIC mvhsi_base mvhsi_build_flags fmt::fmt)
 
+# The serial seam (drivers/transport): SerialPort over termios, the in-process fake, the line helper, and what
+# the protocol simulators share (SerialDeviceSim, the pty host).
+add_library(mvhsi_drivers_transport
+  transport/serial_link.cpp transport/termios_serial_port.cpp transport/fake_serial_port.cpp
+  transport/serial_peer.cpp transport/serial_device_sim.cpp transport/pty_device_host.cpp)
+target_link_libraries(mvhsi_drivers_transport PUBLIC mvhsi_base mvhsi_build_flags fmt::fmt)
+
+# Protocol simulators of the serial devices (VariSpec, Kurios, Cornerstone), for tests and trying mvhsid.
+add_library(mvhsi_drivers_serial_sims
+  tunable_filter/varispec_device_sim.cpp)
+target_link_libraries(mvhsi_drivers_serial_sims PUBLIC mvhsi_drivers_transport)
+
 add_library(mvhsi_drivers_simulation
   simulation/sim_world.cpp simulation/synthetic_renderer.cpp simulation/renderer_registry.cpp
   simulation/fault_injector.cpp)
@@ -18,8 +30,9 @@ target_link_libraries(mvhsi_drivers_still_camera PUBLIC mvhsi_drivers_simulation
 add_library(mvhsi_drivers_frame_camera frame_camera/frame_camera.cpp frame_camera/sim_frame_camera.cpp)
 target_link_libraries(mvhsi_drivers_frame_camera PUBLIC mvhsi_drivers_simulation)
 
-add_library(mvhsi_drivers_tunable_filter tunable_filter/sim_tunable_filter.cpp)
-target_link_libraries(mvhsi_drivers_tunable_filter PUBLIC mvhsi_drivers_simulation)
+add_library(mvhsi_drivers_tunable_filter tunable_filter/sim_tunable_filter.cpp
+  tunable_filter/varispec_protocol.cpp)
+target_link_libraries(mvhsi_drivers_tunable_filter PUBLIC mvhsi_drivers_simulation mvhsi_drivers_transport)
 
 add_library(mvhsi_drivers_light_source light_source/sim_light_source.cpp light_source/sim_lamp.cpp)
 target_link_libraries(mvhsi_drivers_light_source PUBLIC mvhsi_drivers_simulation)

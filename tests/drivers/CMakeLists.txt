@@ -8,3 +8,11 @@ mvhsi_add_gtest(test_drivers
     trigger/sim_trigger_test.cpp rig/rig_config_test.cpp
   LIBS mvhsi_drivers_rig)
 target_compile_definitions(test_drivers PRIVATE MVHSI_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The serial backends (VariSpec, Kurios, Cornerstone) and their transport, against the protocol simulators:
+# in process on a VirtualClock, and through termios on a pseudo-terminal.
+mvhsi_add_gtest(test_drivers_serial
+  SOURCES
+    transport/serial_link_test.cpp transport/termios_serial_port_test.cpp
+    tunable_filter/varispec_protocol_test.cpp
+  LIBS mvhsi_drivers_rig mvhsi_drivers_serial_sims)
