@@ -16,7 +16,8 @@ target_link_libraries(mvhsi_drivers_transport PUBLIC mvhsi_base mvhsi_build_flag
 
 # Protocol simulators of the serial devices (VariSpec, Kurios, Cornerstone), for tests and trying mvhsid.
 add_library(mvhsi_drivers_serial_sims
-  tunable_filter/varispec_device_sim.cpp)
+  tunable_filter/varispec_device_sim.cpp tunable_filter/kurios_device_sim.cpp
+  light_source/cornerstone_device_sim.cpp)
 target_link_libraries(mvhsi_drivers_serial_sims PUBLIC mvhsi_drivers_transport)
 
 add_library(mvhsi_drivers_simulation
@@ -31,11 +32,12 @@ add_library(mvhsi_drivers_frame_camera frame_camera/frame_camera.cpp frame_camer
 target_link_libraries(mvhsi_drivers_frame_camera PUBLIC mvhsi_drivers_simulation)
 
 add_library(mvhsi_drivers_tunable_filter tunable_filter/sim_tunable_filter.cpp
-  tunable_filter/varispec_protocol.cpp)
+  tunable_filter/varispec_protocol.cpp tunable_filter/kurios_protocol.cpp)
 target_link_libraries(mvhsi_drivers_tunable_filter PUBLIC mvhsi_drivers_simulation mvhsi_drivers_transport)
 
-add_library(mvhsi_drivers_light_source light_source/sim_light_source.cpp light_source/sim_lamp.cpp)
-target_link_libraries(mvhsi_drivers_light_source PUBLIC mvhsi_drivers_simulation)
+add_library(mvhsi_drivers_light_source light_source/sim_light_source.cpp light_source/sim_lamp.cpp
+  light_source/cornerstone_protocol.cpp)
+target_link_libraries(mvhsi_drivers_light_source PUBLIC mvhsi_drivers_simulation mvhsi_drivers_transport)
 
 add_library(mvhsi_drivers_trigger trigger/sim_trigger.cpp)
 target_link_libraries(mvhsi_drivers_trigger PUBLIC mvhsi_drivers_simulation)

@@ -76,11 +76,13 @@ Status SerialLink::timedOut(std::string_view waiting_for, std::chrono::nanosecon
 StatusOr<std::string> SerialLink::readLine(std::string_view terminators, std::chrono::nanoseconds timeout) {
   const Clock::TimePoint deadline = clock_.now() + timeout;
   for (;;) {
+    // Leading terminators (the LF of a CR LF, stray ends) are consumed: they are no part of any answer.
     size_t start = 0;
     while (start < buffer_.size() && terminators.find(buffer_[start]) != std::string_view::npos) ++start;
-    const size_t end = buffer_.find_first_of(terminators, start);
+    buffer_.erase(0, start);
+    const size_t end = buffer_.find_first_of(terminators);
     if (end != std::string::npos) {
-      std::string line = buffer_.substr(start, end - start);
+      std::string line = buffer_.substr(0, end);
       buffer_.erase(0, end + 1);
       return line;
     }
