@@ -67,7 +67,7 @@ Status CornerstoneProtocol::send(std::string_view statement) {
   if (!echo.ok()) {
     if (echo.status().code() == Code::kDeadlineExceeded && link_.buffered().empty())
       return Status(
-          Code::kDeadlineExceeded,
+          Code::kUnavailable,
           fmt::format("{}: no echo of '{}' ({}): is the monochromator on, set to 9600 baud, and its "
                       "RS-232 echo on?",
                       who_, printable(statement), messageOf(echo.status())));

@@ -4,7 +4,8 @@
 // then the status byte: "00" when the statement is complete, "20" on an error, whose code ERROR? reads. So a
 // GOWAVE reports its arrival, and a long move gets its own timeout (foxtrot's cornerstone260 driver allows
 // 120 s). A move can be started and finished separately, so the caller may do other work meanwhile.
-// Errors start with `who` ("ol490 (cornerstone)").
+// No echo at all is Unavailable (off, wrong baud rate, echo off). Errors start with `who` ("ol490
+// (cornerstone)").
 #pragma once
 
 #include <chrono>

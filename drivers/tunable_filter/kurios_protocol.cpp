@@ -67,7 +67,7 @@ StatusOr<std::vector<std::string>> KuriosProtocol::exchangeOnce(std::string_view
   auto raw = link_.readUntil(">", timing_.answer_timeout);
   if (!raw.ok()) {
     if (raw.status().code() == Code::kDeadlineExceeded && link_.buffered().empty())
-      return Status(Code::kDeadlineExceeded,
+      return Status(Code::kUnavailable,
                     fmt::format("{}: no answer to '{}' ({}): is the controller on, and set to 115200 baud?",
                                 who_, printable(statement), messageOf(raw.status())));
     if (raw.status().code() != Code::kDeadlineExceeded && raw.status().code() != Code::kDataLoss)

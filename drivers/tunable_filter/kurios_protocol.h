@@ -3,8 +3,8 @@
 // "Keyword=argument" sets and "Keyword?" queries ending in CR, answers as "Keyword=value" lines, then the
 // prompt '>'; CMD_NOT_DEFINED for a command it does not know. Each exchange reads up to the prompt, so an
 // answer is never mistaken for the next one's. After a garbled answer (bytes that are not printable ASCII,
-// a missing keyword) the input is cleared and the exchange sent once more. Which keywords come from the
-// manual pages and which from other public code is in docs/drivers/kurios.md.
+// a missing keyword) the input is cleared and the exchange sent once more; silence is Unavailable. Which
+// keywords come from the manual pages and which from other public code is in docs/drivers/kurios.md.
 #pragma once
 
 #include <chrono>

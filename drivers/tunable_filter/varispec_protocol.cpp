@@ -89,7 +89,7 @@ Status VarispecProtocol::recover() {
 
 Status VarispecProtocol::noAnswer(std::string_view sent, const Status& why) const {
   return Status(
-      Code::kDeadlineExceeded,
+      Code::kUnavailable,
       fmt::format("{}: no answer to '{}' ({}): is the controller powered, and is the baud rate right "
                   "(9600 unless switched to 115200)?",
                   who_, printable(sent), messageOf(why)));

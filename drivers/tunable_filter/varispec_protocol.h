@@ -3,7 +3,8 @@
 // VarispecLCTF adapter speak it: CR-terminated commands, every character echoed (the echo is checked, as
 // Micro-Manager does), query answers on the next line, the immediate characters '@' (status), '!' (busy)
 // and ESC (clear a garbled buffer). After a garbled answer the buffer is cleared with ESC and the command
-// is sent once more; a second garbled answer is DataLoss. Errors start with `who` ("lctf (varispec)").
+// is sent once more; a second garbled answer is DataLoss. Silence (not one byte back) is Unavailable: the
+// controller is off or the line is wrong. Errors start with `who` ("lctf (varispec)").
 #pragma once
 
 #include <chrono>
@@ -52,6 +53,8 @@ class VarispecProtocol {
  public:
   VarispecProtocol(transport::SerialLink& link, Clock& clock, std::string who, VarispecTiming timing);
 
+  // ESC, the controller's ≤ 20 ms latency, then drop what arrived: a clean start for the next command.
+  Status recover();
   // Sends `command` + CR and checks the echo.
   Status command(std::string_view command);
   // command(), then the answer line.

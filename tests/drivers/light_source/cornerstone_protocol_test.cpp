@@ -116,7 +116,7 @@ TEST_P(CornerstoneFixture, SilenceNamesTheLikelyCauses) {
   start();
   port->swallowAnswers(true);
   Status st = cs->command("SHUTTER O");
-  EXPECT_EQ(st.code(), Code::kDeadlineExceeded) << st;
+  EXPECT_EQ(st.code(), Code::kUnavailable) << st;
   EXPECT_NE(messageOf(st).find("9600"), std::string::npos);
 }
 

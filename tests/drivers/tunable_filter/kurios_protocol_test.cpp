@@ -105,7 +105,7 @@ TEST_F(KuriosFixture, SilenceNamesTheBaudRate) {
   start();
   port->swallowAnswers(true);
   Status st = k->tune(500);
-  EXPECT_EQ(st.code(), Code::kDeadlineExceeded) << st;
+  EXPECT_EQ(st.code(), Code::kUnavailable) << st;
   EXPECT_NE(messageOf(st).find("115200"), std::string::npos);
 }
 

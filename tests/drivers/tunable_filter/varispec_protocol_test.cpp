@@ -168,7 +168,7 @@ TEST_F(VarispecFixture, SilentControllerTimesOutNamingTheLikelyCauses) {
   port->swallowAnswers(true);
   const auto t0 = clock.now();
   Status st = vs->command("B0");
-  EXPECT_EQ(st.code(), Code::kDeadlineExceeded) << st;
+  EXPECT_EQ(st.code(), Code::kUnavailable) << st;
   EXPECT_NE(messageOf(st).find("baud"), std::string::npos);
   EXPECT_EQ(clock.now() - t0, 600ms);  // one answer timeout, no retry into silence
 }
