@@ -83,6 +83,10 @@ Status VarispecProtocol::garbled(std::string_view sent, std::string_view got) co
 
 Status VarispecProtocol::recover() {
   ++link_.stats().recoveries;
+  return clearBuffer();
+}
+
+Status VarispecProtocol::clearBuffer() {
   MVHSI_RETURN_IF_ERROR(annotate(link_.write(std::string(1, kEsc)), who_));
   return annotate(link_.clearInput(kEscLatency), who_);
 }

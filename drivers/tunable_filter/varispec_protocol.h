@@ -54,7 +54,7 @@ class VarispecProtocol {
   VarispecProtocol(transport::SerialLink& link, Clock& clock, std::string who, VarispecTiming timing);
 
   // ESC, the controller's ≤ 20 ms latency, then drop what arrived: a clean start for the next command.
-  Status recover();
+  Status clearBuffer();
   // Sends `command` + CR and checks the echo.
   Status command(std::string_view command);
   // command(), then the answer line.
@@ -85,7 +85,7 @@ class VarispecProtocol {
   Status disarmSync();
 
  private:
-  Status recover();                         // ESC, the controller's ≤ 20 ms latency, then drop what arrived
+  Status recover();                         // clearBuffer() after a garbled answer, counted
   StatusOr<std::string> immediate(char c);  // '@' / '!': the echo plus one answer character
   Status errorFromCode(int code, std::string_view after) const;
   Status garbled(std::string_view sent, std::string_view got) const;

@@ -1,0 +1,88 @@
+// SPDX-License-Identifier: Apache-2.0
+// TunableFilter backend for a CRi VariSpec LCTF on its USB virtual COM port (FTDI, /dev/ttyUSB*), speaking
+// VarispecProtocol. open() connects, clears the controller's buffer (ESC), runs I1 / E1 if the status asks
+// for them (≈ 30 s + 12 s; the open_phase property shows it, cancelOpen() or close() stop it, init_timeout_s
+// bounds it), then reads the range and serial number (V?): the device's range replaces the config's. The
+// settle time is configurable: the controller reports none. A hang-up or a controller that stops answering
+// makes the filter Disconnected: every call is Unavailable at once until open() succeeds again.
+#pragma once
+
+#include <mutex>
+#include <stop_token>
+
+#include "drivers/common/device_core.h"
+#include "drivers/transport/serial_backend.h"
+#include "drivers/transport/termios_serial_port.h"
+#include "drivers/tunable_filter/tunable_filter.h"
+#include "drivers/tunable_filter/varispec_protocol.h"
+
+namespace mvhsi::drivers {
+
+struct VarispecConfig {
+  std::string id = "lctf";
+  transport::SerialEndpoint endpoint{.port = "", .port_where = "", .settings = {.baud = 9600}};
+  std::string model = "CRi VariSpec";
+  FilterRange range;  // until open(); then V?'s range, with this fwhm_nm
+  double peak_transmission = 0.4;
+  double settle_ms = 50.0;  // manual: typically 50 ms (VIS) to 150 ms (NIR, cold)
+  VarispecTiming timing;
+};
+
+class VarispecTunableFilter final : public TunableFilter {
+ public:
+  VarispecTunableFilter(VarispecConfig config, Clock& clock,
+                        transport::SerialPortOpener opener = transport::openTermiosPort);
+  ~VarispecTunableFilter() override;
+
+  const DeviceInfo& info() const override { return core_.info(); }
+  DeviceState state() const override { return core_.state(); }
+  Status open() override;
+  void close() noexcept override;
+  PropertySet& properties() override { return core_.properties(); }
+  const PropertySet& properties() const override { return core_.properties(); }
+
+  FilterRange range() const override;
+  Status setWavelength(double nm) override;
+  StatusOr<double> wavelength() override;
+  StatusOr<bool> busy() override;
+  std::chrono::nanoseconds typicalSettle() const override;
+  Status waitSettled(std::chrono::nanoseconds timeout, std::stop_token cancel = {}) override;
+  Passband passband(double nm) const override;
+
+  // Hardware-stepped sweep through the palette: the filter goes to the first band now and to the next one
+  // on every falling edge at its TTL Sync input (up to 128 bands), until disarmSequence().
+  Status armSequence(const std::vector<double>& wavelengths_nm);
+  Status disarmSequence();
+
+  transport::OpenPhase openPhase() const { return status_.phase(); }
+  // Makes a running open() return Aborted promptly (it waits in slices of at most the '!' poll interval).
+  void cancelOpen();
+  transport::TransportStats transportStats() const { return status_.stats(); }
+
+ private:
+  Status openLocked(std::stop_token cancel);  // io_mutex_ held
+  // After every exchange: publishes the counters; Unavailable makes the device Disconnected.
+  Status check(Status st);
+  Status checkRange(double nm) const;
+  void registerProperties();
+
+  VarispecConfig config_;
+  Clock& clock_;
+  transport::SerialPortOpener opener_;
+  DeviceCore core_;
+  mutable std::mutex io_mutex_;  // one exchange at a time on the line
+  transport::SerialLink link_;
+  VarispecProtocol protocol_;
+  transport::SerialStatus status_;
+  mutable std::mutex state_mutex_;  // what getters read: no I/O behind a property
+  std::stop_source open_stop_;
+  FilterRange range_;
+  std::string serial_;  // from V?, once open
+  std::string firmware_;
+  double commanded_nm_ = 0;
+  bool sequence_armed_ = false;
+  Clock::TimePoint settled_at_{};
+  bool opened_before_ = false;
+};
+
+}  // namespace mvhsi::drivers
