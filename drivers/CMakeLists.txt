@@ -12,7 +12,7 @@ target_link_libraries(mvhsi_drivers_common PUBLIC mvhsi_base mvhsi_build_flags f
 add_library(mvhsi_drivers_transport
   transport/serial_link.cpp transport/termios_serial_port.cpp transport/fake_serial_port.cpp
   transport/serial_peer.cpp transport/serial_device_sim.cpp transport/pty_device_host.cpp
-  transport/serial_backend.cpp)
+  transport/serial_backend.cpp transport/serial_session.cpp)
 target_link_libraries(mvhsi_drivers_transport PUBLIC mvhsi_drivers_common)
 
 # Protocol simulators of the serial devices (VariSpec, Kurios, Cornerstone), for tests and trying mvhsid.
@@ -34,7 +34,7 @@ target_link_libraries(mvhsi_drivers_frame_camera PUBLIC mvhsi_drivers_simulation
 
 add_library(mvhsi_drivers_tunable_filter tunable_filter/sim_tunable_filter.cpp
   tunable_filter/varispec_protocol.cpp tunable_filter/varispec_tunable_filter.cpp
-  tunable_filter/kurios_protocol.cpp)
+  tunable_filter/kurios_protocol.cpp tunable_filter/kurios_tunable_filter.cpp)
 target_link_libraries(mvhsi_drivers_tunable_filter PUBLIC mvhsi_drivers_simulation mvhsi_drivers_transport)
 
 add_library(mvhsi_drivers_light_source light_source/sim_light_source.cpp light_source/sim_lamp.cpp

@@ -69,7 +69,10 @@ void CornerstoneDeviceSim::onBytes(std::string_view bytes, Clock::TimePoint now)
       line_ += c;
       continue;
     }
-    if (!commandArrived()) return;
+    if (!commandArrived()) {
+      line_.clear();  // the line went down with this command
+      return;
+    }
     queue_.push_back({line_, now});
     line_.clear();
   }

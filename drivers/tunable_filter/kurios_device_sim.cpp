@@ -87,7 +87,10 @@ void KuriosDeviceSim::onBytes(std::string_view bytes, Clock::TimePoint now) {
       line_ += c;
       continue;
     }
-    if (!commandArrived()) return;
+    if (!commandArrived()) {
+      line_.clear();  // the line went down with this command
+      return;
+    }
     const std::string line = line_;
     line_.clear();
     execute(line, now);

@@ -157,6 +157,17 @@ StatusOr<double> KuriosProtocol::number(std::string_view keyword) {
   return *n;
 }
 
+Status KuriosProtocol::flush() {
+  MVHSI_RETURN_IF_ERROR(annotate(link_.write("\r"), who_));
+  auto answer = link_.readUntil(">", timing_.answer_timeout);
+  if (!answer.ok() && answer.status().code() == Code::kDeadlineExceeded && link_.buffered().empty())
+    return Status(Code::kUnavailable,
+                  fmt::format("{}: no prompt after CR ({}): is the controller on, and set to 115200 baud?",
+                              who_, messageOf(answer.status())));
+  if (!answer.ok() && answer.status().code() == Code::kUnavailable) return annotate(answer.status(), who_);
+  return annotate(link_.clearInput(kQuiet), who_);
+}
+
 StatusOr<KuriosIdentity> KuriosProtocol::identify() {
   MVHSI_ASSIGN_OR_RETURN(std::vector<std::string> lines, exchange("*idn?"));
   if (lines.empty()) return Status(Code::kDataLoss, fmt::format("{}: empty answer to '*idn?'", who_));

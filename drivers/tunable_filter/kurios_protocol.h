@@ -50,6 +50,8 @@ class KuriosProtocol {
   // "KEY=value": the prompt alone is success.
   Status set(std::string_view keyword, std::string_view value);
 
+  // A bare CR: whatever half command a previous client left is answered (CMD_NOT_DEFINED) and forgotten.
+  Status flush();
   StatusOr<KuriosIdentity> identify();
   StatusOr<std::pair<double, double>> range();  // SP?: {WLmin, WLmax}
   StatusOr<KuriosState> state();

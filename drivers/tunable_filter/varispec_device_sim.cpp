@@ -160,7 +160,10 @@ void VarispecDeviceSim::onBytes(std::string_view bytes, Clock::TimePoint now) {
         busy_until_ = now + std::chrono::milliseconds(20);
         break;
       case '\r':
-        if (!commandArrived()) return;
+        if (!commandArrived()) {
+          line_.clear();  // the line went down with this command
+          return;
+        }
         queue_.push_back({line_, now});
         line_.clear();
         break;

@@ -29,10 +29,9 @@ VarispecTunableFilter::VarispecTunableFilter(VarispecConfig config, Clock& clock
                                              transport::SerialPortOpener opener)
     : config_(std::move(config)),
       clock_(clock),
-      opener_(std::move(opener)),
       core_(infoFor(config_)),
-      link_(clock),
-      protocol_(link_, clock, core_.who(), config_.timing),
+      session_(clock, config_.endpoint, std::move(opener), core_),
+      protocol_(session_.link(), clock, core_.who(), config_.timing),
       range_(config_.range),
       commanded_nm_((config_.range.min_nm + config_.range.max_nm) / 2) {
   registerProperties();
@@ -40,53 +39,18 @@ VarispecTunableFilter::VarispecTunableFilter(VarispecConfig config, Clock& clock
 
 VarispecTunableFilter::~VarispecTunableFilter() { close(); }
 
-void VarispecTunableFilter::cancelOpen() {
-  std::lock_guard lock(state_mutex_);
-  open_stop_.request_stop();
-}
-
-Status VarispecTunableFilter::check(Status st) {
-  status_.publish(link_.stats());
-  if (st.code() == Code::kUnavailable) {
-    link_.detach();
-    core_.setState(DeviceState::Disconnected);
-  }
-  return st;
-}
-
 Status VarispecTunableFilter::open() {
-  if (core_.state() == DeviceState::Ready || core_.state() == DeviceState::Busy) return OkStatus();
-  std::stop_token cancel;
-  {
-    std::lock_guard lock(state_mutex_);
-    open_stop_ = std::stop_source();
-    cancel = open_stop_.get_token();
-  }
-  std::lock_guard io(io_mutex_);
-  if (core_.state() == DeviceState::Ready) return OkStatus();
-  Status st = openLocked(cancel);
-  status_.publish(link_.stats());
-  if (!st.ok()) {
-    link_.detach();
-    status_.setPhase(OpenPhase::Failed);
-    core_.setState(transport::stateAfterFailedOpen(st));
-    return st;
-  }
-  status_.setPhase(OpenPhase::Ready);
-  core_.setState(DeviceState::Ready);
-  return OkStatus();
+  return session_.open([this](std::stop_token cancel) { return start(cancel); });
 }
 
-Status VarispecTunableFilter::openLocked(std::stop_token cancel) {
-  status_.setPhase(OpenPhase::Connecting);
-  MVHSI_RETURN_IF_ERROR(transport::connect(link_, opener_, config_.endpoint, core_.who()));
+Status VarispecTunableFilter::start(std::stop_token cancel) {
   // A previous client may have left half a command in the controller's buffer.
   MVHSI_RETURN_IF_ERROR(protocol_.clearBuffer());
   MVHSI_RETURN_IF_ERROR(protocol_.initialise(
       [this](VarispecInitPhase p) {
-        status_.setPhase(p == VarispecInitPhase::Initialising ? OpenPhase::Initialising
-                         : p == VarispecInitPhase::Exercising ? OpenPhase::Exercising
-                                                              : OpenPhase::Connecting);
+        session_.setPhase(p == VarispecInitPhase::Initialising ? OpenPhase::Initialising
+                          : p == VarispecInitPhase::Exercising ? OpenPhase::Exercising
+                                                               : OpenPhase::Connecting);
       },
       cancel));
   MVHSI_ASSIGN_OR_RETURN(VarispecVersion version, protocol_.version());
@@ -99,19 +63,11 @@ Status VarispecTunableFilter::openLocked(std::stop_token cancel) {
   commanded_nm_ = nm.value_or((version.min_nm + version.max_nm) / 2);
   settled_at_ = clock_.now();
   sequence_armed_ = false;
-  if (opened_before_) ++link_.stats().reconnects;
-  opened_before_ = true;
   return OkStatus();
 }
 
-void VarispecTunableFilter::close() noexcept {
-  cancelOpen();
-  std::lock_guard io(io_mutex_);
-  // Nothing to make safe on a filter; the line is simply let go.
-  link_.detach();
-  core_.setState(DeviceState::Closed);
-  status_.setPhase(OpenPhase::Closed);
-}
+// Nothing to make safe on a filter: the line is simply let go.
+void VarispecTunableFilter::close() noexcept { session_.close(); }
 
 FilterRange VarispecTunableFilter::range() const {
   std::lock_guard lock(state_mutex_);
@@ -129,7 +85,7 @@ Status VarispecTunableFilter::checkRange(double nm) const {
 Status VarispecTunableFilter::setWavelength(double nm) {
   MVHSI_RETURN_IF_ERROR(core_.requireOpen());
   MVHSI_RETURN_IF_ERROR(checkRange(nm));
-  std::lock_guard io(io_mutex_);
+  std::lock_guard io(session_.io());
   MVHSI_RETURN_IF_ERROR(core_.requireOpen());
   {
     std::lock_guard lock(state_mutex_);
@@ -152,7 +108,7 @@ StatusOr<double> VarispecTunableFilter::wavelength() {
     if (!sequence_armed_) return commanded_nm_;
   }
   // Stepping on sync pulses: only the controller knows where it is.
-  std::lock_guard io(io_mutex_);
+  std::lock_guard io(session_.io());
   auto nm = protocol_.wavelength();
   MVHSI_RETURN_IF_ERROR(check(nm.status()));
   if (!nm->has_value()) return core_.error(Code::kFailedPrecondition, "the controller cannot tune (W*)");
@@ -161,7 +117,7 @@ StatusOr<double> VarispecTunableFilter::wavelength() {
 
 StatusOr<bool> VarispecTunableFilter::busy() {
   MVHSI_RETURN_IF_ERROR(core_.requireOpen());
-  std::lock_guard io(io_mutex_);
+  std::lock_guard io(session_.io());
   MVHSI_RETURN_IF_ERROR(core_.requireOpen());
   auto busy = protocol_.busy();
   MVHSI_RETURN_IF_ERROR(check(busy.status()));
@@ -181,7 +137,7 @@ Status VarispecTunableFilter::waitSettled(std::chrono::nanoseconds timeout, std:
       fmt::format("still tuning after {:.0f} ms", std::chrono::duration<double, std::milli>(timeout).count());
   Clock::TimePoint settled;
   {
-    std::lock_guard io(io_mutex_);
+    std::lock_guard io(session_.io());
     MVHSI_RETURN_IF_ERROR(core_.requireOpen());
     MVHSI_RETURN_IF_ERROR(check(protocol_.waitIdle(deadline, config_.timing.busy_poll, cancel, too_long)));
     // A command that waited behind a busy filter shows its error only now.
@@ -211,7 +167,7 @@ Status VarispecTunableFilter::armSequence(const std::vector<double>& wavelengths
     return core_.errorf(Code::kInvalidArgument, "a palette holds 1 to 128 bands, got {}",
                         wavelengths_nm.size());
   for (double nm : wavelengths_nm) MVHSI_RETURN_IF_ERROR(checkRange(nm));
-  std::lock_guard io(io_mutex_);
+  std::lock_guard io(session_.io());
   MVHSI_RETURN_IF_ERROR(core_.requireOpen());
   MVHSI_RETURN_IF_ERROR(check(protocol_.loadPalette(wavelengths_nm)));
   MVHSI_RETURN_IF_ERROR(check(protocol_.armPaletteSync()));
@@ -224,7 +180,7 @@ Status VarispecTunableFilter::armSequence(const std::vector<double>& wavelengths
 
 Status VarispecTunableFilter::disarmSequence() {
   MVHSI_RETURN_IF_ERROR(core_.requireOpen());
-  std::lock_guard io(io_mutex_);
+  std::lock_guard io(session_.io());
   MVHSI_RETURN_IF_ERROR(check(protocol_.disarmSync()));
   auto nm = protocol_.wavelength();
   MVHSI_RETURN_IF_ERROR(check(nm.status()));
@@ -299,7 +255,7 @@ void VarispecTunableFilter::registerProperties() {
          .description = "firmware revision (V?)",
          .read_only = true},
         cached([this] { return firmware_; }));
-  transport::addSerialProperties(p, config_.endpoint, status_);
+  transport::addSerialProperties(p, session_.endpoint(), session_.status());
 }
 
 }  // namespace mvhsi::drivers

@@ -11,7 +11,7 @@
 #include <stop_token>
 
 #include "drivers/common/device_core.h"
-#include "drivers/transport/serial_backend.h"
+#include "drivers/transport/serial_session.h"
 #include "drivers/transport/termios_serial_port.h"
 #include "drivers/tunable_filter/tunable_filter.h"
 #include "drivers/tunable_filter/varispec_protocol.h"
@@ -54,35 +54,29 @@ class VarispecTunableFilter final : public TunableFilter {
   Status armSequence(const std::vector<double>& wavelengths_nm);
   Status disarmSequence();
 
-  transport::OpenPhase openPhase() const { return status_.phase(); }
+  transport::OpenPhase openPhase() const { return session_.status().phase(); }
   // Makes a running open() return Aborted promptly (it waits in slices of at most the '!' poll interval).
-  void cancelOpen();
-  transport::TransportStats transportStats() const { return status_.stats(); }
+  void cancelOpen() { session_.cancelOpen(); }
+  transport::TransportStats transportStats() const { return session_.status().stats(); }
 
  private:
-  Status openLocked(std::stop_token cancel);  // io_mutex_ held
-  // After every exchange: publishes the counters; Unavailable makes the device Disconnected.
-  Status check(Status st);
+  Status start(std::stop_token cancel);  // the controller's start-up, session_.io() held
+  Status check(Status st) { return session_.check(std::move(st)); }
   Status checkRange(double nm) const;
   void registerProperties();
 
   VarispecConfig config_;
   Clock& clock_;
-  transport::SerialPortOpener opener_;
   DeviceCore core_;
-  mutable std::mutex io_mutex_;  // one exchange at a time on the line
-  transport::SerialLink link_;
+  transport::SerialSession session_;
   VarispecProtocol protocol_;
-  transport::SerialStatus status_;
   mutable std::mutex state_mutex_;  // what getters read: no I/O behind a property
-  std::stop_source open_stop_;
   FilterRange range_;
   std::string serial_;  // from V?, once open
   std::string firmware_;
   double commanded_nm_ = 0;
   bool sequence_armed_ = false;
   Clock::TimePoint settled_at_{};
-  bool opened_before_ = false;
 };
 
 }  // namespace mvhsi::drivers

@@ -29,7 +29,7 @@ struct VarispecPty : ::testing::Test {
     config.endpoint.port = pty->path();
     config.endpoint.port_where = "varispec-lctf.yaml:20: devices.lctf.port";
     config.settle_ms = 5;
-    config.timing.answer_timeout = 500ms;
+    config.timing.answer_timeout = 300ms;  // the simulator answers in ~2 ms; this is what silence costs
     config.timing.init_poll = 20ms;
     config.timing.init_timeout = 5s;
     lctf = std::make_unique<VarispecTunableFilter>(config, clock);
