@@ -38,7 +38,7 @@ add_library(mvhsi_drivers_tunable_filter tunable_filter/sim_tunable_filter.cpp
 target_link_libraries(mvhsi_drivers_tunable_filter PUBLIC mvhsi_drivers_simulation mvhsi_drivers_transport)
 
 add_library(mvhsi_drivers_light_source light_source/sim_light_source.cpp light_source/sim_lamp.cpp
-  light_source/cornerstone_protocol.cpp)
+  light_source/cornerstone_protocol.cpp light_source/cornerstone_light_source.cpp)
 target_link_libraries(mvhsi_drivers_light_source PUBLIC mvhsi_drivers_simulation mvhsi_drivers_transport)
 
 add_library(mvhsi_drivers_trigger trigger/sim_trigger.cpp)

@@ -13,7 +13,7 @@ using transport::printable;
 namespace {
 
 constexpr auto kSlice = std::chrono::milliseconds(100);  // how often a long wait looks at its cancel token
-constexpr auto kHandshakeGrace = std::chrono::milliseconds(300);
+constexpr auto kQuiet = std::chrono::milliseconds(50);
 constexpr int kNotUnderstood = 1;
 
 bool printableAscii(std::string_view s) {
@@ -129,16 +129,50 @@ StatusOr<int> CornerstoneProtocol::readStatus(std::string_view after, std::chron
   return errorCodeOf(line, after);
 }
 
-Status CornerstoneProtocol::enableHandshake() {
-  MVHSI_RETURN_IF_ERROR(send("HANDSHAKE 1"));
-  auto line =
-      link_.readLine("\r\n", std::min<std::chrono::nanoseconds>(kHandshakeGrace, timing_.answer_timeout));
-  if (!line.ok()) {
-    if (line.status().code() == Code::kDeadlineExceeded) return OkStatus();  // no status for this one
-    return annotate(line.status(), who_);
+StatusOr<std::string> CornerstoneProtocol::synchronise(Clock::TimePoint deadline, std::stop_token cancel) {
+  pending_.reset();
+  MVHSI_RETURN_IF_ERROR(annotate(link_.write(terminator_), who_));
+  MVHSI_RETURN_IF_ERROR(annotate(link_.clearInput(kQuiet), who_));
+  MVHSI_RETURN_IF_ERROR(
+      annotate(link_.write(fmt::format("HANDSHAKE 1{}INFO?{}", terminator_, terminator_)), who_));
+  bool echoed = false;
+  bool heard = false;
+  for (;;) {
+    if (cancel.stop_requested()) return Status(Code::kAborted, fmt::format("{}: open cancelled", who_));
+    const Clock::TimePoint now = clock_.now();
+    if (now >= deadline)
+      return Status(heard ? Code::kDeadlineExceeded : Code::kUnavailable,
+                    fmt::format("{}: no answer to 'INFO?' {}: is the monochromator on, set to 9600 baud, and "
+                                "its RS-232 echo on?",
+                                who_, heard ? "after its echo" : "nor any echo"));
+    // Silence for a whole answer timeout before anything came back: nobody is there.
+    const auto wait = heard ? std::min<Clock::Duration>(kSlice, deadline - now)
+                            : std::min<Clock::Duration>(timing_.answer_timeout, deadline - now);
+    auto line = link_.readLine("\r\n", wait);
+    if (!line.ok()) {
+      if (line.status().code() != Code::kDeadlineExceeded) return annotate(line.status(), who_);
+      if (!heard && link_.buffered().empty())
+        return Status(
+            Code::kUnavailable,
+            fmt::format("{}: no echo of 'HANDSHAKE 1' ({}): is the monochromator on, set to 9600 baud, "
+                        "and its RS-232 echo on?",
+                        who_, messageOf(line.status())));
+      continue;
+    }
+    heard = true;
+    if (*line == "INFO?") {
+      echoed = true;
+      continue;
+    }
+    // Before INFO?'s echo: the echo of HANDSHAKE 1 and leftovers; after it, status bytes of what was
+    // queued before it. Its answer is the first line that is neither.
+    if (!echoed || parseInt(*line)) continue;
+    const std::string answer = *line;
+    MVHSI_ASSIGN_OR_RETURN(std::string status, readLine("status byte of 'INFO?'", timing_.answer_timeout));
+    MVHSI_ASSIGN_OR_RETURN(int stale, errorCodeOf(status, "INFO?"));
+    (void)stale;
+    return answer;
   }
-  MVHSI_ASSIGN_OR_RETURN(int code, errorCodeOf(*line, "HANDSHAKE 1"));
-  return code ? mapError(code, "HANDSHAKE 1") : OkStatus();
 }
 
 Status CornerstoneProtocol::command(std::string_view statement) {

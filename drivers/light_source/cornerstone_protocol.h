@@ -29,8 +29,11 @@ class CornerstoneProtocol {
   CornerstoneProtocol(transport::SerialLink& link, Clock& clock, std::string who, CornerstoneTiming timing,
                       bool crlf);
 
-  // HANDSHAKE 1; its own status byte is read if the controller sends one.
-  Status enableHandshake();
+  // Starts a connection: ends a half statement a previous client left (a blank line), selects handshake
+  // mode, then sends INFO? and skips whatever arrives before its answer: stale status bytes, and a move
+  // still running from before (waited for until `deadline`). Returns INFO?'s answer; an error pending from
+  // before is read and so cleared, not reported.
+  StatusOr<std::string> synchronise(Clock::TimePoint deadline, std::stop_token cancel);
   // A statement and its status byte within answer_timeout.
   Status command(std::string_view statement);
   // A query: its answer line (then the status byte).

@@ -31,9 +31,15 @@ std::optional<Clock::TimePoint> SerialDeviceSim::nextEventAt() const {
 }
 
 void SerialDeviceSim::emit(std::string bytes, Clock::TimePoint due) {
-  // In order: an answer never overtakes one queued before it.
-  if (!out_.empty()) due = std::max(due, out_.back().first);
-  out_.emplace_back(due, std::move(bytes));
+  auto at = std::upper_bound(out_.begin(), out_.end(), due,
+                             [](Clock::TimePoint t, const auto& entry) { return t < entry.first; });
+  out_.emplace(at, due, std::move(bytes));
+}
+
+void SerialDeviceSim::replug(Clock::TimePoint now) {
+  std::lock_guard lock(mutex_);
+  while (!out_.empty() && out_.front().first <= now) out_.pop_front();
+  faults_.replug();
 }
 
 }  // namespace mvhsi::drivers::transport

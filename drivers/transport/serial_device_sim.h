@@ -24,6 +24,9 @@ class SerialDeviceSim : public SerialPeer {
   bool hungUp() const final { return faults_.hungUp(); }
 
   LinkFaults& faults() { return faults_; }
+  // The cable is back at `now`: what the device sent while it was out is lost; answers still to come (a
+  // move that is still running) arrive on the new line.
+  void replug(Clock::TimePoint now);
 
  protected:
   // Subclasses run with mutex_ held.
@@ -33,7 +36,8 @@ class SerialDeviceSim : public SerialPeer {
   // When advance() next has work, if ever.
   virtual std::optional<Clock::TimePoint> nextInternalEventAt() const = 0;
 
-  // Queues answer bytes, due at `due`; answers leave in order.
+  // Queues answer bytes, due at `due`. Bytes due earlier leave first (an echo overtakes an answer that
+  // waits for a move); bytes due at the same time leave in the order they were queued.
   void emit(std::string bytes, Clock::TimePoint due);
   // A complete command arrived: false if the line hangs up instead (LinkFaults::hangUpAfter).
   bool commandArrived() { return !faults_.onCommand(); }

@@ -16,7 +16,7 @@ namespace mvhsi::drivers::testing {
 
 class PtyLink {
  public:
-  PtyLink(transport::SerialDeviceSim& sim, Clock& clock, const std::string& name) : sim_(sim) {
+  PtyLink(transport::SerialDeviceSim& sim, Clock& clock, const std::string& name) : sim_(sim), clock_(clock) {
     dir_ = std::filesystem::temp_directory_path() /
            fmt::format("mvhsi-{}-{}-{}", name, ::getpid(), reinterpret_cast<uintptr_t>(this));
     std::filesystem::create_directories(dir_);
@@ -34,12 +34,13 @@ class PtyLink {
   void hangUp() { host_->hangUp(); }
   // The simulated device keeps its state, as a replugged USB adapter.
   void replug() {
-    sim_.faults().replug();
+    sim_.replug(clock_.now());
     ASSERT_TRUE(host_->replug().ok());
   }
 
  private:
   transport::SerialDeviceSim& sim_;
+  Clock& clock_;
   std::filesystem::path dir_;
   std::unique_ptr<transport::PtyDeviceHost> host_;
 };

@@ -27,7 +27,9 @@ struct CornerstoneFixture : ::testing::TestWithParam<bool> {
     port = p.get();
     link.attach(std::move(p));
     cs = std::make_unique<CornerstoneProtocol>(link, clock, "ol490 (cornerstone)", timing, GetParam());
-    ASSERT_TRUE(cs->enableHandshake().ok());
+    auto info = cs->synchronise(clock.now() + 10s, {});
+    ASSERT_TRUE(info.ok()) << info.status();
+    EXPECT_EQ(*info, "Cornerstone 260 (simulated) v1.0");
   }
 };
 

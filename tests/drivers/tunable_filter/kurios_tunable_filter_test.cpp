@@ -122,7 +122,7 @@ TEST_F(KuriosBackend, SilenceDisconnectsAndHangUpRecoversOnReplug) {
   Status st = lctf->open();
   EXPECT_EQ(st.code(), Code::kNotFound);
   EXPECT_NE(messageOf(st).find("kurios-lctf.yaml:21: devices.lctf.port"), std::string::npos) << st;
-  sim->faults().replug();
+  sim->replug(clock.now());
   plugged = true;
   ASSERT_TRUE(lctf->open().ok());
   EXPECT_EQ(std::get<int64_t>(*lctf->properties().get("serial_reconnects")), 2);

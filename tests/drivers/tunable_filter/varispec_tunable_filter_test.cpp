@@ -143,7 +143,7 @@ TEST_F(VarispecBackend, HangUpMidSweepThenReplug) {
   EXPECT_EQ(st.code(), Code::kNotFound);
   EXPECT_NE(messageOf(st).find("rig.yaml:14: devices.lctf.port"), std::string::npos) << st;
   EXPECT_EQ(lctf->state(), DeviceState::Disconnected);
-  sim->faults().replug();
+  sim->replug(clock.now());
   plugged = true;
   ASSERT_TRUE(lctf->open().ok());
   ASSERT_TRUE(lctf->setWavelength(540).ok());
