@@ -44,7 +44,8 @@ target_link_libraries(mvhsi_drivers_light_source PUBLIC mvhsi_drivers_simulation
 add_library(mvhsi_drivers_trigger trigger/sim_trigger.cpp)
 target_link_libraries(mvhsi_drivers_trigger PUBLIC mvhsi_drivers_simulation)
 
-add_library(mvhsi_drivers_rig rig/param_reader.cpp rig/rig.cpp rig/sim_backends.cpp rig/builtin_renderers.cpp)
+add_library(mvhsi_drivers_rig rig/param_reader.cpp rig/rig.cpp rig/sim_backends.cpp rig/builtin_renderers.cpp
+  rig/serial_backends.cpp)
 target_link_libraries(mvhsi_drivers_rig PUBLIC
   mvhsi_drivers_still_camera mvhsi_drivers_frame_camera mvhsi_drivers_tunable_filter mvhsi_drivers_light_source
   mvhsi_drivers_trigger yaml-cpp)

@@ -66,10 +66,8 @@ Status CornerstoneLightSource::start(std::stop_token cancel) {
 }
 
 void CornerstoneLightSource::close() noexcept {
-  session_.close([this] {
-    // Bounded on a dead or busy line: the statement is sent, its answers are not waited for.
-    (void)session_.link().write(config_.crlf ? "SHUTTER C\r\n" : "SHUTTER C\n");
-  });
+  // Light off before letting go: bounded on a dead or busy line (the echo is waited for, not the status).
+  session_.close([this] { protocol_.sendBestEffort("SHUTTER C"); });
   std::lock_guard lock(state_mutex_);
   on_ = false;
   moving_ = false;

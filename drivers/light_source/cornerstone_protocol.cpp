@@ -266,6 +266,11 @@ Status CornerstoneProtocol::finish(Clock::TimePoint deadline, std::stop_token ca
   }
 }
 
+void CornerstoneProtocol::sendBestEffort(std::string_view statement) noexcept {
+  if (!link_.write(fmt::format("{}{}", statement, terminator_)).ok()) return;
+  (void)link_.readLine("\r\n", timing_.answer_timeout);
+}
+
 StatusOr<double> CornerstoneProtocol::wavelength() {
   MVHSI_ASSIGN_OR_RETURN(std::string answer, query("WAVE?"));
   char* end = nullptr;

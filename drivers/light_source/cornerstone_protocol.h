@@ -46,6 +46,10 @@ class CornerstoneProtocol {
   Status finish(Clock::TimePoint deadline, std::stop_token cancel);
   bool pending() const { return pending_.has_value(); }
 
+  // For close(): sends `statement` and waits for its echo (answer_timeout at most), not for its status: a
+  // move may still be running. Errors are ignored: the line may already be dead.
+  void sendBestEffort(std::string_view statement) noexcept;
+
   StatusOr<double> wavelength();
   StatusOr<bool> shutterOpen();
 

@@ -22,6 +22,16 @@ Status SerialSession::check(Status st) {
   return st;
 }
 
+Status SerialSession::withEndpoint(Status st) const {
+  if (st.code() != Code::kUnavailable || endpoint_.port_where.empty()) return st;
+  // A device that does not answer: say which config key names the port, so the user knows where to look.
+  std::string message = messageOf(st);
+  const std::string prefix = core_.who() + ": ";
+  if (message.rfind(prefix, 0) == 0) message.erase(0, prefix.size());
+  return Status(st.code(),
+                fmt::format("{}{} ({}): {}", prefix, endpoint_.port_where, endpoint_.port, message));
+}
+
 Status SerialSession::open(const std::function<Status(std::stop_token)>& start) {
   if (core_.state() == DeviceState::Ready || core_.state() == DeviceState::Busy) return OkStatus();
   std::stop_token cancel;
@@ -34,7 +44,7 @@ Status SerialSession::open(const std::function<Status(std::stop_token)>& start) 
   if (core_.state() == DeviceState::Ready) return OkStatus();  // another open() won
   status_.setPhase(OpenPhase::Connecting);
   Status st = connect(link_, opener_, endpoint_, core_.who());
-  if (st.ok()) st = start(cancel);
+  if (st.ok()) st = withEndpoint(start(cancel));
   if (st.ok() && cancel.stop_requested()) st = core_.error(Code::kAborted, "open cancelled");
   if (!st.ok()) {
     link_.detach();

@@ -36,6 +36,9 @@ class SerialSession {
   Status check(Status st);
 
  private:
+  // Unavailable during start-up (silence): the message names the config key of the port.
+  Status withEndpoint(Status st) const;
+
   SerialEndpoint endpoint_;
   SerialPortOpener opener_;
   DeviceCore& core_;
