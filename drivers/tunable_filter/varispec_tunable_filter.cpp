@@ -201,9 +201,8 @@ void VarispecTunableFilter::registerProperties() {
   p.add({.name = "wavelength_nm",
          .type = PropertyType::Double,
          .unit = "nm",
-         .description = "centre wavelength of the passband (last commanded)",
-         .min = config_.range.min_nm,
-         .max = config_.range.max_nm},
+         // No min/max: the device range is known only after open (min_nm, max_nm); setWavelength checks.
+         .description = "centre wavelength of the passband (last commanded)"},
         cached([this] { return commanded_nm_; }),
         [this](const PropertyValue& v) { return setWavelength(std::get<double>(v)); });
   p.add({.name = "min_nm",

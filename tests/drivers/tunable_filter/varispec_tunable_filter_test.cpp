@@ -44,6 +44,10 @@ TEST_F(VarispecBackend, OpenTakesRangeAndSerialFromTheController) {
   EXPECT_EQ(std::get<std::string>(*lctf->properties().get("device_serial")), "50527");
   EXPECT_EQ(std::get<std::string>(*lctf->properties().get("open_phase")), "ready");
   EXPECT_EQ(lctf->info().backend, "varispec");
+  // The property accepts the device's range, not the config's.
+  ASSERT_TRUE(lctf->properties().set("wavelength_nm", 900.0).ok());
+  EXPECT_DOUBLE_EQ(sim->wavelengthNm(), 900.0);
+  EXPECT_EQ(lctf->properties().set("wavelength_nm", 600.0).code(), Code::kOutOfRange);
 }
 
 TEST_F(VarispecBackend, ColdControllerIsInitialisedAndExercisedAtOpen) {
