@@ -30,19 +30,19 @@ DeviceInfo infoFor(const CornerstoneConfig& c) {
 
 CornerstoneLightSource::CornerstoneLightSource(CornerstoneConfig config, Clock& clock,
                                                transport::SerialPortOpener opener)
-    : config_(std::move(config)),
+    : DeviceBase(infoFor(config)),
+      config_(std::move(config)),
       clock_(clock),
-      core_(infoFor(config_)),
-      session_(clock, config_.endpoint, std::move(opener), core_),
-      protocol_(session_.link(), clock, core_.who(), config_.timing, config_.crlf),
+      session_(clock, config_.endpoint, std::move(opener), who(), [this](DeviceState s) { setState(s); }),
+      protocol_(session_.link(), clock, who(), config_.timing, config_.crlf),
       centre_nm_((config_.range.min_nm + config_.range.max_nm) / 2) {
   registerProperties();
 }
 
 CornerstoneLightSource::~CornerstoneLightSource() { close(); }
 
-Status CornerstoneLightSource::open() {
-  return session_.open([this](std::stop_token cancel) { return start(cancel); });
+Status CornerstoneLightSource::doOpen(std::stop_token cancel) {
+  return session_.open(cancel, [this](std::stop_token c) { return start(c); });
 }
 
 Status CornerstoneLightSource::start(std::stop_token cancel) {
@@ -65,7 +65,7 @@ Status CornerstoneLightSource::start(std::stop_token cancel) {
   return OkStatus();
 }
 
-void CornerstoneLightSource::close() noexcept {
+void CornerstoneLightSource::doClose() noexcept {
   // Light off before letting go: bounded on a dead or busy line (the echo is waited for, not the status).
   session_.close([this] { protocol_.sendBestEffort("SHUTTER C"); });
   std::lock_guard lock(state_mutex_);
@@ -83,10 +83,10 @@ Status CornerstoneLightSource::finishMove(Clock::TimePoint deadline, std::stop_t
   Status st = protocol_.finish(std::min(deadline, move_deadline), cancel);
   // The caller's timeout, not the move's: the move stays pending.
   if (st.code() == Code::kDeadlineExceeded && deadline < move_deadline)
-    return core_.error(Code::kDeadlineExceeded, "grating still moving");
+    return error(Code::kDeadlineExceeded, "grating still moving");
   if (st.code() == Code::kAborted) return st;
   // Past move_timeout_s the monochromator's state is unknown: reopen to resynchronise.
-  if (st.code() == Code::kDeadlineExceeded) core_.setState(DeviceState::Error);
+  if (st.code() == Code::kDeadlineExceeded) setState(DeviceState::Error);
   {
     std::lock_guard lock(state_mutex_);
     moving_ = false;
@@ -105,7 +105,7 @@ Status CornerstoneLightSource::finishMove(Clock::TimePoint deadline, std::stop_t
 
 Status CornerstoneLightSource::startMove(double nm, bool zero_order) {
   std::lock_guard io(session_.io());
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   // One move at a time: a move still running is waited for (within its own timeout).
   MVHSI_RETURN_IF_ERROR(finishMove(Clock::TimePoint::max(), {}));
   MVHSI_RETURN_IF_ERROR(check(protocol_.start(fmt::format("GOWAVE {:.3f}", nm))));
@@ -118,46 +118,45 @@ Status CornerstoneLightSource::startMove(double nm, bool zero_order) {
 }
 
 Status CornerstoneLightSource::setBand(double centre_nm, double bandwidth_nm, double intensity) {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   const LightSourceRange& r = config_.range;
   if (!(centre_nm >= r.min_nm && centre_nm <= r.max_nm))
-    return core_.errorf(Code::kOutOfRange,
-                        "band centre {} nm outside [{}, {}] nm (the grating's range in the "
-                        "config)",
-                        centre_nm, r.min_nm, r.max_nm);
+    return errorf(Code::kOutOfRange,
+                  "band centre {} nm outside [{}, {}] nm (the grating's range in the "
+                  "config)",
+                  centre_nm, r.min_nm, r.max_nm);
   if (!(std::abs(bandwidth_nm - r.resolution_nm) <= 0.05 * r.resolution_nm))
-    return core_.errorf(
-        Code::kInvalidArgument,
-        "a {} nm band was asked for, but the slits give {} nm (bandwidth_nm): change the slits "
-        "and the config, or ask for {} nm",
-        bandwidth_nm, r.resolution_nm, r.resolution_nm);
+    return errorf(Code::kInvalidArgument,
+                  "a {} nm band was asked for, but the slits give {} nm (bandwidth_nm): change the slits "
+                  "and the config, or ask for {} nm",
+                  bandwidth_nm, r.resolution_nm, r.resolution_nm);
   if (std::abs(intensity - 1.0) > 1e-9)
-    return core_.errorf(Code::kInvalidArgument,
-                        "intensity {} asked for, but a monochromator has no attenuator (1 only; setOutput "
-                        "closes the shutter)",
-                        intensity);
+    return errorf(Code::kInvalidArgument,
+                  "intensity {} asked for, but a monochromator has no attenuator (1 only; setOutput "
+                  "closes the shutter)",
+                  intensity);
   return startMove(centre_nm, false);
 }
 
 Status CornerstoneLightSource::setSpectrum(const Spectrum& spectrum) {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   if (!config_.zero_order_white)
-    return core_.error(Code::kFailedPrecondition,
-                       "a monochromator emits one band (setBand); white light needs zero order, which is off "
-                       "(set zero_order_white after checking GOWAVE 0 on the bench) — or use the lamp role");
+    return error(Code::kFailedPrecondition,
+                 "a monochromator emits one band (setBand); white light needs zero order, which is off "
+                 "(set zero_order_white after checking GOWAVE 0 on the bench) — or use the lamp role");
   if (spectrum.empty() || spectrum.step_nm <= 0)
-    return core_.error(Code::kInvalidArgument, "empty spectrum or non-positive step");
+    return error(Code::kInvalidArgument, "empty spectrum or non-positive step");
   for (double v : spectrum.values)
     if (!(v >= 0.0 && v <= 1.0))
-      return core_.errorf(Code::kOutOfRange, "spectrum value {} outside [0, 1] (relative power)", v);
+      return errorf(Code::kOutOfRange, "spectrum value {} outside [0, 1] (relative power)", v);
   // Zero order passes the lamp's whole spectrum: the shape cannot be chosen, only white light.
   return startMove(0.0, true);
 }
 
 Status CornerstoneLightSource::setOutput(bool on) {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   std::lock_guard io(session_.io());
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   MVHSI_RETURN_IF_ERROR(finishMove(Clock::TimePoint::max(), {}));
   MVHSI_RETURN_IF_ERROR(check(protocol_.command(on ? "SHUTTER O" : "SHUTTER C")));
   std::lock_guard lock(state_mutex_);
@@ -167,7 +166,7 @@ Status CornerstoneLightSource::setOutput(bool on) {
 }
 
 StatusOr<bool> CornerstoneLightSource::outputOn() {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   std::lock_guard lock(state_mutex_);
   return on_;
 }
@@ -177,14 +176,14 @@ std::chrono::nanoseconds CornerstoneLightSource::switchingTime() const {
 }
 
 Status CornerstoneLightSource::waitSettled(std::chrono::nanoseconds timeout, std::stop_token cancel) {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   const Clock::TimePoint deadline = clock_.now() + timeout;
   {
     std::lock_guard io(session_.io());
-    MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+    MVHSI_RETURN_IF_ERROR(requireOpen());
     Status st = finishMove(deadline, cancel);
-    if (st.code() == Code::kDeadlineExceeded && core_.state() == DeviceState::Ready)
-      return core_.errorf(Code::kDeadlineExceeded, "grating still moving after {:.0f} ms", toMs(timeout));
+    if (st.code() == Code::kDeadlineExceeded && state() == DeviceState::Ready)
+      return errorf(Code::kDeadlineExceeded, "grating still moving after {:.0f} ms", toMs(timeout));
     MVHSI_RETURN_IF_ERROR(st);
   }
   Clock::TimePoint settled;
@@ -193,12 +192,12 @@ Status CornerstoneLightSource::waitSettled(std::chrono::nanoseconds timeout, std
     settled = settled_at_;
   }
   if (settled > deadline) {
-    if (!clock_.sleepUntil(deadline, cancel)) return core_.error(Code::kAborted, "settling cancelled");
-    return core_.errorf(Code::kDeadlineExceeded, "shutter or grating still settling after {:.0f} ms",
-                        toMs(timeout));
+    if (!clock_.sleepUntil(deadline, cancel)) return error(Code::kAborted, "settling cancelled");
+    return errorf(Code::kDeadlineExceeded, "shutter or grating still settling after {:.0f} ms",
+                  toMs(timeout));
   }
   if (settled > clock_.now() && !clock_.sleepUntil(settled, cancel))
-    return core_.error(Code::kAborted, "settling cancelled");
+    return error(Code::kAborted, "settling cancelled");
   return OkStatus();
 }
 
@@ -218,7 +217,7 @@ Spectrum CornerstoneLightSource::emittedSpectrum() const {
 }
 
 void CornerstoneLightSource::registerProperties() {
-  PropertySet& p = core_.properties();
+  PropertySet& p = properties();
   const LightSourceRange& r = config_.range;
   auto cached = [this](auto read) {
     return [this, read] {

@@ -12,7 +12,7 @@
 #include <mutex>
 #include <stop_token>
 
-#include "drivers/common/device_core.h"
+#include "drivers/common/device_base.h"
 #include "drivers/light_source/cornerstone_protocol.h"
 #include "drivers/light_source/light_source.h"
 #include "drivers/transport/serial_session.h"
@@ -35,18 +35,11 @@ struct CornerstoneConfig {
   CornerstoneTiming timing;
 };
 
-class CornerstoneLightSource final : public LightSource {
+class CornerstoneLightSource final : public DeviceBase<LightSource> {
  public:
   CornerstoneLightSource(CornerstoneConfig config, Clock& clock,
                          transport::SerialPortOpener opener = transport::openTermiosPort);
   ~CornerstoneLightSource() override;
-
-  const DeviceInfo& info() const override { return core_.info(); }
-  DeviceState state() const override { return core_.state(); }
-  Status open() override;
-  void close() noexcept override;
-  PropertySet& properties() override { return core_.properties(); }
-  const PropertySet& properties() const override { return core_.properties(); }
 
   LightSourceRange range() const override { return config_.range; }
   Status setBand(double centre_nm, double bandwidth_nm, double intensity = 1.0) override;
@@ -58,9 +51,11 @@ class CornerstoneLightSource final : public LightSource {
   Spectrum emittedSpectrum() const override;
 
   transport::OpenPhase openPhase() const { return session_.status().phase(); }
-  void cancelOpen() { session_.cancelOpen(); }
 
  private:
+  Status doOpen(std::stop_token cancel) override;
+  // Closes the shutter first (bounded: its echo is waited for, not its status).
+  void doClose() noexcept override;
   Status start(std::stop_token cancel);
   Status check(Status st) { return session_.check(std::move(st)); }
   // Waits for a move still running (session io held): bounded by the move's own deadline.
@@ -70,7 +65,6 @@ class CornerstoneLightSource final : public LightSource {
 
   CornerstoneConfig config_;
   Clock& clock_;
-  DeviceCore core_;
   transport::SerialSession session_;
   CornerstoneProtocol protocol_;
   mutable std::mutex state_mutex_;  // what getters read: no I/O behind a property

@@ -43,10 +43,9 @@ void readRange(ParamReader& p, double& lo, double& hi) {
   if (hi <= lo) p.fail("max_nm", fmt::format("must exceed min_nm ({}), got {}", lo, hi));
 }
 
-StatusOr<std::unique_ptr<Device>> makeVarispec(const std::string& role, ParamReader& p,
-                                               const BackendContext& ctx) {
+StatusOr<std::unique_ptr<Device>> makeVarispec(DeviceRole role, ParamReader& p, const BackendContext& ctx) {
   VarispecConfig c;
-  c.id = role;
+  c.id = std::string(toString(role));
   c.endpoint = readEndpoint(p, 9600, false);
   if (c.endpoint.settings.baud != 9600 && c.endpoint.settings.baud != 115200)
     p.fail("baud", fmt::format("must be 9600 (the default) or 115200 (switched on the controller), got {}",
@@ -62,10 +61,9 @@ StatusOr<std::unique_ptr<Device>> makeVarispec(const std::string& role, ParamRea
   return std::unique_ptr<Device>(std::make_unique<VarispecTunableFilter>(c, ctx.clock));
 }
 
-StatusOr<std::unique_ptr<Device>> makeKurios(const std::string& role, ParamReader& p,
-                                             const BackendContext& ctx) {
+StatusOr<std::unique_ptr<Device>> makeKurios(DeviceRole role, ParamReader& p, const BackendContext& ctx) {
   KuriosConfig c;
-  c.id = role;
+  c.id = std::string(toString(role));
   c.endpoint = readEndpoint(p, 115200, true);  // the manual's only rate
   c.model = p.text("model", c.model);
   readRange(p, c.range.min_nm, c.range.max_nm);
@@ -84,14 +82,14 @@ StatusOr<std::unique_ptr<Device>> makeKurios(const std::string& role, ParamReade
   return std::unique_ptr<Device>(std::make_unique<KuriosTunableFilter>(c, ctx.clock));
 }
 
-StatusOr<std::unique_ptr<Device>> makeCornerstone(const std::string& role, ParamReader& p,
+StatusOr<std::unique_ptr<Device>> makeCornerstone(DeviceRole role, ParamReader& p,
                                                   const BackendContext& ctx) {
-  if (role != "ol490")
+  if (role != DeviceRole::Ol490)
     p.fail("backend",
            "cornerstone is a tunable source: configure it under the ol490 role (the lamp role is the "
            "broadband lamp of LCTF mode)");
   CornerstoneConfig c;
-  c.id = role;
+  c.id = std::string(toString(role));
   c.endpoint = readEndpoint(p, 9600, false);
   c.crlf = p.text("line_end", "lf", {"lf", "crlf"}) == "crlf";
   c.model = p.text("model", c.model);
@@ -111,7 +109,7 @@ StatusOr<std::unique_ptr<Device>> makeCornerstone(const std::string& role, Param
 
 // There is no public OL490 wire protocol to implement (only the vendor's Windows .NET SDK), so none is
 // guessed: the config is refused with the alternatives (docs/drivers/ol490.md).
-StatusOr<std::unique_ptr<Device>> refuseOl490(const std::string&, ParamReader& p, const BackendContext&) {
+StatusOr<std::unique_ptr<Device>> refuseOl490(DeviceRole, ParamReader& p, const BackendContext&) {
   p.fail(
       "backend",
       "'ol490' cannot be driven by mvhsid: the OL490 has no public wire protocol (only Gooch & Housego's "

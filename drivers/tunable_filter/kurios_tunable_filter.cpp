@@ -39,11 +39,11 @@ std::string_view toString(KuriosBandwidth bandwidth) {
 
 KuriosTunableFilter::KuriosTunableFilter(KuriosConfig config, Clock& clock,
                                          transport::SerialPortOpener opener)
-    : config_(std::move(config)),
+    : DeviceBase(infoFor(config)),
+      config_(std::move(config)),
       clock_(clock),
-      core_(infoFor(config_)),
-      session_(clock, config_.endpoint, std::move(opener), core_),
-      protocol_(session_.link(), clock, core_.who(), config_.timing),
+      session_(clock, config_.endpoint, std::move(opener), who(), [this](DeviceState s) { setState(s); }),
+      protocol_(session_.link(), clock, who(), config_.timing),
       range_(config_.range),
       commanded_nm_((config_.range.min_nm + config_.range.max_nm) / 2) {
   registerProperties();
@@ -51,8 +51,8 @@ KuriosTunableFilter::KuriosTunableFilter(KuriosConfig config, Clock& clock,
 
 KuriosTunableFilter::~KuriosTunableFilter() { close(); }
 
-Status KuriosTunableFilter::open() {
-  return session_.open([this](std::stop_token cancel) { return start(cancel); });
+Status KuriosTunableFilter::doOpen(std::stop_token cancel) {
+  return session_.open(cancel, [this](std::stop_token c) { return start(c); });
 }
 
 Status KuriosTunableFilter::start(std::stop_token cancel) {
@@ -84,7 +84,7 @@ Status KuriosTunableFilter::start(std::stop_token cancel) {
   return OkStatus();
 }
 
-void KuriosTunableFilter::close() noexcept { session_.close(); }
+void KuriosTunableFilter::doClose() noexcept { session_.close(); }
 
 FilterRange KuriosTunableFilter::range() const {
   std::lock_guard lock(state_mutex_);
@@ -94,21 +94,21 @@ FilterRange KuriosTunableFilter::range() const {
 Status KuriosTunableFilter::checkRange(double nm) const {
   const FilterRange r = range();
   if (!(nm >= r.min_nm && nm <= r.max_nm))
-    return core_.errorf(Code::kOutOfRange, "wavelength {} nm outside the filter's range [{}, {}] nm", nm,
-                        r.min_nm, r.max_nm);
+    return errorf(Code::kOutOfRange, "wavelength {} nm outside the filter's range [{}, {}] nm", nm, r.min_nm,
+                  r.max_nm);
   return OkStatus();
 }
 
 Status KuriosTunableFilter::setWavelength(double nm) {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   MVHSI_RETURN_IF_ERROR(checkRange(nm));
   std::lock_guard io(session_.io());
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   {
     std::lock_guard lock(state_mutex_);
     if (sequence_armed_)
-      return core_.error(Code::kFailedPrecondition,
-                         "a triggered sequence is armed (output mode 3): disarm it before tuning by command");
+      return error(Code::kFailedPrecondition,
+                   "a triggered sequence is armed (output mode 3): disarm it before tuning by command");
   }
   MVHSI_RETURN_IF_ERROR(check(protocol_.tune(nm)));
   std::lock_guard lock(state_mutex_);
@@ -118,7 +118,7 @@ Status KuriosTunableFilter::setWavelength(double nm) {
 }
 
 StatusOr<double> KuriosTunableFilter::wavelength() {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   {
     std::lock_guard lock(state_mutex_);
     if (!sequence_armed_) return commanded_nm_;
@@ -130,7 +130,7 @@ StatusOr<double> KuriosTunableFilter::wavelength() {
 }
 
 StatusOr<bool> KuriosTunableFilter::busy() {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   std::lock_guard lock(state_mutex_);
   return clock_.now() < settled_at_;
 }
@@ -141,7 +141,7 @@ std::chrono::nanoseconds KuriosTunableFilter::typicalSettle() const {
 }
 
 Status KuriosTunableFilter::waitSettled(std::chrono::nanoseconds timeout, std::stop_token cancel) {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   const Clock::TimePoint deadline = clock_.now() + timeout;
   Clock::TimePoint settled;
   {
@@ -149,12 +149,12 @@ Status KuriosTunableFilter::waitSettled(std::chrono::nanoseconds timeout, std::s
     settled = settled_at_;
   }
   if (settled > deadline) {
-    if (!clock_.sleepUntil(deadline, cancel)) return core_.error(Code::kAborted, "settling cancelled");
-    return core_.errorf(Code::kDeadlineExceeded, "still settling (settle_ms {}) after {:.0f} ms",
-                        config_.settle_ms, std::chrono::duration<double, std::milli>(timeout).count());
+    if (!clock_.sleepUntil(deadline, cancel)) return error(Code::kAborted, "settling cancelled");
+    return errorf(Code::kDeadlineExceeded, "still settling (settle_ms {}) after {:.0f} ms", config_.settle_ms,
+                  std::chrono::duration<double, std::milli>(timeout).count());
   }
   if (settled > clock_.now() && !clock_.sleepUntil(settled, cancel))
-    return core_.error(Code::kAborted, "settling cancelled");
+    return error(Code::kAborted, "settling cancelled");
   return OkStatus();
 }
 
@@ -164,7 +164,7 @@ Passband KuriosTunableFilter::passband(double nm) const {
 }
 
 Status KuriosTunableFilter::setBandwidth(KuriosBandwidth bandwidth) {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   std::lock_guard io(session_.io());
   MVHSI_RETURN_IF_ERROR(check(protocol_.setBandwidth(bandwidth)));
   std::lock_guard lock(state_mutex_);
@@ -173,13 +173,12 @@ Status KuriosTunableFilter::setBandwidth(KuriosBandwidth bandwidth) {
 }
 
 Status KuriosTunableFilter::armSequence(const std::vector<double>& wavelengths_nm) {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   if (wavelengths_nm.empty() || wavelengths_nm.size() > 1024)
-    return core_.errorf(Code::kInvalidArgument, "a sequence holds 1 to 1024 steps, got {}",
-                        wavelengths_nm.size());
+    return errorf(Code::kInvalidArgument, "a sequence holds 1 to 1024 steps, got {}", wavelengths_nm.size());
   for (double nm : wavelengths_nm) MVHSI_RETURN_IF_ERROR(checkRange(nm));
   std::lock_guard io(session_.io());
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   MVHSI_RETURN_IF_ERROR(check(protocol_.setOutputMode(KuriosOutputMode::Manual)));
   MVHSI_RETURN_IF_ERROR(
       check(protocol_.loadSequence(wavelengths_nm, config_.sequence_step_ms, config_.bandwidth)));
@@ -192,7 +191,7 @@ Status KuriosTunableFilter::armSequence(const std::vector<double>& wavelengths_n
 }
 
 Status KuriosTunableFilter::disarmSequence() {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   std::lock_guard io(session_.io());
   MVHSI_RETURN_IF_ERROR(check(protocol_.setOutputMode(KuriosOutputMode::Manual)));
   auto nm = protocol_.wavelength();
@@ -204,7 +203,7 @@ Status KuriosTunableFilter::disarmSequence() {
 }
 
 void KuriosTunableFilter::registerProperties() {
-  PropertySet& p = core_.properties();
+  PropertySet& p = properties();
   auto cached = [this](auto read) {
     return [this, read] {
       std::lock_guard lock(state_mutex_);
@@ -227,7 +226,7 @@ void KuriosTunableFilter::registerProperties() {
           for (KuriosBandwidth b : {KuriosBandwidth::Wide, KuriosBandwidth::Medium, KuriosBandwidth::Narrow,
                                     KuriosBandwidth::Black})
             if (toString(b) == name) return setBandwidth(b);
-          return core_.errorf(Code::kInvalidArgument, "unknown bandwidth mode '{}'", name);
+          return errorf(Code::kInvalidArgument, "unknown bandwidth mode '{}'", name);
         });
   p.add({.name = "min_nm",
          .type = PropertyType::Double,

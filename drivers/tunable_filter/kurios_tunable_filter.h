@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // TunableFilter backend for a Thorlabs Kurios LCTF controller on its USB virtual COM port, speaking
 // KuriosProtocol at 115200 8N1. open() identifies the controller (*idn?), reads the head's range (SP?),
-// waits through initialising and warming up (ST?; the open_phase property shows it, cancelOpen() or close()
-// stop it, ready_timeout_s bounds it), then selects manual output (OM=1) and the configured bandwidth mode
+// waits through initialising and warming up (ST?; the open_phase property shows it, close() stops it,
+// ready_timeout_s bounds it), then selects manual output (OM=1) and the configured bandwidth mode
 // (BW=). The controller reports no settling, so the settle time is configured. A hang-up or silence makes
 // the filter Disconnected until open() succeeds again.
 #pragma once
@@ -10,7 +10,7 @@
 #include <mutex>
 #include <stop_token>
 
-#include "drivers/common/device_core.h"
+#include "drivers/common/device_base.h"
 #include "drivers/transport/serial_session.h"
 #include "drivers/transport/termios_serial_port.h"
 #include "drivers/tunable_filter/kurios_protocol.h"
@@ -32,18 +32,11 @@ struct KuriosConfig {
 
 std::string_view toString(KuriosBandwidth bandwidth);
 
-class KuriosTunableFilter final : public TunableFilter {
+class KuriosTunableFilter final : public DeviceBase<TunableFilter> {
  public:
   KuriosTunableFilter(KuriosConfig config, Clock& clock,
                       transport::SerialPortOpener opener = transport::openTermiosPort);
   ~KuriosTunableFilter() override;
-
-  const DeviceInfo& info() const override { return core_.info(); }
-  DeviceState state() const override { return core_.state(); }
-  Status open() override;
-  void close() noexcept override;
-  PropertySet& properties() override { return core_.properties(); }
-  const PropertySet& properties() const override { return core_.properties(); }
 
   FilterRange range() const override;
   Status setWavelength(double nm) override;
@@ -60,9 +53,11 @@ class KuriosTunableFilter final : public TunableFilter {
   Status setBandwidth(KuriosBandwidth bandwidth);
 
   transport::OpenPhase openPhase() const { return session_.status().phase(); }
-  void cancelOpen() { session_.cancelOpen(); }
 
  private:
+  // close() cancels a running open(): it returns Aborted within one ST? poll interval.
+  Status doOpen(std::stop_token cancel) override;
+  void doClose() noexcept override;
   Status start(std::stop_token cancel);
   Status check(Status st) { return session_.check(std::move(st)); }
   Status checkRange(double nm) const;
@@ -70,7 +65,6 @@ class KuriosTunableFilter final : public TunableFilter {
 
   KuriosConfig config_;
   Clock& clock_;
-  DeviceCore core_;
   transport::SerialSession session_;
   KuriosProtocol protocol_;
   mutable std::mutex state_mutex_;  // what getters read: no I/O behind a property

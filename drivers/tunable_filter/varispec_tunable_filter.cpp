@@ -27,11 +27,11 @@ DeviceInfo infoFor(const VarispecConfig& c) {
 
 VarispecTunableFilter::VarispecTunableFilter(VarispecConfig config, Clock& clock,
                                              transport::SerialPortOpener opener)
-    : config_(std::move(config)),
+    : DeviceBase(infoFor(config)),
+      config_(std::move(config)),
       clock_(clock),
-      core_(infoFor(config_)),
-      session_(clock, config_.endpoint, std::move(opener), core_),
-      protocol_(session_.link(), clock, core_.who(), config_.timing),
+      session_(clock, config_.endpoint, std::move(opener), who(), [this](DeviceState s) { setState(s); }),
+      protocol_(session_.link(), clock, who(), config_.timing),
       range_(config_.range),
       commanded_nm_((config_.range.min_nm + config_.range.max_nm) / 2) {
   registerProperties();
@@ -39,8 +39,8 @@ VarispecTunableFilter::VarispecTunableFilter(VarispecConfig config, Clock& clock
 
 VarispecTunableFilter::~VarispecTunableFilter() { close(); }
 
-Status VarispecTunableFilter::open() {
-  return session_.open([this](std::stop_token cancel) { return start(cancel); });
+Status VarispecTunableFilter::doOpen(std::stop_token cancel) {
+  return session_.open(cancel, [this](std::stop_token c) { return start(c); });
 }
 
 Status VarispecTunableFilter::start(std::stop_token cancel) {
@@ -67,7 +67,7 @@ Status VarispecTunableFilter::start(std::stop_token cancel) {
 }
 
 // Nothing to make safe on a filter: the line is simply let go.
-void VarispecTunableFilter::close() noexcept { session_.close(); }
+void VarispecTunableFilter::doClose() noexcept { session_.close(); }
 
 FilterRange VarispecTunableFilter::range() const {
   std::lock_guard lock(state_mutex_);
@@ -77,22 +77,21 @@ FilterRange VarispecTunableFilter::range() const {
 Status VarispecTunableFilter::checkRange(double nm) const {
   const FilterRange r = range();
   if (!(nm >= r.min_nm && nm <= r.max_nm))
-    return core_.errorf(Code::kOutOfRange, "wavelength {} nm outside the filter's range [{}, {}] nm", nm,
-                        r.min_nm, r.max_nm);
+    return errorf(Code::kOutOfRange, "wavelength {} nm outside the filter's range [{}, {}] nm", nm, r.min_nm,
+                  r.max_nm);
   return OkStatus();
 }
 
 Status VarispecTunableFilter::setWavelength(double nm) {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   MVHSI_RETURN_IF_ERROR(checkRange(nm));
   std::lock_guard io(session_.io());
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   {
     std::lock_guard lock(state_mutex_);
     if (sequence_armed_)
-      return core_.error(
-          Code::kFailedPrecondition,
-          "a hardware-stepped sequence is armed (TTL Sync): disarm it before tuning by command");
+      return error(Code::kFailedPrecondition,
+                   "a hardware-stepped sequence is armed (TTL Sync): disarm it before tuning by command");
   }
   MVHSI_RETURN_IF_ERROR(check(protocol_.tune(nm)));
   std::lock_guard lock(state_mutex_);
@@ -102,7 +101,7 @@ Status VarispecTunableFilter::setWavelength(double nm) {
 }
 
 StatusOr<double> VarispecTunableFilter::wavelength() {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   {
     std::lock_guard lock(state_mutex_);
     if (!sequence_armed_) return commanded_nm_;
@@ -111,14 +110,14 @@ StatusOr<double> VarispecTunableFilter::wavelength() {
   std::lock_guard io(session_.io());
   auto nm = protocol_.wavelength();
   MVHSI_RETURN_IF_ERROR(check(nm.status()));
-  if (!nm->has_value()) return core_.error(Code::kFailedPrecondition, "the controller cannot tune (W*)");
+  if (!nm->has_value()) return error(Code::kFailedPrecondition, "the controller cannot tune (W*)");
   return **nm;
 }
 
 StatusOr<bool> VarispecTunableFilter::busy() {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   std::lock_guard io(session_.io());
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   auto busy = protocol_.busy();
   MVHSI_RETURN_IF_ERROR(check(busy.status()));
   std::lock_guard lock(state_mutex_);
@@ -131,14 +130,14 @@ std::chrono::nanoseconds VarispecTunableFilter::typicalSettle() const {
 }
 
 Status VarispecTunableFilter::waitSettled(std::chrono::nanoseconds timeout, std::stop_token cancel) {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   const Clock::TimePoint deadline = clock_.now() + timeout;
   const std::string too_long =
       fmt::format("still tuning after {:.0f} ms", std::chrono::duration<double, std::milli>(timeout).count());
   Clock::TimePoint settled;
   {
     std::lock_guard io(session_.io());
-    MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+    MVHSI_RETURN_IF_ERROR(requireOpen());
     MVHSI_RETURN_IF_ERROR(check(protocol_.waitIdle(deadline, config_.timing.busy_poll, cancel, too_long)));
     // A command that waited behind a busy filter shows its error only now.
     MVHSI_RETURN_IF_ERROR(check(protocol_.checkError("tuning")));
@@ -147,12 +146,12 @@ Status VarispecTunableFilter::waitSettled(std::chrono::nanoseconds timeout, std:
   }
   // The liquid crystals settle after the controller is done: the configured settle time, no device signal.
   if (settled > deadline) {
-    if (!clock_.sleepUntil(deadline, cancel)) return core_.error(Code::kAborted, "settling cancelled");
-    return core_.errorf(Code::kDeadlineExceeded, "still settling (settle_ms {}) after {:.0f} ms",
-                        config_.settle_ms, std::chrono::duration<double, std::milli>(timeout).count());
+    if (!clock_.sleepUntil(deadline, cancel)) return error(Code::kAborted, "settling cancelled");
+    return errorf(Code::kDeadlineExceeded, "still settling (settle_ms {}) after {:.0f} ms", config_.settle_ms,
+                  std::chrono::duration<double, std::milli>(timeout).count());
   }
   if (settled > clock_.now() && !clock_.sleepUntil(settled, cancel))
-    return core_.error(Code::kAborted, "settling cancelled");
+    return error(Code::kAborted, "settling cancelled");
   return OkStatus();
 }
 
@@ -162,13 +161,12 @@ Passband VarispecTunableFilter::passband(double nm) const {
 }
 
 Status VarispecTunableFilter::armSequence(const std::vector<double>& wavelengths_nm) {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   if (wavelengths_nm.empty() || wavelengths_nm.size() > 128)
-    return core_.errorf(Code::kInvalidArgument, "a palette holds 1 to 128 bands, got {}",
-                        wavelengths_nm.size());
+    return errorf(Code::kInvalidArgument, "a palette holds 1 to 128 bands, got {}", wavelengths_nm.size());
   for (double nm : wavelengths_nm) MVHSI_RETURN_IF_ERROR(checkRange(nm));
   std::lock_guard io(session_.io());
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   MVHSI_RETURN_IF_ERROR(check(protocol_.loadPalette(wavelengths_nm)));
   MVHSI_RETURN_IF_ERROR(check(protocol_.armPaletteSync()));
   std::lock_guard lock(state_mutex_);
@@ -179,7 +177,7 @@ Status VarispecTunableFilter::armSequence(const std::vector<double>& wavelengths
 }
 
 Status VarispecTunableFilter::disarmSequence() {
-  MVHSI_RETURN_IF_ERROR(core_.requireOpen());
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   std::lock_guard io(session_.io());
   MVHSI_RETURN_IF_ERROR(check(protocol_.disarmSync()));
   auto nm = protocol_.wavelength();
@@ -191,7 +189,7 @@ Status VarispecTunableFilter::disarmSequence() {
 }
 
 void VarispecTunableFilter::registerProperties() {
-  PropertySet& p = core_.properties();
+  PropertySet& p = properties();
   auto cached = [this](auto read) {
     return [this, read] {
       std::lock_guard lock(state_mutex_);

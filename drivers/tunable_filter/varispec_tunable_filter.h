@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // TunableFilter backend for a CRi VariSpec LCTF on its USB virtual COM port (FTDI, /dev/ttyUSB*), speaking
 // VarispecProtocol. open() connects, clears the controller's buffer (ESC), runs I1 / E1 if the status asks
-// for them (≈ 30 s + 12 s; the open_phase property shows it, cancelOpen() or close() stop it, init_timeout_s
+// for them (≈ 30 s + 12 s; the open_phase property shows it, close() stops it, init_timeout_s
 // bounds it), then reads the range and serial number (V?): the device's range replaces the config's. The
 // settle time is configurable: the controller reports none. A hang-up or a controller that stops answering
 // makes the filter Disconnected: every call is Unavailable at once until open() succeeds again.
@@ -10,7 +10,7 @@
 #include <mutex>
 #include <stop_token>
 
-#include "drivers/common/device_core.h"
+#include "drivers/common/device_base.h"
 #include "drivers/transport/serial_session.h"
 #include "drivers/transport/termios_serial_port.h"
 #include "drivers/tunable_filter/tunable_filter.h"
@@ -28,18 +28,11 @@ struct VarispecConfig {
   VarispecTiming timing;
 };
 
-class VarispecTunableFilter final : public TunableFilter {
+class VarispecTunableFilter final : public DeviceBase<TunableFilter> {
  public:
   VarispecTunableFilter(VarispecConfig config, Clock& clock,
                         transport::SerialPortOpener opener = transport::openTermiosPort);
   ~VarispecTunableFilter() override;
-
-  const DeviceInfo& info() const override { return core_.info(); }
-  DeviceState state() const override { return core_.state(); }
-  Status open() override;
-  void close() noexcept override;
-  PropertySet& properties() override { return core_.properties(); }
-  const PropertySet& properties() const override { return core_.properties(); }
 
   FilterRange range() const override;
   Status setWavelength(double nm) override;
@@ -55,11 +48,12 @@ class VarispecTunableFilter final : public TunableFilter {
   Status disarmSequence();
 
   transport::OpenPhase openPhase() const { return session_.status().phase(); }
-  // Makes a running open() return Aborted promptly (it waits in slices of at most the '!' poll interval).
-  void cancelOpen() { session_.cancelOpen(); }
   transport::TransportStats transportStats() const { return session_.status().stats(); }
 
  private:
+  // close() cancels a running open(): it returns Aborted within one '!' poll interval.
+  Status doOpen(std::stop_token cancel) override;
+  void doClose() noexcept override;
   Status start(std::stop_token cancel);  // the controller's start-up, session_.io() held
   Status check(Status st) { return session_.check(std::move(st)); }
   Status checkRange(double nm) const;
@@ -67,7 +61,6 @@ class VarispecTunableFilter final : public TunableFilter {
 
   VarispecConfig config_;
   Clock& clock_;
-  DeviceCore core_;
   transport::SerialSession session_;
   VarispecProtocol protocol_;
   mutable std::mutex state_mutex_;  // what getters read: no I/O behind a property

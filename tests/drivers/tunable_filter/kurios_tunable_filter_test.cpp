@@ -165,7 +165,7 @@ TEST_F(KuriosPty, SweepAfterWarmUp) {
   EXPECT_TRUE(sweep({520, 540, 560, 576, 600}).ok());
 }
 
-TEST_F(KuriosPty, OpenCanBeCancelledWhileWarmingUp) {
+TEST_F(KuriosPty, CloseCancelsAnOpenWhileWarmingUp) {
   sim_config.warmup_time = 1h;
   make(0s);
   Status st;

@@ -66,14 +66,14 @@ TEST_F(VarispecPty, SlowInitialisationAtOpen) {
   EXPECT_TRUE(sweep({550}).ok());
 }
 
-TEST_F(VarispecPty, OpenCanBeCancelledDuringInitialisation) {
+TEST_F(VarispecPty, CloseCancelsAnOpenDuringInitialisation) {
   sim_config.initialised = false;
   sim_config.init_time = 1h;
   make();
   Status st;
   std::thread opener([&] { st = lctf->open(); });
   while (lctf->openPhase() != transport::OpenPhase::Initialising) std::this_thread::sleep_for(1ms);
-  lctf->cancelOpen();
+  lctf->close();  // cancels the open in progress
   opener.join();
   EXPECT_EQ(st.code(), Code::kAborted) << st;  // not the 5 s init_timeout
   EXPECT_EQ(lctf->state(), DeviceState::Closed);
