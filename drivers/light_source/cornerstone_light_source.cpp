@@ -1,9 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "drivers/light_source/cornerstone_light_source.h"
 
+#include <algorithm>
 #include <cmath>
-
-#include "drivers/light_source/sim_light_source.h"
 
 namespace mvhsi::drivers {
 
@@ -16,6 +15,18 @@ Clock::Duration fromMs(double ms) {
 }
 
 double toMs(Clock::Duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+// The band leaving the exit slit, modelled as a Gaussian of the slits' FWHM on a 0.5 nm grid (±3 FWHM,
+// clipped to the range).
+Spectrum band(double centre_nm, double fwhm_nm, double lo_nm, double hi_nm) {
+  const Passband shape{.centre_nm = centre_nm, .fwhm_nm = fwhm_nm, .peak_transmission = 1.0};
+  Spectrum s;
+  s.step_nm = 0.5;
+  s.start_nm = std::max(lo_nm, std::floor((centre_nm - 3 * fwhm_nm) * 2) / 2);
+  const double end = std::min(hi_nm, centre_nm + 3 * fwhm_nm);
+  for (double nm = s.start_nm; nm <= end + 1e-9; nm += s.step_nm) s.values.push_back(shape.transmission(nm));
+  return s;
+}
 
 DeviceInfo infoFor(const CornerstoneConfig& c) {
   return DeviceInfo{.id = c.id,
@@ -213,7 +224,7 @@ Spectrum CornerstoneLightSource::emittedSpectrum() const {
     s.values = {1.0, 1.0};  // the lamp's spectrum, not measured here: flat as a stand-in
     return s;
   }
-  return gaussianBand(centre_nm_, r.resolution_nm, 1.0, r.min_nm, r.max_nm);
+  return band(centre_nm_, r.resolution_nm, r.min_nm, r.max_nm);
 }
 
 void CornerstoneLightSource::registerProperties() {
