@@ -17,7 +17,10 @@ devices:
   ccd: {backend: sim, readout_ms: 110}
   ol490:
     backend: cornerstone
-    port: /dev/ttyS0        # its RS-232 port (9600 8N1; the B models' USB port is USBTMC, not serial)
+    # Its RS-232 port through a USB-serial adapter (9600 8N1; the B models' USB port is USBTMC, not serial).
+    # A native port (/dev/ttyS0) works too, but systemd/mvhsid.service allows only ttyUSB and ttyACM devices:
+    # add DeviceAllow=char-ttyS rw there for one.
+    port: /dev/serial/by-id/usb-Prolific_Technology_Inc._USB-Serial_Controller-if00-port0
     baud: 9600
     line_end: lf            # lf (MCS260) or crlf (the B models' examples); answers always end CR LF
     min_nm: 400             # the range of the installed grating that this rig uses
