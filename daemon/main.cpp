@@ -139,6 +139,7 @@ int main(int argc, char** argv) {
   if (!rig.ok()) return fail(log, rig.status());
   log->info("rig '{}': {} ({})", (*rig)->name(), drivers::roleNames((*rig)->roles()),
             (*rig)->simulated() ? "simulated, renderer " + (*rig)->rendererName() : "hardware");
+  for (const std::string& notice : (*rig)->notices()) log->warn("{}", notice);
 
   CaptureStore store(fs::absolute(data).lexically_normal());
   if (Status st = store.init(); !st.ok()) return fail(log, st);

@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "core/capture/manifest.h"
 #include "daemon/devices/device_supervisor.h"
-#include "daemon/storage/manifest.h"
 #include "drivers/rig/device_role.h"
 
 namespace mvhsi::daemon {
@@ -39,7 +39,7 @@ struct DaemonEvent {
   std::string step_kind;
   double wavelength_nm = 0, exposure_s = 0;
   std::string message;
-  std::optional<FileEntry> file;
+  std::optional<capture::FileEntry> file;
   std::string state, error;
   double fraction = 0;
   std::string time;

@@ -40,8 +40,8 @@ nlohmann::json stepMeta(const std::string& capture_id, const CaptureStep& step) 
   return meta;
 }
 
-TiffInfo softwareInfo() {
-  TiffInfo info;
+io::TiffTags softwareInfo() {
+  io::TiffTags info;
   info.software = fmt::format("mvhsid {} ({})", kVersion, gitRevision());
   return info;
 }
@@ -164,7 +164,7 @@ Status Sequencer::runDslrStep(Run& r, size_t index) {
   meta["shutter_s"] = img.settings.shutter_s;
   meta["aperture_f"] = img.settings.aperture_f;
   meta["captured_at"] = formatUtc(img.captured_at);
-  TiffInfo info = softwareInfo();
+  io::TiffTags info = softwareInfo();
   info.description = meta.dump();
   info.datetime = tiffDateTime(img.captured_at);
   MVHSI_ASSIGN_OR_RETURN(FileEntry f, store_.writeTiff(id, step.file, img.rgb, "dslr", info));
@@ -199,7 +199,7 @@ Status Sequencer::runCcdStep(Run& r, size_t index) {
   meta["captured_at"] = formatUtc(frame.timestamp);
   meta["bit_depth"] = frame.bit_depth;
   meta["frame_index"] = frame.index;
-  TiffInfo info = softwareInfo();
+  io::TiffTags info = softwareInfo();
   info.description = meta.dump();
   info.datetime = tiffDateTime(frame.timestamp);
   info.significant_bits = frame.bit_depth;

@@ -26,6 +26,8 @@ std::vector<std::string> BackendRegistry::backends(DeviceKind kind) const {
 BackendRegistry builtinBackends() {
   BackendRegistry registry;
   registerSimBackends(registry);
+  registerGphoto2GpioBackends(registry);
+  registerSerialBackends(registry);
   return registry;
 }
 
@@ -64,19 +66,23 @@ void Rig::closeAll() noexcept {
 
 namespace {
 
-// A simulated CCD renders the simulated world's light only: a real filter or light source beside it would
-// be light it never sees, and its frames would pretend otherwise.
-Status checkSimulatedLight(const Rig& rig, const std::string& file) {
-  if (!rig.simulated(DeviceRole::Ccd)) return OkStatus();
+// A simulated CCD renders the simulated world's light only: a real filter or light source beside it is
+// light it never sees (the world knows neither the real filter's band nor the real lamp's output). Such a
+// rig is useful to run a real device's protocol through whole captures, but its frames must say what they
+// are: one notice per real light-path device, for the daemon's log and the manifest's notes.
+std::vector<std::string> simulatedLightNotices(const Rig& rig, const std::string& file) {
+  std::vector<std::string> notices;
+  if (!rig.simulated(DeviceRole::Ccd)) return notices;
   for (DeviceRole role : {DeviceRole::Lctf, DeviceRole::Lamp, DeviceRole::Ol490}) {
     const Device* d = rig.device(role);
     if (!d || rig.simulated(role)) continue;
-    return absl::InvalidArgumentError(fmt::format(
-        "{}: devices.ccd is simulated and sees only simulated light, but devices.{} is a real device "
-        "(backend: {}); make devices.{} simulated too (backend: sim), or use a real ccd",
-        file, toString(role), d->info().backend, toString(role)));
+    notices.push_back(fmt::format(
+        "{}: devices.ccd is simulated and sees only simulated light, not the light of devices.{} (backend: "
+        "{}, a real device): its frames show the simulated scene, untouched by that device; use a real ccd "
+        "to image through it",
+        file, toString(role), d->info().backend));
   }
-  return OkStatus();
+  return notices;
 }
 
 }  // namespace
@@ -183,7 +189,7 @@ StatusOr<std::unique_ptr<Rig>> buildRig(const YAML::Node& root, const std::strin
     }
   }
 
-  const BackendContext context{*options.clock, rig->world_.get(), zero_latency};
+  const BackendContext context{*options.clock, rig->world_.get(), zero_latency, options.operator_prompter};
   for (const RoleInfo& info : rigRoles()) {
     const std::string name(info.name);
     const YAML::Node node = static_cast<const YAML::Node&>(devices)[name];
@@ -198,7 +204,7 @@ StatusOr<std::unique_ptr<Rig>> buildRig(const YAML::Node& root, const std::strin
     if (entry->simulated) rig->simulated_.insert(info.role);
   }
   MVHSI_RETURN_IF_ERROR(top.finish());
-  MVHSI_RETURN_IF_ERROR(checkSimulatedLight(*rig, file));
+  rig->notices_ = simulatedLightNotices(*rig, file);
   if (rig->simulated(DeviceRole::Ccd))
     rig->white_target_ = std::make_unique<simulation::SimWhiteTarget>(*rig->world_);
   return rig;

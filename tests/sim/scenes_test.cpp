@@ -4,13 +4,15 @@
 
 #include <cmath>
 #include <filesystem>
+#include <map>
+#include <string>
 
+#include "core/io/tiff.h"
 #include "sim/dslr_renderer.h"
 #include "sim/render_output.h"
 #include "sim/scene_library.h"
 #include "sim/spectral_model.h"
 #include "sim/spectral_renderer.h"
-#include "sim/tiff_io.h"
 #include "test_util.h"
 
 namespace mvhsi::sim {
@@ -26,20 +28,28 @@ TEST(SceneLibrary, ListsTheScenesOfTheIssue) {
   }
 }
 
-TEST(SceneLibrary, CcdDefocusAndDiffractionAreSeparateKnobs) {
-  const RigConfig d = testing::rigConfig();
-  EXPECT_TRUE(d.ccd.defocus);
-  EXPECT_TRUE(d.ccd.diffraction);
-  const RigConfig no_defocus = testing::rigConfig({{"ccd.defocus", "false"}});
-  EXPECT_FALSE(no_defocus.ccd.defocus);
-  EXPECT_TRUE(no_defocus.ccd.diffraction);  // used to be switched off together with the defocus
-  const RigConfig no_diffraction = testing::rigConfig({{"ccd.diffraction", "false"}});
-  EXPECT_TRUE(no_diffraction.ccd.defocus);
-  EXPECT_FALSE(no_diffraction.ccd.diffraction);
-  const RigConfig clean = testing::rigConfig({{"realism.clean", "true"}});
-  EXPECT_FALSE(clean.ccd.defocus);
-  EXPECT_FALSE(clean.ccd.diffraction);
+// ccd.defocus and ccd.diffraction switch their own blur only; realism.clean switches both off.
+struct CcdBlurCase {
+  const char* name;
+  std::map<std::string, std::string> overrides;
+  bool defocus, diffraction;
+};
+
+class CcdBlurKnobs : public ::testing::TestWithParam<CcdBlurCase> {};
+
+TEST_P(CcdBlurKnobs, DefocusAndDiffractionAreSeparate) {
+  const RigConfig c = testing::rigConfig(GetParam().overrides);
+  EXPECT_EQ(c.ccd.defocus, GetParam().defocus);
+  EXPECT_EQ(c.ccd.diffraction, GetParam().diffraction);
 }
+
+INSTANTIATE_TEST_SUITE_P(
+    SceneLibrary, CcdBlurKnobs,
+    ::testing::Values(CcdBlurCase{"Defaults", {}, true, true},
+                      CcdBlurCase{"NoDefocus", {{"ccd.defocus", "false"}}, false, true},
+                      CcdBlurCase{"NoDiffraction", {{"ccd.diffraction", "false"}}, true, false},
+                      CcdBlurCase{"Clean", {{"realism.clean", "true"}}, false, false}),
+    [](const ::testing::TestParamInfo<CcdBlurCase>& info) { return std::string(info.param.name); });
 
 TEST(SceneLibrary, BadNamesAndValuesGiveClearErrors) {
   const auto unknown = lib().load("no_such_scene", {});
@@ -224,17 +234,17 @@ TEST(RenderOutput, WritesACaptureDirectoryWithTruth) {
     EXPECT_TRUE(std::filesystem::exists(shot / f)) << f;
   }
   EXPECT_TRUE(std::filesystem::exists(dir / "rig_truth.json"));
-  auto img = readTiff(shot / "dslr/multiview.tiff");
+  auto img = io::readTiff(shot / "dslr/multiview.tiff");
   ASSERT_TRUE(img.ok());
   EXPECT_EQ(img->type(), CV_8UC3);
   EXPECT_EQ(img->size(), cv::Size(536, 356));
-  auto band = readTiff(shot / "spectral/band_00_560nm.tiff");
+  auto band = io::readTiff(shot / "spectral/band_00_560nm.tiff");
   ASSERT_TRUE(band.ok());
   EXPECT_EQ(band->type(), CV_16UC1);
-  auto pts = readTiff(shot / "truth/dslr_point.tiff", ChannelOrder::AsIs);
+  auto pts = io::readTiff(shot / "truth/dslr_point.tiff", {.channels = io::TiffChannels::kData});
   ASSERT_TRUE(pts.ok());
   EXPECT_EQ(pts->type(), CV_32FC3);
-  auto sto2 = readTiff(shot / "truth/ccd_sto2.tiff", ChannelOrder::AsIs);
+  auto sto2 = io::readTiff(shot / "truth/ccd_sto2.tiff", {.channels = io::TiffChannels::kData});
   ASSERT_TRUE(sto2.ok());
   // Every tissue pixel carries the recipe's StO2.
   const double expect = s->shots[0].truth["sto2"];

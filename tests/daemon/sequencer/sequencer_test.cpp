@@ -128,7 +128,7 @@ class SequencerTest : public testing::TempDirTest {
 
   fs::path file(const CaptureResult& r, const std::string& rel) { return store_->captureDir(r.id) / rel; }
   double marker(const CaptureResult& r, const std::string& rel) {
-    auto img = readTiff(file(r, rel));
+    auto img = io::readTiff(file(r, rel));
     EXPECT_TRUE(img.ok()) << img.status();
     return img.ok() ? drivers::simulation::SyntheticRenderer::markerWavelengthNm(*img) : 0;
   }
@@ -175,7 +175,7 @@ TEST_F(SequencerTest, LctfCaptureCallsDevicesInOrderAndEveryFrameLandsInItsFile)
   req.exposures_s = {0.1, 0.2, 0.3};
   req.subject_id = "P-0042";
   const CaptureResult r = capture(req);
-  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
   EXPECT_THAT(
       log_->names({"lamp.setOutput", "ol490.setOutput", "dslr.", "lctf.", "ccd.configure", "ccd.trigger"}),
       ElementsAre("ol490.setOutput(off)", "lamp.setOutput(on)", "dslr.capture",  //
@@ -199,7 +199,7 @@ TEST_F(SequencerTest, LctfCaptureCallsDevicesInOrderAndEveryFrameLandsInItsFile)
   EXPECT_EQ(r.manifest.devices.count("ol490"), 0u);  // not used in lctf mode
   expectFilesMatchManifest(r);
   auto row = catalogue_->get(r.id);
-  EXPECT_EQ((*row)->state, state::kComplete);
+  EXPECT_EQ((*row)->state, CaptureState::Complete);
   EXPECT_EQ((*row)->subject_id, "P-0042");
 }
 
@@ -210,7 +210,7 @@ TEST_F(SequencerTest, EachBandSettlesDuringThePreviousReadoutAndNeverMovesDuring
   CaptureRequest req;
   req.wavelengths_nm = {520, 560, 600};
   req.exposures_s = {0.1, 0.25, 0.2};
-  ASSERT_EQ(capture(req).state, state::kComplete);
+  ASSERT_EQ(capture(req).state, CaptureState::Complete);
   const auto calls = log_->calls();
   auto all = [&](const std::string& prefix) {
     std::vector<testing::Call> out;
@@ -247,7 +247,7 @@ TEST_F(SequencerTest, Ol490ModeSetsBandsWithTheFilterOutOfThePath) {
   req.mode = SpectralMode::Ol490;
   req.wavelengths_nm = {450, 540, 660};
   const CaptureResult r = capture(req);
-  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
   const auto names = log_->names({"ol490.", "lctf.", "lamp."});
   EXPECT_THAT(names, Contains("ol490.setBand(450,2)"));
   EXPECT_THAT(names, Contains("ol490.setBand(660,2)"));
@@ -257,7 +257,7 @@ TEST_F(SequencerTest, Ol490ModeSetsBandsWithTheFilterOutOfThePath) {
     EXPECT_NEAR(marker(r, b.file), b.wavelength_nm, kMarkerTolNm) << b.file;
     EXPECT_DOUBLE_EQ(b.fwhm_nm, 2.0);
   }
-  EXPECT_EQ(r.manifest.mode, "ol490");
+  EXPECT_EQ(r.manifest.mode, SpectralMode::Ol490);
   EXPECT_EQ(r.manifest.devices.count("lctf"), 0u);
   expectFilesMatchManifest(r);
 }
@@ -268,7 +268,7 @@ TEST_F(SequencerTest, WhiteAndDarkFramesInTheSameCapture) {
   req.exposures_s = {0.2};
   req.white = req.dark = true;
   const CaptureResult r = capture(req);
-  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
   EXPECT_EQ(r.manifest.files.size(), 1u + 2 + 2 + 2);
   const auto names = log_->names({"target", "lamp.setOutput", "ccd.configure"});
   // Whites with the tile under the tube at 1/4 of the exposure; darks with the light off at the full
@@ -283,9 +283,9 @@ TEST_F(SequencerTest, WhiteAndDarkFramesInTheSameCapture) {
   EXPECT_DOUBLE_EQ(b.white_exposure_s, 0.05);
   EXPECT_EQ(b.dark, "reference/dark_00_540nm.tiff");
   EXPECT_DOUBLE_EQ(b.dark_exposure_s, 0.2);
-  auto white = readTiff(file(r, b.white));
-  auto dark = readTiff(file(r, b.dark));
-  auto band = readTiff(file(r, b.file));
+  auto white = io::readTiff(file(r, b.white));
+  auto dark = io::readTiff(file(r, b.dark));
+  auto band = io::readTiff(file(r, b.file));
   ASSERT_TRUE(white.ok() && dark.ok() && band.ok());
   using drivers::simulation::SyntheticRenderer;
   // Dark: only the bias and 0.2 s of dark current (read noise averages out over 86 kpx).
@@ -299,11 +299,11 @@ TEST_F(SequencerTest, WhiteAndDarkFramesInTheSameCapture) {
 
 TEST_F(SequencerTest, ReferenceCaptureThenSubjectCaptureUsingIt) {
   CaptureRequest ref;
-  ref.kind = "reference";
+  ref.kind = CaptureKind::Reference;
   ref.wavelengths_nm = {520, 560};
   const CaptureResult rr = capture(ref);
-  ASSERT_EQ(rr.state, state::kComplete) << rr.error;
-  EXPECT_EQ(rr.manifest.kind, "reference");
+  ASSERT_EQ(rr.state, CaptureState::Complete) << rr.error;
+  EXPECT_EQ(rr.manifest.kind, CaptureKind::Reference);
   EXPECT_FALSE(rr.manifest.dslr.has_value());
   EXPECT_EQ(rr.manifest.files.size(), 4u);  // white + dark per band, no DSLR, no bands
   EXPECT_TRUE(rr.manifest.bands[0].file.empty());
@@ -312,7 +312,7 @@ TEST_F(SequencerTest, ReferenceCaptureThenSubjectCaptureUsingIt) {
   subj.wavelengths_nm = {560};
   subj.references_from = rr.id;
   const CaptureResult sr = capture(subj);
-  ASSERT_EQ(sr.state, state::kComplete) << sr.error;
+  ASSERT_EQ(sr.state, CaptureState::Complete) << sr.error;
   EXPECT_EQ(sr.manifest.references_from, rr.id);
   EXPECT_EQ(sr.manifest.bands[0].white, rr.manifest.bands[1].white);  // 560 nm is the reference's band 1
   EXPECT_EQ(sr.manifest.bands[0].dark, rr.manifest.bands[1].dark);
@@ -339,10 +339,10 @@ TEST_F(SequencerTest, WhiteAndDarkGainAreRecordedAndCarriedToCapturesUsingThem) 
   };
   setGain(2.0);
   CaptureRequest ref;
-  ref.kind = "reference";
+  ref.kind = CaptureKind::Reference;
   ref.wavelengths_nm = {520, 560};
   const CaptureResult rr = capture(ref);
-  ASSERT_EQ(rr.state, state::kComplete) << rr.error;
+  ASSERT_EQ(rr.state, CaptureState::Complete) << rr.error;
   EXPECT_DOUBLE_EQ(rr.manifest.bands[1].white_gain, 2.0);
   EXPECT_DOUBLE_EQ(rr.manifest.bands[1].dark_gain, 2.0);
 
@@ -351,7 +351,7 @@ TEST_F(SequencerTest, WhiteAndDarkGainAreRecordedAndCarriedToCapturesUsingThem) 
   subj.wavelengths_nm = {560};
   subj.references_from = rr.id;
   const CaptureResult sr = capture(subj);
-  ASSERT_EQ(sr.state, state::kComplete) << sr.error;
+  ASSERT_EQ(sr.state, CaptureState::Complete) << sr.error;
   auto m = store_->readManifest(sr.id);  // what core/ reads
   ASSERT_TRUE(m.ok()) << m.status();
   EXPECT_DOUBLE_EQ(m->bands[0].gain, 1.0);
@@ -363,7 +363,7 @@ TEST_F(SequencerTest, WhiteAndDarkGainAreRecordedAndCarriedToCapturesUsingThem) 
   for (BandEntry& b : old.bands) b.white_gain = b.dark_gain = 0;
   ASSERT_TRUE(store_->writeManifest(old).ok());
   const CaptureResult sr2 = capture(subj);
-  ASSERT_EQ(sr2.state, state::kComplete) << sr2.error;
+  ASSERT_EQ(sr2.state, CaptureState::Complete) << sr2.error;
   EXPECT_DOUBLE_EQ(sr2.manifest.bands[0].white_gain, 2.0);
 
   // Whites and darks taken in the capture itself carry the capture's gain.
@@ -371,7 +371,7 @@ TEST_F(SequencerTest, WhiteAndDarkGainAreRecordedAndCarriedToCapturesUsingThem) 
   same.wavelengths_nm = {540};
   same.white = same.dark = true;
   const CaptureResult s3 = capture(same);
-  ASSERT_EQ(s3.state, state::kComplete) << s3.error;
+  ASSERT_EQ(s3.state, CaptureState::Complete) << s3.error;
   EXPECT_DOUBLE_EQ(s3.manifest.bands[0].white_gain, 1.0);
   EXPECT_DOUBLE_EQ(s3.manifest.bands[0].dark_gain, 1.0);
 }
@@ -384,7 +384,7 @@ TEST_F(SequencerTest, AbortDuringAnExposureDropsThatFrameAndKeepsTheFinishedOnes
   CaptureRequest req;
   req.wavelengths_nm = {520, 540, 560, 580, 600};
   const CaptureResult r = capture(req);
-  EXPECT_EQ(r.state, state::kAborted);
+  EXPECT_EQ(r.state, CaptureState::Aborted);
   EXPECT_THAT(r.error, HasSubstr("aborted by the operator"));
   // DSLR + the two bands that finished before the third exposure was cut short.
   EXPECT_EQ(r.manifest.files.size(), 3u);
@@ -392,10 +392,10 @@ TEST_F(SequencerTest, AbortDuringAnExposureDropsThatFrameAndKeepsTheFinishedOnes
   EXPECT_FALSE(fs::exists(file(r, "spectral/band_02_560nm.tiff")));
   expectFilesMatchManifest(r);
   auto on_disk = store_->readManifest(r.id);
-  EXPECT_EQ(on_disk->state, state::kAborted);
+  EXPECT_EQ(on_disk->state, CaptureState::Aborted);
   EXPECT_FALSE(*rig_->lamp()->outputOn());  // lights restored to their state before the capture
   EXPECT_EQ(events_.back().type, ProgressEvent::Type::Finished);
-  EXPECT_EQ(events_.back().state, state::kAborted);
+  EXPECT_EQ(events_.back().state, CaptureState::Aborted);
 }
 
 TEST_F(SequencerTest, StopAfterStepLetsTheRunningStepFinish) {
@@ -405,7 +405,7 @@ TEST_F(SequencerTest, StopAfterStepLetsTheRunningStepFinish) {
     if (ev.type == ProgressEvent::Type::StepStarted && ev.step == 2)
       control_.stopAfterStep("daemon stopping (SIGTERM)");
   });
-  EXPECT_EQ(r.state, state::kAborted);
+  EXPECT_EQ(r.state, CaptureState::Aborted);
   EXPECT_THAT(r.error, HasSubstr("SIGTERM"));
   EXPECT_EQ(r.manifest.steps_done, 3);  // DSLR, band 0 and band 1 (running when the stop came) are kept
   EXPECT_TRUE(fs::exists(file(r, "spectral/band_01_540nm.tiff")));
@@ -418,7 +418,7 @@ TEST_F(SequencerTest, CorruptFrameIsRetriedOnce) {
   CaptureRequest req;
   req.wavelengths_nm = {520, 540};
   const CaptureResult r = capture(req);
-  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
   const bool retried = std::any_of(events_.begin(), events_.end(), [](const ProgressEvent& e) {
     return e.type == ProgressEvent::Type::Retrying && e.message.find("corrupt") != std::string::npos;
   });
@@ -441,11 +441,11 @@ TEST_P(SequencerFailureTest, FailsTheCaptureButKeepsFinishedFrames) {
   CaptureRequest req;
   req.wavelengths_nm = {520, 540, 560, 580};
   const CaptureResult r = capture(req);
-  EXPECT_EQ(r.state, state::kFailed);
+  EXPECT_EQ(r.state, CaptureState::Failed);
   for (const std::string& s : GetParam().error_names) EXPECT_THAT(r.error, HasSubstr(s));
   EXPECT_EQ(r.manifest.files.size(), 3u);
   expectFilesMatchManifest(r);
-  EXPECT_EQ((*catalogue_->get(r.id))->state, state::kFailed);
+  EXPECT_EQ((*catalogue_->get(r.id))->state, CaptureState::Failed);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -464,7 +464,7 @@ TEST_F(SequencerTest, ADeviceLostOnceMidSweepIsReopenedAndTheStepTakenAgain) {
   CaptureRequest req;
   req.wavelengths_nm = {520, 560, 600};
   const CaptureResult r = capture(req);
-  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
   const bool reopened = std::any_of(events_.begin(), events_.end(), [](const ProgressEvent& e) {
     return e.type == ProgressEvent::Type::Retrying && e.step == 2 &&
            e.message.find("reopened the devices after: ccd (sim): camera vanished") != std::string::npos;
@@ -480,7 +480,7 @@ TEST_F(SequencerTest, AHardwareTriggeredSweepPulsesTheTriggerLine) {
   CaptureRequest req;
   req.wavelengths_nm = {520, 600};
   const CaptureResult r = capture(req);
-  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
   EXPECT_THAT(log_->names({"ccd.trigger"}), ::testing::IsEmpty());  // no software trigger
   EXPECT_EQ(rig_->world()->risingEdges("ccd_trigger"), 2u);
   for (const BandEntry& b : r.manifest.bands) EXPECT_NEAR(marker(r, b.file), b.wavelength_nm, kMarkerTolNm);
@@ -493,7 +493,7 @@ TEST_F(SequencerTest, TheNextPlanReconnectsACameraThatVanishedMidSweep) {
   armCameraDisconnectAfterTwoFrames();
   CaptureRequest req;
   req.wavelengths_nm = {520, 540, 560, 580};
-  ASSERT_EQ(capture(req).state, state::kFailed);
+  ASSERT_EQ(capture(req).state, CaptureState::Failed);
   EXPECT_TRUE(sequencer_->plan(req).ok());
   EXPECT_EQ(rig_->ccd()->state(), drivers::DeviceState::Ready);
 }
@@ -528,9 +528,6 @@ TEST_F(SequencerTest, PlanRejectsBadRequestsWithWhatToFix) {
   EXPECT_EQ(planError(r).code(), absl::StatusCode::kInvalidArgument);
   r.white = false;
   EXPECT_EQ(planError(r).code(), absl::StatusCode::kNotFound);
-  r = {};
-  r.kind = "calibration";
-  EXPECT_EQ(planError(r).code(), absl::StatusCode::kInvalidArgument);
   RigDevices no_lctf = devices();
   no_lctf.lctf = nullptr;
   Sequencer s(no_lctf, *store_, nullptr, config_, 0, clock_, quietLogger());
@@ -565,7 +562,7 @@ TEST_F(SequencerTest, WithoutAWhiteTargetTheOperatorIsAskedForTheTileAndTheLensC
   req.wavelengths_nm = {540};
   req.white = req.dark = true;
   const CaptureResult r = capture(req);
-  ASSERT_EQ(r.state, state::kComplete) << r.error;
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
   EXPECT_THAT(asked, ElementsAre("place_white_tile", "cap_lens"));
   std::vector<std::string> prompts;
   for (const auto& e : events_)
@@ -575,8 +572,8 @@ TEST_F(SequencerTest, WithoutAWhiteTargetTheOperatorIsAskedForTheTileAndTheLensC
               HasSubstr("place_white_tile place the white reference tile under the mirror tube, then "
                         "acknowledge: mvhsictl ack "));
   // The white frame saw the tile the operator placed.
-  auto white = readTiff(file(r, r.manifest.bands[0].white));
-  auto band = readTiff(file(r, r.manifest.bands[0].file));
+  auto white = io::readTiff(file(r, r.manifest.bands[0].white));
+  auto band = io::readTiff(file(r, r.manifest.bands[0].file));
   ASSERT_TRUE(white.ok() && band.ok());
   EXPECT_GT(cv::mean(*white)[0], cv::mean(*band)[0] * 0.25 * 1.5);
 }
@@ -585,7 +582,7 @@ TEST_F(SequencerTest, ProgressReportsEveryStepWithItsFileAndChecksum) {
   CaptureRequest req;
   req.wavelengths_nm = {520, 540};
   const CaptureResult r = capture(req);
-  ASSERT_EQ(r.state, state::kComplete);
+  ASSERT_EQ(r.state, CaptureState::Complete);
   std::vector<std::string> kinds;
   for (const auto& e : events_) {
     EXPECT_EQ(e.capture_id, r.id);
@@ -598,12 +595,13 @@ TEST_F(SequencerTest, ProgressReportsEveryStepWithItsFileAndChecksum) {
   }
   EXPECT_THAT(kinds, ElementsAre("dslr", "band", "band"));
   EXPECT_EQ(events_.front().type, ProgressEvent::Type::Started);
-  EXPECT_EQ(events_.back().state, state::kComplete);
+  EXPECT_EQ(events_.back().state, CaptureState::Complete);
 }
 
 // A real crash: the capture runs in a child process that dies (_exit) in the middle of writing the third
-// CCD frame, leaving a torn temporary. After "restart" (reconcile in the parent) the capture is incomplete,
-// no partial file is presented as complete, and every finished frame is intact.
+// CCD frame, leaving a torn temporary. After "restart"
+// (reconcile in the parent) the capture is incomplete, no partial file is presented as complete, and every
+// finished frame is intact.
 TEST_F(SequencerTest, CrashMidWriteLeavesNoPartialFileAndRecoveryKeepsFinishedFrames) {
   catalogue_.reset();  // an SQLite connection must not cross fork()
   sequencer_.reset();
@@ -641,15 +639,15 @@ TEST_F(SequencerTest, CrashMidWriteLeavesNoPartialFileAndRecoveryKeepsFinishedFr
   ASSERT_EQ(ids.size(), 1u);
   auto before = store.readManifest(ids[0]);
   ASSERT_TRUE(before.ok());
-  EXPECT_EQ(before->state, state::kInProgress);  // what the crash left
+  EXPECT_EQ(before->state, CaptureState::InProgress);  // what the crash left
   auto cat = Catalogue::open(store.cataloguePath());
   ASSERT_TRUE(cat.ok());
-  EXPECT_EQ((*(*cat)->get(ids[0]))->state, state::kInProgress);
+  EXPECT_EQ((*(*cat)->get(ids[0]))->state, CaptureState::InProgress);
   auto report = reconcile(store, **cat, "2026-01-01T00:00:00.000Z");
   ASSERT_TRUE(report.ok()) << report.status();
   EXPECT_EQ(report->temporaries_removed, 1);
   auto m = store.readManifest(ids[0]);
-  EXPECT_EQ(m->state, state::kIncomplete);
+  EXPECT_EQ(m->state, CaptureState::Incomplete);
   EXPECT_EQ(m->steps_done, 3);
   ASSERT_EQ(m->files.size(), 3u);
   for (const auto& f : m->files) {
@@ -658,7 +656,7 @@ TEST_F(SequencerTest, CrashMidWriteLeavesNoPartialFileAndRecoveryKeepsFinishedFr
   }
   EXPECT_FALSE(fs::exists(store.captureDir(ids[0]) / "spectral/band_02_560nm.tiff"));
   EXPECT_TRUE(m->recovered_files.empty());
-  EXPECT_EQ((*(*cat)->get(ids[0]))->state, state::kIncomplete);
+  EXPECT_EQ((*(*cat)->get(ids[0]))->state, CaptureState::Incomplete);
 }
 
 }  // namespace

@@ -198,13 +198,18 @@ class MixedRigTest : public RigConfigTest {
   }
 };
 
-TEST_F(MixedRigTest, ASimulatedCcdRefusesRealLightItWouldNeverSee) {
+// Allowed (to run a real device's protocol through whole captures), but said: its light is not in the
+// simulated ccd's frames.
+TEST_F(MixedRigTest, ASimulatedCcdBesideRealLightSaysItSeesOnlySimulatedLight) {
   auto rig = buildMixed("devices:\n  ccd: {backend: sim}\n  lamp: {backend: relay}\n");
-  ASSERT_FALSE(rig.ok());
-  EXPECT_EQ(rig.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_THAT(messageOf(rig.status()),
-              HasSubstr("devices.ccd is simulated and sees only simulated light, but devices.lamp is a real "
-                        "device (backend: relay)"));
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  ASSERT_EQ((*rig)->notices().size(), 1u);
+  EXPECT_THAT((*rig)->notices()[0],
+              HasSubstr("rig.yaml: devices.ccd is simulated and sees only simulated light, not the light of "
+                        "devices.lamp (backend: relay, a real device)"));
+  auto simulated = build("devices:\n  ccd: {backend: sim}\n  lamp: {backend: sim}\n");
+  ASSERT_TRUE(simulated.ok());
+  EXPECT_TRUE((*simulated)->notices().empty());
 }
 
 TEST_F(MixedRigTest, AnAllRealRigHasNoSimulatedWorldAndARealCcdNoSimulatedTile) {
