@@ -130,8 +130,12 @@ int main(int argc, char** argv) {
   if (!listen_opt->count() && !config->listen.empty()) listen = config->listen;
 
   SteadyClock clock;
+  // The operator at the rig, for the devices that need one (a manual lamp) and the captures (white tile, lens
+  // cap); the controller routes the prompts into the capture's events, `mvhsictl ack` answers them.
+  auto device_prompter = std::make_shared<DevicePrompter>(std::make_shared<OperatorPrompts>());
   drivers::RigOptions rig_options;
   rig_options.clock = &clock;
+  rig_options.operator_prompter = device_prompter;
   rig_options.force_zero_latency = zero_latency;
   rig_options.config_text = config_text;
   for (const auto& s : daemonSections()) rig_options.other_top_level_keys.insert(s);
@@ -158,7 +162,7 @@ int main(int argc, char** argv) {
 
   DeviceManager devices(std::move(*rig), clock);
   PreviewHub preview(devices, config->preview, clock, log);
-  CaptureController controller(devices, store, **catalogue, *config, clock, log, &preview);
+  CaptureController controller(devices, store, **catalogue, *config, clock, log, &preview, device_prompter);
   // In the background: a device that initialises for a minute must not hold back READY=1. Each change is
   // logged and published (the controller subscribed above).
   devices.start();

@@ -35,7 +35,8 @@ absl::StatusCode codeForState(CaptureState state, const std::string& error) {
 
 CaptureController::CaptureController(DeviceManager& devices, CaptureStore& store, Catalogue& catalogue,
                                      const DaemonConfig& config, Clock& clock,
-                                     std::shared_ptr<spdlog::logger> logger, PreviewHub* preview)
+                                     std::shared_ptr<spdlog::logger> logger, PreviewHub* preview,
+                                     std::shared_ptr<DevicePrompter> device_prompter)
     : devices_(devices),
       store_(store),
       catalogue_(catalogue),
@@ -43,6 +44,8 @@ CaptureController::CaptureController(DeviceManager& devices, CaptureStore& store
       clock_(clock),
       log_(logger),
       preview_(preview),
+      device_prompter_(std::move(device_prompter)),
+      prompts_(device_prompter_ ? device_prompter_->prompts() : std::make_shared<OperatorPrompts>()),
       sequencer_(rigDevicesWithOperator(devices), store, &catalogue, config.sequencer,
                  uint64_t(config.storage.reserve_mb * 1024 * 1024), clock, logger),
       runner_(config.processing, logger) {
@@ -59,6 +62,9 @@ CaptureController::CaptureController(DeviceManager& devices, CaptureStore& store
   }
   processing_thread_ = std::jthread([this](std::stop_token st) { processingThread(st); });
   devices_.setEventListener([this](const DeviceEvent& e) { onDeviceEvent(e); });
+  if (device_prompter_)
+    device_prompter_->route([this] { return runningCapture(); },
+                            [this](const OperatorPrompt& p) { publishDevicePrompt(p); });
 }
 
 // The rig's devices, and the operator to ask for what the rig cannot do itself (the prompts of the running
@@ -67,7 +73,7 @@ RigDevices CaptureController::rigDevicesWithOperator(const DeviceManager& device
   RigDevices d = devices.rigDevices();
   d.ask_operator = [this](const std::string& owner, const std::string& action, const std::string& text,
                           const std::function<void(uint64_t)>& announce, std::stop_token cancel) {
-    return prompts_.ask(
+    return prompts_->ask(
         owner, action, text, [&](const OperatorPrompt& p) { announce(p.id); }, cancel);
   };
   return d;
@@ -75,14 +81,34 @@ RigDevices CaptureController::rigDevicesWithOperator(const DeviceManager& device
 
 StatusOr<OperatorPrompt> CaptureController::acknowledgePrompt(const std::string& capture_id,
                                                               uint64_t prompt_id) {
-  MVHSI_ASSIGN_OR_RETURN(OperatorPrompt p, prompts_.acknowledge(capture_id, prompt_id));
+  MVHSI_ASSIGN_OR_RETURN(OperatorPrompt p, prompts_->acknowledge(capture_id, prompt_id));
   log_->info("capture {}: the operator acknowledged: {}", p.owner, p.text);
   return p;
 }
 
 CaptureController::~CaptureController() {
+  if (device_prompter_) device_prompter_->route({}, {});
   devices_.setEventListener({});
   shutdown("daemon stopping");
+}
+
+std::string CaptureController::runningCapture() const {
+  std::lock_guard lock(mutex_);
+  return capture_running_ ? status_.capture_id : std::string();
+}
+
+// A device asks the operator (a manual lamp to be switched): in the running capture's events, where the
+// operator watches, or on the daemon's channel.
+void CaptureController::publishDevicePrompt(const OperatorPrompt& p) {
+  log_->info("{}: waiting for the operator: {}", p.action, p.text);
+  DaemonEvent e;
+  e.type = Type::OperatorPrompt;
+  e.capture_id = p.owner.empty() ? std::string(EventHub::kDaemonChannel) : p.owner;
+  e.prompt_id = p.id;
+  e.prompt_action = p.action;
+  e.message = fmt::format("{} (mvhsictl ack{})", p.text, p.owner.empty() ? "" : " " + p.owner);
+  e.time = formatUtc(clock_.wallNow());
+  events_.publish(e);
 }
 
 // A device lost, back or failing to open: logged, on the daemon's channel and in the running capture's
@@ -100,11 +126,7 @@ void CaptureController::onDeviceEvent(const DeviceEvent& ev) {
   e.connection = ev.connection;
   e.message = fmt::format("{} {}: {}", role, toString(ev.connection), ev.message);
   e.time = formatUtc(clock_.wallNow());
-  std::string running;
-  {
-    std::lock_guard lock(mutex_);
-    if (capture_running_) running = status_.capture_id;
-  }
+  const std::string running = runningCapture();
   e.capture_id = EventHub::kDaemonChannel;
   events_.publish(e);
   if (running.empty()) return;

@@ -44,7 +44,7 @@ class CaptureController {
  public:
   CaptureController(DeviceManager& devices, CaptureStore& store, Catalogue& catalogue,
                     const DaemonConfig& config, Clock& clock, std::shared_ptr<spdlog::logger> logger,
-                    PreviewHub* preview = nullptr);
+                    PreviewHub* preview = nullptr, std::shared_ptr<DevicePrompter> device_prompter = nullptr);
   ~CaptureController();
 
   // Validates (errors come back here, before any capture exists), then starts the capture on its thread.
@@ -91,6 +91,8 @@ class CaptureController {
   void processingThread(std::stop_token stop);
   void onProgress(const ProgressEvent& ev);
   void onDeviceEvent(const DeviceEvent& ev);
+  void publishDevicePrompt(const OperatorPrompt& prompt);
+  std::string runningCapture() const;
   RigDevices rigDevicesWithOperator(const DeviceManager& devices);
   void publishFinal(const CaptureResult& r, bool processing_follows);
   bool wantsProcessing(const Manifest& m) const;
@@ -102,7 +104,8 @@ class CaptureController {
   Clock& clock_;
   std::shared_ptr<spdlog::logger> log_;
   PreviewHub* preview_;
-  OperatorPrompts prompts_;
+  std::shared_ptr<DevicePrompter> device_prompter_;  // the rig's backends ask the operator through it
+  std::shared_ptr<OperatorPrompts> prompts_;         // the device prompter's, or the controller's own
   Sequencer sequencer_;
   ProcessingRunner runner_;
   EventHub events_;

@@ -6,7 +6,8 @@
 namespace mvhsi::daemon {
 
 Status OperatorPrompts::ask(const std::string& owner, const std::string& action, const std::string& text,
-                            const Announce& announce, std::stop_token cancel) {
+                            const Announce& announce, std::stop_token cancel,
+                            std::optional<std::chrono::nanoseconds> timeout) {
   OperatorPrompt prompt;
   {
     std::lock_guard lock(mutex_);
@@ -15,10 +16,14 @@ Status OperatorPrompts::ask(const std::string& owner, const std::string& action,
   }
   if (announce) announce(prompt);
   std::unique_lock lock(mutex_);
-  const bool answered = cv_.wait(lock, cancel, [&] { return pending_.count(prompt.id) == 0; });
-  if (answered) return OkStatus();
+  const auto answered = [&] { return pending_.count(prompt.id) == 0; };
+  if (timeout ? cv_.wait_for(lock, cancel, *timeout, answered) : cv_.wait(lock, cancel, answered))
+    return OkStatus();
   pending_.erase(prompt.id);
-  return absl::AbortedError(fmt::format("cancelled while waiting for the operator to {}", text));
+  if (cancel.stop_requested())
+    return absl::AbortedError(fmt::format("cancelled while waiting for the operator to {}", text));
+  return absl::DeadlineExceededError(fmt::format("the operator did not acknowledge \"{}\" within {:.0f} s",
+                                                 text, std::chrono::duration<double>(*timeout).count()));
 }
 
 StatusOr<OperatorPrompt> OperatorPrompts::acknowledge(const std::string& owner, uint64_t id) {
@@ -48,6 +53,28 @@ std::vector<OperatorPrompt> OperatorPrompts::pending() const {
   std::vector<OperatorPrompt> out;
   for (const auto& [id, p] : pending_) out.push_back(p);
   return out;
+}
+
+void DevicePrompter::route(std::function<std::string()> owner, OperatorPrompts::Announce announce) {
+  std::lock_guard lock(mutex_);
+  owner_ = std::move(owner);
+  announce_ = std::move(announce);
+}
+
+Status DevicePrompter::ask(const drivers::OperatorRequest& request, std::chrono::nanoseconds timeout,
+                           std::stop_token cancel) {
+  std::function<std::string()> owner;
+  OperatorPrompts::Announce announce;
+  {
+    std::lock_guard lock(mutex_);
+    owner = owner_;
+    announce = announce_;
+  }
+  if (!announce)
+    return absl::UnavailableError(fmt::format("{}: nobody can be asked to \"{}\" (the daemon is not serving)",
+                                              request.device_id, request.instruction));
+  return prompts_->ask(owner ? owner() : std::string(), "device:" + request.device_id, request.instruction,
+                       announce, std::move(cancel), timeout);
 }
 
 }  // namespace mvhsi::daemon

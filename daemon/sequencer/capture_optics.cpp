@@ -15,6 +15,11 @@ std::chrono::nanoseconds Sequencer::settleTimeout() const {
       std::chrono::duration<double>(config_.settle_timeout_s));
 }
 
+// A light's own switching time (a lamp's warm-up, a manual lamp's operator) on top of the settle margin.
+std::chrono::nanoseconds Sequencer::lightTimeout(const drivers::LightSource& light) const {
+  return settleTimeout() + light.switchingTime();
+}
+
 // Starts moving the light path to `nm` (the filter's wavelength, or the OL490's band with its shutter open)
 // and returns: tune() waits for it to settle.
 Status Sequencer::command(Run& r, double nm) {
@@ -67,20 +72,19 @@ Status Sequencer::prepareOptics(Run& r) {
 // The lights of the mode: the lamp (lctf mode) or the OL490's white light for the DSLR shot (ol490 mode,
 // bands follow per step), the other source off.
 Status Sequencer::setUpLights(Run& r) {
-  const auto timeout = settleTimeout();
   r.commanded_nm.reset();
   if (r.plan.mode == SpectralMode::Lctf) {
     if (devices_.ol490 && devices_.ol490->state() == DeviceState::Ready)
       MVHSI_RETURN_IF_ERROR(devices_.ol490->setOutput(false));
     MVHSI_RETURN_IF_ERROR(devices_.lamp->setOutput(true));
-    MVHSI_RETURN_IF_ERROR(devices_.lamp->waitSettled(timeout, r.control.token()));
+    MVHSI_RETURN_IF_ERROR(devices_.lamp->waitSettled(lightTimeout(*devices_.lamp), r.control.token()));
     if (devices_.ol490 && devices_.ol490->state() == DeviceState::Ready)
-      MVHSI_RETURN_IF_ERROR(devices_.ol490->waitSettled(timeout, r.control.token()));
+      MVHSI_RETURN_IF_ERROR(devices_.ol490->waitSettled(lightTimeout(*devices_.ol490), r.control.token()));
     return OkStatus();
   }
   if (devices_.lamp && devices_.lamp->state() == DeviceState::Ready) {
     MVHSI_RETURN_IF_ERROR(devices_.lamp->setOutput(false));
-    MVHSI_RETURN_IF_ERROR(devices_.lamp->waitSettled(timeout, r.control.token()));
+    MVHSI_RETURN_IF_ERROR(devices_.lamp->waitSettled(lightTimeout(*devices_.lamp), r.control.token()));
   }
   const drivers::LightSourceRange range = devices_.ol490->range();
   drivers::Spectrum flat;
@@ -89,7 +93,7 @@ Status Sequencer::setUpLights(Run& r) {
   flat.values.assign(101, 1.0);
   MVHSI_RETURN_IF_ERROR(devices_.ol490->setSpectrum(flat));
   MVHSI_RETURN_IF_ERROR(devices_.ol490->setOutput(true));
-  return devices_.ol490->waitSettled(timeout, r.control.token());
+  return devices_.ol490->waitSettled(lightTimeout(*devices_.ol490), r.control.token());
 }
 
 Status Sequencer::lightsOff(Run& r) {
@@ -100,7 +104,7 @@ Status Sequencer::lightsOff(Run& r) {
   }
   for (drivers::LightSource* l : {devices_.lamp, devices_.ol490}) {
     if (!l || l->state() != DeviceState::Ready) continue;
-    MVHSI_RETURN_IF_ERROR(l->waitSettled(settleTimeout(), r.control.token()));
+    MVHSI_RETURN_IF_ERROR(l->waitSettled(lightTimeout(*l), r.control.token()));
   }
   r.lights_off = true;
   r.commanded_nm.reset();

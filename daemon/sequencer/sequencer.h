@@ -164,6 +164,7 @@ class Sequencer {
   Status askOperator(Run& r, const CaptureStep& step, const std::string& action, const std::string& text);
   Status placeTarget(Run& r, const CaptureStep& step, drivers::Target target);
   std::chrono::nanoseconds settleTimeout() const;
+  std::chrono::nanoseconds lightTimeout(const drivers::LightSource& light) const;
 
   RigDevices devices_;
   CaptureStore& store_;

@@ -240,6 +240,44 @@ TEST_F(DaemonE2eTest, CameraVanishingMidSweepFailsTheCaptureAndKeepsFinishedFram
   EXPECT_EQ(again.code, 0) << again.err;
 }
 
+// A manual lamp (a real device: the operator switches it) asks through the daemon: the capture's events
+// carry the prompt, the capture waits, and `mvhsictl ack` lets it go on.
+TEST_F(DaemonE2eTest, AManualLampAsksTheOperatorAndMvhsictlAckLetsTheCaptureGoOn) {
+  std::string config = rigConfig(0.05, "ok");
+  auto replace = [&](const std::string& from, const std::string& to) {
+    const size_t at = config.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    config.replace(at, from.size(), to);
+  };
+  replace("lamp: {backend: sim, switching_ms: 20}",
+          "lamp: {backend: manual, name: the halogen lamp, warmup_ms: 0}");
+  replace("exposure_s: 0.05}", "exposure_s: 0.05, settle_timeout_s: 60}");  // the operator's time to act
+  startDaemon(config);
+  EXPECT_THAT(daemon_->out() + daemon_->err(),
+              HasSubstr("not the light of devices.lamp (backend: manual, a real device)"));
+  Result none = mvhsictl({"ack"});
+  EXPECT_NE(none.code, 0);
+  EXPECT_THAT(none.err, HasSubstr("nothing waits for the operator"));
+  Process capture(ctl({"--json", "capture", "--wavelengths", "520,560", "--no-processing"}),
+                  dir_ / "capture.out", dir_ / "capture.err");
+  auto prompt = [&]() -> std::optional<json> {
+    for (const json& e : events(capture))
+      if (e.value("type", "") == "OPERATOR_PROMPT") return e;
+    return std::nullopt;
+  };
+  ASSERT_TRUE(waitFor([&] { return prompt().has_value(); }, std::chrono::seconds(20))) << capture.err();
+  const json p = *prompt();
+  EXPECT_EQ(p.value("prompt_action", ""), "device:lamp");
+  EXPECT_THAT(p.value("message", ""), HasSubstr("Switch the halogen lamp ON, then acknowledge."));
+  EXPECT_EQ(finishedSteps(capture), 0);  // it waits for the operator
+  Result ack = mvhsictl({"ack"});
+  ASSERT_EQ(ack.code, 0) << ack.err;
+  EXPECT_THAT(ack.out, HasSubstr("acknowledged: Switch the halogen lamp ON"));
+  EXPECT_EQ(capture.wait(std::chrono::seconds(20)), 0) << capture.err();
+  EXPECT_EQ(events(capture).back().value("state", ""), "complete");
+  EXPECT_EQ(finishedSteps(capture), 3);
+}
+
 TEST_F(DaemonE2eTest, FailedProcessingIsRecordedAndLeavesTheRawCaptureAlone) {
   startDaemon(rigConfig(0.05, "fail"));
   Result r = mvhsictl({"capture", "--wavelengths", "520", "--wait"});

@@ -11,6 +11,7 @@ namespace mvhsi::daemon {
 namespace {
 
 using ::testing::HasSubstr;
+using namespace std::chrono_literals;
 
 TEST(OperatorPromptsTest, AskWaitsUntilTheOperatorAcknowledges) {
   OperatorPrompts prompts;
@@ -53,6 +54,33 @@ TEST(OperatorPromptsTest, ACancelledCaptureStopsWaitingAndSeveralPromptsNeedANam
   ASSERT_TRUE(prompts.acknowledge("C2", 0).ok());
   second.join();
   EXPECT_TRUE(b.ok());
+}
+
+// A manual lamp's "switch it on" reaches the operator as a prompt of the running capture, `mvhsictl ack`
+// answers it like any other; unanswered, the device's own deadline ends the wait.
+TEST(DevicePrompterTest, ADeviceAsksThroughTheRoutedCaptureAndWaitsForTheAcknowledgement) {
+  auto prompts = std::make_shared<OperatorPrompts>();
+  DevicePrompter prompter(prompts);
+  const drivers::OperatorRequest request{.device_id = "lamp", .instruction = "Switch the lamp ON."};
+  EXPECT_EQ(prompter.ask(request, 1s, {}).code(), absl::StatusCode::kUnavailable);  // not routed yet
+  std::atomic<uint64_t> announced{0};
+  prompter.route([] { return std::string("C7"); },
+                 [&](const OperatorPrompt& p) {
+                   EXPECT_EQ(p.owner, "C7");
+                   EXPECT_EQ(p.action, "device:lamp");
+                   EXPECT_EQ(p.text, "Switch the lamp ON.");
+                   announced = p.id;
+                 });
+  Status asked;
+  std::thread lamp([&] { asked = prompter.ask(request, 60s, {}); });
+  while (announced == 0) std::this_thread::yield();
+  ASSERT_TRUE(prompts->acknowledge("C7", 0).ok());
+  lamp.join();
+  EXPECT_TRUE(asked.ok()) << asked;
+  const Status late = prompter.ask(request, 20ms, {});
+  EXPECT_EQ(late.code(), absl::StatusCode::kDeadlineExceeded);
+  EXPECT_THAT(messageOf(late), HasSubstr("did not acknowledge \"Switch the lamp ON.\""));
+  EXPECT_TRUE(prompts->pending().empty());  // withdrawn
 }
 
 }  // namespace
