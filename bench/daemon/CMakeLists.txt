@@ -1,2 +1,3 @@
 mvhsi_add_benchmark(bench_daemon_capture SOURCES capture_bench.cpp LIBS mvhsi_daemon_core)
 mvhsi_add_benchmark(bench_daemon_status SOURCES status_bench.cpp LIBS mvhsi_daemon_grpc)
+mvhsi_add_benchmark(bench_daemon_sweep SOURCES sweep_bench.cpp LIBS mvhsi_daemon_core)

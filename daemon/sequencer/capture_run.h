@@ -10,6 +10,13 @@
 
 namespace mvhsi::daemon {
 
+// The DSLR picture, downloaded and written once the sweep is done.
+struct StoredStill {
+  cv::Mat rgb;                   // for the frame observer (preview)
+  DslrEntry entry;               // the manifest's dslr section
+  std::vector<FileEntry> files;  // the picture, and its raw mosaic
+};
+
 struct Sequencer::Run {
   const CapturePlan& plan;
   CaptureControl& control;
@@ -23,6 +30,8 @@ struct Sequencer::Run {
   bool frame_attempt = false;            // the running attempt got as far as the camera
   bool lens_capped = false;              // the operator capped the lens for the darks
   bool stopped = false;                  // abort or stop-after-step ended the run: the capture is "aborted"
+  // The DSLR step whose picture waits in the camera (it transfers on its own during the sweep).
+  std::optional<size_t> still_step{};
 };
 
 }  // namespace mvhsi::daemon

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // The steps of a capture (paper §2.3): the DSLR shot, each band exposed, the white and dark references, each
 // taken again when it failed in a way worth retrying, written and entered in the manifest. Exposures are
-// pipelined: once the sensor stops integrating, the next band is commanded while the frame reads out (or the
-// DSLR transfers).
+// pipelined: once the sensor stops integrating, the next band is commanded while the frame reads out, and
+// the sweep runs while the DSLR transfers its picture.
 #include <nlohmann/json.hpp>
 
 #include "daemon/sequencer/capture_run.h"
@@ -40,6 +40,12 @@ nlohmann::json stepMeta(const std::string& capture_id, const CaptureStep& step) 
   return meta;
 }
 
+const Status& statusOf(const Status& s) { return s; }
+template <typename T>
+const Status& statusOf(const StatusOr<T>& s) {
+  return s.status();
+}
+
 io::TiffTags softwareInfo() {
   io::TiffTags info;
   info.software = fmt::format("mvhsid {} ({})", kVersion, gitRevision());
@@ -58,8 +64,8 @@ auto Sequencer::withRetries(Run& r, const CaptureStep& step, F&& attempt) -> dec
   for (;;) {
     auto result = attempt();
     if (result.ok() || r.control.token().stop_requested()) return result;
-    const Code code = result.status().code();
-    const std::string why = messageOf(result.status());
+    const Code code = statusOf(result).code();
+    const std::string why = messageOf(statusOf(result));
     std::string message;
     if (code == Code::kUnavailable && !reopened) {
       reopened = true;
@@ -134,31 +140,30 @@ StatusOr<drivers::Frame> Sequencer::acquireFrame(Run& r, size_t index) {
   });
 }
 
-// The DSLR shot; the sweep's first band is commanded while the camera transfers the picture.
-StatusOr<drivers::StillImage> Sequencer::acquireStill(Run& r, size_t index) {
+// The DSLR shot: exposed here (taken again like a frame when that fails), the first band commanded beside it;
+// the camera transfers the picture during the sweep and collectStill() fetches and writes it afterwards.
+Status Sequencer::exposeStill(Run& r, size_t index) {
   const CaptureStep& step = r.plan.steps[index];
   drivers::StillSettings s = devices_.dslr->settings();
   s.raw = r.plan.dslr_raw;
   MVHSI_RETURN_IF_ERROR(devices_.dslr->configure(s).status());
-  return withRetries(r, step, [&]() -> StatusOr<drivers::StillImage> {
+  return withRetries(r, step, [&]() -> Status {
     r.frame_attempt = false;
     MVHSI_RETURN_IF_ERROR(prepareDslrStep(r));
     r.frame_attempt = true;
+    // The LCTF is in the spectral camera's path only, so the first band settles during the DSLR's exposure;
+    // the OL490 lights the DSLR's picture and moves once the shutter closed.
+    const bool ahead = r.plan.mode == SpectralMode::Lctf;
+    if (ahead) prepareNext(r, index + 1);
     MVHSI_RETURN_IF_ERROR(devices_.dslr->expose(r.control.token()));
-    prepareNext(r, index + 1);
-    return devices_.dslr->download();
+    if (!ahead) prepareNext(r, index + 1);
+    return OkStatus();
   });
 }
 
-Status Sequencer::runStep(Run& r, size_t index) {
-  return r.plan.steps[index].kind == StepKind::Dslr ? runDslrStep(r, index) : runCcdStep(r, index);
-}
-
-Status Sequencer::runDslrStep(Run& r, size_t index) {
-  const CaptureStep& step = r.plan.steps[index];
-  const std::string& id = r.plan.id;
-  MVHSI_ASSIGN_OR_RETURN(drivers::StillImage img, acquireStill(r, index));
-  if (frame_observer_) frame_observer_(id, step, img.rgb);
+// The download and the TIFF writes.
+StatusOr<StoredStill> Sequencer::storeStill(const std::string& id, const CaptureStep& step) {
+  MVHSI_ASSIGN_OR_RETURN(drivers::StillImage img, devices_.dslr->download());
   nlohmann::json meta = stepMeta(id, step);
   meta["iso"] = img.settings.iso;
   meta["shutter_s"] = img.settings.shutter_s;
@@ -167,8 +172,9 @@ Status Sequencer::runDslrStep(Run& r, size_t index) {
   io::TiffTags info = softwareInfo();
   info.description = meta.dump();
   info.datetime = tiffDateTime(img.captured_at);
+  StoredStill out;
   MVHSI_ASSIGN_OR_RETURN(FileEntry f, store_.writeTiff(id, step.file, img.rgb, "dslr", info));
-  DslrEntry d;
+  DslrEntry& d = out.entry;
   d.file = step.file;
   d.iso = img.settings.iso;
   d.shutter_s = img.settings.shutter_s;
@@ -177,17 +183,62 @@ Status Sequencer::runDslrStep(Run& r, size_t index) {
   d.width = img.rgb.cols;
   d.height = img.rgb.rows;
   d.captured_at = formatUtc(img.captured_at);
-  r.manifest.files.push_back(f);
+  out.files.push_back(f);
   if (img.raw) {
     const std::string raw_file = "dslr/multiview_raw.tiff";
     info.significant_bits = 12;
     MVHSI_ASSIGN_OR_RETURN(FileEntry fr, store_.writeTiff(id, raw_file, *img.raw, "dslr_raw", info));
     d.raw_file = raw_file;
     d.bayer_pattern = img.bayer_pattern;
-    r.manifest.files.push_back(fr);
+    out.files.push_back(fr);
   }
-  r.manifest.dslr = d;
+  out.rgb = img.rgb;
+  return out;
+}
+
+Status Sequencer::runStep(Run& r, size_t index) {
+  return r.plan.steps[index].kind == StepKind::Dslr ? runDslrStep(r, index) : runCcdStep(r, index);
+}
+
+Status Sequencer::runDslrStep(Run& r, size_t index) {
+  MVHSI_RETURN_IF_ERROR(exposeStill(r, index));
+  r.still_step = index;
   return OkStatus();
+}
+
+// The DSLR step ends when its picture is written. A download that failed in a way worth retrying is shot
+// again here (scene and lights restored first) when `reshoot`.
+Status Sequencer::collectStill(Run& r, bool reshoot) {
+  if (!r.still_step) return OkStatus();
+  const size_t index = *r.still_step;
+  const CaptureStep& step = r.plan.steps[index];
+  r.still_step.reset();
+  StatusOr<StoredStill> stored = storeStill(r.plan.id, step);
+  const Code code = stored.status().code();
+  if (!stored.ok() && reshoot && !r.control.token().stop_requested() &&
+      (code == Code::kDataLoss || code == Code::kDeadlineExceeded || code == Code::kUnavailable)) {
+    const std::string message = fmt::format("shooting again after: {}", messageOf(stored.status()));
+    log_->warn("capture {}: dslr step {}: {}", r.plan.id, index, message);
+    ProgressEvent ev;
+    ev.type = ProgressEvent::Type::Retrying;
+    ev.step = int(index);
+    ev.step_kind = step.kind;
+    ev.message = message;
+    emit(r, ev);
+    if (r.target != drivers::Target::Scene)
+      MVHSI_RETURN_IF_ERROR(placeTarget(r, step, drivers::Target::Scene));
+    if (code == Code::kUnavailable) MVHSI_RETURN_IF_ERROR(reopen(devices_.dslr));
+    r.lights_off = false;
+    MVHSI_RETURN_IF_ERROR(setUpLights(r));
+    MVHSI_RETURN_IF_ERROR(exposeStill(r, index));
+    r.commanded_nm.reset();  // prepareNext moved it ahead for a step that is done
+    stored = storeStill(r.plan.id, step);
+  }
+  MVHSI_RETURN_IF_ERROR(annotate(stored.status(), fmt::format("step {} (dslr)", index)));
+  if (frame_observer_) frame_observer_(r.plan.id, step, stored->rgb);
+  for (FileEntry& f : stored->files) r.manifest.files.push_back(std::move(f));
+  r.manifest.dslr = std::move(stored->entry);
+  return stepFinished(r, index);
 }
 
 Status Sequencer::runCcdStep(Run& r, size_t index) {

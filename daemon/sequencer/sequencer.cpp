@@ -183,8 +183,15 @@ CaptureResult Sequencer::run(const CapturePlan& plan, CaptureControl& control,
 }
 
 // Every step in turn, each on disk and in the manifest before the next; stops before a step once asked to.
+// The steps in plan order; the DSLR transfers its picture during the sweep, and its step finishes when the
+// picture is fetched and written after it (whatever ended the sweep: a picture taken is kept).
 Status Sequencer::runSteps(Run& r) {
-  Manifest& m = r.manifest;
+  const Status st = runStepsInOrder(r);
+  const Status still = collectStill(r, /*reshoot=*/st.ok() && !r.stopped);
+  return st.ok() ? still : st;
+}
+
+Status Sequencer::runStepsInOrder(Run& r) {
   for (size_t i = 0; i < r.plan.steps.size(); ++i) {
     const CaptureStep& step = r.plan.steps[i];
     r.step_index = int(i);
@@ -209,14 +216,27 @@ Status Sequencer::runSteps(Run& r) {
           st, fmt::format("step {} ({}{})", i, toString(step.kind),
                           step.kind == StepKind::Dslr ? "" : " " + nmLabel(step.wavelength_nm) + " nm"));
     }
-    m.steps_done = int(i) + 1;
-    // After the last step the final (durable) manifest follows at once; before it, a per-step rewrite.
-    if (i + 1 < r.plan.steps.size()) MVHSI_RETURN_IF_ERROR(store_.writeManifest(m, /*durable=*/false));
-    ev.type = ProgressEvent::Type::StepFinished;
-    ev.file = m.files.back();
-    ev.message = fmt::format("wrote {}", step.file);
-    emit(r, ev);
+    if (r.still_step != i) MVHSI_RETURN_IF_ERROR(stepFinished(r, i));
   }
+  return OkStatus();
+}
+
+// Step `index` is written: counted, the manifest rewritten (after the last step the final, durable one
+// follows at once), and reported.
+Status Sequencer::stepFinished(Run& r, size_t index) {
+  Manifest& m = r.manifest;
+  const CaptureStep& step = r.plan.steps[index];
+  ++m.steps_done;
+  if (m.steps_done < m.steps_total) MVHSI_RETURN_IF_ERROR(store_.writeManifest(m, /*durable=*/false));
+  ProgressEvent ev;
+  ev.type = ProgressEvent::Type::StepFinished;
+  ev.step = int(index);
+  ev.step_kind = step.kind;
+  ev.wavelength_nm = step.wavelength_nm;
+  ev.exposure_s = step.exposure_s;
+  ev.file = m.files.back();
+  ev.message = fmt::format("wrote {}", step.file);
+  emit(r, ev);
   return OkStatus();
 }
 

@@ -103,6 +103,8 @@ class CaptureControl {
   std::string reason_;
 };
 
+struct StoredStill;  // capture_run.h
+
 struct CaptureResult {
   std::string id;
   CaptureState state = CaptureState::Failed;  // Complete, Aborted or Failed
@@ -144,7 +146,11 @@ class Sequencer {
   Status runDslrStep(Run& r, size_t index);
   Status runCcdStep(Run& r, size_t index);
   void recordFrame(Run& r, const CaptureStep& step, const drivers::Frame& frame);
-  StatusOr<drivers::StillImage> acquireStill(Run& r, size_t index);
+  Status exposeStill(Run& r, size_t index);
+  StatusOr<StoredStill> storeStill(const std::string& id, const CaptureStep& step);
+  Status collectStill(Run& r, bool reshoot);
+  Status stepFinished(Run& r, size_t index);
+  Status runStepsInOrder(Run& r);
   StatusOr<drivers::Frame> acquireFrame(Run& r, size_t index);
   StatusOr<drivers::Frame> shootCcd(Run& r, size_t index);
   Status awaitExposureEnd(Run& r, Clock::TimePoint start, double exposure_s,

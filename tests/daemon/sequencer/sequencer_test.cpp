@@ -178,10 +178,11 @@ TEST_F(SequencerTest, LctfCaptureCallsDevicesInOrderAndEveryFrameLandsInItsFile)
   ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
   EXPECT_THAT(
       log_->names({"lamp.setOutput", "ol490.setOutput", "dslr.", "lctf.", "ccd.configure", "ccd.trigger"}),
-      ElementsAre("ol490.setOutput(off)", "lamp.setOutput(on)", "dslr.capture",  //
-                  "lctf.setWavelength(520)", "lctf.waitSettled", "ccd.configure(0.1)", "ccd.trigger",
-                  "lctf.setWavelength(560)", "lctf.waitSettled", "ccd.configure(0.2)", "ccd.trigger",
-                  "lctf.setWavelength(600)", "lctf.waitSettled", "ccd.configure(0.3)", "ccd.trigger",
+      // The first band is commanded beside the DSLR shot (the LCTF is not in the DSLR's path).
+      ElementsAre("ol490.setOutput(off)", "lamp.setOutput(on)", "lctf.setWavelength(520)", "dslr.capture",
+                  "lctf.waitSettled", "ccd.configure(0.1)", "ccd.trigger", "lctf.setWavelength(560)",
+                  "lctf.waitSettled", "ccd.configure(0.2)", "ccd.trigger", "lctf.setWavelength(600)",
+                  "lctf.waitSettled", "ccd.configure(0.3)", "ccd.trigger",
                   "lamp.setOutput(off)"));  // restored: the lamp was off before the capture
   ASSERT_EQ(r.manifest.bands.size(), 3u);
   for (const BandEntry& b : r.manifest.bands) {
@@ -233,13 +234,16 @@ TEST_F(SequencerTest, EachBandSettlesDuringThePreviousReadoutAndNeverMovesDuring
     EXPECT_GE(tunes[k].start_ms, ends[k - 1].end_ms) << k;              // not during exposure k-1
     EXPECT_DOUBLE_EQ(triggers[k].start_ms, frames[k - 1].end_ms) << k;  // nothing left to wait for
   }
-  // The lamp warmed up (300 ms) before the DSLR shot, and the first band settled during its download.
+  // The lamp warmed up (300 ms) before the DSLR shot.
   const auto on = all("lamp.waitSettled"), shot = all("dslr.capture");
   ASSERT_FALSE(on.empty());
   ASSERT_FALSE(shot.empty());
   EXPECT_GE(shot[0].start_ms, on[0].end_ms);
   EXPECT_DOUBLE_EQ(on[0].end_ms - on[0].start_ms, 300.0);
-  EXPECT_GE(tunes[0].start_ms, shot[0].end_ms);  // after the shutter closed
+  // The LCTF is not in the DSLR's path: the first band settles during the shot, and the sweep starts when
+  // the shutter closes (the picture is fetched after the sweep).
+  EXPECT_LE(tunes[0].end_ms, shot[0].start_ms);
+  EXPECT_DOUBLE_EQ(triggers[0].start_ms, shot[0].end_ms);
 }
 
 TEST_F(SequencerTest, Ol490ModeSetsBandsWithTheFilterOutOfThePath) {
@@ -426,8 +430,9 @@ TEST_F(SequencerTest, CorruptFrameIsRetriedOnce) {
   EXPECT_NEAR(marker(r, r.manifest.bands[1].file), 540, kMarkerTolNm);
 }
 
-// A failure after three files (the DSLR shot and two bands): the capture fails naming the cause, and every
-// finished frame stays on disk and in the manifest and catalogue.
+// A failure after three files (the camera vanishing: two bands, then the DSLR's picture fetched after the
+// sweep; the full disk: three bands, and no room for the picture): the capture fails naming the cause, and
+// every finished frame stays on disk and in the manifest and catalogue.
 struct MidSweepFailure {
   std::string name;
   void (SequencerTest::*arm)();
@@ -457,6 +462,28 @@ INSTANTIATE_TEST_SUITE_P(
                                       &SequencerTest::armDiskFullAfterThreeFiles,
                                       {"No space left on device", "free disk space"}}),
     [](const ::testing::TestParamInfo<MidSweepFailure>& info) { return info.param.name; });
+
+// The DSLR's picture is fetched after the sweep; a corrupt transfer is shot again then, with the scene and
+// the lights as the shot wants them.
+TEST_F(SequencerTest, ACorruptDslrTransferIsShotAgainAfterTheSweep) {
+  ASSERT_TRUE(rig_->dslr()->properties().set("sim_fault", std::string("bad_frame")).ok());
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 560};
+  req.white = true;
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
+  const bool shot_again = std::any_of(events_.begin(), events_.end(), [](const ProgressEvent& e) {
+    return e.type == ProgressEvent::Type::Retrying && e.step_kind == StepKind::Dslr &&
+           e.message.find("shooting again after: dslr (sim): downloaded picture is corrupt") !=
+               std::string::npos;
+  });
+  EXPECT_TRUE(shot_again);
+  // The white tile was taken away for the second shot.
+  EXPECT_THAT(log_->names({"target(", "dslr."}),
+              ElementsAre("dslr.capture", "target(white)", "target(scene)", "dslr.capture"));
+  ASSERT_TRUE(r.manifest.dslr.has_value());
+  expectFilesMatchManifest(r);
+}
 
 TEST_F(SequencerTest, ADeviceLostOnceMidSweepIsReopenedAndTheStepTakenAgain) {
   ASSERT_TRUE(rig_->ccd()->properties().set("sim_fault_after", int64_t{1}).ok());
@@ -593,13 +620,14 @@ TEST_F(SequencerTest, ProgressReportsEveryStepWithItsFileAndChecksum) {
       kinds.push_back(std::string(toString(e.step_kind)));
     }
   }
-  EXPECT_THAT(kinds, ElementsAre("dslr", "band", "band"));
+  // The DSLR transfers its picture during the sweep: its step finishes when the picture is fetched after it.
+  EXPECT_THAT(kinds, ElementsAre("band", "band", "dslr"));
   EXPECT_EQ(events_.front().type, ProgressEvent::Type::Started);
   EXPECT_EQ(events_.back().state, CaptureState::Complete);
 }
 
-// A real crash: the capture runs in a child process that dies (_exit) in the middle of writing the third
-// CCD frame, leaving a torn temporary. After "restart"
+// A real crash: the capture runs in a child process that dies (_exit) in the middle of writing the fourth
+// CCD frame (the DSLR's picture is fetched after the sweep), leaving a torn temporary. After "restart"
 // (reconcile in the parent) the capture is incomplete, no partial file is presented as complete, and every
 // finished frame is intact.
 TEST_F(SequencerTest, CrashMidWriteLeavesNoPartialFileAndRecoveryKeepsFinishedFrames) {
@@ -611,7 +639,7 @@ TEST_F(SequencerTest, CrashMidWriteLeavesNoPartialFileAndRecoveryKeepsFinishedFr
     int tiffs = 0;
     StorageHooks crash;
     crash.before_write = [&](const fs::path& p, uint64_t bytes) -> Status {
-      if (p.extension() == ".tiff" && ++tiffs == 4) {  // DSLR, band 0, band 1 written; die in band 2
+      if (p.extension() == ".tiff" && ++tiffs == 4) {  // bands 0, 1 and 2 written; die in band 3
         std::ofstream(p.parent_path() / ("." + p.filename().string() + ".tmp-Xy12Zw"))
             << std::string(bytes / 2, 'x');
         ::_exit(42);
@@ -654,7 +682,7 @@ TEST_F(SequencerTest, CrashMidWriteLeavesNoPartialFileAndRecoveryKeepsFinishedFr
     EXPECT_FALSE(f.corrupt);
     EXPECT_EQ(*sha256File(store.captureDir(ids[0]) / f.path), f.sha256);
   }
-  EXPECT_FALSE(fs::exists(store.captureDir(ids[0]) / "spectral/band_02_560nm.tiff"));
+  EXPECT_FALSE(fs::exists(store.captureDir(ids[0]) / "spectral/band_03_580nm.tiff"));
   EXPECT_TRUE(m->recovered_files.empty());
   EXPECT_EQ((*(*cat)->get(ids[0]))->state, CaptureState::Incomplete);
 }
