@@ -214,10 +214,12 @@ int main(int argc, char** argv) {
       controller.abortNow("aborted: daemon stopped (second signal)");
       continue;
     }
-    log->info("{}: finishing the running step, then stopping", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+    const std::string name = sig == SIGTERM ? "SIGTERM" : "SIGINT";
+    log->info("{}: finishing the running step, then stopping", name);
     sd_notify(0, "STOPPING=1\nSTATUS=stopping");
-    stopper = std::jthread([&] {
-      controller.shutdown(std::string("daemon stopping (") + (sig == SIGTERM ? "SIGTERM" : "SIGINT") + ")");
+    // `sig` dies with this loop iteration while the thread runs on: the signal's name goes by value.
+    stopper = std::jthread([&controller, &server, &preview, &done, name] {
+      controller.shutdown("daemon stopping (" + name + ")");
       server.shutdown(std::chrono::milliseconds(2000));
       preview.stop();
       done.store(true);
