@@ -100,6 +100,60 @@ Status ensureOpen(drivers::Device* d) {
   return OkStatus();
 }
 
+// Bands closer than the spectral device resolves image the same band twice (540 and 540.0001 nm).
+Status checkBandSpacing(std::vector<double> nm, double resolution_nm, std::string_view device) {
+  std::sort(nm.begin(), nm.end());
+  for (size_t i = 1; i < nm.size(); ++i) {
+    if (nm[i] == nm[i - 1])
+      return absl::InvalidArgumentError(fmt::format("wavelength {} nm is listed twice", nm[i]));
+    if (nm[i] - nm[i - 1] < resolution_nm)
+      return absl::InvalidArgumentError(
+          fmt::format("wavelengths {} and {} nm are closer than the {} resolution of {} nm: they would image "
+                      "the same band",
+                      nm[i - 1], nm[i], device, resolution_nm));
+  }
+  return OkStatus();
+}
+
+// The reference capture `id` a capture takes its white/dark frames from: a complete reference capture, in
+// the same mode, with a white frame at every wavelength. `id` becomes a path: a capture id or nothing.
+StatusOr<Manifest> referenceFor(const CaptureStore& store, const std::string& id, SpectralMode mode,
+                                const std::vector<double>& wavelengths_nm) {
+  if (!isValidCaptureId(id))
+    return absl::InvalidArgumentError("references_from is not a capture id (YYYYMMDDTHHMMSSZ-xxxxxx)");
+  auto ref = store.readManifest(id);
+  if (!ref.ok()) {
+    if (ref.status().code() == Code::kNotFound)
+      return absl::NotFoundError(
+          fmt::format("reference capture {} not found (mvhsictl list --kind reference)", id));
+    return ref.status();
+  }
+  if (ref->kind != "reference")
+    return absl::FailedPreconditionError(
+        fmt::format("capture {} is a {} capture, not a reference capture (mvhsictl list --kind reference)",
+                    id, ref->kind));
+  if (ref->state != state::kComplete)
+    return absl::FailedPreconditionError(
+        fmt::format("reference capture {} is {}, not complete; take a new one", id, ref->state));
+  if (ref->mode != toString(mode))
+    return absl::FailedPreconditionError(fmt::format(
+        "reference capture {} was taken in {} mode, this capture is {}", id, ref->mode, toString(mode)));
+  for (double nm : wavelengths_nm) {
+    bool found = false;
+    for (const BandEntry& b : ref->bands)
+      found = found || (std::abs(b.wavelength_nm - nm) < 0.01 && !b.white.empty());
+    if (!found) {
+      std::string have;
+      for (const BandEntry& b : ref->bands) have += (have.empty() ? "" : ", ") + nmLabel(b.wavelength_nm);
+      return absl::FailedPreconditionError(
+          fmt::format("reference capture {} has no white frame at {} nm (it has {}); take a reference with "
+                      "these wavelengths",
+                      id, nmLabel(nm), have));
+    }
+  }
+  return ref;
+}
+
 }  // namespace
 
 struct Sequencer::Run {
@@ -149,7 +203,7 @@ StatusOr<CapturePlan> Sequencer::plan(const CaptureRequest& req) {
   if (p.kind == "subject" && !devices_.dslr)
     return absl::FailedPreconditionError(
         "the rig config has no 'dslr' device: a subject capture starts with the multiview shot");
-  double lo = 0, hi = 0;
+  double lo = 0, hi = 0, resolution_nm = 0;
   if (p.mode == SpectralMode::Lctf) {
     if (!devices_.lctf)
       return absl::FailedPreconditionError(
@@ -160,6 +214,7 @@ StatusOr<CapturePlan> Sequencer::plan(const CaptureRequest& req) {
     lo = devices_.lctf->range().min_nm;
     hi = devices_.lctf->range().max_nm;
     p.fwhm_nm = devices_.lctf->range().fwhm_nm;
+    resolution_nm = p.fwhm_nm;  // a fixed passband: its width is what the filter resolves
   } else {
     if (!devices_.ol490)
       return absl::FailedPreconditionError(
@@ -170,6 +225,7 @@ StatusOr<CapturePlan> Sequencer::plan(const CaptureRequest& req) {
     lo = devices_.ol490->range().min_nm;
     hi = devices_.ol490->range().max_nm;
     p.fwhm_nm = std::max(config_.ol490_bandwidth_nm, devices_.ol490->range().resolution_nm);
+    resolution_nm = devices_.ol490->range().resolution_nm;
   }
   if (white && p.kind == "subject" && !devices_.place_target)
     return absl::FailedPreconditionError(
@@ -183,14 +239,12 @@ StatusOr<CapturePlan> Sequencer::plan(const CaptureRequest& req) {
   if (n == 0 || int(n) > config_.max_wavelengths)
     return absl::InvalidArgumentError(
         fmt::format("need 1 to {} wavelengths, got {}", config_.max_wavelengths, n));
-  std::set<double> seen;
-  for (double nm : p.wavelengths_nm) {
+  const char* device = p.mode == SpectralMode::Lctf ? "LCTF's" : "OL490's";
+  for (double nm : p.wavelengths_nm)
     if (!std::isfinite(nm) || nm < lo || nm > hi)
-      return absl::OutOfRangeError(fmt::format("wavelength {} nm is outside the {} range [{}, {}] nm", nm,
-                                               p.mode == SpectralMode::Lctf ? "LCTF's" : "OL490's", lo, hi));
-    if (!seen.insert(nm).second)
-      return absl::InvalidArgumentError(fmt::format("wavelength {} nm is listed twice", nm));
-  }
+      return absl::OutOfRangeError(
+          fmt::format("wavelength {} nm is outside the {} range [{}, {}] nm", nm, device, lo, hi));
+  MVHSI_RETURN_IF_ERROR(checkBandSpacing(p.wavelengths_nm, resolution_nm, device));
   auto expand = [&](const std::vector<double>& given, double fallback, const char* what,
                     std::vector<double>& out) -> Status {
     if (given.empty()) {
@@ -221,36 +275,9 @@ StatusOr<CapturePlan> Sequencer::plan(const CaptureRequest& req) {
   }
   p.dslr_raw = req.dslr_raw.value_or(config_.dslr_raw);
 
-  // An earlier reference capture: must be complete, same mode, and cover every wavelength.
   if (!req.references_from.empty()) {
-    auto ref = store_.readManifest(req.references_from);
-    if (!ref.ok()) {
-      if (ref.status().code() == Code::kNotFound)
-        return absl::NotFoundError(fmt::format(
-            "reference capture {} not found (mvhsictl list --kind reference)", req.references_from));
-      return ref.status();
-    }
-    if (ref->state != state::kComplete)
-      return absl::FailedPreconditionError(fmt::format(
-          "reference capture {} is {}, not complete; take a new one", req.references_from, ref->state));
-    if (ref->mode != toString(p.mode))
-      return absl::FailedPreconditionError(
-          fmt::format("reference capture {} was taken in {} mode, this capture is {}", req.references_from,
-                      ref->mode, toString(p.mode)));
-    for (double nm : p.wavelengths_nm) {
-      bool found = false;
-      for (const BandEntry& b : ref->bands)
-        found = found || (std::abs(b.wavelength_nm - nm) < 0.01 && !b.white.empty());
-      if (!found) {
-        std::string have;
-        for (const BandEntry& b : ref->bands) have += (have.empty() ? "" : ", ") + nmLabel(b.wavelength_nm);
-        return absl::FailedPreconditionError(
-            fmt::format("reference capture {} has no white frame at {} nm (it has {}); take a reference with "
-                        "these wavelengths",
-                        req.references_from, nmLabel(nm), have));
-      }
-    }
-    p.reference = *ref;
+    MVHSI_ASSIGN_OR_RETURN(Manifest ref, referenceFor(store_, req.references_from, p.mode, p.wavelengths_nm));
+    p.reference = std::move(ref);
   }
 
   // Steps.
