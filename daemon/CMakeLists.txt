@@ -11,7 +11,7 @@ target_link_libraries(mvhsi_daemon_core PUBLIC
 target_sources(mvhsi_daemon_core PRIVATE
   devices/device_manager.cpp processing/processing_runner.cpp preview/preview_hub.cpp
   controller/event_hub.cpp controller/capture_controller.cpp controller/capture_query.cpp
-  controller/daemon_status.cpp)
+  controller/daemon_status.cpp controller/request_checks.cpp)
 
 add_library(mvhsi_daemon_grpc
   server/daemon_server.cpp server/conversions.cpp server/streams.cpp server/devices_service.cpp

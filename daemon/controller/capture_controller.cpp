@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "daemon/controller/capture_query.h"
+#include "daemon/controller/request_checks.h"
 
 namespace mvhsi::daemon {
 
@@ -29,6 +30,27 @@ absl::StatusCode codeForState(const std::string& state, const std::string& error
     return absl::StatusCode::kDeadlineExceeded;
   if (error.find("corrupt") != std::string::npos) return absl::StatusCode::kDataLoss;
   return absl::StatusCode::kInternal;
+}
+
+absl::StatusCode codeForProcessing(const std::string& state) {
+  if (state == "complete") return absl::StatusCode::kOk;
+  if (state == "interrupted") return absl::StatusCode::kAborted;
+  return absl::StatusCode::kInternal;
+}
+
+// CAPTURE_FINISHED of a capture that finished before this daemon's event history began.
+DaemonEvent finishedEvent(const Manifest& m) {
+  DaemonEvent e;
+  e.type = DaemonEvent::Type::CaptureFinished;
+  e.capture_id = m.capture_id;
+  e.state = m.state;
+  e.error = m.error;
+  e.step = m.steps_done;
+  e.total_steps = m.steps_total;
+  e.fraction = m.steps_total > 0 ? double(m.steps_done) / m.steps_total : 0;
+  e.message = "capture " + m.state;
+  e.code = codeForState(m.state, m.error);
+  return e;
 }
 
 }  // namespace
@@ -69,15 +91,19 @@ bool CaptureController::running() const {
 
 StatusOr<std::string> CaptureController::start(const CaptureRequest& request, bool skip_processing,
                                                EventHub::Callback subscriber, uint64_t* token) {
+  MVHSI_RETURN_IF_ERROR(checkCaptureRequest(request));
   std::thread previous;
   {
-    std::lock_guard lock(mutex_);
+    std::unique_lock lock(mutex_);
     if (stopping_) return absl::UnavailableError("the daemon is shutting down; retry when it is back");
     if (capture_running_ || starting_)
       return absl::FailedPreconditionError(
           fmt::format("capture {} is running; wait for it to finish or abort it (mvhsictl abort)",
                       status_.capture_id.empty() ? "(starting)" : status_.capture_id));
+    // The capture holds the rig from here: new property changes and scene loads are refused, those under
+    // way finish first (a property write, a scene load: short).
     starting_ = true;
+    cv_.wait(lock, [&] { return reconfiguring_ == 0; });
     previous = std::move(capture_thread_);
   }
   // The previous capture's thread may still be queueing its processing: join it without holding the lock.
@@ -215,12 +241,8 @@ void CaptureController::captureThread(CapturePlan plan, bool skip_processing) {
 }
 
 Status CaptureController::process(const std::string& id, EventHub::Callback subscriber, uint64_t* token) {
-  auto m = store_.readManifest(id);
-  if (!m.ok()) {
-    if (m.status().code() == absl::StatusCode::kNotFound)
-      return absl::NotFoundError(fmt::format("no capture {}", id));
-    return m.status();
-  }
+  auto m = readCaptureManifest(store_, id);
+  if (!m.ok()) return m.status();
   if (m->state != state::kComplete || m->kind != "subject")
     return absl::FailedPreconditionError(
         fmt::format("capture {} is a {} capture in state {}: only complete subject captures are processed",
@@ -231,7 +253,9 @@ Status CaptureController::process(const std::string& id, EventHub::Callback subs
       std::find(processing_queue_.begin(), processing_queue_.end(), id) != processing_queue_.end())
     return absl::FailedPreconditionError(fmt::format("capture {} is already being processed", id));
   MVHSI_RETURN_IF_ERROR(catalogue_.setProcessing(id, "queued", "", ""));
-  if (subscriber) *token = events_.subscribe(id, std::move(subscriber));
+  // This run's events only: the subscriber (and later watchers) must not take an earlier run's for it.
+  events_.beginProcessing(id, finishedEvent(*m));
+  if (subscriber) *token = events_.subscribe(id, std::move(subscriber), EventHub::Replay::None);
   processing_queue_.push_back(id);
   status_.processing_queued = int(processing_queue_.size());
   cv_.notify_all();
@@ -303,39 +327,52 @@ void CaptureController::processingThread(std::stop_token stop) {
     done.message = outcome.state == "complete"
                        ? fmt::format("processing complete ({:.1f} s)", outcome.duration_s)
                        : "processing " + outcome.state + ": " + outcome.error;
-    done.code = outcome.state == "complete"      ? absl::StatusCode::kOk
-                : outcome.state == "interrupted" ? absl::StatusCode::kAborted
-                                                 : absl::StatusCode::kInternal;
-    events_.publish(done);
+    done.code = codeForProcessing(outcome.state);
     std::lock_guard lock(mutex_);
     processing_now_.clear();
     status_.processing_capture_id.clear();
     status_.processing_stage.clear();
     status_.processing_fraction = 0;
     if (outcome.state != "complete") status_.last_error = "processing " + id + ": " + outcome.error;
+    // Published under the lock, with the run already over: a client that reprocesses as soon as it sees
+    // this event is not refused as "already being processed", and its new run cannot receive this event.
+    events_.publish(done);
   }
 }
 
-StatusOr<std::optional<DaemonEvent>> CaptureController::watch(const std::string& id,
-                                                              EventHub::Callback subscriber,
-                                                              uint64_t* token) {
+StatusOr<std::vector<DaemonEvent>> CaptureController::watch(const std::string& id, bool include_processing,
+                                                            EventHub::Callback subscriber, uint64_t* token) {
   if (events_.hasHistory(id)) {
     *token = events_.subscribe(id, std::move(subscriber));
-    return std::nullopt;
+    return std::vector<DaemonEvent>{};
   }
   MVHSI_ASSIGN_OR_RETURN(Manifest m, readCaptureManifest(store_, id));
-  DaemonEvent e;
-  e.type = Type::CaptureFinished;
-  e.capture_id = id;
-  e.state = m.state;
-  e.error = m.error;
-  e.step = m.steps_done;
-  e.total_steps = m.steps_total;
-  e.message = "capture " + m.state;
-  return e;
+  std::vector<DaemonEvent> events = {finishedEvent(m)};
+  auto row = catalogue_.get(id);
+  if (!include_processing || !row.ok() || !row->has_value()) return events;
+  // Processing that ended before the history began: its outcome, as the catalogue recorded it.
+  const CatalogueEntry& entry = **row;
+  if (entry.processing_state != "complete" && entry.processing_state != "failed" &&
+      entry.processing_state != "interrupted")
+    return events;
+  events.front().processing_follows = true;
+  DaemonEvent done;
+  done.type = Type::ProcessingFinished;
+  done.capture_id = id;
+  done.state = entry.processing_state;
+  done.error = entry.processing_error;
+  done.fraction = 1.0;
+  done.time = entry.processing_finished_at;
+  done.message = "processing " + entry.processing_state + (entry.processing_error.empty() ? "" : ": ") +
+                 entry.processing_error;
+  done.code = codeForProcessing(entry.processing_state);
+  events.push_back(std::move(done));
+  return events;
 }
 
 StatusOr<std::string> CaptureController::abort(const std::string& id, const std::string& reason) {
+  MVHSI_RETURN_IF_ERROR(checkOptionalCaptureId("id", id));
+  MVHSI_RETURN_IF_ERROR(checkText("reason", reason, kReasonLimit));
   std::lock_guard lock(mutex_);
   if (!capture_running_) return absl::FailedPreconditionError("no capture is running");
   if (!id.empty() && id != status_.capture_id)
@@ -346,10 +383,27 @@ StatusOr<std::string> CaptureController::abort(const std::string& id, const std:
   return status_.capture_id;
 }
 
+bool CaptureController::beginReconfiguring() {
+  std::lock_guard lock(mutex_);
+  if (capture_running_ || starting_) return false;
+  ++reconfiguring_;
+  return true;
+}
+
+void CaptureController::endReconfiguring() {
+  std::lock_guard lock(mutex_);
+  --reconfiguring_;
+  cv_.notify_all();
+}
+
 StatusOr<PropertySnapshot> CaptureController::setProperty(const std::string& role, const std::string& name,
                                                           const std::optional<drivers::PropertyValue>& value,
                                                           const std::string& text) {
-  auto p = devices_.setProperty(role, name, value, text);
+  // Either no capture can start until the value is written, or one holds the rig and only properties
+  // settable while busy go through: decided once, so a capture starting meanwhile cannot slip in between.
+  const bool exclusive = beginReconfiguring();
+  auto p = devices_.setProperty(role, name, value, text, /*capture_holds_rig=*/!exclusive);
+  if (exclusive) endReconfiguring();
   if (p.ok()) log_->info("{}.{} set to {}", role, name, p->value ? drivers::toString(*p->value) : "?");
   return p;
 }
@@ -359,9 +413,11 @@ Status CaptureController::loadScene(const std::string& scene,
   auto* world = devices_.rig().world();
   if (!world)
     return absl::FailedPreconditionError("this rig is not simulated: scenes exist only on simulated rigs");
-  if (running())
+  if (!beginReconfiguring())
     return absl::FailedPreconditionError("a capture is running; load the scene between captures");
-  MVHSI_RETURN_IF_ERROR(world->loadScene(scene, params));
+  Status st = world->loadScene(scene, params);
+  endReconfiguring();
+  MVHSI_RETURN_IF_ERROR(st);
   log_->info("scene '{}' loaded", scene);
   return OkStatus();
 }

@@ -52,10 +52,11 @@ class CaptureController {
   StatusOr<std::string> start(const CaptureRequest& request, bool skip_processing,
                               EventHub::Callback subscriber, uint64_t* token);
   // Follows capture `id`: subscribes `subscriber` to its events when the hub has them (token in *token,
-  // returns nullopt); a capture that finished before this daemon started, or long ago, has no events: its
-  // final event is built from the manifest and returned instead.
-  StatusOr<std::optional<DaemonEvent>> watch(const std::string& id, EventHub::Callback subscriber,
-                                             uint64_t* token);
+  // returns no events); a capture that finished before this daemon started, or long ago, has no history:
+  // its final events are returned instead, built from the manifest (and, with `include_processing`, the
+  // catalogue's record of its processing), each ending as the capture really ended.
+  StatusOr<std::vector<DaemonEvent>> watch(const std::string& id, bool include_processing,
+                                           EventHub::Callback subscriber, uint64_t* token);
   // Aborts the running capture (id empty or equal to it). NotFound/FailedPrecondition otherwise.
   StatusOr<std::string> abort(const std::string& id, const std::string& reason);
   // Queues processing of a finished capture (ProcessCapture RPC); subscriber as for start().
@@ -64,8 +65,9 @@ class CaptureController {
   // force).
   Status deleteCapture(const std::string& id, bool force);
 
-  // Properties and scenes change the rig under a capture: refused while one runs, except properties that
-  // are settable_while_busy (fault injection, cooling).
+  // Properties and scenes change the rig under a capture: refused from the moment a capture is asked for
+  // until it ended, except properties that are settable_while_busy (fault injection, cooling); a capture
+  // asked for while one is being written waits for it.
   StatusOr<PropertySnapshot> setProperty(const std::string& role, const std::string& name,
                                          const std::optional<drivers::PropertyValue>& value,
                                          const std::string& text);
@@ -87,6 +89,9 @@ class CaptureController {
   void onProgress(const ProgressEvent& ev);
   void publishFinal(const CaptureResult& r, bool processing_follows);
   bool wantsProcessing(const Manifest& m) const;
+  // A property write or scene load that no capture may overlap: false while a capture holds the rig.
+  bool beginReconfiguring();
+  void endReconfiguring();
 
   DeviceManager& devices_;
   CaptureStore& store_;
@@ -107,6 +112,7 @@ class CaptureController {
   std::thread capture_thread_;
   bool capture_running_ = false;
   bool starting_ = false;  // a start() is planning (outside the lock)
+  int reconfiguring_ = 0;  // property writes and scene loads under way (start() waits for them)
   std::deque<std::string> processing_queue_;
   std::string processing_now_;
   std::jthread processing_thread_;

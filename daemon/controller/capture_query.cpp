@@ -5,14 +5,14 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
+#include "daemon/controller/request_checks.h"
 
 namespace mvhsi::daemon {
 
 namespace fs = std::filesystem;
 
 StatusOr<Manifest> readCaptureManifest(const CaptureStore& store, const std::string& id, std::string* text) {
-  if (!isValidCaptureId(id))
-    return absl::InvalidArgumentError(fmt::format("'{}' is not a capture id (YYYYMMDDTHHMMSSZ-xxxxxx)", id));
+  MVHSI_RETURN_IF_ERROR(checkCaptureId("id", id));
   auto json = readFile(store.captureDir(id) / "manifest.json");
   if (!json.ok()) {
     if (json.status().code() == absl::StatusCode::kNotFound)
@@ -32,6 +32,7 @@ StatusOr<CaptureDetails> CaptureQuery::details(const std::string& id) const {
     c.summary.processing_state = (*row)->processing_state;
     c.summary.processing_error = (*row)->processing_error;
   }
+  clip(c.summary);
   c.files = std::move(m.files);
   c.recovered_files = std::move(m.recovered_files);
   c.processed_files = processedFiles(id);
@@ -63,7 +64,18 @@ std::vector<FileEntry> CaptureQuery::processedFiles(const std::string& id) const
 }
 
 StatusOr<std::vector<CatalogueEntry>> CaptureQuery::list(const CatalogueQuery& query) const {
-  return catalogue_.list(query);
+  MVHSI_ASSIGN_OR_RETURN(std::vector<CatalogueEntry> rows, catalogue_.list(query));
+  for (CatalogueEntry& e : rows) clip(e);
+  return rows;
+}
+
+void CaptureQuery::clip(CatalogueEntry& e) {
+  constexpr TextLimit kMessage{1024, true};  // errors the daemon wrote (they quote abort reasons)
+  e.subject_id = clipText(e.subject_id, kIdLimit);
+  e.session_id = clipText(e.session_id, kIdLimit);
+  e.notes = clipText(e.notes, kNotesLimit);
+  e.error = clipText(e.error, kMessage);
+  e.processing_error = clipText(e.processing_error, kMessage);
 }
 
 StatusOr<DownloadableFile> CaptureQuery::file(const std::string& id, const std::string& path) const {
@@ -72,7 +84,7 @@ StatusOr<DownloadableFile> CaptureQuery::file(const std::string& id, const std::
     for (const FileEntry& f : *list)
       if (f.path == path) return DownloadableFile{c.directory / f.path, f.sha256};
   return absl::NotFoundError(
-      fmt::format("capture {} has no file '{}' (mvhsictl show {} lists them)", id, path, id));
+      fmt::format("capture {} has no file {} (mvhsictl show {} lists them)", id, quoteForError(path), id));
 }
 
 }  // namespace mvhsi::daemon

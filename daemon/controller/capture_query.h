@@ -44,6 +44,9 @@ class CaptureQuery {
 
  private:
   std::vector<FileEntry> processedFiles(const std::string& id) const;
+  // The summary's text fields within the request limits: one capture stored by an older version with a
+  // huge or malformed field must not make the list fail for everyone.
+  static void clip(CatalogueEntry& e);
 
   const CaptureStore& store_;
   Catalogue& catalogue_;

@@ -48,14 +48,22 @@ class EventHub {
  public:
   using Callback = std::function<void(const DaemonEvent&)>;
 
-  // Replays the history of `capture_id`, then delivers live events for it. Returns a token for unsubscribe.
-  uint64_t subscribe(const std::string& capture_id, Callback callback);
+  enum class Replay { History, None };
+  // Replays the history of `capture_id` (unless Replay::None: only what comes next), then delivers live
+  // events for it. Returns a token for unsubscribe.
+  uint64_t subscribe(const std::string& capture_id, Callback callback, Replay replay = Replay::History);
   void unsubscribe(uint64_t token);
   void publish(const DaemonEvent& event);
   bool hasHistory(const std::string& capture_id) const;
+  // A new processing run of `capture_id` is queued: its history keeps the capture's events but drops those
+  // of earlier runs, and its CAPTURE_FINISHED now announces processing, so a watcher that arrives later
+  // follows this run. `finished` stands in for CAPTURE_FINISHED when the history has none (a capture taken
+  // before this daemon started).
+  void beginProcessing(const std::string& capture_id, const DaemonEvent& finished);
 
  private:
   static constexpr size_t kCapturesKept = 32;
+  std::vector<DaemonEvent>& historyOf(const std::string& capture_id);  // mutex_ held
   mutable std::mutex mutex_;
   std::map<std::string, std::vector<DaemonEvent>> history_;
   std::deque<std::string> order_;

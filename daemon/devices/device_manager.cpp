@@ -58,7 +58,7 @@ StatusOr<DeviceSnapshot> DeviceManager::get(const std::string& role) const {
 
 StatusOr<PropertySnapshot> DeviceManager::setProperty(const std::string& role, const std::string& name,
                                                       const std::optional<drivers::PropertyValue>& value,
-                                                      const std::string& text) {
+                                                      const std::string& text, bool capture_holds_rig) {
   MVHSI_ASSIGN_OR_RETURN(DeviceSnapshot snap, get(role));
   drivers::Device* d = rig_->device(role);
   const drivers::PropertyDescriptor* desc = d->properties().find(name);
@@ -67,7 +67,7 @@ StatusOr<PropertySnapshot> DeviceManager::setProperty(const std::string& role, c
     for (const auto& p : d->properties().list()) known += (known.empty() ? "" : ", ") + p.name;
     return absl::NotFoundError(fmt::format("{}: no property '{}' (known: {})", role, name, known));
   }
-  if (captureActive() && !desc->settable_while_busy)
+  if (capture_holds_rig && !desc->settable_while_busy)
     return absl::FailedPreconditionError(fmt::format(
         "{}: a capture is running; '{}' can be changed between captures (or abort the capture first)", role,
         name));

@@ -72,11 +72,11 @@ class DeviceManager {
   std::vector<DeviceSnapshot> list(bool with_properties) const;
   // NotFound for an unknown role (naming the configured ones).
   StatusOr<DeviceSnapshot> get(const std::string& role) const;
-  // Typed value or text (parsed by the property's type). FailedPrecondition while a capture runs unless the
-  // property is settable_while_busy.
+  // Typed value or text (parsed by the property's type). With `capture_holds_rig` (the caller decided so,
+  // under the capture controller's lock) FailedPrecondition unless the property is settable_while_busy.
   StatusOr<PropertySnapshot> setProperty(const std::string& role, const std::string& name,
                                          const std::optional<drivers::PropertyValue>& value,
-                                         const std::string& text);
+                                         const std::string& text, bool capture_holds_rig);
 
   RigDevices rigDevices() const;
 

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "daemon/server/captures_service.h"
 
+#include "daemon/controller/request_checks.h"
 #include "daemon/server/conversions.h"
 #include "daemon/server/streams.h"
 #include "daemon/server/unary.h"
@@ -12,8 +13,13 @@ using grpc::CallbackServerContext;
 grpc::ServerWriteReactor<v1::CaptureEvent>* CapturesService::StartCapture(
     CallbackServerContext*, const v1::StartCaptureRequest* req) {
   auto* stream = new EventStream(controller_.events(), req->wait_for_processing());
+  auto request = fromProto(*req);
+  if (!request.ok()) {
+    stream->reject(toGrpc(request.status()));
+    return stream;
+  }
   uint64_t token = 0;
-  auto id = controller_.start(fromProto(*req), req->skip_processing(), stream->callback(), &token);
+  auto id = controller_.start(*request, req->skip_processing(), stream->callback(), &token);
   if (id.ok())
     stream->attach(token);
   else
@@ -25,14 +31,13 @@ grpc::ServerWriteReactor<v1::CaptureEvent>* CapturesService::WatchCapture(
     CallbackServerContext*, const v1::WatchCaptureRequest* req) {
   auto* stream = new EventStream(controller_.events(), req->include_processing());
   uint64_t token = 0;
-  auto final_event = controller_.watch(req->id(), stream->callback(), &token);
-  if (!final_event.ok()) {
-    stream->reject(toGrpc(final_event.status()));
-  } else if (*final_event) {
-    stream->finalOnly(**final_event);
-  } else {
+  auto final_events = controller_.watch(req->id(), req->include_processing(), stream->callback(), &token);
+  if (!final_events.ok())
+    stream->reject(toGrpc(final_events.status()));
+  else if (!final_events->empty())
+    stream->finalOnly(*final_events);
+  else
     stream->attach(token);
-  }
   return stream;
 }
 
@@ -54,12 +59,9 @@ grpc::ServerUnaryReactor* CapturesService::GetCapture(CallbackServerContext* ctx
 grpc::ServerUnaryReactor* CapturesService::ListCaptures(CallbackServerContext* ctx,
                                                         const v1::ListCapturesRequest* req,
                                                         v1::ListCapturesResponse* resp) {
-  CatalogueQuery q;
-  q.subject_id = req->subject_id();
-  q.state = req->state();
-  q.kind = req->kind();
-  q.limit = req->limit();
-  auto rows = query_.list(q);
+  auto q = fromProto(*req);
+  if (!q.ok()) return finishUnary(ctx, q.status());
+  auto rows = query_.list(*q);
   if (rows.ok())
     for (const auto& r : *rows) toProto(r, resp->add_captures());
   return finishUnary(ctx, rows.status());
@@ -68,13 +70,14 @@ grpc::ServerUnaryReactor* CapturesService::ListCaptures(CallbackServerContext* c
 grpc::ServerUnaryReactor* CapturesService::DeleteCapture(CallbackServerContext* ctx,
                                                          const v1::DeleteCaptureRequest* req,
                                                          v1::DeleteCaptureResponse*) {
-  if (!isValidCaptureId(req->id()))
-    return finishUnary(ctx, absl::InvalidArgumentError(fmt::format("'{}' is not a capture id", req->id())));
+  if (Status st = checkCaptureId("id", req->id()); !st.ok()) return finishUnary(ctx, st);
   return finishUnary(ctx, controller_.deleteCapture(req->id(), req->force()));
 }
 
 grpc::ServerWriteReactor<v1::FileChunk>* CapturesService::DownloadFile(CallbackServerContext*,
                                                                        const v1::DownloadFileRequest* req) {
+  if (Status st = checkCaptureId("capture_id", req->capture_id()); !st.ok())
+    return new RejectedStream<v1::FileChunk>(toGrpc(st));
   auto file = query_.file(req->capture_id(), req->path());
   if (!file.ok()) return new RejectedStream<v1::FileChunk>(toGrpc(file.status()));
   return new FileStream(file->path, req->offset(), file->sha256);
@@ -83,9 +86,8 @@ grpc::ServerWriteReactor<v1::FileChunk>* CapturesService::DownloadFile(CallbackS
 grpc::ServerWriteReactor<v1::CaptureEvent>* CapturesService::ProcessCapture(
     CallbackServerContext*, const v1::ProcessCaptureRequest* req) {
   auto* stream = new EventStream(controller_.events(), true);
-  if (!isValidCaptureId(req->id())) {
-    stream->reject(
-        grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "'" + req->id() + "' is not a capture id"));
+  if (Status st = checkCaptureId("id", req->id()); !st.ok()) {
+    stream->reject(toGrpc(st));
     return stream;
   }
   uint64_t token = 0;

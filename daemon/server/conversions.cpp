@@ -1,13 +1,27 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "daemon/server/conversions.h"
 
+#include <cmath>
 #include <utility>
+
+#include "daemon/controller/request_checks.h"
 
 namespace mvhsi::daemon {
 
 grpc::Status toGrpc(const Status& status) {
   if (status.ok()) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), messageOf(status));
+  return toGrpc(status.code(), messageOf(status));
+}
+
+grpc::Status toGrpc(absl::StatusCode code, std::string message) {
+  if (code == absl::StatusCode::kOk) return grpc::Status::OK;
+  if (message.size() > kMaxErrorBytes) {
+    size_t cut = kMaxErrorBytes;
+    while (cut > 0 && (static_cast<unsigned char>(message[cut]) & 0xC0) == 0x80) --cut;  // a UTF-8 boundary
+    message.resize(cut);
+    message += "…";
+  }
+  return grpc::Status(static_cast<grpc::StatusCode>(code), message);
 }
 
 namespace {
@@ -298,14 +312,44 @@ std::optional<drivers::PropertyValue> fromProto(const pb::PropertyValue& v) {
   }
 }
 
-CaptureRequest fromProto(const pb::StartCaptureRequest& r) {
+namespace {
+
+Status unknownEnum(std::string_view field, int value, std::string_view valid) {
+  return absl::InvalidArgumentError(
+      fmt::format("{}: {} is not a value this daemon knows ({})", field, value, valid));
+}
+
+}  // namespace
+
+StatusOr<CaptureRequest> fromProto(const pb::StartCaptureRequest& r) {
   CaptureRequest c;
-  c.kind = r.kind() == pb::CAPTURE_KIND_REFERENCE ? "reference" : "subject";
+  switch (r.kind()) {
+    case pb::CAPTURE_KIND_UNSPECIFIED:
+    case pb::CAPTURE_KIND_SUBJECT:
+      c.kind = "subject";
+      break;
+    case pb::CAPTURE_KIND_REFERENCE:
+      c.kind = "reference";
+      break;
+    default:
+      return unknownEnum("kind", r.kind(), "CAPTURE_KIND_SUBJECT or CAPTURE_KIND_REFERENCE");
+  }
+  switch (r.mode()) {
+    case pb::SPECTRAL_MODE_UNSPECIFIED:
+      break;  // the daemon's sequencer.mode
+    case pb::SPECTRAL_MODE_LCTF:
+      c.mode = SpectralMode::Lctf;
+      break;
+    case pb::SPECTRAL_MODE_OL490:
+      c.mode = SpectralMode::Ol490;
+      break;
+    default:
+      return unknownEnum("mode", r.mode(),
+                         "SPECTRAL_MODE_LCTF, SPECTRAL_MODE_OL490, or unset for the daemon's default");
+  }
   c.wavelengths_nm.assign(r.wavelengths_nm().begin(), r.wavelengths_nm().end());
   c.exposures_s.assign(r.exposures_s().begin(), r.exposures_s().end());
   c.white_exposures_s.assign(r.white_exposures_s().begin(), r.white_exposures_s().end());
-  if (r.mode() == pb::SPECTRAL_MODE_LCTF) c.mode = SpectralMode::Lctf;
-  if (r.mode() == pb::SPECTRAL_MODE_OL490) c.mode = SpectralMode::Ol490;
   c.subject_id = r.subject_id();
   c.session_id = r.session_id();
   c.notes = r.notes();
@@ -316,8 +360,55 @@ CaptureRequest fromProto(const pb::StartCaptureRequest& r) {
   return c;
 }
 
-PreviewSourceKind fromProto(pb::PreviewSource source) {
-  return source == pb::PREVIEW_SOURCE_CCD ? PreviewSourceKind::Ccd : PreviewSourceKind::Dslr;
+StatusOr<CatalogueQuery> fromProto(const pb::ListCapturesRequest& r) {
+  MVHSI_RETURN_IF_ERROR(checkText("subject_id", r.subject_id(), kIdLimit));
+  if (!r.state().empty() && captureStateToProto(r.state()) == pb::CAPTURE_STATE_UNSPECIFIED)
+    return absl::InvalidArgumentError(
+        fmt::format("state: {} is not a capture state (in_progress, complete, incomplete, aborted, failed)",
+                    quoteForError(r.state())));
+  if (!r.kind().empty() && captureKindToProto(r.kind()) == pb::CAPTURE_KIND_UNSPECIFIED)
+    return absl::InvalidArgumentError(
+        fmt::format("kind: {} is not a capture kind (subject, reference)", quoteForError(r.kind())));
+  if (r.limit() < 0)
+    return absl::InvalidArgumentError(
+        fmt::format("limit: {} is negative (0 lists every capture)", r.limit()));
+  CatalogueQuery q;
+  q.subject_id = r.subject_id();
+  q.state = r.state();
+  q.kind = r.kind();
+  q.limit = r.limit();
+  return q;
+}
+
+StatusOr<PreviewOptions> fromProto(const pb::PreviewRequest& r, const PreviewConfig& config) {
+  PreviewOptions o;
+  switch (r.source()) {
+    case pb::PREVIEW_SOURCE_UNSPECIFIED:
+    case pb::PREVIEW_SOURCE_DSLR:
+      o.source = PreviewSourceKind::Dslr;
+      break;
+    case pb::PREVIEW_SOURCE_CCD:
+      o.source = PreviewSourceKind::Ccd;
+      break;
+    default:
+      return unknownEnum("source", r.source(), "PREVIEW_SOURCE_DSLR or PREVIEW_SOURCE_CCD");
+  }
+  if (!std::isfinite(r.fps()) || r.fps() < 0)
+    return absl::InvalidArgumentError(fmt::format(
+        "fps: {} is not a frame rate (> 0, or 0 for preview.max_fps = {})", r.fps(), config.max_fps));
+  if (r.max_side() < 0)
+    return absl::InvalidArgumentError(fmt::format(
+        "max_side: {} is negative (> 0, or 0 for preview.max_side = {})", r.max_side(), config.max_side));
+  if (r.max_frames() < 0)
+    return absl::InvalidArgumentError(
+        fmt::format("max_frames: {} is negative (0 streams until cancelled)", r.max_frames()));
+  if (!r.format().empty() && r.format() != "png" && r.format() != "jpeg")
+    return absl::InvalidArgumentError("preview format must be jpeg or png");
+  o.fps = r.fps() > 0 ? std::min(r.fps(), config.max_fps) : config.max_fps;
+  o.max_side = r.max_side() > 0 ? std::min(r.max_side(), config.max_side) : config.max_side;
+  o.png = r.format() == "png";
+  o.max_frames = r.max_frames();
+  return o;
 }
 
 }  // namespace mvhsi::daemon

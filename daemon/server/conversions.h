@@ -22,8 +22,11 @@ namespace mvhsi::daemon {
 
 namespace pb = ::mvhsi::v1;
 
-// absl and gRPC share the canonical codes: one to one.
+// absl and gRPC share the canonical codes: one to one. Messages longer than kMaxErrorBytes are cut, so an
+// error that quotes a request cannot overflow the trailer it travels in.
+inline constexpr size_t kMaxErrorBytes = 1024;
 grpc::Status toGrpc(const Status& status);
+grpc::Status toGrpc(absl::StatusCode code, std::string message);
 
 // Responses.
 void toProto(const drivers::PropertyValue& v, pb::PropertyValue* out);
@@ -46,9 +49,19 @@ pb::DaemonState daemonStateToProto(std::string_view state);
 pb::DeviceKind toProto(drivers::DeviceKind kind);
 pb::DeviceState toProto(drivers::DeviceState state);
 
-// Requests.
+// Requests: InvalidArgument naming the field for an enum number this daemon does not know (a newer
+// client's, or garbage) and for values outside what the field means; never a silent default.
 std::optional<drivers::PropertyValue> fromProto(const pb::PropertyValue& v);
-CaptureRequest fromProto(const pb::StartCaptureRequest& r);
-PreviewSourceKind fromProto(pb::PreviewSource source);
+StatusOr<CaptureRequest> fromProto(const pb::StartCaptureRequest& r);
+StatusOr<CatalogueQuery> fromProto(const pb::ListCapturesRequest& r);
+
+struct PreviewOptions {
+  PreviewSourceKind source = PreviewSourceKind::Dslr;
+  double fps = 0;      // > 0, at most preview.max_fps
+  int max_side = 0;    // > 0, at most preview.max_side
+  bool png = false;    // else JPEG
+  int max_frames = 0;  // 0 = until cancelled
+};
+StatusOr<PreviewOptions> fromProto(const pb::PreviewRequest& r, const PreviewConfig& config);
 
 }  // namespace mvhsi::daemon

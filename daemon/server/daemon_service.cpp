@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "daemon/server/daemon_service.h"
 
+#include <cmath>
+
 #include "daemon/server/conversions.h"
 #include "daemon/server/unary.h"
 
@@ -14,6 +16,9 @@ grpc::ServerUnaryReactor* DaemonService::GetStatus(grpc::CallbackServerContext* 
 
 grpc::ServerWriteReactor<v1::DaemonStatus>* DaemonService::WatchStatus(grpc::CallbackServerContext*,
                                                                        const v1::WatchStatusRequest* req) {
+  if (!std::isfinite(req->interval_s()) || req->interval_s() < 0)
+    return new RejectedStream<v1::DaemonStatus>(toGrpc(absl::InvalidArgumentError(
+        fmt::format("interval_s: {} is not an interval (≥ 0.1 s, or 0 for 1 s)", req->interval_s()))));
   return new StatusStream(broadcaster_, req->interval_s(), broadcaster_.build());
 }
 

@@ -8,7 +8,9 @@ namespace mvhsi::daemon {
 
 grpc::ServerWriteReactor<v1::PreviewFrame>* PreviewService::StreamPreview(grpc::CallbackServerContext*,
                                                                           const v1::PreviewRequest* req) {
-  return new PreviewStream(hub_, fromProto(req->source()), *req, config_);
+  auto options = fromProto(*req, config_);
+  if (!options.ok()) return new RejectedStream<v1::PreviewFrame>(toGrpc(options.status()));
+  return new PreviewStream(hub_, *options, config_.jpeg_quality);
 }
 
 }  // namespace mvhsi::daemon

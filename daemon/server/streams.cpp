@@ -11,9 +11,7 @@ namespace {
 
 // How a stream that ends with event `e` ends.
 grpc::Status finalStatus(const DaemonEvent& e) {
-  if (e.code == absl::StatusCode::kOk) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(e.code),
-                      fmt::format("capture {}: {}", e.capture_id, e.error.empty() ? e.state : e.error));
+  return toGrpc(e.code, fmt::format("capture {}: {}", e.capture_id, e.error.empty() ? e.state : e.error));
 }
 
 }  // namespace
@@ -35,12 +33,12 @@ void EventStream::reject(const grpc::Status& status) {
   release(0);
 }
 
-void EventStream::finalOnly(const DaemonEvent& e) {
+void EventStream::finalOnly(const std::vector<DaemonEvent>& events) {
   {
     std::lock_guard lock(mutex_);
-    queue_.push_back(toProto(e));
+    for (const DaemonEvent& e : events) queue_.push_back(toProto(e));
     closing_ = true;
-    final_ = finalStatus(e);
+    final_ = finalStatus(events.back());
     pump();
   }
   release(0);
@@ -170,22 +168,15 @@ void FileStream::next(bool first) {
 
 // ---- preview
 
-PreviewStream::PreviewStream(PreviewHub& hub, PreviewSourceKind source, const pb::PreviewRequest& req,
-                             const PreviewConfig& config)
+PreviewStream::PreviewStream(PreviewHub& hub, const PreviewOptions& o, int jpeg_quality)
     : hub_(hub),
-      max_frames_(req.max_frames()),
-      max_side_(req.max_side() > 0 ? std::min(req.max_side(), config.max_side) : config.max_side),
-      png_(req.format() == "png"),
-      quality_(config.jpeg_quality) {
-  if (!req.format().empty() && req.format() != "png" && req.format() != "jpeg") {
-    finished_ = true;
-    Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "preview format must be jpeg or png"));
-    return;
-  }
-  const double fps = req.fps() > 0 ? req.fps() : config.max_fps;
-  min_interval_ = std::chrono::duration<double>(1.0 / std::min(fps, config.max_fps));
+      max_frames_(o.max_frames),
+      max_side_(o.max_side),
+      png_(o.png),
+      quality_(jpeg_quality),
+      min_interval_(1.0 / o.fps) {
   std::lock_guard lock(mutex_);
-  auto token = hub_.subscribe(source, fps,
+  auto token = hub_.subscribe(o.source, o.fps,
                               [this](std::shared_ptr<const PreviewImage> img) { onFrame(std::move(img)); });
   if (!token.ok()) {
     finished_ = true;

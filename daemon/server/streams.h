@@ -48,8 +48,8 @@ class EventStream final : public grpc::ServerWriteReactor<pb::CaptureEvent> {
   void attach(uint64_t token);
   // Ends the stream without events (request refused).
   void reject(const grpc::Status& status);
-  // A capture the hub has no events of: its final event (from the manifest), then the end.
-  void finalOnly(const DaemonEvent& e);
+  // A capture the hub has no events of: its final events, then the end as the last of them says.
+  void finalOnly(const std::vector<DaemonEvent>& events);
 
   void OnWriteDone(bool ok) override;
   void OnCancel() override;
@@ -92,8 +92,7 @@ class FileStream final : public grpc::ServerWriteReactor<pb::FileChunk> {
 // Preview frames at most at the requested rate; a slow client gets the newest frame, not a backlog.
 class PreviewStream final : public grpc::ServerWriteReactor<pb::PreviewFrame> {
  public:
-  PreviewStream(PreviewHub& hub, PreviewSourceKind source, const pb::PreviewRequest& req,
-                const PreviewConfig& config);
+  PreviewStream(PreviewHub& hub, const PreviewOptions& options, int jpeg_quality);
   void OnWriteDone(bool ok) override;
   void OnCancel() override;
   void OnDone() override;
