@@ -1,7 +1,8 @@
-# Daemon internals without gRPC: storage, catalogue, reconciliation, sequencer, config.
+# Daemon internals without gRPC: storage, catalogue, reconciliation, sequencer, config, controller.
 mvhsi_add_gtest(test_daemon
   SOURCES storage/tiff_io_test.cpp storage/storage_test.cpp sequencer/sequencer_test.cpp
           config/daemon_config_test.cpp processing/processing_runner_test.cpp
+          controller/capture_controller_test.cpp controller/request_checks_test.cpp
   LIBS mvhsi_daemon_core)
 target_compile_definitions(test_daemon PRIVATE MVHSI_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
@@ -9,3 +10,6 @@ target_compile_definitions(test_daemon PRIVATE MVHSI_TEST_SOURCE_DIR="${PROJECT_
 add_test(NAME systemd_unit_verify
   COMMAND ${PROJECT_SOURCE_DIR}/systemd/verify_unit.sh ${PROJECT_SOURCE_DIR}/systemd/mvhsid.service $<TARGET_FILE:mvhsid>)
 set_tests_properties(systemd_unit_verify PROPERTIES LABELS unit SKIP_RETURN_CODE 77 TIMEOUT 60)
+
+# The gRPC server in-process over loopback: request checking, stream endings, the enum twins.
+mvhsi_add_gtest(test_daemon_server SOURCES server/daemon_server_test.cpp LIBS mvhsi_daemon_grpc)
