@@ -70,6 +70,58 @@ int fail(const std::shared_ptr<spdlog::logger>& log, const Status& st) {
   return 1;
 }
 
+// Watchdog: ping at half the interval while the status loop is alive (a deadlocked daemon stops pinging
+// and systemd restarts it). Not running when systemd did not ask for it.
+std::jthread startWatchdog(const DaemonServer& server) {
+  uint64_t watchdog_usec = 0;
+  if (sd_watchdog_enabled(0, &watchdog_usec) <= 0 || watchdog_usec == 0) return {};
+  return std::jthread([&server, watchdog_usec](std::stop_token st) {
+    const auto period = std::chrono::microseconds(watchdog_usec / 2);
+    while (!st.stop_requested()) {
+      if (server.heartbeatAgeS() < double(watchdog_usec) / 2e6) sd_notify(0, "WATCHDOG=1");
+      std::mutex m;
+      std::condition_variable_any cv;
+      std::unique_lock lock(m);
+      cv.wait_for(lock, st, period, [] { return false; });
+    }
+  });
+}
+
+// Until a stop signal's shutdown has finished: the first SIGTERM/SIGINT lets the running step finish, then
+// stops the controller, the server and the preview; a second one cuts the step short. SIGHUP is logged.
+void runSignalLoop(const sigset_t& signals, CaptureController& controller, DaemonServer& server,
+                   PreviewHub& preview, spdlog::logger& log, const std::string& config_name) {
+  std::atomic<bool> done{false};
+  std::jthread stopper;
+  for (;;) {
+    siginfo_t info{};
+    timespec tick{0, 200 * 1000 * 1000};
+    const int sig = sigtimedwait(&signals, &info, &tick);
+    if (done.load()) break;
+    if (sig < 0) continue;
+    if (sig == SIGHUP) {
+      log.warn("SIGHUP: configuration reload is not supported; restart mvhsid to apply a changed {}",
+               config_name);
+      continue;
+    }
+    if (stopper.joinable()) {
+      log.warn("second stop signal: aborting the running step");
+      controller.abortNow("aborted: daemon stopped (second signal)");
+      continue;
+    }
+    const std::string name = sig == SIGTERM ? "SIGTERM" : "SIGINT";
+    log.info("{}: finishing the running step, then stopping", name);
+    sd_notify(0, "STOPPING=1\nSTATUS=stopping");
+    // `sig` dies with this loop iteration while the thread runs on: the signal's name goes by value.
+    stopper = std::jthread([&controller, &server, &preview, &done, name] {
+      controller.shutdown("daemon stopping (" + name + ")");
+      server.shutdown(std::chrono::milliseconds(2000));
+      preview.stop();
+      done.store(true);
+    });
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -178,54 +230,8 @@ int main(int argc, char** argv) {
   }
   sd_notifyf(0, "READY=1\nSTATUS=serving on port %d\nMAINPID=%lu", server.port(), (unsigned long)getpid());
 
-  // Watchdog: ping at half the interval while the status loop is alive (a deadlocked daemon stops pinging
-  // and systemd restarts it).
-  std::jthread watchdog;
-  uint64_t watchdog_usec = 0;
-  if (sd_watchdog_enabled(0, &watchdog_usec) > 0 && watchdog_usec > 0) {
-    watchdog = std::jthread([&server, watchdog_usec](std::stop_token st) {
-      const auto period = std::chrono::microseconds(watchdog_usec / 2);
-      while (!st.stop_requested()) {
-        if (server.heartbeatAgeS() < double(watchdog_usec) / 2e6) sd_notify(0, "WATCHDOG=1");
-        std::mutex m;
-        std::condition_variable_any cv;
-        std::unique_lock lock(m);
-        cv.wait_for(lock, st, period, [] { return false; });
-      }
-    });
-  }
-
-  // Signal loop.
-  std::atomic<bool> done{false};
-  std::jthread stopper;
-  for (;;) {
-    siginfo_t info{};
-    timespec tick{0, 200 * 1000 * 1000};
-    const int sig = sigtimedwait(&signals, &info, &tick);
-    if (done.load()) break;
-    if (sig < 0) continue;
-    if (sig == SIGHUP) {
-      log->warn("SIGHUP: configuration reload is not supported; restart mvhsid to apply a changed {}",
-                config_name);
-      continue;
-    }
-    if (stopper.joinable()) {
-      log->warn("second stop signal: aborting the running step");
-      controller.abortNow("aborted: daemon stopped (second signal)");
-      continue;
-    }
-    const std::string name = sig == SIGTERM ? "SIGTERM" : "SIGINT";
-    log->info("{}: finishing the running step, then stopping", name);
-    sd_notify(0, "STOPPING=1\nSTATUS=stopping");
-    // `sig` dies with this loop iteration while the thread runs on: the signal's name goes by value.
-    stopper = std::jthread([&controller, &server, &preview, &done, name] {
-      controller.shutdown("daemon stopping (" + name + ")");
-      server.shutdown(std::chrono::milliseconds(2000));
-      preview.stop();
-      done.store(true);
-    });
-  }
-  if (stopper.joinable()) stopper.join();
+  std::jthread watchdog = startWatchdog(server);
+  runSignalLoop(signals, controller, server, preview, *log, config_name);
   watchdog.request_stop();
   log->info("mvhsid stopped");
   return 0;
