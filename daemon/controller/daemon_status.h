@@ -16,7 +16,7 @@
 namespace mvhsi::daemon {
 
 struct DeviceStateEntry {
-  std::string role;
+  drivers::DeviceRole role = drivers::DeviceRole::Ccd;
   drivers::DeviceState state = drivers::DeviceState::Closed;
 };
 
