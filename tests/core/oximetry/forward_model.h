@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// The forward model of shared/notes/oximetry.md §4, independent of the code under test: on a fine wavelength
-// grid
+// The oximetry tests' forward model (docs/oximetry.md), independent of the code under test: on a fine
+// wavelength grid
 //   A(λ) = cL·[S·ε_HbO2(λ) + (1 − S)·ε_Hb(λ)] + a + b·(λ − 560) + m·(λ/560)^−3.46,   R(λ) = 10^−A(λ),
 // and each band sees R_k = Σ g_k(λ)·R(λ) with a normalised Gaussian passband g_k (FWHM 0 = a delta at the
 // centre).

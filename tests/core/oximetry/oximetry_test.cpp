@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
-// The oximetry test plan of shared/notes/oximetry.md §4 (items 2–7; item 1 is tests/core/spectral), plus the
-// issue's accuracy goal, on the notes' forward model (tests/core/oximetry/forward_model.h).
+// The oximetry test plan (exact inversion with delta passbands, baseline, log base and path-length
+// invariance, passband bias, predicted against Monte Carlo noise, edges, any band set; the spectral half is
+// tests/core/spectral) and the accuracy goal, on an independent forward model (forward_model.h).
 #include "core/oximetry/oximetry.h"
 
 #include <gmock/gmock.h>
