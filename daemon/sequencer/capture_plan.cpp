@@ -2,7 +2,6 @@
 // Sequencer::plan: a request checked against the rig, the config and the disk, turned into the steps to run.
 #include <algorithm>
 #include <cmath>
-#include <set>
 
 #include "daemon/sequencer/sequencer.h"
 #include "daemon/sequencer/step_files.h"
@@ -58,8 +57,12 @@ StatusOr<std::vector<double>> perBand(const std::vector<double>& given, double f
   return out;
 }
 
-// An earlier reference capture: complete, same mode, a white frame at every wavelength.
+// An earlier reference capture: a reference capture, complete, same mode, a white frame at every wavelength.
 Status checkReference(const Manifest& ref, const std::string& id, const CapturePlan& p) {
+  if (ref.kind != CaptureKind::Reference)
+    return absl::FailedPreconditionError(
+        fmt::format("capture {} is a {} capture, not a reference capture (mvhsictl list --kind reference)",
+                    id, toString(ref.kind)));
   if (ref.state != CaptureState::Complete)
     return absl::FailedPreconditionError(
         fmt::format("reference capture {} is {}, not complete; take a new one", id, toString(ref.state)));
@@ -79,6 +82,21 @@ Status checkReference(const Manifest& ref, const std::string& id, const CaptureP
                       "these wavelengths",
                       id, nmLabel(nm), have));
     }
+  }
+  return OkStatus();
+}
+
+// Bands closer than the spectral device resolves image the same band twice (540 and 540.0001 nm).
+Status checkBandSpacing(std::vector<double> nm, double resolution_nm, std::string_view device) {
+  std::sort(nm.begin(), nm.end());
+  for (size_t i = 1; i < nm.size(); ++i) {
+    if (nm[i] == nm[i - 1])
+      return absl::InvalidArgumentError(fmt::format("wavelength {} nm is listed twice", nm[i]));
+    if (nm[i] - nm[i - 1] < resolution_nm)
+      return absl::InvalidArgumentError(
+          fmt::format("wavelengths {} and {} nm are closer than the {} resolution of {} nm: they would image "
+                      "the same band",
+                      nm[i - 1], nm[i], device, resolution_nm));
   }
   return OkStatus();
 }
@@ -110,6 +128,9 @@ StatusOr<CapturePlan> Sequencer::plan(const CaptureRequest& req) {
   MVHSI_RETURN_IF_ERROR(planDevices(p, refs.white));
   MVHSI_RETURN_IF_ERROR(planBands(req, p));
   if (!req.references_from.empty()) {
+    // It becomes a path: a capture id or nothing, whoever calls plan().
+    if (!isValidCaptureId(req.references_from))
+      return absl::InvalidArgumentError("references_from is not a capture id (YYYYMMDDTHHMMSSZ-xxxxxx)");
     auto ref = store_.readManifest(req.references_from);
     if (!ref.ok() && ref.status().code() == Code::kNotFound)
       return absl::NotFoundError(fmt::format(
@@ -178,14 +199,14 @@ Status Sequencer::planBands(const CaptureRequest& req, CapturePlan& p) const {
   if (n == 0 || int(n) > config_.max_wavelengths)
     return absl::InvalidArgumentError(
         fmt::format("need 1 to {} wavelengths, got {}", config_.max_wavelengths, n));
-  std::set<double> seen;
-  for (double nm : p.wavelengths_nm) {
+  const char* device = lctf ? "LCTF's" : "OL490's";
+  for (double nm : p.wavelengths_nm)
     if (!std::isfinite(nm) || nm < lo || nm > hi)
-      return absl::OutOfRangeError(fmt::format("wavelength {} nm is outside the {} range [{}, {}] nm", nm,
-                                               lctf ? "LCTF's" : "OL490's", lo, hi));
-    if (!seen.insert(nm).second)
-      return absl::InvalidArgumentError(fmt::format("wavelength {} nm is listed twice", nm));
-  }
+      return absl::OutOfRangeError(
+          fmt::format("wavelength {} nm is outside the {} range [{}, {}] nm", nm, device, lo, hi));
+  // What the device resolves: the LCTF's fixed passband width, the OL490's narrowest band.
+  const double resolution_nm = lctf ? devices_.lctf->range().fwhm_nm : devices_.ol490->range().resolution_nm;
+  MVHSI_RETURN_IF_ERROR(checkBandSpacing(p.wavelengths_nm, resolution_nm, device));
   MVHSI_ASSIGN_OR_RETURN(p.exposures_s,
                          perBand(req.exposures_s, config_.exposure_s, "exposure", p.wavelengths_nm, config_));
   if (req.white_exposures_s.empty()) {
