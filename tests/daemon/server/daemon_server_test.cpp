@@ -260,6 +260,20 @@ std::vector<BadRequest> badRequests(const std::string& subject_capture) {
              .second;
        },
        C::INVALID_ARGUMENT, "id: 'x?y' is not a capture id"},
+      {"AcknowledgePrompt capture_id a/b",
+       [](DaemonServerTest& t) {
+         pb::AcknowledgePromptRequest r;
+         r.set_capture_id("a/b");
+         pb::AcknowledgePromptResponse resp;
+         return t.captures_->AcknowledgePrompt(DaemonServerTest::context().get(), r, &resp);
+       },
+       C::INVALID_ARGUMENT, "capture_id: 'a/b' is not a capture id"},
+      {"AcknowledgePrompt with nothing waiting",
+       [](DaemonServerTest& t) {
+         pb::AcknowledgePromptResponse resp;
+         return t.captures_->AcknowledgePrompt(DaemonServerTest::context().get(), {}, &resp);
+       },
+       C::NOT_FOUND, "nothing waits for the operator"},
       {"SetProperty without a value",
        [](DaemonServerTest& t) {
          pb::SetPropertyRequest r;
@@ -298,6 +312,30 @@ TEST_F(DaemonServerTest, EveryBadRequestFieldGetsItsOwnAnswer) {
   ASSERT_TRUE(captures_->ListCaptures(context().get(), {}, &list).ok());
   EXPECT_EQ(list.captures_size(), 1);
   EXPECT_EQ(store_->listCaptures().size(), 1u);
+}
+
+// The device manager's supervisors report a lost device on WatchDevices (and reopen it in the background);
+// the stream runs until the client cancels.
+TEST_F(DaemonServerTest, WatchDevicesStreamsALostCameraUntilCancelled) {
+  devices_->start();
+  grpc::ClientContext ctx;
+  auto reader = devices_stub_->WatchDevices(&ctx, pb::WatchDevicesRequest{});
+  drivers::FrameCamera* ccd = devices_->rig().ccd();
+  ASSERT_TRUE(ccd->properties().set("sim_fault", std::string("disconnect")).ok());
+  EXPECT_EQ(ccd->snap(std::chrono::seconds(5)).status().code(), absl::StatusCode::kUnavailable);
+  pb::DeviceEvent e;
+  ASSERT_TRUE(reader->Read(&e));
+  EXPECT_EQ(e.role(), "ccd");
+  EXPECT_EQ(e.connection(), pb::CONNECTION_STATE_LOST);
+  EXPECT_EQ(e.state(), pb::DEVICE_STATE_DISCONNECTED);
+  EXPECT_THAT(e.message(), HasSubstr("ccd lost: ccd (sim): camera vanished"));
+  EXPECT_FALSE(e.time().empty());
+  ASSERT_TRUE(reader->Read(&e));  // reopened after the first back-off (1 s)
+  EXPECT_EQ(e.connection(), pb::CONNECTION_STATE_CONNECTED);
+  ctx.TryCancel();
+  while (reader->Read(&e)) {
+  }
+  EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::CANCELLED);
 }
 
 TEST_F(DaemonServerTest, WatchingAnAbortedCaptureDoesNotEndOk) {
