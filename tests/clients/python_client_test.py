@@ -131,8 +131,9 @@ class PythonClientTest(unittest.TestCase):
         self.assertEqual(events[-1].state, "complete")
         capture_id = events[-1].capture_id
         written = [e.file.path for e in events if e.type == E.STEP_FINISHED]
-        self.assertEqual(written, ["dslr/multiview.tiff", "spectral/band_00_540nm.tiff",
-                                   "spectral/band_01_580nm.tiff"])
+        # The DSLR's picture is fetched after the sweep (the camera transfers it meanwhile).
+        self.assertEqual(written, ["spectral/band_00_540nm.tiff", "spectral/band_01_580nm.tiff",
+                                   "dslr/multiview.tiff"])
 
         self.assertEqual(events[-1].capture_state_enum, pb["captures_pb2"].CAPTURE_STATE_COMPLETE)
 
