@@ -123,8 +123,14 @@ class Handle {
   std::unique_ptr<TIFF, Closer> tiff_;
 };
 
-// RGB(A) ↔ BGR(A) for any depth (cvtColor does not take 16S/64F).
+// RGB(A) ↔ BGR(A) for any depth: cvtColor (vectorised) where it takes the depth, split/merge for 16S/64F.
 cv::Mat swapRedBlue(const cv::Mat& in) {
+  const int depth = in.depth();
+  if ((depth == CV_8U || depth == CV_16U || depth == CV_32F) && (in.channels() == 3 || in.channels() == 4)) {
+    cv::Mat out;
+    cv::cvtColor(in, out, in.channels() == 3 ? cv::COLOR_BGR2RGB : cv::COLOR_BGRA2RGBA);
+    return out;
+  }
   std::vector<cv::Mat> ch;
   cv::split(in, ch);
   std::swap(ch[0], ch[2]);
@@ -323,11 +329,14 @@ Status writePage(const Handle& h, const cv::Mat& image, const std::string& descr
   const cv::Mat file_order =
       image.channels() >= 3 && options.channels == TiffChannels::kColour ? swapRedBlue(image) : image;
   setPageFields(tf, file_order, description, options, page, pages);
-  // libtiff's predictors difference the row in place, so hand it a scratch copy, never the caller's pixels.
-  std::vector<uint8_t> row(file_order.cols * file_order.elemSize());
+  // libtiff's predictors difference the row in place, so a compressed page gets a scratch copy of each row;
+  // an uncompressed one is read as it is (libtiff copies it into its strip buffer).
+  const bool in_place = options.compression != TiffCompression::kNone;
+  std::vector<uint8_t> row(in_place ? file_order.cols * file_order.elemSize() : 0);
   for (int y = 0; y < file_order.rows; ++y) {
-    std::memcpy(row.data(), file_order.ptr<uint8_t>(y), row.size());
-    if (TIFFWriteScanline(tf, row.data(), static_cast<uint32_t>(y), 0) < 0)
+    void* data = const_cast<uint8_t*>(file_order.ptr<uint8_t>(y));
+    if (in_place) data = std::memcpy(row.data(), data, row.size());
+    if (TIFFWriteScanline(tf, data, static_cast<uint32_t>(y), 0) < 0)
       return absl::ResourceExhaustedError(fmt::format(
           "writing {}row {} failed: {}", pages > 1 ? fmt::format("page {} ", page) : "", y, h.errors()));
   }
@@ -382,6 +391,9 @@ StatusOr<std::string> encodeTiff(const std::vector<TiffPage>& pages, const TiffW
   for (size_t i = 0; i < pages.size(); ++i)
     MVHSI_RETURN_IF_ERROR(checkWritable(pages[i].image, i, pages.size()));
   std::string bytes;
+  size_t pixel_bytes = 0;
+  for (const TiffPage& page : pages) pixel_bytes += page.image.total() * page.image.elemSize() + 64 * 1024;
+  bytes.reserve(pixel_bytes);  // one allocation for an uncompressed file, not a doubling series of copies
   MemFile mem{.out = &bytes};
   Handle h = Handle::memory(mem, "w", "memory");
   if (!h) return absl::InternalError(fmt::format("cannot open a TIFF in memory: {}", h.errorsOr("unknown")));
