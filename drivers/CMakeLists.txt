@@ -17,6 +17,20 @@ target_link_libraries(mvhsi_drivers_still_camera PUBLIC mvhsi_drivers_simulation
 
 add_library(mvhsi_drivers_frame_camera frame_camera/frame_camera.cpp frame_camera/sim_frame_camera.cpp)
 target_link_libraries(mvhsi_drivers_frame_camera PUBLIC mvhsi_drivers_simulation)
+# Frame cameras on real hardware: V4L2 through its ioctl seam (kernel headers only, always built; the fake
+# node is for tests) and GenICam cameras through Aravis when it was found.
+add_library(mvhsi_drivers_v4l2_device transport/v4l2_device.cpp)
+target_link_libraries(mvhsi_drivers_v4l2_device PUBLIC mvhsi_base mvhsi_build_flags fmt::fmt)
+add_library(mvhsi_drivers_v4l2_device_fake transport/v4l2_device_fake.cpp)
+target_link_libraries(mvhsi_drivers_v4l2_device_fake PUBLIC mvhsi_drivers_v4l2_device opencv_core)
+if(ARAVIS_FOUND)
+  target_sources(mvhsi_drivers_frame_camera PRIVATE
+    frame_camera/aravis_block_id.cpp frame_camera/aravis_error.cpp frame_camera/aravis_features.cpp
+    frame_camera/aravis_pixels.cpp frame_camera/aravis_session.cpp frame_camera/aravis_settings.cpp
+    frame_camera/aravis_stream.cpp)
+  target_link_libraries(mvhsi_drivers_frame_camera PUBLIC PkgConfig::ARAVIS)
+  target_compile_definitions(mvhsi_drivers_frame_camera PUBLIC MVHSI_HAVE_ARAVIS=1)
+endif()
 
 add_library(mvhsi_drivers_tunable_filter tunable_filter/sim_tunable_filter.cpp)
 target_link_libraries(mvhsi_drivers_tunable_filter PUBLIC mvhsi_drivers_simulation)
