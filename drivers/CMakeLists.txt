@@ -23,10 +23,13 @@ add_library(mvhsi_drivers_v4l2_device transport/v4l2_device.cpp)
 target_link_libraries(mvhsi_drivers_v4l2_device PUBLIC mvhsi_base mvhsi_build_flags fmt::fmt)
 add_library(mvhsi_drivers_v4l2_device_fake transport/v4l2_device_fake.cpp)
 target_link_libraries(mvhsi_drivers_v4l2_device_fake PUBLIC mvhsi_drivers_v4l2_device opencv_core)
+target_sources(mvhsi_drivers_frame_camera PRIVATE
+  frame_camera/frame_settings_properties.cpp frame_camera/mono_pixels.cpp frame_camera/v4l2_frame_camera.cpp)
+target_link_libraries(mvhsi_drivers_frame_camera PUBLIC mvhsi_drivers_v4l2_device)
 if(ARAVIS_FOUND)
   target_sources(mvhsi_drivers_frame_camera PRIVATE
     frame_camera/aravis_block_id.cpp frame_camera/aravis_error.cpp frame_camera/aravis_features.cpp
-    frame_camera/aravis_pixels.cpp frame_camera/aravis_session.cpp frame_camera/aravis_settings.cpp
+    frame_camera/aravis_frame_camera.cpp frame_camera/aravis_session.cpp frame_camera/aravis_settings.cpp
     frame_camera/aravis_stream.cpp)
   target_link_libraries(mvhsi_drivers_frame_camera PUBLIC PkgConfig::ARAVIS)
   target_compile_definitions(mvhsi_drivers_frame_camera PUBLIC MVHSI_HAVE_ARAVIS=1)
@@ -41,7 +44,8 @@ target_link_libraries(mvhsi_drivers_light_source PUBLIC mvhsi_drivers_simulation
 add_library(mvhsi_drivers_trigger trigger/sim_trigger.cpp)
 target_link_libraries(mvhsi_drivers_trigger PUBLIC mvhsi_drivers_simulation)
 
-add_library(mvhsi_drivers_rig rig/param_reader.cpp rig/rig.cpp rig/sim_backends.cpp rig/builtin_renderers.cpp)
+add_library(mvhsi_drivers_rig rig/param_reader.cpp rig/rig.cpp rig/sim_backends.cpp rig/builtin_renderers.cpp
+  rig/frame_camera_backends.cpp)
 target_link_libraries(mvhsi_drivers_rig PUBLIC
   mvhsi_drivers_still_camera mvhsi_drivers_frame_camera mvhsi_drivers_tunable_filter mvhsi_drivers_light_source
   mvhsi_drivers_trigger yaml-cpp)

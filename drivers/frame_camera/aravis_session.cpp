@@ -72,12 +72,14 @@ StatusOr<std::unique_ptr<Session>> Session::connect(const ConnectOptions& option
   GErrorSlot error;
   // Direct first: an id or address opens without waiting for a full discovery round.
   s->camera_.reset(arv_camera_new(options.camera.c_str(), error.out()));
+  s->device_id_ = options.camera;
   if (!s->camera_) {
     const Status direct = statusFrom(error, fmt::format("opening camera '{}'", options.camera));
     if (direct.code() != absl::StatusCode::kNotFound) return direct;
     MVHSI_ASSIGN_OR_RETURN(const std::string id,
                            resolveByDiscovery(options.camera, options.enable_fake_interface));
     s->camera_.reset(arv_camera_new(id.c_str(), error.out()));
+    s->device_id_ = id;
     if (!s->camera_) return statusFrom(error, fmt::format("opening camera '{}' ({})", options.camera, id));
   }
   ArvCamera* cam = s->camera_.get();
@@ -95,7 +97,6 @@ StatusOr<std::unique_ptr<Session>> Session::connect(const ConnectOptions& option
   arv_camera_set_range_check_policy(cam, ARV_RANGE_CHECK_POLICY_ENABLE);
   arv_camera_set_access_check_policy(cam, ARV_ACCESS_CHECK_POLICY_ENABLE);
   s->features_ = Features(device);
-  s->device_id_ = copy(arv_camera_get_device_id(cam, nullptr));
   s->vendor_ = copy(arv_camera_get_vendor_name(cam, nullptr));
   s->model_ = copy(arv_camera_get_model_name(cam, nullptr));
   s->serial_ = copy(arv_camera_get_device_serial_number(cam, nullptr));

@@ -52,6 +52,7 @@ class Session {
   const Features& features() const { return features_; }
 
   Transport transport() const { return transport_; }
+  // The name Aravis opened the camera by (the `camera` option, or the id discovery found for a serial).
   const std::string& deviceId() const { return device_id_; }
   const std::string& vendor() const { return vendor_; }
   const std::string& model() const { return model_; }

@@ -9,8 +9,8 @@
 
 #include "core/base/status.h"
 #include "drivers/frame_camera/aravis_features.h"
-#include "drivers/frame_camera/aravis_pixels.h"
 #include "drivers/frame_camera/frame_camera.h"
+#include "drivers/frame_camera/mono_pixels.h"
 
 namespace mvhsi::drivers::aravis {
 

@@ -35,12 +35,33 @@ std::string_view toString(ArvBufferStatus status) {
   return "?";
 }
 
+namespace {
+constexpr size_t kSocketBufferFloor = size_t(1) << 20;
+}  // namespace
+
 bool packetSocketAllowed() {
   // The same call Aravis' packet-socket receive thread makes; it fails with EPERM without CAP_NET_RAW.
   const int fd = ::socket(AF_PACKET, SOCK_RAW, htons(ETH_P_ALL));
   if (fd < 0) return false;
   ::close(fd);
   return true;
+}
+
+StatusOr<int> setPacketSize(Session& session, int packet_size) {
+  if (session.transport() != Transport::GigEVision) return 0;
+  ArvCamera* cam = session.camera();
+  GErrorSlot error;
+  if (packet_size > 0) {
+    arv_camera_gv_set_packet_size(cam, packet_size, error.out());
+    MVHSI_RETURN_IF_ERROR(
+        statusFrom(error, fmt::format("setting the GVSP packet size to {} bytes", packet_size)));
+  } else {
+    arv_camera_gv_auto_packet_size(cam, error.out());
+    MVHSI_RETURN_IF_ERROR(statusFrom(error, "negotiating the GVSP packet size"));
+  }
+  const int in_use = int(arv_camera_gv_get_packet_size(cam, error.out()));
+  MVHSI_RETURN_IF_ERROR(statusFrom(error, "reading the GVSP packet size"));
+  return in_use;
 }
 
 StatusOr<std::unique_ptr<Stream>> Stream::create(Session& session, const StreamOptions& options) {
@@ -64,9 +85,13 @@ StatusOr<std::unique_ptr<Stream>> Stream::create(Session& session, const StreamO
     return st.ok() ? absl::UnavailableError("creating the stream failed (Aravis gave no reason)") : st;
   }
   if (s->gv_) {
+    // AUTO sizes the kernel's receive buffer to one payload: right for full frames, but a small ROI's
+    // payload is below the kernel's default and a busy host then drops its packets; those get a fixed floor.
+    const bool small = s->payload_ < kSocketBufferFloor;
     g_object_set(
-        s->stream_.get(), "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_AUTO, "socket-buffer-size", 0,
-        "packet-resend",
+        s->stream_.get(), "socket-buffer",
+        small ? ARV_GV_STREAM_SOCKET_BUFFER_FIXED : ARV_GV_STREAM_SOCKET_BUFFER_AUTO, "socket-buffer-size",
+        small ? int(kSocketBufferFloor) : 0, "packet-resend",
         options.packet_resend ? ARV_GV_STREAM_PACKET_RESEND_ALWAYS : ARV_GV_STREAM_PACKET_RESEND_NEVER,
         nullptr);
     if (options.packet_timeout_us > 0)
@@ -101,8 +126,9 @@ std::optional<ReceivedBuffer> Stream::pop(std::chrono::microseconds slice) {
       const void* data = arv_buffer_get_image_data(buffer, &size);
       gint x_padding = 0, y_padding = 0;
       arv_buffer_get_image_padding(buffer, &x_padding, &y_padding);
-      auto pixels = unpackMono(*format, data, size, arv_buffer_get_image_width(buffer),
-                               arv_buffer_get_image_height(buffer), size_t(std::max(0, x_padding)));
+      const int width = arv_buffer_get_image_width(buffer);
+      auto pixels = unpackMono(*format, data, size, width, arv_buffer_get_image_height(buffer),
+                               lineBytes(*format, width) + size_t(std::max(0, x_padding)));
       if (pixels.ok()) {
         out.pixels = std::move(*pixels);
         out.bit_depth = significantBits(*format);

@@ -3,7 +3,8 @@
 // from its (thread-safe) output queue in short slices so a caller can stop waiting at once, copies the image
 // out and gives the buffer back. GigE Vision: the packet socket (AF_PACKET, needs CAP_NET_RAW) is used only
 // when the process may open one; otherwise the plain UDP socket, with the socket buffer sized to the payload
-// (socket-buffer AUTO) so a frame's burst of packets is not dropped by the kernel.
+// (socket-buffer AUTO, at least 1 MiB) so a frame's burst of packets is not dropped by the kernel (which
+// caps the size at net.core.rmem_max).
 #pragma once
 
 #include <arv.h>
@@ -17,8 +18,8 @@
 
 #include "core/base/status.h"
 #include "drivers/frame_camera/aravis_glib.h"
-#include "drivers/frame_camera/aravis_pixels.h"
 #include "drivers/frame_camera/aravis_session.h"
+#include "drivers/frame_camera/mono_pixels.h"
 
 namespace mvhsi::drivers::aravis {
 
@@ -26,6 +27,8 @@ enum class PacketSocket { Auto, On, Off };
 
 struct StreamOptions {
   int buffer_count = 8;
+  int packet_size =
+      0;  // GVSP packet bytes; 0 = negotiate the largest the path carries (Aravis' test packets)
   PacketSocket packet_socket = PacketSocket::Auto;
   bool packet_resend = true;   // ask the camera to resend missing packets (GigE Vision)
   int packet_timeout_us = 0;   // 0 = Aravis' default (time before a missing packet is requested)
@@ -62,6 +65,10 @@ std::string_view toString(ArvBufferStatus status);
 // True when this process may open an AF_PACKET socket (root or CAP_NET_RAW), as Aravis' packet socket
 // receive path needs.
 bool packetSocketAllowed();
+
+// Sets the GigE Vision stream packet size (no-op on other transports); returns the size in use. Done once at
+// open: negotiation sends test packets, which takes a moment on a real network.
+StatusOr<int> setPacketSize(Session& session, int packet_size);
 
 class Stream {
  public:

@@ -37,6 +37,7 @@ std::vector<std::string> BackendRegistry::backends(DeviceKind kind) const {
 BackendRegistry builtinBackends() {
   BackendRegistry registry;
   registerSimBackends(registry);
+  registerFrameCameraBackends(registry);
   return registry;
 }
 

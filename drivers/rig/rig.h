@@ -76,6 +76,8 @@ class BackendRegistry {
 
 // The simulated backends ("sim" for every kind).
 void registerSimBackends(BackendRegistry& registry);
+// The hardware frame cameras: "v4l2", and "aravis" when Aravis was found.
+void registerFrameCameraBackends(BackendRegistry& registry);
 // Every backend this build has. Real-hardware backends (aravis, varispec, gphoto2, gpiod, v4l2) register
 // here when they exist, each behind its library's pkg-config switch (cmake/MvhsiDependencies.cmake).
 BackendRegistry builtinBackends();

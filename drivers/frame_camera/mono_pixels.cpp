@@ -1,13 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "drivers/frame_camera/aravis_pixels.h"
+#include "drivers/frame_camera/mono_pixels.h"
 
 #include <fmt/format.h>
 
-namespace mvhsi::drivers::aravis {
+namespace mvhsi::drivers {
 
 std::optional<MonoFormat> monoFormatFromCode(uint32_t code) {
   for (MonoFormat f : {MonoFormat::Mono8, MonoFormat::Mono12, MonoFormat::Mono12Packed, MonoFormat::Mono12p,
-                       MonoFormat::Mono16})
+                       MonoFormat::Mono16, MonoFormat::Yuv422_8})
     if (uint32_t(f) == code) return f;
   return std::nullopt;
 }
@@ -24,6 +24,8 @@ std::string_view monoFormatName(MonoFormat format) {
       return "Mono12p";
     case MonoFormat::Mono16:
       return "Mono16";
+    case MonoFormat::Yuv422_8:
+      return "YUV422_8";
   }
   return "?";
 }
@@ -31,6 +33,7 @@ std::string_view monoFormatName(MonoFormat format) {
 int significantBits(MonoFormat format) {
   switch (format) {
     case MonoFormat::Mono8:
+    case MonoFormat::Yuv422_8:
       return 8;
     case MonoFormat::Mono12:
     case MonoFormat::Mono12Packed:
@@ -60,6 +63,7 @@ size_t lineBytes(MonoFormat format, int width) {
       return size_t(width);
     case MonoFormat::Mono12:
     case MonoFormat::Mono16:
+    case MonoFormat::Yuv422_8:
       return 2 * size_t(width);
     case MonoFormat::Mono12Packed:
     case MonoFormat::Mono12p:
@@ -74,6 +78,9 @@ void unpackLine(MonoFormat format, const uint8_t* in, uint16_t* out, int width) 
   switch (format) {
     case MonoFormat::Mono8:
       for (int x = 0; x < width; ++x) out[x] = in[x];
+      return;
+    case MonoFormat::Yuv422_8:
+      for (int x = 0; x < width; ++x) out[x] = in[2 * x];
       return;
     case MonoFormat::Mono12:
     case MonoFormat::Mono16:
@@ -100,11 +107,14 @@ void unpackLine(MonoFormat format, const uint8_t* in, uint16_t* out, int width) 
 }  // namespace
 
 StatusOr<cv::Mat> unpackMono(MonoFormat format, const void* data, size_t size, int width, int height,
-                             size_t line_padding) {
+                             size_t stride) {
   if (width <= 0 || height <= 0)
     return absl::InvalidArgumentError(fmt::format("image size {}x{} is empty", width, height));
   const size_t line = lineBytes(format, width);
-  const size_t stride = line + line_padding;
+  if (stride == 0) stride = line;
+  if (stride < line)
+    return absl::InvalidArgumentError(fmt::format("{} lines of {} pixels need {} bytes, the stride is {}",
+                                                  monoFormatName(format), width, line, stride));
   // The last line needs no padding after it.
   const size_t needed = stride * size_t(height - 1) + line;
   if (data == nullptr || size < needed)
@@ -117,4 +127,4 @@ StatusOr<cv::Mat> unpackMono(MonoFormat format, const void* data, size_t size, i
   return out;
 }
 
-}  // namespace mvhsi::drivers::aravis
+}  // namespace mvhsi::drivers
