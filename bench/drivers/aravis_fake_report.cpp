@@ -178,10 +178,11 @@ int main(int argc, char** argv) {
   std::printf(
       "\n| -r (per 1000) | free run: whole fps | damaged fps | never seen | Aravis missing / resent packets "
       "| capture (snap, 1 retry): steps ok | retried | s per step |\n|---|---|---|---|---|---|---|---|\n");
+  std::vector<std::string> failures;
   for (int lost : {0, 1, 10}) {
     testing::FakeGvCamera fake(scratch, {.lost_per_thousand = lost});
     if (!fake.start()) {
-      std::printf("| %d | simulator did not start |\n", lost);
+      std::printf("| %d | simulator did not start | | | | | | |\n", lost);
       continue;
     }
     const FreeRun f = freeRun(o.seconds);
@@ -191,8 +192,9 @@ int main(int argc, char** argv) {
                 (unsigned long long)f.counters.missing_packets, (unsigned long long)f.counters.resent_packets,
                 c.succeeded, c.steps, c.retried, c.seconds_per_step);
     if (!c.first_failure.empty())
-      std::printf("\n  first failed step at -r %d: %s\n\n", lost, c.first_failure.c_str());
+      failures.push_back("- first failed step at -r " + std::to_string(lost) + ": " + c.first_failure);
   }
+  for (const std::string& line : failures) std::printf("\n%s\n", line.c_str());
   std::printf(
       "\n| trial | kill → Unavailable (s) | restart → open() ok (s) | restart → first frame (s) |\n"
       "|---|---|---|---|\n");

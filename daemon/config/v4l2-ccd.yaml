@@ -1,6 +1,6 @@
 # The paper's rig with a V4L2 camera (UVC or a scientific USB camera with a V4L2 driver) as the spectral
 # camera; the DSLR, the filter, the light sources and the trigger stay simulated. V4L2 has no software
-# trigger: the camera free-runs, and the sequencer takes the next frame. Keys: docs/drivers/v4l2.md; the
+# trigger: the camera free-runs (docs/drivers/v4l2.md says what a capture can do with it). Keys: the same page; the
 # rest of the file as in sim-rig.yaml (docs/daemon.md, docs/drivers.md). Nothing here has met a real camera.
 rig:
   name: v4l2-ccd
