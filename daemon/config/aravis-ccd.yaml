@@ -41,7 +41,7 @@ devices:
     packet_resend: true      # ask the camera to resend missing packets
     packet_timeout_us: 0     # 0 = Aravis' default before a missing packet is requested again
     frame_retention_us: 0    # 0 = Aravis' default time an incomplete frame is kept
-    buffer_count: 8          # the least stream buffers an acquisition gets
+    buffer_count: 8          # the least stream buffers a free-run acquisition gets (triggered: 2)
     close_timeout_ms: 1000   # close() waits at most this for Aravis to let go of a dead camera
     sensor_width: 0          # what the daemon reports before the camera was first opened (0 = unknown)
     sensor_height: 0

@@ -202,12 +202,16 @@ Status AravisFrameCamera::startAcquisition(int buffer_count) {
     return errorf(Code::kInvalidArgument, "buffer count must be ≥ 1, got {}", buffer_count);
   std::lock_guard lock(control_);
   MVHSI_RETURN_IF_ERROR(requireConnected());
+  bool free_run = false;
   {
     std::lock_guard state(mutex_);
     if (acquiring_) return error(Code::kFailedPrecondition, "acquisition already running");
+    free_run = settings_.trigger == TriggerMode::FreeRun;
   }
+  // A free-running camera needs the pool to ride out the host's hiccups; a triggered one (snap() asks for
+  // one buffer) needs one to fill while the last is read.
   aravis::StreamOptions options = config_.stream;
-  options.buffer_count = std::max(buffer_count, options.buffer_count);
+  options.buffer_count = std::max(buffer_count, free_run ? options.buffer_count : 2);
   auto stream = Stream::create(*session_, options);
   if (!stream.ok()) return controlError(stream.status());
   {
@@ -218,6 +222,13 @@ Status AravisFrameCamera::startAcquisition(int buffer_count) {
     unwrapper_.reset();
   }
   aravis::Features& f = session_->features();
+  // Read once per acquisition: a getter on every frame would be a GVCP round trip.
+  double temperature = 0;
+  if (f.has("DeviceTemperature")) temperature = f.getFloat("DeviceTemperature").value_or(0.0);
+  {
+    std::lock_guard state(mutex_);
+    temperature_c_ = temperature;
+  }
   Status st = f.has("TLParamsLocked") ? f.setInt("TLParamsLocked", 1) : OkStatus();
   if (st.ok()) st = f.execute("AcquisitionStart");
   if (!st.ok()) {
@@ -306,6 +317,7 @@ StatusOr<Frame> AravisFrameCamera::toFrame(ReceivedBuffer& b, uint64_t index) {
   frame.bit_depth = b.bit_depth;
   frame.index = index;
   frame.exposure_s = settings_.exposure_s;
+  frame.sensor_temperature_c = temperature_c_;
   if (settings_.trigger == TriggerMode::Software && index < trigger_times_.size()) {
     frame.timestamp = trigger_times_[index];  // the exposure starts one command round trip after this
   } else {

@@ -34,7 +34,7 @@ struct AravisFrameCameraConfig {
   std::string model = "GenICam camera (Aravis)";  // shown until open() reads the camera's own
   aravis::ConnectOptions connect;                 // connect.camera: Aravis id, serial or address
   aravis::SettingsOptions settings;
-  aravis::StreamOptions stream;  // stream.buffer_count: the least buffers an acquisition gets
+  aravis::StreamOptions stream;  // stream.buffer_count: the least buffers a free-run acquisition gets
   // Features written at open() after the reset and before the settings ("GevSCPD" → "2000"): vendor
   // features this backend does not know. A feature the camera lacks fails open() naming it.
   std::vector<std::pair<std::string, std::string>> features;
@@ -99,6 +99,7 @@ class AravisFrameCamera final : public DeviceBase<FrameCamera> {
   aravis::BlockIdUnwrapper unwrapper_;
   std::vector<Clock::WallTime> trigger_times_;  // host time of each software trigger of this acquisition
   bool acquiring_ = false;
+  double temperature_c_ = 0;  // DeviceTemperature at the start of the acquisition (0 if the camera has none)
   std::string vendor_, model_, serial_, firmware_, transport_;
   int packet_size_ = 0;
   std::atomic<bool> lost_{false};  // set by Aravis' control-lost signal
