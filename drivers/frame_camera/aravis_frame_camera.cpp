@@ -60,18 +60,20 @@ aravis::StreamCounters AravisFrameCamera::streamCounters() const {
   return stream_ ? stream_->counters() : last_counters_;
 }
 
-Status AravisFrameCamera::doOpen() {
+Status AravisFrameCamera::doOpen(std::stop_token cancel) {
   std::lock_guard lock(control_);
   // A session from before a disconnect, then the old connection must be gone before a new one asks for
   // the camera's control channel.
   retire();
   if (teardown_.joinable()) teardown_.join();
   lost_.store(false);
-  return connectAndConfigure();
+  return connectAndConfigure(cancel);
 }
 
-Status AravisFrameCamera::connectAndConfigure() {
+Status AravisFrameCamera::connectAndConfigure(const std::stop_token& cancel) {
   auto session = aravis::Session::connect(config_.connect, [this] { onControlLost(); });
+  // Connecting is one Aravis call that cannot be interrupted; between it and the writes, close() can.
+  if (cancel.stop_requested()) return error(Code::kAborted, "open cancelled by close()");
   if (!session.ok())
     return error(session.status().code(),
                  fmt::format("{} ({}: give the Aravis id, serial number or IP address `arv-tool-0.8` lists)",

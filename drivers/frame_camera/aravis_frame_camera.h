@@ -66,10 +66,10 @@ class AravisFrameCamera final : public DeviceBase<FrameCamera> {
   aravis::CameraLimits limits() const;
 
  private:
-  Status doOpen() override;
+  Status doOpen(std::stop_token cancel) override;
   void doClose() noexcept override;
 
-  Status connectAndConfigure();
+  Status connectAndConfigure(const std::stop_token& cancel);
   void onControlLost();
   // Marks the device Disconnected, hands the Aravis objects to the teardown thread and returns `cause`
   // as Unavailable. Needs control_.

@@ -72,8 +72,9 @@ V4l2Limits V4l2FrameCamera::limits() const {
   return limits_;
 }
 
-Status V4l2FrameCamera::doOpen() {
+Status V4l2FrameCamera::doOpen(std::stop_token cancel) {
   std::lock_guard lock(io_);
+  if (cancel.stop_requested()) return error(Code::kAborted, "open cancelled by close()");
   buffers_.clear();
   device_.reset();
   const transport::V4l2Opener opener = config_.opener ? config_.opener : transport::linuxV4l2Opener();

@@ -66,7 +66,7 @@ class V4l2FrameCamera final : public DeviceBase<FrameCamera> {
   V4l2Limits limits() const;
 
  private:
-  Status doOpen() override;
+  Status doOpen(std::stop_token cancel) override;
   void doClose() noexcept override;
 
   StatusOr<V4l2Limits> readLimits();

@@ -47,10 +47,9 @@ std::string requiredCamera(ParamReader& p, const std::string& example) {
   return camera;
 }
 
-StatusOr<std::unique_ptr<Device>> makeV4l2(const std::string& role, ParamReader& p,
-                                           const BackendContext& ctx) {
+StatusOr<std::unique_ptr<Device>> makeV4l2(DeviceRole role, ParamReader& p, const BackendContext& ctx) {
   V4l2FrameCameraConfig c;
-  c.id = role;
+  c.id = std::string(toString(role));
   c.model = p.text("model", c.model);
   c.path = requiredCamera(p, "video node (/dev/video0, or a /dev/v4l/by-id/ name that survives replugging)");
   c.path_key = p.where("camera");
@@ -69,10 +68,9 @@ StatusOr<std::unique_ptr<Device>> makeV4l2(const std::string& role, ParamReader&
 }
 
 #if MVHSI_HAVE_ARAVIS
-StatusOr<std::unique_ptr<Device>> makeAravis(const std::string& role, ParamReader& p,
-                                             const BackendContext& ctx) {
+StatusOr<std::unique_ptr<Device>> makeAravis(DeviceRole role, ParamReader& p, const BackendContext& ctx) {
   AravisFrameCameraConfig c;
-  c.id = role;
+  c.id = std::string(toString(role));
   c.model = p.text("model", c.model);
   c.connect.camera = requiredCamera(p, "Aravis id, serial number or IP address (`arv-tool-0.8` lists them)");
   c.camera_key = p.where("camera");

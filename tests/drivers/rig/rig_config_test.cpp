@@ -45,7 +45,7 @@ TEST_F(RigConfigTest, DefaultSimulatedRigLoadsWithEveryRole) {
   ASSERT_TRUE(rig.ok()) << rig.status();
   Rig& r = **rig;
   EXPECT_EQ(r.name(), "simulated-rig");
-  EXPECT_EQ(r.roles(), (std::vector<std::string>{"dslr", "ccd", "lctf", "ol490", "lamp", "trigger"}));
+  EXPECT_EQ(roleNames(r.roles()), "dslr, ccd, lctf, ol490, lamp, trigger");
   ASSERT_NE(r.dslr(), nullptr);
   EXPECT_EQ(r.dslr()->imageSize(), cv::Size(4288, 2848));
   EXPECT_EQ(r.ccd()->sensorSize(), cv::Size(1344, 1024));
@@ -98,7 +98,7 @@ TEST_F(RigConfigTest, UnknownRoleNamesTheKnownOnes) {
 TEST_F(RigConfigTest, UnknownOrMissingBackend) {
   EXPECT_THAT(error("devices:\n  ccd: {backend: dcam}\n"),
               AllOf(HasSubstr("rig.yaml:2: devices.ccd.backend"), HasSubstr("'dcam' is not a known backend"),
-                    HasSubstr("known for a frame_camera: sim")));
+                    HasSubstr("known for a frame_camera: "), HasSubstr("sim"), HasSubstr("v4l2")));
   EXPECT_THAT(error("devices:\n  ccd: {width: 10}\n"), HasSubstr("devices.ccd.backend is missing"));
 }
 
