@@ -57,7 +57,7 @@ aravis::CameraLimits AravisFrameCamera::limits() const {
 
 aravis::StreamCounters AravisFrameCamera::streamCounters() const {
   std::lock_guard lock(mutex_);
-  return stream_ ? stream_->counters() : last_counters_;
+  return stream_ ? stream_->counters() - baseline_ : last_counters_;
 }
 
 Status AravisFrameCamera::doOpen(std::stop_token cancel) {
@@ -134,7 +134,7 @@ std::shared_future<void> AravisFrameCamera::retire() {
   {
     std::lock_guard lock(mutex_);
     stream = std::move(stream_);
-    if (stream) last_counters_ = stream->counters();
+    if (stream) last_counters_ = stream->counters() - baseline_;
     acquiring = std::exchange(acquiring_, false);
   }
   if (!session_ && !stream) return {};
@@ -199,6 +199,33 @@ StatusOr<FrameSettings> AravisFrameCamera::configure(const FrameSettings& wanted
   return *applied;
 }
 
+StatusOr<std::shared_ptr<Stream>> AravisFrameCamera::streamFor(int buffer_count, bool free_run) {
+  // A free-running camera needs the pool to ride out the host's hiccups; a triggered one (snap() asks for
+  // one buffer) needs one to fill while the last is read.
+  aravis::StreamOptions options = config_.stream;
+  options.buffer_count = std::max(buffer_count, free_run ? options.buffer_count : 2);
+  MVHSI_ASSIGN_OR_RETURN(const size_t payload, aravis::payloadBytes(*session_));
+  std::shared_ptr<Stream> stream;
+  {
+    std::lock_guard state(mutex_);
+    stream = stream_;
+  }
+  // The stream of the last acquisition serves the next while the frame size holds: snap() starts one per
+  // frame, and a fresh stream's first burst meets the kernel's default socket buffer (Aravis enlarges it
+  // only at the first packet).
+  if (stream && stream->payloadBytes() == payload && stream->bufferCount() >= options.buffer_count) {
+    stream->drain();
+    return stream;
+  }
+  {
+    std::lock_guard state(mutex_);
+    stream_.reset();
+  }
+  stream.reset();  // released before the new one binds its port
+  MVHSI_ASSIGN_OR_RETURN(std::unique_ptr<Stream> created, Stream::create(*session_, options));
+  return std::shared_ptr<Stream>(std::move(created));
+}
+
 Status AravisFrameCamera::startAcquisition(int buffer_count) {
   if (buffer_count < 1)
     return errorf(Code::kInvalidArgument, "buffer count must be ≥ 1, got {}", buffer_count);
@@ -210,25 +237,18 @@ Status AravisFrameCamera::startAcquisition(int buffer_count) {
     if (acquiring_) return error(Code::kFailedPrecondition, "acquisition already running");
     free_run = settings_.trigger == TriggerMode::FreeRun;
   }
-  // A free-running camera needs the pool to ride out the host's hiccups; a triggered one (snap() asks for
-  // one buffer) needs one to fill while the last is read.
-  aravis::StreamOptions options = config_.stream;
-  options.buffer_count = std::max(buffer_count, free_run ? options.buffer_count : 2);
-  auto stream = Stream::create(*session_, options);
+  auto stream = streamFor(buffer_count, free_run);
   if (!stream.ok()) return controlError(stream.status());
+  aravis::Features& f = session_->features();
+  // Read once per acquisition: a getter on every frame would be a GVCP round trip.
+  const double temperature = f.has("DeviceTemperature") ? f.getFloat("DeviceTemperature").value_or(0.0) : 0.0;
   {
     std::lock_guard state(mutex_);
-    stream_ = std::move(*stream);
+    stream_ = *stream;
+    baseline_ = stream_->counters();
     acquiring_ = true;
     trigger_times_.clear();
     unwrapper_.reset();
-  }
-  aravis::Features& f = session_->features();
-  // Read once per acquisition: a getter on every frame would be a GVCP round trip.
-  double temperature = 0;
-  if (f.has("DeviceTemperature")) temperature = f.getFloat("DeviceTemperature").value_or(0.0);
-  {
-    std::lock_guard state(mutex_);
     temperature_c_ = temperature;
   }
   Status st = f.has("TLParamsLocked") ? f.setInt("TLParamsLocked", 1) : OkStatus();
@@ -236,8 +256,6 @@ Status AravisFrameCamera::startAcquisition(int buffer_count) {
   if (!st.ok()) {
     if (st.code() == Code::kUnavailable) return lose(st);
     std::lock_guard state(mutex_);
-    last_counters_ = stream_->counters();
-    stream_.reset();
     acquiring_ = false;
     return error(st.code(), messageOf(st));
   }
@@ -335,22 +353,18 @@ StatusOr<Frame> AravisFrameCamera::toFrame(ReceivedBuffer& b, uint64_t index) {
 
 Status AravisFrameCamera::stopAcquisition() {
   std::lock_guard lock(control_);
-  std::shared_ptr<Stream> stream;
   bool acquiring = false;
   {
     std::lock_guard state(mutex_);
     acquiring = std::exchange(acquiring_, false);
-    stream = std::move(stream_);
-    if (stream) last_counters_ = stream->counters();
   }
   Status result;
   if (acquiring && session_ && !lost_.load()) {
     aravis::Features& f = session_->features();
     Status st = f.execute("AcquisitionStop");
     if (st.ok() && f.has("TLParamsLocked")) st = f.setInt("TLParamsLocked", 0);
-    if (!st.ok()) result = controlError(st);
+    if (!st.ok()) result = controlError(st);  // a lost camera's stream goes to the teardown thread
   }
-  stream.reset();  // a dead camera's was handed to the teardown thread by lose()
   if (state() == DeviceState::Busy) setState(DeviceState::Ready);
   return result;
 }

@@ -81,6 +81,8 @@ class AravisFrameCamera final : public DeviceBase<FrameCamera> {
   // The Unavailable error of a lost camera (retiring its session). Takes control_.
   Status lostError();
   Status controlError(const Status& status);
+  // The stream for an acquisition: the last one when it fits, else a new one. Needs control_.
+  StatusOr<std::shared_ptr<aravis::Stream>> streamFor(int buffer_count, bool free_run);
   StatusOr<Frame> toFrame(aravis::ReceivedBuffer& buffer, uint64_t index);
   void registerProperties();
 
@@ -91,9 +93,12 @@ class AravisFrameCamera final : public DeviceBase<FrameCamera> {
   std::unique_ptr<aravis::Session> session_;
   std::jthread teardown_;
 
-  mutable std::mutex mutex_;                // the cached state below
-  std::shared_ptr<aravis::Stream> stream_;  // waitFrame keeps a reference while it pops
-  aravis::StreamCounters last_counters_;    // of the stream before the current one
+  mutable std::mutex mutex_;  // the cached state below
+  // The stream of this (or the last) acquisition, kept for the next one; waitFrame holds a reference while
+  // it pops.
+  std::shared_ptr<aravis::Stream> stream_;
+  aravis::StreamCounters baseline_;       // stream_'s counters when the acquisition started
+  aravis::StreamCounters last_counters_;  // of the last acquisition, once its stream is gone
   FrameSettings settings_;
   aravis::CameraLimits limits_;
   aravis::BlockIdUnwrapper unwrapper_;

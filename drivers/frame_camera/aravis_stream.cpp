@@ -47,6 +47,29 @@ bool packetSocketAllowed() {
   return true;
 }
 
+StreamCounters operator-(const StreamCounters& a, const StreamCounters& b) {
+  auto d = [](uint64_t x, uint64_t y) { return x >= y ? x - y : 0; };
+  StreamCounters c;
+  c.completed_buffers = d(a.completed_buffers, b.completed_buffers);
+  c.failures = d(a.failures, b.failures);
+  c.underruns = d(a.underruns, b.underruns);
+  c.timeouts = d(a.timeouts, b.timeouts);
+  c.missing_frames = d(a.missing_frames, b.missing_frames);
+  c.received_packets = d(a.received_packets, b.received_packets);
+  c.missing_packets = d(a.missing_packets, b.missing_packets);
+  c.resend_requests = d(a.resend_requests, b.resend_requests);
+  c.resent_packets = d(a.resent_packets, b.resent_packets);
+  c.transferred_bytes = d(a.transferred_bytes, b.transferred_bytes);
+  return c;
+}
+
+StatusOr<size_t> payloadBytes(Session& session) {
+  GErrorSlot error;
+  const size_t payload = arv_camera_get_payload(session.camera(), error.out());
+  MVHSI_RETURN_IF_ERROR(statusFrom(error, "reading the payload size"));
+  return payload;
+}
+
 StatusOr<int> setPacketSize(Session& session, int packet_size) {
   if (session.transport() != Transport::GigEVision) return 0;
   ArvCamera* cam = session.camera();
@@ -76,9 +99,8 @@ StatusOr<std::unique_ptr<Stream>> Stream::create(Session& session, const StreamO
     arv_camera_gv_set_stream_options(
         cam, s->packet_socket_ ? ARV_GV_STREAM_OPTION_NONE : ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
   }
+  MVHSI_ASSIGN_OR_RETURN(s->payload_, aravis::payloadBytes(session));
   GErrorSlot error;
-  s->payload_ = arv_camera_get_payload(cam, error.out());
-  MVHSI_RETURN_IF_ERROR(statusFrom(error, "reading the payload size"));
   s->stream_.reset(arv_camera_create_stream(cam, nullptr, nullptr, error.out()));
   if (!s->stream_) {
     Status st = statusFrom(error, "creating the stream");
@@ -101,7 +123,13 @@ StatusOr<std::unique_ptr<Stream>> Stream::create(Session& session, const StreamO
   }
   for (int i = 0; i < options.buffer_count; ++i)
     arv_stream_push_buffer(s->stream_.get(), arv_buffer_new_allocate(s->payload_));
+  s->buffer_count_ = options.buffer_count;
   return s;
+}
+
+void Stream::drain() {
+  while (ArvBuffer* buffer = arv_stream_try_pop_buffer(stream_.get()))
+    arv_stream_push_buffer(stream_.get(), buffer);
 }
 
 Stream::~Stream() = default;

@@ -49,6 +49,9 @@ struct StreamCounters {
   uint64_t transferred_bytes = 0;
 };
 
+// Counter by counter, `a` − `b` (the counters of one acquisition on a stream that served several).
+StreamCounters operator-(const StreamCounters& a, const StreamCounters& b);
+
 // One buffer as it came off the stream; `pixels` is empty unless status is SUCCESS.
 struct ReceivedBuffer {
   ArvBufferStatus status = ARV_BUFFER_STATUS_UNKNOWN;
@@ -66,6 +69,9 @@ std::string_view toString(ArvBufferStatus status);
 // receive path needs.
 bool packetSocketAllowed();
 
+// The bytes one frame needs with the camera's current settings (GenICam PayloadSize).
+StatusOr<size_t> payloadBytes(Session& session);
+
 // Sets the GigE Vision stream packet size (no-op on other transports); returns the size in use. Done once at
 // open: negotiation sends test packets, which takes a moment on a real network.
 StatusOr<int> setPacketSize(Session& session, int packet_size);
@@ -81,14 +87,19 @@ class Stream {
   // The next buffer, waiting at most `slice`; nullopt when none arrived. Thread-safe against statistics().
   std::optional<ReceivedBuffer> pop(std::chrono::microseconds slice);
 
+  // Gives back every buffer that completed since the last pop (frames from before an acquisition started).
+  void drain();
+
   StreamCounters counters() const;
   bool usesPacketSocket() const { return packet_socket_; }
   size_t payloadBytes() const { return payload_; }
+  int bufferCount() const { return buffer_count_; }
 
  private:
   Stream() = default;
   GObjectPtr<ArvStream> stream_;
   size_t payload_ = 0;
+  int buffer_count_ = 0;
   bool packet_socket_ = false;
   bool gv_ = false;
 };

@@ -158,5 +158,31 @@ TEST(AravisFakeCamera, CloseAndReopen) {
   EXPECT_EQ(f->index, 0u);
 }
 
+TEST(AravisFakeCamera, EachAcquisitionCountsFromZeroAndANewSizeGetsANewStream) {
+  SteadyClock clock;
+  AravisFrameCameraConfig c = fakeConfig();
+  c.settings.frame_rate_hz = 5;  // slow enough that no fourth frame completes before the stop
+  AravisFrameCamera cam(c, clock);
+  ASSERT_TRUE(cam.open().ok());
+  for (int round = 0; round < 2; ++round) {  // the second reuses the first's stream
+    ASSERT_TRUE(cam.startAcquisition().ok());
+    for (uint64_t i = 0; i < 3; ++i) {
+      auto f = cam.waitFrame(2s);
+      ASSERT_TRUE(f.ok()) << f.status();
+      EXPECT_EQ(f->index, i);  // no frame left over from the round before
+    }
+    ASSERT_TRUE(cam.stopAcquisition().ok());
+    EXPECT_GE(cam.streamCounters().completed_buffers, 3u);
+    EXPECT_LE(cam.streamCounters().completed_buffers, 5u);  // this round's: both rounds' would be ≥ 6
+  }
+  FrameSettings s = cam.settings();
+  s.roi = cv::Rect(0, 0, 128, 64);
+  ASSERT_TRUE(cam.configure(s).ok());
+  ASSERT_TRUE(cam.startAcquisition().ok());
+  auto f = cam.waitFrame(2s);
+  ASSERT_TRUE(f.ok()) << f.status();
+  EXPECT_EQ(f->pixels.size(), cv::Size(128, 64));
+}
+
 }  // namespace
 }  // namespace mvhsi::drivers
