@@ -323,7 +323,7 @@ StatusOr<Frame> AravisFrameCamera::toFrame(ReceivedBuffer& b, uint64_t index) {
     const aravis::StreamCounters c = streamCounters();
     return errorf(
         Code::kDataLoss,
-        "frame {} (block id {}) arrived damaged: {}; this stream so far: {} frames good, {} damaged, "
+        "frame {} (block id {}) arrived damaged: {}; this acquisition so far: {} frames good, {} damaged, "
         "{} packets missing, {} resent, {} frames never seen (check the link: cable, packet size, "
         "socket buffer; retry the frame)",
         index, b.block_id, aravis::toString(b.status), c.completed_buffers, c.failures, c.missing_packets,
