@@ -27,6 +27,7 @@ BackendRegistry builtinBackends() {
   BackendRegistry registry;
   registerSimBackends(registry);
   registerFrameCameraBackends(registry);
+  registerGphoto2GpioBackends(registry);
   return registry;
 }
 
@@ -166,7 +167,7 @@ StatusOr<std::unique_ptr<Rig>> buildRig(const YAML::Node& root, const std::strin
     }
   }
 
-  const BackendContext context{*options.clock, rig->world_.get(), zero_latency};
+  const BackendContext context{*options.clock, rig->world_.get(), zero_latency, options.operator_prompter};
   for (const RoleInfo& info : rigRoles()) {
     const std::string name(info.name);
     const YAML::Node node = static_cast<const YAML::Node&>(devices)[name];
