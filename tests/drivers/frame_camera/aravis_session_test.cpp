@@ -105,6 +105,29 @@ TEST(AravisSession, BadSettingsAreRefusedBeforeAnythingIsWritten) {
   EXPECT_EQ(applySettings(s->features(), *l, {}, r).status().code(), Code::kOutOfRange);
 }
 
+TEST(AravisSession, HardwareTriggerWritesTheLineAndRefusesOneTheCameraLacks) {
+  auto s = connectFake();
+  ASSERT_NE(s, nullptr);
+  Features& f = s->features();
+  ASSERT_TRUE(resetCamera(f).ok());
+  auto l = readLimits(f, {});
+  ASSERT_TRUE(l.ok());
+  FrameSettings want = freeRun(0.01, 16);
+  want.trigger = TriggerMode::Hardware;
+  ASSERT_TRUE(applySettings(f, *l, {}, want).ok());
+  EXPECT_EQ(*f.getEnum("TriggerSelector"), "FrameStart");
+  EXPECT_EQ(*f.getEnum("TriggerSource"), "Line0");
+  EXPECT_EQ(*f.getEnum("TriggerActivation"), "RisingEdge");
+  EXPECT_EQ(*f.getEnum("TriggerMode"), "On");
+  auto st = applySettings(f, *l, {.trigger_line = "Line7"}, want).status();
+  EXPECT_EQ(st.code(), Code::kOutOfRange);
+  EXPECT_NE(messageOf(st).find("Line0, Software"), std::string::npos) << st;
+  st = applySettings(f, *l, {.trigger_activation = "FallingEdge"}, want).status();
+  EXPECT_EQ(st.code(), Code::kOutOfRange);  // the fake has RisingEdge only
+  ASSERT_TRUE(resetCamera(f).ok());
+  EXPECT_EQ(*f.getEnum("TriggerMode"), "Off");  // every selector
+}
+
 TEST(AravisSession, UnknownFeatureFromConfigIsNotFound) {
   auto s = connectFake();
   ASSERT_NE(s, nullptr);
