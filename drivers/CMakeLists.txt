@@ -38,7 +38,8 @@ if(GPHOTO2_FOUND)
 endif()
 target_compile_definitions(mvhsi_drivers_transport_gphoto2 PUBLIC MVHSI_HAVE_GPHOTO2=$<BOOL:${GPHOTO2_FOUND}>)
 
-add_library(mvhsi_drivers_still_camera still_camera/sim_still_camera.cpp still_camera/gphoto2_widget_values.cpp
+add_library(mvhsi_drivers_still_camera still_camera/still_camera.cpp still_camera/sim_still_camera.cpp
+  still_camera/gphoto2_widget_values.cpp
   still_camera/gphoto2_still_camera.cpp still_camera/gphoto2_still_capture.cpp)
 target_link_libraries(mvhsi_drivers_still_camera PUBLIC mvhsi_drivers_simulation mvhsi_drivers_transport_gphoto2
   mvhsi_drivers_transport_usb opencv_imgcodecs)
