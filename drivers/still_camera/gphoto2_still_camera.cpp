@@ -76,6 +76,7 @@ std::string Gphoto2StillCamera::at(const std::string& key) const {
 Status Gphoto2StillCamera::lost(const Status& status) {
   if (status.code() == Code::kUnavailable) {
     camera_.reset();  // the session is dead; open() starts a new one
+    pending_.reset();
     setState(DeviceState::Disconnected);
   }
   return annotate(status, who());
@@ -221,6 +222,7 @@ StatusOr<StillSettings> Gphoto2StillCamera::applyLocked(const StillSettings& wan
 void Gphoto2StillCamera::doClose() noexcept {
   std::lock_guard io(io_mutex_);
   camera_.reset();  // gp_camera_exit: releases the USB interface (a DSLR has no unsafe state to leave)
+  pending_.reset();
 }
 
 cv::Size Gphoto2StillCamera::imageSize() const {

@@ -13,6 +13,7 @@
 
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 
 #include "core/base/clock.h"
@@ -58,7 +59,8 @@ class Gphoto2StillCamera final : public DeviceBase<StillCamera> {
   cv::Size imageSize() const override;
   StatusOr<StillSettings> configure(const StillSettings& settings) override;
   StillSettings settings() const override;
-  StatusOr<StillImage> capture(std::stop_token cancel = {}) override;
+  Status expose(std::stop_token cancel = {}) override;
+  StatusOr<StillImage> download() override;
   StatusOr<cv::Mat> liveViewFrame(int max_side = 640) override;
 
  private:
@@ -89,6 +91,13 @@ class Gphoto2StillCamera final : public DeviceBase<StillCamera> {
   std::mutex io_mutex_;  // serialises calls into the camera; guards camera_ and what follows it
   std::unique_ptr<Gphoto2Camera> camera_;
   std::set<std::string> seen_files_;  // external mode: the folder's files before the shot
+  // The shot expose() took, waiting for download(): its files on the card, settings and time.
+  struct PendingShot {
+    std::vector<GpFilePath> files;
+    StillSettings settings;
+    Clock::WallTime captured_at;
+  };
+  std::optional<PendingShot> pending_;
   uint64_t shots_ = 0;
   mutable std::mutex mutex_;  // guards the cached state below
   StillSettings settings_;

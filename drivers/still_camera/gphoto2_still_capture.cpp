@@ -149,11 +149,16 @@ StatusOr<StillImage> Gphoto2StillCamera::downloadLocked(const std::vector<GpFile
   return image;
 }
 
-StatusOr<StillImage> Gphoto2StillCamera::capture(std::stop_token cancel) {
+// The camera writes the files of a shot as it takes it, so "exposed" is "its files are on the card";
+// download() then fetches them while the caller goes on.
+Status Gphoto2StillCamera::expose(std::stop_token cancel) {
   MVHSI_RETURN_IF_ERROR(requireOpen());
   if (cancel.stop_requested()) return error(Code::kAborted, "capture cancelled before the shutter");
   std::lock_guard io(io_mutex_);
   if (!camera_) return error(Code::kUnavailable, "the camera session has gone: reopen it");
+  if (pending_)
+    return error(Code::kFailedPrecondition,
+                 "the last picture has not been downloaded yet (download() first)");
   const StillSettings s = settings();
   setState(DeviceState::Busy);
   const Clock::WallTime captured_at = clock_.wallNow();
@@ -165,12 +170,23 @@ StatusOr<StillImage> Gphoto2StillCamera::capture(std::stop_token cancel) {
                     model(), messageOf(files.status()), at("capture_mode"));
     return lost(files.status());
   }
-  auto image = downloadLocked(*files, s.raw);
+  pending_ = PendingShot{.files = std::move(*files), .settings = s, .captured_at = captured_at};
+  return OkStatus();
+}
+
+StatusOr<StillImage> Gphoto2StillCamera::download() {
+  MVHSI_RETURN_IF_ERROR(requireOpen());
+  std::lock_guard io(io_mutex_);
+  if (!pending_) return error(Code::kFailedPrecondition, "no picture to download (expose() first)");
+  const PendingShot shot = std::move(*pending_);
+  pending_.reset();
+  if (!camera_) return error(Code::kUnavailable, "the camera session has gone: reopen it");
+  auto image = downloadLocked(shot.files, shot.settings.raw);
   if (state() == DeviceState::Busy) setState(DeviceState::Ready);
   if (!image.ok()) return image.status();
   image->bit_depth = 8;
-  image->settings = s;
-  image->captured_at = captured_at;
+  image->settings = shot.settings;
+  image->captured_at = shot.captured_at;
   image->metadata["camera_model"] = model();
   image->metadata["port"] = camera_->port();
   image->metadata["shot"] = std::to_string(++shots_);
