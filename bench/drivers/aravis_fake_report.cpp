@@ -38,7 +38,7 @@ struct Options {
 
 AravisFrameCameraConfig cameraConfig(TriggerMode trigger) {
   AravisFrameCameraConfig c;
-  c.connect.camera = "Aravis-GV01";
+  c.connect.camera = testing::FakeGvCamera::address();
   c.initial.exposure_s = 0.01;
   c.initial.bit_depth = 16;
   c.initial.trigger = trigger;

@@ -31,7 +31,8 @@ devices:
     roi_width: 1344          #   cut from the simulator's 2048x2048 sensor
     roi_height: 1024
     trigger_line: Line0      # TriggerSource when trigger is hardware
-    trigger_activation: RisingEdge
+    trigger_activation: RisingEdge  # TriggerActivation: RisingEdge | FallingEdge | LevelHigh | LevelLow
+    trigger_delay_s: 0       # TriggerDelay (or TriggerDelayAbs) for hardware; > 0 needs the camera to have it
     frame_rate_hz: 0         # AcquisitionFrameRate for free_run; 0 leaves the camera's own
     gain_scale: db           # how the camera's "Gain" reads: db (SFNC) or linear; dB = 20·log10(gain)
     gain_raw_per_unit: 1     # cameras with only "GainRaw": raw = min + (gain - 1) · this (vendor specific)

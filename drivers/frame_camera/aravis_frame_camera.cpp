@@ -25,6 +25,14 @@ DeviceInfo infoFor(const AravisFrameCameraConfig& c) {
 }
 
 double seconds(std::chrono::nanoseconds d) { return std::chrono::duration<double>(d).count(); }
+
+StreamStatistics statisticsOf(const aravis::StreamCounters& c) {
+  return {.completed_frames = c.completed_buffers,
+          .failed_frames = c.failures,
+          .lost_frames = c.missing_frames + c.underruns,
+          .missing_packets = c.missing_packets,
+          .resent_packets = c.resent_packets};
+}
 }  // namespace
 
 AravisFrameCamera::AravisFrameCamera(AravisFrameCameraConfig config, Clock& clock)
@@ -43,6 +51,16 @@ AravisFrameCamera::~AravisFrameCamera() {
 cv::Size AravisFrameCamera::sensorSize() const {
   std::lock_guard lock(mutex_);
   return limits_.sensor;
+}
+
+FrameCameraCapabilities AravisFrameCamera::capabilities() const {
+  std::lock_guard lock(mutex_);
+  if (!limits_.exposure_feature.empty()) return aravis::capabilitiesOf(limits_);
+  FrameCameraCapabilities c;
+  c.trigger_modes = {TriggerMode::Software, TriggerMode::Hardware, TriggerMode::FreeRun};
+  c.bit_depths = {settings_.bit_depth};
+  c.binning = {1};
+  return c;
 }
 
 FrameSettings AravisFrameCamera::settings() const {
@@ -125,7 +143,13 @@ void AravisFrameCamera::doClose() noexcept {
 void AravisFrameCamera::onControlLost() {
   // Aravis' heartbeat thread: no Aravis call here, only the flag the next call acts on.
   lost_.store(true);
-  if (isOpen()) setState(DeviceState::Disconnected);
+  if (isOpen()) setState(DeviceState::Disconnected, "Aravis reported the control channel lost");
+}
+
+void AravisFrameCamera::countAcquisition(const aravis::StreamCounters& c) {
+  countTransport("missing_packets", int64_t(c.missing_packets));
+  countTransport("resent_packets", int64_t(c.resent_packets));
+  countTransport("frames_never_seen", int64_t(c.missing_frames + c.underruns));
 }
 
 std::shared_future<void> AravisFrameCamera::retire() {
@@ -137,6 +161,7 @@ std::shared_future<void> AravisFrameCamera::retire() {
     if (stream) last_counters_ = stream->counters() - baseline_;
     acquiring = std::exchange(acquiring_, false);
   }
+  if (acquiring) countAcquisition(last_counters_);
   if (!session_ && !stream) return {};
   if (teardown_.joinable()) teardown_.join();
   auto done = std::make_shared<std::promise<void>>();
@@ -156,7 +181,8 @@ std::shared_future<void> AravisFrameCamera::retire() {
 
 Status AravisFrameCamera::lose(const Status& cause) {
   lost_.store(true);
-  setState(DeviceState::Disconnected);
+  setState(DeviceState::Disconnected, messageOf(cause));
+  countTransport("disconnects");
   retire();
   return error(Code::kUnavailable,
                fmt::format("{} (the camera stopped answering: check its cable and power; open() reconnects)",
@@ -319,8 +345,9 @@ StatusOr<Frame> AravisFrameCamera::waitFrame(std::chrono::nanoseconds timeout, s
 }
 
 StatusOr<Frame> AravisFrameCamera::toFrame(ReceivedBuffer& b, uint64_t index) {
+  const aravis::StreamCounters c = streamCounters();
   if (b.status != ARV_BUFFER_STATUS_SUCCESS) {
-    const aravis::StreamCounters c = streamCounters();
+    countTransport("damaged_frames");
     return errorf(
         Code::kDataLoss,
         "frame {} (block id {}) arrived damaged: {}; this acquisition so far: {} frames good, {} damaged, "
@@ -331,8 +358,11 @@ StatusOr<Frame> AravisFrameCamera::toFrame(ReceivedBuffer& b, uint64_t index) {
   }
   if (!b.decode_error.ok())
     return errorf(b.decode_error.code(), "frame {}: {}", index, messageOf(b.decode_error));
+  countTransport("frames");
   std::lock_guard state(mutex_);
   Frame frame;
+  frame.stream = statisticsOf(c);
+  frame.timestamp_source = TimestampSource::Host;  // the camera's tick counter has no epoch
   frame.pixels = std::move(b.pixels);
   frame.bit_depth = b.bit_depth;
   frame.index = index;
@@ -354,10 +384,13 @@ StatusOr<Frame> AravisFrameCamera::toFrame(ReceivedBuffer& b, uint64_t index) {
 Status AravisFrameCamera::stopAcquisition() {
   std::lock_guard lock(control_);
   bool acquiring = false;
+  aravis::StreamCounters counters;
   {
     std::lock_guard state(mutex_);
     acquiring = std::exchange(acquiring_, false);
+    if (stream_) counters = stream_->counters() - baseline_;
   }
+  if (acquiring) countAcquisition(counters);
   Status result;
   if (acquiring && session_ && !lost_.load()) {
     aravis::Features& f = session_->features();

@@ -53,6 +53,8 @@ class AravisFrameCamera final : public DeviceBase<FrameCamera> {
   ~AravisFrameCamera() override;
 
   cv::Size sensorSize() const override;
+  // Before the first open(): every trigger mode, the configured bit depth and no limits (the camera says).
+  FrameCameraCapabilities capabilities() const override;
   StatusOr<FrameSettings> configure(const FrameSettings& settings) override;
   FrameSettings settings() const override;
   Status startAcquisition(int buffer_count = 4) override;
@@ -84,6 +86,8 @@ class AravisFrameCamera final : public DeviceBase<FrameCamera> {
   // The stream for an acquisition: the last one when it fits, else a new one. Needs control_.
   StatusOr<std::shared_ptr<aravis::Stream>> streamFor(int buffer_count, bool free_run);
   StatusOr<Frame> toFrame(aravis::ReceivedBuffer& buffer, uint64_t index);
+  // Adds an ended acquisition's packet counters to the transport statistics.
+  void countAcquisition(const aravis::StreamCounters& counters);
   void registerProperties();
 
   const AravisFrameCameraConfig config_;

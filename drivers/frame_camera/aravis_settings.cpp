@@ -90,25 +90,42 @@ StatusOr<cv::Rect> readRegion(const Features& f, const CameraLimits& l, int binn
   return roi;
 }
 
-Status writeTrigger(Features& f, const CameraLimits& l, const SettingsOptions& o, TriggerMode mode) {
+Status writeTriggerDelay(Features& f, const CameraLimits& l, double delay_s) {
+  if (l.trigger_delay_feature.empty()) {
+    if (delay_s == 0) return OkStatus();
+    return absl::OutOfRangeError(
+        fmt::format("trigger delay {} s asked for but the camera has no TriggerDelay feature", delay_s));
+  }
+  return f.setFloat(l.trigger_delay_feature, delay_s * 1e6);
+}
+
+Status writeTrigger(Features& f, const CameraLimits& l, const SettingsOptions& o, const FrameSettings& s) {
   if (!f.has("TriggerMode")) {
-    if (mode == TriggerMode::FreeRun) return OkStatus();
+    if (s.trigger == TriggerMode::FreeRun) return OkStatus();
     return absl::OutOfRangeError("the camera has no TriggerMode feature: only free_run is possible");
   }
   MVHSI_RETURN_IF_ERROR(setIfPresent(f, "TriggerSelector", "FrameStart"));
-  if (mode == TriggerMode::FreeRun) return f.setEnum("TriggerMode", "Off");
-  const std::string source = mode == TriggerMode::Software ? "Software" : o.trigger_line;
+  if (s.trigger == TriggerMode::FreeRun) return f.setEnum("TriggerMode", "Off");
+  const std::string line = s.trigger_line.empty() ? o.trigger_line : s.trigger_line;
+  const std::string source = s.trigger == TriggerMode::Software ? "Software" : line;
   if (!contains(l.trigger_sources, source))
     return absl::OutOfRangeError(fmt::format("TriggerSource '{}' is not one of the camera's: {}", source,
                                              fmt::join(l.trigger_sources, ", ")));
   MVHSI_RETURN_IF_ERROR(f.setEnum("TriggerSource", source));
-  if (mode == TriggerMode::Hardware && f.has("TriggerActivation")) {
-    if (!f.hasEnumEntry("TriggerActivation", o.trigger_activation))
-      return absl::OutOfRangeError(fmt::format("TriggerActivation '{}' is not one of the camera's: {}",
-                                               o.trigger_activation,
-                                               fmt::join(f.enumEntries("TriggerActivation"), ", ")));
-    MVHSI_RETURN_IF_ERROR(f.setEnum("TriggerActivation", o.trigger_activation));
+  if (s.trigger == TriggerMode::Hardware) {
+    const std::string_view activation = genicamName(s.trigger_activation);
+    if (f.has("TriggerActivation")) {
+      if (!f.hasEnumEntry("TriggerActivation", activation))
+        return absl::OutOfRangeError(fmt::format("TriggerActivation '{}' is not one of the camera's: {}",
+                                                 activation,
+                                                 fmt::join(f.enumEntries("TriggerActivation"), ", ")));
+      MVHSI_RETURN_IF_ERROR(f.setEnum("TriggerActivation", activation));
+    } else if (s.trigger_activation != TriggerActivation::RisingEdge) {
+      return absl::OutOfRangeError(
+          fmt::format("TriggerActivation '{}' asked for but the camera has no such feature", activation));
+    }
   }
+  MVHSI_RETURN_IF_ERROR(writeTriggerDelay(f, l, s.trigger == TriggerMode::Hardware ? s.trigger_delay_s : 0));
   return f.setEnum("TriggerMode", "On");
 }
 
@@ -134,6 +151,9 @@ Status validate(const CameraLimits& l, const FrameSettings& s) {
   if (!s.roi.empty() && (s.roi.width < s.binning || s.roi.height < s.binning))
     return absl::InvalidArgumentError(
         fmt::format("ROI smaller than one {}x{} binned pixel", s.binning, s.binning));
+  if (!(s.trigger_delay_s >= 0) || s.trigger_delay_s > l.max_trigger_delay_s)
+    return absl::OutOfRangeError(fmt::format("trigger delay {} s outside the camera's range [0, {}] s",
+                                             s.trigger_delay_s, l.max_trigger_delay_s));
   if (s.trigger == TriggerMode::Software && !l.software_trigger)
     return absl::OutOfRangeError(
         "the camera has no software trigger (TriggerSoftware / TriggerSource Software)");
@@ -201,7 +221,59 @@ StatusOr<CameraLimits> readLimits(const Features& f, const SettingsOptions& o) {
       }
   l.trigger_sources = f.enumEntries("TriggerSource");
   l.software_trigger = f.has("TriggerSoftware") && contains(l.trigger_sources, "Software");
+  for (const std::string& entry : f.enumEntries("TriggerActivation"))
+    if (auto a = parseGenicamActivation(entry)) l.trigger_activations.push_back(*a);
+  if (!f.has("TriggerActivation")) l.trigger_activations = {TriggerActivation::RisingEdge};
+  l.trigger_delay_feature = f.firstOf({"TriggerDelay", "TriggerDelayAbs"}).value_or("");
+  if (!l.trigger_delay_feature.empty()) {
+    MVHSI_ASSIGN_OR_RETURN(const Bounds<double> db, f.floatBounds(l.trigger_delay_feature));
+    l.max_trigger_delay_s = db.max * 1e-6;
+  }
   return l;
+}
+
+FrameCameraCapabilities capabilitiesOf(const CameraLimits& l) {
+  FrameCameraCapabilities c;
+  if (l.software_trigger) c.trigger_modes.push_back(TriggerMode::Software);
+  for (const std::string& source : l.trigger_sources)
+    if (source != "Software") c.trigger_lines.push_back(source);
+  if (!c.trigger_lines.empty()) c.trigger_modes.push_back(TriggerMode::Hardware);
+  c.trigger_modes.push_back(TriggerMode::FreeRun);
+  c.trigger_activations = l.trigger_activations;
+  c.bit_depths = l.bit_depths;
+  for (int b : {1, 2, 4, 8})
+    if (b == 1 || (l.has_binning && b <= l.max_binning)) c.binning.push_back(b);
+  for (int depth : l.bit_depths)
+    c.pixel_formats.push_back(depth == 8    ? PixelFormat::Mono8
+                              : depth == 12 ? PixelFormat::Mono12
+                                            : PixelFormat::Mono16);
+  c.min_exposure_s = l.min_exposure_s;
+  c.max_exposure_s = l.max_exposure_s;
+  c.max_gain = l.max_gain;
+  c.max_trigger_delay_s = l.max_trigger_delay_s;
+  c.exposure_end = false;  // GenICam ExposureEnd events are not subscribed to
+  return c;
+}
+
+std::string_view genicamName(TriggerActivation a) {
+  switch (a) {
+    case TriggerActivation::RisingEdge:
+      return "RisingEdge";
+    case TriggerActivation::FallingEdge:
+      return "FallingEdge";
+    case TriggerActivation::LevelHigh:
+      return "LevelHigh";
+    case TriggerActivation::LevelLow:
+      return "LevelLow";
+  }
+  return "RisingEdge";
+}
+
+std::optional<TriggerActivation> parseGenicamActivation(std::string_view name) {
+  for (TriggerActivation a : {TriggerActivation::RisingEdge, TriggerActivation::FallingEdge,
+                              TriggerActivation::LevelHigh, TriggerActivation::LevelLow})
+    if (genicamName(a) == name) return a;
+  return std::nullopt;
 }
 
 StatusOr<FrameSettings> applySettings(Features& f, const CameraLimits& l, const SettingsOptions& o,
@@ -219,7 +291,7 @@ StatusOr<FrameSettings> applySettings(Features& f, const CameraLimits& l, const 
   MVHSI_RETURN_IF_ERROR(writeRegion(f, l, wanted));
   MVHSI_RETURN_IF_ERROR(f.setFloat(l.exposure_feature, wanted.exposure_s * 1e6));
   MVHSI_RETURN_IF_ERROR(writeGain(f, l, o, wanted.gain));
-  MVHSI_RETURN_IF_ERROR(writeTrigger(f, l, o, wanted.trigger));
+  MVHSI_RETURN_IF_ERROR(writeTrigger(f, l, o, wanted));
   if (o.frame_rate_hz > 0 && f.has("AcquisitionFrameRate")) {
     if (f.has("AcquisitionFrameRateEnable"))
       MVHSI_RETURN_IF_ERROR(f.setFromString("AcquisitionFrameRateEnable", "true"));

@@ -4,7 +4,9 @@
 // a known state before anything else: a TriggerMode left On by the last client would starve this one.
 #pragma once
 
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/base/status.h"
@@ -24,8 +26,8 @@ enum class GainScale {
 struct SettingsOptions {
   GainScale gain_scale = GainScale::Decibel;  // used when the camera has "Gain"
   double gain_raw_per_unit = 1.0;             // used when it has only "GainRaw"
-  std::string trigger_line = "Line0";         // TriggerSource for TriggerMode::Hardware
-  std::string trigger_activation = "RisingEdge";
+  // TriggerSource for TriggerMode::Hardware when FrameSettings::trigger_line is empty.
+  std::string trigger_line = "Line0";
   double frame_rate_hz = 0;  // AcquisitionFrameRate for free-run; 0 leaves the camera's
 };
 
@@ -36,9 +38,12 @@ struct CameraLimits {
   double min_gain = 1, max_gain = 1;  // linear
   int max_binning = 1;
   bool has_binning = false;
-  std::vector<int> bit_depths;               // 8, 12, 16 among the PixelFormat entries
-  std::vector<std::string> trigger_sources;  // TriggerSource entries ("Software", "Line0", …)
+  std::vector<int> bit_depths;                         // 8, 12, 16 among the PixelFormat entries
+  std::vector<std::string> trigger_sources;            // TriggerSource entries ("Software", "Line0", …)
+  std::vector<TriggerActivation> trigger_activations;  // the TriggerActivation entries this backend names
   bool software_trigger = false;
+  std::string trigger_delay_feature;  // "TriggerDelay", "TriggerDelayAbs" or "" (none)
+  double max_trigger_delay_s = 0;
   std::string exposure_feature;  // "ExposureTime" or "ExposureTimeAbs"
   std::string gain_feature;      // "Gain", "GainRaw" or "" (no gain control)
   int64_t gain_raw_min = 0;
@@ -50,6 +55,13 @@ struct CameraLimits {
 Status resetCamera(Features& features);
 
 StatusOr<CameraLimits> readLimits(const Features& features, const SettingsOptions& options);
+
+// What FrameCamera::capabilities() reports for a camera with these limits.
+FrameCameraCapabilities capabilitiesOf(const CameraLimits& limits);
+
+// The GenICam TriggerActivation entry ("RisingEdge", …) and back.
+std::string_view genicamName(TriggerActivation activation);
+std::optional<TriggerActivation> parseGenicamActivation(std::string_view name);
 
 // Checks `wanted` against the limits (InvalidArgument / OutOfRange naming the setting), writes it and reads
 // back what the camera applied (exposure and ROI snap to the camera's steps).

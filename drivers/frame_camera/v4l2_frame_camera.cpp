@@ -62,6 +62,23 @@ cv::Size V4l2FrameCamera::sensorSize() const {
   return limits_.sensor;
 }
 
+FrameCameraCapabilities V4l2FrameCamera::capabilities() const {
+  std::lock_guard lock(mutex_);
+  FrameCameraCapabilities c;
+  c.trigger_modes = {TriggerMode::FreeRun};
+  c.binning = {1};
+  c.bit_depths = limits_.bit_depths.empty() ? std::vector<int>{settings_.bit_depth} : limits_.bit_depths;
+  for (int depth : c.bit_depths)
+    c.pixel_formats.push_back(depth == 8    ? PixelFormat::Mono8
+                              : depth == 12 ? PixelFormat::Mono12
+                                            : PixelFormat::Mono16);
+  c.min_exposure_s = double(limits_.exposure_min) * kExposureUnitS;
+  c.max_exposure_s = double(limits_.exposure_max) * kExposureUnitS;
+  c.max_gain =
+      limits_.has_gain ? 1.0 + double(limits_.gain_max - limits_.gain_min) / config_.gain_raw_per_unit : 1.0;
+  return c;
+}
+
 FrameSettings V4l2FrameCamera::settings() const {
   std::lock_guard lock(mutex_);
   return settings_;
@@ -251,7 +268,8 @@ StatusOr<FrameSettings> V4l2FrameCamera::apply(const V4l2Limits& l, const FrameS
 
 Status V4l2FrameCamera::deviceError(const Status& status) {
   if (device_ && device_->vanished()) {
-    setState(DeviceState::Disconnected);
+    setState(DeviceState::Disconnected, "the video node vanished");
+    countTransport("disconnects");
     {
       std::lock_guard state(mutex_);
       acquiring_ = false;
@@ -301,6 +319,7 @@ Status V4l2FrameCamera::startAcquisition(int buffer_count) {
   std::lock_guard state(mutex_);
   acquiring_ = true;
   first_sequence_.reset();
+  stream_ = {};
   setState(DeviceState::Busy);
   return OkStatus();
 }
@@ -347,11 +366,14 @@ StatusOr<Frame> V4l2FrameCamera::toFrame(const V4l2Dequeued& b, std::span<const 
     first_sequence_ = b.sequence;
   } else if (uint32_t(b.sequence - last_sequence_) > 1) {
     dropped_ += uint32_t(b.sequence - last_sequence_) - 1;
+    stream_.lost_frames += uint32_t(b.sequence - last_sequence_) - 1;
   }
   last_sequence_ = b.sequence;
   const uint64_t index = uint32_t(b.sequence - *first_sequence_);
   if ((b.flags & V4L2_BUF_FLAG_ERROR) != 0 || b.bytes_used < format_.size_image) {
     ++damaged_;
+    ++stream_.failed_frames;
+    countTransport("damaged_frames");
     return errorf(Code::kDataLoss, "frame {} arrived damaged ({}, {} of {} bytes); retry the frame", index,
                   (b.flags & V4L2_BUF_FLAG_ERROR) ? "the driver flagged an error" : "short", b.bytes_used,
                   format_.size_image);
@@ -360,7 +382,11 @@ StatusOr<Frame> V4l2FrameCamera::toFrame(const V4l2Dequeued& b, std::span<const 
       unpackMono(*monoOf(format_.fourcc), bytes.data(), std::min<size_t>(bytes.size(), b.bytes_used),
                  int(format_.width), int(format_.height), format_.bytes_per_line);
   if (!pixels.ok()) return errorf(pixels.status().code(), "frame {}: {}", index, messageOf(pixels.status()));
+  ++stream_.completed_frames;
+  countTransport("frames");
   Frame frame;
+  frame.stream = stream_;
+  frame.timestamp_source = TimestampSource::Host;  // the kernel's clock, not the camera's
   frame.pixels = settings_.roi.empty() ? std::move(*pixels) : (*pixels)(settings_.roi).clone();
   frame.bit_depth = settings_.bit_depth;
   frame.index = index;

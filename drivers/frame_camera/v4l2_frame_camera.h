@@ -55,6 +55,8 @@ class V4l2FrameCamera final : public DeviceBase<FrameCamera> {
   ~V4l2FrameCamera() override { close(); }
 
   cv::Size sensorSize() const override;
+  // free_run only; bit depths, exposure and gain limits as open() found them (before: the configured depth).
+  FrameCameraCapabilities capabilities() const override;
   StatusOr<FrameSettings> configure(const FrameSettings& settings) override;
   FrameSettings settings() const override;
   Status startAcquisition(int buffer_count = 4) override;
@@ -92,8 +94,9 @@ class V4l2FrameCamera final : public DeviceBase<FrameCamera> {
   bool acquiring_ = false;
   std::optional<uint32_t> first_sequence_;  // the driver's sequence of frame 0 of this acquisition
   uint32_t last_sequence_ = 0;
-  uint64_t dropped_ = 0;  // frames the driver's sequence skipped
-  uint64_t damaged_ = 0;  // buffers flagged V4L2_BUF_FLAG_ERROR or short
+  uint64_t dropped_ = 0;     // frames the driver's sequence skipped
+  uint64_t damaged_ = 0;     // buffers flagged V4L2_BUF_FLAG_ERROR or short
+  StreamStatistics stream_;  // of this acquisition
 };
 
 }  // namespace mvhsi::drivers

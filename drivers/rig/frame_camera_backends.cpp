@@ -80,7 +80,6 @@ StatusOr<std::unique_ptr<Device>> makeAravis(DeviceRole role, ParamReader& p, co
                                                                           : aravis::GainScale::Decibel;
   s.gain_raw_per_unit = p.number("gain_raw_per_unit", s.gain_raw_per_unit, 1e-6);
   s.trigger_line = p.text("trigger_line", s.trigger_line);
-  s.trigger_activation = p.text("trigger_activation", s.trigger_activation);
   s.frame_rate_hz = p.number("frame_rate_hz", s.frame_rate_hz, 0.0, 100000.0);
   aravis::StreamOptions& o = c.stream;
   const std::string socket = p.text("packet_socket", "auto", {"auto", "on", "off"});
@@ -96,6 +95,12 @@ StatusOr<std::unique_ptr<Device>> makeAravis(DeviceRole role, ParamReader& p, co
       std::chrono::milliseconds(p.integer("close_timeout_ms", c.close_timeout.count(), 0, 60000));
   c.sensor = readSensor(p);
   c.initial = readInitialSettings(p, c.initial, {"software", "hardware", "free_run"});
+  c.initial.trigger_line = s.trigger_line;
+  const std::string activation =
+      p.text("trigger_activation", "RisingEdge", {"RisingEdge", "FallingEdge", "LevelHigh", "LevelLow"});
+  c.initial.trigger_activation =
+      aravis::parseGenicamActivation(activation).value_or(TriggerActivation::RisingEdge);
+  c.initial.trigger_delay_s = p.number("trigger_delay_s", 0.0, 0.0, 10.0);
   c.features_key = p.where("features");
   const YAML::Node features = p.raw("features");
   if (features && !features.IsNull()) {

@@ -36,6 +36,25 @@ TEST(AravisFakeCamera, OpenReadsTheCameraAndAppliesTheSettings) {
   EXPECT_DOUBLE_EQ(std::get<double>(*cam.properties().get("max_exposure_s")), 10.0);
 }
 
+TEST(AravisFakeCamera, CapabilitiesComeFromTheCameraOnceOpen) {
+  SteadyClock clock;
+  AravisFrameCamera cam(fakeConfig(), clock);
+  EXPECT_EQ(cam.capabilities().bit_depths, std::vector<int>{16});  // the configured one until open()
+  ASSERT_TRUE(cam.open().ok());
+  const FrameCameraCapabilities c = cam.capabilities();
+  EXPECT_EQ(c.trigger_modes,
+            (std::vector<TriggerMode>{TriggerMode::Software, TriggerMode::Hardware, TriggerMode::FreeRun}));
+  EXPECT_EQ(c.trigger_lines, std::vector<std::string>{"Line0"});
+  EXPECT_EQ(c.trigger_activations, std::vector<TriggerActivation>{TriggerActivation::RisingEdge});
+  EXPECT_EQ(c.bit_depths, (std::vector<int>{8, 16}));  // the fake has no Mono12
+  EXPECT_EQ(c.pixel_formats, (std::vector<PixelFormat>{PixelFormat::Mono8, PixelFormat::Mono16}));
+  EXPECT_DOUBLE_EQ(c.max_exposure_s, 10.0);
+  EXPECT_FALSE(c.exposure_end);
+  FrameSettings s = cam.settings();
+  s.bit_depth = 12;
+  EXPECT_EQ(cam.configure(s).status().code(), Code::kOutOfRange);
+}
+
 TEST(AravisFakeCamera, FreeRunFramesCarryTheRampAndConsecutiveIndexes) {
   SteadyClock clock;
   AravisFrameCamera cam(fakeConfig(), clock);
@@ -55,9 +74,13 @@ TEST(AravisFakeCamera, FreeRunFramesCarryTheRampAndConsecutiveIndexes) {
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_EQ(b->index, a->index + 1);
   EXPECT_EQ(int(b->pixels.at<uint16_t>(10, 20)) - int(a->pixels.at<uint16_t>(10, 20)), 256);
+  EXPECT_GE(b->stream.completed_frames, 7u);  // Aravis' counters as of that frame
+  EXPECT_LE(b->stream.completed_frames, cam.streamCounters().completed_buffers);
+  EXPECT_EQ(b->timestamp_source, TimestampSource::Host);
   ASSERT_TRUE(cam.stopAcquisition().ok());
   EXPECT_EQ(cam.state(), DeviceState::Ready);
   EXPECT_GE(cam.streamCounters().completed_buffers, 7u);
+  EXPECT_GE(cam.transportStatistics().at("frames"), 7);
 }
 
 TEST(AravisFakeCamera, SettingsChangeBetweenAcquisitionsNotDuring) {

@@ -9,6 +9,8 @@
 // Label integration; one simulator at a time (ctest RESOURCE_LOCK aravis_fake_gv_camera).
 #include <gtest/gtest.h>
 
+#include <mutex>
+
 #include "drivers/frame_camera/aravis_frame_camera.h"
 #include "tests/drivers/frame_camera/fake_gv_camera.h"
 
@@ -40,7 +42,7 @@ class AravisGv : public ::testing::Test {
 
   AravisFrameCameraConfig config(TriggerMode trigger, cv::Rect roi = cv::Rect(0, 0, 1344, 1024)) const {
     AravisFrameCameraConfig c;
-    c.connect.camera = fake ? fake->id() : "Aravis-GV01";
+    c.connect.camera = FakeGvCamera::address();
     c.camera_key = "aravis-ccd.yaml:9: devices.ccd.camera";
     c.initial.exposure_s = 0.01;
     c.initial.bit_depth = 16;
@@ -98,6 +100,84 @@ TEST_F(AravisGv, SoftwareTriggeredFullFramesArriveOneForEachTrigger) {
   EXPECT_EQ(cam.streamCounters().completed_buffers, 6u);
 }
 
+// What a free run of `frames` frames delivered: whole and damaged frames, and whether every whole frame's
+// stream statistics agreed with what came before it.
+struct FreeRunTally {
+  int whole = 0, damaged = 0, timeouts = 0;
+  uint64_t last_index = 0;
+  StreamStatistics last_stream;
+  std::string first_damage;
+};
+
+FreeRunTally freeRun(AravisFrameCamera& cam, int frames) {
+  FreeRunTally t;
+  for (int i = 0; i < frames; ++i) {
+    auto f = cam.waitFrame(2s);
+    if (f.status().code() == Code::kDataLoss) {
+      if (t.first_damage.empty()) t.first_damage = messageOf(f.status());
+      ++t.damaged;
+      continue;
+    }
+    if (f.status().code() == Code::kDeadlineExceeded) {
+      ++t.timeouts;
+      continue;
+    }
+    EXPECT_TRUE(f.ok()) << f.status();
+    if (!f.ok()) break;
+    EXPECT_EQ(f->pixels.size(), cv::Size(1344, 1024));
+    EXPECT_EQ(f->bit_depth, 16);
+    // The frame carries the stream's counters as of itself: every damaged frame before it is counted.
+    EXPECT_GE(f->stream.completed_frames, uint64_t(t.whole + 1));
+    EXPECT_GE(f->stream.failed_frames, uint64_t(t.damaged));
+    EXPECT_EQ(f->timestamp_source, TimestampSource::Host);
+    ++t.whole;
+    t.last_index = f->index;
+    t.last_stream = f->stream;
+  }
+  return t;
+}
+
+TEST_F(AravisGv, FreeRunStreamsWholeFullFramesOfMono16) {
+  startFake();
+  AravisFrameCamera cam(config(TriggerMode::FreeRun), clock);
+  ASSERT_TRUE(cam.open().ok());
+  ASSERT_TRUE(cam.startAcquisition(8).ok());
+  const FreeRunTally t = freeRun(cam, 24);
+  ASSERT_TRUE(cam.stopAcquisition().ok());
+  const aravis::StreamCounters c = cam.streamCounters();
+  // Without loss a damaged frame can only be the kernel's socket buffer overflowing (see the top).
+  EXPECT_GE(t.whole, 20) << t.first_damage;
+  EXPECT_EQ(t.timeouts, 0);
+  EXPECT_GE(c.completed_buffers, uint64_t(t.whole));  // and any not popped before the stop
+  EXPECT_EQ(c.resent_packets, 0u);
+  EXPECT_EQ(cam.transportStatistics().at("frames"), t.whole);
+}
+
+TEST_F(AravisGv, OneLostPacketPerThousandDamagesMostFramesAndTheStatisticsSaySo) {
+  // -r 1: a 1344×1024 frame is ≈ 1,970 packets, so it arrives whole with P ≈ 0.999^1970 ≈ 14 %; the
+  // simulator never resends, so Aravis' resend requests go unanswered and the frame is closed damaged.
+  startFake({.lost_per_thousand = 1});
+  AravisFrameCamera cam(config(TriggerMode::FreeRun), clock);
+  ASSERT_TRUE(cam.open().ok());
+  ASSERT_TRUE(cam.startAcquisition(8).ok());
+  const FreeRunTally t = freeRun(cam, 30);
+  ASSERT_TRUE(cam.stopAcquisition().ok());
+  EXPECT_GE(t.damaged, 10);  // P(fewer) < 10⁻⁶
+  EXPECT_NE(t.first_damage.find("packets missing"), std::string::npos) << t.first_damage;
+  EXPECT_NE(t.first_damage.find("retry the frame"), std::string::npos) << t.first_damage;
+  EXPECT_EQ(cam.state(), DeviceState::Ready);  // loss is not a disconnect
+  const aravis::StreamCounters c = cam.streamCounters();
+  EXPECT_GE(c.failures, uint64_t(t.damaged));  // and any not popped before the stop
+  EXPECT_GE(c.completed_buffers, uint64_t(t.whole));
+  EXPECT_GT(c.missing_packets, 0u);
+  EXPECT_GT(c.resend_requests, 0u);  // Aravis asked …
+  EXPECT_EQ(c.resent_packets, 0u);   // … and the simulator cannot resend
+  EXPECT_LE(t.last_stream.failed_frames, c.failures);
+  const TransportStatistics stats = cam.transportStatistics();
+  EXPECT_EQ(stats.at("damaged_frames"), t.damaged);
+  EXPECT_GT(stats.at("missing_packets"), 0);
+}
+
 TEST_F(AravisGv, BlockIdsWrapFrom65535ToOneWithoutAGapInTheIndex) {
   startFake();
   AravisFrameCameraConfig c = config(TriggerMode::FreeRun, cv::Rect(0, 0, 64, 64));
@@ -130,7 +210,7 @@ TEST_F(AravisGv, BlockIdsWrapFrom65535ToOneWithoutAGapInTheIndex) {
 TEST_F(AravisGv, ATriggerModeLeftOnByTheLastClientIsCleared) {
   startFake();
   {  // A previous client leaves the camera waiting for software triggers.
-    auto other = aravis::Session::connect({.camera = fake->id()}, {});
+    auto other = aravis::Session::connect({.camera = FakeGvCamera::address()}, {});
     ASSERT_TRUE(other.ok()) << other.status();
     ASSERT_TRUE((*other)->features().setEnum("TriggerSource", "Software").ok());
     ASSERT_TRUE((*other)->features().setEnum("TriggerMode", "On").ok());
@@ -185,30 +265,54 @@ TEST_F(AravisGv, LostPacketsAreDataLossWithTheStreamStatistics) {
 TEST_F(AravisGv, ReconnectsAfterTheCameraIsKilledAndRestarted) {
   startFake();
   AravisFrameCamera cam(config(TriggerMode::Software, cv::Rect(0, 0, 256, 256)), clock);
+  std::vector<StateChange> changes;
+  std::mutex changes_mutex;
+  cam.setStateObserver([&](const DeviceInfo&, const StateChange& c) {
+    std::lock_guard lock(changes_mutex);
+    changes.push_back(c);
+  });
   ASSERT_TRUE(cam.open().ok());
   ASSERT_TRUE(cam.startAcquisition().ok());
   ASSERT_TRUE(triggeredFrame(cam).ok());
   fake->kill();  // mid-stream, like a power cut
+  const auto killed = std::chrono::steady_clock::now();
   // The trigger command itself may already fail; otherwise the frame never comes and the register probe
   // after the timeout finds the camera gone.
   Status st = cam.trigger();
   if (st.ok()) st = cam.waitFrame(1s).status();
+  const auto detected = std::chrono::steady_clock::now();
   EXPECT_EQ(st.code(), Code::kUnavailable) << st;
+  EXPECT_NE(messageOf(st).find("open() reconnects"), std::string::npos) << st;
   EXPECT_EQ(cam.state(), DeviceState::Disconnected);
+  EXPECT_LT(detected - killed, 6s);  // one GVCP command's retries (5 × 500 ms), not more
+  {
+    std::lock_guard lock(changes_mutex);
+    ASSERT_FALSE(changes.empty());
+    EXPECT_EQ(changes.back().to, DeviceState::Disconnected);
+    EXPECT_FALSE(changes.back().reason.empty());
+  }
+  const auto t0 = std::chrono::steady_clock::now();
   EXPECT_EQ(cam.waitFrame(10s).status().code(), Code::kUnavailable);  // at once, not after 10 s
   EXPECT_EQ(cam.configure(cam.settings()).status().code(), Code::kUnavailable);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 500ms);
   ASSERT_TRUE(fake->start());
+  const auto restarted = std::chrono::steady_clock::now();
   Status opened;
-  for (int attempt = 0; attempt < 20; ++attempt) {  // as the device manager retries in the background
-    opened = cam.open();
-    if (opened.ok()) break;
-    std::this_thread::sleep_for(500ms);
-  }
+  // As the device manager retries in the background; bounded by the clock, as one attempt on a camera not
+  // yet answering can itself take a GVCP timeout.
+  while (!(opened = cam.open()).ok() && std::chrono::steady_clock::now() - restarted < 15s)
+    std::this_thread::sleep_for(250ms);
   ASSERT_TRUE(opened.ok()) << opened;
+  const auto reconnected = std::chrono::steady_clock::now();
   ASSERT_TRUE(cam.startAcquisition().ok());
   auto f = triggeredFrame(cam);
   ASSERT_TRUE(f.ok()) << f.status();
   EXPECT_EQ(f->index, cam.streamCounters().failures);  // a new acquisition counts from 0 again
+  const double reconnect_s = std::chrono::duration<double>(reconnected - restarted).count();
+  RecordProperty("detect_s", std::to_string(std::chrono::duration<double>(detected - killed).count()));
+  RecordProperty("reconnect_s", std::to_string(reconnect_s));
+  EXPECT_LT(reconnect_s, 10.0);  // same object, same process: no daemon restart
+  EXPECT_EQ(cam.transportStatistics().at("disconnects"), 1);
 }
 
 TEST_F(AravisGv, ACameraThatIsNotThereNamesTheConfigKey) {

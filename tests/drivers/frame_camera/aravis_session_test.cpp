@@ -119,11 +119,21 @@ TEST(AravisSession, HardwareTriggerWritesTheLineAndRefusesOneTheCameraLacks) {
   EXPECT_EQ(*f.getEnum("TriggerSource"), "Line0");
   EXPECT_EQ(*f.getEnum("TriggerActivation"), "RisingEdge");
   EXPECT_EQ(*f.getEnum("TriggerMode"), "On");
-  auto st = applySettings(f, *l, {.trigger_line = "Line7"}, want).status();
+  FrameSettings other_line = want;
+  other_line.trigger_line = "Line7";
+  auto st = applySettings(f, *l, {}, other_line).status();
   EXPECT_EQ(st.code(), Code::kOutOfRange);
   EXPECT_NE(messageOf(st).find("Line0, Software"), std::string::npos) << st;
-  st = applySettings(f, *l, {.trigger_activation = "FallingEdge"}, want).status();
+  EXPECT_EQ(applySettings(f, *l, {.trigger_line = "Line7"}, want).status().code(), Code::kOutOfRange);
+  FrameSettings falling = want;
+  falling.trigger_activation = TriggerActivation::FallingEdge;
+  st = applySettings(f, *l, {}, falling).status();
   EXPECT_EQ(st.code(), Code::kOutOfRange);  // the fake has RisingEdge only
+  FrameSettings delayed = want;
+  delayed.trigger_delay_s = 1e-3;
+  st = applySettings(f, *l, {}, delayed).status();
+  EXPECT_EQ(st.code(), Code::kOutOfRange) << st;  // the fake has no TriggerDelay
+  EXPECT_NE(messageOf(st).find("trigger delay"), std::string::npos) << st;
   ASSERT_TRUE(resetCamera(f).ok());
   EXPECT_EQ(*f.getEnum("TriggerMode"), "Off");  // every selector
 }

@@ -63,8 +63,10 @@ class FakeGvCamera {
   }
 
   bool running() { return process_ && process_->running(); }
-  // The Aravis id the simulator answers to.
-  std::string id() const { return "Aravis-" + options_.serial; }
+  // What the tests open the simulator by: its address, so Aravis talks to it directly and sends nothing
+  // beyond loopback (by its id "Aravis-<serial>", Aravis would first broadcast a discovery on every
+  // interface).
+  static std::string address() { return "127.0.0.1"; }
 
  private:
   std::filesystem::path scratch_;

@@ -116,6 +116,10 @@ TEST_F(V4l2CameraTest, StreamsFramesWithTheDriverSequenceAsIndex) {
   ASSERT_TRUE(f.ok());
   EXPECT_EQ(f->index, 5u);  // a gap: two frames lost
   EXPECT_EQ(std::get<double>(*cam->properties().get("frames_dropped")), 2.0);
+  EXPECT_EQ(f->stream.completed_frames, 4u);
+  EXPECT_EQ(f->stream.lost_frames, 2u);
+  EXPECT_EQ(f->timestamp_source, TimestampSource::Host);
+  EXPECT_EQ(cam->transportStatistics().at("frames"), 4);
   ASSERT_TRUE(cam->stopAcquisition().ok());
   EXPECT_FALSE(node.streaming());
   EXPECT_EQ(cam->state(), DeviceState::Ready);
@@ -151,6 +155,24 @@ TEST_F(V4l2CameraTest, DamagedFrameIsDataLossAndTheStreamGoesOn) {
   auto f = cam->waitFrame(1s);
   ASSERT_TRUE(f.ok()) << f.status();
   EXPECT_EQ(f->index, 1u);
+  EXPECT_EQ(f->stream.failed_frames, 1u);  // the damaged one, as the next frame tells
+  EXPECT_EQ(f->stream.completed_frames, 1u);
+  EXPECT_EQ(cam->transportStatistics().at("damaged_frames"), 1);
+}
+
+TEST_F(V4l2CameraTest, CapabilitiesAreFreeRunAndWhatTheNodeOffers) {
+  auto cam = make();
+  FrameCameraCapabilities before = cam->capabilities();  // before open(): the configured depth
+  EXPECT_EQ(before.trigger_modes, std::vector<TriggerMode>{TriggerMode::FreeRun});
+  EXPECT_EQ(before.bit_depths, std::vector<int>{16});
+  ASSERT_TRUE(cam->open().ok());
+  FrameCameraCapabilities c = cam->capabilities();
+  EXPECT_EQ(c.trigger_modes, std::vector<TriggerMode>{TriggerMode::FreeRun});
+  EXPECT_EQ(c.binning, std::vector<int>{1});
+  EXPECT_EQ(c.bit_depths, (std::vector<int>{8, 16}));  // GREY / YUYV and Y16
+  EXPECT_GT(c.max_exposure_s, c.min_exposure_s);
+  EXPECT_FALSE(c.exposure_end);
+  EXPECT_EQ(cam->waitExposureEnd(1s).code(), Code::kUnimplemented);
 }
 
 TEST_F(V4l2CameraTest, StalledCameraTimesOutAfterTheTimeout) {
@@ -179,10 +201,15 @@ TEST_F(V4l2CameraTest, VanishedNodeIsUnavailableAtOnceUntilReopened) {
   ASSERT_TRUE(cam->open().ok());
   ASSERT_TRUE(cam->startAcquisition().ok());
   ASSERT_TRUE(cam->waitFrame(1s).ok());
+  std::vector<StateChange> changes;
+  cam->setStateObserver([&](const DeviceInfo&, const StateChange& c) { changes.push_back(c); });
   node.vanish();
   auto st = cam->waitFrame(1s).status();
   EXPECT_EQ(st.code(), Code::kUnavailable) << st;
   EXPECT_EQ(cam->state(), DeviceState::Disconnected);
+  ASSERT_FALSE(changes.empty());
+  EXPECT_EQ(changes.back().to, DeviceState::Disconnected);
+  EXPECT_EQ(changes.back().reason, "the video node vanished");
   const auto t0 = clock.now();
   EXPECT_EQ(cam->waitFrame(1s).status().code(), Code::kUnavailable);
   EXPECT_EQ(cam->configure(cam->settings()).status().code(), Code::kUnavailable);
