@@ -121,6 +121,28 @@ TEST_F(Gphoto2StillCameraTest, JpegCaptureDecodesAndKeepsTheFile) {
   EXPECT_EQ(cam->state(), DeviceState::Ready);
 }
 
+TEST_F(Gphoto2StillCameraTest, ExposeLeavesThePictureOnTheCardUntilDownload) {
+  auto cam_state = lib_->addCamera(canon());
+  auto cam = make();
+  EXPECT_EQ(cam->download().status().code(), absl::StatusCode::kFailedPrecondition);  // not open
+  ASSERT_TRUE(cam->open().ok());
+  EXPECT_EQ(cam->download().status().code(), absl::StatusCode::kFailedPrecondition);  // nothing exposed
+  ASSERT_TRUE(cam->expose().ok());
+  EXPECT_EQ(cam_state->card.size(), 1u);  // shot, not yet fetched
+  auto again = cam->expose();
+  EXPECT_EQ(again.code(), absl::StatusCode::kFailedPrecondition) << again;
+  EXPECT_THAT(messageOf(again), HasSubstr("not been downloaded"));
+  auto img = cam->download();
+  ASSERT_TRUE(img.ok()) << img.status();
+  EXPECT_EQ(img->camera_files[0].name, "IMG_0001.JPG");
+  EXPECT_EQ(cam->state(), DeviceState::Ready);
+  EXPECT_EQ(cam->download().status().code(), absl::StatusCode::kFailedPrecondition);  // taken once
+  ASSERT_TRUE(cam->expose().ok());
+  cam->close();  // a pending picture does not survive the session
+  ASSERT_TRUE(cam->open().ok());
+  EXPECT_EQ(cam->download().status().code(), absl::StatusCode::kFailedPrecondition);
+}
+
 TEST_F(Gphoto2StillCameraTest, RawPlusJpegKeepsTheRawFileByteForByteAndDeletesFromTheCard) {
   auto cam_state = lib_->addCamera(canon());
   Gphoto2StillCameraConfig c = canonConfig();
