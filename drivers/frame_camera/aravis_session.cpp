@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "drivers/frame_camera/aravis_session.h"
 
+#include <arpa/inet.h>
 #include <fmt/format.h>
 
 #include "drivers/frame_camera/aravis_error.h"
@@ -44,6 +45,11 @@ StatusOr<std::string> resolveByDiscovery(const std::string& name, bool enable_fa
                                                 name, matches.size(), describe(cameras)));
 }
 
+bool isIpv4Address(const std::string& name) {
+  in_addr address{};
+  return ::inet_pton(AF_INET, name.c_str(), &address) == 1;
+}
+
 std::string optionalString(Features& f, const char* name) {
   if (!f.has(name)) return "";
   auto v = f.getEnum(name);
@@ -76,6 +82,12 @@ StatusOr<std::unique_ptr<Session>> Session::connect(const ConnectOptions& option
   if (!s->camera_) {
     const Status direct = statusFrom(error, fmt::format("opening camera '{}'", options.camera));
     if (direct.code() != absl::StatusCode::kNotFound) return direct;
+    // Aravis asked that address itself; a broadcast discovery would reach no more (and leave the subnet).
+    if (isIpv4Address(options.camera))
+      return absl::NotFoundError(fmt::format(
+          "no GigE Vision camera answers at {} (check its power, cable and address; `arv-tool-0.8` lists the "
+          "cameras the host sees)",
+          options.camera));
     MVHSI_ASSIGN_OR_RETURN(const std::string id,
                            resolveByDiscovery(options.camera, options.enable_fake_interface));
     s->camera_.reset(arv_camera_new(id.c_str(), error.out()));

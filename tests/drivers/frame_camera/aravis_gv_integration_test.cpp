@@ -230,9 +230,15 @@ TEST_F(AravisGv, ASecondControllerIsRefusedAndTheFirstKeepsStreaming) {
   AravisFrameCameraConfig c = config(TriggerMode::Software);
   c.id = "ccd2";
   AravisFrameCamera second(c, clock);
+  const auto t0 = std::chrono::steady_clock::now();
   auto st = second.open();
+  const double refused_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  RecordProperty("refused_s", std::to_string(refused_s));
   EXPECT_EQ(st.code(), Code::kUnavailable) << st;
+  EXPECT_NE(messageOf(st).find("ccd2 (aravis): "), std::string::npos) << st;
   EXPECT_NE(messageOf(st).find("controlled by another application"), std::string::npos) << st;
+  EXPECT_NE(messageOf(st).find("close it"), std::string::npos) << st;
+  EXPECT_LT(refused_s, 10.0);  // Aravis' own tries to take the channel, then the refusal
   EXPECT_EQ(second.state(), DeviceState::Closed);
   ASSERT_TRUE(first.startAcquisition().ok());
   auto f = triggeredFrame(first);
@@ -318,7 +324,8 @@ TEST_F(AravisGv, ReconnectsAfterTheCameraIsKilledAndRestarted) {
 TEST_F(AravisGv, ACameraThatIsNotThereNamesTheConfigKey) {
   AravisFrameCamera cam(config(TriggerMode::Software), clock);  // no simulator running
   auto st = cam.open();
-  EXPECT_TRUE(st.code() == Code::kNotFound || st.code() == Code::kUnavailable) << st;
+  EXPECT_EQ(st.code(), Code::kNotFound) << st;
+  EXPECT_NE(messageOf(st).find("no GigE Vision camera answers at 127.0.0.1"), std::string::npos) << st;
   EXPECT_NE(messageOf(st).find("aravis-ccd.yaml:9: devices.ccd.camera"), std::string::npos) << st;
   EXPECT_EQ(cam.state(), DeviceState::Closed);
 }
