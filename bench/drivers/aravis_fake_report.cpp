@@ -6,9 +6,10 @@
 //   capture   what the sequencer does: --frames steps, each one snap() (software trigger) retried once on
 //             DataLoss or DeadlineExceeded (frame_retries: 1), so how many steps succeed and how long a
 //             step takes;
-// then the reconnect: the simulator killed mid-stream, the time until the backend reports Unavailable,
-// and, once it is restarted, the time until open() succeeds and the first frame after it (--trials times).
-// Packet socket off, as an unprivileged daemon runs. Prints Markdown.
+// then a second controller (how long until it is refused), and the reconnect: the simulator killed
+// mid-stream, the time until the backend reports Unavailable, and, once it is restarted, the time until
+// open() succeeds and the first frame after it (--trials times). Packet socket off, as an unprivileged daemon
+// runs. Prints Markdown.
 //
 //   bench/drivers/aravis_fake_report [--seconds 8] [--frames 20] [--trials 3]
 #include <algorithm>
@@ -151,6 +152,19 @@ Reconnect reconnect(testing::FakeGvCamera& fake) {
   return r;
 }
 
+// A second controller while the first holds the camera: how long until open() refuses, and the message.
+std::pair<double, std::string> secondController() {
+  SteadyClock clock;
+  AravisFrameCameraConfig config = cameraConfig(TriggerMode::Software);
+  AravisFrameCamera first(config, clock);
+  if (Status st = first.open(); !st.ok()) return {-1, "first open failed: " + messageOf(st)};
+  config.id = "ccd2";
+  AravisFrameCamera second(config, clock);
+  const auto t0 = steady_clock::now();
+  const Status st = second.open();
+  return {Seconds(steady_clock::now() - t0).count(), st.ok() ? "not refused" : st.ToString()};
+}
+
 Options parse(int argc, char** argv) {
   Options o;
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -176,7 +190,8 @@ int main(int argc, char** argv) {
       arv_get_major_version(), arv_get_minor_version(), arv_get_micro_version(),
       int(std::thread::hardware_concurrency()), load.c_str());
   std::printf(
-      "\n| -r (per 1000) | free run: whole fps | damaged fps | never seen | Aravis missing / resent packets "
+      "\n| -r (per 1000) | free run: whole fps | damaged fps | never seen | Aravis packets missing / resend "
+      "requested / resent "
       "| capture (snap, 1 retry): steps ok | retried | s per step |\n|---|---|---|---|---|---|---|---|\n");
   std::vector<std::string> failures;
   for (int lost : {0, 1, 10}) {
@@ -187,18 +202,24 @@ int main(int argc, char** argv) {
     }
     const FreeRun f = freeRun(o.seconds);
     const Capture c = capture(o.frames);
-    std::printf("| %d | %.1f | %.1f | %llu | %llu / %llu | %d / %d | %d | %.3f |\n", lost, f.good_fps,
+    std::printf("| %d | %.1f | %.1f | %llu | %llu / %llu / %llu | %d / %d | %d | %.3f |\n", lost, f.good_fps,
                 f.damaged_fps, (unsigned long long)f.never_seen,
-                (unsigned long long)f.counters.missing_packets, (unsigned long long)f.counters.resent_packets,
+                (unsigned long long)f.counters.missing_packets,
+                (unsigned long long)f.counters.resend_requests, (unsigned long long)f.counters.resent_packets,
                 c.succeeded, c.steps, c.retried, c.seconds_per_step);
     if (!c.first_failure.empty())
       failures.push_back("- first failed step at -r " + std::to_string(lost) + ": " + c.first_failure);
   }
   for (const std::string& line : failures) std::printf("\n%s\n", line.c_str());
+  testing::FakeGvCamera fake(scratch, {});
+  if (fake.start()) {
+    const auto [refused_s, message] = secondController();
+    std::printf("\nsecond controller: refused after %.2f s: %s\n", refused_s, message.c_str());
+    fake.kill();
+  }
   std::printf(
       "\n| trial | kill → Unavailable (s) | restart → open() ok (s) | restart → first frame (s) |\n"
       "|---|---|---|---|\n");
-  testing::FakeGvCamera fake(scratch, {});
   for (int t = 1; t <= o.trials; ++t) {
     if (!fake.start()) break;
     const Reconnect r = reconnect(fake);

@@ -92,10 +92,16 @@ Status AravisFrameCamera::connectAndConfigure(const std::stop_token& cancel) {
   auto session = aravis::Session::connect(config_.connect, [this] { onControlLost(); });
   // Connecting is one Aravis call that cannot be interrupted; between it and the writes, close() can.
   if (cancel.stop_requested()) return error(Code::kAborted, "open cancelled by close()");
-  if (!session.ok())
-    return error(session.status().code(),
-                 fmt::format("{} ({}: give the Aravis id, serial number or IP address `arv-tool-0.8` lists)",
-                             messageOf(session.status()), config_.camera_key));
+  if (!session.ok()) {
+    // Only a name that matched no camera needs another name; a busy or silent camera needs the camera seen
+    // to.
+    const Code code = session.status().code();
+    const bool name_problem = code == Code::kNotFound || code == Code::kInvalidArgument;
+    return error(code, fmt::format("{} ({}{})", messageOf(session.status()), config_.camera_key,
+                                   name_problem ? ": give the Aravis id, serial number or IP address "
+                                                  "`arv-tool-0.8` lists"
+                                                : ""));
+  }
   aravis::Features& f = (*session)->features();
   for (const auto& [name, value] : config_.features) {
     Status st = f.setFromString(name, value);
