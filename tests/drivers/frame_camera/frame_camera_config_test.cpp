@@ -91,9 +91,16 @@ TEST_F(FrameCameraConfigTest, AravisExampleLoadsWithItsSettings) {
   EXPECT_EQ(cam->settings().roi, cv::Rect(0, 0, 1344, 1024));
   EXPECT_EQ(cam->settings().trigger, TriggerMode::Software);
   EXPECT_EQ(cam->settings().bit_depth, 16);
+  EXPECT_EQ(cam->settings().trigger_line, "Line0");
+  EXPECT_EQ(cam->settings().trigger_activation, TriggerActivation::RisingEdge);
+  EXPECT_DOUBLE_EQ(cam->settings().trigger_delay_s, 0.0);
 }
 
 TEST_F(FrameCameraConfigTest, AravisBadValuesNameTheKey) {
+  EXPECT_THAT(error("    backend: aravis\n    camera: X\n    trigger_activation: Rising\n"),
+              AllOf(HasSubstr("devices.ccd.trigger_activation"), HasSubstr("FallingEdge")));
+  EXPECT_THAT(error("    backend: aravis\n    camera: X\n    trigger_delay_s: -1\n"),
+              HasSubstr("devices.ccd.trigger_delay_s"));
   EXPECT_THAT(error("    backend: aravis\n"),
               AllOf(HasSubstr("devices.ccd.camera"), HasSubstr("is required"), HasSubstr("arv-tool-0.8")));
   EXPECT_THAT(error("    backend: aravis\n    camera: X\n    packet_socket: maybe\n"),
