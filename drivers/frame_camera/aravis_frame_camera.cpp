@@ -161,13 +161,15 @@ void AravisFrameCamera::countAcquisition(const aravis::StreamCounters& c) {
 std::shared_future<void> AravisFrameCamera::retire() {
   std::shared_ptr<Stream> stream;
   bool acquiring = false;
+  aravis::StreamCounters counters;
   {
     std::lock_guard lock(mutex_);
     stream = std::move(stream_);
     if (stream) last_counters_ = stream->counters() - baseline_;
+    counters = last_counters_;
     acquiring = std::exchange(acquiring_, false);
   }
-  if (acquiring) countAcquisition(last_counters_);
+  if (acquiring) countAcquisition(counters);
   if (!session_ && !stream) return {};
   if (teardown_.joinable()) teardown_.join();
   auto done = std::make_shared<std::promise<void>>();

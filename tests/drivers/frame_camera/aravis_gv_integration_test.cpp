@@ -270,9 +270,9 @@ TEST_F(AravisGv, LostPacketsAreDataLossWithTheStreamStatistics) {
 
 TEST_F(AravisGv, ReconnectsAfterTheCameraIsKilledAndRestarted) {
   startFake();
-  AravisFrameCamera cam(config(TriggerMode::Software, cv::Rect(0, 0, 256, 256)), clock);
-  std::vector<StateChange> changes;
+  std::vector<StateChange> changes;  // outlives the camera, whose close() still reports
   std::mutex changes_mutex;
+  AravisFrameCamera cam(config(TriggerMode::Software, cv::Rect(0, 0, 256, 256)), clock);
   cam.setStateObserver([&](const DeviceInfo&, const StateChange& c) {
     std::lock_guard lock(changes_mutex);
     changes.push_back(c);

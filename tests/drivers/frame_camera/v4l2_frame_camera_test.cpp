@@ -197,11 +197,11 @@ TEST_F(V4l2CameraTest, CancelStopsTheWait) {
 }
 
 TEST_F(V4l2CameraTest, VanishedNodeIsUnavailableAtOnceUntilReopened) {
+  std::vector<StateChange> changes;  // outlives the camera, whose close() still reports
   auto cam = make();
   ASSERT_TRUE(cam->open().ok());
   ASSERT_TRUE(cam->startAcquisition().ok());
   ASSERT_TRUE(cam->waitFrame(1s).ok());
-  std::vector<StateChange> changes;
   cam->setStateObserver([&](const DeviceInfo&, const StateChange& c) { changes.push_back(c); });
   node.vanish();
   auto st = cam->waitFrame(1s).status();
