@@ -176,10 +176,10 @@ std::shared_future<void> AravisFrameCamera::retire() {
   std::shared_future<void> released = done->get_future().share();
   const bool stop = acquiring && !lost_.load();
   teardown_ = std::jthread([session = std::move(session_), stream = std::move(stream), done, stop]() mutable {
-    if (stop && session) {
-      (void)session->features().execute("AcquisitionStop");
-      if (session->features().has("TLParamsLocked")) (void)session->features().setInt("TLParamsLocked", 0);
-    }
+    // A camera that does not take the stop is gone: no second write to wait out.
+    if (stop && session && session->features().execute("AcquisitionStop").ok() &&
+        session->features().has("TLParamsLocked"))
+      (void)session->features().setInt("TLParamsLocked", 0);
     stream.reset();
     session.reset();
     done->set_value();

@@ -321,6 +321,25 @@ TEST_F(AravisGv, ReconnectsAfterTheCameraIsKilledAndRestarted) {
   EXPECT_EQ(cam.transportStatistics().at("disconnects"), 1);
 }
 
+TEST_F(AravisGv, CloseOnACameraThatDiedMidStreamIsBounded) {
+  startFake();
+  AravisFrameCameraConfig c = config(TriggerMode::FreeRun, cv::Rect(0, 0, 256, 256));
+  c.close_timeout = 500ms;
+  AravisFrameCamera cam(c, clock);
+  ASSERT_TRUE(cam.open().ok());
+  ASSERT_TRUE(cam.startAcquisition().ok());
+  (void)cam.waitFrame(2s);  // streaming (whether this first frame arrived whole does not matter here)
+  fake->kill();  // nobody has noticed yet: close() must stop a stream on a camera that no longer answers
+  const auto t0 = std::chrono::steady_clock::now();
+  cam.close();
+  const auto took = std::chrono::steady_clock::now() - t0;
+  RecordProperty("close_s", std::to_string(std::chrono::duration<double>(took).count()));
+  EXPECT_LT(took, 1500ms);  // close_timeout plus scheduling, not the GVCP timeouts (≈ 2.5 s per write)
+  EXPECT_EQ(cam.state(), DeviceState::Closed);
+  // The destructor then waits for the teardown thread: the stop, the stream's and the session's last GVCP
+  // writes each run into their timeout on the dead camera.
+}
+
 TEST_F(AravisGv, ACameraThatIsNotThereNamesTheConfigKey) {
   AravisFrameCamera cam(config(TriggerMode::Software), clock);  // no simulator running
   auto st = cam.open();
