@@ -7,6 +7,20 @@ add_library(mvhsi_drivers_common
   common/device.cpp common/device_base.cpp common/property.cpp common/spectrum.cpp)
 target_link_libraries(mvhsi_drivers_common PUBLIC mvhsi_base mvhsi_build_flags fmt::fmt)
 
+# The serial seam (drivers/transport): SerialPort over termios, the in-process fake, the line helper, and what
+# the protocol simulators share (SerialDeviceSim, the pty host).
+add_library(mvhsi_drivers_transport_serial
+  transport/serial_link.cpp transport/termios_serial_port.cpp transport/fake_serial_port.cpp
+  transport/serial_peer.cpp transport/serial_device_sim.cpp transport/pty_device_host.cpp
+  transport/serial_backend.cpp transport/serial_session.cpp)
+target_link_libraries(mvhsi_drivers_transport_serial PUBLIC mvhsi_drivers_common)
+
+# Protocol simulators of the serial devices (VariSpec, Kurios, Cornerstone), for tests and trying mvhsid.
+add_library(mvhsi_drivers_serial_sims
+  tunable_filter/varispec_device_sim.cpp tunable_filter/kurios_device_sim.cpp
+  light_source/cornerstone_device_sim.cpp)
+target_link_libraries(mvhsi_drivers_serial_sims PUBLIC mvhsi_drivers_transport_serial)
+
 add_library(mvhsi_drivers_simulation
   simulation/sim_world.cpp simulation/synthetic_renderer.cpp simulation/renderer_registry.cpp
   simulation/fault_injector.cpp)
@@ -64,20 +78,24 @@ if(ARAVIS_FOUND)
   target_compile_definitions(mvhsi_drivers_frame_camera PUBLIC MVHSI_HAVE_ARAVIS=1)
 endif()
 
-add_library(mvhsi_drivers_tunable_filter tunable_filter/tunable_filter.cpp tunable_filter/sim_tunable_filter.cpp)
-target_link_libraries(mvhsi_drivers_tunable_filter PUBLIC mvhsi_drivers_simulation)
+add_library(mvhsi_drivers_tunable_filter tunable_filter/tunable_filter.cpp tunable_filter/sim_tunable_filter.cpp
+  tunable_filter/varispec_protocol.cpp tunable_filter/varispec_tunable_filter.cpp
+  tunable_filter/kurios_protocol.cpp tunable_filter/kurios_tunable_filter.cpp)
+target_link_libraries(mvhsi_drivers_tunable_filter PUBLIC mvhsi_drivers_simulation mvhsi_drivers_transport_serial)
 
 add_library(mvhsi_drivers_light_source
   light_source/sim_light.cpp light_source/sim_light_source.cpp light_source/sim_lamp.cpp
-  light_source/broadband_lamp.cpp light_source/gpio_lamp.cpp light_source/manual_lamp.cpp)
-target_link_libraries(mvhsi_drivers_light_source PUBLIC mvhsi_drivers_simulation mvhsi_drivers_transport_gpio)
+  light_source/broadband_lamp.cpp light_source/gpio_lamp.cpp light_source/manual_lamp.cpp
+  light_source/cornerstone_protocol.cpp light_source/cornerstone_light_source.cpp)
+target_link_libraries(mvhsi_drivers_light_source PUBLIC mvhsi_drivers_simulation mvhsi_drivers_transport_gpio
+  mvhsi_drivers_transport_serial)
 
 add_library(mvhsi_drivers_trigger trigger/sim_trigger.cpp trigger/gpiod_trigger.cpp)
 target_link_libraries(mvhsi_drivers_trigger PUBLIC mvhsi_drivers_simulation mvhsi_drivers_transport_gpio)
 
 add_library(mvhsi_drivers_rig
   rig/device_role.cpp rig/param_reader.cpp rig/rig.cpp rig/sim_backends.cpp rig/builtin_renderers.cpp
-  rig/frame_camera_backends.cpp rig/gphoto2_gpio_backends.cpp)
+  rig/frame_camera_backends.cpp rig/gphoto2_gpio_backends.cpp rig/serial_backends.cpp)
 target_link_libraries(mvhsi_drivers_rig PUBLIC
   mvhsi_drivers_still_camera mvhsi_drivers_frame_camera mvhsi_drivers_tunable_filter mvhsi_drivers_light_source
   mvhsi_drivers_trigger yaml-cpp)

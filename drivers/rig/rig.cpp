@@ -28,6 +28,7 @@ BackendRegistry builtinBackends() {
   registerSimBackends(registry);
   registerFrameCameraBackends(registry);
   registerGphoto2GpioBackends(registry);
+  registerSerialBackends(registry);
   return registry;
 }
 
