@@ -28,6 +28,7 @@ namespace {
 using namespace mvhsi;
 using namespace mvhsi::drivers;
 using Code = absl::StatusCode;
+using mvhsi::testing::FakeGvCamera;
 using Seconds = std::chrono::duration<double>;
 using std::chrono::steady_clock;
 
@@ -39,7 +40,7 @@ struct Options {
 
 AravisFrameCameraConfig cameraConfig(TriggerMode trigger) {
   AravisFrameCameraConfig c;
-  c.connect.camera = testing::FakeGvCamera::address();
+  c.connect.camera = FakeGvCamera::address();
   c.initial.exposure_s = 0.01;
   c.initial.bit_depth = 16;
   c.initial.trigger = trigger;
@@ -117,7 +118,7 @@ struct Reconnect {
   double detect_s = -1, reopen_s = -1, first_frame_s = -1;
 };
 
-Reconnect reconnect(testing::FakeGvCamera& fake) {
+Reconnect reconnect(FakeGvCamera& fake) {
   SteadyClock clock;
   AravisFrameCameraConfig config = cameraConfig(TriggerMode::Software);
   config.initial.roi = cv::Rect(0, 0, 256, 256);
@@ -195,7 +196,7 @@ int main(int argc, char** argv) {
       "| capture (snap, 1 retry): steps ok | retried | s per step |\n|---|---|---|---|---|---|---|---|\n");
   std::vector<std::string> failures;
   for (int lost : {0, 1, 10}) {
-    testing::FakeGvCamera fake(scratch, {.lost_per_thousand = lost});
+    FakeGvCamera fake(scratch, {.lost_per_thousand = lost});
     if (!fake.start()) {
       std::printf("| %d | simulator did not start | | | | | | |\n", lost);
       continue;
@@ -211,7 +212,7 @@ int main(int argc, char** argv) {
       failures.push_back("- first failed step at -r " + std::to_string(lost) + ": " + c.first_failure);
   }
   for (const std::string& line : failures) std::printf("\n%s\n", line.c_str());
-  testing::FakeGvCamera fake(scratch, {});
+  FakeGvCamera fake(scratch, {});
   if (fake.start()) {
     const auto [refused_s, message] = secondController();
     std::printf("\nsecond controller: refused after %.2f s: %s\n", refused_s, message.c_str());
