@@ -1,4 +1,5 @@
-mvhsi_add_gtest(test_core_recon SOURCES fusion_test.cpp mesh_test.cpp hole_fill_test.cpp reconstructor_test.cpp capture_test.cpp
+mvhsi_add_gtest(test_core_recon SOURCES fusion_test.cpp mesh_test.cpp hole_fill_test.cpp evidence_test.cpp
+  reconstructor_test.cpp capture_test.cpp
   LIBS mvhsi_recon mvhsi_views mvhsi_io nlohmann_json::nlohmann_json)
 add_dependencies(test_core_recon mvhsi)
 # Acceptance on the simulated rig: renders (cached in <build>/test-cache) and full-resolution calibration,
