@@ -203,12 +203,20 @@ StatusOr<WoundMeasurement> measureWound(const recon::TriangleMesh& mesh,
     for (int i = 0; i < nx; ++i)
       if (insidePolygon(poly, {rx0 + (i + 0.5) * cell, ry0 + (j + 0.5) * cell})) rstate.at<uint8_t>(j, i) = 2;
 
+  const io::PlyProperty* filled_property = nullptr;
+  for (const auto& p : mesh.properties)
+    if (p.name == "filled" && p.values.size() == mesh.vertices.size()) filled_property = &p;
+  const auto filled = [&](int vertex) {
+    return filled_property && filled_property->values[static_cast<size_t>(vertex)] > 0.5f;
+  };
   double max_depth = -std::numeric_limits<double>::infinity();
   for (const auto& f : mesh.faces) {
+    const double filled_share = (filled(f[0]) + filled(f[1]) + filled(f[2])) / 3.0;
     P2 t[3] = {vxy[static_cast<size_t>(f[0])], vxy[static_cast<size_t>(f[1])],
                vxy[static_cast<size_t>(f[2])]};
     double th[3] = {vh[static_cast<size_t>(f[0])], vh[static_cast<size_t>(f[1])],
                     vh[static_cast<size_t>(f[2])]};
+    int vertex_of[3] = {f[0], f[1], f[2]};
     const double tx0 = std::min({t[0].x, t[1].x, t[2].x}), tx1 = std::max({t[0].x, t[1].x, t[2].x});
     const double ty0 = std::min({t[0].y, t[1].y, t[2].y}), ty1 = std::max({t[0].y, t[1].y, t[2].y});
     if (tx1 < xmin || tx0 > xmax || ty1 < ymin || ty0 > ymax) continue;
@@ -217,6 +225,7 @@ StatusOr<WoundMeasurement> measureWound(const recon::TriangleMesh& mesh,
     if (a2 < 0) {
       std::swap(t[1], t[2]);
       std::swap(th[1], th[2]);
+      std::swap(vertex_of[1], vertex_of[2]);
       a2 = -a2;
     }
     // Height over the triangle as a linear function h = h0 + gx·x + gy·y.
@@ -248,6 +257,8 @@ StatusOr<WoundMeasurement> measureWound(const recon::TriangleMesh& mesh,
                            lid.q[4] * m.xy + lid.q[5] * m.yy;
     const double bed_int = h0 * m.a + gx * m.x + gy * m.y;
     out.volume_mm3 += lid_int - bed_int;
+    out.filled_area_mm2 += filled_share * m.a;
+    out.filled_volume_mm3 += filled_share * (lid_int - bed_int);
     const double cx = m.x / m.a, cy = m.y / m.a;
     out.lid_area_mm2 += m.a * std::sqrt(1 + std::pow(lid.gx(cx, cy), 2) + std::pow(lid.gy(cx, cy), 2));
     for (int k = 0; k < 3; ++k) {
@@ -256,6 +267,7 @@ StatusOr<WoundMeasurement> measureWound(const recon::TriangleMesh& mesh,
       if (d > max_depth) {
         max_depth = d;
         out.deepest_point = fr.point(t[k].x, t[k].y, th[k]);
+        out.deepest_point_filled = filled(vertex_of[k]);
       }
     }
   }
