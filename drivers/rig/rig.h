@@ -29,8 +29,11 @@
 #include "core/base/clock.h"
 #include "core/base/status.h"
 #include "drivers/common/device.h"
+#include "drivers/common/white_target.h"
 #include "drivers/frame_camera/frame_camera.h"
 #include "drivers/light_source/light_source.h"
+#include "drivers/light_source/operator_prompter.h"
+#include "drivers/rig/device_role.h"
 #include "drivers/rig/param_reader.h"
 #include "drivers/simulation/renderer_registry.h"
 #include "drivers/simulation/scene_renderer.h"
@@ -40,24 +43,21 @@
 
 namespace mvhsi::drivers {
 
-struct RoleInfo {
-  std::string role;
-  DeviceKind kind;
-  std::string description;
-};
-// dslr, ccd, lctf, ol490, lamp, trigger.
-const std::vector<RoleInfo>& rigRoles();
+class Gphoto2Library;  // drivers/transport/gphoto2_camera.h
+class GpioChips;       // drivers/transport/gpio_chip.h
 
 struct BackendContext {
   Clock& clock;
   simulation::SimWorld* world = nullptr;  // set for simulated backends
   bool zero_latency = false;              // simulation.zero_latency (backends may override per device)
+  std::shared_ptr<OperatorPrompter> operator_prompter;  // how a manual device asks the operator (may be null)
 };
 
 // Builds one device from its parameters. Must read every parameter it accepts through `params` (unknown ones
-// are rejected afterwards) and return InvalidArgument via params.fail() for bad values.
-using DeviceCreator = std::function<StatusOr<std::unique_ptr<Device>>(
-    const std::string& role, ParamReader& params, const BackendContext& context)>;
+// are rejected afterwards) and return InvalidArgument via params.fail() for bad values. The device's id is
+// the role's name (toString(role)).
+using DeviceCreator = std::function<StatusOr<std::unique_ptr<Device>>(DeviceRole role, ParamReader& params,
+                                                                      const BackendContext& context)>;
 
 class BackendRegistry {
  public:
@@ -76,6 +76,11 @@ class BackendRegistry {
 
 // The simulated backends ("sim" for every kind).
 void registerSimBackends(BackendRegistry& registry);
+// gphoto2 (StillCamera), gpiod (Trigger), gpio and manual (LightSource lamps): on the machine's libgphoto2
+// and libgpiod where built; the ...On form takes the seams (a null one leaves its backends out), for tests.
+void registerGphoto2GpioBackends(BackendRegistry& registry);
+void registerGphoto2GpioBackendsOn(BackendRegistry& registry, std::shared_ptr<Gphoto2Library> gphoto2,
+                                   std::shared_ptr<GpioChips> chips);
 // Every backend this build has. Real-hardware backends (aravis, varispec, gphoto2, gpiod, v4l2) register
 // here when they exist, each behind its library's pkg-config switch (cmake/MvhsiDependencies.cmake).
 BackendRegistry builtinBackends();
@@ -92,6 +97,7 @@ struct RigOptions {
   const BackendRegistry* backends = nullptr;   // default: builtinBackends()
   const simulation::RendererRegistry* renderers = nullptr;  // default: builtinRenderers()
   std::string config_text;  // the file's bytes, for configSha256() (loadRig sets it)
+  std::shared_ptr<OperatorPrompter> operator_prompter;  // passed to the backends (the manual lamp)
 };
 
 class Rig {
@@ -102,14 +108,16 @@ class Rig {
   const std::string& configFile() const { return config_file_; }
   const std::string& configSha256() const { return config_sha256_; }
 
-  std::vector<std::string> roles() const;  // configured roles, in rigRoles() order
-  Device* device(const std::string& role) const;
+  std::vector<DeviceRole> roles() const;  // configured roles, in rigRoles() order
+  Device* device(DeviceRole role) const;
   StillCamera* dslr() const;
   FrameCamera* ccd() const;
   TunableFilter* lctf() const;
   LightSource* ol490() const;
   LightSource* lamp() const;
   Trigger* trigger() const;
+  // The white-reference role: the SimWorld's tile on a simulated rig; null when the rig cannot place one.
+  WhiteTarget* whiteTarget() const { return white_target_.get(); }
 
   // Null for a rig without simulated devices.
   simulation::SimWorld* world() const { return world_.get(); }
@@ -129,7 +137,8 @@ class Rig {
   std::string config_sha256_;
   std::string renderer_name_;
   std::unique_ptr<simulation::SimWorld> world_;  // declared first: destroyed after the devices
-  std::map<std::string, std::unique_ptr<Device>> devices_;
+  std::unique_ptr<WhiteTarget> white_target_;
+  std::map<DeviceRole, std::unique_ptr<Device>> devices_;
 };
 
 // Builds the rig described by `root` (a parsed config file). `file` names it in messages; relative paths
