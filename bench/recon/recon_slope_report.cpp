@@ -96,12 +96,13 @@ void printProvenance(const recon::Reconstruction& r, const testing::TruthSurface
       "\nimprecise matches dropped %d; single-pair points %d: %d judged by the surface (%d kept), %d kept by "
       "visibility (removed: %d not seen best, %d window past the surface, %d weak), %d removed in all; "
       "across "
-      "depth jumps removed %d, at silhouettes %d; speckles removed %d; filled %d of %d unmatched view "
+      "depth jumps removed %d, at silhouettes %d, off the surface %d; speckles removed %d; filled %d of %d "
+      "unmatched view "
       "pixels; %.0f ms\n",
       imprecise, r.single_pair.candidates, r.single_pair.by_surface, r.single_pair.kept_surface,
       r.single_pair.kept_visible, r.single_pair.not_visible, r.single_pair.past_surface, r.single_pair.weak,
-      r.single_pair.removed, r.jump_points, r.silhouette_points, r.speckle_points, r.fill.filled,
-      r.fill.candidates, r.total_ms);
+      r.single_pair.removed, r.jump_points, r.silhouette_points, r.off_surface_points, r.speckle_points,
+      r.fill.filled, r.fill.candidates, r.total_ms);
 }
 
 // Per slope bin: each pair's depths within 0.1 mm of the truth (ok) or not (bad), and what the fusion alone,
@@ -279,12 +280,22 @@ int main(int argc, char** argv) {
       const double value = std::atof(eq + 1);
       if (key == "max_disparity_sigma_px") {
         options.max_disparity_sigma_px = value;
+      } else if (key == "use_offset_bias") {
+        options.use_offset_bias = value != 0;
       } else if (key == "single_pair.enabled") {
         options.single_pair.enabled = value != 0;
       } else if (key == "single_pair.min_score") {
         options.single_pair.min_score = value;
       } else if (key == "single_pair.tolerance_px") {
         options.single_pair.tolerance_px = value;
+      } else if (key == "single_pair.off_surface_tolerance_px") {
+        options.single_pair.off_surface_tolerance_px = value;
+      } else if (key == "single_pair.max_fit_rms_mm") {
+        options.single_pair.max_fit_rms_mm = value;
+      } else if (key == "single_pair.max_passes") {
+        options.single_pair.max_passes = static_cast<int>(value);
+      } else if (key == "fusion.max_slope_factor") {
+        options.fusion.max_slope_factor = value;
       } else if (key == "single_pair.support_radius_mm") {
         options.single_pair.support_radius_mm = value;
       } else if (key == "remove_jump_matches") {
@@ -301,6 +312,7 @@ int main(int argc, char** argv) {
     } else if (std::strcmp(argv[i], "--without-evidence-rules") == 0) {
       options.max_disparity_sigma_px = 0;
       options.single_pair.enabled = false;
+      options.single_pair.off_surface_tolerance_px = 0;
       options.remove_jump_matches = false;
       options.silhouette_slope_deg = 0;
     } else if (std::strcmp(argv[i], "--dump") == 0 && i + 1 < argc) {

@@ -93,6 +93,15 @@ std::optional<LocalSurface> fitLocalSurface(const PointCloud& c, const cv::Mat& 
       const double r = (evalQuadratic(f.a, s[i].x, s[i].y) - s[i].w) * s[i].z * s[i].z;
       ss += r * r;
     }
+  double mx = 0, my = 0, sxx = 0, sxy = 0, syy = 0;
+  for (const Sample& p : s) mx += p.x, my += p.y;
+  mx /= static_cast<double>(s.size()), my /= static_cast<double>(s.size());
+  for (const Sample& p : s)
+    sxx += (p.x - mx) * (p.x - mx), sxy += (p.x - mx) * (p.y - my), syy += (p.y - my) * (p.y - my);
+  sxx /= static_cast<double>(s.size()), sxy /= static_cast<double>(s.size()),
+      syy /= static_cast<double>(s.size());
+  const double smaller = 0.5 * (sxx + syy) - std::sqrt(0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy);
+  f.narrow_extent_px = std::sqrt(std::max(0.0, smaller)) * f.scale;
   f.samples = static_cast<int>(s.size());
   f.kept = static_cast<int>(kept);
   f.rms_mm = std::sqrt(ss / static_cast<double>(kept));

@@ -18,6 +18,9 @@ struct LocalSurface {
   int samples = 0, kept = 0;         // points fitted, and kept by the trimming
   double rms_mm = 0;                 // depth residual RMS of the kept points
   double z_min = 0, z_max = 0;       // depth range of the points
+  // The points' extent across their narrowest direction (px, √ of the smaller eigenvalue of their positions'
+  // covariance): a strip of points determines the surface along itself only.
+  double narrow_extent_px = 0;
   // Depth at cloud pixel (u, v); NaN where the quadratic's inverse depth is not positive.
   double depthAt(double u, double v) const;
 };

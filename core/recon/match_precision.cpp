@@ -7,6 +7,12 @@
 #include <opencv2/imgproc.hpp>
 
 namespace mvhsi::recon {
+namespace {
+
+// The centroid offset (share of the window's side) from which a window's texture counts as a lone feature.
+constexpr double kLoneFeatureOffset = 0.2;
+
+}  // namespace
 
 cv::Mat disparitySigma(const cv::Mat& left, const stereo::DisparityMap& dm, int window) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
@@ -43,6 +49,59 @@ cv::Mat disparitySigma(const cv::Mat& left, const stereo::DisparityMap& dm, int 
       }
   });
   return sigma;
+}
+
+cv::Mat disparityOffsetBias(const cv::Mat& left, const stereo::DisparityMap& dm, int window) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  cv::Mat L;
+  left.convertTo(L, CV_64F);
+  // g_x² and its first moments in the image coordinates; their window sums give the energy's centroid.
+  cv::Mat g2 = cv::Mat::zeros(L.size(), CV_64F), g2x(L.size(), CV_64F), g2y(L.size(), CV_64F);
+  for (int y = 0; y < L.rows; ++y) {
+    const double* l = L.ptr<double>(y);
+    double* g = g2.ptr<double>(y);
+    for (int x = 1; x + 1 < L.cols; ++x) g[x] = 0.25 * (l[x + 1] - l[x - 1]) * (l[x + 1] - l[x - 1]);
+    for (int x = 0; x < L.cols; ++x) g2x.at<double>(y, x) = g[x] * x, g2y.at<double>(y, x) = g[x] * y;
+  }
+  const cv::Size box(window, window);
+  cv::boxFilter(g2, g2, CV_64F, box, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+  cv::boxFilter(g2x, g2x, CV_64F, box, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+  cv::boxFilter(g2y, g2y, CV_64F, box, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+  const cv::Mat& D = dm.disparity;
+  const auto at = [&](int x, int y) {
+    return x >= 0 && y >= 0 && x < D.cols && y < D.rows ? D.at<float>(y, x) : nan;
+  };
+  // The disparity's change per pixel along one axis from the neighbours ±2 (±1) px; 0 where neither exists.
+  const auto gradient = [&](int x, int y, int dx, int dy) {
+    for (int s : {2, 1}) {
+      const float a = at(x - s * dx, y - s * dy), b = at(x + s * dx, y + s * dy);
+      if (std::isfinite(a) && std::isfinite(b)) return (double(b) - a) / (2 * s);
+    }
+    return 0.0;
+  };
+  cv::Mat bias(L.size(), CV_32F, cv::Scalar(nan));
+  cv::parallel_for_(cv::Range(0, L.rows), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y)
+      for (int x = 0; x < L.cols; ++x) {
+        if (!std::isfinite(D.at<float>(y, x))) continue;
+        const double e = g2.at<double>(y, x);
+        if (!(e > 0)) {
+          bias.at<float>(y, x) = 0;
+          continue;
+        }
+        const double dx = g2x.at<double>(y, x) / e - x, dy = g2y.at<double>(y, x) / e - y;
+        // A window whose texture is spread over it (paper grain, skin) has its centroid near the centre, and
+        // the slanted-window refinement follows the surface there; a lone feature off the centre (an edge
+        // beside blank paper) is what this bias describes.
+        if (std::hypot(dx, dy) < kLoneFeatureOffset * window) {
+          bias.at<float>(y, x) = 0;
+          continue;
+        }
+        bias.at<float>(y, x) =
+            static_cast<float>(std::abs(gradient(x, y, 1, 0) * dx + gradient(x, y, 0, 1) * dy));
+      }
+  });
+  return bias;
 }
 
 }  // namespace mvhsi::recon

@@ -22,4 +22,12 @@ namespace mvhsi::recon {
 // NaN.
 cv::Mat disparitySigma(const cv::Mat& left, const stereo::DisparityMap& dm, int window);
 
+// The bias (px, CV_32F, NaN where no match) of a window match whose texture lies off the window's centre on a
+// surface whose disparity changes across the window: the match locates the disparity where the window's
+// gradient energy along the epipolar line is (its centroid δ, px from the centre), so the centre pixel gets
+// the disparity of a point δ away, off by ∇d·δ (∇d from the disparity map's own neighbours ±2 px). A pixel
+// beside a printed edge on a slanted board, with no texture of its own, is the typical case: its window
+// matches the edge. Counted only for a lone feature (|δ| ≥ a fifth of the window; 0 below).
+cv::Mat disparityOffsetBias(const cv::Mat& left, const stereo::DisparityMap& dm, int window);
+
 }  // namespace mvhsi::recon

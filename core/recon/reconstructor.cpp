@@ -306,7 +306,12 @@ StatusOr<Reconstructor::PairDepth> Reconstructor::pairDepth(const Pair& p, const
   MVHSI_ASSIGN_OR_RETURN(stereo::DisparityMap dm, matchPair(p, L, R, st));
   t0 = Clock::now();
   if (options_.max_disparity_sigma_px > 0) {
-    const cv::Mat sigma = disparitySigma(L, dm, options_.window);
+    cv::Mat sigma = disparitySigma(L, dm, options_.window);
+    if (options_.use_offset_bias) {
+      // The match's total error about its centre pixel: noise and offset bias.
+      const cv::Mat bias = disparityOffsetBias(L, dm, options_.window);
+      cv::sqrt(sigma.mul(sigma) + bias.mul(bias), sigma);
+    }
     st->imprecise = cv::countNonZero(sigma > options_.max_disparity_sigma_px);
     dm.disparity.setTo(kNaN, sigma > options_.max_disparity_sigma_px);
   }
@@ -375,6 +380,8 @@ StatusOr<Reconstruction> Reconstructor::reconstruct(const cv::Mat& image) {
   out.single_pair = confirmSinglePairPoints(&c, single_pair, depth, score, mm_per_px_at_1mm, rays_, fusion_,
                                             0.5 * (rig_.camera.fx() + rig_.camera.fy()), options_.window,
                                             options_.single_pair);
+  out.off_surface_points = removeOffSurfaceMatches(
+      &c, mm_per_px_at_1mm, fusion_, 0.5 * (rig_.camera.fx() + rig_.camera.fy()), options_.single_pair);
   out.fuse_ms = msSince(t0);
   cleanUpAndFill(centre_mask, &out);
   out.centre_view = pointShares(c, centre_mask);

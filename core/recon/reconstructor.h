@@ -36,6 +36,9 @@ struct ReconstructionOptions {
   // gradient across the epipolar line against its noise) is not used: with the fusion's 1-px tolerance at
   // ≥ 4σ, the matches kept agree with the truth within it. 0 = keep every match.
   double max_disparity_sigma_px = 0.25;
+  // With use_offset_bias the error compared is √(σ_d² + b²), b the bias of a window that matched a lone
+  // feature off its centre on a slanted surface (disparityOffsetBias).
+  bool use_offset_bias = true;
   // Which pairs' depths are trusted at a pixel (outlier tolerance, slope-aware tolerance, visibility
   // arbitration, min_pairs); its camera centres are taken from the rig.
   FusionOptions fusion;
@@ -82,9 +85,10 @@ struct Reconstruction {
   std::vector<PairStats> pairs;
   HoleFillStats fill;
   SinglePairStats single_pair;
-  int speckle_points = 0;     // matched points removed as small islands
-  int jump_points = 0;        // matched points removed as their window reaches across a depth jump
-  int silhouette_points = 0;  // … as they look like a silhouette
+  int speckle_points = 0;      // matched points removed as small islands
+  int off_surface_points = 0;  // matched points removed as off the surface of their neighbours
+  int jump_points = 0;         // matched points removed as their window reaches across a depth jump
+  int silhouette_points = 0;   // … as they look like a silhouette
   // How the points were obtained over the centre view's valid pixels and over the target region
   // (targetRegion: the reconstructed surface's outline, holes included).
   PointShares centre_view, target_region;

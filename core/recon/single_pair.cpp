@@ -11,6 +11,9 @@
 namespace mvhsi::recon {
 namespace {
 
+// The support must extend at least this share of the support radius across its narrowest direction (a
+// uniform disc has R/2, a band R/4 wide ≈ R/14).
+constexpr double kMinExtent = 0.15;
 constexpr int kTile = 16;  // single-pair points are judged tile by tile, each tile against one fit
 
 double medianDepth(const PointCloud& c, const cv::Mat& select) {
@@ -50,13 +53,21 @@ void removePoint(PointCloud* c, int u, int v) {
   c->spread_mm.at<float>(v, u) = nan;
 }
 
+// The support radius in pixels at the cloud's median depth.
+int supportRadiusPx(const PointCloud& c, const SinglePairOptions& o, double focal_px) {
+  const double z_med = medianDepth(c, c.pairs > 0);
+  return std::max(4, static_cast<int>(std::lround(o.support_radius_mm * focal_px / std::max(z_med, 1.0))));
+}
+
 // The neighbouring-surface rule over one pass: every pending single-pair point near `support` (points the
 // surface rests on) is judged against the quadratic through the support around its tile. `keep` and `drop`
 // receive the points the surface confirms or rejects (255); the others stay pending.
 void judgeBySurface(const PointCloud& c, const cv::Mat& pending, const cv::Mat& support,
                     const std::vector<double>& mm_per_px_at_1mm, const cv::Mat& single_pair,
-                    const FusionOptions& fusion, const SinglePairOptions& o, int R, cv::Mat* keep,
-                    cv::Mat* drop) {
+                    const FusionOptions& fusion, const SinglePairOptions& o, double tolerance_px, int R,
+                    cv::Mat* keep, cv::Mat* drop) {
+  double mean_unit = 0;
+  for (double m : mm_per_px_at_1mm) mean_unit += m / static_cast<double>(mm_per_px_at_1mm.size());
   const int W = c.xyz.cols, H = c.xyz.rows;
   // Distance (px) of every pixel to the nearest support point: the surface decides within R/2 of one.
   cv::Mat to_support;
@@ -87,10 +98,14 @@ void judgeBySurface(const PointCloud& c, const cv::Mat& pending, const cv::Mat& 
       if (cv::countNonZero(near & pending(tile)) == 0) continue;
       const auto fit = fitLocalSurface(c, support, tile, R);
       if (!fit || fit->kept < 0.8 * fit->samples || fit->rms_mm > o.max_fit_rms_mm) continue;
+      // A surface known only along a strip (an edge's points, a silhouette's) decides nothing across it.
+      if (fit->narrow_extent_px < kMinExtent * R) continue;
       for (int v = tile.y; v < tile.y + tile.height; ++v)
         for (int u = tile.x; u < tile.x + tile.width; ++u) {
           if (!pending.at<uint8_t>(v, u) || to_support.at<float>(v, u) > 0.5 * R) continue;
-          const size_t k = static_cast<size_t>(single_pair.at<uint8_t>(v, u) - 1);
+          // The pair behind a single-pair point; a fused point is judged in the pairs' mean disparity pixel.
+          const int k1 = single_pair.at<uint8_t>(v, u);
+          const double unit = k1 ? mm_per_px_at_1mm[static_cast<size_t>(k1 - 1)] : mean_unit;
           const double z = c.xyz.at<cv::Vec3f>(v, u)[2];
           // Within the fusion's tolerance of the surface: one disparity pixel plus the surface's own depth
           // step per pixel (capped as in the fusion), scaled by tolerance_px.
@@ -98,9 +113,9 @@ void judgeBySurface(const PointCloud& c, const cv::Mat& pending, const cv::Mat& 
           const double step = std::max(std::abs(fit->depthAt(u + 1, v) - fit->depthAt(u - 1, v)),
                                        std::abs(fit->depthAt(u, v + 1) - fit->depthAt(u, v - 1))) /
                               2;
-          const double w = zs * zs * mm_per_px_at_1mm[k];
+          const double w = zs * zs * unit;
           const double tol =
-              o.tolerance_px *
+              tolerance_px *
               (w + (fusion.slope_tolerance ? std::min(step, fusion.max_slope_factor * w) : 0.0));
           if (std::abs(z - zs) <= tol)
             keep->at<uint8_t>(v, u) = 255;
@@ -122,9 +137,7 @@ SinglePairStats confirmSinglePairPoints(PointCloud* c, const cv::Mat& single_pai
   st.candidates = cv::countNonZero(single_pair);
   if (!o.enabled || st.candidates == 0) return st;
   const int W = c->xyz.cols, H = c->xyz.rows;
-  const double z_med = medianDepth(*c, c->pairs > 0);
-  const int R =
-      std::max(4, static_cast<int>(std::lround(o.support_radius_mm * focal_px / std::max(z_med, 1.0))));
+  const int R = supportRadiusPx(*c, o, focal_px);
   // Rule 1, grown outwards: the surface starts from the multi-pair points; the single-pair points it confirms
   // join it, and the next pass judges the points near them, until a pass confirms nothing. A wrong match is
   // never confirmed this way (it is pixels of disparity off any smooth continuation), so the surface grows
@@ -134,7 +147,8 @@ SinglePairStats confirmSinglePairPoints(PointCloud* c, const cv::Mat& single_pai
   cv::Mat removed = cv::Mat::zeros(H, W, CV_8U);
   for (int pass = 0; pass < o.max_passes; ++pass) {
     cv::Mat keep, drop;
-    judgeBySurface(*c, pending, support, mm_per_px_at_1mm, single_pair, fusion, o, R, &keep, &drop);
+    judgeBySurface(*c, pending, support, mm_per_px_at_1mm, single_pair, fusion, o, o.tolerance_px, R, &keep,
+                   &drop);
     const int kept = cv::countNonZero(keep), dropped = cv::countNonZero(drop);
     st.by_surface += kept + dropped;
     st.kept_surface += kept;
@@ -182,6 +196,21 @@ SinglePairStats confirmSinglePairPoints(PointCloud* c, const cv::Mat& single_pai
     for (int u = 0; u < W; ++u)
       if (removed.at<uint8_t>(v, u)) removePoint(c, u, v);
   return st;
+}
+
+int removeOffSurfaceMatches(PointCloud* c, const std::vector<double>& mm_per_px_at_1mm,
+                            const FusionOptions& fusion, double focal_px, const SinglePairOptions& o) {
+  if (!(o.off_surface_tolerance_px > 0) || c->pairs.empty() || mm_per_px_at_1mm.empty()) return 0;
+  const cv::Mat matched = c->pairs > 0;
+  const cv::Mat no_pair = cv::Mat::zeros(matched.size(), CV_8U);
+  cv::Mat keep, drop;
+  judgeBySurface(*c, matched, matched, mm_per_px_at_1mm, no_pair, fusion, o, o.off_surface_tolerance_px,
+                 supportRadiusPx(*c, o, focal_px), &keep, &drop);
+  const int n = cv::countNonZero(drop);
+  for (int v = 0; v < drop.rows; ++v)
+    for (int u = 0; u < drop.cols; ++u)
+      if (drop.at<uint8_t>(v, u)) removePoint(c, u, v);
+  return n;
 }
 
 }  // namespace mvhsi::recon

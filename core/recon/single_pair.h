@@ -39,6 +39,9 @@ struct SinglePairOptions {
   // has no second opinion to average with.
   double tolerance_px = 0.5;
   double min_score = 0.9;  // NCC a point decided by visibility needs
+  // removeOffSurfaceMatches: how far (in disparity pixels, plus the surface's depth step per pixel) any
+  // matched point may be from the smooth surface through the matched points around it; 0 = no check.
+  double off_surface_tolerance_px = 0.5;
 };
 
 struct SinglePairStats {
@@ -60,5 +63,14 @@ SinglePairStats confirmSinglePairPoints(PointCloud* cloud, const cv::Mat& single
                                         const std::vector<double>& mm_per_px_at_1mm, const cv::Mat& rays,
                                         const FusionOptions& fusion, double focal_px, int window_px,
                                         const SinglePairOptions& options);
+
+// Every matched point, fused or single-pair, must lie on the smooth surface through the matched points
+// around it (the quadratic of local_surface.h over the support radius, robustly trimmed, RMS ≤
+// max_fit_rms_mm) within off_surface_tolerance_px of the pairs' disparity pixel plus the surface's depth step
+// per pixel, where that surface interpolates (matched points in every quadrant around it). Two pairs can
+// agree on a wrong depth (a window on an edge seen at a slant, within the fusion's slope-widened tolerance);
+// their point then stands off the surface its neighbours define. Returns the number of points removed.
+int removeOffSurfaceMatches(PointCloud* cloud, const std::vector<double>& mm_per_px_at_1mm,
+                            const FusionOptions& fusion, double focal_px, const SinglePairOptions& options);
 
 }  // namespace mvhsi::recon

@@ -64,6 +64,31 @@ TEST(MatchPrecision, IsTheCramerRaoBoundAcrossTheEpipolarLine) {
   EXPECT_TRUE(std::isnan(s_none.at<float>(20, 20)));
 }
 
+// A lone edge at x = 40 on a slanted surface (disparity 10 + 0.2·x): the window of x = 36 holds the edge
+// 4 px right of its centre and matches the edge's disparity, 0.2·4 = 0.8 px off its own; the windows on the
+// edge and those without texture have no bias; texture spread over the window (noise everywhere) has its
+// centroid near the centre and counts no bias either.
+TEST(MatchPrecision, ALoneFeatureOffTheCentreBiasesTheMatchOnASlope) {
+  cv::Mat edge(64, 80, CV_32F, cv::Scalar(50));
+  edge(cv::Rect(40, 0, 40, 64)).setTo(150);
+  stereo::DisparityMap dm;
+  dm.disparity.create(64, 80, CV_32F);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 80; ++x) dm.disparity.at<float>(y, x) = static_cast<float>(10 + 0.2 * x);
+  dm.score = cv::Mat(64, 80, CV_32F, cv::Scalar(0.99));
+  const cv::Mat bias = disparityOffsetBias(edge, dm, 11);
+  EXPECT_NEAR(bias.at<float>(32, 36), 0.2 * 3.5, 0.05) << "centroid between the edge's two gradient pixels";
+  EXPECT_EQ(bias.at<float>(32, 40), 0.0f) << "on the edge: the texture is at the centre";
+  EXPECT_EQ(bias.at<float>(32, 15), 0.0f) << "no texture in the window";
+  std::mt19937 rng(3);
+  std::normal_distribution<double> grain(100, 20);
+  cv::Mat textured(64, 80, CV_32F);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 80; ++x) textured.at<float>(y, x) = static_cast<float>(grain(rng));
+  const cv::Mat spread = disparityOffsetBias(textured, dm, 11);
+  EXPECT_LT(cv::countNonZero(spread(cv::Rect(10, 10, 60, 44)) > 0.25), 0.05 * 60 * 44);
+}
+
 constexpr double kF = 3273;  // the rig's focal length, px
 constexpr int kW = 200, kH = 160;
 
@@ -209,6 +234,41 @@ TEST(SinglePair, AwayFromTheMultiPairSurfaceVisibilityAndScoreDecide) {
   st = confirmSinglePairPoints(&back.cloud, back.single_pair, back.depth, back.score, back.inv_fb, back.rays,
                                rigFusion(), kF, 11, {});
   EXPECT_EQ(st.kept_visible, 0);
+}
+
+// Points of a thin strip (an edge's matches, a silhouette's) determine the surface along the strip only:
+// they confirm nothing beside it.
+TEST(SinglePair, AStripOfMultiPairPointsDecidesNothingBesideIt) {
+  Fused f = planeCloud();
+  f.cloud.pairs.setTo(0);
+  f.cloud.pairs(cv::Rect(98, 0, 2, kH)).setTo(3);
+  for (int v = 0; v < kH; ++v)
+    for (int u = 100; u < 110; ++u) makeSinglePair(&f, u, v, 1, 170.0f);
+  const SinglePairStats st = confirmSinglePairPoints(&f.cloud, f.single_pair, f.depth, f.score, f.inv_fb,
+                                                     f.rays, rigFusion(), kF, 11, SinglePairOptions{});
+  EXPECT_EQ(st.by_surface, 0);
+}
+
+// Any matched point off the smooth surface of its neighbours goes, however many pairs agreed on it: a 4×4
+// patch 0.3 mm (2.4 disparity pixels) behind a plane; nothing of a tilted plane.
+TEST(OffSurface, MatchedPointsOffTheirNeighboursSurfaceAreRemoved) {
+  Fused f = planeCloud();
+  for (int v = 80; v < 84; ++v)
+    for (int u = 100; u < 104; ++u) {
+      const cv::Vec2d r = f.rays.at<cv::Vec2d>(v, u);
+      f.cloud.xyz.at<cv::Vec3f>(v, u) = cv::Vec3f(float(r[0] * 170.3), float(r[1] * 170.3), 170.3f);
+    }
+  EXPECT_EQ(removeOffSurfaceMatches(&f.cloud, f.inv_fb, rigFusion(), kF, SinglePairOptions{}), 16);
+  EXPECT_EQ(f.cloud.pairs.at<uint8_t>(81, 101), 0);
+  EXPECT_EQ(f.cloud.pairs.at<uint8_t>(81, 105), 3);
+  Fused tilted = planeCloud();
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      const double z = 170 + 0.02 * (u - kW / 2) + 0.01 * (v - kH / 2);
+      const cv::Vec2d r = tilted.rays.at<cv::Vec2d>(v, u);
+      tilted.cloud.xyz.at<cv::Vec3f>(v, u) = cv::Vec3f(float(r[0] * z), float(r[1] * z), float(z));
+    }
+  EXPECT_EQ(removeOffSurfaceMatches(&tilted.cloud, tilted.inv_fb, rigFusion(), kF, SinglePairOptions{}), 0);
 }
 
 TEST(SinglePair, DisabledKeepsEverything) {
