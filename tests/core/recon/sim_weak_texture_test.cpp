@@ -7,7 +7,8 @@
 // (tests/core/support/matched_errors.h, also bench/recon/recon_slope_report).
 //
 // Tolerances. One pair's depth per pixel of disparity is w = z²/(f·B) = 170²/(3273·70) = 0.126 mm. A match
-// the reconstruction keeps is located to σ_d ≤ 0.25 px (recon/match_precision.h) and, on several pairs,
+// the reconstruction keeps is located to √(σ_d² + b²) ≤ 0.25 px, noise and a lone feature's offset bias
+// (recon/match_precision.h), lies on the surface of its matched neighbours and, on several pairs,
 // agrees with the others within the fusion's 1 px; a single pair's match is kept only where the multi-pair
 // surface or the visibility argument confirms it within that pixel (recon/single_pair.h). So a matched
 // point's depth is within about 1 px (0.13 mm along the ray, less along the surface normal, which is what is
