@@ -10,4 +10,4 @@ add_library(mvhsi_recon
   single_pair.cpp
   reconstructor.cpp
   capture.cpp)
-target_link_libraries(mvhsi_recon PUBLIC mvhsi_views mvhsi_calib mvhsi_stereo mvhsi_io opencv_core opencv_imgproc opencv_calib3d nlohmann_json::nlohmann_json)
+target_link_libraries(mvhsi_recon PRIVATE mvhsi_capture PUBLIC mvhsi_views mvhsi_calib mvhsi_stereo mvhsi_io opencv_core opencv_imgproc opencv_calib3d nlohmann_json::nlohmann_json)

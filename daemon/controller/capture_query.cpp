@@ -1,25 +1,22 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "daemon/controller/capture_query.h"
 
-#include <algorithm>
-
 #include "core/base/atomic_file.h"
-#include "core/base/sha256.h"
+#include "daemon/controller/request_checks.h"
 
 namespace mvhsi::daemon {
 
 namespace fs = std::filesystem;
 
 StatusOr<Manifest> readCaptureManifest(const CaptureStore& store, const std::string& id, std::string* text) {
-  if (!isValidCaptureId(id))
-    return absl::InvalidArgumentError(fmt::format("'{}' is not a capture id (YYYYMMDDTHHMMSSZ-xxxxxx)", id));
+  MVHSI_RETURN_IF_ERROR(checkCaptureId("id", id));
   auto json = readFile(store.captureDir(id) / "manifest.json");
   if (!json.ok()) {
     if (json.status().code() == absl::StatusCode::kNotFound)
       return absl::NotFoundError(fmt::format("no capture {} (mvhsictl list shows the captures)", id));
     return json.status();
   }
-  auto m = Manifest::parse(*json);
+  auto m = capture::parseManifest(*json, capture::kManifestFile, absl::StatusCode::kDataLoss);
   if (m.ok() && text) *text = std::move(*json);
   return m;
 }
@@ -32,6 +29,7 @@ StatusOr<CaptureDetails> CaptureQuery::details(const std::string& id) const {
     c.summary.processing_state = (*row)->processing_state;
     c.summary.processing_error = (*row)->processing_error;
   }
+  clip(c.summary);
   c.files = std::move(m.files);
   c.recovered_files = std::move(m.recovered_files);
   c.processed_files = processedFiles(id);
@@ -39,31 +37,27 @@ StatusOr<CaptureDetails> CaptureQuery::details(const std::string& id) const {
   return c;
 }
 
-// Results of processing (processed/) are not in the manifest: listed and checksummed here.
+// Results of processing (processed/) are not in the manifest: their sizes and checksums are the ones recorded
+// when processing completed (processed/files.json).
 std::vector<FileEntry> CaptureQuery::processedFiles(const std::string& id) const {
-  const fs::path dir = store_.captureDir(id);
-  const fs::path processed = dir / "processed";
-  std::vector<FileEntry> out;
-  std::error_code ec;
-  if (!fs::is_directory(processed, ec)) return out;
-  std::vector<fs::path> files;
-  for (auto it = fs::recursive_directory_iterator(processed, ec);
-       !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
-    if (it->is_regular_file()) files.push_back(it->path());
-  std::sort(files.begin(), files.end());
-  for (const auto& p : files) {
-    FileEntry f;
-    f.path = fs::relative(p, dir).string();
-    f.bytes = fs::file_size(p, ec);
-    f.sha256 = sha256File(p).value_or("");
-    f.role = "processed";
-    out.push_back(std::move(f));
-  }
-  return out;
+  std::vector<FileEntry> files = store_.processedFiles(id);
+  for (FileEntry& f : files) f.role = "processed";
+  return files;
 }
 
 StatusOr<std::vector<CatalogueEntry>> CaptureQuery::list(const CatalogueQuery& query) const {
-  return catalogue_.list(query);
+  MVHSI_ASSIGN_OR_RETURN(std::vector<CatalogueEntry> rows, catalogue_.list(query));
+  for (CatalogueEntry& e : rows) clip(e);
+  return rows;
+}
+
+void CaptureQuery::clip(CatalogueEntry& e) {
+  constexpr TextLimit kMessage{1024, true};  // errors the daemon wrote (they quote abort reasons)
+  e.subject_id = clipText(e.subject_id, kIdLimit);
+  e.session_id = clipText(e.session_id, kIdLimit);
+  e.notes = clipText(e.notes, kNotesLimit);
+  e.error = clipText(e.error, kMessage);
+  e.processing_error = clipText(e.processing_error, kMessage);
 }
 
 StatusOr<DownloadableFile> CaptureQuery::file(const std::string& id, const std::string& path) const {
@@ -72,7 +66,7 @@ StatusOr<DownloadableFile> CaptureQuery::file(const std::string& id, const std::
     for (const FileEntry& f : *list)
       if (f.path == path) return DownloadableFile{c.directory / f.path, f.sha256};
   return absl::NotFoundError(
-      fmt::format("capture {} has no file '{}' (mvhsictl show {} lists them)", id, path, id));
+      fmt::format("capture {} has no file {} (mvhsictl show {} lists them)", id, quoteForError(path), id));
 }
 
 }  // namespace mvhsi::daemon

@@ -10,6 +10,8 @@
 #include <thread>
 
 #include "core/base/atomic_file.h"
+#include "core/base/sha256.h"
+#include "core/capture/processed_files.h"
 #include "daemon/storage/capture_store.h"
 #include "tests/daemon/temp_dir.h"
 
@@ -57,7 +59,7 @@ class ProcessingRunnerTest : public testing::TempDirTest {
 
 TEST_F(ProcessingRunnerTest, SuccessfulRunBecomesProcessedAndItsProgressIsReported) {
   const ProcessingOutcome o = run("ok");
-  EXPECT_EQ(o.state, "complete") << o.error;
+  EXPECT_EQ(o.state, ProcessingState::Complete) << o.error;
   EXPECT_EQ(o.exit_code, 0);
   ASSERT_EQ(progress_.size(), 3u);
   EXPECT_EQ(progress_[0].stage, "reconstruct");
@@ -70,27 +72,56 @@ TEST_F(ProcessingRunnerTest, SuccessfulRunBecomesProcessedAndItsProgressIsReport
   EXPECT_FALSE(fs::exists(dir("processed.partial")));
 }
 
-TEST_F(ProcessingRunnerTest, FailureLeavesNoProcessedDirectoryAndQuotesTheOutput) {
-  const ProcessingOutcome o = run("fail");
-  EXPECT_EQ(o.state, "failed");
-  EXPECT_EQ(o.exit_code, 3);
-  EXPECT_THAT(o.error, HasSubstr("exited with status 3"));
-  EXPECT_THAT(o.error, HasSubstr("fuse: calibration file missing"));
+// A complete run records every file it left, its log and results.json included, with size and checksum.
+TEST_F(ProcessingRunnerTest, CompleteRunRecordsItsFilesOnce) {
+  ASSERT_EQ(run("ok").state, ProcessingState::Complete);
+  auto index = capture::readProcessedFiles(dir("processed"));
+  ASSERT_TRUE(index.ok()) << index.status();
+  std::vector<std::string> paths;
+  for (const FileEntry& f : index->files) {
+    paths.push_back(f.path);
+    EXPECT_EQ(f.sha256, sha256File(dir("processed") / f.path).value()) << f.path;
+    EXPECT_EQ(f.bytes, fs::file_size(dir("processed") / f.path)) << f.path;
+  }
+  EXPECT_THAT(paths, ::testing::ElementsAre("bands.txt", "processing.log", "results.json"));
+  EXPECT_EQ(run("fail").state, ProcessingState::Failed);
+  EXPECT_FALSE(fs::exists(dir("processed.failed") / capture::kProcessedFilesFile));
+}
+
+// A run that fails (exit status, crash, tampering with raw data) leaves processed.failed/, never processed/,
+// and its error says why.
+struct FailedRun {
+  const char* name;
+  const char* mode;  // of fake_processor.sh
+  int exit_code;     // -1: killed
+  int signal;
+  std::vector<std::string> error_says;
+};
+
+class FailedProcessingRun : public ProcessingRunnerTest, public ::testing::WithParamInterface<FailedRun> {};
+
+TEST_P(FailedProcessingRun, LeavesNoProcessedDirectoryAndSaysWhy) {
+  const FailedRun& f = GetParam();
+  const ProcessingOutcome o = run(f.mode);
+  EXPECT_EQ(o.state, ProcessingState::Failed);
+  EXPECT_EQ(o.exit_code, f.exit_code);
+  EXPECT_EQ(o.signal, f.signal);
+  for (const std::string& s : f.error_says) EXPECT_THAT(o.error, HasSubstr(s));
   EXPECT_FALSE(fs::exists(dir("processed")));
   EXPECT_TRUE(fs::exists(dir("processed.failed") / "processing.log"));
 }
 
-TEST_F(ProcessingRunnerTest, CrashIsReportedWithItsSignal) {
-  const ProcessingOutcome o = run("crash");
-  EXPECT_EQ(o.state, "failed");
-  EXPECT_EQ(o.signal, SIGSEGV);
-  EXPECT_THAT(o.error, HasSubstr("killed by signal 11"));
-  EXPECT_FALSE(fs::exists(dir("processed")));
-}
+INSTANTIATE_TEST_SUITE_P(
+    ProcessingRunnerTest, FailedProcessingRun,
+    ::testing::Values(
+        FailedRun{"Failure", "fail", 3, 0, {"exited with status 3", "fuse: calibration file missing"}},
+        FailedRun{"Crash", "crash", -1, SIGSEGV, {"killed by signal 11"}},
+        FailedRun{"AlteringARawFrame", "tamper", 0, 0, {"altered the raw file spectral/band_00_520nm.tiff"}}),
+    [](const ::testing::TestParamInfo<FailedRun>& p) { return p.param.name; });
 
 TEST_F(ProcessingRunnerTest, TimeoutKillsTheWholeProcessGroup) {
   const ProcessingOutcome o = run("hang", 0.5);
-  EXPECT_EQ(o.state, "failed");
+  EXPECT_EQ(o.state, ProcessingState::Failed);
   EXPECT_THAT(o.error, HasSubstr("timed out after"));
   auto pid_text = readFile(dir("processed.failed") / "child.pid");
   ASSERT_TRUE(pid_text.ok());
@@ -112,15 +143,8 @@ TEST_F(ProcessingRunnerTest, TimeoutKillsTheWholeProcessGroup) {
 TEST_F(ProcessingRunnerTest, DaemonShutdownInterruptsProcessing) {
   stop_.request_stop();
   const ProcessingOutcome o = run("hang");
-  EXPECT_EQ(o.state, "interrupted");
+  EXPECT_EQ(o.state, ProcessingState::Interrupted);
   EXPECT_THAT(o.error, HasSubstr("shutting down"));
-}
-
-TEST_F(ProcessingRunnerTest, AlteringARawFrameFailsTheRun) {
-  const ProcessingOutcome o = run("tamper");
-  EXPECT_EQ(o.state, "failed");
-  EXPECT_THAT(o.error, HasSubstr("altered the raw file spectral/band_00_520nm.tiff"));
-  EXPECT_FALSE(fs::exists(dir("processed")));
 }
 
 TEST_F(ProcessingRunnerTest, MissingProgramSaysWhatWasSearched) {
