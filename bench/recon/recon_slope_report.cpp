@@ -15,6 +15,10 @@
 //   bench/recon/recon_slope_report --scene S [--set KEY=VALUE]… [--stages]
 //                                                        one scene, sim parameters on top of the clean
 //                                                        renders
+//   … [--recon OPTION=VALUE]… [--without-evidence-rules] [--dump DIR]
+//                                                        reconstruction options changed (the evidence rules
+//                                                        of docs/reconstruction.md §3 all off), images of the
+//                                                        centre view, the errors and the agreeing pairs
 #include <algorithm>
 #include <cctype>
 #include <cmath>
