@@ -188,7 +188,7 @@ void printWound(const recon::Reconstruction& r, const nlohmann::json& t) {
   std::printf(
       "\n| wound rim | rim polygon mm² (truth %.2f) | max depth mm (truth %.2f) | total volume mm³ (truth "
       "%.2f) | "
-      "mesh coverage of the rim |\n|---|---|---|---|---|\n",
+      "mesh coverage of the rim | of the covered area filled | holes mm² |\n|---|---|---|---|---|---|---|\n",
       area, depth, volume);
   using Measured = const StatusOr<metrology::WoundMeasurement>*;
   for (auto [name, w] : {std::pair<const char*, Measured>{"true", &given}, {"automatic", &automatic}}) {
@@ -197,10 +197,11 @@ void printWound(const recon::Reconstruction& r, const nlohmann::json& t) {
       continue;
     }
     const auto& m = **w;
-    std::printf("| %s | %.2f (%+.2f %%) | %.4f (%+.4f) | %.2f (%+.2f %%) | %.4f |\n", name,
-                m.rim_polygon_area_mm2, 100 * (m.rim_polygon_area_mm2 / area - 1), m.max_depth_mm,
-                m.max_depth_mm - depth, m.total_volume_mm3, 100 * (m.total_volume_mm3 / volume - 1),
-                m.coverage);
+    std::printf(
+        "| %s | %.2f (%+.2f %%) | %.4f (%+.4f) | %.2f (%+.2f %%) | %.4f | %.2f mm² (%.1f %%) | %.2f |\n",
+        name, m.rim_polygon_area_mm2, 100 * (m.rim_polygon_area_mm2 / area - 1), m.max_depth_mm,
+        m.max_depth_mm - depth, m.total_volume_mm3, 100 * (m.total_volume_mm3 / volume - 1), m.coverage,
+        m.filled_area_mm2, 100 * m.filled_area_mm2 / std::max(m.projected_area_mm2, 1e-9), m.hole_area_mm2);
   }
 }
 
