@@ -91,12 +91,13 @@ class Gphoto2StillCamera final : public DeviceBase<StillCamera> {
   std::mutex io_mutex_;  // serialises calls into the camera; guards camera_ and what follows it
   std::unique_ptr<Gphoto2Camera> camera_;
   std::set<std::string> seen_files_;  // external mode: the folder's files before the shot
+  // The shot expose() took, waiting for download(): its files on the card, settings and time.
   struct PendingShot {
     std::vector<GpFilePath> files;
     StillSettings settings;
     Clock::WallTime captured_at;
   };
-  std::optional<PendingShot> pending_;  // expose() took it, download() fetches it
+  std::optional<PendingShot> pending_;
   uint64_t shots_ = 0;
   mutable std::mutex mutex_;  // guards the cached state below
   StillSettings settings_;

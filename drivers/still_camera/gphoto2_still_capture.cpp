@@ -149,14 +149,16 @@ StatusOr<StillImage> Gphoto2StillCamera::downloadLocked(const std::vector<GpFile
   return image;
 }
 
-// The shot: the camera has written its files (capture, trigger) or the external release was seen. The files
-// stay on the camera until download(), so the sweep can start meanwhile.
+// The camera writes the files of a shot as it takes it, so "exposed" is "its files are on the card";
+// download() then fetches them while the caller goes on.
 Status Gphoto2StillCamera::expose(std::stop_token cancel) {
   MVHSI_RETURN_IF_ERROR(requireOpen());
   if (cancel.stop_requested()) return error(Code::kAborted, "capture cancelled before the shutter");
   std::lock_guard io(io_mutex_);
   if (!camera_) return error(Code::kUnavailable, "the camera session has gone: reopen it");
-  if (pending_) return error(Code::kFailedPrecondition, "the previous picture waits for download()");
+  if (pending_)
+    return error(Code::kFailedPrecondition,
+                 "the last picture has not been downloaded yet (download() first)");
   const StillSettings s = settings();
   setState(DeviceState::Busy);
   const Clock::WallTime captured_at = clock_.wallNow();
@@ -168,11 +170,12 @@ Status Gphoto2StillCamera::expose(std::stop_token cancel) {
                     model(), messageOf(files.status()), at("capture_mode"));
     return lost(files.status());
   }
-  pending_ = PendingShot{std::move(*files), s, captured_at};
+  pending_ = PendingShot{.files = std::move(*files), .settings = s, .captured_at = captured_at};
   return OkStatus();
 }
 
 StatusOr<StillImage> Gphoto2StillCamera::download() {
+  MVHSI_RETURN_IF_ERROR(requireOpen());
   std::lock_guard io(io_mutex_);
   if (!pending_) return error(Code::kFailedPrecondition, "no picture to download (expose() first)");
   const PendingShot shot = std::move(*pending_);
