@@ -9,7 +9,7 @@ add_custom_target(mvhsi_git_revision
   BYPRODUCTS ${MVHSI_GIT_REVISION_SOURCE}
   COMMENT "git revision" VERBATIM)
 
-add_library(mvhsi_base clock.cpp atomic_file.cpp sha256.cpp ${MVHSI_GIT_REVISION_SOURCE})
+add_library(mvhsi_base clock.cpp atomic_file.cpp sha256.cpp hash_chain.cpp ${MVHSI_GIT_REVISION_SOURCE})
 add_dependencies(mvhsi_base mvhsi_git_revision)
 target_link_libraries(mvhsi_base PUBLIC mvhsi_build_flags absl::status absl::statusor fmt::fmt
   PRIVATE OpenSSL::Crypto)

@@ -47,12 +47,12 @@ class Fd {
   int fd_;
 };
 
-StatusOr<fs::path> makeTemporary(const fs::path& path, int* fd_out) {
+StatusOr<fs::path> makeTemporary(const fs::path& path, int* fd_out, unsigned mode = 0644) {
   const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
   std::string templ = (dir / ("." + path.filename().string() + ".tmp-XXXXXX")).string();
   const int fd = ::mkstemp(templ.data());
   if (fd < 0) return errnoStatus(errno, "cannot create a temporary file beside", path);
-  ::fchmod(fd, 0644);
+  ::fchmod(fd, static_cast<mode_t>(mode));
   *fd_out = fd;
   return fs::path(templ);
 }
@@ -83,9 +83,9 @@ Status fsyncDirectory(const fs::path& dir) {
   return OkStatus();
 }
 
-Status writeFileAtomic(const fs::path& path, std::string_view data) {
+Status writeFileAtomic(const fs::path& path, std::string_view data, unsigned mode) {
   int raw_fd = -1;
-  MVHSI_ASSIGN_OR_RETURN(const fs::path tmp, makeTemporary(path, &raw_fd));
+  MVHSI_ASSIGN_OR_RETURN(const fs::path tmp, makeTemporary(path, &raw_fd, mode));
   {
     Fd fd(raw_fd);
     const char* p = data.data();

@@ -13,8 +13,9 @@
 
 namespace mvhsi {
 
-// Writes `data` to `path` atomically and durably.
-Status writeFileAtomic(const std::filesystem::path& path, std::string_view data);
+// Writes `data` to `path` atomically and durably, with permissions `mode` (from the start: a private file is
+// never readable by others, not even as the temporary).
+Status writeFileAtomic(const std::filesystem::path& path, std::string_view data, unsigned mode = 0644);
 
 // For libraries that insist on writing to a file name themselves (libtiff, OpenCV, SQLite backups):
 // `writer` is handed a temporary path in the target directory; when it returns OK the temporary is fsynced
