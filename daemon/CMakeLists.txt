@@ -15,10 +15,14 @@ target_sources(mvhsi_daemon_core PRIVATE
 
 add_library(mvhsi_daemon_grpc
   server/daemon_server.cpp server/conversions.cpp server/streams.cpp server/devices_service.cpp
-  server/captures_service.cpp server/daemon_service.cpp server/preview_service.cpp server/scenes_service.cpp)
-target_link_libraries(mvhsi_daemon_grpc PUBLIC mvhsi_daemon_core mvhsi_proto gRPC::grpc++ gRPC::grpc++_reflection)
+  server/captures_service.cpp server/daemon_service.cpp server/preview_service.cpp server/scenes_service.cpp
+  server/stream_limits.cpp
+  auth/rpc_roles.cpp auth/token_store.cpp auth/identity.cpp auth/server_security.cpp auth/auth_processor.cpp
+  auth/audit_log.cpp auth/audit_interceptor.cpp)
+target_link_libraries(mvhsi_daemon_grpc PUBLIC mvhsi_daemon_core mvhsi_proto gRPC::grpc++ gRPC::grpc++_reflection
+  PRIVATE OpenSSL::Crypto OpenSSL::SSL)
 
-add_executable(mvhsid main.cpp)
+add_executable(mvhsid main.cpp auth/token_command.cpp auth/server_options.cpp)
 target_link_libraries(mvhsid PRIVATE mvhsi_daemon_grpc CLI11::CLI11 PkgConfig::SYSTEMD mvhsi_build_flags)
 target_compile_definitions(mvhsid PRIVATE
   MVHSI_SOURCE_SIM_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/config/sim-rig.yaml"

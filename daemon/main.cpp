@@ -19,6 +19,9 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/clock.h"
+#include "daemon/auth/server_options.h"
+#include "daemon/auth/server_security.h"
+#include "daemon/auth/token_command.h"
 #include "daemon/config/daemon_config.h"
 #include "daemon/controller/capture_controller.h"
 #include "daemon/devices/device_manager.h"
@@ -92,7 +95,12 @@ int main(int argc, char** argv) {
   app.add_flag("--no-processing", no_processing, "Do not run post-capture processing");
   auto* rig_opt = app.add_option("--rig", rig_calibration,
                                  "Rig calibration for the 3-D processing (overrides processing.rig)");
+  ServerAccessOptions access;
+  addServerAccessOptions(app, access);
+  TokenCommand token_cmd;
+  addTokenCommand(app, token_cmd);
   CLI11_PARSE(app, argc, argv);
+  if (token_cmd.token->parsed()) return runTokenCommand(token_cmd);
 
   auto log = makeLogger(log_level);
   log->info("mvhsid {} ({}) starting: config {}, data {}", kVersion, gitRevision(), config_path, data);
@@ -127,7 +135,10 @@ int main(int argc, char** argv) {
     else if (!rig_path.empty())
       log->info("processing is off: the rig calibration {} is not used", rig_path.string());
   }
-  if (!listen_opt->count() && !config->listen.empty()) listen = config->listen;
+  if (!listen_opt->count() && !config->server.listen.empty()) listen = config->server.listen;
+  applyServerAccessOptions(access, fs::path(config_path).parent_path(), fs::absolute(data), config->server);
+  // Before any device is opened: an address that would be served unprotected stops mvhsid here.
+  if (Status st = checkListenSecurity(listen, config->server); !st.ok()) return fail(log, st);
 
   SteadyClock clock;
   drivers::RigOptions rig_options;
@@ -162,7 +173,8 @@ int main(int argc, char** argv) {
   PreviewHub preview(devices, config->preview, clock, log);
   CaptureController controller(devices, store, **catalogue, *config, clock, log, &preview);
   DaemonServer server(ServerParts{devices, store, **catalogue, controller, preview, clock},
-                      ServerInfo{listen, fs::absolute(config_path).string(), config->preview}, log);
+                      ServerInfo{listen, fs::absolute(config_path).string(), config->preview, config->server},
+                      log);
   if (Status st = server.start(); !st.ok()) return fail(log, st);
   log->info("serving mvhsi.v1 on {}:{} (health, reflection on)", listen.substr(0, listen.rfind(':')),
             server.port());

@@ -156,7 +156,24 @@ StatusOr<DaemonConfig> parseDaemonConfig(const YAML::Node& root, const std::stri
   }
   {
     ParamReader p = top.child("server");
-    c.listen = p.text("listen", "");
+    ServerConfig& sc = c.server;
+    sc.listen = p.text("listen", "");
+    sc.tls_cert = p.text("tls_cert", "");
+    sc.tls_key = p.text("tls_key", "");
+    sc.tls_client_ca = p.text("tls_client_ca", "");
+    sc.tokens = p.text("tokens", "");
+    sc.audit_log = p.text("audit_log", "");
+    sc.max_streams = int(p.integer("max_streams", sc.max_streams, 1, 100000));
+    sc.max_streams_per_client =
+        int(p.integer("max_streams_per_client", sc.max_streams_per_client, 1, 100000));
+    if (sc.max_streams_per_client > sc.max_streams)
+      p.fail("max_streams_per_client",
+             fmt::format("must be ≤ max_streams ({}), got {}", sc.max_streams, sc.max_streams_per_client));
+    sc.keepalive_s = p.number("keepalive_s", sc.keepalive_s, 1, 24 * 3600.0);
+    sc.keepalive_timeout_s = p.number("keepalive_timeout_s", sc.keepalive_timeout_s, 1, 3600);
+    sc.idle_timeout_s = p.number("idle_timeout_s", sc.idle_timeout_s, 1, 7 * 24 * 3600.0);
+    sc.handshake_timeout_s = p.number("handshake_timeout_s", sc.handshake_timeout_s, 0.1, 600);
+    sc.memory_mb = int(p.integer("memory_mb", sc.memory_mb, 16, 65536));
     MVHSI_RETURN_IF_ERROR(p.finish());
   }
   return c;

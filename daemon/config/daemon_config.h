@@ -69,12 +69,28 @@ struct PreviewConfig {
   int jpeg_quality = 80;
 };
 
+// The gRPC server: where it listens, how clients prove who they are (docs/security.md) and what it lets
+// them hold. Paths from the config file are relative to its directory; mvhsid's options override them.
+struct ServerConfig {
+  std::string listen;  // "" = command-line default
+  std::filesystem::path tls_cert, tls_key, tls_client_ca;
+  std::filesystem::path tokens;     // bearer tokens (mvhsid token add); "" = none
+  std::filesystem::path audit_log;  // "" = <data root>/audit.log (mvhsid fills it in)
+  int max_streams = 256;            // server-streaming calls open at once, over all clients
+  int max_streams_per_client = 64;  // … per principal (token name, certificate) or, without auth, per host
+  double keepalive_s = 30;          // the server pings a connection this often to find dead peers …
+  double keepalive_timeout_s = 10;  // … and drops it when a ping is not answered within this
+  double idle_timeout_s = 300;      // a connection without calls is closed after this
+  double handshake_timeout_s = 10;  // a connection that has not finished its (TLS) handshake by then
+  int memory_mb = 256;              // gRPC's resource quota: buffers of every connection together
+};
+
 struct DaemonConfig {
   SequencerConfig sequencer;
   StorageConfig storage;
   ProcessingConfig processing;
   PreviewConfig preview;
-  std::string listen;  // server.listen ("" = command-line default)
+  ServerConfig server;
 };
 
 // The daemon's top-level sections (for buildRig's unknown-key check).

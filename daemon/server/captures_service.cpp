@@ -10,8 +10,11 @@ namespace mvhsi::daemon {
 using grpc::CallbackServerContext;
 
 grpc::ServerWriteReactor<v1::CaptureEvent>* CapturesService::StartCapture(
-    CallbackServerContext*, const v1::StartCaptureRequest* req) {
+    CallbackServerContext* ctx, const v1::StartCaptureRequest* req) {
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::CaptureEvent>(toGrpc(slot.status()));
   auto* stream = new EventStream(controller_.events(), req->wait_for_processing());
+  stream->holdSlot(std::move(*slot));
   uint64_t token = 0;
   auto id = controller_.start(fromProto(*req), req->skip_processing(), stream->callback(), &token);
   if (id.ok())
@@ -22,8 +25,11 @@ grpc::ServerWriteReactor<v1::CaptureEvent>* CapturesService::StartCapture(
 }
 
 grpc::ServerWriteReactor<v1::CaptureEvent>* CapturesService::WatchCapture(
-    CallbackServerContext*, const v1::WatchCaptureRequest* req) {
+    CallbackServerContext* ctx, const v1::WatchCaptureRequest* req) {
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::CaptureEvent>(toGrpc(slot.status()));
   auto* stream = new EventStream(controller_.events(), req->include_processing());
+  stream->holdSlot(std::move(*slot));
   uint64_t token = 0;
   auto final_event = controller_.watch(req->id(), stream->callback(), &token);
   if (!final_event.ok()) {
@@ -73,16 +79,23 @@ grpc::ServerUnaryReactor* CapturesService::DeleteCapture(CallbackServerContext* 
   return finishUnary(ctx, controller_.deleteCapture(req->id(), req->force()));
 }
 
-grpc::ServerWriteReactor<v1::FileChunk>* CapturesService::DownloadFile(CallbackServerContext*,
+grpc::ServerWriteReactor<v1::FileChunk>* CapturesService::DownloadFile(CallbackServerContext* ctx,
                                                                        const v1::DownloadFileRequest* req) {
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::FileChunk>(toGrpc(slot.status()));
   auto file = query_.file(req->capture_id(), req->path());
   if (!file.ok()) return new RejectedStream<v1::FileChunk>(toGrpc(file.status()));
-  return new FileStream(file->path, req->offset(), file->sha256);
+  auto* stream = new FileStream(file->path, req->offset(), file->sha256);
+  stream->holdSlot(std::move(*slot));
+  return stream;
 }
 
 grpc::ServerWriteReactor<v1::CaptureEvent>* CapturesService::ProcessCapture(
-    CallbackServerContext*, const v1::ProcessCaptureRequest* req) {
+    CallbackServerContext* ctx, const v1::ProcessCaptureRequest* req) {
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::CaptureEvent>(toGrpc(slot.status()));
   auto* stream = new EventStream(controller_.events(), true);
+  stream->holdSlot(std::move(*slot));
   if (!isValidCaptureId(req->id())) {
     stream->reject(
         grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "'" + req->id() + "' is not a capture id"));

@@ -5,14 +5,15 @@
 
 #include "daemon/controller/capture_controller.h"
 #include "daemon/controller/capture_query.h"
+#include "daemon/server/stream_limits.h"
 #include "mvhsi/v1/captures.grpc.pb.h"
 
 namespace mvhsi::daemon {
 
 class CapturesService final : public ::mvhsi::v1::Captures::CallbackService {
  public:
-  CapturesService(CaptureController& controller, const CaptureQuery& query)
-      : controller_(controller), query_(query) {}
+  CapturesService(CaptureController& controller, const CaptureQuery& query, const StreamGate& gate)
+      : controller_(controller), query_(query), gate_(gate) {}
 
   grpc::ServerWriteReactor<v1::CaptureEvent>* StartCapture(grpc::CallbackServerContext* ctx,
                                                            const v1::StartCaptureRequest* req) override;
@@ -35,6 +36,7 @@ class CapturesService final : public ::mvhsi::v1::Captures::CallbackService {
  private:
   CaptureController& controller_;
   const CaptureQuery& query_;
+  const StreamGate& gate_;
 };
 
 }  // namespace mvhsi::daemon

@@ -1,13 +1,16 @@
 // SPDX-License-Identifier: Apache-2.0
 // The gRPC server of mvhsid: the mvhsi.v1 services (Devices, Captures, Daemon, Preview, Scenes, one file
 // each), the standard grpc.health.v1 health service and server reflection. Streams use the callback API.
-// absl::Status codes map one to one onto gRPC codes; messages say what to fix.
+// absl::Status codes map one to one onto gRPC codes; messages say what to fix. In front of the services:
+// TLS and the auth processor (daemon/auth/), the audit interceptor, the stream limits, keepalive and idle
+// timeouts and a resource quota (docs/security.md).
 #pragma once
 
 #include <grpcpp/grpcpp.h>
 #include <spdlog/logger.h>
 
 #include <chrono>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -24,6 +27,7 @@ struct ServerInfo {
   std::string listen;  // as requested ("127.0.0.1:50051", port 0 = any free port)
   std::string config_file;
   PreviewConfig preview;
+  ServerConfig server;  // TLS, tokens, audit log ("" = none), limits, timeouts; server.listen is not used
 };
 
 // What the services delegate to; everything outlives the server.
@@ -41,7 +45,8 @@ class DaemonServer {
   DaemonServer(ServerParts parts, ServerInfo info, std::shared_ptr<spdlog::logger> logger);
   ~DaemonServer();
 
-  // Binds and starts serving. Unavailable with the address when it cannot bind.
+  // Loads the TLS files and tokens, opens the audit log, binds and starts serving. Unavailable with the
+  // address when it cannot bind; the security checks' own errors otherwise.
   Status start();
   int port() const { return port_; }  // the bound port
   // Marks the health service NOT_SERVING, cancels streams and stops within `grace`.

@@ -12,9 +12,13 @@ grpc::ServerUnaryReactor* DaemonService::GetStatus(grpc::CallbackServerContext* 
   return finishUnary(ctx, OkStatus());
 }
 
-grpc::ServerWriteReactor<v1::DaemonStatus>* DaemonService::WatchStatus(grpc::CallbackServerContext*,
+grpc::ServerWriteReactor<v1::DaemonStatus>* DaemonService::WatchStatus(grpc::CallbackServerContext* ctx,
                                                                        const v1::WatchStatusRequest* req) {
-  return new StatusStream(broadcaster_, req->interval_s(), broadcaster_.build());
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::DaemonStatus>(toGrpc(slot.status()));
+  auto* stream = new StatusStream(broadcaster_, req->interval_s(), broadcaster_.build());
+  stream->holdSlot(std::move(*slot));
+  return stream;
 }
 
 }  // namespace mvhsi::daemon

@@ -10,8 +10,8 @@ namespace mvhsi::daemon {
 
 class DaemonService final : public ::mvhsi::v1::Daemon::CallbackService {
  public:
-  DaemonService(StatusReporter& reporter, StatusBroadcaster& broadcaster)
-      : reporter_(reporter), broadcaster_(broadcaster) {}
+  DaemonService(StatusReporter& reporter, StatusBroadcaster& broadcaster, const StreamGate& gate)
+      : reporter_(reporter), broadcaster_(broadcaster), gate_(gate) {}
 
   grpc::ServerUnaryReactor* GetStatus(grpc::CallbackServerContext* ctx, const v1::GetStatusRequest* req,
                                       v1::DaemonStatus* resp) override;
@@ -21,6 +21,7 @@ class DaemonService final : public ::mvhsi::v1::Daemon::CallbackService {
  private:
   StatusReporter& reporter_;
   StatusBroadcaster& broadcaster_;
+  const StreamGate& gate_;
 };
 
 }  // namespace mvhsi::daemon

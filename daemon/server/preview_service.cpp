@@ -6,9 +6,13 @@
 
 namespace mvhsi::daemon {
 
-grpc::ServerWriteReactor<v1::PreviewFrame>* PreviewService::StreamPreview(grpc::CallbackServerContext*,
+grpc::ServerWriteReactor<v1::PreviewFrame>* PreviewService::StreamPreview(grpc::CallbackServerContext* ctx,
                                                                           const v1::PreviewRequest* req) {
-  return new PreviewStream(hub_, fromProto(req->source()), *req, config_);
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::PreviewFrame>(toGrpc(slot.status()));
+  auto* stream = new PreviewStream(hub_, fromProto(req->source()), *req, config_);
+  stream->holdSlot(std::move(*slot));
+  return stream;
 }
 
 }  // namespace mvhsi::daemon

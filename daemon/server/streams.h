@@ -23,10 +23,12 @@
 #include "daemon/controller/event_hub.h"
 #include "daemon/preview/preview_hub.h"
 #include "daemon/server/conversions.h"
+#include "daemon/server/stream_limits.h"
 
 namespace mvhsi::daemon {
 
-// A stream that ends at once with `status` (the request was refused).
+// A stream that ends at once with `status` (the request was refused). Streaming handlers ask the stream gate
+// first and hand the slot it grants to the stream they create (held until the stream is deleted).
 template <typename Message>
 class RejectedStream final : public grpc::ServerWriteReactor<Message> {
  public:
@@ -39,7 +41,7 @@ class RejectedStream final : public grpc::ServerWriteReactor<Message> {
 // The handler that creates the stream ends its part with exactly one of attach(), reject() or finalOnly();
 // until then the stream outlives OnDone, since events (and the end) may come before the handler knows its
 // subscription token.
-class EventStream final : public grpc::ServerWriteReactor<pb::CaptureEvent> {
+class EventStream final : public grpc::ServerWriteReactor<pb::CaptureEvent>, public HoldsStreamSlot {
  public:
   EventStream(EventHub& hub, bool include_processing) : hub_(hub), include_processing_(include_processing) {}
 
@@ -73,7 +75,7 @@ class EventStream final : public grpc::ServerWriteReactor<pb::CaptureEvent> {
 };
 
 // A file in 1 MiB chunks from `offset`; the first chunk carries the expected SHA-256.
-class FileStream final : public grpc::ServerWriteReactor<pb::FileChunk> {
+class FileStream final : public grpc::ServerWriteReactor<pb::FileChunk>, public HoldsStreamSlot {
  public:
   FileStream(std::filesystem::path path, uint64_t offset, std::string sha256);
   void OnWriteDone(bool ok) override;
@@ -90,7 +92,7 @@ class FileStream final : public grpc::ServerWriteReactor<pb::FileChunk> {
 };
 
 // Preview frames at most at the requested rate; a slow client gets the newest frame, not a backlog.
-class PreviewStream final : public grpc::ServerWriteReactor<pb::PreviewFrame> {
+class PreviewStream final : public grpc::ServerWriteReactor<pb::PreviewFrame>, public HoldsStreamSlot {
  public:
   PreviewStream(PreviewHub& hub, PreviewSourceKind source, const pb::PreviewRequest& req,
                 const PreviewConfig& config);
@@ -144,7 +146,7 @@ class StatusBroadcaster {
   std::jthread thread_;
 };
 
-class StatusStream final : public grpc::ServerWriteReactor<pb::DaemonStatus> {
+class StatusStream final : public grpc::ServerWriteReactor<pb::DaemonStatus>, public HoldsStreamSlot {
  public:
   StatusStream(StatusBroadcaster& b, double interval_s, pb::DaemonStatus first);
   // From the broadcaster thread.

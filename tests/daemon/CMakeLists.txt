@@ -9,3 +9,7 @@ target_compile_definitions(test_daemon PRIVATE MVHSI_TEST_SOURCE_DIR="${PROJECT_
 add_test(NAME systemd_unit_verify
   COMMAND ${PROJECT_SOURCE_DIR}/systemd/verify_unit.sh ${PROJECT_SOURCE_DIR}/systemd/mvhsid.service $<TARGET_FILE:mvhsid>)
 set_tests_properties(systemd_unit_verify PROPERTIES LABELS unit SKIP_RETURN_CODE 77 TIMEOUT 60)
+
+# Access control in-process: the role table RPC by RPC, tokens, the audit trail, the stream limits.
+mvhsi_add_gtest(test_daemon_auth SOURCES auth/auth_units_test.cpp auth/auth_server_test.cpp
+  LIBS mvhsi_daemon_grpc)

@@ -46,7 +46,29 @@ server: {listen: "127.0.0.1:6000"}
   EXPECT_FALSE(c->processing.enabled);
   EXPECT_EQ(c->processing.command, (std::vector<std::string>{"/bin/echo", "{capture_dir}"}));
   EXPECT_EQ(c->processing.nice, 3);
-  EXPECT_EQ(c->listen, "127.0.0.1:6000");
+  EXPECT_EQ(c->server.listen, "127.0.0.1:6000");
+}
+
+TEST(DaemonConfigTest, ServerAccessAndLimitsAreRead) {
+  auto c = parse(R"(
+server: {listen: "0.0.0.0:50051", tls_cert: tls/server.crt, tls_key: tls/server.key, tls_client_ca: tls/ca.crt,
+         tokens: tokens, audit_log: /var/log/mvhsi/audit.log, max_streams: 40, max_streams_per_client: 8,
+         keepalive_s: 20, keepalive_timeout_s: 5, idle_timeout_s: 60, handshake_timeout_s: 3, memory_mb: 128}
+)");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->server.tls_cert, "tls/server.crt");
+  EXPECT_EQ(c->server.tls_key, "tls/server.key");
+  EXPECT_EQ(c->server.tls_client_ca, "tls/ca.crt");
+  EXPECT_EQ(c->server.tokens, "tokens");
+  EXPECT_EQ(c->server.audit_log, "/var/log/mvhsi/audit.log");
+  EXPECT_EQ(c->server.max_streams, 40);
+  EXPECT_EQ(c->server.max_streams_per_client, 8);
+  EXPECT_DOUBLE_EQ(c->server.keepalive_s, 20);
+  EXPECT_DOUBLE_EQ(c->server.idle_timeout_s, 60);
+  EXPECT_EQ(c->server.memory_mb, 128);
+  EXPECT_THAT(messageOf(parse("server: {max_streams: 4, max_streams_per_client: 8}\n").status()),
+              HasSubstr("server.max_streams_per_client must be ≤ max_streams (4), got 8"));
+  EXPECT_THAT(messageOf(parse("server: {tls: yes}\n").status()), HasSubstr("tls"));
 }
 
 TEST(DaemonConfigTest, BadValuesNameTheKey) {
