@@ -5,10 +5,12 @@
 
 namespace mvhsi::ctl {
 
-Client::Client(const std::string& server, double timeout_s) : server_(server), timeout_s_(timeout_s) {
+Client::Client(const std::string& server, double timeout_s,
+               std::shared_ptr<grpc::ChannelCredentials> credentials, std::string token)
+    : server_(server), timeout_s_(timeout_s), token_(std::move(token)) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(16 << 20);
-  channel_ = grpc::CreateCustomChannel(server, grpc::InsecureChannelCredentials(), args);
+  channel_ = grpc::CreateCustomChannel(server, std::move(credentials), args);
   devices = v1::Devices::NewStub(channel_);
   captures = v1::Captures::NewStub(channel_);
   daemon = v1::Daemon::NewStub(channel_);
@@ -18,6 +20,7 @@ Client::Client(const std::string& server, double timeout_s) : server_(server), t
 
 std::unique_ptr<grpc::ClientContext> Client::context(bool streaming) const {
   auto ctx = std::make_unique<grpc::ClientContext>();
+  if (!token_.empty()) ctx->AddMetadata("authorization", "Bearer " + token_);
   // Streams last as long as the capture; unary calls get the --timeout deadline.
   if (!streaming)
     ctx->set_deadline(std::chrono::system_clock::now() +
@@ -72,7 +75,14 @@ int reportError(const grpc::Status& status, const std::string& server) {
       (msg.find("failed to connect") != std::string::npos ||
        msg.find("Connection refused") != std::string::npos ||
        msg.find("connections to all backends failing") != std::string::npos))
-    msg = "cannot reach mvhsid at " + server + " (is it running? check --server)";
+    msg =
+        "cannot reach mvhsid at " + server + " (is it running? check --server; a TLS mvhsid needs --tls-ca)";
+  if (status.error_code() == grpc::UNAVAILABLE &&
+      (msg.find("handshake") != std::string::npos || msg.find("SSL") != std::string::npos ||
+       msg.find("ssl") != std::string::npos))
+    msg +=
+        " (TLS: does --tls-ca hold the CA that signed mvhsid's certificate, and does --server use the name "
+        "in it? a mutual-TLS mvhsid also needs --tls-cert/--tls-key)";
   if (status.error_code() == grpc::DEADLINE_EXCEEDED && msg == "Deadline Exceeded")
     msg = "no answer from mvhsid at " + server + " within the --timeout";
   for (char& c : msg)

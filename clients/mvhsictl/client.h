@@ -24,7 +24,9 @@ inline constexpr int kExitIncomplete = 3;  // a capture ended aborted/failed; a 
 
 class Client {
  public:
-  Client(const std::string& server, double timeout_s);
+  // `credentials`: the channel's (plaintext or TLS); `token`: sent as `authorization: Bearer` ("" = none).
+  Client(const std::string& server, double timeout_s, std::shared_ptr<grpc::ChannelCredentials> credentials,
+         std::string token);
 
   std::unique_ptr<grpc::ClientContext> context(bool streaming = false) const;
   const std::string& server() const { return server_; }
@@ -38,6 +40,7 @@ class Client {
  private:
   std::string server_;
   double timeout_s_;
+  std::string token_;
   std::shared_ptr<grpc::Channel> channel_;
 };
 

@@ -21,6 +21,12 @@ int main(int argc, char** argv) {
   app.add_flag("--json", g.json, "Machine-readable output (proto3 JSON, one object per line)");
   app.add_option("--timeout", g.timeout_s, "Seconds to wait for an answer (unary calls)")
       ->capture_default_str();
+  g.access = accessFromEnvironment();
+  app.add_option("--tls-ca", g.access.tls_ca, "CA certificate that signed mvhsid's (TLS; env MVHSI_TLS_CA)");
+  app.add_option("--tls-cert", g.access.tls_cert, "Client certificate for mutual TLS (env MVHSI_TLS_CERT)");
+  app.add_option("--tls-key", g.access.tls_key, "Its private key (env MVHSI_TLS_KEY)");
+  app.add_option("--token-file", g.access.token_file,
+                 "File holding a bearer token from `mvhsid token add` (env MVHSI_TOKEN_FILE)");
   registerAllCommands(app, session);
   try {
     app.parse(argc, argv);

@@ -8,6 +8,7 @@
 #include <iostream>
 #include <string>
 
+#include "access.h"
 #include "client.h"
 #include "output.h"
 
@@ -17,17 +18,28 @@ struct Globals {
   std::string server = "127.0.0.1:50051";
   bool json = false;
   double timeout_s = 10;
+  AccessOptions access;
 };
 
 class Session {
  public:
   Globals globals;
 
-  Client connect() const { return Client(globals.server, globals.timeout_s); }
+  // A usage error (exit 2) when the access options cannot be used.
+  Client connect() const;
 };
 
 // Ends the running subcommand with exit code `code` (its output and error line are already written).
 [[noreturn]] inline void exitWith(int code) { throw CLI::RuntimeError(code); }
+
+inline Client Session::connect() const {
+  Access access = loadAccess(globals.access);
+  if (!access.error.empty()) {
+    std::cerr << "mvhsictl: " << access.error << "\n";
+    exitWith(kExitUsage);
+  }
+  return Client(globals.server, globals.timeout_s, std::move(access.credentials), std::move(access.token));
+}
 
 // One unary RPC under the --timeout deadline: `rpc(client, context, &response)`. An RPC error is reported on
 // one line and ends the subcommand with exit 1.
