@@ -65,11 +65,11 @@ class AuthServerTest : public testing::DaemonFixture {
     if (!token.empty()) ctx->AddMetadata("authorization", "Bearer " + token);
     return ctx;
   }
-  // Any method by name with a serialized request; for a streaming method the first message decides.
+  // Any method by name with a serialized request. A stream that goes on (WatchStatus) ends at the deadline.
   grpc::Status call(const std::string& method, const google::protobuf::Message& request,
-                    const std::string& token) {
+                    const std::string& token, double deadline_s = 20) {
     grpc::GenericStub stub(channel_);
-    auto ctx = context(token);
+    auto ctx = context(token, deadline_s);
     std::string bytes = request.SerializeAsString();
     grpc::Slice slice(bytes);
     grpc::ByteBuffer req(&slice, 1), resp;
