@@ -8,7 +8,7 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/hash_chain.h"
-#include "daemon/storage/manifest.h"
+#include "core/capture/manifest.h"
 
 namespace mvhsi::daemon {
 

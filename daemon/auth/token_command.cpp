@@ -4,8 +4,8 @@
 #include <chrono>
 #include <iostream>
 
+#include "core/capture/manifest.h"
 #include "daemon/auth/token_store.h"
-#include "daemon/storage/manifest.h"
 
 namespace mvhsi::daemon {
 

@@ -1,13 +1,27 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "daemon/server/conversions.h"
 
+#include <cmath>
 #include <utility>
+
+#include "daemon/controller/request_checks.h"
 
 namespace mvhsi::daemon {
 
 grpc::Status toGrpc(const Status& status) {
   if (status.ok()) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), messageOf(status));
+  return toGrpc(status.code(), messageOf(status));
+}
+
+grpc::Status toGrpc(absl::StatusCode code, std::string message) {
+  if (code == absl::StatusCode::kOk) return grpc::Status::OK;
+  if (message.size() > kMaxErrorBytes) {
+    size_t cut = kMaxErrorBytes;
+    while (cut > 0 && (static_cast<unsigned char>(message[cut]) & 0xC0) == 0x80) --cut;  // a UTF-8 boundary
+    message.resize(cut);
+    message += "…";
+  }
+  return grpc::Status(static_cast<grpc::StatusCode>(code), message);
 }
 
 namespace {
@@ -21,34 +35,58 @@ E lookup(std::string_view text, const std::pair<std::string_view, E> (&table)[N]
 
 }  // namespace
 
+pb::CaptureState toProto(CaptureState state) {
+  switch (state) {
+    case CaptureState::InProgress:
+      return pb::CAPTURE_STATE_IN_PROGRESS;
+    case CaptureState::Complete:
+      return pb::CAPTURE_STATE_COMPLETE;
+    case CaptureState::Incomplete:
+      return pb::CAPTURE_STATE_INCOMPLETE;
+    case CaptureState::Aborted:
+      return pb::CAPTURE_STATE_ABORTED;
+    case CaptureState::Failed:
+      return pb::CAPTURE_STATE_FAILED;
+  }
+  return pb::CAPTURE_STATE_UNSPECIFIED;
+}
+
+pb::CaptureKind toProto(CaptureKind kind) {
+  return kind == CaptureKind::Reference ? pb::CAPTURE_KIND_REFERENCE : pb::CAPTURE_KIND_SUBJECT;
+}
+
+pb::SpectralMode toProto(SpectralMode mode) {
+  return mode == SpectralMode::Ol490 ? pb::SPECTRAL_MODE_OL490 : pb::SPECTRAL_MODE_LCTF;
+}
+
+pb::ProcessingState toProto(ProcessingState state) {
+  switch (state) {
+    case ProcessingState::None:
+      return pb::PROCESSING_STATE_UNSPECIFIED;
+    case ProcessingState::Queued:
+      return pb::PROCESSING_STATE_QUEUED;
+    case ProcessingState::Running:
+      return pb::PROCESSING_STATE_RUNNING;
+    case ProcessingState::Complete:
+      return pb::PROCESSING_STATE_COMPLETE;
+    case ProcessingState::Failed:
+      return pb::PROCESSING_STATE_FAILED;
+    case ProcessingState::Interrupted:
+      return pb::PROCESSING_STATE_INTERRUPTED;
+    case ProcessingState::Skipped:
+      return pb::PROCESSING_STATE_SKIPPED;
+  }
+  return pb::PROCESSING_STATE_UNSPECIFIED;
+}
+
 pb::CaptureState captureStateToProto(std::string_view state) {
-  static constexpr std::pair<std::string_view, pb::CaptureState> kTable[] = {
-      {state::kInProgress, pb::CAPTURE_STATE_IN_PROGRESS},
-      {state::kComplete, pb::CAPTURE_STATE_COMPLETE},
-      {state::kIncomplete, pb::CAPTURE_STATE_INCOMPLETE},
-      {state::kAborted, pb::CAPTURE_STATE_ABORTED},
-      {state::kFailed, pb::CAPTURE_STATE_FAILED}};
-  return lookup(state, kTable);
-}
-
-pb::CaptureKind captureKindToProto(std::string_view kind) {
-  static constexpr std::pair<std::string_view, pb::CaptureKind> kTable[] = {
-      {"subject", pb::CAPTURE_KIND_SUBJECT}, {"reference", pb::CAPTURE_KIND_REFERENCE}};
-  return lookup(kind, kTable);
-}
-
-pb::SpectralMode spectralModeToProto(std::string_view mode) {
-  static constexpr std::pair<std::string_view, pb::SpectralMode> kTable[] = {
-      {"lctf", pb::SPECTRAL_MODE_LCTF}, {"ol490", pb::SPECTRAL_MODE_OL490}};
-  return lookup(mode, kTable);
+  auto s = capture::parseCaptureState(state);
+  return s.ok() ? toProto(*s) : pb::CAPTURE_STATE_UNSPECIFIED;
 }
 
 pb::ProcessingState processingStateToProto(std::string_view state) {
-  static constexpr std::pair<std::string_view, pb::ProcessingState> kTable[] = {
-      {"queued", pb::PROCESSING_STATE_QUEUED},           {"running", pb::PROCESSING_STATE_RUNNING},
-      {"complete", pb::PROCESSING_STATE_COMPLETE},       {"failed", pb::PROCESSING_STATE_FAILED},
-      {"interrupted", pb::PROCESSING_STATE_INTERRUPTED}, {"skipped", pb::PROCESSING_STATE_SKIPPED}};
-  return lookup(state, kTable);
+  auto s = capture::parseProcessingState(state);
+  return s.ok() ? toProto(*s) : pb::PROCESSING_STATE_UNSPECIFIED;
 }
 
 pb::StepKind stepKindToProto(std::string_view kind) {
@@ -155,12 +193,12 @@ void toProto(const FileEntry& f, pb::FileInfo* out, bool recovered) {
 
 void toProto(const CatalogueEntry& e, pb::CaptureSummary* out) {
   out->set_id(e.id);
-  out->set_state(e.state);
-  out->set_state_enum(captureStateToProto(e.state));
-  out->set_kind(e.kind);
-  out->set_kind_enum(captureKindToProto(e.kind));
-  out->set_mode(e.mode);
-  out->set_mode_enum(spectralModeToProto(e.mode));
+  out->set_state(std::string(toString(e.state)));
+  out->set_state_enum(toProto(e.state));
+  out->set_kind(std::string(toString(e.kind)));
+  out->set_kind_enum(toProto(e.kind));
+  out->set_mode(std::string(toString(e.mode)));
+  out->set_mode_enum(toProto(e.mode));
   out->set_subject_id(e.subject_id);
   out->set_session_id(e.session_id);
   out->set_notes(e.notes);
@@ -172,8 +210,8 @@ void toProto(const CatalogueEntry& e, pb::CaptureSummary* out) {
   out->set_bytes(e.bytes);
   out->set_steps_done(e.steps_done);
   out->set_steps_total(e.steps_total);
-  out->set_processing_state(e.processing_state);
-  out->set_processing_state_enum(processingStateToProto(e.processing_state));
+  out->set_processing_state(std::string(toString(e.processing_state)));
+  out->set_processing_state_enum(toProto(e.processing_state));
   out->set_processing_error(e.processing_error);
 }
 
@@ -298,14 +336,44 @@ std::optional<drivers::PropertyValue> fromProto(const pb::PropertyValue& v) {
   }
 }
 
-CaptureRequest fromProto(const pb::StartCaptureRequest& r) {
+namespace {
+
+Status unknownEnum(std::string_view field, int value, std::string_view valid) {
+  return absl::InvalidArgumentError(
+      fmt::format("{}: {} is not a value this daemon knows ({})", field, value, valid));
+}
+
+}  // namespace
+
+StatusOr<CaptureRequest> fromProto(const pb::StartCaptureRequest& r) {
   CaptureRequest c;
-  c.kind = r.kind() == pb::CAPTURE_KIND_REFERENCE ? "reference" : "subject";
+  switch (r.kind()) {
+    case pb::CAPTURE_KIND_UNSPECIFIED:
+    case pb::CAPTURE_KIND_SUBJECT:
+      c.kind = CaptureKind::Subject;
+      break;
+    case pb::CAPTURE_KIND_REFERENCE:
+      c.kind = CaptureKind::Reference;
+      break;
+    default:
+      return unknownEnum("kind", r.kind(), "CAPTURE_KIND_SUBJECT or CAPTURE_KIND_REFERENCE");
+  }
+  switch (r.mode()) {
+    case pb::SPECTRAL_MODE_UNSPECIFIED:
+      break;  // the daemon's sequencer.mode
+    case pb::SPECTRAL_MODE_LCTF:
+      c.mode = SpectralMode::Lctf;
+      break;
+    case pb::SPECTRAL_MODE_OL490:
+      c.mode = SpectralMode::Ol490;
+      break;
+    default:
+      return unknownEnum("mode", r.mode(),
+                         "SPECTRAL_MODE_LCTF, SPECTRAL_MODE_OL490, or unset for the daemon's default");
+  }
   c.wavelengths_nm.assign(r.wavelengths_nm().begin(), r.wavelengths_nm().end());
   c.exposures_s.assign(r.exposures_s().begin(), r.exposures_s().end());
   c.white_exposures_s.assign(r.white_exposures_s().begin(), r.white_exposures_s().end());
-  if (r.mode() == pb::SPECTRAL_MODE_LCTF) c.mode = SpectralMode::Lctf;
-  if (r.mode() == pb::SPECTRAL_MODE_OL490) c.mode = SpectralMode::Ol490;
   c.subject_id = r.subject_id();
   c.session_id = r.session_id();
   c.notes = r.notes();
@@ -316,8 +384,55 @@ CaptureRequest fromProto(const pb::StartCaptureRequest& r) {
   return c;
 }
 
-PreviewSourceKind fromProto(pb::PreviewSource source) {
-  return source == pb::PREVIEW_SOURCE_CCD ? PreviewSourceKind::Ccd : PreviewSourceKind::Dslr;
+StatusOr<CatalogueQuery> fromProto(const pb::ListCapturesRequest& r) {
+  MVHSI_RETURN_IF_ERROR(checkText("subject_id", r.subject_id(), kIdLimit));
+  if (!r.state().empty() && !capture::parseCaptureState(r.state()).ok())
+    return absl::InvalidArgumentError(
+        fmt::format("state: {} is not a capture state (in_progress, complete, incomplete, aborted, failed)",
+                    quoteForError(r.state())));
+  if (!r.kind().empty() && !capture::parseCaptureKind(r.kind()).ok())
+    return absl::InvalidArgumentError(
+        fmt::format("kind: {} is not a capture kind (subject, reference)", quoteForError(r.kind())));
+  if (r.limit() < 0)
+    return absl::InvalidArgumentError(
+        fmt::format("limit: {} is negative (0 lists every capture)", r.limit()));
+  CatalogueQuery q;
+  q.subject_id = r.subject_id();
+  q.state = r.state();
+  q.kind = r.kind();
+  q.limit = r.limit();
+  return q;
+}
+
+StatusOr<PreviewOptions> fromProto(const pb::PreviewRequest& r, const PreviewConfig& config) {
+  PreviewOptions o;
+  switch (r.source()) {
+    case pb::PREVIEW_SOURCE_UNSPECIFIED:
+    case pb::PREVIEW_SOURCE_DSLR:
+      o.source = PreviewSourceKind::Dslr;
+      break;
+    case pb::PREVIEW_SOURCE_CCD:
+      o.source = PreviewSourceKind::Ccd;
+      break;
+    default:
+      return unknownEnum("source", r.source(), "PREVIEW_SOURCE_DSLR or PREVIEW_SOURCE_CCD");
+  }
+  if (!std::isfinite(r.fps()) || r.fps() < 0)
+    return absl::InvalidArgumentError(fmt::format(
+        "fps: {} is not a frame rate (> 0, or 0 for preview.max_fps = {})", r.fps(), config.max_fps));
+  if (r.max_side() < 0)
+    return absl::InvalidArgumentError(fmt::format(
+        "max_side: {} is negative (> 0, or 0 for preview.max_side = {})", r.max_side(), config.max_side));
+  if (r.max_frames() < 0)
+    return absl::InvalidArgumentError(
+        fmt::format("max_frames: {} is negative (0 streams until cancelled)", r.max_frames()));
+  if (!r.format().empty() && r.format() != "png" && r.format() != "jpeg")
+    return absl::InvalidArgumentError("preview format must be jpeg or png");
+  o.fps = r.fps() > 0 ? std::min(r.fps(), config.max_fps) : config.max_fps;
+  o.max_side = r.max_side() > 0 ? std::min(r.max_side(), config.max_side) : config.max_side;
+  o.png = r.format() == "png";
+  o.max_frames = r.max_frames();
+  return o;
 }
 
 }  // namespace mvhsi::daemon

@@ -11,6 +11,7 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
+#include "core/capture/processed_files.h"
 
 namespace mvhsi::daemon {
 
@@ -97,8 +98,20 @@ Status CaptureStore::writeFile(const fs::path& path, std::string_view bytes) {
 
 StatusOr<FileEntry> CaptureStore::writeTiff(const std::string& id, const std::string& rel,
                                             const cv::Mat& image, const std::string& role,
-                                            const TiffInfo& info) {
-  MVHSI_ASSIGN_OR_RETURN(std::string bytes, encodeTiff(image, info));
+                                            const io::TiffTags& tags) {
+  const int type = image.type();
+  if (type != CV_16UC1 && type != CV_8UC3 && type != CV_16UC3)
+    return absl::InvalidArgumentError(fmt::format(
+        "capture {}: {}: unsupported frame type {} (need 16-bit mono or 8/16-bit RGB)", id, rel, type));
+  io::TiffWriteOptions options;
+  options.description = tags.description;
+  options.software = tags.software;
+  options.datetime = tags.datetime;
+  options.significant_bits = tags.significant_bits;
+  options.rows_per_strip = int(std::max<size_t>(1, (64 * 1024) / (size_t(image.cols) * image.elemSize())));
+  auto encoded = io::encodeTiff(image, options);
+  if (!encoded.ok()) return annotate(encoded.status(), fmt::format("capture {}: {}", id, rel));
+  const std::string& bytes = *encoded;
   const fs::path path = captureDir(id) / rel;
   Status st = writeFile(path, bytes);
   if (!st.ok()) return annotate(st, fmt::format("capture {}: writing {}", id, rel));
@@ -162,11 +175,36 @@ Status CaptureStore::writeManifest(const Manifest& manifest, bool durable) {
 }
 
 StatusOr<Manifest> CaptureStore::readManifest(const std::string& id) const {
-  auto text = readFile(captureDir(id) / "manifest.json");
-  if (!text.ok()) return text.status();
-  auto m = Manifest::parse(*text);
-  if (!m.ok()) return annotate(m.status(), fmt::format("capture {}", id));
+  auto m = capture::readManifest(captureDir(id), absl::StatusCode::kDataLoss);
+  if (!m.ok() && m.status().code() != absl::StatusCode::kNotFound)
+    return annotate(m.status(), fmt::format("capture {}", id));
   return m;
+}
+
+std::vector<FileEntry> CaptureStore::processedFiles(const std::string& id) const {
+  const fs::path processed = captureDir(id) / "processed";
+  std::error_code ec;
+  if (!fs::is_directory(processed, ec)) return {};
+  auto index = capture::readProcessedFiles(processed);
+  if (!index.ok()) index = capture::indexProcessedFiles(processed);
+  if (!index.ok()) return {};
+  std::vector<FileEntry> out;
+  for (FileEntry& f : index->files) {
+    if (!fs::exists(processed / f.path, ec)) continue;  // removed by hand since
+    f.path = (fs::path("processed") / f.path).string();
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+StatusOr<bool> CaptureStore::indexProcessed(const std::string& id) {
+  const fs::path processed = captureDir(id) / "processed";
+  std::error_code ec;
+  if (!fs::is_directory(processed, ec) || fs::exists(processed / capture::kProcessedFilesFile, ec))
+    return false;
+  MVHSI_ASSIGN_OR_RETURN(capture::ProcessedFiles index, capture::indexProcessedFiles(processed));
+  MVHSI_RETURN_IF_ERROR(writeFile(processed / capture::kProcessedFilesFile, index.dump()));
+  return true;
 }
 
 std::vector<std::string> CaptureStore::listCaptures() const {

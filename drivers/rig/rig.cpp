@@ -27,6 +27,7 @@ BackendRegistry builtinBackends() {
   BackendRegistry registry;
   registerSimBackends(registry);
   registerGphoto2GpioBackends(registry);
+  registerSerialBackends(registry);
   return registry;
 }
 

@@ -81,6 +81,8 @@ void registerSimBackends(BackendRegistry& registry);
 void registerGphoto2GpioBackends(BackendRegistry& registry);
 void registerGphoto2GpioBackendsOn(BackendRegistry& registry, std::shared_ptr<Gphoto2Library> gphoto2,
                                    std::shared_ptr<GpioChips> chips);
+// The serial backends: varispec and kurios (TunableFilter), cornerstone (LightSource); ol490 is refused.
+void registerSerialBackends(BackendRegistry& registry);
 // Every backend this build has. Real-hardware backends (aravis, varispec, gphoto2, gpiod, v4l2) register
 // here when they exist, each behind its library's pkg-config switch (cmake/MvhsiDependencies.cmake).
 BackendRegistry builtinBackends();

@@ -27,3 +27,15 @@ if(GPHOTO2_FOUND AND GPIODCXX_FOUND)
   mvhsi_add_gtest(test_drivers_hardware SOURCES hardware/gphoto2_gpiod_bench_test.cpp LIBS mvhsi_drivers_rig
     LABELS hardware)
 endif()
+
+# The serial backends (VariSpec, Kurios, Cornerstone) and their transport, against the protocol simulators:
+# in process on a VirtualClock, and through termios on a pseudo-terminal.
+mvhsi_add_gtest(test_drivers_serial
+  SOURCES
+    transport/serial_link_test.cpp transport/termios_serial_port_test.cpp
+    tunable_filter/varispec_protocol_test.cpp tunable_filter/varispec_tunable_filter_test.cpp
+    tunable_filter/varispec_pty_test.cpp tunable_filter/kurios_protocol_test.cpp
+    tunable_filter/kurios_tunable_filter_test.cpp
+    light_source/cornerstone_protocol_test.cpp light_source/cornerstone_light_source_test.cpp
+    rig/serial_rig_config_test.cpp
+  LIBS mvhsi_drivers_rig mvhsi_drivers_serial_sims)
