@@ -81,7 +81,7 @@ void BM_StatusLatencyUnderLoad(benchmark::State& state) {
   PreviewHub preview(devices, config.preview, clock, log);
   CaptureController controller(devices, store, *catalogue, config, clock, log, &preview);
   DaemonServer server(ServerParts{devices, store, *catalogue, controller, preview, clock},
-                      ServerInfo{"127.0.0.1:0", "bench.yaml", config.preview}, log);
+                      ServerInfo{"127.0.0.1:0", "bench.yaml", config.preview, ServerConfig{}}, log);
   if (!server.start().ok()) {
     state.SkipWithError("server did not start");
     return;

@@ -91,7 +91,7 @@ void AuditLog::note(std::string_view event, ojson details) {
 }
 
 void AuditLog::append(ojson body, bool durable) {
-  ojson line = {{"seq", seq_ + 1}, {"time", formatUtc(clock_.wallNow())}};
+  ojson line = {{"seq", seq_ + 1}, {"time", capture::formatUtc(clock_.wallNow())}};
   for (auto& [k, v] : body.items()) line[k] = std::move(v);
   // Invalid UTF-8 from a client becomes U+FFFD rather than an exception.
   const std::string record = line.dump(-1, ' ', false, ojson::error_handler_t::replace);

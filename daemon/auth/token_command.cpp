@@ -39,7 +39,7 @@ int runTokenCommand(const TokenCommand& cmd) {
   if (cmd.add->parsed()) {
     auto role = parseRole(cmd.role);
     if (!role.ok()) return failed(role.status());
-    auto token = addToken(cmd.tokens, cmd.name, *role, formatUtc(std::chrono::system_clock::now()));
+    auto token = addToken(cmd.tokens, cmd.name, *role, capture::formatUtc(std::chrono::system_clock::now()));
     if (!token.ok()) return failed(token.status());
     std::cout << "token for '" << cmd.name << "' (" << cmd.role << ") added to " << cmd.tokens
               << ". It is shown only now: give it to its holder (mvhsictl --token-file FILE).\n"

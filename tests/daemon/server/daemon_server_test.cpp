@@ -34,7 +34,7 @@ class DaemonServerTest : public testing::DaemonFixture {
     preview_ = std::make_unique<PreviewHub>(*devices_, config_.preview, clock_, log_);
     server_ = std::make_unique<DaemonServer>(
         ServerParts{*devices_, *store_, *catalogue_, *controller_, *preview_, clock_},
-        ServerInfo{"127.0.0.1:0", "unit-rig.yaml", config_.preview}, log_);
+        ServerInfo{"127.0.0.1:0", "unit-rig.yaml", config_.preview, ServerConfig{}}, log_);
     ASSERT_TRUE(server_->start().ok());
     auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(server_->port()),
                                        grpc::InsecureChannelCredentials());
