@@ -152,6 +152,42 @@ class TlsClientTest(unittest.TestCase):
                                 timeout=10, metadata=self.bearer("operator"))
             self.assertEqual(e.exception.code(), grpc.StatusCode.PERMISSION_DENIED)
 
+    def test_certificate_alone_its_ou_is_the_role(self):
+        """Mutual TLS without tokens: the client certificate's subject is the principal, its OU the role."""
+        import grpc
+        pb = self.pb
+        port_file = os.path.join(ARGS.workdir, "port-cert-only")
+        if os.path.exists(port_file):
+            os.remove(port_file)
+        with open(os.path.join(ARGS.workdir, "mvhsid-cert-only.log"), "w") as log:
+            daemon = subprocess.Popen(
+                [ARGS.mvhsid, "--config", ARGS.config, "--listen", "0.0.0.0:0", "--data",
+                 os.path.join(ARGS.workdir, "data-cert-only"), "--port-file", port_file, "--no-processing",
+                 "--zero-latency", "--tls-cert", self.file("server.crt"), "--tls-key", self.file("server.key"),
+                 "--tls-client-ca", self.file("ca.crt")], stdout=log, stderr=subprocess.STDOUT)
+            try:
+                deadline = time.time() + 20
+                while not os.path.exists(port_file):
+                    self.assertIsNone(daemon.poll(), "mvhsid did not start")
+                    self.assertLess(time.time(), deadline)
+                    time.sleep(0.05)
+                read = lambda n: slurp(self.file(n), "rb")
+                creds = grpc.ssl_channel_credentials(read("ca.crt"), read("tech-07.key"), read("tech-07.crt"))
+                with grpc.secure_channel(f"localhost:{int(slurp(port_file))}", creds) as ch:
+                    cap = pb["captures_pb2_grpc"].CapturesStub(ch)
+                    req = pb["captures_pb2"].StartCaptureRequest(wavelengths_nm=[560], skip_processing=True)
+                    events = list(cap.StartCapture(req, timeout=60))  # OU=operator may capture …
+                    self.assertEqual(events[-1].state, "complete")
+                    dev = pb["devices_pb2_grpc"].DevicesStub(ch)
+                    with self.assertRaises(grpc.RpcError) as e:  # … but not set properties (admin)
+                        dev.SetProperty(pb["devices_pb2"].SetPropertyRequest(role="lctf", name="settle_ms",
+                                                                             text="70"), timeout=10)
+                    self.assertEqual(e.exception.code(), grpc.StatusCode.PERMISSION_DENIED)
+                    self.assertIn("'CN=tech-07,OU=operator,O=Lab' has the role operator", e.exception.details())
+            finally:
+                daemon.send_signal(signal.SIGTERM)
+                self.assertEqual(daemon.wait(timeout=15), 0)
+
     def test_without_a_client_certificate_the_handshake_fails(self):
         import grpc
         pb = self.pb
