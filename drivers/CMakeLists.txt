@@ -52,13 +52,31 @@ if(GPHOTO2_FOUND)
 endif()
 target_compile_definitions(mvhsi_drivers_transport_gphoto2 PUBLIC MVHSI_HAVE_GPHOTO2=$<BOOL:${GPHOTO2_FOUND}>)
 
-add_library(mvhsi_drivers_still_camera still_camera/sim_still_camera.cpp still_camera/gphoto2_widget_values.cpp
+add_library(mvhsi_drivers_still_camera still_camera/still_camera.cpp still_camera/sim_still_camera.cpp
+  still_camera/gphoto2_widget_values.cpp
   still_camera/gphoto2_still_camera.cpp still_camera/gphoto2_still_capture.cpp)
 target_link_libraries(mvhsi_drivers_still_camera PUBLIC mvhsi_drivers_simulation mvhsi_drivers_transport_gphoto2
   mvhsi_drivers_transport_usb opencv_imgcodecs)
 
 add_library(mvhsi_drivers_frame_camera frame_camera/frame_camera.cpp frame_camera/sim_frame_camera.cpp)
 target_link_libraries(mvhsi_drivers_frame_camera PUBLIC mvhsi_drivers_simulation)
+# Frame cameras on real hardware: V4L2 through its ioctl seam (kernel headers only, always built; the fake
+# node is for tests) and GenICam cameras through Aravis when it was found.
+add_library(mvhsi_drivers_v4l2_device transport/v4l2_device.cpp)
+target_link_libraries(mvhsi_drivers_v4l2_device PUBLIC mvhsi_base mvhsi_build_flags fmt::fmt)
+add_library(mvhsi_drivers_v4l2_device_fake transport/v4l2_device_fake.cpp)
+target_link_libraries(mvhsi_drivers_v4l2_device_fake PUBLIC mvhsi_drivers_v4l2_device opencv_core)
+target_sources(mvhsi_drivers_frame_camera PRIVATE
+  frame_camera/frame_settings_properties.cpp frame_camera/mono_pixels.cpp frame_camera/v4l2_frame_camera.cpp)
+target_link_libraries(mvhsi_drivers_frame_camera PUBLIC mvhsi_drivers_v4l2_device)
+if(ARAVIS_FOUND)
+  target_sources(mvhsi_drivers_frame_camera PRIVATE
+    frame_camera/aravis_block_id.cpp frame_camera/aravis_error.cpp frame_camera/aravis_features.cpp
+    frame_camera/aravis_frame_camera.cpp frame_camera/aravis_session.cpp frame_camera/aravis_settings.cpp
+    frame_camera/aravis_stream.cpp)
+  target_link_libraries(mvhsi_drivers_frame_camera PUBLIC PkgConfig::ARAVIS)
+  target_compile_definitions(mvhsi_drivers_frame_camera PUBLIC MVHSI_HAVE_ARAVIS=1)
+endif()
 
 add_library(mvhsi_drivers_tunable_filter tunable_filter/tunable_filter.cpp tunable_filter/sim_tunable_filter.cpp
   tunable_filter/varispec_protocol.cpp tunable_filter/varispec_tunable_filter.cpp
@@ -77,7 +95,7 @@ target_link_libraries(mvhsi_drivers_trigger PUBLIC mvhsi_drivers_simulation mvhs
 
 add_library(mvhsi_drivers_rig
   rig/device_role.cpp rig/param_reader.cpp rig/rig.cpp rig/sim_backends.cpp rig/builtin_renderers.cpp
-  rig/gphoto2_gpio_backends.cpp rig/serial_backends.cpp)
+  rig/frame_camera_backends.cpp rig/gphoto2_gpio_backends.cpp rig/serial_backends.cpp)
 target_link_libraries(mvhsi_drivers_rig PUBLIC
   mvhsi_drivers_still_camera mvhsi_drivers_frame_camera mvhsi_drivers_tunable_filter mvhsi_drivers_light_source
   mvhsi_drivers_trigger yaml-cpp)

@@ -26,6 +26,7 @@ std::vector<std::string> BackendRegistry::backends(DeviceKind kind) const {
 BackendRegistry builtinBackends() {
   BackendRegistry registry;
   registerSimBackends(registry);
+  registerFrameCameraBackends(registry);
   registerGphoto2GpioBackends(registry);
   registerSerialBackends(registry);
   return registry;

@@ -76,6 +76,8 @@ class BackendRegistry {
 
 // The simulated backends ("sim" for every kind).
 void registerSimBackends(BackendRegistry& registry);
+// The hardware frame cameras: "v4l2", and "aravis" when Aravis was found.
+void registerFrameCameraBackends(BackendRegistry& registry);
 // gphoto2 (StillCamera), gpiod (Trigger), gpio and manual (LightSource lamps): on the machine's libgphoto2
 // and libgpiod where built; the ...On form takes the seams (a null one leaves its backends out), for tests.
 void registerGphoto2GpioBackends(BackendRegistry& registry);
