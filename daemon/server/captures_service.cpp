@@ -11,8 +11,11 @@ namespace mvhsi::daemon {
 using grpc::CallbackServerContext;
 
 grpc::ServerWriteReactor<v1::CaptureEvent>* CapturesService::StartCapture(
-    CallbackServerContext*, const v1::StartCaptureRequest* req) {
+    CallbackServerContext* ctx, const v1::StartCaptureRequest* req) {
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::CaptureEvent>(toGrpc(slot.status()));
   auto* stream = new EventStream(controller_.events(), req->wait_for_processing());
+  stream->holdSlot(std::move(*slot));
   auto request = fromProto(*req);
   if (!request.ok()) {
     stream->reject(toGrpc(request.status()));
@@ -28,8 +31,11 @@ grpc::ServerWriteReactor<v1::CaptureEvent>* CapturesService::StartCapture(
 }
 
 grpc::ServerWriteReactor<v1::CaptureEvent>* CapturesService::WatchCapture(
-    CallbackServerContext*, const v1::WatchCaptureRequest* req) {
+    CallbackServerContext* ctx, const v1::WatchCaptureRequest* req) {
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::CaptureEvent>(toGrpc(slot.status()));
   auto* stream = new EventStream(controller_.events(), req->include_processing());
+  stream->holdSlot(std::move(*slot));
   uint64_t token = 0;
   auto final_events = controller_.watch(req->id(), req->include_processing(), stream->callback(), &token);
   if (!final_events.ok())
@@ -87,18 +93,25 @@ grpc::ServerUnaryReactor* CapturesService::DeleteCapture(CallbackServerContext* 
   return finishUnary(ctx, controller_.deleteCapture(req->id(), req->force()));
 }
 
-grpc::ServerWriteReactor<v1::FileChunk>* CapturesService::DownloadFile(CallbackServerContext*,
+grpc::ServerWriteReactor<v1::FileChunk>* CapturesService::DownloadFile(CallbackServerContext* ctx,
                                                                        const v1::DownloadFileRequest* req) {
   if (Status st = checkCaptureId("capture_id", req->capture_id()); !st.ok())
     return new RejectedStream<v1::FileChunk>(toGrpc(st));
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::FileChunk>(toGrpc(slot.status()));
   auto file = query_.file(req->capture_id(), req->path());
   if (!file.ok()) return new RejectedStream<v1::FileChunk>(toGrpc(file.status()));
-  return new FileStream(file->path, req->offset(), file->sha256);
+  auto* stream = new FileStream(file->path, req->offset(), file->sha256);
+  stream->holdSlot(std::move(*slot));
+  return stream;
 }
 
 grpc::ServerWriteReactor<v1::CaptureEvent>* CapturesService::ProcessCapture(
-    CallbackServerContext*, const v1::ProcessCaptureRequest* req) {
+    CallbackServerContext* ctx, const v1::ProcessCaptureRequest* req) {
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::CaptureEvent>(toGrpc(slot.status()));
   auto* stream = new EventStream(controller_.events(), true);
+  stream->holdSlot(std::move(*slot));
   if (Status st = checkCaptureId("id", req->id()); !st.ok()) {
     stream->reject(toGrpc(st));
     return stream;

@@ -6,11 +6,15 @@
 
 namespace mvhsi::daemon {
 
-grpc::ServerWriteReactor<v1::PreviewFrame>* PreviewService::StreamPreview(grpc::CallbackServerContext*,
+grpc::ServerWriteReactor<v1::PreviewFrame>* PreviewService::StreamPreview(grpc::CallbackServerContext* ctx,
                                                                           const v1::PreviewRequest* req) {
   auto options = fromProto(*req, config_);
   if (!options.ok()) return new RejectedStream<v1::PreviewFrame>(toGrpc(options.status()));
-  return new PreviewStream(hub_, *options, config_.jpeg_quality);
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::PreviewFrame>(toGrpc(slot.status()));
+  auto* stream = new PreviewStream(hub_, *options, config_.jpeg_quality);
+  stream->holdSlot(std::move(*slot));
+  return stream;
 }
 
 }  // namespace mvhsi::daemon

@@ -14,3 +14,7 @@ set_tests_properties(systemd_unit_verify PROPERTIES LABELS unit SKIP_RETURN_CODE
 
 # The gRPC server in-process over loopback: request checking, stream endings, the enum twins.
 mvhsi_add_gtest(test_daemon_server SOURCES server/daemon_server_test.cpp LIBS mvhsi_daemon_grpc)
+
+# Access control in-process: the role table RPC by RPC, tokens, the audit trail, the stream limits.
+mvhsi_add_gtest(test_daemon_auth SOURCES auth/auth_units_test.cpp auth/auth_server_test.cpp
+  LIBS mvhsi_daemon_grpc)
