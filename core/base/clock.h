@@ -37,6 +37,26 @@ class SteadyClock final : public Clock {
   bool sleepUntil(TimePoint deadline, std::stop_token cancel = {}) override;
 };
 
+// The real clock run `scale` times faster (mvhsid --time-scale, simulated rigs only): every interval on it
+// passes in 1/scale of the real time, so a 7-minute protocol and the devices and scene it drives take
+// seconds. Its calendar time starts at the real time of construction and then advances at the same rate.
+class ScaledClock final : public Clock {
+ public:
+  explicit ScaledClock(double scale);  // scale > 0; 1 behaves as SteadyClock
+
+  TimePoint now() const override;
+  WallTime wallNow() const override;
+  bool sleepUntil(TimePoint deadline, std::stop_token cancel = {}) override;
+  double scale() const { return scale_; }
+
+ private:
+  Duration scaledSince(std::chrono::steady_clock::time_point real) const;
+
+  double scale_;
+  std::chrono::steady_clock::time_point origin_;
+  WallTime wall_origin_;
+};
+
 // Simulated time for tests: sleepUntil returns at once, having advanced time to the deadline, and records
 // every sleep so a test can check the schedule (e.g. "settle 50 ms, then expose 200 ms").
 class VirtualClock final : public Clock {

@@ -29,6 +29,32 @@ TEST(VirtualClock, CancelledSleepReturnsFalseWithoutAdvancing) {
   EXPECT_EQ(clock.elapsed(), 0s);
 }
 
+// A 20 s sleep at 1000× takes 20 ms of real time and 20 s on the clock; its calendar time moves alike.
+TEST(ScaledClock, IntervalsPassScaleTimesFaster) {
+  ScaledClock clock(1000);
+  EXPECT_EQ(clock.scale(), 1000);
+  const auto t0 = clock.now();
+  const auto w0 = clock.wallNow();
+  const auto real0 = std::chrono::steady_clock::now();
+  EXPECT_TRUE(clock.sleepFor(20s));
+  const auto real = std::chrono::steady_clock::now() - real0;
+  EXPECT_GE(clock.now() - t0, 20s);
+  EXPECT_GE(clock.wallNow() - w0, 20s);
+  EXPECT_LT(real, 10s);  // unscaled, it would have taken 20 s
+  EXPECT_GE(real, 20ms);
+}
+
+TEST(ScaledClock, StopRequestWakesASleeper) {
+  ScaledClock clock(2);
+  std::stop_source stop;
+  std::thread stopper([&] {
+    std::this_thread::sleep_for(20ms);
+    stop.request_stop();
+  });
+  EXPECT_FALSE(clock.sleepFor(3600s, stop.get_token()));
+  stopper.join();
+}
+
 TEST(SteadyClock, StopRequestWakesASleeper) {
   SteadyClock clock;
   std::stop_source stop;
