@@ -9,7 +9,7 @@ target_link_libraries(mvhsi_drivers_common PUBLIC mvhsi_base mvhsi_build_flags f
 
 add_library(mvhsi_drivers_simulation
   simulation/sim_world.cpp simulation/synthetic_renderer.cpp simulation/renderer_registry.cpp
-  simulation/fault_injector.cpp)
+  simulation/fault_injector.cpp simulation/disturbances.cpp)
 target_link_libraries(mvhsi_drivers_simulation PUBLIC mvhsi_drivers_common opencv_core opencv_imgproc)
 
 # Transport seams for GPIO, USB and gphoto2 (drivers/transport/): the interface and its in-process fake always,

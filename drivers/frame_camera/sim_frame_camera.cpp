@@ -3,6 +3,8 @@
 
 #include <algorithm>
 
+#include "drivers/simulation/disturbances.h"
+
 namespace mvhsi::drivers {
 
 using simulation::Fault;
@@ -31,6 +33,7 @@ SimFrameCamera::SimFrameCamera(SimFrameCameraConfig config, simulation::SimWorld
   // FrameSettings defaults to 16 bits; a 12-bit sensor starts at its native depth.
   settings_.bit_depth = std::min(settings_.bit_depth, config_.native_bit_depth);
   registerProperties();
+  simulation::registerDisturbanceProperties(properties(), world);
 }
 
 Status SimFrameCamera::doOpen(std::stop_token) {

@@ -92,8 +92,23 @@ class SimWorld {
   Target target() const;
 
   Status loadScene(const std::string& scene, const std::map<std::string, std::string>& params);
-  // Seconds on the rig's clock since the current scene was loaded.
+  // Seconds on the rig's clock since the current scene was loaded, not counting the time it was held.
   double sceneTimeS() const;
+  // Holds the scene time still (a protocol run that pauses, is suspended or waits for the operator: the
+  // simulated subject waits with it); releasing it continues from where it stood. Loading a scene while
+  // held starts it held at 0.
+  void holdSceneTime(bool hold);
+  bool sceneTimeHeld() const;
+
+  // Disturbances a test or a demo injects (the protocol runner's suspenders watch for them): stray room light
+  // reaching the spectral camera, in DN per second of exposure at unit gain (dark frames see it too), and
+  // the subject moving, as a shift of its image on the spectral camera to the right, in unbinned sensor
+  // pixels. Both 0 by default; the CCD exposes them as its sim_ambient_dn_per_s and sim_subject_shift_px
+  // properties.
+  void setAmbientLight(double dn_per_s);
+  double ambientLight() const;
+  void setSubjectShift(double shift_px);
+  double subjectShift() const;
 
   // Deterministic sequence of noise seeds (one per rendered frame).
   uint64_t nextSeed();
@@ -137,7 +152,9 @@ class SimWorld {
   bool filter_mounted_ = true;
   std::map<std::string, std::vector<Clock::TimePoint>> rising_edges_;
   Target target_ = Target::Scene;
+  double ambient_dn_per_s_ = 0, subject_shift_px_ = 0;
   Clock::TimePoint scene_loaded_at_;
+  std::optional<Clock::TimePoint> scene_held_since_;
 };
 
 }  // namespace mvhsi::drivers::simulation

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 
 #include "drivers/simulation/scene_renderer.h"
 
@@ -77,12 +78,31 @@ Status SimWorld::loadScene(const std::string& scene, const std::map<std::string,
   MVHSI_RETURN_IF_ERROR(renderer_->loadScene(scene, params));
   std::lock_guard lock(mutex_);
   scene_loaded_at_ = clock_.now();
+  if (scene_held_since_) scene_held_since_ = scene_loaded_at_;
   return OkStatus();
 }
 
 double SimWorld::sceneTimeS() const {
   std::lock_guard lock(mutex_);
-  return std::chrono::duration<double>(clock_.now() - scene_loaded_at_).count();
+  const Clock::TimePoint now = scene_held_since_ ? *scene_held_since_ : clock_.now();
+  return std::chrono::duration<double>(now - scene_loaded_at_).count();
+}
+
+void SimWorld::holdSceneTime(bool hold) {
+  std::lock_guard lock(mutex_);
+  if (hold == scene_held_since_.has_value()) return;
+  const Clock::TimePoint now = clock_.now();
+  if (hold) {
+    scene_held_since_ = now;
+  } else {
+    scene_loaded_at_ += now - *scene_held_since_;  // the held interval does not count
+    scene_held_since_.reset();
+  }
+}
+
+bool SimWorld::sceneTimeHeld() const {
+  std::lock_guard lock(mutex_);
+  return scene_held_since_.has_value();
 }
 
 uint64_t SimWorld::nextSeed() {
@@ -94,14 +114,67 @@ uint64_t SimWorld::nextSeed() {
   return z ^ (z >> 31);
 }
 
+void SimWorld::setAmbientLight(double dn_per_s) {
+  std::lock_guard lock(mutex_);
+  ambient_dn_per_s_ = std::max(0.0, dn_per_s);
+}
+
+double SimWorld::ambientLight() const {
+  std::lock_guard lock(mutex_);
+  return ambient_dn_per_s_;
+}
+
+void SimWorld::setSubjectShift(double shift_px) {
+  std::lock_guard lock(mutex_);
+  subject_shift_px_ = shift_px;
+}
+
+double SimWorld::subjectShift() const {
+  std::lock_guard lock(mutex_);
+  return subject_shift_px_;
+}
+
+namespace {
+
+// Everything in the frame moves right by `px` (edge pixels repeat).
+void shiftImage(cv::Mat& image, double px) {
+  if (px == 0 || image.empty()) return;
+  const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, px, 0, 1, 0);
+  cv::Mat out;
+  cv::warpAffine(image, out, m, image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  image = out;
+}
+
+}  // namespace
+
 StatusOr<cv::Mat> SimWorld::renderStill(const StillRequest& request) {
   std::lock_guard render(render_mutex_);
   return renderer_->renderStill(request);
 }
 
 StatusOr<cv::Mat> SimWorld::renderSpectral(const SpectralRequest& request) {
+  double ambient = 0, shift = 0;
+  {
+    std::lock_guard lock(mutex_);
+    ambient = ambient_dn_per_s_;
+    shift = subject_shift_px_;
+  }
   std::lock_guard render(render_mutex_);
-  return renderer_->renderSpectral(request);
+  auto frame = renderer_->renderSpectral(request);
+  if (!frame.ok()) return frame;
+  const int binning = std::max(1, request.settings.binning);
+  if (shift != 0 && request.target == Target::Scene) shiftImage(*frame, shift / binning);
+  if (ambient > 0) {
+    // Binned pixels sum the charge of binning² sensor pixels.
+    const double dn = ambient * request.settings.exposure_s * request.settings.gain * binning * binning;
+    const double max_dn = std::ldexp(1.0, request.settings.bit_depth) - 1;
+    cv::Mat f;
+    frame->convertTo(f, CV_64F);
+    f += dn;
+    cv::min(f, max_dn, f);
+    f.convertTo(*frame, CV_16U);
+  }
+  return frame;
 }
 
 void SimWorld::raiseEdge(const std::string& line, bool rising) {

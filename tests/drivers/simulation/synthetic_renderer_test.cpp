@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "drivers/light_source/sim_lamp.h"
 #include "drivers/light_source/sim_light_source.h"
@@ -142,6 +143,56 @@ TEST(SimWorldTest, IlluminationIsTheSumOfSourcesThatAreOn) {
   EXPECT_NEAR(p.illumination.at(600), 0.5, 1e-9);
   world.setEmission("a", Spectrum{});
   EXPECT_NEAR(world.opticalPath().illumination.at(500), 0.0, 1e-9);
+}
+
+// A protocol run holds the scene time while it pauses: the time-varying scene (the occlusion course) picks up
+// where it stood, and a scene loaded while held starts at 0 and stays there until released.
+TEST(SimWorldTest, HeldSceneTimeStandsStillAndContinuesWhenReleased) {
+  VirtualClock clock;
+  SimWorld world(std::make_unique<SyntheticRenderer>(), clock, 1);
+  clock.advance(std::chrono::seconds(10));
+  EXPECT_DOUBLE_EQ(world.sceneTimeS(), 10.0);
+  world.holdSceneTime(true);
+  EXPECT_TRUE(world.sceneTimeHeld());
+  clock.advance(std::chrono::seconds(30));
+  EXPECT_DOUBLE_EQ(world.sceneTimeS(), 10.0);
+  world.holdSceneTime(false);
+  clock.advance(std::chrono::seconds(5));
+  EXPECT_DOUBLE_EQ(world.sceneTimeS(), 15.0);
+  world.holdSceneTime(true);
+  ASSERT_TRUE(world.loadScene(world.renderer().availableScenes().front(), {}).ok());
+  clock.advance(std::chrono::seconds(7));
+  EXPECT_DOUBLE_EQ(world.sceneTimeS(), 0.0);
+  world.holdSceneTime(false);
+  clock.advance(std::chrono::seconds(2));
+  EXPECT_DOUBLE_EQ(world.sceneTimeS(), 2.0);
+}
+
+// The disturbances the protocol runner's suspenders watch for: room light adds its DN per second of exposure
+// to every frame, dark frames included; subject motion moves the scene (not the white target) on the CCD.
+TEST(SimWorldTest, AmbientLightAndSubjectShiftReachTheSpectralFrames) {
+  VirtualClock clock;
+  SimWorld world(std::make_unique<SyntheticRenderer>(), clock, 1);
+  SpectralRequest dark = lampThroughFilter(560, 0.2);
+  dark.path.illumination = Spectrum{};
+  dark.settings.gain = 1;
+  auto before = world.renderSpectral(dark);
+  world.setAmbientLight(1000);
+  EXPECT_DOUBLE_EQ(world.ambientLight(), 1000);
+  auto lit = world.renderSpectral(dark);
+  ASSERT_TRUE(before.ok() && lit.ok());
+  EXPECT_NEAR(cv::mean(*lit)[0] - cv::mean(*before)[0], 1000 * 0.2, 1.0);
+  world.setAmbientLight(0);
+
+  const SpectralRequest scene = lampThroughFilter(560, 0.1);
+  auto still = world.renderSpectral(scene);
+  world.setSubjectShift(12);
+  auto moved = world.renderSpectral(scene);
+  ASSERT_TRUE(still.ok() && moved.ok());
+  cv::Mat a, b;
+  still->convertTo(a, CV_64F);
+  moved->convertTo(b, CV_64F);
+  EXPECT_NEAR(cv::phaseCorrelate(a, b).x, 12, 0.5);
 }
 
 }  // namespace
