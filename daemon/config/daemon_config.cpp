@@ -18,7 +18,7 @@ StatusOr<SpectralMode> parseSpectralMode(std::string_view text) {
 }
 
 std::vector<std::string> daemonSections() {
-  return {"sequencer", "storage", "processing", "preview", "server"};
+  return {"sequencer", "storage", "processing", "preview", "server", "time"};
 }
 
 namespace {
@@ -157,6 +157,11 @@ StatusOr<DaemonConfig> parseDaemonConfig(const YAML::Node& root, const std::stri
   {
     ParamReader p = top.child("server");
     c.listen = p.text("listen", "");
+    MVHSI_RETURN_IF_ERROR(p.finish());
+  }
+  {
+    ParamReader p = top.child("time");
+    c.time_scale = p.number("scale", c.time_scale, 0.001, 10000);
     MVHSI_RETURN_IF_ERROR(p.finish());
   }
   return c;

@@ -74,7 +74,8 @@ struct DaemonConfig {
   StorageConfig storage;
   ProcessingConfig processing;
   PreviewConfig preview;
-  std::string listen;  // server.listen ("" = command-line default)
+  std::string listen;     // server.listen ("" = command-line default)
+  double time_scale = 1;  // time.scale: the clock runs this many times faster (simulated rigs only)
 };
 
 // The daemon's top-level sections (for buildRig's unknown-key check).

@@ -73,6 +73,7 @@ StatusOr<std::string> CaptureController::start(const CaptureRequest& request, bo
   {
     std::lock_guard lock(mutex_);
     if (stopping_) return absl::UnavailableError("the daemon is shutting down; retry when it is back");
+    MVHSI_RETURN_IF_ERROR(checkRigHolder(request.run_id, "start captures"));
     if (capture_running_ || starting_)
       return absl::FailedPreconditionError(
           fmt::format("capture {} is running; wait for it to finish or abort it (mvhsictl abort)",
@@ -272,7 +273,13 @@ void CaptureController::processingThread(std::stop_token stop) {
       started.time = formatUtc(clock_.wallNow());
       started.message = "processing started";
       events_.publish(started);
-      ProcessingJob job{id, store_.captureDir(id), store_.root(), m->files};
+      ProcessingJob job{id, store_.captureDir(id), store_.root(), m->files, regionsFor(*m)};
+      std::stop_source job_stop;
+      std::stop_callback link(stop, [&job_stop] { job_stop.request_stop(); });
+      {
+        std::lock_guard lock(mutex_);
+        processing_cancel_ = &job_stop;
+      }
       outcome = runner_.run(
           job,
           [&](const ProcessingProgress& p) {
@@ -290,7 +297,9 @@ void CaptureController::processingThread(std::stop_token stop) {
             }
             events_.publish(e);
           },
-          stop);
+          job_stop.get_token());
+      std::lock_guard lock(mutex_);
+      processing_cancel_ = nullptr;
     }
     (void)catalogue_.setProcessing(id, outcome.state, outcome.error, formatUtc(clock_.wallNow()));
     DaemonEvent done;
@@ -349,6 +358,14 @@ StatusOr<std::string> CaptureController::abort(const std::string& id, const std:
 StatusOr<PropertySnapshot> CaptureController::setProperty(const std::string& role, const std::string& name,
                                                           const std::optional<drivers::PropertyValue>& value,
                                                           const std::string& text) {
+  {
+    std::lock_guard lock(mutex_);
+    const auto r = drivers::parseDeviceRole(role);
+    const drivers::Device* d = r ? devices_.rig().device(*r) : nullptr;
+    const drivers::PropertyDescriptor* desc = d ? d->properties().find(name) : nullptr;
+    if (desc && !desc->settable_while_busy)
+      MVHSI_RETURN_IF_ERROR(checkRigHolder("", fmt::format("change {}.{}", role, name).c_str()));
+  }
   auto p = devices_.setProperty(role, name, value, text);
   if (p.ok()) log_->info("{}.{} set to {}", role, name, p->value ? drivers::toString(*p->value) : "?");
   return p;
@@ -359,6 +376,10 @@ Status CaptureController::loadScene(const std::string& scene,
   auto* world = devices_.rig().world();
   if (!world)
     return absl::FailedPreconditionError("this rig is not simulated: scenes exist only on simulated rigs");
+  {
+    std::lock_guard lock(mutex_);
+    MVHSI_RETURN_IF_ERROR(checkRigHolder("", "load scenes"));
+  }
   if (running())
     return absl::FailedPreconditionError("a capture is running; load the scene between captures");
   MVHSI_RETURN_IF_ERROR(world->loadScene(scene, params));
@@ -389,6 +410,85 @@ Status CaptureController::deleteCapture(const std::string& id, bool force) {
   status_.captures = std::max(0, status_.captures - 1);
   log_->info("capture {}: deleted", id);
   return OkStatus();
+}
+
+Status CaptureController::checkRigHolder(const std::string& run_id, const char* what) const {
+  if (rig_holder_.empty() || run_id == rig_holder_) return OkStatus();
+  return absl::FailedPreconditionError(fmt::format(
+      "{} holds the rig: no one else can {} until it ends (mvhsictl protocol show {}; stop or abort it with "
+      "mvhsictl protocol stop|abort)",
+      rig_holder_description_, what, rig_holder_));
+}
+
+Status CaptureController::claimRig(const std::string& run_id, const std::string& description) {
+  std::lock_guard lock(mutex_);
+  if (stopping_) return absl::UnavailableError("the daemon is shutting down; retry when it is back");
+  if (!rig_holder_.empty())
+    return absl::FailedPreconditionError(fmt::format("{} holds the rig", rig_holder_description_));
+  if (capture_running_ || starting_)
+    return absl::FailedPreconditionError(fmt::format(
+        "capture {} is running; wait for it to finish or abort it (mvhsictl abort), then start the run",
+        status_.capture_id.empty() ? "(starting)" : status_.capture_id));
+  rig_holder_ = run_id;
+  rig_holder_description_ = description;
+  status_.run_id = run_id;
+  log_->info("{} holds the rig", description);
+  return OkStatus();
+}
+
+void CaptureController::releaseRig(const std::string& run_id) {
+  std::lock_guard lock(mutex_);
+  if (rig_holder_ != run_id) return;
+  log_->info("{} released the rig", rig_holder_description_);
+  rig_holder_.clear();
+  rig_holder_description_.clear();
+  status_.run_id.clear();
+}
+
+Status CaptureController::stopAfterStep(const std::string& id, const std::string& reason) {
+  std::lock_guard lock(mutex_);
+  if (!capture_running_ || status_.capture_id != id)
+    return absl::FailedPreconditionError(fmt::format("capture {} is not running", id));
+  control_->stopAfterStep(reason);
+  return OkStatus();
+}
+
+void CaptureController::cancelProcessing(const std::vector<std::string>& ids, const std::string& reason) {
+  std::vector<std::string> dropped;
+  {
+    std::lock_guard lock(mutex_);
+    for (const std::string& id : ids) {
+      auto it = std::find(processing_queue_.begin(), processing_queue_.end(), id);
+      if (it != processing_queue_.end()) {
+        processing_queue_.erase(it);
+        dropped.push_back(id);
+      } else if (id == processing_now_ && processing_cancel_) {
+        processing_cancel_->request_stop();  // ends "interrupted"; processingThread reports it
+      }
+    }
+    status_.processing_queued = int(processing_queue_.size());
+  }
+  for (const std::string& id : dropped) {
+    const std::string error = "cancelled: " + reason;
+    (void)catalogue_.setProcessing(id, "interrupted", error, formatUtc(clock_.wallNow()));
+    DaemonEvent done;
+    done.type = Type::ProcessingFinished;
+    done.capture_id = id;
+    done.state = "interrupted";
+    done.error = error;
+    done.fraction = 1.0;
+    done.time = formatUtc(clock_.wallNow());
+    done.message = "processing interrupted: " + error;
+    done.code = absl::StatusCode::kAborted;
+    events_.publish(done);
+  }
+}
+
+std::filesystem::path CaptureController::regionsFor(const Manifest& m) const {
+  if (m.run.id.empty()) return {};
+  const fs::path p = store_.root() / "runs" / m.run.id / "regions.json";
+  std::error_code ec;
+  return fs::is_regular_file(p, ec) ? p : fs::path();
 }
 
 void CaptureController::shutdown(const std::string& reason) {

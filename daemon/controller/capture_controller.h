@@ -37,6 +37,7 @@ struct StatusSnapshot {
   int processing_queued = 0;
   std::string last_capture_id, last_capture_state, last_error;
   int captures = 0;
+  std::string run_id;  // the protocol run holding the rig
 };
 
 class CaptureController {
@@ -72,6 +73,18 @@ class CaptureController {
   // FailedPrecondition on a rig that is not simulated, or while a capture runs.
   Status loadScene(const std::string& scene, const std::map<std::string, std::string>& params);
 
+  // A protocol run holds the rig (docs/protocols.md): from claimRig() to releaseRig() captures whose request
+  // does not carry `run_id`, property writes (except settable_while_busy ones) and scene loads are refused
+  // with FailedPrecondition naming `description`. FailedPrecondition while a capture runs or another run
+  // holds the rig.
+  Status claimRig(const std::string& run_id, const std::string& description);
+  void releaseRig(const std::string& run_id);
+  // Lets the running capture `id` finish its step, then ends it aborted (a run stopping with the daemon).
+  Status stopAfterStep(const std::string& id, const std::string& reason);
+  // Drops these captures from the processing queue and stops the one processing among them; each ends
+  // "interrupted" with `reason` (a PROCESSING_FINISHED event says so).
+  void cancelProcessing(const std::vector<std::string>& ids, const std::string& reason);
+
   // SIGTERM: finish the running step, then stop; processing is interrupted. Blocks until both threads ended.
   void shutdown(const std::string& reason);
   // Second signal: cut the running step short too.
@@ -87,6 +100,9 @@ class CaptureController {
   void onProgress(const ProgressEvent& ev);
   void publishFinal(const CaptureResult& r, bool processing_follows);
   bool wantsProcessing(const Manifest& m) const;
+  // FailedPrecondition naming the run that holds the rig, unless `run_id` is that run; mutex_ held.
+  Status checkRigHolder(const std::string& run_id, const char* what) const;
+  std::filesystem::path regionsFor(const Manifest& m) const;
 
   DeviceManager& devices_;
   CaptureStore& store_;
@@ -109,6 +125,8 @@ class CaptureController {
   bool starting_ = false;  // a start() is planning (outside the lock)
   std::deque<std::string> processing_queue_;
   std::string processing_now_;
+  std::stop_source* processing_cancel_ = nullptr;    // of the running job
+  std::string rig_holder_, rig_holder_description_;  // the protocol run that holds the rig
   std::jthread processing_thread_;
 };
 

@@ -54,7 +54,12 @@ std::vector<std::string> ProcessingRunner::expand(const ProcessingJob& job, cons
     replace("{capture_id}", job.capture_id);
     replace("{data_root}", job.data_root.string());
     replace("{rig}", config_.rig.string());
+    replace("{regions}", job.regions.string());
     argv.push_back(a);
+  }
+  if (!config_.command_given && !job.regions.empty()) {
+    argv.push_back("--regions");
+    argv.push_back(job.regions.string());
   }
   return argv;
 }

@@ -31,6 +31,9 @@ struct ProcessingJob {
   std::filesystem::path capture_dir;
   std::filesystem::path data_root;
   std::vector<FileEntry> raw_files;  // verified unchanged after the run
+  // Regions of interest (a protocol run's rois: mvhsi fuse --regions): the default command gets
+  // `--regions FILE`, a configured one `{regions}`. Empty: none.
+  std::filesystem::path regions{};
 };
 
 struct ProcessingProgress {
@@ -57,7 +60,8 @@ class ProcessingRunner {
                         const std::function<void(const ProcessingProgress&)>& progress,
                         std::stop_token cancel = {});
 
-  // argv with placeholders replaced ({capture_dir}, {out_dir}, {capture_id}, {data_root}, {rig}).
+  // argv with placeholders replaced ({capture_dir}, {out_dir}, {capture_id}, {data_root}, {rig},
+  // {regions}).
   std::vector<std::string> expand(const ProcessingJob& job, const std::filesystem::path& out_dir) const;
   // Absolute path of the program: as given if it has a '/', else from PATH, else beside this executable and
   // in the build tree's tools/mvhsi/. NotFound naming what was searched.

@@ -94,7 +94,7 @@ std::vector<CaptureStep> planSteps(const CapturePlan& p, const References& refs)
           {kind, int(i), p.wavelengths_nm[i], exposures[i], stepFile(kind, int(i), p.wavelengths_nm[i])});
   };
   if (p.kind == "subject") {
-    steps.push_back({StepKind::Dslr, -1, 0, 0, stepFile(StepKind::Dslr, -1, 0)});
+    if (p.request.multiview) steps.push_back({StepKind::Dslr, -1, 0, 0, stepFile(StepKind::Dslr, -1, 0)});
     add(StepKind::Band, p.exposures_s);
   }
   if (refs.white) add(StepKind::White, p.white_exposures_s);
@@ -144,7 +144,7 @@ Status Sequencer::planDevices(CapturePlan& p, bool white) const {
   if (!devices_.ccd)
     return absl::FailedPreconditionError(
         "the rig config has no 'ccd' device: a capture needs the spectral camera");
-  if (p.kind == "subject" && !devices_.dslr)
+  if (p.kind == "subject" && p.request.multiview && !devices_.dslr)
     return absl::FailedPreconditionError(
         "the rig config has no 'dslr' device: a subject capture starts with the multiview shot");
   if (p.mode == SpectralMode::Lctf) {
@@ -206,7 +206,7 @@ Status Sequencer::planBands(const CaptureRequest& req, CapturePlan& p) const {
 // The devices the plan uses must answer; a replugged one is reopened.
 Status Sequencer::openDevices(const CapturePlan& p) const {
   std::vector<drivers::Device*> needed = {devices_.ccd};
-  if (p.kind == "subject") needed.push_back(devices_.dslr);
+  if (p.kind == "subject" && p.request.multiview) needed.push_back(devices_.dslr);
   if (p.mode == SpectralMode::Lctf) {
     needed.push_back(devices_.lctf);
     needed.push_back(devices_.lamp);

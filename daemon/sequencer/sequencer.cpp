@@ -110,10 +110,12 @@ Manifest Sequencer::startManifest(const CapturePlan& plan) const {
   if (devices_.scene) m.scene = devices_.scene();
   m.started_at = formatUtc(clock_.wallNow());
   m.references_from = plan.request.references_from;
+  m.run.id = plan.request.run_id;
+  m.run.stage = plan.request.run_stage;
   m.steps_total = int(plan.steps.size());
   const bool lctf = plan.mode == SpectralMode::Lctf;
   const std::vector<std::pair<std::string, drivers::Device*>> used = {
-      {"dslr", plan.kind == "subject" ? devices_.dslr : nullptr},
+      {"dslr", plan.kind == "subject" && plan.request.multiview ? devices_.dslr : nullptr},
       {"ccd", devices_.ccd},
       {"lctf", lctf ? devices_.lctf : nullptr},
       {"lamp", lctf ? devices_.lamp : nullptr},

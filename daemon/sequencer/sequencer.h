@@ -40,6 +40,8 @@ struct CaptureRequest {
   bool white = false, dark = false;  // take white-reference / dark frames in this capture
   std::string references_from;       // or use those of this earlier reference capture
   std::optional<bool> dslr_raw;      // empty: sequencer.dslr_raw
+  bool multiview = true;             // subject captures: the DSLR's five-view shot first (false: cube only)
+  std::string run_id, run_stage;     // the protocol run that asks for it (never set by a client request)
 };
 
 enum class StepKind { Dslr, Band, White, Dark };

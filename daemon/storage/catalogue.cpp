@@ -14,7 +14,8 @@ using Stmt = std::unique_ptr<sqlite3_stmt, StmtDeleter>;
 constexpr const char* kColumns =
     "id, state, kind, mode, subject_id, session_id, notes, started_at, finished_at, error, references_from, "
     "files, "
-    "bytes, steps_done, steps_total, processing_state, processing_error, processing_finished_at";
+    "bytes, steps_done, steps_total, processing_state, processing_error, processing_finished_at, run_id, "
+    "run_stage";
 
 std::string text(sqlite3_stmt* s, int col) {
   const unsigned char* t = sqlite3_column_text(s, col);
@@ -42,6 +43,8 @@ CatalogueEntry readRow(sqlite3_stmt* s) {
   e.processing_state = text(s, c++);
   e.processing_error = text(s, c++);
   e.processing_finished_at = text(s, c++);
+  e.run_id = text(s, c++);
+  e.run_stage = text(s, c++);
   return e;
 }
 
@@ -60,6 +63,8 @@ CatalogueEntry CatalogueEntry::fromManifest(const Manifest& m) {
   e.finished_at = m.finished_at;
   e.error = m.error;
   e.references_from = m.references_from;
+  e.run_id = m.run.id;
+  e.run_stage = m.run.stage;
   e.files = int(m.files.size());
   for (const auto& f : m.files) e.bytes += f.bytes;
   e.steps_done = m.steps_done;
@@ -104,18 +109,37 @@ StatusOr<std::unique_ptr<Catalogue>> Catalogue::open(const std::filesystem::path
       "CREATE INDEX IF NOT EXISTS captures_subject ON captures(subject_id);"
       "CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT);"
       "INSERT OR IGNORE INTO meta VALUES ('schema', 'mvhsi.catalogue/1');"));
+  MVHSI_RETURN_IF_ERROR(c->addRunColumns());
   return c;
+}
+
+// Catalogues written before protocol runs existed lack the run columns: they are added (empty), and
+// reconciliation fills them from the manifests at the same start-up.
+Status Catalogue::addRunColumns() {
+  sqlite3_stmt* raw = nullptr;
+  if (sqlite3_prepare_v2(db_, "SELECT name FROM pragma_table_info('captures')", -1, &raw, nullptr) !=
+      SQLITE_OK)
+    return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
+  Stmt s(raw);
+  bool has_run = false;
+  while (sqlite3_step(s.get()) == SQLITE_ROW) has_run = has_run || text(s.get(), 0) == "run_id";
+  if (has_run) return OkStatus();
+  return exec(
+      "ALTER TABLE captures ADD COLUMN run_id TEXT DEFAULT '';"
+      "ALTER TABLE captures ADD COLUMN run_stage TEXT DEFAULT '';"
+      "CREATE INDEX IF NOT EXISTS captures_run ON captures(run_id);");
 }
 
 Status Catalogue::upsert(const CatalogueEntry& e, bool with_processing) {
   std::lock_guard lock(mutex_);
   const std::string sql = fmt::format(
-      "INSERT INTO captures ({}) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?) ON CONFLICT(id) DO UPDATE SET "
+      "INSERT INTO captures ({}) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?) ON CONFLICT(id) DO UPDATE "
+      "SET "
       "state=excluded.state, kind=excluded.kind, mode=excluded.mode, subject_id=excluded.subject_id, "
       "session_id=excluded.session_id, notes=excluded.notes, started_at=excluded.started_at, "
       "finished_at=excluded.finished_at, error=excluded.error, references_from=excluded.references_from, "
       "files=excluded.files, bytes=excluded.bytes, steps_done=excluded.steps_done, "
-      "steps_total=excluded.steps_total{}",
+      "steps_total=excluded.steps_total, run_id=excluded.run_id, run_stage=excluded.run_stage{}",
       kColumns,
       with_processing
           ? ", processing_state=excluded.processing_state, processing_error=excluded.processing_error, "
@@ -133,7 +157,8 @@ Status Catalogue::upsert(const CatalogueEntry& e, bool with_processing) {
   sqlite3_bind_int64(s.get(), i++, int64_t(e.bytes));
   sqlite3_bind_int(s.get(), i++, e.steps_done);
   sqlite3_bind_int(s.get(), i++, e.steps_total);
-  for (const std::string* v : {&e.processing_state, &e.processing_error, &e.processing_finished_at})
+  for (const std::string* v :
+       {&e.processing_state, &e.processing_error, &e.processing_finished_at, &e.run_id, &e.run_stage})
     sqlite3_bind_text(s.get(), i++, v->c_str(), -1, SQLITE_TRANSIENT);
   if (sqlite3_step(s.get()) != SQLITE_DONE)
     return absl::InternalError(
@@ -159,7 +184,8 @@ StatusOr<std::vector<CatalogueEntry>> Catalogue::list(const CatalogueQuery& q) {
   std::lock_guard lock(mutex_);
   std::string sql = fmt::format(
       "SELECT {} FROM captures WHERE (?1 = '' OR subject_id = ?1) AND (?2 = '' OR state = ?2) "
-      "AND (?3 = '' OR kind = ?3) ORDER BY id DESC",
+      "AND (?3 = '' OR kind = ?3) AND (?4 = '' OR session_id = ?4) AND (?5 = '' OR run_id = ?5) "
+      "ORDER BY id DESC",
       kColumns);
   if (q.limit > 0) sql += fmt::format(" LIMIT {}", q.limit);
   sqlite3_stmt* raw = nullptr;
@@ -169,6 +195,8 @@ StatusOr<std::vector<CatalogueEntry>> Catalogue::list(const CatalogueQuery& q) {
   sqlite3_bind_text(s.get(), 1, q.subject_id.c_str(), -1, SQLITE_TRANSIENT);
   sqlite3_bind_text(s.get(), 2, q.state.c_str(), -1, SQLITE_TRANSIENT);
   sqlite3_bind_text(s.get(), 3, q.kind.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(s.get(), 4, q.session_id.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(s.get(), 5, q.run_id.c_str(), -1, SQLITE_TRANSIENT);
   std::vector<CatalogueEntry> out;
   int rc;
   while ((rc = sqlite3_step(s.get())) == SQLITE_ROW) out.push_back(readRow(s.get()));

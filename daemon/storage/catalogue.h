@@ -24,6 +24,7 @@ struct CatalogueEntry {
   std::string kind, mode, subject_id, session_id, notes;
   std::string started_at, finished_at, error;
   std::string references_from;
+  std::string run_id, run_stage;  // the protocol run that took it, and its stage
   int files = 0;
   uint64_t bytes = 0;
   int steps_done = 0, steps_total = 0;
@@ -38,6 +39,8 @@ struct CatalogueEntry {
 
 struct CatalogueQuery {
   std::string subject_id{};  // "" = any
+  std::string session_id{};  // "" = any
+  std::string run_id{};      // "" = any
   std::string state{};       // "" = any
   std::string kind{};        // "" = any
   int limit = 0;             // 0 = no limit; newest first
@@ -65,6 +68,7 @@ class Catalogue {
  private:
   Catalogue(sqlite3* db, std::filesystem::path path);
   Status exec(const char* sql);
+  Status addRunColumns();
   std::mutex mutex_;
   sqlite3* db_;
   std::filesystem::path path_;

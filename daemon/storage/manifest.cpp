@@ -69,6 +69,7 @@ json Manifest::toJson() const {
               {"config_sha256", rig.config_sha256},
               {"calibration", {{"id", rig.calibration_id}, {"sha256", rig.calibration_sha256}}}};
   if (scene) j["scene"] = {{"name", scene->first}, {"time_s", scene->second}};
+  if (!run.id.empty()) j["run"] = {{"id", run.id}, {"stage", run.stage}};
   j["started_at"] = started_at;
   j["finished_at"] = finished_at;
   j["devices"] = json::object();
@@ -161,6 +162,10 @@ StatusOr<Manifest> Manifest::fromJson(const json& j) {
     MVHSI_RETURN_IF_ERROR(get(*it, "name", name));
     MVHSI_RETURN_IF_ERROR(get(*it, "time_s", t));
     m.scene = std::make_pair(name, t);
+  }
+  if (auto it = j.find("run"); it != j.end() && it->is_object()) {
+    MVHSI_RETURN_IF_ERROR(get(*it, "id", m.run.id));
+    MVHSI_RETURN_IF_ERROR(get(*it, "stage", m.run.stage));
   }
   MVHSI_RETURN_IF_ERROR(get(j, "started_at", m.started_at));
   MVHSI_RETURN_IF_ERROR(get(j, "finished_at", m.finished_at));

@@ -87,6 +87,9 @@ struct Manifest {
     std::string calibration_id, calibration_sha256;
   } rig;
   std::optional<std::pair<std::string, double>> scene;  // name, time_s (simulated rigs)
+  struct {
+    std::string id, stage;  // the protocol run and stage that took it ("" for a capture of its own)
+  } run;
   std::string started_at, finished_at;
   std::map<std::string, DeviceRecord> devices;
   std::optional<DslrEntry> dslr;
