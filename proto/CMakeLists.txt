@@ -1,6 +1,6 @@
 # The public gRPC API (package mvhsi.v1): C++ library mvhsi_proto, and Python stubs for clients and tests
 # (build/proto/python, target mvhsi_proto_python), generated at build time with protoc and the gRPC plugins.
-set(MVHSI_PROTOS devices captures daemon preview scenes)
+set(MVHSI_PROTOS devices captures daemon preview scenes protocols)
 set(proto_out ${CMAKE_CURRENT_BINARY_DIR})
 set(py_out ${CMAKE_CURRENT_BINARY_DIR}/python)
 file(MAKE_DIRECTORY ${py_out})
