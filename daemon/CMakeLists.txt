@@ -13,9 +13,27 @@ target_sources(mvhsi_daemon_core PRIVATE
   controller/event_hub.cpp controller/capture_controller.cpp controller/capture_query.cpp
   controller/daemon_status.cpp)
 
+# Protocol runs (daemon/protocol): the shipped protocols are embedded from daemon/protocols/*.yaml.
+file(GLOB mvhsi_protocol_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/protocols/*.yaml)
+list(SORT mvhsi_protocol_files)
+set(MVHSI_PROTOCOL_ENTRIES "")
+foreach(f ${mvhsi_protocol_files})
+  file(READ ${f} content)
+  get_filename_component(n ${f} NAME)
+  string(APPEND MVHSI_PROTOCOL_ENTRIES "    {\"${n}\", R\"mvhsiprotocol(${content})mvhsiprotocol\"},\n")
+endforeach()
+configure_file(protocol/protocols_data.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/protocols_data.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${mvhsi_protocol_files})
+target_sources(mvhsi_daemon_core PRIVATE
+  protocol/protocol_file.cpp protocol/protocol_library.cpp ${CMAKE_CURRENT_BINARY_DIR}/protocols_data.cpp
+  protocol/run_documents.cpp protocol/processing_results.cpp protocol/suspenders.cpp protocol/rig_probe.cpp
+  protocol/protocol_runner.cpp protocol/run_execution.cpp protocol/run_stage.cpp
+  protocol/controller_run_rig.cpp)
+
 add_library(mvhsi_daemon_grpc
   server/daemon_server.cpp server/conversions.cpp server/streams.cpp server/devices_service.cpp
-  server/captures_service.cpp server/daemon_service.cpp server/preview_service.cpp server/scenes_service.cpp)
+  server/captures_service.cpp server/daemon_service.cpp server/preview_service.cpp server/scenes_service.cpp
+  server/protocols_service.cpp server/run_stream.cpp server/run_conversions.cpp)
 target_link_libraries(mvhsi_daemon_grpc PUBLIC mvhsi_daemon_core mvhsi_proto gRPC::grpc++ gRPC::grpc++_reflection)
 
 add_executable(mvhsid main.cpp)
@@ -25,4 +43,5 @@ target_compile_definitions(mvhsid PRIVATE
   MVHSI_INSTALLED_SIM_CONFIG="${CMAKE_INSTALL_PREFIX}/share/mvhsi/sim-rig.yaml")
 install(TARGETS mvhsid RUNTIME DESTINATION bin)
 install(FILES config/sim-rig.yaml DESTINATION share/mvhsi)
+install(FILES ${mvhsi_protocol_files} DESTINATION share/mvhsi/protocols)
 install(FILES ${PROJECT_SOURCE_DIR}/systemd/mvhsi.sysusers.conf DESTINATION lib/sysusers.d RENAME mvhsi.conf)

@@ -9,3 +9,8 @@ target_compile_definitions(test_daemon PRIVATE MVHSI_TEST_SOURCE_DIR="${PROJECT_
 add_test(NAME systemd_unit_verify
   COMMAND ${PROJECT_SOURCE_DIR}/systemd/verify_unit.sh ${PROJECT_SOURCE_DIR}/systemd/mvhsid.service $<TARGET_FILE:mvhsid>)
 set_tests_properties(systemd_unit_verify PROPERTIES LABELS unit SKIP_RETURN_CODE 77 TIMEOUT 60)
+
+# Protocol files and the protocol runner on a fake rig with a virtual clock.
+mvhsi_add_gtest(test_daemon_protocol
+  SOURCES protocol/protocol_file_test.cpp protocol/runner_test.cpp protocol/runner_interruptions_test.cpp
+  LIBS mvhsi_daemon_core)
