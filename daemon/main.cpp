@@ -23,6 +23,8 @@
 #include "daemon/controller/capture_controller.h"
 #include "daemon/devices/device_manager.h"
 #include "daemon/preview/preview_hub.h"
+#include "daemon/protocol/controller_run_rig.h"
+#include "daemon/protocol/protocol_runner.h"
 #include "daemon/server/daemon_server.h"
 #include "daemon/storage/capture_store.h"
 #include "daemon/storage/catalogue.h"
@@ -81,6 +83,7 @@ int main(int argc, char** argv) {
   std::string port_file;
   std::string rig_calibration;
   bool zero_latency = false, no_processing = false;
+  double time_scale = 1;
   app.set_version_flag("--version", std::string("mvhsid ") + kVersion + " (" + gitRevision() + ")");
   app.add_option("--config", config_path, "Rig + daemon config (YAML)")->capture_default_str();
   auto* listen_opt = app.add_option("--listen", listen, "host:port to serve on (port 0: any free port)")
@@ -92,6 +95,10 @@ int main(int argc, char** argv) {
   app.add_flag("--no-processing", no_processing, "Do not run post-capture processing");
   auto* rig_opt = app.add_option("--rig", rig_calibration,
                                  "Rig calibration for the 3-D processing (overrides processing.rig)");
+  auto* scale_opt = app.add_option("--time-scale", time_scale,
+                                   "Run the daemon's clock N times faster (simulated rigs only; overrides "
+                                   "time.scale)")
+                        ->check(CLI::Range(0.001, 10000.0));
   CLI11_PARSE(app, argc, argv);
 
   auto log = makeLogger(log_level);
@@ -128,8 +135,15 @@ int main(int argc, char** argv) {
       log->info("processing is off: the rig calibration {} is not used", rig_path.string());
   }
   if (!listen_opt->count() && !config->listen.empty()) listen = config->listen;
+  if (!scale_opt->count()) time_scale = config->time_scale;
 
-  SteadyClock clock;
+  // Tests and demos run the simulated rig (devices, scene, protocol runs) on a faster clock.
+  std::unique_ptr<Clock> clock_owner;
+  if (time_scale == 1)
+    clock_owner = std::make_unique<SteadyClock>();
+  else
+    clock_owner = std::make_unique<ScaledClock>(time_scale);
+  Clock& clock = *clock_owner;
   drivers::RigOptions rig_options;
   rig_options.clock = &clock;
   rig_options.force_zero_latency = zero_latency;
@@ -139,6 +153,16 @@ int main(int argc, char** argv) {
   if (!rig.ok()) return fail(log, rig.status());
   log->info("rig '{}': {} ({})", (*rig)->name(), drivers::roleNames((*rig)->roles()),
             (*rig)->simulated() ? "simulated, renderer " + (*rig)->rendererName() : "hardware");
+  if (time_scale != 1) {
+    for (drivers::DeviceRole role : (*rig)->roles())
+      if (const auto& info = (*rig)->device(role)->info(); info.backend != "sim")
+        return fail(log,
+                    absl::FailedPreconditionError(fmt::format(
+                        "time scale {}: refused, {} is a real device ({} backend); a scaled clock is for "
+                        "simulated rigs only (drop --time-scale / time.scale)",
+                        time_scale, info.id, info.backend)));
+    log->warn("the daemon's clock runs {}x faster than real time (simulated rig)", time_scale);
+  }
 
   CaptureStore store(fs::absolute(data).lexically_normal());
   if (Status st = store.init(); !st.ok()) return fail(log, st);
@@ -154,6 +178,13 @@ int main(int argc, char** argv) {
     log->warn("capture {} was interrupted and is now incomplete", id);
   for (const auto& f : report->corrupt_files) log->error("damaged file after a crash: {}", f);
   for (const auto& u : report->unreadable) log->error("unreadable capture: {}", u);
+  protocol::RunStore runs(store.root());
+  if (Status st = runs.init(); !st.ok()) return fail(log, st);
+  auto interrupted_runs = protocol::recoverInterruptedRuns(runs, clock);
+  if (!interrupted_runs.ok())
+    return fail(log, annotate(interrupted_runs.status(), "recovering protocol runs"));
+  for (const auto& id : *interrupted_runs)
+    log->warn("protocol run {} was interrupted by a daemon stop and is now failed", id);
 
   DeviceManager devices(std::move(*rig));
   if (Status st = devices.openAll(); !st.ok())
@@ -161,7 +192,14 @@ int main(int argc, char** argv) {
               messageOf(st));
   PreviewHub preview(devices, config->preview, clock, log);
   CaptureController controller(devices, store, **catalogue, *config, clock, log, &preview);
-  DaemonServer server(ServerParts{devices, store, **catalogue, controller, preview, clock},
+  protocol::ControllerRunRig run_rig(controller, devices, store, config->sequencer,
+                                     protocol::calibrationId(config->processing.rig));
+  protocol::ProtocolRunner runner(
+      run_rig, runs, clock,
+      protocol::RunnerOptions{
+          .time_scale = time_scale, .software_version = kVersion, .software_git = gitRevision()},
+      log);
+  DaemonServer server(ServerParts{devices, store, **catalogue, controller, preview, clock, runner},
                       ServerInfo{listen, fs::absolute(config_path).string(), config->preview}, log);
   if (Status st = server.start(); !st.ok()) return fail(log, st);
   log->info("serving mvhsi.v1 on {}:{} (health, reflection on)", listen.substr(0, listen.rfind(':')),
@@ -211,6 +249,7 @@ int main(int argc, char** argv) {
     log->info("{}: finishing the running step, then stopping", sig == SIGTERM ? "SIGTERM" : "SIGINT");
     sd_notify(0, "STOPPING=1\nSTATUS=stopping");
     stopper = std::jthread([&] {
+      runner.shutdown(std::string("daemon stopping (") + (sig == SIGTERM ? "SIGTERM" : "SIGINT") + ")");
       controller.shutdown(std::string("daemon stopping (") + (sig == SIGTERM ? "SIGTERM" : "SIGINT") + ")");
       server.shutdown(std::chrono::milliseconds(2000));
       preview.stop();

@@ -14,6 +14,7 @@
 #include "daemon/controller/capture_controller.h"
 #include "daemon/devices/device_manager.h"
 #include "daemon/preview/preview_hub.h"
+#include "daemon/protocol/controller_run_rig.h"
 #include "daemon/server/daemon_server.h"
 #include "daemon/storage/capture_store.h"
 #include "daemon/storage/catalogue.h"
@@ -80,7 +81,10 @@ void BM_StatusLatencyUnderLoad(benchmark::State& state) {
   auto catalogue = *Catalogue::open(store.cataloguePath());
   PreviewHub preview(devices, config.preview, clock, log);
   CaptureController controller(devices, store, *catalogue, config, clock, log, &preview);
-  DaemonServer server(ServerParts{devices, store, *catalogue, controller, preview, clock},
+  protocol::RunStore runs(store.root());
+  protocol::ControllerRunRig run_rig(controller, devices, store, config.sequencer, "");
+  protocol::ProtocolRunner runner(run_rig, runs, clock, {}, log);
+  DaemonServer server(ServerParts{devices, store, *catalogue, controller, preview, clock, runner},
                       ServerInfo{"127.0.0.1:0", "bench.yaml", config.preview}, log);
   if (!server.start().ok()) {
     state.SkipWithError("server did not start");

@@ -58,6 +58,8 @@ grpc::ServerUnaryReactor* CapturesService::ListCaptures(CallbackServerContext* c
   q.subject_id = req->subject_id();
   q.state = req->state();
   q.kind = req->kind();
+  q.session_id = req->session_id();
+  q.run_id = req->run_id();
   q.limit = req->limit();
   auto rows = query_.list(q);
   if (rows.ok())

@@ -168,6 +168,8 @@ void toProto(const CatalogueEntry& e, pb::CaptureSummary* out) {
   out->set_finished_at(e.finished_at);
   out->set_error(e.error);
   out->set_references_from(e.references_from);
+  out->set_run_id(e.run_id);
+  out->set_run_stage(e.run_stage);
   out->set_files(e.files);
   out->set_bytes(e.bytes);
   out->set_steps_done(e.steps_done);
@@ -269,6 +271,7 @@ pb::DaemonStatus toProto(const DaemonStatusReport& r) {
   s.set_last_capture_id(c.last_capture_id);
   s.set_last_capture_state(c.last_capture_state);
   s.set_last_capture_state_enum(captureStateToProto(c.last_capture_state));
+  s.set_run_id(c.run_id);
   s.set_last_error(c.last_error);
   return s;
 }

@@ -11,6 +11,7 @@
 #include "daemon/server/daemon_service.h"
 #include "daemon/server/devices_service.h"
 #include "daemon/server/preview_service.h"
+#include "daemon/server/protocols_service.h"
 #include "daemon/server/scenes_service.h"
 #include "daemon/server/streams.h"
 
@@ -28,7 +29,8 @@ class DaemonServer::Impl {
         captures_svc_(parts.controller, query_),
         daemon_svc_(reporter_, broadcaster_),
         preview_svc_(parts.preview, info_.preview),
-        scenes_svc_(parts.devices, parts.controller) {}
+        scenes_svc_(parts.devices, parts.controller),
+        protocols_svc_(parts.runner) {}
 
   const ServerInfo info_;
   std::shared_ptr<spdlog::logger> log_;
@@ -40,6 +42,7 @@ class DaemonServer::Impl {
   DaemonService daemon_svc_;
   PreviewService preview_svc_;
   ScenesService scenes_svc_;
+  ProtocolsService protocols_svc_;
   std::unique_ptr<grpc::Server> server_;
   std::atomic<bool> serving_{false};  // read by the watchdog thread
 };
@@ -59,6 +62,7 @@ Status DaemonServer::start() {
   builder.RegisterService(&impl_->daemon_svc_);
   builder.RegisterService(&impl_->preview_svc_);
   builder.RegisterService(&impl_->scenes_svc_);
+  builder.RegisterService(&impl_->protocols_svc_);
   builder.SetMaxSendMessageSize(8 << 20);
   impl_->server_ = builder.BuildAndStart();
   if (!impl_->server_ || port_ == 0)
@@ -69,8 +73,8 @@ Status DaemonServer::start() {
   impl_->reporter_.setListen(fmt::format("{}:{}", host, port_));
   auto* health = impl_->server_->GetHealthCheckService();
   health->SetServingStatus("", true);
-  for (const char* svc :
-       {"mvhsi.v1.Devices", "mvhsi.v1.Captures", "mvhsi.v1.Daemon", "mvhsi.v1.Preview", "mvhsi.v1.Scenes"})
+  for (const char* svc : {"mvhsi.v1.Devices", "mvhsi.v1.Captures", "mvhsi.v1.Daemon", "mvhsi.v1.Preview",
+                          "mvhsi.v1.Scenes", "mvhsi.v1.Protocols"})
     health->SetServingStatus(svc, true);
   impl_->serving_.store(true);
   return OkStatus();

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
-// The gRPC server of mvhsid: the mvhsi.v1 services (Devices, Captures, Daemon, Preview, Scenes, one file
-// each), the standard grpc.health.v1 health service and server reflection. Streams use the callback API.
-// absl::Status codes map one to one onto gRPC codes; messages say what to fix.
+// The gRPC server of mvhsid: the mvhsi.v1 services (Devices, Captures, Daemon, Preview, Scenes, Protocols,
+// one file each), the standard grpc.health.v1 health service and server reflection. Streams use the callback
+// API. absl::Status codes map one to one onto gRPC codes; messages say what to fix.
 #pragma once
 
 #include <grpcpp/grpcpp.h>
@@ -15,6 +15,7 @@
 #include "daemon/controller/capture_controller.h"
 #include "daemon/devices/device_manager.h"
 #include "daemon/preview/preview_hub.h"
+#include "daemon/protocol/protocol_runner.h"
 #include "daemon/storage/capture_store.h"
 #include "daemon/storage/catalogue.h"
 
@@ -34,6 +35,7 @@ struct ServerParts {
   CaptureController& controller;
   PreviewHub& preview;
   Clock& clock;
+  protocol::ProtocolRunner& runner;
 };
 
 class DaemonServer {
