@@ -14,6 +14,7 @@ Client::Client(const std::string& server, double timeout_s) : server_(server), t
   daemon = v1::Daemon::NewStub(channel_);
   preview = v1::Preview::NewStub(channel_);
   scenes = v1::Scenes::NewStub(channel_);
+  protocols = v1::Protocols::NewStub(channel_);
 }
 
 std::unique_ptr<grpc::ClientContext> Client::context(bool streaming) const {

@@ -12,6 +12,7 @@
 #include "mvhsi/v1/daemon.grpc.pb.h"
 #include "mvhsi/v1/devices.grpc.pb.h"
 #include "mvhsi/v1/preview.grpc.pb.h"
+#include "mvhsi/v1/protocols.grpc.pb.h"
 #include "mvhsi/v1/scenes.grpc.pb.h"
 
 namespace mvhsi::ctl {
@@ -20,7 +21,7 @@ namespace mvhsi::ctl {
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitRpcError = 1;    // the daemon refused or failed (message on stderr)
 inline constexpr int kExitUsage = 2;       // bad command line
-inline constexpr int kExitIncomplete = 3;  // a capture ended aborted/failed; a checksum did not match
+inline constexpr int kExitIncomplete = 3;  // a capture or run ended aborted/failed; a checksum did not match
 
 class Client {
  public:
@@ -34,6 +35,7 @@ class Client {
   std::unique_ptr<v1::Daemon::Stub> daemon;
   std::unique_ptr<v1::Preview::Stub> preview;
   std::unique_ptr<v1::Scenes::Stub> scenes;
+  std::unique_ptr<v1::Protocols::Stub> protocols;
 
  private:
   std::string server_;

@@ -54,6 +54,9 @@ void printStatus(const v1::DaemonStatus& s) {
     std::cout << fmt::format(": capture {} step {}/{} {}", s.capture_id(), s.step() + 1, s.total_steps(),
                              s.step_message());
   std::cout << "\n";
+  if (!s.run_id().empty())
+    std::cout << fmt::format("run       {} holds the rig (mvhsictl protocol show {})\n", s.run_id(),
+                             s.run_id());
   if (!s.processing_capture_id().empty())
     std::cout << fmt::format("process   {} {} {:.0f}%\n", s.processing_capture_id(), s.processing_stage(),
                              100 * s.processing_fraction());
@@ -112,6 +115,7 @@ void printCapture(const v1::Capture& c) {
   std::cout << fmt::format("time      {} → {}\nsteps     {}/{}\n", s.started_at(), s.finished_at(),
                            s.steps_done(), s.steps_total());
   if (!s.references_from().empty()) std::cout << "refs from " << s.references_from() << "\n";
+  if (!s.run_id().empty()) std::cout << fmt::format("run       {} (stage {})\n", s.run_id(), s.run_stage());
   if (!s.processing_state().empty())
     std::cout << fmt::format("process   {}{}\n", s.processing_state(),
                              s.processing_error().empty() ? "" : ": " + s.processing_error());
