@@ -8,7 +8,6 @@
 #include "core/base/sha256.h"
 #include "daemon/protocol/protocol.h"
 #include "drivers/rig/param_reader.h"
-#include "drivers/rig/rig.h"
 
 namespace mvhsi::daemon::protocol {
 
@@ -164,8 +163,8 @@ CaptureSpec readCapture(ParamReader& parent, const std::string& key, const Captu
 
 // The stage's suspenders: a list of names, each configured under the protocol's suspenders:.
 std::set<SuspenderKind> readStageSuspenders(ParamReader& p, const std::set<SuspenderKind>& configured) {
+  if (!p.has("suspenders")) return configured;
   const YAML::Node n = p.raw("suspenders");
-  if (!n) return configured;
   std::set<SuspenderKind> out;
   if (!n.IsSequence()) {
     p.fail("suspenders",
@@ -351,8 +350,13 @@ void readStages(ParamReader& top, Protocol& pr, const CaptureSpec& defaults,
 }  // namespace
 
 StatusOr<Protocol> parseProtocol(const std::string& text, const std::string& file) {
-  auto root = drivers::parseYaml(text, file);
-  if (!root.ok()) return root.status();
+  std::optional<YAML::Node> root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    return absl::InvalidArgumentError(
+        fmt::format("{}:{}:{}: YAML syntax error: {}", file, e.mark.line + 1, e.mark.column + 1, e.msg));
+  }
   if (!root->IsMap())
     return absl::InvalidArgumentError(
         fmt::format("{}: a protocol is a mapping (schema:, name:, stages:, …)", file));

@@ -73,13 +73,15 @@ ProtocolRunner::Execution::Next ProtocolRunner::Execution::pauseHere(const Stage
     lock.lock();
     return Next::EndRun;
   }
-  a_.status.state = RunState::Paused;
   lock.unlock();
+  // The stage clock and the scene are held before anyone can see the run as paused.
   const Clock::TimePoint paused_at = clock_.now();
+  if (stage_running) holdStageClock(true, true);
   double stage_time_s = 0;
   {
     std::lock_guard l(runner_.mutex_);
     stage_time_s = a_.stage_clock.elapsedS(paused_at);
+    a_.status.state = RunState::Paused;
   }
   record(doc::kInterruption, {{"kind", "pause"},
                               {"stage", stage.name},
@@ -88,7 +90,6 @@ ProtocolRunner::Execution::Next ProtocolRunner::Execution::pauseHere(const Stage
                               {"reason", reason},
                               {"resumable", true},
                               {"stage_time_s", stage_time_s}});
-  if (stage_running) holdStageClock(true, true);
   lock.lock();
   runner_.cv_.wait(lock, [&] { return q.resume || q.abort || q.stop || q.shutdown; });
   if (!q.resume) return Next::Continue;  // the caller's safe point handles stop/abort

@@ -15,7 +15,9 @@ using ::testing::HasSubstr;
 std::string errorOf(const std::string& text) {
   auto p = parseProtocol(text, "my.yaml");
   EXPECT_FALSE(p.ok()) << text;
-  if (!p.ok()) EXPECT_EQ(p.status().code(), absl::StatusCode::kInvalidArgument) << p.status();
+  if (!p.ok()) {
+    EXPECT_EQ(p.status().code(), absl::StatusCode::kInvalidArgument) << p.status();
+  }
   return p.ok() ? "" : messageOf(p.status());
 }
 
@@ -176,7 +178,7 @@ stages:
               HasSubstr("no subject stage follows it"));
   EXPECT_THAT(errorOf("schema: mvhsi.protocol/1\nname: bad name!\nstages: []\n"), HasSubstr("name must be"));
   EXPECT_THAT(errorOf("schema: mvhsi.protocol/1\nname: x\nstages: [\n"), HasSubstr("my.yaml"));
-  EXPECT_THAT(errorOf("- just\n- a list\n"), HasSubstr("my.yaml: a protocol is a mapping"));
+  EXPECT_THAT(errorOf("- just\n- a list\n"), HasSubstr("my.yaml: a protocol is a mapping (schema:, name:, stages:, …)"));
 }
 
 TEST(ProtocolFileTest, PlannedCountIsOneCaptureAtEveryCadenceMultipleBeforeTheEnd) {

@@ -25,7 +25,7 @@ class RunnerTest : public daemon::testing::TempDirTest {
     rig_ = std::make_unique<FakeRunRig>(clock_);
     auto log =
         std::make_shared<spdlog::logger>("runner-test", std::make_shared<spdlog::sinks::null_sink_mt>());
-    runner_ = std::make_unique<ProtocolRunner>(*rig_, *store_, clock_, RunnerOptions{.time_scale = 1}, log);
+    runner_ = std::make_unique<ProtocolRunner>(*rig_, *store_, clock_, RunnerOptions{}, log);
   }
   void TearDown() override {
     runner_.reset();

@@ -38,9 +38,11 @@ TEST_F(RunnerTest, WholeOcclusionProtocolRunsOnItsCadenceGrid) {
     EXPECT_THAT(end["interval_mean_s"].get<double>(), NearSeconds(10.0)) << s;
   }
   // Protocol time runs on across stages: the reperfusion's first capture is at 60 + 120 s.
-  for (const Document& d : named(docs, doc::kEvent))
-    if (d.body["stage"] == "reperfusion" && d.body["stage_time_s"] == 0.0)
+  for (const Document& d : named(docs, doc::kEvent)) {
+    if (d.body["stage"] == "reperfusion" && d.body["stage_time_s"] == 0.0) {
       EXPECT_THAT(d.body["protocol_time_s"].get<double>(), NearSeconds(180.0));
+    }
+  }
   // Each stage's prompt was acknowledged by ack_all before the stage started.
   const auto acks = named(docs, doc::kAck);
   ASSERT_EQ(acks.size(), 4u);
