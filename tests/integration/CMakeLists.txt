@@ -1,7 +1,11 @@
 # End-to-end tests of the daemon: real mvhsid processes on loopback ports, the real mvhsictl client.
 mvhsi_add_gtest(test_integration SOURCES daemon_e2e_test.cpp LIBS mvhsi_base nlohmann_json::nlohmann_json
   LABELS integration TIMEOUT 90)
-add_dependencies(test_integration mvhsid mvhsictl)
-target_compile_definitions(test_integration PRIVATE
-  MVHSID_PATH="$<TARGET_FILE:mvhsid>" MVHSICTL_PATH="$<TARGET_FILE:mvhsictl>"
-  MVHSI_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+mvhsi_add_gtest(test_protocol_integration SOURCES protocol_e2e_test.cpp
+  LIBS mvhsi_base nlohmann_json::nlohmann_json LABELS integration TIMEOUT 120)
+foreach(t test_integration test_protocol_integration)
+  add_dependencies(${t} mvhsid mvhsictl)
+  target_compile_definitions(${t} PRIVATE
+    MVHSID_PATH="$<TARGET_FILE:mvhsid>" MVHSICTL_PATH="$<TARGET_FILE:mvhsictl>"
+    MVHSI_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endforeach()
