@@ -8,7 +8,7 @@ JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
 CTEST_ARGS ?=
 
-.PHONY: all deps configure build demo test test-asan bench clean
+.PHONY: all deps configure build demo demo-protocol test test-asan bench clean
 
 all: build
 
@@ -34,6 +34,10 @@ build: configure
 # Start mvhsid on the simulated rig, run one capture with mvhsictl, process it, print where the results are.
 demo: build
 	@tools/demo.sh $(BUILD)
+
+# The occlusion protocol on the simulated rig at a scaled clock, then its report (docs/protocols.md).
+demo-protocol: build
+	@tools/demo_protocol.sh $(BUILD)
 
 # Build and run the whole test suite through ctest (unit, integration, daemon end-to-end).
 test: build

@@ -13,8 +13,8 @@ endforeach()
 configure_file(commands.inc.in ${CMAKE_CURRENT_BINARY_DIR}/commands.inc @ONLY)
 
 add_executable(mvhsictl main.cpp client.cpp output.cpp follow_events.cpp protocol_follow.cpp
-  ${mvhsictl_cmd_sources})
+  protocol_report.cpp ${mvhsictl_cmd_sources})
 target_include_directories(mvhsictl PRIVATE ${CMAKE_CURRENT_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mvhsictl PRIVATE mvhsi_proto CLI11::CLI11 OpenSSL::Crypto fmt::fmt
+target_link_libraries(mvhsictl PRIVATE mvhsi_proto mvhsi_kinetics CLI11::CLI11 OpenSSL::Crypto fmt::fmt
   nlohmann_json::nlohmann_json mvhsi_build_flags)
 install(TARGETS mvhsictl RUNTIME DESTINATION bin)

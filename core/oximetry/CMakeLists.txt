@@ -2,6 +2,10 @@
 add_library(mvhsi_oximetry oximetry.cpp oximetry_maps.cpp render.cpp oximetry_run.cpp calibration.cpp)
 target_link_libraries(mvhsi_oximetry PUBLIC mvhsi_spectral Eigen3::Eigen opencv_core nlohmann_json::nlohmann_json
   PRIVATE opencv_imgproc opencv_imgcodecs)
+# Occlusion kinetics of StO2 time series (no image dependencies: mvhsictl's protocol report links it).
+add_library(mvhsi_kinetics kinetics.cpp)
+target_link_libraries(mvhsi_kinetics PUBLIC mvhsi_build_flags nlohmann_json::nlohmann_json)
+
 # The per-pixel loop is written for the vectoriser; -O2's "very cheap" cost model refuses most of its loops, and
 # errno-setting sqrt and trapping-math conditionals would keep branches in them (the code never reads errno or
 # FP exception flags).
