@@ -178,7 +178,8 @@ stages:
               HasSubstr("no subject stage follows it"));
   EXPECT_THAT(errorOf("schema: mvhsi.protocol/1\nname: bad name!\nstages: []\n"), HasSubstr("name must be"));
   EXPECT_THAT(errorOf("schema: mvhsi.protocol/1\nname: x\nstages: [\n"), HasSubstr("my.yaml"));
-  EXPECT_THAT(errorOf("- just\n- a list\n"), HasSubstr("my.yaml: a protocol is a mapping (schema:, name:, stages:, …)"));
+  EXPECT_THAT(errorOf("- just\n- a list\n"),
+              HasSubstr("my.yaml: a protocol is a mapping (schema:, name:, stages:, …)"));
 }
 
 TEST(ProtocolFileTest, PlannedCountIsOneCaptureAtEveryCadenceMultipleBeforeTheEnd) {
