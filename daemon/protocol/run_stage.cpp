@@ -345,8 +345,14 @@ ProtocolRunner::Execution::Next ProtocolRunner::Execution::subjectStage(const St
     std::lock_guard lock(runner_.mutex_);
     return a_.stage_clock.elapsedS(clock_.now());
   };
+  // The suspenders' first probes (a dark frame, a motion frame: seconds on a real rig) run before the
+  // stage's clock starts, so its first slot is not late by their length.
+  holdStageClock(true, true);
+  const Next first = safePoint(stage, index, true);
+  holdStageClock(false, true);
+  if (first != Next::Continue) return first;
   int slot = 0;
-  bool probed = false;  // the suspenders are probed once per capture, at the first safe point before it
+  bool probed = true;  // the suspenders are probed once per capture, at the first safe point before it
   for (;;) {
     const Next n = safePoint(stage, index, !probed);
     probed = true;

@@ -30,6 +30,7 @@ class FakeRunRig final : public RunRig {
   // Called while capture `n` (1-based, across the run) runs, after its time has passed.
   std::function<void(int n, const CaptureRequest&)> on_capture;
   double capture_s = 2;
+  double probe_s = 0;  // each suspender probe frame (dark or motion) takes this long
   bool all_simulated = true;
   bool processing = false;          // captures report processing queued, results delivered at once
   std::atomic<double> dark_dn{0};   // what darkLevel() reads
@@ -68,7 +69,7 @@ class FakeRunRig final : public RunRig {
       taken_.push_back({request, seconds(clock_.elapsed())});
       n = int(taken_.size());
     }
-    clock_.advance(std::chrono::duration_cast<Clock::Duration>(std::chrono::duration<double>(capture_s)));
+    advance(capture_s);
     if (on_capture) on_capture(n, request);
     CaptureOutcome o;
     o.capture_id = fmt::format("20260101T000000Z-{:06x}", n);
@@ -91,10 +92,12 @@ class FakeRunRig final : public RunRig {
     return {{"ccd", "ccd is lost and does not reopen (unplugged)"}};
   }
   StatusOr<double> darkLevel(double, std::stop_token) override {
+    advance(probe_s);
     ++dark_probes_;
     return dark_dn.load();
   }
   StatusOr<cv::Mat> probeFrame(const CaptureSpec&, double, double, std::stop_token) override {
+    advance(probe_s);
     // A smooth blob (phase correlation needs texture) that moves right by shift_px.
     cv::Mat m(64, 64, CV_64F);
     const double cx = 28 + shift_px.load();
@@ -124,6 +127,9 @@ class FakeRunRig final : public RunRig {
 
  private:
   static double seconds(Clock::Duration d) { return std::chrono::duration<double>(d).count(); }
+  void advance(double s) {
+    clock_.advance(std::chrono::duration_cast<Clock::Duration>(std::chrono::duration<double>(s)));
+  }
 
   VirtualClock& clock_;
   mutable std::mutex mutex_;

@@ -197,6 +197,20 @@ TEST_F(RunnerTest, LostDeviceSuspendsUntilItAnswersAgain) {
   EXPECT_EQ(stageTimes(docs, "series").size(), 5u);
 }
 
+// Probing takes time on a real rig (a dark frame, a motion frame): the first probes come before the stage's
+// clock starts and the later ones in the wait between slots, so no slot is late.
+TEST_F(RunnerTest, SuspenderProbesDoNotMakeSlotsLate) {
+  rig_->probe_s = 1.5;
+  auto id = start(parse(kSuspendable));
+  ASSERT_TRUE(id.ok()) << id.status();
+  const auto docs = finished(*id);
+  EXPECT_THAT(stageTimes(docs, "series"), ElementsAre(NearSeconds(0), NearSeconds(10), NearSeconds(20),
+                                                      NearSeconds(30), NearSeconds(40)));
+  for (const Document& d : named(docs, doc::kEvent))
+    EXPECT_THAT(d.body["late_s"].get<double>(), NearSeconds(0));
+  EXPECT_TRUE(named(docs, doc::kWarning).empty());
+}
+
 // A non-resumable stage does not hold its clock while suspended: the captures due meanwhile are missed.
 TEST_F(RunnerTest, SuspensionInANonResumableStageMissesTheSlotsDueMeanwhile) {
   std::string text = kSuspendable;
