@@ -72,6 +72,89 @@ int fail(const std::shared_ptr<spdlog::logger>& log, const Status& st) {
   return 1;
 }
 
+// Watchdog: ping at half the interval while the status loop is alive (a deadlocked daemon stops pinging
+// and systemd restarts it). Not running when systemd did not ask for it.
+std::jthread startWatchdog(const DaemonServer& server) {
+  uint64_t watchdog_usec = 0;
+  if (sd_watchdog_enabled(0, &watchdog_usec) <= 0 || watchdog_usec == 0) return {};
+  return std::jthread([&server, watchdog_usec](std::stop_token st) {
+    const auto period = std::chrono::microseconds(watchdog_usec / 2);
+    while (!st.stop_requested()) {
+      if (server.heartbeatAgeS() < double(watchdog_usec) / 2e6) sd_notify(0, "WATCHDOG=1");
+      std::mutex m;
+      std::condition_variable_any cv;
+      std::unique_lock lock(m);
+      cv.wait_for(lock, st, period, [] { return false; });
+    }
+  });
+}
+
+// Until a stop signal's shutdown has finished: the first SIGTERM/SIGINT lets the running step finish, then
+// stops the controller, the server and the preview; a second one cuts the step short. SIGHUP is logged.
+void runSignalLoop(const sigset_t& signals, CaptureController& controller, protocol::ProtocolRunner& runner,
+                   DaemonServer& server, PreviewHub& preview, spdlog::logger& log,
+                   const std::string& config_name) {
+  std::atomic<bool> done{false};
+  std::jthread stopper;
+  for (;;) {
+    siginfo_t info{};
+    timespec tick{0, 200 * 1000 * 1000};
+    const int sig = sigtimedwait(&signals, &info, &tick);
+    if (done.load()) break;
+    if (sig < 0) continue;
+    if (sig == SIGHUP) {
+      log.warn("SIGHUP: configuration reload is not supported; restart mvhsid to apply a changed {}",
+               config_name);
+      continue;
+    }
+    if (stopper.joinable()) {
+      log.warn("second stop signal: aborting the running step");
+      controller.abortNow("aborted: daemon stopped (second signal)");
+      continue;
+    }
+    const std::string name = sig == SIGTERM ? "SIGTERM" : "SIGINT";
+    log.info("{}: finishing the running step, then stopping", name);
+    sd_notify(0, "STOPPING=1\nSTATUS=stopping");
+    // `sig` dies with this loop iteration while the thread runs on: the signal's name goes by value.
+    stopper = std::jthread([&controller, &runner, &server, &preview, &done, name] {
+      runner.shutdown("daemon stopping (" + name + ")");  // the run ends aborted after its running step
+      controller.shutdown("daemon stopping (" + name + ")");
+      server.shutdown(std::chrono::milliseconds(2000));
+      preview.stop();
+      done.store(true);
+    });
+  }
+}
+
+// Tests and demos run the simulated rig (devices, scene, protocol runs) on a faster clock.
+std::unique_ptr<Clock> makeClock(double time_scale) {
+  if (time_scale == 1) return std::make_unique<SteadyClock>();
+  return std::make_unique<ScaledClock>(time_scale);
+}
+
+// A real device would be driven outside its timing: any refuses a scaled clock.
+Status checkTimeScale(double time_scale, const drivers::Rig& rig, spdlog::logger& log) {
+  if (time_scale == 1) return OkStatus();
+  for (drivers::DeviceRole role : rig.roles())
+    if (const auto& info = rig.device(role)->info(); info.backend != "sim")
+      return absl::FailedPreconditionError(
+          fmt::format("time scale {}: refused, {} is a real device ({} backend); a scaled clock is for "
+                      "simulated rigs only (drop --time-scale / time.scale)",
+                      time_scale, info.id, info.backend));
+  log.warn("the daemon's clock runs {}x faster than real time (simulated rig)", time_scale);
+  return OkStatus();
+}
+
+// Runs the daemon died in (kill -9, crash) are marked failed before anyone can ask about them.
+Status recoverRuns(const protocol::RunStore& runs, Clock& clock, spdlog::logger& log) {
+  MVHSI_RETURN_IF_ERROR(runs.init());
+  auto interrupted = protocol::recoverInterruptedRuns(runs, clock);
+  if (!interrupted.ok()) return annotate(interrupted.status(), "recovering protocol runs");
+  for (const auto& id : *interrupted)
+    log.warn("protocol run {} was interrupted by a daemon stop and is now failed", id);
+  return OkStatus();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -137,12 +220,7 @@ int main(int argc, char** argv) {
   if (!listen_opt->count() && !config->listen.empty()) listen = config->listen;
   if (!scale_opt->count()) time_scale = config->time_scale;
 
-  // Tests and demos run the simulated rig (devices, scene, protocol runs) on a faster clock.
-  std::unique_ptr<Clock> clock_owner;
-  if (time_scale == 1)
-    clock_owner = std::make_unique<SteadyClock>();
-  else
-    clock_owner = std::make_unique<ScaledClock>(time_scale);
+  const std::unique_ptr<Clock> clock_owner = makeClock(time_scale);
   Clock& clock = *clock_owner;
   drivers::RigOptions rig_options;
   rig_options.clock = &clock;
@@ -153,17 +231,7 @@ int main(int argc, char** argv) {
   if (!rig.ok()) return fail(log, rig.status());
   log->info("rig '{}': {} ({})", (*rig)->name(), drivers::roleNames((*rig)->roles()),
             (*rig)->simulated() ? "simulated, renderer " + (*rig)->rendererName() : "hardware");
-  if (time_scale != 1) {
-    for (drivers::DeviceRole role : (*rig)->roles())
-      if (const auto& info = (*rig)->device(role)->info(); info.backend != "sim")
-        return fail(log,
-                    absl::FailedPreconditionError(fmt::format(
-                        "time scale {}: refused, {} is a real device ({} backend); a scaled clock is for "
-                        "simulated rigs only (drop --time-scale / time.scale)",
-                        time_scale, info.id, info.backend)));
-    log->warn("the daemon's clock runs {}x faster than real time (simulated rig)", time_scale);
-  }
-
+  if (Status st = checkTimeScale(time_scale, **rig, *log); !st.ok()) return fail(log, st);
   CaptureStore store(fs::absolute(data).lexically_normal());
   if (Status st = store.init(); !st.ok()) return fail(log, st);
   auto catalogue = Catalogue::open(store.cataloguePath());
@@ -179,13 +247,7 @@ int main(int argc, char** argv) {
   for (const auto& f : report->corrupt_files) log->error("damaged file after a crash: {}", f);
   for (const auto& u : report->unreadable) log->error("unreadable capture: {}", u);
   protocol::RunStore runs(store.root());
-  if (Status st = runs.init(); !st.ok()) return fail(log, st);
-  auto interrupted_runs = protocol::recoverInterruptedRuns(runs, clock);
-  if (!interrupted_runs.ok())
-    return fail(log, annotate(interrupted_runs.status(), "recovering protocol runs"));
-  for (const auto& id : *interrupted_runs)
-    log->warn("protocol run {} was interrupted by a daemon stop and is now failed", id);
-
+  if (Status st = recoverRuns(runs, clock, *log); !st.ok()) return fail(log, st);
   DeviceManager devices(std::move(*rig));
   if (Status st = devices.openAll(); !st.ok())
     log->warn("some devices did not open (captures needing them will fail until they answer): {}",
@@ -210,53 +272,8 @@ int main(int argc, char** argv) {
   }
   sd_notifyf(0, "READY=1\nSTATUS=serving on port %d\nMAINPID=%lu", server.port(), (unsigned long)getpid());
 
-  // Watchdog: ping at half the interval while the status loop is alive (a deadlocked daemon stops pinging
-  // and systemd restarts it).
-  std::jthread watchdog;
-  uint64_t watchdog_usec = 0;
-  if (sd_watchdog_enabled(0, &watchdog_usec) > 0 && watchdog_usec > 0) {
-    watchdog = std::jthread([&server, watchdog_usec](std::stop_token st) {
-      const auto period = std::chrono::microseconds(watchdog_usec / 2);
-      while (!st.stop_requested()) {
-        if (server.heartbeatAgeS() < double(watchdog_usec) / 2e6) sd_notify(0, "WATCHDOG=1");
-        std::mutex m;
-        std::condition_variable_any cv;
-        std::unique_lock lock(m);
-        cv.wait_for(lock, st, period, [] { return false; });
-      }
-    });
-  }
-
-  // Signal loop.
-  std::atomic<bool> done{false};
-  std::jthread stopper;
-  for (;;) {
-    siginfo_t info{};
-    timespec tick{0, 200 * 1000 * 1000};
-    const int sig = sigtimedwait(&signals, &info, &tick);
-    if (done.load()) break;
-    if (sig < 0) continue;
-    if (sig == SIGHUP) {
-      log->warn("SIGHUP: configuration reload is not supported; restart mvhsid to apply a changed {}",
-                config_name);
-      continue;
-    }
-    if (stopper.joinable()) {
-      log->warn("second stop signal: aborting the running step");
-      controller.abortNow("aborted: daemon stopped (second signal)");
-      continue;
-    }
-    log->info("{}: finishing the running step, then stopping", sig == SIGTERM ? "SIGTERM" : "SIGINT");
-    sd_notify(0, "STOPPING=1\nSTATUS=stopping");
-    stopper = std::jthread([&] {
-      runner.shutdown(std::string("daemon stopping (") + (sig == SIGTERM ? "SIGTERM" : "SIGINT") + ")");
-      controller.shutdown(std::string("daemon stopping (") + (sig == SIGTERM ? "SIGTERM" : "SIGINT") + ")");
-      server.shutdown(std::chrono::milliseconds(2000));
-      preview.stop();
-      done.store(true);
-    });
-  }
-  if (stopper.joinable()) stopper.join();
+  std::jthread watchdog = startWatchdog(server);
+  runSignalLoop(signals, controller, runner, server, preview, *log, config_name);
   watchdog.request_stop();
   log->info("mvhsid stopped");
   return 0;

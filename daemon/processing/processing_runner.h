@@ -4,7 +4,8 @@
 // SIGKILL after kill_grace_s), cancellable (daemon shutdown). It writes into <capture>/processed.partial,
 // renamed to <capture>/processed only when it exits 0 — so a failed or crashed run never leaves a partial
 // processed/ (it becomes processed.failed/ for inspection) and never touches the raw capture: the raw frames
-// are read-only and their checksums are verified after the run.
+// are read-only and their checksums are verified after the run. A complete run's files are recorded with
+// their sizes and checksums in processed/files.json (core/capture/processed_files.h).
 //
 // Progress protocol: each stdout line that is a JSON object is progress:
 //   {"stage": "reconstruct", "fraction": 0.4, "message": "matching view 2 of 4"}   (all fields optional;
@@ -21,8 +22,8 @@
 #include <vector>
 
 #include "core/base/clock.h"
+#include "core/capture/manifest.h"
 #include "daemon/config/daemon_config.h"
-#include "daemon/storage/manifest.h"
 
 namespace mvhsi::daemon {
 
@@ -30,7 +31,7 @@ struct ProcessingJob {
   std::string capture_id;
   std::filesystem::path capture_dir;
   std::filesystem::path data_root;
-  std::vector<FileEntry> raw_files;  // verified unchanged after the run
+  std::vector<capture::FileEntry> raw_files;  // verified unchanged after the run
   // Regions of interest (a protocol run's rois: mvhsi fuse --regions): the default command gets
   // `--regions FILE`, a configured one `{regions}`. Empty: none.
   std::filesystem::path regions{};
@@ -43,7 +44,7 @@ struct ProcessingProgress {
 };
 
 struct ProcessingOutcome {
-  std::string state;   // "complete" | "failed" | "interrupted"
+  capture::ProcessingState state = capture::ProcessingState::Failed;  // Complete, Failed or Interrupted
   std::string error;   // what went wrong, with the log's last lines
   int exit_code = -1;  // when it exited
   int signal = 0;      // when it was killed

@@ -5,7 +5,6 @@
 
 #include "core/base/atomic_file.h"
 #include "daemon/storage/capture_store.h"
-#include "daemon/storage/manifest.h"
 
 namespace mvhsi::daemon::protocol {
 

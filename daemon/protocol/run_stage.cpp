@@ -220,7 +220,7 @@ CaptureRequest ProtocolRunner::Execution::requestFor(const Stage& stage) const {
       stage.kind == StageKind::Reference ? nextSubjectStage(size_t(&stage - &protocol_.stages[0])) : &stage;
   const CaptureSpec& c = source ? source->capture : stage.capture;
   CaptureRequest r;
-  r.kind = stage.kind == StageKind::Reference ? "reference" : "subject";
+  r.kind = stage.kind == StageKind::Reference ? CaptureKind::Reference : CaptureKind::Subject;
   r.wavelengths_nm = c.wavelengths_nm;
   r.exposures_s = c.exposures_s;
   r.mode = c.mode;
@@ -278,7 +278,7 @@ ProtocolRunner::Execution::Next ProtocolRunner::Execution::capture(const Stage& 
       {"capture_id", o->capture_id},
       {"stage", stage.name},
       {"stage_index", index},
-      {"kind", req.kind},
+      {"kind", toString(req.kind)},
       {"content", stage.kind == StageKind::Reference ? "reference" : toString(stage.capture.content)},
       {"state", o->state},
       {"error", o->error},

@@ -2,7 +2,6 @@
 // Sequencer::plan: a request checked against the rig, the config and the disk, turned into the steps to run.
 #include <algorithm>
 #include <cmath>
-#include <set>
 
 #include "daemon/sequencer/sequencer.h"
 #include "daemon/sequencer/step_files.h"
@@ -19,12 +18,9 @@ struct References {
 };
 
 StatusOr<References> planKind(const CaptureRequest& req, CapturePlan& p) {
-  p.kind = req.kind.empty() ? "subject" : req.kind;
-  if (p.kind != "subject" && p.kind != "reference")
-    return absl::InvalidArgumentError(
-        fmt::format("capture kind '{}' unknown (use subject or reference)", req.kind));
+  p.kind = req.kind;
   References refs{req.white, req.dark};
-  if (p.kind == "reference") {
+  if (p.kind == CaptureKind::Reference) {
     if (!refs.white && !refs.dark) refs.white = refs.dark = true;  // white + dark unless told otherwise
     if (!req.references_from.empty())
       return absl::InvalidArgumentError("a reference capture cannot itself use --references");
@@ -61,14 +57,19 @@ StatusOr<std::vector<double>> perBand(const std::vector<double>& given, double f
   return out;
 }
 
-// An earlier reference capture: complete, same mode, a white frame at every wavelength.
+// An earlier reference capture: a reference capture, complete, same mode, a white frame at every wavelength.
 Status checkReference(const Manifest& ref, const std::string& id, const CapturePlan& p) {
-  if (ref.state != state::kComplete)
+  if (ref.kind != CaptureKind::Reference)
     return absl::FailedPreconditionError(
-        fmt::format("reference capture {} is {}, not complete; take a new one", id, ref.state));
-  if (ref.mode != toString(p.mode))
-    return absl::FailedPreconditionError(fmt::format(
-        "reference capture {} was taken in {} mode, this capture is {}", id, ref.mode, toString(p.mode)));
+        fmt::format("capture {} is a {} capture, not a reference capture (mvhsictl list --kind reference)",
+                    id, toString(ref.kind)));
+  if (ref.state != CaptureState::Complete)
+    return absl::FailedPreconditionError(
+        fmt::format("reference capture {} is {}, not complete; take a new one", id, toString(ref.state)));
+  if (ref.mode != p.mode)
+    return absl::FailedPreconditionError(
+        fmt::format("reference capture {} was taken in {} mode, this capture is {}", id, toString(ref.mode),
+                    toString(p.mode)));
   for (double nm : p.wavelengths_nm) {
     bool found = false;
     for (const BandEntry& b : ref.bands)
@@ -85,6 +86,21 @@ Status checkReference(const Manifest& ref, const std::string& id, const CaptureP
   return OkStatus();
 }
 
+// Bands closer than the spectral device resolves image the same band twice (540 and 540.0001 nm).
+Status checkBandSpacing(std::vector<double> nm, double resolution_nm, std::string_view device) {
+  std::sort(nm.begin(), nm.end());
+  for (size_t i = 1; i < nm.size(); ++i) {
+    if (nm[i] == nm[i - 1])
+      return absl::InvalidArgumentError(fmt::format("wavelength {} nm is listed twice", nm[i]));
+    if (nm[i] - nm[i - 1] < resolution_nm)
+      return absl::InvalidArgumentError(
+          fmt::format("wavelengths {} and {} nm are closer than the {} resolution of {} nm: they would image "
+                      "the same band",
+                      nm[i - 1], nm[i], device, resolution_nm));
+  }
+  return OkStatus();
+}
+
 std::vector<CaptureStep> planSteps(const CapturePlan& p, const References& refs) {
   std::vector<CaptureStep> steps;
   const size_t n = p.wavelengths_nm.size();
@@ -93,7 +109,7 @@ std::vector<CaptureStep> planSteps(const CapturePlan& p, const References& refs)
       steps.push_back(
           {kind, int(i), p.wavelengths_nm[i], exposures[i], stepFile(kind, int(i), p.wavelengths_nm[i])});
   };
-  if (p.kind == "subject") {
+  if (p.kind == CaptureKind::Subject) {
     if (p.request.multiview) steps.push_back({StepKind::Dslr, -1, 0, 0, stepFile(StepKind::Dslr, -1, 0)});
     add(StepKind::Band, p.exposures_s);
   }
@@ -124,6 +140,9 @@ StatusOr<CapturePlan> Sequencer::plan(const CaptureRequest& req) {
   MVHSI_RETURN_IF_ERROR(planDevices(p, refs.white));
   MVHSI_RETURN_IF_ERROR(planBands(req, p));
   if (!req.references_from.empty()) {
+    // It becomes a path: a capture id or nothing, whoever calls plan().
+    if (!isValidCaptureId(req.references_from))
+      return absl::InvalidArgumentError("references_from is not a capture id (YYYYMMDDTHHMMSSZ-xxxxxx)");
     auto ref = store_.readManifest(req.references_from);
     if (!ref.ok() && ref.status().code() == Code::kNotFound)
       return absl::NotFoundError(fmt::format(
@@ -144,7 +163,7 @@ Status Sequencer::planDevices(CapturePlan& p, bool white) const {
   if (!devices_.ccd)
     return absl::FailedPreconditionError(
         "the rig config has no 'ccd' device: a capture needs the spectral camera");
-  if (p.kind == "subject" && p.request.multiview && !devices_.dslr)
+  if (p.kind == CaptureKind::Subject && p.request.multiview && !devices_.dslr)
     return absl::FailedPreconditionError(
         "the rig config has no 'dslr' device: a subject capture starts with the multiview shot");
   if (p.mode == SpectralMode::Lctf) {
@@ -164,7 +183,7 @@ Status Sequencer::planDevices(CapturePlan& p, bool white) const {
       return absl::FailedPreconditionError("ol490 mode: the 'ol490' device is not tunable");
     p.fwhm_nm = std::max(config_.ol490_bandwidth_nm, devices_.ol490->range().resolution_nm);
   }
-  if (white && p.kind == "subject" && !devices_.white_target)
+  if (white && p.kind == CaptureKind::Subject && !devices_.white_target)
     return absl::FailedPreconditionError(
         "this rig cannot put the white tile under the tube by itself: take the white/dark frames as a "
         "separate "
@@ -181,14 +200,14 @@ Status Sequencer::planBands(const CaptureRequest& req, CapturePlan& p) const {
   if (n == 0 || int(n) > config_.max_wavelengths)
     return absl::InvalidArgumentError(
         fmt::format("need 1 to {} wavelengths, got {}", config_.max_wavelengths, n));
-  std::set<double> seen;
-  for (double nm : p.wavelengths_nm) {
+  const char* device = lctf ? "LCTF's" : "OL490's";
+  for (double nm : p.wavelengths_nm)
     if (!std::isfinite(nm) || nm < lo || nm > hi)
-      return absl::OutOfRangeError(fmt::format("wavelength {} nm is outside the {} range [{}, {}] nm", nm,
-                                               lctf ? "LCTF's" : "OL490's", lo, hi));
-    if (!seen.insert(nm).second)
-      return absl::InvalidArgumentError(fmt::format("wavelength {} nm is listed twice", nm));
-  }
+      return absl::OutOfRangeError(
+          fmt::format("wavelength {} nm is outside the {} range [{}, {}] nm", nm, device, lo, hi));
+  // What the device resolves: the LCTF's fixed passband width, the OL490's narrowest band.
+  const double resolution_nm = lctf ? devices_.lctf->range().fwhm_nm : devices_.ol490->range().resolution_nm;
+  MVHSI_RETURN_IF_ERROR(checkBandSpacing(p.wavelengths_nm, resolution_nm, device));
   MVHSI_ASSIGN_OR_RETURN(p.exposures_s,
                          perBand(req.exposures_s, config_.exposure_s, "exposure", p.wavelengths_nm, config_));
   if (req.white_exposures_s.empty()) {
@@ -206,7 +225,7 @@ Status Sequencer::planBands(const CaptureRequest& req, CapturePlan& p) const {
 // The devices the plan uses must answer; a replugged one is reopened.
 Status Sequencer::openDevices(const CapturePlan& p) const {
   std::vector<drivers::Device*> needed = {devices_.ccd};
-  if (p.kind == "subject" && p.request.multiview) needed.push_back(devices_.dslr);
+  if (p.kind == CaptureKind::Subject && p.request.multiview) needed.push_back(devices_.dslr);
   if (p.mode == SpectralMode::Lctf) {
     needed.push_back(devices_.lctf);
     needed.push_back(devices_.lamp);

@@ -4,6 +4,7 @@
 #include <algorithm>
 
 #include "core/base/sha256.h"
+#include "daemon/controller/request_checks.h"
 #include "daemon/protocol/protocol_library.h"
 #include "daemon/server/run_conversions.h"
 #include "daemon/server/run_stream.h"
@@ -19,6 +20,33 @@ namespace {
 
 std::string who(CallbackServerContext* ctx, const std::string& given) {
   return given.empty() ? ctx->peer() : given;
+}
+
+inline constexpr TextLimit kProtocolLimit{1 << 20, true};  // a protocol file's text
+
+// Every field of a StartRun request, before anything is parsed or stored.
+Status checkStart(const v1::StartRunRequest& r) {
+  MVHSI_RETURN_IF_ERROR(checkText("protocol", r.protocol(), kIdLimit));
+  MVHSI_RETURN_IF_ERROR(checkText("content", r.content(), kProtocolLimit));
+  MVHSI_RETURN_IF_ERROR(checkText("file_name", r.file_name(), kIdLimit));
+  MVHSI_RETURN_IF_ERROR(checkText("subject_id", r.subject_id(), kIdLimit));
+  MVHSI_RETURN_IF_ERROR(checkText("session_id", r.session_id(), kIdLimit));
+  MVHSI_RETURN_IF_ERROR(checkText("operator", r.operator_(), kIdLimit));
+  MVHSI_RETURN_IF_ERROR(checkText("notes", r.notes(), kNotesLimit));
+  MVHSI_RETURN_IF_ERROR(checkOptionalCaptureId("references_from", r.references_from()));
+  if (r.protocol().empty() == r.content().empty())
+    return absl::InvalidArgumentError(
+        "give either a shipped protocol's name or a protocol file's content, not both");
+  if (r.subject_id().empty())
+    return absl::InvalidArgumentError("subject_id: a run needs a (pseudonymous) subject id");
+  return OkStatus();
+}
+
+// A run id field: empty (the active run) or a run id; the reason and operator as free text of their limits.
+Status checkRunRequest(const std::string& run_id, const std::string& reason, const std::string& op) {
+  if (!run_id.empty()) MVHSI_RETURN_IF_ERROR(checkCaptureId("run_id", run_id));
+  MVHSI_RETURN_IF_ERROR(checkText("reason", reason, kReasonLimit));
+  return checkText("operator", op, kIdLimit);
 }
 
 }  // namespace
@@ -68,12 +96,7 @@ grpc::ServerUnaryReactor* ProtocolsService::ValidateProtocol(CallbackServerConte
 
 grpc::ServerUnaryReactor* ProtocolsService::StartRun(CallbackServerContext* ctx,
                                                      const v1::StartRunRequest* req, v1::RunResponse* resp) {
-  if (req->protocol().empty() == req->content().empty())
-    return finishUnary(ctx,
-                       absl::InvalidArgumentError(
-                           "give either a shipped protocol's name or a protocol file's content, not both"));
-  if (req->subject_id().empty())
-    return finishUnary(ctx, absl::InvalidArgumentError("a run needs a (pseudonymous) subject id"));
+  if (Status st = checkStart(*req); !st.ok()) return finishUnary(ctx, st);
   auto p = req->protocol().empty()
                ? proto::parseProtocol(req->content(),
                                       req->file_name().empty() ? "protocol.yaml" : req->file_name())
@@ -94,28 +117,32 @@ grpc::ServerUnaryReactor* ProtocolsService::StartRun(CallbackServerContext* ctx,
 
 grpc::ServerUnaryReactor* ProtocolsService::PauseRun(CallbackServerContext* ctx, const v1::RunRequest* req,
                                                      v1::RunResponse* resp) {
-  Status st = runner_.pause(req->run_id(), req->reason(), who(ctx, req->operator_()));
+  Status st = checkRunRequest(req->run_id(), req->reason(), req->operator_());
+  if (st.ok()) st = runner_.pause(req->run_id(), req->reason(), who(ctx, req->operator_()));
   if (st.ok()) st = describe(req->run_id(), false, resp->mutable_run());
   return finishUnary(ctx, st);
 }
 
 grpc::ServerUnaryReactor* ProtocolsService::ResumeRun(CallbackServerContext* ctx, const v1::RunRequest* req,
                                                       v1::RunResponse* resp) {
-  Status st = runner_.resume(req->run_id(), who(ctx, req->operator_()));
+  Status st = checkRunRequest(req->run_id(), req->reason(), req->operator_());
+  if (st.ok()) st = runner_.resume(req->run_id(), who(ctx, req->operator_()));
   if (st.ok()) st = describe(req->run_id(), false, resp->mutable_run());
   return finishUnary(ctx, st);
 }
 
 grpc::ServerUnaryReactor* ProtocolsService::StopRun(CallbackServerContext* ctx, const v1::RunRequest* req,
                                                     v1::RunResponse* resp) {
-  Status st = runner_.stop(req->run_id(), req->reason(), who(ctx, req->operator_()));
+  Status st = checkRunRequest(req->run_id(), req->reason(), req->operator_());
+  if (st.ok()) st = runner_.stop(req->run_id(), req->reason(), who(ctx, req->operator_()));
   if (st.ok()) st = describe(req->run_id(), false, resp->mutable_run());
   return finishUnary(ctx, st);
 }
 
 grpc::ServerUnaryReactor* ProtocolsService::AbortRun(CallbackServerContext* ctx, const v1::RunRequest* req,
                                                      v1::RunResponse* resp) {
-  Status st = runner_.abort(req->run_id(), req->reason(), who(ctx, req->operator_()));
+  Status st = checkRunRequest(req->run_id(), req->reason(), req->operator_());
+  if (st.ok()) st = runner_.abort(req->run_id(), req->reason(), who(ctx, req->operator_()));
   if (st.ok()) st = describe(req->run_id(), false, resp->mutable_run());
   return finishUnary(ctx, st);
 }
@@ -123,7 +150,8 @@ grpc::ServerUnaryReactor* ProtocolsService::AbortRun(CallbackServerContext* ctx,
 grpc::ServerUnaryReactor* ProtocolsService::AckPrompt(CallbackServerContext* ctx,
                                                       const v1::AckPromptRequest* req,
                                                       v1::RunResponse* resp) {
-  Status st = runner_.acknowledge(req->run_id(), req->prompt_seq(), who(ctx, req->operator_()));
+  Status st = checkRunRequest(req->run_id(), "", req->operator_());
+  if (st.ok()) st = runner_.acknowledge(req->run_id(), req->prompt_seq(), who(ctx, req->operator_()));
   if (st.ok()) st = describe(req->run_id(), false, resp->mutable_run());
   return finishUnary(ctx, st);
 }

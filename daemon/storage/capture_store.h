@@ -12,10 +12,21 @@
 
 #include "core/base/clock.h"
 #include "core/base/status.h"
-#include "daemon/storage/manifest.h"
-#include "daemon/storage/tiff_io.h"
+#include "core/capture/manifest.h"
+#include "core/io/tiff.h"
 
 namespace mvhsi::daemon {
+
+// The capture format (core/capture) under the names the daemon uses.
+using capture::BandEntry;
+using capture::CaptureKind;
+using capture::CaptureState;
+using capture::DeviceRecord;
+using capture::DslrEntry;
+using capture::FileEntry;
+using capture::formatUtc;
+using capture::Manifest;
+using capture::ProcessingState;
 
 // Seams for tests and fault injection: a full disk, a crash mid-write.
 struct StorageHooks {
@@ -48,16 +59,28 @@ class CaptureStore {
 
   // Creates the capture directory; AlreadyExists if it does.
   Status createCapture(const std::string& id);
-  // Encodes, writes atomically, checksums and write-protects one frame; `rel` is relative to the capture dir.
+  // Encodes (uncompressed TIFF, strips of ~64 KiB, so any reader opens it), writes atomically, checksums
+  // and write-protects one frame; `rel` is relative to the capture dir. Frames are 16-bit mono (CCD) or
+  // 8/16-bit colour (DSLR, B,G,R in memory); InvalidArgument for anything else.
   StatusOr<FileEntry> writeTiff(const std::string& id, const std::string& rel, const cv::Mat& image,
-                                const std::string& role, const TiffInfo& info);
+                                const std::string& role, const io::TiffTags& tags);
   // Any file, atomically (used by writeTiff and for manifests).
   Status writeFile(const std::filesystem::path& path, std::string_view bytes);
   // Atomic replace of manifest.json. `durable` also fsyncs the directory, so the new version survives a power
   // loss; without it a power loss may bring back the previous version (still complete and consistent: the
   // frames it lists were fsynced before it was written) — used for the per-step rewrites (docs/storage.md).
   Status writeManifest(const Manifest& manifest, bool durable = true);
+  // NotFound when the capture or its manifest does not exist; DataLoss when the manifest is not JSON (it is
+  // written atomically, so it was damaged); InvalidArgument naming the field for one that is not a manifest.
   StatusOr<Manifest> readManifest(const std::string& id) const;
+
+  // The files of <capture>/processed with the sizes and checksums recorded when its processing completed
+  // (processed/files.json); paths relative to the capture directory, sorted. A processed/ without that record
+  // is indexed here, hashing what results.json does not give.
+  std::vector<FileEntry> processedFiles(const std::string& id) const;
+  // Writes processed/files.json for a processed/ that has none (one an older daemon wrote); false when there
+  // was nothing to do.
+  StatusOr<bool> indexProcessed(const std::string& id);
 
   // Capture ids (directory names that are valid ids), sorted.
   std::vector<std::string> listCaptures() const;

@@ -50,9 +50,9 @@ TEST_F(RunnerTest, WholeOcclusionProtocolRunsOnItsCadenceGrid) {
   // The references stage's capture is a reference; the subject captures use it and carry the run's tags.
   const auto taken = rig_->taken();
   ASSERT_EQ(taken.size(), 43u);
-  EXPECT_EQ(taken[0].request.kind, "reference");
+  EXPECT_EQ(taken[0].request.kind, CaptureKind::Reference);
   EXPECT_TRUE(taken[0].request.white && taken[0].request.dark);
-  EXPECT_EQ(taken[1].request.kind, "subject");
+  EXPECT_EQ(taken[1].request.kind, CaptureKind::Subject);
   EXPECT_EQ(taken[1].request.references_from, "20260101T000000Z-000001");
   EXPECT_EQ(taken[1].request.run_id, *id);
   EXPECT_EQ(taken[1].request.run_stage, "baseline");

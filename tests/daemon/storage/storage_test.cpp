@@ -80,6 +80,16 @@ TEST_F(StorageTest, WriteTiffIsAtomicChecksummedAndWriteProtected) {
   EXPECT_EQ(store_->createCapture(kId).code(), absl::StatusCode::kAlreadyExists);
 }
 
+// Capture frames are the CCD's 16-bit mono and the DSLR's 8/16-bit colour; anything else is a caller's bug.
+TEST_F(StorageTest, WriteTiffTakesCaptureFramesOnly) {
+  ASSERT_TRUE(store_->createCapture(kId).ok());
+  auto f = store_->writeTiff(kId, "spectral/band_00_520nm.tiff", cv::Mat(4, 4, CV_32F), "band", {});
+  EXPECT_EQ(f.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_FALSE(fs::exists(store_->captureDir(kId) / "spectral/band_00_520nm.tiff"));
+  for (int type : {CV_16UC1, CV_8UC3, CV_16UC3})
+    EXPECT_TRUE(store_->writeTiff(kId, fmt::format("t{}.tiff", type), cv::Mat(4, 4, type), "band", {}).ok());
+}
+
 TEST_F(StorageTest, FullDiskFailsTheWriteAndLeavesNoFile) {
   ASSERT_TRUE(store_->createCapture(kId).ok());
   CaptureStore full(dir_, StorageHooks{.before_write = [](const fs::path&, uint64_t) {
@@ -107,8 +117,8 @@ TEST_F(StorageTest, FreeSpaceCheckSaysHowMuchIsMissingAndWhatToDo) {
 TEST_F(StorageTest, ManifestRoundTripsThroughJson) {
   Manifest m;
   m.capture_id = kId;
-  m.state = state::kComplete;
-  m.mode = "ol490";
+  m.state = CaptureState::Complete;
+  m.mode = capture::SpectralMode::Ol490;
   m.scene = std::make_pair(std::string("wound_model"), 12.5);
   m.dslr =
       DslrEntry{.file = "dslr/multiview.tiff", .iso = 200, .shutter_s = 1.0 / 60, .width = 10, .height = 5};
@@ -120,34 +130,34 @@ TEST_F(StorageTest, ManifestRoundTripsThroughJson) {
   m.bands = {b};
   m.files = {FileEntry{.path = "x", .sha256 = "ab", .bytes = 3, .role = "band"}};
   m.devices["ccd"] = DeviceRecord{"sim", "m", "s", "f", {{"gain", 1.0}}};
-  auto back = Manifest::parse(m.dump());
+  auto back = capture::parseManifest(m.dump());
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(back->toJson(), m.toJson());
   nlohmann::json j = m.toJson();
   j["schema"] = "other/9";
-  EXPECT_EQ(Manifest::fromJson(j).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(capture::manifestFromJson(j).status().code(), absl::StatusCode::kInvalidArgument);
   j = m.toJson();
   j["bands"][0]["wavelength_nm"] = "green";
-  EXPECT_THAT(messageOf(Manifest::fromJson(j).status()), HasSubstr("wavelength_nm"));
+  EXPECT_THAT(messageOf(capture::manifestFromJson(j).status()), HasSubstr("wavelength_nm"));
 }
 
 TEST_F(StorageTest, CatalogueStoresQueriesAndKeepsProcessingHistory) {
   CatalogueEntry e;
   e.id = kId;
-  e.state = state::kComplete;
-  e.kind = "subject";
+  e.state = CaptureState::Complete;
+  e.kind = CaptureKind::Subject;
   e.subject_id = "P-1";
   ASSERT_TRUE(catalogue_->upsert(e).ok());
-  ASSERT_TRUE(catalogue_->setProcessing(kId, "complete", "", "2026-01-01T12:01:00.000Z").ok());
+  ASSERT_TRUE(catalogue_->setProcessing(kId, ProcessingState::Complete, "", "2026-01-01T12:01:00.000Z").ok());
   e.notes = "updated";
   ASSERT_TRUE(catalogue_->upsert(e).ok());  // processing columns survive a manifest update
   auto got = catalogue_->get(kId);
   ASSERT_TRUE(got.ok() && got->has_value());
   EXPECT_EQ((*got)->notes, "updated");
-  EXPECT_EQ((*got)->processing_state, "complete");
+  EXPECT_EQ((*got)->processing_state, ProcessingState::Complete);
   EXPECT_EQ(catalogue_->list(CatalogueQuery{.subject_id = "P-1"})->size(), 1u);
   EXPECT_EQ(catalogue_->list(CatalogueQuery{.subject_id = "P-2"})->size(), 0u);
-  EXPECT_EQ(catalogue_->setProcessing("20990101T000000Z-000000", "x", "", "").code(),
+  EXPECT_EQ(catalogue_->setProcessing("20990101T000000Z-000000", ProcessingState::Failed, "", "").code(),
             absl::StatusCode::kNotFound);
   // Durable: a new connection sees it.
   catalogue_.reset();
@@ -174,7 +184,7 @@ TEST_F(StorageTest, ReconcileMarksAnInterruptedCaptureIncompleteAndKeepsVerified
 
   auto m = store_->readManifest(kId);
   ASSERT_TRUE(m.ok());
-  EXPECT_EQ(m->state, state::kIncomplete);
+  EXPECT_EQ(m->state, CaptureState::Incomplete);
   EXPECT_THAT(m->error, HasSubstr("after 2 of 4 steps"));
   EXPECT_THAT(m->error, HasSubstr("2 finished file(s) kept and verified"));
   ASSERT_EQ(m->files.size(), 2u);  // exactly what was finished and recorded before the crash
@@ -187,7 +197,7 @@ TEST_F(StorageTest, ReconcileMarksAnInterruptedCaptureIncompleteAndKeepsVerified
   EXPECT_EQ(m->recovered_files[0].path, "spectral/band_02_520nm.tiff");
   EXPECT_EQ(m->recovered_files[0].sha256, third->sha256);
   auto row = catalogue_->get(kId);
-  EXPECT_EQ((*row)->state, state::kIncomplete);
+  EXPECT_EQ((*row)->state, CaptureState::Incomplete);
   EXPECT_EQ((*row)->files, 2);
 
   // Reconciling again changes nothing: the capture is no longer in progress.
@@ -217,20 +227,53 @@ TEST_F(StorageTest, ReconcileRebuildsTheCatalogueFromTheDirectories) {
   ASSERT_TRUE(store_->createCapture(other).ok());
   Manifest done;
   done.capture_id = other;
-  done.state = state::kComplete;
+  done.state = CaptureState::Complete;
   ASSERT_TRUE(store_->writeManifest(done).ok());
   CatalogueEntry ghost;
   ghost.id = "20250101T000000Z-999999";
-  ghost.state = state::kComplete;
+  ghost.state = CaptureState::Complete;
   ASSERT_TRUE(catalogue_->upsert(ghost).ok());
-  ASSERT_TRUE(catalogue_->setProcessing(kId, "running", "", "").ok());
+  ASSERT_TRUE(catalogue_->setProcessing(kId, ProcessingState::Running, "", "").ok());
   fs::create_directories(store_->capturesDir() / ".deleting-20240101T000000Z-000000");
   auto report = reconcile(*store_, *catalogue_, "now");
   ASSERT_TRUE(report.ok());
   EXPECT_EQ(report->rows_removed, std::vector<std::string>{ghost.id});
-  EXPECT_EQ((*catalogue_->get(other))->state, state::kComplete);
-  EXPECT_EQ((*catalogue_->get(kId))->processing_state, "interrupted");
+  EXPECT_EQ((*catalogue_->get(other))->state, CaptureState::Complete);
+  EXPECT_EQ((*catalogue_->get(kId))->processing_state, ProcessingState::Interrupted);
   EXPECT_FALSE(fs::exists(store_->capturesDir() / ".deleting-20240101T000000Z-000000"));
+}
+
+// processed/ as an older daemon left it (no files.json): start-up records its files once; from then on they
+// are listed with the recorded checksums, without hashing them again.
+TEST_F(StorageTest, ReconcileRecordsTheFilesOfAnOlderProcessedDirectoryOnce) {
+  Manifest done;
+  done.capture_id = kId;
+  done.state = CaptureState::Complete;
+  ASSERT_TRUE(store_->createCapture(kId).ok());
+  ASSERT_TRUE(store_->writeManifest(done).ok());
+  const fs::path processed = store_->captureDir(kId) / "processed";
+  fs::create_directories(processed / "oximetry");
+  ASSERT_TRUE(writeFileAtomic(processed / "oximetry/sto2.tif", "map").ok());
+  ASSERT_TRUE(writeFileAtomic(processed / "processing.log", "log").ok());
+  const std::vector<FileEntry> before = store_->processedFiles(kId);  // hashed: nothing recorded yet
+  ASSERT_EQ(before.size(), 2u);
+  EXPECT_EQ(before[0].path, "processed/oximetry/sto2.tif");
+  EXPECT_EQ(before[0].sha256, sha256Hex("map"));
+  EXPECT_EQ(before[1].path, "processed/processing.log");
+
+  auto report = reconcile(*store_, *catalogue_, "2026-01-01T12:00:00.000Z");
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->processed_indexed, 1);
+  ASSERT_TRUE(fs::exists(processed / "files.json"));
+  EXPECT_EQ(reconcile(*store_, *catalogue_, "2026-01-01T12:00:01.000Z")->processed_indexed, 0);
+
+  ASSERT_TRUE(writeFileAtomic(processed / "processing.log", "changed later").ok());
+  const std::vector<FileEntry> after = store_->processedFiles(kId);
+  ASSERT_EQ(after.size(), 2u);
+  EXPECT_EQ(after[0].sha256, before[0].sha256);
+  EXPECT_EQ(after[1].sha256, sha256Hex("log"));  // the recorded one: not hashed again
+  fs::remove(processed / "oximetry/sto2.tif");
+  EXPECT_EQ(store_->processedFiles(kId).size(), 1u);  // a file removed since is not offered
 }
 
 TEST_F(StorageTest, DeleteRemovesTheCaptureAtOnce) {
