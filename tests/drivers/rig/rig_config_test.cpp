@@ -98,7 +98,7 @@ TEST_F(RigConfigTest, UnknownRoleNamesTheKnownOnes) {
 TEST_F(RigConfigTest, UnknownOrMissingBackend) {
   EXPECT_THAT(error("devices:\n  ccd: {backend: dcam}\n"),
               AllOf(HasSubstr("rig.yaml:2: devices.ccd.backend"), HasSubstr("'dcam' is not a known backend"),
-                    HasSubstr("known for a frame_camera: sim")));
+                    HasSubstr("known for a frame_camera: "), HasSubstr("sim"), HasSubstr("v4l2")));
   EXPECT_THAT(error("devices:\n  ccd: {width: 10}\n"), HasSubstr("devices.ccd.backend is missing"));
 }
 
