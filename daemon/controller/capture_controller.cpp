@@ -414,7 +414,8 @@ StatusOr<PropertySnapshot> CaptureController::setProperty(const std::string& rol
     std::lock_guard lock(mutex_);
     const auto r = drivers::parseDeviceRole(role);
     const drivers::Device* d = r ? devices_.rig().device(*r) : nullptr;
-    const drivers::PropertyDescriptor* desc = d ? d->properties().find(name) : nullptr;
+    const std::optional<drivers::PropertyDescriptor> desc =
+        d ? d->properties().find(name) : std::optional<drivers::PropertyDescriptor>();
     if (desc && !desc->settable_while_busy)
       MVHSI_RETURN_IF_ERROR(checkRigHolder("", fmt::format("change {}.{}", role, name).c_str()));
   }
