@@ -26,6 +26,8 @@
 #include "daemon/controller/capture_controller.h"
 #include "daemon/devices/device_manager.h"
 #include "daemon/preview/preview_hub.h"
+#include "daemon/protocol/controller_run_rig.h"
+#include "daemon/protocol/protocol_runner.h"
 #include "daemon/server/daemon_server.h"
 #include "daemon/storage/capture_store.h"
 #include "daemon/storage/catalogue.h"
@@ -92,8 +94,9 @@ std::jthread startWatchdog(const DaemonServer& server) {
 
 // Until a stop signal's shutdown has finished: the first SIGTERM/SIGINT lets the running step finish, then
 // stops the controller, the server and the preview; a second one cuts the step short. SIGHUP is logged.
-void runSignalLoop(const sigset_t& signals, CaptureController& controller, DaemonServer& server,
-                   PreviewHub& preview, spdlog::logger& log, const std::string& config_name) {
+void runSignalLoop(const sigset_t& signals, CaptureController& controller, protocol::ProtocolRunner& runner,
+                   DaemonServer& server, PreviewHub& preview, spdlog::logger& log,
+                   const std::string& config_name) {
   std::atomic<bool> done{false};
   std::jthread stopper;
   for (;;) {
@@ -116,13 +119,43 @@ void runSignalLoop(const sigset_t& signals, CaptureController& controller, Daemo
     log.info("{}: finishing the running step, then stopping", name);
     sd_notify(0, "STOPPING=1\nSTATUS=stopping");
     // `sig` dies with this loop iteration while the thread runs on: the signal's name goes by value.
-    stopper = std::jthread([&controller, &server, &preview, &done, name] {
+    stopper = std::jthread([&controller, &runner, &server, &preview, &done, name] {
+      runner.shutdown("daemon stopping (" + name + ")");  // the run ends aborted after its running step
       controller.shutdown("daemon stopping (" + name + ")");
       server.shutdown(std::chrono::milliseconds(2000));
       preview.stop();
       done.store(true);
     });
   }
+}
+
+// Tests and demos run the simulated rig (devices, scene, protocol runs) on a faster clock.
+std::unique_ptr<Clock> makeClock(double time_scale) {
+  if (time_scale == 1) return std::make_unique<SteadyClock>();
+  return std::make_unique<ScaledClock>(time_scale);
+}
+
+// A real device would be driven outside its timing: any refuses a scaled clock.
+Status checkTimeScale(double time_scale, const drivers::Rig& rig, spdlog::logger& log) {
+  if (time_scale == 1) return OkStatus();
+  for (drivers::DeviceRole role : rig.roles())
+    if (const auto& info = rig.device(role)->info(); info.backend != "sim")
+      return absl::FailedPreconditionError(
+          fmt::format("time scale {}: refused, {} is a real device ({} backend); a scaled clock is for "
+                      "simulated rigs only (drop --time-scale / time.scale)",
+                      time_scale, info.id, info.backend));
+  log.warn("the daemon's clock runs {}x faster than real time (simulated rig)", time_scale);
+  return OkStatus();
+}
+
+// Runs the daemon died in (kill -9, crash) are marked failed before anyone can ask about them.
+Status recoverRuns(const protocol::RunStore& runs, Clock& clock, spdlog::logger& log) {
+  MVHSI_RETURN_IF_ERROR(runs.init());
+  auto interrupted = protocol::recoverInterruptedRuns(runs, clock);
+  if (!interrupted.ok()) return annotate(interrupted.status(), "recovering protocol runs");
+  for (const auto& id : *interrupted)
+    log.warn("protocol run {} was interrupted by a daemon stop and is now failed", id);
+  return OkStatus();
 }
 
 }  // namespace
@@ -136,6 +169,7 @@ int main(int argc, char** argv) {
   std::string port_file;
   std::string rig_calibration;
   bool zero_latency = false, no_processing = false;
+  double time_scale = 1;
   app.set_version_flag("--version", std::string("mvhsid ") + kVersion + " (" + gitRevision() + ")");
   app.add_option("--config", config_path, "Rig + daemon config (YAML)")->capture_default_str();
   auto* listen_opt = app.add_option("--listen", listen, "host:port to serve on (port 0: any free port)")
@@ -151,6 +185,10 @@ int main(int argc, char** argv) {
   addServerAccessOptions(app, access);
   TokenCommand token_cmd;
   addTokenCommand(app, token_cmd);
+  auto* scale_opt = app.add_option("--time-scale", time_scale,
+                                   "Run the daemon's clock N times faster (simulated rigs only; overrides "
+                                   "time.scale)")
+                        ->check(CLI::Range(0.001, 10000.0));
   CLI11_PARSE(app, argc, argv);
   if (token_cmd.token->parsed()) return runTokenCommand(token_cmd);
 
@@ -191,8 +229,10 @@ int main(int argc, char** argv) {
   applyServerAccessOptions(access, fs::path(config_path).parent_path(), fs::absolute(data), config->server);
   // Before any device is opened: an address that would be served unprotected stops mvhsid here.
   if (Status st = checkListenSecurity(listen, config->server); !st.ok()) return fail(log, st);
+  if (!scale_opt->count()) time_scale = config->time_scale;
 
-  SteadyClock clock;
+  const std::unique_ptr<Clock> clock_owner = makeClock(time_scale);
+  Clock& clock = *clock_owner;
   drivers::RigOptions rig_options;
   rig_options.clock = &clock;
   rig_options.force_zero_latency = zero_latency;
@@ -202,7 +242,7 @@ int main(int argc, char** argv) {
   if (!rig.ok()) return fail(log, rig.status());
   log->info("rig '{}': {} ({})", (*rig)->name(), drivers::roleNames((*rig)->roles()),
             (*rig)->simulated() ? "simulated, renderer " + (*rig)->rendererName() : "hardware");
-
+  if (Status st = checkTimeScale(time_scale, **rig, *log); !st.ok()) return fail(log, st);
   CaptureStore store(fs::absolute(data).lexically_normal());
   if (Status st = store.init(); !st.ok()) return fail(log, st);
   auto catalogue = Catalogue::open(store.cataloguePath());
@@ -217,14 +257,22 @@ int main(int argc, char** argv) {
     log->warn("capture {} was interrupted and is now incomplete", id);
   for (const auto& f : report->corrupt_files) log->error("damaged file after a crash: {}", f);
   for (const auto& u : report->unreadable) log->error("unreadable capture: {}", u);
-
+  protocol::RunStore runs(store.root());
+  if (Status st = recoverRuns(runs, clock, *log); !st.ok()) return fail(log, st);
   DeviceManager devices(std::move(*rig));
   if (Status st = devices.openAll(); !st.ok())
     log->warn("some devices did not open (captures needing them will fail until they answer): {}",
               messageOf(st));
   PreviewHub preview(devices, config->preview, clock, log);
   CaptureController controller(devices, store, **catalogue, *config, clock, log, &preview);
-  DaemonServer server(ServerParts{devices, store, **catalogue, controller, preview, clock},
+  protocol::ControllerRunRig run_rig(controller, devices, store, config->sequencer,
+                                     protocol::calibrationId(config->processing.rig));
+  protocol::ProtocolRunner runner(
+      run_rig, runs, clock,
+      protocol::RunnerOptions{
+          .time_scale = time_scale, .software_version = kVersion, .software_git = gitRevision()},
+      log);
+  DaemonServer server(ServerParts{devices, store, **catalogue, controller, preview, clock, runner},
                       ServerInfo{listen, fs::absolute(config_path).string(), config->preview, config->server},
                       log);
   if (Status st = server.start(); !st.ok()) return fail(log, st);
@@ -237,7 +285,7 @@ int main(int argc, char** argv) {
   sd_notifyf(0, "READY=1\nSTATUS=serving on port %d\nMAINPID=%lu", server.port(), (unsigned long)getpid());
 
   std::jthread watchdog = startWatchdog(server);
-  runSignalLoop(signals, controller, server, preview, *log, config_name);
+  runSignalLoop(signals, controller, runner, server, preview, *log, config_name);
   watchdog.request_stop();
   log->info("mvhsid stopped");
   return 0;

@@ -79,6 +79,7 @@ json Manifest::toJson() const {
               {"config_sha256", rig.config_sha256},
               {"calibration", {{"id", rig.calibration_id}, {"sha256", rig.calibration_sha256}}}};
   if (scene) j["scene"] = {{"name", scene->first}, {"time_s", scene->second}};
+  if (!run.id.empty()) j["run"] = {{"id", run.id}, {"stage", run.stage}};
   j["started_at"] = started_at;
   j["finished_at"] = finished_at;
   j["devices"] = json::object();

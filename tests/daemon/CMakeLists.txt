@@ -17,3 +17,7 @@ mvhsi_add_gtest(test_daemon_server SOURCES server/daemon_server_test.cpp LIBS mv
 # Access control in-process: the role table RPC by RPC, tokens, the audit trail, the stream limits.
 mvhsi_add_gtest(test_daemon_auth SOURCES auth/auth_units_test.cpp auth/auth_server_test.cpp
   LIBS mvhsi_daemon_grpc)
+# Protocol files and the protocol runner on a fake rig with a virtual clock.
+mvhsi_add_gtest(test_daemon_protocol
+  SOURCES protocol/protocol_file_test.cpp protocol/runner_test.cpp protocol/runner_interruptions_test.cpp
+  LIBS mvhsi_daemon_core)

@@ -54,6 +54,18 @@ constexpr Expected kExpected[] = {
     {"/mvhsi.v1.Preview/StreamPreview", "operator", true},
     {"/mvhsi.v1.Scenes/ListScenes", "viewer", false},
     {"/mvhsi.v1.Scenes/LoadScene", "admin", true},
+    {"/mvhsi.v1.Protocols/ListProtocols", "viewer", false},
+    {"/mvhsi.v1.Protocols/ValidateProtocol", "viewer", false},
+    {"/mvhsi.v1.Protocols/StartRun", "operator", true},
+    {"/mvhsi.v1.Protocols/PauseRun", "operator", true},
+    {"/mvhsi.v1.Protocols/ResumeRun", "operator", true},
+    {"/mvhsi.v1.Protocols/StopRun", "operator", true},
+    {"/mvhsi.v1.Protocols/AbortRun", "operator", true},
+    {"/mvhsi.v1.Protocols/AckPrompt", "operator", true},
+    {"/mvhsi.v1.Protocols/WatchRun", "viewer", false},
+    {"/mvhsi.v1.Protocols/GetRun", "viewer", false},
+    {"/mvhsi.v1.Protocols/ListRuns", "viewer", false},
+    {"/mvhsi.v1.Protocols/DownloadRunFile", "viewer", false},
 };
 
 TEST(RoleTable, IsTheOneDocumented) {
