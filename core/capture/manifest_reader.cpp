@@ -52,7 +52,7 @@ StatusOr<DslrEntry> parseDslr(const JsonFields& f) {
   return d;
 }
 
-// software, rig, scene and devices: where and with what the capture was taken.
+// software, rig, scene, the protocol run and devices: where and with what the capture was taken.
 Status parseProvenance(const JsonFields& top, Manifest& m) {
   if (const json* s = top.object("software")) {
     const JsonFields f = top.child(*s, "software");
@@ -77,6 +77,11 @@ Status parseProvenance(const JsonFields& top, Manifest& m) {
     MVHSI_RETURN_IF_ERROR(f.get("name", name));
     MVHSI_RETURN_IF_ERROR(f.get("time_s", t));
     m.scene = std::make_pair(name, t);
+  }
+  if (const json* r = top.object("run")) {
+    const JsonFields f = top.child(*r, "run");
+    MVHSI_RETURN_IF_ERROR(f.get("id", m.run.id));
+    MVHSI_RETURN_IF_ERROR(f.get("stage", m.run.stage));
   }
   if (const json* d = top.object("devices")) {
     for (auto it = d->begin(); it != d->end(); ++it) {

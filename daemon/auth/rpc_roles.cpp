@@ -40,6 +40,20 @@ constexpr std::array kRules = {
 
     RpcRule{"/mvhsi.v1.Scenes/ListScenes", V, false, ""},
     RpcRule{"/mvhsi.v1.Scenes/LoadScene", A, true, "scene,params"},
+
+    RpcRule{"/mvhsi.v1.Protocols/ListProtocols", V, false, ""},
+    RpcRule{"/mvhsi.v1.Protocols/ValidateProtocol", V, false, ""},
+    RpcRule{"/mvhsi.v1.Protocols/StartRun", O, true,
+            "protocol,file_name,subject_id,session_id,operator,ack_all"},
+    RpcRule{"/mvhsi.v1.Protocols/PauseRun", O, true, "run_id,reason,operator"},
+    RpcRule{"/mvhsi.v1.Protocols/ResumeRun", O, true, "run_id,reason,operator"},
+    RpcRule{"/mvhsi.v1.Protocols/StopRun", O, true, "run_id,reason,operator"},
+    RpcRule{"/mvhsi.v1.Protocols/AbortRun", O, true, "run_id,reason,operator"},
+    RpcRule{"/mvhsi.v1.Protocols/AckPrompt", O, true, "run_id,prompt_seq,operator"},
+    RpcRule{"/mvhsi.v1.Protocols/WatchRun", V, false, ""},
+    RpcRule{"/mvhsi.v1.Protocols/GetRun", V, false, ""},
+    RpcRule{"/mvhsi.v1.Protocols/ListRuns", V, false, ""},
+    RpcRule{"/mvhsi.v1.Protocols/DownloadRunFile", V, false, ""},
 };
 
 }  // namespace

@@ -10,7 +10,7 @@ namespace mvhsi::daemon {
 using drivers::ParamReader;
 
 std::vector<std::string> daemonSections() {
-  return {"sequencer", "storage", "processing", "preview", "server"};
+  return {"sequencer", "storage", "processing", "preview", "server", "time"};
 }
 
 namespace {
@@ -168,6 +168,11 @@ StatusOr<DaemonConfig> parseDaemonConfig(const YAML::Node& root, const std::stri
     sc.idle_timeout_s = p.number("idle_timeout_s", sc.idle_timeout_s, 1, 7 * 24 * 3600.0);
     sc.handshake_timeout_s = p.number("handshake_timeout_s", sc.handshake_timeout_s, 0.1, 600);
     sc.memory_mb = int(p.integer("memory_mb", sc.memory_mb, 16, 65536));
+    MVHSI_RETURN_IF_ERROR(p.finish());
+  }
+  {
+    ParamReader p = top.child("time");
+    c.time_scale = p.number("scale", c.time_scale, 0.001, 10000);
     MVHSI_RETURN_IF_ERROR(p.finish());
   }
   return c;

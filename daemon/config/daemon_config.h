@@ -94,6 +94,7 @@ struct DaemonConfig {
   ProcessingConfig processing;
   PreviewConfig preview;
   ServerConfig server;
+  double time_scale = 1;  // time.scale: the clock runs this many times faster (simulated rigs only)
 };
 
 // The daemon's top-level sections (for buildRig's unknown-key check).

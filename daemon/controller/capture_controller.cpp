@@ -169,6 +169,7 @@ StatusOr<std::string> CaptureController::start(const CaptureRequest& request, bo
   {
     std::unique_lock lock(mutex_);
     if (stopping_) return absl::UnavailableError("the daemon is shutting down; retry when it is back");
+    MVHSI_RETURN_IF_ERROR(checkRigHolder(request.run_id, "start captures"));
     if (capture_running_ || starting_)
       return absl::FailedPreconditionError(
           fmt::format("capture {} is running; wait for it to finish or abort it (mvhsictl abort)",
@@ -374,7 +375,13 @@ void CaptureController::processingThread(std::stop_token stop) {
       started.time = formatUtc(clock_.wallNow());
       started.message = "processing started";
       events_.publish(started);
-      ProcessingJob job{id, store_.captureDir(id), store_.root(), m->files};
+      ProcessingJob job{id, store_.captureDir(id), store_.root(), m->files, regionsFor(*m)};
+      std::stop_source job_stop;
+      std::stop_callback link(stop, [&job_stop] { job_stop.request_stop(); });
+      {
+        std::lock_guard lock(mutex_);
+        processing_cancel_ = &job_stop;
+      }
       outcome = runner_.run(
           job,
           [&](const ProcessingProgress& p) {
@@ -392,7 +399,9 @@ void CaptureController::processingThread(std::stop_token stop) {
             }
             events_.publish(e);
           },
-          stop);
+          job_stop.get_token());
+      std::lock_guard lock(mutex_);
+      processing_cancel_ = nullptr;
     }
     (void)catalogue_.setProcessing(id, outcome.state, outcome.error, formatUtc(clock_.wallNow()));
     DaemonEvent done;
@@ -463,68 +472,50 @@ StatusOr<std::string> CaptureController::abort(const std::string& id, const std:
   return status_.capture_id;
 }
 
-bool CaptureController::beginReconfiguring() {
+Status CaptureController::stopAfterStep(const std::string& id, const std::string& reason) {
   std::lock_guard lock(mutex_);
-  if (capture_running_ || starting_) return false;
-  ++reconfiguring_;
-  return true;
-}
-
-void CaptureController::endReconfiguring() {
-  std::lock_guard lock(mutex_);
-  --reconfiguring_;
-  cv_.notify_all();
-}
-
-StatusOr<PropertySnapshot> CaptureController::setProperty(const std::string& role, const std::string& name,
-                                                          const std::optional<drivers::PropertyValue>& value,
-                                                          const std::string& text) {
-  // Either no capture can start until the value is written, or one holds the rig and only properties
-  // settable while busy go through: decided once, so a capture starting meanwhile cannot slip in between.
-  const bool exclusive = beginReconfiguring();
-  auto p = devices_.setProperty(role, name, value, text, /*capture_holds_rig=*/!exclusive);
-  if (exclusive) endReconfiguring();
-  if (p.ok()) log_->info("{}.{} set to {}", role, name, p->value ? drivers::toString(*p->value) : "?");
-  return p;
-}
-
-Status CaptureController::loadScene(const std::string& scene,
-                                    const std::map<std::string, std::string>& params) {
-  auto* world = devices_.rig().world();
-  if (!world)
-    return absl::FailedPreconditionError("this rig is not simulated: scenes exist only on simulated rigs");
-  if (!beginReconfiguring())
-    return absl::FailedPreconditionError("a capture is running; load the scene between captures");
-  Status st = world->loadScene(scene, params);
-  endReconfiguring();
-  MVHSI_RETURN_IF_ERROR(st);
-  log_->info("scene '{}' loaded", scene);
+  if (!capture_running_ || status_.capture_id != id)
+    return absl::FailedPreconditionError(fmt::format("capture {} is not running", id));
+  control_->stopAfterStep(reason);
   return OkStatus();
 }
 
-Status CaptureController::deleteCapture(const std::string& id, bool force) {
+void CaptureController::cancelProcessing(const std::vector<std::string>& ids, const std::string& reason) {
+  std::vector<std::string> dropped;
   {
     std::lock_guard lock(mutex_);
-    if (capture_running_ && status_.capture_id == id)
-      return absl::FailedPreconditionError(fmt::format("capture {} is running; abort it first", id));
-    if (processing_now_ == id ||
-        std::find(processing_queue_.begin(), processing_queue_.end(), id) != processing_queue_.end())
-      return absl::FailedPreconditionError(fmt::format("capture {} is being processed; wait for it", id));
+    for (const std::string& id : ids) {
+      auto it = std::find(processing_queue_.begin(), processing_queue_.end(), id);
+      if (it != processing_queue_.end()) {
+        processing_queue_.erase(it);
+        dropped.push_back(id);
+      } else if (id == processing_now_ && processing_cancel_) {
+        processing_cancel_->request_stop();  // ends "interrupted"; processingThread reports it
+      }
+    }
+    status_.processing_queued = int(processing_queue_.size());
   }
-  if (!force) {
-    MVHSI_ASSIGN_OR_RETURN(auto users, catalogue_.referencing(id));
-    if (!users.empty())
-      return absl::FailedPreconditionError(
-          fmt::format("capture {} holds the white/dark references of {} capture(s) (e.g. {}); delete those "
-                      "first or use --force",
-                      id, users.size(), users.front()));
+  for (const std::string& id : dropped) {
+    const std::string error = "cancelled: " + reason;
+    (void)catalogue_.setProcessing(id, ProcessingState::Interrupted, error, formatUtc(clock_.wallNow()));
+    DaemonEvent done;
+    done.type = Type::ProcessingFinished;
+    done.capture_id = id;
+    done.state = "interrupted";
+    done.error = error;
+    done.fraction = 1.0;
+    done.time = formatUtc(clock_.wallNow());
+    done.message = "processing interrupted: " + error;
+    done.code = absl::StatusCode::kAborted;
+    events_.publish(done);
   }
-  MVHSI_RETURN_IF_ERROR(store_.deleteCapture(id));
-  MVHSI_RETURN_IF_ERROR(catalogue_.remove(id));
-  std::lock_guard lock(mutex_);
-  status_.captures = std::max(0, status_.captures - 1);
-  log_->info("capture {}: deleted", id);
-  return OkStatus();
+}
+
+std::filesystem::path CaptureController::regionsFor(const Manifest& m) const {
+  if (m.run.id.empty()) return {};
+  const fs::path p = store_.root() / "runs" / m.run.id / "regions.json";
+  std::error_code ec;
+  return fs::is_regular_file(p, ec) ? p : fs::path();
 }
 
 void CaptureController::shutdown(const std::string& reason) {

@@ -38,6 +38,7 @@ struct StatusSnapshot {
   int processing_queued = 0;
   std::string last_capture_id, last_capture_state, last_error;
   int captures = 0;
+  std::string run_id;  // the protocol run holding the rig
 };
 
 class CaptureController {
@@ -75,6 +76,18 @@ class CaptureController {
   // FailedPrecondition on a rig that is not simulated, or while a capture runs.
   Status loadScene(const std::string& scene, const std::map<std::string, std::string>& params);
 
+  // A protocol run holds the rig (docs/protocols.md): from claimRig() to releaseRig() captures whose request
+  // does not carry `run_id`, property writes (except settable_while_busy ones) and scene loads are refused
+  // with FailedPrecondition naming `description`. FailedPrecondition while a capture runs or another run
+  // holds the rig.
+  Status claimRig(const std::string& run_id, const std::string& description);
+  void releaseRig(const std::string& run_id);
+  // Lets the running capture `id` finish its step, then ends it aborted (a run stopping with the daemon).
+  Status stopAfterStep(const std::string& id, const std::string& reason);
+  // Drops these captures from the processing queue and stops the one processing among them; each ends
+  // "interrupted" with `reason` (a PROCESSING_FINISHED event says so).
+  void cancelProcessing(const std::vector<std::string>& ids, const std::string& reason);
+
   // SIGTERM: finish the running step, then stop; processing is interrupted. Blocks until both threads ended.
   void shutdown(const std::string& reason);
   // Second signal: cut the running step short too.
@@ -101,6 +114,9 @@ class CaptureController {
   // A property write or scene load that no capture may overlap: false while a capture holds the rig.
   bool beginReconfiguring();
   void endReconfiguring();
+  // FailedPrecondition naming the run that holds the rig, unless `run_id` is that run; mutex_ held.
+  Status checkRigHolder(const std::string& run_id, const char* what) const;
+  std::filesystem::path regionsFor(const capture::Manifest& m) const;
 
   DeviceManager& devices_;
   CaptureStore& store_;
@@ -126,6 +142,8 @@ class CaptureController {
   int reconfiguring_ = 0;  // property writes and scene loads under way (start() waits for them)
   std::deque<std::string> processing_queue_;
   std::string processing_now_;
+  std::stop_source* processing_cancel_ = nullptr;    // of the running job
+  std::string rig_holder_, rig_holder_description_;  // the protocol run that holds the rig
   std::jthread processing_thread_;
 };
 

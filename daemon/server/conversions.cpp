@@ -235,6 +235,8 @@ void toProto(const CatalogueEntry& e, pb::CaptureSummary* out) {
   out->set_finished_at(e.finished_at);
   out->set_error(e.error);
   out->set_references_from(e.references_from);
+  out->set_run_id(e.run_id);
+  out->set_run_stage(e.run_stage);
   out->set_files(e.files);
   out->set_bytes(e.bytes);
   out->set_steps_done(e.steps_done);
@@ -343,6 +345,7 @@ pb::DaemonStatus toProto(const DaemonStatusReport& r) {
   s.set_last_capture_id(c.last_capture_id);
   s.set_last_capture_state(c.last_capture_state);
   s.set_last_capture_state_enum(captureStateToProto(c.last_capture_state));
+  s.set_run_id(c.run_id);
   s.set_last_error(c.last_error);
   return s;
 }
@@ -422,6 +425,8 @@ StatusOr<CaptureRequest> fromProto(const pb::StartCaptureRequest& r) {
 
 StatusOr<CatalogueQuery> fromProto(const pb::ListCapturesRequest& r) {
   MVHSI_RETURN_IF_ERROR(checkText("subject_id", r.subject_id(), kIdLimit));
+  MVHSI_RETURN_IF_ERROR(checkText("session_id", r.session_id(), kIdLimit));
+  MVHSI_RETURN_IF_ERROR(checkText("run_id", r.run_id(), kIdLimit));
   if (!r.state().empty() && !capture::parseCaptureState(r.state()).ok())
     return absl::InvalidArgumentError(
         fmt::format("state: {} is not a capture state (in_progress, complete, incomplete, aborted, failed)",
@@ -436,6 +441,8 @@ StatusOr<CatalogueQuery> fromProto(const pb::ListCapturesRequest& r) {
   q.subject_id = r.subject_id();
   q.state = r.state();
   q.kind = r.kind();
+  q.session_id = r.session_id();
+  q.run_id = r.run_id();
   q.limit = r.limit();
   return q;
 }

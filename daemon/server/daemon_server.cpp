@@ -16,6 +16,7 @@
 #include "daemon/server/daemon_service.h"
 #include "daemon/server/devices_service.h"
 #include "daemon/server/preview_service.h"
+#include "daemon/server/protocols_service.h"
 #include "daemon/server/scenes_service.h"
 #include "daemon/server/streams.h"
 
@@ -36,7 +37,8 @@ class DaemonServer::Impl {
         captures_svc_(parts.controller, query_, gate_),
         daemon_svc_(reporter_, broadcaster_, gate_),
         preview_svc_(parts.preview, info_.preview, gate_),
-        scenes_svc_(parts.devices, parts.controller) {}
+        scenes_svc_(parts.devices, parts.controller),
+        protocols_svc_(parts.runner) {}
 
   Status secure(grpc::ServerBuilder& builder);
   void bound(grpc::ServerBuilder& builder) const;
@@ -61,6 +63,7 @@ class DaemonServer::Impl {
   PreviewService preview_svc_;
   ScenesService scenes_svc_;
   grpc::ResourceQuota quota_{"mvhsid"};
+  ProtocolsService protocols_svc_;
   std::unique_ptr<grpc::Server> server_;
   std::atomic<bool> serving_{false};  // read by the watchdog thread
 };
@@ -69,8 +72,8 @@ namespace {
 
 // Every mvhsi.v1 service this server registers; each of their methods must be in the role table.
 constexpr std::array kServices = {v1::Devices::service_full_name(), v1::Captures::service_full_name(),
-                                  v1::Daemon::service_full_name(), v1::Preview::service_full_name(),
-                                  v1::Scenes::service_full_name()};
+                                  v1::Daemon::service_full_name(),  v1::Preview::service_full_name(),
+                                  v1::Scenes::service_full_name(),  v1::Protocols::service_full_name()};
 
 int milliseconds(double s) { return static_cast<int>(std::min(s * 1000.0, 2e9)); }
 
@@ -145,6 +148,8 @@ Status DaemonServer::start() {
   builder.RegisterService(&impl_->daemon_svc_);
   builder.RegisterService(&impl_->preview_svc_);
   builder.RegisterService(&impl_->scenes_svc_);
+  builder.RegisterService(&impl_->protocols_svc_);
+  builder.SetMaxSendMessageSize(8 << 20);
   impl_->server_ = builder.BuildAndStart();
   if (!impl_->server_ || port_ == 0)
     return absl::UnavailableError(fmt::format(

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
-// The gRPC server of mvhsid: the mvhsi.v1 services (Devices, Captures, Daemon, Preview, Scenes, one file
-// each), the standard grpc.health.v1 health service and server reflection. Streams use the callback API.
-// absl::Status codes map one to one onto gRPC codes; messages say what to fix. In front of the services:
+// The gRPC server of mvhsid: the mvhsi.v1 services (Devices, Captures, Daemon, Preview, Scenes, Protocols,
+// one file each), the standard grpc.health.v1 health service and server reflection. Streams use the callback
+// API. absl::Status codes map one to one onto gRPC codes; messages say what to fix. In front of the services:
 // TLS and the auth processor (daemon/auth/), the audit interceptor, the stream limits, keepalive and idle
 // timeouts and a resource quota (docs/security.md).
 #pragma once
@@ -18,6 +18,7 @@
 #include "daemon/controller/capture_controller.h"
 #include "daemon/devices/device_manager.h"
 #include "daemon/preview/preview_hub.h"
+#include "daemon/protocol/protocol_runner.h"
 #include "daemon/storage/capture_store.h"
 #include "daemon/storage/catalogue.h"
 
@@ -38,6 +39,7 @@ struct ServerParts {
   CaptureController& controller;
   PreviewHub& preview;
   Clock& clock;
+  protocol::ProtocolRunner& runner;
 };
 
 class DaemonServer {

@@ -12,6 +12,7 @@
 #include "core/base/hash_chain.h"
 #include "daemon/auth/rpc_roles.h"
 #include "daemon/auth/token_store.h"
+#include "daemon/protocol/controller_run_rig.h"
 #include "daemon/server/daemon_server.h"
 #include "mvhsi/v1/captures.grpc.pb.h"
 #include "mvhsi/v1/daemon.grpc.pb.h"
@@ -39,6 +40,9 @@ class AuthServerTest : public testing::DaemonFixture {
   }
   void TearDown() override {
     server_.reset();
+    runner_.reset();
+    run_rig_.reset();
+    runs_.reset();
     preview_.reset();
     DaemonFixture::TearDown();
   }
@@ -49,8 +53,14 @@ class AuthServerTest : public testing::DaemonFixture {
     sc.max_streams = max_streams;
     sc.max_streams_per_client = per_client;
     preview_ = std::make_unique<PreviewHub>(*devices_, config_.preview, clock_, log_);
+    runs_ = std::make_unique<protocol::RunStore>(store_->root());
+    ASSERT_TRUE(runs_->init().ok());
+    run_rig_ =
+        std::make_unique<protocol::ControllerRunRig>(*controller_, *devices_, *store_, config_.sequencer, "");
+    runner_ = std::make_unique<protocol::ProtocolRunner>(*run_rig_, *runs_, clock_, protocol::RunnerOptions{},
+                                                         log_);
     server_ = std::make_unique<DaemonServer>(
-        ServerParts{*devices_, *store_, *catalogue_, *controller_, *preview_, clock_},
+        ServerParts{*devices_, *store_, *catalogue_, *controller_, *preview_, clock_, *runner_},
         ServerInfo{"127.0.0.1:0", "unit-rig.yaml", config_.preview, sc}, log_);
     const Status st = server_->start();
     ASSERT_TRUE(st.ok()) << st;
@@ -131,6 +141,9 @@ class AuthServerTest : public testing::DaemonFixture {
   std::map<Role, std::string> token_;
   std::string existing_;
   std::unique_ptr<PreviewHub> preview_;
+  std::unique_ptr<protocol::RunStore> runs_;
+  std::unique_ptr<protocol::ControllerRunRig> run_rig_;
+  std::unique_ptr<protocol::ProtocolRunner> runner_;
   std::unique_ptr<DaemonServer> server_;
   std::shared_ptr<grpc::Channel> channel_;
 };

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <functional>
 
+#include "daemon/protocol/controller_run_rig.h"
 #include "daemon/server/conversions.h"
 #include "mvhsi/v1/captures.grpc.pb.h"
 #include "mvhsi/v1/daemon.grpc.pb.h"
@@ -32,8 +33,14 @@ class DaemonServerTest : public testing::DaemonFixture {
   }
   void startServer() {
     preview_ = std::make_unique<PreviewHub>(*devices_, config_.preview, clock_, log_);
+    runs_ = std::make_unique<protocol::RunStore>(store_->root());
+    ASSERT_TRUE(runs_->init().ok());
+    run_rig_ =
+        std::make_unique<protocol::ControllerRunRig>(*controller_, *devices_, *store_, config_.sequencer, "");
+    runner_ = std::make_unique<protocol::ProtocolRunner>(*run_rig_, *runs_, clock_, protocol::RunnerOptions{},
+                                                         log_);
     server_ = std::make_unique<DaemonServer>(
-        ServerParts{*devices_, *store_, *catalogue_, *controller_, *preview_, clock_},
+        ServerParts{*devices_, *store_, *catalogue_, *controller_, *preview_, clock_, *runner_},
         ServerInfo{"127.0.0.1:0", "unit-rig.yaml", config_.preview, ServerConfig{}}, log_);
     ASSERT_TRUE(server_->start().ok());
     auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(server_->port()),
@@ -46,6 +53,8 @@ class DaemonServerTest : public testing::DaemonFixture {
   }
   void stopServer() {
     server_.reset();
+    runner_.reset();
+    run_rig_.reset();
     preview_.reset();
   }
   void TearDown() override {
@@ -78,6 +87,9 @@ class DaemonServerTest : public testing::DaemonFixture {
   }
 
   std::unique_ptr<PreviewHub> preview_;
+  std::unique_ptr<protocol::RunStore> runs_;
+  std::unique_ptr<protocol::ControllerRunRig> run_rig_;
+  std::unique_ptr<protocol::ProtocolRunner> runner_;
   std::unique_ptr<DaemonServer> server_;
   std::unique_ptr<pb::Captures::Stub> captures_;
   std::unique_ptr<pb::Devices::Stub> devices_stub_;
