@@ -82,7 +82,7 @@ class TlsClientTest(unittest.TestCase):
                 raise RuntimeError("mvhsid did not start; see " + cls.log.name)
             time.sleep(0.05)
         cls.port = int(slurp(port_file))
-        cls.server = f"localhost:{cls.port}"
+        cls.server = f"127.0.0.1:{cls.port}"
 
     @classmethod
     def tearDownClass(cls):
@@ -173,7 +173,7 @@ class TlsClientTest(unittest.TestCase):
                     time.sleep(0.05)
                 read = lambda n: slurp(self.file(n), "rb")
                 creds = grpc.ssl_channel_credentials(read("ca.crt"), read("tech-07.key"), read("tech-07.crt"))
-                with grpc.secure_channel(f"localhost:{int(slurp(port_file))}", creds) as ch:
+                with grpc.secure_channel(f"127.0.0.1:{int(slurp(port_file))}", creds) as ch:
                     cap = pb["captures_pb2_grpc"].CapturesStub(ch)
                     req = pb["captures_pb2"].StartCaptureRequest(wavelengths_nm=[560], skip_processing=True)
                     events = list(cap.StartCapture(req, timeout=60))  # OU=operator may capture …
