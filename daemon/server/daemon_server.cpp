@@ -33,12 +33,12 @@ class DaemonServer::Impl {
         clock_(parts.clock),
         limits_(info_.server.max_streams, info_.server.max_streams_per_client),
         gate_(limits_, identifier_),
-        devices_svc_(parts.devices, parts.controller),
+        devices_svc_(parts.devices, parts.controller, gate_),
         captures_svc_(parts.controller, query_, gate_),
         daemon_svc_(reporter_, broadcaster_, gate_),
         preview_svc_(parts.preview, info_.preview, gate_),
         scenes_svc_(parts.devices, parts.controller),
-        protocols_svc_(parts.runner) {}
+        protocols_svc_(parts.runner, gate_) {}
 
   Status secure(grpc::ServerBuilder& builder);
   void bound(grpc::ServerBuilder& builder) const;

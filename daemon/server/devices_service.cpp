@@ -3,6 +3,7 @@
 
 #include "daemon/server/conversions.h"
 #include "daemon/server/device_event_stream.h"
+#include "daemon/server/streams.h"
 #include "daemon/server/unary.h"
 
 namespace mvhsi::daemon {
@@ -33,9 +34,12 @@ grpc::ServerUnaryReactor* DevicesService::SetProperty(grpc::CallbackServerContex
   return finishUnary(ctx, p.status());
 }
 
-grpc::ServerWriteReactor<v1::DeviceEvent>* DevicesService::WatchDevices(grpc::CallbackServerContext*,
+grpc::ServerWriteReactor<v1::DeviceEvent>* DevicesService::WatchDevices(grpc::CallbackServerContext* ctx,
                                                                         const v1::WatchDevicesRequest*) {
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::DeviceEvent>(toGrpc(slot.status()));
   auto* stream = new DeviceEventStream(controller_.events());
+  stream->holdSlot(std::move(*slot));
   stream->start();
   return stream;
 }

@@ -5,14 +5,15 @@
 
 #include "daemon/controller/capture_controller.h"
 #include "daemon/devices/device_manager.h"
+#include "daemon/server/stream_limits.h"
 #include "mvhsi/v1/devices.grpc.pb.h"
 
 namespace mvhsi::daemon {
 
 class DevicesService final : public ::mvhsi::v1::Devices::CallbackService {
  public:
-  DevicesService(DeviceManager& devices, CaptureController& controller)
-      : devices_(devices), controller_(controller) {}
+  DevicesService(DeviceManager& devices, CaptureController& controller, const StreamGate& gate)
+      : devices_(devices), controller_(controller), gate_(gate) {}
 
   grpc::ServerUnaryReactor* ListDevices(grpc::CallbackServerContext* ctx, const v1::ListDevicesRequest* req,
                                         v1::ListDevicesResponse* resp) override;
@@ -26,6 +27,7 @@ class DevicesService final : public ::mvhsi::v1::Devices::CallbackService {
  private:
   DeviceManager& devices_;
   CaptureController& controller_;
+  const StreamGate& gate_;
 };
 
 }  // namespace mvhsi::daemon

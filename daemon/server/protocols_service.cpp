@@ -156,9 +156,12 @@ grpc::ServerUnaryReactor* ProtocolsService::AckPrompt(CallbackServerContext* ctx
   return finishUnary(ctx, st);
 }
 
-grpc::ServerWriteReactor<v1::RunDocument>* ProtocolsService::WatchRun(CallbackServerContext*,
+grpc::ServerWriteReactor<v1::RunDocument>* ProtocolsService::WatchRun(CallbackServerContext* ctx,
                                                                       const v1::WatchRunRequest* req) {
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::RunDocument>(toGrpc(slot.status()));
   auto* stream = new RunDocumentStream(runner_);
+  stream->holdSlot(std::move(*slot));
   const std::string id = req->run_id().empty() ? runner_.activeRunId() : req->run_id();
   if (id.empty()) {
     stream->reject(grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
@@ -201,7 +204,9 @@ grpc::ServerUnaryReactor* ProtocolsService::ListRuns(CallbackServerContext* ctx,
 }
 
 grpc::ServerWriteReactor<v1::FileChunk>* ProtocolsService::DownloadRunFile(
-    CallbackServerContext*, const v1::DownloadRunFileRequest* req) {
+    CallbackServerContext* ctx, const v1::DownloadRunFileRequest* req) {
+  auto slot = gate_.admit(*ctx);
+  if (!slot.ok()) return new RejectedStream<v1::FileChunk>(toGrpc(slot.status()));
   if (!proto::isValidRunId(req->run_id()))
     return new RejectedStream<v1::FileChunk>(
         grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "'" + req->run_id() + "' is not a run id"));
@@ -214,7 +219,9 @@ grpc::ServerWriteReactor<v1::FileChunk>* ProtocolsService::DownloadRunFile(
   const auto path = runner_.store().runDir(req->run_id()) / req->path();
   auto sha = sha256File(path);
   if (!sha.ok()) return new RejectedStream<v1::FileChunk>(toGrpc(sha.status()));
-  return new FileStream(path, req->offset(), *sha);
+  auto* stream = new FileStream(path, req->offset(), *sha);
+  stream->holdSlot(std::move(*slot));
+  return stream;
 }
 
 }  // namespace mvhsi::daemon

@@ -5,13 +5,14 @@
 #pragma once
 
 #include "daemon/protocol/protocol_runner.h"
+#include "daemon/server/stream_limits.h"
 #include "mvhsi/v1/protocols.grpc.pb.h"
 
 namespace mvhsi::daemon {
 
 class ProtocolsService final : public ::mvhsi::v1::Protocols::CallbackService {
  public:
-  explicit ProtocolsService(protocol::ProtocolRunner& runner) : runner_(runner) {}
+  ProtocolsService(protocol::ProtocolRunner& runner, const StreamGate& gate) : runner_(runner), gate_(gate) {}
 
   grpc::ServerUnaryReactor* ListProtocols(grpc::CallbackServerContext* ctx,
                                           const v1::ListProtocolsRequest* req,
@@ -45,6 +46,7 @@ class ProtocolsService final : public ::mvhsi::v1::Protocols::CallbackService {
   Status describe(const std::string& run_id, bool with_files, v1::RunInfo* out) const;
 
   protocol::ProtocolRunner& runner_;
+  const StreamGate& gate_;
 };
 
 }  // namespace mvhsi::daemon

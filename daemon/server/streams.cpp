@@ -22,98 +22,23 @@ EventHub::Callback EventStream::callback() {
   return [this](const DaemonEvent& e) { onEvent(e); };
 }
 
-void EventStream::attach(uint64_t token) { release(token); }
-
-void EventStream::reject(const grpc::Status& status) {
-  {
-    std::lock_guard lock(mutex_);
-    finished_ = true;
-    Finish(status);
-  }
-  release(0);
-}
-
 void EventStream::finalOnly(const std::vector<DaemonEvent>& events) {
   {
     std::lock_guard lock(mutex_);
-    for (const DaemonEvent& e : events) queue_.push_back(toProto(e));
-    closing_ = true;
-    final_ = finalStatus(events.back());
-    pump();
+    for (const DaemonEvent& e : events) push(toProto(e));
+    closeWith(finalStatus(events.back()));
   }
-  release(0);
-}
-
-void EventStream::release(uint64_t token) {
-  {
-    std::lock_guard lock(mutex_);
-    token_ = token;
-    released_ = true;
-    if (!done_) return;
-  }
-  destroy();
-}
-
-void EventStream::destroy() {
-  if (token_) hub_.unsubscribe(token_);  // waits for a callback in progress to return
-  delete this;
-}
-
-void EventStream::OnWriteDone(bool ok) {
-  std::lock_guard lock(mutex_);
-  writing_ = false;
-  if (!ok) {
-    if (!finished_) {
-      finished_ = true;
-      Finish(grpc::Status(grpc::StatusCode::CANCELLED, "client went away"));
-    }
-    return;
-  }
-  pump();
-}
-
-void EventStream::OnCancel() {
-  std::lock_guard lock(mutex_);
-  if (!finished_) {
-    finished_ = true;
-    Finish(grpc::Status(grpc::StatusCode::CANCELLED, "cancelled by the client"));
-  }
-}
-
-void EventStream::OnDone() {
-  {
-    std::lock_guard lock(mutex_);
-    done_ = true;
-    if (!released_) return;  // release() destroys it
-  }
-  destroy();
+  attach(0);
 }
 
 void EventStream::onEvent(const DaemonEvent& e) {
   std::lock_guard lock(mutex_);
-  if (finished_ || closing_) return;
-  queue_.push_back(toProto(e));
+  if (!accepting()) return;
+  push(toProto(e));
   const bool last =
       (e.type == DaemonEvent::Type::CaptureFinished && !(include_processing_ && e.processing_follows)) ||
       (e.type == DaemonEvent::Type::ProcessingFinished && include_processing_);
-  if (last) {
-    closing_ = true;
-    final_ = finalStatus(e);
-  }
-  pump();
-}
-
-void EventStream::pump() {
-  if (writing_ || finished_) return;
-  if (!queue_.empty()) {
-    current_ = std::move(queue_.front());
-    queue_.pop_front();
-    writing_ = true;
-    StartWrite(&current_);
-  } else if (closing_) {
-    finished_ = true;
-    Finish(final_);
-  }
+  if (last) closeWith(finalStatus(e));
 }
 
 // ---- file download

@@ -23,6 +23,7 @@
 #include "daemon/controller/event_hub.h"
 #include "daemon/preview/preview_hub.h"
 #include "daemon/server/conversions.h"
+#include "daemon/server/queued_stream.h"
 #include "daemon/server/stream_limits.h"
 
 namespace mvhsi::daemon {
@@ -37,41 +38,21 @@ class RejectedStream final : public grpc::ServerWriteReactor<Message> {
 };
 
 // One capture's events; ends after CAPTURE_FINISHED (or PROCESSING_FINISHED when it includes processing)
-// with the outcome's status code. Events arrive from the EventHub under its lock: they are only queued.
-// The handler that creates the stream ends its part with exactly one of attach(), reject() or finalOnly();
-// until then the stream outlives OnDone, since events (and the end) may come before the handler knows its
-// subscription token.
-class EventStream final : public grpc::ServerWriteReactor<pb::CaptureEvent>, public HoldsStreamSlot {
+// with the outcome's status code. The handler ends its part with attach(), reject() or finalOnly().
+class EventStream final : public QueuedStream<pb::CaptureEvent> {
  public:
   EventStream(EventHub& hub, bool include_processing) : hub_(hub), include_processing_(include_processing) {}
 
   EventHub::Callback callback();
-  // Subscribed to the hub with `token` (0: not subscribed).
-  void attach(uint64_t token);
-  // Ends the stream without events (request refused).
-  void reject(const grpc::Status& status);
   // A capture the hub has no events of: its final events, then the end as the last of them says.
   void finalOnly(const std::vector<DaemonEvent>& events);
 
-  void OnWriteDone(bool ok) override;
-  void OnCancel() override;
-  void OnDone() override;
-
  private:
   void onEvent(const DaemonEvent& e);
-  void pump();                   // mutex_ held
-  void release(uint64_t token);  // the handler is done with the stream
-  void destroy();                // unsubscribes and deletes; neither lock held
+  void unsubscribe(uint64_t token) override { hub_.unsubscribe(token); }
 
   EventHub& hub_;
   bool include_processing_;
-  std::mutex mutex_;
-  uint64_t token_ = 0;
-  bool released_ = false, done_ = false;
-  std::deque<pb::CaptureEvent> queue_;
-  pb::CaptureEvent current_;
-  bool writing_ = false, closing_ = false, finished_ = false;
-  grpc::Status final_;
 };
 
 // A file in 1 MiB chunks from `offset`; the first chunk carries the expected SHA-256.

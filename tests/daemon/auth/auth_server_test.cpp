@@ -17,6 +17,7 @@
 #include "mvhsi/v1/captures.grpc.pb.h"
 #include "mvhsi/v1/daemon.grpc.pb.h"
 #include "mvhsi/v1/devices.grpc.pb.h"
+#include "mvhsi/v1/protocols.grpc.pb.h"
 #include "mvhsi/v1/scenes.grpc.pb.h"
 #include "tests/daemon/daemon_fixture.h"
 
@@ -347,6 +348,71 @@ TEST_F(AuthServerTest, WatchStatusFloodIsBoundedAndDoesNotStallTheBroadcaster) {
   }));
   for (auto& o : streams) o.ctx->TryCancel();
   for (auto& o : streams) (void)o.reader->Finish();
+}
+
+// Every streaming call counts against the same limits: device-event watchers fill a client's share, and that
+// client's run watch and run download are refused until one of its streams closes.
+TEST_F(AuthServerTest, DeviceAndRunStreamsCountAgainstTheStreamLimits) {
+  constexpr int kPerClient = 2;
+  startServer(16, kPerClient);
+  auto devices = pb::Devices::NewStub(channel_);
+  auto protocols = pb::Protocols::NewStub(channel_);
+  struct Watch {
+    std::unique_ptr<grpc::ClientContext> ctx;
+    std::unique_ptr<grpc::ClientReader<pb::DeviceEvent>> reader;
+  };
+  std::vector<Watch> watches;
+  for (int i = 0; i < kPerClient; ++i) {
+    Watch w{context(token_[Role::Viewer]), nullptr};
+    w.reader = devices->WatchDevices(w.ctx.get(), pb::WatchDevicesRequest());
+    watches.push_back(std::move(w));
+  }
+  // What a viewer's WatchRun ends with (no run is active: FAILED_PRECONDITION once it is admitted).
+  const auto watchRun = [&] {
+    auto ctx = context(token_[Role::Viewer], 5);
+    auto reader = protocols->WatchRun(ctx.get(), pb::WatchRunRequest());
+    pb::RunDocument doc;
+    while (reader->Read(&doc)) {
+    }
+    return reader->Finish();
+  };
+  // The watchers are admitted asynchronously: wait until they hold the client's share.
+  grpc::Status st;
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    st = watchRun();
+    if (st.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << st.error_message();
+  EXPECT_THAT(st.error_message(), HasSubstr("'viewer-1' already has 2 open streams"));
+
+  pb::DownloadRunFileRequest download;
+  download.set_run_id("20261224T120000Z-000000");
+  download.set_path("report.html");
+  auto dctx = context(token_[Role::Viewer], 5);
+  auto dreader = protocols->DownloadRunFile(dctx.get(), download);
+  pb::FileChunk chunk;
+  EXPECT_FALSE(dreader->Read(&chunk));
+  EXPECT_EQ(dreader->Finish().error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+
+  // Another client is not affected.
+  auto octx = context(token_[Role::Operator], 5);
+  auto oreader = protocols->WatchRun(octx.get(), pb::WatchRunRequest());
+  pb::RunDocument doc;
+  EXPECT_FALSE(oreader->Read(&doc));
+  EXPECT_EQ(oreader->Finish().error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+
+  // A closed watcher frees its slot.
+  watches.front().ctx->TryCancel();
+  (void)watches.front().reader->Finish();
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    st = watchRun();
+    if (st.error_code() == grpc::StatusCode::FAILED_PRECONDITION) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << st.error_message();
+  for (auto& w : watches) w.ctx->TryCancel();
+  for (size_t i = 1; i < watches.size(); ++i) (void)watches[i].reader->Finish();
 }
 
 }  // namespace
