@@ -79,6 +79,7 @@ if(ARAVIS_FOUND)
 endif()
 
 add_library(mvhsi_drivers_tunable_filter tunable_filter/tunable_filter.cpp tunable_filter/sim_tunable_filter.cpp
+  tunable_filter/lctf_state.cpp
   tunable_filter/varispec_protocol.cpp tunable_filter/varispec_tunable_filter.cpp
   tunable_filter/kurios_protocol.cpp tunable_filter/kurios_tunable_filter.cpp)
 target_link_libraries(mvhsi_drivers_tunable_filter PUBLIC mvhsi_drivers_simulation mvhsi_drivers_transport_serial)

@@ -14,6 +14,7 @@
 #include "drivers/transport/serial_session.h"
 #include "drivers/transport/termios_serial_port.h"
 #include "drivers/tunable_filter/kurios_protocol.h"
+#include "drivers/tunable_filter/lctf_state.h"
 #include "drivers/tunable_filter/tunable_filter.h"
 
 namespace mvhsi::drivers {
@@ -60,22 +61,17 @@ class KuriosTunableFilter final : public DeviceBase<TunableFilter> {
   void doClose() noexcept override;
   Status start(std::stop_token cancel);
   Status check(Status st) { return session_.check(std::move(st)); }
-  Status checkRange(double nm) const;
   void registerProperties();
 
   KuriosConfig config_;
   Clock& clock_;
   transport::SerialSession session_;
   KuriosProtocol protocol_;
-  mutable std::mutex state_mutex_;  // what getters read: no I/O behind a property
-  FilterRange range_;
-  std::string serial_;
-  std::string firmware_;
+  LctfState state_;                 // what getters read: no I/O behind a property
+  mutable std::mutex extra_mutex_;  // the Kurios' own read-outs below
+  KuriosBandwidth bandwidth_;
   std::string identity_;
-  double commanded_nm_ = 0;
   double temperature_c_ = 0;
-  bool sequence_armed_ = false;
-  Clock::TimePoint settled_at_{};
 };
 
 }  // namespace mvhsi::drivers

@@ -13,6 +13,7 @@
 #include "drivers/common/device_base.h"
 #include "drivers/transport/serial_session.h"
 #include "drivers/transport/termios_serial_port.h"
+#include "drivers/tunable_filter/lctf_state.h"
 #include "drivers/tunable_filter/tunable_filter.h"
 #include "drivers/tunable_filter/varispec_protocol.h"
 
@@ -56,20 +57,13 @@ class VarispecTunableFilter final : public DeviceBase<TunableFilter> {
   void doClose() noexcept override;
   Status start(std::stop_token cancel);  // the controller's start-up, session_.io() held
   Status check(Status st) { return session_.check(std::move(st)); }
-  Status checkRange(double nm) const;
   void registerProperties();
 
   VarispecConfig config_;
   Clock& clock_;
   transport::SerialSession session_;
   VarispecProtocol protocol_;
-  mutable std::mutex state_mutex_;  // what getters read: no I/O behind a property
-  FilterRange range_;
-  std::string serial_;  // from V?, once open
-  std::string firmware_;
-  double commanded_nm_ = 0;
-  bool sequence_armed_ = false;
-  Clock::TimePoint settled_at_{};
+  LctfState state_;  // what getters read: no I/O behind a property
 };
 
 }  // namespace mvhsi::drivers

@@ -35,7 +35,7 @@ mvhsi_add_gtest(test_drivers_serial
     transport/serial_link_test.cpp transport/termios_serial_port_test.cpp
     tunable_filter/varispec_protocol_test.cpp tunable_filter/varispec_tunable_filter_test.cpp
     tunable_filter/varispec_pty_test.cpp tunable_filter/kurios_protocol_test.cpp
-    tunable_filter/kurios_tunable_filter_test.cpp
+    tunable_filter/kurios_tunable_filter_test.cpp tunable_filter/lctf_state_test.cpp
     light_source/cornerstone_protocol_test.cpp light_source/cornerstone_light_source_test.cpp
     rig/serial_rig_config_test.cpp
   LIBS mvhsi_drivers_rig mvhsi_drivers_serial_sims)
