@@ -6,29 +6,10 @@
 set -euo pipefail
 build=$(cd "${1:-build}" && pwd) || { echo "demo: no build directory ${1:-build}" >&2; exit 1; }
 here=$(cd "$(dirname "$0")/.." && pwd)
-mvhsid=$build/daemon/mvhsid
-mvhsictl=$build/clients/mvhsictl/mvhsictl
-mvhsi=$build/tools/mvhsi/mvhsi
 data=$PWD/demo-data
 config=$here/daemon/config/sim-rig.yaml
-
-say() { printf '\033[1mdemo:\033[0m %s\n' "$*"; }
-die() { printf 'demo: FAILED: %s\n' "$*" >&2; exit 1; }
-
-for b in "$mvhsid" "$mvhsictl"; do [ -x "$b" ] || die "$b not built (run: make build)"; done
-mkdir -p "$data"
-log=$data/mvhsid.log
-port_file=$data/port
-rm -f "$port_file"
-
-# Processing needs `mvhsi fuse`; a build without it still demonstrates acquisition, and says so.
-processing=(--no-processing)
-if [ -x "$mvhsi" ] && "$mvhsi" --help 2>/dev/null | grep -qw fuse; then
-  processing=()
-  export PATH="$(dirname "$mvhsi"):$PATH"
-else
-  say "this build's mvhsi has no 'fuse' subcommand yet: captures are taken, processing is skipped"
-fi
+source "$here/tools/demo_common.sh"
+find_processing "captures are taken, processing is skipped"
 
 # The 3-D half needs a rig calibration. A real rig is calibrated once per set-up (docs/reconstruction.md);
 # here the simulated rig is photographed like one: 15 mono board shots without the tube (15 mm squares) and
@@ -74,31 +55,8 @@ if [ -s "$rig" ] && [ ${#processing[@]} -eq 0 ]; then
   processing=(--rig "$rig")
 fi
 
-daemon_pid=
-cleanup() {
-  if [ -n "$daemon_pid" ] && kill -0 "$daemon_pid" 2>/dev/null; then
-    kill -TERM "$daemon_pid" 2>/dev/null || true
-    for _ in $(seq 100); do kill -0 "$daemon_pid" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL "$daemon_pid" 2>/dev/null || true
-  fi
-}
-trap cleanup EXIT
-trap 'die "interrupted"' INT TERM
-
 say "starting mvhsid on the simulated rig ($config), data in $data"
-"$mvhsid" --config "$config" --listen 127.0.0.1:0 --data "$data" --port-file "$port_file" "${processing[@]}" \
-  >"$log" 2>&1 &
-daemon_pid=$!
-for _ in $(seq 300); do
-  [ -s "$port_file" ] && break
-  kill -0 "$daemon_pid" 2>/dev/null || { tail -n 20 "$log" >&2; die "mvhsid exited during start-up (log: $log)"; }
-  sleep 0.1
-done
-[ -s "$port_file" ] || { tail -n 20 "$log" >&2; die "mvhsid did not start within 30 s (log: $log)"; }
-server=127.0.0.1:$(cat "$port_file")
-ctl() { "$mvhsictl" --server "$server" "$@"; }
-for _ in $(seq 100); do ctl status >/dev/null 2>&1 && break; sleep 0.1; done
-ctl status >/dev/null || die "mvhsid on $server does not answer (log: $log)"
+start_daemon "${processing[@]}"
 ctl status
 
 say "reference capture: white tile, then dark frames (5 bands, LCTF mode)"
@@ -142,9 +100,5 @@ else
   say "results:      none (processing skipped)"
 fi
 
-say "stopping mvhsid"
-kill -TERM "$daemon_pid"
-wait "$daemon_pid" && rc=0 || rc=$?
-daemon_pid=
-[ "$rc" -eq 0 ] || die "mvhsid exited with status $rc on SIGTERM (log: $log)"
+stop_daemon
 say "done; daemon log: $log"
