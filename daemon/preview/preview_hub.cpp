@@ -7,11 +7,22 @@
 
 namespace mvhsi::daemon {
 
+using namespace std::chrono_literals;
+
+struct PreviewHub::CaptureFrame {
+  cv::Mat pixels;
+  int bit_depth = 8;
+  double wavelength_nm = 0;
+  std::string capture_id;
+};
+
 struct PreviewHub::Source {
   PreviewSourceKind kind;
   std::map<uint64_t, std::pair<double, Callback>> subscribers;  // token → (fps, callback)
   std::jthread thread;
   uint64_t index = 0;
+  std::optional<CaptureFrame> capture_frame;  // queued for the thread
+  int delivering = 0;                         // callbacks running outside the lock
 };
 
 PreviewHub::PreviewHub(DeviceManager& devices, PreviewConfig config, Clock& clock,
@@ -21,12 +32,12 @@ PreviewHub::PreviewHub(DeviceManager& devices, PreviewConfig config, Clock& cloc
 PreviewHub::~PreviewHub() { stop(); }
 
 void PreviewHub::stop() {
-  std::map<PreviewSourceKind, std::unique_ptr<Source>> sources;
   {
     std::lock_guard lock(mutex_);
     stopped_ = true;
     for (auto& [k, s] : sources_) s->thread.request_stop();
   }
+  changed_.notify_all();
   for (auto& [k, s] : sources_)
     if (s->thread.joinable()) s->thread.join();
 }
@@ -68,78 +79,118 @@ StatusOr<uint64_t> PreviewHub::subscribe(PreviewSourceKind kind, double fps, Cal
 }
 
 void PreviewHub::unsubscribe(uint64_t token) {
-  std::lock_guard lock(mutex_);
-  for (auto& [k, s] : sources_) s->subscribers.erase(token);
+  std::unique_lock lock(mutex_);
+  for (auto& [k, s] : sources_) {
+    if (s->subscribers.erase(token) == 0) continue;
+    // Its callback may be running on the source's thread: the caller is about to free what it uses.
+    if (s->thread.get_id() != std::this_thread::get_id())
+      changed_.wait(lock, [&] { return s->delivering == 0; });
+  }
 }
 
-void PreviewHub::publish(Source& s, std::shared_ptr<const PreviewImage> image) {
-  // Called with mutex_ held.
-  for (auto& [token, sub] : s.subscribers) sub.second(image);
+void PreviewHub::deliver(Source& s, std::shared_ptr<const PreviewImage> image,
+                         std::unique_lock<std::mutex>& lock) {
+  std::vector<Callback> callbacks;
+  for (auto& [token, sub] : s.subscribers) callbacks.push_back(sub.second);
+  ++s.delivering;
+  lock.unlock();
+  for (const Callback& c : callbacks) c(image);
+  lock.lock();
+  --s.delivering;
+  changed_.notify_all();
 }
 
 void PreviewHub::publishCaptureFrame(const std::string& capture_id, bool from_dslr, double wavelength_nm,
                                      const cv::Mat& image) {
-  std::lock_guard lock(mutex_);
-  auto it = sources_.find(from_dslr ? PreviewSourceKind::Dslr : PreviewSourceKind::Ccd);
-  if (it == sources_.end() || it->second->subscribers.empty()) return;
+  {
+    std::lock_guard lock(mutex_);
+    auto it = sources_.find(from_dslr ? PreviewSourceKind::Dslr : PreviewSourceKind::Ccd);
+    if (it == sources_.end() || it->second->subscribers.empty()) return;
+    const int bits =
+        from_dslr ? (image.depth() == CV_16U ? 16 : 8) : devices_.rig().ccd()->settings().bit_depth;
+    // A copy: the sequencer owns its buffer and goes on with it.
+    it->second->capture_frame = CaptureFrame{
+        .pixels = image.clone(), .bit_depth = bits, .wavelength_nm = wavelength_nm, .capture_id = capture_id};
+  }
+  changed_.notify_all();
+}
+
+std::shared_ptr<PreviewImage> PreviewHub::toImage(Source& s, CaptureFrame frame) {
   auto img = std::make_shared<PreviewImage>();
-  const int bits =
-      from_dslr ? (image.depth() == CV_16U ? 16 : 8) : devices_.rig().ccd()->settings().bit_depth;
-  img->bgr8 = toPreview(image, bits, config_.max_side);
-  img->source = it->first;
-  img->index = ++it->second->index;
+  img->bgr8 = toPreview(frame.pixels, frame.bit_depth, config_.max_side);
+  img->source = s.kind;
   img->time = capture::formatUtc(clock_.wallNow());
-  img->wavelength_nm = wavelength_nm;
-  img->capture_id = capture_id;
-  publish(*it->second, img);
+  img->wavelength_nm = frame.wavelength_nm;
+  img->capture_id = std::move(frame.capture_id);
+  return img;
+}
+
+// A live-view frame when no capture holds the cameras (nullptr otherwise or on failure).
+std::shared_ptr<PreviewImage> PreviewHub::liveFrame(Source& s, std::stop_token stop) {
+  if (devices_.captureActive() || !devices_.acquisition().tryAcquire()) return nullptr;
+  StatusOr<cv::Mat> frame = absl::UnknownError("no frame");
+  int bits = 8;
+  if (s.kind == PreviewSourceKind::Dslr) {
+    frame = devices_.rig().dslr()->liveViewFrame(config_.max_side);
+  } else {
+    auto* ccd = devices_.rig().ccd();
+    const drivers::FrameSettings set = ccd->settings();
+    bits = set.bit_depth;
+    auto f = ccd->snap(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                           std::chrono::duration<double>(set.exposure_s + 2.0)),
+                       stop);
+    frame = f.ok() ? StatusOr<cv::Mat>(f->pixels) : StatusOr<cv::Mat>(f.status());
+  }
+  devices_.acquisition().release();
+  if (!frame.ok()) {
+    if (frame.status().code() != absl::StatusCode::kAborted)
+      log_->debug("preview: {}", messageOf(frame.status()));
+    return nullptr;
+  }
+  return toImage(s, CaptureFrame{.pixels = *frame, .bit_depth = bits, .wavelength_nm = 0, .capture_id = ""});
 }
 
 void PreviewHub::produce(Source& s, std::stop_token stop) {
-  auto nextPeriod = [&]() -> Clock::Duration {
-    std::lock_guard lock(mutex_);
+  auto period = [&]() -> Clock::Duration {  // mutex_ held
     double fps = 0.1;
     for (auto& [t, sub] : s.subscribers) fps = std::max(fps, sub.first);
     return std::chrono::duration_cast<Clock::Duration>(std::chrono::duration<double>(1.0 / fps));
   };
+  std::unique_lock lock(mutex_);
+  Clock::TimePoint next = clock_.now();
   while (!stop.stop_requested()) {
-    {
-      std::lock_guard lock(mutex_);
-      if (s.subscribers.empty()) {
-        // Nobody watches: end the thread; the next subscriber starts a new one.
-        s.thread.detach();
-        return;
-      }
+    if (s.subscribers.empty()) {
+      // Nobody watches: end the thread; the next subscriber starts a new one.
+      s.capture_frame.reset();
+      s.thread.detach();
+      return;
     }
-    const Clock::TimePoint next = clock_.now() + nextPeriod();
-    // A capture owns the cameras: its frames arrive through publishCaptureFrame.
-    if (!devices_.captureActive() && devices_.acquisition().tryAcquire()) {
-      StatusOr<cv::Mat> frame = absl::UnknownError("no frame");
-      int bits = 8;
-      if (s.kind == PreviewSourceKind::Dslr) {
-        frame = devices_.rig().dslr()->liveViewFrame(config_.max_side);
-      } else {
-        auto* ccd = devices_.rig().ccd();
-        const drivers::FrameSettings set = ccd->settings();
-        bits = set.bit_depth;
-        auto f = ccd->snap(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                               std::chrono::duration<double>(set.exposure_s + 2.0)),
-                           stop);
-        frame = f.ok() ? StatusOr<cv::Mat>(f->pixels) : StatusOr<cv::Mat>(f.status());
-      }
-      devices_.acquisition().release();
-      if (frame.ok()) {
-        auto img = std::make_shared<PreviewImage>();
-        img->bgr8 = toPreview(*frame, bits, config_.max_side);
-        img->source = s.kind;
-        img->time = capture::formatUtc(clock_.wallNow());
-        std::lock_guard lock(mutex_);
+    if (s.capture_frame) {
+      CaptureFrame frame = std::move(*std::exchange(s.capture_frame, std::nullopt));
+      lock.unlock();
+      auto img = toImage(s, std::move(frame));
+      lock.lock();
+      img->index = ++s.index;  // not yet shared: no one else sees it
+      deliver(s, img, lock);
+      continue;
+    }
+    if (clock_.now() >= next) {
+      next = clock_.now() + period();
+      lock.unlock();
+      // A capture owns the cameras: its frames arrive through publishCaptureFrame.
+      std::shared_ptr<PreviewImage> img = liveFrame(s, stop);
+      lock.lock();
+      if (img) {
         img->index = ++s.index;
-        publish(s, img);
-      } else if (frame.status().code() != absl::StatusCode::kAborted) {
-        log_->debug("preview: {}", messageOf(frame.status()));
+        deliver(s, img, lock);
       }
+      continue;
     }
-    clock_.sleepUntil(next, stop);
+    // Until the next live frame is due, woken at once by a capture frame or stop. The slice is real time:
+    // the clock may be scaled, and a capture's frames must not wait for a slow live-view rate.
+    const auto remaining = std::chrono::duration_cast<std::chrono::nanoseconds>(next - clock_.now());
+    changed_.wait_for(lock, stop, std::clamp<std::chrono::nanoseconds>(remaining, 0ns, 20ms),
+                      [&] { return s.capture_frame.has_value(); });
   }
 }
 
