@@ -2,13 +2,24 @@
 // The state of one Sequencer::run (shared by sequencer.cpp and capture_steps.cpp).
 #pragma once
 
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <utility>
 #include <vector>
 
+#include "daemon/sequencer/frame_writer.h"
 #include "daemon/sequencer/sequencer.h"
 
 namespace mvhsi::daemon {
+
+// What the manifest says of a CCD frame once it is on disk (the camera's settings as they were when it was
+// taken: the next step may change them before the write ends).
+struct FrameRecord {
+  drivers::Frame frame;  // without pixels
+  double gain = 1;
+  int binning = 1;
+};
 
 // The DSLR picture, downloaded and written once the sweep is done.
 struct StoredStill {
@@ -32,6 +43,9 @@ struct Sequencer::Run {
   bool stopped = false;                  // abort or stop-after-step ended the run: the capture is "aborted"
   // The DSLR step whose picture waits in the camera (it transfers on its own during the sweep).
   std::optional<size_t> still_step{};
+  // Writes the CCD frames; their steps finish on its thread, in order, as their files land (frameWritten).
+  std::unique_ptr<FrameWriter> writer{};
+  std::mutex emit_mutex{};  // progress events come from the capture thread and the writer's
 };
 
 }  // namespace mvhsi::daemon

@@ -7,6 +7,7 @@
 
 #include "daemon/sequencer/capture_run.h"
 #include "daemon/sequencer/sequencer.h"
+#include "daemon/sequencer/step_files.h"
 #include "mvhsi/version.h"
 
 namespace mvhsi::daemon {
@@ -254,21 +255,40 @@ Status Sequencer::runCcdStep(Run& r, size_t index) {
   info.description = meta.dump();
   info.datetime = tiffDateTime(frame.timestamp);
   info.significant_bits = frame.bit_depth;
-  MVHSI_ASSIGN_OR_RETURN(
-      FileEntry f, store_.writeTiff(id, step.file, frame.pixels, std::string(toString(step.kind)), info));
-  r.manifest.files.push_back(f);
-  recordFrame(r, step, frame);
+  const drivers::FrameSettings settings = devices_.ccd->settings();
+  FrameRecord record{.frame = frame, .gain = settings.gain, .binning = settings.binning};
+  record.frame.pixels = cv::Mat();
+  if (!r.writer) r.writer = std::make_unique<FrameWriter>(store_, id);
+  MVHSI_RETURN_IF_ERROR(r.writer->status());  // a frame could not be written: stop here
+  r.writer->submit({.file = step.file,
+                    .role = std::string(toString(step.kind)),
+                    .pixels = std::move(frame.pixels),
+                    .tags = info,
+                    .done = [this, &r, index, record = std::move(record)](StatusOr<FileEntry> entry) {
+                      return frameWritten(r, index, record, std::move(entry));
+                    }});
   return OkStatus();
 }
 
+// On the frame writer's thread, once step `index`'s frame is on disk (or could not be written): it enters the
+// manifest and its step finishes.
+Status Sequencer::frameWritten(Run& r, size_t index, const FrameRecord& record, StatusOr<FileEntry> entry) {
+  const CaptureStep& step = r.plan.steps[index];
+  MVHSI_RETURN_IF_ERROR(annotate(entry.status(), fmt::format("step {} ({} {} nm)", index, toString(step.kind),
+                                                             nmLabel(step.wavelength_nm))));
+  r.manifest.files.push_back(std::move(*entry));
+  recordFrame(r, step, record);
+  return stepFinished(r, index);
+}
+
 // The frame's entry in its band of the manifest: the band itself, its white or its dark.
-void Sequencer::recordFrame(Run& r, const CaptureStep& step, const drivers::Frame& frame) {
+void Sequencer::recordFrame(Run& r, const CaptureStep& step, const FrameRecord& record) {
   BandEntry& b = r.manifest.bands[size_t(step.band)];
-  const drivers::FrameSettings s = devices_.ccd->settings();
+  const drivers::Frame& frame = record.frame;
   const bool reference_capture = b.file.empty();  // a white without a band: record the camera with it
   if (step.kind == StepKind::Band || (step.kind == StepKind::White && reference_capture)) {
-    b.gain = s.gain;
-    b.binning = s.binning;
+    b.gain = record.gain;
+    b.binning = record.binning;
     b.bit_depth = frame.bit_depth;
     b.captured_at = formatUtc(frame.timestamp);
     b.sensor_temperature_c = frame.sensor_temperature_c;
@@ -279,11 +299,11 @@ void Sequencer::recordFrame(Run& r, const CaptureStep& step, const drivers::Fram
   } else if (step.kind == StepKind::White) {
     b.white = step.file;
     b.white_exposure_s = frame.exposure_s;
-    b.white_gain = s.gain;
+    b.white_gain = record.gain;
   } else {
     b.dark = step.file;
     b.dark_exposure_s = frame.exposure_s;
-    b.dark_gain = s.gain;
+    b.dark_gain = record.gain;
   }
 }
 

@@ -129,6 +129,7 @@ Manifest Sequencer::startManifest(const CapturePlan& plan) const {
 }
 
 void Sequencer::emit(Run& r, ProgressEvent ev) {
+  std::lock_guard lock(r.emit_mutex);
   ev.capture_id = r.plan.id;
   ev.total_steps = int(r.plan.steps.size());
   ev.time = clock_.wallNow();
@@ -188,7 +189,13 @@ CaptureResult Sequencer::run(const CapturePlan& plan, CaptureControl& control,
 // The steps in plan order; the DSLR transfers its picture during the sweep, and its step finishes when the
 // picture is fetched and written after it (whatever ended the sweep: a picture taken is kept).
 Status Sequencer::runSteps(Run& r) {
-  const Status st = runStepsInOrder(r);
+  Status st = runStepsInOrder(r);
+  // Frames taken are kept whatever ended the sweep: every one queued is written and entered.
+  if (r.writer) {
+    const Status written = r.writer->drain();
+    if (st.ok()) st = written;
+    r.writer.reset();
+  }
   const Status still = collectStill(r, /*reshoot=*/st.ok() && !r.stopped);
   return st.ok() ? still : st;
 }
@@ -218,7 +225,8 @@ Status Sequencer::runStepsInOrder(Run& r) {
           st, fmt::format("step {} ({}{})", i, toString(step.kind),
                           step.kind == StepKind::Dslr ? "" : " " + nmLabel(step.wavelength_nm) + " nm"));
     }
-    if (r.still_step != i) MVHSI_RETURN_IF_ERROR(stepFinished(r, i));
+    // A CCD step finishes when its frame is written (recordWrites); the DSLR's after the sweep.
+    if (r.still_step != i && step.kind == StepKind::Dslr) MVHSI_RETURN_IF_ERROR(stepFinished(r, i));
   }
   return OkStatus();
 }

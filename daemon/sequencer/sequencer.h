@@ -2,8 +2,10 @@
 // The capture sequence (paper §2.3): one DSLR shot through the mirror tube, then per wavelength tune the LCTF
 // (lctf mode, broadband lamp on) or set the OL490 band (ol490 mode, filter out of the path), wait for it to
 // settle, expose the CCD; then white-reference frames (white tile under the tube) and dark frames (all light
-// off) when requested, or white/dark taken from an earlier reference capture. After every finished step the
-// frame is on disk (atomic TIFF) and the manifest is rewritten, so a crash loses at most the running step.
+// off) when requested, or white/dark taken from an earlier reference capture. A step is finished when its
+// frame is on disk (atomic TIFF) and the manifest is rewritten; CCD frames are written by a frame writer
+// thread while the next band exposes, so a crash loses the running step and the frames still waiting to be
+// written (at most 3, and the one being written).
 //
 // plan() validates a request without touching the capture store (errors are InvalidArgument, OutOfRange,
 // FailedPrecondition, Unavailable, ResourceExhausted with what to fix); run() executes a plan and always
@@ -106,6 +108,7 @@ class CaptureControl {
 };
 
 struct StoredStill;  // capture_run.h
+struct FrameRecord;
 
 struct CaptureResult {
   std::string id;
@@ -147,7 +150,8 @@ class Sequencer {
   Status runStep(Run& r, size_t index);
   Status runDslrStep(Run& r, size_t index);
   Status runCcdStep(Run& r, size_t index);
-  void recordFrame(Run& r, const CaptureStep& step, const drivers::Frame& frame);
+  void recordFrame(Run& r, const CaptureStep& step, const FrameRecord& record);
+  Status frameWritten(Run& r, size_t index, const FrameRecord& record, StatusOr<FileEntry> entry);
   Status exposeStill(Run& r, size_t index);
   StatusOr<StoredStill> storeStill(const std::string& id, const CaptureStep& step);
   Status collectStill(Run& r, bool reshoot);

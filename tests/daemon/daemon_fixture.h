@@ -141,8 +141,8 @@ processing: {{enabled: {}, command: ["{}", "{}", "{{capture_dir}}", "{{out_dir}}
     EventLog log;
     return capture(r, log, skip_processing);
   }
-  // A capture aborted (reason "test") from its first finished step: the step's event is held until the
-  // abort is in, so the sequencer stops before the next step whatever the timing.
+  // A capture aborted (reason "test") as its first band starts: that step's StepStarted event is held (on the
+  // capture thread) until the abort is in, so the sequencer stops there whatever the timing.
   std::string abortedCapture(const CaptureRequest& r) {
     std::latch reached(1), aborted(1);
     bool first = true;
@@ -153,7 +153,8 @@ processing: {{enabled: {}, command: ["{}", "{}", "{{capture_dir}}", "{{out_dir}}
         r, true,
         [&](const DaemonEvent& e) {
           forward(e);
-          if (e.type == DaemonEvent::Type::StepFinished && std::exchange(first, false)) {
+          if (e.type == DaemonEvent::Type::StepStarted && e.step_kind != "dslr" &&
+              std::exchange(first, false)) {
             reached.count_down();
             aborted.wait();
           }
