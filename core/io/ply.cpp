@@ -42,7 +42,8 @@ std::string header(const PlyData& d, PlyFormat format) {
   h += "property float x\nproperty float y\nproperty float z\n";
   if (!d.normals.empty()) h += "property float nx\nproperty float ny\nproperty float nz\n";
   if (!d.colors.empty()) h += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
-  for (const auto& p : d.properties) h += "property float " + p.name + "\n";
+  for (const auto& p : d.properties)
+    h += (p.type == PlyType::kUInt8 ? "property uchar " : "property float ") + p.name + "\n";
   if (!d.faces.empty()) {
     h += fmt::format("element face {}\n", d.faces.size());
     h += "property list uchar int vertex_indices\n";
@@ -50,6 +51,8 @@ std::string header(const PlyData& d, PlyFormat format) {
   h += "end_header\n";
   return h;
 }
+
+uint8_t toUInt8(float v) { return std::isfinite(v) ? cv::saturate_cast<uint8_t>(v) : uint8_t{0}; }
 
 Status writeBody(std::ofstream& out, const PlyData& d, PlyFormat format) {
   const size_t n = d.positions.size();
@@ -68,7 +71,12 @@ Status writeBody(std::ofstream& out, const PlyData& d, PlyFormat format) {
       buf += fmt::format("{} {} {}", p[0], p[1], p[2]);
       if (has_n) buf += fmt::format(" {} {} {}", d.normals[i][0], d.normals[i][1], d.normals[i][2]);
       if (has_c) buf += fmt::format(" {} {} {}", d.colors[i][2], d.colors[i][1], d.colors[i][0]);
-      for (const auto& prop : d.properties) buf += fmt::format(" {}", prop.values[i]);
+      for (const auto& prop : d.properties) {
+        if (prop.type == PlyType::kUInt8)
+          buf += fmt::format(" {}", toUInt8(prop.values[i]));
+        else
+          buf += fmt::format(" {}", prop.values[i]);
+      }
       buf += '\n';
     } else {
       appendRaw(buf, &d.positions[i], 12);
@@ -77,7 +85,14 @@ Status writeBody(std::ofstream& out, const PlyData& d, PlyFormat format) {
         const uint8_t rgb[3] = {d.colors[i][2], d.colors[i][1], d.colors[i][0]};
         appendRaw(buf, rgb, 3);
       }
-      for (const auto& prop : d.properties) appendRaw(buf, &prop.values[i], 4);
+      for (const auto& prop : d.properties) {
+        if (prop.type == PlyType::kUInt8) {
+          const uint8_t b = toUInt8(prop.values[i]);
+          appendRaw(buf, &b, 1);
+        } else {
+          appendRaw(buf, &prop.values[i], 4);
+        }
+      }
     }
     if (buf.size() >= kFlush) flush();
   }
@@ -241,7 +256,7 @@ PlyProperty* PlyData::property(std::string_view name) {
   return nullptr;
 }
 
-Status PlyData::setProperty(std::string name, std::vector<float> values) {
+Status PlyData::setProperty(std::string name, std::vector<float> values, PlyType type) {
   if (!isIdentifier(name) || isReservedName(name))
     return absl::InvalidArgumentError(fmt::format("PLY property name '{}' is not a usable identifier", name));
   if (values.size() != positions.size())
@@ -249,8 +264,9 @@ Status PlyData::setProperty(std::string name, std::vector<float> values) {
                                                   values.size(), positions.size()));
   if (auto* p = property(name)) {
     p->values = std::move(values);
+    p->type = type;
   } else {
-    properties.push_back({std::move(name), std::move(values)});
+    properties.push_back({std::move(name), std::move(values), type});
   }
   return OkStatus();
 }
@@ -436,7 +452,11 @@ Status readVertices(Reader& reader, const ElementDef& e, std::string_view where,
   data.positions.assign(e.count, cv::Vec3f(0, 0, 0));
   if (v.normal == 3) data.normals.assign(e.count, cv::Vec3f(0, 0, 0));
   if (v.colour == 3) data.colors.assign(e.count, cv::Vec3b(0, 0, 0));
-  for (const auto& name : v.custom) data.properties.push_back({name, std::vector<float>(e.count, 0.f)});
+  for (size_t k = 0; k < e.props.size(); ++k) {
+    if (v.slot[k] < 100) continue;
+    const PlyType type = e.props[k].type == Type::kUInt8 ? PlyType::kUInt8 : PlyType::kFloat32;
+    data.properties.push_back({e.props[k].name, std::vector<float>(e.count, 0.f), type});
+  }
   for (size_t i = 0; i < e.count; ++i) {
     for (size_t k = 0; k < e.props.size(); ++k) {
       const auto& p = e.props[k];

@@ -17,10 +17,15 @@ namespace mvhsi::io {
 
 enum class PlyFormat { kBinaryLittleEndian, kAscii };
 
-// One custom per-vertex property, stored as float32 (name must be a PLY identifier: [A-Za-z_][A-Za-z0-9_]*).
+// How a custom property is stored in the file: float32, or uchar for small integer values (flags, counts,
+// colour channels), which are rounded and clamped to 0..255 when written (NaN is written as 0).
+enum class PlyType { kFloat32, kUInt8 };
+
+// One custom per-vertex property (name must be a PLY identifier: [A-Za-z_][A-Za-z0-9_]*).
 struct PlyProperty {
   std::string name;
   std::vector<float> values;  // one per vertex
+  PlyType type = PlyType::kFloat32;
 };
 
 // Vertex and face data of one PLY file. Lengths are in the caller's units (the 3-D core uses mm).
@@ -39,7 +44,7 @@ struct PlyData {
   const PlyProperty* property(std::string_view name) const;
   PlyProperty* property(std::string_view name);
   // Adds (or replaces) a property; InvalidArgument if the size or name is wrong.
-  Status setProperty(std::string name, std::vector<float> values);
+  Status setProperty(std::string name, std::vector<float> values, PlyType type = PlyType::kFloat32);
 };
 
 // Checks sizes, names and face indices; InvalidArgument says which array is wrong.
@@ -50,7 +55,8 @@ Status writePly(const std::filesystem::path& path, const PlyData& data,
                 PlyFormat format = PlyFormat::kBinaryLittleEndian);
 
 // Reads a PLY file. x,y,z → positions; nx,ny,nz → normals; red,green,blue (uchar, or float 0..1) →
-// colors; every other scalar vertex property → a custom float property. Faces with more than three
+// colors; every other scalar vertex property → a custom property (kUInt8 when the file stores it as uchar,
+// else kFloat32). Faces with more than three
 // vertices are fan-triangulated; other elements are skipped. InvalidArgument for a malformed header,
 // DataLoss for a truncated or corrupt body, NotFound if the file does not exist.
 StatusOr<PlyData> readPly(const std::filesystem::path& path);

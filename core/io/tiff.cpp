@@ -280,6 +280,20 @@ Status checkWritable(const cv::Mat& image, size_t page, size_t pages) {
   return OkStatus();
 }
 
+uint16_t codecOf(TiffCompression c) {
+  switch (c) {
+    case TiffCompression::kLzw:
+      return COMPRESSION_LZW;
+    case TiffCompression::kDeflate:
+      return COMPRESSION_ADOBE_DEFLATE;
+    case TiffCompression::kZstd:
+      return COMPRESSION_ZSTD;
+    case TiffCompression::kNone:
+      break;
+  }
+  return COMPRESSION_NONE;
+}
+
 // Tags of one page written as `options` says.
 void setPageFields(TIFF* tf, const cv::Mat& image, const std::string& description, const TiffWriteOptions& o,
                    size_t page, size_t pages) {
@@ -300,15 +314,18 @@ void setPageFields(TIFF* tf, const cv::Mat& image, const std::string& descriptio
   }
   TIFFSetField(tf, TIFFTAG_PLANARCONFIG, static_cast<uint16_t>(PLANARCONFIG_CONTIG));
   if (o.orientation_tag) TIFFSetField(tf, TIFFTAG_ORIENTATION, static_cast<uint16_t>(ORIENTATION_TOPLEFT));
-  uint16_t compression = COMPRESSION_NONE;
-  if (o.compression == TiffCompression::kLzw) compression = COMPRESSION_LZW;
-  if (o.compression == TiffCompression::kDeflate) compression = COMPRESSION_ADOBE_DEFLATE;
+  const uint16_t compression = codecOf(o.compression);
   TIFFSetField(tf, TIFFTAG_COMPRESSION, compression);
-  if (compression != COMPRESSION_NONE)
-    TIFFSetField(tf, TIFFTAG_PREDICTOR,
-                 static_cast<uint16_t>(is_float ? PREDICTOR_FLOATINGPOINT : PREDICTOR_HORIZONTAL));
-  if (compression == COMPRESSION_ADOBE_DEFLATE && o.deflate_level > 0)
-    TIFFSetField(tf, TIFFTAG_ZIPQUALITY, o.deflate_level);
+  if (compression != COMPRESSION_NONE) {
+    uint16_t predictor = PREDICTOR_HORIZONTAL;
+    if (is_float)
+      predictor = o.predictor == TiffPredictor::kFloatingPoint ? PREDICTOR_FLOATINGPOINT : PREDICTOR_NONE;
+    if (o.predictor == TiffPredictor::kNone) predictor = PREDICTOR_NONE;
+    TIFFSetField(tf, TIFFTAG_PREDICTOR, predictor);
+  }
+  const int level = o.level > 0 ? o.level : 1;
+  if (compression == COMPRESSION_ADOBE_DEFLATE) TIFFSetField(tf, TIFFTAG_ZIPQUALITY, level);
+  if (compression == COMPRESSION_ZSTD) TIFFSetField(tf, TIFFTAG_ZSTD_LEVEL, level);
   if (pages > 1) {
     TIFFSetField(tf, TIFFTAG_SUBFILETYPE, static_cast<uint32_t>(FILETYPE_PAGE));
     TIFFSetField(tf, TIFFTAG_PAGENUMBER, static_cast<uint16_t>(page), static_cast<uint16_t>(pages));

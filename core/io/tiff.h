@@ -16,7 +16,18 @@
 
 namespace mvhsi::io {
 
-enum class TiffCompression { kNone, kLzw, kDeflate };
+// Lossless codecs. kDeflate (Adobe deflate, libtiff's libdeflate path) is the one every TIFF reader decodes
+// (ImageJ, tifffile without plug-ins, MATLAB, GDAL, OpenCV); kZstd needs a libtiff built with zstd (Debian's
+// is) and, in Python, tifffile with imagecodecs.
+enum class TiffCompression { kNone, kLzw, kDeflate, kZstd };
+
+// The predictor of a compressed page.
+enum class TiffPredictor {
+  kDefault,  // horizontal differencing for integer samples, none for floats: every TIFF reader decodes it
+  kFloatingPoint,  // horizontal for integers, the floating-point predictor (3) for floats: smooth float maps
+                   // shrink further, but tifffile decodes it only with imagecodecs installed
+  kNone
+};
 
 // How a cv::Mat's channels map to the file's samples.
 enum class TiffChannels {
@@ -34,15 +45,18 @@ struct TiffTags {
 };
 
 struct TiffWriteOptions {
-  TiffCompression compression = TiffCompression::kNone;  // compressed files use a predictor
-  std::string description{};                             // ImageDescription of every page ("" = none)
+  TiffCompression compression = TiffCompression::kNone;
+  std::string description{};  // ImageDescription of every page ("" = none)
   TiffChannels channels = TiffChannels::kColour;
   std::string software = "mvhsi";  // "" = no Software tag
   std::string datetime{};          // "" = no DateTime tag
   int significant_bits = 0;        // MaxSampleValue when > 0 and below the sample size
   bool orientation_tag = true;     // Orientation = top-left (readers assume it when absent)
   int rows_per_strip = 0;          // 0 = strips of about 8 KiB (libtiff's default)
-  int deflate_level = 0;           // 1 (fast) … 9 (small) for kDeflate; 0 = zlib's default
+  // kDeflate 1 (fast) … 12 (small), kZstd 1 … 19. 0 = the project's default: deflate 1, whose files are
+  // within 5 % of level 6's at a third of the time on the rig's frames (bench/io/tiff_codec_report); zstd 1.
+  int level = 0;
+  TiffPredictor predictor = TiffPredictor::kDefault;  // of a compressed page
 };
 
 struct TiffPage {

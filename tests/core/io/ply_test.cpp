@@ -45,6 +45,9 @@ PlyData sampleMesh() {
   }
   EXPECT_TRUE(d.setProperty("confidence", conf).ok());
   EXPECT_TRUE(d.setProperty("spread_mm", spread).ok());
+  std::vector<float> pairs(100);
+  for (int i = 0; i < 100; ++i) pairs[i] = static_cast<float>(i % 5);
+  EXPECT_TRUE(d.setProperty("pairs", pairs, PlyType::kUInt8).ok());
   for (int i = 0; i + 2 < 100; i += 3) d.faces.emplace_back(i, i + 1, i + 2);
   d.comments.push_back("units mm");
   return d;
@@ -67,6 +70,7 @@ void expectSame(const PlyData& a, const PlyData& b, float tol) {
   ASSERT_EQ(a.properties.size(), b.properties.size());
   for (size_t p = 0; p < a.properties.size(); ++p) {
     EXPECT_EQ(a.properties[p].name, b.properties[p].name);
+    EXPECT_EQ(a.properties[p].type, b.properties[p].type) << a.properties[p].name;
     for (size_t i = 0; i < a.properties[p].values.size(); ++i)
       EXPECT_NEAR(a.properties[p].values[i], b.properties[p].values[i], tol);
   }
@@ -98,6 +102,24 @@ TEST_F(PlyTest, AsciiHeaderNamesEveryProperty) {
   EXPECT_NE(text->find("format ascii 1.0"), std::string::npos);
   EXPECT_NE(text->find("property float confidence"), std::string::npos);
   EXPECT_NE(text->find("property uchar red"), std::string::npos);
+  EXPECT_NE(text->find("property uchar pairs"), std::string::npos);
+}
+
+// A uchar property takes one byte per vertex: values are rounded and clamped, NaN is stored as 0.
+TEST_F(PlyTest, UcharPropertiesAreOneByteRoundedAndClamped) {
+  PlyData d;
+  d.positions.assign(5, cv::Vec3f(1, 2, 3));
+  ASSERT_TRUE(d.setProperty("flags", {0.f, 2.4f, 2.6f, 300.f, NAN}, PlyType::kUInt8).ok());
+  ASSERT_TRUE(writePly(dir_ / "u.ply", d).ok());
+  PlyData f = d;
+  f.properties[0].type = PlyType::kFloat32;
+  ASSERT_TRUE(writePly(dir_ / "f.ply", f).ok());
+  EXPECT_EQ(fs::file_size(dir_ / "f.ply") - fs::file_size(dir_ / "u.ply"), 5u * 3u);
+  auto r = readPly(dir_ / "u.ply");
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_NE(r->property("flags"), nullptr);
+  EXPECT_EQ(r->property("flags")->type, PlyType::kUInt8);
+  EXPECT_EQ(r->property("flags")->values, (std::vector<float>{0.f, 2.f, 3.f, 255.f, 0.f}));
 }
 
 TEST_F(PlyTest, ColoursAreRgbInTheFile) {
@@ -187,7 +209,7 @@ TEST_F(PlyTest, InconsistentDataIsRejectedBeforeWriting) {
   EXPECT_FALSE(e.setProperty("x", std::vector<float>(100)).ok());  // would collide with a coordinate
   EXPECT_TRUE(e.setProperty("sto2", std::vector<float>(100, 0.7f)).ok());
   EXPECT_TRUE(e.setProperty("sto2", std::vector<float>(100, 0.6f)).ok());  // replaces
-  EXPECT_EQ(e.properties.size(), 3u);
+  EXPECT_EQ(e.properties.size(), 4u);  // confidence, spread_mm, pairs, sto2
   EXPECT_EQ(e.property("sto2")->values[0], 0.6f);
 }
 

@@ -120,25 +120,34 @@ TEST_P(TiffLayoutTest, RoundTripsBitExactlyFromFilesAndMemory) {
   EXPECT_EQ(maxDiff(*decoded, img), 0.0);
 }
 
-const TiffWriteOptions kFrame{
+const TiffWriteOptions kFrame{.compression = TiffCompression::kDeflate,
+                              .software = "mvhsid test",
+                              .datetime = "2026:01:02 03:04:05",
+                              .rows_per_strip = 20};
+const TiffWriteOptions kOldFrame{
     .software = "mvhsid test", .datetime = "2026:01:02 03:04:05", .rows_per_strip = 20};
 const TiffWriteOptions kRender{.compression = TiffCompression::kDeflate,
                                .channels = TiffChannels::kData,
                                .software = "mvhsi sim",
                                .orientation_tag = false,
                                .rows_per_strip = 16,
-                               .deflate_level = 4};
+                               .level = 4,
+                               .predictor = TiffPredictor::kFloatingPoint};
+const TiffWriteOptions kZstdFloat{.compression = TiffCompression::kZstd,
+                                  .predictor = TiffPredictor::kFloatingPoint};
 
 INSTANTIATE_TEST_SUITE_P(
     Tiff, TiffLayoutTest,
-    ::testing::Values(Layout{"Rgb16", CV_16UC3, {}},
-                      Layout{"Mono16Deflate", CV_16UC1, {TiffCompression::kDeflate}},
-                      Layout{"CcdFrame", CV_16UC1, kFrame}, Layout{"DslrStill", CV_8UC3, kFrame},
-                      Layout{"DslrStill16", CV_16UC3, kFrame},
-                      Layout{"RgbaLzw", CV_8UC4, {TiffCompression::kLzw}},
-                      Layout{"Double", CV_64FC1, {TiffCompression::kDeflate}},
-                      Layout{"PointMap", CV_32FC3, kRender}, Layout{"UvMap", CV_32FC2, kRender},
-                      Layout{"Ids", CV_8UC1, kRender}, Layout{"Data16x4", CV_16UC4, kRender}),
+    ::testing::Values(
+        Layout{"Rgb16", CV_16UC3, {}}, Layout{"Mono16Deflate", CV_16UC1, {TiffCompression::kDeflate}},
+        Layout{"CcdFrame", CV_16UC1, kFrame}, Layout{"DslrStill", CV_8UC3, kFrame},
+        Layout{"OldUncompressedFrame", CV_16UC1, kOldFrame},
+        Layout{"FloatMap", CV_32FC1, {TiffCompression::kDeflate}},
+        Layout{"FloatMapZstd", CV_32FC1, kZstdFloat}, Layout{"FrameZstd", CV_16UC1, {TiffCompression::kZstd}},
+        Layout{"DslrStill16", CV_16UC3, kFrame}, Layout{"RgbaLzw", CV_8UC4, {TiffCompression::kLzw}},
+        Layout{"Double", CV_64FC1, {TiffCompression::kDeflate}}, Layout{"PointMap", CV_32FC3, kRender},
+        Layout{"UvMap", CV_32FC2, kRender}, Layout{"Ids", CV_8UC1, kRender},
+        Layout{"Data16x4", CV_16UC4, kRender}),
     [](const ::testing::TestParamInfo<Layout>& p) { return p.param.name; });
 
 TEST_F(TiffTest, DataChannelsAreStoredInMemoryOrder) {
