@@ -56,11 +56,13 @@ void writePreview(const fs::path& path, const cv::Mat& img, double scale) {
   }
 }
 
-// Renders are deflate-compressed (level 4: most of the size for a fraction of the time) in 16-row strips.
+// Renders are deflate-compressed (level 4) in 16-row strips, float truth maps with the floating-point
+// predictor: they are read back by the project's own code, so size matters more than reader coverage.
 io::TiffWriteOptions renderTiff(io::TiffChannels channels) {
   io::TiffWriteOptions o;
   o.compression = io::TiffCompression::kDeflate;
-  o.deflate_level = 4;
+  o.level = 4;
+  o.predictor = io::TiffPredictor::kFloatingPoint;
   o.rows_per_strip = 16;
   o.channels = channels;
   o.software = "mvhsi sim";

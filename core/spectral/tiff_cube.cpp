@@ -7,6 +7,7 @@ namespace mvhsi::spectral {
 
 io::TiffWriteOptions spectralTiffOptions() {
   io::TiffWriteOptions o;
+  o.compression = io::TiffCompression::kDeflate;
   o.software = "";
   o.orientation_tag = false;
   return o;

@@ -16,7 +16,8 @@
 
 namespace mvhsi::spectral {
 
-// How the spectral core writes its TIFFs: uncompressed strips, no Software or Orientation tag.
+// How the spectral core writes its TIFFs (bands, cubes, float maps): deflate with the default predictor
+// (core/io/tiff.h: readable by every TIFF reader), no Software or Orientation tag.
 io::TiffWriteOptions spectralTiffOptions();
 
 // A page as a band plane: CV_8UC1, CV_16UC1 or CV_32FC1, else InvalidArgument naming the file and the page

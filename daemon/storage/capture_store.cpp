@@ -103,7 +103,11 @@ StatusOr<FileEntry> CaptureStore::writeTiff(const std::string& id, const std::st
   if (type != CV_16UC1 && type != CV_8UC3 && type != CV_16UC3)
     return absl::InvalidArgumentError(fmt::format(
         "capture {}: {}: unsupported frame type {} (need 16-bit mono or 8/16-bit RGB)", id, rel, type));
+  // Deflate with the horizontal predictor: lossless, 1.8× smaller bands and 2.3× smaller DSLR shots on the
+  // rig (bench/io/tiff_codec_report), and readable by every TIFF reader (zstd is a little smaller but ImageJ
+  // and tifffile without imagecodecs cannot open it).
   io::TiffWriteOptions options;
+  options.compression = io::TiffCompression::kDeflate;
   options.description = tags.description;
   options.software = tags.software;
   options.datetime = tags.datetime;
