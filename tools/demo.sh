@@ -113,8 +113,7 @@ say "raw capture:  $dir (manifest.json lists every file with its SHA-256)"
 say "references:   $data/captures/$ref"
 if [ -d "$dir/processed" ]; then
   say "results:      $dir/processed"
-  for f in results.json oximetry_sto2.tif oximetry_sto2.png centre_overlay.png surface_oximetry.ply \
-           surface_sto2_colour.ply; do
+  for f in results.json oximetry_sto2.tif oximetry_sto2.png centre_overlay.png surface_oximetry.ply; do
     [ -e "$dir/processed/$f" ] && printf '                %s\n' "$dir/processed/$f"
   done
   if command -v python3 >/dev/null && [ -s "$dir/processed/results.json" ]; then

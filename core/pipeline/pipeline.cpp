@@ -24,7 +24,6 @@ std::string roleOf(const std::string& name) {
       {"oximetry_sto2.png", "sto2_preview"},
       {"registration.json", "registration"},
       {"surface_oximetry.ply", "fused_surface"},
-      {"surface_sto2_colour.ply", "fused_surface_colour"},
       {"centre_sto2.tif", "sto2_centre_view"},
       {"centre_overlay.png", "overlay"},
   };
@@ -84,6 +83,25 @@ Status writeResults(Run& run, const Clock& clock) {
 }
 
 }  // namespace
+
+StatusOr<KeepOutputs> parseKeep(std::string_view list) {
+  KeepOutputs keep;
+  size_t start = 0;
+  while (start <= list.size()) {
+    const size_t comma = std::min(list.find(',', start), list.size());
+    const std::string_view item = list.substr(start, comma - start);
+    if (item == "cloud") {
+      keep.cloud = true;
+    } else if (item == "mesh") {
+      keep.mesh = true;
+    } else if (!item.empty() && item != "none") {
+      return absl::InvalidArgumentError(
+          fmt::format("--keep: unknown output '{}' (expected cloud, mesh or none)", item));
+    }
+    start = comma + 1;
+  }
+  return keep;
+}
 
 StatusOr<PipelineResult> processCapture(const fs::path& capture_dir, const PipelineOptions& options,
                                         const SurfaceProvider& surface_provider, const ProgressFn& progress,

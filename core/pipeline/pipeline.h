@@ -43,6 +43,19 @@ using SurfaceProvider = std::function<StatusOr<Surface>(
     const std::filesystem::path& capture_dir, const std::filesystem::path& rig_path,
     const std::filesystem::path& out_dir, const ProgressFn& progress)>;
 
+// Optional outputs (`mvhsi fuse --keep cloud,mesh`). The fused surface (surface_oximetry.ply) carries the
+// mesh's vertices, faces and per-vertex properties, and reconstruction/{depth,confidence,spread}.tiff carry
+// the dense cloud's data on the centre-view grid, so by default neither is written again. When fusion does
+// not run (no registration), the surface is written as reconstruction/mesh.ply (cloud.ply when it has no
+// triangles) all the same, so a capture never loses its geometry.
+struct KeepOutputs {
+  bool cloud = false;  // reconstruction/cloud.ply: every valid centre-view point (~1 M points, 50 MB)
+  bool mesh = false;   // reconstruction/mesh.ply beside the fused surface
+};
+
+// Parses "cloud,mesh" (any order, "" or "none" = neither); InvalidArgument names an unknown item.
+StatusOr<KeepOutputs> parseKeep(std::string_view list);
+
 struct PipelineOptions {
   std::optional<std::filesystem::path> rig;  // rig calibration; none → oximetry only
   std::filesystem::path out_dir;             // empty → <capture>/processed
@@ -60,6 +73,7 @@ struct PipelineOptions {
   bool use_stored_registration = true;
   double registration_band_nm = 0.0;  // CCD image for matching: this band, or 0 = mean of all bands
   std::optional<std::filesystem::path> regions;  // polygons for region statistics (fusion::readRegions)
+  KeepOutputs keep;  // also given to reconstructionProvider, which writes the reconstruction's files
 };
 
 struct PipelineResult {

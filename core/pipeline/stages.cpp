@@ -90,6 +90,34 @@ Status writeOutput(Run& run, const fs::path& path, const Status& written) {
   return OkStatus();
 }
 
+// The fused surface as it is stored: the DSLR colour moves to texture_red/green/blue so that red/green/blue
+// can carry the StO2 display colour (what MeshLab shows), and integer-valued properties are stored as uchar.
+Status compactForFile(io::PlyData& ply) {
+  if (!ply.colors.empty()) {
+    static constexpr const char* kTexture[] = {"texture_blue", "texture_green", "texture_red"};
+    for (int c = 2; c >= 0; --c) {
+      std::vector<float> channel(ply.vertexCount());
+      for (size_t i = 0; i < channel.size(); ++i) channel[i] = ply.colors[i][c];
+      MVHSI_RETURN_IF_ERROR(ply.setProperty(kTexture[c], std::move(channel), io::PlyType::kUInt8));
+    }
+  }
+  for (const char* flags : {"pairs", "filled", "quality"}) {
+    if (io::PlyProperty* p = ply.property(flags)) p->type = io::PlyType::kUInt8;
+  }
+  return OkStatus();
+}
+
+// Without fusion the reconstruction's surface is the capture's only geometry: written unless already kept.
+Status keepUnfusedSurface(Run& run) {
+  if (!run.surface || run.options.keep.mesh) return OkStatus();
+  const bool mesh = !run.surface->ply.faces.empty();
+  if (!mesh && run.options.keep.cloud) return OkStatus();
+  const fs::path path = run.out_dir / "reconstruction" / (mesh ? "mesh.ply" : "cloud.ply");
+  std::error_code ec;
+  fs::create_directories(path.parent_path(), ec);  // a provider that wrote nothing there
+  return writeOutput(run, path, io::writePly(path, run.surface->ply));
+}
+
 }  // namespace
 
 Status runOximetry(Run& run) {
@@ -163,7 +191,7 @@ Status registerCcd(Run& run) {
 Status fuseOntoSurface(Run& run) {
   if (!run.surface || !run.registration) {
     run.results.fusion = {{"skipped", run.skip}};
-    return OkStatus();
+    return keepUnfusedSurface(run);
   }
   run.progress("fusion", kFusionStart, "sampling StO2 at the surface points");
   const Surface& surface = *run.surface;
@@ -177,16 +205,15 @@ Status fuseOntoSurface(Run& run) {
   }
   io::PlyData fused = surface.ply;
   MVHSI_RETURN_IF_ERROR(fusion::attachToPly(fused, v));
+  MVHSI_RETURN_IF_ERROR(compactForFile(fused));
+  fused = fusion::colourMapped(fused, v);
   fused.comments.push_back(fmt::format("mvhsi fuse, capture {}", run.oximetry.capture_id));
   fused.comments.push_back(
       "sto2: fraction 0-1; thb: uM*cm (relative); residual: relative fit residual; "
-      "quality: flags (32 = outside the hyperspectral image)");
+      "quality: flags (32 = outside the hyperspectral image); texture_red/green/blue: the DSLR colour");
   const fs::path& out = run.out_dir;
   MVHSI_RETURN_IF_ERROR(
       writeOutput(run, out / "surface_oximetry.ply", io::writePly(out / "surface_oximetry.ply", fused)));
-  MVHSI_RETURN_IF_ERROR(
-      writeOutput(run, out / "surface_sto2_colour.ply",
-                  io::writePly(out / "surface_sto2_colour.ply", fusion::colourMapped(fused, v))));
   const auto centre = fusion::mapsInCentreView(run.oximetry.maps, reg, surface.centre_view.size());
   MVHSI_RETURN_IF_ERROR(
       writeOutput(run, out / "centre_sto2.tif",

@@ -15,9 +15,11 @@ namespace mvhsi::pipeline {
 
 namespace fs = std::filesystem;
 
-SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock) {
-  return [options, &clock](const fs::path& capture_dir, const fs::path& rig_path, const fs::path& out_dir,
-                           const ProgressFn& progress) -> StatusOr<Surface> {
+SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock,
+                                       const KeepOutputs& keep) {
+  const recon::CaptureOutputOptions output{.write_cloud = keep.cloud, .write_mesh = keep.mesh};
+  return [options, &clock, output](const fs::path& capture_dir, const fs::path& rig_path,
+                                   const fs::path& out_dir, const ProgressFn& progress) -> StatusOr<Surface> {
     MVHSI_ASSIGN_OR_RETURN(views::Rig rig, views::readRig(rig_path));
     MVHSI_ASSIGN_OR_RETURN(recon::CaptureInput in, recon::readCapture(capture_dir));
     if (in.image.size() != rig.camera.image_size) {
@@ -31,7 +33,7 @@ SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& optio
     progress("reconstruction", 0.15, "matching and triangulating");
     auto r = rec->reconstruct(in.image);
     if (!r.ok()) return annotate(r.status(), fmt::format("capture {}", in.capture_id));
-    progress("reconstruction", 0.9, "writing depth map, cloud and mesh");
+    progress("reconstruction", 0.9, "writing the depth, confidence and spread maps");
     nlohmann::json warnings = nlohmann::json::array();
     if (!in.rig_calibration_id.empty() && !rig.identity.id.empty() &&
         in.rig_calibration_id != rig.identity.id) {
@@ -45,7 +47,7 @@ SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& optio
     const fs::path recon_dir = out_dir / "reconstruction";
     MVHSI_ASSIGN_OR_RETURN(
         nlohmann::json report,
-        recon::writeReconstruction(*r, rig, rec->options(), recon_dir, clock, {}, provenance));
+        recon::writeReconstruction(*r, rig, rec->options(), recon_dir, clock, output, provenance));
     Surface s;
     s.ply = r->mesh.faces.empty() ? recon::cloudToPly(r->cloud) : recon::meshToPly(r->mesh);
     s.centre_camera = rig.viewCamera(views::View::kCentre);

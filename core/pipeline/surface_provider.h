@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 // The pipeline's SurfaceProvider backed by core/recon: reads the rig calibration, reconstructs the capture's
-// DSLR shot, writes the reconstruction's own outputs (depth/confidence/spread TIFF, cloud/mesh PLY, its
-// results.json) into <out>/reconstruction/, and hands fusion the mesh (or the cloud when no triangles could
-// be formed), the centre camera and the centre-view image. A rig file that also carries a 3×3
-// `ccd_to_centre_homography` supplies that CCD → centre-view transform. The rig's registration sidecar is not
-// read here but by the pipeline's registration stage, so a corrupt one cannot fail the reconstruction.
+// DSLR shot, writes the reconstruction's own outputs (depth/confidence/spread TIFF, the cloud/mesh PLY that
+// `keep` asks for, its results.json) into <out>/reconstruction/, and hands fusion the mesh (or the cloud when
+// no triangles could be formed), the centre camera and the centre-view image. A rig file that also carries a
+// 3×3 `ccd_to_centre_homography` supplies that CCD → centre-view transform. The rig's registration sidecar is
+// not read here but by the pipeline's registration stage, so a corrupt one cannot fail the reconstruction.
 #pragma once
 
 #include <filesystem>
@@ -15,8 +15,10 @@
 
 namespace mvhsi::pipeline {
 
-// `clock` must outlive the provider.
-SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock);
+// `clock` must outlive the provider. `keep` chooses whether cloud.ply and mesh.ply are written (the depth,
+// confidence and spread TIFFs and results.json always are); pass the pipeline's PipelineOptions::keep.
+SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock,
+                                       const KeepOutputs& keep = {});
 
 // The registration a capture needs, measured on that capture: CCD reflectance (band `band_nm`, or the band
 // mean when 0) onto the DSLR centre view cut with the rig's layout. For a textured target shot once per rig

@@ -59,7 +59,8 @@ class CaptureStore {
 
   // Creates the capture directory; AlreadyExists if it does.
   Status createCapture(const std::string& id);
-  // Encodes (uncompressed TIFF, strips of ~64 KiB, so any reader opens it), writes atomically, checksums
+  // Encodes (deflate TIFF with the horizontal predictor, strips of ~64 KiB, so any reader opens it), writes
+  // atomically, checksums
   // and write-protects one frame; `rel` is relative to the capture dir. Frames are 16-bit mono (CCD) or
   // 8/16-bit colour (DSLR, B,G,R in memory); InvalidArgument for anything else.
   StatusOr<FileEntry> writeTiff(const std::string& id, const std::string& rel, const cv::Mat& image,

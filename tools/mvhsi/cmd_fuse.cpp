@@ -19,7 +19,7 @@ namespace {
 struct FuseArgs {
   std::string capture, rig, out, progress = "text", method = "wide-gap", regions, registration,
                                  range = "500-620";
-  std::string model = "homography", matcher = "ncc", z_range, calibration = "conditioned";
+  std::string model = "homography", matcher = "ncc", z_range, calibration = "conditioned", keep = "none";
   double band_nm = 0.0;
   int mesh_step = 2;
 };
@@ -62,6 +62,9 @@ void run(const FuseArgs& a) {
   if (!model.ok()) fail(model.status());
   o.registration.model = *model;
   o.registration_band_nm = a.band_nm;
+  auto keep = pipeline::parseKeep(a.keep);
+  if (!keep.ok()) fail(keep.status());
+  o.keep = *keep;
 
   double last = 0.0;
   const pipeline::ProgressFn progress = [&](std::string_view stage, double f, std::string_view message) {
@@ -82,8 +85,8 @@ void run(const FuseArgs& a) {
       fail(absl::InvalidArgumentError(fmt::format("--z-range: expected MIN:MAX in mm, got '{}'", a.z_range)));
     }
   }
-  auto result =
-      pipeline::processCapture(a.capture, o, pipeline::reconstructionProvider(ro, clock), progress, clock);
+  auto result = pipeline::processCapture(a.capture, o, pipeline::reconstructionProvider(ro, clock, o.keep),
+                                         progress, clock);
   if (!result.ok()) fail(result.status());
   std::vector<std::string> outputs;
   for (const auto& f : result->outputs) outputs.push_back(f.string());
@@ -126,6 +129,10 @@ void register_fuse(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--registration-band", args->band_nm, "CCD band (nm) to match; default the band mean");
   cmd->add_option("--matcher", args->matcher, "Reconstruction: stereo matcher")->capture_default_str();
+  cmd->add_option("--keep", args->keep,
+                  "Also write reconstruction/cloud.ply (dense cloud, ~50 MB) and/or mesh.ply (the fused "
+                  "surface repeats it): cloud, mesh, cloud,mesh or none")
+      ->capture_default_str();
   cmd->add_option("--mesh-step", args->mesh_step, "Reconstruction: mesh grid step (px)")
       ->capture_default_str();
   cmd->add_option("--z-range", args->z_range,

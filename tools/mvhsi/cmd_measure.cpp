@@ -138,9 +138,20 @@ void runFit(const Args& a, bool cylinder) {
   std::cout << j.dump(2) << "\n";
 }
 
+// A directory: its mesh.ply, else the fused surface of `mvhsi fuse` (which by default writes no separate
+// mesh) in it or in its parent (processed/ or processed/reconstruction/).
+fs::path meshPath(const std::string& path) {
+  if (!fs::is_directory(path)) return path;
+  fs::path dir = fs::path(path).lexically_normal();
+  if (!dir.has_filename()) dir = dir.parent_path();  // "processed/reconstruction/"
+  for (const fs::path& p :
+       {dir / "mesh.ply", dir / "surface_oximetry.ply", dir.parent_path() / "surface_oximetry.ply"})
+    if (fs::exists(p)) return p;
+  return dir / "mesh.ply";
+}
+
 recon::TriangleMesh loadMesh(const std::string& path) {
-  const fs::path p = fs::is_directory(path) ? fs::path(path) / "mesh.ply" : fs::path(path);
-  return orFail(recon::meshFromPly(orFail(io::readPly(p))));
+  return orFail(recon::meshFromPly(orFail(io::readPly(meshPath(path)))));
 }
 
 void runWound(const Args& a) {

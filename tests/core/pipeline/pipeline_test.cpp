@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <fstream>
 #include <opencv2/imgproc.hpp>
+#include <set>
 #include <sstream>
 
 #include "core/base/atomic_file.h"
@@ -21,6 +22,7 @@
 #include "core/views/multiview.h"
 #include "tests/core/fusion/synthetic_capture.h"
 #include "tests/core/oximetry/forward_model.h"
+#include "tests/core/pipeline/foreign_readers.h"
 #include "tests/core/recon/synthetic_scene.h"
 #include "tests/core/registration/texture.h"
 #include "tests/core/spectral/temp_dir.h"
@@ -90,7 +92,8 @@ cv::Mat centreView(const Scene& s, bool flat = false) {
 }
 
 // A plane 200 mm in front of the centre camera, one point every 4 centre-view pixels.
-SurfaceProvider planeProvider(const Scene& scene, bool flat_view = false, int* calls = nullptr) {
+SurfaceProvider planeProvider(const Scene& scene, bool flat_view = false, int* calls = nullptr,
+                              bool triangles = false) {
   return [=](const fs::path&, const fs::path&, const fs::path& out_dir,
              const ProgressFn& progress) -> StatusOr<Surface> {
     if (calls) ++*calls;
@@ -103,6 +106,14 @@ SurfaceProvider planeProvider(const Scene& scene, bool flat_view = false, int* c
         const float z = 200.0f;
         s.ply.positions.emplace_back((u - 199.5f) / 800.0f * z, (v - 149.5f) / 800.0f * z, z);
         s.ply.colors.emplace_back(128, 128, 128);
+      }
+    }
+    const int cols = (kCentre.width + 3) / 4, rows = (kCentre.height + 3) / 4;
+    for (int r = 0; triangles && r + 1 < rows; ++r) {
+      for (int c = 0; c + 1 < cols; ++c) {
+        const int i = r * cols + c;
+        s.ply.faces.emplace_back(i, i + 1, i + cols);
+        s.ply.faces.emplace_back(i + 1, i + cols + 1, i + cols);
       }
     }
     s.report = {{"points", s.ply.positions.size()}};
@@ -215,11 +226,60 @@ TEST(FuseCapture, StO2OnTheSurfaceMatchesTheScene) {
   }
   EXPECT_GT(checked, 3000);
   EXPECT_GT(outside, 100);
-  EXPECT_TRUE(fs::exists(root / "out/surface_sto2_colour.ply"));
+  // One fused surface: red/green/blue show StO2, the DSLR colour is kept as texture_*, flags are uchar.
+  ASSERT_EQ(ply->colors.size(), ply->vertexCount());
+  const io::PlyProperty* texture_red = ply->property("texture_red");
+  ASSERT_NE(texture_red, nullptr);
+  EXPECT_EQ(texture_red->type, io::PlyType::kUInt8);
+  EXPECT_EQ(texture_red->values[0], 128.f);  // planeProvider's grey
+  EXPECT_EQ(quality->type, io::PlyType::kUInt8);
+  // The scene's two StO2 levels get colours of their own, none of them the texture's grey.
+  std::set<int> low, high;  // packed colours of vertices near 40 % and near 90 %
+  for (size_t i = 0; i < ply->vertexCount(); ++i) {
+    const cv::Vec3b c = ply->colors[i];
+    const int packed = (c[0] << 16) | (c[1] << 8) | c[2];
+    if (std::abs(sto2->values[i] - kLeftSto2) < 0.02) low.insert(packed);
+    if (std::abs(sto2->values[i] - kRightSto2) < 0.02) high.insert(packed);
+  }
+  ASSERT_FALSE(low.empty());
+  ASSERT_FALSE(high.empty());
+  for (int c : low) EXPECT_EQ(high.count(c), 0u);
+  constexpr int kGrey = (128 << 16) | (128 << 8) | 128;
+  EXPECT_EQ(low.count(kGrey) + high.count(kGrey), 0u);
+  EXPECT_FALSE(fs::exists(root / "out/surface_sto2_colour.ply"));
   EXPECT_TRUE(fs::exists(root / "out/centre_overlay.png"));
   // The reconstruction's own files are listed in results.json too.
   EXPECT_THAT(r->results["files"].dump(), HasSubstr("surface.txt"));
   EXPECT_TRUE(r->results["complete"].get<bool>());
+}
+
+// Every TIFF of the capture (bands, references, the DSLR shot) and of processed/ (maps), and the fused PLY,
+// open in other readers than ours with the same values: OpenCV's cv::imread, tifffile and meshio.
+TEST(FuseCapture, OutputsOpenInCommonTools) {
+  TempDir root;
+  const Scene scene = makeScene();
+  mvhsi::testing::CaptureSpec spec;
+  spec.reflectance = scene.reflectance;
+  spec.dslr = cv::Mat(30, 40, CV_8UC3, cv::Scalar(10, 20, 30));
+  const fs::path dir = mvhsi::testing::writeCapture(root.path(), spec);
+  PipelineOptions o;
+  o.diffusion_calibration = false;  // Beer–Lambert scene
+  o.rig = root / "rig.yml";
+  VirtualClock clock;
+  auto r = processCapture(dir, o, planeProvider(scene, false, nullptr, true), {}, clock);
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_TRUE(r->fused);
+  const auto check = mvhsi::testing::prepareForeignReadCheck(dir, root / "dumps", /*compressed=*/true);
+  EXPECT_THAT(check.failures, ::testing::IsEmpty());
+  EXPECT_EQ(check.tiffs, 5 * 3 + 1 + 4 + 1);  // bands, white, dark; DSLR; oximetry maps; centre_sto2
+  EXPECT_EQ(check.plys, 1);
+  const fs::path log = root / "readers.log";
+  const int rc =
+      std::system(fmt::format("/usr/bin/python3 {}/tests/tools/read_with_common_tools.py {} > {} 2>&1",
+                              MVHSI_TEST_SOURCE_DIR, check.manifest.string(), log.string())
+                      .c_str());
+  EXPECT_EQ(rc, 0) << readFile(log).value_or("(no log)");
+  EXPECT_THAT(readFile(log).value_or(""), HasSubstr("22 files read identically, 0 differ"));
 }
 
 TEST(FuseCapture, RegistrationFailureKeepsOximetryAndReportsIt) {
@@ -240,6 +300,10 @@ TEST(FuseCapture, RegistrationFailureKeepsOximetryAndReportsIt) {
   EXPECT_THAT(r->warnings[0], HasSubstr("registration failed"));
   EXPECT_FALSE(r->results["complete"].get<bool>());
   EXPECT_TRUE(fs::exists(dir / "processed/oximetry_sto2.tif"));
+  // Without fusion the surface is kept as the reconstruction's own PLY (here a cloud: no triangles), listed.
+  EXPECT_TRUE(fs::exists(dir / "processed/reconstruction/cloud.ply"));
+  EXPECT_THAT(r->results["files"].dump(), HasSubstr("reconstruction/cloud.ply"));
+  EXPECT_FALSE(fs::exists(dir / "processed/surface_oximetry.ply"));
 
   // A stored transform (as the rig calibration would carry) makes it work without matching.
   registration::Registration stored;
@@ -324,10 +388,14 @@ TEST(FuseCapture, CorruptRegistrationSidecarCostsOnlyTheStoredTransform) {
   ASSERT_TRUE(r.ok()) << r.status();
   const nlohmann::json& res = r->results;
   ASSERT_FALSE(res.at("reconstruction").contains("error")) << res["reconstruction"];
-  for (const char* f : {"reconstruction/mesh.ply", "reconstruction/cloud.ply", "reconstruction/depth.tiff",
-                        "reconstruction/results.json"}) {
+  for (const char* f :
+       {"reconstruction/depth.tiff", "reconstruction/confidence.tiff", "reconstruction/spread.tiff",
+        "reconstruction/results.json", "surface_oximetry.ply"}) {
     EXPECT_TRUE(fs::exists(dir / "processed" / f)) << f;
   }
+  // By default the fused surface is the one PLY: no dense cloud, no mesh repeating its vertices.
+  for (const char* f : {"reconstruction/mesh.ply", "reconstruction/cloud.ply", "surface_sto2_colour.ply"})
+    EXPECT_FALSE(fs::exists(dir / "processed" / f)) << f;
   ASSERT_EQ(r->warnings.size(), 1u) << res["warnings"];
   EXPECT_THAT(r->warnings[0], HasSubstr(sidecar.string()));
   EXPECT_THAT(r->warnings[0], HasSubstr("falling back to SIFT"));

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
@@ -78,6 +79,28 @@ TEST_F(StorageTest, WriteTiffIsAtomicChecksummedAndWriteProtected) {
   for (auto& e : fs::recursive_directory_iterator(store_->captureDir(kId)))
     EXPECT_FALSE(isAtomicWriteTemporary(e.path())) << e.path();
   EXPECT_EQ(store_->createCapture(kId).code(), absl::StatusCode::kAlreadyExists);
+}
+
+// Frames are stored losslessly compressed (deflate, horizontal predictor), smaller than the raw samples for
+// a real image, and OpenCV's reader decodes them to the same pixels.
+TEST_F(StorageTest, FramesAreCompressedLosslesslyAndOpenInOpenCv) {
+  ASSERT_TRUE(store_->createCapture(kId).ok());
+  cv::Mat band(480, 640, CV_16UC1), still(300, 400, CV_8UC3);
+  cv::randn(band, 2000, 30);  // a smooth level with the CCD's noise
+  cv::randu(still, 0, 4);
+  still += cv::Scalar(40, 90, 160);
+  auto f = store_->writeTiff(kId, "spectral/band_00_520nm.tiff", band, "band", {});
+  auto g = store_->writeTiff(kId, "dslr/multiview.tiff", still, "dslr", {});
+  ASSERT_TRUE(f.ok() && g.ok());
+  EXPECT_LT(f->bytes, band.total() * band.elemSize() * 3 / 4);
+  EXPECT_LT(g->bytes, still.total() * still.elemSize() / 2);
+  const fs::path d = store_->captureDir(kId);
+  const cv::Mat band_back = cv::imread((d / f->path).string(), cv::IMREAD_UNCHANGED);
+  const cv::Mat still_back = cv::imread((d / g->path).string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(band_back.type(), CV_16UC1);
+  ASSERT_EQ(still_back.type(), CV_8UC3);
+  EXPECT_EQ(cv::norm(band_back, band, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(still_back, still, cv::NORM_INF), 0.0);  // B,G,R as written
 }
 
 // Capture frames are the CCD's 16-bit mono and the DSLR's 8/16-bit colour; anything else is a caller's bug.
