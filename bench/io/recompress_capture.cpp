@@ -1,9 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // recompress_capture SRC_CAPTURE DST_CAPTURE: copies a capture directory without processed/, re-encoding its
-// frames as the daemon's capture store writes them now (deflate, horizontal predictor, ~64 KiB strips, tags
-// kept) and updating the manifest's sizes and checksums: an old uncompressed capture and its compressed
-// twin, for before/after comparisons of bytes and processing (tools/capture_bytes.py). Prints the time each
-// frame took to encode.
+// frames as the daemon's capture store writes them now (io::frameTiffOptions) and updating the manifest's
+// sizes and checksums: an old uncompressed capture and its compressed twin, for before/after comparisons of
+// bytes and processing (tools/capture_bytes.py). Prints the time each frame took to encode.
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -36,12 +35,7 @@ int main(int argc, char** argv) {
     mvhsi::io::TiffTags tags;
     auto img = mvhsi::io::readTiff(src / rel, {}, &tags);
     if (!img.ok()) return fail(std::string(img.status().message()));
-    mvhsi::io::TiffWriteOptions o{.compression = mvhsi::io::TiffCompression::kDeflate,
-                                  .description = tags.description,
-                                  .software = tags.software,
-                                  .datetime = tags.datetime,
-                                  .significant_bits = tags.significant_bits};
-    o.rows_per_strip = int(std::max<size_t>(1, (64 * 1024) / (size_t(img->cols) * img->elemSize())));
+    const mvhsi::io::TiffWriteOptions o = mvhsi::io::frameTiffOptions(*img, tags);
     const auto t0 = std::chrono::steady_clock::now();
     auto bytes = mvhsi::io::encodeTiff(*img, o);
     const double ms =

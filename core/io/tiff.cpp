@@ -364,6 +364,17 @@ Status writePage(const Handle& h, const cv::Mat& image, const std::string& descr
 
 }  // namespace
 
+TiffWriteOptions frameTiffOptions(const cv::Mat& image, const TiffTags& tags) {
+  TiffWriteOptions o{.compression = TiffCompression::kDeflate,
+                     .description = tags.description,
+                     .software = tags.software,
+                     .datetime = tags.datetime,
+                     .significant_bits = tags.significant_bits};
+  if (image.channels() == 1)
+    o.rows_per_strip = int(std::max<size_t>(1, (64 * 1024) / (size_t(image.cols) * image.elemSize())));
+  return o;
+}
+
 StatusOr<int> tiffPageCount(const fs::path& path) {
   const Handle h = Handle::file(path, "r");
   if (!h) return openError(path, h);

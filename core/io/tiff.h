@@ -59,6 +59,12 @@ struct TiffWriteOptions {
   TiffPredictor predictor = TiffPredictor::kDefault;  // of a compressed page
 };
 
+// How a capture frame is stored (the daemon's capture store): deflate level 1 with the horizontal predictor,
+// lossless and readable by every TIFF reader (zstd is ~10 % smaller but ImageJ's own reader and tifffile
+// without imagecodecs cannot open it); mono frames in ~64 KiB strips, colour ones in libtiff's default ~8 KiB
+// strips, which deflate the DSLR shot 5 % smaller and faster (bench/io/tiff_codec_report); `tags` kept.
+TiffWriteOptions frameTiffOptions(const cv::Mat& image, const TiffTags& tags);
+
 struct TiffPage {
   cv::Mat image{};
   std::string description{};  // ImageDescription ("" when absent); overrides TiffWriteOptions::description

@@ -94,9 +94,11 @@ StatusOr<KeepOutputs> parseKeep(std::string_view list) {
       keep.cloud = true;
     } else if (item == "mesh") {
       keep.mesh = true;
+    } else if (item == "centre-sto2") {
+      keep.centre_sto2 = true;
     } else if (!item.empty() && item != "none") {
       return absl::InvalidArgumentError(
-          fmt::format("--keep: unknown output '{}' (expected cloud, mesh or none)", item));
+          fmt::format("--keep: unknown output '{}' (expected cloud, mesh, centre-sto2 or none)", item));
     }
     start = comma + 1;
   }

@@ -43,17 +43,20 @@ using SurfaceProvider = std::function<StatusOr<Surface>(
     const std::filesystem::path& capture_dir, const std::filesystem::path& rig_path,
     const std::filesystem::path& out_dir, const ProgressFn& progress)>;
 
-// Optional outputs (`mvhsi fuse --keep cloud,mesh`). The fused surface (surface_oximetry.ply) carries the
-// mesh's vertices, faces and per-vertex properties, and reconstruction/{depth,confidence,spread}.tiff carry
-// the dense cloud's data on the centre-view grid, so by default neither is written again. When fusion does
+// Optional outputs (`mvhsi fuse --keep cloud,mesh,centre-sto2`). The fused surface (surface_oximetry.ply)
+// carries the mesh's vertices, faces and per-vertex properties, reconstruction/{depth,confidence,spread}.tiff
+// the dense cloud's data on the centre-view grid, and oximetry_sto2.tif with registration.json give StO2 in
+// the centre view, so by default none of them is written again. When fusion does
 // not run (no registration), the surface is written as reconstruction/mesh.ply (cloud.ply when it has no
 // triangles) all the same, so a capture never loses its geometry.
 struct KeepOutputs {
-  bool cloud = false;  // reconstruction/cloud.ply: every valid centre-view point (~1 M points, 50 MB)
-  bool mesh = false;   // reconstruction/mesh.ply beside the fused surface
+  bool cloud = false;        // reconstruction/cloud.ply: every valid centre-view point (~1 M points, 50 MB)
+  bool mesh = false;         // reconstruction/mesh.ply beside the fused surface
+  bool centre_sto2 = false;  // centre_sto2.tif: StO2 resampled into the DSLR centre view (float32, ~5 MB)
 };
 
-// Parses "cloud,mesh" (any order, "" or "none" = neither); InvalidArgument names an unknown item.
+// Parses "cloud,mesh,centre-sto2" (any subset and order, "" or "none" = none); InvalidArgument names an
+// unknown item.
 StatusOr<KeepOutputs> parseKeep(std::string_view list);
 
 struct PipelineOptions {

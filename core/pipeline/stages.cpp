@@ -215,10 +215,12 @@ Status fuseOntoSurface(Run& run) {
   MVHSI_RETURN_IF_ERROR(
       writeOutput(run, out / "surface_oximetry.ply", io::writePly(out / "surface_oximetry.ply", fused)));
   const auto centre = fusion::mapsInCentreView(run.oximetry.maps, reg, surface.centre_view.size());
-  MVHSI_RETURN_IF_ERROR(
-      writeOutput(run, out / "centre_sto2.tif",
-                  spectral::writeFloatTiff(out / "centre_sto2.tif", centre.sto2,
-                                           "StO2 (fraction) in the DSLR centre-view grid")));
+  if (run.options.keep.centre_sto2) {
+    MVHSI_RETURN_IF_ERROR(
+        writeOutput(run, out / "centre_sto2.tif",
+                    spectral::writeFloatTiff(out / "centre_sto2.tif", centre.sto2,
+                                             "StO2 (fraction) in the DSLR centre-view grid")));
+  }
   MVHSI_RETURN_IF_ERROR(writeOutput(
       run, out / "centre_overlay.png",
       io::writeImage(out / "centre_overlay.png", fusion::overlay(surface.centre_view, centre.sto2))));

@@ -103,17 +103,7 @@ StatusOr<FileEntry> CaptureStore::writeTiff(const std::string& id, const std::st
   if (type != CV_16UC1 && type != CV_8UC3 && type != CV_16UC3)
     return absl::InvalidArgumentError(fmt::format(
         "capture {}: {}: unsupported frame type {} (need 16-bit mono or 8/16-bit RGB)", id, rel, type));
-  // Deflate with the horizontal predictor: lossless, 1.8× smaller bands and 2.3× smaller DSLR shots on the
-  // rig (bench/io/tiff_codec_report), and readable by every TIFF reader (zstd is a little smaller but ImageJ
-  // and tifffile without imagecodecs cannot open it).
-  io::TiffWriteOptions options;
-  options.compression = io::TiffCompression::kDeflate;
-  options.description = tags.description;
-  options.software = tags.software;
-  options.datetime = tags.datetime;
-  options.significant_bits = tags.significant_bits;
-  options.rows_per_strip = int(std::max<size_t>(1, (64 * 1024) / (size_t(image.cols) * image.elemSize())));
-  auto encoded = io::encodeTiff(image, options);
+  auto encoded = io::encodeTiff(image, io::frameTiffOptions(image, tags));
   if (!encoded.ok()) return annotate(encoded.status(), fmt::format("capture {}: {}", id, rel));
   const std::string& bytes = *encoded;
   const fs::path path = captureDir(id) / rel;

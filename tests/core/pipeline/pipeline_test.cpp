@@ -247,10 +247,25 @@ TEST(FuseCapture, StO2OnTheSurfaceMatchesTheScene) {
   constexpr int kGrey = (128 << 16) | (128 << 8) | 128;
   EXPECT_EQ(low.count(kGrey) + high.count(kGrey), 0u);
   EXPECT_FALSE(fs::exists(root / "out/surface_sto2_colour.ply"));
+  EXPECT_FALSE(fs::exists(root / "out/centre_sto2.tif"));  // only with keep.centre_sto2
   EXPECT_TRUE(fs::exists(root / "out/centre_overlay.png"));
   // The reconstruction's own files are listed in results.json too.
   EXPECT_THAT(r->results["files"].dump(), HasSubstr("surface.txt"));
   EXPECT_TRUE(r->results["complete"].get<bool>());
+}
+
+TEST(FuseCapture, KeepListsParse) {
+  const auto all = parseKeep("mesh,centre-sto2,cloud");
+  ASSERT_TRUE(all.ok());
+  EXPECT_TRUE(all->cloud && all->mesh && all->centre_sto2);
+  for (const char* none : {"", "none"}) {
+    const auto k = parseKeep(none);
+    ASSERT_TRUE(k.ok());
+    EXPECT_FALSE(k->cloud || k->mesh || k->centre_sto2);
+  }
+  const auto bad = parseKeep("cloud,meshes");
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(messageOf(bad.status()), HasSubstr("'meshes'"));
 }
 
 // Every TIFF of the capture (bands, references, the DSLR shot) and of processed/ (maps), and the fused PLY,
@@ -265,6 +280,7 @@ TEST(FuseCapture, OutputsOpenInCommonTools) {
   PipelineOptions o;
   o.diffusion_calibration = false;  // Beer–Lambert scene
   o.rig = root / "rig.yml";
+  o.keep.centre_sto2 = true;
   VirtualClock clock;
   auto r = processCapture(dir, o, planeProvider(scene, false, nullptr, true), {}, clock);
   ASSERT_TRUE(r.ok()) << r.status();
