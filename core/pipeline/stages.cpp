@@ -101,7 +101,7 @@ Status compactForFile(io::PlyData& ply) {
       MVHSI_RETURN_IF_ERROR(ply.setProperty(kTexture[c], std::move(channel), io::PlyType::kUInt8));
     }
   }
-  for (const char* flags : {"pairs", "filled", "quality"}) {
+  for (const char* flags : {"pairs", "filled", "quality", "surface_quality"}) {
     if (io::PlyProperty* p = ply.property(flags)) p->type = io::PlyType::kUInt8;
   }
   return OkStatus();

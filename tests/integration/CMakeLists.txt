@@ -13,7 +13,7 @@ endforeach()
 # The capture format across versions: the 0.1.0 fixture and fresh captures, with real processing
 # (`mvhsi fuse`) and the JSON Schemas (python3-jsonschema).
 mvhsi_add_gtest(test_integration_capture_format SOURCES capture_format_test.cpp
-  LIBS mvhsi_base nlohmann_json::nlohmann_json LABELS integration TIMEOUT 300)
+  LIBS mvhsi_base mvhsi_io nlohmann_json::nlohmann_json LABELS integration TIMEOUT 300)
 add_dependencies(test_integration_capture_format mvhsid mvhsictl mvhsi)
 target_compile_definitions(test_integration_capture_format PRIVATE
   MVHSID_PATH="$<TARGET_FILE:mvhsid>" MVHSICTL_PATH="$<TARGET_FILE:mvhsictl>")

@@ -6,11 +6,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <map>
 #include <nlohmann/json.hpp>
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
+#include "core/io/tiff.h"
 #include "tests/integration/processes.h"
 
 namespace mvhsi::testing {
@@ -101,12 +103,31 @@ TEST_F(CaptureFormatTest, CapturesWrittenByTheFirstVersionListDownloadAndReproce
   EXPECT_THAT(fetch.out, HasSubstr("all checksums verified"));
   EXPECT_EQ(verifyListedFiles(kReference).size(), 10u);
 
-  // Processed again by this version: the same figures and byte for byte the same output files.
+  // Processed again by this version: the same figures and the same output files, TIFFs now compressed but
+  // decoding to exactly the samples 0.1.0 wrote.
   Result process = mvhsictl({"process", kSubject}, std::chrono::seconds(120));
   ASSERT_EQ(process.code, 0) << process.err;
   const json after = json::parse(*readFile(data_ / "captures" / kSubject / "processed/results.json"));
   EXPECT_EQ(after["oximetry"], before["oximetry"]);
-  EXPECT_EQ(after["files"], before["files"]);
+  ASSERT_EQ(after["files"].size(), before["files"].size()) << after["files"];
+  for (size_t i = 0; i < before["files"].size(); ++i) {
+    const json &now = after["files"][i], &then = before["files"][i];
+    EXPECT_EQ(now["path"], then["path"]);
+    EXPECT_EQ(now["role"], then["role"]);
+    const std::string rel = then["path"];
+    if (fs::path(rel).extension() != ".tif") {
+      EXPECT_EQ(now["sha256"], then["sha256"]) << rel;
+      continue;
+    }
+    EXPECT_LT(now["bytes"].get<uint64_t>(), then["bytes"].get<uint64_t>()) << rel;
+    auto old_map = io::readTiff(kFixture / "captures" / kSubject / "processed" / rel);
+    auto new_map = io::readTiff(data_ / "captures" / kSubject / "processed" / rel);
+    ASSERT_TRUE(old_map.ok() && new_map.ok()) << rel;
+    ASSERT_EQ(old_map->size(), new_map->size()) << rel;
+    ASSERT_EQ(old_map->type(), new_map->type()) << rel;
+    for (int y = 0; y < old_map->rows; ++y)  // bit for bit, NaN included
+      ASSERT_EQ(std::memcmp(old_map->ptr(y), new_map->ptr(y), old_map->cols * old_map->elemSize()), 0) << rel;
+  }
   EXPECT_EQ(after["complete"], before["complete"]);
   verifyListedFiles(kSubject);
 
