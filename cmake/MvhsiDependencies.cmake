@@ -18,6 +18,8 @@ find_package(gRPC CONFIG REQUIRED)
 find_program(MVHSI_GRPC_CPP_PLUGIN grpc_cpp_plugin REQUIRED)
 
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+# StO2 figures: the colour bar's text in a real font (core/oximetry/render.cpp).
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 
 # Real-hardware backends. Each is built when its library is present, so a lab machine gets every driver.
 pkg_check_modules(ARAVIS IMPORTED_TARGET aravis-0.8)

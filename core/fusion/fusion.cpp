@@ -122,7 +122,8 @@ io::PlyData colourMapped(const io::PlyData& ply, const PointOximetry& v) {
   out.colors.resize(out.vertexCount());
   for (size_t i = 0; i < out.vertexCount() && i < v.sto2.size(); ++i)
     out.colors[i] = oximetry::sto2Colour(v.sto2[i]);
-  out.comments.push_back("vertex colours: StO2 on the jet map, blue 0 % to red 100 %, grey = no value");
+  out.comments.push_back(
+      "vertex colours: StO2 on viridis, dark violet 0 % to yellow 100 %, grey = no value (masked)");
   return out;
 }
 

@@ -42,8 +42,8 @@ StatusOr<PointOximetry> sampleAtPoints(const std::vector<cv::Vec3f>& points_mm,
 // Adds the PLY custom properties sto2, thb, residual and quality (one per vertex).
 Status attachToPly(io::PlyData& ply, const PointOximetry& values);
 
-// A copy of `ply` whose vertex colours show StO2 on the jet map (grey where there is none), for viewers that
-// only show colours.
+// A copy of `ply` whose vertex colours show StO2 on viridis (oximetry/render.h) (grey where there is none),
+// for viewers that only show colours.
 io::PlyData colourMapped(const io::PlyData& ply, const PointOximetry& values);
 
 // The maps resampled into the centre-view grid (`centre_size`): NaN / kQualityOutsideView outside the CCD

@@ -1,7 +1,7 @@
 # StO2 from reflectance cubes: wide-gap second-derivative and direct unmixing (docs/oximetry.md).
-add_library(mvhsi_oximetry oximetry.cpp oximetry_maps.cpp render.cpp oximetry_run.cpp calibration.cpp)
+add_library(mvhsi_oximetry oximetry.cpp oximetry_maps.cpp render.cpp tissue_map.cpp oximetry_run.cpp calibration.cpp)
 target_link_libraries(mvhsi_oximetry PUBLIC mvhsi_spectral Eigen3::Eigen opencv_core nlohmann_json::nlohmann_json
-  PRIVATE opencv_imgproc opencv_imgcodecs)
+  PRIVATE opencv_imgproc opencv_imgcodecs PkgConfig::CAIRO)
 # Occlusion kinetics of StO2 time series (no image dependencies: mvhsictl's protocol report links it).
 add_library(mvhsi_kinetics kinetics.cpp)
 target_link_libraries(mvhsi_kinetics PUBLIC mvhsi_build_flags nlohmann_json::nlohmann_json)

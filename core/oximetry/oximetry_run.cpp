@@ -144,10 +144,24 @@ StatusOr<OximetryRun> runOximetry(const OximetryRequest& req, const spectral::Ex
     run.sto2_calibration.applyInPlace(run.maps.sto2, run.maps.thb);
   }
   run.summary = summarizeMaps(run.maps);
+  run.cube_bands = model->cubeBandIndices();
+  run.mask = tissueMask(run.maps, refl.reflectance, run.cube_bands, req.mask);
   run.reflectance = std::move(refl.reflectance);
   run.reflectance_quality = std::move(refl.quality);
   run.band_quality = std::move(refl.band_quality);
+  if (req.regularise) regulariseRun(run, req.regularisation, 0.0, "");
   return run;
+}
+
+void regulariseRun(OximetryRun& run, const RegularisationOptions& options, double pixel_mm,
+                   const std::string& source) {
+  RegularisedSto2& r = run.shown;
+  const bool measured = pixel_mm > 0.0 && std::isfinite(pixel_mm);
+  r.pixel_mm = measured ? pixel_mm : options.nominal_pixel_mm;
+  r.pixel_source = measured ? source : "nominal (the simulated rig's CCD footprint; no registration)";
+  r.sigma_mm = options.sigma_mm;
+  r.sigma_px = r.sigma_mm / r.pixel_mm;
+  r.sto2 = regulariseSto2(run.maps.sto2, run.mask, r.sigma_px);
 }
 
 StatusOr<std::vector<fs::path>> writeOximetryOutputs(const fs::path& prefix, const OximetryRun& run) {
@@ -173,6 +187,17 @@ StatusOr<std::vector<fs::path>> writeOximetryOutputs(const fs::path& prefix, con
   MVHSI_RETURN_IF_ERROR(spectral::writeFloatTiff(name("_residual.tif"), run.maps.residual,
                                                  "relative fit residual |y - Mc|/|y|; " + desc));
   out.push_back(name("_residual.tif"));
+  MVHSI_RETURN_IF_ERROR(io::writeTiffPages(name("_mask.tif"),
+                                           {{run.mask, "tissue mask, reason codes: " + maskReasonLegend()}},
+                                           spectral::spectralTiffOptions()));
+  out.push_back(name("_mask.tif"));
+  const RegularisedSto2& shown = run.shown;
+  MVHSI_RETURN_IF_ERROR(spectral::writeFloatTiff(
+      name("_sto2_regularised.tif"), shown.sto2,
+      fmt::format("StO2 (fraction 0-1) smoothed over the tissue mask, Gaussian sigma {:g} mm = {:.2f} px at "
+                  "{:.4f} mm/px ({}); NaN outside the mask; {}",
+                  shown.sigma_mm, shown.sigma_px, shown.pixel_mm, shown.pixel_source, desc)));
+  out.push_back(name("_sto2_regularised.tif"));
   MVHSI_RETURN_IF_ERROR(io::writeTiffPages(name("_quality.tif"),
                                            {{run.maps.quality,
                                              "quality flags: 1 saturated, 2 white too dark, 4 R<=0, 8 "
@@ -181,7 +206,7 @@ StatusOr<std::vector<fs::path>> writeOximetryOutputs(const fs::path& prefix, con
   out.push_back(name("_quality.tif"));
   std::vector<uchar> png;
   try {
-    cv::imencode(".png", renderSto2(run.maps.sto2), png);
+    cv::imencode(".png", renderSto2(shown.sto2, run.reflectance.bandMean()), png);
   } catch (const cv::Exception& e) {
     return absl::InternalError(
         fmt::format("{}: PNG encoding failed ({})", name("_sto2.png").string(), e.what()));
@@ -205,6 +230,13 @@ nlohmann::json qualityCounts(const cv::Mat& quality) {
     const std::string n = spectral::qualityFlagNames(static_cast<uint8_t>(1 << b));
     if (!n.empty()) j[n] = counts[b];
   }
+  return j;
+}
+
+nlohmann::json maskCountsJson(const cv::Mat& mask) {
+  nlohmann::json j = nlohmann::json::object();
+  if (mask.empty()) return j;
+  for (const auto& [name, n] : maskCounts(mask)) j[name] = n;
   return j;
 }
 
@@ -241,6 +273,13 @@ nlohmann::json summaryJson(const OximetryRun& run) {
       {"mean_thb_uM_cm", num(s.mean_thb)},
       {"median_residual", num(s.median_residual)},
       {"quality_counts", qualityCounts(run.maps.quality)},
+      {"mask_counts", maskCountsJson(run.mask)},
+      {"regularised",
+       {{"sigma_mm", run.shown.sigma_mm},
+        {"sigma_px", run.shown.sigma_px},
+        {"pixel_mm", run.shown.pixel_mm},
+        {"pixel_scale_source", run.shown.pixel_source},
+        {"edge_width_10_90_mm", 2.563 * run.shown.sigma_mm}}},
       {"notes", run.notes},
   };
 }

@@ -13,6 +13,7 @@
 #include "core/base/status.h"
 #include "core/oximetry/calibration.h"
 #include "core/oximetry/oximetry.h"
+#include "core/oximetry/tissue_map.h"
 #include "core/spectral/cube.h"
 #include "core/spectral/reflectance.h"
 
@@ -36,13 +37,21 @@ struct OximetryRequest {
   // (`--calibration diffusion`). docs/oximetry.md §5.4.
   bool conditioned_calibration = true;
   DiffusionPrior prior;
+  TissueMaskOptions mask;
+  RegularisationOptions regularisation;
+  // false: leave OximetryRun::shown empty, for a caller that learns the pixel scale later (the pipeline,
+  // from the registration) and calls regulariseRun itself.
+  bool regularise = true;
 };
 
 struct OximetryRun {
   spectral::SpectralCube reflectance;  // calibrated cube (all bands), CV_32F
   cv::Mat reflectance_quality;         // calibration flags OR-ed over all bands (ReflectanceResult::quality)
   std::vector<cv::Mat> band_quality;   // calibration flags per band; maps.quality ORs only the model's bands
-  OximetryMaps maps;
+  OximetryMaps maps;                   // per pixel (sto2 is the raw per-pixel map)
+  cv::Mat mask;                        // CV_8UC1 MaskReason codes (tissue_map.h)
+  RegularisedSto2 shown;               // what figures and the fused surface show
+  std::vector<int> cube_bands;         // the model's bands in `reflectance`
   MapSummary summary;
   std::string capture_id;
   Method method = Method::WideGap;
@@ -62,14 +71,24 @@ StatusOr<spectral::SpectralCube> readCubeFile(const std::filesystem::path& path,
 // reference (median value > 2 cannot be a reflectance), the readers' and the model's errors otherwise.
 StatusOr<OximetryRun> runOximetry(const OximetryRequest& request, const spectral::ExtinctionTable& table);
 
-// Writes <prefix>_sto2.tif (float32 0–1, NaN masked), <prefix>_thb.tif (µM·cm), <prefix>_residual.tif,
-// <prefix>_quality.tif (uint8 QualityFlag bits) and <prefix>_sto2.png (colour map with bar), atomically.
-// Returns the paths written.
+// Smooths run.maps.sto2 over run.mask into run.shown with options.sigma_mm at `pixel_mm` (≤ 0: the nominal
+// scale), `source` saying where the scale came from.
+void regulariseRun(OximetryRun& run, const RegularisationOptions& options, double pixel_mm,
+                   const std::string& source);
+
+// Writes <prefix>_sto2.tif (float32 0–1 per pixel, NaN where the fit failed), <prefix>_thb.tif (µM·cm),
+// <prefix>_residual.tif, <prefix>_quality.tif (uint8 QualityFlag bits), <prefix>_mask.tif (uint8 MaskReason
+// codes), <prefix>_sto2_regularised.tif (float32, NaN outside the mask) and <prefix>_sto2.png (the
+// regularised map on viridis over the grey band mean, with its colour bar), atomically. Returns the paths
+// written.
 StatusOr<std::vector<std::filesystem::path>> writeOximetryOutputs(const std::filesystem::path& prefix,
                                                                   const OximetryRun& run);
 
 // Counts of pixels with each quality bit set, keyed by qualityFlagNames() names.
 nlohmann::json qualityCounts(const cv::Mat& quality);
+
+// Pixel counts per mask reason, keyed by maskReasonName (empty object for an empty mask).
+nlohmann::json maskCountsJson(const cv::Mat& mask);
 
 // The run's summary as JSON (StO2 as fractions 0–1, THb in µM·cm).
 nlohmann::json summaryJson(const OximetryRun& run);

@@ -22,6 +22,8 @@ std::string roleOf(const std::string& name) {
       {"oximetry_residual.tif", "residual"},
       {"oximetry_quality.tif", "quality"},
       {"oximetry_sto2.png", "sto2_preview"},
+      {"oximetry_mask.tif", "tissue_mask"},
+      {"oximetry_sto2_regularised.tif", "sto2_regularised"},
       {"registration.json", "registration"},
       {"surface_oximetry.ply", "fused_surface"},
       {"surface_sto2_colour.ply", "fused_surface_colour"},
@@ -105,6 +107,7 @@ StatusOr<PipelineResult> processCapture(const fs::path& capture_dir, const Pipel
   run.dslr = dslrShot(capture_dir, &run.skip);
   reconstructSurface(run, surface_provider);
   MVHSI_RETURN_IF_ERROR(registerCcd(run));
+  MVHSI_RETURN_IF_ERROR(writeOximetryMaps(run));
   MVHSI_RETURN_IF_ERROR(fuseOntoSurface(run));
   regionStatistics(run);
   MVHSI_RETURN_IF_ERROR(writeResults(run, clock));

@@ -20,6 +20,7 @@
 #include "core/calib/camera_model.h"
 #include "core/io/ply.h"
 #include "core/oximetry/oximetry.h"
+#include "core/oximetry/tissue_map.h"
 #include "core/registration/registration.h"
 #include "core/spectral/reflectance.h"
 
@@ -51,6 +52,7 @@ struct PipelineOptions {
   spectral::ReflectanceOptions reflectance;
   bool diffusion_calibration = true;  // see oximetry::OximetryRequest
   bool conditioned_calibration = true;
+  oximetry::RegularisationOptions regularisation;  // the shown map's kernel (pixel scale: registration)
   registration::RegistrationOptions registration;
   std::optional<std::filesystem::path> registration_file;  // reuse this transform instead of matching
   // Without registration_file: the rig's stored transform, i.e. its sidecar (registrationSidecar) when it

@@ -6,6 +6,7 @@
 #include <system_error>
 
 #include "core/io/image.h"
+#include "core/oximetry/render.h"
 #include "core/pipeline/surface_provider.h"
 #include "core/spectral/tiff_cube.h"
 
@@ -83,6 +84,28 @@ Sto2Stats statsOf(const std::vector<float>& sto2) {
   return st;
 }
 
+// The CCD's footprint on the tissue, mm per pixel: the registration's local scale (CCD → centre-view pixels,
+// at the CCD's centre) times the centre camera's mm per pixel at the surface's median depth. 0 without a
+// surface and a registration.
+double ccdPixelMm(const Run& run, std::string* source) {
+  if (!run.surface || !run.registration || run.surface->ply.positions.empty()) return 0.0;
+  std::vector<float> z;
+  for (const cv::Vec3f& p : run.surface->ply.positions)
+    if (std::isfinite(p[2]) && p[2] > 0.0f) z.push_back(p[2]);
+  if (z.empty()) return 0.0;
+  std::nth_element(z.begin(), z.begin() + static_cast<long>(z.size() / 2), z.end());
+  const double depth = z[z.size() / 2];
+  const registration::Registration& r = *run.registration;
+  const cv::Point2d c((r.moving_size.width - 1) / 2.0, (r.moving_size.height - 1) / 2.0);
+  const cv::Point2d o = r.apply(c), dx = r.apply(c + cv::Point2d(1, 0)) - o,
+                    dy = r.apply(c + cv::Point2d(0, 1)) - o;
+  const double scale = std::sqrt(std::abs(dx.x * dy.y - dx.y * dy.x));
+  *source =
+      fmt::format("registration ({:.3f} centre-view px per CCD px) at the surface's median depth {:.1f} mm",
+                  scale, depth);
+  return scale * depth / run.surface->centre_camera.fx();
+}
+
 // `written` is how writing `path` went; a written file is listed in results.json.
 Status writeOutput(Run& run, const fs::path& path, const Status& written) {
   MVHSI_RETURN_IF_ERROR(written);
@@ -102,12 +125,9 @@ Status runOximetry(Run& run) {
   req.reflectance = run.options.reflectance;
   req.diffusion_calibration = run.options.diffusion_calibration;
   req.conditioned_calibration = run.options.conditioned_calibration;
+  req.regularise = false;  // writeOximetryMaps, once the registration gives the pixel scale
   MVHSI_ASSIGN_OR_RETURN(run.oximetry, oximetry::runOximetry(req, table));
   run.results.capture_id = run.oximetry.capture_id;
-  MVHSI_ASSIGN_OR_RETURN(std::vector<fs::path> files,
-                         oximetry::writeOximetryOutputs(run.out_dir / "oximetry", run.oximetry));
-  run.files.insert(run.files.end(), files.begin(), files.end());
-  run.results.oximetry = oximetry::summaryJson(run.oximetry);
   run.progress(
       "oximetry", kReconStart,
       fmt::format("StO2 mean {:.1f} % over {:.0f} % of the pixels", 100.0 * run.oximetry.summary.mean_sto2,
@@ -160,6 +180,17 @@ Status registerCcd(Run& run) {
   return OkStatus();
 }
 
+Status writeOximetryMaps(Run& run) {
+  std::string source;
+  const double pixel_mm = ccdPixelMm(run, &source);
+  oximetry::regulariseRun(run.oximetry, run.options.regularisation, pixel_mm, source);
+  MVHSI_ASSIGN_OR_RETURN(std::vector<fs::path> files,
+                         oximetry::writeOximetryOutputs(run.out_dir / "oximetry", run.oximetry));
+  run.files.insert(run.files.end(), files.begin(), files.end());
+  run.results.oximetry = oximetry::summaryJson(run.oximetry);
+  return OkStatus();
+}
+
 Status fuseOntoSurface(Run& run) {
   if (!run.surface || !run.registration) {
     run.results.fusion = {{"skipped", run.skip}};
@@ -168,9 +199,11 @@ Status fuseOntoSurface(Run& run) {
   run.progress("fusion", kFusionStart, "sampling StO2 at the surface points");
   const Surface& surface = *run.surface;
   const registration::Registration& reg = *run.registration;
-  MVHSI_ASSIGN_OR_RETURN(
-      fusion::PointOximetry v,
-      fusion::sampleAtPoints(surface.ply.positions, surface.centre_camera, reg, run.oximetry.maps));
+  // The surface and the centre view show the regularised, masked map; thb and residual stay per pixel.
+  oximetry::OximetryMaps shown = run.oximetry.maps;
+  shown.sto2 = run.oximetry.shown.sto2;
+  MVHSI_ASSIGN_OR_RETURN(fusion::PointOximetry v,
+                         fusion::sampleAtPoints(surface.ply.positions, surface.centre_camera, reg, shown));
   for (const auto& p : v.ccd_px) {
     run.centre_px.push_back(std::isfinite(p.x) ? cv::Point2f(reg.apply(cv::Point2d(p)))
                                                : cv::Point2f(NAN, NAN));
@@ -187,14 +220,15 @@ Status fuseOntoSurface(Run& run) {
   MVHSI_RETURN_IF_ERROR(
       writeOutput(run, out / "surface_sto2_colour.ply",
                   io::writePly(out / "surface_sto2_colour.ply", fusion::colourMapped(fused, v))));
-  const auto centre = fusion::mapsInCentreView(run.oximetry.maps, reg, surface.centre_view.size());
+  const auto centre = fusion::mapsInCentreView(shown, reg, surface.centre_view.size());
   MVHSI_RETURN_IF_ERROR(
       writeOutput(run, out / "centre_sto2.tif",
                   spectral::writeFloatTiff(out / "centre_sto2.tif", centre.sto2,
                                            "StO2 (fraction) in the DSLR centre-view grid")));
   MVHSI_RETURN_IF_ERROR(writeOutput(
       run, out / "centre_overlay.png",
-      io::writeImage(out / "centre_overlay.png", fusion::overlay(surface.centre_view, centre.sto2))));
+      io::writeImage(out / "centre_overlay.png",
+                     oximetry::withColourBar(fusion::overlay(surface.centre_view, centre.sto2), false))));
   const Sto2Stats st = statsOf(v.sto2);
   run.results.fusion = {
       {"vertices", v.sto2.size()},

@@ -42,6 +42,9 @@ Status runOximetry(Run& run);
 void reconstructSurface(Run& run, const SurfaceProvider& provider);
 // CCD → centre view from the given file, the rig's sidecar, the rig file, or SIFT on this capture.
 Status registerCcd(Run& run);
+// The tissue mask's smoothing at the pixel scale the registration gives (nominal without one), and every
+// oximetry file (writeOximetryOutputs).
+Status writeOximetryMaps(Run& run);
 // StO2 sampled at the surface's points: the fused PLYs, the centre-view map and overlay.
 Status fuseOntoSurface(Run& run);
 // Statistics in the regions of options.regions; problems are warnings.

@@ -83,7 +83,8 @@ void register_oximetry(CLI::App& app) {
                   "wide-gap (second derivative, the paper's) or unmix (Beer-Lambert)")
       ->capture_default_str();
   cmd->add_option("--out", args->out,
-                  "Output prefix: PREFIX_sto2.tif, _thb.tif, _residual.tif, _quality.tif, _sto2.png")
+                  "Output prefix: PREFIX_sto2.tif, _thb.tif, _residual.tif, _quality.tif, _mask.tif, "
+                  "_sto2_regularised.tif, _sto2.png")
       ->required();
   cmd->add_option("--range", args->range, "Fit only bands within LO-HI nm")->capture_default_str();
   cmd->add_option("--gap", args->gap_nm,

@@ -9,6 +9,7 @@
 #include <tuple>
 
 #include "core/base/atomic_file.h"
+#include "core/oximetry/render.h"
 #include "core/spectral/reflectance.h"
 #include "tests/core/spectral/temp_dir.h"
 
@@ -147,9 +148,10 @@ TEST(Fusion, PlyPropertiesAndColours) {
   ASSERT_NE(ply.property("sto2"), nullptr);
   EXPECT_EQ(ply.property("quality")->values[2], 32.0f);
   const auto c = colourMapped(ply, v);
-  EXPECT_GT(c.colors[0][0], c.colors[0][2]);  // low StO2 blue (BGR)
-  EXPECT_GT(c.colors[1][2], c.colors[1][0]);  // high red
-  EXPECT_EQ(c.colors[2], cv::Vec3b(64, 64, 64));
+  EXPECT_EQ(c.colors[0], oximetry::sto2Colour(0.0f));  // viridis: dark violet
+  EXPECT_EQ(c.colors[1], oximetry::sto2Colour(1.0f));  // yellow
+  EXPECT_GT(c.colors[1][2], c.colors[1][0]);
+  EXPECT_EQ(c.colors[2], oximetry::kNoValueColour);
   v.sto2.pop_back();
   EXPECT_FALSE(attachToPly(ply, v).ok());
 }

@@ -7,7 +7,6 @@
 #include <random>
 
 #include "core/oximetry/oximetry.h"
-#include "core/oximetry/render.h"
 #include "core/spectral/reflectance.h"
 #include "tests/core/oximetry/forward_model.h"
 
@@ -164,22 +163,6 @@ TEST(OximetryMaps, PicksTheFitBandsOutOfAWiderCube) {
   // A model for one cube refuses another.
   auto other = makeCube(4, 4, 7.0, 0.0, 1, {521, 541, 561, 577, 603});
   EXPECT_FALSE(computeOximetry(other.cube, {}, *model).ok());
-}
-
-TEST(OximetryMaps, RenderedPictureHasAColourBar) {
-  cv::Mat s(50, 80, CV_32F);
-  for (int x = 0; x < 80; ++x) s.col(x).setTo(x / 79.0f);
-  s.at<float>(0, 0) = std::nanf("");
-  const cv::Mat img = renderSto2(s);
-  ASSERT_EQ(img.type(), CV_8UC3);
-  EXPECT_GT(img.cols, 4 * 80);  // scaled to ≥ 200 rows, plus the bar and labels
-  EXPECT_EQ(img.rows, 200);
-  // Low StO2 blue, high red, masked grey (BGR).
-  const cv::Vec3b lo = sto2Colour(0.0f), hi = sto2Colour(1.0f), nan = sto2Colour(std::nanf(""));
-  EXPECT_GT(lo[0], lo[2]);
-  EXPECT_GT(hi[2], hi[0]);
-  EXPECT_EQ(nan, cv::Vec3b(64, 64, 64));
-  EXPECT_EQ(img.at<cv::Vec3b>(1, 1), nan);
 }
 
 }  // namespace

@@ -76,7 +76,7 @@ TEST(OximetryCli, CountsWithReferencesGiveMapsAndSummary) {
     // Half 30 %, half 80 %: mean 55 %. Quantisation of 12-bit counts (±0.5 DN of ~1000) and the 7 nm band
     // nonlinearity (≤ 1 pp) bound the error well inside 2 pp.
     EXPECT_NEAR(j["mean_sto2"].get<double>(), 0.55, 0.02);
-    ASSERT_EQ(j["outputs"].size(), 5u);
+    ASSERT_EQ(j["outputs"].size(), 7u);  // sto2, thb, residual, mask, regularised, quality, png
     for (const auto& f : j["outputs"]) EXPECT_TRUE(fs::exists(f.get<std::string>())) << f;
     auto sto2 = io::readTiffPages(dir / "out/o_sto2.tif");
     ASSERT_TRUE(sto2.ok());

@@ -143,7 +143,7 @@ TEST(FuseCapture, OximetryOnlyWithoutRigAndSaysSo) {
   // results.json lists every file with its real checksum; it is the last output.
   ASSERT_EQ(r->outputs.back(), dir / "processed/results.json");
   const auto& files = r->results["files"];
-  EXPECT_EQ(files.size(), 5u);
+  EXPECT_EQ(files.size(), 7u);  // five oximetry maps, the mask, the preview
   for (const auto& f : files) {
     const fs::path p = dir / "processed" / f["path"].get<std::string>();
     EXPECT_EQ(sha256File(p).value(), f["sha256"].get<std::string>()) << p;

@@ -18,3 +18,10 @@ endif()
 add_library(mvhsi_test_stereo_support STATIC synthetic_pair.cpp disparity_metrics.cpp)
 target_link_libraries(mvhsi_test_stereo_support PUBLIC mvhsi_base ${OpenCV_LIBS} mvhsi_build_flags)
 target_include_directories(mvhsi_test_stereo_support SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+
+# The wound model with its StO2 truth and the scores of a shown StO2 map (bench/oximetry/sto2_map_report and
+# the tissue-map test).
+if(TARGET mvhsi_sim)
+  add_library(mvhsi_test_sto2_scene STATIC sto2_map_scene.cpp)
+  target_link_libraries(mvhsi_test_sto2_scene PUBLIC mvhsi_sim mvhsi_oximetry mvhsi_io mvhsi_build_flags)
+endif()
