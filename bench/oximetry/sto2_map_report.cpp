@@ -1,15 +1,17 @@
 // SPDX-License-Identifier: Apache-2.0
-// How smoothing the StO2 map trades noise for resolution, on the simulated rig (docs/oximetry.md §7.5): the
+// How smoothing the StO2 map trades noise for resolution, on the simulated rig (docs/oximetry.md §3.6): the
 // wound model rendered at the rig's resolution and noise, fitted by the product, then for the per-pixel map
 // and each kernel width the per-pixel and patch RMSE against the simulator's truth, the wound edge's 10–90 %
 // width beside the truth's, and the time the smoothing takes; plus what the tissue mask removes, by truth.
-// Not a timing benchmark. Run: build/bench/oximetry/sto2_map_report [render dir] [ccd divisor]
-// (the render is made there once, ~1 min, and reused).
+// Run: build/bench/oximetry/sto2_map_report [render dir] [ccd divisor] (the render is made there once,
+// ~15 s, and reused), or build/bench/oximetry/sto2_map_report CAPTURE_DIR [mm per pixel] for the mask's and
+// the smoothing's time on a real capture.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -77,10 +79,46 @@ void printCriteria(const testing::Sto2Scene& s) {
   }
 }
 
+double bestMs(const std::function<void()>& f) {
+  double best = 1e9;
+  for (int rep = 0; rep < 7; ++rep) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    best = std::min(best,
+                    std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return best;
+}
+
+// A real capture directory: only the time the mask and the smoothing take on it, at `pixel_mm`.
+int timeCapture(const std::filesystem::path& capture, double pixel_mm) {
+  oximetry::OximetryRequest req;
+  req.cube = capture;
+  auto run = oximetry::runOximetry(req, spectral::ExtinctionTable::prahl());
+  if (!run.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(run.status().message()).c_str());
+    return 1;
+  }
+  const oximetry::RegularisationOptions o;
+  const double sigma_px = o.sigma_mm / pixel_mm;
+  cv::Mat mask;
+  const double mask_ms =
+      bestMs([&] { mask = oximetry::tissueMask(run->maps, run->reflectance, run->cube_bands); });
+  const double reg_ms = bestMs([&] { oximetry::regulariseSto2(run->maps.sto2, mask, sigma_px); });
+  std::printf(
+      "%s: %dx%d px, %d threads; tissueMask %.1f ms, regulariseSto2 (sigma %.2f mm = %.2f px) %.1f ms "
+      "(best of 7)\n",
+      capture.filename().string().c_str(), mask.cols, mask.rows, cv::getNumThreads(), mask_ms, o.sigma_mm,
+      sigma_px, reg_ms);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   const std::filesystem::path dir = argc > 1 ? argv[1] : "/tmp/mvhsi-sto2-map-report";
+  if (std::filesystem::exists(dir / "manifest.json"))
+    return timeCapture(dir, argc > 2 ? std::atof(argv[2]) : 0.0705);
   const int ccd_div = argc > 2 ? std::atoi(argv[2]) : 1;
   auto scene = testing::woundScene(dir, ccd_div);
   if (!scene.ok()) {

@@ -240,6 +240,26 @@ nlohmann::json maskCountsJson(const cv::Mat& mask) {
   return j;
 }
 
+namespace {
+
+// The per-pixel statistics over the tissue mask only (the summary counts every fitted pixel, background
+// included).
+nlohmann::json tissueSummaryJson(const OximetryRun& run) {
+  if (run.mask.empty()) return nullptr;
+  const cv::Mat roi = run.mask == static_cast<uint8_t>(MaskReason::kTissue);
+  const MapSummary s = summarizeMaps(run.maps, roi);
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  return {{"pixels", s.pixels},
+          {"mean_sto2", num(s.mean_sto2)},
+          {"median_sto2", num(s.median_sto2)},
+          {"sd_sto2", num(s.sd_sto2)},
+          {"p05_sto2", num(s.p05_sto2)},
+          {"p95_sto2", num(s.p95_sto2)},
+          {"mean_thb_uM_cm", num(s.mean_thb)}};
+}
+
+}  // namespace
+
 nlohmann::json summaryJson(const OximetryRun& run) {
   const MapSummary& s = run.summary;
   auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
@@ -274,6 +294,7 @@ nlohmann::json summaryJson(const OximetryRun& run) {
       {"median_residual", num(s.median_residual)},
       {"quality_counts", qualityCounts(run.maps.quality)},
       {"mask_counts", maskCountsJson(run.mask)},
+      {"tissue", tissueSummaryJson(run)},
       {"regularised",
        {{"sigma_mm", run.shown.sigma_mm},
         {"sigma_px", run.shown.sigma_px},

@@ -2,7 +2,7 @@
 // What a clinician is shown: which pixels are tissue whose StO2 can be trusted (the tissue mask, one reason
 // code per pixel), and the StO2 map smoothed over the tissue at a stated resolution in mm (a Gaussian of
 // standard deviation σ on the tissue surface, normalised over the mask so background never bleeds in). The
-// per-pixel map stays as it is (OximetryMaps::sto2); docs/oximetry.md §7.5 has the criteria and the choice of
+// per-pixel map stays as it is (OximetryMaps::sto2); docs/oximetry.md §3.6 has the criteria and the choice of
 // σ.
 #pragma once
 
@@ -33,7 +33,7 @@ std::string_view maskReasonName(MaskReason reason);  // "tissue", "no_data", "sa
 std::string maskReasonLegend();
 
 // The thresholds and why (measured on the simulated wound model at the rig's noise, `sto2_map_report`; the
-// percentiles of tissue and background pixels are in docs/oximetry.md §7.5).
+// percentiles of tissue and background pixels are in docs/oximetry.md §3.6).
 struct TissueMaskOptions {
   // Mean reflectance over the fitted bands below this: too dark. At R = 0.03 the rig's photon-limited
   // per-band SNR is ~15 (white at 70 % of full well), where one pixel's StO2 error passes 20 pp. Tissue:
@@ -66,7 +66,7 @@ std::vector<std::pair<std::string, long long>> maskCounts(const cv::Mat& mask);
 struct RegularisationOptions {
   // Gaussian σ on the tissue, mm (0: no smoothing, the masked per-pixel map). The 10–90 % width of a step
   // edge in the result is ≈ 2.56 σ (in quadrature with the optics' own); white noise falls by 1/(2√π·σ_px).
-  // Default 0.2 mm (docs/oximetry.md §7.5): the per-pixel noise (12 pp) falls to ~1 pp, within 0.2 pp of
+  // Default 0.2 mm (docs/oximetry.md §3.6): the per-pixel noise (12 pp) falls to ~1 pp, within 0.2 pp of
   // the map's systematic floor, and the wound edge widens from 0.56 to 0.84 mm.
   double sigma_mm = 0.2;
   // The CCD's footprint on the tissue, mm per pixel, when no rig registration gives it (then stated as

@@ -135,6 +135,10 @@ TEST(FuseCapture, OximetryOnlyWithoutRigAndSaysSo) {
   EXPECT_TRUE(r->results["complete"].get<bool>());  // everything that was asked for
   // Half 40 %, half 90 %.
   EXPECT_NEAR(r->results["oximetry"]["mean_sto2"].get<double>(), 0.65, 0.01);
+  EXPECT_THAT(r->results["oximetry"]["regularised"]["pixel_scale_source"].get<std::string>(),
+              HasSubstr("nominal"));
+  EXPECT_EQ(r->results["oximetry"]["mask_counts"]["tissue"].get<long long>(),
+            r->results["oximetry"]["tissue"]["pixels"].get<long long>());
   EXPECT_EQ(r->results["oximetry"]["valid_fraction"].get<double>(), 1.0);
   // Progress is monotone and ends at 1.
   ASSERT_FALSE(fractions.empty());
@@ -182,6 +186,11 @@ TEST(FuseCapture, StO2OnTheSurfaceMatchesTheScene) {
   const auto& reg = r->results["registration"];
   EXPECT_GE(reg["inliers"].get<int>(), 50);
   EXPECT_LT(reg["rms_px"].get<double>(), 1.0);
+  // The shown map's kernel is scaled by this registration and the surface's depth, not the nominal CCD.
+  const auto& shown = r->results["oximetry"]["regularised"];
+  EXPECT_THAT(shown["pixel_scale_source"].get<std::string>(), HasSubstr("registration"));
+  EXPECT_NEAR(shown["sigma_px"].get<double>() * shown["pixel_mm"].get<double>(),
+              shown["sigma_mm"].get<double>(), 1e-9);
 
   auto ply = io::readPly(root / "out/surface_oximetry.ply");
   ASSERT_TRUE(ply.ok()) << ply.status();
