@@ -19,32 +19,55 @@ constexpr std::array<std::string_view, kMaskReasonCount> kNames = {
 constexpr uint8_t kNoDataFlags =
     spectral::kQualityWhiteTooDark | spectral::kQualityNonPositive | spectral::kQualityNonFinite;
 
-struct BandStats {
-  float mean = 0.0f, min = 0.0f, max = 0.0f;
+// The per-pixel quantities the criteria test: mean and min/max reflectance over the fitted bands, THb and the
+// residual (a failed fit counts as no haemoglobin, residual 1).
+struct Criteria {
+  cv::Mat mean, ratio, thb, residual;
 };
 
-BandStats statsAt(const std::vector<const float*>& rows, int x) {
-  BandStats s{0.0f, rows[0][x], rows[0][x]};
-  for (const float* r : rows) {
-    s.mean += r[x];
-    s.min = std::min(s.min, r[x]);
-    s.max = std::max(s.max, r[x]);
-  }
-  s.mean /= static_cast<float>(rows.size());
-  return s;
+Criteria criteriaOf(const OximetryMaps& maps, const std::vector<cv::Mat>& planes) {
+  const cv::Size size = maps.sto2.size();
+  Criteria c{cv::Mat(size, CV_32FC1), cv::Mat(size, CV_32FC1), cv::Mat(size, CV_32FC1),
+             cv::Mat(size, CV_32FC1)};
+  cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& range) {
+    std::vector<const float*> rows(planes.size());
+    for (int y = range.start; y < range.end; ++y) {
+      for (size_t k = 0; k < planes.size(); ++k) rows[k] = planes[k].ptr<float>(y);
+      const float* thb = maps.thb.ptr<float>(y);
+      const float* res = maps.residual.ptr<float>(y);
+      float* mean = c.mean.ptr<float>(y);
+      float* ratio = c.ratio.ptr<float>(y);
+      float* t = c.thb.ptr<float>(y);
+      float* r = c.residual.ptr<float>(y);
+      for (int x = 0; x < size.width; ++x) {
+        float sum = 0.0f, lo = rows[0][x], hi = rows[0][x];
+        for (const float* row : rows) {
+          sum += row[x];
+          lo = std::min(lo, row[x]);
+          hi = std::max(hi, row[x]);
+        }
+        const bool finite = std::isfinite(sum);
+        mean[x] = finite ? sum / static_cast<float>(rows.size()) : 0.0f;
+        ratio[x] = finite && hi > 0.0f ? lo / hi : 1.0f;
+        t[x] = std::isfinite(thb[x]) ? thb[x] : 0.0f;
+        r[x] = std::isfinite(res[x]) ? res[x] : 1.0f;
+      }
+    }
+  });
+  return c;
 }
 
-MaskReason reasonOf(uint8_t quality, const BandStats& r, float thb, float residual,
+MaskReason reasonOf(uint8_t quality, float mean, float ratio, float thb, float residual,
                     const TissueMaskOptions& o) {
   if (quality & kNoDataFlags) return MaskReason::kNoData;
   if (quality & spectral::kQualitySaturated) return MaskReason::kSaturated;
-  if (!(r.mean >= o.min_reflectance)) return MaskReason::kDark;
+  if (!(mean >= o.min_reflectance)) return MaskReason::kDark;
   if ((quality & spectral::kQualityFitInvalid) || !(thb >= o.min_thb_uM_cm))
     return MaskReason::kNoHaemoglobin;
   // Flat with a haemoglobin fit: bright is a highlight on tissue (the second differences cancel its offset,
   // so THb survives), dim is a grey surface whose noise fitted some haemoglobin.
-  if (r.min >= o.flat_ratio * r.max)
-    return r.mean >= o.specular_min_reflectance ? MaskReason::kSpecular : MaskReason::kNoHaemoglobin;
+  if (ratio >= o.flat_ratio)
+    return mean >= o.specular_min_reflectance ? MaskReason::kSpecular : MaskReason::kNoHaemoglobin;
   if (!(residual <= o.max_residual)) return MaskReason::kPoorFit;
   return MaskReason::kTissue;
 }
@@ -72,17 +95,21 @@ cv::Mat tissueMask(const OximetryMaps& maps, const spectral::SpectralCube& refle
     CV_Assert(p.size() == maps.sto2.size());
     planes.push_back(p);
   }
+  Criteria c = criteriaOf(maps, planes);
+  if (options.window_px > 1) {
+    const cv::Size k(options.window_px, options.window_px);
+    for (cv::Mat* m : {&c.mean, &c.ratio, &c.thb, &c.residual})
+      cv::blur(*m, *m, k, {-1, -1}, cv::BORDER_REPLICATE);
+  }
   cv::Mat mask(maps.sto2.size(), CV_8UC1);
   cv::parallel_for_(cv::Range(0, mask.rows), [&](const cv::Range& range) {
-    std::vector<const float*> rows(planes.size());
     for (int y = range.start; y < range.end; ++y) {
-      for (size_t k = 0; k < planes.size(); ++k) rows[k] = planes[k].ptr<float>(y);
       const uint8_t* q = maps.quality.ptr<uint8_t>(y);
-      const float* thb = maps.thb.ptr<float>(y);
-      const float* res = maps.residual.ptr<float>(y);
+      const float *mean = c.mean.ptr<float>(y), *ratio = c.ratio.ptr<float>(y);
+      const float *thb = c.thb.ptr<float>(y), *res = c.residual.ptr<float>(y);
       uint8_t* m = mask.ptr<uint8_t>(y);
       for (int x = 0; x < mask.cols; ++x) {
-        m[x] = static_cast<uint8_t>(reasonOf(q[x], statsAt(rows, x), thb[x], res[x], options));
+        m[x] = static_cast<uint8_t>(reasonOf(q[x], mean[x], ratio[x], thb[x], res[x], options));
       }
     }
   });

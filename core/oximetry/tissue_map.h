@@ -35,6 +35,10 @@ std::string maskReasonLegend();
 // The thresholds and why (measured on the simulated wound model at the rig's noise, `sto2_map_report`; the
 // percentiles of tissue and background pixels are in docs/oximetry.md §3.6).
 struct TissueMaskOptions {
+  // The criteria below test the means over window_px × window_px pixels (1: single pixels): they describe
+  // the surface, which is smooth over a few pixels, while the noise that would trip them is per pixel (÷ 3 in
+  // a 3 × 3 window). Calibration flags (no data, saturation) stay per pixel.
+  int window_px = 3;
   // Mean reflectance over the fitted bands below this: too dark. At R = 0.03 the rig's photon-limited
   // per-band SNR is ~15 (white at 70 % of full well), where one pixel's StO2 error passes 20 pp. Tissue:
   // ≥ 0.05 (0.1 percentile, the crater's shadowed wall).

@@ -54,7 +54,9 @@ TEST(TissueMask, ReasonsOnFittedSpectra) {
   ASSERT_TRUE(model.ok()) << model.status();
   auto maps = computeOximetry(cube, quality, *model);
   ASSERT_TRUE(maps.ok()) << maps.status();
-  const cv::Mat mask = tissueMask(*maps, cube, model->cubeBandIndices());
+  TissueMaskOptions per_pixel;
+  per_pixel.window_px = 1;  // the columns are 8 px wide: test the rules, not the window
+  const cv::Mat mask = tissueMask(*maps, cube, model->cubeBandIndices(), per_pixel);
   ASSERT_EQ(mask.type(), CV_8UC1);
   const MaskReason expected[5] = {MaskReason::kTissue, MaskReason::kNoHaemoglobin, MaskReason::kSpecular,
                                   MaskReason::kDark, MaskReason::kSaturated};
@@ -84,11 +86,41 @@ TEST(TissueMask, FitQualityCriteria) {
   maps.thb = (cv::Mat_<float>(1, 4) << 6.0f, 0.3f, 6.0f, 6.0f);
   maps.residual = (cv::Mat_<float>(1, 4) << 0.2f, 0.2f, 0.9f, 0.2f);
   maps.quality.at<uint8_t>(0, 3) = spectral::kQualityWhiteTooDark;
-  const cv::Mat mask = tissueMask(maps, cube, {0, 1, 2, 3, 4});
+  TissueMaskOptions per_pixel;
+  per_pixel.window_px = 1;
+  const cv::Mat mask = tissueMask(maps, cube, {0, 1, 2, 3, 4}, per_pixel);
   EXPECT_EQ(mask.at<uint8_t>(0, 0), code(MaskReason::kTissue));
   EXPECT_EQ(mask.at<uint8_t>(0, 1), code(MaskReason::kNoHaemoglobin));
   EXPECT_EQ(mask.at<uint8_t>(0, 2), code(MaskReason::kPoorFit));
   EXPECT_EQ(mask.at<uint8_t>(0, 3), code(MaskReason::kNoData));
+}
+
+// The criteria are decided on 3 × 3 means: one pixel whose noise fitted no haemoglobin inside tissue stays
+// shown, a 3 × 3 patch of it does not; a calibration flag masks its own pixel only.
+TEST(TissueMask, WindowIgnoresSinglePixelNoise) {
+  std::vector<cv::Mat> planes;
+  const float r[5] = {0.2f, 0.15f, 0.17f, 0.15f, 0.4f};
+  for (float v : r) planes.emplace_back(9, 12, CV_32F, cv::Scalar(v));
+  std::vector<spectral::Band> bands;
+  for (double w : kBands) bands.push_back({w, 7.0, 0.0, 1.0});
+  auto cube = spectral::SpectralCube::create(planes, bands, {}, spectral::CubeQuantity::Reflectance).value();
+  OximetryMaps maps;
+  maps.sto2 = cv::Mat(9, 12, CV_32F, cv::Scalar(0.6));
+  maps.quality = cv::Mat(9, 12, CV_8UC1, cv::Scalar(0));
+  maps.thb = cv::Mat(9, 12, CV_32F, cv::Scalar(6.0));
+  maps.residual = cv::Mat(9, 12, CV_32F, cv::Scalar(0.2));
+  maps.thb.at<float>(4, 2) = 0.3f;             // one pixel: mean 5.4 µM·cm
+  maps.thb(cv::Rect(7, 3, 3, 3)).setTo(0.3f);  // a patch: its centre's mean is 0.3
+  maps.quality.at<uint8_t>(1, 1) = spectral::kQualitySaturated;
+  const cv::Mat mask = tissueMask(maps, cube, {0, 1, 2, 3, 4});
+  EXPECT_EQ(mask.at<uint8_t>(4, 2), code(MaskReason::kTissue));
+  EXPECT_EQ(mask.at<uint8_t>(4, 8), code(MaskReason::kNoHaemoglobin));
+  EXPECT_EQ(mask.at<uint8_t>(1, 1), code(MaskReason::kSaturated));
+  EXPECT_EQ(mask.at<uint8_t>(1, 2), code(MaskReason::kTissue));
+  TissueMaskOptions per_pixel;
+  per_pixel.window_px = 1;
+  EXPECT_EQ(tissueMask(maps, cube, {0, 1, 2, 3, 4}, per_pixel).at<uint8_t>(4, 2),
+            code(MaskReason::kNoHaemoglobin));
 }
 
 // A step from 40 to 90 % at x = 100 with white noise of SD 10 pp, and a masked block holding nonsense.
