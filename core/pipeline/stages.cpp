@@ -224,11 +224,15 @@ Status fuseOntoSurface(Run& run) {
   MVHSI_RETURN_IF_ERROR(
       writeOutput(run, out / "centre_sto2.tif",
                   spectral::writeFloatTiff(out / "centre_sto2.tif", centre.sto2,
-                                           "StO2 (fraction) in the DSLR centre-view grid")));
+                                           "StO2 (fraction), regularised over the tissue mask, in the DSLR "
+                                           "centre-view grid; NaN = masked or outside the CCD")));
+  // 80 % colour: the photograph's texture shows through, the colours stay readable against the bar.
+  constexpr double kOverlayAlpha = 0.8;
   MVHSI_RETURN_IF_ERROR(writeOutput(
       run, out / "centre_overlay.png",
-      io::writeImage(out / "centre_overlay.png",
-                     oximetry::withColourBar(fusion::overlay(surface.centre_view, centre.sto2), false))));
+      io::writeImage(
+          out / "centre_overlay.png",
+          oximetry::withColourBar(fusion::overlay(surface.centre_view, centre.sto2, kOverlayAlpha), false))));
   const Sto2Stats st = statsOf(v.sto2);
   run.results.fusion = {
       {"vertices", v.sto2.size()},

@@ -21,6 +21,7 @@ struct FuseArgs {
                                  range = "500-620";
   std::string model = "homography", matcher = "ncc", z_range, calibration = "conditioned";
   double band_nm = 0.0;
+  double sigma_mm = oximetry::RegularisationOptions{}.sigma_mm;
   int mesh_step = 2;
 };
 
@@ -56,6 +57,8 @@ void run(const FuseArgs& a) {
     fail(absl::InvalidArgumentError(fmt::format("--range: expected LO-HI in nm, got '{}'", a.range)));
   }
   o.selection = {lo, hi};
+  if (!(a.sigma_mm >= 0.0)) fail(absl::InvalidArgumentError("--sigma-mm must be ≥ 0"));
+  o.regularisation.sigma_mm = a.sigma_mm;
   if (!a.regions.empty()) o.regions = a.regions;
   if (!a.registration.empty()) o.registration_file = a.registration;
   auto model = registration::parseModel(a.model);
@@ -118,6 +121,9 @@ void register_fuse(CLI::App& app) {
   cmd->add_option("--range", args->range, "Oximetry fit range LO-HI nm")->capture_default_str();
   cmd->add_option("--calibration", args->calibration,
                   "StO2 calibration: conditioned (default), diffusion or none")
+      ->capture_default_str();
+  cmd->add_option("--sigma-mm", args->sigma_mm,
+                  "Shown StO2 map: Gaussian sigma on the tissue, mm (0 = per pixel, masked)")
       ->capture_default_str();
   cmd->add_option("--regions", args->regions, "Region polygons (JSON) for statistics");
   cmd->add_option("--registration", args->registration,

@@ -13,6 +13,7 @@ namespace {
 struct OximetryArgs {
   std::string cube, white, dark, out, method = "wide-gap", range = "500-620", calibration = "conditioned";
   double gap_nm = -1.0, fwhm_nm = 0.0, scale = 0.0, white_reflectance = 0.99;
+  double sigma_mm = oximetry::RegularisationOptions{}.sigma_mm, pixel_mm = 0.0;
   bool gls = false, melanin = false, centre_extinction = false;
 };
 
@@ -54,10 +55,16 @@ void run(const OximetryArgs& a) {
   req.diffusion_calibration = a.calibration != "none";
   req.conditioned_calibration = a.calibration == "conditioned";
   if (Status s = parseRange(a.range, &req.selection); !s.ok()) fail(s);
+  if (!(a.sigma_mm >= 0.0) || !(a.pixel_mm >= 0.0)) {
+    fail(absl::InvalidArgumentError("--sigma-mm and --pixel-mm must be ≥ 0"));
+  }
+  req.regularisation.sigma_mm = a.sigma_mm;
+  req.regularise = false;
 
   const auto table = spectral::ExtinctionTable::prahl();
   auto result = oximetry::runOximetry(req, table);
   if (!result.ok()) fail(result.status());
+  oximetry::regulariseRun(*result, req.regularisation, a.pixel_mm, "--pixel-mm");
   auto files = oximetry::writeOximetryOutputs(a.out, *result);
   if (!files.ok()) fail(files.status());
   nlohmann::json j = oximetry::summaryJson(*result);
@@ -87,6 +94,10 @@ void register_oximetry(CLI::App& app) {
                   "_sto2_regularised.tif, _sto2.png")
       ->required();
   cmd->add_option("--range", args->range, "Fit only bands within LO-HI nm")->capture_default_str();
+  cmd->add_option("--sigma-mm", args->sigma_mm, "Shown map: Gaussian sigma on the tissue, mm (0 = per pixel)")
+      ->capture_default_str();
+  cmd->add_option("--pixel-mm", args->pixel_mm,
+                  "CCD footprint on the tissue, mm per pixel (default: the simulated rig's nominal 0.0705)");
   cmd->add_option("--gap", args->gap_nm,
                   "wide-gap stencil gap in nm (0 = neighbouring bands; default automatic)");
   cmd->add_option("--fwhm", args->fwhm_nm,

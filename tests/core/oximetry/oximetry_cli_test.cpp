@@ -89,6 +89,37 @@ TEST(OximetryCli, CountsWithReferencesGiveMapsAndSummary) {
   }
 }
 
+// The shown map's kernel and pixel scale from the command line, stated in the summary; the saturated pixel is
+// masked in the mask file and has no value in the regularised map.
+TEST(OximetryCli, SigmaAndPixelScaleOptions) {
+  TempDir dir;
+  writeCountsCubes(dir);
+  const auto r = runMvhsi(
+      fmt::format("oximetry --cube {} --white {} --dark {} --calibration none --sigma-mm 0.3 --pixel-mm 0.1 "
+                  "--out {}",
+                  (dir / "cube.hdr").string(), (dir / "white.hdr").string(), (dir / "dark.hdr").string(),
+                  (dir / "out/o").string()),
+      dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_DOUBLE_EQ(j["regularised"]["sigma_mm"].get<double>(), 0.3);
+  EXPECT_DOUBLE_EQ(j["regularised"]["pixel_mm"].get<double>(), 0.1);
+  EXPECT_NEAR(j["regularised"]["sigma_px"].get<double>(), 3.0, 1e-12);
+  EXPECT_EQ(j["regularised"]["pixel_scale_source"], "--pixel-mm");
+  EXPECT_EQ(j["mask_counts"]["saturated"].get<long long>(), 1);
+  auto mask = io::readTiffPages(dir / "out/o_mask.tif");
+  ASSERT_TRUE(mask.ok()) << mask.status();
+  EXPECT_EQ(mask->front().image.at<uint8_t>(2, 3), 2);  // MaskReason::kSaturated
+  auto shown = io::readTiffPages(dir / "out/o_sto2_regularised.tif");
+  ASSERT_TRUE(shown.ok()) << shown.status();
+  EXPECT_TRUE(std::isnan(shown->front().image.at<float>(2, 3)));
+  EXPECT_NEAR(shown->front().image.at<float>(10, 5), 0.3, 0.02);
+  const auto bad = runMvhsi(fmt::format("oximetry --cube {} --sigma-mm -1 --out {}",
+                                        (dir / "cube.hdr").string(), (dir / "out/p").string()),
+                            dir);
+  EXPECT_EQ(bad.exit_code, 1);
+}
+
 TEST(OximetryCli, ClearErrors) {
   TempDir dir;
   writeCountsCubes(dir);
