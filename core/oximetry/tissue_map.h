@@ -39,10 +39,12 @@ struct TissueMaskOptions {
   // the surface, which is smooth over a few pixels, while the noise that would trip them is per pixel (÷ 3 in
   // a 3 × 3 window). Calibration flags (no data, saturation) stay per pixel.
   int window_px = 3;
-  // Mean reflectance over the fitted bands below this: too dark. At R = 0.03 the rig's photon-limited
-  // per-band SNR is ~15 (white at 70 % of full well), where one pixel's StO2 error passes 20 pp. Tissue:
-  // ≥ 0.05 (0.1 percentile, the crater's shadowed wall).
-  double min_reflectance = 0.03;
+  // Mean reflectance over the fitted bands below this: too dark. At R = 0.01 the rig's photon-limited
+  // per-band SNR is ~10 (white at 70 % of full well): one pixel's StO2 error is ~30 pp, ~3 pp after the
+  // regularisation (which divides it by 2√π σ_px ≈ 10), and the log's noise bias (σ²/2 ≈ 0.5 % in A) is
+  // still small; darker, NNLS clipping and that bias take over. Tissue on the wound model: ≥ 0.05 (0.1
+  // percentile, the crater's shadowed wall); the dark blood phantom's silhouette goes down to ~0.02.
+  double min_reflectance = 0.01;
   // THb (µM·cm, the maps' unit) below this: no haemoglobin. 1 µM·cm is ~5 µM of blood haemoglobin over the
   // visible path of ~2 mm that skin gives (35 µM reads 6.4 µM·cm), below any perfused tissue; the fit's
   // noise on haemoglobin-free surfaces reaches 2 µM·cm, which the flatness test below catches.

@@ -343,8 +343,17 @@ TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
   // 0.670, all CCD pixels 0.738, truth 0.772; with `realism.specular: false` both 0.780. The whole gap is the
   // polycarbonate wall's specular reflection (a spectrally flat addition the calibration does not model), and
   // the vertices see more of it: the wall's highlights are the smooth tube's only stereo texture.
-  const double ccd_median =
-      median(phantomValues(ccd_run->maps.sto2, page(shot / "truth/ccd_object_id.tiff")));
+  const cv::Mat ccd_id = page(shot / "truth/ccd_object_id.tiff");
+  const double ccd_median = median(phantomValues(ccd_run->maps.sto2, ccd_id));
+  {
+    std::map<int, long long> reasons;
+    for (int y = 0; y < ccd_id.rows; ++y)
+      for (int x = 0; x < ccd_id.cols; ++x)
+        if (ccd_id.at<uint8_t>(y, x) == 1) ++reasons[ccd_run->mask.at<uint8_t>(y, x)];
+    std::string text;
+    for (const auto& [r, n] : reasons) text += fmt::format("{}={} ", r, n);
+    RecordProperty("phantom_mask", text);
+  }
   RecordProperty("phantom_sto2",
                  fmt::format("vertices {:.3f}, all CCD pixels {:.3f}, truth {:.3f}, tolerance {:.3f}", vmed,
                              ccd_median, truth, tolerance(cal, truth)));

@@ -21,7 +21,7 @@ uint8_t code(MaskReason r) { return static_cast<uint8_t>(r); }
 
 // Columns of 8 px, each one kind of pixel: 0 tissue, 1 white background (R 0.8, flat), 2 skin-like tissue
 // (c·L 1e-5 M·cm, offset 0.1 OD) under a flat highlight twice its brightest band (above the mask's detection
-// limit, (0.7 − min/max)/0.3 × that band), 3 tissue in shadow (×0.05), 4 tissue flagged saturated by the
+// limit, (0.7 − min/max)/0.3 × that band), 3 tissue in shadow (×0.02), 4 tissue flagged saturated by the
 // calibration.
 TEST(TissueMask, ReasonsOnFittedSpectra) {
   const auto table = spectral::ExtinctionTable::prahl();
@@ -41,7 +41,7 @@ TEST(TissueMask, ReasonsOnFittedSpectra) {
         double r = R[k];
         if (kind == 1) r = 0.8;
         if (kind == 2) r += highlight;
-        if (kind == 3) r *= 0.05;
+        if (kind == 3) r *= 0.02;
         planes[k].at<float>(y, x) = static_cast<float>(r);
       }
       if (kind == 4) quality.at<uint8_t>(y, x) = spectral::kQualitySaturated;
