@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <system_error>
 
 #include "core/io/image.h"
@@ -253,6 +254,12 @@ void regionStatistics(Run& run) {
     run.results.warnings.push_back(messageOf(regions.status()));
     return;
   }
+  // Per-pixel values (a region's mean is the unbiased average; no smoothing needed), over the tissue mask
+  // only.
+  oximetry::OximetryMaps tissue = run.oximetry.maps;
+  tissue.sto2 = run.oximetry.maps.sto2.clone();
+  tissue.sto2.setTo(std::numeric_limits<float>::quiet_NaN(),
+                    run.oximetry.mask != static_cast<uint8_t>(oximetry::MaskReason::kTissue));
   nlohmann::json list = nlohmann::json::array();
   for (const fusion::Region& region : *regions) {
     if (!region.ccd_frame && !run.registration) {
@@ -261,7 +268,7 @@ void regionStatistics(Run& run) {
       continue;
     }
     const registration::Registration identity;
-    auto st = fusion::regionStats(region, run.oximetry.maps, run.registration ? *run.registration : identity,
+    auto st = fusion::regionStats(region, tissue, run.registration ? *run.registration : identity,
                                   run.values ? &*run.values : nullptr, run.values ? &run.centre_px : nullptr);
     if (st.ok()) {
       list.push_back(fusion::regionStatsJson(*st));
