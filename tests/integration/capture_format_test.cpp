@@ -103,22 +103,23 @@ TEST_F(CaptureFormatTest, CapturesWrittenByTheFirstVersionListDownloadAndReproce
   EXPECT_THAT(fetch.out, HasSubstr("all checksums verified"));
   EXPECT_EQ(verifyListedFiles(kReference).size(), 10u);
 
-  // Processed again by this version: the same figures and the same output files, TIFFs now compressed but
-  // decoding to exactly the samples 0.1.0 wrote.
+  // Processed again by this version: every figure 0.1.0 reported is the same, and every file it wrote is
+  // there with its role, TIFFs now compressed but decoding to exactly the samples 0.1.0 wrote; the PNG
+  // preview is drawn anew (viridis, tissue mask, colour bar). Added since: the tissue mask and the
+  // regularised map.
   Result process = mvhsictl({"process", kSubject}, std::chrono::seconds(120));
   ASSERT_EQ(process.code, 0) << process.err;
   const json after = json::parse(*readFile(data_ / "captures" / kSubject / "processed/results.json"));
-  EXPECT_EQ(after["oximetry"], before["oximetry"]);
-  ASSERT_EQ(after["files"].size(), before["files"].size()) << after["files"];
-  for (size_t i = 0; i < before["files"].size(); ++i) {
-    const json &now = after["files"][i], &then = before["files"][i];
-    EXPECT_EQ(now["path"], then["path"]);
-    EXPECT_EQ(now["role"], then["role"]);
+  for (const auto& [key, value] : before["oximetry"].items()) EXPECT_EQ(after["oximetry"][key], value) << key;
+  std::map<std::string, json> now_files;
+  for (const json& f : after["files"]) now_files[f["path"]] = f;
+  for (const json& then : before["files"]) {
     const std::string rel = then["path"];
-    if (fs::path(rel).extension() != ".tif") {
-      EXPECT_EQ(now["sha256"], then["sha256"]) << rel;
-      continue;
-    }
+    ASSERT_EQ(now_files.count(rel), 1u) << rel << " is no longer written";
+    const json now = now_files[rel];
+    now_files.erase(rel);
+    EXPECT_EQ(now["role"], then["role"]);
+    if (fs::path(rel).extension() != ".tif") continue;
     EXPECT_LT(now["bytes"].get<uint64_t>(), then["bytes"].get<uint64_t>()) << rel;
     auto old_map = io::readTiff(kFixture / "captures" / kSubject / "processed" / rel);
     auto new_map = io::readTiff(data_ / "captures" / kSubject / "processed" / rel);
@@ -128,6 +129,9 @@ TEST_F(CaptureFormatTest, CapturesWrittenByTheFirstVersionListDownloadAndReproce
     for (int y = 0; y < old_map->rows; ++y)  // bit for bit, NaN included
       ASSERT_EQ(std::memcmp(old_map->ptr(y), new_map->ptr(y), old_map->cols * old_map->elemSize()), 0) << rel;
   }
+  std::vector<std::string> added;
+  for (const auto& [path, f] : now_files) added.push_back(path);
+  EXPECT_EQ(added, (std::vector<std::string>{"oximetry_mask.tif", "oximetry_sto2_regularised.tif"}));
   EXPECT_EQ(after["complete"], before["complete"]);
   verifyListedFiles(kSubject);
 

@@ -296,7 +296,8 @@ TEST(FuseCapture, OutputsOpenInCommonTools) {
   ASSERT_TRUE(r->fused);
   const auto check = mvhsi::testing::prepareForeignReadCheck(dir, root / "dumps", /*compressed=*/true);
   EXPECT_THAT(check.failures, ::testing::IsEmpty());
-  EXPECT_EQ(check.tiffs, 5 * 3 + 1 + 4 + 1);  // bands, white, dark; DSLR; oximetry maps; centre_sto2
+  // bands, white, dark; DSLR; oximetry maps (sto2, thb, residual, quality, mask, regularised); centre_sto2
+  EXPECT_EQ(check.tiffs, 5 * 3 + 1 + 6 + 1);
   EXPECT_EQ(check.plys, 1);
   const fs::path log = root / "readers.log";
   const int rc =
@@ -304,7 +305,7 @@ TEST(FuseCapture, OutputsOpenInCommonTools) {
                               MVHSI_TEST_SOURCE_DIR, check.manifest.string(), log.string())
                       .c_str());
   EXPECT_EQ(rc, 0) << readFile(log).value_or("(no log)");
-  EXPECT_THAT(readFile(log).value_or(""), HasSubstr("22 files read identically, 0 differ"));
+  EXPECT_THAT(readFile(log).value_or(""), HasSubstr("24 files read identically, 0 differ"));
 }
 
 TEST(FuseCapture, RegistrationFailureKeepsOximetryAndReportsIt) {
