@@ -38,10 +38,16 @@ struct Surface {
   std::vector<std::filesystem::path> files;                 // files it wrote (inside the output directory)
 };
 
-// Reconstructs a capture. `progress` fractions are 0–1 within the reconstruction.
+// Hands the pipeline the centre-view image (BGR, as Surface::centre_view) as soon as a provider has read it,
+// before it reconstructs: the pipeline starts the CCD registration on it then, so the SIFT matching runs
+// alongside the reconstruction instead of after it.
+using CentreViewFn = std::function<void(const cv::Mat& centre_view)>;
+
+// Reconstructs a capture. `progress` fractions are 0–1 within the reconstruction. A provider may call
+// `centre_view_ready` once (it need not: the registration then runs after the reconstruction).
 using SurfaceProvider = std::function<StatusOr<Surface>(
     const std::filesystem::path& capture_dir, const std::filesystem::path& rig_path,
-    const std::filesystem::path& out_dir, const ProgressFn& progress)>;
+    const std::filesystem::path& out_dir, const ProgressFn& progress, const CentreViewFn& centre_view_ready)>;
 
 struct PipelineOptions {
   std::optional<std::filesystem::path> rig;  // rig calibration; none → oximetry only

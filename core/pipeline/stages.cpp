@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
 #include <system_error>
 
 #include "core/io/image.h"
@@ -46,17 +47,38 @@ std::optional<registration::Registration> readSidecar(Run& run, std::string& war
   return std::nullopt;
 }
 
-// The first source that applies: --registration, the sidecar, the rig file, SIFT on this capture.
+// SIFT registration of this capture's CCD reflectance (the chosen band or the band mean) onto `centre_view`.
+StatusOr<registration::Registration> siftOnCapture(const Run& run, const cv::Mat& centre_view) {
+  const PipelineOptions& o = run.options;
+  const spectral::SpectralCube& refl = run.oximetry.reflectance;
+  const int band = o.registration_band_nm > 0.0 ? refl.findBand(o.registration_band_nm, 1e9) : -1;
+  const cv::Mat ccd = band >= 0 ? refl.plane(band) : refl.bandMean();
+  return registration::registerImages(ccd, centre_view, o.registration);
+}
+
+// Whether chooseRegistration will come to SIFT: no --registration, no sidecar, no transform in the rig file.
+// (A sidecar that exists but cannot be read also falls back to SIFT; that rare case matches afterwards.)
+bool siftWillBeNeeded(const PipelineOptions& o) {
+  if (o.registration_file) return false;
+  if (!o.use_stored_registration) return true;
+  std::error_code ec;
+  if (fs::exists(registrationSidecar(*o.rig), ec)) return false;
+  return !registration::loadRegistration(*o.rig).ok();
+}
+
+// The first source that applies: --registration, the sidecar, the rig file, SIFT on this capture (the one
+// started alongside the reconstruction when there is one).
 StatusOr<registration::Registration> chooseRegistration(Run& run, std::string& sidecar_warning) {
   const PipelineOptions& o = run.options;
   std::optional<registration::Registration> sidecar = readSidecar(run, sidecar_warning);
   if (o.registration_file) return registration::loadRegistration(*o.registration_file);
   if (sidecar) return *sidecar;
   if (o.use_stored_registration && run.surface->ccd_to_centre) return *run.surface->ccd_to_centre;
-  const spectral::SpectralCube& refl = run.oximetry.reflectance;
-  const int band = o.registration_band_nm > 0.0 ? refl.findBand(o.registration_band_nm, 1e9) : -1;
-  const cv::Mat ccd = band >= 0 ? refl.plane(band) : refl.bandMean();
-  return registration::registerImages(ccd, run.surface->centre_view, o.registration);
+  if (run.early_sift.valid()) {
+    std::optional<StatusOr<registration::Registration>> early = run.early_sift.get();
+    if (early) return *std::move(early);
+  }
+  return siftOnCapture(run, run.surface->centre_view);
 }
 
 struct Sto2Stats {
@@ -123,11 +145,23 @@ void reconstructSurface(Run& run, const SurfaceProvider& provider) {
     return;
   }
   run.progress("reconstruction", kReconStart, "reconstructing the surface from the five views");
+  // SIFT does not need the surface, only the centre view: it runs on its own thread while the provider
+  // reconstructs (both parallelise, but SIFT's pyramid and FLANN index have long serial parts).
+  const CentreViewFn start_registration = [&run](const cv::Mat& centre_view) {
+    if (run.early_sift.valid()) return;
+    run.early_sift = std::async(std::launch::async,
+                                [&run, centre_view]() -> std::optional<StatusOr<registration::Registration>> {
+                                  if (!siftWillBeNeeded(run.options)) return std::nullopt;
+                                  return siftOnCapture(run, centre_view);
+                                });
+  };
   auto s = provider(
-      run.capture_dir, *run.options.rig, run.out_dir, [&](std::string_view, double f, std::string_view m) {
+      run.capture_dir, *run.options.rig, run.out_dir,
+      [&](std::string_view, double f, std::string_view m) {
         run.progress("reconstruction",
                      kReconStart + std::clamp(f, 0.0, 1.0) * (kRegistrationStart - kReconStart), m);
-      });
+      },
+      start_registration);
   if (!s.ok()) {
     run.skip = fmt::format("reconstruction failed: {}", messageOf(s.status()));
     run.results.reconstruction = {{"error", messageOf(s.status())}};

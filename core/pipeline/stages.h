@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <future>
 #include <optional>
 #include <string>
 #include <vector>
@@ -30,6 +31,9 @@ struct Run {
   std::string skip{};                           // why the next part does not run ("" = it does)
   oximetry::OximetryRun oximetry{};
   std::optional<Surface> surface{};
+  // SIFT registration started on the centre view while the surface is reconstructed (invalid when none was
+  // started); it holds std::nullopt when a stored transform makes SIFT unnecessary.
+  std::future<std::optional<StatusOr<registration::Registration>>> early_sift{};
   std::optional<registration::Registration> registration{};
   std::optional<fusion::PointOximetry> values{};  // StO2 at the surface's points
   std::vector<cv::Point2f> centre_px{};           // where those points are in the centre view

@@ -3,6 +3,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "core/base/atomic_file.h"
 #include "core/recon/capture.h"
 #include "core/recon/mesh.h"
 #include "core/recon/point_cloud.h"
@@ -15,10 +16,31 @@ namespace mvhsi::pipeline {
 
 namespace fs = std::filesystem;
 
-SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock) {
-  return [options, &clock](const fs::path& capture_dir, const fs::path& rig_path, const fs::path& out_dir,
-                           const ProgressFn& progress) -> StatusOr<Surface> {
-    MVHSI_ASSIGN_OR_RETURN(views::Rig rig, views::readRig(rig_path));
+Status ReconstructorCache::Entry::prepare(const recon::ReconstructionOptions& options) {
+  if (reconstructor) return OkStatus();
+  MVHSI_ASSIGN_OR_RETURN(reconstructor, recon::Reconstructor::create(rig, options));
+  return OkStatus();
+}
+
+StatusOr<ReconstructorCache::Entry*> ReconstructorCache::get(const fs::path& rig_path) {
+  MVHSI_ASSIGN_OR_RETURN(std::string text, readFile(rig_path));
+  if (entry_ && text == rig_text_) return &*entry_;
+  entry_.reset();
+  Entry e;
+  MVHSI_ASSIGN_OR_RETURN(e.rig, views::readRig(rig_path));
+  entry_ = std::move(e);
+  rig_text_ = std::move(text);
+  return &*entry_;
+}
+
+SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock,
+                                       ReconstructorCache* cache) {
+  return [options, &clock, cache](const fs::path& capture_dir, const fs::path& rig_path,
+                                  const fs::path& out_dir, const ProgressFn& progress,
+                                  const CentreViewFn& centre_view_ready) -> StatusOr<Surface> {
+    ReconstructorCache own;
+    MVHSI_ASSIGN_OR_RETURN(ReconstructorCache::Entry * prepared, (cache ? cache : &own)->get(rig_path));
+    const views::Rig& rig = prepared->rig;
     MVHSI_ASSIGN_OR_RETURN(recon::CaptureInput in, recon::readCapture(capture_dir));
     if (in.image.size() != rig.camera.image_size) {
       return absl::InvalidArgumentError(
@@ -26,8 +48,15 @@ SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& optio
                       in.image_path.string(), in.image.cols, in.image.rows, rig.identity.id,
                       rig.camera.image_size.width, rig.camera.image_size.height));
     }
+    MVHSI_ASSIGN_OR_RETURN(views::MultiviewImage views, views::splitMultiview(in.image, rig.layout));
+    cv::Mat centre = views.view[static_cast<size_t>(views::viewIndex(views::View::kCentre))];
+    if (centre.depth() == CV_16U) centre.convertTo(centre, CV_8U, 1.0 / 257.0);
+    if (centre.channels() == 1) cv::cvtColor(centre, centre, cv::COLOR_GRAY2BGR);
+    centre = centre.clone();
+    if (centre_view_ready) centre_view_ready(centre);
     progress("reconstruction", 0.05, "rectifying the four real-virtual pairs");
-    MVHSI_ASSIGN_OR_RETURN(auto rec, recon::Reconstructor::create(rig, options));
+    MVHSI_RETURN_IF_ERROR(prepared->prepare(options));
+    recon::Reconstructor* rec = prepared->reconstructor.get();
     progress("reconstruction", 0.15, "matching and triangulating");
     auto r = rec->reconstruct(in.image);
     if (!r.ok()) return annotate(r.status(), fmt::format("capture {}", in.capture_id));
@@ -49,11 +78,7 @@ SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& optio
     Surface s;
     s.ply = r->mesh.faces.empty() ? recon::cloudToPly(r->cloud) : recon::meshToPly(r->mesh);
     s.centre_camera = rig.viewCamera(views::View::kCentre);
-    MVHSI_ASSIGN_OR_RETURN(views::MultiviewImage views, views::splitMultiview(in.image, rig.layout));
-    cv::Mat centre = views.view[static_cast<size_t>(views::viewIndex(views::View::kCentre))];
-    if (centre.depth() == CV_16U) centre.convertTo(centre, CV_8U, 1.0 / 257.0);
-    if (centre.channels() == 1) cv::cvtColor(centre, centre, cv::COLOR_GRAY2BGR);
-    s.centre_view = centre.clone();
+    s.centre_view = centre;
     // A CCD → centre-view matrix in the rig file itself (most rig files have none). The rig's registration
     // sidecar is read by the registration stage (stages.cpp), so a bad one cannot cost the reconstruction.
     if (auto stored = registration::loadRegistration(rig_path); stored.ok()) s.ccd_to_centre = *stored;

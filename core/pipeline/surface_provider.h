@@ -8,6 +8,9 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
 
 #include "core/base/clock.h"
 #include "core/pipeline/pipeline.h"
@@ -15,8 +18,30 @@
 
 namespace mvhsi::pipeline {
 
-// `clock` must outlive the provider.
-SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock);
+// A rig and its prepared reconstructor (ray and rectification tables, ~0.5 s to build for a 12 MP rig), kept
+// by a long-lived process (`mvhsi fuse --serve`) from one capture to the next. It holds the last rig asked
+// for, recognised by the rig file's content, so a re-calibrated rig is prepared again. One option set per
+// cache; not thread-safe.
+class ReconstructorCache {
+ public:
+  struct Entry {
+    views::Rig rig;
+    std::unique_ptr<recon::Reconstructor> reconstructor;  // null until prepared (prepare())
+    Status prepare(const recon::ReconstructionOptions& options);
+  };
+  // The entry of `rig_path`: the one kept when the file is the one read last, else the rig read now (with no
+  // reconstructor yet: the provider prepares it after it has handed on the centre view).
+  StatusOr<Entry*> get(const std::filesystem::path& rig_path);
+
+ private:
+  std::string rig_text_;
+  std::optional<Entry> entry_;
+};
+
+// `clock` (and `cache`, when given) must outlive the provider. Without a cache each call reads the rig and
+// prepares its reconstructor.
+SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock,
+                                       ReconstructorCache* cache = nullptr);
 
 // The registration a capture needs, measured on that capture: CCD reflectance (band `band_nm`, or the band
 // mean when 0) onto the DSLR centre view cut with the rig's layout. For a textured target shot once per rig
