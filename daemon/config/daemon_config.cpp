@@ -78,6 +78,10 @@ Status applyProcessingRig(ProcessingConfig& config, const std::filesystem::path&
                     rig.string()));
   config.command.push_back("--rig");
   config.command.push_back("{rig}");
+  if (!config.worker_command.empty()) {
+    config.worker_command.push_back("--rig");
+    config.worker_command.push_back("{rig}");
+  }
   return OkStatus();
 }
 
@@ -138,6 +142,8 @@ StatusOr<DaemonConfig> parseDaemonConfig(const YAML::Node& root, const std::stri
     pc.timeout_s = p.number("timeout_s", pc.timeout_s, 0.1, 7 * 24 * 3600.0);
     pc.nice = int(p.integer("nice", pc.nice, 0, 19));
     pc.kill_grace_s = p.number("kill_grace_s", pc.kill_grace_s, 0, 600);
+    if (p.flag("worker", true) && !pc.command_given)
+      pc.worker_command = ProcessingConfig::defaultWorkerCommand();
     MVHSI_RETURN_IF_ERROR(p.finish());
   }
   {

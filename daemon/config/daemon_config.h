@@ -53,9 +53,16 @@ struct ProcessingConfig {
   double timeout_s = 600;
   int nice = 10;
   double kill_grace_s = 5;  // SIGTERM → SIGKILL delay on timeout/shutdown
+  // The warm worker (processing_runner.h) that runs the default processing: argv, placeholder {rig}. Empty =
+  // none: each capture starts `command`. parseDaemonConfig sets defaultWorkerCommand() unless
+  // processing.command is given or processing.worker is false; applyProcessingRig adds `--rig {rig}`.
+  std::vector<std::string> worker_command{};
 
   static std::vector<std::string> defaultCommand() {
     return {"mvhsi", "fuse", "{capture_dir}", "--out", "{out_dir}", "--progress", "json"};
+  }
+  static std::vector<std::string> defaultWorkerCommand() {
+    return {"mvhsi", "fuse", "--serve", "--progress", "json"};
   }
 };
 

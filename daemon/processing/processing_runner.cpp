@@ -36,7 +36,9 @@ std::optional<ProcessingProgress> parseProgressLine(const std::string& line) {
 }
 
 ProcessingRunner::ProcessingRunner(ProcessingConfig config, std::shared_ptr<spdlog::logger> logger)
-    : config_(std::move(config)), log_(std::move(logger)) {}
+    : config_(std::move(config)), log_(std::move(logger)) {
+  if (config_.enabled) warmUp();
+}
 
 std::vector<std::string> ProcessingRunner::expand(const ProcessingJob& job, const fs::path& out_dir) const {
   std::vector<std::string> argv;
@@ -196,7 +198,66 @@ void verifyRawFiles(const ProcessingJob& job, ProcessingOutcome& out) {
   }
 }
 
+// The worker's answer to one job: its done line {"done": true, "ok": …, "error": …}.
+struct DoneLine {
+  bool seen = false, ok = false;
+  std::string error;
+};
+
+bool parseDoneLine(const std::string& line, DoneLine* done) {
+  if (line.empty() || line[0] != '{') return false;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(line);
+    if (!j.is_object() || !j.value("done", false)) return false;
+    done->seen = true;
+    done->ok = j.value("ok", false);
+    done->error = j.value("error", std::string());
+    return true;
+  } catch (const nlohmann::json::exception&) {
+    return false;
+  }
+}
+
+// What the worker's exit or done line says about the job.
+void classifyWorker(const ChildExit& exit, const DoneLine& done, const ProcessingConfig& config,
+                    ProcessingOutcome& out) {
+  if (!exit.running) {
+    classify(exit, config, out);
+    if (out.state == ProcessingState::Complete) {
+      out.state = ProcessingState::Failed;
+      out.error = "the processing worker exited before finishing the capture";
+    }
+    return;
+  }
+  out.exit_code = done.ok ? 0 : 1;
+  out.state = done.ok ? ProcessingState::Complete : ProcessingState::Failed;
+  if (!done.ok) out.error = fmt::format("processing failed: {}", done.error);
+}
+
 }  // namespace
+
+ProcessingRunner::~ProcessingRunner() = default;
+
+void ProcessingRunner::warmUp() {
+  if (config_.worker_command.empty() || (worker_ && !worker_->exited())) return;
+  worker_.reset();
+  std::vector<std::string> args;
+  for (std::string a : config_.worker_command) {
+    for (size_t pos; (pos = a.find("{rig}")) != std::string::npos;) a.replace(pos, 5, config_.rig.string());
+    args.push_back(a);
+  }
+  auto program = resolveProgram(args.at(0));
+  auto child = program.ok() ? ChildProcess::start(program->string(), args, "/", config_.nice, true)
+                            : StatusOr<ChildProcess>(program.status());
+  if (!child.ok()) {
+    log_->warn("processing worker: {}; each capture starts its own process", messageOf(child.status()));
+    return;
+  }
+  worker_ = std::make_unique<ChildProcess>(std::move(child).value());
+  std::string cmdline;
+  for (const auto& a : args) cmdline += (cmdline.empty() ? "" : " ") + a;
+  log_->info("processing worker started: {}", cmdline);
+}
 
 ProcessingOutcome ProcessingRunner::run(const ProcessingJob& job,
                                         const std::function<void(const ProcessingProgress&)>& progress,
@@ -217,35 +278,61 @@ ProcessingOutcome ProcessingRunner::run(const ProcessingJob& job,
     out.error = fmt::format("cannot create {}: {}", partial.string(), ec.message());
     return out;
   }
-  const std::vector<std::string> args = expand(job, partial);
-  auto program = resolveProgram(args.at(0));
-  if (!program.ok()) {
-    out.error = messageOf(program.status());
-    fs::remove_all(partial, ec);
-    return finish();
-  }
   OutputLog log(partial / "processing.log");
-  std::string cmdline;
-  for (const auto& a : args) cmdline += (cmdline.empty() ? "" : " ") + a;
-  log.command(cmdline);
-  log_->info("processing {}: {}", job.capture_id, cmdline);
-  auto child = ChildProcess::start(program->string(), args, partial.string(), config_.nice);
-  if (!child.ok()) {
-    out.error = messageOf(child.status());
-    fs::remove_all(partial, ec);
-    return finish();
-  }
   const auto seconds = [](double s) {
     return std::chrono::duration_cast<Steady::duration>(std::chrono::duration<double>(s));
   };
-  const ChildExit exit = child->wait(t0 + seconds(config_.timeout_s), seconds(config_.kill_grace_s), cancel,
-                                     [&](const std::string& line, bool is_stdout) {
-                                       auto p = is_stdout ? parseProgressLine(line) : std::nullopt;
-                                       if (p) progress(*p);
-                                       log.line(line, p.has_value());
-                                     });
-  finish();
-  classify(exit, config_, out);
+  const auto on_line = [&](const std::string& line, bool is_stdout) {
+    auto p = is_stdout ? parseProgressLine(line) : std::nullopt;
+    if (p) progress(*p);
+    log.line(line, p.has_value());
+  };
+  const auto deadline = t0 + seconds(config_.timeout_s);
+  warmUp();
+  if (worker_) {
+    nlohmann::json line = {{"capture", job.capture_dir.string()}, {"out", partial.string()}};
+    if (!job.regions.empty()) line["regions"] = job.regions.string();
+    log.command(fmt::format("(worker pid {}) {}", worker_->pid(), line.dump()));
+    log_->info("processing {}: in the worker, job {}", job.capture_id, line.dump());
+    Status sent = worker_->writeLine(line.dump());
+    DoneLine done;
+    ChildExit exit;
+    if (sent.ok()) {
+      exit = worker_->wait(
+          deadline, seconds(config_.kill_grace_s), cancel, on_line,
+          [&](const std::string& l, bool is_stdout) { return is_stdout && parseDoneLine(l, &done); });
+    } else {
+      exit = worker_->wait(Steady::now(), seconds(config_.kill_grace_s), {}, on_line);  // stops what is left
+      exit.timed_out = false;
+    }
+    finish();
+    classifyWorker(exit, done, config_, out);
+    if (!sent.ok()) out.error = messageOf(sent);
+    if (!exit.running) worker_.reset();  // restarted below, before the next capture comes
+  } else {
+    const std::vector<std::string> args = expand(job, partial);
+    auto program = resolveProgram(args.at(0));
+    if (!program.ok()) {
+      out.error = messageOf(program.status());
+      log.close();
+      fs::remove_all(partial, ec);
+      return finish();
+    }
+    std::string cmdline;
+    for (const auto& a : args) cmdline += (cmdline.empty() ? "" : " ") + a;
+    log.command(cmdline);
+    log_->info("processing {}: {}", job.capture_id, cmdline);
+    auto child = ChildProcess::start(program->string(), args, partial.string(), config_.nice);
+    if (!child.ok()) {
+      out.error = messageOf(child.status());
+      log.close();
+      fs::remove_all(partial, ec);
+      return finish();
+    }
+    const ChildExit exit = child->wait(deadline, seconds(config_.kill_grace_s), cancel, on_line);
+    finish();
+    classify(exit, config_, out);
+  }
   verifyRawFiles(job, out);
   if (out.state != ProcessingState::Complete && !log.tail().empty())
     out.error += "; last output: " + log.tail();
@@ -256,6 +343,7 @@ ProcessingOutcome ProcessingRunner::run(const ProcessingJob& job,
     log_->info("processing {}: complete in {:.1f} s", job.capture_id, out.duration_s);
   else
     log_->warn("processing {}: {}: {}", job.capture_id, toString(out.state), out.error);
+  if (!cancel.stop_requested()) warmUp();  // a worker that died is replaced now, not when a capture waits
   return out;
 }
 

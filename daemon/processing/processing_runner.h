@@ -7,6 +7,13 @@
 // are read-only and their checksums are verified after the run. A complete run's files are recorded with
 // their sizes and checksums in processed/files.json (core/capture/processed_files.h).
 //
+// With config.worker_command (mvhsid's default: `mvhsi fuse --serve --progress json --rig {rig}`) the
+// processing runs in a worker process that stays up between captures (libraries loaded, thread pool running,
+// the rig's reconstruction tables prepared once), still its own niced process group: each capture is one
+// JSON line on its stdin, {"capture": DIR, "out": DIR, "regions": FILE}, answered by the progress lines and
+// a final {"done": true, "ok": …, "error": …}. A worker that crashes, exits or overruns the timeout fails
+// only that capture (as a crashed per-capture process would) and is replaced by a new one at once.
+//
 // Progress protocol: each stdout line that is a JSON object is progress:
 //   {"stage": "reconstruct", "fraction": 0.4, "message": "matching view 2 of 4"}   (all fields optional;
 // "progress" is accepted for "fraction"). Other stdout lines and all of stderr go to processing.log.
@@ -52,9 +59,15 @@ struct ProcessingOutcome {
   std::filesystem::path results_dir;  // processed/ (complete) or processed.failed/
 };
 
+class ChildProcess;
+
 class ProcessingRunner {
  public:
+  // With config.worker_command, starts the worker now.
   ProcessingRunner(ProcessingConfig config, std::shared_ptr<spdlog::logger> logger);
+  ~ProcessingRunner();
+  ProcessingRunner(const ProcessingRunner&) = delete;
+  ProcessingRunner& operator=(const ProcessingRunner&) = delete;
 
   // Blocks until the command ends, times out, or `cancel` is requested.
   ProcessingOutcome run(const ProcessingJob& job,
@@ -69,8 +82,13 @@ class ProcessingRunner {
   static StatusOr<std::filesystem::path> resolveProgram(const std::string& program);
 
  private:
+  // Starts the worker (config.worker_command) unless it is running; a worker that cannot start is logged
+  // and each capture then runs the per-capture command.
+  void warmUp();
+
   ProcessingConfig config_;
   std::shared_ptr<spdlog::logger> log_;
+  std::unique_ptr<ChildProcess> worker_;
 };
 
 // Parses one stdout line; std::nullopt when it is not a JSON object.

@@ -2,7 +2,7 @@
 mvhsi_add_gtest(test_daemon
   SOURCES storage/storage_test.cpp sequencer/sequencer_test.cpp devices/device_manager_test.cpp
           controller/operator_prompts_test.cpp
-          config/daemon_config_test.cpp processing/processing_runner_test.cpp
+          config/daemon_config_test.cpp processing/processing_runner_test.cpp processing/processing_worker_test.cpp
           controller/capture_controller_test.cpp controller/request_checks_test.cpp
   LIBS mvhsi_daemon_core)
 target_compile_definitions(test_daemon PRIVATE MVHSI_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <opencv2/core/utility.hpp>
 
 #include "core/base/clock.h"
 #include "core/pipeline/pipeline.h"
@@ -28,7 +29,19 @@ void emit(const nlohmann::json& j) {
   std::cout << j.dump() << "\n" << std::flush;  // one line per event: the daemon reads line by line
 }
 
-void run(const FuseArgs& a) {
+StatusOr<recon::ReconstructionOptions> reconstructionOptions(const FuseArgs& a) {
+  recon::ReconstructionOptions ro;
+  ro.matcher = a.matcher;
+  ro.mesh_step = a.mesh_step;
+  if (!a.z_range.empty() && (std::sscanf(a.z_range.c_str(), "%lf:%lf", &ro.z_min_mm, &ro.z_max_mm) != 2 ||
+                             !(ro.z_max_mm > ro.z_min_mm))) {
+    return absl::InvalidArgumentError(fmt::format("--z-range: expected MIN:MAX in mm, got '{}'", a.z_range));
+  }
+  return ro;
+}
+
+// One capture; `cache` (may be null) keeps the rig's reconstructor for the next one.
+void run(const FuseArgs& a, pipeline::ReconstructorCache* cache) {
   const bool json = a.progress == "json";
   auto fail = [&](const Status& s) {
     if (json) emit({{"done", true}, {"ok", false}, {"error", messageOf(s)}});
@@ -73,17 +86,10 @@ void run(const FuseArgs& a) {
     }
   };
   SteadyClock clock;
-  recon::ReconstructionOptions ro;
-  ro.matcher = a.matcher;
-  ro.mesh_step = a.mesh_step;
-  if (!a.z_range.empty()) {
-    if (std::sscanf(a.z_range.c_str(), "%lf:%lf", &ro.z_min_mm, &ro.z_max_mm) != 2 ||
-        !(ro.z_max_mm > ro.z_min_mm)) {
-      fail(absl::InvalidArgumentError(fmt::format("--z-range: expected MIN:MAX in mm, got '{}'", a.z_range)));
-    }
-  }
-  auto result =
-      pipeline::processCapture(a.capture, o, pipeline::reconstructionProvider(ro, clock), progress, clock);
+  auto ro = reconstructionOptions(a);
+  if (!ro.ok()) fail(ro.status());
+  auto result = pipeline::processCapture(a.capture, o, pipeline::reconstructionProvider(*ro, clock, cache),
+                                         progress, clock);
   if (!result.ok()) fail(result.status());
   std::vector<std::string> outputs;
   for (const auto& f : result->outputs) outputs.push_back(f.string());
@@ -102,14 +108,54 @@ void run(const FuseArgs& a) {
   }
 }
 
+// --serve: a worker that stays up between captures (the daemon's processing): libraries loaded, thread pool
+// running, the rig's reconstructor prepared once. Each stdin line is one job, a JSON object
+//   {"capture": DIR, "out": DIR, "regions": FILE (optional)}
+// answered with the same progress lines and final done line as a single `--progress json` run; the other
+// options are those of the command line. It ends at the end of its input.
+void serve(const FuseArgs& base) {
+  pipeline::ReconstructorCache cache;
+  if (!base.rig.empty()) {
+    // Prepared before the first job arrives, so the first capture finds it warm. A rig that cannot be read
+    // fails each job with its reason instead.
+    auto ro = reconstructionOptions(base);
+    if (auto e = cache.get(base.rig); e.ok() && ro.ok()) (void)(*e)->prepare(*ro);
+  }
+  cv::parallel_for_(cv::Range(0, 64), [](const cv::Range&) {});  // starts the thread pool now
+  std::string line;
+  while (std::getline(std::cin, line)) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    FuseArgs a = base;
+    a.progress = "json";
+    try {
+      const nlohmann::json job = nlohmann::json::parse(line);
+      a.capture = job.at("capture").get<std::string>();
+      a.out = job.value("out", std::string());
+      a.regions = job.value("regions", std::string());
+    } catch (const nlohmann::json::exception& e) {
+      emit({{"done", true}, {"ok", false}, {"error", fmt::format("--serve: bad job line ({})", e.what())}});
+      continue;
+    }
+    try {
+      run(a, &cache);
+    } catch (const CLI::RuntimeError&) {
+      // Reported on its done line; the worker takes the next job.
+    }
+  }
+}
+
 }  // namespace
 
 void register_fuse(CLI::App& app) {
   auto args = std::make_shared<FuseArgs>();
   auto* cmd =
       app.add_subcommand("fuse", "Capture → StO2 maps, 3-D surface, registration, StO2 on the surface");
-  cmd->add_option("capture", args->capture, "Capture directory (manifest.json, spectral/, reference/, dslr/)")
-      ->required();
+  auto* capture = cmd->add_option("capture", args->capture,
+                                  "Capture directory (manifest.json, spectral/, reference/, dslr/)");
+  auto serving = std::make_shared<bool>(false);
+  cmd->add_flag("--serve", *serving,
+                "Worker: one JSON job per stdin line {capture, out, regions}, JSON progress on stdout")
+      ->excludes(capture);
   cmd->add_option("--rig", args->rig, "Rig calibration (without it: oximetry only)");
   cmd->add_option("--out", args->out, "Output directory (default CAPTURE/processed)");
   cmd->add_option("--progress", args->progress, "text (stderr) or json (JSON lines on stdout)")
@@ -130,7 +176,14 @@ void register_fuse(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--z-range", args->z_range,
                   "Reconstruction: depth range MIN:MAX mm (default: the rig's volume)");
-  cmd->callback([args] { run(*args); });
+  cmd->callback([args, serving] {
+    if (*serving) return serve(*args);
+    if (args->capture.empty()) {
+      std::cerr << "mvhsi fuse: a capture directory is required (or --serve)\n";
+      throw CLI::RuntimeError(2);
+    }
+    run(*args, nullptr);
+  });
 }
 
 }  // namespace mvhsi::tools

@@ -115,6 +115,25 @@ TEST_F(DaemonConfigRigTest, RigCalibrationIsGivenToTheProcessingCommand) {
   EXPECT_EQ(own->processing.command.back(), "{rig}");  // not added twice
 }
 
+// The default processing runs in the warm worker (with the rig); a command of one's own, or worker: false,
+// runs a new process per capture.
+TEST_F(DaemonConfigRigTest, DefaultProcessingUsesTheWarmWorker) {
+  const auto rig = dir_ / "rig.yml";
+  std::ofstream(rig) << "%YAML:1.0\n";
+  auto c = parse("processing: {timeout_s: 60}\n");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->processing.worker_command, ProcessingConfig::defaultWorkerCommand());
+  ASSERT_TRUE(applyProcessingRig(c->processing, rig).ok());
+  EXPECT_EQ(c->processing.worker_command.back(), "{rig}");
+
+  auto off = parse("processing: {worker: false}\n");
+  ASSERT_TRUE(off.ok()) << off.status();
+  EXPECT_TRUE(off->processing.worker_command.empty());
+  auto own = parse("processing: {command: [mvhsi, fuse, \"{capture_dir}\", --rig, \"{rig}\"]}\n");
+  ASSERT_TRUE(own.ok()) << own.status();
+  EXPECT_TRUE(own->processing.worker_command.empty());
+}
+
 TEST_F(DaemonConfigRigTest, RigCalibrationMistakesAreClearErrors) {
   const auto rig = dir_ / "rig.yml";
   std::ofstream(rig) << "%YAML:1.0\n";
