@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <future>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -36,6 +37,14 @@ struct Surface {
   std::optional<registration::Registration> ccd_to_centre;  // a transform stored in the rig file itself
   nlohmann::json report = nlohmann::json::object();         // the reconstruction's summary, for results.json
   std::vector<std::filesystem::path> files;                 // files it wrote (inside the output directory)
+  // A provider may still be writing its files when it returns (they are not needed by the registration or
+  // the fusion): then this gives `report` and `files` once they are written, and the pipeline waits for it
+  // before it lists the files in results.json. An error here is a reconstruction failure (a warning).
+  struct Written {
+    nlohmann::json report;
+    std::vector<std::filesystem::path> files;
+  };
+  std::future<StatusOr<Written>> writing{};
 };
 
 // Hands the pipeline the centre-view image (BGR, as Surface::centre_view) as soon as a provider has read it,

@@ -169,6 +169,22 @@ void reconstructSurface(Run& run, const SurfaceProvider& provider) {
     return;
   }
   run.surface = std::move(s).value();
+  if (run.surface->writing.valid()) return;  // collectSurfaceFiles records them
+  run.results.reconstruction = run.surface->report;
+  run.files.insert(run.files.end(), run.surface->files.begin(), run.surface->files.end());
+}
+
+void collectSurfaceFiles(Run& run) {
+  if (!run.surface || !run.surface->writing.valid()) return;
+  StatusOr<Surface::Written> w = run.surface->writing.get();
+  if (!w.ok()) {
+    const std::string why = fmt::format("reconstruction failed: {}", messageOf(w.status()));
+    run.results.reconstruction = {{"error", messageOf(w.status())}};
+    run.results.warnings.push_back(why);
+    return;
+  }
+  run.surface->report = std::move(w->report);
+  run.surface->files = std::move(w->files);
   run.results.reconstruction = run.surface->report;
   run.files.insert(run.files.end(), run.surface->files.begin(), run.surface->files.end());
 }

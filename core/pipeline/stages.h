@@ -48,6 +48,9 @@ void reconstructSurface(Run& run, const SurfaceProvider& provider);
 Status registerCcd(Run& run);
 // StO2 sampled at the surface's points: the fused PLYs, the centre-view map and overlay.
 Status fuseOntoSurface(Run& run);
+// Waits for the surface's files when the provider writes them in the background and lists them; a write
+// failure is a warning (the fused outputs stay).
+void collectSurfaceFiles(Run& run);
 // Statistics in the regions of options.regions; problems are warnings.
 void regionStatistics(Run& run);
 

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "core/pipeline/surface_provider.h"
 
+#include <future>
+#include <memory>
 #include <opencv2/imgproc.hpp>
 
 #include "core/base/atomic_file.h"
@@ -72,21 +74,31 @@ SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& optio
                                        {"input", in.image_path.lexically_relative(capture_dir).string()},
                                        {"warnings", warnings}};
     const fs::path recon_dir = out_dir / "reconstruction";
-    MVHSI_ASSIGN_OR_RETURN(
-        nlohmann::json report,
-        recon::writeReconstruction(*r, rig, rec->options(), recon_dir, clock, {}, provenance));
+    // The depth maps, cloud and mesh are written (and hashed) on their own thread while the pipeline
+    // registers and fuses; the task keeps its own copies of what it reads.
+    auto result = std::make_shared<const recon::Reconstruction>(std::move(r).value());
     Surface s;
-    s.ply = r->mesh.faces.empty() ? recon::cloudToPly(r->cloud) : recon::meshToPly(r->mesh);
+    s.writing = std::async(
+        std::launch::async,
+        [result, rig_copy = rig, options = rec->options(), recon_dir, &clock,
+         provenance]() -> StatusOr<Surface::Written> {
+          MVHSI_ASSIGN_OR_RETURN(
+              nlohmann::json report,
+              recon::writeReconstruction(*result, rig_copy, options, recon_dir, clock, {}, provenance));
+          Surface::Written w;
+          if (report.contains("files")) {
+            for (const auto& f : report["files"]) w.files.push_back(recon_dir / f["path"].get<std::string>());
+          }
+          w.files.push_back(recon_dir / "results.json");
+          w.report = std::move(report);
+          return w;
+        });
+    s.ply = result->mesh.faces.empty() ? recon::cloudToPly(result->cloud) : recon::meshToPly(result->mesh);
     s.centre_camera = rig.viewCamera(views::View::kCentre);
     s.centre_view = centre;
     // A CCD → centre-view matrix in the rig file itself (most rig files have none). The rig's registration
     // sidecar is read by the registration stage (stages.cpp), so a bad one cannot cost the reconstruction.
     if (auto stored = registration::loadRegistration(rig_path); stored.ok()) s.ccd_to_centre = *stored;
-    s.report = report;
-    if (report.contains("files")) {
-      for (const auto& f : report["files"]) s.files.push_back(recon_dir / f["path"].get<std::string>());
-    }
-    s.files.push_back(recon_dir / "results.json");
     return s;
   };
 }

@@ -5,8 +5,11 @@
 //   {"stage":"oximetry","progress":0.25,"message":"…"}          while running (progress non-decreasing, 0–1)
 //   {"done":true,"ok":true,"complete":true,"fused":true,"outputs":[…],"results":"…/results.json","warnings":[]}
 //   {"done":true,"ok":false,"error":"…"}                          on failure (exit code 1)
+#include <malloc.h>
+
 #include <CLI/CLI.hpp>
 #include <iostream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/core/utility.hpp>
 
@@ -114,6 +117,11 @@ void run(const FuseArgs& a, pipeline::ReconstructorCache* cache) {
 // answered with the same progress lines and final done line as a single `--progress json` run; the other
 // options are those of the command line. It ends at the end of its input.
 void serve(const FuseArgs& base) {
+  // Freed image buffers stay in the heap for the next capture instead of going back to the kernel, which
+  // would fault every page in again (a third of the minor faults and ~0.4 s of CPU per capture); the
+  // worker keeps its peak heap between captures.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
   pipeline::ReconstructorCache cache;
   if (!base.rig.empty()) {
     // Prepared before the first job arrives, so the first capture finds it warm. A rig that cannot be read
