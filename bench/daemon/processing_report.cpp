@@ -11,12 +11,16 @@
 // a temporary data root first.
 // usage: processing_report --capture DIR --rig RIG.yml [--mvhsi PATH] [--before PATH] [--runs N]
 #include <spdlog/sinks/null_sink.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <fstream>
+#include <iterator>
 #include <map>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -49,6 +53,7 @@ double median(std::vector<double> v) {
 // by its messages (read, prepare, match, write).
 struct Timed {
   double total_s = 0;
+  double cpu_s = 0;  // of the processing process(es) during the run
   std::map<std::string, double> stage_s;
   std::string state;
 };
@@ -62,7 +67,40 @@ std::string stageKey(const mvhsi::daemon::ProcessingProgress& p) {
   return "reconstruction: write";
 }
 
-Timed runOnce(ProcessingRunner& runner, const ProcessingJob& job) {
+// CPU seconds (user + system) so far of this process's reaped children and, when given, of the live process
+// `pid` (the warm worker).
+double cpuSeconds(pid_t pid) {
+  rusage ru{};
+  ::getrusage(RUSAGE_CHILDREN, &ru);
+  double s = double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+             1e-6 * double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+  if (pid > 0) {
+    std::ifstream stat(fmt::format("/proc/{}/stat", pid));
+    std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+    std::istringstream fields(text.substr(text.rfind(')') + 2));
+    std::string f;
+    double ticks = 0;
+    for (int i = 3; i <= 15 && fields >> f; ++i)
+      if (i >= 14) ticks += std::stod(f);  // utime, stime
+    s += ticks / double(::sysconf(_SC_CLK_TCK));
+  }
+  return s;
+}
+
+// The warm worker: this process's child running `mvhsi fuse --serve`; 0 when there is none.
+pid_t workerPid() {
+  std::ifstream children(fmt::format("/proc/{}/task/{}/children", ::getpid(), ::getpid()));
+  for (pid_t pid; children >> pid;) {
+    std::ifstream cmdline(fmt::format("/proc/{}/cmdline", pid));
+    const std::string c((std::istreambuf_iterator<char>(cmdline)), std::istreambuf_iterator<char>());
+    if (c.find("--serve") != std::string::npos) return pid;
+  }
+  return 0;
+}
+
+Timed runOnce(ProcessingRunner& runner, const ProcessingJob& job, bool warm) {
+  const pid_t worker = warm ? workerPid() : 0;
+  const double cpu0 = cpuSeconds(worker);
   std::vector<std::pair<std::string, Clock::time_point>> starts;
   std::optional<Clock::time_point> done_at;
   const auto t0 = Clock::now();
@@ -77,6 +115,7 @@ Timed runOnce(ProcessingRunner& runner, const ProcessingJob& job) {
   const auto t1 = Clock::now();
   Timed t;
   t.total_s = secondsBetween(t0, t1);
+  t.cpu_s = cpuSeconds(worker) - cpu0;
   t.state = std::string(mvhsi::capture::toString(outcome.state));
   if (!outcome.error.empty()) t.state += ": " + outcome.error;
   if (starts.empty()) return t;
@@ -170,11 +209,13 @@ int main(int argc, char** argv) {
   std::this_thread::sleep_for(std::chrono::seconds(3));
 
   std::map<std::string, std::vector<double>> stages[3];
-  std::vector<double> totals[3];
+  std::vector<double> totals[3], cpu[3];
   for (int r = 0; r < runs; ++r) {
     for (int w = 0; w < columns; ++w) {
-      const Timed t = runOnce(w == 0 ? cold : w == 1 ? warm : previous, job);
-      std::printf("run %d %-6s %6.2f s  %s\n", r + 1, names[w], t.total_s, t.state.c_str());
+      const Timed t = runOnce(w == 0 ? cold : w == 1 ? warm : previous, job, w == 1);
+      std::printf("run %d %-6s %6.2f s wall %6.2f s CPU  %s\n", r + 1, names[w], t.total_s, t.cpu_s,
+                  t.state.c_str());
+      cpu[w].push_back(t.cpu_s);
       std::fflush(stdout);
       totals[w].push_back(t.total_s);
       for (const auto& [k, s] : t.stage_s) stages[w][k].push_back(s);
@@ -192,6 +233,7 @@ int main(int argc, char** argv) {
                         "write", "daemon"})
     row(k, [&](int w) { return median(stages[w][k]); });
   row("total (capture → processed)", [&](int w) { return median(totals[w]); });
+  row("CPU of the processing process", [&](int w) { return median(cpu[w]); });
   std::printf(
       "in-process Reconstructor::reconstruct of this shot (bench_recon's measure): first %.2f s, "
       "warm %.2f s\n",
