@@ -107,7 +107,6 @@ StatusOr<PipelineResult> processCapture(const fs::path& capture_dir, const Pipel
   MVHSI_RETURN_IF_ERROR(registerCcd(run));
   MVHSI_RETURN_IF_ERROR(fuseOntoSurface(run));
   regionStatistics(run);
-  collectSurfaceFiles(run);
   MVHSI_RETURN_IF_ERROR(writeResults(run, clock));
 
   PipelineResult result;

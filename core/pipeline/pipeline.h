@@ -8,7 +8,6 @@
 
 #include <filesystem>
 #include <functional>
-#include <future>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -37,26 +36,12 @@ struct Surface {
   std::optional<registration::Registration> ccd_to_centre;  // a transform stored in the rig file itself
   nlohmann::json report = nlohmann::json::object();         // the reconstruction's summary, for results.json
   std::vector<std::filesystem::path> files;                 // files it wrote (inside the output directory)
-  // A provider may still be writing its files when it returns (they are not needed by the registration or
-  // the fusion): then this gives `report` and `files` once they are written, and the pipeline waits for it
-  // before it lists the files in results.json. An error here is a reconstruction failure (a warning).
-  struct Written {
-    nlohmann::json report;
-    std::vector<std::filesystem::path> files;
-  };
-  std::future<StatusOr<Written>> writing{};
 };
 
-// Hands the pipeline the centre-view image (BGR, as Surface::centre_view) as soon as a provider has read it,
-// before it reconstructs: the pipeline starts the CCD registration on it then, so the SIFT matching runs
-// alongside the reconstruction instead of after it.
-using CentreViewFn = std::function<void(const cv::Mat& centre_view)>;
-
-// Reconstructs a capture. `progress` fractions are 0–1 within the reconstruction. A provider may call
-// `centre_view_ready` once (it need not: the registration then runs after the reconstruction).
+// Reconstructs a capture. `progress` fractions are 0–1 within the reconstruction.
 using SurfaceProvider = std::function<StatusOr<Surface>(
     const std::filesystem::path& capture_dir, const std::filesystem::path& rig_path,
-    const std::filesystem::path& out_dir, const ProgressFn& progress, const CentreViewFn& centre_view_ready)>;
+    const std::filesystem::path& out_dir, const ProgressFn& progress)>;
 
 struct PipelineOptions {
   std::optional<std::filesystem::path> rig;  // rig calibration; none → oximetry only

@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <future>
 #include <system_error>
 
 #include "core/io/image.h"
@@ -47,38 +46,17 @@ std::optional<registration::Registration> readSidecar(Run& run, std::string& war
   return std::nullopt;
 }
 
-// SIFT registration of this capture's CCD reflectance (the chosen band or the band mean) onto `centre_view`.
-StatusOr<registration::Registration> siftOnCapture(const Run& run, const cv::Mat& centre_view) {
-  const PipelineOptions& o = run.options;
-  const spectral::SpectralCube& refl = run.oximetry.reflectance;
-  const int band = o.registration_band_nm > 0.0 ? refl.findBand(o.registration_band_nm, 1e9) : -1;
-  const cv::Mat ccd = band >= 0 ? refl.plane(band) : refl.bandMean();
-  return registration::registerImages(ccd, centre_view, o.registration);
-}
-
-// Whether chooseRegistration will come to SIFT: no --registration, no sidecar, no transform in the rig file.
-// (A sidecar that exists but cannot be read also falls back to SIFT; that rare case matches afterwards.)
-bool siftWillBeNeeded(const PipelineOptions& o) {
-  if (o.registration_file) return false;
-  if (!o.use_stored_registration) return true;
-  std::error_code ec;
-  if (fs::exists(registrationSidecar(*o.rig), ec)) return false;
-  return !registration::loadRegistration(*o.rig).ok();
-}
-
-// The first source that applies: --registration, the sidecar, the rig file, SIFT on this capture (the one
-// started alongside the reconstruction when there is one).
+// The first source that applies: --registration, the sidecar, the rig file, SIFT on this capture.
 StatusOr<registration::Registration> chooseRegistration(Run& run, std::string& sidecar_warning) {
   const PipelineOptions& o = run.options;
   std::optional<registration::Registration> sidecar = readSidecar(run, sidecar_warning);
   if (o.registration_file) return registration::loadRegistration(*o.registration_file);
   if (sidecar) return *sidecar;
   if (o.use_stored_registration && run.surface->ccd_to_centre) return *run.surface->ccd_to_centre;
-  if (run.early_sift.valid()) {
-    std::optional<StatusOr<registration::Registration>> early = run.early_sift.get();
-    if (early) return *std::move(early);
-  }
-  return siftOnCapture(run, run.surface->centre_view);
+  const spectral::SpectralCube& refl = run.oximetry.reflectance;
+  const int band = o.registration_band_nm > 0.0 ? refl.findBand(o.registration_band_nm, 1e9) : -1;
+  const cv::Mat ccd = band >= 0 ? refl.plane(band) : refl.bandMean();
+  return registration::registerImages(ccd, run.surface->centre_view, o.registration);
 }
 
 struct Sto2Stats {
@@ -145,23 +123,11 @@ void reconstructSurface(Run& run, const SurfaceProvider& provider) {
     return;
   }
   run.progress("reconstruction", kReconStart, "reconstructing the surface from the five views");
-  // SIFT does not need the surface, only the centre view: it runs on its own thread while the provider
-  // reconstructs (both parallelise, but SIFT's pyramid and FLANN index have long serial parts).
-  const CentreViewFn start_registration = [&run](const cv::Mat& centre_view) {
-    if (run.early_sift.valid()) return;
-    run.early_sift = std::async(std::launch::async,
-                                [&run, centre_view]() -> std::optional<StatusOr<registration::Registration>> {
-                                  if (!siftWillBeNeeded(run.options)) return std::nullopt;
-                                  return siftOnCapture(run, centre_view);
-                                });
-  };
   auto s = provider(
-      run.capture_dir, *run.options.rig, run.out_dir,
-      [&](std::string_view, double f, std::string_view m) {
+      run.capture_dir, *run.options.rig, run.out_dir, [&](std::string_view, double f, std::string_view m) {
         run.progress("reconstruction",
                      kReconStart + std::clamp(f, 0.0, 1.0) * (kRegistrationStart - kReconStart), m);
-      },
-      start_registration);
+      });
   if (!s.ok()) {
     run.skip = fmt::format("reconstruction failed: {}", messageOf(s.status()));
     run.results.reconstruction = {{"error", messageOf(s.status())}};
@@ -169,22 +135,6 @@ void reconstructSurface(Run& run, const SurfaceProvider& provider) {
     return;
   }
   run.surface = std::move(s).value();
-  if (run.surface->writing.valid()) return;  // collectSurfaceFiles records them
-  run.results.reconstruction = run.surface->report;
-  run.files.insert(run.files.end(), run.surface->files.begin(), run.surface->files.end());
-}
-
-void collectSurfaceFiles(Run& run) {
-  if (!run.surface || !run.surface->writing.valid()) return;
-  StatusOr<Surface::Written> w = run.surface->writing.get();
-  if (!w.ok()) {
-    const std::string why = fmt::format("reconstruction failed: {}", messageOf(w.status()));
-    run.results.reconstruction = {{"error", messageOf(w.status())}};
-    run.results.warnings.push_back(why);
-    return;
-  }
-  run.surface->report = std::move(w->report);
-  run.surface->files = std::move(w->files);
   run.results.reconstruction = run.surface->report;
   run.files.insert(run.files.end(), run.surface->files.begin(), run.surface->files.end());
 }

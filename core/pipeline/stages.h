@@ -4,7 +4,6 @@
 #pragma once
 
 #include <filesystem>
-#include <future>
 #include <optional>
 #include <string>
 #include <vector>
@@ -31,9 +30,6 @@ struct Run {
   std::string skip{};                           // why the next part does not run ("" = it does)
   oximetry::OximetryRun oximetry{};
   std::optional<Surface> surface{};
-  // SIFT registration started on the centre view while the surface is reconstructed (invalid when none was
-  // started); it holds std::nullopt when a stored transform makes SIFT unnecessary.
-  std::future<std::optional<StatusOr<registration::Registration>>> early_sift{};
   std::optional<registration::Registration> registration{};
   std::optional<fusion::PointOximetry> values{};  // StO2 at the surface's points
   std::vector<cv::Point2f> centre_px{};           // where those points are in the centre view
@@ -48,9 +44,6 @@ void reconstructSurface(Run& run, const SurfaceProvider& provider);
 Status registerCcd(Run& run);
 // StO2 sampled at the surface's points: the fused PLYs, the centre-view map and overlay.
 Status fuseOntoSurface(Run& run);
-// Waits for the surface's files when the provider writes them in the background and lists them; a write
-// failure is a warning (the fused outputs stay).
-void collectSurfaceFiles(Run& run);
 // Statistics in the regions of options.regions; problems are warnings.
 void regionStatistics(Run& run);
 

@@ -1,8 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "core/pipeline/surface_provider.h"
 
-#include <future>
-#include <memory>
 #include <opencv2/imgproc.hpp>
 
 #include "core/base/atomic_file.h"
@@ -38,8 +36,7 @@ StatusOr<ReconstructorCache::Entry*> ReconstructorCache::get(const fs::path& rig
 SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock,
                                        ReconstructorCache* cache) {
   return [options, &clock, cache](const fs::path& capture_dir, const fs::path& rig_path,
-                                  const fs::path& out_dir, const ProgressFn& progress,
-                                  const CentreViewFn& centre_view_ready) -> StatusOr<Surface> {
+                                  const fs::path& out_dir, const ProgressFn& progress) -> StatusOr<Surface> {
     ReconstructorCache own;
     MVHSI_ASSIGN_OR_RETURN(ReconstructorCache::Entry * prepared, (cache ? cache : &own)->get(rig_path));
     const views::Rig& rig = prepared->rig;
@@ -50,12 +47,6 @@ SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& optio
                       in.image_path.string(), in.image.cols, in.image.rows, rig.identity.id,
                       rig.camera.image_size.width, rig.camera.image_size.height));
     }
-    MVHSI_ASSIGN_OR_RETURN(views::MultiviewImage views, views::splitMultiview(in.image, rig.layout));
-    cv::Mat centre = views.view[static_cast<size_t>(views::viewIndex(views::View::kCentre))];
-    if (centre.depth() == CV_16U) centre.convertTo(centre, CV_8U, 1.0 / 257.0);
-    if (centre.channels() == 1) cv::cvtColor(centre, centre, cv::COLOR_GRAY2BGR);
-    centre = centre.clone();
-    if (centre_view_ready) centre_view_ready(centre);
     progress("reconstruction", 0.05, "rectifying the four real-virtual pairs");
     MVHSI_RETURN_IF_ERROR(prepared->prepare(options));
     recon::Reconstructor* rec = prepared->reconstructor.get();
@@ -74,31 +65,25 @@ SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& optio
                                        {"input", in.image_path.lexically_relative(capture_dir).string()},
                                        {"warnings", warnings}};
     const fs::path recon_dir = out_dir / "reconstruction";
-    // The depth maps, cloud and mesh are written (and hashed) on their own thread while the pipeline
-    // registers and fuses; the task keeps its own copies of what it reads.
-    auto result = std::make_shared<const recon::Reconstruction>(std::move(r).value());
+    MVHSI_ASSIGN_OR_RETURN(
+        nlohmann::json report,
+        recon::writeReconstruction(*r, rig, rec->options(), recon_dir, clock, {}, provenance));
     Surface s;
-    s.writing = std::async(
-        std::launch::async,
-        [result, rig_copy = rig, options = rec->options(), recon_dir, &clock,
-         provenance]() -> StatusOr<Surface::Written> {
-          MVHSI_ASSIGN_OR_RETURN(
-              nlohmann::json report,
-              recon::writeReconstruction(*result, rig_copy, options, recon_dir, clock, {}, provenance));
-          Surface::Written w;
-          if (report.contains("files")) {
-            for (const auto& f : report["files"]) w.files.push_back(recon_dir / f["path"].get<std::string>());
-          }
-          w.files.push_back(recon_dir / "results.json");
-          w.report = std::move(report);
-          return w;
-        });
-    s.ply = result->mesh.faces.empty() ? recon::cloudToPly(result->cloud) : recon::meshToPly(result->mesh);
+    s.ply = r->mesh.faces.empty() ? recon::cloudToPly(r->cloud) : recon::meshToPly(r->mesh);
     s.centre_camera = rig.viewCamera(views::View::kCentre);
-    s.centre_view = centre;
+    MVHSI_ASSIGN_OR_RETURN(views::MultiviewImage views, views::splitMultiview(in.image, rig.layout));
+    cv::Mat centre = views.view[static_cast<size_t>(views::viewIndex(views::View::kCentre))];
+    if (centre.depth() == CV_16U) centre.convertTo(centre, CV_8U, 1.0 / 257.0);
+    if (centre.channels() == 1) cv::cvtColor(centre, centre, cv::COLOR_GRAY2BGR);
+    s.centre_view = centre.clone();
     // A CCD → centre-view matrix in the rig file itself (most rig files have none). The rig's registration
     // sidecar is read by the registration stage (stages.cpp), so a bad one cannot cost the reconstruction.
     if (auto stored = registration::loadRegistration(rig_path); stored.ok()) s.ccd_to_centre = *stored;
+    s.report = report;
+    if (report.contains("files")) {
+      for (const auto& f : report["files"]) s.files.push_back(recon_dir / f["path"].get<std::string>());
+    }
+    s.files.push_back(recon_dir / "results.json");
     return s;
   };
 }

@@ -30,7 +30,7 @@ class ReconstructorCache {
     Status prepare(const recon::ReconstructionOptions& options);
   };
   // The entry of `rig_path`: the one kept when the file is the one read last, else the rig read now (with no
-  // reconstructor yet: the provider prepares it after it has handed on the centre view).
+  // reconstructor yet: the provider prepares it once the shot has been read and checked).
   StatusOr<Entry*> get(const std::filesystem::path& rig_path);
 
  private:
