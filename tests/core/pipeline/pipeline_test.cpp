@@ -89,18 +89,15 @@ cv::Mat centreView(const Scene& s, bool flat = false) {
   return bgr;
 }
 
-// A plane 200 mm in front of the centre camera, one point every 4 centre-view pixels. With `announce` it
-// hands on the centre view first, as the real provider does (the registration then runs alongside).
-SurfaceProvider planeProvider(const Scene& scene, bool flat_view = false, int* calls = nullptr,
-                              bool announce = true) {
-  return [=](const fs::path&, const fs::path&, const fs::path& out_dir, const ProgressFn& progress,
-             const CentreViewFn& centre_view_ready) -> StatusOr<Surface> {
+// A plane 200 mm in front of the centre camera, one point every 4 centre-view pixels.
+SurfaceProvider planeProvider(const Scene& scene, bool flat_view = false, int* calls = nullptr) {
+  return [=](const fs::path&, const fs::path&, const fs::path& out_dir,
+             const ProgressFn& progress) -> StatusOr<Surface> {
     if (calls) ++*calls;
-    Surface s;
-    s.centre_view = centreView(scene, flat_view);
-    if (announce && centre_view_ready) centre_view_ready(s.centre_view);
     progress("reconstruction", 0.5, "halfway");
+    Surface s;
     s.centre_camera = centreCamera();
+    s.centre_view = centreView(scene, flat_view);
     for (int v = 0; v < kCentre.height; v += 4) {
       for (int u = 0; u < kCentre.width; u += 4) {
         const float z = 200.0f;
@@ -223,31 +220,6 @@ TEST(FuseCapture, StO2OnTheSurfaceMatchesTheScene) {
   // The reconstruction's own files are listed in results.json too.
   EXPECT_THAT(r->results["files"].dump(), HasSubstr("surface.txt"));
   EXPECT_TRUE(r->results["complete"].get<bool>());
-}
-
-// The registration started on the announced centre view while the surface is built is the one the
-// pipeline would compute after it.
-TEST(FuseCapture, RegistrationAlongsideTheReconstructionIsTheSame) {
-  TempDir root;
-  const Scene scene = makeScene();
-  mvhsi::testing::CaptureSpec spec;
-  spec.reflectance = scene.reflectance;
-  spec.dslr = cv::Mat(30, 40, CV_8U, cv::Scalar(1));
-  const fs::path dir = mvhsi::testing::writeCapture(root.path(), spec);
-  PipelineOptions o;
-  o.diffusion_calibration = false;
-  o.rig = root / "rig.yml";
-  VirtualClock clock;
-  nlohmann::json reg[2];
-  for (int announce = 0; announce < 2; ++announce) {
-    o.out_dir = root / fmt::format("out{}", announce);
-    auto r = processCapture(dir, o, planeProvider(scene, false, nullptr, announce == 1), {}, clock);
-    ASSERT_TRUE(r.ok()) << r.status();
-    ASSERT_TRUE(r->fused) << r->results.dump(2);
-    reg[announce] = r->results["registration"];
-  }
-  EXPECT_GE(reg[1]["inliers"].get<int>(), 50);
-  EXPECT_EQ(reg[0], reg[1]);
 }
 
 TEST(FuseCapture, RegistrationFailureKeepsOximetryAndReportsIt) {
