@@ -22,9 +22,10 @@ std::string roleOf(const std::string& name) {
       {"oximetry_residual.tif", "residual"},
       {"oximetry_quality.tif", "quality"},
       {"oximetry_sto2.png", "sto2_preview"},
+      {"oximetry_mask.tif", "tissue_mask"},
+      {"oximetry_sto2_regularised.tif", "sto2_regularised"},
       {"registration.json", "registration"},
       {"surface_oximetry.ply", "fused_surface"},
-      {"surface_sto2_colour.ply", "fused_surface_colour"},
       {"centre_sto2.tif", "sto2_centre_view"},
       {"centre_overlay.png", "overlay"},
   };
@@ -85,6 +86,27 @@ Status writeResults(Run& run, const Clock& clock) {
 
 }  // namespace
 
+StatusOr<KeepOutputs> parseKeep(std::string_view list) {
+  KeepOutputs keep;
+  size_t start = 0;
+  while (start <= list.size()) {
+    const size_t comma = std::min(list.find(',', start), list.size());
+    const std::string_view item = list.substr(start, comma - start);
+    if (item == "cloud") {
+      keep.cloud = true;
+    } else if (item == "mesh") {
+      keep.mesh = true;
+    } else if (item == "centre-sto2") {
+      keep.centre_sto2 = true;
+    } else if (!item.empty() && item != "none") {
+      return absl::InvalidArgumentError(
+          fmt::format("--keep: unknown output '{}' (expected cloud, mesh, centre-sto2 or none)", item));
+    }
+    start = comma + 1;
+  }
+  return keep;
+}
+
 StatusOr<PipelineResult> processCapture(const fs::path& capture_dir, const PipelineOptions& options,
                                         const SurfaceProvider& surface_provider, const ProgressFn& progress,
                                         const Clock& clock) {
@@ -105,6 +127,7 @@ StatusOr<PipelineResult> processCapture(const fs::path& capture_dir, const Pipel
   run.dslr = dslrShot(capture_dir, &run.skip);
   reconstructSurface(run, surface_provider);
   MVHSI_RETURN_IF_ERROR(registerCcd(run));
+  MVHSI_RETURN_IF_ERROR(writeOximetryMaps(run));
   MVHSI_RETURN_IF_ERROR(fuseOntoSurface(run));
   regionStatistics(run);
   MVHSI_RETURN_IF_ERROR(writeResults(run, clock));

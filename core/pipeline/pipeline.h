@@ -20,6 +20,7 @@
 #include "core/calib/camera_model.h"
 #include "core/io/ply.h"
 #include "core/oximetry/oximetry.h"
+#include "core/oximetry/tissue_map.h"
 #include "core/registration/registration.h"
 #include "core/spectral/reflectance.h"
 
@@ -43,6 +44,22 @@ using SurfaceProvider = std::function<StatusOr<Surface>(
     const std::filesystem::path& capture_dir, const std::filesystem::path& rig_path,
     const std::filesystem::path& out_dir, const ProgressFn& progress)>;
 
+// Optional outputs (`mvhsi fuse --keep cloud,mesh,centre-sto2`). The fused surface (surface_oximetry.ply)
+// carries the mesh's vertices, faces and per-vertex properties, reconstruction/{depth,confidence,spread}.tiff
+// the dense cloud's data on the centre-view grid, and oximetry_sto2.tif with registration.json give StO2 in
+// the centre view, so by default none of them is written again. When fusion does
+// not run (no registration), the surface is written as reconstruction/mesh.ply (cloud.ply when it has no
+// triangles) all the same, so a capture never loses its geometry.
+struct KeepOutputs {
+  bool cloud = false;        // reconstruction/cloud.ply: every valid centre-view point (~1 M points, 50 MB)
+  bool mesh = false;         // reconstruction/mesh.ply beside the fused surface
+  bool centre_sto2 = false;  // centre_sto2.tif: StO2 resampled into the DSLR centre view (float32, ~5 MB)
+};
+
+// Parses "cloud,mesh,centre-sto2" (any subset and order, "" or "none" = none); InvalidArgument names an
+// unknown item.
+StatusOr<KeepOutputs> parseKeep(std::string_view list);
+
 struct PipelineOptions {
   std::optional<std::filesystem::path> rig;  // rig calibration; none → oximetry only
   std::filesystem::path out_dir;             // empty → <capture>/processed
@@ -51,6 +68,7 @@ struct PipelineOptions {
   spectral::ReflectanceOptions reflectance;
   bool diffusion_calibration = true;  // see oximetry::OximetryRequest
   bool conditioned_calibration = true;
+  oximetry::RegularisationOptions regularisation;  // the shown map's kernel (pixel scale: registration)
   registration::RegistrationOptions registration;
   std::optional<std::filesystem::path> registration_file;  // reuse this transform instead of matching
   // Without registration_file: the rig's stored transform, i.e. its sidecar (registrationSidecar) when it
@@ -60,6 +78,7 @@ struct PipelineOptions {
   bool use_stored_registration = true;
   double registration_band_nm = 0.0;  // CCD image for matching: this band, or 0 = mean of all bands
   std::optional<std::filesystem::path> regions;  // polygons for region statistics (fusion::readRegions)
+  KeepOutputs keep;  // also given to reconstructionProvider, which writes the reconstruction's files
 };
 
 struct PipelineResult {

@@ -3,9 +3,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <system_error>
 
 #include "core/io/image.h"
+#include "core/oximetry/render.h"
 #include "core/pipeline/surface_provider.h"
 #include "core/spectral/tiff_cube.h"
 
@@ -83,11 +85,61 @@ Sto2Stats statsOf(const std::vector<float>& sto2) {
   return st;
 }
 
+// The CCD's footprint on the tissue, mm per pixel: the registration's local scale (CCD → centre-view pixels,
+// at the CCD's centre) times the centre camera's mm per pixel at the surface's median depth. 0 without a
+// surface and a registration.
+double ccdPixelMm(const Run& run, std::string* source) {
+  if (!run.surface || !run.registration || run.surface->ply.positions.empty()) return 0.0;
+  std::vector<float> z;
+  for (const cv::Vec3f& p : run.surface->ply.positions)
+    if (std::isfinite(p[2]) && p[2] > 0.0f) z.push_back(p[2]);
+  if (z.empty()) return 0.0;
+  std::nth_element(z.begin(), z.begin() + static_cast<long>(z.size() / 2), z.end());
+  const double depth = z[z.size() / 2];
+  const registration::Registration& r = *run.registration;
+  const cv::Point2d c((r.moving_size.width - 1) / 2.0, (r.moving_size.height - 1) / 2.0);
+  const cv::Point2d o = r.apply(c), dx = r.apply(c + cv::Point2d(1, 0)) - o,
+                    dy = r.apply(c + cv::Point2d(0, 1)) - o;
+  const double scale = std::sqrt(std::abs(dx.x * dy.y - dx.y * dy.x));
+  *source =
+      fmt::format("registration ({:.3f} centre-view px per CCD px) at the surface's median depth {:.1f} mm",
+                  scale, depth);
+  return scale * depth / run.surface->centre_camera.fx();
+}
+
 // `written` is how writing `path` went; a written file is listed in results.json.
 Status writeOutput(Run& run, const fs::path& path, const Status& written) {
   MVHSI_RETURN_IF_ERROR(written);
   run.files.push_back(path);
   return OkStatus();
+}
+
+// The fused surface as it is stored: the DSLR colour moves to texture_red/green/blue so that red/green/blue
+// can carry the StO2 display colour (what MeshLab shows), and integer-valued properties are stored as uchar.
+Status compactForFile(io::PlyData& ply) {
+  if (!ply.colors.empty()) {
+    static constexpr const char* kTexture[] = {"texture_blue", "texture_green", "texture_red"};
+    for (int c = 2; c >= 0; --c) {
+      std::vector<float> channel(ply.vertexCount());
+      for (size_t i = 0; i < channel.size(); ++i) channel[i] = ply.colors[i][c];
+      MVHSI_RETURN_IF_ERROR(ply.setProperty(kTexture[c], std::move(channel), io::PlyType::kUInt8));
+    }
+  }
+  for (const char* flags : {"pairs", "filled", "quality", "surface_quality"}) {
+    if (io::PlyProperty* p = ply.property(flags)) p->type = io::PlyType::kUInt8;
+  }
+  return OkStatus();
+}
+
+// Without fusion the reconstruction's surface is the capture's only geometry: written unless already kept.
+Status keepUnfusedSurface(Run& run) {
+  if (!run.surface || run.options.keep.mesh) return OkStatus();
+  const bool mesh = !run.surface->ply.faces.empty();
+  if (!mesh && run.options.keep.cloud) return OkStatus();
+  const fs::path path = run.out_dir / "reconstruction" / (mesh ? "mesh.ply" : "cloud.ply");
+  std::error_code ec;
+  fs::create_directories(path.parent_path(), ec);  // a provider that wrote nothing there
+  return writeOutput(run, path, io::writePly(path, run.surface->ply));
 }
 
 }  // namespace
@@ -102,12 +154,9 @@ Status runOximetry(Run& run) {
   req.reflectance = run.options.reflectance;
   req.diffusion_calibration = run.options.diffusion_calibration;
   req.conditioned_calibration = run.options.conditioned_calibration;
+  req.regularise = false;  // writeOximetryMaps, once the registration gives the pixel scale
   MVHSI_ASSIGN_OR_RETURN(run.oximetry, oximetry::runOximetry(req, table));
   run.results.capture_id = run.oximetry.capture_id;
-  MVHSI_ASSIGN_OR_RETURN(std::vector<fs::path> files,
-                         oximetry::writeOximetryOutputs(run.out_dir / "oximetry", run.oximetry));
-  run.files.insert(run.files.end(), files.begin(), files.end());
-  run.results.oximetry = oximetry::summaryJson(run.oximetry);
   run.progress(
       "oximetry", kReconStart,
       fmt::format("StO2 mean {:.1f} % over {:.0f} % of the pixels", 100.0 * run.oximetry.summary.mean_sto2,
@@ -160,41 +209,60 @@ Status registerCcd(Run& run) {
   return OkStatus();
 }
 
+Status writeOximetryMaps(Run& run) {
+  std::string source;
+  const double pixel_mm = ccdPixelMm(run, &source);
+  oximetry::regulariseRun(run.oximetry, run.options.regularisation, pixel_mm, source);
+  MVHSI_ASSIGN_OR_RETURN(std::vector<fs::path> files,
+                         oximetry::writeOximetryOutputs(run.out_dir / "oximetry", run.oximetry));
+  run.files.insert(run.files.end(), files.begin(), files.end());
+  run.results.oximetry = oximetry::summaryJson(run.oximetry);
+  return OkStatus();
+}
+
 Status fuseOntoSurface(Run& run) {
   if (!run.surface || !run.registration) {
     run.results.fusion = {{"skipped", run.skip}};
-    return OkStatus();
+    return keepUnfusedSurface(run);
   }
   run.progress("fusion", kFusionStart, "sampling StO2 at the surface points");
   const Surface& surface = *run.surface;
   const registration::Registration& reg = *run.registration;
-  MVHSI_ASSIGN_OR_RETURN(
-      fusion::PointOximetry v,
-      fusion::sampleAtPoints(surface.ply.positions, surface.centre_camera, reg, run.oximetry.maps));
+  // The surface and the centre view show the regularised, masked map; thb and residual stay per pixel.
+  oximetry::OximetryMaps shown = run.oximetry.maps;
+  shown.sto2 = run.oximetry.shown.sto2;
+  MVHSI_ASSIGN_OR_RETURN(fusion::PointOximetry v,
+                         fusion::sampleAtPoints(surface.ply.positions, surface.centre_camera, reg, shown));
   for (const auto& p : v.ccd_px) {
     run.centre_px.push_back(std::isfinite(p.x) ? cv::Point2f(reg.apply(cv::Point2d(p)))
                                                : cv::Point2f(NAN, NAN));
   }
   io::PlyData fused = surface.ply;
   MVHSI_RETURN_IF_ERROR(fusion::attachToPly(fused, v));
+  MVHSI_RETURN_IF_ERROR(compactForFile(fused));
+  fused = fusion::colourMapped(fused, v);
   fused.comments.push_back(fmt::format("mvhsi fuse, capture {}", run.oximetry.capture_id));
   fused.comments.push_back(
       "sto2: fraction 0-1; thb: uM*cm (relative); residual: relative fit residual; "
-      "quality: flags (32 = outside the hyperspectral image)");
+      "quality: flags (32 = outside the hyperspectral image); texture_red/green/blue: the DSLR colour");
   const fs::path& out = run.out_dir;
   MVHSI_RETURN_IF_ERROR(
       writeOutput(run, out / "surface_oximetry.ply", io::writePly(out / "surface_oximetry.ply", fused)));
-  MVHSI_RETURN_IF_ERROR(
-      writeOutput(run, out / "surface_sto2_colour.ply",
-                  io::writePly(out / "surface_sto2_colour.ply", fusion::colourMapped(fused, v))));
-  const auto centre = fusion::mapsInCentreView(run.oximetry.maps, reg, surface.centre_view.size());
-  MVHSI_RETURN_IF_ERROR(
-      writeOutput(run, out / "centre_sto2.tif",
-                  spectral::writeFloatTiff(out / "centre_sto2.tif", centre.sto2,
-                                           "StO2 (fraction) in the DSLR centre-view grid")));
+  const auto centre = fusion::mapsInCentreView(shown, reg, surface.centre_view.size());
+  if (run.options.keep.centre_sto2) {
+    MVHSI_RETURN_IF_ERROR(
+        writeOutput(run, out / "centre_sto2.tif",
+                    spectral::writeFloatTiff(out / "centre_sto2.tif", centre.sto2,
+                                             "StO2 (fraction), regularised over the tissue mask, in the DSLR "
+                                             "centre-view grid; NaN = masked or outside the CCD")));
+  }
+  // 80 % colour: the photograph's texture shows through, the colours stay readable against the bar.
+  constexpr double kOverlayAlpha = 0.8;
   MVHSI_RETURN_IF_ERROR(writeOutput(
       run, out / "centre_overlay.png",
-      io::writeImage(out / "centre_overlay.png", fusion::overlay(surface.centre_view, centre.sto2))));
+      io::writeImage(
+          out / "centre_overlay.png",
+          oximetry::withColourBar(fusion::overlay(surface.centre_view, centre.sto2, kOverlayAlpha), false))));
   const Sto2Stats st = statsOf(v.sto2);
   run.results.fusion = {
       {"vertices", v.sto2.size()},
@@ -215,6 +283,12 @@ void regionStatistics(Run& run) {
     run.results.warnings.push_back(messageOf(regions.status()));
     return;
   }
+  // Per-pixel values (a region's mean is the unbiased average; no smoothing needed), over the tissue mask
+  // only.
+  oximetry::OximetryMaps tissue = run.oximetry.maps;
+  tissue.sto2 = run.oximetry.maps.sto2.clone();
+  tissue.sto2.setTo(std::numeric_limits<float>::quiet_NaN(),
+                    run.oximetry.mask != static_cast<uint8_t>(oximetry::MaskReason::kTissue));
   nlohmann::json list = nlohmann::json::array();
   for (const fusion::Region& region : *regions) {
     if (!region.ccd_frame && !run.registration) {
@@ -223,7 +297,7 @@ void regionStatistics(Run& run) {
       continue;
     }
     const registration::Registration identity;
-    auto st = fusion::regionStats(region, run.oximetry.maps, run.registration ? *run.registration : identity,
+    auto st = fusion::regionStats(region, tissue, run.registration ? *run.registration : identity,
                                   run.values ? &*run.values : nullptr, run.values ? &run.centre_px : nullptr);
     if (st.ok()) {
       list.push_back(fusion::regionStatsJson(*st));

@@ -23,8 +23,9 @@ namespace {
 struct FuseArgs {
   std::string capture, rig, out, progress = "text", method = "wide-gap", regions, registration,
                                  range = "500-620";
-  std::string model = "homography", matcher = "ncc", z_range, calibration = "conditioned";
+  std::string model = "homography", matcher = "ncc", z_range, calibration = "conditioned", keep = "none";
   double band_nm = 0.0;
+  double sigma_mm = oximetry::RegularisationOptions{}.sigma_mm;
   int mesh_step = 2;
 };
 
@@ -72,12 +73,17 @@ void run(const FuseArgs& a, pipeline::ReconstructorCache* cache) {
     fail(absl::InvalidArgumentError(fmt::format("--range: expected LO-HI in nm, got '{}'", a.range)));
   }
   o.selection = {lo, hi};
+  if (!(a.sigma_mm >= 0.0)) fail(absl::InvalidArgumentError("--sigma-mm must be ≥ 0"));
+  o.regularisation.sigma_mm = a.sigma_mm;
   if (!a.regions.empty()) o.regions = a.regions;
   if (!a.registration.empty()) o.registration_file = a.registration;
   auto model = registration::parseModel(a.model);
   if (!model.ok()) fail(model.status());
   o.registration.model = *model;
   o.registration_band_nm = a.band_nm;
+  auto keep = pipeline::parseKeep(a.keep);
+  if (!keep.ok()) fail(keep.status());
+  o.keep = *keep;
 
   double last = 0.0;
   const pipeline::ProgressFn progress = [&](std::string_view stage, double f, std::string_view message) {
@@ -91,8 +97,8 @@ void run(const FuseArgs& a, pipeline::ReconstructorCache* cache) {
   SteadyClock clock;
   auto ro = reconstructionOptions(a);
   if (!ro.ok()) fail(ro.status());
-  auto result = pipeline::processCapture(a.capture, o, pipeline::reconstructionProvider(*ro, clock, cache),
-                                         progress, clock);
+  auto result = pipeline::processCapture(
+      a.capture, o, pipeline::reconstructionProvider(*ro, clock, o.keep, cache), progress, clock);
   if (!result.ok()) fail(result.status());
   std::vector<std::string> outputs;
   for (const auto& f : result->outputs) outputs.push_back(f.string());
@@ -173,6 +179,9 @@ void register_fuse(CLI::App& app) {
   cmd->add_option("--calibration", args->calibration,
                   "StO2 calibration: conditioned (default), diffusion or none")
       ->capture_default_str();
+  cmd->add_option("--sigma-mm", args->sigma_mm,
+                  "Shown StO2 map: Gaussian sigma on the tissue, mm (0 = per pixel, masked)")
+      ->capture_default_str();
   cmd->add_option("--regions", args->regions, "Region polygons (JSON) for statistics");
   cmd->add_option("--registration", args->registration,
                   "Reuse this CCD→centre-view transform (JSON or rig YAML)");
@@ -180,6 +189,12 @@ void register_fuse(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--registration-band", args->band_nm, "CCD band (nm) to match; default the band mean");
   cmd->add_option("--matcher", args->matcher, "Reconstruction: stereo matcher")->capture_default_str();
+  cmd->add_option("--keep", args->keep,
+                  "Also write reconstruction/cloud.ply (dense cloud, ~50 MB) and/or mesh.ply (the fused "
+                  "surface repeats it), centre_sto2.tif (StO2 in the centre view): a list of cloud, mesh, "
+                  "centre-sto2, "
+                  "or none")
+      ->capture_default_str();
   cmd->add_option("--mesh-step", args->mesh_step, "Reconstruction: mesh grid step (px)")
       ->capture_default_str();
   cmd->add_option("--z-range", args->z_range,
