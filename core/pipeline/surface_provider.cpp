@@ -3,6 +3,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "core/base/atomic_file.h"
 #include "core/recon/capture.h"
 #include "core/recon/mesh.h"
 #include "core/recon/point_cloud.h"
@@ -15,12 +16,32 @@ namespace mvhsi::pipeline {
 
 namespace fs = std::filesystem;
 
+Status ReconstructorCache::Entry::prepare(const recon::ReconstructionOptions& options) {
+  if (reconstructor) return OkStatus();
+  MVHSI_ASSIGN_OR_RETURN(reconstructor, recon::Reconstructor::create(rig, options));
+  return OkStatus();
+}
+
+StatusOr<ReconstructorCache::Entry*> ReconstructorCache::get(const fs::path& rig_path) {
+  MVHSI_ASSIGN_OR_RETURN(std::string text, readFile(rig_path));
+  if (entry_ && text == rig_text_) return &*entry_;
+  entry_.reset();
+  Entry e;
+  MVHSI_ASSIGN_OR_RETURN(e.rig, views::readRig(rig_path));
+  entry_ = std::move(e);
+  rig_text_ = std::move(text);
+  return &*entry_;
+}
+
 SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock,
-                                       const KeepOutputs& keep) {
+                                       const KeepOutputs& keep, ReconstructorCache* cache) {
   const recon::CaptureOutputOptions output{.write_cloud = keep.cloud, .write_mesh = keep.mesh};
-  return [options, &clock, output](const fs::path& capture_dir, const fs::path& rig_path,
-                                   const fs::path& out_dir, const ProgressFn& progress) -> StatusOr<Surface> {
-    MVHSI_ASSIGN_OR_RETURN(views::Rig rig, views::readRig(rig_path));
+  return [options, &clock, output, cache](const fs::path& capture_dir, const fs::path& rig_path,
+                                          const fs::path& out_dir,
+                                          const ProgressFn& progress) -> StatusOr<Surface> {
+    ReconstructorCache own;
+    MVHSI_ASSIGN_OR_RETURN(ReconstructorCache::Entry * prepared, (cache ? cache : &own)->get(rig_path));
+    const views::Rig& rig = prepared->rig;
     MVHSI_ASSIGN_OR_RETURN(recon::CaptureInput in, recon::readCapture(capture_dir));
     if (in.image.size() != rig.camera.image_size) {
       return absl::InvalidArgumentError(
@@ -29,7 +50,8 @@ SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& optio
                       rig.camera.image_size.width, rig.camera.image_size.height));
     }
     progress("reconstruction", 0.05, "rectifying the four real-virtual pairs");
-    MVHSI_ASSIGN_OR_RETURN(auto rec, recon::Reconstructor::create(rig, options));
+    MVHSI_RETURN_IF_ERROR(prepared->prepare(options));
+    recon::Reconstructor* rec = prepared->reconstructor.get();
     progress("reconstruction", 0.15, "matching and triangulating");
     auto r = rec->reconstruct(in.image);
     if (!r.ok()) return annotate(r.status(), fmt::format("capture {}", in.capture_id));
