@@ -36,6 +36,21 @@ struct HoleFillStats {
 // surface is one large connected region. Returns the number of points removed (pairs set to 0).
 int removeSpeckles(PointCloud* cloud, int max_area_px, double max_step_mm);
 
+// Removes the points (matched or filled) within radius_px of a depth jump of the cloud — neighbouring points
+// more than max_step_px pixel footprints (z/f_px) apart in depth: a matching window there sees two surfaces,
+// and where one of them has the stronger texture its match is that surface's depth (a silhouette over a
+// textured background, the edge of a dressing); a strip of such matches stands off the surface, with filled
+// points between. Returns the number removed.
+int removeMatchesAtDepthJumps(PointCloud* cloud, int radius_px, double max_step_px, double focal_px);
+
+// Removes the matched points that look like a silhouette: their own surface (the cloud's normal from its
+// neighbours ±2 px) is inclined more than max_slope_deg to the line of sight and their matching window
+// (radius_px around them) reaches past the end of the cloud's points on one side (fewer than a quarter of the
+// points in one half of the window). A window over an occluding contour matches the contour, whose position
+// differs from camera to camera, not the surface behind the pixel; the points there come out steep and wrong.
+// Returns the number removed.
+int removeMatchesAtSilhouettes(PointCloud* cloud, int radius_px, double max_slope_deg);
+
 // `rays`: CV_64FC2 normalised ray of every cloud pixel; `view_mask`: CV_8U, the view's valid pixels (holes
 // are looked for only there); `focal_px`: the camera's focal length (converts max_radius_mm to pixels).
 HoleFillStats fillHoles(PointCloud* cloud, const cv::Mat& rays, const cv::Mat& view_mask, double focal_px,
