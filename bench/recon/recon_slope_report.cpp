@@ -249,6 +249,14 @@ StatusOr<Summary> runCase(const Case& c, const recon::ReconstructionOptions& opt
   for (const auto& [k, v] : c.params) std::printf(" %s=%s", k.c_str(), v.c_str());
   std::printf(")\n\n");
   printProvenance(r, truth);
+  if (shot.truth.contains("plane") || shot.truth.contains("axis_dir")) {
+    // The dense acceptance test's figures (SimAcceptance/DenseBoard): coverage of the region and the RMS over
+    // its best 95 % (pixels without a point counting as infinitely wrong).
+    const auto d = testing::surfaceErrors(r.cloud, rig, shot, shot.truth["object_id"].get<int>(),
+                                          testing::trueSurfaceDistance(shot.truth));
+    std::printf("\ndense acceptance figures: coverage %.4f, RMS over the best 95 %% %.4f mm\n", d.coverage,
+                d.rms_best95_mm);
+  }
   if (shot.truth.contains("rim_3d")) printWound(r, shot.truth);
   if (stages) MVHSI_RETURN_IF_ERROR(printStages(rig, shot, truth, options));
   if (!dump.empty()) {
@@ -285,6 +293,8 @@ int main(int argc, char** argv) {
       const double value = std::atof(eq + 1);
       if (key == "max_disparity_sigma_px") {
         options.max_disparity_sigma_px = value;
+      } else if (key == "speckle_max_slope_deg") {
+        options.speckle_max_slope_deg = value;
       } else if (key == "use_offset_bias") {
         options.use_offset_bias = value != 0;
       } else if (key == "single_pair.enabled") {
@@ -309,6 +319,8 @@ int main(int argc, char** argv) {
         options.silhouette_slope_deg = value;
       } else if (key == "fill.max_rms_mm") {
         options.fill.max_rms_mm = value;
+      } else if (key == "fill.normal_rms") {
+        options.fill.normal_rms = value != 0;
       } else {
         std::fprintf(stderr, "recon_slope_report: unknown --recon key '%s'\n", key.c_str());
         return 2;

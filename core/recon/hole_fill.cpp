@@ -19,20 +19,55 @@ constexpr int kMinRadius = 6;  // smallest fitting window (px) tried where the f
 
 }  // namespace
 
-int removeSpeckles(PointCloud* c, int max_area_px, double max_step_mm) {
+int removeSpeckles(PointCloud* c, int max_area_px, double max_step_mm, double max_slope_deg) {
   if (max_area_px <= 0 || c->xyz.empty()) return 0;
-  // filterSpeckles works on 16-bit values: depth in units of 0.01 mm (≤ 327 mm), 0 = no point.
-  constexpr double kUnit = 0.01;
-  cv::Mat z16(c->xyz.size(), CV_16S, cv::Scalar(0));
-  for (int v = 0; v < z16.rows; ++v)
-    for (int u = 0; u < z16.cols; ++u) {
-      if (!c->pairs.at<uint8_t>(v, u)) continue;
-      const double z = c->xyz.at<cv::Vec3f>(v, u)[2] / kUnit;
-      if (z > 0 && z < 32767) z16.at<int16_t>(v, u) = static_cast<int16_t>(std::lround(z));
+  const int W = c->xyz.cols, H = c->xyz.rows;
+  const cv::Mat matched = c->pairs > 0;
+  const auto z = [&](int u, int v) { return c->xyz.at<cv::Vec3f>(v, u)[2]; };
+  // A pixel's share of an island's surface area: 1/cos θ on a surface at θ to the line of sight (the cloud's
+  // normal from its matched neighbours ±1 px), θ counted up to max_slope_deg; 1 where unknown.
+  const double min_cos = max_slope_deg > 0 ? std::cos(max_slope_deg * CV_PI / 180) : 1.0;
+  const auto areaWeight = [&](int u, int v) {
+    if (min_cos >= 1 || u < 1 || v < 1 || u + 1 >= W || v + 1 >= H) return 1.0;
+    if (!matched.at<uint8_t>(v, u - 1) || !matched.at<uint8_t>(v, u + 1) || !matched.at<uint8_t>(v - 1, u) ||
+        !matched.at<uint8_t>(v + 1, u))
+      return 1.0;
+    const auto P = [&](int x, int y) { return cv::Vec3d(c->xyz.at<cv::Vec3f>(y, x)); };
+    const cv::Vec3d n = (P(u + 1, v) - P(u - 1, v)).cross(P(u, v + 1) - P(u, v - 1));
+    const double len = cv::norm(n) * cv::norm(P(u, v));
+    if (!(len > 0)) return 1.0;
+    return 1.0 / std::max(min_cos, std::abs(n.dot(P(u, v))) / len);
+  };
+  // Islands: 4-connected matched pixels whose depths step by at most max_step_mm.
+  cv::Mat label(H, W, CV_32S, cv::Scalar(-1));
+  cv::Mat removed = cv::Mat::zeros(H, W, CV_8U);
+  std::vector<cv::Point> stack, island;
+  int next = 0;
+  for (int v0 = 0; v0 < H; ++v0)
+    for (int u0 = 0; u0 < W; ++u0) {
+      if (!matched.at<uint8_t>(v0, u0) || label.at<int>(v0, u0) >= 0) continue;
+      island.clear();
+      stack.assign(1, cv::Point(u0, v0));
+      label.at<int>(v0, u0) = next;
+      double area = 0;
+      while (!stack.empty()) {
+        const cv::Point p = stack.back();
+        stack.pop_back();
+        island.push_back(p);
+        area += areaWeight(p.x, p.y);
+        for (const auto& [du, dv] : {std::pair{1, 0}, std::pair{-1, 0}, std::pair{0, 1}, std::pair{0, -1}}) {
+          const int u = p.x + du, v = p.y + dv;
+          if (u < 0 || v < 0 || u >= W || v >= H || !matched.at<uint8_t>(v, u) || label.at<int>(v, u) >= 0)
+            continue;
+          if (std::abs(z(u, v) - z(p.x, p.y)) > max_step_mm) continue;
+          label.at<int>(v, u) = next;
+          stack.emplace_back(u, v);
+        }
+      }
+      ++next;
+      if (area <= max_area_px)
+        for (const cv::Point& p : island) removed.at<uint8_t>(p.y, p.x) = 255;
     }
-  cv::Mat before = z16 != 0;
-  cv::filterSpeckles(z16, 0, max_area_px, std::max(1.0, max_step_mm / kUnit));
-  const cv::Mat removed = before & (z16 == 0);
   const int n = cv::countNonZero(removed);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   c->xyz.setTo(cv::Scalar(nan, nan, nan), removed);
@@ -167,8 +202,9 @@ HoleFillStats fillHoles(PointCloud* c, const cv::Mat& rays, const cv::Mat& view_
   // quadratic does not fit (nothing filled).
   const auto fillTile = [&](int u0, int v0, int u1, int v1, int R, int* local) {
     const float nan = std::numeric_limits<float>::quiet_NaN();
-    const auto fit = fitLocalSurface(*c, matched, cv::Rect(u0, v0, u1 - u0, v1 - v0), R);
-    if (!fit || fit->kept < 0.8 * fit->samples || fit->rms_mm > o.max_rms_mm) return false;
+    const auto fit =
+        fitLocalSurface(*c, matched, cv::Rect(u0, v0, u1 - u0, v1 - v0), R, o.normal_rms ? focal_px : 0);
+    if (!fit || fit->kept < 0.8 * fit->samples || fit->rms_normal_mm > o.max_rms_mm) return false;
     // The filled depth stays within the depths around it (plus a quarter of their span).
     const double margin = 0.25 * (fit->z_max - fit->z_min) + o.max_rms_mm;
     for (int v = v0; v < v1; ++v)

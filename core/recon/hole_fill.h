@@ -23,6 +23,7 @@ struct HoleFillOptions {
   double max_radius_mm =
       4.0;  // a hole pixel needs matched pixels within this distance in every quadrant; 0 = off
   double max_rms_mm = 0.05;  // the local quadratic must fit the matched pixels around the hole this well
+  bool normal_rms = true;    // … measured along its normal (LocalSurface::rms_normal_mm), not in depth
 };
 
 struct HoleFillStats {
@@ -31,10 +32,13 @@ struct HoleFillStats {
   int radius_px = 0;  // max_radius_mm in pixels at the cloud's median depth
 };
 
-// Removes small islands of matched points (fewer than `max_area_px` pixels connected through neighbour
-// depth steps ≤ max_step_mm): false matches in textureless regions come as such islands, while a real
-// surface is one large connected region. Returns the number of points removed (pairs set to 0).
-int removeSpeckles(PointCloud* cloud, int max_area_px, double max_step_mm);
+// Removes small islands of matched points (less than `max_area_px` pixels' worth of surface, connected
+// through neighbour depth steps ≤ max_step_mm): false matches in textureless regions come as such islands,
+// while a real surface is one large connected region. With max_slope_deg > 0 an island's area is that of its
+// surface: a pixel on a flank at θ to the line of sight counts 1/cos θ (θ up to max_slope_deg), so a strip of
+// true matches on a steep flank, foreshortened in the image, is not taken for a speckle. Returns the number
+// of points removed (pairs set to 0).
+int removeSpeckles(PointCloud* cloud, int max_area_px, double max_step_mm, double max_slope_deg = 0);
 
 // Removes the points (matched or filled) within radius_px of a depth jump of the cloud — neighbouring points
 // more than max_step_px pixel footprints (z/f_px) apart in depth: a matching window there sees two surfaces,

@@ -10,9 +10,13 @@ namespace mvhsi::recon {
 namespace {
 
 constexpr int kMaxSide = 56;  // samples per window side (the stride grows with the window)
+// The steepest incidence at which a depth residual is converted to its component along the surface normal:
+// beyond it (the silhouette band) the fitted gradient is too uncertain to scale the residual further.
+const double kMinIncidenceCos = std::cos(80.0 * CV_PI / 180.0);
 
 struct Sample {
   double x, y, w, z;
+  double rx, ry;  // the point's ray (x/z, y/z)
 };
 
 // Least squares w ≈ a0 + a1 x + a2 y + a3 x² + a4 xy + a5 y² over the samples with keep[i].
@@ -39,6 +43,18 @@ double evalQuadratic(const cv::Vec6d& a, double x, double y) {
   return a[0] + a[1] * x + a[2] * y + a[3] * x * x + a[4] * x * y + a[5] * y * y;
 }
 
+// The share of a depth residual at sample p that lies along the fitted surface's normal. With the surface
+// point P = z·r, r = (rx, ry, 1), and a pinhole's ∂r/∂u = (1/f, 0, 0), ∂r/∂v = (0, 1/f, 0):
+// n ∝ (−z_u, −z_v, z_u·rx + z_v·ry + z/f) and n·r = z/f, so a residual Δz along the ray (length Δz·|r|) is
+// Δz·(z/f)/|n| off the surface.
+double normalShare(const cv::Vec6d& a, const Sample& p, double scale, double focal_px) {
+  const double w_u = (a[1] + 2 * a[3] * p.x + a[4] * p.y) / scale;
+  const double w_v = (a[2] + a[4] * p.x + 2 * a[5] * p.y) / scale;
+  const double z_u = -w_u * p.z * p.z, z_v = -w_v * p.z * p.z, foot = p.z / focal_px;
+  const double n = std::sqrt(z_u * z_u + z_v * z_v + std::pow(z_u * p.rx + z_v * p.ry + foot, 2));
+  return n > 0 ? std::clamp(foot / n, kMinIncidenceCos, 1.0) : 1.0;
+}
+
 }  // namespace
 
 double LocalSurface::depthAt(double u, double v) const {
@@ -47,7 +63,7 @@ double LocalSurface::depthAt(double u, double v) const {
 }
 
 std::optional<LocalSurface> fitLocalSurface(const PointCloud& c, const cv::Mat& select, const cv::Rect& tile,
-                                            int R) {
+                                            int R, double focal_px) {
   thread_local std::vector<Sample> s;
   thread_local std::vector<char> keep;
   thread_local std::vector<double> res;
@@ -63,9 +79,10 @@ std::optional<LocalSurface> fitLocalSurface(const PointCloud& c, const cv::Mat& 
   for (int v = wv0; v < wv1; v += stride)
     for (int u = wu0; u < wu1; u += stride) {
       if (!select.at<uint8_t>(v, u)) continue;
-      const double z = c.xyz.at<cv::Vec3f>(v, u)[2];
+      const cv::Vec3f P = c.xyz.at<cv::Vec3f>(v, u);
+      const double z = P[2];
       if (!(z > 0)) continue;
-      s.push_back({(u - f.uc) / f.scale, (v - f.vc) / f.scale, 1.0 / z, z});
+      s.push_back({(u - f.uc) / f.scale, (v - f.vc) / f.scale, 1.0 / z, z, P[0] / z, P[1] / z});
       zmin = std::min(zmin, z), zmax = std::max(zmax, z);
     }
   if (s.size() < 30) return std::nullopt;
@@ -87,11 +104,12 @@ std::optional<LocalSurface> fitLocalSurface(const PointCloud& c, const cv::Mat& 
     ok = fitQuadratic(s, keep, &f.a);
   }
   if (!ok) return std::nullopt;
-  double ss = 0;
+  double ss = 0, ss_normal = 0;
   for (size_t i = 0; i < s.size(); ++i)
     if (keep[i]) {
       const double r = (evalQuadratic(f.a, s[i].x, s[i].y) - s[i].w) * s[i].z * s[i].z;
-      ss += r * r;
+      const double r_normal = focal_px > 0 ? r * normalShare(f.a, s[i], f.scale, focal_px) : r;
+      ss += r * r, ss_normal += r_normal * r_normal;
     }
   double mx = 0, my = 0, sxx = 0, sxy = 0, syy = 0;
   for (const Sample& p : s) mx += p.x, my += p.y;
@@ -105,6 +123,7 @@ std::optional<LocalSurface> fitLocalSurface(const PointCloud& c, const cv::Mat& 
   f.samples = static_cast<int>(s.size());
   f.kept = static_cast<int>(kept);
   f.rms_mm = std::sqrt(ss / static_cast<double>(kept));
+  f.rms_normal_mm = std::sqrt(ss_normal / static_cast<double>(kept));
   f.z_min = zmin, f.z_max = zmax;
   return f;
 }

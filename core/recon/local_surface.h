@@ -17,7 +17,11 @@ struct LocalSurface {
   double uc = 0, vc = 0, scale = 1;  // pixel coordinates of the fit's centre and its length unit
   int samples = 0, kept = 0;         // points fitted, and kept by the trimming
   double rms_mm = 0;                 // depth residual RMS of the kept points
-  double z_min = 0, z_max = 0;       // depth range of the points
+  // The same residuals' component along the fitted surface's normal (their distance to it): on a flank at θ
+  // to the line of sight a point a little off along the surface is cos θ less off it than its depth says.
+  // Converted down to 80° at most (the silhouette band keeps the depth residual's 1/cos 80°).
+  double rms_normal_mm = 0;
+  double z_min = 0, z_max = 0;  // depth range of the points
   // The points' extent across their narrowest direction (px, √ of the smaller eigenvalue of their positions'
   // covariance): a strip of points determines the surface along itself only.
   double narrow_extent_px = 0;
@@ -27,8 +31,9 @@ struct LocalSurface {
 
 // Fits the points of `cloud` where `select` (CV_8U on the cloud's grid) is set, inside `tile` grown by
 // `radius` pixels on every side and clipped to the grid, sampled with a stride that keeps at most 56 samples
-// per side. nullopt with fewer than 30 points or a singular fit.
+// per side; `focal_px` (the camera's focal length) converts depth residuals to normal distances
+// (rms_normal_mm = rms_mm with 0). nullopt with fewer than 30 points or a singular fit.
 std::optional<LocalSurface> fitLocalSurface(const PointCloud& cloud, const cv::Mat& select,
-                                            const cv::Rect& tile, int radius);
+                                            const cv::Rect& tile, int radius, double focal_px);
 
 }  // namespace mvhsi::recon

@@ -341,7 +341,7 @@ void Reconstructor::cleanUpAndFill(const cv::Mat& centre_mask, Reconstruction* o
     const double px_per_mm = focal / z_mid;
     out->speckle_points = removeSpeckles(
         &c, static_cast<int>(std::lround(options_.speckle_max_area_mm2 * px_per_mm * px_per_mm)),
-        kSurfaceStepPx / px_per_mm);
+        kSurfaceStepPx / px_per_mm, options_.speckle_max_slope_deg);
   }
   out->fill = fillHoles(&c, rays_, centre_mask, focal, options_.fill);
   if (options_.remove_jump_matches)

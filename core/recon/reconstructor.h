@@ -59,9 +59,11 @@ struct ReconstructionOptions {
   // Matched points that look like a silhouette: steeper than this to the line of sight with their window
   // reaching past the cloud's points (removeMatchesAtSilhouettes); 0 = keep them.
   double silhouette_slope_deg = 75;
-  // Islands of matched points smaller than this (mm², at the cloud's median depth) are removed as false
-  // matches before filling; 0 = keep them.
+  // Islands of matched points smaller than this (mm² of surface, pixels converted at the cloud's median
+  // depth) are removed as false matches before filling; 0 = keep them. A pixel on a flank at θ to the line of
+  // sight counts 1/cos θ of its image area, θ up to speckle_max_slope_deg (0: image area only).
   double speckle_max_area_mm2 = 0.5;
+  double speckle_max_slope_deg = 75;
   std::vector<views::View> pairs = {views::View::kLeft, views::View::kRight, views::View::kTop,
                                     views::View::kBottom};
 };

@@ -26,12 +26,48 @@ double medianDepth(const PointCloud& c, const cv::Mat& select) {
   return zs[zs.size() / 2];
 }
 
+// The pair's own surface normal at (u, v) from whichever neighbours within ±2 px it has along each axis
+// (central where both sides have one, else one-sided): on a steep flank a pair's depths are patchy (its
+// matches there are fewer and less precise), and a missing neighbour must not leave its surface unknown.
+// False where an axis has none.
+bool pairSurfaceNormalOneSided(const cv::Mat& depth, const cv::Mat& rays, int u, int v, cv::Vec3d* normal) {
+  const auto point = [&](int x, int y, cv::Vec3d* p) {
+    if (x < 0 || y < 0 || x >= depth.cols || y >= depth.rows) return false;
+    const double z = depth.at<float>(y, x);
+    if (!std::isfinite(z)) return false;
+    const cv::Vec2d r = rays.at<cv::Vec2d>(y, x);
+    *p = cv::Vec3d(r[0] * z, r[1] * z, z);
+    return true;
+  };
+  const auto tangent = [&](int dx, int dy, cv::Vec3d* t) {
+    for (const auto& [a, b] : {std::pair{-2, 2}, std::pair{-1, 1}, std::pair{0, 2}, std::pair{-2, 0},
+                               std::pair{0, 1}, std::pair{-1, 0}}) {
+      cv::Vec3d p, q;
+      if (point(u + a * dx, v + a * dy, &p) && point(u + b * dx, v + b * dy, &q)) {
+        *t = q - p;
+        return true;
+      }
+    }
+    return false;
+  };
+  cv::Vec3d tu, tv, centre;
+  if (!point(u, v, &centre) || !tangent(1, 0, &tu) || !tangent(0, 1, &tv)) return false;
+  cv::Vec3d n = tu.cross(tv);
+  const double len = cv::norm(n);
+  if (!(len > 0)) return false;
+  n /= len;
+  *normal = n.dot(centre) > 0 ? -n : n;
+  return true;
+}
+
 // Whether the estimate's own surface faces its camera clearly better than every other camera: the reason the
 // other pairs have no agreeing match.
 bool seenBestByItsCamera(const cv::Mat& depth, const cv::Mat& rays, int u, int v, size_t k,
                          const FusionOptions& o) {
   cv::Vec3d normal;
-  if (!pairSurfaceNormal(depth, rays, u, v, 2, &normal) && !pairSurfaceNormal(depth, rays, u, v, 1, &normal))
+  if (!pairSurfaceNormal(depth, rays, u, v, 2, &normal) &&
+      !pairSurfaceNormal(depth, rays, u, v, 1, &normal) &&
+      !pairSurfaceNormalOneSided(depth, rays, u, v, &normal))
     return false;
   const double z = depth.at<float>(v, u);
   const cv::Vec2d r = rays.at<cv::Vec2d>(v, u);
@@ -96,7 +132,9 @@ void judgeBySurface(const PointCloud& c, const cv::Mat& pending, const cv::Mat& 
       cv::Mat near;
       cv::compare(to_support(tile), 0.5 * R, near, cv::CMP_LE);
       if (cv::countNonZero(near & pending(tile)) == 0) continue;
-      const auto fit = fitLocalSurface(c, support, tile, R);
+      // Judged in depth (focal 0: rms_normal_mm = rms_mm): a fit on a flank that explains its points only
+      // along the normal extrapolates their depths too loosely to confirm a single pair's depth.
+      const auto fit = fitLocalSurface(c, support, tile, R, 0);
       if (!fit || fit->kept < 0.8 * fit->samples || fit->rms_mm > o.max_fit_rms_mm) continue;
       // A surface known only along a strip (an edge's points, a silhouette's) decides nothing across it.
       if (fit->narrow_extent_px < kMinExtent * R) continue;

@@ -214,6 +214,8 @@ TEST(SinglePair, AwayFromTheMultiPairSurfaceVisibilityAndScoreDecide) {
   for (int v = 60; v < 100; ++v)
     for (int u = 60; u < 130; ++u) makeSinglePair(&flank, u, v, 1, flank.depth[1].at<float>(v, u));
   flank.score[1].at<float>(80, 100) = 0.6f;  // a weak match
+  // A patchy flank: (110, 80) has no left neighbours within 2 px; its surface is known from the right ones.
+  flank.depth[1].at<float>(80, 108) = flank.depth[1].at<float>(80, 109) = kNaN;
   // The pair's surface ends at u = 130 (a silhouette): the 11-px window of u = 128 has one column of it in
   // its right half (11 of 55 pixels, less than a quarter), that of u = 126 three.
   for (int v = 0; v < kH; ++v)
@@ -222,6 +224,7 @@ TEST(SinglePair, AwayFromTheMultiPairSurfaceVisibilityAndScoreDecide) {
                                flank.rays, rigFusion(), kF, 11, {});
   EXPECT_EQ(flank.cloud.pairs.at<uint8_t>(80, 90), 1) << "seen face-on by its camera, edge-on by the others";
   EXPECT_EQ(flank.cloud.pairs.at<uint8_t>(80, 100), 0) << "score below min_score";
+  EXPECT_EQ(flank.cloud.pairs.at<uint8_t>(80, 110), 1) << "its normal from one side";
   EXPECT_EQ(flank.cloud.pairs.at<uint8_t>(80, 128), 0) << "its window reaches past the surface's end";
   EXPECT_EQ(flank.cloud.pairs.at<uint8_t>(80, 126), 1);
   EXPECT_GT(st.kept_visible, 0);
