@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include "core/base/atomic_file.h"
@@ -156,6 +157,18 @@ TEST_F(CaptureTest, CommandLineReconstructs) {
   const auto j = nlohmann::json::parse(run.out);
   EXPECT_GT(j["cloud"]["coverage"].get<double>(), 0.9);
   EXPECT_TRUE(fs::exists(dir_ / "out" / "mesh.ply"));
+  // A plane measured on the mesh says how much of it was hole-filled: its vertices of surface quality 1.
+  const auto ply = io::readPly(dir_ / "out" / "mesh.ply");
+  ASSERT_TRUE(ply.ok()) << ply.status();
+  ASSERT_NE(ply->property("surface_quality"), nullptr);
+  const auto& quality = ply->property("surface_quality")->values;
+  const auto filled = std::count(quality.begin(), quality.end(), 1.0f);
+  const auto plane =
+      mvhsi::testing::runMvhsi(fmt::format("measure plane {}", (dir_ / "out" / "mesh.ply").string()), dir_);
+  ASSERT_EQ(plane.exit_code, 0) << plane.err;
+  const auto pj = nlohmann::json::parse(plane.out);
+  EXPECT_EQ(pj["filled_points"].get<long>(), filled);
+  EXPECT_NEAR(pj["filled_share"].get<double>(), double(filled) / double(quality.size()), 1e-9);
   // A corrupt rig file is refused before anything is read.
   ASSERT_TRUE(writeFileAtomic(dir_ / "bad.yml", "%YAML:1.0\n---\nschema: \"mvhsi.calibration/1\"\n").ok());
   const auto bad =
