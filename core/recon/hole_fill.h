@@ -8,8 +8,8 @@
 // fitted to the matched pixels around it — only if
 //   * matched pixels surround it: each of its four quadrants within `max_radius_mm` holds some, so holes
 //     wider than 2 × max_radius_mm, the background and the outside of an object's silhouette stay empty;
-//   * the fit explains its data: residual RMS ≤ max_rms_mm after 3σ trimming, with ≥ 80 % of the points
-//     kept, so windows across a depth edge, a crease or a rough surface are not filled.
+//   * the fit explains its data: residual RMS (along its normal) ≤ max_rms_mm after 3σ trimming, with
+//     ≥ 80 % of the points kept, so windows across a depth edge, a crease or a rough surface are not filled.
 // Filled pixels are flagged (PointCloud::filled), get confidence 0, spread NaN and pairs 0.
 #pragma once
 
