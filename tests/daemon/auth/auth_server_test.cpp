@@ -377,12 +377,18 @@ TEST_F(AuthServerTest, DeviceAndRunStreamsCountAgainstTheStreamLimits) {
     return reader->Finish();
   };
   // The watchers are admitted asynchronously: wait until they hold the client's share.
-  grpc::Status st;
-  for (int attempt = 0; attempt < 100; ++attempt) {
-    st = watchRun();
-    if (st.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
+  // Bounded by time, not attempts: on a loaded machine the server may take a while to run the handlers.
+  const auto until = [&](grpc::StatusCode code) {
+    grpc::Status st;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    do {
+      st = watchRun();
+      if (st.error_code() == code) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    } while (std::chrono::steady_clock::now() < deadline);
+    return st;
+  };
+  grpc::Status st = until(grpc::StatusCode::RESOURCE_EXHAUSTED);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << st.error_message();
   EXPECT_THAT(st.error_message(), HasSubstr("'viewer-1' already has 2 open streams"));
 
@@ -405,11 +411,7 @@ TEST_F(AuthServerTest, DeviceAndRunStreamsCountAgainstTheStreamLimits) {
   // A closed watcher frees its slot.
   watches.front().ctx->TryCancel();
   (void)watches.front().reader->Finish();
-  for (int attempt = 0; attempt < 100; ++attempt) {
-    st = watchRun();
-    if (st.error_code() == grpc::StatusCode::FAILED_PRECONDITION) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
+  st = until(grpc::StatusCode::FAILED_PRECONDITION);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << st.error_message();
   for (auto& w : watches) w.ctx->TryCancel();
   for (size_t i = 1; i < watches.size(); ++i) (void)watches[i].reader->Finish();
