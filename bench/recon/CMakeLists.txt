@@ -13,7 +13,8 @@ if(TARGET mvhsi_test_sim_support)
                                                    MVHSI_BENCH_BUILD_DIR="${PROJECT_BINARY_DIR}")
 endif()
 # Reports from the simulated rig (not timing benchmarks; they share the acceptance tests' render cache):
-# recon_slope_report, what each pair and each stage gives per surface slope of a board; corner_bias_report,
+# recon_slope_report, the matched / filled shares and error percentiles of a dense reconstruction per surface
+# slope (both boards with and without paper grain, the wound model); corner_bias_report,
 # each view's corner location errors on the cylinder board and their share of its fitted diameter.
 if(TARGET mvhsi_test_sim_support)
   foreach(report recon_slope_report corner_bias_report)

@@ -176,13 +176,16 @@ struct DepthRaster {
 
 // One mesh triangle (in the rim frame, heights th) clipped to the rim polygon: its area, volume and depth
 // added to `out`, its covered raster cells marked.
-void addTriangle(P2 t[3], double th[3], const std::vector<P2>& poly, const Quadric& lid, const Frame& fr,
-                 DepthRaster* raster, double* max_depth, WoundMeasurement* out) {
+// `filled`: whether each vertex is a filled point (the triangle's area and volume count as filled by their
+// share).
+void addTriangle(P2 t[3], double th[3], bool filled[3], const std::vector<P2>& poly, const Quadric& lid,
+                 const Frame& fr, DepthRaster* raster, double* max_depth, WoundMeasurement* out) {
   double a2 = (t[1].x - t[0].x) * (t[2].y - t[0].y) - (t[2].x - t[0].x) * (t[1].y - t[0].y);
   if (std::abs(a2) < 1e-18) return;  // seen edge-on from the rim plane
   if (a2 < 0) {
     std::swap(t[1], t[2]);
     std::swap(th[1], th[2]);
+    std::swap(filled[1], filled[2]);
     a2 = -a2;
   }
   const double tx0 = std::min({t[0].x, t[1].x, t[2].x}), tx1 = std::max({t[0].x, t[1].x, t[2].x});
@@ -217,6 +220,9 @@ void addTriangle(P2 t[3], double th[3], const std::vector<P2>& poly, const Quadr
       lid.q[0] * m.a + lid.q[1] * m.x + lid.q[2] * m.y + lid.q[3] * m.xx + lid.q[4] * m.xy + lid.q[5] * m.yy;
   const double bed_int = h0 * m.a + gx * m.x + gy * m.y;
   out->volume_mm3 += lid_int - bed_int;
+  const double filled_share = (filled[0] + filled[1] + filled[2]) / 3.0;
+  out->filled_area_mm2 += filled_share * m.a;
+  out->filled_volume_mm3 += filled_share * (lid_int - bed_int);
   const double cx = m.x / m.a, cy = m.y / m.a;
   out->lid_area_mm2 += m.a * std::sqrt(1 + std::pow(lid.gx(cx, cy), 2) + std::pow(lid.gy(cx, cy), 2));
   for (int k = 0; k < 3; ++k) {
@@ -225,6 +231,7 @@ void addTriangle(P2 t[3], double th[3], const std::vector<P2>& poly, const Quadr
     if (d > *max_depth) {
       *max_depth = d;
       out->deepest_point = fr.point(t[k].x, t[k].y, th[k]);
+      out->deepest_point_filled = filled[k];
     }
   }
 }
@@ -313,6 +320,12 @@ StatusOr<WoundMeasurement> measureWound(const recon::TriangleMesh& mesh,
   for (size_t i = 0; i < rim.size(); ++i) out.perimeter_mm += cv::norm(rim[(i + 1) % rim.size()] - rim[i]);
 
   DepthRaster raster(poly, box);
+  const io::PlyProperty* filled_property = nullptr;
+  for (const auto& p : mesh.properties)
+    if (p.name == "filled" && p.values.size() == mesh.vertices.size()) filled_property = &p;
+  const auto filled = [&](int vertex) {
+    return filled_property && filled_property->values[static_cast<size_t>(vertex)] > 0.5f;
+  };
   double max_depth = -std::numeric_limits<double>::infinity();
   for (const auto& f : mesh.faces) {
     P2 t[3] = {vxy[static_cast<size_t>(f[0])], vxy[static_cast<size_t>(f[1])],
@@ -322,7 +335,8 @@ StatusOr<WoundMeasurement> measureWound(const recon::TriangleMesh& mesh,
     const double tx0 = std::min({t[0].x, t[1].x, t[2].x}), tx1 = std::max({t[0].x, t[1].x, t[2].x});
     const double ty0 = std::min({t[0].y, t[1].y, t[2].y}), ty1 = std::max({t[0].y, t[1].y, t[2].y});
     if (tx1 < box.xmin || tx0 > box.xmax || ty1 < box.ymin || ty0 > box.ymax) continue;
-    addTriangle(t, th, poly, lid, fr, &raster, &max_depth, &out);
+    bool tf[3] = {filled(f[0]), filled(f[1]), filled(f[2])};
+    addTriangle(t, th, tf, poly, lid, fr, &raster, &max_depth, &out);
   }
   if (!(out.projected_area_mm2 > 0))
     return absl::FailedPreconditionError(

@@ -42,7 +42,13 @@ struct WoundMeasurement {
   double hole_area_mm2 = 0;     // rim_polygon_area − projected_area
   double hole_volume_mm3 = 0;   // estimated volume over the holes
   double total_volume_mm3 = 0;  // volume_mm3 + hole_volume_mm3: the wound's volume over the whole rim
-  cv::Vec3d plane_normal;       // rim plane normal (towards the camera)
+  // The part of the covered area and volume that lies on points the reconstruction filled rather than
+  // matched (mesh property `filled`; triangles weighted by their share of filled vertices), and whether the
+  // deepest vertex is filled: with hole_area_mm2, how much of the measurement is interpolated.
+  double filled_area_mm2 = 0;
+  double filled_volume_mm3 = 0;
+  bool deepest_point_filled = false;
+  cv::Vec3d plane_normal;  // rim plane normal (towards the camera)
   cv::Point3d plane_centroid;
   cv::Point3d deepest_point;
   LidModel lid = LidModel::kQuadratic;

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "core/recon/capture.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/base/sha256.h"
@@ -33,10 +34,30 @@ nlohmann::json optionsJson(const ReconstructionOptions& o) {
             {"min_visibility_cos", o.fusion.min_visibility_cos},
             {"visibility_margin", o.fusion.visibility_margin}}},
           {"refine", {{"passes", o.refine.passes}, {"antialias", o.refine.antialias}}},
+          {"max_disparity_sigma_px", o.max_disparity_sigma_px},
+          {"use_offset_bias", o.use_offset_bias},
+          {"single_pair",
+           {{"enabled", o.single_pair.enabled},
+            {"support_radius_mm", o.single_pair.support_radius_mm},
+            {"max_fit_rms_mm", o.single_pair.max_fit_rms_mm},
+            {"max_passes", o.single_pair.max_passes},
+            {"off_surface_tolerance_px", o.single_pair.off_surface_tolerance_px},
+            {"tolerance_px", o.single_pair.tolerance_px},
+            {"min_score", o.single_pair.min_score}}},
+          {"remove_jump_matches", o.remove_jump_matches},
+          {"silhouette_slope_deg", o.silhouette_slope_deg},
           {"mesh_step", o.mesh_step},
           {"pairs", pairs},
           {"speckle_max_area_mm2", o.speckle_max_area_mm2},
           {"fill", {{"max_radius_mm", o.fill.max_radius_mm}, {"max_rms_mm", o.fill.max_rms_mm}}}};
+}
+
+nlohmann::json sharesJson(const PointShares& s) {
+  return {{"pixels", s.pixels},
+          {"matched", s.matched},
+          {"single_pair", s.single_pair},
+          {"filled", s.filled},
+          {"empty", std::max(0.0, 1.0 - s.matched - s.filled)}};
 }
 
 }  // namespace
@@ -89,6 +110,11 @@ StatusOr<nlohmann::json> writeReconstruction(const Reconstruction& r, const view
   MVHSI_RETURN_IF_ERROR(io::writeTiff(out / "spread.tiff", c.spread_mm,
                                       {io::TiffCompression::kDeflate, "mvhsi pair spread mm"}));
   MVHSI_RETURN_IF_ERROR(record(out / "spread.tiff", "spread"));
+  MVHSI_RETURN_IF_ERROR(io::writeTiff(
+      out / "surface_quality.tiff", c.surfaceQuality(),
+      {io::TiffCompression::kDeflate,
+       "mvhsi surface quality: 0 none, 1 filled, 2 one pair, 3/4/5 two/three/four pairs agreeing"}));
+  MVHSI_RETURN_IF_ERROR(record(out / "surface_quality.tiff", "surface-quality"));
   if (output.write_cloud) {
     MVHSI_RETURN_IF_ERROR(io::writePly(out / "cloud.ply", cloudToPly(c), output.ply_format));
     MVHSI_RETURN_IF_ERROR(record(out / "cloud.ply", "cloud"));
@@ -113,6 +139,7 @@ StatusOr<nlohmann::json> writeReconstruction(const Reconstruction& r, const view
                      {"inlier_fraction", p.inlier_fraction},
                      {"refine_added", p.refine_added},
                      {"refine_replaced", p.refine_replaced},
+                     {"imprecise_matches", p.imprecise},
                      {"timings_ms",
                       {{"rectify", p.rectify_ms},
                        {"match", p.match_ms},
@@ -139,7 +166,20 @@ StatusOr<nlohmann::json> writeReconstruction(const Reconstruction& r, const view
       {"cloud",
        {{"valid_points", valid},
         {"coverage", centre_pixels ? double(valid) / centre_pixels : 0.0},
-        {"filled_points", r.fill.filled},
+        {"matched_points", c.matchedCount()},
+        {"single_pair_points", cv::countNonZero(c.pairs == 1)},
+        {"filled_points", c.filledCount()},
+        {"shares",
+         {{"centre_view", sharesJson(r.centre_view)}, {"target_region", sharesJson(r.target_region)}}},
+        {"single_pair",
+         {{"candidates", r.single_pair.candidates},
+          {"judged_by_surface", r.single_pair.by_surface},
+          {"kept_by_surface", r.single_pair.kept_surface},
+          {"kept_by_visibility", r.single_pair.kept_visible},
+          {"removed", r.single_pair.removed}}},
+        {"off_surface_points_removed", r.off_surface_points},
+        {"jump_points_removed", r.jump_points},
+        {"silhouette_points_removed", r.silhouette_points},
         {"speckle_points_removed", r.speckle_points},
         {"z_range_mm", {zmin, zmax}},
         {"mean_spread_mm", spread_n ? spread_sum / spread_n : 0.0}}},

@@ -1,12 +1,14 @@
 // SPDX-License-Identifier: Apache-2.0
 // `mvhsi reconstruct CAPTURE_DIR --rig rig.yml --out OUT`: reads a capture directory (docs/capture-format.md:
 // manifest.json, dslr/multiview.tiff), reconstructs it, and writes into OUT
-//   depth.tiff        float32 depth z (mm) on the centre-view grid, NaN where unknown
-//   confidence.tiff   float32 0..1;  spread.tiff  float32 mm (spread of the fused pairs)
-//   cloud.ply         organised cloud's valid points: colour, normals, confidence, spread_mm, pairs, u_px,
-//   v_px mesh.ply          triangle mesh with the same per-vertex properties results.json      schema
-//   mvhsi.reconstruction/1: capture and rig identities, per-pair statistics,
-//                     timings, and every file written with its SHA-256
+//   depth.tiff            float32 depth z (mm) on the centre-view grid, NaN where unknown
+//   confidence.tiff       float32 0..1;  spread.tiff  float32 mm (spread of the fused pairs)
+//   surface_quality.tiff  uint8: how each point was obtained (recon::SurfaceQuality)
+//   cloud.ply             the organised cloud's valid points: colour, normals, confidence, spread_mm, pairs,
+//                         filled, surface_quality, u_px, v_px
+//   mesh.ply              triangle mesh with the same per-vertex properties
+//   results.json          schema mvhsi.reconstruction/1: capture and rig identities, per-pair statistics,
+//                         matched / filled shares, timings, and every file written with its SHA-256
 #pragma once
 
 #include <filesystem>

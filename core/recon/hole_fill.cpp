@@ -9,63 +9,148 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
+#include "core/recon/local_surface.h"
+
 namespace mvhsi::recon {
 namespace {
 
 constexpr int kTile = 16;      // hole pixels are filled tile by tile, each tile from one fit
-constexpr int kMaxSide = 56;   // samples per window side (stride grows with the window)
 constexpr int kMinRadius = 6;  // smallest fitting window (px) tried where the full one does not fit
-
-struct Sample {
-  double x, y, w, z;
-};
-
-// Least squares w ≈ a0 + a1 x + a2 y + a3 x² + a4 xy + a5 y² over the samples with keep[i].
-bool fitQuadratic(const std::vector<Sample>& s, const std::vector<char>& keep, cv::Vec6d* a) {
-  cv::Matx66d ata = cv::Matx66d::zeros();
-  cv::Vec6d atb = cv::Vec6d::all(0);
-  int n = 0;
-  for (size_t i = 0; i < s.size(); ++i) {
-    if (!keep[i]) continue;
-    const double b[6] = {1, s[i].x, s[i].y, s[i].x * s[i].x, s[i].x * s[i].y, s[i].y * s[i].y};
-    for (int r = 0; r < 6; ++r) {
-      atb[r] += b[r] * s[i].w;
-      for (int c = r; c < 6; ++c) ata(r, c) += b[r] * b[c];
-    }
-    ++n;
-  }
-  if (n < 12) return false;
-  for (int r = 0; r < 6; ++r)
-    for (int c = 0; c < r; ++c) ata(r, c) = ata(c, r);
-  return cv::solve(ata, atb, *a, cv::DECOMP_CHOLESKY);
-}
-
-double evalQuadratic(const cv::Vec6d& a, double x, double y) {
-  return a[0] + a[1] * x + a[2] * y + a[3] * x * x + a[4] * x * y + a[5] * y * y;
-}
 
 }  // namespace
 
-int removeSpeckles(PointCloud* c, int max_area_px, double max_step_mm) {
+int removeSpeckles(PointCloud* c, int max_area_px, double max_step_mm, double max_slope_deg) {
   if (max_area_px <= 0 || c->xyz.empty()) return 0;
-  // filterSpeckles works on 16-bit values: depth in units of 0.01 mm (≤ 327 mm), 0 = no point.
-  constexpr double kUnit = 0.01;
-  cv::Mat z16(c->xyz.size(), CV_16S, cv::Scalar(0));
-  for (int v = 0; v < z16.rows; ++v)
-    for (int u = 0; u < z16.cols; ++u) {
-      if (!c->pairs.at<uint8_t>(v, u)) continue;
-      const double z = c->xyz.at<cv::Vec3f>(v, u)[2] / kUnit;
-      if (z > 0 && z < 32767) z16.at<int16_t>(v, u) = static_cast<int16_t>(std::lround(z));
+  const int W = c->xyz.cols, H = c->xyz.rows;
+  const cv::Mat matched = c->pairs > 0;
+  const auto z = [&](int u, int v) { return c->xyz.at<cv::Vec3f>(v, u)[2]; };
+  // A pixel's share of an island's surface area: 1/cos θ on a surface at θ to the line of sight (the cloud's
+  // normal from its matched neighbours ±1 px), θ counted up to max_slope_deg; 1 where unknown.
+  const double min_cos = max_slope_deg > 0 ? std::cos(max_slope_deg * CV_PI / 180) : 1.0;
+  const auto areaWeight = [&](int u, int v) {
+    if (min_cos >= 1 || u < 1 || v < 1 || u + 1 >= W || v + 1 >= H) return 1.0;
+    if (!matched.at<uint8_t>(v, u - 1) || !matched.at<uint8_t>(v, u + 1) || !matched.at<uint8_t>(v - 1, u) ||
+        !matched.at<uint8_t>(v + 1, u))
+      return 1.0;
+    const auto P = [&](int x, int y) { return cv::Vec3d(c->xyz.at<cv::Vec3f>(y, x)); };
+    const cv::Vec3d n = (P(u + 1, v) - P(u - 1, v)).cross(P(u, v + 1) - P(u, v - 1));
+    const double len = cv::norm(n) * cv::norm(P(u, v));
+    if (!(len > 0)) return 1.0;
+    return 1.0 / std::max(min_cos, std::abs(n.dot(P(u, v))) / len);
+  };
+  // Islands: 4-connected matched pixels whose depths step by at most max_step_mm.
+  cv::Mat label(H, W, CV_32S, cv::Scalar(-1));
+  cv::Mat removed = cv::Mat::zeros(H, W, CV_8U);
+  std::vector<cv::Point> stack, island;
+  int next = 0;
+  for (int v0 = 0; v0 < H; ++v0)
+    for (int u0 = 0; u0 < W; ++u0) {
+      if (!matched.at<uint8_t>(v0, u0) || label.at<int>(v0, u0) >= 0) continue;
+      island.clear();
+      stack.assign(1, cv::Point(u0, v0));
+      label.at<int>(v0, u0) = next;
+      double area = 0;
+      while (!stack.empty()) {
+        const cv::Point p = stack.back();
+        stack.pop_back();
+        island.push_back(p);
+        area += areaWeight(p.x, p.y);
+        for (const auto& [du, dv] : {std::pair{1, 0}, std::pair{-1, 0}, std::pair{0, 1}, std::pair{0, -1}}) {
+          const int u = p.x + du, v = p.y + dv;
+          if (u < 0 || v < 0 || u >= W || v >= H || !matched.at<uint8_t>(v, u) || label.at<int>(v, u) >= 0)
+            continue;
+          if (std::abs(z(u, v) - z(p.x, p.y)) > max_step_mm) continue;
+          label.at<int>(v, u) = next;
+          stack.emplace_back(u, v);
+        }
+      }
+      ++next;
+      if (area <= max_area_px)
+        for (const cv::Point& p : island) removed.at<uint8_t>(p.y, p.x) = 255;
     }
-  cv::Mat before = z16 != 0;
-  cv::filterSpeckles(z16, 0, max_area_px, std::max(1.0, max_step_mm / kUnit));
-  const cv::Mat removed = before & (z16 == 0);
   const int n = cv::countNonZero(removed);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   c->xyz.setTo(cv::Scalar(nan, nan, nan), removed);
   c->pairs.setTo(0, removed);
   c->confidence.setTo(0, removed);
   c->spread_mm.setTo(nan, removed);
+  return n;
+}
+
+int removeMatchesAtDepthJumps(PointCloud* c, int radius_px, double max_step_px, double focal_px) {
+  if (radius_px <= 0 || !(focal_px > 0) || c->xyz.empty()) return 0;
+  const int W = c->xyz.cols, H = c->xyz.rows;
+  cv::Mat points = c->pairs > 0;
+  if (!c->filled.empty()) points |= c->filled;
+  cv::Mat jump = cv::Mat::zeros(H, W, CV_8U);
+  for (int v = 0; v < H; ++v)
+    for (int u = 0; u < W; ++u) {
+      if (!points.at<uint8_t>(v, u)) continue;
+      const float z = c->xyz.at<cv::Vec3f>(v, u)[2];
+      const double limit = max_step_px * z / focal_px;
+      for (const auto& [du, dv] : {std::pair{1, 0}, std::pair{0, 1}}) {
+        if (u + du >= W || v + dv >= H || !points.at<uint8_t>(v + dv, u + du)) continue;
+        if (std::abs(c->xyz.at<cv::Vec3f>(v + dv, u + du)[2] - z) > limit)
+          jump.at<uint8_t>(v, u) = jump.at<uint8_t>(v + dv, u + du) = 255;
+      }
+    }
+  cv::dilate(jump, jump,
+             cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * radius_px + 1, 2 * radius_px + 1)));
+  const cv::Mat removed = jump & points;
+  const int n = cv::countNonZero(removed);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  c->xyz.setTo(cv::Scalar(nan, nan, nan), removed);
+  c->pairs.setTo(0, removed);
+  if (!c->filled.empty()) c->filled.setTo(0, removed);
+  c->confidence.setTo(0, removed);
+  c->spread_mm.setTo(nan, removed);
+  return n;
+}
+
+int removeMatchesAtSilhouettes(PointCloud* c, int radius_px, double max_slope_deg) {
+  if (radius_px <= 0 || c->xyz.empty()) return 0;
+  const int W = c->xyz.cols, H = c->xyz.rows, h = radius_px;
+  const cv::Mat matched = c->pairs > 0;
+  cv::Mat ii;
+  cv::integral(matched / 255, ii, CV_32S);
+  const auto count = [&](int x0, int y0, int x1, int y1) {  // matched points in [x0, x1] × [y0, y1], clipped
+    x0 = std::max(x0, 0), y0 = std::max(y0, 0), x1 = std::min(x1, W - 1), y1 = std::min(y1, H - 1);
+    if (x0 > x1 || y0 > y1) return 0;
+    return ii.at<int>(y1 + 1, x1 + 1) - ii.at<int>(y0, x1 + 1) - ii.at<int>(y1 + 1, x0) + ii.at<int>(y0, x0);
+  };
+  const int quarter = h * (2 * h + 1) / 4;
+  const double max_cos = std::cos(max_slope_deg * CV_PI / 180);
+  const auto point = [&](int u, int v) { return cv::Vec3d(c->xyz.at<cv::Vec3f>(v, u)); };
+  const auto steep = [&](int u, int v) {
+    for (int s : {2, 1}) {
+      if (u - s < 0 || v - s < 0 || u + s >= W || v + s >= H) continue;
+      if (!matched.at<uint8_t>(v, u - s) || !matched.at<uint8_t>(v, u + s) ||
+          !matched.at<uint8_t>(v - s, u) || !matched.at<uint8_t>(v + s, u))
+        continue;
+      const cv::Vec3d n = (point(u + s, v) - point(u - s, v)).cross(point(u, v + s) - point(u, v - s));
+      const cv::Vec3d p = point(u, v);
+      const double len = cv::norm(n) * cv::norm(p);
+      return len > 0 && std::abs(n.dot(p)) / len < max_cos;
+    }
+    return false;
+  };
+  cv::Mat remove = cv::Mat::zeros(H, W, CV_8U);
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    for (int v = rows.start; v < rows.end; ++v)
+      for (int u = 0; u < W; ++u) {
+        if (!matched.at<uint8_t>(v, u)) continue;
+        const bool open_side =
+            count(u - h, v - h, u - 1, v + h) < quarter || count(u + 1, v - h, u + h, v + h) < quarter ||
+            count(u - h, v - h, u + h, v - 1) < quarter || count(u - h, v + 1, u + h, v + h) < quarter;
+        if (open_side && steep(u, v)) remove.at<uint8_t>(v, u) = 255;
+      }
+  });
+  const int n = cv::countNonZero(remove);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  c->xyz.setTo(cv::Scalar(nan, nan, nan), remove);
+  c->pairs.setTo(0, remove);
+  c->confidence.setTo(0, remove);
+  c->spread_mm.setTo(nan, remove);
   return n;
 }
 
@@ -116,60 +201,18 @@ HoleFillStats fillHoles(PointCloud* c, const cv::Mat& rays, const cv::Mat& view_
   // Fits the matched pixels within R of tile [u0, u1) × [v0, v1) and fills its candidates; false when the
   // quadratic does not fit (nothing filled).
   const auto fillTile = [&](int u0, int v0, int u1, int v1, int R, int* local) {
-    thread_local std::vector<Sample> s;
-    thread_local std::vector<char> keep;
-    thread_local std::vector<double> res;
     const float nan = std::numeric_limits<float>::quiet_NaN();
-    const int wu0 = std::max(0, u0 - R), wu1 = std::min(W, u1 + R), wv0 = std::max(0, v0 - R),
-              wv1 = std::min(H, v1 + R);
-    const int stride = std::max(1, std::max(wu1 - wu0, wv1 - wv0) / kMaxSide);
-    const double uc = 0.5 * (u0 + u1 - 1), vc = 0.5 * (v0 + v1 - 1), scale = R;
-    s.clear();
-    double zmin = 1e300, zmax = -1e300;
-    for (int v = wv0; v < wv1; v += stride)
-      for (int u = wu0; u < wu1; u += stride) {
-        if (!matched.at<uint8_t>(v, u)) continue;
-        const double z = c->xyz.at<cv::Vec3f>(v, u)[2];
-        if (!(z > 0)) continue;
-        s.push_back({(u - uc) / scale, (v - vc) / scale, 1.0 / z, z});
-        zmin = std::min(zmin, z), zmax = std::max(zmax, z);
-      }
-    if (s.size() < 30) return false;
-    keep.assign(s.size(), 1);
-    cv::Vec6d a;
-    if (!fitQuadratic(s, keep, &a)) return false;
-    // Residuals in mm of depth (dz = −z²·dw); trim at 3 robust σ and refit, twice.
-    size_t kept = s.size();
-    bool ok = true;
-    for (int round = 0; round < 2 && ok; ++round) {
-      res.resize(s.size());
-      for (size_t i = 0; i < s.size(); ++i)
-        res[i] = std::abs(evalQuadratic(a, s[i].x, s[i].y) - s[i].w) * s[i].z * s[i].z;
-      std::vector<double> sorted = res;
-      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
-                       sorted.end());
-      const double limit = std::max(3.0 * 1.4826 * sorted[sorted.size() / 2], 1e-4);
-      kept = 0;
-      for (size_t i = 0; i < s.size(); ++i) kept += (keep[i] = res[i] <= limit);
-      ok = fitQuadratic(s, keep, &a);
-    }
-    if (!ok || kept < 0.8 * static_cast<double>(s.size())) return false;
-    double ss = 0;
-    for (size_t i = 0; i < s.size(); ++i)
-      if (keep[i]) {
-        const double r = (evalQuadratic(a, s[i].x, s[i].y) - s[i].w) * s[i].z * s[i].z;
-        ss += r * r;
-      }
-    if (std::sqrt(ss / static_cast<double>(kept)) > o.max_rms_mm) return false;
+    const auto fit =
+        fitLocalSurface(*c, matched, cv::Rect(u0, v0, u1 - u0, v1 - v0), R, o.normal_rms ? focal_px : 0);
+    if (!fit || fit->kept < 0.8 * fit->samples || fit->rms_normal_mm > o.max_rms_mm) return false;
     // The filled depth stays within the depths around it (plus a quarter of their span).
-    const double margin = 0.25 * (zmax - zmin) + o.max_rms_mm;
+    const double margin = 0.25 * (fit->z_max - fit->z_min) + o.max_rms_mm;
     for (int v = v0; v < v1; ++v)
       for (int u = u0; u < u1; ++u) {
         if (!candidate.at<uint8_t>(v, u) || (R < M && !surrounded(u, v, R))) continue;
-        const double w = evalQuadratic(a, (u - uc) / scale, (v - vc) / scale);
-        if (!(w > 0)) continue;
-        const double z = 1.0 / w;
-        if (z < zmin - margin || z > zmax + margin) continue;
+        const double z = fit->depthAt(u, v);
+        if (!std::isfinite(z)) continue;
+        if (z < fit->z_min - margin || z > fit->z_max + margin) continue;
         const cv::Vec2d ray = rays.at<cv::Vec2d>(v, u);
         c->xyz.at<cv::Vec3f>(v, u) =
             cv::Vec3f(static_cast<float>(ray[0] * z), static_cast<float>(ray[1] * z), static_cast<float>(z));

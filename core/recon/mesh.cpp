@@ -48,8 +48,8 @@ StatusOr<TriangleMesh> meshFromCloud(const PointCloud& c, const MeshOptions& o) 
   const int W = c.xyz.cols, H = c.xyz.rows, s = o.step;
   const int gw = (W + s - 1) / s, gh = (H + s - 1) / s;
   cv::Mat index(gh, gw, CV_32S, cv::Scalar(-1));
-  std::vector<float> conf, spread, npairs, fill;
-  const bool has_filled = !c.filled.empty();
+  std::vector<float> conf, spread, npairs, fill, quality;
+  const cv::Mat q = c.surfaceQuality();
   std::vector<std::vector<float>> extra(c.layers.size());
   for (int j = 0; j < gh; ++j)
     for (int i = 0; i < gw; ++i) {
@@ -63,7 +63,8 @@ StatusOr<TriangleMesh> meshFromCloud(const PointCloud& c, const MeshOptions& o) 
       conf.push_back(c.confidence.at<float>(v, u));
       spread.push_back(c.spread_mm.at<float>(v, u));
       npairs.push_back(c.pairs.at<uint8_t>(v, u));
-      if (has_filled) fill.push_back(c.filled.at<uint8_t>(v, u) ? 1.f : 0.f);
+      fill.push_back(q.at<uint8_t>(v, u) == kFilled ? 1.f : 0.f);
+      quality.push_back(q.at<uint8_t>(v, u));
       for (size_t k = 0; k < c.layers.size(); ++k) extra[k].push_back(c.layers[k].second.at<float>(v, u));
     }
   auto ok_edge = [&](int a, int b) {
@@ -86,7 +87,8 @@ StatusOr<TriangleMesh> meshFromCloud(const PointCloud& c, const MeshOptions& o) 
   m.properties.push_back({"confidence", std::move(conf)});
   m.properties.push_back({"spread_mm", std::move(spread)});
   m.properties.push_back({"pairs", std::move(npairs)});
-  if (has_filled) m.properties.push_back({"filled", std::move(fill)});
+  m.properties.push_back({"filled", std::move(fill)});
+  m.properties.push_back({"surface_quality", std::move(quality)});
   for (size_t k = 0; k < c.layers.size(); ++k)
     m.properties.push_back({c.layers[k].first, std::move(extra[k])});
   return m;

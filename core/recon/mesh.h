@@ -15,12 +15,13 @@
 namespace mvhsi::recon {
 
 struct TriangleMesh {
-  std::vector<cv::Vec3f> vertices;          // mm, centre camera frame
-  std::vector<cv::Vec3f> normals;           // unit, towards the camera (may be empty)
-  std::vector<cv::Vec3b> colours;           // B,G,R (may be empty)
-  std::vector<cv::Vec3i> faces;             // counter-clockwise seen from the camera
-  std::vector<cv::Point> grid;              // cloud pixel of each vertex
-  std::vector<io::PlyProperty> properties;  // per-vertex floats (confidence, spread_mm, pairs, layers)
+  std::vector<cv::Vec3f> vertices;  // mm, centre camera frame
+  std::vector<cv::Vec3f> normals;   // unit, towards the camera (may be empty)
+  std::vector<cv::Vec3b> colours;   // B,G,R (may be empty)
+  std::vector<cv::Vec3i> faces;     // counter-clockwise seen from the camera
+  std::vector<cv::Point> grid;      // cloud pixel of each vertex
+  // Per-vertex floats: confidence, spread_mm, pairs, filled, surface_quality (as in the cloud), layers.
+  std::vector<io::PlyProperty> properties;
 
   // Adds per-vertex values looked up from a CV_32F layer on the cloud grid (e.g. StO2).
   Status attachLayer(std::string name, const cv::Mat& layer);

@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <limits>
+#include <opencv2/imgproc.hpp>
+#include <vector>
 
 namespace mvhsi::recon {
 
@@ -10,6 +12,19 @@ int PointCloud::validCount() const {
   if (pairs.empty()) return 0;
   if (filled.empty()) return cv::countNonZero(pairs);
   return cv::countNonZero((pairs > 0) | filled);
+}
+
+int PointCloud::matchedCount() const { return pairs.empty() ? 0 : cv::countNonZero(pairs); }
+
+int PointCloud::filledCount() const { return filled.empty() ? 0 : cv::countNonZero(filled); }
+
+cv::Mat PointCloud::surfaceQuality() const {
+  cv::Mat q(pairs.size(), CV_8U, cv::Scalar(kNoPoint));
+  if (pairs.empty()) return q;
+  // Matched: 1 + the number of agreeing pairs (kOnePair = 2, kTwoPairs = 3, …).
+  cv::add(pairs, cv::Scalar(1), q, pairs > 0);
+  if (!filled.empty()) q.setTo(kFilled, filled);
+  return q;
 }
 
 cv::Mat PointCloud::depthMm() const {
@@ -25,7 +40,8 @@ Status PointCloud::setLayer(std::string name, const cv::Mat& values) {
   io::PlyData probe;
   probe.positions.resize(1);
   if (Status s = probe.setProperty(name, {0.f}); !s.ok()) return s;
-  for (const char* reserved : {"confidence", "spread_mm", "pairs", "filled", "u_px", "v_px"})
+  for (const char* reserved :
+       {"confidence", "spread_mm", "pairs", "filled", "surface_quality", "u_px", "v_px"})
     if (name == reserved)
       return absl::InvalidArgumentError(fmt::format("point cloud layer name '{}' is reserved", name));
   for (auto& [n, m] : layers)
@@ -41,6 +57,50 @@ const cv::Mat* PointCloud::layer(std::string_view name) const {
   for (const auto& [n, m] : layers)
     if (n == name) return &m;
   return nullptr;
+}
+
+PointShares pointShares(const PointCloud& c, const cv::Mat& region) {
+  PointShares s;
+  s.pixels = cv::countNonZero(region);
+  if (s.pixels == 0 || c.pairs.empty()) return s;
+  const double n = s.pixels;
+  s.matched = cv::countNonZero(region & (c.pairs > 0)) / n;
+  s.single_pair = cv::countNonZero(region & (c.pairs == 1)) / n;
+  if (!c.filled.empty()) s.filled = cv::countNonZero(region & c.filled) / n;
+  return s;
+}
+
+cv::Mat targetRegion(const PointCloud& c, const cv::Mat& view_mask) {
+  cv::Mat target = cv::Mat::zeros(view_mask.size(), CV_8U);
+  if (c.pairs.empty()) return target;
+  cv::Mat points = c.pairs > 0;
+  if (!c.filled.empty()) points |= c.filled;
+  points &= view_mask;
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(points, labels, stats, centroids, 8, CV_32S);
+  int largest = 0;
+  for (int k = 1; k < n; ++k)
+    if (largest == 0 || stats.at<int>(k, cv::CC_STAT_AREA) > stats.at<int>(largest, cv::CC_STAT_AREA))
+      largest = k;
+  if (largest == 0) return target;
+  target = labels == largest;
+  // Holes: the components of the rest that touch neither the grid's border nor a pixel outside the view.
+  const cv::Mat rest = ~target;
+  const int m = cv::connectedComponents(rest, labels, 4, CV_32S);
+  std::vector<char> open(static_cast<size_t>(m), 0);
+  for (int v = 0; v < labels.rows; ++v)
+    for (int u = 0; u < labels.cols; ++u) {
+      const int l = labels.at<int>(v, u);
+      if (l > 0 &&
+          (u == 0 || v == 0 || u + 1 == labels.cols || v + 1 == labels.rows || !view_mask.at<uint8_t>(v, u)))
+        open[static_cast<size_t>(l)] = 1;
+    }
+  for (int v = 0; v < labels.rows; ++v)
+    for (int u = 0; u < labels.cols; ++u) {
+      const int l = labels.at<int>(v, u);
+      if (l > 0 && !open[static_cast<size_t>(l)]) target.at<uint8_t>(v, u) = 255;
+    }
+  return target;
 }
 
 void computeNormals(PointCloud* c, int r) {
@@ -79,8 +139,8 @@ void computeNormals(PointCloud* c, int r) {
 
 io::PlyData cloudToPly(const PointCloud& c) {
   io::PlyData d;
-  std::vector<float> conf, spread, npairs, fill, us, vs;
-  const bool has_filled = !c.filled.empty();
+  std::vector<float> conf, spread, npairs, fill, quality, us, vs;
+  const cv::Mat q = c.surfaceQuality();
   std::vector<std::vector<float>> extra(c.layers.size());
   const bool has_normals = !c.normals.empty();
   const bool has_colour = !c.colour.empty();
@@ -93,7 +153,8 @@ io::PlyData cloudToPly(const PointCloud& c) {
       conf.push_back(c.confidence.at<float>(v, u));
       spread.push_back(c.spread_mm.at<float>(v, u));
       npairs.push_back(c.pairs.at<uint8_t>(v, u));
-      if (has_filled) fill.push_back(c.filled.at<uint8_t>(v, u) ? 1.f : 0.f);
+      fill.push_back(q.at<uint8_t>(v, u) == kFilled ? 1.f : 0.f);
+      quality.push_back(q.at<uint8_t>(v, u));
       us.push_back(static_cast<float>(u));
       vs.push_back(static_cast<float>(v));
       for (size_t k = 0; k < c.layers.size(); ++k) extra[k].push_back(c.layers[k].second.at<float>(v, u));
@@ -101,7 +162,8 @@ io::PlyData cloudToPly(const PointCloud& c) {
   d.properties.push_back({"confidence", std::move(conf)});
   d.properties.push_back({"spread_mm", std::move(spread)});
   d.properties.push_back({"pairs", std::move(npairs)});
-  if (has_filled) d.properties.push_back({"filled", std::move(fill)});
+  d.properties.push_back({"filled", std::move(fill)});
+  d.properties.push_back({"surface_quality", std::move(quality)});
   d.properties.push_back({"u_px", std::move(us)});
   d.properties.push_back({"v_px", std::move(vs)});
   for (size_t k = 0; k < c.layers.size(); ++k)

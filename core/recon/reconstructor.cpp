@@ -8,6 +8,8 @@
 #include <limits>
 #include <opencv2/imgproc.hpp>
 
+#include "core/recon/match_precision.h"
+
 namespace mvhsi::recon {
 namespace {
 
@@ -105,151 +107,7 @@ bool continuesGradient(const cv::Mat& D, int x0, int y0) {
   return true;
 }
 
-// A pair's own depth step per pixel around (u, v) (mm, the larger of the two axes; central where both
-// neighbours exist, one-sided where one does, 0 where none does).
-double depthStepMm(const cv::Mat& depth, int u, int v) {
-  const float zc = depth.at<float>(v, u);
-  const auto halfStep = [&](float a, float b) {
-    if (std::isfinite(a) && std::isfinite(b)) return 0.5 * std::abs(b - a);
-    if (std::isfinite(a)) return std::abs(double(zc) - a);
-    if (std::isfinite(b)) return std::abs(double(b) - zc);
-    return 0.0;
-  };
-  return std::max(halfStep(valueOrNaN(depth, u - 1, v), valueOrNaN(depth, u + 1, v)),
-                  halfStep(valueOrNaN(depth, u, v - 1), valueOrNaN(depth, u, v + 1)));
-}
-
-// The unit normal of a pair's own surface at (u, v), facing the centre camera, from its four neighbours;
-// false where one is missing.
-bool surfaceNormal(const cv::Mat& depth, const cv::Mat& rays, int u, int v, cv::Vec3d* normal) {
-  const auto point = [&](int x, int y) {
-    const double z = valueOrNaN(depth, x, y);
-    const cv::Vec2d r = rays.at<cv::Vec2d>(y, x);
-    return cv::Vec3d(r[0] * z, r[1] * z, z);
-  };
-  const float zl = valueOrNaN(depth, u - 1, v), zr = valueOrNaN(depth, u + 1, v),
-              zu = valueOrNaN(depth, u, v - 1), zd = valueOrNaN(depth, u, v + 1);
-  if (!(std::isfinite(zl) && std::isfinite(zr) && std::isfinite(zu) && std::isfinite(zd))) return false;
-  cv::Vec3d n = (point(u + 1, v) - point(u - 1, v)).cross(point(u, v + 1) - point(u, v - 1));
-  const double len = cv::norm(n);
-  if (!(len > 0)) return false;
-  n /= len;
-  *normal = n.dot(point(u, v)) > 0 ? -n : n;
-  return true;
-}
-
 }  // namespace
-
-void fuseDepths(const std::vector<cv::Mat>& depth, const std::vector<cv::Mat>& score,
-                const std::vector<double>& sigma_per_z2, const cv::Mat& rays, const FusionOptions& o,
-                PointCloud* cloud, std::vector<int>* used_out, std::vector<int>* offered_out) {
-  PointCloud& c = *cloud;
-  const int P = static_cast<int>(depth.size());
-  const cv::Size cs = rays.size();
-  c.xyz.create(cs, CV_32FC3);
-  c.confidence.create(cs, CV_32F);
-  c.spread_mm.create(cs, CV_32F);
-  c.pairs.create(cs, CV_8U);
-  const int min_pairs = std::max(1, o.min_pairs);
-  const bool arbitrate = o.camera_centres.size() == static_cast<size_t>(P) && o.visibility_margin > 0;
-  std::vector<std::atomic<int>> used(static_cast<size_t>(P)), offered(static_cast<size_t>(P));
-  cv::parallel_for_(cv::Range(0, cs.height), [&](const cv::Range& rows) {
-    std::vector<int> u_used(static_cast<size_t>(P), 0), u_offered(static_cast<size_t>(P), 0);
-    double zk[8], sk[8], wk[8], tk[8];
-    int idx[8];
-    for (int v = rows.start; v < rows.end; ++v)
-      for (int u = 0; u < cs.width; ++u) {
-        int n = 0;
-        for (int k = 0; k < P && n < 8; ++k) {
-          const cv::Mat& D = depth[static_cast<size_t>(k)];
-          const float z = D.at<float>(v, u);
-          if (!std::isfinite(z)) continue;
-          zk[n] = z;
-          sk[n] = score[static_cast<size_t>(k)].at<float>(v, u);
-          wk[n] = z * z * sigma_per_z2[static_cast<size_t>(k)];  // mm per px of disparity
-          tk[n] = wk[n];
-          // On a slope a match located a pixel off along the surface is off by the depth step of a pixel:
-          // that adds to the disparity pixel's depth (capped: beyond it the gradient is noise).
-          if (o.slope_tolerance) tk[n] += std::min(depthStepMm(D, u, v), o.max_slope_factor * wk[n]);
-          idx[n] = k;
-          ++u_offered[static_cast<size_t>(k)];
-          ++n;
-        }
-        c.xyz.at<cv::Vec3f>(v, u) = cv::Vec3f(kNaN, kNaN, kNaN);
-        c.confidence.at<float>(v, u) = 0;
-        c.spread_mm.at<float>(v, u) = kNaN;
-        c.pairs.at<uint8_t>(v, u) = 0;
-        if (n == 0) continue;
-        double tmp[8];
-        std::copy(zk, zk + n, tmp);
-        std::sort(tmp, tmp + n);
-        const double med = n % 2 ? tmp[n / 2] : 0.5 * (tmp[n / 2 - 1] + tmp[n / 2]);
-        bool in[8];
-        int n_in = 0;
-        for (int i = 0; i < n; ++i) {
-          // With two estimates the median is their mean: each is within tol/2 of it iff they agree within
-          // tol.
-          const double limit = (n == 2 ? 0.5 : 1.0) * o.tolerance_px * tk[i];
-          in[i] = std::abs(zk[i] - med) <= limit;
-          n_in += in[i];
-        }
-        if (n >= 2 && n_in < 2) {
-          // Several pairs but no two agree. On a steep flank only the mirror camera on the flank's side sees
-          // it well; the others look at it edge-on (or at its back) and their matches are the wrong ones. The
-          // estimate whose own surface faces its camera clearly best is kept; otherwise there is no
-          // majority and no trustworthy depth.
-          int best = -1;
-          double best_cos = -2, second_cos = -2;
-          if (arbitrate)
-            for (int i = 0; i < n; ++i) {
-              cv::Vec3d normal;
-              if (!surfaceNormal(depth[static_cast<size_t>(idx[i])], rays, u, v, &normal)) continue;
-              const cv::Vec2d r = rays.at<cv::Vec2d>(v, u);
-              const cv::Vec3d X(r[0] * zk[i], r[1] * zk[i], zk[i]);
-              const cv::Vec3d to_cam = o.camera_centres[static_cast<size_t>(idx[i])] - X;
-              const double cs_i = normal.dot(to_cam) / cv::norm(to_cam);
-              if (cs_i > best_cos)
-                second_cos = best_cos, best_cos = cs_i, best = i;
-              else
-                second_cos = std::max(second_cos, cs_i);
-            }
-          if (best < 0 || best_cos < o.min_visibility_cos || best_cos - second_cos < o.visibility_margin)
-            continue;
-          for (int i = 0; i < n; ++i) in[i] = i == best;
-          n_in = 1;
-        }
-        if (n_in < min_pairs) continue;
-        double sw = 0, sz = 0, ss = 0;
-        for (int i = 0; i < n; ++i)
-          if (in[i]) {
-            const double w = 1.0 / (tk[i] * tk[i]);
-            sw += w, sz += w * zk[i], ss += std::max(0.0, sk[i]);
-            ++u_used[static_cast<size_t>(idx[i])];
-          }
-        const double z = sz / sw;
-        double var = 0;
-        for (int i = 0; i < n; ++i)
-          if (in[i]) var += (zk[i] - z) * (zk[i] - z);
-        const cv::Vec2d ray = rays.at<cv::Vec2d>(v, u);
-        c.xyz.at<cv::Vec3f>(v, u) =
-            cv::Vec3f(static_cast<float>(ray[0] * z), static_cast<float>(ray[1] * z), static_cast<float>(z));
-        c.spread_mm.at<float>(v, u) = static_cast<float>(std::sqrt(var / n_in));
-        c.confidence.at<float>(v, u) = static_cast<float>(std::min(1.0, ss / n_in) * (n_in >= 2 ? 1.0 : 0.5));
-        c.pairs.at<uint8_t>(v, u) = static_cast<uint8_t>(n_in);
-      }
-    for (int k = 0; k < P; ++k)
-      used[static_cast<size_t>(k)] += u_used[static_cast<size_t>(k)],
-          offered[static_cast<size_t>(k)] += u_offered[static_cast<size_t>(k)];
-  });
-  if (used_out) {
-    used_out->clear();
-    for (auto& a : used) used_out->push_back(a.load());
-  }
-  if (offered_out) {
-    offered_out->clear();
-    for (auto& a : offered) offered_out->push_back(a.load());
-  }
-}
 
 const calib::PairRectification& Reconstructor::rectification(views::View v) const {
   for (const auto& p : pairs_)
@@ -445,8 +303,18 @@ StatusOr<Reconstructor::PairDepth> Reconstructor::pairDepth(const Pair& p, const
   cv::remap(centre_grey, L, p.lx, p.ly, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
   cv::remap(view_grey, R, p.rx, p.ry, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
   st->rectify_ms = msSince(t0);
-  MVHSI_ASSIGN_OR_RETURN(const stereo::DisparityMap dm, matchPair(p, L, R, st));
+  MVHSI_ASSIGN_OR_RETURN(stereo::DisparityMap dm, matchPair(p, L, R, st));
   t0 = Clock::now();
+  if (options_.max_disparity_sigma_px > 0) {
+    cv::Mat sigma = disparitySigma(L, dm, options_.window);
+    if (options_.use_offset_bias) {
+      // The match's total error about its centre pixel: noise and offset bias.
+      const cv::Mat bias = disparityOffsetBias(L, dm, options_.window);
+      cv::sqrt(sigma.mul(sigma) + bias.mul(bias), sigma);
+    }
+    st->imprecise = cv::countNonZero(sigma > options_.max_disparity_sigma_px);
+    dm.disparity.setTo(kNaN, sigma > options_.max_disparity_sigma_px);
+  }
   PairDepth out;
   const int covered = depthOnCentreGrid(p, dm, centre_mask, &out.depth, &out.score);
   out.mm_per_px_at_1mm = 1.0 / (p.rect.f_px * p.rect.baseline_mm);
@@ -456,22 +324,28 @@ StatusOr<Reconstructor::PairDepth> Reconstructor::pairDepth(const Pair& p, const
   return out;
 }
 
-void Reconstructor::removeSpecklesAndFill(const cv::Mat& centre_mask, Reconstruction* out) const {
+void Reconstructor::cleanUpAndFill(const cv::Mat& centre_mask, Reconstruction* out) const {
   const auto t0 = Clock::now();
   PointCloud& c = out->cloud;
   const double focal = 0.5 * (rig_.camera.fx() + rig_.camera.fy());
+  // Neighbours belong to one surface when their depths differ by less than 10 pixels' lateral footprint: a
+  // flank up to 84° to the line of sight stays connected (5 px, 79°, cut the steep flanks of a cylinder into
+  // islands); a larger step is a depth jump.
+  constexpr double kSurfaceStepPx = 10.0;
+  if (options_.silhouette_slope_deg > 0)
+    out->silhouette_points =
+        removeMatchesAtSilhouettes(&c, options_.window / 2 + 1, options_.silhouette_slope_deg);
   if (options_.speckle_max_area_mm2 > 0) {
-    // Pixel area of 1 mm² and the sampling step at the working volume's middle depth. Neighbours belong to
-    // one surface when their depths differ by less than 10 pixels' lateral footprint: a flank up to 84° to
-    // the line of sight stays connected (5 px, 79°, cut the steep flanks of a cylinder into islands).
-    constexpr double kSpeckleStepPx = 10.0;
+    // Pixel area of 1 mm² and the sampling step at the working volume's middle depth.
     const double z_mid = 0.5 * (options_.z_min_mm + options_.z_max_mm);
     const double px_per_mm = focal / z_mid;
     out->speckle_points = removeSpeckles(
         &c, static_cast<int>(std::lround(options_.speckle_max_area_mm2 * px_per_mm * px_per_mm)),
-        kSpeckleStepPx / px_per_mm);
+        kSurfaceStepPx / px_per_mm, options_.speckle_max_slope_deg);
   }
   out->fill = fillHoles(&c, rays_, centre_mask, focal, options_.fill);
+  if (options_.remove_jump_matches)
+    out->jump_points = removeMatchesAtDepthJumps(&c, options_.window / 2 + 1, kSurfaceStepPx, focal);
   out->fill_ms = msSince(t0);
 }
 
@@ -499,11 +373,19 @@ StatusOr<Reconstruction> Reconstructor::reconstruct(const cv::Mat& image) {
   c.roi = rig_.layout.roi[0];
   c.colour = toColour8(mv.view[0]).clone();
   std::vector<int> used, offered;
-  fuseDepths(depth, score, mm_per_px_at_1mm, rays_, fusion_, &c, &used, &offered);
+  cv::Mat single_pair;
+  fuseDepths(depth, score, mm_per_px_at_1mm, rays_, fusion_, &c, &used, &offered, &single_pair);
   for (size_t k = 0; k < out.pairs.size(); ++k)
     out.pairs[k].inlier_fraction = offered[k] ? double(used[k]) / offered[k] : 0;
+  out.single_pair = confirmSinglePairPoints(&c, single_pair, depth, score, mm_per_px_at_1mm, rays_, fusion_,
+                                            0.5 * (rig_.camera.fx() + rig_.camera.fy()), options_.window,
+                                            options_.single_pair);
+  out.off_surface_points = removeOffSurfaceMatches(
+      &c, mm_per_px_at_1mm, fusion_, 0.5 * (rig_.camera.fx() + rig_.camera.fy()), options_.single_pair);
   out.fuse_ms = msSince(t0);
-  removeSpecklesAndFill(centre_mask, &out);
+  cleanUpAndFill(centre_mask, &out);
+  out.centre_view = pointShares(c, centre_mask);
+  out.target_region = pointShares(c, targetRegion(c, centre_mask));
   computeNormals(&c);
   t0 = Clock::now();
   MeshOptions mo;

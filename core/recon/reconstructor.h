@@ -14,35 +14,16 @@
 
 #include "core/base/status.h"
 #include "core/calib/rectify.h"
+#include "core/recon/depth_fusion.h"
 #include "core/recon/hole_fill.h"
 #include "core/recon/mesh.h"
 #include "core/recon/point_cloud.h"
+#include "core/recon/single_pair.h"
 #include "core/stereo/stereo_matcher.h"
 #include "core/stereo/surface_refine.h"
 #include "core/views/rig.h"
 
 namespace mvhsi::recon {
-
-// How fuseDepths decides which pairs' depths to trust at a pixel.
-struct FusionOptions {
-  // A pair's depth is an outlier when it differs from the per-pixel median by more than this many pixels of
-  // its own disparity (z²/(f·B) mm per pixel) ...
-  double tolerance_px = 1.0;
-  // ... plus, with slope_tolerance, the depth step between neighbouring pixels of its own surface (at most
-  // max_slope_factor times the disparity pixel): on a flank seen at a steep angle a match a pixel off along
-  // the surface is off by that step, which no fixed tolerance covers.
-  bool slope_tolerance = true;
-  double max_slope_factor = 3.0;
-  int min_pairs = 1;  // fewer agreeing pairs → no point (2 = reject pixels seen by one pair)
-  // Visibility arbitration where several pairs give depths and no two agree: the estimate whose own local
-  // surface faces its camera best (cosine of the incidence ≥ min_visibility_cos and by visibility_margin
-  // better than any other's) is kept as a single-pair point. camera_centres: each pair's (virtual) camera
-  // centre in the centre camera's frame (mm), which the Reconstructor takes from the rig; empty, or
-  // visibility_margin 0, turns it off.
-  std::vector<cv::Vec3d> camera_centres;
-  double min_visibility_cos = 0.3;
-  double visibility_margin = 0.15;
-};
 
 struct ReconstructionOptions {
   std::string matcher = "ncc";  // any name of stereo::makeStereoMatcher
@@ -51,9 +32,18 @@ struct ReconstructionOptions {
   double uniqueness_ratio = 0.0;
   double min_texture = 0.0;
   double z_min_mm = 0, z_max_mm = 0;  // depth range to search; 0/0 = the rig's working volume
+  // A match whose disparity is less precise than this (1σ, px; recon/match_precision.h: the window's
+  // gradient across the epipolar line against its noise) is not used: with the fusion's 1-px tolerance at
+  // ≥ 4σ, the matches kept agree with the truth within it. 0 = keep every match.
+  double max_disparity_sigma_px = 0.25;
+  // With use_offset_bias the error compared is √(σ_d² + b²), b the bias of a window that matched a lone
+  // feature off its centre on a slanted surface (disparityOffsetBias).
+  bool use_offset_bias = true;
   // Which pairs' depths are trusted at a pixel (outlier tolerance, slope-aware tolerance, visibility
   // arbitration, min_pairs); its camera centres are taken from the rig.
   FusionOptions fusion;
+  // Which points resting on one pair's match are kept (recon/single_pair.h).
+  SinglePairOptions single_pair;
   int mesh_step = 1;  // grid step of the mesh (the cloud keeps every pixel)
   // Slanted-window refinement of every pair's disparities (stereo/surface_refine.h: the right image is
   // resampled along the surface predicted by the first pass and matched again over a small residual range),
@@ -63,9 +53,17 @@ struct ReconstructionOptions {
   // Small holes of the fused cloud on a smooth surface are filled from around them (hole_fill.h; the
   // points are flagged `filled`); max_radius_mm = 0 turns it off.
   HoleFillOptions fill;
-  // Islands of matched points smaller than this (mm², at the cloud's median depth) are removed as false
-  // matches before filling; 0 = keep them.
+  // Points within a matching window of a depth jump of the cloud are removed after filling
+  // (recon/hole_fill.h: removeMatchesAtDepthJumps).
+  bool remove_jump_matches = true;
+  // Matched points that look like a silhouette: steeper than this to the line of sight with their window
+  // reaching past the cloud's points (removeMatchesAtSilhouettes); 0 = keep them.
+  double silhouette_slope_deg = 75;
+  // Islands of matched points smaller than this (mm² of surface, pixels converted at the cloud's median
+  // depth) are removed as false matches before filling; 0 = keep them. A pixel on a flank at θ to the line of
+  // sight counts 1/cos θ of its image area, θ up to speckle_max_slope_deg (0: image area only).
   double speckle_max_area_mm2 = 0.5;
+  double speckle_max_slope_deg = 75;
   std::vector<views::View> pairs = {views::View::kLeft, views::View::kRight, views::View::kTop,
                                     views::View::kBottom};
 };
@@ -79,6 +77,7 @@ struct PairStats {
   double centre_coverage = 0;                 // of the centre view's pixels this pair contributed a depth to
   double inlier_fraction = 0;                 // of those, the fraction kept by the fusion
   int refine_added = 0, refine_replaced = 0;  // pixels the slanted-window passes matched / improved
+  int imprecise = 0;                          // matches dropped as less precise than max_disparity_sigma_px
   double rectify_ms = 0, match_ms = 0, refine_ms = 0, triangulate_ms = 0;
 };
 
@@ -87,24 +86,19 @@ struct Reconstruction {
   TriangleMesh mesh;
   std::vector<PairStats> pairs;
   HoleFillStats fill;
-  int speckle_points = 0;  // matched points removed as small islands
+  SinglePairStats single_pair;
+  int speckle_points = 0;      // matched points removed as small islands
+  int off_surface_points = 0;  // matched points removed as off the surface of their neighbours
+  int jump_points = 0;         // matched points removed as their window reaches across a depth jump
+  int silhouette_points = 0;   // … as they look like a silhouette
+  // How the points were obtained over the centre view's valid pixels and over the target region
+  // (targetRegion: the reconstructed surface's outline, holes included).
+  PointShares centre_view, target_region;
   double fuse_ms = 0, fill_ms = 0, mesh_ms = 0, total_ms = 0;
   // Per pair, the depth (z, mm) each centre pixel got before fusion (NaN where none): for diagnostics and
   // tests of the fusion.
   std::vector<cv::Mat> pair_depth_mm;
 };
-
-// Fuses per-pair depths on the centre grid into `cloud` (xyz, confidence, spread_mm, pairs). depth[k],
-// score[k]: CV_32F, NaN where pair k has no depth; mm_per_px_at_1mm[k] = 1/(f·B) of pair k, so z²·that is the
-// depth step of one pixel of disparity; rays: CV_64FC2 normalised ray per pixel. Per pixel: the median of the
-// available depths; pairs within their tolerance (FusionOptions) of it are inliers (with two pairs: they must
-// agree with each other); fewer than two inliers among several pairs → the visibility arbitration or no
-// point; the inliers are averaged with inverse-variance weights (variance ∝ tolerance²).
-// `used[k]`/`offered[k]` count pair k's inlier and available pixels.
-void fuseDepths(const std::vector<cv::Mat>& depth, const std::vector<cv::Mat>& score,
-                const std::vector<double>& mm_per_px_at_1mm, const cv::Mat& rays,
-                const FusionOptions& options, PointCloud* cloud, std::vector<int>* used = nullptr,
-                std::vector<int>* offered = nullptr);
 
 // Prepared once per rig and option set (rectification maps, ray tables), then used for any number of shots.
 class Reconstructor {
@@ -145,8 +139,9 @@ class Reconstructor {
   // Interpolates the rectified disparities at every centre pixel and triangulates; returns the count.
   int depthOnCentreGrid(const Pair& p, const stereo::DisparityMap& dm, const cv::Mat& centre_mask,
                         cv::Mat* depth, cv::Mat* score) const;
-  // Speckle removal and hole filling of the fused cloud (timed as fill_ms).
-  void removeSpecklesAndFill(const cv::Mat& centre_mask, Reconstruction* out) const;
+  // Removal of matches across depth jumps and of speckles, then hole filling of the fused cloud (timed as
+  // fill_ms).
+  void cleanUpAndFill(const cv::Mat& centre_mask, Reconstruction* out) const;
   views::Rig rig_;
   ReconstructionOptions options_;
   std::unique_ptr<stereo::StereoMatcher> matcher_;

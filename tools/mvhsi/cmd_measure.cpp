@@ -57,8 +57,11 @@ nlohmann::json cylinderJson(const metrology::CylinderFit& f) {
           {"rejected", f.rejected}};
 }
 
-// Points of a PLY (cloud or mesh vertices), optionally only those whose `property` ≥ `min`.
-std::vector<cv::Point3d> plyPoints(const std::string& path, const std::string& filter) {
+// Points of a PLY (cloud or mesh vertices), optionally only those whose `property` ≥ `min`; `filled`, when
+// given, receives how many of them were hole-filled rather than matched (−1 where the PLY does not say: no
+// `surface_quality` or `filled` property).
+std::vector<cv::Point3d> plyPoints(const std::string& path, const std::string& filter,
+                                   int* filled = nullptr) {
   io::PlyData d = orFail(io::readPly(path));
   std::string prop;
   double min = 0;
@@ -75,11 +78,16 @@ std::vector<cv::Point3d> plyPoints(const std::string& path, const std::string& f
     if (!d.property(prop))
       fail(absl::InvalidArgumentError(fmt::format("{}: has no property '{}'", path, prop)));
   }
+  // Surface quality 1 is "filled" (recon::SurfaceQuality); older clouds carry only the `filled` flag.
+  const auto* quality = d.property("surface_quality");
+  const auto* filled_flag = d.property("filled");
+  if (filled) *filled = quality || filled_flag ? 0 : -1;
   std::vector<cv::Point3d> p;
   for (size_t i = 0; i < d.positions.size(); ++i) {
     if (!prop.empty() && !(d.property(prop)->values[i] >= min)) continue;
     const auto& q = d.positions[i];
     p.emplace_back(q[0], q[1], q[2]);
+    if (filled && *filled >= 0) *filled += quality ? quality->values[i] == 1 : filled_flag->values[i] > 0;
   }
   return p;
 }
@@ -132,9 +140,15 @@ void runCorners(const Args& a) {
 void runFit(const Args& a, bool cylinder) {
   metrology::FitOptions fo;
   fo.outlier_sigma = a.outlier_sigma;
-  const auto pts = plyPoints(a.ply, a.min);
+  int filled = -1;
+  const auto pts = plyPoints(a.ply, a.min, &filled);
   nlohmann::json j = cylinder ? cylinderJson(orFail(metrology::fitCylinder(pts, fo)))
                               : planeJson(orFail(metrology::fitPlane(pts, fo)));
+  // How much of what was measured is interpolated (hole-filled) rather than matched: of the points given to
+  // the fit, before its outlier rejection.
+  j["filled_points"] = filled >= 0 ? nlohmann::json(filled) : nlohmann::json();
+  j["filled_share"] =
+      filled >= 0 && !pts.empty() ? nlohmann::json(double(filled) / double(pts.size())) : nlohmann::json();
   std::cout << j.dump(2) << "\n";
 }
 
@@ -204,6 +218,9 @@ void runWound(const Args& a) {
                       {"hole_volume_mm3", w.hole_volume_mm3},
                       {"total_volume_mm3", w.total_volume_mm3},
                       {"coverage", w.coverage},
+                      {"filled_area_mm2", w.filled_area_mm2},
+                      {"filled_volume_mm3", w.filled_volume_mm3},
+                      {"deepest_point_filled", w.deepest_point_filled},
                       {"lid", w.lid == metrology::LidModel::kQuadratic ? "quadratic" : "plane"},
                       {"lid_rms_mm", w.lid_rms_mm},
                       {"deepest_point_mm", pt(w.deepest_point)},

@@ -127,6 +127,30 @@ TEST(WoundTest, HolesInsideTheRimAreInterpolated) {
   EXPECT_NEAR(m->total_volume_mm3, w.volume(), 0.005 * w.volume());
 }
 
+// The reconstruction flags interpolated (filled) points; the measurement says how much of its area and volume
+// rests on them: here every vertex of the crater's outer half (ρ > 0.7) is filled.
+TEST(WoundTest, FilledAreaAndVolumeAreReported) {
+  const WoundScene w;
+  recon::TriangleMesh mesh = heightFieldMesh(w, 0.1, 20);
+  std::vector<float> filled;
+  for (const auto& v : mesh.vertices) filled.push_back(w.rho2(v[0], v[1]) > 0.49 && w.rho2(v[0], v[1]) < 1.0);
+  mesh.properties.push_back({"filled", filled});
+  auto m = measureWound(mesh, w.rim());
+  ASSERT_TRUE(m.ok()) << m.status();
+  // The ring 0.7 < ρ < 1 is 51 % of the ellipse; triangles straddling its edges count by their share of
+  // filled vertices (±0.5 % of the area at 0.1 mm spacing over a ≈ 48 mm + 34 mm boundary).
+  EXPECT_NEAR(m->filled_area_mm2, 0.51 * m->projected_area_mm2, 0.01 * m->projected_area_mm2);
+  // Its volume: π·a·b·depth·∫ over ρ∈[0.7,1] of (1−ρ⁴)·2ρ dρ = π·a·b·depth·(0.51 − (1 − 0.7⁶)/3).
+  const double ring = M_PI * w.a * w.b * w.depth * (0.51 - (1 - std::pow(0.7, 6)) / 3);
+  EXPECT_NEAR(m->filled_volume_mm3, ring, 0.02 * ring);
+  EXPECT_FALSE(m->deepest_point_filled);  // the bottom (ρ = 0) is matched
+  // Without the property nothing counts as filled.
+  mesh.properties.clear();
+  auto plain = measureWound(mesh, w.rim());
+  ASSERT_TRUE(plain.ok());
+  EXPECT_EQ(plain->filled_area_mm2, 0.0);
+}
+
 TEST(WoundTest, PlaneLidOverACurvedHeelUnderestimatesTheVolume) {
   // Why the lid is curved: over a 60 mm-radius heel a flat lid through the rim lies below the bulging skin
   // in the middle (sagitta 6²/120 … 9²/120 = 0.3 … 0.7 mm), losing ~10 % of the volume.

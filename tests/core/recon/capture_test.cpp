@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include "core/base/atomic_file.h"
@@ -86,11 +87,35 @@ TEST_F(CaptureTest, WritesDepthCloudMeshAndResults) {
   EXPECT_FALSE(mesh->faces.empty());
   EXPECT_EQ(mesh->colors.size(), mesh->positions.size());
   EXPECT_EQ(mesh->normals.size(), mesh->positions.size());
-  for (const char* p : {"confidence", "spread_mm", "pairs", "u_px", "v_px"})
+  for (const char* p : {"confidence", "spread_mm", "pairs", "filled", "surface_quality", "u_px", "v_px"})
     EXPECT_NE(mesh->property(p), nullptr) << p;
   auto cloud = io::readPly(dir_ / "out" / "cloud.ply");
   ASSERT_TRUE(cloud.ok());
   EXPECT_EQ(static_cast<int>(cloud->positions.size()), (*j)["cloud"]["valid_points"].get<int>());
+  // How every point was obtained: in the cloud, the mesh and a layer to threshold; the shares in
+  // results.json.
+  for (const char* p : {"pairs", "filled", "spread_mm", "surface_quality"})
+    EXPECT_NE(cloud->property(p), nullptr) << p;
+  auto quality = io::readTiff(dir_ / "out" / "surface_quality.tiff");
+  ASSERT_TRUE(quality.ok()) << quality.status();
+  EXPECT_EQ(quality->type(), CV_8U);
+  EXPECT_EQ(cv::countNonZero(*quality), (*j)["cloud"]["valid_points"].get<int>());
+  EXPECT_EQ(cv::countNonZero(*quality >= kTwoPairs) + cv::countNonZero(*quality == kOnePair),
+            (*j)["cloud"]["matched_points"].get<int>());
+  EXPECT_EQ(cv::countNonZero(*quality == kOnePair), (*j)["cloud"]["single_pair_points"].get<int>());
+  for (const char* region : {"centre_view", "target_region"}) {
+    const auto& sh = (*j)["cloud"]["shares"][region];
+    const double matched = sh["matched"].get<double>(), filled = sh["filled"].get<double>();
+    EXPECT_GT(sh["pixels"].get<int>(), 0) << region;
+    EXPECT_NEAR(matched + filled + sh["empty"].get<double>(), 1.0, 1e-9) << region;
+    EXPECT_LE(sh["single_pair"].get<double>(), matched) << region;
+  }
+  const auto& centre = (*j)["cloud"]["shares"]["centre_view"];
+  EXPECT_EQ(centre["pixels"].get<int>(), cv::countNonZero(rig_->layout.viewMask(views::View::kCentre)));
+  EXPECT_NEAR(centre["matched"].get<double>() + centre["filled"].get<double>(),
+              (*j)["cloud"]["coverage"].get<double>(), 1e-9);
+  // The textured plane fills the centre view: its target region is most of it, and mostly matched.
+  EXPECT_GT((*j)["cloud"]["shares"]["target_region"]["pixels"].get<int>(), 0.9 * centre["pixels"].get<int>());
   auto results = io::readJson(dir_ / "out" / "results.json");
   ASSERT_TRUE(results.ok());
   EXPECT_EQ((*results)["files"], (*j)["files"]);
@@ -132,6 +157,18 @@ TEST_F(CaptureTest, CommandLineReconstructs) {
   const auto j = nlohmann::json::parse(run.out);
   EXPECT_GT(j["cloud"]["coverage"].get<double>(), 0.9);
   EXPECT_TRUE(fs::exists(dir_ / "out" / "mesh.ply"));
+  // A plane measured on the mesh says how much of it was hole-filled: its vertices of surface quality 1.
+  const auto ply = io::readPly(dir_ / "out" / "mesh.ply");
+  ASSERT_TRUE(ply.ok()) << ply.status();
+  ASSERT_NE(ply->property("surface_quality"), nullptr);
+  const auto& quality = ply->property("surface_quality")->values;
+  const auto filled = std::count(quality.begin(), quality.end(), 1.0f);
+  const auto plane =
+      mvhsi::testing::runMvhsi(fmt::format("measure plane {}", (dir_ / "out" / "mesh.ply").string()), dir_);
+  ASSERT_EQ(plane.exit_code, 0) << plane.err;
+  const auto pj = nlohmann::json::parse(plane.out);
+  EXPECT_EQ(pj["filled_points"].get<long>(), filled);
+  EXPECT_NEAR(pj["filled_share"].get<double>(), double(filled) / double(quality.size()), 1e-9);
   // A corrupt rig file is refused before anything is read.
   ASSERT_TRUE(writeFileAtomic(dir_ / "bad.yml", "%YAML:1.0\n---\nschema: \"mvhsi.calibration/1\"\n").ok());
   const auto bad =

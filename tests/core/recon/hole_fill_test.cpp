@@ -8,6 +8,8 @@
 #include <functional>
 #include <limits>
 
+#include "core/recon/local_surface.h"
+
 namespace mvhsi::recon {
 namespace {
 
@@ -130,6 +132,56 @@ TEST(HoleFillTest, SpecklesAreRemovedAndTheSurfaceKept) {
   EXPECT_EQ(s.cloud.validCount(), before - 100);
   EXPECT_FALSE(s.cloud.valid(185, 135));
   EXPECT_TRUE(s.cloud.valid(10, 10));
+}
+
+// A plane at 75° to the line of sight along x: 1/z = (n·r)/d with n = (sin 75°, 0, cos 75°).
+double steepPlane(double x, double y) {
+  const double a = 75 * CV_PI / 180;
+  return 170.0 * std::cos(a) / cv::Vec3d(std::sin(a), 0, std::cos(a)).dot(cv::Vec3d(x, y, 1));
+}
+
+TEST(HoleFillTest, AFitOnAFlankIsJudgedAlongTheNormal) {
+  // Depth noise of 0.05 mm RMS along the rays of a 75° flank is 0.05·cos 75° = 0.013 mm off the surface: the
+  // fit reports both, and a hole there is filled with max_rms_mm 0.03 only when judged along the normal.
+  Synthetic s = make(steepPlane);
+  cv::RNG rng(7);
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      cv::Vec3f& p = s.cloud.xyz.at<cv::Vec3f>(v, u);
+      p *= static_cast<float>(1 + rng.gaussian(0.05) / p[2]);
+    }
+  const auto fit = fitLocalSurface(s.cloud, s.cloud.pairs > 0, cv::Rect(180, 130, 16, 16), 40, kF);
+  ASSERT_TRUE(fit.has_value());
+  EXPECT_NEAR(fit->rms_mm, 0.05, 0.005);
+  EXPECT_NEAR(fit->rms_normal_mm, 0.05 * std::cos(75 * CV_PI / 180), 0.002);
+  punch(&s.cloud, cv::Rect(180, 130, 16, 16));
+  HoleFillOptions o;
+  o.max_rms_mm = 0.03;
+  o.normal_rms = false;
+  Synthetic depth_judged = s;
+  depth_judged.cloud.xyz = s.cloud.xyz.clone();
+  depth_judged.cloud.pairs = s.cloud.pairs.clone();
+  EXPECT_EQ(fillHoles(&depth_judged.cloud, s.rays, s.mask, kF, o).filled, 0);
+  o.normal_rms = true;
+  EXPECT_EQ(fillHoles(&s.cloud, s.rays, s.mask, kF, o).filled, 16 * 16);
+}
+
+TEST(HoleFillTest, AnIslandOnAFlankIsMeasuredOnTheSurface) {
+  // 12 × 12 matched pixels of a 75° flank, 144 px of image. On the surface the 10 × 10 with all four
+  // neighbours count 1/cos 75° = 3.9 each and the border 1: 430 px. With a 300-px limit the island is a
+  // speckle by its image area and a real surface by its surface area; counted only up to 60° (2 each, 244 px)
+  // it is a speckle again.
+  const auto island = [] {
+    Synthetic s = make(steepPlane);
+    s.cloud.pairs.setTo(0);
+    s.cloud.pairs(cv::Rect(100, 100, 12, 12)).setTo(1);
+    return s;
+  };
+  Synthetic image_area = island(), surface_area = island(), up_to_60 = island();
+  // Neighbours on a 75° flank step by z/f·tan 75° ≈ 0.19 mm: connected with a 0.5 mm step.
+  EXPECT_EQ(removeSpeckles(&image_area.cloud, 300, 0.5, 0), 144);
+  EXPECT_EQ(removeSpeckles(&surface_area.cloud, 300, 0.5, 75), 0);
+  EXPECT_EQ(removeSpeckles(&up_to_60.cloud, 300, 0.5, 60), 144);
 }
 
 }  // namespace

@@ -2,7 +2,7 @@
 # and cached on disk, the rig calibrated from the sim's calibration shots, the truth rig as a views::Rig and
 # errors against the scenes' analytic truth.
 if(TARGET mvhsi_sim)
-  add_library(mvhsi_test_sim_support STATIC sim_support.cpp sim_calibration.cpp truth_errors.cpp)
+  add_library(mvhsi_test_sim_support STATIC sim_support.cpp sim_calibration.cpp truth_errors.cpp matched_errors.cpp)
   target_link_libraries(mvhsi_test_sim_support PUBLIC mvhsi_sim mvhsi_views mvhsi_io mvhsi_metrology mvhsi_recon
     nlohmann_json::nlohmann_json mvhsi_build_flags)
 endif()
