@@ -64,6 +64,10 @@ Status buildPhantom(BuildContext& b) {
     m.nominal = TissueState{r.sto2, chem.thb_uM, 1.0};
     m.specular_f0 = p.number("specular_f0");
     m.specular_exponent = p.number("specular_exponent");
+    // Fine albedo mottling, the same multiplicative texture as skin pores (spectrally flat, so the
+    // second-derivative oximetry does not see it), carried by the surface so every view sees it in place.
+    m.skin_fine_contrast = p.number("surface_texture_contrast");
+    if (m.skin_fine_contrast > 0) m.skin_fine = skinFine(uint64_t(p.integer("seed")) + 31);
     const int mi = scene->addMaterial(m);
     const int obj = scene->addObject("phantom_tube", std::make_unique<CapsuleShape>(a, e, up, radius), mi);
     // Table under the tube (black cloth), just below its lowest point.

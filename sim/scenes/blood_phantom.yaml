@@ -21,3 +21,4 @@ params:
   tilt_deg: {type: number, default: 8, min: -45, max: 45, doc: "tube axis tilt in depth"}
   specular_f0: {type: number, default: 0.05, min: 0, max: 1, doc: "polycarbonate wall Fresnel reflectance at normal incidence"}
   specular_exponent: {type: number, default: 150, min: 1, max: 5000, doc: "wall gloss (Blinn-Phong exponent)"}
+  surface_texture_contrast: {type: number, default: 0, min: 0, max: 0.5, doc: "albedo mottling of the tube's surface (undissolved milk powder, a scuffed wall), relative; 0 = perfectly smooth. Passive stereo needs it: a smooth tube's only texture is its highlights, which move with the viewpoint"}

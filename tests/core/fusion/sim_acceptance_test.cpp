@@ -226,17 +226,24 @@ fs::path onlyShot(const fs::path& render_dir) {
 
 // Registration on a textured target, then the tube phantom (recipe 2, StO2 77 %) end to end.
 //
-// The phantom is a smooth milky tube on a dark ground: SIFT finds almost nothing on it (measured: 13 features
-// in the CCD image, 0 in the centre view). As in the paper (§4.2: cameras aligned and co-registered by a
-// calibration procedure), the CCD → centre-view transform is measured once on a textured target at the target
-// plane (the flat checkerboard, rendered by the same rig) and reused: `mvhsi fuse --registration`.
-// Half-resolution DSLR (2144×1424) and CCD (672×512), same fields of view.
+// The phantom is a milky tube on a dark ground. A perfectly smooth tube cannot be measured by passive stereo:
+// its only texture would be the wall's specular highlights, which move with the viewpoint, so their matches
+// lie off the surface and the reconstruction's evidence rules reject them (docs/reconstruction.md §3). The
+// paper did reconstruct its tube (Fig. 12a), so its surface had texture of its own; here it carries a faint
+// albedo mottling (`surface_texture_contrast` 3 %, the skin model's pore contrast: undissolved milk powder, a
+// scuffed wall), spectrally flat so that the oximetry does not see it. SIFT still finds almost nothing on the
+// tube (measured on the smooth tube: 13 features in the CCD image, 0 in the centre view). As in the paper
+// (§4.2: cameras aligned and co-registered by a calibration procedure), the CCD → centre-view transform is
+// measured once on a textured target at the target plane (the flat checkerboard, rendered by the same rig)
+// and reused: `mvhsi fuse --registration`. Half-resolution DSLR (2144×1424) and CCD (672×512), same fields of
+// view.
 TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
   mvhsi::testing::TempDir dir;
   const auto rig_params = smallRig(2, 2);
   ASSERT_TRUE(render("wound_model", rig_params, dir / "board").ok());
   auto phantom_params = rig_params;
   phantom_params["recipe"] = "2";
+  phantom_params["surface_texture_contrast"] = "0.03";
   ASSERT_TRUE(render("blood_phantom", phantom_params, dir / "phantom").ok());
   // Same rig in both renders (the scenes change no rig parameter): the CCD's pose and lens must agree.
   const auto board_truth = nlohmann::json::parse(readFile(dir / "board/rig_truth.json").value());
@@ -324,8 +331,7 @@ TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
   }
   const double truth = truthSto2(shot);
   // Enough vertices for the median below: per-pixel StO2 SD on this phantom is ≈ 12 pp, so N ≥ 500 puts the
-  // median's standard error (1.25·σ/√N) under 0.7 pp. (The count itself, ≈ 1800–2300, follows the sensor
-  // noise: the smooth tube's only stereo texture, so it moves with the noise seed.)
+  // median's standard error (1.25·σ/√N) under 0.7 pp.
   ASSERT_GT(phantom_vertices, 500u);
   const double covered = static_cast<double>(on_phantom.size()) / static_cast<double>(phantom_vertices);
   const double vmed = median(on_phantom);
@@ -340,9 +346,9 @@ TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
   ASSERT_TRUE(ccd_run.ok()) << ccd_run.status();
   const auto& cal = ccd_run->sto2_calibration;
   // For the report: the phantom's median over all its CCD pixels beside the vertices'. Measured: vertices
-  // 0.670, all CCD pixels 0.738, truth 0.772; with `realism.specular: false` both 0.780. The whole gap is the
-  // polycarbonate wall's specular reflection (a spectrally flat addition the calibration does not model), and
-  // the vertices see more of it: the wall's highlights are the smooth tube's only stereo texture.
+  // 0.779, all CCD pixels 0.738, truth 0.772; with `realism.specular: false` both 0.780. The CCD pixels' gap
+  // is the polycarbonate wall's specular reflection (a spectrally flat addition the calibration does not
+  // model); the vertices escape it because the evidence rules drop the highlights' matches.
   const cv::Mat ccd_id = page(shot / "truth/ccd_object_id.tiff");
   const double ccd_median = median(phantomValues(ccd_run->maps.sto2, ccd_id));
   {
