@@ -27,6 +27,9 @@ Status errnoStatus(int err, std::string_view what, const fs::path& path) {
     case ENOSPC:
     case EDQUOT:
       return absl::ResourceExhaustedError(msg + " (free disk space on the data volume)");
+    case EFBIG:  // beyond the process's file size limit (ulimit -f) or the file system's largest file
+      return absl::ResourceExhaustedError(msg +
+                                          " (raise the file size limit, ulimit -f, or use another volume)");
     default:
       return absl::InternalError(msg);
   }

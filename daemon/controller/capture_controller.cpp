@@ -21,7 +21,8 @@ absl::StatusCode codeForState(CaptureState state, const std::string& error) {
   if (state == CaptureState::Complete) return absl::StatusCode::kOk;
   if (state == CaptureState::Aborted) return absl::StatusCode::kAborted;
   // A failed capture: the error text carries the device/disk cause; map the common ones.
-  if (error.find("No space") != std::string::npos || error.find("free disk") != std::string::npos)
+  if (error.find("No space") != std::string::npos || error.find("free disk") != std::string::npos ||
+      error.find("File too large") != std::string::npos)
     return absl::StatusCode::kResourceExhausted;
   if (error.find("vanished") != std::string::npos || error.find("disconnect") != std::string::npos ||
       error.find("not answer") != std::string::npos)

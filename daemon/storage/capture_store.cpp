@@ -146,6 +146,9 @@ Status replaceFile(const fs::path& path, std::string_view bytes) {
   if (err) {
     ::unlink(templ.c_str());
     const std::string msg = fmt::format("cannot write {}: {}", path.string(), std::strerror(err));
+    if (err == EFBIG)  // as writeFileAtomic: past the file size limit (ulimit -f)
+      return absl::ResourceExhaustedError(msg +
+                                          " (raise the file size limit, ulimit -f, or use another volume)");
     return err == ENOSPC || err == EDQUOT
                ? absl::ResourceExhaustedError(msg + " (free disk space on the data volume)")
                : absl::InternalError(msg);

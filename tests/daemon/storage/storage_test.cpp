@@ -2,6 +2,8 @@
 // Capture store, manifest, catalogue and start-up reconciliation.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -122,6 +124,45 @@ TEST_F(StorageTest, FullDiskFailsTheWriteAndLeavesNoFile) {
   EXPECT_EQ(f.status().code(), absl::StatusCode::kResourceExhausted);
   EXPECT_THAT(messageOf(f.status()), HasSubstr("spectral/band_00_520nm.tiff"));
   EXPECT_FALSE(fs::exists(store_->captureDir(kId) / "spectral/band_00_520nm.tiff"));
+}
+
+// The real write path failing part-way, as on a full volume: RLIMIT_FSIZE makes write() stop at the limit
+// and then fail (EFBIG; SIGXFSZ ignored), with no root and no mount. Both manifest paths (the durable final
+// one and the per-step rewrite) fail with ResourceExhausted naming manifest.json, and the previous manifest
+// stays complete, with no temporary left beside it.
+TEST_F(StorageTest, AManifestWriteThatRunsOutOfSpaceKeepsThePreviousManifest) {
+  const Manifest before = interrupted();
+  const auto previous = readFile(store_->captureDir(kId) / "manifest.json");
+  ASSERT_TRUE(previous.ok());
+  Manifest bigger = before;
+  bigger.notes = std::string(8192, 'n');  // larger than the limit below; the old manifest is not rewritten
+  for (const bool durable : {true, false}) {
+    SCOPED_TRACE(durable ? "durable" : "per-step");
+    Status st;
+    {
+      struct rlimit old_limit {};
+      ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &old_limit), 0);
+      auto* old_handler = ::signal(SIGXFSZ, SIG_IGN);
+      struct rlimit small = old_limit;
+      small.rlim_cur = 4096;
+      ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+      st = store_->writeManifest(bigger, durable);
+      ::setrlimit(RLIMIT_FSIZE, &old_limit);
+      ::signal(SIGXFSZ, old_handler);
+    }
+    EXPECT_EQ(st.code(), absl::StatusCode::kResourceExhausted) << st;
+    EXPECT_THAT(messageOf(st), HasSubstr(kId + ": writing manifest.json"));
+    EXPECT_THAT(messageOf(st), HasSubstr("File too large"));
+    EXPECT_EQ(*readFile(store_->captureDir(kId) / "manifest.json"), *previous);
+    auto m = store_->readManifest(kId);
+    ASSERT_TRUE(m.ok());
+    EXPECT_EQ(m->files.size(), 2u);
+    for (const auto& e : fs::directory_iterator(store_->captureDir(kId)))
+      EXPECT_FALSE(isAtomicWriteTemporary(e.path())) << e.path();
+  }
+  // Space again: the write goes through.
+  EXPECT_TRUE(store_->writeManifest(bigger).ok());
+  EXPECT_EQ(store_->readManifest(kId)->notes, bigger.notes);
 }
 
 TEST_F(StorageTest, FreeSpaceCheckSaysHowMuchIsMissingAndWhatToDo) {
