@@ -257,9 +257,12 @@ CaptureResult Sequencer::finish(Run& r, CaptureState state, const std::string& e
   m.finished_at = formatUtc(clock_.wallNow());
   Status st = store_.writeManifest(m);
   if (!st.ok()) {
-    // The previous manifest (state in_progress) stays; start-up reconciliation will finish the record.
+    // The previous manifest (state in_progress, every frame it lists intact) stays on disk and start-up
+    // reconciliation finishes the record, recovering the frames written since. Until then the capture is not
+    // complete, whatever its steps did: a capture without its final manifest is no capture to process.
     log_->error("capture {}: {}", r.plan.id, messageOf(st));
-    if (m.error.empty()) m.error = messageOf(st);
+    m.state = CaptureState::Failed;
+    m.error = m.error.empty() ? messageOf(st) : m.error + "; " + messageOf(st);
   }
   if (catalogue_) {
     Status c = catalogue_->upsert(CatalogueEntry::fromManifest(m));
@@ -270,13 +273,13 @@ CaptureResult Sequencer::finish(Run& r, CaptureState state, const std::string& e
   ev.step = m.steps_done;
   ev.state = m.state;
   ev.error = m.error;
-  ev.message = state == CaptureState::Complete ? "capture complete"
-                                               : fmt::format("capture {}: {}", toString(state), error);
+  ev.message = m.state == CaptureState::Complete ? "capture complete"
+                                                 : fmt::format("capture {}: {}", toString(m.state), m.error);
   emit(r, ev);
-  if (state == CaptureState::Complete)
+  if (m.state == CaptureState::Complete)
     log_->info("capture {}: complete ({} files)", r.plan.id, m.files.size());
   else
-    log_->warn("capture {}: {}: {}", r.plan.id, toString(state), error);
+    log_->warn("capture {}: {}: {}", r.plan.id, toString(m.state), m.error);
   return CaptureResult{r.plan.id, m.state, m.error, m};
 }
 

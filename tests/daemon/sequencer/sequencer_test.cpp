@@ -626,6 +626,90 @@ TEST_F(SequencerTest, ProgressReportsEveryStepWithItsFileAndChecksum) {
   EXPECT_EQ(events_.back().state, CaptureState::Complete);
 }
 
+// The data volume is full when the final manifest is written (every frame already is): the capture is not
+// reported complete but failed, with ResourceExhausted's text naming manifest.json; the manifest of the
+// step before stays on disk intact, and start-up reconciliation recovers the last frame it did not list.
+TEST_F(SequencerTest, AFullDiskAtTheFinalManifestFailsTheCaptureAndKeepsEveryFrame) {
+  bool full = false;
+  hooks_.before_write = [&](const fs::path& p, uint64_t) -> Status {
+    if (full && p.filename() == "manifest.json")
+      return absl::ResourceExhaustedError(fmt::format(
+          "cannot write {}: No space left on device (free disk space on the data volume)", p.string()));
+    return OkStatus();
+  };
+  makeSequencer();
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 540};
+  int finished = 0;
+  const CaptureResult r = capture(req, [&](const ProgressEvent& e) {
+    if (e.type == ProgressEvent::Type::StepFinished) full = ++finished == e.total_steps;
+  });
+  ASSERT_EQ(finished, 3);
+  EXPECT_EQ(r.state, CaptureState::Failed);
+  EXPECT_THAT(r.error, HasSubstr("writing manifest.json"));
+  EXPECT_THAT(r.error, HasSubstr("free disk space"));
+  EXPECT_EQ(events_.back().state, CaptureState::Failed);
+  EXPECT_EQ(events_.back().error, r.error);
+  EXPECT_EQ((*catalogue_->get(r.id))->state, CaptureState::Failed);
+  // What is on disk: the previous manifest, readable, its frames intact; the last frame written beside it.
+  auto on_disk = store_->readManifest(r.id);
+  ASSERT_TRUE(on_disk.ok()) << on_disk.status();
+  EXPECT_EQ(on_disk->state, CaptureState::InProgress);
+  EXPECT_EQ(on_disk->files.size(), 2u);
+  for (const auto& f : on_disk->files) EXPECT_EQ(*sha256File(file(r, f.path)), f.sha256) << f.path;
+  for (const auto& e : events_) {
+    if (e.type == ProgressEvent::Type::StepFinished) {
+      EXPECT_EQ(*sha256File(file(r, e.file->path)), e.file->sha256) << e.file->path;
+    }
+  }
+
+  // Space freed, the daemon restarted: the capture is incomplete with all three frames, none corrupt.
+  CaptureStore freed(dir_);
+  ASSERT_TRUE(reconcile(freed, *catalogue_, "2026-01-01T00:00:00.000Z").ok());
+  auto m = freed.readManifest(r.id);
+  ASSERT_TRUE(m.ok());
+  EXPECT_EQ(m->state, CaptureState::Incomplete);
+  EXPECT_EQ(m->files.size() + m->recovered_files.size(), 3u);
+  for (const auto* list : {&m->files, &m->recovered_files})
+    for (const auto& f : *list) EXPECT_EQ(*sha256File(file(r, f.path)), f.sha256) << f.path;
+  EXPECT_EQ((*catalogue_->get(r.id))->state, CaptureState::Incomplete);
+}
+
+// The volume fills up at a per-step manifest rewrite mid-sweep and stays full: the capture stops there and
+// fails naming manifest.json; the manifest before stays intact, and nothing a client was told is written is
+// lost.
+TEST_F(SequencerTest, AFullDiskAtAStepManifestStopsTheCaptureAndKeepsWhatWasWritten) {
+  int manifests = 0;
+  bool full = false;
+  hooks_.before_write = [&](const fs::path& p, uint64_t) -> Status {
+    if (p.filename() == "manifest.json" && ++manifests == 3) full = true;  // the start, band 0, then band 1
+    if (full)
+      return absl::ResourceExhaustedError(fmt::format(
+          "cannot write {}: No space left on device (free disk space on the data volume)", p.string()));
+    return OkStatus();
+  };
+  makeSequencer();
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 540, 560, 580};
+  const CaptureResult r = capture(req);
+  EXPECT_EQ(r.state, CaptureState::Failed);
+  EXPECT_THAT(r.error, HasSubstr("manifest.json"));
+  EXPECT_THAT(r.error, HasSubstr("No space left on device"));
+  auto on_disk = store_->readManifest(r.id);
+  ASSERT_TRUE(on_disk.ok()) << on_disk.status();
+  EXPECT_EQ(on_disk->state, CaptureState::InProgress);
+  EXPECT_EQ(on_disk->steps_done, 1);
+  for (const auto& f : on_disk->files) EXPECT_EQ(*sha256File(file(r, f.path)), f.sha256) << f.path;
+  int reported = 0;
+  for (const auto& e : events_) {
+    if (e.type != ProgressEvent::Type::StepFinished) continue;
+    ++reported;
+    EXPECT_EQ(*sha256File(file(r, e.file->path)), e.file->sha256) << e.file->path;
+  }
+  EXPECT_EQ(reported, 1);
+  EXPECT_FALSE(fs::exists(file(r, "spectral/band_02_560nm.tiff")));  // nothing written once it was full
+}
+
 // A real crash: the capture runs in a child process that dies (_exit) in the middle of writing the fourth
 // CCD frame (the DSLR's picture is fetched after the sweep), leaving a torn temporary. After "restart"
 // (reconcile in the parent) the capture is incomplete, no partial file is presented as complete, and every
