@@ -66,6 +66,11 @@ void VirtualClock::advance(Duration d) {
   now_ += d;
 }
 
+void VirtualClock::jumpWall(Duration d) {
+  std::lock_guard lock(mutex_);
+  wall_start_ += std::chrono::duration_cast<std::chrono::system_clock::duration>(d);
+}
+
 std::vector<Clock::Duration> VirtualClock::sleeps() const {
   std::lock_guard lock(mutex_);
   return sleeps_;

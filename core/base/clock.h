@@ -68,6 +68,9 @@ class VirtualClock final : public Clock {
   bool sleepUntil(TimePoint deadline, std::stop_token cancel = {}) override;
 
   void advance(Duration d);
+  // The calendar clock is set (by an operator, or stepped by NTP) `d` later (earlier when negative);
+  // monotonic time and every deadline on it are unaffected, as on a real system.
+  void jumpWall(Duration d);
   std::vector<Duration> sleeps() const;  // every sleep requested so far, in order
   Duration elapsed() const;              // total virtual time since construction
 

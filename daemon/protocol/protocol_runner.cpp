@@ -129,7 +129,8 @@ StatusOr<std::string> ProtocolRunner::start(StartRequest request) {
                       active_->id, active_->request.protocol.name, active_->id));
   }
   a->started = clock_.now();
-  a->id = makeRunId(clock_.wallNow());
+  const std::vector<std::string> runs = store_.list();  // the new id sorts after the last
+  a->id = nextRunId(clock_.wallNow(), runs.empty() ? std::string() : runs.back());
   const std::string description =
       fmt::format("protocol run {} ({}, subject {})", a->id, request.protocol.name, request.subject_id);
   MVHSI_RETURN_IF_ERROR(rig_.claim(a->id, description));

@@ -34,6 +34,9 @@ StatusOr<Document> Document::fromJson(const nlohmann::json& j, const std::string
 std::string Document::fileName() const { return fmt::format("{:06d}-{}.json", seq, name); }
 
 std::string makeRunId(Clock::WallTime start) { return makeCaptureId(start); }
+std::string nextRunId(Clock::WallTime start, const std::string& newest) {
+  return nextCaptureId(start, newest);
+}
 bool isValidRunId(const std::string& id) { return isValidCaptureId(id); }
 
 Status RunStore::init() const {

@@ -56,6 +56,9 @@ struct Document {
 
 // "20261224T101530Z-3f9a0c": the run's UTC start plus 6 random hex digits (the capture-id scheme).
 std::string makeRunId(Clock::WallTime start);
+// The id of a run starting at `start` that sorts after `newest` (the last run id, or empty), even when the
+// calendar clock was set back (nextCaptureId).
+std::string nextRunId(Clock::WallTime start, const std::string& newest);
 bool isValidRunId(const std::string& id);
 
 // Where runs live under a data root.

@@ -143,7 +143,8 @@ StatusOr<CapturePlan> Sequencer::plan(const CaptureRequest& req) {
   MVHSI_RETURN_IF_ERROR(openDevices(p));
   p.estimated_bytes = estimateBytes(p);
   MVHSI_RETURN_IF_ERROR(store_.checkFreeSpace(p.estimated_bytes, reserve_bytes_));
-  p.id = makeCaptureId(clock_.wallNow());
+  const std::vector<std::string> ids = store_.listCaptures();
+  p.id = nextCaptureId(clock_.wallNow(), ids.empty() ? std::string() : ids.back());
   return p;
 }
 

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <ctime>
 #include <random>
 
 #include "core/base/atomic_file.h"
@@ -35,6 +36,24 @@ bool isValidCaptureId(const std::string& id) {
     if (i < 15 ? !(c >= '0' && c <= '9') : !((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return false;
   }
   return true;
+}
+
+std::optional<Clock::WallTime> captureIdTime(const std::string& id) {
+  if (!isValidCaptureId(id)) return std::nullopt;
+  std::tm tm{};
+  tm.tm_year = std::stoi(id.substr(0, 4)) - 1900;
+  tm.tm_mon = std::stoi(id.substr(4, 2)) - 1;
+  tm.tm_mday = std::stoi(id.substr(6, 2));
+  tm.tm_hour = std::stoi(id.substr(9, 2));
+  tm.tm_min = std::stoi(id.substr(11, 2));
+  tm.tm_sec = std::stoi(id.substr(13, 2));
+  return std::chrono::system_clock::from_time_t(::timegm(&tm));
+}
+
+std::string nextCaptureId(Clock::WallTime start, const std::string& newest) {
+  const auto after = captureIdTime(newest);
+  if (after && start < *after + std::chrono::seconds(1)) start = *after + std::chrono::seconds(1);
+  return makeCaptureId(start);
 }
 
 CaptureStore::CaptureStore(fs::path root, StorageHooks hooks)

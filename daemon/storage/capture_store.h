@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <functional>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,13 @@ struct StorageHooks {
 // "20261214T171120Z-3f9a0c": UTC start time plus 6 random hex digits.
 std::string makeCaptureId(Clock::WallTime start);
 bool isValidCaptureId(const std::string& id);
+// The UTC start time (whole seconds) a valid capture id carries; nullopt for anything else.
+std::optional<Clock::WallTime> captureIdTime(const std::string& id);
+// The id for a capture starting at `start` that sorts after `newest` (the newest capture id there is, or
+// empty): after the calendar clock was set back, the id's time is one second after the newest's instead, so
+// the catalogue's order (by id) stays the order the captures were taken in. The manifest's started_at keeps
+// the clock's own reading.
+std::string nextCaptureId(Clock::WallTime start, const std::string& newest);
 
 class CaptureStore {
  public:

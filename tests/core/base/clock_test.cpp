@@ -30,6 +30,19 @@ TEST(VirtualClock, CancelledSleepReturnsFalseWithoutAdvancing) {
 }
 
 // A 20 s sleep at 1000× takes 20 ms of real time and 20 s on the clock; its calendar time moves alike.
+// Setting the calendar clock moves wallNow() only: monotonic time, and so every deadline, is untouched.
+TEST(VirtualClock, AWallClockJumpLeavesMonotonicTimeAlone) {
+  VirtualClock clock;
+  const auto mono = clock.now();
+  const auto wall = clock.wallNow();
+  clock.jumpWall(-std::chrono::hours(1));
+  EXPECT_EQ(clock.now(), mono);
+  EXPECT_EQ(clock.wallNow(), wall - std::chrono::hours(1));
+  EXPECT_TRUE(clock.sleepFor(250ms));
+  EXPECT_EQ(clock.now() - mono, 250ms);
+  EXPECT_EQ(clock.wallNow(), wall - std::chrono::hours(1) + 250ms);
+}
+
 TEST(ScaledClock, IntervalsPassScaleTimesFaster) {
   ScaledClock clock(1000);
   EXPECT_EQ(clock.scale(), 1000);

@@ -172,6 +172,41 @@ stages:
   EXPECT_EQ(docs.back().body["captures_missed"], 2);
 }
 
+// The calendar clock set back an hour during one capture and forward a day during another: the cadence
+// runs on monotonic time, so every capture still starts on its 10 s slot, no slot is missed or doubled, and
+// no interval comes out negative.
+TEST_F(RunnerTest, ACalendarClockJumpKeepsTheCadenceGrid) {
+  rig_->on_capture = [this](int n, const CaptureRequest&) {
+    if (n == 2) clock_.jumpWall(-std::chrono::hours(1));
+    if (n == 4) clock_.jumpWall(std::chrono::hours(24));
+  };
+  auto id = start(parse(R"(schema: mvhsi.protocol/1
+name: jumpy
+stages:
+  - {name: series, duration_s: 60, cadence_s: 10}
+)"));
+  ASSERT_TRUE(id.ok()) << id.status();
+  const auto docs = finished(*id);
+  EXPECT_EQ(docs.back().body["exit_status"], "success");
+  EXPECT_THAT(stageTimes(docs, "series"), ElementsAre(NearSeconds(0), NearSeconds(10), NearSeconds(20),
+                                                      NearSeconds(30), NearSeconds(40), NearSeconds(50)));
+  const json end = stageEnd(docs, "series");
+  EXPECT_EQ(end["cadence_kept"], true);
+  EXPECT_EQ(end["slots_missed"], 0);
+  EXPECT_THAT(end["interval_mean_s"].get<double>(), NearSeconds(10.0));
+  // Set back two days, the next run's id still sorts after this one's.
+  rig_->on_capture = {};
+  clock_.jumpWall(-std::chrono::hours(48));
+  auto next = start(parse(R"(schema: mvhsi.protocol/1
+name: later
+stages:
+  - {name: one, count: 1, cadence: fastest}
+)"));
+  ASSERT_TRUE(next.ok()) << next.status();
+  EXPECT_LT(*id, *next);
+  EXPECT_EQ(finished(*next).back().body["exit_status"], "success");
+}
+
 TEST_F(RunnerTest, ProcessingResultsBecomeEventUpdatesAndTheLiveStatus) {
   rig_->processing = true;
   auto id = start(parse(R"(schema: mvhsi.protocol/1

@@ -246,6 +246,43 @@ TEST_F(SequencerTest, EachBandSettlesDuringThePreviousReadoutAndNeverMovesDuring
   EXPECT_DOUBLE_EQ(triggers[0].start_ms, shot[0].end_ms);
 }
 
+// The calendar clock is set back an hour and then forward a day in the middle of a capture (an operator, or
+// NTP stepping the clock): every wait runs on monotonic time, so the capture takes exactly as long as one
+// without the jumps, no frame times out, and nothing is retried. Set back again before the next capture, the
+// new capture's id still sorts after the previous ones, so the catalogue lists it first.
+TEST_F(SequencerTest, ACalendarClockJumpBreaksNeitherTimingNorTheCatalogueOrder) {
+  using std::chrono::hours;
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 560, 600};
+  const auto t0 = clock_.elapsed();
+  const CaptureResult plain = capture(req);
+  ASSERT_EQ(plain.state, CaptureState::Complete) << plain.error;
+  const auto plain_took = clock_.elapsed() - t0;
+
+  events_.clear();
+  const auto t1 = clock_.elapsed();
+  const CaptureResult jumped = capture(req, [&](const ProgressEvent& e) {
+    if (e.type == ProgressEvent::Type::StepStarted && e.step == 1) clock_.jumpWall(-hours(1));
+    if (e.type == ProgressEvent::Type::StepStarted && e.step == 2) clock_.jumpWall(hours(24));
+  });
+  ASSERT_EQ(jumped.state, CaptureState::Complete) << jumped.error;
+  EXPECT_EQ(clock_.elapsed() - t1, plain_took);
+  for (const auto& e : events_) EXPECT_NE(e.type, ProgressEvent::Type::Retrying) << e.message;
+  expectFilesMatchManifest(jumped);
+
+  clock_.jumpWall(-hours(48));  // now a day before the first capture
+  const CaptureResult back = capture(req);
+  ASSERT_EQ(back.state, CaptureState::Complete) << back.error;
+  EXPECT_LT(plain.id, jumped.id);
+  EXPECT_LT(jumped.id, back.id);
+  EXPECT_LT(back.manifest.started_at, plain.manifest.started_at);  // the clock's own reading is kept
+  auto rows = catalogue_->list();
+  ASSERT_TRUE(rows.ok());
+  ASSERT_EQ(rows->size(), 3u);
+  EXPECT_EQ((*rows)[0].id, back.id);  // newest first
+  EXPECT_EQ((*rows)[2].id, plain.id);
+}
+
 TEST_F(SequencerTest, Ol490ModeSetsBandsWithTheFilterOutOfThePath) {
   CaptureRequest req;
   req.mode = SpectralMode::Ol490;

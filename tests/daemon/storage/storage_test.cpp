@@ -68,6 +68,19 @@ TEST(CaptureIdTest, SortableUtcTimeAndRandomSuffix) {
   EXPECT_FALSE(isValidCaptureId("20261214T171120Z-ABCDEF"));  // lower-case hex only
 }
 
+TEST(CaptureIdTest, TheNextIdSortsAfterTheNewestEvenWhenTheClockWentBack) {
+  const Clock::WallTime t = std::chrono::system_clock::from_time_t(1798115480);  // 2026-12-24T12:31:20Z
+  const std::string newest = makeCaptureId(t);
+  EXPECT_EQ(newest.substr(0, 16), "20261224T123120Z");
+  EXPECT_EQ(captureIdTime(newest), t);
+  EXPECT_FALSE(captureIdTime("not-an-id").has_value());
+  // Later: the clock's time. Earlier or the same second (clock set back): one second after the newest.
+  EXPECT_EQ(nextCaptureId(t + std::chrono::hours(1), newest).substr(0, 16), "20261224T133120Z");
+  EXPECT_EQ(nextCaptureId(t - std::chrono::hours(5), newest).substr(0, 16), "20261224T123121Z");
+  EXPECT_EQ(nextCaptureId(t, newest).substr(0, 16), "20261224T123121Z");
+  EXPECT_EQ(nextCaptureId(t, "").substr(0, 16), "20261224T123120Z");
+}
+
 TEST_F(StorageTest, WriteTiffIsAtomicChecksummedAndWriteProtected) {
   ASSERT_TRUE(store_->createCapture(kId).ok());
   auto f = store_->writeTiff(kId, "spectral/band_00_520nm.tiff", frame(7), "band", {});
