@@ -17,3 +17,12 @@ mvhsi_add_gtest(test_integration_capture_format SOURCES capture_format_test.cpp
 add_dependencies(test_integration_capture_format mvhsid mvhsictl mvhsi)
 target_compile_definitions(test_integration_capture_format PRIVATE
   MVHSID_PATH="$<TARGET_FILE:mvhsid>" MVHSICTL_PATH="$<TARGET_FILE:mvhsictl>")
+
+# Faults against the real daemon: kill -9 at every step of a capture, SIGTERM during processing, a device
+# timeout, corrupt frames (docs/storage.md, "Faults, each a test").
+mvhsi_add_gtest(test_integration_faults SOURCES faults_e2e_test.cpp
+  LIBS mvhsi_base nlohmann_json::nlohmann_json LABELS integration TIMEOUT 150)
+add_dependencies(test_integration_faults mvhsid mvhsictl)
+target_compile_definitions(test_integration_faults PRIVATE
+  MVHSID_PATH="$<TARGET_FILE:mvhsid>" MVHSICTL_PATH="$<TARGET_FILE:mvhsictl>"
+  MVHSI_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
