@@ -431,7 +431,14 @@ void CaptureController::processingThread(std::stop_token stop) {
 
 StatusOr<std::vector<DaemonEvent>> CaptureController::watch(const std::string& id, bool include_processing,
                                                             EventHub::Callback subscriber, uint64_t* token) {
-  if (events_.hasHistory(id)) {
+  // The running capture is watchable from the moment the status names it, before its first event and its
+  // manifest exist (a client that read the id from GetStatus would otherwise get NOT_FOUND).
+  bool running = false;
+  {
+    std::lock_guard lock(mutex_);
+    running = capture_running_ && status_.capture_id == id;
+  }
+  if (running || events_.hasHistory(id)) {
     *token = events_.subscribe(id, std::move(subscriber));
     return std::vector<DaemonEvent>{};
   }
