@@ -331,7 +331,10 @@ StatusOr<cv::Mat> SpectralRenderer::signalRate(const SpectralFrameRequest& req) 
     }
     // Tissue: per-sample state at this time, batched band integral, texture at this band's blur length.
     if (!(g.state_time == req.time_s)) {
-      for (const auto& [mi, idx] : g.tissue) {
+      for (const auto& tissue : g.tissue) {
+        // Not a structured binding: clang 14 (Debian 12's, the fuzz build) cannot capture one in a lambda.
+        const int mi = tissue.first;
+        const std::vector<uint32_t>& idx = tissue.second;
         const Material& m = scene.materials()[size_t(mi)];
         auto& s2 = g.sto2[mi];
         auto& th = g.thb[mi];
@@ -352,7 +355,9 @@ StatusOr<cv::Mat> SpectralRenderer::signalRate(const SpectralFrameRequest& req) 
       }
       g.state_time = req.time_s;
     }
-    for (const auto& [mi, idx] : g.tissue) {
+    for (const auto& tissue : g.tissue) {
+      const int mi = tissue.first;  // see above
+      const std::vector<uint32_t>& idx = tissue.second;
       const Material& m = scene.materials()[size_t(mi)];
       const TissueModel model(table, m.optics);
       const TissueBand band(model, grid);
