@@ -15,6 +15,9 @@ option(MVHSI_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer"
 option(MVHSI_WERROR "Treat warnings as errors" OFF)
 option(MVHSI_BUILD_TESTS "Build the test suite" ON)
 option(MVHSI_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+# libFuzzer binaries of the parsers (tests/fuzz, docs/security.md); clang only. Everything is compiled with
+# coverage instrumentation and ASan + UBSan so that the fuzzer sees the parsers' branches and their faults.
+option(MVHSI_FUZZ "Build the parser fuzz targets as libFuzzer binaries (clang)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(MvhsiDependencies)
@@ -27,6 +30,15 @@ target_compile_options(mvhsi_build_flags INTERFACE -Wall -Wextra -Wpedantic
 if(MVHSI_SANITIZE)
   target_compile_options(mvhsi_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
     -fno-sanitize-recover=undefined)
+  target_link_options(mvhsi_build_flags INTERFACE -fsanitize=address,undefined)
+endif()
+if(MVHSI_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "MVHSI_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++ "
+                        "-DCMAKE_C_COMPILER=clang, or run `make fuzz`")
+  endif()
+  target_compile_options(mvhsi_build_flags INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   target_link_options(mvhsi_build_flags INTERFACE -fsanitize=address,undefined)
 endif()
 # Headers are included from the repository root: #include "drivers/frame_camera/frame_camera.h".

@@ -8,7 +8,7 @@ JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
 CTEST_ARGS ?=
 
-.PHONY: all deps configure build demo demo-protocol test test-asan bench clean
+.PHONY: all deps configure build demo demo-protocol test test-asan fuzz bench clean
 
 all: build
 
@@ -47,9 +47,22 @@ test: build
 test-asan:
 	@$(MAKE) --no-print-directory test BUILD=build-asan BUILD_TYPE=Debug CMAKE_ARGS="-DMVHSI_SANITIZE=ON $(CMAKE_ARGS)"
 
+# Bounded libFuzzer run of every parser fuzz target (tests/fuzz, docs/security.md): a clang build of only the
+# parser libraries in its own tree, then FUZZ_SECONDS per target; prints executions per target. Not part of
+# `make test` (which replays the corpora with the g++ build): the clang build alone exceeds the CI budget.
+FUZZ_BUILD   ?= build-fuzz
+FUZZ_SECONDS ?= 20
+fuzz: deps
+	@command -v clang++ >/dev/null && [ -n "$$(clang++ -print-file-name=libclang_rt.fuzzer-x86_64.a | grep /)" ] || \
+	  { echo "mvhsi: make fuzz needs clang with libFuzzer: apt-get install -y clang" >&2; exit 1; }
+	@cmake -S . -B $(FUZZ_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang \
+	  -DCMAKE_CXX_COMPILER=clang++ -DMVHSI_FUZZ=ON -DMVHSI_BUILD_BENCHMARKS=OFF $(CMAKE_ARGS) >/dev/null
+	@cmake --build $(FUZZ_BUILD) -j $(JOBS) --target mvhsi_fuzzers
+	@tools/run-fuzzers.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
+
 # Google Benchmark programs (speed goals are ratios against a baseline measured in the same run).
 bench: build
 	@tools/run-benchmarks.sh $(BUILD)
 
 clean:
-	rm -rf $(BUILD) build-asan
+	rm -rf $(BUILD) build-asan build-fuzz

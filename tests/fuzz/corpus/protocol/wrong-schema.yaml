@@ -1,0 +1,1 @@
+schema: mvhsi.protocol/2
