@@ -220,6 +220,10 @@ class Reader {
     return true;
   }
 
+  // Bytes not yet read: bounds how many items a count in the file can honestly promise.
+  size_t remaining() const { return body_.size() - pos_; }
+  bool ascii() const { return enc_ == Encoding::kAscii; }
+
  private:
   bool readAscii(double* out) {
     while (pos_ < body_.size() && std::isspace(static_cast<unsigned char>(body_[pos_]))) ++pos_;
@@ -408,13 +412,47 @@ StatusOr<Header> parseHeader(const std::string& file, std::string_view where) {
   return h;
 }
 
+// The smallest number of body bytes one item of `e` can take (every list empty; an ASCII value is at least
+// one character and a separator), so that a count in the header is checked against the file's size before
+// anything is allocated for it: "element vertex 1000000000000" in a 200-byte file is corrupt, not a reason to
+// reserve terabytes.
+size_t minItemBytes(const ElementDef& e, bool ascii) {
+  size_t n = 0;
+  for (const auto& p : e.props) n += ascii ? 2 : typeSize(p.is_list ? p.count_type : p.type);
+  return n;
+}
+
+Status checkElementCount(const Reader& reader, const ElementDef& e, std::string_view where) {
+  if (e.count == 0) return OkStatus();
+  const size_t per_item = minItemBytes(e, reader.ascii());
+  if (per_item == 0)
+    return notPly(where, fmt::format("element '{}' has {} items but no properties", e.name, e.count));
+  const size_t room = (reader.remaining() + (reader.ascii() ? 1 : 0)) / per_item;
+  if (e.count > room)
+    return absl::DataLossError(
+        fmt::format("{}: element '{}' declares {} items but the rest of the file holds at "
+                    "most {}",
+                    where, e.name, e.count, room));
+  return OkStatus();
+}
+
+// Reads a list's length: false unless it is a whole number that the rest of the body can hold (each entry
+// takes at least one byte), so a corrupt count neither allocates nor loops beyond the file.
+bool readListCount(Reader& reader, const PropertyDef& p, size_t* count) {
+  double cnt = 0;
+  if (!reader.read(p.count_type, &cnt)) return false;
+  if (!(cnt >= 0) || cnt != std::floor(cnt) || cnt > static_cast<double>(reader.remaining())) return false;
+  *count = static_cast<size_t>(cnt);
+  return true;
+}
+
 // Reads one property's value (or list) of the current item and drops it: false when the body ends early.
 bool skipProperty(Reader& reader, const PropertyDef& p) {
   double v = 0;
   if (!p.is_list) return reader.read(p.type, &v);
-  double cnt = 0;
-  if (!reader.read(p.count_type, &cnt) || cnt < 0) return false;
-  for (int j = 0; j < static_cast<int>(cnt); ++j)
+  size_t cnt = 0;
+  if (!readListCount(reader, p, &cnt)) return false;
+  for (size_t j = 0; j < cnt; ++j)
     if (!reader.read(p.type, &v)) return false;
   return true;
 }
@@ -501,11 +539,16 @@ Status readFaces(Reader& reader, const ElementDef& e, std::string_view where, Pl
         if (!reader.read(p.type, &v)) return truncatedBody(where, e.name, i);
         continue;
       }
-      double cnt = 0;
-      if (!reader.read(p.count_type, &cnt) || cnt < 0) return truncatedBody(where, e.name, i);
-      std::vector<int> idx(static_cast<size_t>(cnt));
+      size_t cnt = 0;
+      if (!readListCount(reader, p, &cnt)) return truncatedBody(where, e.name, i);
+      std::vector<int> idx(cnt);
       for (auto& x : idx) {
         if (!reader.read(p.type, &v)) return truncatedBody(where, e.name, i);
+        // Range-checked before the conversion (out of int range it is undefined); the vertex count check
+        // below names the face.
+        if (!(v >= std::numeric_limits<int>::min() && v <= std::numeric_limits<int>::max()))
+          return absl::DataLossError(
+              fmt::format("{}: face {} has vertex index {}, which is not a vertex number", where, i, v));
         x = static_cast<int>(v);
       }
       if (static_cast<int>(k) != list_k) continue;
@@ -526,7 +569,11 @@ StatusOr<PlyData> readPly(const fs::path& path) {
   Reader reader(std::string_view(file).substr(h.body_start), h.encoding);
   bool saw_vertex = false;
   for (const auto& e : h.elements) {
+    MVHSI_RETURN_IF_ERROR(checkElementCount(reader, e, where));
     if (e.name == "vertex") {
+      // A second vertex element would index the first one's property arrays (a heap overflow found by
+      // fuzzing: tests/fuzz/corpus/ply/regress-*); no writer produces one.
+      if (saw_vertex) return notPly(where, "more than one vertex element");
       saw_vertex = true;
       MVHSI_RETURN_IF_ERROR(readVertices(reader, e, where, data));
     } else if (e.name == "face") {

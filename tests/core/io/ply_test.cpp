@@ -196,6 +196,50 @@ TEST_F(PlyTest, MalformedOrMissingFilesGiveClearErrors) {
   EXPECT_EQ(readPly(dir_ / "missing.ply").status().code(), absl::StatusCode::kNotFound);
 }
 
+// Found by fuzzing (tests/fuzz/corpus/ply/regress-*): counts in a corrupt file used to be believed, so a
+// 150-byte file asked for terabytes, and a list count or index out of range was converted undefinedly.
+TEST_F(PlyTest, CountsBeyondTheFileAreCorruptNotAllocated) {
+  const std::string header =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\n";
+  const std::string vertices = "0 0 0\n1 0 0\n0 1 0\n";
+  struct Case {
+    std::string name, text, message;
+  };
+  const Case cases[] = {
+      {"vertices",
+       "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\nproperty float x\n"
+       "property float y\nproperty float z\nend_header\n" +
+           std::string(12, '\0'),
+       "element 'vertex' declares 1000000000000 items but the rest of the file holds at most 1"},
+      {"list_count",
+       header + "property list uint int vertex_indices\nend_header\n" + vertices + "4000000000 0 1 2\n",
+       "element 'face', item 0"},
+      {"nan_count",
+       header + "property list float int vertex_indices\nend_header\n" + vertices + "nan 0 1 2\n",
+       "element 'face', item 0"},
+      {"index",
+       header + "property list uchar double vertex_indices\nend_header\n" + vertices + "3 0 1 1e20\n",
+       "face 0 has vertex index 1e+20"},
+      {"two_vertex_elements",
+       "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+       "property float q\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+       "property float q\nend_header\n0 0 0 1\n0 0 0 2\n0 0 0 3\n",
+       "more than one vertex element"},
+      {"no_properties",
+       "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+       "element empty 999999999999999\nend_header\n0 0 0\n",
+       "element 'empty' has 999999999999999 items but no properties"},
+  };
+  for (const Case& c : cases) {
+    const fs::path path = dir_ / (c.name + ".ply");
+    ASSERT_TRUE(writeFileAtomic(path, c.text).ok());
+    auto r = readPly(path);
+    ASSERT_FALSE(r.ok()) << c.name;
+    EXPECT_NE(messageOf(r.status()).find(c.message), std::string::npos) << c.name << ": " << r.status();
+  }
+}
+
 TEST_F(PlyTest, InconsistentDataIsRejectedBeforeWriting) {
   PlyData d = sampleMesh();
   d.faces.emplace_back(0, 1, 100);  // vertex 100 does not exist
