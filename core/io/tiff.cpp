@@ -149,6 +149,11 @@ StatusOr<cv::Mat> readViaRgba(TIFF* t, std::string_view where, const Handle& h, 
   return bgr;
 }
 
+// Bounds of a page this reader decodes: a side and the decoded bytes (a DSLR frame is 37 MB, a float64 point
+// map of it 293 MB).
+constexpr uint32_t kMaxTiffSide = 65535;
+constexpr double kMaxTiffDecodedBytes = 1024.0 * 1024 * 1024;
+
 struct Layout {
   uint32_t width = 0, height = 0;
   uint16_t bits = 1, samples = 1, format = SAMPLEFORMAT_UINT, planar = PLANARCONFIG_CONTIG, photometric = 0;
@@ -240,6 +245,15 @@ StatusOr<cv::Mat> decodePage(const Handle& h, std::string_view where, TiffChanne
   const Layout l = layoutOf(t);
   if (l.width == 0 || l.height == 0)
     return absl::DataLossError(fmt::format("{}: image has zero size", where));
+  // The size fields are 32-bit: a few corrupt bytes must not become a negative cv::Mat size or a multi-GiB
+  // allocation before libtiff finds the strips missing (found by fuzzing: tests/fuzz/corpus/tiff/regress-*).
+  const double pixel_bytes = std::max(4.0, static_cast<double>(l.samples) * l.bits / 8);  // 4: the RGBA path
+  const double bytes = static_cast<double>(l.width) * l.height * pixel_bytes;
+  if (l.width > kMaxTiffSide || l.height > kMaxTiffSide || bytes > kMaxTiffDecodedBytes)
+    return absl::InvalidArgumentError(
+        fmt::format("{}: image of {}×{} pixels ({} samples of {} bits) is beyond "
+                    "what this reader handles",
+                    where, l.width, l.height, l.samples, l.bits));
   const bool simple_photometric = l.photometric == PHOTOMETRIC_MINISBLACK || l.photometric == PHOTOMETRIC_RGB;
   if (l.depth < 0 || !simple_photometric || l.samples < 1 || l.samples > 4) {
     if (l.bits <= 8) return readViaRgba(t, where, h, l.width, l.height);

@@ -227,5 +227,35 @@ TEST_F(TiffTest, ErrorsBelongToTheirHandleAndAreNotPrinted) {
   EXPECT_EQ(printed, "");
 }
 
+// Sets the 32-bit value of `tag` in the first IFD of a little-endian classic TIFF (the encoder's output).
+void patchTag(std::string& tiff, uint16_t tag, uint32_t value) {
+  auto u16 = [&](size_t at) { return static_cast<uint16_t>(uint8_t(tiff[at]) | uint8_t(tiff[at + 1]) << 8); };
+  const size_t ifd =
+      uint8_t(tiff[4]) | uint8_t(tiff[5]) << 8 | uint8_t(tiff[6]) << 16 | uint32_t(uint8_t(tiff[7])) << 24;
+  for (size_t i = 0, n = u16(ifd); i < n; ++i) {
+    const size_t entry = ifd + 2 + 12 * i;
+    if (u16(entry) != tag) continue;
+    tiff[entry + 2] = 4;  // LONG
+    for (int b = 0; b < 4; ++b) tiff[entry + 8 + b] = static_cast<char>(value >> (8 * b));
+    return;
+  }
+  FAIL() << "tag " << tag << " not in the file";
+}
+
+// Found by fuzzing (tests/fuzz/corpus/tiff/regress-*): the 32-bit size fields were trusted, so a few bytes
+// became a 7 GB allocation (or a negative cv::Mat size) before libtiff found the strips missing.
+TEST_F(TiffTest, SizesBeyondTheReaderAreRefusedBeforeAllocating) {
+  TiffWriteOptions options;
+  options.compression = TiffCompression::kDeflate;
+  auto bytes = encodeTiff(pattern(CV_16UC1), options);
+  ASSERT_TRUE(bytes.ok());
+  std::string huge = *bytes;
+  patchTag(huge, 256, 60000);
+  patchTag(huge, 257, 60000);
+  auto r = decodeTiff(huge, nullptr, {}, "huge.tiff");
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << r.status();
+  EXPECT_THAT(messageOf(r.status()), HasSubstr("huge.tiff: image of 60000×60000 pixels"));
+}
+
 }  // namespace
 }  // namespace mvhsi::io
