@@ -108,17 +108,25 @@ Status readLayout(const Entries& entries, std::string_view source, EnviHeader& h
     }
     return OkStatus();
   };
-  long long v = 0;
-  MVHSI_RETURN_IF_ERROR(requireInt("samples", 1, &v));
-  h.samples = static_cast<int>(std::min<long long>(v, std::numeric_limits<int>::max()));
-  MVHSI_RETURN_IF_ERROR(requireInt("lines", 1, &v));
-  h.lines = static_cast<int>(std::min<long long>(v, std::numeric_limits<int>::max()));
-  MVHSI_RETURN_IF_ERROR(requireInt("bands", 1, &v));
-  h.bands = static_cast<int>(std::min<long long>(v, std::numeric_limits<int>::max()));
-  if (static_cast<long long>(h.samples) * h.lines * h.bands > (1LL << 34)) {
+  long long samples = 0, lines = 0, bands = 0, v = 0;
+  MVHSI_RETURN_IF_ERROR(requireInt("samples", 1, &samples));
+  MVHSI_RETURN_IF_ERROR(requireInt("lines", 1, &lines));
+  MVHSI_RETURN_IF_ERROR(requireInt("bands", 1, &bands));
+  // The product in double: three values of up to 2^63 would overflow any integer type (found by fuzzing,
+  // tests/fuzz/corpus/envi_header/regress-*); the header's own numbers are named, not clamped ones.
+  constexpr double kMaxSamples = static_cast<double>(1LL << 34);
+  if (static_cast<double>(samples) * static_cast<double>(lines) * static_cast<double>(bands) > kMaxSamples) {
     return absl::InvalidArgumentError(fmt::format("{}: {}×{}×{} samples is beyond what this reader handles",
-                                                  source, h.samples, h.lines, h.bands));
+                                                  source, samples, lines, bands));
   }
+  for (const auto& [key, value] : {std::pair{"samples", samples}, {"lines", lines}, {"bands", bands}})
+    if (value > std::numeric_limits<int>::max())
+      return headerError(source, entries.at(key).line, key,
+                         fmt::format("{} is beyond what this reader handles (at most {})", value,
+                                     std::numeric_limits<int>::max()));
+  h.samples = static_cast<int>(samples);
+  h.lines = static_cast<int>(lines);
+  h.bands = static_cast<int>(bands);
   MVHSI_RETURN_IF_ERROR(requireInt("data type", 1, &v));
   h.data_type = static_cast<int>(v);
   if (bytesPerSample(h.data_type) == 0) {

@@ -230,7 +230,14 @@ INSTANTIATE_TEST_SUITE_P(
         Malformed{"fwhm_count", "ENVI\n" + kGood + "wavelength = {520,540,560,576,600}\nfwhm = {7,7}\n",
                   "key 'fwhm': has 2 values but bands = 5"},
         Malformed{"trailing_text", "ENVI\n" + kGood + "wavelength = {520,540,560,576,600} extra\n",
-                  "after the closing '}'"}),
+                  "after the closing '}'"},
+        // Found by fuzzing (tests/fuzz/corpus/envi_header/regress-*): the product overflowed, and a value
+        // beyond int was clamped and reported as 2147483647.
+        Malformed{"product_overflow",
+                  "ENVI\nsamples = 2147483647\nlines = 2147483647\nbands = 2147483647\ndata type = 4\n",
+                  "2147483647×2147483647×2147483647 samples is beyond what this reader handles"},
+        Malformed{"samples_beyond_int", "ENVI\nsamples = 9000000000\nlines = 1\nbands = 1\ndata type = 4\n",
+                  "line 2: key 'samples': 9000000000 is beyond what this reader handles"}),
     [](const auto& info) { return std::string(info.param.name); });
 
 TEST(Envi, MissingOrTruncatedDataFiles) {
