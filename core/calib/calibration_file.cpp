@@ -19,6 +19,10 @@ Status guardCv(std::string_view where, Fn&& fn) {
     return fn();
   } catch (const cv::Exception& e) {
     return absl::DataLossError(fmt::format("{}: cannot parse calibration YAML ({})", where, e.err));
+  } catch (const std::exception& e) {
+    // OpenCV's parser also lets standard exceptions out (std::length_error for some corrupt files, found by
+    // fuzzing: tests/fuzz/corpus/calibration/regress-*).
+    return absl::DataLossError(fmt::format("{}: cannot parse calibration YAML ({})", where, e.what()));
   }
 }
 
@@ -107,8 +111,19 @@ StatusOr<CalibrationIdentity> readCalibrationFile(
         "{}: calibration file has no content_sha256 line (truncated, or not written by mvhsi calibrate)",
         where));
   }
+  // OpenCV 4.6's in-memory parser dereferences null on some texts with a NUL byte (a crash, not an
+  // exception; found by fuzzing: tests/fuzz/corpus/calibration/regress-*). A calibration file is text.
+  if (const size_t nul = text.find('\0'); nul != std::string::npos)
+    return absl::DataLossError(
+        fmt::format("{}: byte {} is NUL: not a text (YAML/XML) calibration file", where, nul));
+  // YAML only, never OpenCV's content sniffing: its XML parser dereferences null on damaged input ("<?xml
+  // vern=" crashes it; found by fuzzing), and mvhsi and OpenCV's calibration samples write YAML.
+  if (const size_t first = text.find_first_not_of(" \t\r\n");
+      first != std::string::npos && text[first] == '<')
+    return absl::InvalidArgumentError(fmt::format(
+        "{}: an XML calibration file; mvhsi reads the YAML form (OpenCV writes it for a .yml name)", where));
   Status st = guardCv(where, [&]() -> Status {
-    cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
+    cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
     if (!fs.isOpened())
       return absl::DataLossError(fmt::format("{}: not a readable YAML/XML calibration file", where));
     const cv::FileNode root = fs.root();
@@ -132,6 +147,22 @@ StatusOr<CalibrationIdentity> readCalibrationFile(
   return id;
 }
 
+Status readMatrix(const cv::FileNode& node, std::string_view what, cv::Mat* out) {
+  *out = cv::Mat();
+  if (node.empty() || node.isNone()) return OkStatus();
+  if (node.isMap()) {
+    const cv::FileNode rows = node["rows"], cols = node["cols"], data = node["data"];
+    if (!rows.isInt() || !cols.isInt())
+      return absl::InvalidArgumentError(fmt::format("{}: matrix rows/cols are not integers", what));
+    const int64_t r = static_cast<int>(rows), c = static_cast<int>(cols);
+    const int64_t n = data.isSeq() ? static_cast<int64_t>(data.size()) : (data.empty() ? 0 : 1);
+    if (r < 0 || c < 0 || r * c > n)
+      return absl::InvalidArgumentError(fmt::format("{}: matrix of {}×{} has only {} values", what, r, c, n));
+  }
+  node >> *out;
+  return OkStatus();
+}
+
 void writeCameraModel(cv::FileStorage& fs, const CameraModel& camera) {
   fs << "image_width" << camera.image_size.width;
   fs << "image_height" << camera.image_size.height;
@@ -142,8 +173,9 @@ void writeCameraModel(cv::FileStorage& fs, const CameraModel& camera) {
 StatusOr<CameraModel> readCameraModel(const cv::FileNode& node, std::string_view where) {
   CameraModel c;
   cv::Mat K, dist;
-  node["camera_matrix"] >> K;
-  node["distortion_coefficients"] >> dist;
+  MVHSI_RETURN_IF_ERROR(readMatrix(node["camera_matrix"], fmt::format("{}: camera_matrix", where), &K));
+  MVHSI_RETURN_IF_ERROR(
+      readMatrix(node["distortion_coefficients"], fmt::format("{}: distortion_coefficients", where), &dist));
   node["image_width"] >> c.image_size.width;
   node["image_height"] >> c.image_size.height;
   if (K.rows != 3 || K.cols != 3)
@@ -165,6 +197,12 @@ StatusOr<CameraModel> readCameraModel(const cv::FileNode& node, std::string_view
         fmt::format("{}: camera_matrix is not a valid intrinsic matrix", where));
   if (c.image_size.width <= 0 || c.image_size.height <= 0)
     return absl::InvalidArgumentError(fmt::format("{}: image_width/image_height missing", where));
+  // Readers allocate and trace images of this size (the rig's view layout): a corrupt size must be an error,
+  // not a terabyte allocation or an hour of ray tracing.
+  if (c.image_size.width > kMaxCalibrationImageSide || c.image_size.height > kMaxCalibrationImageSide)
+    return absl::InvalidArgumentError(fmt::format("{}: image size {}×{} is beyond {} pixels a side", where,
+                                                  c.image_size.width, c.image_size.height,
+                                                  kMaxCalibrationImageSide));
   return c;
 }
 
@@ -213,8 +251,8 @@ StatusOr<CameraCalibrationFile> readCameraCalibration(const std::filesystem::pat
     if (views.isSeq())
       for (const auto& v : views) {
         cv::Mat img, obj;
-        v["image_points"] >> img;
-        v["object_points"] >> obj;
+        MVHSI_RETURN_IF_ERROR(readMatrix(v["image_points"], "views: image_points", &img));
+        MVHSI_RETURN_IF_ERROR(readMatrix(v["object_points"], "views: object_points", &obj));
         if (img.empty() || obj.empty()) continue;
         if (img.cols != 2 || obj.cols != 3 || img.rows != obj.rows)
           return absl::InvalidArgumentError("views: image_points/object_points have inconsistent shapes");

@@ -59,6 +59,15 @@ Status writeCameraCalibration(const std::filesystem::path& path, const MonoCalib
                               CalibrationIdentity* identity);
 StatusOr<CameraCalibrationFile> readCameraCalibration(const std::filesystem::path& path);
 
+// Reads the matrix at `node` (OpenCV's `!!opencv-matrix`; absent: an empty matrix). InvalidArgument naming
+// `what` when its rows × cols exceed its data: OpenCV allocates rows × cols before it compares them with the
+// data, so a corrupt size in a small file became a multi-GiB allocation (found by fuzzing,
+// tests/fuzz/corpus/calibration/regress-*). Call inside readCalibrationFile's body (OpenCV may throw).
+Status readMatrix(const cv::FileNode& node, std::string_view what, cv::Mat* out);
+
+// The largest image side a calibration file may give (the DSLR's 4288 px with room for larger sensors).
+inline constexpr int kMaxCalibrationImageSide = 16384;
+
 // Reads a camera model stored under `node` (camera_matrix, distortion_coefficients, image_width/height).
 StatusOr<CameraModel> readCameraModel(const cv::FileNode& node, std::string_view where);
 void writeCameraModel(cv::FileStorage& fs, const CameraModel& camera);

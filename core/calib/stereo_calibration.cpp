@@ -157,24 +157,28 @@ StatusOr<StereoCalibration> readStereoCalibration(const std::filesystem::path& p
     MVHSI_ASSIGN_OR_RETURN(cal.left, readCameraModel(root["left"], "left camera"));
     MVHSI_ASSIGN_OR_RETURN(cal.right, readCameraModel(root["right"], "right camera"));
     cv::Mat R, T;
-    root["R"] >> R;
-    root["T_mm"] >> T;
+    MVHSI_RETURN_IF_ERROR(readMatrix(root["R"], "R", &R));
+    MVHSI_RETURN_IF_ERROR(readMatrix(root["T_mm"], "T_mm", &T));
     if (R.rows != 3 || R.cols != 3 || T.total() != 3) return absl::InvalidArgumentError("R or T_mm missing");
+    // The file says the element type (dt: f, i, u …); read as doubles only after converting, else a float or
+    // integer T_mm is read past its end (found by fuzzing: tests/fuzz/corpus/calibration/regress-*).
+    T.convertTo(T, CV_64F);
     cal.pose.R = cv::Matx33d(R);
     cal.pose.T = cv::Vec3d(T.ptr<double>()[0], T.ptr<double>()[1], T.ptr<double>()[2]);
-    auto m33 = [&](const char* k, cv::Matx33d* out) {
+    auto m33 = [&](const char* k, cv::Matx33d* out) -> Status {
       cv::Mat m;
-      root[k] >> m;
+      MVHSI_RETURN_IF_ERROR(readMatrix(root[k], k, &m));
       if (m.rows == 3 && m.cols == 3) *out = cv::Matx33d(m);
+      return OkStatus();
     };
-    m33("E", &cal.E);
-    m33("F", &cal.F);
-    m33("R1", &cal.R1);
-    m33("R2", &cal.R2);
+    MVHSI_RETURN_IF_ERROR(m33("E", &cal.E));
+    MVHSI_RETURN_IF_ERROR(m33("F", &cal.F));
+    MVHSI_RETURN_IF_ERROR(m33("R1", &cal.R1));
+    MVHSI_RETURN_IF_ERROR(m33("R2", &cal.R2));
     cv::Mat p1, p2, q;
-    root["P1"] >> p1;
-    root["P2"] >> p2;
-    root["Q"] >> q;
+    MVHSI_RETURN_IF_ERROR(readMatrix(root["P1"], "P1", &p1));
+    MVHSI_RETURN_IF_ERROR(readMatrix(root["P2"], "P2", &p2));
+    MVHSI_RETURN_IF_ERROR(readMatrix(root["Q"], "Q", &q));
     if (p1.rows == 3 && p1.cols == 4) cal.P1 = cv::Matx34d(p1);
     if (p2.rows == 3 && p2.cols == 4) cal.P2 = cv::Matx34d(p2);
     if (q.rows == 4 && q.cols == 4) cal.Q = cv::Matx44d(q);

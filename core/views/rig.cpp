@@ -55,7 +55,7 @@ cv::Mat vecMat(const cv::Vec3d& v) { return cv::Mat(v).clone(); }
 
 Status readVec3(const cv::FileNode& n, std::string_view what, cv::Vec3d* out) {
   cv::Mat m;
-  n >> m;
+  MVHSI_RETURN_IF_ERROR(calib::readMatrix(n, what, &m));
   if (m.total() != 3) return absl::InvalidArgumentError(fmt::format("{} missing or not a 3-vector", what));
   m.convertTo(m, CV_64F);
   *out = cv::Vec3d(m.ptr<double>()[0], m.ptr<double>()[1], m.ptr<double>()[2]);

@@ -94,6 +94,40 @@ TEST_F(CalibrationFileTest, ReadsOpenCvsOwnCalibrationOutput) {
   EXPECT_EQ(r->camera.image_size, cv::Size(640, 480));
 }
 
+// Found by fuzzing (tests/fuzz/corpus/calibration/regress-rig-huge-image.yaml): an image size from the file
+// was allocated and ray-traced as it stood.
+TEST_F(CalibrationFileTest, ImageSizeBeyondAnyCameraIsRefused) {
+  const std::string text =
+      "%YAML:1.0\n---\nimage_width: 2000000000\nimage_height: 48\n"
+      "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 80., 0., 32., 0., 80., "
+      "24., "
+      "0., 0., 1. ]\n"
+      "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ 0., 0., 0., "
+      "0., 0. "
+      "]\n";
+  ASSERT_TRUE(writeFileAtomic(dir_ / "big.yml", text).ok());
+  auto r = readCameraCalibration(dir_ / "big.yml");
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << r.status();
+  EXPECT_NE(messageOf(r.status()).find("image size 2000000000×48 is beyond 16384 pixels a side"),
+            std::string::npos)
+      << r.status();
+}
+
+// Found by fuzzing (tests/fuzz/corpus/calibration/regress-xml-*): OpenCV 4.6's XML parser crashed the
+// process on these (a null dereference, not an exception); NUL bytes crashed it too.
+TEST_F(CalibrationFileTest, XmlAndBinaryFilesAreRefusedBeforeOpenCvParsesThem) {
+  ASSERT_TRUE(writeFileAtomic(dir_ / "cut.xml", "<?xml vern=").ok());
+  auto xml = readCameraCalibration(dir_ / "cut.xml");
+  EXPECT_EQ(xml.status().code(), absl::StatusCode::kInvalidArgument) << xml.status();
+  EXPECT_NE(messageOf(xml.status()).find("an XML calibration file; mvhsi reads the YAML form"),
+            std::string::npos)
+      << xml.status();
+  ASSERT_TRUE(writeFileAtomic(dir_ / "nul.yml", std::string("%YAML:1.0\n---\na: 1\0\n", 20)).ok());
+  auto nul = readCameraCalibration(dir_ / "nul.yml");
+  EXPECT_EQ(nul.status().code(), absl::StatusCode::kDataLoss) << nul.status();
+  EXPECT_NE(messageOf(nul.status()).find("byte 18 is NUL"), std::string::npos) << nul.status();
+}
+
 TEST_F(CalibrationFileTest, RosCameraInfoHasTheRosLayout) {
   ASSERT_TRUE(writeRosCameraInfo(dir_ / "c.yaml", "centre", cal_.camera).ok());
   auto text = readFile(dir_ / "c.yaml");

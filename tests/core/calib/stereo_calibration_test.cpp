@@ -7,6 +7,8 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/base/atomic_file.h"
+#include "core/base/sha256.h"
 #include "tests/core/calib/test_paths.h"
 
 namespace mvhsi::calib {
@@ -63,6 +65,31 @@ TEST(StereoCalibrationTest, FileRoundTrip) {
   EXPECT_EQ(back->P2, cal->P2);
   EXPECT_EQ(back->left.K, cal->left.K);
   fs::remove_all(dir);
+}
+
+// Found by fuzzing (tests/fuzz/corpus/calibration/regress-stereo-t-mm-uchar.yaml): a T_mm stored with another
+// element type than double was read as doubles, past the end of its buffer.
+TEST(StereoCalibrationTest, TranslationOfAnyElementTypeIsConverted) {
+  const fs::path dir = fs::temp_directory_path() / fmt::format("mvhsi_stereo_t_{}", ::getpid());
+  fs::create_directories(dir);
+  const std::string camera =
+      "   image_width: 64\n   image_height: 48\n   camera_matrix: !!opencv-matrix\n      rows: 3\n      "
+      "cols: 3\n"
+      "      dt: d\n      data: [ 80., 0., 32., 0., 80., 24., 0., 0., 1. ]\n"
+      "   distortion_coefficients: !!opencv-matrix\n      rows: 1\n      cols: 4\n      dt: d\n"
+      "      data: [ 0., 0., 0., 0. ]\n";
+  std::string text =
+      "%YAML:1.0\n---\nschema: \"mvhsi.calibration/1\"\nkind: stereo_pair\nleft:\n" + camera + "right:\n" +
+      camera +
+      "R: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1., 0., 0., 0., 1., 0., 0., "
+      "0., 1. ]\n"
+      "T_mm: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: u\n   data: [ 60, 2, 1 ]\n";
+  text += "content_sha256: \"" + sha256Hex(text) + "\"\n";
+  ASSERT_TRUE(writeFileAtomic(dir / "pair.yml", text).ok());
+  auto cal = readStereoCalibration(dir / "pair.yml");
+  fs::remove_all(dir);
+  ASSERT_TRUE(cal.ok()) << cal.status();
+  EXPECT_EQ(cal->pose.T, cv::Vec3d(60, 2, 1));
 }
 
 TEST(StereoCalibrationTest, PairsWithoutBoardsAreReported) {
