@@ -4,9 +4,13 @@
 // field's path ("manifest.json: field 'bands[2].gain' …").
 #pragma once
 
+#include <cmath>
+#include <cstdint>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
+#include <type_traits>
 
 #include "core/base/status.h"
 
@@ -23,6 +27,29 @@ inline StatusOr<nlohmann::json> parseJsonText(
   }
 }
 
+// Whether `v` is an integer JSON number (2.0 counts: some writers emit integral values as floats) that T
+// holds.
+template <typename T>
+bool integerFits(const nlohmann::json& v) {
+  if (v.is_number_unsigned())
+    return v.get<uint64_t>() <= static_cast<uint64_t>(std::numeric_limits<T>::max());
+  if (v.is_number_integer()) {
+    const int64_t i = v.get<int64_t>();
+    if constexpr (std::is_unsigned_v<T>)
+      return i >= 0 && static_cast<uint64_t>(i) <= std::numeric_limits<T>::max();
+    else
+      return i >= std::numeric_limits<T>::min() && i <= std::numeric_limits<T>::max();
+  }
+  if (v.is_number_float()) {
+    const double d = v.get<double>();
+    // 2^63 and 2^64 are exact doubles; the half-open bounds keep every accepted value convertible.
+    const double lo = static_cast<double>(std::numeric_limits<T>::min());
+    const double hi = static_cast<double>(std::numeric_limits<T>::max()) + 1.0;
+    return d == std::floor(d) && d >= lo && d < hi;
+  }
+  return true;  // not a number: get<T>() reports the wrong type
+}
+
 class JsonFields {
  public:
   // `path` is the object's place in the file ("" for the top level, "bands[2]", "rig.calibration").
@@ -36,6 +63,14 @@ class JsonFields {
       if (required)
         return absl::InvalidArgumentError(fmt::format("{}: missing field '{}'", source_, name(key)));
       return OkStatus();
+    }
+    if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+      // nlohmann converts any number with a plain cast: 1e60 or 2.5 into an integer is undefined or silently
+      // truncated (found by fuzzing: tests/fuzz/corpus/manifest/regress-*). A whole number in T's range only.
+      if (!integerFits<T>(*it))
+        return absl::InvalidArgumentError(
+            fmt::format("{}: field '{}' must be an integer from {} to {}, got {}", source_, name(key),
+                        std::numeric_limits<T>::min(), std::numeric_limits<T>::max(), it->dump()));
     }
     try {
       out = it->get<T>();

@@ -184,7 +184,14 @@ INSTANTIATE_TEST_SUITE_P(
         Broken{"FilesNotAList", [](json& j) { j["files"] = "x"; }, "'files' is not a list"},
         Broken{"DslrWithoutFile", [](json& j) { j["dslr"].erase("file"); }, "'dslr.file'"},
         Broken{"DeviceModelNotAString", [](json& j) { j["devices"]["ccd"]["model"] = 3; },
-               "'devices.ccd.model'"}),
+               "'devices.ccd.model'"},
+        // Found by fuzzing (tests/fuzz/corpus/manifest/regress-*): a float was cast to the integer field.
+        Broken{"IndexBeyondInt", [](json& j) { j["bands"][0]["index"] = 2.5e51; },
+               "field 'bands[0].index' must be an integer from -2147483648 to 2147483647, got 2.5e+51"},
+        Broken{"IndexNotWhole", [](json& j) { j["bands"][0]["index"] = 1.5; },
+               "'bands[0].index' must be an integer"},
+        Broken{"NegativeByteCount", [](json& j) { j["files"][0]["bytes"] = -1; },
+               "field 'files[0].bytes' must be an integer from 0 to"}),
     [](const ::testing::TestParamInfo<Broken>& p) { return p.param.name; });
 
 TEST(Manifest, TextThatIsNotJsonGetsTheCallersCode) {
