@@ -149,8 +149,8 @@ StatusOr<cv::Mat> readViaRgba(TIFF* t, std::string_view where, const Handle& h, 
   return bgr;
 }
 
-// Bounds of a page this reader decodes: a side and the decoded bytes (a DSLR frame is 37 MB, a float64 point
-// map of it 293 MB).
+// Bounds of a page this reader decodes: a side, and the bytes decoding holds at its peak (a DSLR frame takes
+// 73 MB, a float64 point map of it 586 MB).
 constexpr uint32_t kMaxTiffSide = 65535;
 constexpr double kMaxTiffDecodedBytes = 1024.0 * 1024 * 1024;
 
@@ -247,15 +247,17 @@ StatusOr<cv::Mat> decodePage(const Handle& h, std::string_view where, TiffChanne
     return absl::DataLossError(fmt::format("{}: image has zero size", where));
   // The size fields are 32-bit: a few corrupt bytes must not become a negative cv::Mat size or a multi-GiB
   // allocation before libtiff finds the strips missing (found by fuzzing: tests/fuzz/corpus/tiff/regress-*).
-  const double pixel_bytes = std::max(4.0, static_cast<double>(l.samples) * l.bits / 8);  // 4: the RGBA path
+  const bool simple_photometric = l.photometric == PHOTOMETRIC_MINISBLACK || l.photometric == PHOTOMETRIC_RGB;
+  const bool via_rgba = l.depth < 0 || !simple_photometric || l.samples < 1 || l.samples > 4;
+  // What decoding holds at its peak: RGBA words and their BGR conversion, or the samples and the colour copy.
+  const double pixel_bytes = via_rgba ? 7.0 : 2.0 * static_cast<double>(l.samples) * l.bits / 8;
   const double bytes = static_cast<double>(l.width) * l.height * pixel_bytes;
   if (l.width > kMaxTiffSide || l.height > kMaxTiffSide || bytes > kMaxTiffDecodedBytes)
     return absl::InvalidArgumentError(
         fmt::format("{}: image of {}×{} pixels ({} samples of {} bits) is beyond "
                     "what this reader handles",
                     where, l.width, l.height, l.samples, l.bits));
-  const bool simple_photometric = l.photometric == PHOTOMETRIC_MINISBLACK || l.photometric == PHOTOMETRIC_RGB;
-  if (l.depth < 0 || !simple_photometric || l.samples < 1 || l.samples > 4) {
+  if (via_rgba) {
     if (l.bits <= 8) return readViaRgba(t, where, h, l.width, l.height);
     return absl::InvalidArgumentError(
         fmt::format("{}: unsupported TIFF layout ({} bits, sample format {}, {} samples, photometric {})",
