@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "core/calib/calibration_file.h"
 
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
 #include <ctime>
 #include <random>
 
@@ -24,6 +27,21 @@ Status guardCv(std::string_view where, Fn&& fn) {
     // fuzzing: tests/fuzz/corpus/calibration/regress-*).
     return absl::DataLossError(fmt::format("{}: cannot parse calibration YAML ({})", where, e.what()));
   }
+}
+
+// OpenCV 4.6's YAML parser loops forever on some malformed input ("%YAML:1.0\n a:]\ns:\n-", found by
+// fuzzing: tests/fuzz/corpus/calibration/regress-*), so yaml-cpp, which reports such errors, checks the
+// structure first. OpenCV's "%YAML:1.0" directive is not YAML 1.2 syntax and is skipped for that check.
+Status checkYamlStructure(const std::string& text, std::string_view where) {
+  size_t start = 0;
+  if (text.rfind("%YAML:", 0) == 0) start = std::min(text.size(), text.find('\n') + 1);
+  try {
+    (void)YAML::LoadAll(text.substr(start));
+  } catch (const YAML::Exception& e) {
+    return absl::DataLossError(fmt::format("{}:{}:{}: not valid YAML ({})", where,
+                                           e.mark.line + 1 + (start > 0 ? 1 : 0), e.mark.column + 1, e.msg));
+  }
+  return OkStatus();
 }
 
 std::string matrixData(const cv::Mat& m) {
@@ -122,6 +140,7 @@ StatusOr<CalibrationIdentity> readCalibrationFile(
       first != std::string::npos && text[first] == '<')
     return absl::InvalidArgumentError(fmt::format(
         "{}: an XML calibration file; mvhsi reads the YAML form (OpenCV writes it for a .yml name)", where));
+  MVHSI_RETURN_IF_ERROR(checkYamlStructure(text, where));
   Status st = guardCv(where, [&]() -> Status {
     cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
     if (!fs.isOpened())
