@@ -36,7 +36,7 @@ Status checkYamlStructure(const std::string& text, std::string_view where) {
   size_t start = 0;
   if (text.rfind("%YAML:", 0) == 0) start = std::min(text.size(), text.find('\n') + 1);
   try {
-    (void)YAML::LoadAll(text.substr(start));
+    (void)YAML::Load(text.substr(start));  // not LoadAll: it never returns on ",sha" (yaml-cpp 0.7)
   } catch (const YAML::Exception& e) {
     return absl::DataLossError(fmt::format("{}:{}:{}: not valid YAML ({})", where,
                                            e.mark.line + 1 + (start > 0 ? 1 : 0), e.mark.column + 1, e.msg));
