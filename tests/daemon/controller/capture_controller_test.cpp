@@ -187,6 +187,26 @@ TEST_F(CaptureControllerTest, WatchingAFinishedCaptureEndsAsItEnded) {
             absl::StatusCode::kNotFound);
 }
 
+// GetStatus names the capture as soon as start() returns; a client that watches it at once must get its
+// stream, not NOT_FOUND, although neither its first event nor its manifest may exist yet.
+TEST_F(CaptureControllerTest, TheRunningCaptureIsWatchableAsSoonAsTheStatusNamesIt) {
+  for (int i = 0; i < 5; ++i) {
+    uint64_t token = 0;
+    auto id = controller_->start(request({540}), true, {}, &token);
+    ASSERT_TRUE(id.ok()) << id.status();
+    EXPECT_EQ(controller_->status().capture_id, *id);
+    EventLog watcher;
+    uint64_t watch_token = 0;
+    auto final_events = controller_->watch(*id, false, watcher.callback(), &watch_token);
+    ASSERT_TRUE(final_events.ok()) << final_events.status();
+    EXPECT_TRUE(final_events->empty()) << "a running capture is followed live";
+    ASSERT_TRUE(watcher.waitFor(Type::CaptureFinished));
+    controller_->events().unsubscribe(watch_token);
+    EXPECT_EQ(watcher.events().back().state, "complete");
+    EXPECT_EQ(watcher.count(Type::CaptureFinished), 1);
+  }
+}
+
 class ProcessingControllerTest : public CaptureControllerTest {
  protected:
   void SetUp() override { SetUpDaemon("ok"); }
