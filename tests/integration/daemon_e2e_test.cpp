@@ -227,7 +227,8 @@ TEST_F(DaemonE2eTest, CameraVanishingMidSweepFailsTheCaptureAndKeepsFinishedFram
   EXPECT_TRUE(reopened);
   const std::string id = ev.front()["capture_id"];
   EXPECT_GE(verifyOnDisk(id), 2);
-  // The camera answers again: the daemon reconnects it by itself, and the next capture runs.
+  // The camera answers again: the daemon reconnects it by itself, and the next capture runs. Its retries back
+  // off from 1 s, doubling to 30 s, so the reconnect comes within one back-off interval (≤ 30 s) of the fix.
   EXPECT_EQ(mvhsictl({"set", "ccd", "sim_fault", "none"}).code, 0);
   ASSERT_TRUE(waitFor(
       [&] {
@@ -235,7 +236,7 @@ TEST_F(DaemonE2eTest, CameraVanishingMidSweepFailsTheCaptureAndKeepsFinishedFram
         return d.out.find("CONNECTION_STATE_LOST") == std::string::npos &&
                d.out.find("\"disconnected\"") == std::string::npos;
       },
-      std::chrono::seconds(20)));
+      std::chrono::seconds(40)));
   Result again = mvhsictl({"capture", "--wavelengths", "520", "--no-processing"});
   EXPECT_EQ(again.code, 0) << again.err;
 }
