@@ -190,4 +190,8 @@ double DaemonServer::heartbeatAgeS() const {
   return impl_ && impl_->serving_.load() ? impl_->broadcaster_.heartbeatAgeS() : 0.0;
 }
 
+int DaemonServer::streamsOpenBy(const std::string& client) const {
+  return impl_ ? impl_->limits_.openBy(client) : 0;
+}
+
 }  // namespace mvhsi::daemon

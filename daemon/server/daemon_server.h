@@ -55,6 +55,9 @@ class DaemonServer {
   void shutdown(std::chrono::milliseconds grace);
   // Seconds since the status broadcaster last ran (the systemd watchdog checks it).
   double heartbeatAgeS() const;
+  // Streams open now that count against `client` ("'viewer-1'", "host 127.0.0.1"): what the stream limits
+  // see, so that tests can wait for a stream to be admitted instead of probing with another one.
+  int streamsOpenBy(const std::string& client) const;
 
  private:
   class Impl;

@@ -376,7 +376,15 @@ TEST_F(AuthServerTest, DeviceAndRunStreamsCountAgainstTheStreamLimits) {
     }
     return reader->Finish();
   };
-  // The watchers are admitted asynchronously: wait until they hold the client's share.
+  // The watchers are admitted asynchronously: wait until they hold the client's share before probing (a probe
+  // sent earlier takes a slot itself and can crowd out a watcher that is still being admitted).
+  const auto admitted = [&] {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (server_->streamsOpenBy("'viewer-1'") < kPerClient && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    return server_->streamsOpenBy("'viewer-1'");
+  };
+  ASSERT_EQ(admitted(), kPerClient);
   // Bounded by time, not attempts: on a loaded machine the server may take a while to run the handlers.
   const auto until = [&](grpc::StatusCode code) {
     grpc::Status st;
