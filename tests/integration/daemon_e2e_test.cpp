@@ -9,7 +9,7 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
-#include "tests/integration/processes.h"
+#include "tests/integration/mvhsid_test.h"
 
 namespace mvhsi::testing {
 namespace {
@@ -37,30 +37,10 @@ processing: {{command: ["{}", "{}", "{{capture_dir}}", "{{out_dir}}"], timeout_s
                      processing_mode);
 }
 
-class DaemonE2eTest : public ::testing::Test {
+class DaemonE2eTest : public MvhsidTest {
  protected:
-  void SetUp() override {
-    dir_ = freshTestDir("mvhsi-e2e-");
-    data_ = dir_ / "data";
-  }
-  void TearDown() override {
-    daemon_.reset();
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-
-  void startDaemon(const std::string& config) {
-    ASSERT_TRUE(writeFileAtomic(dir_ / "rig.yaml", config).ok());
-    Daemon d = startMvhsid(MVHSID_PATH, dir_ / "rig.yaml", data_, dir_);
-    daemon_ = std::move(d.process);
-    ASSERT_FALSE(d.server.empty()) << daemon_->err();
-    server_ = d.server;
-  }
-  std::vector<std::string> ctl(std::vector<std::string> args) {
-    args.insert(args.begin(), {MVHSICTL_PATH, "--server", server_, "--timeout", "20"});
-    return args;
-  }
-  Result mvhsictl(std::vector<std::string> args) { return run(ctl(std::move(args)), dir_); }
+  DaemonE2eTest() : MvhsidTest("mvhsi-e2e-") {}
+  void startDaemon(const std::string& config) { startDaemonWith(config); }
   json showJson(const std::string& id) {
     Result r = mvhsictl({"--json", "show", id});
     EXPECT_EQ(r.code, 0) << r.err;
@@ -80,24 +60,11 @@ class DaemonE2eTest : public ::testing::Test {
     }
     return n;
   }
-  // The capture's JSON event lines written so far by a background `mvhsictl --json capture`.
-  static std::vector<json> events(const Process& p) {
-    std::vector<json> out;
-    std::stringstream ss(p.out());
-    std::string line;
-    while (std::getline(ss, line))
-      if (!line.empty() && line[0] == '{') out.push_back(json::parse(line));
-    return out;
-  }
   static int finishedSteps(const Process& p) {
     int n = 0;
     for (const auto& e : events(p)) n += e.value("type", "") == "STEP_FINISHED";
     return n;
   }
-
-  fs::path dir_, data_;
-  std::string server_;
-  std::unique_ptr<Process> daemon_;
 };
 
 TEST_F(DaemonE2eTest, ReferenceAndSubjectCapturesWithProcessingAndVerifiedDownload) {

@@ -14,7 +14,7 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
-#include "tests/integration/processes.h"
+#include "tests/integration/mvhsid_test.h"
 
 namespace mvhsi::testing {
 namespace {
@@ -42,19 +42,6 @@ processing: {{command: ["{}", "{}", "{{capture_dir}}", "{{out_dir}}"], timeout_s
                      MVHSI_TEST_SOURCE_DIR "/tests/daemon/processing/fake_processor.sh", processing_mode);
 }
 
-// The capture's JSON event lines written so far by a background `mvhsictl --json capture`.
-std::vector<json> events(const Process& p) {
-  std::vector<json> out;
-  std::stringstream ss(p.out());
-  std::string line;
-  while (std::getline(ss, line)) {
-    if (line.empty() || line[0] != '{') continue;
-    json e = json::parse(line, nullptr, /*allow_exceptions=*/false);
-    if (!e.is_discarded()) out.push_back(std::move(e));  // the last line may still be half written
-  }
-  return out;
-}
-
 // Whether `pid` runs (exists and is not a zombie waiting for init to reap it).
 bool alive(pid_t pid) {
   std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
@@ -71,30 +58,10 @@ std::string pointOf(const json& e) {
   return type.rfind("STEP_", 0) == 0 ? type + " " + std::to_string(e.value("step", 0)) : type;
 }
 
-class FaultsE2eTest : public ::testing::Test {
+class FaultsE2eTest : public MvhsidTest {
  protected:
-  void SetUp() override {
-    dir_ = freshTestDir("mvhsi-faults-");
-    data_ = dir_ / "data";
-  }
-  void TearDown() override {
-    daemon_.reset();
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-
-  void startDaemon(const std::string& processing_mode = "ok") {
-    ASSERT_TRUE(writeFileAtomic(dir_ / "rig.yaml", rigConfig(processing_mode)).ok());
-    Daemon d = startMvhsid(MVHSID_PATH, dir_ / "rig.yaml", data_, dir_);
-    daemon_ = std::move(d.process);
-    ASSERT_FALSE(d.server.empty()) << daemon_->err();
-    server_ = d.server;
-  }
-  std::vector<std::string> ctl(std::vector<std::string> args) {
-    args.insert(args.begin(), {MVHSICTL_PATH, "--server", server_, "--timeout", "20"});
-    return args;
-  }
-  Result mvhsictl(std::vector<std::string> args) { return run(ctl(std::move(args)), dir_); }
+  FaultsE2eTest() : MvhsidTest("mvhsi-faults-") {}
+  void startDaemon(const std::string& processing_mode = "ok") { startDaemonWith(rigConfig(processing_mode)); }
   std::unique_ptr<Process> startCapture(const std::string& name, std::vector<std::string> extra = {}) {
     std::vector<std::string> args{"--json", "capture", "--no-processing"};
     args.insert(args.end(), extra.begin(), extra.end());
@@ -147,10 +114,6 @@ class FaultsE2eTest : public ::testing::Test {
       EXPECT_EQ(*sha, e["file"]["sha256"].get<std::string>()) << rel;
     }
   }
-
-  fs::path dir_, data_;
-  std::string server_;
-  std::unique_ptr<Process> daemon_;
 };
 
 // The daemon is killed (SIGKILL, no chance to clean up) right after each event of a capture in turn: after
