@@ -1,14 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "core/calib/calibration_file.h"
 
-#include <yaml-cpp/yaml.h>
-
 #include <algorithm>
 #include <ctime>
 #include <random>
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
+#include "core/io/opencv_yaml.h"
 #include "mvhsi/version.h"
 
 namespace mvhsi::calib {
@@ -27,21 +26,6 @@ Status guardCv(std::string_view where, Fn&& fn) {
     // fuzzing: tests/fuzz/corpus/calibration/regress-*).
     return absl::DataLossError(fmt::format("{}: cannot parse calibration YAML ({})", where, e.what()));
   }
-}
-
-// OpenCV 4.6's YAML parser loops forever on some malformed input ("%YAML:1.0\n a:]\ns:\n-", found by
-// fuzzing: tests/fuzz/corpus/calibration/regress-*), so yaml-cpp, which reports such errors, checks the
-// structure first. OpenCV's "%YAML:1.0" directive is not YAML 1.2 syntax and is skipped for that check.
-Status checkYamlStructure(const std::string& text, std::string_view where) {
-  size_t start = 0;
-  if (text.rfind("%YAML:", 0) == 0) start = std::min(text.size(), text.find('\n') + 1);
-  try {
-    (void)YAML::Load(text.substr(start));  // not LoadAll: it never returns on ",sha" (yaml-cpp 0.7)
-  } catch (const YAML::Exception& e) {
-    return absl::DataLossError(fmt::format("{}:{}:{}: not valid YAML ({})", where,
-                                           e.mark.line + 1 + (start > 0 ? 1 : 0), e.mark.column + 1, e.msg));
-  }
-  return OkStatus();
 }
 
 std::string matrixData(const cv::Mat& m) {
@@ -129,18 +113,7 @@ StatusOr<CalibrationIdentity> readCalibrationFile(
         "{}: calibration file has no content_sha256 line (truncated, or not written by mvhsi calibrate)",
         where));
   }
-  // OpenCV 4.6's in-memory parser dereferences null on some texts with a NUL byte (a crash, not an
-  // exception; found by fuzzing: tests/fuzz/corpus/calibration/regress-*). A calibration file is text.
-  if (const size_t nul = text.find('\0'); nul != std::string::npos)
-    return absl::DataLossError(
-        fmt::format("{}: byte {} is NUL: not a text (YAML/XML) calibration file", where, nul));
-  // YAML only, never OpenCV's content sniffing: its XML parser dereferences null on damaged input ("<?xml
-  // vern=" crashes it; found by fuzzing), and mvhsi and OpenCV's calibration samples write YAML.
-  if (const size_t first = text.find_first_not_of(" \t\r\n");
-      first != std::string::npos && text[first] == '<')
-    return absl::InvalidArgumentError(fmt::format(
-        "{}: an XML calibration file; mvhsi reads the YAML form (OpenCV writes it for a .yml name)", where));
-  MVHSI_RETURN_IF_ERROR(checkYamlStructure(text, where));
+  MVHSI_RETURN_IF_ERROR(io::checkOpenCvYamlText(text, where, "calibration"));
   Status st = guardCv(where, [&]() -> Status {
     cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
     if (!fs.isOpened())

@@ -12,6 +12,7 @@
 #include <system_error>
 
 #include "core/base/atomic_file.h"
+#include "core/io/opencv_yaml.h"
 
 namespace mvhsi::registration {
 
@@ -218,6 +219,38 @@ Status saveRegistration(const std::filesystem::path& path, const Registration& r
   return writeFileAtomic(path, j.dump(2) + "\n");
 }
 
+namespace {
+
+// A whole, non-negative number in an int: nlohmann's get<int>() casts 1e60 or 2.5 blindly.
+StatusOr<int> wholeNumber(const nlohmann::json& v, const std::string& name, const std::filesystem::path& path,
+                          int max = std::numeric_limits<int>::max()) {
+  const double d = v.is_number() ? v.get<double>() : -1.0;
+  if (!(d >= 0 && d <= max && d == std::floor(d)))
+    return absl::InvalidArgumentError(fmt::format("{}: '{}' must be a whole number from 0 to {}, got {}",
+                                                  path.string(), name, max, v.dump()));
+  return static_cast<int>(d);
+}
+
+StatusOr<int> countField(const nlohmann::json& j, const char* key, const std::filesystem::path& path) {
+  if (!j.contains(key) || j[key].is_null()) return 0;
+  return wholeNumber(j[key], key, path);
+}
+
+// [width, height] of an image the transform was estimated on, in pixels.
+StatusOr<cv::Size> sizeField(const nlohmann::json& j, const char* key, const std::filesystem::path& path) {
+  constexpr int kMaxSide = 1 << 16;
+  if (!j.contains(key) || j[key].is_null()) return cv::Size();
+  const nlohmann::json& v = j[key];
+  if (!v.is_array() || v.size() != 2)
+    return absl::InvalidArgumentError(
+        fmt::format("{}: '{}' must be [width, height], got {}", path.string(), key, v.dump()));
+  MVHSI_ASSIGN_OR_RETURN(const int w, wholeNumber(v[0], fmt::format("{}[0]", key), path, kMaxSide));
+  MVHSI_ASSIGN_OR_RETURN(const int h, wholeNumber(v[1], fmt::format("{}[1]", key), path, kMaxSide));
+  return cv::Size(w, h);
+}
+
+}  // namespace
+
 StatusOr<Registration> loadRegistration(const std::filesystem::path& path) {
   MVHSI_ASSIGN_OR_RETURN(std::string text, readFile(path));
   Registration r;
@@ -238,22 +271,22 @@ StatusOr<Registration> loadRegistration(const std::filesystem::path& path) {
       auto model = parseModel(j.value("model", std::string("homography")));
       if (!model.ok()) return annotate(model.status(), path.string());
       r.model = *model;
-      r.inliers = j.value("inliers", 0);
-      r.matches = j.value("matches", 0);
+      MVHSI_ASSIGN_OR_RETURN(r.inliers, countField(j, "inliers", path));
+      MVHSI_ASSIGN_OR_RETURN(r.matches, countField(j, "matches", path));
       r.rms_px = j.value("rms_px", 0.0);
       r.median_px = j.value("median_px", 0.0);
       r.max_px = j.value("max_px", 0.0);
-      if (j.contains("moving_size"))
-        r.moving_size = {j["moving_size"][0].get<int>(), j["moving_size"][1].get<int>()};
-      if (j.contains("fixed_size"))
-        r.fixed_size = {j["fixed_size"][0].get<int>(), j["fixed_size"][1].get<int>()};
+      MVHSI_ASSIGN_OR_RETURN(r.moving_size, sizeField(j, "moving_size", path));
+      MVHSI_ASSIGN_OR_RETURN(r.fixed_size, sizeField(j, "fixed_size", path));
     } catch (const nlohmann::json::exception& e) {
       return absl::InvalidArgumentError(
           fmt::format("{}: malformed registration file ({})", path.string(), e.what()));
     }
   } else {
+    MVHSI_RETURN_IF_ERROR(io::checkOpenCvYamlText(text, path.string(), "registration"));
     try {
-      cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
+      cv::FileStorage fs(text,
+                         cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
       const cv::FileNode node = fs["ccd_to_centre_homography"];
       cv::Mat H;
       if (!node.empty()) node >> H;
@@ -267,6 +300,9 @@ StatusOr<Registration> loadRegistration(const std::filesystem::path& path) {
         for (int c = 0; c < 3; ++c) r.moving_to_fixed(i, c) = H.at<double>(i, c);
       }
     } catch (const cv::Exception& e) {
+      return absl::InvalidArgumentError(
+          fmt::format("{}: not a JSON or OpenCV YAML file ({})", path.string(), e.err));
+    } catch (const std::exception& e) {  // OpenCV's parser lets some standard exceptions out, too
       return absl::InvalidArgumentError(
           fmt::format("{}: not a JSON or OpenCV YAML file ({})", path.string(), e.what()));
     }

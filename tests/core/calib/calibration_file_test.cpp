@@ -128,6 +128,20 @@ TEST_F(CalibrationFileTest, XmlAndBinaryFilesAreRefusedBeforeOpenCvParsesThem) {
   EXPECT_NE(messageOf(nul.status()).find("byte 18 is NUL"), std::string::npos) << nul.status();
 }
 
+// Found by fuzzing (tests/fuzz/corpus/calibration/regress-indent-*): OpenCV 4.6's YAML parser never returns
+// when a line is indented less than the first key, and yaml-cpp accepts such a text.
+TEST_F(CalibrationFileTest, AnIndentedFirstKeyIsRefusedBeforeOpenCvLoopsOnIt) {
+  ASSERT_TRUE(writeFileAtomic(dir_ / "indented.yml", "%YAML:1.0\n a: []\ns: -\n").ok());
+  auto r = readCameraCalibration(dir_ / "indented.yml");
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kDataLoss) << r.status();
+  EXPECT_NE(messageOf(r.status()).find("indented.yml:2: the first key is indented"), std::string::npos)
+      << r.status();
+  // OpenCV's own layout (directive, document marker, keys in column 1, nested lines indented) still reads.
+  CalibrationIdentity id = newCalibrationIdentity(clock_, "camera");
+  ASSERT_TRUE(writeCameraCalibration(dir_ / "ok.yml", cal_, &id).ok());
+  EXPECT_TRUE(readCameraCalibration(dir_ / "ok.yml").ok());
+}
+
 TEST_F(CalibrationFileTest, RosCameraInfoHasTheRosLayout) {
   ASSERT_TRUE(writeRosCameraInfo(dir_ / "c.yaml", "centre", cal_.camera).ok());
   auto text = readFile(dir_ / "c.yaml");

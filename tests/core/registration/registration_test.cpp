@@ -7,6 +7,9 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <random>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "core/base/atomic_file.h"
 #include "tests/core/registration/texture.h"
@@ -152,6 +155,31 @@ TEST(Registration, StoredTransformsRoundTrip) {
   auto missing = loadRegistration(dir / "other.yml");
   EXPECT_THAT(messageOf(missing.status()), HasSubstr("ccd_to_centre_homography"));
   EXPECT_EQ(loadRegistration(dir / "none.json").status().code(), absl::StatusCode::kNotFound);
+}
+
+// Stored transforms come from disk: damaged ones are refused with what is wrong, never crash or hang the
+// reader (OpenCV's YAML parser crashes on NUL bytes and XML, and loops on a dedent below the first key).
+TEST(Registration, DamagedStoredTransformsAreRefusedWithTheReason) {
+  TempDir dir;
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {std::string("%YAML:1.0\n---\nccd_to_centre_homography: 1\0\n", 42), "is NUL"},
+      {"<?xml vern=", "an XML registration file"},
+      {"%YAML:1.0\n a: []\ns: -\n", "the first key is indented"},
+      {R"({"schema": "mvhsi.registration/1", "moving_to_fixed": [[1,0,0],[0,1,0],[0,0,1]], "inliers": 1e60})",
+       "'inliers' must be a whole number"},
+      {R"({"schema": "mvhsi.registration/1", "moving_to_fixed": [[1,0,0],[0,1,0],[0,0,1]],
+          "fixed_size": [2000000000, 2]})",
+       "'fixed_size[0]' must be a whole number from 0 to 65536"},
+      {R"({"schema": "mvhsi.registration/1", "moving_to_fixed": [[1,0,0],[0,1,0],[0,0,1]],
+          "moving_size": "big"})",
+       "'moving_size' must be [width, height]"},
+  };
+  for (const auto& [text, reason] : cases) {
+    ASSERT_TRUE(writeFileAtomic(dir / "reg.yml", text).ok());
+    auto r = loadRegistration(dir / "reg.yml");
+    EXPECT_FALSE(r.ok()) << text;
+    EXPECT_THAT(messageOf(r.status()), HasSubstr(reason)) << text;
+  }
 }
 
 TEST(Registration, WarpsMapsIntoTheFixedGrid) {
