@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -40,6 +41,18 @@ class ScratchDir {
 const std::filesystem::path& scratchDir() {
   static const ScratchDir dir;
   return dir.path();
+}
+
+std::vector<std::filesystem::path> corpusFiles(const std::filesystem::path& corpus) {
+  std::vector<std::filesystem::path> files;
+  if (std::filesystem::is_directory(corpus)) {
+    for (const auto& e : std::filesystem::recursive_directory_iterator(corpus))
+      if (e.is_regular_file()) files.push_back(e.path());
+  } else {
+    files.push_back(corpus);
+  }
+  std::sort(files.begin(), files.end());
+  return files;
 }
 
 std::filesystem::path writeScratch(const std::string& name, std::string_view bytes) {

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace mvhsi::fuzz {
 
@@ -18,6 +19,10 @@ inline std::string_view asText(const uint8_t* data, size_t size) {
 
 // The process's scratch directory (created on first use, removed at exit).
 const std::filesystem::path& scratchDir();
+
+// The files of a corpus directory (recursively) or the file itself, sorted: a stable order makes a failure's
+// log reproducible.
+std::vector<std::filesystem::path> corpusFiles(const std::filesystem::path& corpus);
 
 // Writes `bytes` to <scratchDir()>/<name> (truncating) and returns the path.
 std::filesystem::path writeScratch(const std::string& name, std::string_view bytes);
