@@ -106,10 +106,18 @@ StatusOr<drivers::Frame> Sequencer::shootCcd(Run& r, size_t index) {
   Status st = hardware
                   ? devices_.trigger->pulse(config_.trigger_line, seconds(config_.trigger_pulse_ms / 1000))
                   : devices_.ccd->trigger();
-  if (st.ok()) st = awaitExposureEnd(r, start, step.exposure_s, timeout);
-  if (st.ok()) prepareNext(r, index + 1);
+  // A camera that cannot tell when its exposure ends (Aravis, V4L2: Unimplemented) gets no overlap: the next
+  // band is commanded once its frame is in.
+  bool overlapped = false;
+  if (st.ok()) {
+    const Status end = awaitExposureEnd(r, start, step.exposure_s, timeout);
+    overlapped = end.ok();
+    if (!end.ok() && end.code() != Code::kUnimplemented) st = end;
+  }
+  if (overlapped) prepareNext(r, index + 1);
   StatusOr<drivers::Frame> frame =
       st.ok() ? devices_.ccd->waitFrame(timeout, r.control.token()) : StatusOr<drivers::Frame>(st);
+  if (frame.ok() && !overlapped) prepareNext(r, index + 1);
   // Stopped after an error too, so the camera is ready for a retry; the first error wins.
   Status stop = devices_.ccd->stopAcquisition();
   if (!frame.ok()) return frame.status();

@@ -134,7 +134,11 @@ class RecordingCamera final : public drivers::FrameCamera {
   RecordingCamera(drivers::FrameCamera* inner, CallLog& log) : d_(inner), log_(log) {}
   MVHSI_FORWARD_DEVICE(d_)
   cv::Size sensorSize() const override { return d_->sensorSize(); }
-  drivers::FrameCameraCapabilities capabilities() const override { return d_->capabilities(); }
+  drivers::FrameCameraCapabilities capabilities() const override {
+    drivers::FrameCameraCapabilities c = d_->capabilities();
+    c.exposure_end = c.exposure_end && !no_exposure_end;
+    return c;
+  }
   StatusOr<drivers::FrameSettings> configure(const drivers::FrameSettings& s) override {
     return logged(log_, "ccd.configure(" + num(s.exposure_s) + ")", [&] { return d_->configure(s); });
   }
@@ -146,6 +150,7 @@ class RecordingCamera final : public drivers::FrameCamera {
     return logged(log_, "ccd.trigger", [&] { return d_->trigger(); });
   }
   Status waitExposureEnd(std::chrono::nanoseconds t, std::stop_token c) override {
+    if (no_exposure_end) return FrameCamera::waitExposureEnd(t, c);  // Unimplemented
     return logged(log_, "ccd.waitExposureEnd", [&] { return d_->waitExposureEnd(t, c); });
   }
   StatusOr<drivers::Frame> waitFrame(std::chrono::nanoseconds t, std::stop_token c) override {
@@ -154,6 +159,8 @@ class RecordingCamera final : public drivers::FrameCamera {
   Status stopAcquisition() override {
     return logged(log_, "ccd.stopAcquisition", [&] { return d_->stopAcquisition(); });
   }
+  // As a camera that cannot tell when its exposure ends (Aravis, V4L2).
+  bool no_exposure_end = false;
 
  private:
   drivers::FrameCamera* d_;

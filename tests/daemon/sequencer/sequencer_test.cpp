@@ -338,6 +338,21 @@ TEST_F(SequencerTest, WhiteAndDarkFramesInTheSameCapture) {
   EXPECT_EQ(rig_->world()->target(), drivers::simulation::Target::Scene);
 }
 
+// A camera without an exposure-end signal (Aravis, V4L2) gets no overlap: each next band is commanded once
+// the frame is in, and every band is captured.
+TEST_F(SequencerTest, ACameraThatCannotTellTheExposureEndStillCapturesEveryBand) {
+  ccd_->no_exposure_end = true;
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 560, 600};
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
+  EXPECT_THAT(
+      log_->names({"lctf.setWavelength", "ccd.trigger", "ccd.waitFrame"}),
+      ElementsAre("lctf.setWavelength(520)", "ccd.trigger", "ccd.waitFrame", "lctf.setWavelength(560)",
+                  "ccd.trigger", "ccd.waitFrame", "lctf.setWavelength(600)", "ccd.trigger", "ccd.waitFrame"));
+  for (const BandEntry& b : r.manifest.bands) EXPECT_NEAR(marker(r, b.file), b.wavelength_nm, kMarkerTolNm);
+}
+
 TEST_F(SequencerTest, ReferenceCaptureThenSubjectCaptureUsingIt) {
   CaptureRequest ref;
   ref.kind = CaptureKind::Reference;
