@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <iostream>
 #include <map>
+#include <nlohmann/json.hpp>
 
 namespace mvhsi::ctl {
 
@@ -147,6 +148,38 @@ void printCaptures(const v1::ListCapturesResponse& r) {
                              c.processing_state());
 }
 
+namespace {
+
+// Each CCD frame's stream statistics from the manifest (absent for frames of older captures and of a
+// referenced capture): damaged or lost frames and missing packets point at the link.
+void printFrameStreams(const std::string& manifest_json) {
+  const nlohmann::json m = nlohmann::json::parse(manifest_json, nullptr, /*allow_exceptions=*/false);
+  if (!m.is_object() || !m.contains("bands") || !m["bands"].is_array()) return;
+  bool header = false;
+  for (const auto& b : m["bands"]) {
+    if (!b.is_object()) continue;
+    for (const auto& [file_key, stream_key] :
+         {std::pair{"file", "stream"}, std::pair{"white", "white_stream"},
+          std::pair{"dark", "dark_stream"}}) {
+      const auto s = b.find(stream_key);
+      const auto f = b.find(file_key);
+      if (s == b.end() || !s->is_object() || f == b.end() || !f->is_string()) continue;
+      if (!header)
+        std::cout << "frames    stream: frames completed / failed / lost, packets missing / resent\n";
+      header = true;
+      auto n = [&](const char* k) {
+        const auto v = s->find(k);
+        return v != s->end() && v->is_number_unsigned() ? v->get<uint64_t>() : uint64_t(0);
+      };
+      std::cout << fmt::format("  {:<42} {} / {} / {}, {} / {}\n", f->get<std::string>(),
+                               n("completed_frames"), n("failed_frames"), n("lost_frames"),
+                               n("missing_packets"), n("resent_packets"));
+    }
+  }
+}
+
+}  // namespace
+
 void printCapture(const v1::Capture& c) {
   const auto& s = c.summary();
   std::cout << fmt::format("capture   {}\nstate     {}{}\nkind      {} ({} mode)\n", s.id(), s.state(),
@@ -166,6 +199,7 @@ void printCapture(const v1::Capture& c) {
     std::cout << fmt::format("  {:<42} {:>10}  {}{}{}\n", f.path(), humanBytes(f.bytes()),
                              f.sha256().substr(0, 16), f.corrupt() ? "  CORRUPT" : "",
                              f.recovered() ? "  (recovered)" : "");
+  printFrameStreams(c.manifest_json());
 }
 
 Progress::~Progress() { done(); }

@@ -37,6 +37,14 @@ json dslrJson(const DslrEntry& d) {
   return j;
 }
 
+json streamJson(const StreamRecord& s) {
+  return {{"completed_frames", s.completed_frames},
+          {"failed_frames", s.failed_frames},
+          {"lost_frames", s.lost_frames},
+          {"missing_packets", s.missing_packets},
+          {"resent_packets", s.resent_packets}};
+}
+
 json bandJson(const BandEntry& b) {
   json e = {{"index", b.index},
             {"wavelength_nm", b.wavelength_nm},
@@ -58,6 +66,9 @@ json bandJson(const BandEntry& b) {
     e["dark_exposure_s"] = b.dark_exposure_s;
     if (b.dark_gain > 0) e["dark_gain"] = b.dark_gain;
   }
+  if (b.stream) e["stream"] = streamJson(*b.stream);
+  if (b.white_stream) e["white_stream"] = streamJson(*b.white_stream);
+  if (b.dark_stream) e["dark_stream"] = streamJson(*b.dark_stream);
   return e;
 }
 

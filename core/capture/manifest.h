@@ -46,6 +46,18 @@ struct DslrEntry {
   std::string captured_at{};
 };
 
+// A CCD frame's stream statistics as of that frame, over the acquisition that took it (the sequencer starts
+// one per frame): what a GigE Vision / USB3 Vision stream reports (drivers' Frame.stream). Absent in
+// manifests written before they were recorded.
+struct StreamRecord {
+  uint64_t completed_frames = 0;
+  uint64_t failed_frames = 0;  // arrived damaged
+  uint64_t lost_frames = 0;    // never delivered
+  uint64_t missing_packets = 0;
+  uint64_t resent_packets = 0;
+  bool operator==(const StreamRecord&) const = default;
+};
+
 struct BandEntry {
   int index = 0;
   double wavelength_nm = 0;
@@ -63,6 +75,9 @@ struct BandEntry {
   std::string dark;
   double dark_exposure_s = 0;  // a manifest without it: the band's exposure (set so by the reader)
   double dark_gain = 0;        // likewise for the dark frame
+  // The stream statistics of the band's, the white's and the dark's frame (none for frames of a referenced
+  // capture, which keeps its own).
+  std::optional<StreamRecord> stream, white_stream, dark_stream;
 
   // The settings the white and dark frames were taken with. Manifests written before white_gain/dark_gain
   // existed lack them: then the band's `gain` applies, which in a reference capture is the white's.

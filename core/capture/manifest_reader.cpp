@@ -15,6 +15,25 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+// bands[i].stream, white_stream, dark_stream: absent (older manifests) leaves it empty; anything but an
+// object of counters is refused.
+Status parseStream(const JsonFields& band, const char* key, std::optional<StreamRecord>& out) {
+  const json* m = band.member(key);
+  if (!m) return OkStatus();
+  if (!m->is_object())
+    return absl::InvalidArgumentError(
+        fmt::format("{}: '{}' is not an object of counters", band.source(), band.name(key)));
+  const JsonFields f = band.child(*m, key);
+  StreamRecord s;
+  MVHSI_RETURN_IF_ERROR(f.get("completed_frames", s.completed_frames));
+  MVHSI_RETURN_IF_ERROR(f.get("failed_frames", s.failed_frames));
+  MVHSI_RETURN_IF_ERROR(f.get("lost_frames", s.lost_frames));
+  MVHSI_RETURN_IF_ERROR(f.get("missing_packets", s.missing_packets));
+  MVHSI_RETURN_IF_ERROR(f.get("resent_packets", s.resent_packets));
+  out = s;
+  return OkStatus();
+}
+
 StatusOr<BandEntry> parseBand(const JsonFields& f) {
   BandEntry b;
   MVHSI_RETURN_IF_ERROR(f.require("index", b.index));
@@ -34,6 +53,9 @@ StatusOr<BandEntry> parseBand(const JsonFields& f) {
   b.dark_exposure_s = b.exposure_s;  // the daemon takes darks at the band's exposure
   MVHSI_RETURN_IF_ERROR(f.get("dark_exposure_s", b.dark_exposure_s));
   MVHSI_RETURN_IF_ERROR(f.get("dark_gain", b.dark_gain));
+  for (auto [key, out] : {std::pair{"stream", &b.stream}, std::pair{"white_stream", &b.white_stream},
+                          std::pair{"dark_stream", &b.dark_stream}})
+    MVHSI_RETURN_IF_ERROR(parseStream(f, key, *out));
   return b;
 }
 

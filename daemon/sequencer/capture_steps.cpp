@@ -47,6 +47,14 @@ const Status& statusOf(const StatusOr<T>& s) {
   return s.status();
 }
 
+capture::StreamRecord streamRecord(const drivers::StreamStatistics& s) {
+  return {.completed_frames = s.completed_frames,
+          .failed_frames = s.failed_frames,
+          .lost_frames = s.lost_frames,
+          .missing_packets = s.missing_packets,
+          .resent_packets = s.resent_packets};
+}
+
 io::TiffTags softwareInfo() {
   io::TiffTags info;
   info.software = fmt::format("mvhsid {} ({})", kVersion, gitRevision());
@@ -304,14 +312,17 @@ void Sequencer::recordFrame(Run& r, const CaptureStep& step, const FrameRecord& 
   if (step.kind == StepKind::Band) {
     b.file = step.file;
     b.exposure_s = frame.exposure_s;
+    b.stream = streamRecord(frame.stream);
   } else if (step.kind == StepKind::White) {
     b.white = step.file;
     b.white_exposure_s = frame.exposure_s;
     b.white_gain = record.gain;
+    b.white_stream = streamRecord(frame.stream);
   } else {
     b.dark = step.file;
     b.dark_exposure_s = frame.exposure_s;
     b.dark_gain = record.gain;
+    b.dark_stream = streamRecord(frame.stream);
   }
 }
 

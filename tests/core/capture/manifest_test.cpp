@@ -131,6 +131,8 @@ TEST(Manifest, WriterRoundTripsEveryField) {
   b.white_gain = 2;
   b.dark = "reference/dark_03_532.5nm.tiff";
   b.dark_exposure_s = 0;  // a bias frame
+  b.white_stream = StreamRecord{.completed_frames = 1, .missing_packets = 1940, .resent_packets = 12};
+  b.dark_stream = StreamRecord{.completed_frames = 1, .failed_frames = 2, .lost_frames = 3};
   m.bands = {b};
   m.files = {FileEntry{.path = "a", .sha256 = "01", .bytes = 7, .role = "white", .corrupt = true}};
   m.recovered_files = {FileEntry{.path = "b", .sha256 = "02", .bytes = 9, .role = "dark"}};
@@ -144,6 +146,16 @@ TEST(Manifest, WriterRoundTripsEveryField) {
   EXPECT_DOUBLE_EQ(back->bands[0].dark_exposure_s, 0.0);
   EXPECT_TRUE(back->files[0].corrupt);
   EXPECT_EQ(back->recovered_files.at(0).path, "b");
+  EXPECT_FALSE(back->bands[0].stream);  // a reference capture's band has no frame of its own
+  EXPECT_EQ(back->bands[0].white_stream, b.white_stream);
+  EXPECT_EQ(back->bands[0].dark_stream->lost_frames, 3u);
+}
+
+// Manifests written before the stream statistics were recorded read with none.
+TEST(Manifest, AManifestWithoutStreamStatisticsReadsWithNone) {
+  auto m = parseManifest(kDaemonBeforeReferenceGains);
+  ASSERT_TRUE(m.ok()) << m.status();
+  EXPECT_FALSE(m->bands[0].stream || m->bands[0].white_stream || m->bands[0].dark_stream);
 }
 
 struct Broken {
@@ -190,6 +202,10 @@ INSTANTIATE_TEST_SUITE_P(
                "field 'bands[0].index' must be an integer from -2147483648 to 2147483647, got 2.5e+51"},
         Broken{"IndexNotWhole", [](json& j) { j["bands"][0]["index"] = 1.5; },
                "'bands[0].index' must be an integer"},
+        Broken{"StreamNotAnObject", [](json& j) { j["bands"][0]["stream"] = 7; },
+               "'bands[0].stream' is not an object of counters"},
+        Broken{"NegativePacketCount", [](json& j) { j["bands"][0]["dark_stream"]["missing_packets"] = -2; },
+               "field 'bands[0].dark_stream.missing_packets' must be an integer from 0 to"},
         Broken{"NegativeByteCount", [](json& j) { j["files"][0]["bytes"] = -1; },
                "field 'files[0].bytes' must be an integer from 0 to"}),
     [](const ::testing::TestParamInfo<Broken>& p) { return p.param.name; });

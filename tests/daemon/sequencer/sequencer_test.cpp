@@ -353,6 +353,24 @@ TEST_F(SequencerTest, ACameraThatCannotTellTheExposureEndStillCapturesEveryBand)
   for (const BandEntry& b : r.manifest.bands) EXPECT_NEAR(marker(r, b.file), b.wavelength_nm, kMarkerTolNm);
 }
 
+// Every CCD frame's stream statistics (the simulated camera counts its frames) reach the manifest on disk:
+// one acquisition per frame, one frame completed, none damaged or lost.
+TEST_F(SequencerTest, EveryFrameRecordsItsStreamStatisticsInTheManifest) {
+  CaptureRequest req;
+  req.wavelengths_nm = {540, 580};
+  req.white = req.dark = true;
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
+  auto m = store_->readManifest(r.id);
+  ASSERT_TRUE(m.ok()) << m.status();
+  const capture::StreamRecord one_frame{.completed_frames = 1};
+  for (const BandEntry& b : m->bands) {
+    EXPECT_EQ(b.stream, one_frame) << b.file;
+    EXPECT_EQ(b.white_stream, one_frame) << b.white;
+    EXPECT_EQ(b.dark_stream, one_frame) << b.dark;
+  }
+}
+
 TEST_F(SequencerTest, ReferenceCaptureThenSubjectCaptureUsingIt) {
   CaptureRequest ref;
   ref.kind = CaptureKind::Reference;
