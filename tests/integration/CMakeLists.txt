@@ -26,3 +26,16 @@ add_dependencies(test_integration_faults mvhsid mvhsictl)
 target_compile_definitions(test_integration_faults PRIVATE
   MVHSID_PATH="$<TARGET_FILE:mvhsid>" MVHSICTL_PATH="$<TARGET_FILE:mvhsictl>"
   MVHSI_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# A mixed rig against the real mvhsid: the Aravis backend on arv-fake-gv-camera-0.8 (loopback) as the CCD,
+# the VariSpec backend on a pseudo-terminal served by its protocol simulator in the test process as the LCTF.
+# One fake camera at a time: the resource lock of the Aravis integration tests.
+if(ARAVIS_FOUND AND MVHSI_ARV_FAKE_GV_CAMERA)
+  mvhsi_add_gtest(test_integration_mixed_rig SOURCES mixed_rig_e2e_test.cpp
+    LIBS mvhsi_base mvhsi_io mvhsi_drivers_serial_sims nlohmann_json::nlohmann_json
+    LABELS integration TIMEOUT 120 RESOURCE_LOCK aravis_fake_gv_camera)
+  add_dependencies(test_integration_mixed_rig mvhsid mvhsictl)
+  target_compile_definitions(test_integration_mixed_rig PRIVATE
+    MVHSID_PATH="$<TARGET_FILE:mvhsid>" MVHSICTL_PATH="$<TARGET_FILE:mvhsictl>"
+    ARV_FAKE_GV_CAMERA_PATH="${MVHSI_ARV_FAKE_GV_CAMERA}")
+endif()
