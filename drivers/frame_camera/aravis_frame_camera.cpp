@@ -81,8 +81,17 @@ aravis::StreamCounters AravisFrameCamera::streamCounters() const {
 Status AravisFrameCamera::doOpen(std::stop_token cancel) {
   std::lock_guard lock(control_);
   // A session from before a disconnect, then the old connection must be gone before a new one asks for
-  // the camera's control channel.
+  // the camera's control channel. On a camera that stopped answering that takes ~10 s (Aravis 0.8.26: the
+  // stream's last register write, the heartbeat thread's read in flight and the session's leave-control
+  // write each run into the GVCP timeout, 5 x 500 ms, and share the device's I/O lock): waited for at
+  // most close_timeout, so a reopen on a dead camera fails at once and the caller retries.
   retire();
+  if (released_.valid() && released_.wait_for(config_.close_timeout) != std::future_status::ready)
+    return error(Code::kUnavailable,
+                 fmt::format("camera '{}' stopped answering and its last connection is still being released "
+                             "(Aravis' last GVCP writes time out on a camera that is gone); retry in a few "
+                             "seconds, once it is powered and connected again",
+                             config_.connect.camera));
   if (teardown_.joinable()) teardown_.join();
   lost_.store(false);
   return connectAndConfigure(cancel);
@@ -174,6 +183,7 @@ std::shared_future<void> AravisFrameCamera::retire() {
   if (teardown_.joinable()) teardown_.join();
   auto done = std::make_shared<std::promise<void>>();
   std::shared_future<void> released = done->get_future().share();
+  released_ = released;
   const bool stop = acquiring && !lost_.load();
   teardown_ = std::jthread([session = std::move(session_), stream = std::move(stream), done, stop]() mutable {
     // A camera that does not take the stop is gone: no second write to wait out.

@@ -96,6 +96,7 @@ class AravisFrameCamera final : public DeviceBase<FrameCamera> {
   std::mutex control_;  // every call into the ArvCamera / its GenICam tree
   std::unique_ptr<aravis::Session> session_;
   std::jthread teardown_;
+  std::shared_future<void> released_;  // set when teardown_ has let go of the last session and stream
 
   mutable std::mutex mutex_;  // the cached state below
   // The stream of this (or the last) acquisition, kept for the next one; waitFrame holds a reference while

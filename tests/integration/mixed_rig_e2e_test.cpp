@@ -38,7 +38,8 @@ devices:
   lctf: {{backend: varispec, port: "{}", settle_ms: 20, answer_timeout_ms: 600}}
   lamp: {{backend: sim, switching_ms: 20}}
   trigger: {{backend: sim}}
-sequencer: {{mode: lctf, wavelengths_nm: [520, 560, 600], exposure_s: 0.05, frame_retries: 2}}
+sequencer: {{mode: lctf, wavelengths_nm: [520, 560, 600], exposure_s: 0.05, frame_retries: 2,
+            frame_timeout_margin_s: 1}}
 storage: {{reserve_mb: 1}}
 processing: {{enabled: false}}
 )",
@@ -211,6 +212,10 @@ TEST_F(MixedRigE2eTest, CapturesThroughTheFakeCameraAndTheVarispecThenSurvivesTh
   EXPECT_NE(doomed.wait(30s), 0);
   const double fail_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
   RecordProperty("fail_after_kill_s", fmt::format("{:.2f}", fail_s));
+  // At most the frame timeout (0.3 s exposure + 1 s margin), the register probe's or the trigger's GVCP
+  // timeout (≈ 2.5 s), then the reopen gives up after close_timeout_ms (0.5 s) instead of waiting ~10 s
+  // for Aravis to let go of the dead connection.
+  EXPECT_LT(fail_s, 8.0);
   const json last = events(doomed).back();
   EXPECT_EQ(last.value("state", ""), "failed") << last.dump();
   EXPECT_THAT(last.value("error", ""), HasSubstr("ccd (aravis)")) << last.dump();

@@ -301,6 +301,15 @@ TEST_F(AravisGv, ReconnectsAfterTheCameraIsKilledAndRestarted) {
   EXPECT_EQ(cam.waitFrame(10s).status().code(), Code::kUnavailable);  // at once, not after 10 s
   EXPECT_EQ(cam.configure(cam.settings()).status().code(), Code::kUnavailable);
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 500ms);
+  // Reopening the dead camera fails within close_timeout (1 s), not after the ~10 s Aravis takes to let go
+  // of the old connection's objects (their last GVCP writes time out): the caller retries.
+  const auto reopen_t0 = std::chrono::steady_clock::now();
+  const Status reopened = cam.open();
+  const auto reopen_took = std::chrono::steady_clock::now() - reopen_t0;
+  EXPECT_EQ(reopened.code(), Code::kUnavailable) << reopened;
+  EXPECT_NE(messageOf(reopened).find("still being released"), std::string::npos) << reopened;
+  EXPECT_LT(reopen_took, 2s);
+  RecordProperty("reopen_dead_s", std::to_string(std::chrono::duration<double>(reopen_took).count()));
   ASSERT_TRUE(fake->start());
   const auto restarted = std::chrono::steady_clock::now();
   Status opened;
