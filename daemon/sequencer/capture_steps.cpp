@@ -47,6 +47,14 @@ const Status& statusOf(const StatusOr<T>& s) {
   return s.status();
 }
 
+capture::StreamRecord streamRecord(const drivers::StreamStatistics& s) {
+  return {.completed_frames = s.completed_frames,
+          .failed_frames = s.failed_frames,
+          .lost_frames = s.lost_frames,
+          .missing_packets = s.missing_packets,
+          .resent_packets = s.resent_packets};
+}
+
 io::TiffTags softwareInfo() {
   io::TiffTags info;
   info.software = fmt::format("mvhsid {} ({})", kVersion, gitRevision());
@@ -106,10 +114,18 @@ StatusOr<drivers::Frame> Sequencer::shootCcd(Run& r, size_t index) {
   Status st = hardware
                   ? devices_.trigger->pulse(config_.trigger_line, seconds(config_.trigger_pulse_ms / 1000))
                   : devices_.ccd->trigger();
-  if (st.ok()) st = awaitExposureEnd(r, start, step.exposure_s, timeout);
-  if (st.ok()) prepareNext(r, index + 1);
+  // A camera that cannot tell when its exposure ends (Aravis, V4L2: Unimplemented) gets no overlap: the next
+  // band is commanded once its frame is in.
+  bool overlapped = false;
+  if (st.ok()) {
+    const Status end = awaitExposureEnd(r, start, step.exposure_s, timeout);
+    overlapped = end.ok();
+    if (!end.ok() && end.code() != Code::kUnimplemented) st = end;
+  }
+  if (overlapped) prepareNext(r, index + 1);
   StatusOr<drivers::Frame> frame =
       st.ok() ? devices_.ccd->waitFrame(timeout, r.control.token()) : StatusOr<drivers::Frame>(st);
+  if (frame.ok() && !overlapped) prepareNext(r, index + 1);
   // Stopped after an error too, so the camera is ready for a retry; the first error wins.
   Status stop = devices_.ccd->stopAcquisition();
   if (!frame.ok()) return frame.status();
@@ -296,14 +312,17 @@ void Sequencer::recordFrame(Run& r, const CaptureStep& step, const FrameRecord& 
   if (step.kind == StepKind::Band) {
     b.file = step.file;
     b.exposure_s = frame.exposure_s;
+    b.stream = streamRecord(frame.stream);
   } else if (step.kind == StepKind::White) {
     b.white = step.file;
     b.white_exposure_s = frame.exposure_s;
     b.white_gain = record.gain;
+    b.white_stream = streamRecord(frame.stream);
   } else {
     b.dark = step.file;
     b.dark_exposure_s = frame.exposure_s;
     b.dark_gain = record.gain;
+    b.dark_stream = streamRecord(frame.stream);
   }
 }
 

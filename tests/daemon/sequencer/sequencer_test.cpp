@@ -338,6 +338,39 @@ TEST_F(SequencerTest, WhiteAndDarkFramesInTheSameCapture) {
   EXPECT_EQ(rig_->world()->target(), drivers::simulation::Target::Scene);
 }
 
+// A camera without an exposure-end signal (Aravis, V4L2) gets no overlap: each next band is commanded once
+// the frame is in, and every band is captured.
+TEST_F(SequencerTest, ACameraThatCannotTellTheExposureEndStillCapturesEveryBand) {
+  ccd_->no_exposure_end = true;
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 560, 600};
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
+  EXPECT_THAT(
+      log_->names({"lctf.setWavelength", "ccd.trigger", "ccd.waitFrame"}),
+      ElementsAre("lctf.setWavelength(520)", "ccd.trigger", "ccd.waitFrame", "lctf.setWavelength(560)",
+                  "ccd.trigger", "ccd.waitFrame", "lctf.setWavelength(600)", "ccd.trigger", "ccd.waitFrame"));
+  for (const BandEntry& b : r.manifest.bands) EXPECT_NEAR(marker(r, b.file), b.wavelength_nm, kMarkerTolNm);
+}
+
+// Every CCD frame's stream statistics (the simulated camera counts its frames) reach the manifest on disk:
+// one acquisition per frame, one frame completed, none damaged or lost.
+TEST_F(SequencerTest, EveryFrameRecordsItsStreamStatisticsInTheManifest) {
+  CaptureRequest req;
+  req.wavelengths_nm = {540, 580};
+  req.white = req.dark = true;
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
+  auto m = store_->readManifest(r.id);
+  ASSERT_TRUE(m.ok()) << m.status();
+  const capture::StreamRecord one_frame{.completed_frames = 1};
+  for (const BandEntry& b : m->bands) {
+    EXPECT_EQ(b.stream, one_frame) << b.file;
+    EXPECT_EQ(b.white_stream, one_frame) << b.white;
+    EXPECT_EQ(b.dark_stream, one_frame) << b.dark;
+  }
+}
+
 TEST_F(SequencerTest, ReferenceCaptureThenSubjectCaptureUsingIt) {
   CaptureRequest ref;
   ref.kind = CaptureKind::Reference;
