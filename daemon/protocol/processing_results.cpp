@@ -38,6 +38,15 @@ json roiSummary(const json& results) {
     valid["sto2_p95"] = numberOrNull(results["oximetry"], "p95_sto2");
     valid["valid_fraction"] = numberOrNull(results["oximetry"], "valid_fraction");
     out["rois"]["valid"] = valid;
+    // "valid" counts every pixel whose fit succeeded, the background too (the finger scene's black cloth
+    // reads StO2 0 or 1 there); "tissue" is the tissue mask's summary, what kinetics are about.
+    const json tissue = results["oximetry"].value("tissue", json());
+    if (tissue.is_object()) {
+      json t = roiEntry(tissue, false);
+      t["sto2_p05"] = numberOrNull(tissue, "p05_sto2");
+      t["sto2_p95"] = numberOrNull(tissue, "p95_sto2");
+      out["rois"]["tissue"] = t;
+    }
   }
   if (results.contains("regions") && results["regions"].is_array())
     for (const json& r : results["regions"])

@@ -302,8 +302,9 @@ Roi readRoi(const YAML::Node& node, const std::string& file, size_t index, std::
     }
   }
   if (p.status().ok() && !names.insert(r.name).second)
-    p.fail("name",
-           fmt::format("'{}' is used twice (\"valid\", the whole valid region, is always reported)", r.name));
+    p.fail("name", fmt::format("'{}' is used twice (\"valid\", the whole valid region, and \"tissue\", the "
+                               "tissue mask, are always reported)",
+                               r.name));
   errors.keep(p.finish());
   return r;
 }
@@ -316,7 +317,7 @@ std::vector<Roi> readRois(ParamReader& top, Errors& errors) {
     top.fail("rois", fmt::format("must be a list of regions, got {}", describe(n)));
     return rois;
   }
-  std::set<std::string> names = {"valid"};
+  std::set<std::string> names = {"valid", "tissue"};
   for (size_t i = 0; i < n.size() && errors.ok(); ++i)
     rois.push_back(readRoi(n[i], top.file(), i, names, errors));
   return rois;

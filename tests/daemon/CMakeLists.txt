@@ -22,4 +22,5 @@ mvhsi_add_gtest(test_daemon_auth SOURCES auth/auth_units_test.cpp auth/auth_serv
 # Protocol files and the protocol runner on a fake rig with a virtual clock.
 mvhsi_add_gtest(test_daemon_protocol
   SOURCES protocol/protocol_file_test.cpp protocol/runner_test.cpp protocol/runner_interruptions_test.cpp
+    protocol/processing_results_test.cpp
   LIBS mvhsi_daemon_core)
