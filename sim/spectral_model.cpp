@@ -149,11 +149,17 @@ double TissueBand::integrate(const TissueState& s) const {
 // Compiled for AVX2 as well as the baseline and chosen at load time (ifunc): 8 pixels per instruction
 // instead of 4. Only element-wise IEEE add/mul/div/sqrt/max (AVX2 without FMA, nothing reassociated), so
 // both versions give bit-identical frames.
-__attribute__((target_clones("avx2", "default"))) void TissueBand::integrate(const float* __restrict sto2,
-                                                                             const float* __restrict thb,
-                                                                             const float* __restrict scatter,
-                                                                             int n,
-                                                                             float* __restrict out) const {
+// No clones in sanitized builds: the ifunc resolver runs while the loader relocates, before the sanitizer's
+// runtime is up, and crashes there.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__SANITIZE_ADDRESS__) && \
+    !defined(__SANITIZE_THREAD__)
+#define MVHSI_SIM_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define MVHSI_SIM_CLONES
+#endif
+MVHSI_SIM_CLONES void TissueBand::integrate(const float* __restrict sto2, const float* __restrict thb,
+                                            const float* __restrict scatter, int n,
+                                            float* __restrict out) const {
   float c[ReflectanceCurve::kDegree + 1];
   for (int k = 0; k <= ReflectanceCurve::kDegree; ++k) c[k] = float(r_.c[size_t(k)]);
   const float alpha = float(r_.alpha), beta = float(r_.beta), q_min = float(r_.q_min);

@@ -19,7 +19,8 @@ namespace {
 
 constexpr int kBlock = 128;
 
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__) && \
+    !defined(__SANITIZE_THREAD__)
 #define MVHSI_OXI_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
 #define MVHSI_OXI_CLONES

@@ -87,7 +87,8 @@ struct BandParams {
 
 // One row of one band, branch-free so it vectorises. Double arithmetic with one rounding to float at the end,
 // so R is exact to float32 precision.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__) && \
+    !defined(__SANITIZE_THREAD__)
 __attribute__((target_clones("arch=x86-64-v3", "default")))
 #endif
 void calibrateRow(const BandParams& p, const float* __restrict I, const float* __restrict W,
