@@ -70,6 +70,7 @@ void addLog(ReportData& r, const json& d) {
 
 ReportData collect(const std::vector<json>& documents) {
   ReportData r;
+  std::map<uint64_t, double> sweep_middle;  // event seq → its sweep_middle_offset_s
   for (const json& d : documents) {
     const std::string name = d.value("name", "");
     const json b = d.value("doc", json::object());
@@ -84,11 +85,17 @@ ReportData collect(const std::vector<json>& documents) {
           s.length_s = b.value("active_s", 0.0);
           s.end = b;
         }
+    // A capture's StO2 stands for the middle of its spectral sweep (its event says how far after its start),
+    // not for its start: five bands take seconds while StO2 may change percent per second.
+    if (name == "event" && b.value("sweep_middle_offset_s", json()).is_number())
+      sweep_middle[d.value("seq", uint64_t{0})] = b["sweep_middle_offset_s"].get<double>();
     if (name == "event_update") {
+      const auto mid = sweep_middle.find(b.value("event_seq", uint64_t{0}));
+      const double t_s = b.value("protocol_time_s", 0.0) + (mid == sweep_middle.end() ? 0.0 : mid->second);
       const json rois = b.value("rois", json::object());
       for (const auto& [roi, v] : rois.items())
         if (v.is_object() && v.value("sto2_mean", json()).is_number())
-          r.series[roi].push_back({b.value("protocol_time_s", 0.0), 100 * v["sto2_mean"].get<double>()});
+          r.series[roi].push_back({t_s, 100 * v["sto2_mean"].get<double>()});
     }
     addLog(r, d);
   }

@@ -2,6 +2,8 @@
 // The manifest's writer (exact JSON; keys sorted by nlohmann's object map).
 #include "core/capture/manifest.h"
 
+#include <cctype>
+#include <cstdio>
 #include <ctime>
 
 namespace mvhsi::capture {
@@ -15,6 +17,45 @@ std::string formatUtc(std::chrono::system_clock::time_point t) {
   gmtime_r(&secs, &tm);
   return fmt::format("{:04}-{:02}-{:02}T{:02}:{:02}:{:02}.{:03}Z", tm.tm_year + 1900, tm.tm_mon + 1,
                      tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, int(((ms % 1000) + 1000) % 1000));
+}
+
+std::optional<std::chrono::system_clock::time_point> parseUtc(std::string_view text) {
+  std::tm tm{};
+  int consumed = 0;
+  const std::string t(text);
+  if (std::sscanf(t.c_str(), "%4d-%2d-%2dT%2d:%2d:%2d%n", &tm.tm_year, &tm.tm_mon, &tm.tm_mday, &tm.tm_hour,
+                  &tm.tm_min, &tm.tm_sec, &consumed) != 6)
+    return std::nullopt;
+  std::string_view rest = text.substr(static_cast<size_t>(consumed));
+  double fraction = 0;
+  if (!rest.empty() && rest.front() == '.') {
+    size_t digits = 1;
+    while (digits < rest.size() && std::isdigit(static_cast<unsigned char>(rest[digits]))) ++digits;
+    if (digits == 1) return std::nullopt;
+    fraction = std::stod(std::string(rest.substr(0, digits)));
+    rest.remove_prefix(digits);
+  }
+  if (rest != "Z" || tm.tm_mon < 1 || tm.tm_mon > 12 || tm.tm_mday < 1 || tm.tm_mday > 31 ||
+      tm.tm_hour > 23 || tm.tm_min > 59 || tm.tm_sec > 60)
+    return std::nullopt;
+  tm.tm_year -= 1900;
+  tm.tm_mon -= 1;
+  const std::time_t secs = timegm(&tm);
+  return std::chrono::system_clock::from_time_t(secs) +
+         std::chrono::duration_cast<std::chrono::system_clock::duration>(
+             std::chrono::duration<double>(fraction));
+}
+
+std::optional<double> sweepMiddleOffsetS(const Manifest& m) {
+  const auto start = parseUtc(m.started_at);
+  if (!start || m.bands.empty()) return std::nullopt;
+  double sum = 0;
+  for (const BandEntry& b : m.bands) {
+    const auto exposure_start = parseUtc(b.captured_at);
+    if (!exposure_start) return std::nullopt;
+    sum += std::chrono::duration<double>(*exposure_start - *start).count() + b.exposure_s / 2;
+  }
+  return sum / static_cast<double>(m.bands.size());
 }
 
 json toJson(const FileEntry& f) {

@@ -141,5 +141,13 @@ StatusOr<Manifest> readManifest(const std::filesystem::path& capture_dir,
 
 // "2026-12-14T17:11:20.123Z"
 std::string formatUtc(std::chrono::system_clock::time_point t);
+// The inverse (fractional seconds optional); nullopt for anything else.
+std::optional<std::chrono::system_clock::time_point> parseUtc(std::string_view text);
+
+// Seconds from the capture's start to the middle of its spectral sweep: the mean over the bands of each
+// exposure's middle (a band's captured_at is the start of its exposure). A cube is not taken at one instant
+// (five bands take ~2 s while StO2 may change 5 %/s), and its StO2 stands for that time. Nullopt without
+// bands or with timestamps that do not parse.
+std::optional<double> sweepMiddleOffsetS(const Manifest& m);
 
 }  // namespace mvhsi::capture

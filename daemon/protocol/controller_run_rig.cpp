@@ -4,6 +4,7 @@
 #include <regex>
 
 #include "core/base/atomic_file.h"
+#include "core/capture/manifest.h"
 
 namespace mvhsi::daemon::protocol {
 
@@ -110,6 +111,7 @@ StatusOr<CaptureOutcome> ControllerRunRig::capture(const CaptureRequest& request
     o.started_at = m->started_at;
     o.finished_at = m->finished_at;
     if (m->scene) o.scene_time_s = m->scene->second;
+    o.sweep_middle_offset_s = capture::sweepMiddleOffsetS(*m);
   }
   return o;
 }

@@ -81,6 +81,10 @@ void ProtocolRunner::Execution::writeDescriptors() {
          {"late_s", key("number", "s", "start after its slot")},
          {"duration_s", key("number", "s", "capture start to end")},
          {"scene_time_s", key("number", "s", "simulated rigs: the scene's time at the capture's start")},
+         {"sweep_middle_offset_s",
+          key("number", "s",
+              "from the capture's start to the middle of its spectral sweep: the time its StO2 "
+              "stands for")},
          {"state", key("string", "", "complete | aborted | failed")}}}});
   record(doc::kDescriptor,
          {{"name", "processed"},

@@ -26,7 +26,8 @@ struct CaptureOutcome {
   absl::StatusCode code = absl::StatusCode::kOk;  // of the failure (Unavailable: a device was lost)
   bool processing_queued = false;
   std::string started_at, finished_at;
-  std::optional<double> scene_time_s;  // simulated rigs: the scene time at the capture's start
+  std::optional<double> scene_time_s;           // simulated rigs: the scene time at the capture's start
+  std::optional<double> sweep_middle_offset_s;  // from the start to the middle of the spectral sweep
 };
 
 // A capture's processing ended: its state and, when complete, processed/results.json.

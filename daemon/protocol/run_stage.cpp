@@ -292,6 +292,7 @@ ProtocolRunner::Execution::Next ProtocolRunner::Execution::capture(const Stage& 
       {"finished_at", o->finished_at},
       {"processing", o->processing_queued ? "queued" : "none"}};
   if (o->scene_time_s) body["scene_time_s"] = *o->scene_time_s;
+  if (o->sweep_middle_offset_s) body["sweep_middle_offset_s"] = *o->sweep_middle_offset_s;
   auto d = write(doc::kEvent, std::move(body));
   std::optional<ProcessingResult> early;
   {

@@ -71,12 +71,14 @@ stages:
   - {name: reperfusion, duration_s: 240, cadence_s: 10, resumable: false, prompt: Release the cuff.}
 )";
 
-// One subject capture: when it was planned and taken, the scene's time at its start, measured StO2 and the
-// truth at that time (%), and the truth's range over the sweep's band exposures (the cube is not taken at
-// one instant: five bands over ~2 s, while StO2 rises ~5 %/s just after the release).
+// One subject capture: when it was planned and taken, the scene's time at its start, how long after its start
+// the middle of its spectral sweep came (the time its StO2 stands for, and the report's time axis: the cube
+// is not taken at one instant, five bands over ~2 s while StO2 rises ~5 %/s just after the release),
+// measured StO2 and the truth at the sweep's middle (%), and the truth's range over the band exposures.
 struct Capture {
   std::string stage;
-  double planned_s = 0, protocol_s = 0, late_s = 0, scene_s = 0, measured_pct = 0, truth_pct = 0;
+  double planned_s = 0, protocol_s = 0, late_s = 0, scene_s = 0, mid_s = 0, measured_pct = 0, truth_pct = 0;
+  double t() const { return protocol_s + mid_s; }  // on the report's axis
   double sweep_lo_pct = 0, sweep_hi_pct = 0;
   double error() const { return measured_pct - truth_pct; }
   // How far the measurement lies outside what the scene showed during the sweep.
@@ -91,14 +93,14 @@ double secondsOfDay(const std::string& iso) {
   return 3600 * std::stod(t.substr(0, 2)) + 60 * std::stod(t.substr(3, 2)) + std::stod(t.substr(6));
 }
 
-// The truth's range over every band's exposure (the manifest's captured_at ends it), on the scene's clock.
+// The truth's range over every band's exposure (the manifest's captured_at starts it), on the scene's clock.
 void sweepRange(Capture& c, const json& manifest, const sim::OcclusionCourse& course) {
   const double start = secondsOfDay(manifest["started_at"]);
   c.sweep_lo_pct = c.sweep_hi_pct = c.truth_pct;
   for (const json& b : manifest["bands"]) {
-    double end = secondsOfDay(b["captured_at"]) - start;
-    if (end < 0) end += 86400;  // past midnight
-    for (double t : {end - b["exposure_s"].get<double>(), end}) {
+    double begin = secondsOfDay(b["captured_at"]) - start;
+    if (begin < 0) begin += 86400;  // past midnight
+    for (double t : {begin, begin + b["exposure_s"].get<double>()}) {
       const double s = 100 * course.sto2(c.scene_s + t);
       c.sweep_lo_pct = std::min(c.sweep_lo_pct, s);
       c.sweep_hi_pct = std::max(c.sweep_hi_pct, s);
@@ -130,7 +132,8 @@ std::vector<Capture> subjectCaptures(const std::vector<json>& docs, const sim::O
     c.planned_s += c.protocol_s - e["stage_time_s"].get<double>();  // onto the protocol axis
     const auto u = updates.find(d["seq"].get<int>());
     c.measured_pct = u == updates.end() ? NAN : 100 * u->second["rois"]["tissue"]["sto2_mean"].get<double>();
-    c.truth_pct = 100 * course.sto2(c.scene_s);
+    c.mid_s = e.value("sweep_middle_offset_s", NAN);
+    c.truth_pct = 100 * course.sto2(c.scene_s + c.mid_s);
     const fs::path manifest = data / "captures" / e["capture_id"].get<std::string>() / "manifest.json";
     sweepRange(c, json::parse(slurp(manifest)), course);
     out.push_back(c);
@@ -140,7 +143,7 @@ std::vector<Capture> subjectCaptures(const std::vector<json>& docs, const sim::O
 
 std::vector<StO2Sample> samples(const std::vector<Capture>& cs, bool truth) {
   std::vector<StO2Sample> out;
-  for (const Capture& c : cs) out.push_back({c.protocol_s, truth ? c.truth_pct : c.measured_pct});
+  for (const Capture& c : cs) out.push_back({c.t(), truth ? c.truth_pct : c.measured_pct});
   return out;
 }
 
@@ -194,15 +197,18 @@ TEST_F(ProtocolKineticsE2eTest, OcclusionKineticsMatchTheScenesTimeCourseThrough
   const std::vector<Capture> caps = subjectCaptures(docs, course, data_);
   ASSERT_EQ(caps.size(), 6u + 12u + 24u) << "every slot of the cadence is taken";
   std::printf(
-      "stage        planned_s  actual_s  late_s  scene_s  measured  truth  error  sweep truth  "
+      "stage        planned_s  actual_s  late_s  scene_s  mid_s  measured  truth  error  sweep truth  "
       "outside (StO2 %%)\n");
   double max_err = 0, max_sweep_err = 0, max_late = 0, max_axis = 0;
   std::map<std::string, double> stage_err;  // max |e_i| per stage
   for (const Capture& c : caps) {
-    std::printf("%-12s %9.1f %9.2f %7.2f %8.2f %9.2f %6.2f %+6.2f  %5.2f–%5.2f %6.2f\n", c.stage.c_str(),
-                c.planned_s, c.protocol_s, c.late_s, c.scene_s, c.measured_pct, c.truth_pct, c.error(),
-                c.sweep_lo_pct, c.sweep_hi_pct, c.sweepError());
+    std::printf("%-12s %9.1f %9.2f %7.2f %8.2f %6.2f %9.2f %6.2f %+6.2f  %5.2f–%5.2f %6.2f\n",
+                c.stage.c_str(), c.planned_s, c.protocol_s, c.late_s, c.scene_s, c.mid_s, c.measured_pct,
+                c.truth_pct, c.error(), c.sweep_lo_pct, c.sweep_hi_pct, c.sweepError());
     ASSERT_TRUE(std::isfinite(c.measured_pct)) << "capture at " << c.protocol_s << " s was not processed";
+    // Five 0.2 s bands with tuning between them: the sweep's middle lies inside the capture.
+    EXPECT_GT(c.mid_s, 0.5) << "capture at " << c.protocol_s << " s";
+    EXPECT_LT(c.mid_s, 5.0) << "capture at " << c.protocol_s << " s";
     max_err = std::max(max_err, std::abs(c.error()));
     stage_err[c.stage] = std::max(stage_err[c.stage], std::abs(c.error()));
     max_sweep_err = std::max(max_sweep_err, c.sweepError());
@@ -233,7 +239,7 @@ TEST_F(ProtocolKineticsE2eTest, OcclusionKineticsMatchTheScenesTimeCourseThrough
   EXPECT_NEAR(ph.release_s, 180, 0.5);
   const json at_samples = oximetry::toJson(oximetry::occlusionKinetics(samples(caps, true), ph));
   const json continuous = oximetry::toJson(
-      oximetry::occlusionKinetics(denseTruth(course, caps.back().protocol_s), OcclusionPhases{60, 180}));
+      oximetry::occlusionKinetics(denseTruth(course, caps.back().t()), OcclusionPhases{60, 180}));
 
   // Levels: a min, max or mean over a phase's samples moves by at most the largest |e_i| among them; the
   // overshoot (peak − baseline) by the sum of the two. Times: sampling every cadence places an extreme or a
@@ -268,12 +274,11 @@ TEST_F(ProtocolKineticsE2eTest, OcclusionKineticsMatchTheScenesTimeCourseThrough
   };
   std::vector<Capture> occl, rise;
   for (const Capture& c : caps)
-    if (c.protocol_s >= ph.occlusion_start_s && c.protocol_s < ph.release_s) occl.push_back(c);
+    if (c.t() >= ph.occlusion_start_s && c.t() < ph.release_s) occl.push_back(c);
   const double nadir_t = ph.occlusion_start_s + get(measured, "time_to_nadir_s");
   const double peak_t = ph.release_s + get(measured, "time_to_peak_s");
   for (const Capture& c : caps)  // kinetics.h: from the nadir to the peak, the samples it fitted
-    if (std::abs(c.protocol_s - nadir_t) < 1e-6 || (c.protocol_s >= ph.release_s && c.protocol_s <= peak_t))
-      rise.push_back(c);
+    if (std::abs(c.t() - nadir_t) < 1e-6 || (c.t() >= ph.release_s && c.t() <= peak_t)) rise.push_back(c);
   slopeCheck("desaturation_slope_pct_per_min", occl);
   slopeCheck("reperfusion_slope_pct_per_min", rise);
   for (const char* key : {"ischaemic_area_pct_s", "hyperaemic_area_pct_s"})

@@ -58,6 +58,40 @@ constexpr const char* kByHand = R"({
   "bands": [{"index": 0, "wavelength_nm": 540, "exposure_s": 0.3, "file": "spectral/b.tiff", "dark": "d.tiff"}],
   "files": [{"path": "spectral/b.tiff", "sha256": "cc", "role": "band"}]})";
 
+TEST(Manifest, UtcTimestampsReadBackAsWritten) {
+  const auto t = std::chrono::system_clock::time_point(std::chrono::milliseconds(1798156417205));
+  const std::string text = formatUtc(t);
+  EXPECT_EQ(text, "2026-12-24T23:53:37.205Z");
+  const auto back = parseUtc(text);
+  ASSERT_TRUE(back.has_value());
+  EXPECT_NEAR(std::chrono::duration<double>(*back - t).count(), 0.0, 1e-6);
+  EXPECT_TRUE(parseUtc("2026-12-25T00:33:37Z").has_value());
+  for (const char* bad : {"", "2026-12-25", "2026-12-25T00:33:37", "2026-13-25T00:33:37Z",
+                          "2026-12-25T00:33:37.Z", "2026-12-25T00:33:37.2Zjunk"})
+    EXPECT_FALSE(parseUtc(bad).has_value()) << bad;
+}
+
+// A cube's StO2 stands for the middle of its sweep: with bands whose exposures start 0.1, 0.6 and 1.1 s after
+// the capture's start and last 0.2 s, that is 0.7 s.
+TEST(Manifest, TheSweepsMiddleIsTheMeanOfTheExposuresMiddles) {
+  Manifest m;
+  m.started_at = "2026-12-25T00:00:10.000Z";
+  for (const char* at :
+       {"2026-12-25T00:00:10.100Z", "2026-12-25T00:00:10.600Z", "2026-12-25T00:00:11.100Z"}) {
+    BandEntry b;
+    b.exposure_s = 0.2;
+    b.captured_at = at;
+    m.bands.push_back(b);
+  }
+  const auto mid = sweepMiddleOffsetS(m);
+  ASSERT_TRUE(mid.has_value());
+  EXPECT_NEAR(*mid, 0.7, 1e-9);
+  m.bands[1].captured_at = "not a time";
+  EXPECT_FALSE(sweepMiddleOffsetS(m).has_value());
+  m.bands.clear();
+  EXPECT_FALSE(sweepMiddleOffsetS(m).has_value());
+}
+
 TEST(Manifest, ReadsWhatTheDaemonWroteBeforeReferenceGains) {
   auto m = parseManifest(kDaemonBeforeReferenceGains);
   ASSERT_TRUE(m.ok()) << m.status();
