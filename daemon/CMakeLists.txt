@@ -12,7 +12,7 @@ target_link_libraries(mvhsi_daemon_core PUBLIC
 target_sources(mvhsi_daemon_core PRIVATE
   devices/device_manager.cpp devices/device_supervisor.cpp processing/child_process.cpp
   processing/processing_runner.cpp preview/preview_hub.cpp
-  controller/event_hub.cpp controller/capture_controller.cpp controller/capture_controller_rig.cpp controller/capture_query.cpp
+  controller/event_hub.cpp controller/capture_controller.cpp controller/capture_controller_rig.cpp controller/capture_controller_processing.cpp controller/capture_query.cpp
   controller/daemon_status.cpp controller/operator_prompts.cpp controller/request_checks.cpp)
 
 # Protocol runs (daemon/protocol): the shipped protocols are embedded from daemon/protocols/*.yaml.

@@ -18,13 +18,14 @@ constexpr Names<CaptureState, 5> kStates{{{CaptureState::InProgress, "in_progres
                                           {CaptureState::Aborted, "aborted"},
                                           {CaptureState::Failed, "failed"}}};
 constexpr Names<SpectralMode, 2> kModes{{{SpectralMode::Lctf, "lctf"}, {SpectralMode::Ol490, "ol490"}}};
-constexpr Names<ProcessingState, 7> kProcessing{{{ProcessingState::None, ""},
+constexpr Names<ProcessingState, 8> kProcessing{{{ProcessingState::None, ""},
                                                  {ProcessingState::Queued, "queued"},
                                                  {ProcessingState::Running, "running"},
                                                  {ProcessingState::Complete, "complete"},
                                                  {ProcessingState::Failed, "failed"},
                                                  {ProcessingState::Interrupted, "interrupted"},
-                                                 {ProcessingState::Skipped, "skipped"}}};
+                                                 {ProcessingState::Skipped, "skipped"},
+                                                 {ProcessingState::Cancelled, "cancelled"}}};
 
 template <typename E, size_t N>
 std::string_view nameOf(const Names<E, N>& names, E value) {

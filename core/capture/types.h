@@ -20,8 +20,9 @@ enum class CaptureState { InProgress, Complete, Incomplete, Aborted, Failed };
 enum class SpectralMode { Lctf, Ol490 };
 
 // Post-capture processing of a capture: "" (none) | "queued" | "running" | "complete" | "failed" |
-// "interrupted" (the daemon stopped during it) | "skipped" (processing is off).
-enum class ProcessingState { None, Queued, Running, Complete, Failed, Interrupted, Skipped };
+// "interrupted" (the daemon stopped during it) | "skipped" (processing is off) | "cancelled" (a client or
+// the capture's protocol run cancelled it: CancelProcessing).
+enum class ProcessingState { None, Queued, Running, Complete, Failed, Interrupted, Skipped, Cancelled };
 
 std::string_view toString(CaptureKind kind);
 std::string_view toString(CaptureState state);

@@ -34,6 +34,7 @@ constexpr std::array kRules = {
     RpcRule{"/mvhsi.v1.Captures/DeleteCapture", A, true, "id,force"},
     RpcRule{"/mvhsi.v1.Captures/DownloadFile", V, false, ""},
     RpcRule{"/mvhsi.v1.Captures/ProcessCapture", O, true, "id"},
+    RpcRule{"/mvhsi.v1.Captures/CancelProcessing", O, true, "id,reason"},
     RpcRule{"/mvhsi.v1.Captures/AcknowledgePrompt", O, true, "capture_id,prompt_id"},
 
     RpcRule{"/mvhsi.v1.Preview/StreamPreview", O, true, "source,fps,max_frames"},

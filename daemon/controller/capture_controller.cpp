@@ -33,12 +33,6 @@ absl::StatusCode codeForState(CaptureState state, const std::string& error) {
   return absl::StatusCode::kInternal;
 }
 
-absl::StatusCode codeForProcessing(ProcessingState state) {
-  if (state == ProcessingState::Complete) return absl::StatusCode::kOk;
-  if (state == ProcessingState::Interrupted) return absl::StatusCode::kAborted;
-  return absl::StatusCode::kInternal;
-}
-
 // CAPTURE_FINISHED of a capture that finished before this daemon's event history began.
 DaemonEvent finishedEvent(const Manifest& m) {
   DaemonEvent e;
@@ -305,14 +299,12 @@ void CaptureController::captureThread(CapturePlan plan, bool skip_processing) {
     Status st = catalogue_.setProcessing(r.id, pstate, skip_processing ? "not requested" : "", "");
     if (!st.ok()) log_->warn("capture {}: {}", r.id, messageOf(st));
   }
-  {
-    // Idle before the final event goes out: a client that starts the next capture as soon as it sees
-    // CAPTURE_FINISHED must not be told that this one is still running.
-    std::lock_guard lock(mutex_);
-    capture_running_ = false;
-  }
-  publishFinal(r, process);
+  // Idle before the final event goes out: a client that starts the next capture as soon as it sees
+  // CAPTURE_FINISHED must not be told that this one is still running. Queued under the same lock: a client
+  // that cancels the processing as soon as it sees the event finds it queued.
   std::lock_guard lock(mutex_);
+  capture_running_ = false;
+  publishFinal(r, process);
   if (process) {
     processing_queue_.push_back(r.id);
     status_.processing_queued = int(processing_queue_.size());
@@ -342,93 +334,6 @@ Status CaptureController::process(const std::string& id, EventHub::Callback subs
   return OkStatus();
 }
 
-void CaptureController::processingThread(std::stop_token stop) {
-  for (;;) {
-    std::string id;
-    {
-      std::unique_lock lock(mutex_);
-      cv_.wait(lock, stop, [&] { return !processing_queue_.empty(); });
-      if (stop.stop_requested()) {
-        for (const auto& queued : processing_queue_)
-          (void)catalogue_.setProcessing(queued, ProcessingState::Interrupted,
-                                         "the daemon stopped before processing started",
-                                         formatUtc(clock_.wallNow()));
-        return;
-      }
-      id = processing_queue_.front();
-      processing_queue_.pop_front();
-      processing_now_ = id;
-      status_.processing_capture_id = id;
-      status_.processing_stage = "starting";
-      status_.processing_fraction = 0;
-      status_.processing_queued = int(processing_queue_.size());
-    }
-    auto m = store_.readManifest(id);
-    ProcessingOutcome outcome;
-    if (!m.ok()) {
-      outcome.state = ProcessingState::Failed;
-      outcome.error = messageOf(m.status());
-    } else {
-      (void)catalogue_.setProcessing(id, ProcessingState::Running, "", "");
-      DaemonEvent started;
-      started.type = Type::ProcessingStarted;
-      started.capture_id = id;
-      started.time = formatUtc(clock_.wallNow());
-      started.message = "processing started";
-      events_.publish(started);
-      ProcessingJob job{id, store_.captureDir(id), store_.root(), m->files, regionsFor(*m)};
-      std::stop_source job_stop;
-      std::stop_callback link(stop, [&job_stop] { job_stop.request_stop(); });
-      {
-        std::lock_guard lock(mutex_);
-        processing_cancel_ = &job_stop;
-      }
-      outcome = runner_.run(
-          job,
-          [&](const ProcessingProgress& p) {
-            DaemonEvent e;
-            e.type = Type::ProcessingProgress;
-            e.capture_id = id;
-            e.stage = p.stage;
-            e.fraction = std::max(0.0, p.fraction);
-            e.message = p.message;
-            e.time = formatUtc(clock_.wallNow());
-            {
-              std::lock_guard lock(mutex_);
-              if (!p.stage.empty()) status_.processing_stage = p.stage;
-              if (p.fraction >= 0) status_.processing_fraction = p.fraction;
-            }
-            events_.publish(e);
-          },
-          job_stop.get_token());
-      std::lock_guard lock(mutex_);
-      processing_cancel_ = nullptr;
-    }
-    (void)catalogue_.setProcessing(id, outcome.state, outcome.error, formatUtc(clock_.wallNow()));
-    DaemonEvent done;
-    done.type = Type::ProcessingFinished;
-    done.capture_id = id;
-    done.state = std::string(toString(outcome.state));
-    done.error = outcome.error;
-    done.fraction = 1.0;
-    done.time = formatUtc(clock_.wallNow());
-    done.message = outcome.state == ProcessingState::Complete
-                       ? fmt::format("processing complete ({:.1f} s)", outcome.duration_s)
-                       : fmt::format("processing {}: {}", toString(outcome.state), outcome.error);
-    done.code = codeForProcessing(outcome.state);
-    std::lock_guard lock(mutex_);
-    processing_now_.clear();
-    status_.processing_capture_id.clear();
-    status_.processing_stage.clear();
-    status_.processing_fraction = 0;
-    if (outcome.state != ProcessingState::Complete)
-      status_.last_error = "processing " + id + ": " + outcome.error;
-    // Published under the lock, with the run already over: a client that reprocesses as soon as it sees
-    // this event is not refused as "already being processed", and its new run cannot receive this event.
-    events_.publish(done);
-  }
-}
-
 StatusOr<std::vector<DaemonEvent>> CaptureController::watch(const std::string& id, bool include_processing,
                                                             EventHub::Callback subscriber, uint64_t* token) {
   // The running capture is watchable from the moment the status names it, before its first event and its
@@ -450,19 +355,12 @@ StatusOr<std::vector<DaemonEvent>> CaptureController::watch(const std::string& i
   const CatalogueEntry& entry = **row;
   if (entry.processing_state != ProcessingState::Complete &&
       entry.processing_state != ProcessingState::Failed &&
-      entry.processing_state != ProcessingState::Interrupted)
+      entry.processing_state != ProcessingState::Interrupted &&
+      entry.processing_state != ProcessingState::Cancelled)
     return events;
   events.front().processing_follows = true;
-  DaemonEvent done;
-  done.type = Type::ProcessingFinished;
-  done.capture_id = id;
-  done.state = std::string(toString(entry.processing_state));
-  done.error = entry.processing_error;
-  done.fraction = 1.0;
+  DaemonEvent done = processingFinished(id, entry.processing_state, entry.processing_error);
   done.time = entry.processing_finished_at;
-  done.message = "processing " + std::string(toString(entry.processing_state)) +
-                 (entry.processing_error.empty() ? "" : ": ") + entry.processing_error;
-  done.code = codeForProcessing(entry.processing_state);
   events.push_back(std::move(done));
   return events;
 }
@@ -486,37 +384,6 @@ Status CaptureController::stopAfterStep(const std::string& id, const std::string
     return absl::FailedPreconditionError(fmt::format("capture {} is not running", id));
   control_->stopAfterStep(reason);
   return OkStatus();
-}
-
-void CaptureController::cancelProcessing(const std::vector<std::string>& ids, const std::string& reason) {
-  std::vector<std::string> dropped;
-  {
-    std::lock_guard lock(mutex_);
-    for (const std::string& id : ids) {
-      auto it = std::find(processing_queue_.begin(), processing_queue_.end(), id);
-      if (it != processing_queue_.end()) {
-        processing_queue_.erase(it);
-        dropped.push_back(id);
-      } else if (id == processing_now_ && processing_cancel_) {
-        processing_cancel_->request_stop();  // ends "interrupted"; processingThread reports it
-      }
-    }
-    status_.processing_queued = int(processing_queue_.size());
-  }
-  for (const std::string& id : dropped) {
-    const std::string error = "cancelled: " + reason;
-    (void)catalogue_.setProcessing(id, ProcessingState::Interrupted, error, formatUtc(clock_.wallNow()));
-    DaemonEvent done;
-    done.type = Type::ProcessingFinished;
-    done.capture_id = id;
-    done.state = "interrupted";
-    done.error = error;
-    done.fraction = 1.0;
-    done.time = formatUtc(clock_.wallNow());
-    done.message = "processing interrupted: " + error;
-    done.code = absl::StatusCode::kAborted;
-    events_.publish(done);
-  }
 }
 
 std::filesystem::path CaptureController::regionsFor(const Manifest& m) const {

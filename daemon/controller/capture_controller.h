@@ -8,6 +8,7 @@
 
 #include <condition_variable>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -84,8 +85,19 @@ class CaptureController {
   void releaseRig(const std::string& run_id);
   // Lets the running capture `id` finish its step, then ends it aborted (a run stopping with the daemon).
   Status stopAfterStep(const std::string& id, const std::string& reason);
-  // Drops these captures from the processing queue and stops the one processing among them; each ends
-  // "interrupted" with `reason` (a PROCESSING_FINISHED event says so).
+  // The CancelProcessing RPC: drops the queued processing of capture `id` or stops its running one (the
+  // child or the worker's job is killed, nothing of it is published); it ends "cancelled", error
+  // "cancelled by the operator[: reason]", with a PROCESSING_FINISHED event and in the catalogue. `ended` is
+  // called once with the state it had (Queued or Running), its final state (Cancelled, or what it ended as
+  // if it finished first) and its recorded error: at once for a queued one, from the processing thread when
+  // a running one has stopped (possibly before this returns). InvalidArgument for a malformed id or reason,
+  // NotFound for an unknown capture, FailedPrecondition naming its processing state when none is queued or
+  // running; `ended` is not called then.
+  using CancelDone =
+      std::function<void(ProcessingState previous, ProcessingState final_state, const std::string& error)>;
+  Status cancelProcessing(const std::string& id, const std::string& reason, CancelDone ended);
+  // The same for a protocol run's captures that are still queued or running (the others are left alone);
+  // each ends "cancelled" with the error "cancelled: <reason>".
   void cancelProcessing(const std::vector<std::string>& ids, const std::string& reason);
 
   // SIGTERM: finish the running step, then stop; processing is interrupted. Blocks until both threads ended.
@@ -104,6 +116,14 @@ class CaptureController {
  private:
   void captureThread(CapturePlan plan, bool skip_processing);
   void processingThread(std::stop_token stop);
+  // One job of the processing thread: runs it unless it was cancelled meanwhile.
+  ProcessingOutcome processJob(const std::string& id, std::stop_token shutdown);
+  // Ends the job processingThread ran: catalogue, event, waiters of a cancel.
+  void finishJob(const std::string& id, ProcessingOutcome outcome);
+  // The cancel of one capture with `error` as its recorded error; see cancelProcessing().
+  Status cancelJob(const std::string& id, const std::string& error, CancelDone ended);
+  DaemonEvent processingFinished(const std::string& id, ProcessingState state,
+                                 const std::string& error) const;
   void onProgress(const ProgressEvent& ev);
   void onDeviceEvent(const DeviceEvent& ev);
   void publishDevicePrompt(const OperatorPrompt& prompt);
@@ -142,7 +162,10 @@ class CaptureController {
   int reconfiguring_ = 0;  // property writes and scene loads under way (start() waits for them)
   std::deque<std::string> processing_queue_;
   std::string processing_now_;
-  std::stop_source* processing_cancel_ = nullptr;    // of the running job
+  // The running job's cancel (a new source per job), the error it is to record and who waits for its end.
+  std::stop_source processing_cancel_;
+  std::string processing_cancel_error_;
+  std::vector<CancelDone> processing_cancel_waiters_;
   std::string rig_holder_, rig_holder_description_;  // the protocol run that holds the rig
   std::jthread processing_thread_;
 };

@@ -138,12 +138,17 @@ class OutputLog {
   std::deque<std::string> tail_;
 };
 
-// What the exit says, as the outcome's state and error.
-void classify(const ChildExit& exit, const ProcessingConfig& config, ProcessingOutcome& out) {
+// What the exit says, as the outcome's state and error; `user_cancel`: the stop was a user's cancel, not the
+// daemon's shutdown.
+void classify(const ChildExit& exit, bool user_cancel, const ProcessingConfig& config,
+              ProcessingOutcome& out) {
   out.exit_code = exit.exit_code;
   out.signal = exit.signal;
   out.state = ProcessingState::Failed;
-  if (exit.cancelled) {
+  if (exit.cancelled && user_cancel) {
+    out.state = ProcessingState::Cancelled;
+    out.error = "processing cancelled";
+  } else if (exit.cancelled) {
     out.state = ProcessingState::Interrupted;
     out.error = "processing stopped: the daemon is shutting down; reprocess the capture later";
   } else if (exit.timed_out) {
@@ -172,8 +177,16 @@ void indexResults(const fs::path& partial, ProcessingOutcome& out) {
   }
 }
 
-// processed.partial becomes processed/ after a complete run, processed.failed/ otherwise.
+// processed.partial becomes processed/ after a complete run, processed.failed/ after a failed or
+// interrupted one; a cancelled one's is removed (nothing of it is published).
 void keepResultsDir(const ProcessingJob& job, const fs::path& partial, ProcessingOutcome& out) {
+  if (out.state == ProcessingState::Cancelled) {
+    std::error_code ec;
+    fs::remove_all(partial, ec);
+    if (!ec) return;
+    out.state = ProcessingState::Failed;
+    out.error += fmt::format("; cannot remove {}: {}", partial.string(), ec.message());
+  }
   const fs::path done = job.capture_dir / "processed";
   const fs::path failed = job.capture_dir / "processed.failed";
   Status moved = replaceDir(partial, out.state == ProcessingState::Complete ? done : failed);
@@ -219,11 +232,11 @@ bool parseDoneLine(const std::string& line, DoneLine* done) {
 }
 
 // What the worker's exit or done line says about the job.
-void classifyWorker(const ChildExit& exit, const DoneLine& done, const ProcessingConfig& config,
-                    ProcessingOutcome& out) {
+void classifyWorker(const ChildExit& exit, const DoneLine& done, bool user_cancel,
+                    const ProcessingConfig& config, ProcessingOutcome& out) {
   if (!exit.running) {
-    classify(exit, config, out);
-    if (out.state == ProcessingState::Complete) {
+    classify(exit, user_cancel, config, out);
+    if (out.state == ProcessingState::Complete) {  // it exited 0 by itself in the middle of a job
       out.state = ProcessingState::Failed;
       out.error = "the processing worker exited before finishing the capture";
     }
@@ -261,8 +274,13 @@ void ProcessingRunner::warmUp() {
 
 ProcessingOutcome ProcessingRunner::run(const ProcessingJob& job,
                                         const std::function<void(const ProcessingProgress&)>& progress,
-                                        std::stop_token cancel) {
+                                        std::stop_token shutdown, std::stop_token cancel) {
   using Steady = std::chrono::steady_clock;
+  // The child is stopped on either; which one it was decides the outcome (a user's cancel wins: it was
+  // asked for this capture).
+  std::stop_source stop;
+  std::stop_callback on_shutdown(shutdown, [&stop] { stop.request_stop(); });
+  std::stop_callback on_cancel(cancel, [&stop] { stop.request_stop(); });
   const auto t0 = Steady::now();
   ProcessingOutcome out;
   out.state = ProcessingState::Failed;
@@ -299,14 +317,14 @@ ProcessingOutcome ProcessingRunner::run(const ProcessingJob& job,
     ChildExit exit;
     if (sent.ok()) {
       exit = worker_->wait(
-          deadline, seconds(config_.kill_grace_s), cancel, on_line,
+          deadline, seconds(config_.kill_grace_s), stop.get_token(), on_line,
           [&](const std::string& l, bool is_stdout) { return is_stdout && parseDoneLine(l, &done); });
     } else {
       exit = worker_->wait(Steady::now(), seconds(config_.kill_grace_s), {}, on_line);  // stops what is left
       exit.timed_out = false;
     }
     finish();
-    classifyWorker(exit, done, config_, out);
+    classifyWorker(exit, done, cancel.stop_requested(), config_, out);
     if (!sent.ok()) out.error = messageOf(sent);
     if (!exit.running) worker_.reset();  // restarted below, before the next capture comes
   } else {
@@ -329,12 +347,13 @@ ProcessingOutcome ProcessingRunner::run(const ProcessingJob& job,
       fs::remove_all(partial, ec);
       return finish();
     }
-    const ChildExit exit = child->wait(deadline, seconds(config_.kill_grace_s), cancel, on_line);
+    const ChildExit exit = child->wait(deadline, seconds(config_.kill_grace_s), stop.get_token(), on_line);
     finish();
-    classify(exit, config_, out);
+    classify(exit, cancel.stop_requested(), config_, out);
   }
   verifyRawFiles(job, out);
-  if (out.state != ProcessingState::Complete && !log.tail().empty())
+  if (out.state != ProcessingState::Complete && out.state != ProcessingState::Cancelled &&
+      !log.tail().empty())
     out.error += "; last output: " + log.tail();
   log.close();
   indexResults(partial, out);
@@ -343,7 +362,8 @@ ProcessingOutcome ProcessingRunner::run(const ProcessingJob& job,
     log_->info("processing {}: complete in {:.1f} s", job.capture_id, out.duration_s);
   else
     log_->warn("processing {}: {}: {}", job.capture_id, toString(out.state), out.error);
-  if (!cancel.stop_requested()) warmUp();  // a worker that died is replaced now, not when a capture waits
+  // A worker that died or was cancelled is replaced now, not when a capture waits; not while shutting down.
+  if (!shutdown.stop_requested()) warmUp();
   return out;
 }
 

@@ -4,7 +4,9 @@
 // SIGKILL after kill_grace_s), cancellable (daemon shutdown). It writes into <capture>/processed.partial,
 // renamed to <capture>/processed only when it exits 0 — so a failed or crashed run never leaves a partial
 // processed/ (it becomes processed.failed/ for inspection) and never touches the raw capture: the raw frames
-// are read-only and their checksums are verified after the run. A complete run's files are recorded with
+// are read-only and their checksums are verified after the run. A cancelled run (CancelProcessing: `cancel`
+// requested) is stopped the same way, but its processed.partial/ is removed, not kept: a cancelled capture
+// publishes nothing new (an earlier processed/ stays as it was). A complete run's files are recorded with
 // their sizes and checksums in processed/files.json (core/capture/processed_files.h).
 //
 // With config.worker_command (mvhsid's default: `mvhsi fuse --serve --progress json --rig {rig}`) the
@@ -51,7 +53,8 @@ struct ProcessingProgress {
 };
 
 struct ProcessingOutcome {
-  capture::ProcessingState state = capture::ProcessingState::Failed;  // Complete, Failed or Interrupted
+  // Complete, Failed, Interrupted (shutdown) or Cancelled.
+  capture::ProcessingState state = capture::ProcessingState::Failed;
   std::string error;   // what went wrong, with the log's last lines
   int exit_code = -1;  // when it exited
   int signal = 0;      // when it was killed
@@ -69,10 +72,12 @@ class ProcessingRunner {
   ProcessingRunner(const ProcessingRunner&) = delete;
   ProcessingRunner& operator=(const ProcessingRunner&) = delete;
 
-  // Blocks until the command ends, times out, or `cancel` is requested.
+  // Blocks until the command ends, times out, or is stopped: by `shutdown` (the daemon stops: Interrupted,
+  // the worker is not restarted) or by `cancel` (a user's cancel: Cancelled, the worker is restarted at once
+  // so the next capture finds it warm). Both stop the child's (or the worker's) whole process group.
   ProcessingOutcome run(const ProcessingJob& job,
                         const std::function<void(const ProcessingProgress&)>& progress,
-                        std::stop_token cancel = {});
+                        std::stop_token shutdown = {}, std::stop_token cancel = {});
 
   // argv with placeholders replaced ({capture_dir}, {out_dir}, {capture_id}, {data_root}, {rig},
   // {regions}).

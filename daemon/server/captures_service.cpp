@@ -125,4 +125,24 @@ grpc::ServerWriteReactor<v1::CaptureEvent>* CapturesService::ProcessCapture(
   return stream;
 }
 
+// Answers when the processing has ended (the controller calls back from its processing thread), without
+// holding a gRPC thread while the child is stopped.
+grpc::ServerUnaryReactor* CapturesService::CancelProcessing(CallbackServerContext* ctx,
+                                                            const v1::CancelProcessingRequest* req,
+                                                            v1::CancelProcessingResponse* resp) {
+  auto* reactor = ctx->DefaultReactor();
+  const std::string id = req->id();
+  Status st = controller_.cancelProcessing(
+      id, req->reason(),
+      [reactor, resp, id](ProcessingState previous, ProcessingState final_state, const std::string& error) {
+        resp->set_capture_id(id);
+        resp->set_previous_state(toProto(previous));
+        resp->set_state(toProto(final_state));
+        resp->set_error(error);
+        reactor->Finish(grpc::Status::OK);
+      });
+  if (!st.ok()) reactor->Finish(toGrpc(st));
+  return reactor;
+}
+
 }  // namespace mvhsi::daemon

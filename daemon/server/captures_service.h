@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// mvhsi.v1.Captures: start, watch, abort, query, download, delete and reprocess captures. Requests are
-// converted and handed to the controller (what runs) or the capture query (what is stored).
+// mvhsi.v1.Captures: start, watch, abort, query, download, delete and reprocess captures, cancel processing.
+// Requests are converted and handed to the controller (what runs) or the capture query (what is stored).
 #pragma once
 
 #include "daemon/controller/capture_controller.h"
@@ -32,6 +32,9 @@ class CapturesService final : public ::mvhsi::v1::Captures::CallbackService {
                                                         const v1::DownloadFileRequest* req) override;
   grpc::ServerWriteReactor<v1::CaptureEvent>* ProcessCapture(grpc::CallbackServerContext* ctx,
                                                              const v1::ProcessCaptureRequest* req) override;
+  grpc::ServerUnaryReactor* CancelProcessing(grpc::CallbackServerContext* ctx,
+                                             const v1::CancelProcessingRequest* req,
+                                             v1::CancelProcessingResponse* resp) override;
   grpc::ServerUnaryReactor* AcknowledgePrompt(grpc::CallbackServerContext* ctx,
                                               const v1::AcknowledgePromptRequest* req,
                                               v1::AcknowledgePromptResponse* resp) override;

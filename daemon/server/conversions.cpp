@@ -75,6 +75,8 @@ pb::ProcessingState toProto(ProcessingState state) {
       return pb::PROCESSING_STATE_INTERRUPTED;
     case ProcessingState::Skipped:
       return pb::PROCESSING_STATE_SKIPPED;
+    case ProcessingState::Cancelled:
+      return pb::PROCESSING_STATE_CANCELLED;
   }
   return pb::PROCESSING_STATE_UNSPECIFIED;
 }

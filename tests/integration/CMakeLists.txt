@@ -18,7 +18,8 @@ add_dependencies(test_integration_capture_format mvhsid mvhsictl mvhsi)
 target_compile_definitions(test_integration_capture_format PRIVATE
   MVHSID_PATH="$<TARGET_FILE:mvhsid>" MVHSICTL_PATH="$<TARGET_FILE:mvhsictl>")
 
-# Faults against the real daemon: kill -9 at every step of a capture, SIGTERM during processing, a device
+# Faults against the real daemon: kill -9 at every step of a capture, SIGTERM during processing, a cancelled
+# processing, a device
 # timeout, corrupt frames (docs/storage.md, "Faults, each a test").
 mvhsi_add_gtest(test_integration_faults SOURCES faults_e2e_test.cpp
   LIBS mvhsi_base nlohmann_json::nlohmann_json LABELS integration TIMEOUT 150)

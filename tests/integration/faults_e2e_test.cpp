@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // Faults against the real mvhsid on the simulated rig, driven by the real mvhsictl: kill -9 at every point of
-// a capture's event stream, SIGTERM while processing runs, a device that stops answering, a corrupt frame.
+// a capture's event stream, SIGTERM while processing runs, a cancelled processing, a device that stops
+// answering, a corrupt frame.
 // After each: the daemon is up (or restarts cleanly on the same data root), the catalogue lists exactly the
 // capture directories with their manifests' states, every frame a client was told is written is on disk with
 // the checksum it was told, and the client got an error that says what happened.
@@ -230,6 +231,65 @@ TEST_F(FaultsE2eTest, SigtermDuringProcessingInterruptsItCleanlyAndItCanBeRunAga
   EXPECT_EQ(json::parse(after.out)["summary"]["processing_state"], "complete");
   EXPECT_TRUE(fs::exists(data_ / "captures" / id / "processed" / "bands.txt"));
   expectManifestChecksumsHold(id);
+}
+
+// A client cancels a capture's running processing (mvhsictl process --cancel): the processing's whole
+// process group is stopped, the capture's stream ends with PROCESSING_FINISHED cancelled, the capture shows
+// processing "cancelled", nothing of that run is kept, the raw capture is untouched, and the same daemon
+// processes the capture again to the end. (fake_processor.sh hang-once: the first run hangs, the next is ok.)
+TEST_F(FaultsE2eTest, CancelledProcessingEndsCancelledAndTheCaptureCanBeProcessedAgain) {
+  startDaemon("hang-once");
+  Process capture(ctl({"--json", "capture", "--wavelengths", "520", "--wait"}), dir_ / "capture.out",
+                  dir_ / "capture.err");
+  ASSERT_TRUE(waitFor(
+      [&] {
+        const auto ev = events(capture);
+        return std::any_of(ev.begin(), ev.end(),
+                           [](const json& e) { return e.value("type", "") == "PROCESSING_PROGRESS"; });
+      },
+      std::chrono::seconds(20)))
+      << capture.err();
+  const std::string id = events(capture).front()["capture_id"];
+  const fs::path child_pid_file = data_ / "captures" / id / "processed.partial" / "child.pid";
+  ASSERT_TRUE(waitFor([&] { return fs::exists(child_pid_file); }, std::chrono::seconds(5)));
+  const pid_t grandchild = std::stoi(slurp(child_pid_file));
+
+  Result cancel = mvhsictl({"--json", "process", "--cancel", id, "--reason", "wrong site"});
+  ASSERT_EQ(cancel.code, 0) << cancel.err;
+  const json answer = json::parse(cancel.out);
+  EXPECT_EQ(answer.value("previous_state", ""), "PROCESSING_STATE_RUNNING");
+  EXPECT_EQ(answer.value("state", ""), "PROCESSING_STATE_CANCELLED");
+  EXPECT_EQ(answer.value("error", ""), "cancelled by the operator: wrong site");
+  const auto client_exit = capture.wait(std::chrono::seconds(10));
+  ASSERT_TRUE(client_exit.has_value());
+  EXPECT_NE(*client_exit, 0);  // not reported as processed
+  const auto ev = events(capture);
+  EXPECT_EQ(ev.back().value("type", ""), "PROCESSING_FINISHED");
+  EXPECT_EQ(ev.back().value("state", ""), "cancelled");
+  EXPECT_TRUE(waitFor([&] { return !alive(grandchild); }, std::chrono::seconds(5)));
+
+  Result show = mvhsictl({"--json", "show", id});
+  ASSERT_EQ(show.code, 0) << show.err;
+  const json c = json::parse(show.out);
+  EXPECT_EQ(c["summary"]["state"], "complete");
+  EXPECT_EQ(c["summary"]["processing_state"], "cancelled");
+  EXPECT_EQ(c["summary"]["processing_error"], "cancelled by the operator: wrong site");
+  for (const char* d : {"processed", "processed.partial", "processed.failed"})
+    EXPECT_FALSE(fs::exists(data_ / "captures" / id / d)) << d;
+  expectManifestChecksumsHold(id);
+
+  Result nothing = mvhsictl({"process", "--cancel", id});
+  EXPECT_EQ(nothing.code, 1);
+  EXPECT_THAT(nothing.err, HasSubstr("FAILED_PRECONDITION"));
+  EXPECT_THAT(nothing.err, HasSubstr("its processing is cancelled"));
+
+  Result again = mvhsictl({"process", id});
+  EXPECT_EQ(again.code, 0) << again.err;
+  Result after = mvhsictl({"--json", "show", id});
+  EXPECT_EQ(json::parse(after.out)["summary"]["processing_state"], "complete");
+  EXPECT_TRUE(fs::exists(data_ / "captures" / id / "processed" / "bands.txt"));
+  expectManifestChecksumsHold(id);
+  expectCatalogueMatchesDirectories();
 }
 
 // The CCD stops answering mid-sweep (every frame from the second on times out): the frame is taken again,

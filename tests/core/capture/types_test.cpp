@@ -37,7 +37,8 @@ TEST(CaptureTypes, EveryValueHasTheStringTheFilesUse) {
                                     {ProcessingState::Complete, "complete"},
                                     {ProcessingState::Failed, "failed"},
                                     {ProcessingState::Interrupted, "interrupted"},
-                                    {ProcessingState::Skipped, "skipped"}},
+                                    {ProcessingState::Skipped, "skipped"},
+                                    {ProcessingState::Cancelled, "cancelled"}},
                                    parseProcessingState);
 }
 

@@ -237,6 +237,15 @@ TEST_F(AuthServerTest, EachRoleReachesTheHandlersItMay) {
   }
   EXPECT_TRUE(reader->Finish().ok());
 
+  // Cancelling processing is an operator's mutating call: audited with its key fields, whatever it answers.
+  pb::CancelProcessingRequest cancel;
+  cancel.set_id(existing_);
+  cancel.set_reason("test of the audit");
+  pb::CancelProcessingResponse cancel_resp;
+  ctx = context(token_[Role::Operator]);
+  EXPECT_EQ(pb::Captures::NewStub(channel_)->CancelProcessing(ctx.get(), cancel, &cancel_resp).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);  // it was never processed
+
   pb::DeleteCaptureRequest del;
   del.set_id(existing_);
   pb::DeleteCaptureResponse del_resp;
@@ -258,6 +267,9 @@ TEST_F(AuthServerTest, EachRoleReachesTheHandlersItMay) {
   EXPECT_TRUE(has({R"("principal":"operator-1")", R"("rpc":"Captures/StartCapture")", R"("phase":"finished")",
                    R"("outcome":"OK")"}));
   EXPECT_TRUE(has({R"("principal":"admin-1")", R"("rpc":"Captures/DeleteCapture")", existing_}));
+  EXPECT_TRUE(has({R"("principal":"operator-1")", R"("rpc":"Captures/CancelProcessing")", existing_,
+                   "test of the audit", "FAILED_PRECONDITION"}));
+
   // Reads are not audited.
   EXPECT_FALSE(has({R"("rpc":"Daemon/GetStatus")"}));
 }

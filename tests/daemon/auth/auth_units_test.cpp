@@ -52,6 +52,7 @@ constexpr Expected kExpected[] = {
     {"/mvhsi.v1.Captures/DeleteCapture", "admin", true},
     {"/mvhsi.v1.Captures/DownloadFile", "viewer", false},
     {"/mvhsi.v1.Captures/ProcessCapture", "operator", true},
+    {"/mvhsi.v1.Captures/CancelProcessing", "operator", true},
     {"/mvhsi.v1.Captures/AcknowledgePrompt", "operator", true},
     {"/mvhsi.v1.Preview/StreamPreview", "operator", true},
     {"/mvhsi.v1.Scenes/ListScenes", "viewer", false},

@@ -7,8 +7,14 @@
 #   crash   dies of SIGSEGV
 #   hang    leaves a grandchild behind (its pid in OUT_DIR/child.pid) and never exits
 #   tamper  tries to modify a raw frame of the capture, then exits 0
+#   hang-once  as hang the first time a capture is processed, as ok after that (the marker is a file
+#              beside the data root's captures/ folder: nothing in the capture directory changes)
 set -u
 mode=$1 capture=$2 out=$3
+if [ "$mode" = hang-once ]; then
+  marker="$capture/../../hung-once-$(basename "$capture")"
+  if [ -e "$marker" ]; then mode=ok; else : > "$marker"; mode=hang; fi
+fi
 case "$mode" in
   ok)
     echo '{"stage": "reconstruct", "fraction": 0.25, "message": "matching views"}'

@@ -38,7 +38,8 @@ class ProcessingRunnerTest : public testing::TempDirTest {
     ASSERT_TRUE(f.ok());
     job_ = ProcessingJob{kId, store_->captureDir(kId), dir_, {*f}};
   }
-  ProcessingOutcome run(const std::string& mode, double timeout_s = 20) {
+  // `cancel_at`: a user's cancel is requested when the command reports this progress stage.
+  ProcessingOutcome run(const std::string& mode, double timeout_s = 20, const std::string& cancel_at = "") {
     ProcessingConfig c;
     c.command = {script().string(), mode, "{capture_dir}", "{out_dir}"};
     c.timeout_s = timeout_s;
@@ -46,7 +47,17 @@ class ProcessingRunnerTest : public testing::TempDirTest {
     ProcessingRunner runner(
         c, std::make_shared<spdlog::logger>("t", std::make_shared<spdlog::sinks::null_sink_mt>()));
     return runner.run(
-        job_, [&](const ProcessingProgress& p) { progress_.push_back(p); }, stop_.get_token());
+        job_,
+        [&](const ProcessingProgress& p) {
+          progress_.push_back(p);
+          if (!cancel_at.empty() && p.stage == cancel_at) {
+            // hang mode wrote its grandchild's pid before this line; the directory goes with the cancel.
+            if (auto pid = readFile(dir("processed.partial") / "child.pid"); pid.ok())
+              grandchild_ = std::stoi(*pid);
+            cancel_.request_stop();
+          }
+        },
+        stop_.get_token(), cancel_.get_token());
   }
   fs::path dir(const char* name) { return store_->captureDir(kId) / name; }
 
@@ -54,8 +65,25 @@ class ProcessingRunnerTest : public testing::TempDirTest {
   std::unique_ptr<CaptureStore> store_;
   ProcessingJob job_;
   std::vector<ProcessingProgress> progress_;
-  std::stop_source stop_;
+  std::stop_source stop_, cancel_;
+  pid_t grandchild_ = 0;
 };
+
+// Whether `pid` runs (exists and is not a zombie). SIGKILL is delivered asynchronously and an orphan may
+// linger as a zombie until init reaps it, so callers wait for this to turn false.
+bool running(pid_t pid) {
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  if (!std::getline(stat, line)) return false;
+  const auto close = line.rfind(')');
+  return close != std::string::npos && close + 2 < line.size() && line[close + 2] != 'Z' &&
+         line[close + 2] != 'X';
+}
+
+bool stopsRunning(pid_t pid) {
+  for (int i = 0; i < 250 && running(pid); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  return !running(pid);
+}
 
 TEST_F(ProcessingRunnerTest, SuccessfulRunBecomesProcessedAndItsProgressIsReported) {
   const ProcessingOutcome o = run("ok");
@@ -126,18 +154,8 @@ TEST_F(ProcessingRunnerTest, TimeoutKillsTheWholeProcessGroup) {
   auto pid_text = readFile(dir("processed.failed") / "child.pid");
   ASSERT_TRUE(pid_text.ok());
   const pid_t child = std::stoi(*pid_text);
-  // The grandchild (`sleep 60 &`) went down with its group: nothing is left running. SIGKILL is delivered
-  // asynchronously and the orphan may linger as a zombie until init reaps it, so wait for that state.
-  auto running = [&] {
-    std::ifstream stat("/proc/" + std::to_string(child) + "/stat");
-    std::string line;
-    if (!std::getline(stat, line)) return false;
-    const auto close = line.rfind(')');
-    return close != std::string::npos && close + 2 < line.size() && line[close + 2] != 'Z' &&
-           line[close + 2] != 'X';
-  };
-  for (int i = 0; i < 100 && running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  EXPECT_FALSE(running());
+  // The grandchild (`sleep 60 &`) went down with its group: nothing is left running.
+  EXPECT_TRUE(stopsRunning(child));
 }
 
 TEST_F(ProcessingRunnerTest, DaemonShutdownInterruptsProcessing) {
@@ -145,6 +163,31 @@ TEST_F(ProcessingRunnerTest, DaemonShutdownInterruptsProcessing) {
   const ProcessingOutcome o = run("hang");
   EXPECT_EQ(o.state, ProcessingState::Interrupted);
   EXPECT_THAT(o.error, HasSubstr("shutting down"));
+}
+
+// A user's cancel stops the command's whole process group; the run ends cancelled (not failed), publishes
+// nothing (no processed.partial/ or processed.failed/ is left, an earlier processed/ stays as it was) and
+// the raw capture is untouched.
+TEST_F(ProcessingRunnerTest, CancelStopsTheProcessGroupAndPublishesNothing) {
+  ASSERT_EQ(run("ok").state, ProcessingState::Complete);
+  const std::string earlier = *readFile(dir("processed") / "bands.txt");
+  const std::string raw_sha = job_.raw_files.at(0).sha256;
+  const ProcessingOutcome o = run("hang", 20, "waiting");
+  EXPECT_EQ(o.state, ProcessingState::Cancelled) << o.error;
+  EXPECT_EQ(o.error, "processing cancelled");
+  ASSERT_GT(grandchild_, 0);
+  EXPECT_TRUE(stopsRunning(grandchild_));
+  EXPECT_FALSE(fs::exists(dir("processed.partial")));
+  EXPECT_FALSE(fs::exists(dir("processed.failed")));
+  EXPECT_EQ(*readFile(dir("processed") / "bands.txt"), earlier);
+  EXPECT_EQ(sha256File(dir("spectral/band_00_520nm.tiff")).value(), raw_sha);
+}
+
+// When the daemon stops and a cancel was asked for too, the run ends as the user asked (cancelled).
+TEST_F(ProcessingRunnerTest, ACancelWinsOverAShutdownAskedForToo) {
+  cancel_.request_stop();
+  stop_.request_stop();
+  EXPECT_EQ(run("hang").state, ProcessingState::Cancelled);
 }
 
 TEST_F(ProcessingRunnerTest, MissingProgramSaysWhatWasSearched) {

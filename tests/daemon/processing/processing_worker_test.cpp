@@ -37,13 +37,20 @@ class ProcessingWorkerTest : public testing::TempDirTest {
         c, std::make_shared<spdlog::logger>("t", std::make_shared<spdlog::sinks::null_sink_mt>()));
   }
   // A new capture whose job the fake worker handles as `mode`.
-  ProcessingOutcome process(const std::string& id, const std::string& mode) {
+  // `cancel`: a user's cancel is requested at the job's first progress line (the worker is then busy).
+  ProcessingOutcome process(const std::string& id, const std::string& mode, bool cancel = false) {
     EXPECT_TRUE(store_->createCapture(id).ok());
     const fs::path dir = store_->captureDir(id);
     EXPECT_TRUE(writeFileAtomic(dir / "worker_mode", mode + "\n").ok());
     progress_.clear();
-    return runner_->run(ProcessingJob{id, dir, dir_, {}},
-                        [&](const ProcessingProgress& p) { progress_.push_back(p); });
+    std::stop_source cancel_source;
+    return runner_->run(
+        ProcessingJob{id, dir, dir_, {}},
+        [&](const ProcessingProgress& p) {
+          progress_.push_back(p);
+          if (cancel) cancel_source.request_stop();
+        },
+        {}, cancel_source.get_token());
   }
   std::string workerPid(const std::string& id) {
     auto pid = readFile(store_->captureDir(id) / "processed" / "worker.pid");
@@ -97,6 +104,25 @@ TEST_F(ProcessingWorkerTest, HangTimesOutAndTheNextCaptureGetsANewWorker) {
   EXPECT_EQ(hung.state, ProcessingState::Failed);
   EXPECT_THAT(hung.error, HasSubstr("timed out"));
   ASSERT_EQ(process(b, "ok").state, ProcessingState::Complete);
+}
+
+// A cancelled job stops the worker (it cannot be told to drop a job half done) and a new one is started at
+// once: the next capture is processed, by another process, and the cancelled capture keeps no output.
+TEST_F(ProcessingWorkerTest, CancelledJobStopsTheWorkerAndTheNextCaptureGetsANewOne) {
+  const std::string a = "20260101T120000Z-00000a", b = "20260101T120001Z-00000b",
+                    c = "20260101T120002Z-00000c";
+  ASSERT_EQ(process(a, "ok").state, ProcessingState::Complete);
+  const ProcessingOutcome cancelled = process(b, "hang", true);
+  EXPECT_EQ(cancelled.state, ProcessingState::Cancelled) << cancelled.error;
+  EXPECT_FALSE(fs::exists(store_->captureDir(b) / "processed"));
+  EXPECT_FALSE(fs::exists(store_->captureDir(b) / "processed.partial"));
+  EXPECT_FALSE(fs::exists(store_->captureDir(b) / "processed.failed"));
+  ASSERT_EQ(process(c, "ok").state, ProcessingState::Complete);
+  EXPECT_FALSE(workerPid(c).empty());
+  EXPECT_NE(workerPid(a), workerPid(c));
+  // The cancelled worker is gone (stopped and reaped), not left running beside the new one.
+  const std::string old_pid = workerPid(a).substr(0, workerPid(a).find('\n'));
+  EXPECT_FALSE(fs::exists("/proc/" + old_pid)) << old_pid;
 }
 
 }  // namespace

@@ -143,6 +143,15 @@ std::vector<BadRequest> badRequests(const std::string& subject_capture) {
       return t.captures_->AbortCapture(DaemonServerTest::context().get(), r, &resp);
     };
   };
+  auto cancel = [](std::string id, std::string reason) {
+    return [id, reason](DaemonServerTest& t) {
+      pb::CancelProcessingRequest r;
+      r.set_id(id);
+      r.set_reason(reason);
+      pb::CancelProcessingResponse resp;
+      return t.captures_->CancelProcessing(DaemonServerTest::context().get(), r, &resp);
+    };
+  };
   auto get = [](std::string id) {
     return [id](DaemonServerTest& t) {
       pb::GetCaptureRequest r;
@@ -216,6 +225,13 @@ std::vector<BadRequest> badRequests(const std::string& subject_capture) {
       {"AbortCapture reason with CR", abort("", "a\rb"), C::INVALID_ARGUMENT,
        "reason contains the control character 0x0d"},
       {"AbortCapture id ../", abort("../x", ""), C::INVALID_ARGUMENT, "id: '../x' is not a capture id"},
+      {"CancelProcessing id ../", cancel("../x", ""), C::INVALID_ARGUMENT, "id: '../x' is not a capture id"},
+      {"CancelProcessing reason 64 KiB", cancel(subject_capture, std::string(64 << 10, 'r')),
+       C::INVALID_ARGUMENT, "reason is 65536 bytes long; at most 256 bytes are allowed"},
+      {"CancelProcessing unknown capture", cancel("20260101T000000Z-abcdef", ""), C::NOT_FOUND,
+       "no capture 20260101T000000Z-abcdef"},
+      {"CancelProcessing with nothing to cancel", cancel(subject_capture, ""), C::FAILED_PRECONDITION,
+       "capture " + subject_capture + " has no processing queued or running (its processing is skipped)"},
       {"GetCapture id ../catalogue.sqlite", get("../catalogue.sqlite"), C::INVALID_ARGUMENT,
        "id: '../catalogue.sqlite' is not a capture id"},
       {"GetCapture id empty", get(""), C::INVALID_ARGUMENT, "id: '' is not a capture id"},
@@ -428,6 +444,70 @@ TEST_F(ProcessingServerTest, ProcessCaptureStreamsTheNewRun) {
   int finished = 0;
   for (const auto& e : rerun) finished += e.type() == pb::CaptureEvent::PROCESSING_FINISHED;
   EXPECT_EQ(finished, 1);
+}
+
+class CancelProcessingServerTest : public DaemonServerTest {
+ protected:
+  // fake_processor.sh hang-once: the first processing of a capture hangs until stopped, the next completes.
+  void SetUp() override {
+    SetUpDaemon("hang-once");
+    startServer();
+  }
+};
+
+// A client cancels a running processing: the RPC answers once it has stopped, the capture's stream ends
+// with PROCESSING_FINISHED cancelled and ABORTED, GetCapture and ListCaptures say cancelled, and the
+// capture can be processed again.
+TEST_F(CancelProcessingServerTest, CancelledProcessingEndsTheStreamAndShowsInTheCapture) {
+  pb::StartCaptureRequest r = captureRequest();
+  r.set_skip_processing(false);
+  r.set_wait_for_processing(true);
+  auto ctx = context();
+  auto reader = captures_->StartCapture(ctx.get(), r);
+  std::vector<pb::CaptureEvent> events;
+  pb::CaptureEvent e;
+  while (reader->Read(&e)) {
+    events.push_back(e);
+    if (e.type() == pb::CaptureEvent::PROCESSING_PROGRESS) break;  // it runs (and hangs)
+  }
+  ASSERT_EQ(events.back().type(), pb::CaptureEvent::PROCESSING_PROGRESS);
+  const std::string id = events.back().capture_id();
+
+  pb::CancelProcessingRequest cancel;
+  cancel.set_id(id);
+  cancel.set_reason("wrong site");
+  pb::CancelProcessingResponse resp;
+  const grpc::Status st = captures_->CancelProcessing(context().get(), cancel, &resp);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  EXPECT_EQ(resp.capture_id(), id);
+  EXPECT_EQ(resp.previous_state(), pb::PROCESSING_STATE_RUNNING);
+  EXPECT_EQ(resp.state(), pb::PROCESSING_STATE_CANCELLED);
+  EXPECT_EQ(resp.error(), "cancelled by the operator: wrong site");
+
+  while (reader->Read(&e)) events.push_back(e);
+  EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::ABORTED);
+  EXPECT_EQ(events.back().type(), pb::CaptureEvent::PROCESSING_FINISHED);
+  EXPECT_EQ(events.back().processing_state_enum(), pb::PROCESSING_STATE_CANCELLED);
+  EXPECT_EQ(events.back().state(), "cancelled");
+
+  pb::GetCaptureRequest get;
+  get.set_id(id);
+  pb::Capture c;
+  ASSERT_TRUE(captures_->GetCapture(context().get(), get, &c).ok());
+  EXPECT_EQ(c.summary().processing_state(), "cancelled");
+  EXPECT_EQ(c.summary().processing_state_enum(), pb::PROCESSING_STATE_CANCELLED);
+  EXPECT_EQ(c.summary().processing_error(), "cancelled by the operator: wrong site");
+  for (const auto& f : c.files()) EXPECT_NE(f.role(), "processed") << f.path();
+  pb::ListCapturesResponse list;
+  ASSERT_TRUE(captures_->ListCaptures(context().get(), {}, &list).ok());
+  ASSERT_EQ(list.captures_size(), 1);
+  EXPECT_EQ(list.captures(0).processing_state_enum(), pb::PROCESSING_STATE_CANCELLED);
+
+  pb::ProcessCaptureRequest p;
+  p.set_id(id);
+  auto [rerun, rst] = readAll<pb::CaptureEvent>([&](auto* x) { return captures_->ProcessCapture(x, p); });
+  ASSERT_TRUE(rst.ok()) << rst.error_message();
+  EXPECT_EQ(rerun.back().processing_state_enum(), pb::PROCESSING_STATE_COMPLETE);
 }
 
 }  // namespace
