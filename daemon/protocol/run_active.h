@@ -79,6 +79,7 @@ struct ProtocolRunner::Active {
   std::stop_source abort_capture, after_step;  // the running capture: cut short / finish the step
   StageClock stage_clock;
   std::set<std::string> processing_pending;
+  std::set<std::string> processing_cancelled_by_run;  // the others' cancels came from a client
   std::map<std::string, CaptureRecord> captures;
   std::map<std::string, ProcessingResult> early_results;  // arrived before the capture's event was written
   bool done = false;                                      // the thread has nothing left to do but return

@@ -186,7 +186,6 @@ ProtocolRunner::Execution::Next ProtocolRunner::Execution::runStage(size_t index
 
 void ProtocolRunner::Execution::finishProcessing() {
   setState(RunState::Finishing);
-  std::vector<std::string> left;
   {
     std::unique_lock lock(runner_.mutex_);
     runner_.cv_.wait(lock, [&] {
@@ -195,15 +194,26 @@ void ProtocolRunner::Execution::finishProcessing() {
     if (a_.requests.abort)
       end("abort", "aborted by " + a_.requests.abort_by + " while processing finished" +
                        (a_.requests.abort_reason.empty() ? "" : ": " + a_.requests.abort_reason));
+  }
+  cancelPendingProcessing("ended before their processing");
+}
+
+void ProtocolRunner::Execution::cancelPendingProcessing(const std::string& why) {
+  std::vector<std::string> left;
+  {
+    std::lock_guard lock(runner_.mutex_);
     left.assign(a_.processing_pending.begin(), a_.processing_pending.end());
+    a_.processing_cancelled_by_run.insert(left.begin(), left.end());
   }
   if (left.empty()) return;
-  rig_.cancelProcessing(left, "the run " + a_.id + " ended before their processing");
-  record(doc::kWarning,
-         {{"kind", "processing_cancelled"},
-          {"captures", left},
-          {"message",
-           fmt::format("processing of {} capture(s) was cancelled: the run ended first", left.size())}});
+  // The capture controller's cancel, as for a client's CancelProcessing: each ends "cancelled".
+  rig_.cancelProcessing(left, "the run " + a_.id + " " + why);
+  record(
+      doc::kWarning,
+      {{"kind", "processing_cancelled"},
+       {"captures", left},
+       {"by", "run"},
+       {"message", fmt::format("processing of {} capture(s) was cancelled: the run {}", left.size(), why)}});
 }
 
 void ProtocolRunner::Execution::writeStop() {
@@ -245,18 +255,10 @@ void ProtocolRunner::Execution::run() {
       end("success", "");
   }
   rig_.release(a_.id);
-  if (exit_status_ == "success") {
+  if (exit_status_ == "success")
     finishProcessing();
-  } else {
-    std::vector<std::string> left;
-    {
-      std::lock_guard lock(runner_.mutex_);
-      left.assign(a_.processing_pending.begin(), a_.processing_pending.end());
-    }
-    if (!left.empty())
-      rig_.cancelProcessing(left,
-                            "the run " + a_.id + " was " + (exit_status_ == "abort" ? "aborted" : "failed"));
-  }
+  else
+    cancelPendingProcessing(exit_status_ == "abort" ? "was aborted" : "failed");
   runScene(true);
   writeStop();
   a_.results->close();
@@ -290,6 +292,11 @@ void ProtocolRunner::Execution::onProcessed(const ProcessingResult& r) {
   body["stage_time_s"] = rec.stage_time_s;
   body["protocol_time_s"] = rec.protocol_time_s;
   body["processing"] = {{"state", r.state}, {"error", r.error}};
+  bool cancelled_by_client = false;
+  if (r.state == "cancelled") {
+    std::lock_guard lock(runner_.mutex_);
+    cancelled_by_client = !a_.processing_cancelled_by_run.count(r.capture_id);
+  }
   std::vector<RoiValue> rois;
   for (const auto& [name, v] : body["rois"].items())
     if (v.is_object() && v.value("sto2_mean", json()).is_number())
@@ -297,6 +304,13 @@ void ProtocolRunner::Execution::onProcessed(const ProcessingResult& r) {
           {name, v["sto2_mean"].get<double>(),
            v.value("thb_mean_uM_cm", json()).is_number() ? v["thb_mean_uM_cm"].get<double>() : 0.0});
   record(doc::kEventUpdate, std::move(body));
+  // A client cancelled it (CancelProcessing): the run's report says so among its warnings.
+  if (cancelled_by_client)
+    record(doc::kWarning,
+           {{"kind", "processing_cancelled"},
+            {"captures", {r.capture_id}},
+            {"by", "client"},
+            {"message", fmt::format("processing of capture {} was {}", r.capture_id, r.error)}});
   std::lock_guard lock(runner_.mutex_);
   if (!rois.empty()) {
     a_.status.last_rois = std::move(rois);

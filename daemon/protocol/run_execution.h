@@ -31,6 +31,9 @@ class ProtocolRunner::Execution {
   Next runStage(size_t index);
   Next awaitPrompt(const Stage& stage, size_t index);
   void finishProcessing();
+  // Cancels the processing still pending when the run ends (`why`: "ended before their processing", "was
+  // aborted"), with one `warning` document processing_cancelled naming them.
+  void cancelPendingProcessing(const std::string& why);
   void writeStop();
   void end(const std::string& exit_status, const std::string& reason);  // the first ending wins
   StatusOr<Document> write(const char* name, nlohmann::json body);

@@ -32,7 +32,10 @@ class FakeRunRig final : public RunRig {
   double capture_s = 2;
   double probe_s = 0;  // each suspender probe frame (dark or motion) takes this long
   bool all_simulated = true;
-  bool processing = false;          // captures report processing queued, results delivered at once
+  bool processing = false;  // captures report processing queued, results delivered at once
+  // With processing: what capture n's processing ends as (default: complete); a result of state "" is never
+  // delivered (the processing is still pending when the run ends).
+  std::function<ProcessingResult(int n, const std::string& id)> processed_as;
   std::atomic<double> dark_dn{0};   // what darkLevel() reads
   std::atomic<int> lost_checks{0};  // lostDevices() reports the CCD lost for this many more calls
   std::atomic<double> shift_px{0};  // the subject's image shift in probeFrame()
@@ -78,7 +81,8 @@ class FakeRunRig final : public RunRig {
     if (o.processing_queued && processed) {
       ProcessingResult r{o.capture_id, "complete", "", nlohmann::json::object()};
       r.results["oximetry"] = {{"mean_sto2", 0.5 + 0.01 * n}, {"mean_thb_uM_cm", 40.0}};
-      processed(r);  // before capture() returns: the runner keeps it until the event is written
+      if (processed_as) r = processed_as(n, o.capture_id);
+      if (!r.state.empty()) processed(r);  // before capture() returns: kept until the event is written
     }
     return o;
   }
@@ -118,6 +122,10 @@ class FakeRunRig final : public RunRig {
     std::lock_guard lock(mutex_);
     return taken_;
   }
+  std::vector<std::string> cancelled() const {
+    std::lock_guard lock(mutex_);
+    return cancelled_;
+  }
   std::vector<std::string> scenes() const {
     std::lock_guard lock(mutex_);
     return scenes_;
@@ -135,7 +143,7 @@ class FakeRunRig final : public RunRig {
   mutable std::mutex mutex_;
   std::string holder_, holder_description_;
   std::vector<TakenCapture> taken_;
-  std::vector<std::string> cancelled_, scenes_;
+  std::vector<std::string> cancelled_, scenes_;  // cancelProcessing()'s captures, loadScene()'s scenes
   std::atomic<int> dark_probes_{0};
   std::atomic<bool> scene_held_{false};
 };

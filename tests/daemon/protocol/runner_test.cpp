@@ -232,6 +232,65 @@ stages:
   EXPECT_NEAR(s->last_rois[0].sto2, 0.53, 1e-9);
 }
 
+// A client cancelled the processing of one of the run's captures (CancelProcessing): its event_update says
+// so, and a warning names it, so the report does not pass it over.
+TEST_F(RunnerTest, AClientsCancelOfARunCaptureIsInTheRunsDocuments) {
+  rig_->processing = true;
+  rig_->processed_as = [](int n, const std::string& id) {
+    ProcessingResult r{id, "complete", "", nlohmann::json::object()};
+    r.results["oximetry"] = {{"mean_sto2", 0.5}, {"mean_thb_uM_cm", 40.0}};
+    if (n == 2) r = {id, "cancelled", "cancelled by the operator: wrong site", nlohmann::json::object()};
+    return r;
+  };
+  auto id = start(parse(R"(schema: mvhsi.protocol/1
+name: processed
+stages:
+  - {name: a, count: 3, cadence: fastest}
+)"));
+  ASSERT_TRUE(id.ok()) << id.status();
+  const auto docs = finished(*id);
+  EXPECT_EQ(docs.back().body["exit_status"], "success");
+  const auto updates = named(docs, doc::kEventUpdate);
+  ASSERT_EQ(updates.size(), 3u);
+  EXPECT_EQ(updates[1].body["processing"]["state"], "cancelled");
+  EXPECT_EQ(updates[1].body["processing"]["error"], "cancelled by the operator: wrong site");
+  const auto warnings = named(docs, doc::kWarning);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_EQ(warnings[0].body["kind"], "processing_cancelled");
+  EXPECT_EQ(warnings[0].body["by"], "client");
+  EXPECT_EQ(warnings[0].body["captures"], json::array({updates[1].body["capture_id"]}));
+  EXPECT_THAT(warnings[0].body["message"].get<std::string>(), HasSubstr("wrong site"));
+}
+
+// An aborted run cancels the processing still pending through the same path as a client, and says so.
+TEST_F(RunnerTest, AbortedRunCancelsItsPendingProcessingAndSaysSo) {
+  rig_->processing = true;
+  rig_->processed_as = [](int, const std::string& id) {
+    return ProcessingResult{id, "", "", nlohmann::json::object()};  // still processing
+  };
+  rig_->on_capture = [&](int n, const CaptureRequest&) {
+    if (n == 2) (void)runner_->abort("", "subject unwell", "nurse A");
+  };
+  auto id = start(parse(R"(schema: mvhsi.protocol/1
+name: processed
+stages:
+  - {name: a, count: 3, cadence: fastest}
+)"));
+  ASSERT_TRUE(id.ok()) << id.status();
+  const auto docs = finished(*id);
+  EXPECT_EQ(docs.back().body["exit_status"], "abort");
+  const auto events = named(docs, doc::kEvent);
+  ASSERT_EQ(events.size(), 2u);
+  const std::vector<std::string> pending = {events[0].body["capture_id"]};  // the aborted one has none
+  EXPECT_EQ(rig_->cancelled(), pending);
+  const auto warnings = named(docs, doc::kWarning);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_EQ(warnings[0].body["kind"], "processing_cancelled");
+  EXPECT_EQ(warnings[0].body["by"], "run");
+  EXPECT_EQ(warnings[0].body["captures"], json(pending));
+  EXPECT_THAT(warnings[0].body["message"].get<std::string>(), HasSubstr("was aborted"));
+}
+
 // kill -9: documents up to the last one written stay; at the next start-up the run gets its stop, "fail".
 TEST_F(RunnerTest, RunInterruptedByTheDaemonDyingIsMarkedFailedWithItsDocumentsIntact) {
   const std::string id = makeRunId(clock_.wallNow());
