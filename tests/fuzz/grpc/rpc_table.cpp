@@ -87,6 +87,7 @@ std::vector<Rpc> makeTable() {
       stream("Protocols.DownloadRunFile", &Stubs::protocols, &P::DownloadRunFile),
       unary("Scenes.ListScenes", &Stubs::scenes, &S::ListScenes),
       unary("Scenes.LoadScene", &Stubs::scenes, &S::LoadScene),
+      unary("Captures.CancelProcessing", &Stubs::captures, &C::CancelProcessing),
   };
 }
 

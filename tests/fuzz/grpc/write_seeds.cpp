@@ -79,6 +79,12 @@ std::string seedFor(const std::string& rpc) {
     (*r.mutable_params())["seed"] = "3";
     return r.SerializeAsString();
   }
+  if (rpc == "Captures.CancelProcessing") {
+    pb::CancelProcessingRequest r;
+    r.set_id(kId);
+    r.set_reason("seed");
+    return r.SerializeAsString();
+  }
   if (rpc.rfind("Captures.", 0) == 0) {  // the rest of Captures name one capture in field 1
     pb::GetCaptureRequest r;
     r.set_id(kId);
