@@ -8,7 +8,7 @@ JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
 CTEST_ARGS ?=
 
-.PHONY: all deps configure build demo demo-protocol test test-asan fuzz bench clean
+.PHONY: all deps configure build demo demo-protocol test test-asan test-tsan fuzz bench clean
 
 all: build
 
@@ -39,9 +39,16 @@ demo: build
 demo-protocol: build
 	@tools/demo_protocol.sh $(BUILD)
 
-# Build and run the whole test suite through ctest (unit, integration, daemon end-to-end).
+# Build and run the whole test suite through ctest (unit, integration, daemon end-to-end), then the daemon's
+# concurrency tests under ThreadSanitizer in their own tree (test-tsan).
 test: build
 	@cd $(BUILD) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
+	@$(MAKE) --no-print-directory test-tsan
+
+# The daemon's concurrency tests (controller, event hub, preview, device manager, processing, sequencer,
+# protocol runner) under ThreadSanitizer, built in build-tsan/ (tools/run-tsan.sh).
+test-tsan: deps
+	@tools/run-tsan.sh build-tsan $(JOBS)
 
 # The same suite under AddressSanitizer + UndefinedBehaviorSanitizer, in its own build tree.
 test-asan:
@@ -65,4 +72,4 @@ bench: build
 	@tools/run-benchmarks.sh $(BUILD)
 
 clean:
-	rm -rf $(BUILD) build-asan build-fuzz
+	rm -rf $(BUILD) build-asan build-tsan build-fuzz

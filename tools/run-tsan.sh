@@ -16,6 +16,7 @@ cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DMVHSI_TSAN=ON -DMVHSI_WERROR=ON \
   -DMVHSI_BUILD_BENCHMARKS=OFF ${CMAKE_ARGS:-} >/dev/null
 cmake --build "$build" -j "$jobs" --target "${targets[@]}"
+build=$(cd "$build" && pwd)  # the tests run in their own directories
 # halt_on_error: the first report fails the binary (exit 66) instead of scrolling past. die_after_fork=0:
 # the crash tests fork the multi-threaded test process and the child runs the sequencer (it only writes files
 # and dies). tools/tsan.supp: reports inside uninstrumented libraries, each with its reason.
