@@ -277,8 +277,11 @@ TEST_F(ProtocolKineticsE2eTest, OcclusionKineticsMatchTheScenesTimeCourseThrough
     if (c.t() >= ph.occlusion_start_s && c.t() < ph.release_s) occl.push_back(c);
   const double nadir_t = ph.occlusion_start_s + get(measured, "time_to_nadir_s");
   const double peak_t = ph.release_s + get(measured, "time_to_peak_s");
-  for (const Capture& c : caps)  // kinetics.h: from the nadir to the peak, the samples it fitted
-    if (std::abs(c.t() - nadir_t) < 1e-6 || (c.t() >= ph.release_s && c.t() <= peak_t)) rise.push_back(c);
+  // kinetics.h: from the nadir to the peak, the samples it fitted. The times printed in the documents are
+  // rounded, so a sample is matched to the nadir and the peak within 0.05 s (captures are 10 s apart).
+  for (const Capture& c : caps)
+    if (std::abs(c.t() - nadir_t) < 0.05 || (c.t() >= ph.release_s && c.t() <= peak_t + 0.05))
+      rise.push_back(c);
   slopeCheck("desaturation_slope_pct_per_min", occl);
   slopeCheck("reperfusion_slope_pct_per_min", rise);
   for (const char* key : {"ischaemic_area_pct_s", "hyperaemic_area_pct_s"})
