@@ -47,7 +47,7 @@ struct DaemonEvent {
   absl::StatusCode code = absl::StatusCode::kOk;  // *Finished: how a stream that ends here ends
   bool processing_follows = false;                // CaptureFinished: processing events will follow
   uint64_t prompt_id = 0;     // OperatorPrompt: what to acknowledge (message says what to do)
-  std::string prompt_action;  // OperatorPrompt: place_white_tile | remove_white_tile | cap_lens
+  std::string prompt_action;  // OperatorPrompt: place_white_tile | remove_white_tile | cap_lens | uncap_lens
   // DeviceChanged: which device, its state and the daemon's connection to it now.
   std::optional<drivers::DeviceRole> device{};
   drivers::DeviceState device_state = drivers::DeviceState::Closed;

@@ -26,7 +26,7 @@ namespace mvhsi::daemon {
 struct OperatorPrompt {
   uint64_t id = 0;
   std::string owner;   // who asks: a capture id
-  std::string action;  // "place_white_tile", "remove_white_tile", "cap_lens"
+  std::string action;  // "place_white_tile", "remove_white_tile", "cap_lens", "uncap_lens"
   std::string text;    // what to do, as the operator reads it
 };
 

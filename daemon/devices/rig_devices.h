@@ -31,9 +31,10 @@ struct RigDevices {
   drivers::WhiteTarget* white_target = nullptr;
   // Scene name and time for the manifest (simulated rigs).
   std::function<std::optional<std::pair<std::string, double>>()> scene;
-  // Asks the operator at the rig to do `action` ("place_white_tile", "remove_white_tile", "cap_lens"; `text`
-  // says it for a person) for capture `owner`, calls `announce` with the prompt's id once it is asked, and
-  // waits for the acknowledgement (Aborted on `cancel`). Empty where nobody can be asked.
+  // Asks the operator at the rig to do `action` ("place_white_tile", "remove_white_tile", "cap_lens",
+  // "uncap_lens"; `text` says it for a person) for capture `owner`, calls `announce` with the prompt's id
+  // once it is asked, and waits for the acknowledgement (Aborted on `cancel`). Empty where nobody can be
+  // asked.
   std::function<Status(const std::string& owner, const std::string& action, const std::string& text,
                        const std::function<void(uint64_t prompt_id)>& announce, std::stop_token cancel)>
       ask_operator;

@@ -130,9 +130,19 @@ Status Sequencer::prepareCcdStep(Run& r, const CaptureStep& step) {
     r.lens_capped = true;
     return OkStatus();
   }
+  MVHSI_RETURN_IF_ERROR(uncapLens(r, step));
   const Target want = step.kind == StepKind::White ? Target::WhiteReference : Target::Scene;
   if (want != r.target) MVHSI_RETURN_IF_ERROR(placeTarget(r, step, want));
   return tune(r, step.wavelength_nm);
+}
+
+// A frame that must see light after the darks (of this capture or of the last one) has the cap taken off
+// first: a capped lens would make every band a dark frame.
+Status Sequencer::uncapLens(Run& r, const CaptureStep& step) {
+  if (!r.lens_capped) return OkStatus();
+  MVHSI_RETURN_IF_ERROR(askOperator(r, step, "uncap_lens", "take the cap off the spectral camera's lens"));
+  r.lens_capped = false;
+  return OkStatus();
 }
 
 // The rig's white target puts the tile in place; without one the operator does, when asked.
@@ -175,7 +185,9 @@ Status Sequencer::askOperator(Run& r, const CaptureStep& step, const std::string
 }
 
 // A DSLR shot again (a retry) after the OL490 was moved to a band ahead of time: white light first.
-Status Sequencer::prepareDslrStep(Run& r) {
+// The five views must see the subject: a tile the last capture left in place comes away first.
+Status Sequencer::prepareDslrStep(Run& r, const CaptureStep& step) {
+  if (r.target != Target::Scene) MVHSI_RETURN_IF_ERROR(placeTarget(r, step, Target::Scene));
   if (r.plan.mode != SpectralMode::Ol490 || !r.commanded_nm) return OkStatus();
   return setUpLights(r);
 }

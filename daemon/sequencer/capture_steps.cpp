@@ -166,7 +166,7 @@ Status Sequencer::exposeStill(Run& r, size_t index) {
   MVHSI_RETURN_IF_ERROR(devices_.dslr->configure(s).status());
   return withRetries(r, step, [&]() -> Status {
     r.frame_attempt = false;
-    MVHSI_RETURN_IF_ERROR(prepareDslrStep(r));
+    MVHSI_RETURN_IF_ERROR(prepareDslrStep(r, step));
     r.frame_attempt = true;
     // The LCTF is in the spectral camera's path only, so the first band settles during the DSLR's exposure;
     // the OL490 lights the DSLR's picture and moves once the shutter closed.

@@ -159,6 +159,8 @@ Status Sequencer::begin(Run& r) {
 CaptureResult Sequencer::run(const CapturePlan& plan, CaptureControl& control,
                              const ProgressCallback& progress) {
   Run r{plan, control, progress, startManifest(plan)};
+  r.target = left_at_rig_.target;
+  r.lens_capped = left_at_rig_.lens_capped;
   if (Status st = begin(r); !st.ok()) {
     // Nothing to finish: no capture directory (or no manifest in it) to record the failure in.
     CaptureResult result{plan.id, CaptureState::Failed, messageOf(st), r.manifest};
@@ -288,10 +290,14 @@ void Sequencer::restore(Run& r) noexcept {
   if (r.target != drivers::Target::Scene && devices_.white_target) {
     Status st = devices_.white_target->place(drivers::Target::Scene);
     if (!st.ok()) log_->warn("capture {}: restoring the scene: {}", r.plan.id, messageOf(st));
-  } else if (r.target != drivers::Target::Scene || r.lens_capped) {
-    log_->info("capture {}: the operator may now {}", r.plan.id,
-               r.lens_capped ? "uncap the lens and take the white tile away" : "take the white tile away");
   }
+  // What people must undo; the next capture asks for it before a frame that must see the subject.
+  left_at_rig_ = {devices_.white_target ? drivers::Target::Scene : r.target, r.lens_capped};
+  const bool tile = left_at_rig_.target != drivers::Target::Scene, cap = left_at_rig_.lens_capped;
+  if (tile || cap)
+    log_->info("capture {}: the operator may now {}{}{} (the next capture asks for it)", r.plan.id,
+               cap ? "uncap the lens" : "", tile && cap ? " and " : "",
+               tile ? "take the white tile away" : "");
   for (auto [light, on] : r.lights_before) {
     if (light->state() != DeviceState::Ready) continue;
     auto now = light->outputOn();

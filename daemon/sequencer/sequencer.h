@@ -82,7 +82,7 @@ struct ProgressEvent {
   std::string message;
   std::optional<FileEntry> file;  // StepFinished: the file written
   uint64_t prompt_id = 0;         // OperatorPrompt: what `mvhsictl ack` acknowledges
-  std::string prompt_action;      // OperatorPrompt: place_white_tile | remove_white_tile | cap_lens
+  std::string prompt_action;  // OperatorPrompt: place_white_tile | remove_white_tile | cap_lens | uncap_lens
   CaptureState state = CaptureState::InProgress;  // Finished: final state
   std::string error;                              // Finished: why
   Clock::WallTime time;
@@ -171,7 +171,8 @@ class Sequencer {
   Status tune(Run& r, double nm);
   void prepareNext(Run& r, size_t next);
   Status prepareCcdStep(Run& r, const CaptureStep& step);
-  Status prepareDslrStep(Run& r);
+  Status prepareDslrStep(Run& r, const CaptureStep& step);
+  Status uncapLens(Run& r, const CaptureStep& step);
   Status recover(Run& r);
   Status askOperator(Run& r, const CaptureStep& step, const std::string& action, const std::string& text);
   Status placeTarget(Run& r, const CaptureStep& step, drivers::Target target);
@@ -186,6 +187,13 @@ class Sequencer {
   Clock& clock_;
   std::shared_ptr<spdlog::logger> log_;
   FrameObserver frame_observer_;
+  // On a rig where people, not devices, place the tile and the cap: what the last capture left at the rig
+  // (the tile under the tube, the lens capped), so that the next one asks for it to be undone before it
+  // takes a frame that must see the subject. Captures run one at a time, on the capture thread.
+  struct LeftAtRig {
+    drivers::Target target = drivers::Target::Scene;
+    bool lens_capped = false;
+  } left_at_rig_;
 };
 
 }  // namespace mvhsi::daemon

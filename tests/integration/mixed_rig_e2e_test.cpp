@@ -104,16 +104,21 @@ class MixedRigE2eTest : public MvhsidTest {
     std::set<std::string> acked;
     const auto until = std::chrono::steady_clock::now() + timeout;
     while (capture.running() && std::chrono::steady_clock::now() < until) {
-      for (const json& e : events(capture)) {
-        if (e.value("type", "") != "OPERATOR_PROMPT") continue;
-        if (!acked.insert(e.value("prompt_id", json()).dump()).second) continue;  // uint64: a JSON string
-        actions.push_back(e.value("prompt_action", ""));
-        const Result ack = mvhsictl({"ack"});
-        EXPECT_EQ(ack.code, 0) << ack.err;
-      }
+      ackNewPrompts(capture, acked, actions);
       std::this_thread::sleep_for(20ms);
     }
     return actions;
+  }
+  // Acknowledges the prompts `capture` printed that are not in `acked` yet, adding their actions.
+  void ackNewPrompts(const Process& capture, std::set<std::string>& acked,
+                     std::vector<std::string>& actions) {
+    for (const json& e : events(capture)) {
+      if (e.value("type", "") != "OPERATOR_PROMPT") continue;
+      if (!acked.insert(e.value("prompt_id", json()).dump()).second) continue;  // uint64: a JSON string
+      actions.push_back(e.value("prompt_action", ""));
+      const Result ack = mvhsictl({"ack"});
+      EXPECT_EQ(ack.code, 0) << ack.err;
+    }
   }
   // The W commands the filter received, as wavelengths.
   std::vector<double> tunes() const {
@@ -206,7 +211,18 @@ TEST_F(MixedRigE2eTest, CapturesThroughTheFakeCameraAndTheVarispecThenSurvivesTh
       n += e.value("type", "") == "STEP_FINISHED" && e.value("step_kind", "") == "band";
     return n;
   };
-  ASSERT_TRUE(waitFor([&] { return bandsFinished() >= 1; }, 20s)) << doomed.out() << doomed.err();
+  // The last capture left the tile under the tube and the lens capped: this one asks for both to be undone
+  // before its DSLR shot and its first band.
+  std::set<std::string> doomed_acked;
+  std::vector<std::string> doomed_actions;
+  ASSERT_TRUE(waitFor(
+      [&] {
+        ackNewPrompts(doomed, doomed_acked, doomed_actions);
+        return bandsFinished() >= 1;
+      },
+      20s))
+      << doomed.out() << doomed.err();
+  EXPECT_THAT(doomed_actions, ::testing::ElementsAre("remove_white_tile", "uncap_lens"));
   camera_->kill();
   const auto killed = std::chrono::steady_clock::now();
   EXPECT_NE(doomed.wait(30s), 0);

@@ -675,6 +675,44 @@ TEST_F(SequencerTest, WithoutAWhiteTargetTheOperatorIsAskedForTheTileAndTheLensC
   EXPECT_GT(cv::mean(*white)[0], cv::mean(*band)[0] * 0.25 * 1.5);
 }
 
+// The reference capture on a real rig ends with the tile under the tube and the lens capped. The next
+// capture must not take its DSLR shot of the tile or its bands through the cap: it asks for both to be undone
+// first, and its frames see the subject.
+TEST_F(SequencerTest, WhatTheLastCaptureLeftAtTheRigIsUndoneBeforeTheNextSubjectFrames) {
+  RigDevices real = devices();
+  real.white_target = nullptr;
+  real.dark_needs_cap = true;
+  std::vector<std::string> asked;
+  real.ask_operator = [&](const std::string&, const std::string& action, const std::string&,
+                          const std::function<void(uint64_t)>& announce, std::stop_token) {
+    asked.push_back(action);
+    announce(asked.size());
+    if (action == "place_white_tile") rig_->world()->setTarget(drivers::Target::WhiteReference);
+    if (action == "remove_white_tile") rig_->world()->setTarget(drivers::Target::Scene);
+    return OkStatus();
+  };
+  sequencer_ =
+      std::make_unique<Sequencer>(real, *store_, catalogue_.get(), config_, 0, clock_, quietLogger());
+  CaptureRequest ref;
+  ref.kind = CaptureKind::Reference;
+  ref.wavelengths_nm = {540};
+  const CaptureResult reference = capture(ref);
+  ASSERT_EQ(reference.state, CaptureState::Complete) << reference.error;
+  EXPECT_THAT(asked, ElementsAre("place_white_tile", "cap_lens"));
+
+  asked.clear();
+  CaptureRequest subject;
+  subject.wavelengths_nm = {540};
+  subject.references_from = reference.id;
+  const CaptureResult r = capture(subject);
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
+  EXPECT_THAT(asked, ElementsAre("remove_white_tile", "uncap_lens"));
+  // A third capture finds the rig as the operator left it: nothing to ask.
+  asked.clear();
+  ASSERT_EQ(capture(subject).state, CaptureState::Complete);
+  EXPECT_TRUE(asked.empty());
+}
+
 TEST_F(SequencerTest, ProgressReportsEveryStepWithItsFileAndChecksum) {
   CaptureRequest req;
   req.wavelengths_nm = {520, 540};
