@@ -4,11 +4,28 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "core/base/atomic_file.h"
 #include "tests/integration/processes.h"
 
 namespace mvhsi::testing {
+
+// The JSON objects of `mvhsictl --json` output, one a line; other lines, and a last line still half written
+// by a process that is running, are left out.
+inline std::vector<nlohmann::json> jsonLines(const std::string& text) {
+  std::vector<nlohmann::json> out;
+  std::stringstream ss(text);
+  std::string line;
+  while (std::getline(ss, line)) {
+    if (line.empty() || line[0] != '{') continue;
+    nlohmann::json e = nlohmann::json::parse(line, nullptr, /*allow_exceptions=*/false);
+    if (!e.is_discarded()) out.push_back(std::move(e));
+  }
+  return out;
+}
 
 class MvhsidTest : public ::testing::Test {
  protected:
@@ -35,19 +52,8 @@ class MvhsidTest : public ::testing::Test {
     return args;
   }
   Result mvhsictl(std::vector<std::string> args) { return run(ctl(std::move(args)), dir_); }
-  // The JSON event lines written so far by a background `mvhsictl --json capture`; the last line may still be
-  // half written and is then left out.
-  static std::vector<nlohmann::json> events(const Process& p) {
-    std::vector<nlohmann::json> out;
-    std::stringstream ss(p.out());
-    std::string line;
-    while (std::getline(ss, line)) {
-      if (line.empty() || line[0] != '{') continue;
-      nlohmann::json e = nlohmann::json::parse(line, nullptr, /*allow_exceptions=*/false);
-      if (!e.is_discarded()) out.push_back(std::move(e));
-    }
-    return out;
-  }
+  // The JSON event lines written so far by a background `mvhsictl --json capture`.
+  static std::vector<nlohmann::json> events(const Process& p) { return jsonLines(p.out()); }
 
   fs::path dir_, data_;
   std::string server_;

@@ -10,6 +10,7 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
+#include "tests/integration/mvhsid_test.h"
 #include "tests/integration/processes.h"
 
 namespace mvhsi::testing {
@@ -52,15 +53,6 @@ stages:
   - {name: reperfusion, duration_s: 40, cadence_s: 5, capture: {content: cube}, resumable: false,
      prompt: Release the cuff.}
 )";
-
-std::vector<json> jsonLines(const std::string& text) {
-  std::vector<json> out;
-  std::stringstream ss(text);
-  std::string line;
-  while (std::getline(ss, line))
-    if (!line.empty() && line[0] == '{') out.push_back(json::parse(line));
-  return out;
-}
 
 class ProtocolE2eTest : public ::testing::Test {
  protected:

@@ -77,7 +77,8 @@ stages:
 // measured StO2 and the truth at the sweep's middle (%), and the truth's range over the band exposures.
 struct Capture {
   std::string stage;
-  double planned_s = 0, protocol_s = 0, late_s = 0, scene_s = 0, mid_s = 0, measured_pct = 0, truth_pct = 0;
+  double planned_s = 0, protocol_s = 0, late_s = 0, scene_s = 0, mid_s = 0, duration_s = 0, measured_pct = 0;
+  double truth_pct = 0;
   double t() const { return protocol_s + mid_s; }  // on the report's axis
   double sweep_lo_pct = 0, sweep_hi_pct = 0;
   double error() const { return measured_pct - truth_pct; }
@@ -108,15 +109,6 @@ void sweepRange(Capture& c, const json& manifest, const sim::OcclusionCourse& co
   }
 }
 
-std::vector<json> jsonLines(const std::string& text) {
-  std::vector<json> out;
-  std::stringstream ss(text);
-  std::string line;
-  while (std::getline(ss, line))
-    if (!line.empty() && line[0] == '{') out.push_back(json::parse(line));
-  return out;
-}
-
 // The subject captures' events joined with their processing updates (ROI "tissue").
 std::vector<Capture> subjectCaptures(const std::vector<json>& docs, const sim::OcclusionCourse& course,
                                      const fs::path& data) {
@@ -133,6 +125,7 @@ std::vector<Capture> subjectCaptures(const std::vector<json>& docs, const sim::O
     const auto u = updates.find(d["seq"].get<int>());
     c.measured_pct = u == updates.end() ? NAN : 100 * u->second["rois"]["tissue"]["sto2_mean"].get<double>();
     c.mid_s = e.value("sweep_middle_offset_s", NAN);
+    c.duration_s = e.value("duration_s", NAN);
     c.truth_pct = 100 * course.sto2(c.scene_s + c.mid_s);
     const fs::path manifest = data / "captures" / e["capture_id"].get<std::string>() / "manifest.json";
     sweepRange(c, json::parse(slurp(manifest)), course);
@@ -206,9 +199,9 @@ TEST_F(ProtocolKineticsE2eTest, OcclusionKineticsMatchTheScenesTimeCourseThrough
                 c.stage.c_str(), c.planned_s, c.protocol_s, c.late_s, c.scene_s, c.mid_s, c.measured_pct,
                 c.truth_pct, c.error(), c.sweep_lo_pct, c.sweep_hi_pct, c.sweepError());
     ASSERT_TRUE(std::isfinite(c.measured_pct)) << "capture at " << c.protocol_s << " s was not processed";
-    // Five 0.2 s bands with tuning between them: the sweep's middle lies inside the capture.
-    EXPECT_GT(c.mid_s, 0.5) << "capture at " << c.protocol_s << " s";
-    EXPECT_LT(c.mid_s, 5.0) << "capture at " << c.protocol_s << " s";
+    // The sweep's middle lies inside the capture, after at least half a band's exposure.
+    EXPECT_GT(c.mid_s, 0.1) << "capture at " << c.protocol_s << " s";
+    EXPECT_LT(c.mid_s, c.duration_s) << "capture at " << c.protocol_s << " s";
     max_err = std::max(max_err, std::abs(c.error()));
     stage_err[c.stage] = std::max(stage_err[c.stage], std::abs(c.error()));
     max_sweep_err = std::max(max_sweep_err, c.sweepError());
