@@ -6,10 +6,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
 
+#include "core/capture/manifest.h"
 #include "core/oximetry/kinetics.h"
 #include "sim/spectral_model.h"
 #include "tests/integration/mvhsid_test.h"
@@ -88,19 +90,18 @@ struct Capture {
   }
 };
 
-// Seconds of the day of a manifest timestamp ("2026-12-25T00:03:37.205Z"); the daemon's (scaled) clock.
-double secondsOfDay(const std::string& iso) {
-  const std::string t = iso.substr(iso.find('T') + 1);
-  return 3600 * std::stod(t.substr(0, 2)) + 60 * std::stod(t.substr(3, 2)) + std::stod(t.substr(6));
+// Seconds from `from` to `to`, two manifest timestamps on the daemon's (scaled) clock.
+double secondsBetween(const std::string& from, const std::string& to) {
+  const auto a = capture::parseUtc(from), b = capture::parseUtc(to);
+  EXPECT_TRUE(a && b) << from << " " << to;
+  return a && b ? std::chrono::duration<double>(*b - *a).count() : NAN;
 }
 
 // The truth's range over every band's exposure (the manifest's captured_at starts it), on the scene's clock.
 void sweepRange(Capture& c, const json& manifest, const sim::OcclusionCourse& course) {
-  const double start = secondsOfDay(manifest["started_at"]);
   c.sweep_lo_pct = c.sweep_hi_pct = c.truth_pct;
   for (const json& b : manifest["bands"]) {
-    double begin = secondsOfDay(b["captured_at"]) - start;
-    if (begin < 0) begin += 86400;  // past midnight
+    const double begin = secondsBetween(manifest["started_at"], b["captured_at"]);
     for (double t : {begin, begin + b["exposure_s"].get<double>()}) {
       const double s = 100 * course.sto2(c.scene_s + t);
       c.sweep_lo_pct = std::min(c.sweep_lo_pct, s);
