@@ -284,8 +284,6 @@ Status AravisFrameCamera::startAcquisition(int buffer_count) {
   auto stream = streamFor(buffer_count, free_run);
   if (!stream.ok()) return controlError(stream.status());
   aravis::Features& f = session_->features();
-  // Read once per acquisition: a getter on every frame would be a GVCP round trip.
-  const double temperature = f.has("DeviceTemperature") ? f.getFloat("DeviceTemperature").value_or(0.0) : 0.0;
   {
     std::lock_guard state(mutex_);
     stream_ = *stream;
@@ -293,7 +291,17 @@ Status AravisFrameCamera::startAcquisition(int buffer_count) {
     acquiring_ = true;
     trigger_times_.clear();
     unwrapper_.reset();
-    temperature_c_ = temperature;
+    temperature_c_ = 0.0;
+  }
+  // Read once per acquisition: a getter on every frame would be a GVCP round trip. A camera that does not
+  // answer is gone (the stream is already held, so its release goes to the teardown thread); any other
+  // failure only leaves the temperature unknown.
+  if (f.has("DeviceTemperature")) {
+    const StatusOr<double> temperature = f.getFloat("DeviceTemperature");
+    if (!temperature.ok() && temperature.status().code() == Code::kUnavailable)
+      return lose(temperature.status());
+    std::lock_guard state(mutex_);
+    temperature_c_ = temperature.value_or(0.0);
   }
   Status st = f.has("TLParamsLocked") ? f.setInt("TLParamsLocked", 1) : OkStatus();
   if (st.ok()) st = f.execute("AcquisitionStart");
