@@ -40,12 +40,22 @@ AravisFrameCamera::AravisFrameCamera(AravisFrameCameraConfig config, Clock& cloc
   settings_ = config_.initial;
   limits_.sensor = config_.sensor;
   registerProperties();
+  lost_relay_->camera = this;
 }
 
 AravisFrameCamera::~AravisFrameCamera() {
   close();
-  // The teardown thread may still be releasing a dead camera; its control-lost handler uses this object.
-  if (teardown_.joinable()) teardown_.join();
+  {
+    std::lock_guard relay(lost_relay_->mutex);  // waits for a control-lost handler that is running
+    lost_relay_->camera = nullptr;
+  }
+  // Releasing a dead camera's objects takes ~12 s of GVCP timeouts (docs/drivers/aravis.md); close() waited
+  // close_timeout for them. The thread owns only those objects, so it finishes on its own.
+  if (!teardown_.joinable()) return;
+  if (released_.valid() && released_.wait_for(std::chrono::seconds(0)) != std::future_status::ready)
+    teardown_.detach();
+  else
+    teardown_.join();
 }
 
 cv::Size AravisFrameCamera::sensorSize() const {
@@ -98,7 +108,10 @@ Status AravisFrameCamera::doOpen(std::stop_token cancel) {
 }
 
 Status AravisFrameCamera::connectAndConfigure(const std::stop_token& cancel) {
-  auto session = aravis::Session::connect(config_.connect, [this] { onControlLost(); });
+  auto session = aravis::Session::connect(config_.connect, [relay = lost_relay_] {
+    std::lock_guard lock(relay->mutex);
+    if (relay->camera) relay->camera->onControlLost();
+  });
   // Connecting is one Aravis call that cannot be interrupted; between it and the writes, close() can.
   if (cancel.stop_requested()) return error(Code::kAborted, "open cancelled by close()");
   if (!session.ok()) {

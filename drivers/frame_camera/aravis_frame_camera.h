@@ -93,9 +93,17 @@ class AravisFrameCamera final : public DeviceBase<FrameCamera> {
   const AravisFrameCameraConfig config_;
   Clock& clock_;
 
+  // Aravis' heartbeat thread reaches the camera through this until the destructor disarms it: a session
+  // still being released on a detached teardown thread may emit control-lost after the camera is gone.
+  struct LostRelay {
+    std::mutex mutex;
+    AravisFrameCamera* camera = nullptr;  // mutex
+  };
+  const std::shared_ptr<LostRelay> lost_relay_ = std::make_shared<LostRelay>();
+
   std::mutex control_;  // every call into the ArvCamera / its GenICam tree
   std::unique_ptr<aravis::Session> session_;
-  std::jthread teardown_;
+  std::jthread teardown_;  // holds no reference to this object, so the destructor may detach it
   std::shared_future<void> released_;  // set when teardown_ has let go of the last session and stream
 
   mutable std::mutex mutex_;  // the cached state below

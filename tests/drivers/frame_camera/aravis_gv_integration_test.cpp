@@ -345,8 +345,35 @@ TEST_F(AravisGv, CloseOnACameraThatDiedMidStreamIsBounded) {
   RecordProperty("close_s", std::to_string(std::chrono::duration<double>(took).count()));
   EXPECT_LT(took, 1500ms);  // close_timeout plus scheduling, not the GVCP timeouts (≈ 2.5 s per write)
   EXPECT_EQ(cam.state(), DeviceState::Closed);
-  // The destructor then waits for the teardown thread: the stop, the stream's and the session's last GVCP
-  // writes each run into their timeout on the dead camera.
+}
+
+// The daemon's shutdown destroys the camera: it must not wait out the ~12 s of GVCP timeouts Aravis spends
+// releasing a camera that died mid-stream (systemd would kill the daemon first).
+TEST_F(AravisGv, DestroyingACameraThatDiedMidStreamIsBounded) {
+  startFake();
+  AravisFrameCameraConfig c = config(TriggerMode::FreeRun, cv::Rect(0, 0, 256, 256));
+  c.close_timeout = 500ms;
+  auto cam = std::make_unique<AravisFrameCamera>(c, clock);
+  ASSERT_TRUE(cam->open().ok());
+  ASSERT_TRUE(cam->startAcquisition().ok());
+  (void)cam->waitFrame(2s);
+  fake->kill();
+  const auto t0 = std::chrono::steady_clock::now();
+  cam.reset();
+  const auto took = std::chrono::steady_clock::now() - t0;
+  RecordProperty("destroy_s", std::to_string(std::chrono::duration<double>(took).count()));
+  EXPECT_LT(took, 1500ms);  // close_timeout plus scheduling
+  // A new connection in the same process is not disturbed by the old one still being released.
+  ASSERT_TRUE(fake->start());
+  AravisFrameCamera again(config(TriggerMode::Software), clock);
+  Status opened;
+  const auto restarted = std::chrono::steady_clock::now();
+  while (!(opened = again.open()).ok() && std::chrono::steady_clock::now() - restarted < 15s)
+    std::this_thread::sleep_for(250ms);
+  ASSERT_TRUE(opened.ok()) << opened;
+  ASSERT_TRUE(again.startAcquisition().ok());
+  auto f = triggeredFrame(again);
+  EXPECT_TRUE(f.ok()) << f.status();
 }
 
 TEST_F(AravisGv, ACameraThatIsNotThereNamesTheConfigKey) {
