@@ -53,7 +53,8 @@ class Device {
   Device(const Device&) = delete;
   Device& operator=(const Device&) = delete;
 
-  virtual const DeviceInfo& info() const = 0;
+  // A copy: model, serial and firmware become what the device reported once an open() learned them.
+  virtual DeviceInfo info() const = 0;
   virtual DeviceState state() const = 0;
 
   // Connects and initialises; idempotent when already Ready. After Error/Disconnected, open() retries.

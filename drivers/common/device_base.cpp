@@ -12,11 +12,25 @@ void DeviceCore::setState(DeviceState state, std::string_view reason) {
   const DeviceState before = state_.exchange(state);
   if (before == state) return;
   StateObserver observer;
+  DeviceInfo info;
   {
     std::lock_guard lock(mutex_);
     observer = observer_;
+    info = info_;
   }
-  if (observer) observer(info_, StateChange{before, state, std::string(reason)});
+  if (observer) observer(info, StateChange{before, state, std::string(reason)});
+}
+
+DeviceInfo DeviceCore::info() const {
+  std::lock_guard lock(mutex_);
+  return info_;
+}
+
+void DeviceCore::setIdentity(const std::string& model, const std::string& serial, const std::string& firmware) {
+  std::lock_guard lock(mutex_);
+  if (!model.empty()) info_.model = model;
+  if (!serial.empty()) info_.serial = serial;
+  if (!firmware.empty()) info_.firmware = firmware;
 }
 
 void DeviceCore::setObserver(StateObserver observer) {

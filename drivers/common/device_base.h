@@ -27,7 +27,9 @@ class DeviceCore {
  public:
   explicit DeviceCore(DeviceInfo info);
 
-  const DeviceInfo& info() const { return info_; }
+  DeviceInfo info() const;
+  // What the connected device reports about itself; an empty field keeps the configured value.
+  void setIdentity(const std::string& model, const std::string& serial, const std::string& firmware);
   DeviceState state() const { return state_.load(); }
   // Tells the observer when the state changes.
   void setState(DeviceState state, std::string_view reason = {});
@@ -52,7 +54,7 @@ class DeviceCore {
   Status requireOpen() const;
 
  private:
-  DeviceInfo info_;
+  DeviceInfo info_;  // mutex_ (id, kind and backend never change)
   std::string who_;
   std::atomic<DeviceState> state_{DeviceState::Closed};
   PropertySet properties_;
@@ -66,7 +68,7 @@ class DeviceBase : public Interface {
   static_assert(std::is_base_of_v<Device, Interface>, "DeviceBase<I>: I must be a device interface");
 
  public:
-  const DeviceInfo& info() const final { return core_.info(); }
+  DeviceInfo info() const final { return core_.info(); }
   DeviceState state() const final { return core_.state(); }
 
   // Idempotent while Ready or Busy; otherwise doOpen(), and Ready when it succeeds (on failure the state
@@ -116,6 +118,9 @@ class DeviceBase : public Interface {
   bool isOpen() const { return state() == DeviceState::Ready || state() == DeviceState::Busy; }
   // A fault (Error, Disconnected) or its end; `reason` goes to the observer.
   void setState(DeviceState state, std::string_view reason = {}) { core_.setState(state, reason); }
+  void setIdentity(const std::string& model, const std::string& serial, const std::string& firmware) {
+    core_.setIdentity(model, serial, firmware);
+  }
   // Adds `delta` to a transport counter ("frames", "timeouts", …).
   void countTransport(const std::string& counter, int64_t delta = 1) { core_.countTransport(counter, delta); }
   const std::string& who() const { return core_.who(); }

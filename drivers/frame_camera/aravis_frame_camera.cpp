@@ -156,6 +156,7 @@ Status AravisFrameCamera::connectAndConfigure(const std::stop_token& cancel) {
   transport_ = std::string(aravis::toString((*session)->transport()));
   packet_size_ = *packet_size;
   session_ = std::move(*session);
+  setIdentity(vendor_.empty() ? model_ : fmt::format("{} {}", vendor_, model_), serial_, firmware_);
   return OkStatus();
 }
 

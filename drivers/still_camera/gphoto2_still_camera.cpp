@@ -145,6 +145,7 @@ Status Gphoto2StillCamera::connectLocked() {
     can_delete_ = a.delete_files;
     delete_from_card = delete_from_card_;
   }
+  setIdentity(a.model, "", "");
   if (config_.mode == Gphoto2CaptureMode::Capture && !a.capture_image)
     return absl::FailedPreconditionError(
         fmt::format("{}: {} (camlib {}) cannot capture remotely{}: set capture_mode to {}",

@@ -77,6 +77,7 @@ Status KuriosTunableFilter::start(std::stop_token cancel) {
                  .serial = id.head_serial,
                  .firmware = id.firmware,
                  .wavelength_nm = nm});
+  setIdentity("", id.head_serial, id.firmware);
   std::lock_guard lock(extra_mutex_);
   identity_ = id.text;
   temperature_c_ = temperature;

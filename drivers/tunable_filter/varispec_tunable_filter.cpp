@@ -53,6 +53,7 @@ Status VarispecTunableFilter::start(std::stop_token cancel) {
                  .serial = version.serial,
                  .firmware = version.firmware,
                  .wavelength_nm = nm.value_or((version.min_nm + version.max_nm) / 2)});
+  setIdentity("", version.serial, version.firmware);
   return OkStatus();
 }
 

@@ -176,6 +176,7 @@ TEST_F(MixedRigE2eTest, CapturesThroughTheFakeCameraAndTheVarispecThenSurvivesTh
   json m = manifest(id);
   EXPECT_EQ(m["state"], "complete");
   EXPECT_EQ(m["devices"]["ccd"]["backend"], "aravis");
+  EXPECT_EQ(m["devices"]["ccd"]["serial"], "GV01") << m["devices"]["ccd"].dump();  // the camera's own
   EXPECT_EQ(m["devices"]["lctf"]["backend"], "varispec");
   const std::set<std::string> files = verifiedFiles(m);
   EXPECT_EQ(files.size(), 1u + 3u * 3u);  // the DSLR, then a band, a white and a dark per wavelength

@@ -59,7 +59,7 @@ class CallLog {
 };
 
 #define MVHSI_FORWARD_DEVICE(inner)                                                                   \
-  const drivers::DeviceInfo& info() const override { return inner->info(); }                          \
+  drivers::DeviceInfo info() const override { return inner->info(); }                                 \
   drivers::DeviceState state() const override { return inner->state(); }                              \
   Status open() override { return inner->open(); }                                                    \
   void close() noexcept override { inner->close(); }                                                  \

@@ -34,6 +34,7 @@ class CountingTrigger final : public DeviceBase<Trigger> {
   }
   int opens = 0, closes = 0;
   Status open_result = OkStatus();
+  std::string reported_model, reported_serial;
   bool slow_open = false;
   std::atomic<bool> opening{false};
 
@@ -48,6 +49,7 @@ class CountingTrigger final : public DeviceBase<Trigger> {
       cv.wait(lock, cancel, [] { return false; });
       return error(absl::StatusCode::kAborted, "initialisation cancelled");
     }
+    if (open_result.ok()) setIdentity(reported_model, reported_serial, "");
     return open_result;
   }
   void doClose() noexcept override { ++closes; }
@@ -63,6 +65,24 @@ TEST(DeviceBaseTest, OpenIsIdempotentAndCloseAlwaysReachesTheBackend) {
   t.close();
   EXPECT_EQ(t.closes, 1);
   EXPECT_EQ(t.state(), DeviceState::Closed);
+}
+
+// `mvhsictl devices` and the manifest name the device that answered, not the one the config expected.
+TEST(DeviceBaseTest, TheIdentityBecomesWhatTheOpenedDeviceReportedAndEmptyFieldsKeepTheConfiguredOnes) {
+  CountingTrigger t;
+  EXPECT_EQ(t.info().model, "");
+  t.reported_model = "GPIO chip gpiochip0 (pinctrl-bcm2711)";
+  ASSERT_TRUE(t.open().ok());
+  EXPECT_EQ(t.info().model, "GPIO chip gpiochip0 (pinctrl-bcm2711)");
+  EXPECT_EQ(t.info().serial, "");
+  EXPECT_EQ(t.info().id, "trigger");
+  EXPECT_EQ(t.info().backend, "test");
+  t.close();
+  t.reported_model = "";
+  t.reported_serial = "SN 42";
+  ASSERT_TRUE(t.open().ok());
+  EXPECT_EQ(t.info().model, "GPIO chip gpiochip0 (pinctrl-bcm2711)");
+  EXPECT_EQ(t.info().serial, "SN 42");
 }
 
 TEST(DeviceBaseTest, ErrorsCarryThePrefixAndAFailedReopenKeepsTheDisconnectedState) {

@@ -73,6 +73,11 @@ TEST_F(AravisGv, SoftwareTriggeredFullFramesArriveOneForEachTrigger) {
   AravisFrameCamera cam(config(TriggerMode::Software), clock);
   ASSERT_TRUE(cam.open().ok());
   EXPECT_EQ(std::get<std::string>(*cam.properties().get("transport")), "GigE Vision");
+  // The device's identity is now the camera that answered, not the config's placeholder model.
+  const auto reported = [&](const char* name) { return std::get<std::string>(*cam.properties().get(name)); };
+  EXPECT_EQ(cam.info().model, reported("camera_vendor") + " " + reported("camera_model"));
+  EXPECT_EQ(cam.info().serial, "GV01");
+  EXPECT_EQ(cam.info().firmware, reported("camera_firmware"));
   ASSERT_TRUE(cam.startAcquisition().ok());
   std::optional<Frame> previous;
   for (int i = 0; i < 6; ++i) {
