@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -19,24 +21,58 @@ struct Sample {
   double rx, ry;  // the point's ray (x/z, y/z)
 };
 
-// Least squares w ≈ a0 + a1 x + a2 y + a3 x² + a4 xy + a5 y² over the samples with keep[i].
-bool fitQuadratic(const std::vector<Sample>& s, const std::vector<char>& keep, cv::Vec6d* a) {
+// The normal equations of the least-squares fit w ≈ a0 + a1 x + a2 y + a3 x² + a4 xy + a5 y²: the upper
+// triangle of BᵀB and Bᵀw over the basis rows b = (1, x, y, x², xy, y²) of the samples, and their count.
+struct NormalEquations {
   cv::Matx66d ata = cv::Matx66d::zeros();
   cv::Vec6d atb = cv::Vec6d::all(0);
   int n = 0;
-  for (size_t i = 0; i < s.size(); ++i) {
-    if (!keep[i]) continue;
-    const double b[6] = {1, s[i].x, s[i].y, s[i].x * s[i].x, s[i].x * s[i].y, s[i].y * s[i].y};
+
+  template <int kSign>
+  void add(const Sample& p) {
+    const double b[6] = {1, p.x, p.y, p.x * p.x, p.x * p.y, p.y * p.y};
     for (int r = 0; r < 6; ++r) {
-      atb[r] += b[r] * s[i].w;
-      for (int c = r; c < 6; ++c) ata(r, c) += b[r] * b[c];
+      atb[r] += kSign * b[r] * p.w;
+      for (int c = r; c < 6; ++c) ata(r, c) += kSign * b[r] * b[c];
     }
-    ++n;
+    n += kSign;
   }
-  if (n < 12) return false;
-  for (int r = 0; r < 6; ++r)
-    for (int c = 0; c < r; ++c) ata(r, c) = ata(c, r);
-  return cv::solve(ata, atb, *a, cv::DECOMP_CHOLESKY);
+
+  bool solve(cv::Vec6d* a) const {
+    if (n < 12) return false;
+    cv::Matx66d full = ata;
+    for (int r = 0; r < 6; ++r)
+      for (int c = 0; c < r; ++c) full(r, c) = full(c, r);
+    return cv::solve(full, atb, *a, cv::DECOMP_CHOLESKY);
+  }
+};
+
+// The value of rank k (0-based, ascending) of `v`, non-negative numbers: what nth_element gives, by a radix
+// select on the bit patterns (which order like the values), 11 bits a round, each round keeping only the
+// values in the bucket that holds rank k. A few times cheaper than nth_element on a fit's residuals.
+double rankOfNonNegative(const std::vector<double>& v, size_t k, std::vector<uint64_t>* scratch) {
+  constexpr int kBits = 11;
+  std::vector<uint64_t>& keys = *scratch;
+  keys.resize(v.size());
+  std::memcpy(keys.data(), v.data(), v.size() * sizeof(double));
+  size_t n = keys.size();
+  for (int shift = 64 - kBits; n > 32 && shift > -kBits; shift -= kBits) {
+    const int sh = std::max(shift, 0);
+    const uint64_t mask = (uint64_t{1} << (shift > 0 ? kBits : kBits + shift)) - 1;
+    uint32_t count[1 << kBits] = {};
+    for (size_t i = 0; i < n; ++i) ++count[(keys[i] >> sh) & mask];
+    uint64_t digit = 0;
+    while (k >= count[digit]) k -= count[digit++];
+    size_t m = 0;
+    for (size_t i = 0; i < n; ++i)
+      if (((keys[i] >> sh) & mask) == digit) keys[m++] = keys[i];
+    n = m;
+  }
+  std::nth_element(keys.begin(), keys.begin() + static_cast<std::ptrdiff_t>(k),
+                   keys.begin() + static_cast<std::ptrdiff_t>(n));
+  double out;
+  std::memcpy(&out, &keys[k], sizeof(double));
+  return out;
 }
 
 double evalQuadratic(const cv::Vec6d& a, double x, double y) {
@@ -67,6 +103,7 @@ std::optional<LocalSurface> fitLocalSurface(const PointCloud& c, const cv::Mat& 
   thread_local std::vector<Sample> s;
   thread_local std::vector<char> keep;
   thread_local std::vector<double> res;
+  thread_local std::vector<uint64_t> scratch;
   const int W = c.xyz.cols, H = c.xyz.rows;
   const int u0 = tile.x, v0 = tile.y, u1 = tile.x + tile.width, v1 = tile.y + tile.height;
   const int wu0 = std::max(0, u0 - R), wu1 = std::min(W, u1 + R), wv0 = std::max(0, v0 - R),
@@ -87,7 +124,11 @@ std::optional<LocalSurface> fitLocalSurface(const PointCloud& c, const cv::Mat& 
     }
   if (s.size() < 30) return std::nullopt;
   keep.assign(s.size(), 1);
-  if (!fitQuadratic(s, keep, &f.a)) return std::nullopt;
+  // The trimmed fits subtract the few trimmed samples from the equations of all of them instead of summing
+  // the kept ones again (a third of the work; the same equations to rounding).
+  NormalEquations all;
+  for (const Sample& p : s) all.add<1>(p);
+  if (!all.solve(&f.a)) return std::nullopt;
   // Residuals in mm of depth (dz = −z²·dw); trim at 3 robust σ and refit, twice.
   size_t kept = s.size();
   bool ok = true;
@@ -95,13 +136,18 @@ std::optional<LocalSurface> fitLocalSurface(const PointCloud& c, const cv::Mat& 
     res.resize(s.size());
     for (size_t i = 0; i < s.size(); ++i)
       res[i] = std::abs(evalQuadratic(f.a, s[i].x, s[i].y) - s[i].w) * s[i].z * s[i].z;
-    std::vector<double> sorted = res;
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
-                     sorted.end());
-    const double limit = std::max(3.0 * 1.4826 * sorted[sorted.size() / 2], 1e-4);
+    const double median = rankOfNonNegative(res, res.size() / 2, &scratch);
+    const double limit = std::max(3.0 * 1.4826 * median, 1e-4);
+    NormalEquations trimmed = all;
     kept = 0;
-    for (size_t i = 0; i < s.size(); ++i) kept += (keep[i] = res[i] <= limit);
-    ok = fitQuadratic(s, keep, &f.a);
+    for (size_t i = 0; i < s.size(); ++i) {
+      keep[i] = res[i] <= limit;
+      if (keep[i])
+        ++kept;
+      else
+        trimmed.add<-1>(s[i]);
+    }
+    ok = trimmed.solve(&f.a);
   }
   if (!ok) return std::nullopt;
   double ss = 0, ss_normal = 0;

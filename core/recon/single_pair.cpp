@@ -97,11 +97,14 @@ int supportRadiusPx(const PointCloud& c, const SinglePairOptions& o, double foca
 
 // The neighbouring-surface rule over one pass: every pending single-pair point near `support` (points the
 // surface rests on) is judged against the quadratic through the support around its tile. `keep` and `drop`
-// receive the points the surface confirms or rejects (255); the others stay pending.
+// receive the points the surface confirms or rejects (255); the others stay pending. With `grown` (the
+// points that joined the support in the previous pass), only tiles with one of them within R are judged:
+// everything a tile's verdicts depend on (its fit, the distance to the support, the support's quadrants) lies
+// within R of it, so an unchanged tile would again leave its pending points pending.
 void judgeBySurface(const PointCloud& c, const cv::Mat& pending, const cv::Mat& support,
                     const std::vector<double>& mm_per_px_at_1mm, const cv::Mat& single_pair,
                     const FusionOptions& fusion, const SinglePairOptions& o, double tolerance_px, int R,
-                    cv::Mat* keep, cv::Mat* drop) {
+                    const cv::Mat* grown, cv::Mat* keep, cv::Mat* drop) {
   double mean_unit = 0;
   for (double m : mm_per_px_at_1mm) mean_unit += m / static_cast<double>(mm_per_px_at_1mm.size());
   const int W = c.xyz.cols, H = c.xyz.rows;
@@ -121,6 +124,16 @@ void judgeBySurface(const PointCloud& c, const cv::Mat& pending, const cv::Mat& 
     return count(u - R, v - R, u, v) >= need && count(u, v - R, u + R, v) >= need &&
            count(u - R, v, u, v + R) >= need && count(u, v, u + R, v + R) >= need;
   };
+  cv::Mat grown_ii;
+  if (grown) cv::integral(*grown / 255, grown_ii, CV_32S);
+  const auto changedNear = [&](const cv::Rect& tile) {
+    if (!grown) return true;
+    const int x0 = std::max(tile.x - R, 0), y0 = std::max(tile.y - R, 0),
+              x1 = std::min(tile.x + tile.width + R, W), y1 = std::min(tile.y + tile.height + R, H);
+    return grown_ii.at<int>(y1, x1) - grown_ii.at<int>(y0, x1) - grown_ii.at<int>(y1, x0) +
+               grown_ii.at<int>(y0, x0) >
+           0;
+  };
   *keep = cv::Mat::zeros(H, W, CV_8U);
   *drop = cv::Mat::zeros(H, W, CV_8U);
   const int tx = (W + kTile - 1) / kTile, ty = (H + kTile - 1) / kTile;
@@ -128,7 +141,7 @@ void judgeBySurface(const PointCloud& c, const cv::Mat& pending, const cv::Mat& 
     for (int t = range.start; t < range.end; ++t) {
       const int u0 = (t % tx) * kTile, v0 = (t / tx) * kTile;
       const cv::Rect tile(u0, v0, std::min(kTile, W - u0), std::min(kTile, H - v0));
-      if (cv::countNonZero(pending(tile)) == 0) continue;
+      if (cv::countNonZero(pending(tile)) == 0 || !changedNear(tile)) continue;
       cv::Mat near;
       cv::compare(to_support(tile), 0.5 * R, near, cv::CMP_LE);
       if (cv::countNonZero(near & pending(tile)) == 0) continue;
@@ -183,10 +196,11 @@ SinglePairStats confirmSinglePairPoints(PointCloud* c, const cv::Mat& single_pai
   cv::Mat support = c->pairs >= 2;
   cv::Mat pending = single_pair > 0;
   cv::Mat removed = cv::Mat::zeros(H, W, CV_8U);
+  cv::Mat grown;  // the previous pass's confirmed points; none before the first pass (every tile is judged)
   for (int pass = 0; pass < o.max_passes; ++pass) {
     cv::Mat keep, drop;
-    judgeBySurface(*c, pending, support, mm_per_px_at_1mm, single_pair, fusion, o, o.tolerance_px, R, &keep,
-                   &drop);
+    judgeBySurface(*c, pending, support, mm_per_px_at_1mm, single_pair, fusion, o, o.tolerance_px, R,
+                   pass > 0 ? &grown : nullptr, &keep, &drop);
     const int kept = cv::countNonZero(keep), dropped = cv::countNonZero(drop);
     st.by_surface += kept + dropped;
     st.kept_surface += kept;
@@ -194,6 +208,7 @@ SinglePairStats confirmSinglePairPoints(PointCloud* c, const cv::Mat& single_pai
     removed |= drop;
     pending &= ~(keep | drop);
     if (kept == 0) break;
+    grown = keep;
   }
   // Rule 2 for the rest: its own surface must cover its window, its camera see it clearly best, its score be
   // strong. Valid depths of each pair on each side of a pixel's window: at least a quarter of each half, or
@@ -243,7 +258,7 @@ int removeOffSurfaceMatches(PointCloud* c, const std::vector<double>& mm_per_px_
   const cv::Mat no_pair = cv::Mat::zeros(matched.size(), CV_8U);
   cv::Mat keep, drop;
   judgeBySurface(*c, matched, matched, mm_per_px_at_1mm, no_pair, fusion, o, o.off_surface_tolerance_px,
-                 supportRadiusPx(*c, o, focal_px), &keep, &drop);
+                 supportRadiusPx(*c, o, focal_px), nullptr, &keep, &drop);
   const int n = cv::countNonZero(drop);
   for (int v = 0; v < drop.rows; ++v)
     for (int u = 0; u < drop.cols; ++u)
