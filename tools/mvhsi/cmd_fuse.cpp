@@ -117,17 +117,21 @@ void run(const FuseArgs& a, pipeline::ReconstructorCache* cache) {
   }
 }
 
+// Freed image buffers stay in the heap for the next stage (and, in the worker, the next capture) instead of
+// going back to the kernel, which would fault every page in again: on the demo capture a one-shot run takes
+// 620 000 → 180 000 minor faults, 1.7 → 0.6 s of system CPU, for 6 % more peak memory; the worker keeps its
+// peak heap between captures (a third of its faults, ~0.4 s of CPU per capture).
+void keepFreedMemory() {
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
+}
+
 // --serve: a worker that stays up between captures (the daemon's processing): libraries loaded, thread pool
 // running, the rig's reconstructor prepared once. Each stdin line is one job, a JSON object
 //   {"capture": DIR, "out": DIR, "regions": FILE (optional)}
 // answered with the same progress lines and final done line as a single `--progress json` run; the other
 // options are those of the command line. It ends at the end of its input.
 void serve(const FuseArgs& base) {
-  // Freed image buffers stay in the heap for the next capture instead of going back to the kernel, which
-  // would fault every page in again (a third of the minor faults and ~0.4 s of CPU per capture); the
-  // worker keeps its peak heap between captures.
-  mallopt(M_MMAP_THRESHOLD, 32 << 20);
-  mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
   pipeline::ReconstructorCache cache;
   if (!base.rig.empty()) {
     // Prepared before the first job arrives, so the first capture finds it warm. A rig that cannot be read
@@ -200,6 +204,7 @@ void register_fuse(CLI::App& app) {
   cmd->add_option("--z-range", args->z_range,
                   "Reconstruction: depth range MIN:MAX mm (default: the rig's volume)");
   cmd->callback([args, serving] {
+    keepFreedMemory();
     if (*serving) return serve(*args);
     if (args->capture.empty()) {
       std::cerr << "mvhsi fuse: a capture directory is required (or --serve)\n";
