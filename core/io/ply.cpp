@@ -42,8 +42,11 @@ std::string header(const PlyData& d, PlyFormat format) {
   h += "property float x\nproperty float y\nproperty float z\n";
   if (!d.normals.empty()) h += "property float nx\nproperty float ny\nproperty float nz\n";
   if (!d.colors.empty()) h += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
-  for (const auto& p : d.properties)
-    h += (p.type == PlyType::kUInt8 ? "property uchar " : "property float ") + p.name + "\n";
+  for (const auto& p : d.properties) {
+    // "uint16", not "ushort": meshio 7 (Debian 12) knows only the sized name for 16-bit binary properties.
+    const char* type = p.type == PlyType::kUInt8 ? "uchar" : p.type == PlyType::kUInt16 ? "uint16" : "float";
+    h += fmt::format("property {} {}\n", type, p.name);
+  }
   if (!d.faces.empty()) {
     h += fmt::format("element face {}\n", d.faces.size());
     h += "property list uchar int vertex_indices\n";
@@ -52,7 +55,11 @@ std::string header(const PlyData& d, PlyFormat format) {
   return h;
 }
 
-uint8_t toUInt8(float v) { return std::isfinite(v) ? cv::saturate_cast<uint8_t>(v) : uint8_t{0}; }
+// Integer properties: rounded and clamped to the type's range, NaN as 0.
+template <typename T>
+T toInteger(float v) {
+  return std::isfinite(v) ? cv::saturate_cast<T>(v) : T{0};
+}
 
 Status writeBody(std::ofstream& out, const PlyData& d, PlyFormat format) {
   const size_t n = d.positions.size();
@@ -73,7 +80,9 @@ Status writeBody(std::ofstream& out, const PlyData& d, PlyFormat format) {
       if (has_c) buf += fmt::format(" {} {} {}", d.colors[i][2], d.colors[i][1], d.colors[i][0]);
       for (const auto& prop : d.properties) {
         if (prop.type == PlyType::kUInt8)
-          buf += fmt::format(" {}", toUInt8(prop.values[i]));
+          buf += fmt::format(" {}", toInteger<uint8_t>(prop.values[i]));
+        else if (prop.type == PlyType::kUInt16)
+          buf += fmt::format(" {}", toInteger<uint16_t>(prop.values[i]));
         else
           buf += fmt::format(" {}", prop.values[i]);
       }
@@ -87,8 +96,11 @@ Status writeBody(std::ofstream& out, const PlyData& d, PlyFormat format) {
       }
       for (const auto& prop : d.properties) {
         if (prop.type == PlyType::kUInt8) {
-          const uint8_t b = toUInt8(prop.values[i]);
+          const uint8_t b = toInteger<uint8_t>(prop.values[i]);
           appendRaw(buf, &b, 1);
+        } else if (prop.type == PlyType::kUInt16) {
+          const uint16_t b = toInteger<uint16_t>(prop.values[i]);
+          appendRaw(buf, &b, 2);
         } else {
           appendRaw(buf, &prop.values[i], 4);
         }
@@ -160,6 +172,36 @@ struct ElementDef {
 
 enum class Encoding { kAscii, kLittle, kBig };
 
+template <typename T>
+double as(const unsigned char* bytes) {
+  T v;
+  std::memcpy(&v, bytes, sizeof v);
+  return static_cast<double>(v);
+}
+
+// One value of type `t` from its bytes in host order.
+double decode(Type t, const unsigned char* b) {
+  switch (t) {
+    case Type::kInt8:
+      return as<int8_t>(b);
+    case Type::kUInt8:
+      return as<uint8_t>(b);
+    case Type::kInt16:
+      return as<int16_t>(b);
+    case Type::kUInt16:
+      return as<uint16_t>(b);
+    case Type::kInt32:
+      return as<int32_t>(b);
+    case Type::kUInt32:
+      return as<uint32_t>(b);
+    case Type::kFloat32:
+      return as<float>(b);
+    case Type::kFloat64:
+      return as<double>(b);
+  }
+  return 0.0;
+}
+
 // Cursor over the body: binary (either byte order) or whitespace-separated ASCII tokens.
 class Reader {
  public:
@@ -173,50 +215,7 @@ class Reader {
     std::memcpy(b, body_.data() + pos_, n);
     pos_ += n;
     if ((enc_ == Encoding::kBig) != (std::endian::native == std::endian::big)) std::reverse(b, b + n);
-    switch (t) {
-      case Type::kInt8:
-        *out = static_cast<int8_t>(b[0]);
-        break;
-      case Type::kUInt8:
-        *out = b[0];
-        break;
-      case Type::kInt16: {
-        int16_t v;
-        std::memcpy(&v, b, 2);
-        *out = v;
-        break;
-      }
-      case Type::kUInt16: {
-        uint16_t v;
-        std::memcpy(&v, b, 2);
-        *out = v;
-        break;
-      }
-      case Type::kInt32: {
-        int32_t v;
-        std::memcpy(&v, b, 4);
-        *out = v;
-        break;
-      }
-      case Type::kUInt32: {
-        uint32_t v;
-        std::memcpy(&v, b, 4);
-        *out = v;
-        break;
-      }
-      case Type::kFloat32: {
-        float v;
-        std::memcpy(&v, b, 4);
-        *out = v;
-        break;
-      }
-      case Type::kFloat64: {
-        double v;
-        std::memcpy(&v, b, 8);
-        *out = v;
-        break;
-      }
-    }
+    *out = decode(t, b);
     return true;
   }
 
@@ -492,7 +491,10 @@ Status readVertices(Reader& reader, const ElementDef& e, std::string_view where,
   if (v.colour == 3) data.colors.assign(e.count, cv::Vec3b(0, 0, 0));
   for (size_t k = 0; k < e.props.size(); ++k) {
     if (v.slot[k] < 100) continue;
-    const PlyType type = e.props[k].type == Type::kUInt8 ? PlyType::kUInt8 : PlyType::kFloat32;
+    const Type t = e.props[k].type;
+    const PlyType type = t == Type::kUInt8    ? PlyType::kUInt8
+                         : t == Type::kUInt16 ? PlyType::kUInt16
+                                              : PlyType::kFloat32;
     data.properties.push_back({e.props[k].name, std::vector<float>(e.count, 0.f), type});
   }
   for (size_t i = 0; i < e.count; ++i) {

@@ -17,9 +17,10 @@ namespace mvhsi::io {
 
 enum class PlyFormat { kBinaryLittleEndian, kAscii };
 
-// How a custom property is stored in the file: float32, or uchar for small integer values (flags, counts,
-// colour channels), which are rounded and clamped to 0..255 when written (NaN is written as 0).
-enum class PlyType { kFloat32, kUInt8 };
+// How a custom property is stored in the file: float32; uchar for small integer values (flags, counts,
+// colour channels) or uint16 for pixel coordinates, both rounded and clamped to the type's range when
+// written (NaN is written as 0). An integer-valued layer in the narrowest type that holds it exactly.
+enum class PlyType { kFloat32, kUInt8, kUInt16 };
 
 // One custom per-vertex property (name must be a PLY identifier: [A-Za-z_][A-Za-z0-9_]*).
 struct PlyProperty {
@@ -55,8 +56,8 @@ Status writePly(const std::filesystem::path& path, const PlyData& data,
                 PlyFormat format = PlyFormat::kBinaryLittleEndian);
 
 // Reads a PLY file. x,y,z → positions; nx,ny,nz → normals; red,green,blue (uchar, or float 0..1) →
-// colors; every other scalar vertex property → a custom property (kUInt8 when the file stores it as uchar,
-// else kFloat32). Faces with more than three
+// colors; every other scalar vertex property → a custom property (kUInt8 / kUInt16 when the file stores it as
+// uchar / ushort or uint16, else kFloat32). Faces with more than three
 // vertices are fan-triangulated; other elements are skipped. InvalidArgument for a malformed header,
 // DataLoss for a truncated or corrupt body, NotFound if the file does not exist.
 StatusOr<PlyData> readPly(const std::filesystem::path& path);

@@ -86,9 +86,9 @@ StatusOr<TriangleMesh> meshFromCloud(const PointCloud& c, const MeshOptions& o) 
     }
   m.properties.push_back({"confidence", std::move(conf)});
   m.properties.push_back({"spread_mm", std::move(spread)});
-  m.properties.push_back({"pairs", std::move(npairs)});
-  m.properties.push_back({"filled", std::move(fill)});
-  m.properties.push_back({"surface_quality", std::move(quality)});
+  m.properties.push_back({"pairs", std::move(npairs), io::PlyType::kUInt8});
+  m.properties.push_back({"filled", std::move(fill), io::PlyType::kUInt8});
+  m.properties.push_back({"surface_quality", std::move(quality), io::PlyType::kUInt8});
   for (size_t k = 0; k < c.layers.size(); ++k)
     m.properties.push_back({c.layers[k].first, std::move(extra[k])});
   return m;
@@ -104,8 +104,8 @@ io::PlyData meshToPly(const TriangleMesh& m) {
   if (m.grid.size() == m.vertices.size() && !m.grid.empty()) {
     std::vector<float> us, vs;
     for (const auto& g : m.grid) us.push_back(static_cast<float>(g.x)), vs.push_back(static_cast<float>(g.y));
-    d.properties.push_back({"u_px", std::move(us)});
-    d.properties.push_back({"v_px", std::move(vs)});
+    d.properties.push_back({"u_px", std::move(us), io::PlyType::kUInt16});
+    d.properties.push_back({"v_px", std::move(vs), io::PlyType::kUInt16});
   }
   d.comments.push_back("mvhsi mesh, mm, centre camera frame");
   return d;

@@ -20,7 +20,8 @@ struct TriangleMesh {
   std::vector<cv::Vec3b> colours;   // B,G,R (may be empty)
   std::vector<cv::Vec3i> faces;     // counter-clockwise seen from the camera
   std::vector<cv::Point> grid;      // cloud pixel of each vertex
-  // Per-vertex floats: confidence, spread_mm, pairs, filled, surface_quality (as in the cloud), layers.
+  // Per-vertex values: confidence, spread_mm (float), pairs, filled, surface_quality (uchar in the PLY; as in
+  // the cloud), layers.
   std::vector<io::PlyProperty> properties;
 
   // Adds per-vertex values looked up from a CV_32F layer on the cloud grid (e.g. StO2).

@@ -161,11 +161,11 @@ io::PlyData cloudToPly(const PointCloud& c) {
     }
   d.properties.push_back({"confidence", std::move(conf)});
   d.properties.push_back({"spread_mm", std::move(spread)});
-  d.properties.push_back({"pairs", std::move(npairs)});
-  d.properties.push_back({"filled", std::move(fill)});
-  d.properties.push_back({"surface_quality", std::move(quality)});
-  d.properties.push_back({"u_px", std::move(us)});
-  d.properties.push_back({"v_px", std::move(vs)});
+  d.properties.push_back({"pairs", std::move(npairs), io::PlyType::kUInt8});
+  d.properties.push_back({"filled", std::move(fill), io::PlyType::kUInt8});
+  d.properties.push_back({"surface_quality", std::move(quality), io::PlyType::kUInt8});
+  d.properties.push_back({"u_px", std::move(us), io::PlyType::kUInt16});
+  d.properties.push_back({"v_px", std::move(vs), io::PlyType::kUInt16});
   for (size_t k = 0; k < c.layers.size(); ++k)
     d.properties.push_back({c.layers[k].first, std::move(extra[k])});
   d.comments.push_back("mvhsi organised point cloud, mm, centre camera frame");

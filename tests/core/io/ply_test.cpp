@@ -122,6 +122,29 @@ TEST_F(PlyTest, UcharPropertiesAreOneByteRoundedAndClamped) {
   EXPECT_EQ(r->property("flags")->values, (std::vector<float>{0.f, 2.f, 3.f, 255.f, 0.f}));
 }
 
+// A 16-bit property (pixel coordinates) takes two bytes per vertex, reads back as kUInt16 with the same
+// integers, and is declared "uint16" (the name meshio reads too), ASCII and binary alike.
+TEST_F(PlyTest, UshortPropertiesAreTwoBytesRoundedAndClamped) {
+  PlyData d;
+  d.positions.assign(5, cv::Vec3f(1, 2, 3));
+  ASSERT_TRUE(d.setProperty("u_px", {0.f, 1411.f, 4287.4f, 70000.f, NAN}, PlyType::kUInt16).ok());
+  ASSERT_TRUE(writePly(dir_ / "u.ply", d).ok());
+  PlyData f = d;
+  f.properties[0].type = PlyType::kFloat32;
+  ASSERT_TRUE(writePly(dir_ / "f.ply", f).ok());
+  EXPECT_EQ(fs::file_size(dir_ / "f.ply") - fs::file_size(dir_ / "u.ply"), 5u * 2u - 1u);  // "float"/"uint16"
+  const std::vector<float> want{0.f, 1411.f, 4287.f, 65535.f, 0.f};
+  for (PlyFormat format : {PlyFormat::kBinaryLittleEndian, PlyFormat::kAscii}) {
+    ASSERT_TRUE(writePly(dir_ / "u.ply", d, format).ok());
+    EXPECT_NE(readFile(dir_ / "u.ply")->find("property uint16 u_px\n"), std::string::npos);
+    auto r = readPly(dir_ / "u.ply");
+    ASSERT_TRUE(r.ok()) << r.status();
+    ASSERT_NE(r->property("u_px"), nullptr);
+    EXPECT_EQ(r->property("u_px")->type, PlyType::kUInt16);
+    EXPECT_EQ(r->property("u_px")->values, want);
+  }
+}
+
 TEST_F(PlyTest, ColoursAreRgbInTheFile) {
   PlyData d;
   d.positions = {cv::Vec3f(0, 0, 0)};
