@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // tiff_codec_report CAPTURE_DIR [--repeat N]: every TIFF under a capture directory (raw frames and processed
 // maps) re-encoded in memory with each lossless codec, level and predictor core/io offers: bytes, encode and
-// decode time (best of N), and a bit-exact round-trip check. The table the frame and map codecs were chosen
+// decode time (best of N), and a bit-exact round-trip check; float pages also with the mantissa rounding the
+// maps are written with (lossy, docs/capture-format.md). The table the frame and map codecs were chosen
 // from (docs/capture-format.md, "Compression").
 #include <chrono>
 #include <cstdio>
@@ -23,7 +24,8 @@ struct Variant {
   TiffCompression compression;
   int level;
   TiffPredictor predictor;
-  int strip_bytes;  // 0 = libtiff's default (~8 KiB)
+  int strip_bytes;        // 0 = libtiff's default (~8 KiB)
+  int mantissa_bits = 0;  // float pages: TiffWriteOptions::float_mantissa_bits (lossy); 0 = exact
 };
 
 constexpr Variant kVariants[] = {
@@ -35,6 +37,9 @@ constexpr Variant kVariants[] = {
     {"deflate4+pred", TiffCompression::kDeflate, 4, TiffPredictor::kFloatingPoint, 0},
     {"deflate6+pred", TiffCompression::kDeflate, 6, TiffPredictor::kFloatingPoint, 0},
     {"deflate1, floats no pred", TiffCompression::kDeflate, 1, TiffPredictor::kDefault, 0},
+    {"deflate1, floats 16 mantissa bits", TiffCompression::kDeflate, 1, TiffPredictor::kDefault, 0, 16},
+    {"deflate1, floats 12 mantissa bits", TiffCompression::kDeflate, 1, TiffPredictor::kDefault, 0, 12},
+    {"deflate6, floats 12 mantissa bits", TiffCompression::kDeflate, 6, TiffPredictor::kDefault, 0, 12},
     {"zstd1+pred", TiffCompression::kZstd, 1, TiffPredictor::kFloatingPoint, 0},
     {"zstd1+pred 64K", TiffCompression::kZstd, 1, TiffPredictor::kFloatingPoint, 64 << 10},
     {"zstd3+pred 64K", TiffCompression::kZstd, 3, TiffPredictor::kFloatingPoint, 64 << 10},
@@ -68,7 +73,11 @@ void report(const fs::path& file, const fs::path& root, int repeat) {
   std::printf("| codec | MiB | ratio | encode ms | decode ms | bit-exact |\n|---|---:|---:|---:|---:|---|\n");
   double raw = 0;
   for (const Variant& v : kVariants) {
-    mvhsi::io::TiffWriteOptions o{.compression = v.compression, .level = v.level, .predictor = v.predictor};
+    mvhsi::io::TiffWriteOptions o{.compression = v.compression,
+                                  .level = v.level,
+                                  .predictor = v.predictor,
+                                  .float_mantissa_bits = v.mantissa_bits};
+    const bool lossy = v.mantissa_bits > 0 && img.depth() == CV_32F;
     if (v.strip_bytes > 0) o.rows_per_strip = std::max(1, int(v.strip_bytes / (img.cols * img.elemSize())));
     double enc = 1e30, dec = 1e30;
     std::string bytes;
@@ -91,7 +100,10 @@ void report(const fs::path& file, const fs::path& root, int repeat) {
     }
     if (raw == 0) raw = double(bytes.size());
     std::printf("| %s | %.2f | %.2f | %.0f | %.0f | %s |\n", v.name, double(bytes.size()) / (1 << 20),
-                raw / double(bytes.size()), enc, dec, exact ? "yes" : "NO");
+                raw / double(bytes.size()), enc, dec,
+                lossy   ? "lossy by design"
+                : exact ? "yes"
+                        : "NO");
   }
 }
 

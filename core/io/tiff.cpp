@@ -362,13 +362,17 @@ Status writePage(const Handle& h, const cv::Mat& image, const std::string& descr
   const cv::Mat file_order =
       image.channels() >= 3 && options.channels == TiffChannels::kColour ? swapRedBlue(image) : image;
   setPageFields(tf, file_order, description, options, page, pages);
-  // libtiff's predictors difference the row in place, so a compressed page gets a scratch copy of each row;
-  // an uncompressed one is read as it is (libtiff copies it into its strip buffer).
-  const bool in_place = options.compression != TiffCompression::kNone;
+  // libtiff's predictors difference the row in place, so a compressed page gets a scratch copy of each row,
+  // which is also where float samples are rounded; an uncompressed exact one is read as it is (libtiff copies
+  // it into its strip buffer).
+  const int bits = options.float_mantissa_bits;
+  const bool round = file_order.depth() == CV_32F && bits > 0 && bits < 23;
+  const bool in_place = options.compression != TiffCompression::kNone || round;
   std::vector<uint8_t> row(in_place ? file_order.cols * file_order.elemSize() : 0);
   for (int y = 0; y < file_order.rows; ++y) {
     void* data = const_cast<uint8_t*>(file_order.ptr<uint8_t>(y));
     if (in_place) data = std::memcpy(row.data(), data, row.size());
+    if (round) roundFloatMantissa(static_cast<float*>(data), row.size() / sizeof(float), bits);
     if (TIFFWriteScanline(tf, data, static_cast<uint32_t>(y), 0) < 0)
       return absl::ResourceExhaustedError(fmt::format(
           "writing {}row {} failed: {}", pages > 1 ? fmt::format("page {} ", page) : "", y, h.errors()));
@@ -379,6 +383,21 @@ Status writePage(const Handle& h, const cv::Mat& image, const std::string& descr
 }
 
 }  // namespace
+
+void roundFloatMantissa(float* values, size_t count, int bits) {
+  if (bits <= 0 || bits >= 23) return;
+  constexpr uint32_t kExponent = 0x7f800000u;
+  const uint32_t drop = static_cast<uint32_t>(23 - bits);
+  const uint32_t half = 1u << (drop - 1), keep = ~((1u << drop) - 1u);
+  for (size_t i = 0; i < count; ++i) {
+    uint32_t u;
+    std::memcpy(&u, &values[i], sizeof u);
+    if ((u & kExponent) == kExponent) continue;  // NaN, ±Inf
+    uint32_t r = (u + half) & keep;              // a carry into the exponent is the correct rounding
+    if ((r & kExponent) == kExponent) r = u & keep;
+    std::memcpy(&values[i], &r, sizeof r);
+  }
+}
 
 TiffWriteOptions frameTiffOptions(const cv::Mat& image, const TiffTags& tags) {
   TiffWriteOptions o{.compression = TiffCompression::kDeflate,

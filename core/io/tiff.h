@@ -57,7 +57,15 @@ struct TiffWriteOptions {
   // within 5 % of level 6's at a third of the time on the rig's frames (bench/io/tiff_codec_report); zstd 1.
   int level = 0;
   TiffPredictor predictor = TiffPredictor::kDefault;  // of a compressed page
+  // Float pages: keep this many of float32's 23 mantissa bits, rounded to nearest (relative error ≤
+  // 2^-(bits+1)), so that the noise below them stops costing bytes; 0 = every bit (lossless). Lossy: only for
+  // measured maps whose noise is far above that error (docs/capture-format.md, "Precision of the maps").
+  int float_mantissa_bits = 0;
 };
+
+// Rounds finite CV_32F values in place to `bits` (1–22) mantissa bits, to nearest, ties away from zero;
+// NaN and ±Inf stay, and a value that would round past the largest float keeps its truncated mantissa.
+void roundFloatMantissa(float* values, size_t count, int bits);
 
 // How a capture frame is stored (the daemon's capture store): deflate level 1 with the horizontal predictor,
 // lossless and readable by every TIFF reader (zstd is ~10 % smaller but ImageJ's own reader and tifffile

@@ -164,7 +164,8 @@ void regulariseRun(OximetryRun& run, const RegularisationOptions& options, doubl
   r.sto2 = regulariseSto2(run.maps.sto2, run.mask, r.sigma_px);
 }
 
-StatusOr<std::vector<fs::path>> writeOximetryOutputs(const fs::path& prefix, const OximetryRun& run) {
+StatusOr<std::vector<fs::path>> writeOximetryOutputs(const fs::path& prefix, const OximetryRun& run,
+                                                     bool diagnostics) {
   std::error_code ec;
   if (prefix.has_parent_path()) fs::create_directories(prefix.parent_path(), ec);
   if (ec) {
@@ -184,9 +185,11 @@ StatusOr<std::vector<fs::path>> writeOximetryOutputs(const fs::path& prefix, con
   MVHSI_RETURN_IF_ERROR(spectral::writeFloatTiff(name("_thb.tif"), run.maps.thb,
                                                  "THb = HbO2 + Hb, c*L in uM*cm (relative); " + desc));
   out.push_back(name("_thb.tif"));
-  MVHSI_RETURN_IF_ERROR(spectral::writeFloatTiff(name("_residual.tif"), run.maps.residual,
-                                                 "relative fit residual |y - Mc|/|y|; " + desc));
-  out.push_back(name("_residual.tif"));
+  if (diagnostics) {
+    MVHSI_RETURN_IF_ERROR(spectral::writeFloatTiff(name("_residual.tif"), run.maps.residual,
+                                                   "relative fit residual |y - Mc|/|y|; " + desc));
+    out.push_back(name("_residual.tif"));
+  }
   MVHSI_RETURN_IF_ERROR(io::writeTiffPages(name("_mask.tif"),
                                            {{run.mask, "tissue mask, reason codes: " + maskReasonLegend()}},
                                            spectral::spectralTiffOptions()));

@@ -77,12 +77,13 @@ void regulariseRun(OximetryRun& run, const RegularisationOptions& options, doubl
                    const std::string& source);
 
 // Writes <prefix>_sto2.tif (float32 0–1 per pixel, NaN where the fit failed), <prefix>_thb.tif (µM·cm),
-// <prefix>_residual.tif, <prefix>_quality.tif (uint8 QualityFlag bits), <prefix>_mask.tif (uint8 MaskReason
-// codes), <prefix>_sto2_regularised.tif (float32, NaN outside the mask) and <prefix>_sto2.png (the
-// regularised map on viridis over the grey band mean, with its colour bar), atomically. Returns the paths
-// written.
+// <prefix>_residual.tif (a diagnostic: only with `diagnostics`), <prefix>_quality.tif (uint8 QualityFlag
+// bits), <prefix>_mask.tif (uint8 MaskReason codes), <prefix>_sto2_regularised.tif (float32, NaN outside the
+// mask) and <prefix>_sto2.png (the regularised map on viridis over the grey band mean, with its colour bar),
+// atomically. Returns the paths written.
 StatusOr<std::vector<std::filesystem::path>> writeOximetryOutputs(const std::filesystem::path& prefix,
-                                                                  const OximetryRun& run);
+                                                                  const OximetryRun& run,
+                                                                  bool diagnostics = true);
 
 // Counts of pixels with each quality bit set, keyed by qualityFlagNames() names.
 nlohmann::json qualityCounts(const cv::Mat& quality);

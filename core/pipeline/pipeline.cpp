@@ -98,9 +98,11 @@ StatusOr<KeepOutputs> parseKeep(std::string_view list) {
       keep.mesh = true;
     } else if (item == "centre-sto2") {
       keep.centre_sto2 = true;
+    } else if (item == "diagnostics") {
+      keep.diagnostics = true;
     } else if (!item.empty() && item != "none") {
-      return absl::InvalidArgumentError(
-          fmt::format("--keep: unknown output '{}' (expected cloud, mesh, centre-sto2 or none)", item));
+      return absl::InvalidArgumentError(fmt::format(
+          "--keep: unknown output '{}' (expected cloud, mesh, centre-sto2, diagnostics or none)", item));
     }
     start = comma + 1;
   }

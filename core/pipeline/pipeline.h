@@ -54,10 +54,13 @@ struct KeepOutputs {
   bool cloud = false;        // reconstruction/cloud.ply: every valid centre-view point (~1 M points, 50 MB)
   bool mesh = false;         // reconstruction/mesh.ply beside the fused surface
   bool centre_sto2 = false;  // centre_sto2.tif: StO2 resampled into the DSLR centre view (float32, ~5 MB)
+  // oximetry_residual.tif, reconstruction/confidence.tiff and spread.tiff (~5.7 MB): per-pixel diagnostics
+  // of the fit and the matching; the fused surface carries residual, confidence and spread_mm per point.
+  bool diagnostics = false;
 };
 
-// Parses "cloud,mesh,centre-sto2" (any subset and order, "" or "none" = none); InvalidArgument names an
-// unknown item.
+// Parses "cloud,mesh,centre-sto2,diagnostics" (any subset and order, "" or "none" = none); InvalidArgument
+// names an unknown item.
 StatusOr<KeepOutputs> parseKeep(std::string_view list);
 
 struct PipelineOptions {

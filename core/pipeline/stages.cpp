@@ -115,7 +115,8 @@ Status writeOutput(Run& run, const fs::path& path, const Status& written) {
 }
 
 // The fused surface as it is stored: the DSLR colour moves to texture_red/green/blue so that red/green/blue
-// can carry the StO2 display colour (what MeshLab shows), and integer-valued properties are stored as uchar.
+// can carry the StO2 display colour (what MeshLab shows), and the fusion's quality flags are stored as uchar
+// (the reconstruction's layers come typed: recon::cloudToPly, meshToPly).
 Status compactForFile(io::PlyData& ply) {
   if (!ply.colors.empty()) {
     static constexpr const char* kTexture[] = {"texture_blue", "texture_green", "texture_red"};
@@ -125,9 +126,7 @@ Status compactForFile(io::PlyData& ply) {
       MVHSI_RETURN_IF_ERROR(ply.setProperty(kTexture[c], std::move(channel), io::PlyType::kUInt8));
     }
   }
-  for (const char* flags : {"pairs", "filled", "quality", "surface_quality"}) {
-    if (io::PlyProperty* p = ply.property(flags)) p->type = io::PlyType::kUInt8;
-  }
+  if (io::PlyProperty* p = ply.property("quality")) p->type = io::PlyType::kUInt8;
   return OkStatus();
 }
 
@@ -213,8 +212,9 @@ Status writeOximetryMaps(Run& run) {
   std::string source;
   const double pixel_mm = ccdPixelMm(run, &source);
   oximetry::regulariseRun(run.oximetry, run.options.regularisation, pixel_mm, source);
-  MVHSI_ASSIGN_OR_RETURN(std::vector<fs::path> files,
-                         oximetry::writeOximetryOutputs(run.out_dir / "oximetry", run.oximetry));
+  MVHSI_ASSIGN_OR_RETURN(
+      std::vector<fs::path> files,
+      oximetry::writeOximetryOutputs(run.out_dir / "oximetry", run.oximetry, run.options.keep.diagnostics));
   run.files.insert(run.files.end(), files.begin(), files.end());
   run.results.oximetry = oximetry::summaryJson(run.oximetry);
   return OkStatus();

@@ -35,7 +35,8 @@ StatusOr<ReconstructorCache::Entry*> ReconstructorCache::get(const fs::path& rig
 
 SurfaceProvider reconstructionProvider(const recon::ReconstructionOptions& options, const Clock& clock,
                                        const KeepOutputs& keep, ReconstructorCache* cache) {
-  const recon::CaptureOutputOptions output{.write_cloud = keep.cloud, .write_mesh = keep.mesh};
+  const recon::CaptureOutputOptions output{
+      .write_cloud = keep.cloud, .write_mesh = keep.mesh, .write_diagnostics = keep.diagnostics};
   return [options, &clock, output, cache](const fs::path& capture_dir, const fs::path& rig_path,
                                           const fs::path& out_dir,
                                           const ProgressFn& progress) -> StatusOr<Surface> {

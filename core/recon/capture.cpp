@@ -100,16 +100,24 @@ StatusOr<nlohmann::json> writeReconstruction(const Reconstruction& r, const view
     return OkStatus();
   };
   const PointCloud& c = r.cloud;
-  MVHSI_RETURN_IF_ERROR(
-      io::writeTiff(out / "depth.tiff", c.depthMm(),
-                    {io::TiffCompression::kDeflate, "mvhsi depth z in mm, centre view, NaN = none"}));
+  // Lossy below the noise (docs/capture-format.md): depth keeps 14 mantissa bits, ≤ 3.9 µm at 128–256 mm
+  // (2.3 µm RMS), 20× below the matched points' 0.046 mm RMS on the flat board and 4× below the filled
+  // ones' 0.009 mm; confidence and spread 12 (relative 1.2e-4). The noise bits cost 30–60 % of these files.
+  auto map = [](const char* description, int bits) {
+    return io::TiffWriteOptions{.compression = io::TiffCompression::kDeflate,
+                                .description = description,
+                                .float_mantissa_bits = bits};
+  };
+  MVHSI_RETURN_IF_ERROR(io::writeTiff(out / "depth.tiff", c.depthMm(),
+                                      map("mvhsi depth z in mm, centre view, NaN = none", 14)));
   MVHSI_RETURN_IF_ERROR(record(out / "depth.tiff", "depth"));
-  MVHSI_RETURN_IF_ERROR(io::writeTiff(out / "confidence.tiff", c.confidence,
-                                      {io::TiffCompression::kDeflate, "mvhsi confidence 0..1"}));
-  MVHSI_RETURN_IF_ERROR(record(out / "confidence.tiff", "confidence"));
-  MVHSI_RETURN_IF_ERROR(io::writeTiff(out / "spread.tiff", c.spread_mm,
-                                      {io::TiffCompression::kDeflate, "mvhsi pair spread mm"}));
-  MVHSI_RETURN_IF_ERROR(record(out / "spread.tiff", "spread"));
+  if (output.write_diagnostics) {
+    MVHSI_RETURN_IF_ERROR(
+        io::writeTiff(out / "confidence.tiff", c.confidence, map("mvhsi confidence 0..1", 12)));
+    MVHSI_RETURN_IF_ERROR(record(out / "confidence.tiff", "confidence"));
+    MVHSI_RETURN_IF_ERROR(io::writeTiff(out / "spread.tiff", c.spread_mm, map("mvhsi pair spread mm", 12)));
+    MVHSI_RETURN_IF_ERROR(record(out / "spread.tiff", "spread"));
+  }
   MVHSI_RETURN_IF_ERROR(io::writeTiff(
       out / "surface_quality.tiff", c.surfaceQuality(),
       {io::TiffCompression::kDeflate,

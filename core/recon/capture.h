@@ -2,7 +2,8 @@
 // `mvhsi reconstruct CAPTURE_DIR --rig rig.yml --out OUT`: reads a capture directory (docs/capture-format.md:
 // manifest.json, dslr/multiview.tiff), reconstructs it, and writes into OUT
 //   depth.tiff            float32 depth z (mm) on the centre-view grid, NaN where unknown
-//   confidence.tiff       float32 0..1;  spread.tiff  float32 mm (spread of the fused pairs)
+//   confidence.tiff       float32 0..1;  spread.tiff  float32 mm (spread of the fused pairs); both only with
+//                         CaptureOutputOptions::write_diagnostics (the PLYs carry them per point)
 //   surface_quality.tiff  uint8: how each point was obtained (recon::SurfaceQuality)
 //   cloud.ply             the organised cloud's valid points: colour, normals, confidence, spread_mm, pairs,
 //                         filled, surface_quality, u_px, v_px
@@ -28,6 +29,7 @@ struct CaptureOutputOptions {
   bool write_cloud = true;
   bool write_mesh = true;
   bool write_obj = false;
+  bool write_diagnostics = true;  // confidence.tiff and spread.tiff
 };
 
 // What reconstructCapture read from the capture directory.

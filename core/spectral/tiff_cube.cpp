@@ -111,7 +111,9 @@ Status writeFloatTiff(const std::filesystem::path& path, const cv::Mat& image, s
   if (image.type() != CV_32FC1) {
     return absl::InvalidArgumentError(fmt::format("{}: float TIFF needs a CV_32FC1 image", path.string()));
   }
-  return io::writeTiffPages(path, {{image, std::string(description)}}, spectralTiffOptions());
+  io::TiffWriteOptions options = spectralTiffOptions();
+  options.float_mantissa_bits = kMapMantissaBits;
+  return io::writeTiffPages(path, {{image, std::string(description)}}, options);
 }
 
 }  // namespace mvhsi::spectral

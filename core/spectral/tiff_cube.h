@@ -32,7 +32,13 @@ StatusOr<SpectralCube> readTiffCube(const std::filesystem::path& path,
 // One page per band, 16-bit or float as the cube is, with the band metadata in each description.
 Status writeTiffCube(const std::filesystem::path& path, const SpectralCube& cube);
 
-// Single float32 page (result maps). NaN is stored as NaN. InvalidArgument unless CV_32FC1.
+// Mantissa bits a result map keeps (io::TiffWriteOptions::float_mantissa_bits): relative error ≤ 2^-13 ≈
+// 1.2e-4, so StO2 (a fraction) is within 1.2e-4, ~600× below its per-pixel noise on the rig (7.8 pp), and
+// THb and the residual within 1.2e-4 of their value; the noise below it no longer costs ~30 % of each file.
+inline constexpr int kMapMantissaBits = 12;
+
+// Single float32 page (result maps), kept to kMapMantissaBits. NaN is stored as NaN. InvalidArgument unless
+// CV_32FC1.
 Status writeFloatTiff(const std::filesystem::path& path, const cv::Mat& image,
                       std::string_view description = "");
 

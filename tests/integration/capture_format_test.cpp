@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -104,9 +105,10 @@ TEST_F(CaptureFormatTest, CapturesWrittenByTheFirstVersionListDownloadAndReproce
   EXPECT_EQ(verifyListedFiles(kReference).size(), 10u);
 
   // Processed again by this version: every figure 0.1.0 reported is the same, and every file it wrote is
-  // there with its role, TIFFs now compressed but decoding to exactly the samples 0.1.0 wrote; the PNG
-  // preview is drawn anew (viridis, tissue mask, colour bar). Added since: the tissue mask and the
-  // regularised map.
+  // there with its role (but the residual map, a diagnostic now written only with `--keep diagnostics`),
+  // TIFFs now compressed and decoding to the samples 0.1.0 wrote: integer maps bit for bit, float maps
+  // within the 12 kept mantissa bits (2^-13 of each value; NaN stays NaN). The PNG preview is drawn anew
+  // (viridis, tissue mask, colour bar). Added since: the tissue mask and the regularised map.
   Result process = mvhsictl({"process", kSubject}, std::chrono::seconds(120));
   ASSERT_EQ(process.code, 0) << process.err;
   const json after = json::parse(*readFile(data_ / "captures" / kSubject / "processed/results.json"));
@@ -115,6 +117,10 @@ TEST_F(CaptureFormatTest, CapturesWrittenByTheFirstVersionListDownloadAndReproce
   for (const json& f : after["files"]) now_files[f["path"]] = f;
   for (const json& then : before["files"]) {
     const std::string rel = then["path"];
+    if (rel == "oximetry_residual.tif") {
+      EXPECT_EQ(now_files.count(rel), 0u) << "diagnostics are not kept by default";
+      continue;
+    }
     ASSERT_EQ(now_files.count(rel), 1u) << rel << " is no longer written";
     const json now = now_files[rel];
     now_files.erase(rel);
@@ -126,7 +132,20 @@ TEST_F(CaptureFormatTest, CapturesWrittenByTheFirstVersionListDownloadAndReproce
     ASSERT_TRUE(old_map.ok() && new_map.ok()) << rel;
     ASSERT_EQ(old_map->size(), new_map->size()) << rel;
     ASSERT_EQ(old_map->type(), new_map->type()) << rel;
-    for (int y = 0; y < old_map->rows; ++y)  // bit for bit, NaN included
+    if (old_map->depth() == CV_32F) {
+      for (int y = 0; y < old_map->rows; ++y)
+        for (int x = 0; x < old_map->cols; ++x) {
+          const float then_v = old_map->at<float>(y, x), now_v = new_map->at<float>(y, x);
+          if (std::isnan(then_v)) {
+            ASSERT_TRUE(std::isnan(now_v)) << rel << " at " << x << "," << y;
+          } else {
+            ASSERT_LE(std::abs(double(now_v) - then_v), std::ldexp(std::abs(double(then_v)), -13))
+                << rel << " at " << x << "," << y;
+          }
+        }
+      continue;
+    }
+    for (int y = 0; y < old_map->rows; ++y)  // bit for bit
       ASSERT_EQ(std::memcmp(old_map->ptr(y), new_map->ptr(y), old_map->cols * old_map->elemSize()), 0) << rel;
   }
   std::vector<std::string> added;

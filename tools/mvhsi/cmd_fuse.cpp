@@ -191,9 +191,9 @@ void register_fuse(CLI::App& app) {
   cmd->add_option("--matcher", args->matcher, "Reconstruction: stereo matcher")->capture_default_str();
   cmd->add_option("--keep", args->keep,
                   "Also write reconstruction/cloud.ply (dense cloud, ~50 MB) and/or mesh.ply (the fused "
-                  "surface repeats it), centre_sto2.tif (StO2 in the centre view): a list of cloud, mesh, "
-                  "centre-sto2, "
-                  "or none")
+                  "surface repeats it), centre_sto2.tif (StO2 in the centre view), the per-pixel diagnostic "
+                  "maps (oximetry_residual.tif, reconstruction/confidence.tiff, spread.tiff): a list of "
+                  "cloud, mesh, centre-sto2, diagnostics, or none")
       ->capture_default_str();
   cmd->add_option("--mesh-step", args->mesh_step, "Reconstruction: mesh grid step (px)")
       ->capture_default_str();

@@ -7,7 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/base/atomic_file.h"
@@ -66,6 +68,50 @@ TEST_F(TiffTest, FloatDepthMapKeepsNaN) {
   r->at<float>(3, 4) = 0;
   depth.at<float>(3, 4) = 0;
   EXPECT_EQ(maxDiff(*r, depth), 0.0);
+}
+
+// A float page kept to N mantissa bits reads back within 2^-(N+1) of each value (NaN and ±Inf unchanged),
+// OpenCV reads the same values, and a noisy map gets smaller; 0 bits is lossless.
+TEST_F(TiffTest, FloatPagesKeepTheMantissaBitsAskedFor) {
+  cv::Mat map(64, 80, CV_32F);
+  cv::RNG rng(7);
+  rng.fill(map, cv::RNG::NORMAL, 0.7, 0.078);  // StO2 with the rig's per-pixel noise
+  map.at<float>(0, 0) = NAN;
+  map.at<float>(0, 1) = INFINITY;
+  map.at<float>(0, 2) = -INFINITY;
+  map.at<float>(0, 3) = std::numeric_limits<float>::max();
+  map.at<float>(0, 4) = -1e-30f;
+  map.at<float>(0, 5) = 0.0f;
+  TiffWriteOptions exact{.compression = TiffCompression::kDeflate};
+  TiffWriteOptions kept = exact;
+  kept.float_mantissa_bits = 12;
+  ASSERT_TRUE(writeTiff(dir_ / "exact.tiff", map, exact).ok());
+  ASSERT_TRUE(writeTiff(dir_ / "kept.tiff", map, kept).ok());
+  auto e = readTiff(dir_ / "exact.tiff");
+  auto k = readTiff(dir_ / "kept.tiff");
+  ASSERT_TRUE(e.ok() && k.ok());
+  const cv::Mat cv_read = cv::imread((dir_ / "kept.tiff").string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(cv_read.type(), CV_32F);
+  EXPECT_EQ(std::memcmp(cv_read.data, k->data, map.total() * sizeof(float)), 0);
+  EXPECT_EQ(std::memcmp(e->data, map.data, map.total() * sizeof(float)), 0);
+  const double bound = std::ldexp(1.0, -13);
+  int changed = 0;
+  for (int y = 0; y < map.rows; ++y)
+    for (int x = 0; x < map.cols; ++x) {
+      const float want = map.at<float>(y, x), got = k->at<float>(y, x);
+      if (!std::isfinite(want)) {
+        EXPECT_TRUE(std::isnan(want) ? std::isnan(got) : got == want) << x << "," << y;
+        continue;
+      }
+      ASSERT_TRUE(std::isfinite(got)) << x << "," << y;
+      // The largest float cannot round up: it is truncated (within 2^-N) rather than becoming +Inf.
+      const double allowed = (x == 3 && y == 0 ? 2.0 : 1.0) * bound * std::abs(want);
+      EXPECT_LE(std::abs(double(got) - want), allowed) << x << "," << y;
+      changed += got != want;
+    }
+  EXPECT_GT(changed, map.total() / 2);
+  EXPECT_EQ(k->at<float>(0, 5), 0.0f);
+  EXPECT_LT(fs::file_size(dir_ / "kept.tiff"), 0.8 * fs::file_size(dir_ / "exact.tiff"));
 }
 
 TEST_F(TiffTest, ReadsTiffsWrittenByOpenCv) {

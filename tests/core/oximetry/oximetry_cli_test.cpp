@@ -263,5 +263,51 @@ TEST(RunOximetry, SaturatedBandOutsideTheModelMasksNothing) {
   EXPECT_EQ(cv::countNonZero(run->maps.quality), 1);
 }
 
+// The float maps on disk keep 12 mantissa bits (spectral::kMapMantissaBits): every value within 2^-13 of the
+// computed one, so StO2 (≤ 1) is within 1.2e-4, ~600× below the rig's per-pixel noise (7.8 pp). The residual
+// map is a diagnostic, written only when asked for.
+TEST(RunOximetry, MapsOnDiskKeepTheirStatedPrecision) {
+  TempDir dir;
+  writeCountsCubes(dir);
+  OximetryRequest req;
+  req.cube = dir / "cube.hdr";
+  req.white = dir / "white.hdr";
+  req.dark = dir / "dark.hdr";
+  req.diffusion_calibration = false;  // Beer–Lambert data
+  req.regularise = true;
+  auto run = runOximetry(req, spectral::ExtinctionTable::prahl());
+  ASSERT_TRUE(run.ok()) << run.status();
+  auto files = writeOximetryOutputs(dir / "o", *run, /*diagnostics=*/false);
+  ASSERT_TRUE(files.ok()) << files.status();
+  EXPECT_EQ(files->size(), 6u);
+  EXPECT_FALSE(fs::exists(dir / "o_residual.tif"));
+  auto within = [&](const char* file, const cv::Mat& computed) {
+    SCOPED_TRACE(file);
+    auto pages = io::readTiffPages(dir / file);
+    ASSERT_TRUE(pages.ok()) << pages.status();
+    const cv::Mat& stored = pages->front().image;
+    ASSERT_EQ(stored.size(), computed.size());
+    int finite = 0;
+    for (int y = 0; y < stored.rows; ++y)
+      for (int x = 0; x < stored.cols; ++x) {
+        const float want = computed.at<float>(y, x), got = stored.at<float>(y, x);
+        if (std::isnan(want)) {
+          EXPECT_TRUE(std::isnan(got));
+          continue;
+        }
+        ++finite;
+        EXPECT_LE(std::abs(double(got) - want), std::ldexp(std::abs(double(want)), -13)) << x << "," << y;
+      }
+    EXPECT_GT(finite, 0);
+  };
+  within("o_sto2.tif", run->maps.sto2);
+  within("o_thb.tif", run->maps.thb);
+  within("o_sto2_regularised.tif", run->shown.sto2);
+  files = writeOximetryOutputs(dir / "o", *run, /*diagnostics=*/true);
+  ASSERT_TRUE(files.ok()) << files.status();
+  EXPECT_EQ(files->size(), 7u);
+  within("o_residual.tif", run->maps.residual);
+}
+
 }  // namespace
 }  // namespace mvhsi::oximetry

@@ -78,6 +78,9 @@ inline nlohmann::json plyEntry(const std::filesystem::path& file, const io::PlyD
     if (p.type == io::PlyType::kUInt8) {
       std::vector<uint8_t> v(p.values.begin(), p.values.end());
       props[p.name] = dumpVector(bin, v, "<u1", {n});
+    } else if (p.type == io::PlyType::kUInt16) {
+      std::vector<uint16_t> v(p.values.begin(), p.values.end());
+      props[p.name] = dumpVector(bin, v, "<u2", {n});
     } else {
       props[p.name] = dumpVector(bin, p.values, "<f4", {n});
     }

@@ -101,13 +101,18 @@ SurfaceProvider planeProvider(const Scene& scene, bool flat_view = false, int* c
     Surface s;
     s.centre_camera = centreCamera();
     s.centre_view = centreView(scene, flat_view);
+    std::vector<float> us, vs, pairs;  // the provenance layers a reconstruction gives, in their PLY types
     for (int v = 0; v < kCentre.height; v += 4) {
       for (int u = 0; u < kCentre.width; u += 4) {
         const float z = 200.0f;
         s.ply.positions.emplace_back((u - 199.5f) / 800.0f * z, (v - 149.5f) / 800.0f * z, z);
         s.ply.colors.emplace_back(128, 128, 128);
+        us.push_back(float(u)), vs.push_back(float(v)), pairs.push_back(4.0f);
       }
     }
+    s.ply.properties = {{"pairs", pairs, io::PlyType::kUInt8},
+                        {"u_px", us, io::PlyType::kUInt16},
+                        {"v_px", vs, io::PlyType::kUInt16}};
     const int cols = (kCentre.width + 3) / 4, rows = (kCentre.height + 3) / 4;
     for (int r = 0; triangles && r + 1 < rows; ++r) {
       for (int c = 0; c + 1 < cols; ++c) {
@@ -158,7 +163,8 @@ TEST(FuseCapture, OximetryOnlyWithoutRigAndSaysSo) {
   // results.json lists every file with its real checksum; it is the last output.
   ASSERT_EQ(r->outputs.back(), dir / "processed/results.json");
   const auto& files = r->results["files"];
-  EXPECT_EQ(files.size(), 7u);  // five oximetry maps, the mask, the preview
+  // sto2, thb, regularised, quality, the mask, the preview (the residual map only with keep.diagnostics)
+  EXPECT_EQ(files.size(), 6u);
   for (const auto& f : files) {
     const fs::path p = dir / "processed" / f["path"].get<std::string>();
     EXPECT_EQ(sha256File(p).value(), f["sha256"].get<std::string>()) << p;
@@ -257,6 +263,9 @@ TEST(FuseCapture, StO2OnTheSurfaceMatchesTheScene) {
   EXPECT_EQ(low.count(kGrey) + high.count(kGrey), 0u);
   EXPECT_FALSE(fs::exists(root / "out/surface_sto2_colour.ply"));
   EXPECT_FALSE(fs::exists(root / "out/centre_sto2.tif"));  // only with keep.centre_sto2
+  // The per-pixel diagnostics only with keep.diagnostics; the surface carries the residual per point.
+  EXPECT_FALSE(fs::exists(root / "out/oximetry_residual.tif"));
+  ASSERT_NE(ply->property("residual"), nullptr);
   EXPECT_TRUE(fs::exists(root / "out/centre_overlay.png"));
   // The reconstruction's own files are listed in results.json too.
   EXPECT_THAT(r->results["files"].dump(), HasSubstr("surface.txt"));
@@ -264,13 +273,13 @@ TEST(FuseCapture, StO2OnTheSurfaceMatchesTheScene) {
 }
 
 TEST(FuseCapture, KeepListsParse) {
-  const auto all = parseKeep("mesh,centre-sto2,cloud");
+  const auto all = parseKeep("mesh,centre-sto2,diagnostics,cloud");
   ASSERT_TRUE(all.ok());
-  EXPECT_TRUE(all->cloud && all->mesh && all->centre_sto2);
+  EXPECT_TRUE(all->cloud && all->mesh && all->centre_sto2 && all->diagnostics);
   for (const char* none : {"", "none"}) {
     const auto k = parseKeep(none);
     ASSERT_TRUE(k.ok());
-    EXPECT_FALSE(k->cloud || k->mesh || k->centre_sto2);
+    EXPECT_FALSE(k->cloud || k->mesh || k->centre_sto2 || k->diagnostics);
   }
   const auto bad = parseKeep("cloud,meshes");
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
@@ -290,6 +299,7 @@ TEST(FuseCapture, OutputsOpenInCommonTools) {
   o.diffusion_calibration = false;  // Beer–Lambert scene
   o.rig = root / "rig.yml";
   o.keep.centre_sto2 = true;
+  o.keep.diagnostics = true;
   VirtualClock clock;
   auto r = processCapture(dir, o, planeProvider(scene, false, nullptr, true), {}, clock);
   ASSERT_TRUE(r.ok()) << r.status();
@@ -414,14 +424,22 @@ TEST(FuseCapture, CorruptRegistrationSidecarCostsOnlyTheStoredTransform) {
   ASSERT_TRUE(r.ok()) << r.status();
   const nlohmann::json& res = r->results;
   ASSERT_FALSE(res.at("reconstruction").contains("error")) << res["reconstruction"];
-  for (const char* f :
-       {"reconstruction/depth.tiff", "reconstruction/confidence.tiff", "reconstruction/spread.tiff",
-        "reconstruction/results.json", "surface_oximetry.ply"}) {
+  for (const char* f : {"reconstruction/depth.tiff", "reconstruction/surface_quality.tiff",
+                        "reconstruction/results.json", "surface_oximetry.ply"}) {
     EXPECT_TRUE(fs::exists(dir / "processed" / f)) << f;
   }
-  // By default the fused surface is the one PLY: no dense cloud, no mesh repeating its vertices.
-  for (const char* f : {"reconstruction/mesh.ply", "reconstruction/cloud.ply", "surface_sto2_colour.ply"})
+  // By default the fused surface is the one PLY: no dense cloud, no mesh repeating its vertices; the
+  // per-pixel diagnostics are not written (the surface has confidence and spread_mm per point).
+  for (const char* f : {"reconstruction/mesh.ply", "reconstruction/cloud.ply", "surface_sto2_colour.ply",
+                        "reconstruction/confidence.tiff", "reconstruction/spread.tiff"})
     EXPECT_FALSE(fs::exists(dir / "processed" / f)) << f;
+  auto surface = io::readPly(dir / "processed/surface_oximetry.ply");
+  ASSERT_TRUE(surface.ok()) << surface.status();
+  for (const char* p : {"confidence", "spread_mm", "pairs", "filled", "surface_quality", "u_px", "v_px"})
+    EXPECT_NE(surface->property(p), nullptr) << p;
+  // Pixel coordinates and flags in the narrowest type that holds them.
+  EXPECT_EQ(surface->property("u_px")->type, io::PlyType::kUInt16);
+  EXPECT_EQ(surface->property("surface_quality")->type, io::PlyType::kUInt8);
   ASSERT_EQ(r->warnings.size(), 1u) << res["warnings"];
   EXPECT_THAT(r->warnings[0], HasSubstr(sidecar.string()));
   EXPECT_THAT(r->warnings[0], HasSubstr("falling back to SIFT"));

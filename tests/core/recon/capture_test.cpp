@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "core/base/atomic_file.h"
@@ -96,6 +97,17 @@ TEST_F(CaptureTest, WritesDepthCloudMeshAndResults) {
   // results.json.
   for (const char* p : {"pairs", "filled", "spread_mm", "surface_quality"})
     EXPECT_NE(cloud->property(p), nullptr) << p;
+  // depth.tiff keeps 14 mantissa bits: each point's z within 2^-15 of the exact z the cloud stores (≤ 3.9 µm
+  // at 128–256 mm, far below the matching noise); u_px/v_px are exact ushort pixel coordinates.
+  const io::PlyProperty* u = cloud->property("u_px");
+  const io::PlyProperty* v = cloud->property("v_px");
+  ASSERT_TRUE(u && v);
+  EXPECT_EQ(u->type, io::PlyType::kUInt16);
+  for (size_t i = 0; i < cloud->positions.size(); ++i) {
+    const float z = cloud->positions[i][2];
+    const float stored = depth->at<float>(static_cast<int>(v->values[i]), static_cast<int>(u->values[i]));
+    ASSERT_LE(std::abs(double(stored) - z), std::ldexp(std::abs(double(z)), -15)) << "point " << i;
+  }
   auto quality = io::readTiff(dir_ / "out" / "surface_quality.tiff");
   ASSERT_TRUE(quality.ok()) << quality.status();
   EXPECT_EQ(quality->type(), CV_8U);
