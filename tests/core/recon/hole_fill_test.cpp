@@ -77,17 +77,14 @@ TEST(HoleFillTest, FillsAHoleInAPlaneExactly) {
   EXPECT_EQ(s.cloud.validCount(), kW * kH);
 }
 
-TEST(HoleFillTest, FillsACylinderWithinAMicron) {
+TEST(HoleFillTest, FillsACylinderWithinItsQuarticTerm) {
   // Cylinder of radius 28.85 mm, axis along y, apex at 170 mm: z along the ray from the circle equation.
   Synthetic s = make([](double x, double) {
     const double R = 28.85, zc = 170 + R;  // centre at (0, zc); ray (x, 1)·t hits x²t² + (t − zc)² = R²
     const double a = x * x + 1, b = -2 * zc, c = zc * zc - R * R;
     return (-b - std::sqrt(b * b - 4 * a * c)) / (2 * a);
   });
-  // NB: shares its pixels with s.cloud, so the comparison below cannot fail. Against a copy the largest
-  // error is 2.3e-3 mm, above this test's bar and its own x⁴/(8R³) estimate (≈ 1.3–2e-3 mm over ±4–4.4 mm):
-  // left as it was for now (docs/reconstruction.md §3 states < 0.005 mm for this window).
-  const PointCloud truth = s.cloud;
+  const cv::Mat truth = truthOf(s);
   const cv::Rect hole(260, 120, 70, 70);  // off the apex: slope ≈ 7°
   punch(&s.cloud, hole);
   fillHoles(&s.cloud, s.rays, s.mask, kF, {});
@@ -95,11 +92,13 @@ TEST(HoleFillTest, FillsACylinderWithinAMicron) {
   for (int v = hole.y; v < hole.br().y; ++v)
     for (int u = hole.x; u < hole.br().x; ++u) {
       ASSERT_TRUE(s.cloud.valid(u, v));
-      max_err = std::max(
-          max_err, double(std::abs(s.cloud.xyz.at<cv::Vec3f>(v, u)[2] - truth.xyz.at<cv::Vec3f>(v, u)[2])));
+      max_err = std::max(max_err,
+                         double(std::abs(s.cloud.xyz.at<cv::Vec3f>(v, u)[2] - truth.at<cv::Vec3f>(v, u)[2])));
     }
-  // The quartic term of the circle over the ±4 mm window: x⁴/(8R³) < 1e-3 mm.
-  EXPECT_LT(max_err, 1e-3);
+  // A quadratic fit leaves the circle's quartic term: x⁴/(8R³) ≈ 1.3–2e-3 mm over the fit's ±4–4.4 mm support
+  // (2.3e-3 mm measured at the hole's far corner); docs/reconstruction.md §3 states < 0.005 mm.
+  EXPECT_LT(max_err, 5e-3);
+  EXPECT_GT(max_err, 1e-5);  // a fill that copied the truth would not be a fit
 }
 
 TEST(HoleFillTest, DoesNotFillAcrossADepthStepOrOutsideTheSurface) {
