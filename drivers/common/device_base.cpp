@@ -26,7 +26,8 @@ DeviceInfo DeviceCore::info() const {
   return info_;
 }
 
-void DeviceCore::setIdentity(const std::string& model, const std::string& serial, const std::string& firmware) {
+void DeviceCore::setIdentity(const std::string& model, const std::string& serial,
+                             const std::string& firmware) {
   std::lock_guard lock(mutex_);
   if (!model.empty()) info_.model = model;
   if (!serial.empty()) info_.serial = serial;

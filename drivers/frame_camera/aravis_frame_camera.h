@@ -103,7 +103,7 @@ class AravisFrameCamera final : public DeviceBase<FrameCamera> {
 
   std::mutex control_;  // every call into the ArvCamera / its GenICam tree
   std::unique_ptr<aravis::Session> session_;
-  std::jthread teardown_;  // holds no reference to this object, so the destructor may detach it
+  std::jthread teardown_;              // holds no reference to this object, so the destructor may detach it
   std::shared_future<void> released_;  // set when teardown_ has let go of the last session and stream
 
   mutable std::mutex mutex_;  // the cached state below
