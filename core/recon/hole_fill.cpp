@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/recon/local_surface.h"
+#include "core/recon/mask_counts.h"
 
 namespace mvhsi::recon {
 namespace {
@@ -111,13 +112,7 @@ int removeMatchesAtSilhouettes(PointCloud* c, int radius_px, double max_slope_de
   if (radius_px <= 0 || c->xyz.empty()) return 0;
   const int W = c->xyz.cols, H = c->xyz.rows, h = radius_px;
   const cv::Mat matched = c->pairs > 0;
-  cv::Mat ii;
-  cv::integral(matched / 255, ii, CV_32S);
-  const auto count = [&](int x0, int y0, int x1, int y1) {  // matched points in [x0, x1] × [y0, y1], clipped
-    x0 = std::max(x0, 0), y0 = std::max(y0, 0), x1 = std::min(x1, W - 1), y1 = std::min(y1, H - 1);
-    if (x0 > x1 || y0 > y1) return 0;
-    return ii.at<int>(y1 + 1, x1 + 1) - ii.at<int>(y0, x1 + 1) - ii.at<int>(y1 + 1, x0) + ii.at<int>(y0, x0);
-  };
+  const MaskCounts counts(matched);  // matched points in clipped rectangles
   const int quarter = h * (2 * h + 1) / 4;
   const double max_cos = std::cos(max_slope_deg * CV_PI / 180);
   const auto point = [&](int u, int v) { return cv::Vec3d(c->xyz.at<cv::Vec3f>(v, u)); };
@@ -139,9 +134,10 @@ int removeMatchesAtSilhouettes(PointCloud* c, int radius_px, double max_slope_de
     for (int v = rows.start; v < rows.end; ++v)
       for (int u = 0; u < W; ++u) {
         if (!matched.at<uint8_t>(v, u)) continue;
-        const bool open_side =
-            count(u - h, v - h, u - 1, v + h) < quarter || count(u + 1, v - h, u + h, v + h) < quarter ||
-            count(u - h, v - h, u + h, v - 1) < quarter || count(u - h, v + 1, u + h, v + h) < quarter;
+        const bool open_side = counts.count(u - h, v - h, u - 1, v + h) < quarter ||
+                               counts.count(u + 1, v - h, u + h, v + h) < quarter ||
+                               counts.count(u - h, v - h, u + h, v - 1) < quarter ||
+                               counts.count(u - h, v + 1, u + h, v + h) < quarter;
         if (open_side && steep(u, v)) remove.at<uint8_t>(v, u) = 255;
       }
   });
@@ -170,19 +166,9 @@ HoleFillStats fillHoles(PointCloud* c, const cv::Mat& rays, const cv::Mat& view_
   const int M = std::max(2, static_cast<int>(std::lround(o.max_radius_mm * focal_px / z_med)));
   st.radius_px = M;
 
-  cv::Mat ii;
-  cv::integral(matched / 255, ii, CV_32S);
-  auto count = [&](int x0, int y0, int x1, int y1) {  // matched pixels in [x0, x1] × [y0, y1], clipped
-    x0 = std::max(x0, 0), y0 = std::max(y0, 0), x1 = std::min(x1, W - 1), y1 = std::min(y1, H - 1);
-    if (x0 > x1 || y0 > y1) return 0;
-    return ii.at<int>(y1 + 1, x1 + 1) - ii.at<int>(y0, x1 + 1) - ii.at<int>(y1 + 1, x0) + ii.at<int>(y0, x0);
-  };
-  // Surrounded: matched pixels in each quadrant within R of (u, v) (a few, not a line of noise).
-  const auto surrounded = [&](int u, int v, int R) {
-    const int need = std::max(4, R * R / 100);
-    return count(u - R, v - R, u, v) >= need && count(u, v - R, u + R, v) >= need &&
-           count(u - R, v, u, v + R) >= need && count(u, v, u + R, v + R) >= need;
-  };
+  // Surrounded: matched pixels in each quadrant within R of (u, v).
+  const MaskCounts counts(matched);
+  const auto surrounded = [&](int u, int v, int R) { return counts.surrounded(u, v, R); };
   cv::Mat candidate(H, W, CV_8U, cv::Scalar(0));
   std::atomic<int> candidates{0};
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {

@@ -5,8 +5,10 @@
 #include <cmath>
 #include <limits>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 
 #include "core/recon/local_surface.h"
+#include "core/recon/mask_counts.h"
 
 namespace mvhsi::recon {
 namespace {
@@ -111,28 +113,12 @@ void judgeBySurface(const PointCloud& c, const cv::Mat& pending, const cv::Mat& 
   // Distance (px) of every pixel to the nearest support point: the surface decides within R/2 of one.
   cv::Mat to_support;
   cv::distanceTransform(~support, to_support, cv::DIST_L2, 3);
-  cv::Mat ii;
-  cv::integral(support / 255, ii, CV_32S);
-  const auto count = [&](int x0, int y0, int x1, int y1) {  // support pixels in [x0, x1] × [y0, y1]
-    x0 = std::max(x0, 0), y0 = std::max(y0, 0), x1 = std::min(x1, W - 1), y1 = std::min(y1, H - 1);
-    if (x0 > x1 || y0 > y1) return 0;
-    return ii.at<int>(y1 + 1, x1 + 1) - ii.at<int>(y0, x1 + 1) - ii.at<int>(y1 + 1, x0) + ii.at<int>(y0, x0);
-  };
   // Support in every quadrant within R: the surface interpolates there, and may also reject.
-  const auto surrounded = [&](int u, int v) {
-    const int need = std::max(4, R * R / 100);
-    return count(u - R, v - R, u, v) >= need && count(u, v - R, u + R, v) >= need &&
-           count(u - R, v, u, v + R) >= need && count(u, v, u + R, v + R) >= need;
-  };
-  cv::Mat grown_ii;
-  if (grown) cv::integral(*grown / 255, grown_ii, CV_32S);
+  const MaskCounts support_counts(support);
+  const std::optional<MaskCounts> grown_counts = grown ? std::optional<MaskCounts>(*grown) : std::nullopt;
   const auto changedNear = [&](const cv::Rect& tile) {
-    if (!grown) return true;
-    const int x0 = std::max(tile.x - R, 0), y0 = std::max(tile.y - R, 0),
-              x1 = std::min(tile.x + tile.width + R, W), y1 = std::min(tile.y + tile.height + R, H);
-    return grown_ii.at<int>(y1, x1) - grown_ii.at<int>(y0, x1) - grown_ii.at<int>(y1, x0) +
-               grown_ii.at<int>(y0, x0) >
-           0;
+    return !grown_counts ||
+           grown_counts->count(tile.x - R, tile.y - R, tile.br().x - 1 + R, tile.br().y - 1 + R) > 0;
   };
   *keep = cv::Mat::zeros(H, W, CV_8U);
   *drop = cv::Mat::zeros(H, W, CV_8U);
@@ -170,7 +156,7 @@ void judgeBySurface(const PointCloud& c, const cv::Mat& pending, const cv::Mat& 
               (w + (fusion.slope_tolerance ? std::min(step, fusion.max_slope_factor * w) : 0.0));
           if (std::abs(z - zs) <= tol)
             keep->at<uint8_t>(v, u) = 255;
-          else if (surrounded(u, v))
+          else if (support_counts.surrounded(u, v, R))
             drop->at<uint8_t>(v, u) = 255;
         }
     }
