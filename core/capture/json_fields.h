@@ -4,14 +4,13 @@
 // field's path ("manifest.json: field 'bands[2].gain' …").
 #pragma once
 
-#include <cmath>
-#include <cstdint>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <type_traits>
 
+#include "core/base/json_integer.h"
 #include "core/base/status.h"
 
 namespace mvhsi::capture {
@@ -25,29 +24,6 @@ inline StatusOr<nlohmann::json> parseJsonText(
   } catch (const nlohmann::json::exception& e) {
     return Status(not_json, fmt::format("{}: not valid JSON ({})", source, e.what()));
   }
-}
-
-// Whether `v` is an integer JSON number (2.0 counts: some writers emit integral values as floats) that T
-// holds.
-template <typename T>
-bool integerFits(const nlohmann::json& v) {
-  if (v.is_number_unsigned())
-    return v.get<uint64_t>() <= static_cast<uint64_t>(std::numeric_limits<T>::max());
-  if (v.is_number_integer()) {
-    const int64_t i = v.get<int64_t>();
-    if constexpr (std::is_unsigned_v<T>)
-      return i >= 0 && static_cast<uint64_t>(i) <= std::numeric_limits<T>::max();
-    else
-      return i >= std::numeric_limits<T>::min() && i <= std::numeric_limits<T>::max();
-  }
-  if (v.is_number_float()) {
-    const double d = v.get<double>();
-    // 2^63 and 2^64 are exact doubles; the half-open bounds keep every accepted value convertible.
-    const double lo = static_cast<double>(std::numeric_limits<T>::min());
-    const double hi = static_cast<double>(std::numeric_limits<T>::max()) + 1.0;
-    return d == std::floor(d) && d >= lo && d < hi;
-  }
-  return true;  // not a number: get<T>() reports the wrong type
 }
 
 class JsonFields {

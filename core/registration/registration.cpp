@@ -12,6 +12,7 @@
 #include <system_error>
 
 #include "core/base/atomic_file.h"
+#include "core/base/json_integer.h"
 #include "core/io/opencv_yaml.h"
 
 namespace mvhsi::registration {
@@ -221,14 +222,15 @@ Status saveRegistration(const std::filesystem::path& path, const Registration& r
 
 namespace {
 
-// A whole, non-negative number in an int: nlohmann's get<int>() casts 1e60 or 2.5 blindly.
+// A whole, non-negative number in an int, at most `max`.
 StatusOr<int> wholeNumber(const nlohmann::json& v, const std::string& name, const std::filesystem::path& path,
                           int max = std::numeric_limits<int>::max()) {
-  const double d = v.is_number() ? v.get<double>() : -1.0;
-  if (!(d >= 0 && d <= max && d == std::floor(d)))
+  const bool fits = v.is_number() && integerFits<int>(v);
+  const int i = fits ? v.get<int>() : -1;
+  if (i < 0 || i > max)
     return absl::InvalidArgumentError(fmt::format("{}: '{}' must be a whole number from 0 to {}, got {}",
                                                   path.string(), name, max, v.dump()));
-  return static_cast<int>(d);
+  return i;
 }
 
 StatusOr<int> countField(const nlohmann::json& j, const char* key, const std::filesystem::path& path) {
