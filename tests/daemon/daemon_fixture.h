@@ -19,7 +19,7 @@
 #include "daemon/devices/device_manager.h"
 #include "daemon/storage/capture_store.h"
 #include "daemon/storage/catalogue.h"
-#include "drivers/rig/rig.h"
+#include "tests/daemon/support/sim_daemon_core.h"
 #include "tests/daemon/temp_dir.h"
 
 namespace mvhsi::daemon::testing {
@@ -68,40 +68,13 @@ class DaemonFixture : public TempDirTest {
   void SetUp() override { SetUpDaemon(""); }
   void SetUpDaemon(const std::string& processing) {
     TempDirTest::SetUp();
-    const std::string yaml = fmt::format(R"(
-rig: {{name: unit-rig}}
-simulation: {{renderer: synthetic, seed: 7}}
-devices:
-  dslr: {{backend: sim, width: 429, height: 285}}
-  ccd: {{backend: sim, width: 336, height: 256}}
-  lctf: {{backend: sim}}
-  lamp: {{backend: sim}}
-  ol490: {{backend: sim}}
-  trigger: {{backend: sim}}
-sequencer: {{wavelengths_nm: [520, 560], exposure_s: 0.05}}
-storage: {{reserve_mb: 1}}
-processing: {{enabled: {}, command: ["{}", "{}", "{{capture_dir}}", "{{out_dir}}"], timeout_s: 20}}
-)",
-                                         processing.empty() ? "false" : "true", fakeProcessor(),
-                                         processing.empty() ? "ok" : processing);
-    auto root = drivers::parseYaml(yaml, "unit-rig.yaml");
-    ASSERT_TRUE(root.ok()) << root.status();
-    auto config = parseDaemonConfig(*root, "unit-rig.yaml");
-    ASSERT_TRUE(config.ok()) << config.status();
-    config_ = *config;
-    drivers::RigOptions o;
-    o.clock = &clock_;
-    o.force_zero_latency = true;
-    for (const auto& s : daemonSections()) o.other_top_level_keys.insert(s);
-    auto rig = drivers::buildRig(*root, "unit-rig.yaml", ".", o);
-    ASSERT_TRUE(rig.ok()) << rig.status();
-    devices_ = std::make_unique<DeviceManager>(std::move(*rig), clock_);
-    ASSERT_TRUE(devices_->openAll().ok());
-    store_ = std::make_unique<CaptureStore>(dir_ / "data");
-    ASSERT_TRUE(store_->init().ok());
-    auto catalogue = Catalogue::open(store_->cataloguePath());
-    ASSERT_TRUE(catalogue.ok()) << catalogue.status();
-    catalogue_ = std::move(*catalogue);
+    const std::string yaml = simRigYaml({.processing_mode = processing, .fake_processor = fakeProcessor()});
+    auto core = makeSimDaemonCore(yaml, "unit-rig.yaml", dir_ / "data", clock_);
+    ASSERT_TRUE(core.ok()) << core.status();
+    config_ = std::move(core->config);
+    devices_ = std::move(core->devices);
+    store_ = std::move(core->store);
+    catalogue_ = std::move(core->catalogue);
     log_ = std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::null_sink_mt>());
     makeController();
   }

@@ -43,7 +43,8 @@ mvhsi_add_fuzzer(tiff LIBS mvhsi_io)
 
 # The gRPC handlers against an in-process daemon (tests/fuzz/grpc): each input is a call over loopback, so
 # its bounded run in ctest tries fewer mutants.
-mvhsi_add_fuzzer(grpc_requests SOURCES grpc/rpc_table.cpp grpc/fuzz_daemon.cpp LIBS mvhsi_daemon_grpc
+mvhsi_add_fuzzer(grpc_requests SOURCES grpc/rpc_table.cpp grpc/fuzz_daemon.cpp
+  ${PROJECT_SOURCE_DIR}/tests/daemon/support/sim_daemon_core.cpp LIBS mvhsi_daemon_grpc
   MUTATIONS ${MVHSI_FUZZ_GRPC_MUTATIONS})
 target_compile_definitions(grpc_requests_fuzz PRIVATE
   MVHSI_FAKE_PROCESSOR="${PROJECT_SOURCE_DIR}/tests/daemon/processing/fake_processor.sh")

@@ -8,26 +8,11 @@
 #include <fstream>
 #include <thread>
 
-#include "drivers/rig/rig.h"
+#include "tests/daemon/support/sim_daemon_core.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace mvhsi::fuzz {
 namespace {
-
-constexpr const char* kRigYaml = R"(
-rig: {name: fuzz-rig}
-simulation: {renderer: synthetic, seed: 7}
-devices:
-  dslr: {backend: sim, width: 429, height: 285}
-  ccd: {backend: sim, width: 168, height: 128}
-  lctf: {backend: sim}
-  lamp: {backend: sim}
-  ol490: {backend: sim}
-  trigger: {backend: sim}
-sequencer: {wavelengths_nm: [520, 560], exposure_s: 0.05}
-storage: {reserve_mb: 1}
-processing: {enabled: true, command: ["@FAKE@", "ok", "{capture_dir}", "{out_dir}"], timeout_s: 20}
-)";
 
 [[noreturn]] void harnessBroken(const char* what, const Status& status) {
   std::fprintf(stderr, "grpc_requests fuzz harness: %s: %s\n", what, status.ToString().c_str());
@@ -40,26 +25,17 @@ FuzzDaemon::FuzzDaemon() : dir_(scratchDir() / "daemon"), sentinel_(scratchDir()
   std::filesystem::create_directories(dir_);
   std::ofstream(sentinel_) << "a request must never reach this file\n";
   log_ = std::make_shared<spdlog::logger>("fuzz", std::make_shared<spdlog::sinks::null_sink_mt>());
-  std::string yaml = kRigYaml;
-  yaml.replace(yaml.find("@FAKE@"), 6, MVHSI_FAKE_PROCESSOR);
-  auto root = drivers::parseYaml(yaml, "fuzz-rig.yaml");
-  if (!root.ok()) harnessBroken("rig yaml", root.status());
-  auto config = daemon::parseDaemonConfig(*root, "fuzz-rig.yaml");
-  if (!config.ok()) harnessBroken("daemon config", config.status());
-  config_ = *config;
-  drivers::RigOptions o;
-  o.clock = &clock_;
-  o.force_zero_latency = true;
-  for (const auto& s : daemon::daemonSections()) o.other_top_level_keys.insert(s);
-  auto rig = drivers::buildRig(*root, "fuzz-rig.yaml", ".", o);
-  if (!rig.ok()) harnessBroken("rig", rig.status());
-  devices_ = std::make_unique<daemon::DeviceManager>(std::move(*rig), clock_);
-  if (Status st = devices_->openAll(); !st.ok()) harnessBroken("devices", st);
-  store_ = std::make_unique<daemon::CaptureStore>(dir_ / "data");
-  if (Status st = store_->init(); !st.ok()) harnessBroken("store", st);
-  auto catalogue = daemon::Catalogue::open(store_->cataloguePath());
-  if (!catalogue.ok()) harnessBroken("catalogue", catalogue.status());
-  catalogue_ = std::move(*catalogue);
+  const std::string yaml = daemon::testing::simRigYaml({.name = "fuzz-rig",
+                                                        .ccd_width = 168,
+                                                        .ccd_height = 128,
+                                                        .processing_mode = "ok",
+                                                        .fake_processor = MVHSI_FAKE_PROCESSOR});
+  auto core = daemon::testing::makeSimDaemonCore(yaml, "fuzz-rig.yaml", dir_ / "data", clock_);
+  if (!core.ok()) harnessBroken("daemon", core.status());
+  config_ = std::move(core->config);
+  devices_ = std::move(core->devices);
+  store_ = std::move(core->store);
+  catalogue_ = std::move(core->catalogue);
   preview_ = std::make_unique<daemon::PreviewHub>(*devices_, config_.preview, clock_, log_);
   controller_ = std::make_unique<daemon::CaptureController>(*devices_, *store_, *catalogue_, config_, clock_,
                                                             log_, preview_.get());
