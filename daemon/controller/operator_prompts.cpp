@@ -61,8 +61,8 @@ void DevicePrompter::route(std::function<std::string()> owner, OperatorPrompts::
   announce_ = std::move(announce);
 }
 
-Status DevicePrompter::ask(const drivers::OperatorRequest& request, std::chrono::nanoseconds timeout,
-                           std::stop_token cancel) {
+Status DevicePrompter::ask(const drivers::OperatorRequest& request,
+                           std::optional<std::chrono::nanoseconds> timeout, std::stop_token cancel) {
   std::function<std::string()> owner;
   OperatorPrompts::Announce announce;
   {

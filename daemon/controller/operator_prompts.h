@@ -61,7 +61,7 @@ class DevicePrompter final : public drivers::OperatorPrompter {
   const std::shared_ptr<OperatorPrompts>& prompts() const { return prompts_; }
   // `owner` names the asker (the running capture's id, "" when none); `announce` publishes the prompt.
   void route(std::function<std::string()> owner, OperatorPrompts::Announce announce);
-  Status ask(const drivers::OperatorRequest& request, std::chrono::nanoseconds timeout,
+  Status ask(const drivers::OperatorRequest& request, std::optional<std::chrono::nanoseconds> timeout,
              std::stop_token cancel) override;
 
  private:

@@ -72,12 +72,15 @@ Status ManualLamp::waitSettled(std::chrono::nanoseconds timeout, std::stop_token
     std::lock_guard lock(mutex_);
     want = pending_;
   }
-  const Clock::TimePoint deadline = clock_.now() + timeout;
   if (want) {
     const std::string instruction =
         fmt::format("Switch {} {}, then acknowledge.", config_.name, *want ? "ON" : "OFF");
-    Status st =
-        prompter_->ask(OperatorRequest{.device_id = config_.id, .instruction = instruction}, timeout, cancel);
+    std::optional<std::chrono::nanoseconds> operator_timeout;
+    if (config_.operator_timeout_s)
+      operator_timeout = std::chrono::duration_cast<std::chrono::nanoseconds>(
+          std::chrono::duration<double>(*config_.operator_timeout_s));
+    Status st = prompter_->ask(OperatorRequest{.device_id = config_.id, .instruction = instruction},
+                               operator_timeout, cancel);
     if (!st.ok())
       return annotate(st, fmt::format("{}: waiting for the operator to switch {} {}", who(), config_.name,
                                       *want ? "on" : "off"));
@@ -86,6 +89,7 @@ Status ManualLamp::waitSettled(std::chrono::nanoseconds timeout, std::stop_token
     on_ = *want;
     settled_at_ = clock_.now() + (*want ? fromMilliseconds(config_.warmup_ms) : Clock::Duration::zero());
   }
+  const Clock::TimePoint deadline = clock_.now() + timeout;
   Clock::TimePoint settled;
   {
     std::lock_guard lock(mutex_);

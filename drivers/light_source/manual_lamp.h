@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // Broadband lamp (LCTF mode) that the operator switches by hand: setOutput() records the wanted state and
 // waitSettled() asks the operator through the injected OperatorPrompter ("switch the lamp ON, then
-// acknowledge") and waits for the acknowledgement, then warmup_ms for the light to settle. outputOn() is the
+// acknowledge") and waits for the acknowledgement (operator_timeout_s, not the settle timeout), then
+// warmup_ms for the light to settle (the settle timeout counts from the acknowledgement). outputOn() is the
 // last acknowledged state. Software cannot switch this lamp off: close() cannot leave it safe, and the
 // sequencer's setOutput(false) + waitSettled() at the end of a capture is what asks for it.
 #pragma once
@@ -18,6 +19,9 @@ struct ManualLampConfig {
   std::string model = "Broadband lamp (switched by the operator)";
   std::string name = "the lamp";  // how the prompts call it: "the halogen ring light"
   double warmup_ms = 2000;        // after the acknowledgement of ON, before the light counts as stable
+  // How long the operator has to acknowledge a switch; none: as long as it takes (an abort still ends the
+  // wait), like the capture's own prompts. A person is not a device: the settle timeout is not theirs.
+  std::optional<double> operator_timeout_s;
   double colour_temperature_k = 3200;
 };
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <chrono>
+#include <optional>
 #include <stop_token>
 #include <string>
 
@@ -20,8 +21,9 @@ class OperatorPrompter {
  public:
   virtual ~OperatorPrompter() = default;
   // Shows the request and blocks until the operator acknowledges it (OK), `timeout` passes
-  // (DeadlineExceeded), or `cancel` is requested (Aborted). Unavailable if no operator can be reached.
-  virtual Status ask(const OperatorRequest& request, std::chrono::nanoseconds timeout,
+  // (DeadlineExceeded; none: as long as it takes), or `cancel` is requested (Aborted). Unavailable if no
+  // operator can be reached.
+  virtual Status ask(const OperatorRequest& request, std::optional<std::chrono::nanoseconds> timeout,
                      std::stop_token cancel) = 0;
 };
 

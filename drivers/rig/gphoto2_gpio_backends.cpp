@@ -177,6 +177,7 @@ StatusOr<std::unique_ptr<Device>> makeManualLamp(DeviceRole role, ParamReader& p
   c.model = p.text("model", c.model);
   c.name = p.text("name", c.name);
   c.warmup_ms = p.number("warmup_ms", c.warmup_ms, 0.0, 600000.0);
+  if (p.has("operator_timeout_s")) c.operator_timeout_s = p.number("operator_timeout_s", 0.0, 1.0, 86400.0);
   c.colour_temperature_k = p.number("colour_temperature_k", c.colour_temperature_k, 1000.0, 10000.0);
   MVHSI_RETURN_IF_ERROR(p.status());
   return std::unique_ptr<Device>(std::make_unique<ManualLamp>(c, ctx.operator_prompter, ctx.clock));

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
@@ -219,7 +220,8 @@ TEST_F(DaemonE2eTest, AManualLampAsksTheOperatorAndMvhsictlAckLetsTheCaptureGoOn
   };
   replace("lamp: {backend: sim, switching_ms: 20}",
           "lamp: {backend: manual, name: the halogen lamp, warmup_ms: 0}");
-  replace("exposure_s: 0.05}", "exposure_s: 0.05, settle_timeout_s: 60}");  // the operator's time to act
+  // The settle timeout is the devices', not the operator's: the ack below comes after it has passed.
+  replace("exposure_s: 0.05}", "exposure_s: 0.05, settle_timeout_s: 1}");
   startDaemon(config);
   EXPECT_THAT(daemon_->out() + daemon_->err(),
               HasSubstr("not the light of devices.lamp (backend: manual, a real device)"));
@@ -238,6 +240,8 @@ TEST_F(DaemonE2eTest, AManualLampAsksTheOperatorAndMvhsictlAckLetsTheCaptureGoOn
   EXPECT_EQ(p.value("prompt_action", ""), "device:lamp");
   EXPECT_THAT(p.value("message", ""), HasSubstr("Switch the halogen lamp ON, then acknowledge."));
   EXPECT_EQ(finishedSteps(capture), 0);  // it waits for the operator
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  EXPECT_EQ(finishedSteps(capture), 0);
   Result ack = mvhsictl({"ack"});
   ASSERT_EQ(ack.code, 0) << ack.err;
   EXPECT_THAT(ack.out, HasSubstr("acknowledged: Switch the halogen lamp ON"));

@@ -12,24 +12,30 @@ namespace {
 using namespace std::chrono_literals;
 using ::testing::HasSubstr;
 
-// Answers every prompt with `answer`, recording what was asked.
+// Answers every prompt with `answer` after `takes` of the clock, recording what was asked.
 class ScriptedOperator final : public OperatorPrompter {
  public:
-  Status ask(const OperatorRequest& request, std::chrono::nanoseconds timeout,
+  explicit ScriptedOperator(VirtualClock& clock) : clock_(clock) {}
+  Status ask(const OperatorRequest& request, std::optional<std::chrono::nanoseconds> timeout,
              std::stop_token cancel) override {
     asked.push_back(request);
     timeouts.push_back(timeout);
     if (cancel.stop_requested()) return absl::AbortedError("prompt cancelled");
+    clock_.advance(takes);
     return answer;
   }
   Status answer = OkStatus();
+  std::chrono::nanoseconds takes{0};
   std::vector<OperatorRequest> asked;
-  std::vector<std::chrono::nanoseconds> timeouts;
+  std::vector<std::optional<std::chrono::nanoseconds>> timeouts;
+
+ private:
+  VirtualClock& clock_;
 };
 
 class ManualLampTest : public ::testing::Test {
  protected:
-  ManualLampTest() : operator_(std::make_shared<ScriptedOperator>()) {
+  ManualLampTest() : operator_(std::make_shared<ScriptedOperator>(clock_)) {
     config_.name = "the halogen ring light";
     config_.warmup_ms = 800;
   }
@@ -49,7 +55,7 @@ TEST_F(ManualLampTest, SwitchingAsksTheOperatorAndWaitsForWarmUp) {
   ASSERT_EQ(operator_->asked.size(), 1u);
   EXPECT_EQ(operator_->asked[0].device_id, "lamp");
   EXPECT_EQ(operator_->asked[0].instruction, "Switch the halogen ring light ON, then acknowledge.");
-  EXPECT_EQ(operator_->timeouts[0], 60s);
+  EXPECT_EQ(operator_->timeouts[0], std::nullopt);  // the operator has as long as it takes
   EXPECT_EQ(clock_.now() - t0, 800ms);
   EXPECT_TRUE(*lamp.outputOn());
   EXPECT_FALSE(std::get<bool>(*lamp.properties().get("awaiting_operator")));
@@ -63,10 +69,32 @@ TEST_F(ManualLampTest, SwitchingAsksTheOperatorAndWaitsForWarmUp) {
   EXPECT_FALSE(*lamp.outputOn());
 }
 
+TEST_F(ManualLampTest, AnOperatorSlowerThanTheSettleTimeoutStillSwitchesTheLamp) {
+  ManualLamp lamp(config_, operator_, clock_);
+  ASSERT_TRUE(lamp.open().ok());
+  operator_->takes = 90s;  // walked over to the lamp
+  ASSERT_TRUE(lamp.setOutput(true).ok());
+  const auto t0 = clock_.now();
+  // The settle timeout covers the warm-up after the acknowledgement, not the person.
+  ASSERT_TRUE(lamp.waitSettled(1s).ok());
+  EXPECT_EQ(clock_.now() - t0, 90s + 800ms);
+  EXPECT_TRUE(*lamp.outputOn());
+}
+
+TEST_F(ManualLampTest, AConfiguredOperatorTimeoutIsWhatThePromptWaits) {
+  config_.operator_timeout_s = 120;
+  ManualLamp lamp(config_, operator_, clock_);
+  ASSERT_TRUE(lamp.open().ok());
+  ASSERT_TRUE(lamp.setOutput(true).ok());
+  ASSERT_TRUE(lamp.waitSettled(5s).ok());
+  ASSERT_EQ(operator_->timeouts.size(), 1u);
+  EXPECT_EQ(operator_->timeouts[0], std::chrono::nanoseconds(120s));
+}
+
 TEST_F(ManualLampTest, AnUnansweredPromptKeepsTheLastState) {
   ManualLamp lamp(config_, operator_, clock_);
   ASSERT_TRUE(lamp.open().ok());
-  operator_->answer = absl::DeadlineExceededError("no acknowledgement within 60 s");
+  operator_->answer = absl::DeadlineExceededError("no acknowledgement within 60 s");  // operator_timeout_s
   ASSERT_TRUE(lamp.setOutput(true).ok());
   Status st = lamp.waitSettled(60s);
   EXPECT_EQ(st.code(), absl::StatusCode::kDeadlineExceeded);

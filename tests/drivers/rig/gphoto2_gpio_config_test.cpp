@@ -155,17 +155,21 @@ TEST_F(HardwareConfigTest, BadValuesNameTheFileAndKey) {
 
 TEST_F(HardwareConfigTest, AManualLampAsksThroughTheRigsPrompter) {
   struct Yes final : OperatorPrompter {
-    Status ask(const OperatorRequest& r, std::chrono::nanoseconds, std::stop_token) override {
+    Status ask(const OperatorRequest& r, std::optional<std::chrono::nanoseconds> timeout,
+               std::stop_token) override {
       asked.push_back(r.instruction);
+      timeouts.push_back(timeout);
       return OkStatus();
     }
     std::vector<std::string> asked;
+    std::vector<std::optional<std::chrono::nanoseconds>> timeouts;
   };
   auto yes = std::make_shared<Yes>();
   RigOptions o = options();
   o.operator_prompter = yes;
-  auto root =
-      parseYaml("devices:\n  lamp: {backend: manual, name: the ring light, warmup_ms: 10}\n", "rig.yaml");
+  auto root = parseYaml(
+      "devices:\n  lamp: {backend: manual, name: the ring light, warmup_ms: 10, operator_timeout_s: 300}\n",
+      "rig.yaml");
   ASSERT_TRUE(root.ok());
   auto rig = buildRig(*root, "rig.yaml", ".", o);
   ASSERT_TRUE(rig.ok()) << rig.status();
@@ -175,6 +179,8 @@ TEST_F(HardwareConfigTest, AManualLampAsksThroughTheRigsPrompter) {
   ASSERT_TRUE(lamp->setOutput(true).ok());
   ASSERT_TRUE(lamp->waitSettled(std::chrono::seconds(5)).ok());
   EXPECT_EQ(yes->asked, std::vector<std::string>{"Switch the ring light ON, then acknowledge."});
+  ASSERT_EQ(yes->timeouts.size(), 1u);
+  EXPECT_EQ(yes->timeouts[0], std::chrono::nanoseconds(std::chrono::seconds(300)));
 }
 
 }  // namespace
