@@ -10,7 +10,7 @@ target_link_libraries(mvhsi_daemon_core PUBLIC
   mvhsi_base mvhsi_capture mvhsi_io mvhsi_drivers_rig spdlog::spdlog nlohmann_json::nlohmann_json SQLite::SQLite3
   opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)
 target_sources(mvhsi_daemon_core PRIVATE
-  devices/device_manager.cpp devices/device_supervisor.cpp processing/child_process.cpp
+  devices/device_manager.cpp devices/device_supervisor.cpp devices/operator_action.cpp processing/child_process.cpp
   processing/processing_runner.cpp preview/preview_hub.cpp
   controller/event_hub.cpp controller/capture_controller.cpp controller/capture_controller_rig.cpp controller/capture_controller_processing.cpp controller/capture_query.cpp
   controller/daemon_status.cpp controller/operator_prompts.cpp controller/request_checks.cpp)

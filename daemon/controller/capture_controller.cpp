@@ -88,7 +88,7 @@ CaptureController::CaptureController(DeviceManager& devices, CaptureStore& store
 // capture are acknowledged through acknowledgePrompt()).
 RigDevices CaptureController::rigDevicesWithOperator(const DeviceManager& devices) {
   RigDevices d = devices.rigDevices();
-  d.ask_operator = [this](const std::string& owner, const std::string& action, const std::string& text,
+  d.ask_operator = [this](const std::string& owner, const OperatorAction& action, const std::string& text,
                           const std::function<void(uint64_t)>& announce, std::stop_token cancel) {
     return prompts_->ask(
         owner, action, text, [&](const OperatorPrompt& p) { announce(p.id); }, cancel);
@@ -118,7 +118,7 @@ std::string CaptureController::runningCapture() const {
 // A device asks the operator (a manual lamp to be switched): in the running capture's events, where the
 // operator watches, or on the daemon's channel.
 void CaptureController::publishDevicePrompt(const OperatorPrompt& p) {
-  log_->info("{}: waiting for the operator: {}", p.action, p.text);
+  log_->info("{}: waiting for the operator: {}", toString(p.action), p.text);
   DaemonEvent e;
   e.type = Type::OperatorPrompt;
   e.capture_id = p.owner.empty() ? std::string(EventHub::kDaemonChannel) : p.owner;

@@ -16,6 +16,7 @@
 #include "absl/status/status.h"
 #include "core/capture/manifest.h"
 #include "daemon/devices/device_supervisor.h"
+#include "daemon/devices/operator_action.h"
 #include "drivers/rig/device_role.h"
 
 namespace mvhsi::daemon {
@@ -46,8 +47,8 @@ struct DaemonEvent {
   std::string stage;
   absl::StatusCode code = absl::StatusCode::kOk;  // *Finished: how a stream that ends here ends
   bool processing_follows = false;                // CaptureFinished: processing events will follow
-  uint64_t prompt_id = 0;     // OperatorPrompt: what to acknowledge (message says what to do)
-  std::string prompt_action;  // OperatorPrompt: place_white_tile | remove_white_tile | cap_lens | uncap_lens
+  uint64_t prompt_id = 0;  // OperatorPrompt: what to acknowledge (message says what to do)
+  std::optional<OperatorAction> prompt_action;  // OperatorPrompt: what the operator is asked to do
   // DeviceChanged: which device, its state and the daemon's connection to it now.
   std::optional<drivers::DeviceRole> device{};
   drivers::DeviceState device_state = drivers::DeviceState::Closed;

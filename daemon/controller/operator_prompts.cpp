@@ -5,7 +5,7 @@
 
 namespace mvhsi::daemon {
 
-Status OperatorPrompts::ask(const std::string& owner, const std::string& action, const std::string& text,
+Status OperatorPrompts::ask(const std::string& owner, const OperatorAction& action, const std::string& text,
                             const Announce& announce, std::stop_token cancel,
                             std::optional<std::chrono::nanoseconds> timeout) {
   OperatorPrompt prompt;
@@ -73,8 +73,9 @@ Status DevicePrompter::ask(const drivers::OperatorRequest& request,
   if (!announce)
     return absl::UnavailableError(fmt::format("{}: nobody can be asked to \"{}\" (the daemon is not serving)",
                                               request.device_id, request.instruction));
-  return prompts_->ask(owner ? owner() : std::string(), "device:" + request.device_id, request.instruction,
-                       announce, std::move(cancel), timeout);
+  return prompts_->ask(owner ? owner() : std::string(),
+                       OperatorAction{OperatorActionKind::SwitchDevice, request.device_id},
+                       request.instruction, announce, std::move(cancel), timeout);
 }
 
 }  // namespace mvhsi::daemon

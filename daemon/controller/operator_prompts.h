@@ -19,15 +19,16 @@
 #include <vector>
 
 #include "core/base/status.h"
+#include "daemon/devices/operator_action.h"
 #include "drivers/light_source/operator_prompter.h"
 
 namespace mvhsi::daemon {
 
 struct OperatorPrompt {
   uint64_t id = 0;
-  std::string owner;   // who asks: a capture id
-  std::string action;  // "place_white_tile", "remove_white_tile", "cap_lens", "uncap_lens"
-  std::string text;    // what to do, as the operator reads it
+  std::string owner;  // who asks: a capture id
+  OperatorAction action;
+  std::string text;  // what to do, as the operator reads it
 };
 
 class OperatorPrompts {
@@ -36,7 +37,7 @@ class OperatorPrompts {
 
   // Announces the prompt, then blocks until acknowledge() (OK), `cancel` (Aborted) or, with a `timeout`,
   // until it passes (DeadlineExceeded; the prompt is withdrawn).
-  Status ask(const std::string& owner, const std::string& action, const std::string& text,
+  Status ask(const std::string& owner, const OperatorAction& action, const std::string& text,
              const Announce& announce, std::stop_token cancel,
              std::optional<std::chrono::nanoseconds> timeout = std::nullopt);
   // Acknowledges prompt `id` of `owner`; id 0 = the one prompt `owner` waits for (owner empty: the one prompt

@@ -8,6 +8,7 @@
 #include <string>
 #include <utility>
 
+#include "daemon/devices/operator_action.h"
 #include "drivers/common/white_target.h"
 #include "drivers/frame_camera/frame_camera.h"
 #include "drivers/light_source/light_source.h"
@@ -31,11 +32,10 @@ struct RigDevices {
   drivers::WhiteTarget* white_target = nullptr;
   // Scene name and time for the manifest (simulated rigs).
   std::function<std::optional<std::pair<std::string, double>>()> scene;
-  // Asks the operator at the rig to do `action` ("place_white_tile", "remove_white_tile", "cap_lens",
-  // "uncap_lens"; `text` says it for a person) for capture `owner`, calls `announce` with the prompt's id
-  // once it is asked, and waits for the acknowledgement (Aborted on `cancel`). Empty where nobody can be
-  // asked.
-  std::function<Status(const std::string& owner, const std::string& action, const std::string& text,
+  // Asks the operator at the rig to do `action` (`text` says it for a person) for capture `owner`, calls
+  // `announce` with the prompt's id once it is asked, and waits for the acknowledgement (Aborted on
+  // `cancel`). Empty where nobody can be asked.
+  std::function<Status(const std::string& owner, const OperatorAction& action, const std::string& text,
                        const std::function<void(uint64_t prompt_id)>& announce, std::stop_token cancel)>
       ask_operator;
   // Dark frames need the spectral camera's lens capped: a real camera sees the room, not only the rig's

@@ -125,8 +125,8 @@ Status Sequencer::prepareCcdStep(Run& r, const CaptureStep& step) {
   if (step.kind == StepKind::Dark) {
     MVHSI_RETURN_IF_ERROR(lightsOff(r));
     if (!devices_.dark_needs_cap || r.lens_capped) return OkStatus();
-    MVHSI_RETURN_IF_ERROR(
-        askOperator(r, step, "cap_lens", "cap the spectral camera's lens for the dark frames"));
+    MVHSI_RETURN_IF_ERROR(askOperator(r, step, {OperatorActionKind::CapLens},
+                                      "cap the spectral camera's lens for the dark frames"));
     r.lens_capped = true;
     return OkStatus();
   }
@@ -140,7 +140,8 @@ Status Sequencer::prepareCcdStep(Run& r, const CaptureStep& step) {
 // first: a capped lens would make every band a dark frame.
 Status Sequencer::uncapLens(Run& r, const CaptureStep& step) {
   if (!r.lens_capped) return OkStatus();
-  MVHSI_RETURN_IF_ERROR(askOperator(r, step, "uncap_lens", "take the cap off the spectral camera's lens"));
+  MVHSI_RETURN_IF_ERROR(
+      askOperator(r, step, {OperatorActionKind::UncapLens}, "take the cap off the spectral camera's lens"));
   r.lens_capped = false;
   return OkStatus();
 }
@@ -150,10 +151,11 @@ Status Sequencer::placeTarget(Run& r, const CaptureStep& step, Target target) {
   if (devices_.white_target) {
     MVHSI_RETURN_IF_ERROR(devices_.white_target->place(target, r.control.token()));
   } else if (target == Target::WhiteReference) {
-    MVHSI_RETURN_IF_ERROR(
-        askOperator(r, step, "place_white_tile", "place the white reference tile under the mirror tube"));
+    MVHSI_RETURN_IF_ERROR(askOperator(r, step, {OperatorActionKind::PlaceWhiteTile},
+                                      "place the white reference tile under the mirror tube"));
   } else {
-    MVHSI_RETURN_IF_ERROR(askOperator(r, step, "remove_white_tile", "take the white reference tile away"));
+    MVHSI_RETURN_IF_ERROR(
+        askOperator(r, step, {OperatorActionKind::RemoveWhiteTile}, "take the white reference tile away"));
   }
   r.target = target;
   return OkStatus();
@@ -161,7 +163,7 @@ Status Sequencer::placeTarget(Run& r, const CaptureStep& step, Target target) {
 
 // Announced as an OperatorPrompt event (its id is what `mvhsictl ack` acknowledges), then waits. Without
 // anyone to ask (a rig that was expected to do it itself) the capture cannot go on.
-Status Sequencer::askOperator(Run& r, const CaptureStep& step, const std::string& action,
+Status Sequencer::askOperator(Run& r, const CaptureStep& step, const OperatorAction& action,
                               const std::string& text) {
   if (!devices_.ask_operator)
     return absl::FailedPreconditionError(

@@ -80,9 +80,9 @@ struct ProgressEvent {
   double wavelength_nm = 0;
   double exposure_s = 0;
   std::string message;
-  std::optional<FileEntry> file;  // StepFinished: the file written
-  uint64_t prompt_id = 0;         // OperatorPrompt: what `mvhsictl ack` acknowledges
-  std::string prompt_action;  // OperatorPrompt: place_white_tile | remove_white_tile | cap_lens | uncap_lens
+  std::optional<FileEntry> file;                  // StepFinished: the file written
+  uint64_t prompt_id = 0;                         // OperatorPrompt: what `mvhsictl ack` acknowledges
+  OperatorAction prompt_action;                   // OperatorPrompt: what the operator is asked to do
   CaptureState state = CaptureState::InProgress;  // Finished: final state
   std::string error;                              // Finished: why
   Clock::WallTime time;
@@ -174,7 +174,7 @@ class Sequencer {
   Status prepareDslrStep(Run& r, const CaptureStep& step);
   Status uncapLens(Run& r, const CaptureStep& step);
   Status recover(Run& r);
-  Status askOperator(Run& r, const CaptureStep& step, const std::string& action, const std::string& text);
+  Status askOperator(Run& r, const CaptureStep& step, const OperatorAction& action, const std::string& text);
   Status placeTarget(Run& r, const CaptureStep& step, drivers::Target target);
   std::chrono::nanoseconds settleTimeout() const;
   std::chrono::nanoseconds lightTimeout(const drivers::LightSource& light) const;

@@ -62,7 +62,7 @@ grpc::ServerUnaryReactor* CapturesService::AcknowledgePrompt(CallbackServerConte
   if (p.ok()) {
     resp->set_capture_id(p->owner);
     resp->set_prompt_id(p->id);
-    resp->set_action(p->action);
+    resp->set_action(toString(p->action));
     resp->set_text(p->text);
   }
   return finishUnary(ctx, p.status());

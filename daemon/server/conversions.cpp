@@ -310,7 +310,7 @@ pb::CaptureEvent toProto(const DaemonEvent& e) {
   out.set_stage(e.stage);
   if (e.type == DaemonEvent::Type::DeviceChanged) *out.mutable_device() = toDeviceEvent(e);
   out.set_prompt_id(e.prompt_id);
-  out.set_prompt_action(e.prompt_action);
+  if (e.prompt_action) out.set_prompt_action(toString(*e.prompt_action));
   return out;
 }
 

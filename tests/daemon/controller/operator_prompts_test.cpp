@@ -18,12 +18,12 @@ TEST(OperatorPromptsTest, AskWaitsUntilTheOperatorAcknowledges) {
   std::atomic<uint64_t> announced{0};
   Status asked;
   std::thread capture([&] {
-    asked = prompts.ask("C1", "place_white_tile", "place the white tile",
+    asked = prompts.ask("C1", {OperatorActionKind::PlaceWhiteTile}, "place the white tile",
                         [&](const OperatorPrompt& p) { announced = p.id; }, {});
   });
   while (announced == 0) std::this_thread::yield();
   ASSERT_EQ(prompts.pending().size(), 1u);
-  EXPECT_EQ(prompts.pending()[0].action, "place_white_tile");
+  EXPECT_EQ(toString(prompts.pending()[0].action), "place_white_tile");
   EXPECT_EQ(prompts.acknowledge("C2", 0).status().code(), absl::StatusCode::kNotFound);  // another capture
   auto ack = prompts.acknowledge("", 0);  // the only one pending
   ASSERT_TRUE(ack.ok()) << ack.status();
@@ -41,10 +41,12 @@ TEST(OperatorPromptsTest, ACancelledCaptureStopsWaitingAndSeveralPromptsNeedANam
   Status a, b;
   std::thread first([&] {
     a = prompts.ask(
-        "C1", "cap_lens", "cap the lens", [&](const OperatorPrompt&) { ++announced; }, abort.get_token());
+        "C1", {OperatorActionKind::CapLens}, "cap the lens", [&](const OperatorPrompt&) { ++announced; },
+        abort.get_token());
   });
   std::thread second([&] {
-    b = prompts.ask("C2", "cap_lens", "cap the lens", [&](const OperatorPrompt&) { ++announced; }, {});
+    b = prompts.ask("C2", {OperatorActionKind::CapLens}, "cap the lens",
+                    [&](const OperatorPrompt&) { ++announced; }, {});
   });
   while (announced < 2) std::this_thread::yield();
   EXPECT_THAT(messageOf(prompts.acknowledge("", 0).status()), HasSubstr("2 prompts are pending"));
@@ -67,7 +69,7 @@ TEST(DevicePrompterTest, ADeviceAsksThroughTheRoutedCaptureAndWaitsForTheAcknowl
   prompter.route([] { return std::string("C7"); },
                  [&](const OperatorPrompt& p) {
                    EXPECT_EQ(p.owner, "C7");
-                   EXPECT_EQ(p.action, "device:lamp");
+                   EXPECT_EQ(toString(p.action), "device:lamp");
                    EXPECT_EQ(p.text, "Switch the lamp ON.");
                    announced = p.id;
                  });

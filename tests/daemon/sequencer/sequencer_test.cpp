@@ -644,8 +644,9 @@ TEST_F(SequencerTest, WithoutAWhiteTargetTheOperatorIsAskedForTheTileAndTheLensC
   real.white_target = nullptr;
   real.dark_needs_cap = true;
   std::vector<std::string> asked;
-  real.ask_operator = [&](const std::string& owner, const std::string& action, const std::string&,
+  real.ask_operator = [&](const std::string& owner, const OperatorAction& a, const std::string&,
                           const std::function<void(uint64_t)>& announce, std::stop_token) {
+    const std::string action = toString(a);
     asked.push_back(action);
     announce(asked.size());
     rig_->world()->setTarget(action == "place_white_tile" ? drivers::Target::WhiteReference
@@ -663,7 +664,8 @@ TEST_F(SequencerTest, WithoutAWhiteTargetTheOperatorIsAskedForTheTileAndTheLensC
   EXPECT_THAT(asked, ElementsAre("place_white_tile", "cap_lens"));
   std::vector<std::string> prompts;
   for (const auto& e : events_)
-    if (e.type == ProgressEvent::Type::OperatorPrompt) prompts.push_back(e.prompt_action + " " + e.message);
+    if (e.type == ProgressEvent::Type::OperatorPrompt)
+      prompts.push_back(toString(e.prompt_action) + " " + e.message);
   ASSERT_EQ(prompts.size(), 2u);
   EXPECT_THAT(prompts[0],
               HasSubstr("place_white_tile place the white reference tile under the mirror tube, then "
@@ -683,8 +685,9 @@ TEST_F(SequencerTest, WhatTheLastCaptureLeftAtTheRigIsUndoneBeforeTheNextSubject
   real.white_target = nullptr;
   real.dark_needs_cap = true;
   std::vector<std::string> asked;
-  real.ask_operator = [&](const std::string&, const std::string& action, const std::string&,
+  real.ask_operator = [&](const std::string&, const OperatorAction& a, const std::string&,
                           const std::function<void(uint64_t)>& announce, std::stop_token) {
+    const std::string action = toString(a);
     asked.push_back(action);
     announce(asked.size());
     if (action == "place_white_tile") rig_->world()->setTarget(drivers::Target::WhiteReference);
