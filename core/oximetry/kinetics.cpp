@@ -107,21 +107,31 @@ OcclusionKinetics occlusionKinetics(const Samples& samples, const OcclusionPhase
   return k;
 }
 
+const std::vector<KineticsFigure>& kineticsFigures() {
+  using K = OcclusionKinetics;
+  static const std::vector<KineticsFigure> figures = {
+      {"baseline_sto2_pct", &K::baseline_pct},
+      {"desaturation_slope_pct_per_min", &K::desaturation_slope_pct_per_min},
+      {"nadir_sto2_pct", &K::nadir_pct},
+      {"time_to_nadir_s", &K::time_to_nadir_s},
+      {"reperfusion_slope_pct_per_min", &K::reperfusion_slope_pct_per_min},
+      {"peak_sto2_pct", &K::peak_pct},
+      {"time_to_peak_s", &K::time_to_peak_s},
+      {"overshoot_pct", &K::overshoot_pct},
+      {"time_to_50pct_recovery_s", &K::time_to_50pct_recovery_s},
+      {"time_to_95pct_recovery_s", &K::time_to_95pct_recovery_s},
+      {"ischaemic_area_pct_s", &K::ischaemic_area_pct_s},
+      {"hyperaemic_area_pct_s", &K::hyperaemic_area_pct_s}};
+  return figures;
+}
+
 nlohmann::json toJson(const OcclusionKinetics& k) {
-  auto v = [](const std::optional<double>& x) { return x ? nlohmann::json(*x) : nlohmann::json(nullptr); };
-  return {{"samples", k.samples},
-          {"baseline_sto2_pct", v(k.baseline_pct)},
-          {"desaturation_slope_pct_per_min", v(k.desaturation_slope_pct_per_min)},
-          {"nadir_sto2_pct", v(k.nadir_pct)},
-          {"time_to_nadir_s", v(k.time_to_nadir_s)},
-          {"reperfusion_slope_pct_per_min", v(k.reperfusion_slope_pct_per_min)},
-          {"peak_sto2_pct", v(k.peak_pct)},
-          {"time_to_peak_s", v(k.time_to_peak_s)},
-          {"overshoot_pct", v(k.overshoot_pct)},
-          {"time_to_50pct_recovery_s", v(k.time_to_50pct_recovery_s)},
-          {"time_to_95pct_recovery_s", v(k.time_to_95pct_recovery_s)},
-          {"ischaemic_area_pct_s", v(k.ischaemic_area_pct_s)},
-          {"hyperaemic_area_pct_s", v(k.hyperaemic_area_pct_s)}};
+  nlohmann::json j = {{"samples", k.samples}};
+  for (const KineticsFigure& f : kineticsFigures()) {
+    const std::optional<double>& x = k.*f.value;
+    j[f.key] = x ? nlohmann::json(*x) : nlohmann::json(nullptr);
+  }
+  return j;
 }
 
 }  // namespace mvhsi::oximetry

@@ -41,6 +41,14 @@ struct OcclusionKinetics {
 // `samples` in time order.
 OcclusionKinetics occlusionKinetics(const std::vector<StO2Sample>& samples, const OcclusionPhases& phases);
 
+// One figure of OcclusionKinetics with its key (units in the name); the table lists every figure in the order
+// toJson writes them, so per-ROI and per-vertex outputs share their names.
+struct KineticsFigure {
+  const char* key;
+  std::optional<double> OcclusionKinetics::*value;
+};
+const std::vector<KineticsFigure>& kineticsFigures();
+
 // Keys with units in their names ("baseline_sto2_pct", "time_to_peak_s", …); empty figures are null.
 nlohmann::json toJson(const OcclusionKinetics& k);
 

@@ -182,6 +182,28 @@ cv::Mat withColourBar(const cv::Mat& image, bool masked_key) {
   return out;
 }
 
+cv::Mat withTitle(const cv::Mat& image, const std::string& title) {
+  CV_Assert(image.type() == CV_8UC3);
+  const double font_px = std::clamp(image.rows / 30.0, 12.0, 32.0);
+  const int strip = static_cast<int>(std::ceil(2.0 * font_px));
+  Surface surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, image.cols, strip));
+  Context ctx(cairo_create(surface.get()));
+  cairo_t* cr = ctx.get();
+  cairo_set_source_rgb(cr, 1, 1, 1);
+  cairo_paint(cr);
+  cairo_set_source_rgb(cr, 0, 0, 0);
+  useFont(cr, font_px);
+  cairo_move_to(cr, std::round(0.6 * font_px), centredBaseline(cr, title, strip / 2.0));
+  cairo_show_text(cr, title.c_str());
+  cairo_surface_flush(surface.get());
+  const cv::Mat bgrx(strip, image.cols, CV_8UC4, cairo_image_surface_get_data(surface.get()),
+                     static_cast<size_t>(cairo_image_surface_get_stride(surface.get())));
+  cv::Mat top, out;
+  cv::cvtColor(bgrx, top, cv::COLOR_BGRA2BGR);
+  cv::vconcat(top, image, out);
+  return out;
+}
+
 cv::Mat colourise(const cv::Mat& sto2, const cv::Mat& background) {
   CV_Assert(sto2.type() == CV_32FC1);
   const bool grey = !background.empty() && background.size() == sto2.size() && background.type() == CV_32FC1;

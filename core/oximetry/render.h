@@ -35,6 +35,9 @@ ColourBarLayout colourBarLayout(int height);
 // masked pixels under the bar (off for overlays, where masked pixels show the photograph).
 cv::Mat withColourBar(const cv::Mat& image, bool masked_key = true);
 
+// `image` (CV_8UC3 BGR) with `title` written on a white strip above it.
+cv::Mat withTitle(const cv::Mat& image, const std::string& title);
+
 // StO2 colours where `sto2` (CV_32FC1 fraction) is finite; elsewhere neutral grey: the `background` image's
 // brightness (CV_32FC1, reflectance-like, any scale: stretched to its 1st–99th percentile) when given, so the
 // anatomy stays visible, else kNoValueColour.

@@ -8,4 +8,6 @@ target_compile_definitions(test_core_oximetry PRIVATE MVHSI_CLI_PATH="$<TARGET_F
 mvhsi_add_gtest(test_core_oximetry_sim SOURCES mismatched_model_test.cpp tissue_map_sim_test.cpp
   LIBS mvhsi_oximetry mvhsi_sim mvhsi_test_skin_patches mvhsi_test_sto2_scene)
 
-mvhsi_add_gtest(test_core_kinetics SOURCES kinetics_test.cpp LIBS mvhsi_kinetics)
+mvhsi_add_gtest(test_core_kinetics SOURCES kinetics_test.cpp vertex_kinetics_test.cpp LIBS mvhsi_kinetics)
+# 3-D snapshots: the renderer alone (no spectral code), as mvhsictl links it.
+mvhsi_add_gtest(test_core_surface_snapshot SOURCES surface_snapshot_test.cpp LIBS mvhsi_sto2_render)
