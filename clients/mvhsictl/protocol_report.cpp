@@ -8,6 +8,7 @@
 #include <map>
 
 #include "core/oximetry/kinetics.h"
+#include "html.h"
 
 namespace mvhsi::ctl {
 
@@ -27,31 +28,9 @@ struct ReportData {
   json stop;
   std::vector<StageSpan> stages;
   std::map<std::string, std::vector<oximetry::StO2Sample>> series;  // per ROI
-  std::vector<std::string> log;  // prompts, acknowledgements, interruptions, warnings (text)
+  std::vector<std::string> log;          // prompts, acknowledgements, interruptions, warnings (text)
+  std::vector<SurfaceCapture> surfaces;  // the captures reconstructed in 3-D
 };
-
-std::string escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '&':
-        out += "&amp;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
-}
 
 void addLog(ReportData& r, const json& d) {
   const std::string name = d.value("name", "");
@@ -66,6 +45,15 @@ void addLog(ReportData& r, const json& d) {
     r.log.push_back(t + " — " + b.value("kind", "") + (b.contains("by") ? " by " + b.value("by", "") : "") +
                     ": " + b.value("reason", b.value("detail", b.value("suspender", ""))));
   if (name == "warning") r.log.push_back(t + " — warning: " + b.value("message", ""));
+}
+
+SurfaceCapture surfaceCapture(const json& update, double t_s) {
+  SurfaceCapture c{update.value("capture_id", ""), t_s, std::nullopt};
+  const json rois = update.value("rois", json::object());
+  for (const char* roi : {"valid", "tissue"})
+    if (rois.contains(roi) && rois[roi].is_object() && rois[roi].value("sto2_mean", json()).is_number())
+      c.tissue_sto2_pct = 100 * rois[roi]["sto2_mean"].get<double>();
+  return c;
 }
 
 ReportData collect(const std::vector<json>& documents) {
@@ -96,11 +84,14 @@ ReportData collect(const std::vector<json>& documents) {
       for (const auto& [roi, v] : rois.items())
         if (v.is_object() && v.value("sto2_mean", json()).is_number())
           r.series[roi].push_back({t_s, 100 * v["sto2_mean"].get<double>()});
+      if (b.value("surface", json()).is_object()) r.surfaces.push_back(surfaceCapture(b, t_s));
     }
     addLog(r, d);
   }
   for (auto& [roi, s] : r.series)
     std::sort(s.begin(), s.end(), [](const auto& a, const auto& b) { return a.t_s < b.t_s; });
+  std::stable_sort(r.surfaces.begin(), r.surfaces.end(),
+                   [](const auto& a, const auto& b) { return a.t_s < b.t_s; });
   return r;
 }
 
@@ -143,7 +134,7 @@ std::string plot(const ReportData& r) {
                        X(s.start_s), T, X(s.start_s + s.length_s) - X(s.start_s), H - T - B,
                        i % 2 ? "#eef3fa" : "#f7f7f7");
     svg += fmt::format("<text x=\"{:.1f}\" y=\"{}\" fill=\"#555\">{}</text>\n", X(s.start_s) + 4, T + 14,
-                       escape(s.name));
+                       htmlEscape(s.name));
   }
   for (double v = lo; v <= hi + 1e-9; v += 10)
     svg += fmt::format(
@@ -171,7 +162,7 @@ std::string plot(const ReportData& r) {
       svg += fmt::format("<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"2.5\" fill=\"{}\"/>\n", X(x.t_s),
                          Y(x.sto2_pct), colour);
     svg += fmt::format("<text x=\"{}\" y=\"{}\" fill=\"{}\">{}</text>\n", W - R - 120, T + 30 + 14 * c,
-                       colour, escape(roi));
+                       colour, htmlEscape(roi));
   }
   return svg + "</svg>\n";
 }
@@ -181,11 +172,11 @@ std::string cell(const json& v) { return v.is_number() ? fmt::format("{:.2f}", v
 std::string kineticsTable(const json& rois) {
   if (rois.empty()) return "<p>No processed StO2 values: no kinetics.</p>\n";
   std::string h = "<table><tr><th>figure</th>";
-  for (const auto& [roi, k] : rois.items()) h += "<th>" + escape(roi) + "</th>";
+  for (const auto& [roi, k] : rois.items()) h += "<th>" + htmlEscape(roi) + "</th>";
   h += "</tr>\n";
   for (const auto& [key, v] : rois.begin()->items()) {
     if (key == "series") continue;
-    h += "<tr><td>" + escape(key) + "</td>";
+    h += "<tr><td>" + htmlEscape(key) + "</td>";
     for (const auto& [roi, k] : rois.items()) h += "<td>" + cell(k.value(key, json())) + "</td>";
     h += "</tr>\n";
   }
@@ -200,17 +191,29 @@ std::string stagesTable(const ReportData& r) {
     h += fmt::format(
         "<tr><td>{}</td><td>{:.1f}</td><td>{:.1f}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>"
         "<td>{}</td></tr>\n",
-        escape(s.name), s.start_s, s.length_s, s.end.value("captures_planned", json("–")).dump(),
+        htmlEscape(s.name), s.start_s, s.length_s, s.end.value("captures_planned", json("–")).dump(),
         s.end.value("captures", 0), s.end.value("slots_missed", 0), cell(s.end.value("late_max_s", json())),
         cell(s.end.value("interval_mean_s", json())));
   return h + "</table>\n";
 }
 
+std::string figureList(const std::vector<std::pair<std::string, std::string>>& pngs) {
+  std::string s;
+  for (const auto& [name, bytes] : pngs) s += ", " + name;
+  return s;
+}
+
 }  // namespace
 
-RunReport buildRunReport(const std::vector<json>& documents) {
+SurfacePlan runSurfacePlan(const std::vector<json>& documents) {
+  const ReportData r = collect(documents);
+  return surfacePlan(r.surfaces, phases(r));
+}
+
+RunReport buildRunReport(const std::vector<json>& documents, const SurfaceMap& surfaces) {
   const ReportData r = collect(documents);
   const auto ph = phases(r);
+  SurfaceReport surface = surfaceReport(surfacePlan(r.surfaces, ph), surfaces, ph);
   json rois = json::object();
   for (const auto& [roi, s] : r.series) {
     json k = ph ? oximetry::toJson(oximetry::occlusionKinetics(s, *ph)) : json{{"samples", s.size()}};
@@ -229,10 +232,13 @@ RunReport buildRunReport(const std::vector<json>& documents) {
       {"exit_status", r.stop.value("exit_status", "")},
       {"phases",
        ph ? json{{"occlusion_start_s", ph->occlusion_start_s}, {"release_s", ph->release_s}} : json(nullptr)},
-      {"rois", rois}};
+      {"rois", rois},
+      {"vertices", surface.vertices}};
   out.svg = plot(r);
+  out.pngs = std::move(surface.pngs);
+  out.vertex_kinetics = std::move(surface.vertex_kinetics);
   std::string log;
-  for (const auto& l : r.log) log += "<li>" + escape(l) + "</li>\n";
+  for (const auto& l : r.log) log += "<li>" + htmlEscape(l) + "</li>\n";
   out.html = fmt::format(
       "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>Run "
       "{0}</title>\n<style>body{{font-"
@@ -242,15 +248,18 @@ RunReport buildRunReport(const std::vector<json>& documents) {
       "8px;text-align:right}}th:first-child,td:first-child{{text-align:left}}</style></head>"
       "<body>\n<h1>{1} — run {0}</h1>\n<p>Subject {2}, session {3}, operator {4}. Exit status "
       "<b>{5}</b>{6}.</p>\n"
-      "<h2>StO2 over time</h2>\n{7}<h2>Kinetics</h2>\n{8}<h2>Captures per stage (planned vs taken)</h2>\n{9}"
-      "<h2>Prompts and interruptions</h2>\n<ul>\n{10}</ul>\n<p>Figures: sto2.svg; data: kinetics.json.</p>\n"
+      "<h2>StO2 over time</h2>\n{7}<h2>Kinetics</h2>\n{8}<h2>3-D</h2>\n{11}"
+      "<h2>Captures per stage (planned vs taken)</h2>\n{9}"
+      "<h2>Prompts and interruptions</h2>\n<ul>\n{10}</ul>\n<p>Figures: sto2.svg{12}; data: "
+      "kinetics.json{13}.</p>\n"
       "</body></html>\n",
-      escape(out.kinetics["run_id"].get<std::string>()),
-      escape(protocol.value("title", protocol.value("name", ""))), escape(r.start.value("subject_id", "")),
-      escape(r.start.value("session_id", "")), escape(r.start.value("operator", "")),
-      escape(r.stop.value("exit_status", "running")),
-      r.stop.value("reason", "").empty() ? "" : " (" + escape(r.stop.value("reason", "")) + ")", out.svg,
-      kineticsTable(rois), stagesTable(r), log);
+      htmlEscape(out.kinetics["run_id"].get<std::string>()),
+      htmlEscape(protocol.value("title", protocol.value("name", ""))),
+      htmlEscape(r.start.value("subject_id", "")), htmlEscape(r.start.value("session_id", "")),
+      htmlEscape(r.start.value("operator", "")), htmlEscape(r.stop.value("exit_status", "running")),
+      r.stop.value("reason", "").empty() ? "" : " (" + htmlEscape(r.stop.value("reason", "")) + ")", out.svg,
+      kineticsTable(rois), stagesTable(r), log, surface.html, figureList(out.pngs),
+      out.vertex_kinetics ? ", vertex_kinetics.ply" : "");
   return out;
 }
 

@@ -2,7 +2,8 @@
 // Protocol runs end to end: the real mvhsid on the simulated rig at a scaled clock, driven by the real
 // mvhsictl. A whole protocol with full and cube-only stages (planned vs actual capture times), the rig held
 // against other clients, pause/resume/abort over the wire, kill -9 mid-run and restart, the time scale
-// refused on a rig with a real device.
+// refused on a rig with a real device. The stand-in processor gives full captures a small fused surface, so
+// the report's 3-D part runs through the daemon's download API.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -35,7 +36,7 @@ devices:
   trigger: {{backend: sim}}
 sequencer: {{wavelengths_nm: [520, 540, 560, 580, 600], exposure_s: 0.1}}
 storage: {{reserve_mb: 1}}
-processing: {{command: ["{}", "ok", "{{capture_dir}}", "{{out_dir}}"], timeout_s: 20}}
+processing: {{command: ["{}", "surface", "{{capture_dir}}", "{{out_dir}}"], timeout_s: 20}}
 )",
                      lamp, MVHSI_TEST_SOURCE_DIR "/tests/daemon/processing/fake_processor.sh");
 }
@@ -187,6 +188,21 @@ TEST_F(ProtocolE2eTest, WholeProtocolRunsAtAScaledClockWithItsCadenceKept) {
   EXPECT_NEAR(kinetics["phases"]["occlusion_start_s"].get<double>(), 30, 0.5);
   EXPECT_NEAR(kinetics["phases"]["release_s"].get<double>(), 70, 0.5);
   EXPECT_TRUE(fs::exists(dir_ / "report" / "sto2.svg"));
+  // 3-D: the full captures of baseline and occlusion have a surface, the cube-only reperfusion ones none, so
+  // two snapshots (embedded and as files) and kinetics for the patch's 9 vertices over 3 + 4 surfaces.
+  EXPECT_EQ(kinetics["vertices"]["captures"], 7);
+  EXPECT_EQ(kinetics["vertices"]["count"], 9);
+  EXPECT_NEAR(kinetics["vertices"]["baseline_sto2_pct"]["median"].get<double>(), 70, 1e-3);
+  EXPECT_TRUE(fs::exists(dir_ / "report" / "snapshot_baseline.png"));
+  EXPECT_TRUE(fs::exists(dir_ / "report" / "snapshot_end_of_occlusion.png"));
+  EXPECT_FALSE(fs::exists(dir_ / "report" / "snapshot_peak_hyperaemia.png"));
+  EXPECT_TRUE(fs::exists(dir_ / "report" / "vertex_kinetics.ply"));
+  EXPECT_FALSE(fs::exists(dir_ / "report" / ".surfaces"));
+  size_t embedded = 0;
+  for (size_t p = html.find("src=\"data:image/png;base64,"); p != std::string::npos;
+       p = html.find("src=\"data:image/png;base64,", p + 1))
+    ++embedded;
+  EXPECT_EQ(embedded, 2u);
 }
 
 TEST_F(ProtocolE2eTest, RunHoldsTheRigAgainstOtherClientsAndObeysPauseResumeAbort) {

@@ -3,6 +3,8 @@
 # Stand-in for `mvhsi fuse CAPTURE_DIR --out OUT_DIR --progress json` in tests of the processing runner.
 # usage: fake_processor.sh MODE CAPTURE_DIR OUT_DIR
 #   ok      JSON-lines progress on stdout, a result file + results.json in OUT_DIR, exit 0
+#   surface as ok, and for a capture with a DSLR shot also a fused surface (processed/surface_oximetry.ply: a
+#           3 × 3 vertex patch with u_px, v_px and sto2) with results.json's fusion and tissue summaries
 #   fail    a message on stderr, exit 3
 #   crash   dies of SIGSEGV
 #   hang    leaves a grandchild behind (its pid in OUT_DIR/child.pid) and never exits
@@ -16,6 +18,29 @@ if [ "$mode" = hang-once ]; then
   if [ -e "$marker" ]; then mode=ok; else : > "$marker"; mode=hang; fi
 fi
 case "$mode" in
+  surface)
+    ls "$capture/spectral" > "$out/bands.txt"
+    if [ ! -e "$capture/dslr/multiview.tiff" ]; then
+      echo '{"files": [{"path": "bands.txt"}], "oximetry": {"tissue": {"mean_sto2": 0.6}}}' > "$out/results.json"
+      exit 0
+    fi
+    {
+      printf 'ply\nformat ascii 1.0\nelement vertex 9\nproperty float x\nproperty float y\nproperty float z\n'
+      printf 'property ushort u_px\nproperty ushort v_px\nproperty float sto2\n'
+      printf 'element face 8\nproperty list uchar int vertex_indices\nend_header\n'
+      for j in 0 1 2; do for i in 0 1 2; do
+        echo "$i $j $((50 + (i - 1) * (i - 1) + (j - 1) * (j - 1))) $((100 + 4 * i)) $((200 + 4 * j)) 0.$((6 + i))"
+      done; done
+      for j in 0 1; do for i in 0 1; do
+        a=$((3 * j + i))
+        echo "3 $a $((a + 3)) $((a + 1))"
+        echo "3 $((a + 1)) $((a + 3)) $((a + 4))"
+      done; done
+    } > "$out/surface_oximetry.ply"
+    echo '{"files": [{"path": "bands.txt"}, {"path": "surface_oximetry.ply"}], "fused": true,
+           "fusion": {"vertices": 9, "valid_vertices": 9, "mean_sto2": 0.7},
+           "oximetry": {"tissue": {"mean_sto2": 0.6}}}' > "$out/results.json"
+    exit 0 ;;
   ok)
     echo '{"stage": "reconstruct", "fraction": 0.25, "message": "matching views"}'
     echo "plain log line on stdout"
