@@ -5,7 +5,8 @@ target_link_libraries(mvhsi_oximetry PUBLIC mvhsi_spectral mvhsi_sto2_render Eig
 # StO2 pictures (viridis, colour bar, 3-D snapshots): OpenCV and cairo only, no spectral code, so
 # mvhsictl's protocol report can draw its snapshots with the same colours as the daemon's maps.
 add_library(mvhsi_sto2_render render.cpp surface_snapshot.cpp)
-target_link_libraries(mvhsi_sto2_render PUBLIC mvhsi_build_flags opencv_core PRIVATE opencv_imgproc PkgConfig::CAIRO)
+target_link_libraries(mvhsi_sto2_render PUBLIC mvhsi_build_flags opencv_core PRIVATE opencv_imgproc fmt::fmt
+  PkgConfig::CAIRO)
 # Occlusion kinetics of StO2 time series, per region and per vertex (no image dependencies: mvhsictl's
 # protocol report links it).
 add_library(mvhsi_kinetics kinetics.cpp vertex_kinetics.cpp)

@@ -2,6 +2,7 @@
 #include "core/oximetry/render.h"
 
 #include <cairo.h>
+#include <fmt/format.h>
 
 #include <algorithm>
 #include <array>
@@ -37,7 +38,6 @@ using Surface = std::unique_ptr<cairo_surface_t, CairoDeleter>;
 using Context = std::unique_ptr<cairo_t, CairoDeleter>;
 
 constexpr const char* kFont = "DejaVu Sans";
-constexpr const char* kTitle = "StO\u2082 (%)";
 constexpr const char* kMaskedCaption = "masked";
 
 void useFont(cairo_t* cr, double px) {
@@ -59,14 +59,14 @@ double centredBaseline(cairo_t* cr, const std::string& text, double y) {
   return y - (e.y_bearing + e.height / 2.0);
 }
 
-ColourBarLayout layoutWith(cairo_t* cr, int height) {
+ColourBarLayout layoutWith(cairo_t* cr, int height, const ColourScale& scale) {
   ColourBarLayout l;
   l.font_px = std::clamp(height / 34.0, 11.0, 40.0);
   useFont(cr, l.font_px);
   const double margin = std::round(0.6 * l.font_px), gap = std::round(0.4 * l.font_px);
   cairo_text_extents_t title;
-  cairo_text_extents(cr, kTitle, &title);
-  l.title = inkAt(cr, kTitle, margin - title.x_bearing, margin - title.y_bearing);
+  cairo_text_extents(cr, scale.title.c_str(), &title);
+  l.title = inkAt(cr, scale.title, margin - title.x_bearing, margin - title.y_bearing);
   cairo_text_extents_t digits;
   cairo_text_extents(cr, "100", &digits);
   const double half_label = digits.height / 2.0;
@@ -79,9 +79,10 @@ ColourBarLayout layoutWith(cairo_t* cr, int height) {
   const double label_x = l.bar.br().x + std::round(0.55 * l.font_px);
   double right = std::max(l.title.br().x, 0.0);
   for (int v = 0; v <= 100; v += 25) {
-    const std::string text = std::to_string(v);
+    const std::string text = fmt::format("{:g}", scale.lo + (scale.hi - scale.lo) * v / 100.0);
     const double y = l.bar.y + l.bar.height * (1.0 - v / 100.0);
     l.label_values.push_back(v);
+    l.label_texts.push_back(text);
     l.labels.push_back(inkAt(cr, text, label_x, centredBaseline(cr, text, y)));
     right = std::max(right, l.labels.back().br().x);
   }
@@ -105,10 +106,10 @@ void drawText(cairo_t* cr, const std::string& text, const cv::Rect2d& ink) {
 }
 
 // The panel as CV_8UC3 BGR.
-cv::Mat drawPanel(int height, bool masked_key) {
+cv::Mat drawPanel(int height, bool masked_key, const ColourScale& scale) {
   Surface probe(cairo_image_surface_create(CAIRO_FORMAT_RGB24, 1, 1));
   Context probe_cr(cairo_create(probe.get()));
-  const ColourBarLayout l = layoutWith(probe_cr.get(), height);
+  const ColourBarLayout l = layoutWith(probe_cr.get(), height, scale);
   Surface surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, l.panel_width, height));
   Context ctx(cairo_create(surface.get()));
   cairo_t* cr = ctx.get();
@@ -130,9 +131,9 @@ cv::Mat drawPanel(int height, bool masked_key) {
     cairo_move_to(cr, l.bar.br().x, y);
     cairo_line_to(cr, l.bar.br().x + 0.3 * l.font_px, y);
     cairo_stroke(cr);
-    drawText(cr, std::to_string(l.label_values[i]), l.labels[i]);
+    drawText(cr, l.label_texts[i], l.labels[i]);
   }
-  drawText(cr, kTitle, l.title);
+  drawText(cr, scale.title, l.title);
   if (masked_key) {
     setColour(cr, kNoValueColour);
     cairo_rectangle(cr, l.masked_swatch.x, l.masked_swatch.y, l.masked_swatch.width, l.masked_swatch.height);
@@ -169,16 +170,16 @@ cv::Vec3b sto2Colour(float sto2) {
   return lutColour(sto2);
 }
 
-ColourBarLayout colourBarLayout(int height) {
+ColourBarLayout colourBarLayout(int height, const ColourScale& scale) {
   Surface probe(cairo_image_surface_create(CAIRO_FORMAT_RGB24, 1, 1));
   Context cr(cairo_create(probe.get()));
-  return layoutWith(cr.get(), height);
+  return layoutWith(cr.get(), height, scale);
 }
 
-cv::Mat withColourBar(const cv::Mat& image, bool masked_key) {
+cv::Mat withColourBar(const cv::Mat& image, bool masked_key, const ColourScale& scale) {
   CV_Assert(image.type() == CV_8UC3);
   cv::Mat out;
-  cv::hconcat(image, drawPanel(image.rows, masked_key), out);
+  cv::hconcat(image, drawPanel(image.rows, masked_key, scale), out);
   return out;
 }
 

@@ -5,8 +5,6 @@
 #include <cmath>
 #include <limits>
 
-#include "core/oximetry/render.h"
-
 namespace mvhsi::oximetry {
 
 namespace {
@@ -121,8 +119,9 @@ cv::Mat renderSurface(const std::vector<cv::Vec3f>& vertices, const std::vector<
 }
 
 cv::Mat surfaceSnapshot(const std::vector<cv::Vec3f>& vertices, const std::vector<cv::Vec3i>& faces,
-                        const std::vector<float>& sto2, const SnapshotView& view, const std::string& title) {
-  return withTitle(withColourBar(renderSurface(vertices, faces, sto2, view)), title);
+                        const std::vector<float>& values, const SnapshotView& view, const std::string& title,
+                        const ColourScale& scale) {
+  return withTitle(withColourBar(renderSurface(vertices, faces, values, view), true, scale), title);
 }
 
 }  // namespace mvhsi::oximetry

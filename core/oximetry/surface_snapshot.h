@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "core/oximetry/render.h"
+
 namespace mvhsi::oximetry {
 
 struct SnapshotView {
@@ -29,8 +31,10 @@ SnapshotView fitSnapshotView(const std::vector<cv::Vec3f>& vertices, int width_p
 cv::Mat renderSurface(const std::vector<cv::Vec3f>& vertices, const std::vector<cv::Vec3i>& faces,
                       const std::vector<float>& sto2, const SnapshotView& view);
 
-// renderSurface with `title` above it and the StO2 colour bar on its right.
+// renderSurface with `title` above it and the colour bar of `scale` on its right; `values` are fractions
+// of the way from scale.lo to scale.hi (for StO2, the default scale, the StO2 fraction).
 cv::Mat surfaceSnapshot(const std::vector<cv::Vec3f>& vertices, const std::vector<cv::Vec3i>& faces,
-                        const std::vector<float>& sto2, const SnapshotView& view, const std::string& title);
+                        const std::vector<float>& values, const SnapshotView& view, const std::string& title,
+                        const ColourScale& scale = {});
 
 }  // namespace mvhsi::oximetry

@@ -109,5 +109,17 @@ TEST(Sto2Render, MaskedPixelsAreNeutralAndTheBarShowsTheMap) {
   EXPECT_EQ(renderSto2(cv::Mat(50, 80, CV_32F, cv::Scalar(0.5))).rows, 200);
 }
 
+// Another quantity's bar (the report's per-vertex desaturation) labels its own range and title, at the same
+// places as StO2's; a wider title widens the panel.
+TEST(Sto2Render, ColourScaleLabelsItsOwnRange) {
+  EXPECT_EQ(colourBarLayout(300).label_texts, (std::vector<std::string>{"0", "25", "50", "75", "100"}));
+  const ColourScale depth{"Desaturation (StO\u2082 %)", 0, 40};
+  const ColourBarLayout l = colourBarLayout(300, depth);
+  EXPECT_EQ(l.label_texts, (std::vector<std::string>{"0", "10", "20", "30", "40"}));
+  EXPECT_EQ(l.label_values, colourBarLayout(300).label_values);
+  EXPECT_GT(l.panel_width, colourBarLayout(300).panel_width);
+  EXPECT_EQ(withColourBar(cv::Mat(300, 10, CV_8UC3), true, depth).cols, 10 + l.panel_width);
+}
+
 }  // namespace
 }  // namespace mvhsi::oximetry
