@@ -37,6 +37,17 @@ std::string base64(const std::string& in) {
 // leave most figures empty or resting on one capture of a vertex at the mesh's ragged edge.
 int minSamples(size_t surfaces) { return std::max(2, int((surfaces + 1) / 2)); }
 
+// The kinetics of each of `ref`'s vertices (nullptr where a vertex has none).
+std::vector<const oximetry::OcclusionKinetics*> kineticsOf(const CaptureSurface& ref,
+                                                           const oximetry::VertexKinetics& k) {
+  std::vector<const oximetry::OcclusionKinetics*> of(ref.keys.size(), nullptr);
+  for (size_t i = 0; i < ref.keys.size(); ++i) {
+    const auto it = std::lower_bound(k.keys.begin(), k.keys.end(), ref.keys[i]);
+    if (it != k.keys.end() && *it == ref.keys[i]) of[i] = &k.kinetics[size_t(it - k.keys.begin())];
+  }
+  return of;
+}
+
 // The reference mesh with the figures of its vertices that have kinetics (NaN elsewhere), units in the
 // property names, and the vertex identity (u_px, v_px).
 io::PlyData kineticsPly(const CaptureSurface& ref, const oximetry::VertexKinetics& k) {
@@ -45,11 +56,7 @@ io::PlyData kineticsPly(const CaptureSurface& ref, const oximetry::VertexKinetic
   ply.faces = ref.faces;
   const size_t n = ref.keys.size();
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  std::vector<const oximetry::OcclusionKinetics*> of(n, nullptr);
-  for (size_t i = 0; i < n; ++i) {
-    const auto it = std::lower_bound(k.keys.begin(), k.keys.end(), ref.keys[i]);
-    if (it != k.keys.end() && *it == ref.keys[i]) of[i] = &k.kinetics[size_t(it - k.keys.begin())];
-  }
+  const auto of = kineticsOf(ref, k);
   std::vector<float> samples(n, 0.f), u(n), v(n);
   for (size_t i = 0; i < n; ++i) {
     samples[i] = of[i] ? float(of[i]->samples) : 0.f;
@@ -67,6 +74,31 @@ io::PlyData kineticsPly(const CaptureSurface& ref, const oximetry::VertexKinetic
   ply.properties.push_back({"v_px", std::move(v), io::PlyType::kUInt16});
   ply.comments.push_back("mvhsi per-vertex occlusion kinetics, mm, centre camera frame; NaN: no figure");
   return ply;
+}
+
+// The desaturation depth (baseline − nadir) of `ref`'s vertices as fractions of kDepthScale (NaN without).
+// A fixed scale, so runs compare by colour; a deeper fall shows at its top colour.
+const oximetry::ColourScale kDepthScale{"Desaturation (StO\u2082 %)", 0, 40};
+
+std::vector<float> depthFractions(const CaptureSurface& ref, const oximetry::VertexKinetics& k) {
+  std::vector<float> out(ref.keys.size(), std::numeric_limits<float>::quiet_NaN());
+  const auto of = kineticsOf(ref, k);
+  for (size_t i = 0; i < out.size(); ++i)
+    if (of[i] && of[i]->baseline_pct && of[i]->nadir_pct)
+      out[i] = float((*of[i]->baseline_pct - *of[i]->nadir_pct) / (kDepthScale.hi - kDepthScale.lo));
+  return out;
+}
+
+// Adds one figure: its PNG file and, in the page, the same bytes as a data: URI with its caption.
+void addFigure(SurfaceReport& out, const std::string& file, const std::string& caption, const cv::Mat& img) {
+  std::vector<uchar> png;
+  cv::imencode(".png", img, png);
+  std::string bytes(png.begin(), png.end());
+  out.html += fmt::format(
+      "<figure><img alt=\"{0}\" src=\"data:image/png;base64,{1}\"><figcaption>{0} ({2})"
+      "</figcaption></figure>\n",
+      htmlEscape(caption), base64(bytes), file);
+  out.pngs.emplace_back(file, std::move(bytes));
 }
 
 std::string cell(const json& v) { return v.is_number() ? fmt::format("{:.2f}", v.get<double>()) : "–"; }
@@ -155,18 +187,19 @@ SurfaceReport surfaceReport(const SurfacePlan& plan, const SurfaceMap& surfaces,
     if (it != surfaces.end() && !it->second.vertices_mm.empty() && !ref)
       ref = &it->second, ref_id = it->first;
   }
+  std::optional<oximetry::VertexKinetics> k;
   if (phases) {
     const int min = minSamples(samples.size());
-    const oximetry::VertexKinetics k = oximetry::vertexKinetics(samples, *phases, min);
-    out.vertices = oximetry::summarise(k);
+    k = oximetry::vertexKinetics(samples, *phases, min);
+    out.vertices = oximetry::summarise(*k);
     out.vertices["captures"] = samples.size();
     out.vertices["min_samples"] = min;
     out.vertices["reference_capture"] = ref ? json(ref_id) : json(nullptr);
     out.html +=
         fmt::format("<p>Kinetics of {} vertices (those with a value in at least {} of {} surfaces):</p>\n",
-                    k.keys.size(), min, samples.size()) +
+                    k->keys.size(), min, samples.size()) +
         summaryTable(out.vertices);
-    if (ref) out.vertex_kinetics = kineticsPly(*ref, k);
+    if (ref) out.vertex_kinetics = kineticsPly(*ref, *k);
   } else {
     out.vertices = {{"captures", samples.size()}, {"count", 0}};
   }
@@ -177,17 +210,16 @@ SurfaceReport surfaceReport(const SurfacePlan& plan, const SurfaceMap& surfaces,
     if (it == surfaces.end() || it->second.vertices_mm.empty()) continue;
     const std::string caption =
         fmt::format("{} — capture {}, {:.1f} s protocol time", s.title, s.capture.capture_id, s.capture.t_s);
-    std::vector<uchar> png;
-    cv::imencode(
-        ".png",
-        oximetry::surfaceSnapshot(it->second.vertices_mm, it->second.faces, it->second.sto2, view, caption),
-        png);
-    std::string bytes(png.begin(), png.end());
-    out.html += fmt::format(
-        "<figure><img alt=\"{0}\" src=\"data:image/png;base64,{1}\"><figcaption>{0} ({2})"
-        "</figcaption></figure>\n",
-        htmlEscape(caption), base64(bytes), s.file);
-    out.pngs.emplace_back(s.file, std::move(bytes));
+    const CaptureSurface& c = it->second;
+    addFigure(out, s.file, caption, oximetry::surfaceSnapshot(c.vertices_mm, c.faces, c.sto2, view, caption));
+  }
+  if (k) {
+    const std::string caption =
+        fmt::format("Desaturation per vertex (baseline − nadir) over {} surfaces, on capture {}'s surface",
+                    samples.size(), ref_id);
+    addFigure(out, "snapshot_desaturation.png", caption,
+              oximetry::surfaceSnapshot(ref->vertices_mm, ref->faces, depthFractions(*ref, *k), view, caption,
+                                        kDepthScale));
   }
   return out;
 }

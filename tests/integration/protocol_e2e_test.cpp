@@ -189,20 +189,22 @@ TEST_F(ProtocolE2eTest, WholeProtocolRunsAtAScaledClockWithItsCadenceKept) {
   EXPECT_NEAR(kinetics["phases"]["release_s"].get<double>(), 70, 0.5);
   EXPECT_TRUE(fs::exists(dir_ / "report" / "sto2.svg"));
   // 3-D: the full captures of baseline and occlusion have a surface, the cube-only reperfusion ones none, so
-  // two snapshots (embedded and as files) and kinetics for the patch's 9 vertices over 3 + 4 surfaces.
+  // two snapshots and the desaturation map (embedded and as files), kinetics of the patch's 9 vertices over
+  // 3 + 4 surfaces.
   EXPECT_EQ(kinetics["vertices"]["captures"], 7);
   EXPECT_EQ(kinetics["vertices"]["count"], 9);
   EXPECT_NEAR(kinetics["vertices"]["baseline_sto2_pct"]["median"].get<double>(), 70, 1e-3);
   EXPECT_TRUE(fs::exists(dir_ / "report" / "snapshot_baseline.png"));
   EXPECT_TRUE(fs::exists(dir_ / "report" / "snapshot_end_of_occlusion.png"));
   EXPECT_FALSE(fs::exists(dir_ / "report" / "snapshot_peak_hyperaemia.png"));
+  EXPECT_TRUE(fs::exists(dir_ / "report" / "snapshot_desaturation.png"));
   EXPECT_TRUE(fs::exists(dir_ / "report" / "vertex_kinetics.ply"));
   EXPECT_FALSE(fs::exists(dir_ / "report" / ".surfaces"));
   size_t embedded = 0;
   for (size_t p = html.find("src=\"data:image/png;base64,"); p != std::string::npos;
        p = html.find("src=\"data:image/png;base64,", p + 1))
     ++embedded;
-  EXPECT_EQ(embedded, 2u);
+  EXPECT_EQ(embedded, 3u);
 }
 
 TEST_F(ProtocolE2eTest, RunHoldsTheRigAgainstOtherClientsAndObeysPauseResumeAbort) {

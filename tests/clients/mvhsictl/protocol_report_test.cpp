@@ -106,13 +106,14 @@ TEST(ProtocolReportTest, SnapshotsAreTheLastBaselineLastOcclusionAndPeakCaptures
 TEST(ProtocolReportTest, ReportWithSurfacesEmbedsThreeSnapshotsAndVertexKinetics) {
   const RunReport r = buildRunReport(documents(true), surfaces());
   // The page embeds the three snapshots as data: URIs, captioned with capture and protocol time.
-  EXPECT_EQ(count(r.html, "<img alt=\""), 3);
-  EXPECT_EQ(count(r.html, "src=\"data:image/png;base64,"), 3);
+  EXPECT_EQ(count(r.html, "<img alt=\""), 4);  // and the per-vertex desaturation
+  EXPECT_EQ(count(r.html, "src=\"data:image/png;base64,"), 4);
   EXPECT_EQ(r.html.find("src=\"http"), std::string::npos);
   EXPECT_NE(r.html.find("Baseline — capture cap-2, 42.0 s protocol time"), std::string::npos);
   EXPECT_NE(r.html.find("Peak hyperaemia — capture cap-11, 222.0 s protocol time"), std::string::npos);
-  ASSERT_EQ(r.pngs.size(), 3u);
+  ASSERT_EQ(r.pngs.size(), 4u);
   EXPECT_EQ(r.pngs[1].first, "snapshot_end_of_occlusion.png");
+  EXPECT_EQ(r.pngs[3].first, "snapshot_desaturation.png");
   for (const auto& [name, bytes] : r.pngs) {
     const cv::Mat img = cv::imdecode(std::vector<uchar>(bytes.begin(), bytes.end()), cv::IMREAD_COLOR);
     ASSERT_FALSE(img.empty()) << name;
@@ -120,12 +121,17 @@ TEST(ProtocolReportTest, ReportWithSurfacesEmbedsThreeSnapshotsAndVertexKinetics
   }
   // The baseline snapshot shows baseline colours (StO2 0.6–0.69), the occlusion's end lower ones: compare
   // the picture's centre with viridis, allowing for the shading.
-  auto centreGreen = [&](size_t i) {
+  auto centre = [&](size_t i) {
     const std::string& b = r.pngs[i].second;
     const cv::Mat img = cv::imdecode(std::vector<uchar>(b.begin(), b.end()), cv::IMREAD_COLOR);
-    return img.at<cv::Vec3b>(img.rows - 270, 360)[1];
+    return img.at<cv::Vec3b>(img.rows - 270, 360);
   };
-  EXPECT_GT(centreGreen(0), centreGreen(1));
+  EXPECT_GT(centre(0)[1], centre(1)[1]);
+  // Every vertex fell by 0.17 (the last occlusion capture, 162 s): 17 points, 0.425 of the 0–40 scale.
+  const cv::Vec3b depth = centre(3), expected = oximetry::sto2Colour(0.425f);
+  const double shade = double(depth[1]) / expected[1];
+  EXPECT_GT(shade, 0.3);
+  for (int ch = 0; ch < 3; ++ch) EXPECT_NEAR(depth[ch], shade * expected[ch], 3) << ch;
   // kinetics.json's vertices section: every vertex has kinetics; baselines 60–69 %, median 64.5 %.
   const json& v = r.kinetics["vertices"];
   EXPECT_EQ(v["count"], 100);
