@@ -30,6 +30,15 @@ std::vector<nlohmann::json> runDocuments(const Session& s, const std::string& ru
   return docs;
 }
 
+// The downloads' directory, removed however the command ends (an RPC error ends it by an exception).
+struct ScratchDir {
+  fs::path path;
+  ~ScratchDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
 constexpr const char* kSurfacePath = "processed/surface_oximetry.ply";
 
 // Downloads each planned capture's fused surface into `scratch` and keeps what the report needs (the mesh
@@ -109,9 +118,11 @@ void register_protocol_report(CLI::App& app, Session& s) {
       exitWith(kExitUsage);
     }
     const std::vector<nlohmann::json> documents = runDocuments(s, *run);
-    const fs::path scratch = fs::path(*out) / ".surfaces";
-    const SurfaceMap surfaces = downloadSurfaces(s, runSurfacePlan(documents), scratch);
-    fs::remove_all(scratch, ec);
+    SurfaceMap surfaces;
+    {
+      const ScratchDir scratch{fs::path(*out) / ".surfaces"};
+      surfaces = downloadSurfaces(s, runSurfacePlan(documents), scratch.path);
+    }
     const RunReport report = buildRunReport(documents, surfaces);
     writeText(fs::path(*out) / "kinetics.json", report.kinetics.dump(2) + "\n");
     writeText(fs::path(*out) / "sto2.svg", report.svg);
