@@ -359,7 +359,8 @@ StatusOr<std::vector<DaemonEvent>> CaptureController::watch(const std::string& i
       entry.processing_state != ProcessingState::Cancelled)
     return events;
   events.front().processing_follows = true;
-  DaemonEvent done = processingFinished(id, entry.processing_state, entry.processing_error);
+  DaemonEvent done =
+      processingFinished(id, entry.processing_state, entry.processing_error, entry.processing_code);
   done.time = entry.processing_finished_at;
   events.push_back(std::move(done));
   return events;

@@ -122,8 +122,10 @@ class CaptureController {
   void finishJob(const std::string& id, ProcessingOutcome outcome);
   // The cancel of one capture with `error` as its recorded error; see cancelProcessing().
   Status cancelJob(const std::string& id, const std::string& error, CancelDone ended);
-  DaemonEvent processingFinished(const std::string& id, ProcessingState state,
-                                 const std::string& error) const;
+  // PROCESSING_FINISHED; its code: OK, ABORTED (interrupted, cancelled) or, for a failure, `failure`
+  // (INTERNAL when not known).
+  DaemonEvent processingFinished(const std::string& id, ProcessingState state, const std::string& error,
+                                 std::optional<absl::StatusCode> failure = std::nullopt) const;
   void onProgress(const ProgressEvent& ev);
   void onDeviceEvent(const DeviceEvent& ev);
   void publishDevicePrompt(const OperatorPrompt& prompt);

@@ -12,7 +12,8 @@ namespace mvhsi::daemon {
 using Type = DaemonEvent::Type;
 
 DaemonEvent CaptureController::processingFinished(const std::string& id, ProcessingState state,
-                                                  const std::string& error) const {
+                                                  const std::string& error,
+                                                  std::optional<absl::StatusCode> failure) const {
   DaemonEvent done;
   done.type = Type::ProcessingFinished;
   done.capture_id = id;
@@ -24,7 +25,7 @@ DaemonEvent CaptureController::processingFinished(const std::string& id, Process
   done.code = state == ProcessingState::Complete ? absl::StatusCode::kOk
               : state == ProcessingState::Interrupted || state == ProcessingState::Cancelled
                   ? absl::StatusCode::kAborted
-                  : absl::StatusCode::kInternal;
+                  : failure.value_or(absl::StatusCode::kInternal);
   return done;
 }
 
@@ -106,8 +107,10 @@ void CaptureController::finishJob(const std::string& id, ProcessingOutcome outco
     if (outcome.state == ProcessingState::Cancelled) outcome.error = processing_cancel_error_;
     waiters.swap(processing_cancel_waiters_);
   }
-  (void)catalogue_.setProcessing(id, outcome.state, outcome.error, formatUtc(clock_.wallNow()));
-  DaemonEvent done = processingFinished(id, outcome.state, outcome.error);
+  const std::optional<absl::StatusCode> failure =
+      outcome.state == ProcessingState::Failed ? std::optional(outcome.code) : std::nullopt;
+  (void)catalogue_.setProcessing(id, outcome.state, outcome.error, formatUtc(clock_.wallNow()), failure);
+  DaemonEvent done = processingFinished(id, outcome.state, outcome.error, failure);
   if (outcome.state == ProcessingState::Complete)
     done.message = fmt::format("processing complete ({:.1f} s)", outcome.duration_s);
   {

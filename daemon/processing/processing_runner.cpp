@@ -11,6 +11,7 @@
 
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
+#include "core/base/status_code_name.h"
 #include "core/capture/processed_files.h"
 #include "daemon/processing/child_process.h"
 
@@ -145,6 +146,8 @@ void classify(const ChildExit& exit, bool user_cancel, const ProcessingConfig& c
   out.exit_code = exit.exit_code;
   out.signal = exit.signal;
   out.state = ProcessingState::Failed;
+  out.code =
+      exit.timed_out && !exit.cancelled ? absl::StatusCode::kDeadlineExceeded : absl::StatusCode::kInternal;
   if (exit.cancelled && user_cancel) {
     out.state = ProcessingState::Cancelled;
     out.error = "processing cancelled";
@@ -206,15 +209,18 @@ void verifyRawFiles(const ProcessingJob& job, ProcessingOutcome& out) {
       out.error = fmt::format(
           "processing altered the raw file {} (checksum no longer matches); the capture needs inspection",
           f.path);
+      out.code = absl::StatusCode::kDataLoss;
       return;
     }
   }
 }
 
-// The worker's answer to one job: its done line {"done": true, "ok": …, "error": …}.
+// The pipeline's answer to one job: its done line {"done": true, "ok": …, "error": …, "code": …} (the code
+// of the failure's status by name, absent in older versions).
 struct DoneLine {
   bool seen = false, ok = false;
   std::string error;
+  std::optional<absl::StatusCode> code;
 };
 
 bool parseDoneLine(const std::string& line, DoneLine* done) {
@@ -225,6 +231,7 @@ bool parseDoneLine(const std::string& line, DoneLine* done) {
     done->seen = true;
     done->ok = j.value("ok", false);
     done->error = j.value("error", std::string());
+    done->code = statusCodeFromName(j.value("code", std::string()));
     return true;
   } catch (const nlohmann::json::exception&) {
     return false;
@@ -245,6 +252,7 @@ void classifyWorker(const ChildExit& exit, const DoneLine& done, bool user_cance
   out.exit_code = done.ok ? 0 : 1;
   out.state = done.ok ? ProcessingState::Complete : ProcessingState::Failed;
   if (!done.ok) out.error = fmt::format("processing failed: {}", done.error);
+  if (!done.ok) out.code = done.code.value_or(absl::StatusCode::kInternal);
 }
 
 }  // namespace
@@ -300,7 +308,15 @@ ProcessingOutcome ProcessingRunner::run(const ProcessingJob& job,
   const auto seconds = [](double s) {
     return std::chrono::duration_cast<Steady::duration>(std::chrono::duration<double>(s));
   };
+  DoneLine one_shot_done;  // a one-shot command's done line, when it prints one
   const auto on_line = [&](const std::string& line, bool is_stdout) {
+    // The done line ends the job; it is not progress (the worker's is also read by its wait's `until`).
+    DoneLine done;
+    if (is_stdout && parseDoneLine(line, &done)) {
+      if (!worker_) one_shot_done = done;
+      log.line(line, true);
+      return;
+    }
     auto p = is_stdout ? parseProgressLine(line) : std::nullopt;
     if (p) progress(*p);
     log.line(line, p.has_value());
@@ -350,6 +366,9 @@ ProcessingOutcome ProcessingRunner::run(const ProcessingJob& job,
     const ChildExit exit = child->wait(deadline, seconds(config_.kill_grace_s), stop.get_token(), on_line);
     finish();
     classify(exit, cancel.stop_requested(), config_, out);
+    // A pipeline that failed and said why (mvhsi fuse --progress json) gives the stream its own code.
+    if (out.state == ProcessingState::Failed && out.exit_code > 0 && one_shot_done.code)
+      out.code = *one_shot_done.code;
   }
   verifyRawFiles(job, out);
   if (out.state != ProcessingState::Complete && out.state != ProcessingState::Cancelled &&

@@ -13,8 +13,9 @@
 // processing runs in a worker process that stays up between captures (libraries loaded, thread pool running,
 // the rig's reconstruction tables prepared once), still its own niced process group: each capture is one
 // JSON line on its stdin, {"capture": DIR, "out": DIR, "regions": FILE}, answered by the progress lines and
-// a final {"done": true, "ok": …, "error": …}. A worker that crashes, exits or overruns the timeout fails
-// only that capture (as a crashed per-capture process would) and is replaced by a new one at once.
+// a final {"done": true, "ok": …, "error": …, "code": …}. A worker that crashes, exits or overruns the
+// timeout fails only that capture (as a crashed per-capture process would) and is replaced by a new one at
+// once.
 //
 // Progress protocol: each stdout line that is a JSON object is progress:
 //   {"stage": "reconstruct", "fraction": 0.4, "message": "matching view 2 of 4"}   (all fields optional;
@@ -55,7 +56,10 @@ struct ProcessingProgress {
 struct ProcessingOutcome {
   // Complete, Failed, Interrupted (shutdown) or Cancelled.
   capture::ProcessingState state = capture::ProcessingState::Failed;
-  std::string error;   // what went wrong, with the log's last lines
+  std::string error;  // what went wrong, with the log's last lines
+  // Failed: why, as a status code: the pipeline's own when its done line gives one ("code"), else
+  // DEADLINE_EXCEEDED for a timeout, DATA_LOSS for an altered raw file, INTERNAL for a crash or the rest.
+  absl::StatusCode code = absl::StatusCode::kInternal;
   int exit_code = -1;  // when it exited
   int signal = 0;      // when it was killed
   double duration_s = 0;

@@ -3,6 +3,10 @@
 
 #include <sqlite3.h>
 
+#include <set>
+
+#include "core/base/status_code_name.h"
+
 namespace mvhsi::daemon {
 namespace {
 
@@ -15,7 +19,7 @@ constexpr const char* kColumns =
     "id, state, kind, mode, subject_id, session_id, notes, started_at, finished_at, error, references_from, "
     "files, "
     "bytes, steps_done, steps_total, processing_state, processing_error, processing_finished_at, run_id, "
-    "run_stage";
+    "run_stage, processing_code";
 
 std::string text(sqlite3_stmt* s, int col) {
   const unsigned char* t = sqlite3_column_text(s, col);
@@ -57,6 +61,7 @@ StatusOr<CatalogueEntry> readRow(sqlite3_stmt* s, const std::filesystem::path& p
   e.processing_finished_at = text(s, c++);
   e.run_id = text(s, c++);
   e.run_stage = text(s, c++);
+  e.processing_code = statusCodeFromName(text(s, c++));
   return e;
 }
 
@@ -121,31 +126,36 @@ StatusOr<std::unique_ptr<Catalogue>> Catalogue::open(const std::filesystem::path
       "CREATE INDEX IF NOT EXISTS captures_subject ON captures(subject_id);"
       "CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT);"
       "INSERT OR IGNORE INTO meta VALUES ('schema', 'mvhsi.catalogue/1');"));
-  MVHSI_RETURN_IF_ERROR(c->addRunColumns());
+  MVHSI_RETURN_IF_ERROR(c->addMissingColumns());
   return c;
 }
 
-// Catalogues written before protocol runs existed lack the run columns: they are added (empty), and
-// reconciliation fills them from the manifests at the same start-up.
-Status Catalogue::addRunColumns() {
+// Catalogues written by earlier versions lack later columns: they are added (empty). Reconciliation fills
+// the run columns from the manifests at the same start-up; an old failed processing keeps no code (its
+// stream then ends INTERNAL, as it did).
+Status Catalogue::addMissingColumns() {
   sqlite3_stmt* raw = nullptr;
   if (sqlite3_prepare_v2(db_, "SELECT name FROM pragma_table_info('captures')", -1, &raw, nullptr) !=
       SQLITE_OK)
     return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
   Stmt s(raw);
-  bool has_run = false;
-  while (sqlite3_step(s.get()) == SQLITE_ROW) has_run = has_run || text(s.get(), 0) == "run_id";
-  if (has_run) return OkStatus();
-  return exec(
-      "ALTER TABLE captures ADD COLUMN run_id TEXT DEFAULT '';"
-      "ALTER TABLE captures ADD COLUMN run_stage TEXT DEFAULT '';"
-      "CREATE INDEX IF NOT EXISTS captures_run ON captures(run_id);");
+  std::set<std::string> columns;
+  while (sqlite3_step(s.get()) == SQLITE_ROW) columns.insert(text(s.get(), 0));
+  if (!columns.count("run_id"))
+    MVHSI_RETURN_IF_ERROR(
+        exec("ALTER TABLE captures ADD COLUMN run_id TEXT DEFAULT '';"
+             "ALTER TABLE captures ADD COLUMN run_stage TEXT DEFAULT '';"
+             "CREATE INDEX IF NOT EXISTS captures_run ON captures(run_id);"));
+  if (!columns.count("processing_code"))
+    MVHSI_RETURN_IF_ERROR(exec("ALTER TABLE captures ADD COLUMN processing_code TEXT DEFAULT '';"));
+  return OkStatus();
 }
 
 Status Catalogue::upsert(const CatalogueEntry& e, bool with_processing) {
   std::lock_guard lock(mutex_);
   const std::string sql = fmt::format(
-      "INSERT INTO captures ({}) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?) ON CONFLICT(id) DO UPDATE "
+      "INSERT INTO captures ({}) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?) ON CONFLICT(id) DO "
+      "UPDATE "
       "SET "
       "state=excluded.state, kind=excluded.kind, mode=excluded.mode, subject_id=excluded.subject_id, "
       "session_id=excluded.session_id, notes=excluded.notes, started_at=excluded.started_at, "
@@ -155,7 +165,7 @@ Status Catalogue::upsert(const CatalogueEntry& e, bool with_processing) {
       kColumns,
       with_processing
           ? ", processing_state=excluded.processing_state, processing_error=excluded.processing_error, "
-            "processing_finished_at=excluded.processing_finished_at"
+            "processing_finished_at=excluded.processing_finished_at, processing_code=excluded.processing_code"
           : "");
   sqlite3_stmt* raw = nullptr;
   if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &raw, nullptr) != SQLITE_OK)
@@ -174,6 +184,8 @@ Status Catalogue::upsert(const CatalogueEntry& e, bool with_processing) {
   for (const std::string* v :
        {&processing, &e.processing_error, &e.processing_finished_at, &e.run_id, &e.run_stage})
     sqlite3_bind_text(s.get(), i++, v->c_str(), -1, SQLITE_TRANSIENT);
+  const std::string code = e.processing_code ? absl::StatusCodeToString(*e.processing_code) : "";
+  sqlite3_bind_text(s.get(), i++, code.c_str(), -1, SQLITE_TRANSIENT);
   if (sqlite3_step(s.get()) != SQLITE_DONE)
     return absl::InternalError(
         fmt::format("catalogue {}: cannot record capture {}: {}", path_.string(), e.id, sqlite3_errmsg(db_)));
@@ -245,21 +257,24 @@ Status Catalogue::remove(const std::string& id) {
 }
 
 Status Catalogue::setProcessing(const std::string& id, capture::ProcessingState processing,
-                                const std::string& error, const std::string& finished_at) {
+                                const std::string& error, const std::string& finished_at,
+                                std::optional<absl::StatusCode> code) {
   const std::string state(toString(processing));
+  const std::string code_name = code ? absl::StatusCodeToString(*code) : "";
   std::lock_guard lock(mutex_);
   sqlite3_stmt* raw = nullptr;
   if (sqlite3_prepare_v2(
           db_,
-          "UPDATE captures SET processing_state = ?, processing_error = ?, processing_finished_at = ? "
-          "WHERE id = ?",
+          "UPDATE captures SET processing_state = ?, processing_error = ?, processing_finished_at = ?, "
+          "processing_code = ? WHERE id = ?",
           -1, &raw, nullptr) != SQLITE_OK)
     return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
   Stmt s(raw);
   sqlite3_bind_text(s.get(), 1, state.c_str(), -1, SQLITE_TRANSIENT);
   sqlite3_bind_text(s.get(), 2, error.c_str(), -1, SQLITE_TRANSIENT);
   sqlite3_bind_text(s.get(), 3, finished_at.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_text(s.get(), 4, id.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(s.get(), 4, code_name.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(s.get(), 5, id.c_str(), -1, SQLITE_TRANSIENT);
   if (sqlite3_step(s.get()) != SQLITE_DONE)
     return absl::InternalError(fmt::format("catalogue {}: {}", path_.string(), sqlite3_errmsg(db_)));
   if (sqlite3_changes(db_) == 0) return absl::NotFoundError(fmt::format("catalogue: no capture {}", id));

@@ -33,6 +33,8 @@ struct CatalogueEntry {
   capture::ProcessingState processing_state = capture::ProcessingState::None;
   std::string processing_error;
   std::string processing_finished_at;
+  // Why a failed processing failed, as the code its stream ends with; none when not recorded.
+  std::optional<absl::StatusCode> processing_code;
 
   static CatalogueEntry fromManifest(const capture::Manifest& m);
 };
@@ -61,15 +63,16 @@ class Catalogue {
   StatusOr<std::vector<CatalogueEntry>> list(const CatalogueQuery& query = {});
   StatusOr<std::vector<std::string>> ids();
   Status remove(const std::string& id);
+  // `code`: a failed processing's (none for the other states).
   Status setProcessing(const std::string& id, capture::ProcessingState state, const std::string& error,
-                       const std::string& finished_at);
+                       const std::string& finished_at, std::optional<absl::StatusCode> code = std::nullopt);
   // Captures whose references_from is `id` (they need its white/dark frames).
   StatusOr<std::vector<std::string>> referencing(const std::string& id);
 
  private:
   Catalogue(sqlite3* db, std::filesystem::path path);
   Status exec(const char* sql);
-  Status addRunColumns();
+  Status addMissingColumns();
   std::mutex mutex_;
   sqlite3* db_;
   std::filesystem::path path_;

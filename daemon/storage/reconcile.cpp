@@ -94,7 +94,9 @@ Status updateRow(Catalogue& catalogue, const Manifest& m, const std::string& now
   row.processing_state = old->processing_state;
   row.processing_error = old->processing_error;
   row.processing_finished_at = old->processing_finished_at;
+  row.processing_code = old->processing_code;
   if (row.processing_state == ProcessingState::Running || row.processing_state == ProcessingState::Queued) {
+    row.processing_code.reset();
     row.processing_state = ProcessingState::Interrupted;
     row.processing_error = "the daemon stopped before processing finished; reprocess the capture";
     row.processing_finished_at = now_utc;

@@ -263,6 +263,22 @@ TEST_F(DaemonE2eTest, FailedProcessingIsRecordedAndLeavesTheRawCaptureAlone) {
   EXPECT_FALSE(fs::exists(data_ / "captures" / id / "processed"));
 }
 
+// A pipeline that says why it failed (mvhsi fuse's done line names the code) ends the stream with that
+// code, not INTERNAL, and so does a later WatchCapture, also after a restart (the catalogue keeps it).
+TEST_F(DaemonE2eTest, AProcessingFailureEndsTheStreamWithThePipelinesOwnCode) {
+  startDaemon(rigConfig(0.05, "fail-coded"));
+  // --json: mvhsictl prints the code the stream ended with ("mvhsictl: NOT_FOUND: …").
+  Result r = mvhsictl({"--json", "capture", "--wavelengths", "520", "--wait"});
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("mvhsictl: NOT_FOUND: capture "));
+  ASSERT_FALSE(r.out.empty());
+  const std::string id = json::parse(r.out.substr(0, r.out.find('\n')))["capture_id"];
+  startDaemon(rigConfig(0.05, "fail-coded"));  // restart on the same data root: no event history
+  Result w = mvhsictl({"--json", "wait", id, "--processing"});
+  EXPECT_EQ(w.code, 3) << w.err;
+  EXPECT_THAT(w.err, HasSubstr("mvhsictl: NOT_FOUND: "));
+}
+
 TEST_F(DaemonE2eTest, ErrorsAreOneLineWithTheCodeAndANonZeroExit) {
   startDaemon(rigConfig(0.05, "ok"));
   Result r = mvhsictl({"capture", "--wavelengths", "380"});

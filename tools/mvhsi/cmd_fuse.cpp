@@ -4,7 +4,8 @@
 // line (docs/oximetry.md, "Progress protocol"):
 //   {"stage":"oximetry","progress":0.25,"message":"…"}          while running (progress non-decreasing, 0–1)
 //   {"done":true,"ok":true,"complete":true,"fused":true,"outputs":[…],"results":"…/results.json","warnings":[]}
-//   {"done":true,"ok":false,"error":"…"}                          on failure (exit code 1)
+//   {"done":true,"ok":false,"error":"…","code":"NOT_FOUND"}      on failure (exit code 1; the status code's
+//   name)
 #include <malloc.h>
 
 #include <CLI/CLI.hpp>
@@ -48,7 +49,11 @@ StatusOr<recon::ReconstructionOptions> reconstructionOptions(const FuseArgs& a) 
 void run(const FuseArgs& a, pipeline::ReconstructorCache* cache) {
   const bool json = a.progress == "json";
   auto fail = [&](const Status& s) {
-    if (json) emit({{"done", true}, {"ok", false}, {"error", messageOf(s)}});
+    if (json)
+      emit({{"done", true},
+            {"ok", false},
+            {"error", messageOf(s)},
+            {"code", absl::StatusCodeToString(s.code())}});
     std::cerr << "mvhsi fuse: " << messageOf(s) << "\n";
     throw CLI::RuntimeError(1);
   };

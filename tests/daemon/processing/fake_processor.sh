@@ -6,6 +6,7 @@
 #   surface as ok, and for a capture with a DSLR shot also a fused surface (processed/surface_oximetry.ply: a
 #           3 × 3 vertex patch with u_px, v_px and sto2) with results.json's fusion and tissue summaries
 #   fail    a message on stderr, exit 3
+#   fail-coded  as `mvhsi fuse --progress json` fails: the done line with the error and its code, exit 1
 #   crash   dies of SIGSEGV
 #   hang    leaves a grandchild behind (its pid in OUT_DIR/child.pid) and never exits
 #   tamper  tries to modify a raw frame of the capture, then exits 0
@@ -53,6 +54,11 @@ case "$mode" in
     echo '{"stage": "reconstruct", "fraction": 0.1}'
     echo "fuse: calibration file missing" >&2
     exit 3 ;;
+  fail-coded)
+    echo '{"stage": "reconstruct", "fraction": 0.1}'
+    echo 'mvhsi fuse: no rig calibration at /nowhere/rig.yml' >&2
+    echo '{"done": true, "ok": false, "error": "no rig calibration at /nowhere/rig.yml", "code": "NOT_FOUND"}'
+    exit 1 ;;
   crash)
     kill -SEGV $$ ;;
   hang)

@@ -3,7 +3,7 @@
 # Stand-in for `mvhsi fuse --serve --progress json` in tests of the processing runner's worker: one job per
 # stdin line {"capture":"DIR","out":"DIR"}; what it does with a job is read from DIR/worker_mode:
 #   ok (default)  progress lines, OUT/worker.pid (this worker's pid) and results.json, then the done line
-#   fail          the done line with ok false and an error
+#   fail          the done line with ok false, an error and its code
 #   crash         dies of SIGSEGV in the middle of the job
 #   hang          never answers
 set -u
@@ -20,7 +20,7 @@ while IFS= read -r line; do
       echo '{"done": true, "ok": true}' ;;
     fail)
       echo "mvhsi fuse: no white reference" >&2
-      echo '{"done": true, "ok": false, "error": "no white reference"}' ;;
+      echo '{"done": true, "ok": false, "error": "no white reference", "code": "FAILED_PRECONDITION"}' ;;
     crash)
       kill -SEGV $$ ;;
     hang)

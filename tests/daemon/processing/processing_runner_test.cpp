@@ -124,6 +124,7 @@ struct FailedRun {
   int exit_code;     // -1: killed
   int signal;
   std::vector<std::string> error_says;
+  absl::StatusCode code;  // what the capture's processing stream ends with
 };
 
 class FailedProcessingRun : public ProcessingRunnerTest, public ::testing::WithParamInterface<FailedRun> {};
@@ -135,6 +136,7 @@ TEST_P(FailedProcessingRun, LeavesNoProcessedDirectoryAndSaysWhy) {
   EXPECT_EQ(o.exit_code, f.exit_code);
   EXPECT_EQ(o.signal, f.signal);
   for (const std::string& s : f.error_says) EXPECT_THAT(o.error, HasSubstr(s));
+  EXPECT_EQ(o.code, f.code);
   EXPECT_FALSE(fs::exists(dir("processed")));
   EXPECT_TRUE(fs::exists(dir("processed.failed") / "processing.log"));
 }
@@ -142,15 +144,32 @@ TEST_P(FailedProcessingRun, LeavesNoProcessedDirectoryAndSaysWhy) {
 INSTANTIATE_TEST_SUITE_P(
     ProcessingRunnerTest, FailedProcessingRun,
     ::testing::Values(
-        FailedRun{"Failure", "fail", 3, 0, {"exited with status 3", "fuse: calibration file missing"}},
-        FailedRun{"Crash", "crash", -1, SIGSEGV, {"killed by signal 11"}},
-        FailedRun{"AlteringARawFrame", "tamper", 0, 0, {"altered the raw file spectral/band_00_520nm.tiff"}}),
+        FailedRun{"Failure",
+                  "fail",
+                  3,
+                  0,
+                  {"exited with status 3", "fuse: calibration file missing"},
+                  absl::StatusCode::kInternal},
+        FailedRun{"FailureThatSaysWhy",
+                  "fail-coded",
+                  1,
+                  0,
+                  {"exited with status 1", "no rig calibration at /nowhere/rig.yml"},
+                  absl::StatusCode::kNotFound},
+        FailedRun{"Crash", "crash", -1, SIGSEGV, {"killed by signal 11"}, absl::StatusCode::kInternal},
+        FailedRun{"AlteringARawFrame",
+                  "tamper",
+                  0,
+                  0,
+                  {"altered the raw file spectral/band_00_520nm.tiff"},
+                  absl::StatusCode::kDataLoss}),
     [](const ::testing::TestParamInfo<FailedRun>& p) { return p.param.name; });
 
 TEST_F(ProcessingRunnerTest, TimeoutKillsTheWholeProcessGroup) {
   const ProcessingOutcome o = run("hang", 0.5);
   EXPECT_EQ(o.state, ProcessingState::Failed);
   EXPECT_THAT(o.error, HasSubstr("timed out after"));
+  EXPECT_EQ(o.code, absl::StatusCode::kDeadlineExceeded);
   auto pid_text = readFile(dir("processed.failed") / "child.pid");
   ASSERT_TRUE(pid_text.ok());
   const pid_t child = std::stoi(*pid_text);

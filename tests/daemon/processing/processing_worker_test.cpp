@@ -80,6 +80,7 @@ TEST_F(ProcessingWorkerTest, ReportedFailureFailsTheCaptureAndTheWorkerGoesOn) {
   const ProcessingOutcome failed = process(b, "fail");
   EXPECT_EQ(failed.state, ProcessingState::Failed);
   EXPECT_THAT(failed.error, HasSubstr("no white reference"));
+  EXPECT_EQ(failed.code, absl::StatusCode::kFailedPrecondition);  // the worker's own code
   EXPECT_TRUE(fs::exists(store_->captureDir(b) / "processed.failed"));
   ASSERT_EQ(process(c, "ok").state, ProcessingState::Complete);
   EXPECT_EQ(workerPid(a), workerPid(c));
@@ -92,6 +93,7 @@ TEST_F(ProcessingWorkerTest, CrashFailsOnlyItsCaptureAndTheWorkerIsReplaced) {
   const ProcessingOutcome crashed = process(b, "crash");
   EXPECT_EQ(crashed.state, ProcessingState::Failed);
   EXPECT_THAT(crashed.error, HasSubstr("crashed"));
+  EXPECT_EQ(crashed.code, absl::StatusCode::kInternal);
   EXPECT_FALSE(fs::exists(store_->captureDir(b) / "processed"));
   ASSERT_EQ(process(c, "ok").state, ProcessingState::Complete);
   EXPECT_FALSE(workerPid(c).empty());
@@ -103,6 +105,7 @@ TEST_F(ProcessingWorkerTest, HangTimesOutAndTheNextCaptureGetsANewWorker) {
   const ProcessingOutcome hung = process(a, "hang");
   EXPECT_EQ(hung.state, ProcessingState::Failed);
   EXPECT_THAT(hung.error, HasSubstr("timed out"));
+  EXPECT_EQ(hung.code, absl::StatusCode::kDeadlineExceeded);
   ASSERT_EQ(process(b, "ok").state, ProcessingState::Complete);
 }
 

@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sqlite3.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -236,13 +237,44 @@ TEST_F(StorageTest, CatalogueStoresQueriesAndKeepsProcessingHistory) {
   EXPECT_EQ(catalogue_->list(CatalogueQuery{.subject_id = "P-2"})->size(), 0u);
   EXPECT_EQ(catalogue_->setProcessing("20990101T000000Z-000000", ProcessingState::Failed, "", "").code(),
             absl::StatusCode::kNotFound);
+  // A failed processing keeps its code, so a later WatchCapture ends with it.
+  ASSERT_TRUE(catalogue_
+                  ->setProcessing(kId, ProcessingState::Failed, "no rig", "2026-01-01T12:02:00.000Z",
+                                  absl::StatusCode::kNotFound)
+                  .ok());
   // Durable: a new connection sees it.
   catalogue_.reset();
   auto again = Catalogue::open(store_->cataloguePath());
   ASSERT_TRUE(again.ok());
   EXPECT_TRUE((*again)->get(kId)->has_value());
+  EXPECT_EQ((*(*again)->get(kId))->processing_code, absl::StatusCode::kNotFound);
   ASSERT_TRUE((*again)->remove(kId).ok());
   EXPECT_FALSE((*again)->get(kId)->has_value());
+}
+
+// A catalogue an earlier version wrote (no run columns, no processing code) opens, gains the columns, and
+// its rows read with no code.
+TEST_F(StorageTest, ACatalogueOfAnEarlierVersionGainsTheNewColumns) {
+  catalogue_.reset();
+  fs::remove(store_->cataloguePath());
+  const std::string sql =
+      "CREATE TABLE captures (id TEXT PRIMARY KEY, state TEXT NOT NULL, kind TEXT, mode TEXT, subject_id "
+      "TEXT, session_id TEXT, notes TEXT, started_at TEXT, finished_at TEXT, error TEXT, references_from "
+      "TEXT, files INTEGER, bytes INTEGER, steps_done INTEGER, steps_total INTEGER, processing_state TEXT "
+      "DEFAULT '', processing_error TEXT DEFAULT '', processing_finished_at TEXT DEFAULT '');"
+      "INSERT INTO captures (id, state, kind, mode, processing_state) VALUES ('" +
+      kId + "', 'complete', 'subject', 'lctf', 'failed');";
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(store_->cataloguePath().c_str(), &db), SQLITE_OK);
+  EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+  sqlite3_close(db);
+  auto old = Catalogue::open(store_->cataloguePath());
+  ASSERT_TRUE(old.ok()) << old.status();
+  auto row = (*old)->get(kId);
+  ASSERT_TRUE(row.ok() && row->has_value()) << row.status();
+  EXPECT_EQ((*row)->processing_state, ProcessingState::Failed);
+  EXPECT_EQ((*row)->processing_code, std::nullopt);
+  EXPECT_TRUE((*row)->run_id.empty());
 }
 
 TEST_F(StorageTest, ReconcileMarksAnInterruptedCaptureIncompleteAndKeepsVerifiedFrames) {
