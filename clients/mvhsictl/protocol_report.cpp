@@ -24,8 +24,8 @@ struct StageSpan {
 };
 
 struct ReportData {
-  json start;
-  json stop;
+  json start = json::object();  // stays empty when the documents lack one (a damaged run)
+  json stop = json::object();
   std::vector<StageSpan> stages;
   std::map<std::string, std::vector<oximetry::StO2Sample>> series;  // per ROI
   std::vector<std::string> log;          // prompts, acknowledgements, interruptions, warnings (text)

@@ -217,8 +217,11 @@ SurfaceReport surfaceReport(const SurfacePlan& plan, const SurfaceMap& surfaces,
     const std::string caption =
         fmt::format("Desaturation per vertex (baseline − nadir) over {} surfaces, on capture {}'s surface",
                     samples.size(), ref_id);
+    // The picture's own title is shorter than the page's caption: it must fit beside the colour bar.
+    const std::string title =
+        fmt::format("Desaturation per vertex (baseline − nadir), {} surfaces", samples.size());
     addFigure(out, "snapshot_desaturation.png", caption,
-              oximetry::surfaceSnapshot(ref->vertices_mm, ref->faces, depthFractions(*ref, *k), view, caption,
+              oximetry::surfaceSnapshot(ref->vertices_mm, ref->faces, depthFractions(*ref, *k), view, title,
                                         kDepthScale));
   }
   return out;

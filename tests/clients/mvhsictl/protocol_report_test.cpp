@@ -170,6 +170,15 @@ TEST(ProtocolReportTest, RunWithoutSurfacesSaysSoInOneLine) {
   EXPECT_TRUE(r.kinetics["rois"]["tissue"]["baseline_sto2_pct"].is_number());  // the ROI part as before
 }
 
+// A damaged run (its start and stop documents lost) still gets a report of what is there.
+TEST(ProtocolReportTest, DocumentsWithoutStartOrStopStillMakeAReport) {
+  std::vector<json> d = documents(false);
+  std::erase_if(d, [](const json& doc) { return doc["name"] == "start" || doc["name"] == "stop"; });
+  const RunReport r = buildRunReport(d);
+  EXPECT_TRUE(r.kinetics["rois"]["tissue"]["baseline_sto2_pct"].is_number());
+  EXPECT_NE(r.html.find("running"), std::string::npos);  // no stop document: no exit status yet
+}
+
 TEST(ProtocolReportTest, SurfaceWithoutCentreViewPixelsIsRefused) {
   io::PlyData ply;
   ply.positions = {{0, 0, 50}};
