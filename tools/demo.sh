@@ -11,44 +11,9 @@ config=$here/daemon/config/sim-rig.yaml
 source "$here/tools/demo_common.sh"
 find_processing "captures are taken, processing is skipped"
 
-# The 3-D half needs a rig calibration. A real rig is calibrated once per set-up (docs/reconstruction.md);
-# here the simulated rig is photographed like one: 15 mono board shots without the tube (15 mm squares) and
-# 15 stereo board shots through it (5 mm squares), then `mvhsi calibrate`. Cached in $data/calibration.
-calib=$data/calibration
-rig=$calib/rig.yml
-# Runs a calibration step with its stderr in LOG; on failure shows the log's tail and stops.
-step() {
-  local log=$1 what=$2; shift 2
-  "$@" 2>"$log" || { tail -n 20 "$log" >&2; die "$what failed (log: $log)"; }
-}
-if [ ${#processing[@]} -eq 0 ] && [ ! -s "$rig" ]; then
-  mkdir -p "$calib"
-  say "calibrating the simulated rig (once; cached in $calib): rendering 15 mono board shots"
-  rm -rf "$calib/mono" "$calib/stereo"
-  step "$calib/render-mono.log" "rendering the mono boards" \
-    "$mvhsi" sim render --scene calib_mono --no-spectral --truth none --quiet --out "$calib/mono" \
-    >"$calib/render-mono.json"
-  say "mono calibration (9x6 inner corners, 15 mm squares)"
-  step "$calib/calibrate-mono.log" "mono calibration" \
-    "$mvhsi" calibrate mono --board 9x6 --square 15 --out "$calib/camera.yml" "$calib"/mono/*/dslr/multiview.tiff \
-    >"$calib/camera.json"
-  say "rendering 15 stereo board shots through the mirror tube"
-  step "$calib/render-stereo.log" "rendering the stereo boards" \
-    "$mvhsi" sim render --scene calib_stereo --no-spectral --truth none --quiet --out "$calib/stereo" \
-    >"$calib/render-stereo.json"
-  say "real/virtual stereo calibration of the four mirror views (7x5 inner corners, 5 mm squares)"
-  # A failed run must not leave a rig.yml that the next demo would take as the cached calibration.
-  "$mvhsi" calibrate stereo --board 7x5 --square 5 --camera "$calib/camera.yml" --out "$rig" \
-    "$calib"/stereo/*/dslr/multiview.tiff >"$calib/rig.json" 2>"$calib/calibrate-stereo.log" \
-    || { rm -f "$rig"; tail -n 20 "$calib/calibrate-stereo.log" >&2; die "stereo calibration failed"; }
-  python3 - "$calib/camera.json" "$calib/rig.json" <<'PY' || true
-import json, sys
-m, r = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
-print(f"                mono: {len(m['views'])} images, RMS {m['rms_px']:.3f} px")
-for p in r["pairs"]:
-    print(f"                pair {p['pair']}: RMS {p['rms_px']:.3f} px, baseline {p['baseline_mm']:.3f} mm")
-PY
-fi
+# The 3-D half needs a rig calibration (calibrate_rig in demo_common.sh), cached in $data/calibration.
+rig=$data/calibration/rig.yml
+if [ ${#processing[@]} -eq 0 ]; then calibrate_rig "$data/calibration"; fi
 # The daemon takes the rig calibration itself (mvhsid --rig; processing.rig in a deployed config).
 if [ -s "$rig" ] && [ ${#processing[@]} -eq 0 ]; then
   say "rig calibration: $rig"
