@@ -42,9 +42,9 @@ if(ARAVIS_FOUND AND MVHSI_ARV_FAKE_GV_CAMERA)
 endif()
 
 # The occlusion protocol's kinetics through real processing (`mvhsi fuse` on cube-only captures of the
-# physically based finger_occlusion scene) against the scene's own StO2 course; ~2.5 min of wall time.
+# physically based finger_occlusion scene) against the scene's own StO2 course; ~3.5 min of wall time.
 mvhsi_add_gtest(test_protocol_kinetics SOURCES protocol_kinetics_e2e_test.cpp
-  LIBS mvhsi_base mvhsi_capture mvhsi_kinetics mvhsi_sim nlohmann_json::nlohmann_json LABELS integration slow TIMEOUT 420)
+  LIBS mvhsi_base mvhsi_capture mvhsi_kinetics mvhsi_sim nlohmann_json::nlohmann_json LABELS integration slow TIMEOUT 540)
 add_dependencies(test_protocol_kinetics mvhsid mvhsictl mvhsi)
 target_compile_definitions(test_protocol_kinetics PRIVATE
   MVHSID_PATH="$<TARGET_FILE:mvhsid>" MVHSICTL_PATH="$<TARGET_FILE:mvhsictl>" MVHSI_PATH="$<TARGET_FILE:mvhsi>")

@@ -26,10 +26,11 @@ using oximetry::StO2Sample;
 
 constexpr double kCadenceS = 10;
 // A cube-only capture (5 bands × (settle 50 ms + exposure 0.2 s + readout 110 ms) + the lamp's 300 ms) is
-// ~2.1 s of rig time plus ~0.25 s of rendering per capture on this CCD; at 3× a 10 s cadence leaves 3.3 s of
-// wall time, room for the renderer's first-capture warm-up and a loaded machine. The 420 s protocol then
-// takes ~140 s of wall time.
-constexpr double kTimeScale = 3;
+// ~2.1 s of rig time plus ~0.25 s of rendering per capture on this CCD; at 2× a 10 s cadence leaves 5 s of
+// wall time, room for the renderer's first-capture warm-up and a machine loaded by the suite's other tests
+// (at 3× one slot was missed beside the 100-client load test). The 420 s protocol then takes ~210 s of wall
+// time.
+constexpr double kTimeScale = 2;
 
 // The CCD is a quarter of the full 1344×1024 in each dimension with 4× the pixel pitch (the same field of
 // view): at full size a cube-only capture renders for ~7 s of wall time, so the cadence would be kept only
@@ -176,7 +177,7 @@ TEST_F(ProtocolKineticsE2eTest, OcclusionKineticsMatchTheScenesTimeCourseThrough
   const auto t0 = std::chrono::steady_clock::now();
   Result r = run(ctl({"--json", "protocol", "run", (dir_ / "occlusion-cube.yaml").string(), "--subject",
                       "SIM-1", "--ack-all"}),
-                 dir_, std::chrono::seconds(240));
+                 dir_, std::chrono::seconds(360));
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(r.code, 0) << r.err << r.out.substr(0, 4000);
   const auto docs = jsonLines(r.out);
