@@ -5,8 +5,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "download.h"
 #include "protocol_follow.h"
-#include "sha256.h"
 
 namespace mvhsi::ctl {
 
@@ -70,28 +70,13 @@ void fetchRun(const Session& s, const std::string& id, const std::string& dest) 
   int bad = 0;
   for (const auto& f : run.files()) {
     const fs::path out = root / f.path();
-    std::error_code ec;
-    fs::create_directories(out.parent_path(), ec);
-    std::ofstream os(out.string() + ".part", std::ios::binary | std::ios::trunc);
     v1::DownloadRunFileRequest req;
     req.set_run_id(run.run_id());
     req.set_path(f.path());
     auto ctx = c.context(true);
     auto reader = c.protocols->DownloadRunFile(ctx.get(), req);
-    Sha256 h;
-    std::string expected = f.sha256();
-    v1::FileChunk chunk;
-    while (reader->Read(&chunk)) {
-      if (!chunk.sha256().empty()) expected = chunk.sha256();
-      os.write(chunk.data().data(), std::streamsize(chunk.data().size()));
-      h.update(chunk.data());
-    }
-    os.close();
-    const grpc::Status st = reader->Finish();
-    if (!st.ok()) exitWith(reportError(st, s.globals.server));
-    const bool ok = h.hex() == expected;
+    const bool ok = receiveFile(s, *reader, f.sha256(), false, out).ok;
     bad += !ok;
-    fs::rename(out.string() + ".part", ok ? out : fs::path(out.string() + ".bad"), ec);
     if (!s.globals.json)
       std::cout << fmt::format("{}  {:<42} {:>10}\n", ok ? "ok " : "BAD", f.path(), humanBytes(f.bytes()));
   }
