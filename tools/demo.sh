@@ -59,6 +59,9 @@ for label, path in [("CCD StO2 median (valid pixels)", ("oximetry", "median_sto2
     if isinstance(v, float): v = round(v, 3)
     if v is not None: print(f"                {label}: {v}")
 PY
+    all=$(du -sb "$dir" | cut -f1) processed=$(du -sb "$dir/processed" | cut -f1)
+    awk -v all="$all" -v p="$processed" \
+      'BEGIN { printf "                bytes: raw %.1f MiB, processed %.1f MiB\n", (all - p) / 2^20, p / 2^20 }'
   fi
 else
   say "results:      none (processing skipped)"

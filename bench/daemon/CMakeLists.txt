@@ -4,7 +4,7 @@ mvhsi_add_benchmark(bench_daemon_sweep SOURCES sweep_bench.cpp LIBS mvhsi_daemon
 # processing_report: a real capture processed as mvhsid does it, cold (a process per capture) and warm (the
 # worker), by stage, beside the in-process reconstruction time of the same shot (a report, not a benchmark).
 add_executable(processing_report processing_report.cpp)
-target_link_libraries(processing_report PRIVATE mvhsi_daemon_core mvhsi_recon mvhsi_views mvhsi_build_flags)
+target_link_libraries(processing_report PRIVATE mvhsi_daemon_core mvhsi_pipeline mvhsi_recon mvhsi_views mvhsi_build_flags)
 # load_report: the real mvhsid under 100 loopback clients while captures run back to back (issue 19's load
 # test). CI runs it bounded with --check: no error, every capture OK, resident memory growth under the bound.
 add_executable(load_report load_report.cpp)

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "core/capture/manifest.h"
+#include "core/pipeline/pipeline.h"
 #include "core/recon/capture.h"
 #include "core/recon/reconstructor.h"
 #include "core/views/rig.h"
@@ -144,7 +145,7 @@ std::pair<double, double> inProcessReconstruction(const fs::path& capture, const
   auto in = mvhsi::recon::readCapture(capture);
   if (!rig.ok() || !in.ok()) return {0, 0};
   mvhsi::recon::ReconstructionOptions o;
-  o.mesh_step = 2;  // as `mvhsi fuse`
+  o.mesh_step = mvhsi::pipeline::kSurfaceMeshStep;  // as `mvhsi fuse`
   auto rec = mvhsi::recon::Reconstructor::create(*rig, o);
   if (!rec.ok()) return {0, 0};
   double s[2] = {0, 0};

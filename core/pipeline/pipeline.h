@@ -63,6 +63,12 @@ struct KeepOutputs {
 // names an unknown item.
 StatusOr<KeepOutputs> parseKeep(std::string_view list);
 
+// The fused surface's vertex spacing in centre-view pixels (`mvhsi fuse --mesh-step`). On the demo rig a
+// pixel is 0.052 mm on tissue at 169 mm, so 4 px is 0.21 mm: about the StO2 regularisation's sigma (0.2 mm)
+// and under half the 11-px matching window (0.57 mm), so the vertices sample both the regularised map and the
+// topography the matching resolves without aliasing. depth.tiff keeps the depth at every pixel.
+inline constexpr int kSurfaceMeshStep = 4;
+
 struct PipelineOptions {
   std::optional<std::filesystem::path> rig;  // rig calibration; none → oximetry only
   std::filesystem::path out_dir;             // empty → <capture>/processed

@@ -27,7 +27,7 @@ struct FuseArgs {
   std::string model = "homography", matcher = "ncc", z_range, calibration = "conditioned", keep = "none";
   double band_nm = 0.0;
   double sigma_mm = oximetry::RegularisationOptions{}.sigma_mm;
-  int mesh_step = 2;
+  int mesh_step = pipeline::kSurfaceMeshStep;
 };
 
 void emit(const nlohmann::json& j) {
@@ -204,7 +204,8 @@ void register_fuse(CLI::App& app) {
                   "maps (oximetry_residual.tif, reconstruction/confidence.tiff, spread.tiff): a list of "
                   "cloud, mesh, centre-sto2, diagnostics, or none")
       ->capture_default_str();
-  cmd->add_option("--mesh-step", args->mesh_step, "Reconstruction: mesh grid step (px)")
+  cmd->add_option("--mesh-step", args->mesh_step,
+                  "Reconstruction: vertex spacing of the fused surface (centre-view px)")
       ->capture_default_str();
   cmd->add_option("--z-range", args->z_range,
                   "Reconstruction: depth range MIN:MAX mm (default: the rig's volume)");
