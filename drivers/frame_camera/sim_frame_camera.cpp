@@ -265,12 +265,16 @@ StatusOr<Frame> SimFrameCamera::waitFrame(std::chrono::nanoseconds timeout, std:
   }
   MVHSI_RETURN_IF_ERROR(waitUntil(start->at + exposure, cancel, "exposure"));
   world_.raiseEdge(config_.exposure_output_line, false);
+  // Rendered while the read-out time runs, as a real sensor's frame forms during its read-out: the
+  // simulation's host work then hides behind the read-out instead of adding to a wall-clock sweep.
+  StatusOr<cv::Mat> pixels = render(s, *start);
   MVHSI_RETURN_IF_ERROR(waitUntil(ready, cancel, "readout"));
-  return readOut(s, *start, fault == Fault::BadFrame);
+  if (!pixels.ok()) return pixels.status();
+  return readOut(s, *start, std::move(*pixels), fault == Fault::BadFrame);
 }
 
-// The frame the renderer makes of what the sensor saw; DataLoss for a (simulated) corrupt transfer.
-StatusOr<Frame> SimFrameCamera::readOut(const FrameSettings& s, const Start& start, bool corrupt) {
+// The picture the renderer makes of what the sensor saw during the exposure that `start` began.
+StatusOr<cv::Mat> SimFrameCamera::render(const FrameSettings& s, const Start& start) {
   simulation::SpectralRequest request{.path = start.exposure->path,
                                       .settings = s,
                                       .sensor = config_.sensor,
@@ -279,11 +283,17 @@ StatusOr<Frame> SimFrameCamera::readOut(const FrameSettings& s, const Start& sta
                                       .seed = world_.nextSeed()};
   auto pixels = world_.renderSpectral(request);
   if (!pixels.ok()) return annotate(pixels.status(), who() + ": rendering frame");
+  return std::move(*pixels);
+}
+
+// The frame read out of `pixels`; DataLoss for a (simulated) corrupt transfer.
+StatusOr<Frame> SimFrameCamera::readOut(const FrameSettings& s, const Start& start, cv::Mat pixels,
+                                        bool corrupt) {
   const cv::Size expected = s.roi.empty() ? config_.sensor : s.roi.size();
-  if (pixels->type() != CV_16UC1 || pixels->cols != expected.width / s.binning ||
-      pixels->rows != expected.height / s.binning)
+  if (pixels.type() != CV_16UC1 || pixels.cols != expected.width / s.binning ||
+      pixels.rows != expected.height / s.binning)
     return errorf(Code::kInternal, "renderer returned a {}x{} frame of type {}, expected {}x{} CV_16UC1",
-                  pixels->cols, pixels->rows, pixels->type(), expected.width / s.binning,
+                  pixels.cols, pixels.rows, pixels.type(), expected.width / s.binning,
                   expected.height / s.binning);
   std::lock_guard lock(mutex_);
   if (corrupt) {
@@ -293,7 +303,7 @@ StatusOr<Frame> SimFrameCamera::readOut(const FrameSettings& s, const Start& sta
   }
   ++stream_.completed_frames;
   Frame frame;
-  frame.pixels = std::move(*pixels);
+  frame.pixels = std::move(pixels);
   frame.bit_depth = s.bit_depth;
   frame.index = start.index;
   frame.exposure_s = s.exposure_s;

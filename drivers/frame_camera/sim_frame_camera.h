@@ -75,7 +75,8 @@ class SimFrameCamera final : public simulation::SimDevice<FrameCamera> {
   std::optional<Start> scheduledStart(const FrameSettings& s);
   StatusOr<std::optional<Clock::TimePoint>> waitTriggerEdge(const FrameSettings& s, Clock::TimePoint deadline,
                                                             std::stop_token cancel);
-  StatusOr<Frame> readOut(const FrameSettings& s, const Start& start, bool corrupt);
+  StatusOr<cv::Mat> render(const FrameSettings& s, const Start& start);
+  StatusOr<Frame> readOut(const FrameSettings& s, const Start& start, cv::Mat pixels, bool corrupt);
   static constexpr double kMaxTriggerDelayS = 1.0;
   std::deque<Exposure> pending_triggers_;  // software-triggered exposures not yet read out
   Clock::TimePoint acquisition_start_{};

@@ -121,8 +121,10 @@ StatusOr<StillImage> SimStillCamera::download() {
     pending_.reset();
   }
   if (!picture) return error(Code::kFailedPrecondition, "no picture to download (expose first)");
-  if (picture->transferred_at > clock_.now()) clock_.sleepUntil(picture->transferred_at);
+  // Rendered while the transfer time runs, so that the simulation's host work hides behind the transfer a
+  // real camera spends anyway instead of lengthening a wall-clock capture.
   auto rgb = world_.renderStill(picture->request);
+  if (picture->transferred_at > clock_.now()) clock_.sleepUntil(picture->transferred_at);
   setState(DeviceState::Ready);
   if (!rgb.ok()) return annotate(rgb.status(), who() + ": rendering the picture");
   if ((rgb->type() != CV_8UC3 && rgb->type() != CV_16UC3) || rgb->size() != config_.image_size)
