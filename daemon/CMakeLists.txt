@@ -5,7 +5,7 @@ add_library(mvhsi_daemon_core
   config/daemon_config.cpp
   storage/capture_store.cpp storage/catalogue.cpp storage/reconcile.cpp
   sequencer/sequencer.cpp sequencer/capture_plan.cpp sequencer/capture_steps.cpp sequencer/capture_optics.cpp
-  sequencer/step_files.cpp sequencer/frame_writer.cpp)
+  sequencer/step_files.cpp sequencer/frame_writer.cpp sequencer/still_collector.cpp)
 target_link_libraries(mvhsi_daemon_core PUBLIC
   mvhsi_base mvhsi_capture mvhsi_io mvhsi_drivers_rig spdlog::spdlog nlohmann_json::nlohmann_json SQLite::SQLite3
   opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)

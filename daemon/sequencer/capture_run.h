@@ -10,6 +10,7 @@
 
 #include "daemon/sequencer/frame_writer.h"
 #include "daemon/sequencer/sequencer.h"
+#include "daemon/sequencer/still_collector.h"
 
 namespace mvhsi::daemon {
 
@@ -19,13 +20,6 @@ struct FrameRecord {
   drivers::Frame frame;  // without pixels
   double gain = 1;
   int binning = 1;
-};
-
-// The DSLR picture, downloaded and written once the sweep is done.
-struct StoredStill {
-  cv::Mat rgb;                   // for the frame observer (preview)
-  DslrEntry entry;               // the manifest's dslr section
-  std::vector<FileEntry> files;  // the picture, and its raw mosaic
 };
 
 struct Sequencer::Run {
@@ -41,8 +35,10 @@ struct Sequencer::Run {
   bool frame_attempt = false;            // the running attempt got as far as the camera
   bool lens_capped = false;              // the operator capped the lens for the darks
   bool stopped = false;                  // abort or stop-after-step ended the run: the capture is "aborted"
-  // The DSLR step whose picture waits in the camera (it transfers on its own during the sweep).
+  // The DSLR step whose picture waits in the camera (it transfers on its own during the sweep), and what
+  // downloads and writes it beside the sweep.
   std::optional<size_t> still_step{};
+  std::unique_ptr<StillCollector> still{};
   // Writes the CCD frames; their steps finish on its thread, in order, as their files land (frameWritten).
   std::unique_ptr<FrameWriter> writer{};
   std::mutex emit_mutex{};  // progress events come from the capture thread and the writer's

@@ -220,17 +220,21 @@ Status Sequencer::runStep(Run& r, size_t index) {
 Status Sequencer::runDslrStep(Run& r, size_t index) {
   MVHSI_RETURN_IF_ERROR(exposeStill(r, index));
   r.still_step = index;
+  r.still = std::make_unique<StillCollector>(
+      clock_, devices_.dslr->pictureReadyAt(),
+      [this, id = r.plan.id, step = r.plan.steps[index]] { return storeStill(id, step); });
   return OkStatus();
 }
 
-// The DSLR step ends when its picture is written. A download that failed in a way worth retrying is shot
-// again here (scene and lights restored first) when `reshoot`.
+// The DSLR step ends when its picture is written (beside the sweep, StillCollector). A download that failed
+// in a way worth retrying is shot again here (scene and lights restored first) when `reshoot`.
 Status Sequencer::collectStill(Run& r, bool reshoot) {
   if (!r.still_step) return OkStatus();
   const size_t index = *r.still_step;
   const CaptureStep& step = r.plan.steps[index];
   r.still_step.reset();
-  StatusOr<StoredStill> stored = storeStill(r.plan.id, step);
+  StatusOr<StoredStill> stored = r.still ? r.still->take() : storeStill(r.plan.id, step);
+  r.still.reset();
   const Code code = stored.status().code();
   if (!stored.ok() && reshoot && !r.control.token().stop_requested() &&
       (code == Code::kDataLoss || code == Code::kDeadlineExceeded || code == Code::kUnavailable)) {

@@ -188,8 +188,8 @@ CaptureResult Sequencer::run(const CapturePlan& plan, CaptureControl& control,
 }
 
 // Every step in turn, each on disk and in the manifest before the next; stops before a step once asked to.
-// The steps in plan order; the DSLR transfers its picture during the sweep, and its step finishes when the
-// picture is fetched and written after it (whatever ended the sweep: a picture taken is kept).
+// The steps in plan order; the DSLR's picture is fetched and written beside the sweep, and its step finishes
+// once the sweep is over and the picture is on disk (whatever ended the sweep: a picture taken is kept).
 Status Sequencer::runSteps(Run& r) {
   Status st = runStepsInOrder(r);
   // Frames taken are kept whatever ended the sweep: every one queued is written and entered.
@@ -206,6 +206,7 @@ Status Sequencer::runStepsInOrder(Run& r) {
   for (size_t i = 0; i < r.plan.steps.size(); ++i) {
     const CaptureStep& step = r.plan.steps[i];
     r.step_index = int(i);
+    if (r.still) r.still->poll();  // the DSLR's download starts once its transfer is due
     if (r.control.stopRequested()) {
       r.stopped = true;
       return OkStatus();

@@ -107,7 +107,7 @@ class CaptureControl {
   std::string reason_;
 };
 
-struct StoredStill;  // capture_run.h
+struct StoredStill;  // still_collector.h
 struct FrameRecord;
 
 struct CaptureResult {

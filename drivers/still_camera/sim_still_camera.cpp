@@ -112,6 +112,12 @@ Status SimStillCamera::expose(std::stop_token cancel) {
   return OkStatus();
 }
 
+std::optional<Clock::TimePoint> SimStillCamera::pictureReadyAt() const {
+  std::lock_guard lock(mutex_);
+  if (!pending_) return std::nullopt;
+  return pending_->transferred_at;
+}
+
 StatusOr<StillImage> SimStillCamera::download() {
   MVHSI_RETURN_IF_ERROR(requireOpen());
   std::optional<Picture> picture;

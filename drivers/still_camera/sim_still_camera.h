@@ -35,6 +35,7 @@ class SimStillCamera final : public simulation::SimDevice<StillCamera> {
   StillSettings settings() const override;
   Status expose(std::stop_token cancel = {}) override;
   StatusOr<StillImage> download() override;
+  std::optional<Clock::TimePoint> pictureReadyAt() const override;
   StatusOr<cv::Mat> liveViewFrame(int max_side = 640) override;
 
   // Supported ranges (what configure() rejects with OutOfRange outside of).

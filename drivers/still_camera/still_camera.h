@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/base/clock.h"
 #include "drivers/common/device.h"
 
 namespace mvhsi::drivers {
@@ -62,6 +63,10 @@ class StillCamera : public Device {
   // closed, so the caller may do other work in between: the spectral sweep starts during the download).
   // The transfer cannot be cut short, so there is no cancel. FailedPrecondition without a picture.
   virtual StatusOr<StillImage> download() = 0;
+  // When download() of the picture expose() took stops having to wait for the camera, on the rig's clock;
+  // nullopt when there is nothing to wait for (gphoto2: the files are on the card once expose() returns and
+  // download() is the transfer) or no picture. The sequencer starts the download on a thread of its own then.
+  virtual std::optional<Clock::TimePoint> pictureReadyAt() const { return std::nullopt; }
 
   // expose() then download().
   StatusOr<StillImage> capture(std::stop_token cancel = {});

@@ -9,7 +9,7 @@ mvhsi_add_gtest(test_daemon
           config/daemon_config_test.cpp processing/processing_runner_test.cpp processing/processing_worker_test.cpp
           controller/capture_controller_test.cpp controller/request_checks_test.cpp
           controller/processing_cancel_test.cpp
-          preview/preview_hub_test.cpp sequencer/frame_writer_test.cpp
+          preview/preview_hub_test.cpp sequencer/frame_writer_test.cpp sequencer/still_collector_test.cpp
   LIBS mvhsi_daemon_core mvhsi_test_sim_daemon)
 target_compile_definitions(test_daemon PRIVATE MVHSI_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -181,6 +181,7 @@ class RecordingStill final : public drivers::StillCamera {
     return log_.record("dslr.capture", [&] { return d_->expose(c); });
   }
   StatusOr<drivers::StillImage> download() override { return d_->download(); }
+  std::optional<Clock::TimePoint> pictureReadyAt() const override { return d_->pictureReadyAt(); }
   StatusOr<cv::Mat> liveViewFrame(int s) override { return d_->liveViewFrame(s); }
 
  private:
