@@ -67,7 +67,6 @@ StatusOr<drivers::Frame> RigProbe::snap(double exposure_s, std::stop_token cance
   drivers::FrameSettings s = ccd->settings();
   // Probes may be shorter than a capture's bands (a quick dark frame), never longer than the config allows.
   s.exposure_s = std::min(exposure_s > 0 ? exposure_s : config_.exposure_s, config_.exposure_max_s);
-  s.trigger = drivers::TriggerMode::Software;
   MVHSI_RETURN_IF_ERROR(ccd->configure(s).status());
   return ccd->snap(seconds(s.exposure_s + config_.frame_timeout_margin_s), cancel);
 }

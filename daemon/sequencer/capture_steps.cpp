@@ -3,6 +3,7 @@
 // taken again when it failed in a way worth retrying, written and entered in the manifest. Exposures are
 // pipelined: once the sensor stops integrating, the next band is commanded while the frame reads out, and
 // the sweep runs while the DSLR transfers its picture.
+#include <algorithm>
 #include <nlohmann/json.hpp>
 
 #include "daemon/sequencer/capture_run.h"
@@ -99,23 +100,33 @@ auto Sequencer::withRetries(Run& r, const CaptureStep& step, F&& attempt) -> dec
   }
 }
 
+// How the CCD's frames are started: a pulse on sequencer.trigger_line, else the software trigger, else (a
+// camera with neither, such as V4L2's) its own free-running stream.
+drivers::TriggerMode Sequencer::ccdTriggerMode() const {
+  if (!config_.trigger_line.empty()) return drivers::TriggerMode::Hardware;
+  return drivers::singleFrameTrigger(devices_.ccd->capabilities());
+}
+
 // One CCD frame: configured, triggered (software, or a pulse on sequencer.trigger_line), and once its
-// exposure is over the next band commanded while it reads out.
+// exposure is over the next band commanded while it reads out. A free-running camera's frame is the first
+// whose exposure began once the band was set.
 StatusOr<drivers::Frame> Sequencer::shootCcd(Run& r, size_t index) {
   const CaptureStep& step = r.plan.steps[index];
-  const bool hardware = !config_.trigger_line.empty();
+  const drivers::TriggerMode mode = ccdTriggerMode();
+  const bool hardware = mode == drivers::TriggerMode::Hardware;
   drivers::FrameSettings s = devices_.ccd->settings();
   s.exposure_s = step.exposure_s;
-  s.trigger = hardware ? drivers::TriggerMode::Hardware : drivers::TriggerMode::Software;
+  s.trigger = mode;
   MVHSI_RETURN_IF_ERROR(devices_.ccd->configure(s).status());
   const auto timeout = seconds(step.exposure_s + config_.frame_timeout_margin_s);
+  if (mode == drivers::TriggerMode::FreeRun) return freeRunningFrame(r, index, timeout);
   MVHSI_RETURN_IF_ERROR(devices_.ccd->startAcquisition(1));
   const Clock::TimePoint start = clock_.now();
   Status st = hardware
                   ? devices_.trigger->pulse(config_.trigger_line, seconds(config_.trigger_pulse_ms / 1000))
                   : devices_.ccd->trigger();
-  // A camera that cannot tell when its exposure ends (Aravis, V4L2: Unimplemented) gets no overlap: the next
-  // band is commanded once its frame is in.
+  // A camera that cannot tell when its exposure ends (Aravis: Unimplemented) gets no overlap: the next band
+  // is commanded once its frame is in.
   bool overlapped = false;
   if (st.ok()) {
     const Status end = awaitExposureEnd(r, start, step.exposure_s, timeout);
@@ -127,6 +138,32 @@ StatusOr<drivers::Frame> Sequencer::shootCcd(Run& r, size_t index) {
       st.ok() ? devices_.ccd->waitFrame(timeout, r.control.token()) : StatusOr<drivers::Frame>(st);
   if (frame.ok() && !overlapped) prepareNext(r, index + 1);
   // Stopped after an error too, so the camera is ready for a retry; the first error wins.
+  Status stop = devices_.ccd->stopAcquisition();
+  if (!frame.ok()) return frame.status();
+  if (!stop.ok()) return stop;
+  return frame;
+}
+
+// The stream runs from here, after the band was set and settled; a frame whose exposure began earlier (one
+// the driver had in flight or queued) saw the light before, so it is dropped. One whole exposure more is
+// allowed for it; the next band is commanded once the frame is in.
+StatusOr<drivers::Frame> Sequencer::freeRunningFrame(Run& r, size_t index, std::chrono::nanoseconds timeout) {
+  const Clock::WallTime band_set = clock_.wallNow();
+  const Clock::TimePoint deadline = clock_.now() + timeout + seconds(r.plan.steps[index].exposure_s);
+  MVHSI_RETURN_IF_ERROR(devices_.ccd->startAcquisition());
+  StatusOr<drivers::Frame> frame = absl::DeadlineExceededError("");
+  int dropped = 0;
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::nanoseconds>(deadline - clock_.now());
+    frame = left > left.zero() ? devices_.ccd->waitFrame(left, r.control.token())
+                               : StatusOr<drivers::Frame>(absl::DeadlineExceededError(fmt::format(
+                                     "the free-running camera gave {} frames, each begun before the band "
+                                     "was set, and no later one",
+                                     dropped)));
+    if (!frame.ok() || frame->timestamp >= band_set) break;
+    ++dropped;
+  }
+  if (frame.ok()) prepareNext(r, index + 1);
   Status stop = devices_.ccd->stopAcquisition();
   if (!frame.ok()) return frame.status();
   if (!stop.ok()) return stop;

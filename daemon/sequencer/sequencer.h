@@ -158,7 +158,9 @@ class Sequencer {
   Status stepFinished(Run& r, size_t index);
   Status runStepsInOrder(Run& r);
   StatusOr<drivers::Frame> acquireFrame(Run& r, size_t index);
+  drivers::TriggerMode ccdTriggerMode() const;
   StatusOr<drivers::Frame> shootCcd(Run& r, size_t index);
+  StatusOr<drivers::Frame> freeRunningFrame(Run& r, size_t index, std::chrono::nanoseconds timeout);
   Status awaitExposureEnd(Run& r, Clock::TimePoint start, double exposure_s,
                           std::chrono::nanoseconds timeout);
   template <typename F>

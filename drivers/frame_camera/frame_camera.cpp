@@ -3,6 +3,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+
 namespace mvhsi::drivers {
 
 std::string_view toString(TriggerMode mode) {
@@ -48,14 +50,22 @@ Status FrameCamera::waitExposureEnd(std::chrono::nanoseconds, std::stop_token) {
       fmt::format("{} ({}): the camera does not signal the end of an exposure", info().id, info().backend));
 }
 
+TriggerMode singleFrameTrigger(const FrameCameraCapabilities& capabilities) {
+  const auto& modes = capabilities.trigger_modes;
+  auto has = [&](TriggerMode m) { return std::find(modes.begin(), modes.end(), m) != modes.end(); };
+  return !has(TriggerMode::Software) && has(TriggerMode::FreeRun) ? TriggerMode::FreeRun
+                                                                  : TriggerMode::Software;
+}
+
 StatusOr<Frame> FrameCamera::snap(std::chrono::nanoseconds timeout, std::stop_token cancel) {
   FrameSettings s = settings();
-  if (s.trigger != TriggerMode::Software) {
-    s.trigger = TriggerMode::Software;
+  const TriggerMode mode = singleFrameTrigger(capabilities());
+  if (s.trigger != mode) {
+    s.trigger = mode;
     MVHSI_ASSIGN_OR_RETURN(s, configure(s));
   }
-  MVHSI_RETURN_IF_ERROR(startAcquisition(1));
-  Status st = trigger();
+  MVHSI_RETURN_IF_ERROR(startAcquisition(mode == TriggerMode::FreeRun ? 4 : 1));
+  Status st = mode == TriggerMode::FreeRun ? OkStatus() : trigger();
   StatusOr<Frame> frame = st.ok() ? waitFrame(timeout, cancel) : StatusOr<Frame>(st);
   // Stop even after an error so the camera is ready for the next snap; the first error wins.
   Status stop = stopAcquisition();

@@ -85,6 +85,10 @@ struct Frame {
 // The spectral camera (paper: Hamamatsu C4742-80-12AG, 1344×1024, 6.45 µm pixels, 12-bit, cooled).
 // Streaming: startAcquisition → (trigger → [waitExposureEnd] → waitFrame)* → stopAcquisition. snap() does one
 // software frame.
+// How a single frame is started on a camera with these capabilities: the software trigger, or the camera's
+// own free-running stream when it has no software trigger (V4L2).
+TriggerMode singleFrameTrigger(const FrameCameraCapabilities& capabilities);
+
 class FrameCamera : public Device {
  public:
   // Valid before open(): the config's value until open() learns the camera's own, then that (cached: no
@@ -110,7 +114,8 @@ class FrameCamera : public Device {
   virtual StatusOr<Frame> waitFrame(std::chrono::nanoseconds timeout, std::stop_token cancel = {}) = 0;
   virtual Status stopAcquisition() = 0;
 
-  // One software-triggered frame with the current settings (acquisition is stopped again afterwards).
+  // One frame with the current settings (acquisition is stopped again afterwards): software-triggered, or on
+  // a camera without a software trigger (V4L2) the next frame of its free-running stream.
   StatusOr<Frame> snap(std::chrono::nanoseconds timeout, std::stop_token cancel = {});
 };
 

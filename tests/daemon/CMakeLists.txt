@@ -10,7 +10,7 @@ mvhsi_add_gtest(test_daemon
           controller/capture_controller_test.cpp controller/request_checks_test.cpp
           controller/processing_cancel_test.cpp
           preview/preview_hub_test.cpp sequencer/frame_writer_test.cpp sequencer/still_collector_test.cpp
-  LIBS mvhsi_daemon_core mvhsi_test_sim_daemon)
+  LIBS mvhsi_daemon_core mvhsi_test_sim_daemon mvhsi_drivers_v4l2_device_fake)
 target_compile_definitions(test_daemon PRIVATE MVHSI_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # systemd/mvhsid.service passes `systemd-analyze verify` (skipped where systemd-analyze is missing).

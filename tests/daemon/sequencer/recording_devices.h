@@ -6,6 +6,7 @@
 #include <functional>
 #include <mutex>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/base/clock.h"
@@ -136,7 +137,8 @@ class RecordingCamera final : public drivers::FrameCamera {
   cv::Size sensorSize() const override { return d_->sensorSize(); }
   drivers::FrameCameraCapabilities capabilities() const override {
     drivers::FrameCameraCapabilities c = d_->capabilities();
-    c.exposure_end = c.exposure_end && !no_exposure_end;
+    c.exposure_end = c.exposure_end && !no_exposure_end && !free_run_only;
+    if (free_run_only) c.trigger_modes = {drivers::TriggerMode::FreeRun};
     return c;
   }
   StatusOr<drivers::FrameSettings> configure(const drivers::FrameSettings& s) override {
@@ -144,9 +146,11 @@ class RecordingCamera final : public drivers::FrameCamera {
   }
   drivers::FrameSettings settings() const override { return d_->settings(); }
   Status startAcquisition(int n) override {
+    first_of_acquisition_ = true;
     return logged(log_, "ccd.startAcquisition", [&] { return d_->startAcquisition(n); });
   }
   Status trigger() override {
+    if (free_run_only) return absl::FailedPreconditionError("no software trigger: the camera free-runs");
     return logged(log_, "ccd.trigger", [&] { return d_->trigger(); });
   }
   Status waitExposureEnd(std::chrono::nanoseconds t, std::stop_token c) override {
@@ -154,17 +158,26 @@ class RecordingCamera final : public drivers::FrameCamera {
     return logged(log_, "ccd.waitExposureEnd", [&] { return d_->waitExposureEnd(t, c); });
   }
   StatusOr<drivers::Frame> waitFrame(std::chrono::nanoseconds t, std::stop_token c) override {
-    return logged(log_, "ccd.waitFrame", [&] { return d_->waitFrame(t, c); });
+    auto f = logged(log_, "ccd.waitFrame", [&] { return d_->waitFrame(t, c); });
+    if (f.ok() && free_run_only && std::exchange(first_of_acquisition_, false))
+      f->timestamp -= std::chrono::seconds(1);  // a frame the driver had in flight: begun before the start
+    if (f.ok()) frames_returned.push_back(f->pixels.clone());
+    return f;
   }
   Status stopAcquisition() override {
     return logged(log_, "ccd.stopAcquisition", [&] { return d_->stopAcquisition(); });
   }
   // As a camera that cannot tell when its exposure ends (Aravis, V4L2).
   bool no_exposure_end = false;
+  // As a camera without a software trigger (V4L2) whose stream hands out first, after every start, a frame
+  // begun a second before it.
+  bool free_run_only = false;
+  std::vector<cv::Mat> frames_returned;  // every frame waitFrame() gave, in order
 
  private:
   drivers::FrameCamera* d_;
   CallLog& log_;
+  bool first_of_acquisition_ = false;
 };
 
 class RecordingStill final : public drivers::StillCamera {

@@ -14,8 +14,10 @@
 #include "core/base/atomic_file.h"
 #include "core/base/sha256.h"
 #include "daemon/storage/reconcile.h"
+#include "drivers/frame_camera/v4l2_frame_camera.h"
 #include "drivers/rig/rig.h"
 #include "drivers/simulation/synthetic_renderer.h"
+#include "drivers/transport/v4l2_device_fake.h"
 #include "tests/daemon/sequencer/recording_devices.h"
 #include "tests/daemon/temp_dir.h"
 
@@ -244,6 +246,72 @@ TEST_F(SequencerTest, EachBandSettlesDuringThePreviousReadoutAndNeverMovesDuring
   // the shutter closes (the picture is fetched after the sweep).
   EXPECT_LE(tunes[0].end_ms, shot[0].start_ms);
   EXPECT_DOUBLE_EQ(triggers[0].start_ms, shot[0].end_ms);
+}
+
+// A camera without a software trigger (V4L2) serves the capture from its own stream: each band's frame is the
+// first whose exposure began once the band was set and settled (the frame the driver had in flight is
+// dropped), and the next band is commanded only once that frame is in.
+TEST_F(SequencerTest, ACameraWithoutASoftwareTriggerServesTheCaptureFromItsStream) {
+  ccd_->free_run_only = true;
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 560, 600};
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
+  EXPECT_THAT(log_->names({"lctf.setWavelength", "ccd.waitFrame", "ccd.trigger"}),
+              ElementsAre("lctf.setWavelength(520)", "ccd.waitFrame", "ccd.waitFrame",
+                          "lctf.setWavelength(560)", "ccd.waitFrame", "ccd.waitFrame",
+                          "lctf.setWavelength(600)", "ccd.waitFrame", "ccd.waitFrame"));
+  ASSERT_EQ(r.manifest.bands.size(), 3u);
+  ASSERT_EQ(ccd_->frames_returned.size(), 6u);  // per band: the frame begun before, then the band's
+  for (size_t k = 0; k < 3; ++k) {
+    const BandEntry& b = r.manifest.bands[k];
+    EXPECT_NEAR(marker(r, b.file), b.wavelength_nm, kMarkerTolNm) << b.file;
+    auto written = io::readTiff(file(r, b.file));
+    ASSERT_TRUE(written.ok()) << written.status();
+    EXPECT_EQ(cv::norm(*written, ccd_->frames_returned[2 * k + 1], cv::NORM_INF), 0.0)
+        << b.file << " is not the frame begun after its band was set";
+    EXPECT_GT(cv::norm(*written, ccd_->frames_returned[2 * k], cv::NORM_INF), 0.0) << b.file;
+  }
+  expectFilesMatchManifest(r);
+}
+
+// The V4L2 backend itself, on an in-process node, serves a capture: every band is a frame of its stream
+// (the node's test pattern), at the size and depth the node gives.
+class SequencerV4l2Test : public SequencerTest {
+ protected:
+  void SetUp() override {
+    SequencerTest::SetUp();
+    drivers::V4l2FrameCameraConfig c;
+    c.path = drivers::transport::FakeV4l2Config{}.path;
+    c.opener = node_.opener();
+    v4l2_ = std::make_unique<drivers::V4l2FrameCamera>(std::move(c), clock_);
+    ASSERT_TRUE(v4l2_->open().ok());
+    ccd_ = std::make_unique<testing::RecordingCamera>(v4l2_.get(), *log_);
+    makeSequencer();
+  }
+  drivers::transport::FakeV4l2Camera node_{{}, clock_};
+  std::unique_ptr<drivers::V4l2FrameCamera> v4l2_;
+};
+
+TEST_F(SequencerV4l2Test, AV4l2CameraServesACaptureThroughItsRealBackend) {
+  CaptureRequest req;
+  req.wavelengths_nm = {520, 600};
+  req.exposures_s = {0.05, 0.1};
+  const CaptureResult r = capture(req);
+  ASSERT_EQ(r.state, CaptureState::Complete) << r.error;
+  ASSERT_EQ(r.manifest.bands.size(), 2u);
+  for (const BandEntry& b : r.manifest.bands) {
+    auto img = io::readTiff(file(r, b.file));
+    ASSERT_TRUE(img.ok()) << img.status();
+    ASSERT_EQ(img->size(), cv::Size(1280, 1024)) << b.file;
+    const uint32_t sequence = img->at<uint16_t>(0, 0);  // the pattern is (x + y + sequence)
+    for (const cv::Point p : {cv::Point(5, 7), cv::Point(1279, 1023), cv::Point(640, 3)})
+      EXPECT_EQ(img->at<uint16_t>(p), drivers::transport::fakeV4l2Pixel(V4L2_PIX_FMT_Y16, p.x, p.y, sequence))
+          << b.file << " at " << p;
+    EXPECT_DOUBLE_EQ(b.exposure_s, b.wavelength_nm == 520 ? 0.05 : 0.1);
+  }
+  EXPECT_EQ(node_.control(V4L2_CID_EXPOSURE_ABSOLUTE), 1000);  // the last band's 0.1 s in 100 µs units
+  expectFilesMatchManifest(r);
 }
 
 // The calendar clock is set back an hour and then forward a day in the middle of a capture (an operator, or

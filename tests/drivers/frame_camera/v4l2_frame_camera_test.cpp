@@ -80,7 +80,10 @@ TEST_F(V4l2CameraTest, ThereIsNoSoftwareTrigger) {
   EXPECT_EQ(st.code(), Code::kOutOfRange);
   EXPECT_NE(messageOf(st).find("no software trigger"), std::string::npos) << st;
   EXPECT_EQ(cam->properties().find("trigger_mode")->allowed_values, std::vector<std::string>{"free_run"});
-  EXPECT_EQ(cam->snap(1s).status().code(), Code::kOutOfRange);  // snap() needs a software trigger
+  auto snapped = cam->snap(1s);  // one frame of the free-running stream instead
+  ASSERT_TRUE(snapped.ok()) << snapped.status();
+  EXPECT_EQ(snapped->pixels.size(), cv::Size(1280, 1024));
+  EXPECT_EQ(cam->settings().trigger, TriggerMode::FreeRun);
   ASSERT_TRUE(cam->startAcquisition().ok());
   EXPECT_EQ(cam->trigger().code(), Code::kFailedPrecondition);
 }
