@@ -7,9 +7,12 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <system_error>
+#include <utility>
+#include <vector>
 
 #include "core/base/atomic_file.h"
 #include "core/base/json_integer.h"
@@ -76,7 +79,60 @@ cv::Mat toGray8(const cv::Mat& image, double clahe_clip) {
   return out;
 }
 
+namespace {}  // namespace
+
+double featureScaleFor(cv::Size size, const RegistrationOptions& o) {
+  constexpr double kHalveFromPixels = 1e6;
+  if (o.feature_scale > 0.0) return o.feature_scale;
+  return static_cast<double>(size.area()) >= kHalveFromPixels ? 0.5 : 1.0;
+}
+
 namespace {
+
+// One image's SIFT features, positions and sizes in its own pixels.
+struct Features {
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+};
+
+Features siftFeatures(const cv::Mat& gray, const RegistrationOptions& o) {
+  const double scale = featureScaleFor(gray.size(), o);
+  cv::Mat img = gray;
+  if (scale != 1.0) cv::resize(gray, img, {}, scale, scale, cv::INTER_AREA);
+  Features f;
+  cv::SIFT::create(o.max_features, 3, o.sift_contrast_threshold)
+      ->detectAndCompute(img, cv::noArray(), f.keypoints, f.descriptors);
+  // resize samples at exactly 1/feature_scale even when it rounds an odd size (not at the size ratio); pixel
+  // centres map as x = (x' + 0.5)·s − 0.5.
+  const float s = static_cast<float>(1.0 / scale);
+  for (cv::KeyPoint& k : f.keypoints) {
+    k.pt = {(k.pt.x + 0.5f) * s - 0.5f, (k.pt.y + 0.5f) * s - 0.5f};
+    k.size *= s;
+  }
+  return f;
+}
+
+// Both images' features, side by side: SIFT is mostly single-threaded, so this halves its wall time on two
+// cores. OpenCV exceptions are caught on the worker and returned as Internal.
+StatusOr<std::pair<Features, Features>> siftFeaturesOfBoth(const cv::Mat& moving, const cv::Mat& fixed,
+                                                           const RegistrationOptions& o) {
+  const cv::Mat* images[2] = {&moving, &fixed};
+  Features out[2];
+  std::string errors[2];
+  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& r) {
+    for (int i = r.start; i < r.end; ++i) {
+      try {
+        out[i] = siftFeatures(*images[i], o);
+      } catch (const cv::Exception& e) {
+        errors[i] = e.what();
+      }
+    }
+  });
+  for (const std::string& e : errors) {
+    if (!e.empty()) return absl::InternalError(fmt::format("registration: OpenCV SIFT failed: {}", e));
+  }
+  return std::pair{std::move(out[0]), std::move(out[1])};
+}
 
 int minimalSet(TransformModel m) {
   switch (m) {
@@ -102,19 +158,21 @@ StatusOr<Registration> registerImages(const cv::Mat& moving, const cv::Mat& fixe
         fmt::format("registration: min_inliers {} is below the {} points a {} needs", o.min_inliers,
                     minimalSet(o.model), modelName(o.model)));
   }
+  if (!(o.feature_scale >= 0.0 && o.feature_scale <= 1.0)) {
+    return absl::InvalidArgumentError(fmt::format(
+        "registration: feature_scale must be in (0, 1], or 0 for automatic, got {}", o.feature_scale));
+  }
   Registration reg;
   reg.model = o.model;
   reg.source = "sift";
   reg.moving_size = moving.size();
   reg.fixed_size = fixed.size();
-  const cv::Mat g1 = toGray8(moving, o.clahe_clip), g2 = toGray8(fixed, o.clahe_clip);
-  std::vector<cv::KeyPoint> k1, k2;
-  cv::Mat d1, d2;
+  MVHSI_ASSIGN_OR_RETURN(auto features,
+                         siftFeaturesOfBoth(toGray8(moving, o.clahe_clip), toGray8(fixed, o.clahe_clip), o));
+  const std::vector<cv::KeyPoint>&k1 = features.first.keypoints, &k2 = features.second.keypoints;
+  const cv::Mat &d1 = features.first.descriptors, &d2 = features.second.descriptors;
   std::vector<std::vector<cv::DMatch>> knn;
   try {
-    auto sift = cv::SIFT::create(o.max_features, 3, o.sift_contrast_threshold);
-    sift->detectAndCompute(g1, cv::noArray(), k1, d1);
-    sift->detectAndCompute(g2, cv::noArray(), k2, d2);
     reg.keypoints_moving = static_cast<int>(k1.size());
     reg.keypoints_fixed = static_cast<int>(k2.size());
     if (static_cast<int>(k1.size()) < o.min_inliers || static_cast<int>(k2.size()) < o.min_inliers) {
@@ -127,7 +185,7 @@ StatusOr<Registration> registerImages(const cv::Mat& moving, const cv::Mat& fixe
     cv::FlannBasedMatcher matcher;
     matcher.knnMatch(d1, d2, knn, 2);
   } catch (const cv::Exception& e) {
-    return absl::InternalError(fmt::format("registration: OpenCV SIFT/matching failed: {}", e.what()));
+    return absl::InternalError(fmt::format("registration: OpenCV matching failed: {}", e.what()));
   }
   std::vector<cv::Point2f> src, dst;
   for (const auto& m : knn) {

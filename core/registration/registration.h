@@ -28,6 +28,10 @@ struct RegistrationOptions {
   int min_inliers = 12;
   double max_rms_px = 2.0;  // inlier RMS above this fails (wrong match, or the model does not fit the scene)
   int max_features = 0;     // SIFT features per image (0 = all)
+  // SIFT runs on each image resampled by this factor (area average); keypoints are given back in the image's
+  // own pixels. OpenCV's SIFT first doubles its input, so at 0.5 its first octave has the image's own
+  // resolution: a quarter of the pixels and of the features. 0 = automatic (featureScaleFor). Else in (0, 1].
+  double feature_scale = 0.0;
   // Tissue texture is faint and the two cameras see it with different spectral weights and tone curves: both
   // images are locally contrast-equalised (CLAHE, this clip limit; 0 = off) and SIFT keeps weaker extrema
   // than its default 0.04.
@@ -52,6 +56,12 @@ struct Registration {
 // counts, reflectance floats and 8-bit DSLR images look alike), then CLAHE when clahe_clip > 0. Non-finite
 // values → 0.
 cv::Mat toGray8(const cv::Mat& image, double clahe_clip = 0.0);
+
+// The factor SIFT resamples an image of `size` by: options.feature_scale, or when that is 0, 0.5 for images
+// of ≥ 1 Mpx and 1 below. On the demo capture (1.4 and 2.0 Mpx) 0.5 is as accurate against the simulator's
+// truth and 4× cheaper; on a quarter-size rig the doubled octave holds most of the few matches
+// (docs/oximetry.md §6).
+double featureScaleFor(cv::Size size, const RegistrationOptions& options);
 
 // Registers `moving` (the CCD band or band mean: any depth, 1 channel) onto `fixed` (the DSLR centre view:
 // grey or BGR). FailedPrecondition with the counts found when features, matches or inliers are too few, or

@@ -109,6 +109,53 @@ INSTANTIATE_TEST_SUITE_P(
                       WarpCase{"keystone", TransformModel::Homography, 1.5, 1.1, 70.0, 60.0, 2e-5}),
     [](const auto& info) { return std::string(info.param.name); });
 
+// SIFT at feature_scale 0.5 skips the doubled first octave (most of the features and the work) and gives
+// keypoints back in the images' own pixels, so the warp is recovered as well as at 1 (odd sizes included:
+// the resampling rounds them, a mapping at the size ratio is 1 px off at the far edge). Out-of-range scales
+// are refused.
+TEST(Registration, FeatureScaleTradesFeaturesNotAccuracy) {
+  const cv::Size ccd{601, 451}, dslr{781, 587};
+  const cv::Matx33d H = similarity(4.0, 1.3, 30.5, 12.25, {300, 225});  // the rig's ~1.3 px per CCD px
+  const Pair p = makePair(H, 23, ccd, dslr);
+  RegistrationOptions full;
+  full.feature_scale = 1.0;
+  auto at_full = registerImages(p.ccd, p.dslr, full);
+  RegistrationOptions half;
+  half.feature_scale = 0.5;
+  auto at_half = registerImages(p.ccd, p.dslr, half);
+  ASSERT_TRUE(at_full.ok()) << at_full.status();
+  ASSERT_TRUE(at_half.ok()) << at_half.status();
+  EXPECT_LT(maxMappingError(*at_full, H, ccd, dslr), 0.5);
+  EXPECT_LT(maxMappingError(*at_half, H, ccd, dslr), 0.5);
+  EXPECT_GE(at_half->inliers, 100);
+  EXPECT_LT(2 * at_half->keypoints_moving, at_full->keypoints_moving);
+  EXPECT_LT(2 * at_half->keypoints_fixed, at_full->keypoints_fixed);
+  RecordProperty("keypoints",
+                 fmt::format("scale 1: {}/{}, scale 0.5: {}/{}", at_full->keypoints_moving,
+                             at_full->keypoints_fixed, at_half->keypoints_moving, at_half->keypoints_fixed));
+  for (const double bad : {-0.5, 1.5, std::nan("")}) {
+    RegistrationOptions o;
+    o.feature_scale = bad;
+    auto r = registerImages(p.ccd, p.dslr, o);
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << bad;
+    EXPECT_THAT(messageOf(r.status()), HasSubstr("feature_scale")) << bad;
+  }
+}
+
+// Automatic: large images (the rig's 1.4 Mpx CCD, 2.0 Mpx centre view) are halved, small ones (a quarter-size
+// rig) keep SIFT's doubled octave; a scale that is set wins.
+TEST(Registration, AutomaticFeatureScaleHalvesOnlyLargeImages) {
+  const RegistrationOptions automatic;
+  EXPECT_EQ(featureScaleFor({1344, 1024}, automatic), 0.5);
+  EXPECT_EQ(featureScaleFor({1412, 1408}, automatic), 0.5);
+  EXPECT_EQ(featureScaleFor({672, 512}, automatic), 1.0);
+  EXPECT_EQ(featureScaleFor({706, 704}, automatic), 1.0);
+  RegistrationOptions set;
+  set.feature_scale = 0.75;
+  EXPECT_EQ(featureScaleFor({1344, 1024}, set), 0.75);
+  EXPECT_EQ(featureScaleFor({672, 512}, set), 0.75);
+}
+
 TEST(Registration, FailsClearlyWithoutCommonContent) {
   const cv::Mat a = texture({400, 300}, 1), b = texture({400, 300}, 2);
   cv::Mat a16;
