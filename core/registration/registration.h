@@ -30,7 +30,8 @@ struct RegistrationOptions {
   int max_features = 0;     // SIFT features per image (0 = all)
   // SIFT runs on each image resampled by this factor (area average); keypoints are given back in the image's
   // own pixels. OpenCV's SIFT first doubles its input, so at 0.5 its first octave has the image's own
-  // resolution: a quarter of the pixels and of the features. 0 = automatic (featureScaleFor). Else in (0, 1].
+  // resolution: a quarter of the pixels, a quarter to a third of the features. 0 = automatic
+  // (featureScaleFor). Else in (0, 1].
   double feature_scale = 0.0;
   // Tissue texture is faint and the two cameras see it with different spectral weights and tone curves: both
   // images are locally contrast-equalised (CLAHE, this clip limit; 0 = off) and SIFT keeps weaker extrema
@@ -59,7 +60,7 @@ cv::Mat toGray8(const cv::Mat& image, double clahe_clip = 0.0);
 
 // The factor SIFT resamples an image of `size` by: options.feature_scale, or when that is 0, 0.5 for images
 // of ≥ 1 Mpx and 1 below. On the demo capture (1.4 and 2.0 Mpx) 0.5 is as accurate against the simulator's
-// truth and 4× cheaper; on a quarter-size rig the doubled octave holds most of the few matches
+// truth and 4× cheaper; on a half-resolution rig the doubled octave holds most of the few matches
 // (docs/oximetry.md §6).
 double featureScaleFor(cv::Size size, const RegistrationOptions& options);
 

@@ -142,8 +142,8 @@ TEST(Registration, FeatureScaleTradesFeaturesNotAccuracy) {
   }
 }
 
-// Automatic: large images (the rig's 1.4 Mpx CCD, 2.0 Mpx centre view) are halved, small ones (a quarter-size
-// rig) keep SIFT's doubled octave; a scale that is set wins.
+// Automatic: large images (the rig's 1.4 Mpx CCD, 2.0 Mpx centre view) are halved, small ones (a
+// half-resolution rig) keep SIFT's doubled octave; a scale that is set wins.
 TEST(Registration, AutomaticFeatureScaleHalvesOnlyLargeImages) {
   const RegistrationOptions automatic;
   EXPECT_EQ(featureScaleFor({1344, 1024}, automatic), 0.5);
