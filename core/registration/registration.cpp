@@ -7,11 +7,9 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
-#include <opencv2/core/utility.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <system_error>
-#include <utility>
 #include <vector>
 
 #include "core/base/atomic_file.h"
@@ -79,8 +77,6 @@ cv::Mat toGray8(const cv::Mat& image, double clahe_clip) {
   return out;
 }
 
-namespace {}  // namespace
-
 double featureScaleFor(cv::Size size, const RegistrationOptions& o) {
   constexpr double kHalveFromPixels = 1e6;
   if (o.feature_scale > 0.0) return o.feature_scale;
@@ -110,28 +106,6 @@ Features siftFeatures(const cv::Mat& gray, const RegistrationOptions& o) {
     k.size *= s;
   }
   return f;
-}
-
-// Both images' features, side by side: SIFT is mostly single-threaded, so this halves its wall time on two
-// cores. OpenCV exceptions are caught on the worker and returned as Internal.
-StatusOr<std::pair<Features, Features>> siftFeaturesOfBoth(const cv::Mat& moving, const cv::Mat& fixed,
-                                                           const RegistrationOptions& o) {
-  const cv::Mat* images[2] = {&moving, &fixed};
-  Features out[2];
-  std::string errors[2];
-  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& r) {
-    for (int i = r.start; i < r.end; ++i) {
-      try {
-        out[i] = siftFeatures(*images[i], o);
-      } catch (const cv::Exception& e) {
-        errors[i] = e.what();
-      }
-    }
-  });
-  for (const std::string& e : errors) {
-    if (!e.empty()) return absl::InternalError(fmt::format("registration: OpenCV SIFT failed: {}", e));
-  }
-  return std::pair{std::move(out[0]), std::move(out[1])};
 }
 
 int minimalSet(TransformModel m) {
@@ -167,12 +141,13 @@ StatusOr<Registration> registerImages(const cv::Mat& moving, const cv::Mat& fixe
   reg.source = "sift";
   reg.moving_size = moving.size();
   reg.fixed_size = fixed.size();
-  MVHSI_ASSIGN_OR_RETURN(auto features,
-                         siftFeaturesOfBoth(toGray8(moving, o.clahe_clip), toGray8(fixed, o.clahe_clip), o));
-  const std::vector<cv::KeyPoint>&k1 = features.first.keypoints, &k2 = features.second.keypoints;
-  const cv::Mat &d1 = features.first.descriptors, &d2 = features.second.descriptors;
+  const cv::Mat g1 = toGray8(moving, o.clahe_clip), g2 = toGray8(fixed, o.clahe_clip);
+  Features f1, f2;
+  const std::vector<cv::KeyPoint>&k1 = f1.keypoints, &k2 = f2.keypoints;
   std::vector<std::vector<cv::DMatch>> knn;
   try {
+    f1 = siftFeatures(g1, o);
+    f2 = siftFeatures(g2, o);
     reg.keypoints_moving = static_cast<int>(k1.size());
     reg.keypoints_fixed = static_cast<int>(k2.size());
     if (static_cast<int>(k1.size()) < o.min_inliers || static_cast<int>(k2.size()) < o.min_inliers) {
@@ -183,9 +158,9 @@ StatusOr<Registration> registerImages(const cv::Mat& moving, const cv::Mat& fixe
                       k1.size(), k2.size(), o.min_inliers));
     }
     cv::FlannBasedMatcher matcher;
-    matcher.knnMatch(d1, d2, knn, 2);
+    matcher.knnMatch(f1.descriptors, f2.descriptors, knn, 2);
   } catch (const cv::Exception& e) {
-    return absl::InternalError(fmt::format("registration: OpenCV matching failed: {}", e.what()));
+    return absl::InternalError(fmt::format("registration: OpenCV SIFT/matching failed: {}", e.what()));
   }
   std::vector<cv::Point2f> src, dst;
   for (const auto& m : knn) {
