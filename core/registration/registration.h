@@ -59,9 +59,10 @@ struct Registration {
 cv::Mat toGray8(const cv::Mat& image, double clahe_clip = 0.0);
 
 // The factor SIFT resamples an image of `size` by: options.feature_scale, or when that is 0, 0.5 for images
-// of ≥ 1 Mpx and 1 below. On the demo capture (1.4 and 2.0 Mpx) 0.5 is as accurate against the simulator's
-// truth and 4× cheaper; on a half-resolution rig the doubled octave holds most of the few matches
-// (docs/oximetry.md §6).
+// of ≥ 1 Mpx and 1 below. At the rig's full size (1.4 and 2.0 Mpx) 0.5 makes SIFT and matching 4× cheaper
+// for +0.05 px on the median error against the simulator's truth (< 0.1 CCD pixel, 1/30 of the StO2 map's
+// smoothing); on a half-resolution rig the doubled octave holds most of the few matches (docs/oximetry.md
+// §6).
 double featureScaleFor(cv::Size size, const RegistrationOptions& options);
 
 // Registers `moving` (the CCD band or band mean: any depth, 1 channel) onto `fixed` (the DSLR centre view:

@@ -18,7 +18,7 @@ namespace {
 
 struct RegisterArgs {
   std::string ccd, dslr, capture, rig, out, band = "mean", model = "homography";
-  double ratio = 0.75, ransac_px = 3.0, max_rms_px = 2.0;
+  double ratio = 0.75, ransac_px = 3.0, max_rms_px = 2.0, feature_scale = 0.0;
   int min_inliers = 12;
 };
 
@@ -71,6 +71,7 @@ void run(const RegisterArgs& a) {
   o.ransac_threshold_px = a.ransac_px;
   o.max_rms_px = a.max_rms_px;
   o.min_inliers = a.min_inliers;
+  o.feature_scale = a.feature_scale;
   StatusOr<registration::Registration> reg = absl::UnknownError("");
   if (from_capture) {
     double nm = 0.0;
@@ -122,6 +123,9 @@ void register_register(CLI::App& app) {
   cmd->add_option("--ransac-px", args->ransac_px, "RANSAC inlier threshold (px)")->capture_default_str();
   cmd->add_option("--min-inliers", args->min_inliers, "Fail below this many inliers")->capture_default_str();
   cmd->add_option("--max-rms-px", args->max_rms_px, "Fail above this inlier RMS (px)")->capture_default_str();
+  cmd->add_option("--feature-scale", args->feature_scale,
+                  "Resample both images by this factor for SIFT, in (0, 1]; 0 = automatic (0.5 from 1 Mpx)")
+      ->capture_default_str();
   cmd->callback([args] { run(*args); });
 }
 

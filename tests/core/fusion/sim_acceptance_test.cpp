@@ -224,6 +224,30 @@ fs::path onlyShot(const fs::path& render_dir) {
   return {};
 }
 
+// Against the truth: where the simulator says each CCD pixel's surface point lands in the DSLR image, over
+// every second CCD pixel, sorted (centre-view px). Only CCD pixels that see the scene directly: the CCD sits
+// behind the tube too, and its edge pixels look through the mirrors (their surface points lie elsewhere in
+// the DSLR image). Empty if the truth cannot be read.
+std::vector<float> errorsAgainstTruth(const fs::path& shot, const registration::Registration& reg,
+                                      const cv::Rect& roi) {
+  auto uv = io::readTiff(shot / "truth/ccd_dslr_uv.tiff", {.channels = io::TiffChannels::kData});
+  auto ccd_view = io::readTiff(shot / "truth/ccd_view_id.tiff", {.channels = io::TiffChannels::kData});
+  std::vector<float> err;
+  if (!uv.ok() || !ccd_view.ok()) return err;
+  for (int y = 0; y < uv->rows; y += 2) {
+    for (int x = 0; x < uv->cols; x += 2) {
+      if (ccd_view->at<uint8_t>(y, x) != 0) continue;
+      const cv::Vec2f t = uv->at<cv::Vec2f>(y, x);
+      const cv::Point2d c(t[0] - roi.x, t[1] - roi.y);
+      if (!std::isfinite(t[0]) || c.x < 0 || c.y < 0 || c.x > roi.width - 1 || c.y > roi.height - 1) continue;
+      const cv::Point2d p = reg.apply(cv::Point2d(x, y));
+      err.push_back(static_cast<float>(std::hypot(p.x - c.x, p.y - c.y)));
+    }
+  }
+  std::sort(err.begin(), err.end());
+  return err;
+}
+
 // Registration on a textured target, then the tube phantom (recipe 2, StO2 77 %) end to end.
 //
 // The phantom is a milky tube on a dark ground. A perfectly smooth tube cannot be measured by passive stereo:
@@ -265,26 +289,8 @@ TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
   ASSERT_TRUE(reg.ok()) << reg.status();
   RecordProperty("board_registration", fmt::format("inliers {} of {} matches, rms {:.3f} px", reg->inliers,
                                                    reg->matches, reg->rms_px));
-  // Against the truth: where the simulator says each CCD pixel's surface point lands in the DSLR image.
-  auto uv = io::readTiff(board / "truth/ccd_dslr_uv.tiff", {.channels = io::TiffChannels::kData});
-  ASSERT_TRUE(uv.ok()) << uv.status();
-  // Only CCD pixels that see the scene directly: the CCD sits behind the tube too, and its edge pixels look
-  // through the mirrors (their surface points lie elsewhere in the DSLR image).
-  auto ccd_view = io::readTiff(board / "truth/ccd_view_id.tiff", {.channels = io::TiffChannels::kData});
-  ASSERT_TRUE(ccd_view.ok()) << ccd_view.status();
-  std::vector<float> err;
-  for (int y = 0; y < uv->rows; y += 2) {
-    for (int x = 0; x < uv->cols; x += 2) {
-      if (ccd_view->at<uint8_t>(y, x) != 0) continue;
-      const cv::Vec2f t = uv->at<cv::Vec2f>(y, x);
-      const cv::Point2d c(t[0] - roi.x, t[1] - roi.y);
-      if (!std::isfinite(t[0]) || c.x < 0 || c.y < 0 || c.x > roi.width - 1 || c.y > roi.height - 1) continue;
-      const cv::Point2d p = reg->apply(cv::Point2d(x, y));
-      err.push_back(static_cast<float>(std::hypot(p.x - c.x, p.y - c.y)));
-    }
-  }
+  std::vector<float> err = errorsAgainstTruth(board, *reg, roi);
   ASSERT_GT(err.size(), 10000u);
-  std::sort(err.begin(), err.end());
   const double med = err[err.size() / 2], p95 = err[err.size() * 95 / 100];
   RecordProperty("board_registration_vs_truth_px",
                  fmt::format("median {:.3f} p95 {:.3f} max {:.3f}", med, p95, err.back()));
@@ -364,6 +370,59 @@ TEST(SimAcceptance, RegistrationOnATargetAndTheFusedTubePhantom) {
                  fmt::format("vertices {:.3f}, all CCD pixels {:.3f}, truth {:.3f}, tolerance {:.3f}", vmed,
                              ccd_median, truth, tolerance(cal, truth)));
   EXPECT_NEAR(vmed, truth, tolerance(cal, truth));
+}
+
+// The registration at the rig's full size (1344×1024 CCD, 4288×2848 DSLR), where SIFT runs on halved images
+// (RegistrationOptions::feature_scale, automatic), on the scene the daemon's simulated rig shows: one band of
+// wound_model, `mvhsi register --capture` as an operator runs it. Against the truth: the 0.5 px on
+// the median; p95 < 2 px, as the tail is the two lenses' different distortion (k1 −0.095 vs −0.045), ~2 px
+// apart at the corners of the full-size view (~1 px on the half-resolution board above), which a homography
+// cannot follow. Measured: median 0.35, p95 1.60 px (0.28 and 1.46 with feature_scale 1).
+TEST(SimAcceptance, RegistrationAtTheRigsFullSizeAgainstTheTruth) {
+  mvhsi::testing::TempDir dir;
+  ASSERT_TRUE(render("wound_model", {{"spectral.wavelengths", "560"}}, dir / "wound").ok());
+  auto rig = mvhsi::testing::rigFromSimTruth(dir / "wound/rig_truth.json", 145.0, 205.0);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  ASSERT_TRUE(views::writeRig(dir / "rig.yml", &*rig).ok());
+  const cv::Rect roi = rig->layout.roi[static_cast<size_t>(views::viewIndex(views::View::kCentre))];
+  const fs::path shot = onlyShot(dir / "wound");
+  ASSERT_FALSE(shot.empty());
+  const auto run =
+      mvhsi::testing::runMvhsi(fmt::format("register --capture {} --rig {} --out {}", shot.string(),
+                                           (dir / "rig.yml").string(), (dir / "reg.json").string()),
+                               dir.path());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  auto reg = registration::loadRegistration(dir / "reg.json");
+  ASSERT_TRUE(reg.ok()) << reg.status();
+  const std::vector<float> err = errorsAgainstTruth(shot, *reg, roi);
+  ASSERT_GT(err.size(), 100000u);
+  const double med = err[err.size() / 2], p95 = err[err.size() * 95 / 100];
+  RecordProperty("registration", fmt::format("inliers {} of {} matches, rms {:.3f} px", reg->inliers,
+                                             reg->matches, reg->rms_px));
+  RecordProperty("registration_vs_truth_px",
+                 fmt::format("median {:.3f} p95 {:.3f} max {:.3f}", med, p95, err.back()));
+  EXPECT_LT(med, 0.5);
+  EXPECT_LT(p95, 2.0);
+
+  // `--feature-scale 1` keeps SIFT's doubled octave: more features, within the same bounds.
+  const auto full = mvhsi::testing::runMvhsi(
+      fmt::format("register --capture {} --rig {} --out {} --feature-scale 1", shot.string(),
+                  (dir / "rig.yml").string(), (dir / "reg1.json").string()),
+      dir.path());
+  ASSERT_EQ(full.exit_code, 0) << full.err;
+  auto reg1 = registration::loadRegistration(dir / "reg1.json");
+  ASSERT_TRUE(reg1.ok()) << reg1.status();
+  const auto kp = [](const fs::path& f) {
+    return nlohmann::json::parse(readFile(f).value())["keypoints_moving"].get<int>();
+  };
+  EXPECT_GT(kp(dir / "reg1.json"), 2 * kp(dir / "reg.json"));
+  const std::vector<float> err1 = errorsAgainstTruth(shot, *reg1, roi);
+  ASSERT_GT(err1.size(), 100000u);
+  RecordProperty("feature_scale_1_vs_truth_px",
+                 fmt::format("median {:.3f} p95 {:.3f} max {:.3f}", err1[err1.size() / 2],
+                             err1[err1.size() * 95 / 100], err1.back()));
+  EXPECT_LT(err1[err1.size() / 2], 0.5);
+  EXPECT_LT(err1[err1.size() * 95 / 100], 2.0);
 }
 
 }  // namespace
