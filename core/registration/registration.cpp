@@ -10,6 +10,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <system_error>
+#include <vector>
 
 #include "core/base/atomic_file.h"
 #include "core/base/json_integer.h"
@@ -76,7 +77,36 @@ cv::Mat toGray8(const cv::Mat& image, double clahe_clip) {
   return out;
 }
 
+double featureScaleFor(cv::Size size, const RegistrationOptions& o) {
+  constexpr double kHalveFromPixels = 1e6;
+  if (o.feature_scale > 0.0) return o.feature_scale;
+  return static_cast<double>(size.area()) >= kHalveFromPixels ? 0.5 : 1.0;
+}
+
 namespace {
+
+// One image's SIFT features, positions and sizes in its own pixels.
+struct Features {
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+};
+
+Features siftFeatures(const cv::Mat& gray, const RegistrationOptions& o) {
+  const double scale = featureScaleFor(gray.size(), o);
+  cv::Mat img = gray;
+  if (scale != 1.0) cv::resize(gray, img, {}, scale, scale, cv::INTER_AREA);
+  Features f;
+  cv::SIFT::create(o.max_features, 3, o.sift_contrast_threshold)
+      ->detectAndCompute(img, cv::noArray(), f.keypoints, f.descriptors);
+  // resize samples at exactly 1/feature_scale even when it rounds an odd size (not at the size ratio); pixel
+  // centres map as x = (x' + 0.5)·s − 0.5.
+  const float s = static_cast<float>(1.0 / scale);
+  for (cv::KeyPoint& k : f.keypoints) {
+    k.pt = {(k.pt.x + 0.5f) * s - 0.5f, (k.pt.y + 0.5f) * s - 0.5f};
+    k.size *= s;
+  }
+  return f;
+}
 
 int minimalSet(TransformModel m) {
   switch (m) {
@@ -102,19 +132,22 @@ StatusOr<Registration> registerImages(const cv::Mat& moving, const cv::Mat& fixe
         fmt::format("registration: min_inliers {} is below the {} points a {} needs", o.min_inliers,
                     minimalSet(o.model), modelName(o.model)));
   }
+  if (!(o.feature_scale >= 0.0 && o.feature_scale <= 1.0)) {
+    return absl::InvalidArgumentError(fmt::format(
+        "registration: feature_scale must be in (0, 1], or 0 for automatic, got {}", o.feature_scale));
+  }
   Registration reg;
   reg.model = o.model;
   reg.source = "sift";
   reg.moving_size = moving.size();
   reg.fixed_size = fixed.size();
   const cv::Mat g1 = toGray8(moving, o.clahe_clip), g2 = toGray8(fixed, o.clahe_clip);
-  std::vector<cv::KeyPoint> k1, k2;
-  cv::Mat d1, d2;
+  Features f1, f2;
+  const std::vector<cv::KeyPoint>&k1 = f1.keypoints, &k2 = f2.keypoints;
   std::vector<std::vector<cv::DMatch>> knn;
   try {
-    auto sift = cv::SIFT::create(o.max_features, 3, o.sift_contrast_threshold);
-    sift->detectAndCompute(g1, cv::noArray(), k1, d1);
-    sift->detectAndCompute(g2, cv::noArray(), k2, d2);
+    f1 = siftFeatures(g1, o);
+    f2 = siftFeatures(g2, o);
     reg.keypoints_moving = static_cast<int>(k1.size());
     reg.keypoints_fixed = static_cast<int>(k2.size());
     if (static_cast<int>(k1.size()) < o.min_inliers || static_cast<int>(k2.size()) < o.min_inliers) {
@@ -125,7 +158,7 @@ StatusOr<Registration> registerImages(const cv::Mat& moving, const cv::Mat& fixe
                       k1.size(), k2.size(), o.min_inliers));
     }
     cv::FlannBasedMatcher matcher;
-    matcher.knnMatch(d1, d2, knn, 2);
+    matcher.knnMatch(f1.descriptors, f2.descriptors, knn, 2);
   } catch (const cv::Exception& e) {
     return absl::InternalError(fmt::format("registration: OpenCV SIFT/matching failed: {}", e.what()));
   }
