@@ -11,7 +11,6 @@
 namespace mvhsi::recon {
 namespace {
 
-constexpr int kMaxSide = 56;  // samples per window side (the stride grows with the window)
 // The steepest incidence at which a depth residual is converted to its component along the surface normal:
 // beyond it (the silhouette band) the fitted gradient is too uncertain to scale the residual further.
 const double kMinIncidenceCos = std::cos(80.0 * CV_PI / 180.0);
@@ -99,7 +98,7 @@ double LocalSurface::depthAt(double u, double v) const {
 }
 
 std::optional<LocalSurface> fitLocalSurface(const PointCloud& c, const cv::Mat& select, const cv::Rect& tile,
-                                            int R, double focal_px) {
+                                            int R, double focal_px, int sample_side) {
   thread_local std::vector<Sample> s;
   thread_local std::vector<char> keep;
   thread_local std::vector<double> res;
@@ -108,7 +107,7 @@ std::optional<LocalSurface> fitLocalSurface(const PointCloud& c, const cv::Mat& 
   const int u0 = tile.x, v0 = tile.y, u1 = tile.x + tile.width, v1 = tile.y + tile.height;
   const int wu0 = std::max(0, u0 - R), wu1 = std::min(W, u1 + R), wv0 = std::max(0, v0 - R),
             wv1 = std::min(H, v1 + R);
-  const int stride = std::max(1, std::max(wu1 - wu0, wv1 - wv0) / kMaxSide);
+  const int stride = std::max(1, std::max(wu1 - wu0, wv1 - wv0) / std::max(1, sample_side));
   LocalSurface f;
   f.uc = 0.5 * (u0 + u1 - 1), f.vc = 0.5 * (v0 + v1 - 1), f.scale = R;
   s.clear();

@@ -12,6 +12,10 @@
 
 namespace mvhsi::recon {
 
+// A fit samples its window with a stride of ⌊side / kFitSampleSide⌋ (at least 1): 56 to 111 samples a side,
+// enough for a smooth surface's six coefficients and the trimming, and a bound on the cost as windows grow.
+inline constexpr int kFitSampleSide = 56;
+
 struct LocalSurface {
   cv::Vec6d a;  // 1/z ≈ a0 + a1 x + a2 y + a3 x² + a4 xy + a5 y², x = (u − uc)/scale, …
   double uc = 0, vc = 0, scale = 1;  // pixel coordinates of the fit's centre and its length unit
@@ -30,10 +34,11 @@ struct LocalSurface {
 };
 
 // Fits the points of `cloud` where `select` (CV_8U on the cloud's grid) is set, inside `tile` grown by
-// `radius` pixels on every side and clipped to the grid, sampled with a stride that keeps at most 56 samples
-// per side; `focal_px` (the camera's focal length) converts depth residuals to normal distances
+// `radius` pixels on every side and clipped to the grid, sampled with the stride ⌊side / sample_side⌋ (at
+// least 1); `focal_px` (the camera's focal length) converts depth residuals to normal distances
 // (rms_normal_mm = rms_mm with 0). nullopt with fewer than 30 points or a singular fit.
 std::optional<LocalSurface> fitLocalSurface(const PointCloud& cloud, const cv::Mat& select,
-                                            const cv::Rect& tile, int radius, double focal_px);
+                                            const cv::Rect& tile, int radius, double focal_px,
+                                            int sample_side = kFitSampleSide);
 
 }  // namespace mvhsi::recon

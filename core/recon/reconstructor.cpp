@@ -6,7 +6,9 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <new>
 #include <opencv2/imgproc.hpp>
+#include <string>
 
 #include "core/recon/match_precision.h"
 
@@ -132,7 +134,7 @@ StatusOr<std::unique_ptr<Reconstructor>> Reconstructor::create(const views::Rig&
         z1));
   r->options_.z_min_mm = z0;
   r->options_.z_max_mm = z1;
-  MVHSI_ASSIGN_OR_RETURN(r->matcher_, stereo::makeStereoMatcher(options.matcher));
+  MVHSI_RETURN_IF_ERROR(stereo::makeStereoMatcher(options.matcher).status());  // an unknown name, early
   const calib::CameraModel centre = rig.viewCamera(views::View::kCentre);
   r->rays_ = rayTable(centre);
   const cv::Mat centre_mask = rig.layout.viewMask(views::View::kCentre);
@@ -153,6 +155,7 @@ StatusOr<std::unique_ptr<Reconstructor>> Reconstructor::create(const views::Rig&
       return absl::InvalidArgumentError("reconstruction: 'centre' is not a pair");
     Pair p;
     p.view = v;
+    MVHSI_ASSIGN_OR_RETURN(p.matcher, stereo::makeStereoMatcher(options.matcher));
     const calib::CameraModel cam = rig.viewCamera(v);
     MVHSI_ASSIGN_OR_RETURN(p.rect, calib::rectifyPair(centre, cam, rig.pairPose(v), z0, z1, region));
     cv::Mat lx, ly, rx, ry;
@@ -217,7 +220,7 @@ int Reconstructor::keepInsideMasks(const Pair& p, cv::Mat* disparity, int* insid
 }
 
 StatusOr<stereo::DisparityMap> Reconstructor::matchPair(const Pair& p, const cv::Mat& L, const cv::Mat& R,
-                                                        PairStats* st) {
+                                                        PairStats* st) const {
   auto t0 = Clock::now();
   stereo::MatchParams mp;
   mp.min_disparity = p.rect.min_disparity;
@@ -226,7 +229,7 @@ StatusOr<stereo::DisparityMap> Reconstructor::matchPair(const Pair& p, const cv:
   mp.min_score = options_.min_score;
   mp.uniqueness_ratio = options_.uniqueness_ratio;
   mp.min_texture = options_.min_texture;
-  auto dm = matcher_->match(L, R, mp);
+  auto dm = p.matcher->match(L, R, mp);
   if (!dm.ok()) return annotate(dm.status(), fmt::format("pair centre–{}", views::viewName(p.view)));
   st->match_ms = msSince(t0);
   int inside = 0;
@@ -234,7 +237,7 @@ StatusOr<stereo::DisparityMap> Reconstructor::matchPair(const Pair& p, const cv:
   if (options_.refine.passes > 0 && options_.matcher == "ncc") {
     t0 = Clock::now();
     stereo::SurfaceRefineStats rs;
-    auto refined = stereo::refineOnPredictedSurface(*matcher_, L, R, mp, *dm, options_.refine, &rs);
+    auto refined = stereo::refineOnPredictedSurface(*p.matcher, L, R, mp, *dm, options_.refine, &rs);
     if (!refined.ok())
       return annotate(refined.status(), fmt::format("pair centre–{}", views::viewName(p.view)));
     dm = std::move(refined);
@@ -291,7 +294,7 @@ int Reconstructor::depthOnCentreGrid(const Pair& p, const stereo::DisparityMap& 
 
 StatusOr<Reconstructor::PairDepth> Reconstructor::pairDepth(const Pair& p, const cv::Mat& centre_grey,
                                                             const cv::Mat& view, const cv::Mat& centre_mask,
-                                                            PairStats* st) {
+                                                            PairStats* st) const {
   st->view = p.view;
   st->rectified_size = p.rect.size;
   st->min_disparity = p.rect.min_disparity;
@@ -349,23 +352,55 @@ void Reconstructor::cleanUpAndFill(const cv::Mat& centre_mask, Reconstruction* o
   out->fill_ms = msSince(t0);
 }
 
+StatusOr<std::vector<Reconstructor::PairDepth>> Reconstructor::allPairDepths(
+    const views::MultiviewImage& mv, const cv::Mat& centre_grey, std::vector<PairStats>* stats) const {
+  // A pair's steps are parallel only in parts (the refinement's passes merge row by row, masks are counted
+  // on one core): one pair at a time kept 2 cores about 60 % busy. Side by side, each pair runs on one core
+  // (OpenCV runs parallel_for_ nested in another one serially) and the results do not depend on the order.
+  const size_t n = pairs_.size();
+  std::vector<StatusOr<PairDepth>> results(n, absl::UnknownError("reconstruction: pair not run"));
+  stats->assign(n, PairStats{});
+  cv::parallel_for_(
+      cv::Range(0, static_cast<int>(n)),
+      [&](const cv::Range& range) {
+        for (int k = range.start; k < range.end; ++k) {
+          const Pair& p = pairs_[static_cast<size_t>(k)];
+          const std::string where = fmt::format("pair centre–{}", views::viewName(p.view));
+          try {
+            results[static_cast<size_t>(k)] =
+                pairDepth(p, centre_grey, mv.view[static_cast<size_t>(views::viewIndex(p.view))], mv.mask[0],
+                          &(*stats)[static_cast<size_t>(k)]);
+          } catch (const cv::Exception& e) {
+            results[static_cast<size_t>(k)] =
+                absl::InternalError(fmt::format("reconstruction, {}: OpenCV failed: {}", where, e.what()));
+          } catch (const std::bad_alloc&) {
+            results[static_cast<size_t>(k)] =
+                absl::ResourceExhaustedError(fmt::format("reconstruction, {}: out of memory", where));
+          }
+        }
+      },
+      static_cast<double>(n));
+  std::vector<PairDepth> out;
+  for (StatusOr<PairDepth>& r : results) {
+    if (!r.ok()) return r.status();
+    out.push_back(std::move(*r));
+  }
+  return out;
+}
+
 StatusOr<Reconstruction> Reconstructor::reconstruct(const cv::Mat& image) {
   const auto t_total = Clock::now();
   MVHSI_ASSIGN_OR_RETURN(views::MultiviewImage mv, views::splitMultiview(image, rig_.layout));
   const cv::Mat centre_grey = toGrey32(mv.view[0]);
   const cv::Mat centre_mask = mv.mask[0];
   Reconstruction out;
+  MVHSI_ASSIGN_OR_RETURN(std::vector<PairDepth> pair_depths, allPairDepths(mv, centre_grey, &out.pairs));
   std::vector<cv::Mat> depth, score;
   std::vector<double> mm_per_px_at_1mm;
-  for (const Pair& p : pairs_) {
-    PairStats st;
-    MVHSI_ASSIGN_OR_RETURN(
-        PairDepth pd,
-        pairDepth(p, centre_grey, mv.view[static_cast<size_t>(views::viewIndex(p.view))], centre_mask, &st));
+  for (PairDepth& pd : pair_depths) {
     depth.push_back(std::move(pd.depth));
     score.push_back(std::move(pd.score));
     mm_per_px_at_1mm.push_back(pd.mm_per_px_at_1mm);
-    out.pairs.push_back(st);
   }
 
   auto t0 = Clock::now();

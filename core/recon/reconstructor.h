@@ -115,6 +115,8 @@ class Reconstructor {
  private:
   struct Pair {
     views::View view;
+    // A matcher of the pair's own: pairs are matched side by side (reconstruct()).
+    std::unique_ptr<stereo::StereoMatcher> matcher;
     calib::PairRectification rect;
     cv::Mat lx, ly, rx, ry;         // remap tables into the centre / mirror view images
     cv::Mat left_mask, right_mask;  // rectified valid masks
@@ -129,10 +131,14 @@ class Reconstructor {
   Reconstructor() = default;
   // Rectifies, matches and triangulates one pair; fills `st`.
   StatusOr<PairDepth> pairDepth(const Pair& p, const cv::Mat& centre_grey, const cv::Mat& view,
-                                const cv::Mat& centre_mask, PairStats* st);
+                                const cv::Mat& centre_mask, PairStats* st) const;
+  // pairDepth() of every pair, two or more at a time, each pair's steps on one core; in pairs_' order.
+  StatusOr<std::vector<PairDepth>> allPairDepths(const views::MultiviewImage& mv, const cv::Mat& centre_grey,
+                                                 std::vector<PairStats>* stats) const;
   // The matcher's disparities (and the slanted-window refinement's) on the rectified pair, masked to the
   // views; sets st's match/refine figures and valid_fraction.
-  StatusOr<stereo::DisparityMap> matchPair(const Pair& p, const cv::Mat& L, const cv::Mat& R, PairStats* st);
+  StatusOr<stereo::DisparityMap> matchPair(const Pair& p, const cv::Mat& L, const cv::Mat& R,
+                                           PairStats* st) const;
   // Invalidates disparities whose left or matched right window leaves its view; returns the valid count
   // and sets `inside` to the number of left pixels inside the view.
   static int keepInsideMasks(const Pair& p, cv::Mat* disparity, int* inside);
@@ -144,7 +150,6 @@ class Reconstructor {
   void cleanUpAndFill(const cv::Mat& centre_mask, Reconstruction* out) const;
   views::Rig rig_;
   ReconstructionOptions options_;
-  std::unique_ptr<stereo::StereoMatcher> matcher_;
   std::vector<Pair> pairs_;
   FusionOptions fusion_;  // options_.fusion with the pairs' camera centres
   cv::Mat rays_;          // CV_64FC2 normalised ray of every centre-view pixel

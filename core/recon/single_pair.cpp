@@ -17,6 +17,11 @@ namespace {
 // uniform disc has R/2, a band R/4 wide ≈ R/14).
 constexpr double kMinExtent = 0.15;
 constexpr int kTile = 16;  // single-pair points are judged tile by tile, each tile against one fit
+// Removing off-surface matches judges every matched point, so its fits are the bulk of the evidence rules'
+// cost: they sample the rig's ≈ 96-px windows every second pixel (48 a side; a quarter of the work). A
+// rejection needs no more. Confirming a single pair's depth does: with every second support point, the fits
+// confirmed wrong depths up to 2 mm off on the simulated wound model (SimAcceptance/WeakTexture).
+constexpr int kOffSurfaceFitSampleSide = 48;
 
 double medianDepth(const PointCloud& c, const cv::Mat& select) {
   std::vector<float> zs;
@@ -106,7 +111,7 @@ int supportRadiusPx(const PointCloud& c, const SinglePairOptions& o, double foca
 void judgeBySurface(const PointCloud& c, const cv::Mat& pending, const cv::Mat& support,
                     const std::vector<double>& mm_per_px_at_1mm, const cv::Mat& single_pair,
                     const FusionOptions& fusion, const SinglePairOptions& o, double tolerance_px, int R,
-                    const cv::Mat* grown, cv::Mat* keep, cv::Mat* drop) {
+                    const cv::Mat* grown, int fit_sample_side, cv::Mat* keep, cv::Mat* drop) {
   double mean_unit = 0;
   for (double m : mm_per_px_at_1mm) mean_unit += m / static_cast<double>(mm_per_px_at_1mm.size());
   const int W = c.xyz.cols, H = c.xyz.rows;
@@ -133,7 +138,7 @@ void judgeBySurface(const PointCloud& c, const cv::Mat& pending, const cv::Mat& 
       if (cv::countNonZero(near & pending(tile)) == 0) continue;
       // Judged in depth (focal 0: rms_normal_mm = rms_mm): a fit on a flank that explains its points only
       // along the normal extrapolates their depths too loosely to confirm a single pair's depth.
-      const auto fit = fitLocalSurface(c, support, tile, R, 0);
+      const auto fit = fitLocalSurface(c, support, tile, R, 0, fit_sample_side);
       if (!fit || fit->kept < 0.8 * fit->samples || fit->rms_mm > o.max_fit_rms_mm) continue;
       // A surface known only along a strip (an edge's points, a silhouette's) decides nothing across it.
       if (fit->narrow_extent_px < kMinExtent * R) continue;
@@ -186,7 +191,7 @@ SinglePairStats confirmSinglePairPoints(PointCloud* c, const cv::Mat& single_pai
   for (int pass = 0; pass < o.max_passes; ++pass) {
     cv::Mat keep, drop;
     judgeBySurface(*c, pending, support, mm_per_px_at_1mm, single_pair, fusion, o, o.tolerance_px, R,
-                   pass > 0 ? &grown : nullptr, &keep, &drop);
+                   pass > 0 ? &grown : nullptr, kFitSampleSide, &keep, &drop);
     const int kept = cv::countNonZero(keep), dropped = cv::countNonZero(drop);
     st.by_surface += kept + dropped;
     st.kept_surface += kept;
@@ -244,7 +249,7 @@ int removeOffSurfaceMatches(PointCloud* c, const std::vector<double>& mm_per_px_
   const cv::Mat no_pair = cv::Mat::zeros(matched.size(), CV_8U);
   cv::Mat keep, drop;
   judgeBySurface(*c, matched, matched, mm_per_px_at_1mm, no_pair, fusion, o, o.off_surface_tolerance_px,
-                 supportRadiusPx(*c, o, focal_px), nullptr, &keep, &drop);
+                 supportRadiusPx(*c, o, focal_px), nullptr, kOffSurfaceFitSampleSide, &keep, &drop);
   const int n = cv::countNonZero(drop);
   for (int v = 0; v < drop.rows; ++v)
     for (int u = 0; u < drop.cols; ++u)

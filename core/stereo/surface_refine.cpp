@@ -2,6 +2,8 @@
 #include "core/stereo/surface_refine.h"
 
 #include <algorithm>
+#include <array>
+#include <cfloat>
 #include <cmath>
 #include <limits>
 #include <opencv2/imgproc.hpp>
@@ -34,7 +36,80 @@ inline float sampleRow(const float* row, int W, double x) {
   return static_cast<float>((1 - f) * row[x0] + f * row[x0 + 1]);
 }
 
+// Lanczos-4 weights of the 8 taps x0 − 3 … x0 + 4 around x = x0 + f, at f = i / kSteps, normalised to sum
+// 1: cv::remap's (OpenCV's interpolateLanczos4, one sine and cosine give all eight) at its INTER_TAB_SIZE
+// steps, so the warp is the one the refinement was measured with, to the bit. (A finer table matched the
+// cylinder board a little better, RMS 0.0224 → 0.0217 mm, but filled 0.07 % less of it.)
+class Lanczos4Table {
+ public:
+  static constexpr int kSteps = 32;
+  Lanczos4Table() : w_(kSteps) {
+    // imgwarp.cpp's interpolateLanczos4 step for step, in its float and double, so the sums match bit for
+    // bit.
+    constexpr double s45 = 0.70710678118654752440084436210485;
+    constexpr double cs[8][2] = {{1, 0},  {-s45, -s45}, {0, 1},  {s45, -s45},
+                                 {-1, 0}, {s45, s45},   {0, -1}, {-s45, s45}};
+    const float scale = 1.0f / kSteps;
+    for (int i = 0; i < kSteps; ++i) {
+      const float x = static_cast<float>(i) * scale;
+      std::array<float, 8>& w = w_[static_cast<size_t>(i)];
+      if (x < FLT_EPSILON) {
+        w.fill(0.0f), w[3] = 1.0f;
+        continue;
+      }
+      float sum = 0;
+      const double y0 = -(x + 3) * CV_PI * 0.25, s0 = std::sin(y0), c0 = std::cos(y0);
+      for (int k = 0; k < 8; ++k) {
+        const double y = -(x + 3 - static_cast<float>(k)) * CV_PI * 0.25;
+        w[static_cast<size_t>(k)] = static_cast<float>((cs[k][0] * s0 + cs[k][1] * c0) / (y * y));
+        sum += w[static_cast<size_t>(k)];
+      }
+      sum = 1.0f / sum;
+      for (float& v : w) v *= sum;
+    }
+  }
+  const std::array<float, 8>& at(int i) const { return w_[static_cast<size_t>(i)]; }
+
+ private:
+  std::vector<std::array<float, 8>> w_;
+};
+
 }  // namespace
+
+void warpAlongRows(const cv::Mat& right, const cv::Mat& pred, cv::Mat* warped) {
+  CV_Assert(right.type() == CV_32F && pred.type() == CV_32F && pred.size() == right.size());
+  const Lanczos4Table table;
+  const int W = right.cols, H = right.rows;
+  warped->create(right.size(), CV_32F);
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      const float* p = pred.ptr<float>(y);
+      const float* r = right.ptr<float>(y);
+      float* out = warped->ptr<float>(y);
+      for (int x = 0; x < W; ++x) {
+        const float xs = static_cast<float>(x) - p[x];             // in float, as remap's map was
+        if (!(xs > -8.0f && xs < static_cast<float>(W) + 8.0f)) {  // also NaN
+          out[x] = 0.0f;
+          continue;
+        }
+        // remap's fixed point: the position rounded to 1/kSteps px, split into pixel and step.
+        const int fixed = cvRound(xs * Lanczos4Table::kSteps);
+        const int x0 = fixed >> 5, i = fixed & (Lanczos4Table::kSteps - 1);
+        static_assert(Lanczos4Table::kSteps == 32, "the shift above");
+        const std::array<float, 8>& w = table.at(i);
+        const int first = x0 - 3;
+        float sum = 0.0f;
+        if (first >= 0 && first + 8 <= W) {
+          for (int k = 0; k < 8; ++k) sum += w[static_cast<size_t>(k)] * r[first + k];
+        } else {
+          for (int k = std::max(0, -first); k < 8 && first + k < W; ++k)
+            sum += w[static_cast<size_t>(k)] * r[first + k];
+        }
+        out[x] = sum;
+      }
+    }
+  });
+}
 
 void antialiasMinifiedWarp(const cv::Mat& right, const cv::Mat& pred, cv::Mat* warped) {
   CV_Assert(right.type() == CV_32F && pred.type() == CV_32F && warped->type() == CV_32F);
@@ -161,18 +236,10 @@ StatusOr<DisparityMap> refineOnPredictedSurface(StereoMatcher& matcher, const cv
   mp.min_disparity = -o.search_px;
   mp.num_disparities = 2 * o.search_px;
   mp.min_score = std::max(params.min_score, o.min_score);
-  cv::Mat mapx(left.size(), CV_32F), mapy(left.size(), CV_32F);
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) mapy.at<float>(y, x) = static_cast<float>(y);
   for (int pass = 0; pass < o.passes; ++pass) {
     const cv::Mat pred = predictDisparitySurface(cur.disparity, o);
-    for (int y = 0; y < H; ++y) {
-      const float* p = pred.ptr<float>(y);
-      float* mx = mapx.ptr<float>(y);
-      for (int x = 0; x < W; ++x) mx[x] = std::isfinite(p[x]) ? static_cast<float>(x) - p[x] : -1e6f;
-    }
     cv::Mat warped;
-    cv::remap(right, warped, mapx, mapy, cv::INTER_LANCZOS4, cv::BORDER_CONSTANT, 0);
+    warpAlongRows(right, pred, &warped);
     if (o.antialias) antialiasMinifiedWarp(right, pred, &warped);
     MVHSI_ASSIGN_OR_RETURN(DisparityMap r, matcher.match(left, warped, mp));
     ++st.passes;

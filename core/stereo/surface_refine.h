@@ -52,6 +52,11 @@ struct SurfaceRefineStats {
 // below min_support. Exposed for tests.
 cv::Mat predictDisparitySurface(const cv::Mat& disparity, const SurfaceRefineOptions& options);
 
+// warped(x, y) = right(x − pred(x, y), y) (CV_32F): cv::remap's Lanczos-4 (its weights, its 1/32-px steps)
+// along the row only, since the warp moves pixels along rows, where remap would run its 8×8 kernel. NaN
+// predictions and taps outside the row give 0 (remap's constant border). Exposed for tests.
+void warpAlongRows(const cv::Mat& right, const cv::Mat& pred, cv::Mat* warped);
+
 // Replaces the samples of `warped` (right resampled at x − pred(x), CV_32F) where the warp minifies the right
 // image by more than 1.25 with a Gaussian-weighted average over the left pixel's footprint in `right`
 // (variance (stretch² − 1)/12 px², the box the left pixel integrated beyond the right pixel's own). Exposed

@@ -172,6 +172,23 @@ TEST(HoleFillTest, AFitOnAFlankIsJudgedAlongTheNormal) {
   EXPECT_EQ(fillHoles(&s.cloud, s.rays, s.mask, kF, o).filled, 16 * 16);
 }
 
+TEST(HoleFillTest, AFitSamplesItsWindowWithAStrideOfSideOverSampleSide) {
+  // The cost of a fit follows its samples: a 96-px window (16-px tile, radius 40) is fitted from every pixel
+  // by default (⌊96/56⌋ = 1), every second with sample_side 48 (the off-surface check's), and a 176-px one
+  // (radius 80) every third.
+  const Synthetic s = make(plane);
+  const cv::Mat all = s.cloud.pairs > 0;
+  ASSERT_EQ(cv::countNonZero(all(cv::Rect(100, 50, 176, 176))), 176 * 176);
+  const auto dense = fitLocalSurface(s.cloud, all, cv::Rect(180, 130, 16, 16), 40, kF);
+  const auto sparse = fitLocalSurface(s.cloud, all, cv::Rect(180, 130, 16, 16), 40, kF, 48);
+  const auto wide = fitLocalSurface(s.cloud, all, cv::Rect(180, 130, 16, 16), 80, kF);
+  ASSERT_TRUE(dense && sparse && wide);
+  EXPECT_EQ(dense->samples, 96 * 96);
+  EXPECT_EQ(sparse->samples, 48 * 48);
+  EXPECT_EQ(wide->samples, 59 * 59);
+  EXPECT_NEAR(sparse->depthAt(188, 138), dense->depthAt(188, 138), 1e-6);  // the same plane
+}
+
 TEST(HoleFillTest, TheLocalFitTrimsGrossOutliersAndKeepsTheNoise) {
   // A tilted plane with 0.02 mm Gaussian depth noise and every 50th point 1 mm off (50σ). Trimming at 3
   // robust σ (3 × 1.4826 × the median |residual| = 3σ for Gaussian noise) removes every outlier and keeps

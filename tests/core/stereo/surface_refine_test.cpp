@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -175,6 +176,38 @@ TEST(SurfaceRefine, DepthStepGetsNoNewGrossErrors) {
 // Where the predicted surface minifies the right image (the right camera sees it more frontally: here 3
 // right pixels per left pixel), point-sampling the warp aliases texture finer than the left pixel, which the
 // left camera's pixel integrated away: the warp is low-passed there; elsewhere it is left untouched.
+// The row warp is cv::remap's Lanczos-4 along rows: the same values to the bit (including the taps at the
+// row's ends), whole-pixel shifts copy pixels, and samples without a prediction or outside the row are 0.
+TEST(SurfaceRefine, RowWarpIsRemapsLanczosAlongTheRows) {
+  constexpr int W = 400, H = 6;
+  cv::Mat right(H, W, CV_32F), pred(H, W, CV_32F), shift(H, W, CV_32F, cv::Scalar(-7.0f));
+  cv::Mat mapx(H, W, CV_32F), mapy(H, W, CV_32F);
+  constexpr double kPeriod = 9.0, kAmplitude = 50.0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      right.at<float>(y, x) = static_cast<float>(100 + kAmplitude * std::sin(2 * CV_PI * x / kPeriod + y));
+      pred.at<float>(y, x) = static_cast<float>(12.3 + 0.37 * x - 0.0011 * x * x + 0.7 * y);
+      mapx.at<float>(y, x) = static_cast<float>(x - pred.at<float>(y, x));
+      mapy.at<float>(y, x) = static_cast<float>(y);
+    }
+  pred.at<float>(2, 200) = std::numeric_limits<float>::quiet_NaN();
+  mapx.at<float>(2, 200) = -1e6f;
+  cv::Mat ours, theirs;
+  warpAlongRows(right, pred, &ours);
+  cv::remap(right, theirs, mapx, mapy, cv::INTER_LANCZOS4, cv::BORDER_CONSTANT, 0);
+  double worst = 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      worst = std::max(worst, std::abs(double(ours.at<float>(y, x)) - theirs.at<float>(y, x)));
+  EXPECT_EQ(worst, 0.0) << "grey levels of 150";  // the same weights, products and order of summation
+  EXPECT_EQ(ours.at<float>(2, 200), 0.0f);
+  EXPECT_EQ(ours.at<float>(0, 0), 0.0f) << "source x = −12.3, outside the row";
+  cv::Mat shifted;
+  warpAlongRows(right, shift, &shifted);
+  for (int x = 0; x + 7 < W; ++x) ASSERT_EQ(shifted.at<float>(3, x), right.at<float>(3, x + 7)) << x;
+  EXPECT_EQ(shifted.at<float>(3, W - 1), 0.0f);
+}
+
 TEST(SurfaceRefine, MinifyingWarpIsLowPassedAndTheRestUntouched) {
   constexpr int W = 600, H = 4;
   const auto texture = [](double period) {
@@ -184,18 +217,15 @@ TEST(SurfaceRefine, MinifyingWarpIsLowPassedAndTheRestUntouched) {
         r.at<float>(y, x) = static_cast<float>(100 + 50 * std::sin(2 * CV_PI * x / period));
     return r;
   };
-  cv::Mat minify(H, W, CV_32F), same(H, W, CV_32F), mapx(H, W, CV_32F), mapy(H, W, CV_32F);
+  cv::Mat minify(H, W, CV_32F), same(H, W, CV_32F);
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       minify.at<float>(y, x) = static_cast<float>(-2.0 * x + 20);  // x − p(x) = 3x − 20
       same.at<float>(y, x) = 5.0f;
-      mapy.at<float>(y, x) = static_cast<float>(y);
     }
   const auto warp = [&](const cv::Mat& right, const cv::Mat& pred, bool antialias) {
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) mapx.at<float>(y, x) = static_cast<float>(x) - pred.at<float>(y, x);
     cv::Mat w;
-    cv::remap(right, w, mapx, mapy, cv::INTER_LANCZOS4, cv::BORDER_CONSTANT, 0);
+    warpAlongRows(right, pred, &w);
     if (antialias) antialiasMinifiedWarp(right, pred, &w);
     return w;
   };
